@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "procedures/pipelines/result.hpp"
+#include "procedures/pipelines/segment_data.hpp"
 #include "storage/run_store.hpp"
 #include "storage/sample_store.hpp"
 
@@ -17,10 +18,10 @@ namespace fogrig::procedures {
 
 struct SegmentData {
   storage::SegmentRecord segment;
-  std::vector<std::int64_t> index;            // sample index of each stored sample
-  std::vector<std::vector<double>> rate;      // [channel][sample], SI (rad/s)
-  std::vector<std::vector<double>> temp_c;    // [channel][sample], °C
-  std::int64_t missing = 0;                   // samples of the segment's range not stored (lost)
+  std::vector<std::int64_t> index;          // sample index of each stored sample
+  std::vector<std::vector<double>> rate;    // [channel][sample], SI (rad/s)
+  std::vector<std::vector<double>> temp_c;  // [channel][sample], °C
+  std::int64_t missing = 0;                 // samples of the segment's range not stored (lost)
 };
 
 struct RunData {
@@ -34,10 +35,22 @@ struct RunData {
 RunData load_run_data(const std::string& db_path, std::int64_t run,
                       const std::function<bool(const storage::SegmentRecord&)>& want = nullptr);
 
+// The pure pipelines' input (SI, conditions parsed from the segment JSON, the run's site, start
+// times from the sample indices). Lost samples: static segments keep the stored samples only;
+// in motion segments (turn, rate) a gap is filled by linear interpolation between its
+// neighbours, so that integrated angles stay whole (`filled` counts them). A bad conditions
+// JSON throws std::invalid_argument naming the segment.
+pipelines::RunData to_pipeline_data(const RunData& data, std::int64_t* filled = nullptr);
+
 // Runs pipeline `name` on run `run`. Throws PlanError("pipeline") for an unknown name and
 // std::invalid_argument when the run lacks the data the pipeline needs.
 pipelines::Result analyze_run(const std::string& name, std::int64_t run, const std::string& db_path);
 
+// Procedure names (contract): noise, multiposition, rate-ladder, axes-m1, axes-m2, magnetic,
+// thermal, ground-calibration; also axes-joint (the joint drift + SF + misalignment estimate).
+// ground-calibration puts the calibration file (daq/compensation.hpp) in
+// diagnostics.calibration. For simulated runs parameters carry the truth of the stored sim
+// config (procedures/run_truth.hpp).
 // Names of the pipelines that analyze_run knows.
 std::vector<std::string> run_pipeline_names();
 

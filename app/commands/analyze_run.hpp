@@ -3,10 +3,11 @@
 // (--json) or a readable table, and stores it with the run unless --no-store is given.
 #pragma once
 
+#include <CLI/CLI.hpp>
 #include <cstdint>
 #include <string>
 
-#include <CLI/CLI.hpp>
+#include "procedures/pipelines/result.hpp"
 
 namespace fogrig::app {
 
@@ -22,5 +23,8 @@ void add_run_analysis_options(CLI::App& sub, RunAnalysisOptions& o, bool run_req
 
 // Runs and prints; returns the exit code. Throws CommandError for bad input.
 int analyze_stored_run(const std::string& pipeline, const RunAnalysisOptions& o);
+// The two halves: run the pipeline (CommandError for bad input), then store and print it.
+pipelines::Result run_stored_analysis(const std::string& pipeline, const RunAnalysisOptions& o);
+int print_and_store(const std::string& pipeline, const RunAnalysisOptions& o, const pipelines::Result& r);
 
 }  // namespace fogrig::app

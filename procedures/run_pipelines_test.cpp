@@ -1,0 +1,523 @@
+// The ground pipelines on stored runs: synthetic runs (pipelines::SyntheticRig, the core sensor
+// model with random seeds) are written to a real SQLite file through storage/ as a real run is
+// — a run record with its sim config (the truth), segments with their conditions, raw samples
+// encoded as the IMU's frames carry them (rate counts of 2⁻²¹ °/s, temperature counts of
+// 1/256 °C) through the SampleWriter — and analyze_run must recover the injected truth within
+// the issue-6 targets. Static-heavy runs use 20 Hz streams (the statistics are means; at 20 Hz
+// the per-sample ARW noise is 0.8 LSB, enough to dither the count quantisation), runs with
+// turns 200 Hz. FOGRIG_LONG=1 runs more seeds.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdlib>
+#include <random>
+
+#include "core/geomagnetic.hpp"
+#include "core/units.hpp"
+#include "daq/compensation.hpp"
+#include "daq/fog_frame.hpp"
+#include "procedures/pipelines/synthetic.hpp"
+#include "procedures/pipelines/thermal.hpp"
+#include "procedures/plan.hpp"
+#include "procedures/run_analysis.hpp"
+#include "procedures/run_truth.hpp"
+#include "storage/run_store.hpp"
+#include "storage/sample_store.hpp"
+#include "storage/test_support.hpp"
+
+namespace fogrig::procedures {
+namespace {
+
+using nlohmann::json;
+using pipelines::Setup;
+using pipelines::SyntheticConfig;
+using pipelines::SyntheticRig;
+
+bool long_mode() {
+  const char* v = std::getenv("FOGRIG_LONG");
+  return v && std::string(v) == "1";
+}
+int seeds_count(int normal) { return long_mode() ? 4 * normal : normal; }
+
+std::uint64_t fresh_seed() {
+  static std::mt19937_64 rng(std::random_device{}());
+  return rng() % 1000000;
+}
+
+// The sim config a run of this synthetic unit would store (the resolved format of sim/).
+json sim_config_of(const SyntheticConfig& c, double b0_nt = 31000.0, bool magnetic = true) {
+  json gyros = json::array();
+  for (const auto& e : c.gyros) {
+    json co = json::object();
+    for (const auto& t : e.thermal.terms) co["c" + std::to_string(t.p) + std::to_string(t.q)] = t.coeff_dph;
+    gyros.push_back({{"bias_dph", e.bias_dph},
+                     {"sf_ppm", e.sf_ppm},
+                     {"asym_ppm", e.asym_ppm},
+                     {"nonlin_ppm", e.nonlin_ppm},
+                     {"arw_deg_rth", c.noise ? e.arw_deg_rth : 0.0},
+                     {"bias_instability_dph", c.noise ? e.bias_instability_dph : 0.0},
+                     {"rrw_dph_rth", c.noise ? e.rrw_dph_rth : 0.0},
+                     {"quant_arcsec", 0.0},
+                     {"mag_dph_per_ut", e.mag_dph_per_ut},
+                     {"mag_dir_deg", e.mag_dir_deg},
+                     {"mag_axial_dph_per_ut", e.mag_axial_dph_per_ut},
+                     {"temp_offset_c", 0.0},
+                     {"thermal",
+                      {{"preset", e.thermal.terms.empty() ? "none" : "custom"},
+                       {"reference_temp_c", e.thermal.reference_temp_c},
+                       {"coefficients", co}}}});
+  }
+  const auto& m = c.misalignment;
+  auto as = [](double r) { return units::rad_to_arcsec(r); };
+  return {{"seed", c.seed},
+          {"site",
+           {{"lat_deg", units::rad_to_deg(c.site.lat_rad)},
+            {"lon_deg", units::rad_to_deg(c.site.lon_rad)},
+            {"height_m", c.site.height_m}}},
+          {"magnetic",
+           {{"model", magnetic ? "dipole" : "none"},
+            {"pole_lat_deg", 78.5},
+            {"pole_lon_deg", -69.1},
+            {"b0_nt", b0_nt},
+            {"shield_attenuation", c.shield_attenuation}}},
+          {"imu",
+           {{"type", "space4"},
+            {"rate_hz", c.rate_hz},
+            {"range_dps", 10.0},
+            {"gyros", gyros},
+            {"misalignment_arcsec",
+             {{"d12", as(m.d12)},
+              {"d13", as(m.d13)},
+              {"d21", as(m.d21)},
+              {"d23", as(m.d23)},
+              {"d31", as(m.d31)},
+              {"d32", as(m.d32)},
+              {"d42", as(m.d42)},
+              {"d43", as(m.d43)}}}}},
+          {"turntable", {{"zero_azimuth_deg", 0.0}}}};
+}
+
+// The synthetic field that matches a sim config's dipole of b0_nt.
+core::Vec3 dipole_field(const core::Site& site, double b0_nt) {
+  core::DipoleModel d = core::paper_dipole();
+  d.b0_tesla = units::nt_to_tesla(b0_nt);
+  return core::dipole_field_L(d, site);
+}
+
+// Writes a run as the engine records one: run record, stream 0, one storage segment per
+// synthetic segment (conditions JSON), raw counts through the SampleWriter, a short unrecorded
+// gap between segments (table motion between acquire steps). Returns the run id.
+std::int64_t write_run(const std::string& db, const std::string& procedure, const pipelines::RunData& d,
+                       const json& sim_config) {
+  storage::RunStore store(db);
+  const std::int64_t run =
+      store.create_run(procedure, json::object(), json::object(), json::object(), sim_config, "test");
+  store.set_status(run, storage::RunStatus::running);
+  storage::StreamLayout layout;
+  layout.rate_hz = d.rate_hz;
+  {
+    storage::SampleWriter writer(db);
+    writer.open_stream(run, 0, layout);
+    std::int64_t index = 0;
+    std::vector<core::RawSample> batch;
+    for (const auto& s : d.segments) {
+      index += 7;  // gap
+      const std::int64_t seg = store.begin_segment(run, 0, s.label, s.kind, index, s.conditions.to_json());
+      batch.clear();
+      for (std::size_t k = 0; k < s.samples(); ++k, ++index) {
+        core::RawSample r;
+        r.index = index;
+        r.counter = static_cast<std::uint16_t>(index & 0xFFFF);
+        r.time_us = static_cast<std::uint32_t>(static_cast<double>(index) * 1e6 / d.rate_hz);
+        for (std::size_t j = 0; j < 4; ++j) {
+          r.rate[j] = daq::rate_rads_to_counts(s.rate_rads[j][k]);
+          r.temp[j] = daq::temp_c_to_counts(s.temp_c.size() > j ? s.temp_c[j][k] : 25.0);
+          r.status[j] = daq::kGyroValid;
+        }
+        r.unit_status = daq::kUnitAllValid;
+        batch.push_back(r);
+      }
+      writer.push(run, 0, batch);
+      writer.flush();
+      store.end_segment(seg, index - 1);
+    }
+  }
+  store.set_status(run, storage::RunStatus::completed);
+  return run;
+}
+
+SyntheticConfig unit_config(std::uint64_t seed, double rate_hz, double bi_dph = 0.005) {
+  std::mt19937_64 rng(seed);
+  SyntheticConfig c;
+  c.seed = seed;
+  c.rate_hz = rate_hz;
+  std::uniform_real_distribution<double> ang(-60, 60), bias(-1, 1), sf(-500, 500), asym(-20, 20);
+  for (double* v : {&c.misalignment.d12, &c.misalignment.d13, &c.misalignment.d21, &c.misalignment.d23,
+                    &c.misalignment.d31, &c.misalignment.d32, &c.misalignment.d42, &c.misalignment.d43})
+    *v = units::arcsec_to_rad(ang(rng));
+  for (auto& g : c.gyros) {
+    g.bias_dph = bias(rng);
+    g.sf_ppm = sf(rng);
+    g.asym_ppm = asym(rng);
+    g.arw_deg_rth = 0.005;
+    g.bias_instability_dph = bi_dph;
+  }
+  return c;
+}
+
+pipelines::RunData empty_run(const SyntheticRig& rig) {
+  pipelines::RunData d;
+  d.site = rig.config().site;
+  d.rate_hz = rig.config().rate_hz;
+  return d;
+}
+
+// Worst |error| over the parameters whose name starts with `prefix` (and that have a truth).
+double worst_error(const pipelines::Result& r, const std::string& prefix, int* count = nullptr) {
+  double w = 0;
+  int n = 0;
+  for (const auto& p : r.parameters) {
+    if (p.name.rfind(prefix, 0) != 0 || !p.truth) continue;
+    w = std::max(w, std::abs(*p.error()));
+    ++n;
+  }
+  if (count) *count = n;
+  return w;
+}
+
+class RunPipelines : public ::testing::Test {
+ protected:
+  storage::testing::TempDir dir;
+  std::string db = dir.file("runs.db");
+};
+
+// --- multiposition ---------------------------------------------------------------------------
+
+pipelines::RunData multiposition_run(SyntheticRig& rig, double segment_s) {
+  pipelines::RunData d = empty_run(rig);
+  for (pipelines::Setup s : {pipelines::Setup::z_up, pipelines::Setup::x_up, pipelines::Setup::y_up})
+    for (double az : {0.0, 90.0, 180.0, 270.0})
+      d.segments.push_back(rig.static_segment("pos_" + std::string(to_string(s)) + std::to_string(int(az)), s,
+                                              az, segment_s, true));
+  return d;
+}
+
+TEST_F(RunPipelines, MultipositionBiasWithinTwoHundredthsOfADegreePerHour) {
+  double worst = 0;
+  for (int k = 0; k < seeds_count(2); ++k) {
+    const std::uint64_t seed = fresh_seed();
+    SyntheticConfig c = unit_config(seed, 20.0);
+    c.field_L_tesla = dipole_field(c.site, 31000.0);
+    for (auto& g : c.gyros) g.mag_dph_per_ut = 0.004, g.mag_dir_deg = 40.0;  // shielded: 1/30 of it
+    SyntheticRig rig(c);
+    const auto run = write_run(db, "multiposition", multiposition_run(rig, 600.0), sim_config_of(c));
+    const pipelines::Result r = analyze_run("multiposition", run, db);
+    EXPECT_EQ(r.pipeline, "multiposition");
+    EXPECT_EQ(r.run, run);
+    int n = 0;
+    const double w = worst_error(r, "bias_g", &n);
+    EXPECT_EQ(n, 4);
+    EXPECT_LT(w, 0.02) << "seed " << seed << "\n" << r.to_json().dump(1);
+    worst = std::max(worst, w);
+  }
+  std::printf("multiposition (12 × 600 s): worst bias error %.4f deg/h\n", worst);
+}
+
+// --- rate ladder -----------------------------------------------------------------------------
+
+pipelines::RunData ladder_run(SyntheticRig& rig, double segment_s) {
+  pipelines::RunData d = empty_run(rig);
+  for (pipelines::Setup s : {pipelines::Setup::z_up, pipelines::Setup::x_up, pipelines::Setup::y_up})
+    for (double r : {0.1, 0.5, 1.0, 2.0, 5.0, 10.0})
+      for (double sign : {1.0, -1.0}) {
+        const double rate = sign * r;
+        d.segments.push_back(rig.motion_segment("rate_" + std::string(to_string(s)) + std::to_string(rate),
+                                                "rate", s, 30.0, rate, rate * segment_s));
+      }
+  return d;
+}
+
+TEST_F(RunPipelines, RateLadderScaleFactorAndAsymmetryWithinTargets) {
+  double worst_sf = 0, worst_asym = 0;
+  for (int k = 0; k < seeds_count(2); ++k) {
+    const std::uint64_t seed = fresh_seed();
+    SyntheticConfig c = unit_config(seed, 20.0);
+    c.misalignment.d42 = c.misalignment.d43 = 0;  // the skew gyro's SF needs the axes otherwise
+    SyntheticRig rig(c);
+    const auto run = write_run(db, "rate-ladder", ladder_run(rig, 108.0), sim_config_of(c));
+    const pipelines::Result r = analyze_run("rate-ladder", run, db);
+    int n = 0;
+    const double sf = worst_error(r, "sf_g", &n);
+    EXPECT_EQ(n, 4);
+    const double asym = worst_error(r, "sf_asym_g");
+    EXPECT_LT(sf, 10.0) << "seed " << seed;
+    EXPECT_LT(asym, 5.0) << "seed " << seed;
+    worst_sf = std::max(worst_sf, sf);
+    worst_asym = std::max(worst_asym, asym);
+  }
+  std::printf("rate-ladder (3 setups × ±6 rates × 108 s): worst SF error %.2f ppm, asymmetry %.2f ppm\n",
+              worst_sf, worst_asym);
+}
+
+// --- axes ------------------------------------------------------------------------------------
+
+pipelines::RunData m1_run(SyntheticRig& rig, double static_s) {
+  pipelines::RunData d = empty_run(rig);
+  for (pipelines::Setup s : {pipelines::Setup::z_up, pipelines::Setup::x_up, pipelines::Setup::y_up}) {
+    const std::string n(to_string(s));
+    d.segments.push_back(rig.static_segment("static_" + n, s, 30.0, static_s));
+    d.segments.push_back(rig.motion_segment("turn_" + n, "turn", s, 30.0, 10.0, 360.0));
+    d.segments.push_back(rig.static_segment("static2_" + n, s, 30.0, static_s));
+  }
+  return d;
+}
+
+pipelines::RunData m2_run(SyntheticRig& rig, double static_s) {
+  pipelines::RunData d = empty_run(rig);
+  for (pipelines::Setup s : {pipelines::Setup::z_up, pipelines::Setup::x_up, pipelines::Setup::y_up}) {
+    const std::string n(to_string(s));
+    d.segments.push_back(rig.static_segment("static_" + n, s, 0.0, static_s));
+    d.segments.push_back(rig.motion_segment("flat+_" + n, "turn", s, 0.0, 10.0, 180.0));
+    d.segments.push_back(rig.static_segment("static_rev_" + n, s, -180.0, static_s));
+    d.segments.push_back(rig.motion_segment("flat-_" + n, "turn", s, -180.0, -10.0, -180.0));
+  }
+  return d;
+}
+
+TEST_F(RunPipelines, AxesMethodOneWithinTenArcseconds) {
+  double worst = 0;
+  for (int k = 0; k < seeds_count(2); ++k) {
+    const std::uint64_t seed = fresh_seed();
+    const SyntheticConfig c = unit_config(seed, 200.0, 0.02);
+    SyntheticRig rig(c);
+    const auto run = write_run(db, "axes-m1", m1_run(rig, 120.0), sim_config_of(c));
+    const pipelines::Result r = analyze_run("axes-m1", run, db);
+    int n = 0;
+    const double w = worst_error(r, "d", &n);
+    EXPECT_EQ(n, 8);
+    EXPECT_LT(w, 10.0) << "seed " << seed;
+    worst = std::max(worst, w);
+  }
+  std::printf("axes-m1 (one 360° turn per setup, 2 × 120 s statics): worst %.2f arcsec\n", worst);
+}
+
+TEST_F(RunPipelines, AxesMethodTwoWithinThreeArcseconds) {
+  double worst = 0;
+  for (int k = 0; k < seeds_count(2); ++k) {
+    const std::uint64_t seed = fresh_seed();
+    const SyntheticConfig c = unit_config(seed, 200.0, 0.02);
+    SyntheticRig rig(c);
+    const auto run = write_run(db, "axes-m2", m2_run(rig, 60.0), sim_config_of(c));
+    const pipelines::Result r = analyze_run("axes-m2", run, db);
+    int n = 0;
+    const double w = worst_error(r, "d", &n);
+    EXPECT_EQ(n, 6);
+    EXPECT_LT(w, 3.0) << "seed " << seed << "\n" << r.to_json().dump(1);
+    EXPECT_TRUE(r.diagnostics["attitude_error_dropped"].get<bool>());
+    worst = std::max(worst, w);
+  }
+  std::printf("axes-m2 (±180° flat turns, 60 s statics): worst %.2f arcsec\n", worst);
+}
+
+// --- magnetic --------------------------------------------------------------------------------
+
+TEST_F(RunPipelines, MagneticPhaseAndAmplitudeWithAnAppliedField) {
+  // The Earth field gives S ≈ 0.07 °/h, below what ARW allows in a practical test (docs/methods/
+  // ground.md); the compensation coil applies 20× the Earth field, as the procedure proposes.
+  double worst_amp = 0, worst_phase = 0;
+  for (int k = 0; k < seeds_count(1); ++k) {
+    const std::uint64_t seed = fresh_seed();
+    SyntheticConfig c = unit_config(seed, 20.0);
+    const double b0 = 20 * 31000.0;
+    c.field_L_tesla = dipole_field(c.site, b0);
+    c.misalignment = core::Misalignment{};
+    c.gyros[0].mag_dph_per_ut = 0.004, c.gyros[0].mag_dir_deg = 30.0;
+    c.gyros[1].mag_dph_per_ut = 0.005, c.gyros[1].mag_dir_deg = 120.0;
+    SyntheticRig rig(c);
+    pipelines::RunData d = empty_run(rig);
+    for (bool shield : {false, true})
+      for (int i = 0; i < 25; ++i)
+        d.segments.push_back(rig.static_segment("az" + std::to_string(i) + (shield ? "s" : "o"),
+                                                pipelines::Setup::z_up, 15.0 * i, 120.0, shield));
+    const auto run = write_run(db, "magnetic", d, sim_config_of(c, b0));
+    const pipelines::Result r = analyze_run("magnetic", run, db);
+    for (const char* axis : {"x", "y"}) {
+      const auto* S = r.find(std::string("S_") + axis + "_mag");
+      const auto* ph = r.find(std::string("dphi_") + axis + "_mag");
+      ASSERT_TRUE(S && S->truth && ph && ph->truth);
+      const double amp = std::abs(*S->error()) / *S->truth;
+      EXPECT_LT(amp, 0.05) << axis << " seed " << seed;
+      EXPECT_LT(std::abs(*ph->error()), 1.5) << axis << " seed " << seed;
+      worst_amp = std::max(worst_amp, amp);
+      worst_phase = std::max(worst_phase, std::abs(*ph->error()));
+    }
+  }
+  std::printf(
+      "magnetic (20x Earth field, 25 az x 120 s per state): worst amplitude %.2f %%, phase %.2f deg\n",
+      100 * worst_amp, worst_phase);
+}
+
+// --- thermal ---------------------------------------------------------------------------------
+
+TEST_F(RunPipelines, ThermalAnovaOnAStoredRunMatchesThePureCellsAndFindsTheGradient) {
+  SyntheticConfig c = unit_config(fresh_seed(), 20.0, 0.0);
+  for (int j = 0; j < 4; ++j)
+    c.gyros[static_cast<std::size_t>(j)].thermal = core::ThermalModel::preset_model("batch1", j);
+  SyntheticRig rig(c);
+  pipelines::RunData d = empty_run(rig);
+  const double seg_s = 60.0;
+  for (double T : {10.0, 20.0, 30.0, 40.0})
+    for (double G : {-0.25, 0.0, 0.25}) {
+      if ((T == 10.0 && G == -0.25) || (T == 40.0 && G == 0.25)) continue;
+      for (int k = 0; k < (G == 0.0 ? 4 : 2); ++k)
+        d.segments.push_back(rig.thermal_segment(
+            "T" + std::to_string(int(T)), seg_s, [=](double t) { return T + G * (t - seg_s / 2) / 60.0; }, T,
+            G));
+    }
+  const auto run = write_run(db, "thermal", d, sim_config_of(c));
+  const pipelines::Result r = analyze_run("thermal", run, db);
+  // What the stored run holds: the samples as counts.
+  for (auto& s : d.segments) {
+    for (auto& ch : s.rate_rads)
+      for (double& v : ch) v = daq::rate_counts_to_rads(daq::rate_rads_to_counts(v));
+    for (auto& ch : s.temp_c)
+      for (double& v : ch) v = daq::temp_counts_to_c(daq::temp_c_to_counts(v));
+  }
+  ASSERT_EQ(r.tests.size(), 12u);  // F_T F_G F_TG per gyro
+  for (const auto& t : r.tests) {
+    if (t.name.rfind("F_G", 0) == 0) {
+      EXPECT_TRUE(t.significant_5) << t.name << " " << t.statistic;
+    }
+  }
+  // The same counts through the pure pipeline: the loader must reproduce them exactly.
+  const pipelines::Result pure = pipelines::analyze_thermal(d);
+  ASSERT_EQ(pure.tests.size(), r.tests.size());
+  for (std::size_t i = 0; i < r.tests.size(); ++i)
+    EXPECT_NEAR(r.tests[i].statistic, pure.tests[i].statistic, 1e-9 * std::abs(pure.tests[i].statistic))
+        << r.tests[i].name;
+}
+
+// --- errors ----------------------------------------------------------------------------------
+
+TEST_F(RunPipelines, MissingSegmentsAreNamed) {
+  const SyntheticConfig c = unit_config(3, 20.0);
+  SyntheticRig rig(c);
+  pipelines::RunData d = empty_run(rig);
+  d.segments.push_back(rig.static_segment("only", pipelines::Setup::z_up, 0.0, 10.0));
+  const auto run = write_run(db, "noise", d, sim_config_of(c));
+  auto message = [&](const std::string& name) {
+    try {
+      analyze_run(name, run, db);
+    } catch (const std::invalid_argument& e) {
+      return std::string(e.what());
+    }
+    return std::string("(no error)");
+  };
+  EXPECT_NE(message("axes-m1").find("\"turn\""), std::string::npos) << message("axes-m1");
+  EXPECT_NE(message("axes-m2").find("\"turn\""), std::string::npos);
+  EXPECT_NE(message("rate-ladder").find("\"rate\""), std::string::npos);
+  EXPECT_NE(message("thermal").find("temp_level_c"), std::string::npos);
+  EXPECT_NE(message("magnetic").find("shield"), std::string::npos) << message("magnetic");
+  EXPECT_NE(message("multiposition").find("(no error)"), std::string::npos);
+  EXPECT_THROW(analyze_run("nonsense", run, db), PlanError);
+  EXPECT_THROW(analyze_run("noise", run + 100, db), std::invalid_argument);
+  for (const char* n : {"noise", "multiposition", "rate-ladder", "axes-m1", "axes-m2", "magnetic", "thermal",
+                        "ground-calibration"}) {
+    const auto names = run_pipeline_names();
+    EXPECT_NE(std::find(names.begin(), names.end(), n), names.end()) << n;
+  }
+}
+
+TEST_F(RunPipelines, RealRunHasNoTruth) {
+  const SyntheticConfig c = unit_config(4, 20.0);
+  SyntheticRig rig(c);
+  const auto run = write_run(db, "multiposition", multiposition_run(rig, 20.0), json());
+  const pipelines::Result r = analyze_run("multiposition", run, db);
+  for (const auto& p : r.parameters) EXPECT_FALSE(p.truth) << p.name;
+  EXPECT_FALSE(r.to_json().dump().find("\"truth\"") != std::string::npos);
+}
+
+// --- ground calibration and the re-test with the calibration applied ---------------------------
+
+pipelines::RunData ground_run(SyntheticRig& rig) {
+  pipelines::RunData d = empty_run(rig);
+  for (pipelines::Setup s : {pipelines::Setup::z_up, pipelines::Setup::x_up, pipelines::Setup::y_up}) {
+    const std::string n(to_string(s));
+    for (double az : {0.0, 90.0, 180.0, 270.0})
+      d.segments.push_back(rig.static_segment("pos_" + n + std::to_string(int(az)), s, az, 60.0));
+    d.segments.push_back(rig.motion_segment("turn_" + n, "turn", s, 0.0, 10.0, 360.0));
+    d.segments.push_back(rig.motion_segment("flat+_" + n, "turn", s, 0.0, 10.0, 180.0));
+    d.segments.push_back(rig.motion_segment("flat-_" + n, "turn", s, -180.0, -10.0, -180.0));
+    for (double r : {0.5, 2.0, 5.0, 10.0})
+      for (double sign : {1.0, -1.0})
+        d.segments.push_back(rig.motion_segment("rate_" + n + std::to_string(sign * r), "rate", s, 0.0,
+                                                sign * r, sign * r * 36.0));
+  }
+  return d;
+}
+
+// Applies a calibration to every sample of a synthetic run (what daq's compensation stage does
+// to a stream), giving the run an ideal unit would have recorded.
+pipelines::RunData compensate(const pipelines::RunData& d, const daq::Calibration& cal) {
+  pipelines::RunData out = d;
+  daq::Compensator comp(cal, d.rate_hz);
+  for (auto& s : out.segments)
+    for (std::size_t k = 0; k < s.samples(); ++k) {
+      std::vector<double> w(4);
+      for (std::size_t j = 0; j < 4; ++j) w[j] = s.rate_rads[j][k];
+      const daq::CompensatedSample c = comp.apply(w, std::vector<double>(4, 25.0));
+      for (std::size_t j = 0; j < 4; ++j) s.rate_rads[j][k] = c.rate_rads[j];
+    }
+  return out;
+}
+
+TEST_F(RunPipelines, GroundCalibrationFileAndTheRetestWithItApplied) {
+  const std::uint64_t seed = fresh_seed();
+  const SyntheticConfig c = unit_config(seed, 200.0, 0.005);
+  SyntheticRig rig(c);
+  const auto run = write_run(db, "ground-calibration", ground_run(rig), sim_config_of(c));
+  const pipelines::Result r = analyze_run("ground-calibration", run, db);
+  EXPECT_EQ(r.pipeline, "ground-calibration");
+  EXPECT_TRUE(r.diagnostics["skipped"].contains("thermal"));
+  EXPECT_TRUE(r.diagnostics["skipped"].contains("magnetic"));
+  EXPECT_FALSE(r.diagnostics["skipped"].contains("axes-m2")) << r.diagnostics["skipped"].dump();
+  EXPECT_FALSE(r.diagnostics["skipped"].contains("rate-ladder")) << r.diagnostics["skipped"].dump();
+  EXPECT_EQ(r.diagnostics["axes_source"]["d12"], "axes-m2");
+  EXPECT_EQ(r.diagnostics["axes_source"]["d42"], "axes-m1");
+  EXPECT_LT(worst_error(r, "bias_g"), 0.05);  // 12 × 60 s statics: ARW-limited (≈ 0.01 °/h 1σ)
+  EXPECT_LT(worst_error(r, "sf_g"), 10.0);    // all four, the skew gyro with the estimated axes
+  EXPECT_LT(worst_error(r, "d"), 10.0);
+  const daq::Calibration cal = daq::Calibration::from_json(r.diagnostics["calibration"]);
+  ASSERT_EQ(cal.gyros.size(), 4u);
+  ASSERT_EQ(cal.axes.rows(), 4);
+  const json summary = r.diagnostics["accuracy_summary"];
+  ASSERT_GE(summary.size(), 3u);
+  std::printf("ground-calibration before/after (seed %llu):\n", static_cast<unsigned long long>(seed));
+  for (const auto& row : summary)
+    std::printf("  %-18s %-7s before %9.3f  after %7.3f\n", row["quantity"].get<std::string>().c_str(),
+                row["unit"].get<std::string>().c_str(), row["before_max"].get<double>(),
+                row["after_max"].get<double>());
+
+  // Re-test: the same unit, a new run (new noise), compensated with the calibration; the stored
+  // compensated run is an ideal unit: its truth has every error zero.
+  SyntheticConfig c2 = c;
+  c2.seed = seed + 1;
+  SyntheticRig rig2(c2);
+  const pipelines::RunData retest = compensate(ground_run(rig2), cal);
+  SyntheticConfig ideal = c2;
+  for (auto& g : ideal.gyros) g.bias_dph = g.sf_ppm = g.asym_ppm = 0.0;
+  ideal.misalignment = core::Misalignment{};
+  const auto run2 = write_run(db, "ground-calibration", retest, sim_config_of(ideal));
+  const pipelines::Result after = analyze_run("ground-calibration", run2, db);
+  const double bias_after = worst_error(after, "bias_g"), sf_after = worst_error(after, "sf_g"),
+               axes_after = worst_error(after, "d");
+  std::printf("  re-test with the calibration applied: bias %.4f deg/h, SF %.2f ppm, axes %.2f arcsec\n",
+              bias_after, sf_after, axes_after);
+  EXPECT_LT(bias_after, 0.05);
+  EXPECT_LT(sf_after, 10.0);
+  EXPECT_LT(axes_after, 10.0);
+}
+
+}  // namespace
+}  // namespace fogrig::procedures
