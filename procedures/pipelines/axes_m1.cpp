@@ -25,10 +25,14 @@ const double kCg2 = kCg / std::sqrt(2.0), kSg2 = kSg / std::sqrt(2.0);
 // Coefficients of gyro g's two angles (in kAngleNames order, pair g) for reference angles Θ.
 Eigen::Vector2d angle_coeffs(int g, const Vec3& th) {
   switch (g) {
-    case 1: return {-th.z(), th.y()};                                        // d12, d13
-    case 2: return {th.z(), -th.x()};                                        // d21, d23
-    case 3: return {-th.y(), th.x()};                                        // d31, d32
-    default: return {kCg * th.z() - kSg2 * (th.x() + th.y()), kCg2 * (th.x() - th.y())};  // d42, d43
+    case 1:
+      return {-th.z(), th.y()};  // d12, d13
+    case 2:
+      return {th.z(), -th.x()};  // d21, d23
+    case 3:
+      return {-th.y(), th.x()};  // d31, d32
+    default:
+      return {kCg * th.z() - kSg2 * (th.x() + th.y()), kCg2 * (th.x() - th.y())};  // d42, d43
   }
 }
 
@@ -36,8 +40,8 @@ Vec3 nominal_axis(int g) { return core::sensitive_axis(g, core::Misalignment{});
 
 struct StaticInfo {
   Setup setup;
-  double drift_rads[4];     // mean − nominal Earth projection
-  double sample_sd_rads[4]; // sample standard deviation
+  double drift_rads[4];      // mean − nominal Earth projection
+  double sample_sd_rads[4];  // sample standard deviation
   double duration_s;
   std::size_t n;
 };
@@ -46,13 +50,44 @@ struct Prepared {
   std::vector<StaticInfo> statics;
   struct Turn {
     const SegmentData* seg;
-    Vec3 theta_ref;   // reference angles about P, rad
+    Vec3 theta_ref;  // reference angles about P, rad
     double T_s;
     double theta[4];  // Σ ω̃ T0
     double turn_rad;
   };
   std::vector<Turn> turns;
 };
+
+// Reference angles over a turn whose table-angle profile is not uniform (a real turn: the
+// segment holds the acceleration, the deceleration and the settling): the profile ϑ(t) is taken
+// from the gyro along the turn axis, Earth rate removed and normalised to the measured turn
+// angle (so its scale factor and bias do not matter to first order), and the Earth rate is
+// integrated along it. For a uniform turn this equals turn_reference_angles().
+Vec3 profile_reference_angles(const RunData& d, const SegmentData& s, double psi0, double turn) {
+  const Setup setup = s.conditions.setup;
+  const Vec3 up = up_axis_P(setup);
+  const Vec3 earth_L = core::earth_rate_L(d.site);
+  const double T0 = 1.0 / d.rate_hz;
+  const std::size_t n = s.samples();
+  // Gyro j whose nominal axis is the up axis.
+  int g_up = 3;
+  for (int g = 1; g <= 3; ++g)
+    if (nominal_axis(g).dot(up) > 0.5) g_up = g;
+  std::vector<double> cum(n + 1, 0.0);
+  const double w_up_earth = earth_L.z();
+  for (std::size_t k = 0; k < n; ++k)
+    cum[k + 1] = cum[k] + (s.rate_rads[static_cast<std::size_t>(g_up - 1)][k] - w_up_earth) * T0;
+  const double total = cum[n];
+  if (n == 0 || std::abs(total) < 0.5 * std::abs(turn) || total * turn <= 0.0)
+    return turn_reference_angles(d.site, setup, psi0, turn,
+                                 static_cast<double>(n) * T0);  // no usable profile
+  Vec3 sum = Vec3::Zero();
+  for (std::size_t k = 0; k < n; ++k) {
+    const double theta_mid = 0.5 * (cum[k] + cum[k + 1]) / total * turn;
+    sum += R_L_P_setup(setup, psi0 - theta_mid).transpose() * earth_L * T0;
+  }
+  return sum + turn * up;
+}
 
 Prepared prepare(const RunData& d) {
   validate(d, 4);
@@ -61,9 +96,11 @@ Prepared prepare(const RunData& d) {
   const double T0 = 1.0 / d.rate_hz;
   for (const auto& s : d.segments) {
     if (s.kind == "static") {
-      if (!s.conditions.azimuth_deg) throw std::invalid_argument("axes: static segment '" + s.label + "' has no azimuth_deg");
+      if (!s.conditions.azimuth_deg)
+        throw std::invalid_argument("axes: static segment '" + s.label + "' has no azimuth_deg");
       StaticInfo si{s.conditions.setup, {}, {}, static_cast<double>(s.samples()) * T0, s.samples()};
-      const Vec3 w_P = R_L_P_setup(s.conditions.setup, units::deg_to_rad(*s.conditions.azimuth_deg)).transpose() * earth_L;
+      const Vec3 w_P =
+          R_L_P_setup(s.conditions.setup, units::deg_to_rad(*s.conditions.azimuth_deg)).transpose() * earth_L;
       for (int g = 1; g <= 4; ++g) {
         const auto& ch = s.rate_rads[g - 1];
         const double m = mean_of(ch, s.label);
@@ -78,8 +115,9 @@ Prepared prepare(const RunData& d) {
       if (!c.azimuth_deg || !c.turn_deg)
         throw std::invalid_argument("axes: turn segment '" + s.label + "' needs azimuth_deg and turn_deg");
       Prepared::Turn t{&s, {}, static_cast<double>(s.samples()) * T0, {}, units::deg_to_rad(*c.turn_deg)};
-      if (t.turn_rad == 0.0) throw std::invalid_argument("axes: turn segment '" + s.label + "' has turn_deg 0");
-      t.theta_ref = turn_reference_angles(d.site, c.setup, units::deg_to_rad(*c.azimuth_deg), t.turn_rad, t.T_s);
+      if (t.turn_rad == 0.0)
+        throw std::invalid_argument("axes: turn segment '" + s.label + "' has turn_deg 0");
+      t.theta_ref = profile_reference_angles(d, s, units::deg_to_rad(*c.azimuth_deg), t.turn_rad);
       for (int g = 1; g <= 4; ++g) {
         long double sum = 0;
         for (double v : s.rate_rads[g - 1]) sum += v;
@@ -89,7 +127,8 @@ Prepared prepare(const RunData& d) {
     }
   }
   if (p.turns.empty()) throw std::invalid_argument("axes: no turn segments (kind \"turn\")");
-  if (p.statics.empty()) throw std::invalid_argument("axes: no static segments (kind \"static\") for the drift estimates");
+  if (p.statics.empty())
+    throw std::invalid_argument("axes: no static segments (kind \"static\") for the drift estimates");
   return p;
 }
 
@@ -108,12 +147,13 @@ DriftEstimate drift_for(const Prepared& p, Setup setup, int g, bool pooled = fal
   for (const auto* s : use) {
     e.drift += s->drift_rads[g - 1] * s->duration_s;
     total += s->duration_s;
-    arw2 += std::pow(s->sample_sd_rads[g - 1], 2) * (s->duration_s / static_cast<double>(s->n)) * s->duration_s;
+    arw2 +=
+        std::pow(s->sample_sd_rads[g - 1], 2) * (s->duration_s / static_cast<double>(s->n)) * s->duration_s;
   }
   e.drift /= total;
-  e.arw = std::sqrt(arw2 / total);                 // white-noise density from the sample scatter
-  double se2 = e.arw * e.arw / total;              // white-noise error of the mean
-  if (use.size() >= 2) {                           // scatter between segments catches the slow drift
+  e.arw = std::sqrt(arw2 / total);     // white-noise density from the sample scatter
+  double se2 = e.arw * e.arw / total;  // white-noise error of the mean
+  if (use.size() >= 2) {               // scatter between segments catches the slow drift
     double q = 0;
     for (const auto* s : use) q += std::pow(s->drift_rads[g - 1] - e.drift, 2);
     se2 = std::max(se2, q / static_cast<double>(use.size() - 1) / static_cast<double>(use.size()));
@@ -132,9 +172,12 @@ Vec3 turn_reference_angles(const core::Site& site, Setup setup, double psi0, dou
   const double B = w.x() / omega * (std::cos(psi0 - turn) - std::cos(psi0));
   const double V = w.z() * T + turn;
   switch (setup) {
-    case Setup::z_up: return {A, B, V};
-    case Setup::x_up: return {V, A, B};
-    case Setup::y_up: return {B, V, A};
+    case Setup::z_up:
+      return {A, B, V};
+    case Setup::x_up:
+      return {V, A, B};
+    case Setup::y_up:
+      return {B, V, A};
   }
   return {A, B, V};
 }
@@ -163,7 +206,8 @@ Result analyze_axes_m1(const RunData& data) {
   }
   // Rows whose coefficients are tiny (axis along the turn axis) only carry the scale-factor error.
   if (matrix_rank(A) < 8)
-    throw std::invalid_argument("axes-m1: the turns do not determine the 8 angles (need turns with Z, X and Y up)");
+    throw std::invalid_argument(
+        "axes-m1: the turns do not determine the 8 angles (need turns with Z, X and Y up)");
   const LsqFit f = least_squares(A, b, w, /*known_weights=*/true);
   Result res;
   res.pipeline = "axes-m1";
@@ -179,22 +223,31 @@ Result analyze_axes_m1(const RunData& data) {
       const double coeff = A.row(r).norm();
       const bool informative = coeff > 0.1 * std::abs(t.turn_rad);
       const double resid = f.residuals(r);
-      nlohmann::json e{{"turn", t.seg->label}, {"setup", std::string(to_string(t.seg->conditions.setup))}, {"gyro", g},
-                       {"residual_arcsec", units::rad_to_arcsec(resid)}, {"informative", informative}};
+      nlohmann::json e{{"turn", t.seg->label},
+                       {"setup", std::string(to_string(t.seg->conditions.setup))},
+                       {"gyro", g},
+                       {"residual_arcsec", units::rad_to_arcsec(resid)},
+                       {"informative", informative}};
       // Gyros 1–3 along the turn axis, and the skew gyro in every turn (its scale-factor
       // residual is orthogonal to its angle columns), show k_j·(a_j·Θ) here.
-      if (!informative || g == 4) e["implied_sf_error_ppm"] = units::to_ppm(resid / (nominal_axis(g).dot(t.theta_ref)));
-      else worst_info_resid = std::max(worst_info_resid, std::abs(units::rad_to_arcsec(resid)));
+      if (!informative || g == 4)
+        e["implied_sf_error_ppm"] = units::to_ppm(resid / (nominal_axis(g).dot(t.theta_ref)));
+      else
+        worst_info_resid = std::max(worst_info_resid, std::abs(units::rad_to_arcsec(resid)));
       eq.push_back(e);
     }
   }
   double worst_se = 0;
   for (const auto& prm : res.parameters) worst_se = std::max(worst_se, *prm.std_error);
-  res.diagnostics = {{"equations", eq}, {"turns", p.turns.size()}, {"static_segments", p.statics.size()},
-                     {"a_posteriori_sigma_arcsec", units::rad_to_arcsec(std::sqrt(f.rss / std::max(f.dof, 1)))},
-                     {"dof", f.dof}};
+  res.diagnostics = {
+      {"equations", eq},
+      {"turns", p.turns.size()},
+      {"static_segments", p.statics.size()},
+      {"a_posteriori_sigma_arcsec", units::rad_to_arcsec(std::sqrt(f.rss / std::max(f.dof, 1)))},
+      {"dof", f.dof}};
   res.verdict = printf_string(
-      "8 axis angles from %zu turns by method 1; largest standard error %.2f″, largest residual of the equations "
+      "8 axis angles from %zu turns by method 1; largest standard error %.2f″, largest residual of the "
+      "equations "
       "that carry misalignment %.2f″ (the others show the scale-factor error)",
       p.turns.size(), worst_se, worst_info_resid);
   return res;
@@ -226,8 +279,9 @@ Result analyze_axes_joint(const RunData& data) {
     for (const auto& seg : data.segments) {
       if (seg.kind != "static") continue;
       const double T = static_cast<double>(seg.samples()) * T0;
-      const Vec3 th = R_L_P_setup(seg.conditions.setup, units::deg_to_rad(*seg.conditions.azimuth_deg)).transpose() *
-                      earth_L * T;
+      const Vec3 th =
+          R_L_P_setup(seg.conditions.setup, units::deg_to_rad(*seg.conditions.azimuth_deg)).transpose() *
+          earth_L * T;
       long double sum = 0;
       for (double v : seg.rate_rads[g - 1]) sum += v;
       Eigen::Matrix<double, 1, 5> row;
@@ -258,7 +312,8 @@ Result analyze_axes_joint(const RunData& data) {
       dropped.push_back(drop == 3 ? "sf_asym" : "sf");
     }
     if (rows.size() <= cols.size() || matrix_rank(sw.asDiagonal() * sub()) < static_cast<int>(cols.size()))
-      throw std::invalid_argument("axes-joint: gyro " + std::to_string(g) + ": the segments do not determine the unknowns");
+      throw std::invalid_argument("axes-joint: gyro " + std::to_string(g) +
+                                  ": the segments do not determine the unknowns");
     const LsqFit f = least_squares(sub(), b, w, /*known_weights=*/true);
     const std::string gs = "_g" + std::to_string(g);
     for (std::size_t k = 0; k < cols.size(); ++k) {
@@ -270,20 +325,25 @@ Result analyze_axes_joint(const RunData& data) {
           res.parameters.push_back({kAngleNames[2 * (g - 1) + cols[k]], "arcsec", units::rad_to_arcsec(est),
                                     units::rad_to_arcsec(se), std::nullopt});
           break;
-        case 2: res.parameters.push_back({"sf" + gs, "ppm", units::to_ppm(est), units::to_ppm(se), std::nullopt}); break;
+        case 2:
+          res.parameters.push_back({"sf" + gs, "ppm", units::to_ppm(est), units::to_ppm(se), std::nullopt});
+          break;
         case 3:
-          res.parameters.push_back({"sf_asym" + gs, "ppm", units::to_ppm(est), units::to_ppm(se), std::nullopt});
+          res.parameters.push_back(
+              {"sf_asym" + gs, "ppm", units::to_ppm(est), units::to_ppm(se), std::nullopt});
           break;
         default:
-          res.parameters.push_back({"bias" + gs, "deg/h", units::rads_to_dph(est), units::rads_to_dph(se), std::nullopt});
+          res.parameters.push_back(
+              {"bias" + gs, "deg/h", units::rads_to_dph(est), units::rads_to_dph(se), std::nullopt});
       }
     }
-    per_gyro["g" + std::to_string(g)] = {{"dropped", dropped}, {"equations", rows.size()},
-                                         {"chi2_per_dof", f.dof > 0 ? f.rss / f.dof : 0.0}};
+    per_gyro["g" + std::to_string(g)] = {
+        {"dropped", dropped}, {"equations", rows.size()}, {"chi2_per_dof", f.dof > 0 ? f.rss / f.dof : 0.0}};
   }
   res.diagnostics = {{"gyros", per_gyro}, {"turns", p.turns.size()}, {"static_segments", p.statics.size()}};
-  res.verdict = printf_string("joint drift, scale-factor and misalignment estimate from %zu turns and %zu static segments",
-                              p.turns.size(), p.statics.size());
+  res.verdict = printf_string(
+      "joint drift, scale-factor and misalignment estimate from %zu turns and %zu static segments",
+      p.turns.size(), p.statics.size());
   return res;
 }
 

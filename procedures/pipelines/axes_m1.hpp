@@ -6,6 +6,11 @@
 // and static segments (kind "static": setup, azimuth_deg) for the drift estimates δω_j*
 // (the static segments of the same setup as the turn, else all of them).
 //
+// The reference angles of a turn integrate the Earth rate along the measured table-angle profile
+// (taken from the gyro along the turn axis, normalised to turn_deg), so a turn recorded whole —
+// acceleration, deceleration and settling inside the segment — keeps the accuracy; for a
+// uniform turn they equal turn_reference_angles().
+//
 // Method 1: per turn and gyro one equation of §6 (12 for the paper's three turns; more turns
 // add rows), least squares for d12 d13 d21 d23 d31 d32 d42 d43 with exact trigonometric
 // constants. Rows where the gyro's axis lies along the turn axis carry no misalignment
@@ -31,6 +36,7 @@ Result analyze_axes_m1(const RunData& data);
 Result analyze_axes_joint(const RunData& data);
 
 // Reference angles (rad) about the P axes over a turn from ψ0 by Θ_T in time T (methods.md §6).
-core::Vec3 turn_reference_angles(const core::Site& site, Setup setup, double psi0_rad, double turn_rad, double T_s);
+core::Vec3 turn_reference_angles(const core::Site& site, Setup setup, double psi0_rad, double turn_rad,
+                                 double T_s);
 
 }  // namespace fogrig::pipelines

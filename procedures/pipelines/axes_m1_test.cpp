@@ -1,9 +1,9 @@
 #include "procedures/pipelines/axes_m1.hpp"
 
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <random>
-
-#include <gtest/gtest.h>
 
 #include "core/units.hpp"
 #include "procedures/pipelines/synthetic.hpp"
@@ -18,7 +18,8 @@ const char* const kNames[8] = {"d12", "d13", "d21", "d23", "d31", "d32", "d42", 
 core::Misalignment random_misalignment(std::mt19937_64& rng) {
   std::uniform_real_distribution<double> u(-60.0, 60.0);
   core::Misalignment m;
-  for (double* d : {&m.d12, &m.d13, &m.d21, &m.d23, &m.d31, &m.d32, &m.d42, &m.d43}) *d = arcsec_to_rad(u(rng));
+  for (double* d : {&m.d12, &m.d13, &m.d21, &m.d23, &m.d31, &m.d32, &m.d42, &m.d43})
+    *d = arcsec_to_rad(u(rng));
   return m;
 }
 
@@ -46,7 +47,8 @@ SyntheticConfig axes_config(std::uint64_t seed, bool noise, double bi_dph = 0.02
 }
 
 // Per setup: a static segment, then turns (by `turn_deg` at 10 °/s; both directions when asked).
-RunData axes_run(SyntheticRig& rig, double turn_deg, bool both_directions, double static_s = 120.0, int repeats = 1) {
+RunData axes_run(SyntheticRig& rig, double turn_deg, bool both_directions, double static_s = 120.0,
+                 int repeats = 1) {
   RunData d;
   d.site = rig.config().site;
   d.rate_hz = rig.config().rate_hz;
@@ -55,9 +57,11 @@ RunData axes_run(SyntheticRig& rig, double turn_deg, bool both_directions, doubl
     d.segments.push_back(rig.static_segment("static_" + n, s, 30.0, static_s));
     for (int k = 0; k < repeats; ++k) {
       d.segments.push_back(rig.motion_segment("turn+_" + n, "turn", s, 30.0, 10.0, turn_deg));
-      if (both_directions) d.segments.push_back(rig.motion_segment("turn-_" + n, "turn", s, 30.0 - turn_deg, -10.0, -turn_deg));
+      if (both_directions)
+        d.segments.push_back(rig.motion_segment("turn-_" + n, "turn", s, 30.0 - turn_deg, -10.0, -turn_deg));
     }
-    d.segments.push_back(rig.static_segment("static2_" + n, s, 30.0 - (both_directions ? 0.0 : turn_deg), static_s));
+    d.segments.push_back(
+        rig.static_segment("static2_" + n, s, 30.0 - (both_directions ? 0.0 : turn_deg), static_s));
   }
   return d;
 }
@@ -70,7 +74,9 @@ TEST(AxesM1, ReferenceAnglesMatchNumericalIntegration) {
     const int n = 200000;
     for (int k = 0; k < n; ++k) {
       const double t = (k + 0.5) * T / n;
-      sum += (R_L_P_setup(s, psi0 - omega * t).transpose() * core::earth_rate_L(site) + omega * up_axis_P(s)) * T / n;
+      sum +=
+          (R_L_P_setup(s, psi0 - omega * t).transpose() * core::earth_rate_L(site) + omega * up_axis_P(s)) *
+          T / n;
     }
     EXPECT_LT((sum - turn_reference_angles(site, s, psi0, turn, T)).norm(), 1e-11) << to_string(s);
   }
@@ -84,7 +90,36 @@ TEST(AxesM1, RecoversRandomAnglesWithoutNoise) {
     SyntheticRig rig(c);
     const Result r = analyze_axes_m1(axes_run(rig, 360.0, false));
     for (int k = 0; k < 8; ++k)
-      EXPECT_NEAR(r.find(kNames[k])->estimate, truth_arcsec(c.misalignment, k), 0.2) << kNames[k] << " seed " << seed;
+      EXPECT_NEAR(r.find(kNames[k])->estimate, truth_arcsec(c.misalignment, k), 0.2)
+          << kNames[k] << " seed " << seed;
+  }
+}
+
+TEST(AxesM1, TurnsRecordedWholeWithStillPartsKeepTheAccuracy) {
+  // A real turn segment starts with the move command and ends after the table settled: still
+  // parts at both ends. The reference angles follow the measured profile (from the gyro along
+  // the turn axis), so the angles stay exact; a uniform-rate profile over the segment would be
+  // off by Ω_N × still time (several arcseconds here).
+  for (std::uint64_t seed = 1; seed <= 3; ++seed) {
+    const SyntheticConfig c = axes_config(seed, false);
+    SyntheticRig rig(c);
+    RunData d = axes_run(rig, 360.0, false);
+    for (auto& s : d.segments) {
+      if (s.kind != "turn") continue;
+      const double psi0 = *s.conditions.azimuth_deg, turn = *s.conditions.turn_deg;
+      SegmentData before = rig.static_segment("b", s.conditions.setup, psi0, 20.0);
+      SegmentData after = rig.static_segment("a", s.conditions.setup, psi0 - turn, 30.0);
+      for (std::size_t j = 0; j < s.rate_rads.size(); ++j) {
+        std::vector<double> whole = before.rate_rads[j];
+        whole.insert(whole.end(), s.rate_rads[j].begin(), s.rate_rads[j].end());
+        whole.insert(whole.end(), after.rate_rads[j].begin(), after.rate_rads[j].end());
+        s.rate_rads[j] = std::move(whole);
+      }
+    }
+    const Result r = analyze_axes_m1(d);
+    for (int k = 0; k < 8; ++k)
+      EXPECT_NEAR(r.find(kNames[k])->estimate, truth_arcsec(c.misalignment, k), 0.2)
+          << kNames[k] << " seed " << seed;
   }
 }
 
@@ -110,7 +145,8 @@ TEST(AxesM1, MeetsTheTargetWithRealisticNoise) {
 TEST(AxesM1, NeedsTurnsInAllThreeSetups) {
   SyntheticRig rig(axes_config(1, false));
   RunData d = axes_run(rig, 360.0, false);
-  std::erase_if(d.segments, [](const SegmentData& s) { return s.conditions.setup == pipelines::Setup::y_up; });
+  std::erase_if(d.segments,
+                [](const SegmentData& s) { return s.conditions.setup == pipelines::Setup::y_up; });
   EXPECT_THROW(analyze_axes_m1(d), std::invalid_argument);
   RunData none;
   none.site = d.site;
@@ -124,7 +160,8 @@ TEST(AxesJoint, RecoversAnglesScaleFactorsAsymmetryAndBias) {
     const Result r = analyze_axes_joint(axes_run(rig, 360.0, true, 300.0, 2));
     double worst_angle = 0, worst_sf = 0, worst_asym = 0, worst_bias = 0;
     for (int k = 0; k < 8; ++k)
-      worst_angle = std::max(worst_angle, std::abs(r.find(kNames[k])->estimate - truth_arcsec(c.misalignment, k)));
+      worst_angle =
+          std::max(worst_angle, std::abs(r.find(kNames[k])->estimate - truth_arcsec(c.misalignment, k)));
     for (int g = 1; g <= 4; ++g) {
       const auto& e = c.gyros[g - 1];
       const std::string s = "_g" + std::to_string(g);
@@ -133,8 +170,8 @@ TEST(AxesJoint, RecoversAnglesScaleFactorsAsymmetryAndBias) {
       worst_asym = std::max(worst_asym, std::abs(r.find("sf_asym" + s)->estimate - e.asym_ppm));
       worst_bias = std::max(worst_bias, std::abs(r.find("bias" + s)->estimate - e.bias_dph));
     }
-    std::printf("joint: worst angle %.2f arcsec, sf %.2f ppm, asym %.2f ppm, bias %.4f deg/h\n", worst_angle, worst_sf,
-                worst_asym, worst_bias);
+    std::printf("joint: worst angle %.2f arcsec, sf %.2f ppm, asym %.2f ppm, bias %.4f deg/h\n", worst_angle,
+                worst_sf, worst_asym, worst_bias);
     EXPECT_LT(worst_angle, 10.0);
     EXPECT_LT(worst_sf, 10.0);
     EXPECT_LT(worst_asym, 5.0);
