@@ -7,8 +7,8 @@
 #include <charconv>
 #include <chrono>
 #include <cstdio>
-#include <ctime>
 #include <cstdlib>
+#include <ctime>
 #include <fstream>
 #include <random>
 #include <string>
@@ -23,7 +23,9 @@ namespace {
 using Clock = std::chrono::steady_clock;
 constexpr double kAllantoolsS = 0.9;
 
-double seconds_since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
+double seconds_since(Clock::time_point t0) {
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
 
 double cpu_seconds() {
   timespec ts{};
@@ -69,18 +71,33 @@ int main(int argc, char** argv) {
       v = 15.0 + 4.2 * g(rng) + walk;  // °/h: Earth-rate-like offset, ARW, a little RRW
     }
   }
+  // One thread (CPU time = the honest figure on a shared machine), then every core (wall time:
+  // what a user waits; numpy's oadev uses one core).
   AllanOptions fast;
   fast.confidence_intervals = false;
+  fast.threads = 1;
   std::size_t points = 0;
-  const Timing t_adev = best_of(5, [&] { points = overlapping_adev(ch[0], 200.0, fast).points.size(); });
+  const Timing t_adev1 = best_of(5, [&] { points = overlapping_adev(ch[0], 200.0, fast).points.size(); });
+  fast.threads = 0;
+  const Timing t_adev = best_of(5, [&] { overlapping_adev(ch[0], 200.0, fast); });
+  AllanOptions ci1;
+  ci1.threads = 1;
+  const Timing t_ci1 = best_of(3, [&] { overlapping_adev(ch[0], 200.0, ci1); });
   const Timing t_ci = best_of(3, [&] { overlapping_adev(ch[0], 200.0, AllanOptions{}); });
-  std::printf("oadev octave, %zu samples, %zu taus: %.1f ms CPU (%.1f ms wall)  (allantools ~%.0f ms: %.1fx faster; "
-              "limit 90 ms: %s)\n",
-              n, points, 1e3 * t_adev.cpu, 1e3 * t_adev.wall, 1e3 * kAllantoolsS, kAllantoolsS / t_adev.cpu,
-              t_adev.cpu <= 0.09 ? "met" : "MISSED");
-  std::printf("oadev octave with noise ID, Greenhall EDF and chi2 CIs: %.1f ms CPU (%.1f ms wall)  (%.1fx allantools' bare "
-              "oadev)\n",
-              1e3 * t_ci.cpu, 1e3 * t_ci.wall, kAllantoolsS / t_ci.cpu);
+  std::printf(
+      "oadev octave, %zu samples, %zu taus, 1 thread: %.1f ms CPU (%.1f ms wall)  (allantools ~%.0f ms: "
+      "%.1fx "
+      "faster; limit 90 ms: %s)\n",
+      n, points, 1e3 * t_adev1.cpu, 1e3 * t_adev1.wall, 1e3 * kAllantoolsS, kAllantoolsS / t_adev1.cpu,
+      t_adev1.cpu <= 0.09 ? "met" : "MISSED");
+  std::printf("oadev octave, %d threads: %.1f ms wall (%.1f ms CPU)  (%.1fx allantools; limit 90 ms: %s)\n",
+              allan_threads(0), 1e3 * t_adev.wall, 1e3 * t_adev.cpu, kAllantoolsS / t_adev.wall,
+              t_adev.wall <= 0.09 ? "met" : "MISSED");
+  std::printf(
+      "oadev octave with noise ID, Greenhall EDF and chi2 CIs: 1 thread %.1f ms CPU; %d threads %.1f ms wall "
+      " "
+      "(%.1fx allantools' bare oadev)\n",
+      1e3 * t_ci1.cpu, allan_threads(0), 1e3 * t_ci.wall, kAllantoolsS / t_ci.wall);
 
   const std::string path = "/tmp/fogrig_allan_bench.csv";
   {
@@ -104,25 +121,28 @@ int main(int argc, char** argv) {
   }
   double t_read = 0.0;
   const Timing t_total = best_of(2, [&] {
-    const double c0 = cpu_seconds();
-    std::ifstream in(path, std::ios::binary);
-    const CsvTable t = read_csv_table(in);
-    t_read = cpu_seconds() - c0;
+    const auto r0 = Clock::now();
+    const CsvTable t = read_csv_file(path);
+    t_read = seconds_since(r0);
     for (std::size_t c = 1; c < t.names.size(); ++c) {
       const AllanCurve curve = overlapping_adev(t.columns[c], 200.0, AllanOptions{});
       fit_allan_model(curve);
     }
   });
-  std::printf("analyze allan in-process (CSV read %.2f s + 4 channels ADEV/CI/fit): %.2f s CPU (%.2f s wall)  (vs "
-              "allantools' %.1f s for one channel's oadev alone: %.1fx)\n",
-              t_read, t_total.cpu, t_total.wall, kAllantoolsS, kAllantoolsS / t_total.cpu);
+  std::printf(
+      "analyze allan in-process (CSV read %.2f s wall + 4 channels ADEV/CI/fit): %.2f s wall (%.2f s CPU)  "
+      "(vs allantools' %.1f s for one channel's oadev alone: %.1fx; limit 0.9 s: %s)\n",
+      t_read, t_total.wall, t_total.cpu, kAllantoolsS, kAllantoolsS / t_total.wall,
+      t_total.wall <= kAllantoolsS ? "met" : "MISSED");
   if (argc > 1) {
-    const std::string cmd = std::string(argv[1]) + " analyze allan --input " + path + " --rate-hz 200 --unit dph --json > /dev/null";
+    const std::string cmd = std::string(argv[1]) + " analyze allan --input " + path +
+                            " --rate-hz 200 --unit dph --json > /dev/null";
     const auto t0 = Clock::now();
     const int rc = std::system(cmd.c_str());
     const double t_cli = seconds_since(t0);
-    std::printf("`fogrig analyze allan` end to end: %.2f s wall (rc %d; %.1fx allantools' one-channel oadev)\n", t_cli, rc,
-                kAllantoolsS / t_cli);
+    std::printf(
+        "`fogrig analyze allan` end to end: %.2f s wall (rc %d; %.1fx allantools' one-channel oadev)\n",
+        t_cli, rc, kAllantoolsS / t_cli);
   }
   std::remove(path.c_str());
   return 0;

@@ -4,10 +4,9 @@
 // (weighted NNLS fit) of every rate column of a CSV (architecture.md, command-line contract).
 #include <cmath>
 #include <cstdio>
-#include <fstream>
 #include <iostream>
-
 #include <nlohmann/json.hpp>
+#include <string_view>
 
 #include "app/commands/registry.hpp"
 #include "core/units.hpp"
@@ -33,23 +32,26 @@ double unit_to_rads(const std::string& unit) {
   throw CommandError("unknown --unit '" + unit + "' (use dph, dps or rads)");
 }
 
-nlohmann::json finite_or_null(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); }
+nlohmann::json finite_or_null(double v) {
+  return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr);
+}
 
 int run_allan(const AllanArgs& a) {
   const double to_rads = unit_to_rads(a.unit);
-  if (!(a.rate_hz > 0.0) || !std::isfinite(a.rate_hz)) throw CommandError("--rate-hz must be a positive number");
+  if (!(a.rate_hz > 0.0) || !std::isfinite(a.rate_hz))
+    throw CommandError("--rate-hz must be a positive number");
   pipelines::AllanOptions opt;
   try {
     opt.taus = pipelines::TauSpec::parse(a.taus);
   } catch (const std::invalid_argument& e) {
     throw CommandError(std::string("--") + e.what());
   }
-  std::ifstream in(a.input, std::ios::binary);
-  if (!in) throw CommandError("cannot open --input '" + a.input + "'");
   pipelines::CsvTable table;
   try {
-    table = pipelines::read_csv_table(in);
+    table = pipelines::read_csv_file(a.input);
   } catch (const pipelines::CsvError& e) {
+    if (e.line() == 0 && std::string_view(e.what()).find("cannot open") != std::string_view::npos)
+      throw CommandError("cannot open --input '" + a.input + "'");
     throw CommandError(a.input + ": " + e.what());
   }
   nlohmann::json channels = nlohmann::json::array();
@@ -57,12 +59,15 @@ int run_allan(const AllanArgs& a) {
     const std::string& name = table.names[c];
     if (name == "t_s" || name == "time") continue;
     const std::vector<double>& y = table.columns[c];
-    if (y.size() < 3) throw CommandError(a.input + ": column '" + name + "' has " + std::to_string(y.size()) + " rows (need ≥ 3)");
+    if (y.size() < 3)
+      throw CommandError(a.input + ": column '" + name + "' has " + std::to_string(y.size()) +
+                         " rows (need ≥ 3)");
     const pipelines::AllanCurve curve = pipelines::overlapping_adev(y, a.rate_hz, opt);  // input unit
     // Coefficients always from the octave curve (a sparse or dense --taus list must not change
     // them), scaled to rad/s: every term is linear in the rate unit.
-    pipelines::AllanCurve si =
-        opt.taus.kind == pipelines::TauSpec::Kind::octave ? curve : pipelines::overlapping_adev(y, a.rate_hz, {});
+    pipelines::AllanCurve si = opt.taus.kind == pipelines::TauSpec::Kind::octave
+                                   ? curve
+                                   : pipelines::overlapping_adev(y, a.rate_hz, {});
     for (auto& p : si.points) {
       p.adev *= to_rads;
       p.ci_lo *= to_rads;
@@ -71,8 +76,11 @@ int run_allan(const AllanArgs& a) {
     nlohmann::json coeff = nullptr;
     if (si.points.size() >= 2) {
       const pipelines::NoiseCoefficients k = pipelines::to_report_units(pipelines::fit_allan_model(si).value);
-      coeff = {{"Q_arcsec", finite_or_null(k.q)}, {"N_deg_rth", finite_or_null(k.n)}, {"B_dph", finite_or_null(k.b)},
-               {"K_dph_rth", finite_or_null(k.k)}, {"R_dph_h", finite_or_null(k.r)}};
+      coeff = {{"Q_arcsec", finite_or_null(k.q)},
+               {"N_deg_rth", finite_or_null(k.n)},
+               {"B_dph", finite_or_null(k.b)},
+               {"K_dph_rth", finite_or_null(k.k)},
+               {"R_dph_h", finite_or_null(k.r)}};
     }
     nlohmann::json ch = {{"name", name}};
     std::vector<double> tau, adev, lo, hi;
@@ -94,21 +102,23 @@ int run_allan(const AllanArgs& a) {
   }
   if (channels.empty()) throw CommandError(a.input + ": no rate columns (only t_s/time)");
   if (a.json) {
-    std::cout << nlohmann::json{{"unit", a.unit}, {"rate_hz", a.rate_hz}, {"channels", channels}}.dump() << "\n";
+    std::cout << nlohmann::json{{"unit", a.unit}, {"rate_hz", a.rate_hz}, {"channels", channels}}.dump()
+              << "\n";
     return 0;
   }
   for (const auto& ch : channels) {
-    std::printf("channel %s (adev in %s, 68.3 %% interval)\n%12s %14s %14s %14s %10s\n", ch["name"].get<std::string>().c_str(),
-                a.unit.c_str(), "tau_s", "adev", "ci_lo", "ci_hi", "n");
+    std::printf("channel %s (adev in %s, 68.3 %% interval)\n%12s %14s %14s %14s %10s\n",
+                ch["name"].get<std::string>().c_str(), a.unit.c_str(), "tau_s", "adev", "ci_lo", "ci_hi",
+                "n");
     for (std::size_t k = 0; k < ch["tau_s"].size(); ++k)
-      std::printf("%12.6g %14.6g %14.6g %14.6g %10lld\n", ch["tau_s"][k].get<double>(), ch["adev"][k].get<double>(),
-                  ch["ci_lo"][k].get<double>(), ch["ci_hi"][k].get<double>(),
+      std::printf("%12.6g %14.6g %14.6g %14.6g %10lld\n", ch["tau_s"][k].get<double>(),
+                  ch["adev"][k].get<double>(), ch["ci_lo"][k].get<double>(), ch["ci_hi"][k].get<double>(),
                   static_cast<long long>(ch["n"][k].get<std::int64_t>()));
     if (!ch["coefficients"].is_null()) {
       const auto& k = ch["coefficients"];
       auto v = [&](const char* key) { return k[key].is_null() ? std::nan("") : k[key].get<double>(); };
-      std::printf("  Q %.4g arcsec  N %.4g deg/rth  B %.4g deg/h  K %.4g deg/h/rth  R %.4g deg/h/h\n\n", v("Q_arcsec"),
-                  v("N_deg_rth"), v("B_dph"), v("K_dph_rth"), v("R_dph_h"));
+      std::printf("  Q %.4g arcsec  N %.4g deg/rth  B %.4g deg/h  K %.4g deg/h/rth  R %.4g deg/h/h\n\n",
+                  v("Q_arcsec"), v("N_deg_rth"), v("B_dph"), v("K_dph_rth"), v("R_dph_h"));
     }
   }
   return 0;
@@ -116,7 +126,9 @@ int run_allan(const AllanArgs& a) {
 
 CommandAction setup(CLI::App& sub) {
   auto args = std::make_shared<AllanArgs>();
-  sub.add_option("--input", args->input, "CSV with a header row, one rate column per channel (t_s/time ignored)")->required();
+  sub.add_option("--input", args->input,
+                 "CSV with a header row, one rate column per channel (t_s/time ignored)")
+      ->required();
   sub.add_option("--rate-hz", args->rate_hz, "sample rate, Hz")->required();
   sub.add_option("--unit", args->unit, "unit of the rate columns: dph (default), dps or rads");
   sub.add_option("--taus", args->taus, "octave (default), decade, all, or a list of τ in seconds: 1,10,100");
@@ -126,6 +138,7 @@ CommandAction setup(CLI::App& sub) {
 
 }  // namespace
 
-FOGRIG_COMMAND("analyze/allan", "Overlapping Allan deviation and IEEE-952 noise coefficients of a rate CSV", setup);
+FOGRIG_COMMAND("analyze/allan", "Overlapping Allan deviation and IEEE-952 noise coefficients of a rate CSV",
+               setup);
 
 }  // namespace fogrig::app

@@ -1,14 +1,17 @@
 #include "procedures/pipelines/allan.hpp"
 
 #include <algorithm>
+#include <atomic>
+#include <boost/math/distributions/chi_squared.hpp>
 #include <charconv>
 #include <cmath>
 #include <cstring>
+#include <exception>
 #include <limits>
 #include <memory>
+#include <mutex>
 #include <stdexcept>
-
-#include <boost/math/distributions/chi_squared.hpp>
+#include <thread>
 
 namespace fogrig::pipelines {
 
@@ -35,9 +38,11 @@ TauSpec TauSpec::parse(std::string_view text) {
     while (!item.empty() && item.back() == ' ') item.remove_suffix(1);
     double v = 0.0;
     auto [ptr, ec] = std::from_chars(item.data(), item.data() + item.size(), v);
-    if (item.empty() || ec != std::errc{} || ptr != item.data() + item.size() || !(v > 0.0) || !std::isfinite(v))
-      throw std::invalid_argument("taus: '" + std::string(item) +
-                                  "' is not a positive number of seconds (use octave, decade, all or a list like 1,10,100)");
+    if (item.empty() || ec != std::errc{} || ptr != item.data() + item.size() || !(v > 0.0) ||
+        !std::isfinite(v))
+      throw std::invalid_argument(
+          "taus: '" + std::string(item) +
+          "' is not a positive number of seconds (use octave, decade, all or a list like 1,10,100)");
     s.taus_s.push_back(v);
     start = comma + 1;
   }
@@ -137,7 +142,8 @@ inline v4d load4(const double* p) {
 
 // Σ over [b, e) in 16 lanes (four 4-wide vectors: enough independent chains to hide the add
 // latency); an AVX2+FMA clone where the CPU has it.
-FOGRIG_ALLAN_CLONES double block_sum(const double* x0, const double* x1, const double* x2, std::size_t b, std::size_t e) {
+FOGRIG_ALLAN_CLONES double block_sum(const double* x0, const double* x1, const double* x2, std::size_t b,
+                                     std::size_t e) {
   v4d a0 = {0, 0, 0, 0}, a1 = a0, a2 = a0, a3 = a0;
   std::size_t i = b;
   for (; i + 16 <= e; i += 16) {
@@ -163,7 +169,8 @@ FOGRIG_ALLAN_CLONES double block_sum(const double* x0, const double* x1, const d
 
 long double second_difference_sum(std::span<const double> phase, std::int64_t m) {
   const auto n_phase = static_cast<std::int64_t>(phase.size());
-  if (m < 1 || n_phase < 2 * m + 1) throw std::invalid_argument("allan: too few phase points for the averaging factor");
+  if (m < 1 || n_phase < 2 * m + 1)
+    throw std::invalid_argument("allan: too few phase points for the averaging factor");
   const std::size_t n = static_cast<std::size_t>(n_phase - 2 * m);
   const double* x0 = phase.data();
   const double* x1 = x0 + m;
@@ -176,28 +183,88 @@ long double second_difference_sum(std::span<const double> phase, std::int64_t m)
   return total;
 }
 
-std::vector<long double> second_difference_sums(std::span<const double> phase, std::span<const std::int64_t> ms) {
-  const auto n_phase = static_cast<std::int64_t>(phase.size());
-  std::vector<long double> out(ms.size(), 0.0L);
-  // Small m: one block-major pass computes all of them while the block and its 2m-sample
-  // neighbourhood sit in L1/L2, so x is streamed from memory once instead of once per m.
-  // Large m: one pass each (their three streams are far apart).
-  constexpr std::size_t kBlock = 4096;
-  constexpr std::int64_t kSmallM = 2048;
-  std::vector<std::size_t> small;
-  for (std::size_t k = 0; k < ms.size(); ++k) {
-    if (ms[k] < 1 || n_phase < 2 * ms[k] + 1) throw std::invalid_argument("allan: too few phase points for the averaging factor");
-    if (ms[k] <= kSmallM) small.push_back(k);
-    else out[k] = second_difference_sum(phase, ms[k]);
+namespace {
+// Calls f(0) … f(count − 1) on up to `threads` threads (the caller's among them), each index
+// once, in no particular order; the first exception is rethrown after all have finished.
+template <class F>
+void parallel_for(std::size_t count, int threads, F&& f) {
+  const std::size_t nt = std::min<std::size_t>(count, static_cast<std::size_t>(std::max(threads, 1)));
+  if (nt <= 1) {
+    for (std::size_t i = 0; i < count; ++i) f(i);
+    return;
   }
-  const double* x = phase.data();
-  for (std::size_t b = 0; b < phase.size(); b += kBlock) {
-    for (std::size_t k : small) {
-      const auto m = static_cast<std::size_t>(ms[k]);
-      const std::size_t n = phase.size() - 2 * m;
-      if (b >= n) continue;
-      out[k] += block_sum(x, x + m, x + 2 * m, b, std::min(n, b + kBlock));
+  std::atomic<std::size_t> next{0};
+  std::exception_ptr error;
+  std::mutex error_mutex;
+  auto loop = [&] {
+    try {
+      for (std::size_t i; (i = next.fetch_add(1)) < count;) f(i);
+    } catch (...) {
+      const std::lock_guard lock(error_mutex);
+      if (!error) error = std::current_exception();
     }
+  };
+  std::vector<std::thread> pool;
+  pool.reserve(nt - 1);
+  for (std::size_t t = 1; t < nt; ++t) pool.emplace_back(loop);
+  loop();
+  for (auto& t : pool) t.join();
+  if (error) std::rethrow_exception(error);
+}
+}  // namespace
+
+int allan_threads(int requested) {
+  if (requested > 0) return requested;
+  const unsigned hw = std::thread::hardware_concurrency();
+  return static_cast<int>(std::clamp(hw, 1u, 8u));
+}
+
+std::vector<long double> second_difference_sums(std::span<const double> phase,
+                                                std::span<const std::int64_t> ms, int threads) {
+  const auto n_phase = static_cast<std::int64_t>(phase.size());
+  for (std::int64_t m : ms)
+    if (m < 1 || n_phase < 2 * m + 1)
+      throw std::invalid_argument("allan: too few phase points for the averaging factor");
+  std::vector<long double> out(ms.size(), 0.0L);
+  if (ms.empty()) return out;
+  // Block-major passes: for each block of kBlock terms, every m of a group adds its terms while
+  // the block x[b, b+B) sits in L1/L2. At octave m, x[b+2m] of one m is x[b+m'] of the next
+  // (m' = 2m), so a group streams ~1 + K blocks per step instead of 3K for one pass per m —
+  // memory traffic is what bounds this loop. A group holds at most kGroup m's (a dense τ set
+  // would otherwise touch thousands of streams per block and defeat the caches and prefetchers).
+  //
+  // Threads: the term range is cut into fixed chunks (independent of the thread count), each
+  // chunk's per-m sums are kept apart and added in chunk order, so the result is bit-identical
+  // for any number of threads.
+  constexpr std::size_t kBlock = 2048;
+  constexpr std::size_t kChunk = 64 * kBlock;
+  constexpr std::size_t kGroup = 24;
+  std::vector<std::size_t> order(ms.size());
+  for (std::size_t k = 0; k < order.size(); ++k) order[k] = k;
+  std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return ms[a] < ms[b]; });
+  const double* x = phase.data();
+  for (std::size_t g0 = 0; g0 < order.size(); g0 += kGroup) {
+    const std::size_t g1 = std::min(order.size(), g0 + kGroup);
+    const std::size_t kn = g1 - g0;
+    const std::size_t n_max = phase.size() - 2 * static_cast<std::size_t>(ms[order[g0]]);  // smallest m
+    const std::size_t chunks = (n_max + kChunk - 1) / kChunk;
+    std::vector<long double> partial(chunks * kn, 0.0L);
+    auto work = [&](std::size_t c) {
+      const std::size_t c0 = c * kChunk, c1 = std::min(n_max, c0 + kChunk);
+      long double* acc = partial.data() + c * kn;
+      for (std::size_t b = c0; b < c1; b += kBlock) {
+        for (std::size_t j = 0; j < kn; ++j) {
+          const auto m = static_cast<std::size_t>(ms[order[g0 + j]]);
+          const std::size_t n = phase.size() - 2 * m;
+          if (b >= n) break;  // sorted: every later m is shorter still
+          acc[j] += block_sum(x, x + m, x + 2 * m, b, std::min({n, b + kBlock, c1}));
+        }
+      }
+    };
+    // Threads pay off only on long series (a thread start costs ~20 µs).
+    parallel_for(chunks, n_max * kn < (1u << 20) ? 1 : allan_threads(threads), work);
+    for (std::size_t c = 0; c < chunks; ++c)
+      for (std::size_t j = 0; j < kn; ++j) out[order[g0 + j]] += partial[c * kn + j];
   }
   return out;
 }
@@ -226,7 +293,8 @@ void detrend_quadratic(std::vector<double>& v) {
   // Solve the 3×3 normal equations [s0 s1 s2; s1 s2 s3; s2 s3 s4] c = r (Cramer).
   const double a[3][3] = {{s[0], s[1], s[2]}, {s[1], s[2], s[3]}, {s[2], s[3], s[4]}};
   auto det3 = [](const double m[3][3]) {
-    return m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1]) - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0]) +
+    return m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1]) -
+           m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0]) +
            m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0]);
   };
   const double d = det3(a);
@@ -266,7 +334,8 @@ bool identify_alpha_lag1(std::span<const double> phase, std::int64_t m, int& alp
   constexpr std::size_t kMaxPoints = 1u << 17;
   std::vector<double> v;
   v.reserve(std::min(kMaxPoints, phase.size() / static_cast<std::size_t>(m) + 1));
-  for (std::size_t i = 0; i < phase.size() && v.size() < kMaxPoints; i += static_cast<std::size_t>(m)) v.push_back(phase[i]);
+  for (std::size_t i = 0; i < phase.size() && v.size() < kMaxPoints; i += static_cast<std::size_t>(m))
+    v.push_back(phase[i]);
   if (v.size() < 30) return false;
   detrend_quadratic(v);
   constexpr int kMaxDifferences = 2;  // ADEV: d_max = 2
@@ -287,11 +356,16 @@ bool identify_alpha_lag1(std::span<const double> phase, std::int64_t m, int& alp
 namespace {
 double b1_theory(double n, int mu) {
   switch (mu) {
-    case 1: return n / 2.0;
-    case 0: return n * std::log(n) / (2.0 * (n - 1.0) * std::log(2.0));
-    case -1: return 1.0;
-    case -2: return (n * n - 1.0) / (1.5 * n * (n - 1.0));
-    default: return n * (1.0 - std::pow(n, mu)) / (2.0 * (n - 1.0) * (1.0 - std::pow(2.0, mu)));
+    case 1:
+      return n / 2.0;
+    case 0:
+      return n * std::log(n) / (2.0 * (n - 1.0) * std::log(2.0));
+    case -1:
+      return 1.0;
+    case -2:
+      return (n * n - 1.0) / (1.5 * n * (n - 1.0));
+    default:
+      return n * (1.0 - std::pow(n, mu)) / (2.0 * (n - 1.0) * (1.0 - std::pow(2.0, mu)));
   }
 }
 }  // namespace
@@ -338,7 +412,8 @@ double edf_simple(int alpha, std::int64_t m_i, std::int64_t n_i) {
     case -1:
       return m_i == 1 ? 2.0 * (n - 2.0) / (2.3 * n - 4.9) : 5.0 * n * n / (4.0 * m * (n + 3.0 * m));
     case -2:
-      return (n - 2.0) / (m * (n - 3.0) * (n - 3.0)) * ((n - 1.0) * (n - 1.0) - 3.0 * m * (n - 1.0) + 4.0 * m * m);
+      return (n - 2.0) / (m * (n - 3.0) * (n - 3.0)) *
+             ((n - 1.0) * (n - 1.0) - 3.0 * m * (n - 1.0) + 4.0 * m * m);
     default:
       return n - 1.0;
   }
@@ -353,13 +428,20 @@ constexpr double kInf = std::numeric_limits<double>::infinity();
 double gh_sw(double t, int alpha) {
   const double at = std::abs(t);
   switch (alpha) {
-    case 2: return -at;
-    case 1: return t == 0.0 ? 0.0 : t * t * std::log(at);
-    case 0: return at * at * at;
-    case -1: return t == 0.0 ? 0.0 : t * t * t * t * std::log(at);
-    case -2: return at * at * at * at * at;
-    case -3: return t == 0.0 ? 0.0 : std::pow(t, 6) * std::log(at);
-    default: return std::pow(at, 7);  // −4
+    case 2:
+      return -at;
+    case 1:
+      return t == 0.0 ? 0.0 : t * t * std::log(at);
+    case 0:
+      return at * at * at;
+    case -1:
+      return t == 0.0 ? 0.0 : t * t * t * t * std::log(at);
+    case -2:
+      return at * at * at * at * at;
+    case -3:
+      return t == 0.0 ? 0.0 : std::pow(t, 6) * std::log(at);
+    default:
+      return std::pow(at, 7);  // −4
   }
 }
 
@@ -443,8 +525,10 @@ Interval chi2_interval(double deviation, double edf, double confidence) {
 // ------------------------------------------------------------------------------- driver
 
 AllanCurve overlapping_adev(std::span<const double> rate, double rate_hz, const AllanOptions& options) {
-  if (!(rate_hz > 0.0) || !std::isfinite(rate_hz)) throw std::invalid_argument("allan: rate_hz must be a positive number");
-  if (rate.size() < 3) throw std::invalid_argument("allan: need at least 3 rate samples, got " + std::to_string(rate.size()));
+  if (!(rate_hz > 0.0) || !std::isfinite(rate_hz))
+    throw std::invalid_argument("allan: rate_hz must be a positive number");
+  if (rate.size() < 3)
+    throw std::invalid_argument("allan: need at least 3 rate samples, got " + std::to_string(rate.size()));
   if (!options.identify_noise && (options.assume_alpha < -2 || options.assume_alpha > 2))
     throw std::invalid_argument("allan: assume_alpha must be in [-2, 2]");
   AllanCurve curve;
@@ -459,7 +543,14 @@ AllanCurve overlapping_adev(std::span<const double> rate, double rate_hz, const 
   bool have_alpha = !options.identify_noise;
   std::vector<std::int64_t> ms = averaging_factors(options.taus, rate.size(), rate_hz);
   curve.points.reserve(ms.size());
-  const std::vector<long double> sums = second_difference_sums(x, ms);
+  const std::vector<long double> sums = second_difference_sums(x, ms, options.threads);
+  // The lag-1 noise identification of every τ is independent of the others (the sequential pass
+  // below only caps it): computed up front, in parallel.
+  std::vector<int> lag1_alpha(ms.size(), 0);
+  std::vector<char> lag1_ok(ms.size(), 0);
+  if (options.confidence_intervals && options.identify_noise)
+    parallel_for(ms.size(), n_phase < (1 << 16) ? 1 : allan_threads(options.threads),
+                 [&](std::size_t k) { lag1_ok[k] = identify_alpha_lag1(x, ms[k], lag1_alpha[k]) ? 1 : 0; });
   for (std::size_t k = 0; k < ms.size(); ++k) {
     const std::int64_t m = ms[k];
     AllanPoint p;
@@ -479,7 +570,8 @@ AllanCurve overlapping_adev(std::span<const double> rate, double rate_hz, const 
       // max(previous α, 0) — for a sum of power laws the dominant α never rises with τ; moves
       // among the FM types (EDFs within ~2× of each other) are left to the data, as Stable32.
       const bool few = static_cast<double>(n_phase) / static_cast<double>(m) < 100.0;
-      if (options.identify_noise && identify_alpha_lag1(x, m, a)) {
+      if (options.identify_noise && lag1_ok[k] != 0) {
+        a = lag1_alpha[k];
         if (few && have_alpha) a = std::min(a, std::max(last_alpha, 0));
         last_alpha = a;
         have_alpha = true;
@@ -491,7 +583,8 @@ AllanCurve overlapping_adev(std::span<const double> rate, double rate_hz, const 
         a = 0;  // fewer than 30 decimated points from the start: assume white FM
       }
       p.alpha = a;
-      p.edf = options.edf == EdfMethod::greenhall ? edf_oadev_greenhall(a, m, n_phase) : edf_simple(a, m, n_phase);
+      p.edf = options.edf == EdfMethod::greenhall ? edf_oadev_greenhall(a, m, n_phase)
+                                                  : edf_simple(a, m, n_phase);
       const Interval ci = chi2_interval(p.adev, p.edf, options.confidence);
       p.ci_lo = ci.lo;
       p.ci_hi = ci.hi;

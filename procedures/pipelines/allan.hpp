@@ -48,7 +48,7 @@ enum class EdfMethod {
 struct AllanOptions {
   TauSpec taus;
   double confidence = 0.682689492137086;  // two-sided, erf(1/√2) = "1σ" (68.3 %)
-  bool confidence_intervals = true;        // false: only τ, σ, n (the fastest path)
+  bool confidence_intervals = true;       // false: only τ, σ, n (the fastest path)
   EdfMethod edf = EdfMethod::greenhall;
   // Noise type for the EDF: identified per τ by the lag-1 autocorrelation of the phase
   // (Riley & Greenhall 2004) while ≥ 30 decimated points remain, else by the B1 ratio; where
@@ -57,17 +57,20 @@ struct AllanOptions {
   // when identify_noise is false, `assume_alpha` (one of +2…−2) is used at every τ.
   bool identify_noise = true;
   int assume_alpha = 0;
+  // Threads for the second-difference sums and the per-τ noise identification: 0 = one per
+  // core (at most 8), 1 = the calling thread only. The result does not depend on it.
+  int threads = 0;
 };
 
 struct AllanPoint {
   double tau_s = 0.0;
-  std::int64_t m = 0;     // averaging factor, τ = m/rate_hz
-  std::int64_t n = 0;     // number of second differences summed (N_x − 2m)
-  double adev = 0.0;      // σ(τ), unit of the input
-  int alpha = 0;          // noise exponent used for the EDF
-  double edf = 0.0;       // equivalent degrees of freedom (0 when CIs are off)
-  double ci_lo = 0.0;     // σ·√(edf/χ²_{1−p/2}); equals adev when CIs are off
-  double ci_hi = 0.0;     // σ·√(edf/χ²_{p/2})
+  std::int64_t m = 0;  // averaging factor, τ = m/rate_hz
+  std::int64_t n = 0;  // number of second differences summed (N_x − 2m)
+  double adev = 0.0;   // σ(τ), unit of the input
+  int alpha = 0;       // noise exponent used for the EDF
+  double edf = 0.0;    // equivalent degrees of freedom (0 when CIs are off)
+  double ci_lo = 0.0;  // σ·√(edf/χ²_{1−p/2}); equals adev when CIs are off
+  double ci_hi = 0.0;  // σ·√(edf/χ²_{p/2})
 };
 
 struct AllanCurve {
@@ -87,8 +90,13 @@ std::vector<double> phase_from_rate(std::span<const double> rate, double rate_hz
 // Σ (x_{i+2m} − 2x_{i+m} + x_i)² over i < N_x − 2m, with compensated (blocked, long double)
 // accumulation. Requires N_x ≥ 2m + 1.
 long double second_difference_sum(std::span<const double> phase, std::int64_t m);
-// The same for several m at once (small m share one cache-friendly pass); same order as ms.
-std::vector<long double> second_difference_sums(std::span<const double> phase, std::span<const std::int64_t> ms);
+// The same for several m at once, in cache-friendly block-major passes shared by up to 24 m,
+// on `threads` threads (0 = one per core, at most 8); same order as ms. The result does not
+// depend on the thread count (fixed chunks, added in order).
+std::vector<long double> second_difference_sums(std::span<const double> phase,
+                                                std::span<const std::int64_t> ms, int threads = 0);
+// `requested` if > 0, else the number of cores (1…8).
+int allan_threads(int requested);
 
 // Noise exponent α ∈ [−2, 2] at averaging factor m by the lag-1 autocorrelation of the phase
 // decimated by m (quadratic detrend, up to two differences), as Stable32 / allantools

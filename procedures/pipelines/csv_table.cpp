@@ -1,10 +1,19 @@
 #include "procedures/pipelines/csv_table.hpp"
 
+#include <fcntl.h>
+#include <sys/mman.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cerrno>
 #include <charconv>
 #include <cmath>
 #include <cstdint>
 #include <cstring>
+#include <exception>
 #include <string_view>
+#include <thread>
 
 namespace fogrig::pipelines {
 
@@ -37,11 +46,62 @@ std::string quote(std::string_view s) {
   return "'" + std::string(s) + "'";
 }
 
-// Clinger's fast path: a decimal with ≤ 15 significant digits and a power of ten ≤ 22 is one
-// exact integer times/over one exact power of ten, so a single IEEE multiply/divide is correctly
-// rounded — the same double as std::from_chars, ~5× faster. Anything else returns nullptr and
-// the caller falls back to std::from_chars.
-const char* parse_fast(const char* p, const char* e, double& out) {
+// Eight ASCII bytes (first character in the lowest byte) → the number of leading decimal digits
+// (0…8) and their value. Bytes after the first non-digit may be anything.
+__attribute__((always_inline)) inline int leading_digits8(std::uint64_t v, std::uint64_t& value) {
+  const std::uint64_t y = v ^ 0x3030303030303030ULL;  // digits become bytes 0…9
+  // A byte is a digit iff its high nibble is 0 and adding 6 leaves it 0. A carry out of a
+  // non-digit byte can only disturb the bytes after it, which are not counted.
+  const std::uint64_t bad = (y | (y + 0x0606060606060606ULL)) & 0xF0F0F0F0F0F0F0F0ULL;
+  const int n = bad == 0 ? 8 : __builtin_ctzll(bad) / 8;
+  if (n == 0) return 0;
+  // Keep the n digits, shifted to the top: the freed low bytes read as leading zero digits.
+  std::uint64_t d = y << (8 * (8 - n));
+  d = d * 10 + (d >> 8);  // pairs
+  d = (((d & 0x000000FF000000FFULL) * (100 + (1000000ULL << 32))) +
+       (((d >> 16) & 0x000000FF000000FFULL) * (1 + (10000ULL << 32)))) >>
+      32;
+  value = d;
+  return n;
+}
+
+// Appends the decimal digits at p (< e) to mantissa; returns the end of the run. Bytes up to
+// `limit` (≥ e) may be read. Returns nullptr when the mantissa would pass 2^53.
+__attribute__((always_inline)) inline const char* digit_run(const char* p, const char* e, const char* limit,
+                                                            std::uint64_t& mantissa, int& count) {
+  static constexpr std::uint64_t kPow10[] = {1, 10, 100, 1000, 10000, 100000, 1000000, 10000000, 100000000};
+  constexpr std::uint64_t kMaxExact = 1ULL << 53;
+  while (limit - p >= 8 && mantissa < 10000000000ULL) {  // < 10^10: no overflow below
+    std::uint64_t v = 0;
+    std::memcpy(&v, p, 8);
+    std::uint64_t value = 0;
+    int n = leading_digits8(v, value);
+    if (n > e - p) {  // digits past the end of the line do not count
+      n = static_cast<int>(e - p);
+      if (n == 0) return p;
+      std::memcpy(&v, p, 8);
+      v = (v & ((1ULL << (8 * n)) - 1)) | (0x2C2C2C2C2C2C2C2CULL << (8 * n));  // ',' after the run
+      leading_digits8(v, value);
+    }
+    mantissa = mantissa * kPow10[n] + value;
+    count += n;
+    p += n;
+    if (n < 8 || p == e) return mantissa > kMaxExact ? nullptr : p;
+  }
+  while (p < e && *p >= '0' && *p <= '9') {
+    if (mantissa > kMaxExact) return nullptr;
+    mantissa = mantissa * 10 + static_cast<std::uint64_t>(*p - '0');
+    ++count;
+    ++p;
+  }
+  return mantissa > kMaxExact ? nullptr : p;
+}
+
+// Clinger's fast path: a decimal whose digits form an integer ≤ 2^53 with a power of ten ≤ 22
+// is one exact integer over one exact power of ten, so a single IEEE division is correctly
+// rounded — the same double as std::from_chars, several times faster (the digits are read
+// eight at a time). Anything else returns nullptr and the caller falls back to from_chars.
+const char* parse_fast(const char* p, const char* e, const char* limit, double& out) {
   static constexpr double kPow10[] = {1e0,  1e1,  1e2,  1e3,  1e4,  1e5,  1e6,  1e7,  1e8,  1e9,  1e10, 1e11,
                                       1e12, 1e13, 1e14, 1e15, 1e16, 1e17, 1e18, 1e19, 1e20, 1e21, 1e22};
   bool negative = false;
@@ -50,40 +110,30 @@ const char* parse_fast(const char* p, const char* e, double& out) {
     ++p;
   }
   std::uint64_t mantissa = 0;
-  int digits = 0, exp10 = 0;
-  const char* start = p;
-  while (p < e && *p >= '0' && *p <= '9') {
-    if (mantissa != 0 || *p != '0') ++digits;
-    mantissa = mantissa * 10 + static_cast<std::uint64_t>(*p - '0');
-    ++p;
-    if (digits > 15) return nullptr;
-  }
-  const bool had_int = p > start;
-  bool had_frac = false;
+  int int_digits = 0, frac_digits = 0;
+  p = digit_run(p, e, limit, mantissa, int_digits);
+  if (p == nullptr) return nullptr;
   if (p < e && *p == '.') {
-    ++p;
-    const char* frac = p;
-    while (p < e && *p >= '0' && *p <= '9') {
-      if (mantissa != 0 || *p != '0') ++digits;
-      mantissa = mantissa * 10 + static_cast<std::uint64_t>(*p - '0');
-      --exp10;
-      ++p;
-      if (digits > 15) return nullptr;
-    }
-    had_frac = p > frac;
+    p = digit_run(p + 1, e, limit, mantissa, frac_digits);
+    if (p == nullptr) return nullptr;
   }
-  if (!had_int && !had_frac) return nullptr;
+  if (int_digits == 0 && frac_digits == 0) return nullptr;
   if (p < e && (*p == 'e' || *p == 'E')) return nullptr;  // exponents: leave to from_chars
-  if (exp10 < -22) return nullptr;
-  double v = static_cast<double>(mantissa);  // exact: < 10^15 < 2^53
-  v = exp10 < 0 ? v / kPow10[-exp10] : v;
-  out = negative ? -v : v;
+  if (frac_digits > 22) return nullptr;
+  const double v = static_cast<double>(mantissa);  // exact: ≤ 2^53
+  out = negative ? -(v / kPow10[frac_digits]) : v / kPow10[frac_digits];
   return p;
 }
 
 class Parser {
  public:
   explicit Parser(CsvTable& t) : t_(t) {}
+  // A parser for data rows only, under a header already read (t.names set) with separator sep.
+  Parser(CsvTable& t, char sep) : t_(t), sep_(sep) { t_.columns.resize(t_.names.size()); }
+  char separator() const { return sep_; }
+  // Bytes up to `end` (past the line being parsed) may be read: lets the digits be read eight
+  // at a time near the end of a line. Null: only the line itself.
+  void set_readable_end(const char* end) { readable_end_ = end; }
 
   void line(std::string_view text, std::size_t line_no) {
     if (!text.empty() && text.back() == '\r') text.remove_suffix(1);
@@ -108,21 +158,25 @@ class Parser {
   void header(std::string_view text, std::size_t line_no) {
     sep_ = ',';
     if (text.find(',') == std::string_view::npos) {
-      if (text.find(';') != std::string_view::npos) sep_ = ';';
-      else if (text.find('\t') != std::string_view::npos) sep_ = '\t';
+      if (text.find(';') != std::string_view::npos)
+        sep_ = ';';
+      else if (text.find('\t') != std::string_view::npos)
+        sep_ = '\t';
     }
     std::size_t start = 0;
     while (true) {
       std::size_t end = text.find(sep_, start);
       if (end == std::string_view::npos) end = text.size();
       std::string name(trim(text.substr(start, end - start), sep_));
-      if (name.size() >= 2 && name.front() == '"' && name.back() == '"') name = name.substr(1, name.size() - 2);
+      if (name.size() >= 2 && name.front() == '"' && name.back() == '"')
+        name = name.substr(1, name.size() - 2);
       if (name.empty())
-        throw CsvError("csv: line " + std::to_string(line_no) + ": header column " + std::to_string(t_.names.size() + 1) +
-                           " has no name",
+        throw CsvError("csv: line " + std::to_string(line_no) + ": header column " +
+                           std::to_string(t_.names.size() + 1) + " has no name",
                        line_no, "");
       if (t_.find(name) != CsvTable::npos)
-        throw CsvError("csv: line " + std::to_string(line_no) + ": duplicate column name '" + name + "'", line_no, name);
+        throw CsvError("csv: line " + std::to_string(line_no) + ": duplicate column name '" + name + "'",
+                       line_no, name);
       t_.names.push_back(std::move(name));
       if (end == text.size()) break;
       start = end + 1;
@@ -140,7 +194,9 @@ class Parser {
       if (p < e && *p == '+') ++p;
       double v = 0.0;
       std::errc ec{};
-      if (const char* fast = parse_fast(p, e, v); fast != nullptr) {
+      if (const char* fast =
+              parse_fast(p, e, readable_end_ != nullptr && readable_end_ > e ? readable_end_ : e, v);
+          fast != nullptr) {
         p = fast;
       } else {
         const auto r = std::from_chars(p, e, v);
@@ -153,20 +209,21 @@ class Parser {
       if (ec != std::errc{} || !std::isfinite(v) || !(at_end || at_sep)) {
         const char* cell_end = cell;
         while (cell_end < e && *cell_end != sep_) ++cell_end;
-        const std::string_view bad = trim(std::string_view(cell, static_cast<std::size_t>(cell_end - cell)), sep_);
+        const std::string_view bad =
+            trim(std::string_view(cell, static_cast<std::size_t>(cell_end - cell)), sep_);
         throw CsvError("csv: line " + std::to_string(line_no) + ", column '" + t_.names[k] + "': " +
                            (bad.empty() ? std::string("empty cell") : quote(bad) + " is not a finite number"),
                        line_no, t_.names[k]);
       }
       if (k + 1 < ncol) {
         if (!at_sep)
-          throw CsvError("csv: line " + std::to_string(line_no) + ": " + std::to_string(k + 1) + " cells, the header has " +
-                             std::to_string(ncol),
+          throw CsvError("csv: line " + std::to_string(line_no) + ": " + std::to_string(k + 1) +
+                             " cells, the header has " + std::to_string(ncol),
                          line_no, t_.names[k]);
         ++p;
       } else if (!at_end) {
-        throw CsvError("csv: line " + std::to_string(line_no) + ": more cells than the " + std::to_string(ncol) +
-                           " header columns",
+        throw CsvError("csv: line " + std::to_string(line_no) + ": more cells than the " +
+                           std::to_string(ncol) + " header columns",
                        line_no, "");
       }
       t_.columns[k].push_back(v);
@@ -175,9 +232,162 @@ class Parser {
 
   CsvTable& t_;
   char sep_ = ',';
+  const char* readable_end_ = nullptr;
 };
 
 }  // namespace
+
+namespace {
+
+std::size_t count_lines(const char* p, const char* e) {
+  std::size_t n = 0;
+  while (p < e) {
+    const void* nl = std::memchr(p, '\n', static_cast<std::size_t>(e - p));
+    if (nl == nullptr) break;
+    ++n;
+    p = static_cast<const char*>(nl) + 1;
+  }
+  return n;
+}
+
+// Parses the data rows in [p, e) (whole lines) under `names`; line numbers start after
+// `first_line` (the number of lines before p).
+CsvTable parse_rows(const std::vector<std::string>& names, char sep, const char* p, const char* e,
+                    const char* readable_end, std::size_t first_line) {
+  CsvTable t;
+  t.names = names;
+  Parser parser(t, sep);
+  parser.set_readable_end(readable_end);
+  // Reserve for the row count estimated from the first 64 KiB (saves the regrowth copies).
+  const char* probe_end = p + std::min<std::size_t>(static_cast<std::size_t>(e - p), 64u << 10);
+  if (const std::size_t probe_lines = count_lines(p, probe_end); probe_lines > 0)
+    parser.reserve(
+        static_cast<std::size_t>(1.05 * static_cast<double>(e - p) * static_cast<double>(probe_lines) /
+                                 static_cast<double>(probe_end - p)) +
+        16);
+  std::size_t line_no = first_line;
+  while (p < e) {
+    const void* nl = std::memchr(p, '\n', static_cast<std::size_t>(e - p));
+    const char* end = nl != nullptr ? static_cast<const char*>(nl) : e;
+    parser.line(std::string_view(p, static_cast<std::size_t>(end - p)), ++line_no);
+    p = end + 1;
+  }
+  return t;
+}
+
+class MappedFile {
+ public:
+  explicit MappedFile(const std::string& path) {
+    fd_ = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+    if (fd_ < 0) throw CsvError("csv: cannot open '" + path + "': " + std::strerror(errno), 0, "");
+    struct stat st {};
+    if (::fstat(fd_, &st) != 0 || !S_ISREG(st.st_mode)) {
+      ::close(fd_);
+      throw CsvError("csv: '" + path + "' is not a regular file", 0, "");
+    }
+    size_ = static_cast<std::size_t>(st.st_size);
+    if (size_ > 0) {
+      void* m = ::mmap(nullptr, size_, PROT_READ, MAP_PRIVATE, fd_, 0);
+      if (m == MAP_FAILED) {
+        ::close(fd_);
+        throw CsvError("csv: cannot map '" + path + "': " + std::strerror(errno), 0, "");
+      }
+      ::madvise(m, size_, MADV_SEQUENTIAL | MADV_WILLNEED);
+      data_ = static_cast<const char*>(m);
+    }
+  }
+  ~MappedFile() {
+    if (data_ != nullptr) ::munmap(const_cast<char*>(data_), size_);
+    ::close(fd_);
+  }
+  MappedFile(const MappedFile&) = delete;
+  MappedFile& operator=(const MappedFile&) = delete;
+  const char* data() const { return data_; }
+  std::size_t size() const { return size_; }
+
+ private:
+  int fd_ = -1;
+  const char* data_ = nullptr;
+  std::size_t size_ = 0;
+};
+
+}  // namespace
+
+CsvTable read_csv_file(const std::string& path, int threads) {
+  const MappedFile file(path);
+  const char* const begin = file.data();
+  const char* const end = begin + file.size();
+  // The header: the first line that is not blank or a comment.
+  CsvTable head;
+  Parser header_parser(head);
+  const char* p = begin;
+  std::size_t line_no = 0;
+  while (p < end && head.names.empty()) {
+    const void* nl = std::memchr(p, '\n', static_cast<std::size_t>(end - p));
+    const char* e = nl != nullptr ? static_cast<const char*>(nl) : end;
+    header_parser.line(std::string_view(p, static_cast<std::size_t>(e - p)), ++line_no);
+    p = e + 1;
+  }
+  header_parser.finish();
+  if (p >= end) return head;
+  const char sep = header_parser.separator();
+  // Cut the rows into one chunk per thread at line ends; parse the chunks in parallel.
+  if (threads <= 0) threads = static_cast<int>(std::clamp(std::thread::hardware_concurrency(), 1u, 8u));
+  constexpr std::size_t kMinChunk = 4u << 20;  // small files: one thread
+  const auto bytes = static_cast<std::size_t>(end - p);
+  const std::size_t nt = std::clamp<std::size_t>(bytes / kMinChunk, 1, static_cast<std::size_t>(threads));
+  std::vector<const char*> cuts{p};
+  for (std::size_t k = 1; k < nt; ++k) {
+    const char* c = std::max(cuts.back(), p + bytes * k / nt);
+    const void* nl = std::memchr(c, '\n', static_cast<std::size_t>(end - c));
+    cuts.push_back(nl != nullptr ? static_cast<const char*>(nl) + 1 : end);
+  }
+  cuts.push_back(end);
+  std::vector<CsvTable> parts(nt);
+  std::vector<std::exception_ptr> errors(nt);
+  {
+    std::vector<std::thread> pool;
+    for (std::size_t k = 1; k < nt; ++k)
+      pool.emplace_back([&, k] {
+        try {
+          parts[k] = parse_rows(head.names, sep, cuts[k], cuts[k + 1], end, 0);
+        } catch (...) {
+          errors[k] = std::current_exception();
+        }
+      });
+    try {
+      parts[0] = parse_rows(head.names, sep, cuts[0], cuts[1], end, line_no);
+    } catch (...) {
+      errors[0] = std::current_exception();
+    }
+    for (auto& t : pool) t.join();
+  }
+  // The first bad chunk in file order is parsed again knowing its first line number, so the
+  // error names the line as an editor shows it.
+  for (std::size_t k = 0; k < nt; ++k) {
+    if (!errors[k]) continue;
+    if (k == 0) std::rethrow_exception(errors[0]);
+    parse_rows(head.names, sep, cuts[k], cuts[k + 1], end, line_no + count_lines(cuts[0], cuts[k]));
+    std::rethrow_exception(errors[k]);  // not reached: the same rows fail again
+  }
+  CsvTable t;
+  t.names = head.names;
+  t.columns.resize(t.names.size());
+  for (std::size_t c = 0; c < t.columns.size(); ++c) {
+    std::size_t rows = 0;
+    for (const auto& part : parts) rows += part.columns[c].size();
+    if (nt == 1) {
+      t.columns[c] = std::move(parts[0].columns[c]);
+      continue;
+    }
+    t.columns[c].reserve(rows);
+    for (auto& part : parts) {
+      t.columns[c].insert(t.columns[c].end(), part.columns[c].begin(), part.columns[c].end());
+      std::vector<double>().swap(part.columns[c]);
+    }
+  }
+  return t;
+}
 
 CsvTable read_csv_table(std::istream& in) {
   CsvTable t;
@@ -203,6 +413,7 @@ CsvTable read_csv_table(std::istream& in) {
     const std::size_t size = carry + got;
     const bool eof = got == 0 || !in;
     std::string_view view(buf.data(), size);
+    parser.set_readable_end(buf.data() + size);
     std::size_t start = 0;
     while (true) {
       const std::size_t nl = view.find('\n', start);

@@ -1,6 +1,7 @@
 // A small, fast reader for numeric CSV tables: a header row of column names, then one number
 // per cell. Used by `fogrig analyze … --input FILE.csv` (7.2 M rows × 5 columns in well under a
-// second): the stream is read in 4 MiB blocks and every cell is parsed with std::from_chars.
+// second): the stream is read in 4 MiB blocks (a file: memory-mapped, in parallel chunks) and
+// every cell is parsed with a fast exact path or std::from_chars.
 //
 // Format: fields separated by ',' (or ';' / tab, detected from the header line); lines end in
 // "\n" or "\r\n"; blank lines and lines starting with '#' are skipped; leading/trailing spaces
@@ -21,7 +22,7 @@ class CsvError : public std::runtime_error {
  public:
   CsvError(const std::string& message, std::size_t line, std::string column)
       : std::runtime_error(message), line_(line), column_(std::move(column)) {}
-  std::size_t line() const { return line_; }          // 0 when not about a particular line
+  std::size_t line() const { return line_; }             // 0 when not about a particular line
   const std::string& column() const { return column_; }  // empty when not about a column
 
  private:
@@ -30,8 +31,8 @@ class CsvError : public std::runtime_error {
 };
 
 struct CsvTable {
-  std::vector<std::string> names;             // header cells, trimmed
-  std::vector<std::vector<double>> columns;   // columns[k][row], same order as names
+  std::vector<std::string> names;            // header cells, trimmed
+  std::vector<std::vector<double>> columns;  // columns[k][row], same order as names
 
   std::size_t rows() const { return columns.empty() ? 0 : columns.front().size(); }
   // Index of the column with this name, or npos.
@@ -42,5 +43,9 @@ struct CsvTable {
 // Reads the whole stream. Throws CsvError (no header, duplicate or empty column name, wrong
 // cell count, a cell that is not a finite number).
 CsvTable read_csv_table(std::istream& in);
+// The same for a file, memory-mapped and parsed on `threads` threads (0 = one per core, at most
+// 8; files under 4 MiB use one). Same table and the same errors (first bad line in file order)
+// as read_csv_table; also throws CsvError when the file cannot be opened.
+CsvTable read_csv_file(const std::string& path, int threads = 0);
 
 }  // namespace fogrig::pipelines

@@ -1,11 +1,13 @@
 #include "procedures/pipelines/csv_table.hpp"
 
+#include <gtest/gtest.h>
+#include <unistd.h>
+
 #include <cstdio>
 #include <cstdlib>
+#include <fstream>
 #include <random>
 #include <sstream>
-
-#include <gtest/gtest.h>
 
 namespace fogrig::pipelines {
 namespace {
@@ -57,9 +59,22 @@ TEST(CsvTable, ErrorsNameLineAndColumn) {
 
 TEST(CsvTable, FastPathGivesTheSameDoublesAsFromChars) {
   std::string text = "a\n";
-  std::vector<std::string> cells = {"0", "-0", "1.5", "-2.25", "0.1", "0.30000000000000004", "123456789012345",
-                                    "1234567890123456", "0.000001234", "1e-3", "-7.5E2", "3.", ".5", "000123.4500",
-                                    "9007199254740993", "0.0000000000000000000000123"};
+  std::vector<std::string> cells = {"0",
+                                    "-0",
+                                    "1.5",
+                                    "-2.25",
+                                    "0.1",
+                                    "0.30000000000000004",
+                                    "123456789012345",
+                                    "1234567890123456",
+                                    "0.000001234",
+                                    "1e-3",
+                                    "-7.5E2",
+                                    "3.",
+                                    ".5",
+                                    "000123.4500",
+                                    "9007199254740993",
+                                    "0.0000000000000000000000123"};
   for (const auto& c : cells) text += c + "\n";
   const CsvTable t = parse(text);
   ASSERT_EQ(t.rows(), cells.size());
@@ -89,6 +104,78 @@ TEST(CsvTable, LinesSpanningReadBlocks) {
   for (int i = 0; i < rows; i += 997) {
     EXPECT_EQ(t.columns[0][i], i);
     EXPECT_EQ(t.columns[1][i], i * 0.25);
+  }
+}
+
+// A temporary file removed at scope end.
+struct TempFile {
+  explicit TempFile(const std::string& text) {
+    path = ::testing::TempDir() + "fogrig_csv_" + std::to_string(::getpid()) + "_" +
+           ::testing::UnitTest::GetInstance()->current_test_info()->name() + ".csv";
+    std::ofstream(path, std::ios::binary) << text;
+  }
+  ~TempFile() { std::remove(path.c_str()); }
+  std::string path;
+};
+
+std::string file_error_of(const std::string& text, int threads) {
+  const TempFile f(text);
+  try {
+    read_csv_file(f.path, threads);
+  } catch (const CsvError& e) {
+    return e.what();
+  }
+  return "no error";
+}
+
+TEST(CsvFile, ParallelChunksGiveTheSameTableAsTheStreamReader) {
+  // ~12 MiB: three 4 MiB chunks on three threads, with comments, blank lines and CRLF inside.
+  std::string text = "# exported\n\nt_s,g1,g2\r\n";
+  const int rows = 500000;
+  for (int i = 0; i < rows; ++i) {
+    text += std::to_string(i * 0.005) + "," + std::to_string(i * 0.25) + "," + std::to_string(-i) +
+            (i % 3 ? "\n" : "\r\n");
+    if (i % 100000 == 7) text += "# marker\n\n";
+  }
+  ASSERT_GT(text.size(), 12u << 20);
+  const CsvTable want = parse(text);
+  const TempFile f(text);
+  for (int threads : {1, 2, 3, 8}) {
+    const CsvTable got = read_csv_file(f.path, threads);
+    ASSERT_EQ(got.names, want.names) << threads;
+    ASSERT_EQ(got.rows(), static_cast<std::size_t>(rows)) << threads;
+    EXPECT_EQ(got.columns, want.columns) << threads;
+  }
+}
+
+TEST(CsvFile, ErrorsNameTheLineAcrossChunks) {
+  std::string text = "t_s,g1\n";
+  const int rows = 600000;  // > 8 MiB: the bad row is in the second half
+  for (int i = 0; i < rows; ++i)
+    text += std::to_string(i) + "," + (i == 450000 ? "x1" : std::to_string(i * 0.5)) + "\n";
+  ASSERT_GT(text.size(), 8u << 20);
+  const std::string want = "csv: line 450002, column 'g1': 'x1' is not a finite number";
+  EXPECT_EQ(error_of(text), want);
+  EXPECT_EQ(file_error_of(text, 1), want);
+  EXPECT_EQ(file_error_of(text, 2), want);
+  EXPECT_EQ(file_error_of(text, 4), want);
+  // Small files and the other errors behave as the stream reader's.
+  EXPECT_EQ(file_error_of("t_s,g1\n0,1\n1,abc\n", 2),
+            "csv: line 3, column 'g1': 'abc' is not a finite number");
+  EXPECT_EQ(file_error_of("", 2), "csv: no header row (expected column names, e.g. t_s,g1,g2)");
+  EXPECT_EQ(file_error_of("\n# only a comment\n", 2),
+            "csv: no header row (expected column names, e.g. t_s,g1,g2)");
+  const TempFile header_only("a,b\n");
+  const CsvTable t = read_csv_file(header_only.path);
+  EXPECT_EQ(t.names.size(), 2u);
+  EXPECT_EQ(t.rows(), 0u);
+  EXPECT_NE(file_error_of("", 1).find("no header"), std::string::npos);
+  try {
+    read_csv_file("/nonexistent/dir/x.csv");
+    ADD_FAILURE() << "no error";
+  } catch (const CsvError& e) {
+    EXPECT_NE(std::string(e.what()).find("cannot open '/nonexistent/dir/x.csv'"), std::string::npos)
+        << e.what();
   }
 }
 
