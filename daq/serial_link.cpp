@@ -32,6 +32,10 @@ const char* to_string(LinkEventKind k) {
       return "reconnected";
     case LinkEventKind::gave_up:
       return "gave_up";
+    case LinkEventKind::no_sync:
+      return "no_sync";
+    case LinkEventKind::sync_recovered:
+      return "sync_recovered";
     case LinkEventKind::command_failed:
       return "command_failed";
   }
@@ -97,7 +101,8 @@ struct SerialLink::Impl {
   }
 
   void report(LinkEventKind kind, std::string message) {
-    if (kind != LinkEventKind::opened && kind != LinkEventKind::reconnected) {
+    if (kind != LinkEventKind::opened && kind != LinkEventKind::reconnected &&
+        kind != LinkEventKind::sync_recovered) {
       std::lock_guard lock(stats_mu);
       stats.last_error = message;
     }
@@ -112,9 +117,11 @@ struct SerialLink::Impl {
   void on_read(const Self& self, const error_code& ec, std::size_t n) {
     if (stopped || ec == asio::error::operation_aborted) return;
     if (n > 0) {
+      const std::uint64_t frames_before = decoder.stats().frames;
       decoder.feed(std::span<const std::uint8_t>(buffer.data(), n), [this](const FogFrame& f) {
         if (!stopped && on_frame) on_frame(f);
       });
+      check_sync(decoder.stats().frames > frames_before, n);
       std::lock_guard lock(stats_mu);
       stats.decoder = decoder.stats();
     }
@@ -125,10 +132,59 @@ struct SerialLink::Impl {
     read(self);
   }
 
+  // Line health after a read of n bytes: a wrong baud rate (or another device on the line)
+  // gives a steady stream of bytes with no valid frame, which must be reported, not decoded
+  // silently as garbage.
+  std::uint64_t bytes_since_frame = 0;  // strand only
+  bool no_sync = false;                 // strand only
+  void check_sync(bool got_frame, std::size_t n) {
+    if (got_frame) {
+      const std::uint64_t without = bytes_since_frame + n;
+      bytes_since_frame = 0;
+      {
+        std::lock_guard lock(stats_mu);
+        stats.bytes_since_frame = 0;
+        stats.in_sync = true;
+      }
+      if (no_sync) {
+        no_sync = false;
+        report(LinkEventKind::sync_recovered, "valid frames again from " + options.device + " after about " +
+                                                  std::to_string(without) + " bytes without one");
+      }
+      return;
+    }
+    bytes_since_frame += n;
+    {
+      std::lock_guard lock(stats_mu);
+      stats.bytes_since_frame = bytes_since_frame;
+    }
+    if (no_sync || options.no_sync_bytes == 0 || bytes_since_frame < options.no_sync_bytes) return;
+    no_sync = true;
+    const DecoderStats& d = decoder.stats();
+    {
+      std::lock_guard lock(stats_mu);
+      stats.in_sync = false;
+      ++stats.no_sync_episodes;
+    }
+    report(LinkEventKind::no_sync,
+           "no valid frame in " + std::to_string(bytes_since_frame) + " bytes from " + options.device +
+               " at " + std::to_string(options.baud) + " baud (" + std::to_string(d.crc_errors) +
+               " CRC errors, " + std::to_string(d.sync_losses) +
+               " sync losses so far): wrong baud rate, or not a FOG unit on the line?");
+  }
+  void reset_sync() {
+    bytes_since_frame = 0;
+    no_sync = false;
+    std::lock_guard lock(stats_mu);
+    stats.bytes_since_frame = 0;
+    stats.in_sync = true;
+  }
+
   void lose(const Self& self, const std::string& why) {
     error_code ignored;
     port.close(ignored);
     decoder.reset_baseline();
+    reset_sync();
     lost_at = std::chrono::steady_clock::now();
     {
       std::lock_guard lock(stats_mu);

@@ -42,16 +42,24 @@ struct SerialLinkOptions {
   std::chrono::milliseconds reconnect_interval{100};
   std::chrono::milliseconds reconnect_timeout{30000};  // 0: retry forever
   std::size_t read_buffer_bytes = 4096;
+  // Bytes received without a single valid frame after which the link reports no_sync (a wrong
+  // baud rate, or not a FOG unit on the line); 0 = never. 2048 B is 46 frames, 22 ms at 921600.
+  std::size_t no_sync_bytes = 2048;
 };
 
-enum class LinkEventKind { opened, lost, reconnected, gave_up, command_failed };
+// no_sync: bytes arrive but no valid frame (SerialLinkOptions::no_sync_bytes); sync_recovered:
+// valid frames again after a no_sync. Both name the device, the baud and the decoder's counts.
+enum class LinkEventKind { opened, lost, reconnected, gave_up, command_failed, no_sync, sync_recovered };
 const char* to_string(LinkEventKind k);
 
 struct LinkEvent {
   LinkEventKind kind = LinkEventKind::opened;
   std::string device;
   std::string message;  // human-readable: what happened and why (errno text)
-  bool is_error() const { return kind != LinkEventKind::opened && kind != LinkEventKind::reconnected; }
+  bool is_error() const {
+    return kind != LinkEventKind::opened && kind != LinkEventKind::reconnected &&
+           kind != LinkEventKind::sync_recovered;
+  }
 };
 
 struct LinkStats {
@@ -61,6 +69,11 @@ struct LinkStats {
   std::uint64_t reconnects = 0;  // successful reopenings after a loss
   std::uint64_t losses = 0;      // device losses
   std::uint64_t commands_sent = 0;
+  // Line health: false while bytes arrive without a valid frame (no_sync); bytes received since
+  // the last valid frame (or the (re)opening); no_sync episodes so far.
+  bool in_sync = true;
+  std::uint64_t bytes_since_frame = 0;
+  std::uint64_t no_sync_episodes = 0;
   std::string last_error;  // empty when none yet
   DecoderStats decoder;    // cumulative over reconnects
 };

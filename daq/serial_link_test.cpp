@@ -113,6 +113,8 @@ TEST(SerialLink, ExactFramesAndCountsOverPty) {
   EXPECT_EQ(st.decoder, s.expected);
   EXPECT_EQ(st.losses, 0u);
   EXPECT_EQ(rec.count(LinkEventKind::opened), 1);
+  EXPECT_EQ(rec.count(LinkEventKind::no_sync), 0) << "short garbage bursts are not a wrong baud rate";
+  EXPECT_TRUE(st.in_sync);
 }
 
 TEST(SerialLink, StartOnMissingDeviceNamesIt) {
@@ -249,6 +251,83 @@ TEST(SerialLink, SendsCommandLinesToTheUnit) {
   EXPECT_EQ(got, "=DR,200\r\n=STREAM,1\r\n?BIT\r\n");
   EXPECT_TRUE(eventually([&] { return link->stats().commands_sent == 3; }));
   link->stop();
+}
+
+// What a UART receiving at `rx_baud` reads from a line driven at `tx_baud` (8N1, LSB first,
+// idle high): the receiver waits for a falling edge, samples the 8 data bits at the middle of
+// its own bit times, and passes the byte on whatever the stop bit (a framing error still
+// yields a byte, as Linux does without INPCK/PARMRK). An independent model of a wrong baud rate.
+std::vector<std::uint8_t> uart_resample(std::span<const std::uint8_t> tx, double tx_baud, double rx_baud) {
+  std::vector<bool> line;  // one entry per tx bit time
+  line.reserve(tx.size() * 10 + 10);
+  for (int i = 0; i < 10; ++i) line.push_back(true);
+  for (std::uint8_t b : tx) {
+    line.push_back(false);
+    for (int k = 0; k < 8; ++k) line.push_back(((b >> k) & 1) != 0);
+    line.push_back(true);
+  }
+  const double rx_bit = tx_baud / rx_baud;  // receiver bit time in tx bit times
+  auto level = [&](double t) {
+    const auto i = static_cast<std::size_t>(t);
+    return i >= line.size() ? true : static_cast<bool>(line[i]);
+  };
+  std::vector<std::uint8_t> rx;
+  double t = 0.0;
+  const double step = std::min(1.0, rx_bit) / 4.0;  // edge search resolution
+  while (t < static_cast<double>(line.size())) {
+    if (level(t)) {
+      t += step;
+      continue;
+    }
+    std::uint8_t b = 0;  // t: the falling edge of a start bit
+    for (int k = 0; k < 8; ++k)
+      if (level(t + (1.5 + k) * rx_bit)) b = static_cast<std::uint8_t>(b | (1u << k));
+    rx.push_back(b);
+    t += 9.5 * rx_bit;  // the middle of the stop bit: look for the next start from there
+  }
+  return rx;
+}
+
+TEST(SerialLink, WrongBaudRateIsReportedNotDecodedSilently) {
+  // The model first: at the right baud the resampler returns the bytes unchanged.
+  const auto good = frames_bytes(100, 200);
+  ASSERT_EQ(uart_resample(good, 921600, 921600), good);
+  for (const double unit_baud : {115200.0, 460800.0}) {
+    PtyPair pty;
+    IoThreads io;
+    Recorder rec;
+    auto link = make_link(io, rec, {.device = pty.slave_path(), .baud = 921600});
+    link->start();
+    // The unit talks at unit_baud, the link listens at 921600.
+    const auto wrong = uart_resample(frames_bytes(0, 400), unit_baud, 921600);
+    ASSERT_GT(wrong.size(), 2048u);
+    dribble(pty, wrong);
+    ASSERT_TRUE(eventually([&] { return rec.count(LinkEventKind::no_sync) == 1; })) << unit_baud;
+    EXPECT_EQ(rec.frame_count(), 0u) << unit_baud;
+    {
+      const auto st = link->stats();
+      EXPECT_FALSE(st.in_sync);
+      EXPECT_EQ(st.no_sync_episodes, 1u);
+      EXPECT_GE(st.bytes_since_frame, 2048u);
+      std::lock_guard lock(rec.mu);
+      for (const auto& e : rec.events)
+        if (e.kind == LinkEventKind::no_sync) {
+          EXPECT_TRUE(e.is_error());
+          EXPECT_NE(e.message.find("921600 baud"), std::string::npos) << e.message;
+          EXPECT_NE(e.message.find("wrong baud rate"), std::string::npos) << e.message;
+          EXPECT_NE(e.message.find(pty.slave_path()), std::string::npos) << e.message;
+        }
+    }
+    // More garbage does not repeat the report; the unit set to the right baud recovers it.
+    dribble(pty, wrong);
+    dribble(pty, frames_bytes(500, 50));
+    ASSERT_TRUE(eventually([&] { return rec.count(LinkEventKind::sync_recovered) == 1; })) << unit_baud;
+    EXPECT_EQ(rec.count(LinkEventKind::no_sync), 1) << unit_baud;
+    ASSERT_TRUE(eventually([&] { return rec.frame_count() == 50u; })) << rec.frame_count();
+    EXPECT_TRUE(link->stats().in_sync);
+    EXPECT_EQ(link->stats().bytes_since_frame, 0u);
+    link->stop();
+  }
 }
 
 }  // namespace
