@@ -2,6 +2,7 @@
 
 #include <arpa/inet.h>
 #include <fcntl.h>
+#include <fmt/format.h>
 #include <modbus/modbus.h>
 #include <netinet/in.h>
 #include <sys/select.h>
@@ -15,8 +16,6 @@
 #include <cstring>
 #include <stdexcept>
 
-#include <fmt/format.h>
-
 namespace fogrig::sim {
 namespace {
 
@@ -25,17 +24,28 @@ constexpr int kLastRegister = 4044;
 
 bool readable(int reg) {
   switch (reg) {
-    case 100: case 103: case 107: case 200: case 300: case 602: case 603:
-    case 1209: case 1210: case 1217: case 4000: case 4003: case 4042: case 4043: case 4044:
+    case 100:
+    case 103:
+    case 107:
+    case 200:
+    case 300:
+    case 602:
+    case 603:
+    case 1209:
+    case 1210:
+    case 1217:
+    case 4000:
+    case 4003:
+    case 4042:
+    case 4043:
+    case 4044:
       return true;
     default:
       return false;
   }
 }
 
-bool writable(int reg) {
-  return readable(reg) && reg != 100 && reg != 103 && reg != 107 && reg != 200;
-}
+bool writable(int reg) { return readable(reg) && reg != 100 && reg != 103 && reg != 107 && reg != 200; }
 
 // One implied decimal, 16-bit signed (two's complement on the wire).
 std::uint16_t tenths(double v) {
@@ -48,18 +58,30 @@ std::uint16_t hundredths(double pct) { return static_cast<std::uint16_t>(std::lr
 
 std::uint16_t register_value(const ChamberModel& m, int reg) {
   switch (reg) {
-    case 100: return tenths(m.air_c());
-    case 103: return hundredths(m.heat_power_pct());
-    case 107: return hundredths(m.cool_power_pct());
-    case 200: return static_cast<std::uint16_t>(m.state());
-    case 300: return tenths(m.set_point_c());
-    case 602: return tenths(m.sp_min_c());
-    case 603: return tenths(m.sp_max_c());
-    case 4003: return 2;
-    case 4042: return m.ramp_rate_per_hour() ? 1 : 0;
-    case 4043: return tenths(m.ramp_rate_c_per_min() * (m.ramp_rate_per_hour() ? 60.0 : 1.0));
-    case 4044: return tenths(m.ramp_target_c());
-    default: return 0;  // command registers read as 0
+    case 100:
+      return tenths(m.air_c());
+    case 103:
+      return hundredths(m.heat_power_pct());
+    case 107:
+      return hundredths(m.cool_power_pct());
+    case 200:
+      return static_cast<std::uint16_t>(m.state());
+    case 300:
+      return tenths(m.set_point_c());
+    case 602:
+      return tenths(m.sp_min_c());
+    case 603:
+      return tenths(m.sp_max_c());
+    case 4003:
+      return 2;
+    case 4042:
+      return m.ramp_rate_per_hour() ? 1 : 0;
+    case 4043:
+      return tenths(m.ramp_rate_c_per_min() * (m.ramp_rate_per_hour() ? 60.0 : 1.0));
+    case 4044:
+      return tenths(m.ramp_target_c());
+    default:
+      return 0;  // command registers read as 0
   }
 }
 
@@ -71,9 +93,15 @@ void command(std::uint16_t raw, const char* what) {
 void apply_write(ChamberModel& m, int reg, std::uint16_t raw) {
   const double v = from_tenths(raw);
   switch (reg) {
-    case 300: m.set_set_point(v); break;
-    case 602: m.set_sp_range(v, m.sp_max_c()); break;
-    case 603: m.set_sp_range(m.sp_min_c(), v); break;
+    case 300:
+      m.set_set_point(v);
+      break;
+    case 602:
+      m.set_sp_range(v, m.sp_max_c());
+      break;
+    case 603:
+      m.set_sp_range(m.sp_min_c(), v);
+      break;
     case 4003:
       if (raw != 2) throw ChamberCommandError(fmt::format("step type {} (only 2 = ramp rate)", raw));
       break;
@@ -81,13 +109,30 @@ void apply_write(ChamberModel& m, int reg, std::uint16_t raw) {
       if (raw > 1) throw ChamberCommandError(fmt::format("time base {} (0 = per minute, 1 = per hour)", raw));
       m.set_ramp_rate_per_hour(raw == 1);
       break;
-    case 4043: m.set_ramp_rate(m.ramp_rate_per_hour() ? v / 60.0 : v); break;
-    case 4044: m.set_ramp_target(v); break;
-    case 4000: command(raw, "start"); m.start(); break;
-    case 1217: command(raw, "terminate"); m.terminate(); break;
-    case 1210: command(raw, "pause"); m.pause(); break;
-    case 1209: command(raw, "resume"); m.resume(); break;
-    default: throw std::logic_error("apply_write: unwritable register");
+    case 4043:
+      m.set_ramp_rate(m.ramp_rate_per_hour() ? v / 60.0 : v);
+      break;
+    case 4044:
+      m.set_ramp_target(v);
+      break;
+    case 4000:
+      command(raw, "start");
+      m.start();
+      break;
+    case 1217:
+      command(raw, "terminate");
+      m.terminate();
+      break;
+    case 1210:
+      command(raw, "pause");
+      m.pause();
+      break;
+    case 1209:
+      command(raw, "resume");
+      m.resume();
+      break;
+    default:
+      throw std::logic_error("apply_write: unwritable register");
   }
 }
 
@@ -128,8 +173,8 @@ ChamberEmulator::ChamberEmulator(const ChamberModelParams& params, int port,
   }
   // The context is only the protocol engine: sockets are ours, set per client before use.
   modbus_t* ctx = modbus_new_tcp("127.0.0.1", port_);
-  modbus_mapping_t* map = modbus_mapping_new_start_address(
-      0, 0, 0, 0, kFirstRegister, kLastRegister - kFirstRegister + 1, 0, 0);
+  modbus_mapping_t* map =
+      modbus_mapping_new_start_address(0, 0, 0, 0, kFirstRegister, kLastRegister - kFirstRegister + 1, 0, 0);
   if (ctx == nullptr || map == nullptr) {
     ::close(listen_fd_);
     ::close(wake_pipe_[0]);
@@ -168,8 +213,18 @@ void ChamberEmulator::with_model(const std::function<void(ChamberModel&)>& fn) {
   fn(model_);
 }
 
-void ChamberEmulator::set_comm_fault(ChamberCommFault f) { fault_ = static_cast<int>(f); }
+void ChamberEmulator::set_comm_fault(ChamberCommFault f) {
+  fault_ = static_cast<int>(f);
+  const char b = 'f';  // wake the server: a disconnect closes the clients at once
+  [[maybe_unused]] const auto n = ::write(wake_pipe_[1], &b, 1);
+}
 void ChamberEmulator::set_reply_delay_s(double s) { reply_delay_s_ = std::max(0.0, s); }
+
+void ChamberEmulator::drop_connections() {
+  drop_ = true;
+  const char b = 'd';
+  [[maybe_unused]] const auto n = ::write(wake_pipe_[1], &b, 1);
+}
 
 void ChamberEmulator::close_clients() {
   for (int fd : clients_) ::close(fd);
@@ -180,7 +235,7 @@ void ChamberEmulator::serve() {
   auto* ctx = static_cast<modbus_t*>(ctx_);
   std::uint8_t req[MODBUS_TCP_MAX_ADU_LENGTH];
   while (!stop_) {
-    if (fault_ == static_cast<int>(ChamberCommFault::disconnect)) close_clients();
+    if (fault_ == static_cast<int>(ChamberCommFault::disconnect) || drop_.exchange(false)) close_clients();
     fd_set rd;
     FD_ZERO(&rd);
     FD_SET(listen_fd_, &rd);
@@ -196,11 +251,19 @@ void ChamberEmulator::serve() {
       return;
     }
     if (stop_) return;
+    if (FD_ISSET(wake_pipe_[0], &rd)) {
+      char buf[64];
+      [[maybe_unused]] const auto n = ::read(wake_pipe_[0], buf, sizeof buf);
+    }
+    // A fault set (or a drop asked for) before a request arrived applies to that request.
+    if (fault_ == static_cast<int>(ChamberCommFault::disconnect) || drop_.exchange(false)) close_clients();
     if (FD_ISSET(listen_fd_, &rd)) {
       const int fd = ::accept4(listen_fd_, nullptr, nullptr, SOCK_CLOEXEC);
       if (fd >= 0) {
-        if (fault_ == static_cast<int>(ChamberCommFault::disconnect)) ::close(fd);
-        else clients_.push_back(fd);
+        if (fault_ == static_cast<int>(ChamberCommFault::disconnect))
+          ::close(fd);
+        else
+          clients_.push_back(fd);
       }
     }
     for (auto it = clients_.begin(); it != clients_.end();) {
@@ -224,8 +287,7 @@ void ChamberEmulator::serve() {
 
 void ChamberEmulator::handle(int fd, const std::uint8_t* req, int len) {
   if (fault_ == static_cast<int>(ChamberCommFault::no_reply)) return;
-  for (auto until = std::chrono::steady_clock::now() +
-                    std::chrono::duration<double>(reply_delay_s_.load());
+  for (auto until = std::chrono::steady_clock::now() + std::chrono::duration<double>(reply_delay_s_.load());
        std::chrono::steady_clock::now() < until && !stop_;)
     std::this_thread::sleep_for(std::chrono::milliseconds(5));
   if (stop_) return;
@@ -274,8 +336,10 @@ void ChamberEmulator::handle(int fd, const std::uint8_t* req, int len) {
   } else {
     exception = MODBUS_EXCEPTION_ILLEGAL_FUNCTION;
   }
-  if (exception != 0) modbus_reply_exception(ctx, req, static_cast<unsigned>(exception));
-  else modbus_reply(ctx, req, len, map);
+  if (exception != 0)
+    modbus_reply_exception(ctx, req, static_cast<unsigned>(exception));
+  else
+    modbus_reply(ctx, req, len, map);
   ++served_;
 }
 

@@ -22,9 +22,9 @@ namespace fogrig::sim {
 
 // What the world reads per sim instant (thermal drift of methods.md §2).
 struct ChamberThermalState {
-  double t_s = 0;               // the model's time
-  double air_c = 0;             // chamber air
-  double imu_temp_c = 0;        // IMU internal temperature T
+  double t_s = 0;                    // the model's time
+  double air_c = 0;                  // chamber air
+  double imu_temp_c = 0;             // IMU internal temperature T
   double imu_temp_rate_c_per_s = 0;  // its rate dT/dt
 };
 
@@ -56,8 +56,12 @@ class ChamberEmulator {
   void with_model(const std::function<void(ChamberModel&)>& fn);
 
   void set_comm_fault(ChamberCommFault f);
+  ChamberCommFault comm_fault() const { return static_cast<ChamberCommFault>(fault_.load()); }
   // Wall-clock delay before each reply (slow replies); 0 = none.
   void set_reply_delay_s(double s);
+  double reply_delay_s() const { return reply_delay_s_.load(); }
+  // Closes every client connection once (clients reconnect; a power cycle, a dropped link).
+  void drop_connections();
 
   // Requests answered (normal replies + exception replies), for tests and status.
   long requests_served() const { return served_.load(); }
@@ -73,11 +77,12 @@ class ChamberEmulator {
   int listen_fd_ = -1;
   int wake_pipe_[2] = {-1, -1};
   int port_ = 0;
-  void* ctx_ = nullptr;  // modbus_t* (server thread only)
-  void* map_ = nullptr;  // modbus_mapping_t* (server thread only)
+  void* ctx_ = nullptr;       // modbus_t* (server thread only)
+  void* map_ = nullptr;       // modbus_mapping_t* (server thread only)
   std::vector<int> clients_;  // server thread only
   std::atomic<bool> stop_{false};
   std::atomic<int> fault_{0};
+  std::atomic<bool> drop_{false};
   std::atomic<double> reply_delay_s_{0.0};
   std::atomic<long> served_{0};
   std::thread thread_;

@@ -1,9 +1,9 @@
 #include "sim/chamber_model.hpp"
 
+#include <fmt/format.h>
+
 #include <algorithm>
 #include <cmath>
-
-#include <fmt/format.h>
 
 namespace fogrig::sim {
 
@@ -18,8 +18,14 @@ ChamberModelParams ChamberModelParams::from_config(const ChamberConfig& c) {
 }
 
 ChamberModel::ChamberModel(const ChamberModelParams& p, double t0_s)
-    : p_(p), t_s_(t0_s), air_c_(p.ambient_c), sp_c_(p.ambient_c), imu_c_(p.ambient_c),
-      sp_min_c_(p.min_c), sp_max_c_(p.max_c), ramp_target_c_(p.ambient_c) {
+    : p_(p),
+      t_s_(t0_s),
+      air_c_(p.ambient_c),
+      sp_c_(p.ambient_c),
+      imu_c_(p.ambient_c + (p.imu_starts_warm ? p.imu_self_heating_c : 0.0)),
+      sp_min_c_(p.min_c),
+      sp_max_c_(p.max_c),
+      ramp_target_c_(p.ambient_c) {
   auto positive = [](double v, const char* name) {
     if (!(v > 0.0) || !std::isfinite(v))
       throw std::invalid_argument(fmt::format("chamber model: {} must be > 0, got {}", name, v));
@@ -33,8 +39,8 @@ ChamberModel::ChamberModel(const ChamberModelParams& p, double t0_s)
     throw std::invalid_argument(
         fmt::format("chamber model: min_c {} must be below max_c {}", p.min_c, p.max_c));
   if (p.ambient_c < p.min_c || p.ambient_c > p.max_c)
-    throw std::invalid_argument(fmt::format("chamber model: ambient_c {} outside [{}, {}]",
-                                            p.ambient_c, p.min_c, p.max_c));
+    throw std::invalid_argument(
+        fmt::format("chamber model: ambient_c {} outside [{}, {}]", p.ambient_c, p.min_c, p.max_c));
 }
 
 void ChamberModel::advance_to(double t_s) {
@@ -64,8 +70,7 @@ void ChamberModel::step(double dt) {
   // Air: exact first-order step towards the mid-step set point, slope-limited by the power.
   const double air0 = air_c_;
   double delta = (sp_mid - air_c_) * -std::expm1(-dt / p_.air_time_constant_s);
-  delta = std::clamp(delta, -p_.max_cool_rate_c_per_min / 60.0 * dt,
-                     p_.max_heat_rate_c_per_min / 60.0 * dt);
+  delta = std::clamp(delta, -p_.max_cool_rate_c_per_min / 60.0 * dt, p_.max_heat_rate_c_per_min / 60.0 * dt);
   air_c_ += delta;
 
   // IMU: first order towards the (mid-step) air plus its self-heating.
@@ -74,8 +79,8 @@ void ChamberModel::step(double dt) {
 }
 
 double ChamberModel::air_rate_c_per_s() const {
-  return std::clamp((sp_c_ - air_c_) / p_.air_time_constant_s,
-                    -p_.max_cool_rate_c_per_min / 60.0, p_.max_heat_rate_c_per_min / 60.0);
+  return std::clamp((sp_c_ - air_c_) / p_.air_time_constant_s, -p_.max_cool_rate_c_per_min / 60.0,
+                    p_.max_heat_rate_c_per_min / 60.0);
 }
 
 double ChamberModel::imu_temp_rate_c_per_s() const {
@@ -92,18 +97,18 @@ double ChamberModel::cool_power_pct() const {
 
 void ChamberModel::check_in_range(double c, const char* what) const {
   if (!std::isfinite(c) || c < sp_min_c_ || c > sp_max_c_)
-    throw ChamberCommandError(fmt::format("{} {} °C outside the set-point range [{}, {}] °C", what,
-                                          c, sp_min_c_, sp_max_c_));
+    throw ChamberCommandError(
+        fmt::format("{} {} °C outside the set-point range [{}, {}] °C", what, c, sp_min_c_, sp_max_c_));
 }
 
 void ChamberModel::set_sp_range(double min_c, double max_c) {
   if (!std::isfinite(min_c) || !std::isfinite(max_c) || min_c < p_.min_c || max_c > p_.max_c)
-    throw ChamberCommandError(fmt::format("set-point range [{}, {}] °C outside the chamber's "
-                                          "limits [{}, {}] °C",
-                                          min_c, max_c, p_.min_c, p_.max_c));
-  if (!(min_c < max_c))
     throw ChamberCommandError(
-        fmt::format("set-point range min {} °C must be below max {} °C", min_c, max_c));
+        fmt::format("set-point range [{}, {}] °C outside the chamber's "
+                    "limits [{}, {}] °C",
+                    min_c, max_c, p_.min_c, p_.max_c));
+  if (!(min_c < max_c))
+    throw ChamberCommandError(fmt::format("set-point range min {} °C must be below max {} °C", min_c, max_c));
   sp_min_c_ = min_c;
   sp_max_c_ = max_c;
   sp_c_ = std::clamp(sp_c_, min_c, max_c);
@@ -120,9 +125,8 @@ void ChamberModel::set_set_point(double c) {
 void ChamberModel::set_ramp_rate(double rate_c_per_min) {
   if (!std::isfinite(rate_c_per_min) || rate_c_per_min < p_.min_ramp_rate_c_per_min ||
       rate_c_per_min > p_.max_ramp_rate_c_per_min)
-    throw ChamberCommandError(fmt::format("ramp rate {} °C/min outside [{}, {}] °C/min",
-                                          rate_c_per_min, p_.min_ramp_rate_c_per_min,
-                                          p_.max_ramp_rate_c_per_min));
+    throw ChamberCommandError(fmt::format("ramp rate {} °C/min outside [{}, {}] °C/min", rate_c_per_min,
+                                          p_.min_ramp_rate_c_per_min, p_.max_ramp_rate_c_per_min));
   ramp_rate_c_per_min_ = rate_c_per_min;
 }
 
@@ -134,14 +138,12 @@ void ChamberModel::set_ramp_target(double target_c) {
 void ChamberModel::start() { state_ = ChamberProfileState::running; }
 
 void ChamberModel::pause() {
-  if (state_ == ChamberProfileState::idle)
-    throw ChamberCommandError("pause refused: no profile is running");
+  if (state_ == ChamberProfileState::idle) throw ChamberCommandError("pause refused: no profile is running");
   state_ = ChamberProfileState::holding;
 }
 
 void ChamberModel::resume() {
-  if (state_ == ChamberProfileState::idle)
-    throw ChamberCommandError("resume refused: no profile is holding");
+  if (state_ == ChamberProfileState::idle) throw ChamberCommandError("resume refused: no profile is holding");
   state_ = ChamberProfileState::running;
 }
 

@@ -42,6 +42,9 @@ struct ChamberModelParams {
   // Steady-state IMU temperature minus chamber air (the unit's own dissipation inside its
   // housing). Not a sim-config key (yet): a fixed +3.0 °C.
   double imu_self_heating_c = 3.0;
+  // true: the IMU starts warmed up, in equilibrium at ambient_c + imu_self_heating_c (a unit
+  // that has been powered in the closed chamber); false: it starts at ambient_c, just powered.
+  bool imu_starts_warm = false;
   double max_step_s = 1.0;  // integration sub-step
   // The ramp rates the profile accepts (°C/min).
   double max_ramp_rate_c_per_min = 50.0;
@@ -52,8 +55,9 @@ struct ChamberModelParams {
 
 class ChamberModel {
  public:
-  // Starts at time t0_s with air, set point and IMU at ambient (the IMU just powered on: it
-  // warms by imu_self_heating_c with imu_time_constant_s). Throws std::invalid_argument on
+  // Starts at time t0_s with air and set point at ambient and the IMU at ambient (just powered
+  // on: it warms by imu_self_heating_c with imu_time_constant_s) or, with imu_starts_warm, at
+  // ambient + imu_self_heating_c. Throws std::invalid_argument on
   // non-positive time constants/rates or min_c ≥ max_c or ambient outside [min_c, max_c].
   explicit ChamberModel(const ChamberModelParams& p, double t0_s = 0.0);
 

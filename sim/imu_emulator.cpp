@@ -12,8 +12,8 @@ namespace fogrig::sim {
 
 namespace {
 using Clock = std::chrono::steady_clock;
-constexpr double kMaxWaitS = 0.05;    // every wait ends within this, so stop() is prompt
-constexpr double kIdleWaitS = 0.02;   // max speed with no reader or streaming off
+constexpr double kMaxWaitS = 0.05;          // every wait ends within this, so stop() is prompt
+constexpr double kIdleWaitS = 0.02;         // max speed with no reader or streaming off
 constexpr std::int64_t kMaxCatchUp = 4000;  // samples produced per loop turn when behind
 }  // namespace
 
@@ -22,7 +22,8 @@ ImuEmulator::ImuEmulator(World& world, ImuEmulatorOptions options)
   streaming_ = world_.config().imu.start_streaming;
   if (!options_.record_path.empty()) {
     record_ = std::fopen(options_.record_path.c_str(), "ab");
-    if (record_ == nullptr) throw std::runtime_error("cannot open record file '" + options_.record_path + "'");
+    if (record_ == nullptr)
+      throw std::runtime_error("cannot open record file '" + options_.record_path + "'");
   }
   stats_.streaming = streaming_;
   stats_.output_rate_hz = world_.rate_hz();
@@ -81,6 +82,39 @@ void ImuEmulator::on_reader_change(bool connected) {
   pty_.discard_unread();
 }
 
+void ImuEmulator::set_cable_connected(bool connected) {
+  cable_.store(connected);
+  sleep_cv_.notify_all();
+}
+
+void ImuEmulator::power_cycle() {
+  power_cycle_.store(true);
+  sleep_cv_.notify_all();
+}
+
+void ImuEmulator::restart_unit() {
+  parser_ = UnitCommandParser{};
+  streaming_ = world_.config().imu.start_streaming;
+  link_error_ = false;
+  decimation_ = 1;
+  block_count_ = 0;
+  out_counter_ = 0;
+  std::lock_guard lock(stats_mutex_);
+  stats_.bytes_discarded += pending_.size() - pending_pos_;
+  pending_.clear();
+  pending_pos_ = 0;
+  frame_offset_ = 0;
+  pty_.discard_unread();
+  stats_.streaming = streaming_;
+  stats_.output_rate_hz = world_.rate_hz();
+}
+
+void ImuEmulator::discard_commands() {
+  std::array<std::uint8_t, 256> buf{};
+  while (pty_.read_some(buf) > 0) {
+  }
+}
+
 void ImuEmulator::handle_commands() {
   std::array<std::uint8_t, 256> buf{};
   while (true) {
@@ -137,11 +171,13 @@ void ImuEmulator::produce(std::int64_t samples, bool reader) {
     daq::FogFrame f = block_frame_;
     for (int g = 0; g < 4; ++g) f.rate[g] = daq::rate_rads_to_counts(block_sum_[g] / block_count_);
     f.counter = out_counter_++;
-    f.unit_status = static_cast<std::uint16_t>(daq::kUnitAllValid | (link_error_ ? daq::kUnitCommandLinkError : 0));
+    f.unit_status =
+        static_cast<std::uint16_t>(daq::kUnitAllValid | (link_error_ ? daq::kUnitCommandLinkError : 0));
     block_count_ = 0;
     if (!reader) {
       ++no_reader;
-    } else if (!speed_.max && pending_.size() - pending_pos_ + daq::kFogFrameSize > options_.max_pending_bytes) {
+    } else if (!speed_.max &&
+               pending_.size() - pending_pos_ + daq::kFogFrameSize > options_.max_pending_bytes) {
       ++overrun;
     } else {
       const auto bytes = daq::encode_fog_frame(f);
@@ -158,10 +194,11 @@ void ImuEmulator::produce(std::int64_t samples, bool reader) {
 void ImuEmulator::flush_pending() {
   std::uint64_t written = 0;
   while (pending_pos_ < pending_.size()) {
-    const auto n = pty_.write_some(std::span<const std::uint8_t>(pending_.data() + pending_pos_,
-                                                                 pending_.size() - pending_pos_));
+    const auto n = pty_.write_some(
+        std::span<const std::uint8_t>(pending_.data() + pending_pos_, pending_.size() - pending_pos_));
     if (n <= 0) break;  // full (or the reader just left: noticed on the next turn)
-    if (record_ != nullptr) std::fwrite(pending_.data() + pending_pos_, 1, static_cast<std::size_t>(n), record_);
+    if (record_ != nullptr)
+      std::fwrite(pending_.data() + pending_pos_, 1, static_cast<std::size_t>(n), record_);
     pending_pos_ += static_cast<std::size_t>(n);
     written += static_cast<std::uint64_t>(n);
   }
@@ -194,10 +231,14 @@ void ImuEmulator::run() {
       t_start = Clock::now();  // pacing restarts from the current sample
       n_start = world_.samples();
     }
-    const bool now_reader = pty_.has_reader();
+    const bool now_reader = pty_.has_reader() && cable_.load();
     if (now_reader != reader) on_reader_change(now_reader);
     reader = now_reader;
-    if (reader) handle_commands();
+    if (power_cycle_.exchange(false)) restart_unit();
+    if (reader)
+      handle_commands();
+    else if (!cable_.load())
+      discard_commands();
     if (record_ != nullptr && Clock::now() - last_record_flush > std::chrono::milliseconds(250)) {
       std::fflush(record_);
       last_record_flush = Clock::now();
@@ -207,7 +248,8 @@ void ImuEmulator::run() {
         wait(0, kIdleWaitS);
         continue;
       }
-      if (pending_pos_ == pending_.size()) produce(std::int64_t{options_.max_batch_frames} * decimation_, true);
+      if (pending_pos_ == pending_.size())
+        produce(std::int64_t{options_.max_batch_frames} * decimation_, true);
       flush_pending();
       if (pending_pos_ < pending_.size()) wait(POLLOUT | POLLIN, kMaxWaitS);
       continue;

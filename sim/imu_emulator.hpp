@@ -83,6 +83,14 @@ class ImuEmulator {
   void set_speed(Speed speed);
   bool running() const { return thread_.joinable(); }
 
+  // The cable (control endpoint): pulled, the host is cut off exactly as if nobody had the
+  // device open — frames are lost (paced) or the clock waits (max), commands go unheard.
+  void set_cable_connected(bool connected);
+  bool cable_connected() const { return cable_.load(); }
+  // Power cycle: the unit restarts — output counter 0, streaming per imu.start_streaming,
+  // full output rate, no command-link error; frames queued for the host are lost.
+  void power_cycle();
+
   ImuEmulatorStats stats() const;
   // The shared sim clock: world samples so far (t = samples·T0).
   std::int64_t samples() const { return world_.samples(); }
@@ -90,6 +98,8 @@ class ImuEmulator {
  private:
   void run();
   void handle_commands();
+  void discard_commands();  // the cable is pulled: what the host sends is lost
+  void restart_unit();      // power cycle (streaming thread)
   void on_reader_change(bool connected);
   void produce(std::int64_t samples, bool reader);  // steps the world
   void flush_pending();
@@ -105,6 +115,8 @@ class ImuEmulator {
   std::atomic<bool> speed_changed_{false};
   std::thread thread_;
   std::atomic<bool> stop_{false};
+  std::atomic<bool> cable_{true};
+  std::atomic<bool> power_cycle_{false};
   std::mutex sleep_mutex_;
   std::condition_variable sleep_cv_;
 

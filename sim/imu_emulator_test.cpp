@@ -4,12 +4,11 @@
 #include "sim/imu_emulator.hpp"
 
 #include <fcntl.h>
+#include <gtest/gtest.h>
 #include <poll.h>
 #include <sys/resource.h>
 #include <termios.h>
 #include <unistd.h>
-
-#include <gtest/gtest.h>
 
 #include <chrono>
 #include <cmath>
@@ -32,6 +31,13 @@ using nlohmann::json;
 namespace daq = fogrig::daq;
 namespace units = fogrig::units;
 using Clock = std::chrono::steady_clock;
+fogrig::sim::VirtualRigOptions free_ports(std::string record_path = "") {
+  fogrig::sim::VirtualRigOptions o;
+  o.record_path = std::move(record_path);
+  o.free_ports = true;  // the turntable, chamber and control endpoints on free ports
+  return o;
+}
+const fogrig::sim::VirtualRigOptions kFreePorts = free_ports();
 
 // The host side: the slave opened like a serial port, raw.
 class Reader {
@@ -49,7 +55,9 @@ class Reader {
     if (fd_ >= 0) ::close(fd_);
     fd_ = -1;
   }
-  void send(const std::string& line) { ASSERT_EQ(::write(fd_, line.data(), line.size()), static_cast<ssize_t>(line.size())); }
+  void send(const std::string& line) {
+    ASSERT_EQ(::write(fd_, line.data(), line.size()), static_cast<ssize_t>(line.size()));
+  }
 
   // The next `count` frames (fewer if `timeout` passes first); surplus decoded frames are kept
   // for the next call.
@@ -116,7 +124,7 @@ fogrig::sim::SimConfig truth_config() {
 }  // namespace
 
 TEST(ImuEmulator, MaxSpeedStreamsConsecutiveCrcCheckedFramesWithTheInjectedTruth) {
-  VirtualRig rig(truth_config());
+  VirtualRig rig(truth_config(), kFreePorts);
   rig.start(Speed::maximum());
   Reader reader(rig.imu().device());
   const auto frames = reader.frames(2000, 10s);
@@ -146,12 +154,13 @@ TEST(ImuEmulator, MaxSpeedStreamsConsecutiveCrcCheckedFramesWithTheInjectedTruth
     EXPECT_NEAR(mean, truth, 5.0 * sigma / std::sqrt(n)) << "gyro " << g + 1;  // 5 standard errors
     EXPECT_NEAR(sd / sigma, 1.0, 0.10) << "gyro " << g + 1;  // σ̂ has 1.6 % standard error here
   }
+  // The unit starts warmed up in the closed chamber: ambient + its self-heating (3 °C).
   EXPECT_NEAR(daq::temp_counts_to_c(frames.back().temp[0]),
-              world.config().chamber.ambient_c + world.config().imu.gyros[0].temp_offset_c, 1.0 / 256);
+              world.config().chamber.ambient_c + 3.0 + world.config().imu.gyros[0].temp_offset_c, 1.0 / 256);
 }
 
 TEST(ImuEmulator, MaxSpeedThroughput) {
-  VirtualRig rig(parse_sim_config(json::object()));  // full default noise model
+  VirtualRig rig(parse_sim_config(json::object()), kFreePorts);  // full default noise model
   rig.start(Speed::maximum());
   Reader reader(rig.imu().device());
   reader.frames(500, 5s);  // warm up
@@ -169,7 +178,7 @@ TEST(ImuEmulator, MaxSpeedThroughput) {
 
 TEST(ImuEmulator, RealTimeAndFactorTenPacing) {
   for (double factor : {1.0, 10.0}) {
-    VirtualRig rig(parse_sim_config(json::object()));
+    VirtualRig rig(parse_sim_config(json::object()), kFreePorts);
     rig.start(Speed{false, factor});
     Reader reader(rig.imu().device());
     reader.frames_during(200ms);  // settle
@@ -186,7 +195,7 @@ TEST(ImuEmulator, RealTimeAndFactorTenPacing) {
 }
 
 TEST(ImuEmulator, MaxSpeedWithoutReaderNeitherRunsAheadNorSpins) {
-  VirtualRig rig(parse_sim_config(json::object()));
+  VirtualRig rig(parse_sim_config(json::object()), kFreePorts);
   rig.start(Speed::maximum());
   const double cpu0 = cpu_seconds();
   std::this_thread::sleep_for(400ms);
@@ -210,7 +219,7 @@ TEST(ImuEmulator, MaxSpeedWithoutReaderNeitherRunsAheadNorSpins) {
 }
 
 TEST(ImuEmulator, PacedLineDropsFramesWhileNobodyListens) {
-  VirtualRig rig(parse_sim_config(json::object()));
+  VirtualRig rig(parse_sim_config(json::object()), kFreePorts);
   rig.start(Speed{false, 10.0});
   std::this_thread::sleep_for(300ms);
   EXPECT_GT(rig.samples_emitted(), 400);  // the clock runs on
@@ -223,7 +232,7 @@ TEST(ImuEmulator, PacedLineDropsFramesWhileNobodyListens) {
 }
 
 TEST(ImuEmulator, StreamAndDataRateCommands) {
-  VirtualRig rig(parse_sim_config(json::parse(R"({"imu": {"start_streaming": false}})")));
+  VirtualRig rig(parse_sim_config(json::parse(R"({"imu": {"start_streaming": false}})")), kFreePorts);
   rig.start(Speed::maximum());
   Reader reader(rig.imu().device());
   EXPECT_TRUE(reader.frames_during(200ms).empty());
@@ -277,7 +286,7 @@ TEST(ImuEmulator, RecordCapturesEveryByteWrittenToThePty) {
   std::vector<std::uint8_t> seen;
   std::uint64_t written = 0;
   {
-    VirtualRig rig(parse_sim_config(json::object()), {path});
+    VirtualRig rig(parse_sim_config(json::object()), free_ports(path));
     rig.start(Speed::maximum());
     Reader reader(rig.imu().device());
     ASSERT_EQ(reader.frames(1000, 5s).size(), 1000u);
@@ -288,7 +297,8 @@ TEST(ImuEmulator, RecordCapturesEveryByteWrittenToThePty) {
     written = rig.imu().stats().bytes_written;
   }
   std::ifstream in(path, std::ios::binary);
-  const std::vector<std::uint8_t> file((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const std::vector<std::uint8_t> file((std::istreambuf_iterator<char>(in)),
+                                       std::istreambuf_iterator<char>());
   EXPECT_EQ(file.size(), written);
   EXPECT_EQ(file, seen);
 }

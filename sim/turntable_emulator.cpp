@@ -24,8 +24,10 @@ class LineSplitter {
       const char c = data[i];
       if (c == '\n') {
         if (!buf_.empty() && buf_.back() == '\r') buf_.pop_back();
-        if (too_long_) on_line(std::string(kTurntableMaxLine + 1, 'x'));
-        else on_line(buf_);
+        if (too_long_)
+          on_line(std::string(kTurntableMaxLine + 1, 'x'));
+        else
+          on_line(buf_);
         buf_.clear();
         too_long_ = false;
       } else if (!too_long_) {
@@ -45,7 +47,8 @@ class LineSplitter {
 
 class TurntableEmulator::Session : public std::enable_shared_from_this<Session> {
  public:
-  Session(TurntableEmulator& owner, tcp::socket socket) : owner_(owner), socket_(std::move(socket)), timer_(socket_.get_executor()) {}
+  Session(TurntableEmulator& owner, tcp::socket socket)
+      : owner_(owner), socket_(std::move(socket)), timer_(socket_.get_executor()) {}
   void start() { read(); }
   void close() {
     boost::system::error_code ec;
@@ -56,13 +59,14 @@ class TurntableEmulator::Session : public std::enable_shared_from_this<Session> 
 
  private:
   void read() {
-    socket_.async_read_some(asio::buffer(in_), [self = shared_from_this()](boost::system::error_code ec, std::size_t n) {
-      if (ec) return;
-      self->splitter_.feed(self->in_.data(), n, [&](const std::string& line) {
-        self->pending_ += self->owner_.handle_line(line) + "\r\n";
-      });
-      self->reply();
-    });
+    socket_.async_read_some(asio::buffer(in_),
+                            [self = shared_from_this()](boost::system::error_code ec, std::size_t n) {
+                              if (ec) return;
+                              self->splitter_.feed(self->in_.data(), n, [&](const std::string& line) {
+                                self->pending_ += self->owner_.handle_line(line) + "\r\n";
+                              });
+                              self->reply();
+                            });
   }
   void reply() {
     if (pending_.empty()) return read();
@@ -70,12 +74,14 @@ class TurntableEmulator::Session : public std::enable_shared_from_this<Session> 
     auto write = [self = shared_from_this()] {
       self->out_ = std::move(self->pending_);
       self->pending_.clear();
-      asio::async_write(self->socket_, asio::buffer(self->out_), [self](boost::system::error_code ec, std::size_t) {
-        if (!ec) self->read();
-      });
+      asio::async_write(self->socket_, asio::buffer(self->out_),
+                        [self](boost::system::error_code ec, std::size_t) {
+                          if (!ec) self->read();
+                        });
     };
     if (d <= 0) return write();
-    timer_.expires_after(std::chrono::duration_cast<std::chrono::steady_clock::duration>(std::chrono::duration<double>(d)));
+    timer_.expires_after(
+        std::chrono::duration_cast<std::chrono::steady_clock::duration>(std::chrono::duration<double>(d)));
     timer_.async_wait([self = shared_from_this(), write](boost::system::error_code ec) {
       if (!ec && self->socket_.is_open()) write();
     });
@@ -105,20 +111,25 @@ class TurntableEmulator::PtyServer : public std::enable_shared_from_this<PtyServ
  private:
   void read() {
     if (closed_) return;
-    desc_.async_read_some(asio::buffer(in_), [self = shared_from_this()](boost::system::error_code ec, std::size_t n) {
-      if (self->closed_) return;
-      if (ec) {  // EIO while no process has the slave open: poll again shortly
-        self->timer_.expires_after(std::chrono::milliseconds(20));
-        self->timer_.async_wait([self](boost::system::error_code) { self->read(); });
-        return;
-      }
-      std::string out;
-      self->splitter_.feed(self->in_.data(), n, [&](const std::string& line) { out += self->owner_.handle_line(line) + "\r\n"; });
-      const double d = self->owner_.reply_delay_s_.load();
-      if (d > 0) std::this_thread::sleep_for(std::chrono::duration<double>(d));  // serial: one client
-      self->out_ = std::move(out);
-      asio::async_write(self->desc_, asio::buffer(self->out_), [self](boost::system::error_code, std::size_t) { self->read(); });
-    });
+    desc_.async_read_some(
+        asio::buffer(in_), [self = shared_from_this()](boost::system::error_code ec, std::size_t n) {
+          if (self->closed_) return;
+          if (ec) {  // EIO while no process has the slave open: poll again shortly
+            self->timer_.expires_after(std::chrono::milliseconds(20));
+            self->timer_.async_wait([self](boost::system::error_code) { self->read(); });
+            return;
+          }
+          std::string out;
+          if (!self->owner_.cable_.load()) return self->read();  // pulled: nobody hears the commands
+          self->splitter_.feed(self->in_.data(), n, [&](const std::string& line) {
+            out += self->owner_.handle_line(line) + "\r\n";
+          });
+          const double d = self->owner_.reply_delay_s_.load();
+          if (d > 0) std::this_thread::sleep_for(std::chrono::duration<double>(d));  // serial: one client
+          self->out_ = std::move(out);
+          asio::async_write(self->desc_, asio::buffer(self->out_),
+                            [self](boost::system::error_code, std::size_t) { self->read(); });
+        });
   }
 
   TurntableEmulator& owner_;
@@ -133,8 +144,12 @@ class TurntableEmulator::PtyServer : public std::enable_shared_from_this<PtyServ
 
 TurntableEmulator::TurntableEmulator(asio::io_context& io, const TurntableConfig& config, std::uint64_t seed,
                                      std::function<double()> sim_time_s, TurntableModelOptions options)
-    : io_(io), strand_(asio::make_strand(io)), acceptor_(strand_), sim_time_s_(std::move(sim_time_s)),
-      model_(config, seed, options), wanted_port_(config.port) {}
+    : io_(io),
+      strand_(asio::make_strand(io)),
+      acceptor_(strand_),
+      sim_time_s_(std::move(sim_time_s)),
+      model_(config, seed, options),
+      wanted_port_(config.port) {}
 
 TurntableEmulator::~TurntableEmulator() { stop(); }
 
@@ -153,6 +168,11 @@ void TurntableEmulator::accept() {
   // Sessions share the emulator's strand: one command at a time, in order.
   acceptor_.async_accept(strand_, [this](boost::system::error_code ec, tcp::socket s) {
     if (ec) return;
+    if (!cable_.load()) {  // pulled: the connection goes nowhere
+      boost::system::error_code ignored;
+      s.close(ignored);
+      return accept();
+    }
     auto session = std::make_shared<Session>(*this, std::move(s));
     sessions_.push_back(session);
     session->start();
@@ -236,12 +256,39 @@ void TurntableEmulator::arm_fault(int axis, int code, double delay_s) {
 
 void TurntableEmulator::set_reply_delay(double wall_s) { reply_delay_s_.store(std::max(0.0, wall_s)); }
 
+void TurntableEmulator::disarm_faults() {
+  std::lock_guard lock(mu_);
+  model_.disarm_faults();
+}
+
+void TurntableEmulator::set_cable_connected(bool connected) {
+  cable_.store(connected);
+  if (!connected) drop_connections();
+}
+
+void TurntableEmulator::power_cycle() {
+  {
+    std::lock_guard lock(mu_);
+    model_.power_cycle();
+  }
+  drop_connections();
+}
+
 void TurntableEmulator::drop_connections() {
-  asio::dispatch(strand_, [this] {
+  auto close_all = [this] {
     for (auto& w : sessions_)
       if (auto s = w.lock()) s->close();
     sessions_.clear();
+  };
+  if (strand_.running_in_this_thread()) return close_all();
+  // From another thread: done when this returns (a request sent afterwards finds no session).
+  auto done = std::make_shared<std::promise<void>>();
+  auto f = done->get_future();
+  asio::post(strand_, [close_all, done] {
+    close_all();
+    done->set_value();
   });
+  if (serving_ && !io_.stopped()) f.wait_for(std::chrono::seconds(2));
 }
 
 }  // namespace fogrig::sim

@@ -10,17 +10,17 @@
 // delay every reply by a wall-clock time, drop every connection.
 #pragma once
 
+// clang-format off
+#include <utility>  // before Asio: Boost 1.74 awaitable.hpp uses std::exchange
+// clang-format on
 #include <array>
 #include <atomic>
+#include <boost/asio.hpp>
 #include <functional>
 #include <memory>
 #include <mutex>
 #include <string>
 #include <vector>
-
-#include <utility>  // before Asio: Boost 1.74 awaitable.hpp uses std::exchange
-
-#include <boost/asio.hpp>
 
 #include "core/frames.hpp"
 #include "sim/sim_config.hpp"
@@ -29,10 +29,10 @@
 namespace fogrig::sim {
 
 struct TurntableTruth {
-  double t_s = 0;                     // the model's time
+  double t_s = 0;  // the model's time
   core::Mat3 R_L_T = core::Mat3::Identity();
-  core::Vec3 omega_T = core::Vec3::Zero();   // rad/s, T relative to L, in T axes
-  std::array<double, 3> position_deg{};      // true, unwrapped
+  core::Vec3 omega_T = core::Vec3::Zero();  // rad/s, T relative to L, in T axes
+  std::array<double, 3> position_deg{};     // true, unwrapped
   std::array<double, 3> rate_dps{};
 };
 
@@ -69,8 +69,17 @@ class TurntableEmulator {
   void trip_interlock(int axis);
   void fault_axis(int axis, int code);
   void arm_fault(int axis, int code, double delay_s);  // delay_s of sim time into the next move
-  void set_reply_delay(double wall_s);                  // 0 = none
+  void set_reply_delay(double wall_s);                 // 0 = none
+  double reply_delay() const { return reply_delay_s_.load(); }
   void drop_connections();
+  void disarm_faults();
+  // The cable: pulled → every connection is closed, new ones are closed on accept, and the
+  // serial line swallows commands unanswered; plugged in again → normal service.
+  void set_cable_connected(bool connected);
+  bool cable_connected() const { return cable_.load(); }
+  // Power cycle: the controller's power-on state (TurntableModel::power_cycle) and every
+  // connection dropped.
+  void power_cycle();
 
  private:
   class Session;
@@ -88,6 +97,7 @@ class TurntableEmulator {
   int wanted_port_;
   std::atomic<double> reply_delay_s_{0.0};
   std::atomic<bool> serving_{false};
+  std::atomic<bool> cable_{true};
   std::vector<std::weak_ptr<Session>> sessions_;  // on the strand
   std::shared_ptr<PtyServer> pty_;
   friend class Session;

@@ -1,9 +1,9 @@
 #include "sim/turntable_model.hpp"
 
+#include <fmt/format.h>
+
 #include <algorithm>
 #include <cmath>
-
-#include <fmt/format.h>
 
 #include "core/noise.hpp"
 
@@ -29,19 +29,25 @@ double wrap180(double deg) {
 
 }  // namespace
 
-TurntableModel::TurntableModel(const TurntableConfig& config, std::uint64_t seed, TurntableModelOptions options)
-    : cfg_(config), opt_(options), axes_(options.axes > 0 ? options.axes : config.axes),
+TurntableModel::TurntableModel(const TurntableConfig& config, std::uint64_t seed,
+                               TurntableModelOptions options)
+    : cfg_(config),
+      opt_(options),
+      axes_(options.axes > 0 ? options.axes : config.axes),
       rng_(core::channel_seed(seed, kTurntableChannel)) {
-  if (axes_ < 1 || axes_ > 3) throw std::invalid_argument(fmt::format("turntable axes: {} is not 1..3", axes_));
+  if (axes_ < 1 || axes_ > 3)
+    throw std::invalid_argument(fmt::format("turntable axes: {} is not 1..3", axes_));
   if (!(opt_.step_s > 0)) throw std::invalid_argument("turntable model step_s must be > 0");
-  const std::size_t n = opt_.profile == MotionProfile::scurve
-                            ? std::max<std::size_t>(1, static_cast<std::size_t>(std::lround(opt_.t_jerk_s / opt_.step_s)))
-                            : 1;
+  const std::size_t n =
+      opt_.profile == MotionProfile::scurve
+          ? std::max<std::size_t>(1, static_cast<std::size_t>(std::lround(opt_.t_jerk_s / opt_.step_s)))
+          : 1;
   for (Axis& a : ax_) {
     a.lim_rate[0] = a.lim_rate[1] = cfg_.max_rate_dps;
     a.lim_acc[0] = a.lim_acc[1] = cfg_.max_acc_dps2;
     a.interlock = opt_.start_interlock_closed ? InterlockState::closed : InterlockState::open;
     a.window.assign(n, 0.0);
+    a.same_run = n;
     a.settled_for = opt_.settle_dwell_s;
   }
 }
@@ -52,13 +58,15 @@ TurntableModel::Axis& TurntableModel::axis_ref(int axis) {
 
 const TurntableModel::Axis& TurntableModel::axis_ref(int axis) const {
   if (axis < 1 || axis > axes_)
-    throw TableCommandError(TableErrc::no_such_axis, fmt::format("no axis {} (the table has {})", axis, axes_));
+    throw TableCommandError(TableErrc::no_such_axis,
+                            fmt::format("no axis {} (the table has {})", axis, axes_));
   return ax_[static_cast<std::size_t>(axis - 1)];
 }
 
 void TurntableModel::require_motion_allowed(int axis, const Axis& a) const {
   if (a.interlock == InterlockState::fault)
-    throw TableCommandError(TableErrc::axis_fault, fmt::format("axis {} has fault {} (reset the interlock)", axis, a.fault_code));
+    throw TableCommandError(TableErrc::axis_fault,
+                            fmt::format("axis {} has fault {} (reset the interlock)", axis, a.fault_code));
   if (a.interlock == InterlockState::open)
     throw TableCommandError(TableErrc::interlock_open, fmt::format("interlock open on axis {}", axis));
 }
@@ -79,6 +87,14 @@ void TurntableModel::step_axis(Axis& a, double dt) {
   // 1. Trapezoid (sqrt braking controller, exact landing).
   const bool closed = a.interlock == InterlockState::closed;
   const AxisMode m = closed ? a.mode : AxisMode::off;
+  // At rest with nothing to do (off, or on its position target): a full step would change
+  // nothing but the settle timer — skip it (the world steps the table every IMU sample).
+  if ((m == AxisMode::off || (m == AxisMode::position && a.target_deg == a.p)) && a.v == 0 && a.a == 0 &&
+      a.eps == 0 && a.rv == 0 && a.ra == 0 && a.xv == 0 && a.x == a.r && a.r == a.p && a.last_push == a.p &&
+      a.same_run >= a.window.size()) {
+    a.settled_for += dt;
+    return;
+  }
   double v_des = 0, acc = cfg_.max_acc_dps2;
   if (m == AxisMode::position) {
     const double err = a.target_deg - a.p;
@@ -113,7 +129,9 @@ void TurntableModel::step_axis(Axis& a, double dt) {
     a.wsum = 0;
     for (double w : a.window) a.wsum += w;
   }
-  const bool flat = std::all_of(a.window.begin(), a.window.end(), [&](double w) { return w == a.p; });
+  a.same_run = a.p == a.last_push ? std::min(a.same_run + 1, n) : 1;
+  a.last_push = a.p;
+  const bool flat = a.same_run >= n;
   a.r = flat ? a.p : a.wsum / static_cast<double>(n);
   a.rv = (a.r - r_prev) / dt;
   a.ra = (a.rv - rv_prev) / dt;
@@ -134,7 +152,8 @@ void TurntableModel::step_axis(Axis& a, double dt) {
   // 4. Settle detection and armed faults.
   bool in_band = false;
   if (m == AxisMode::position) {
-    in_band = std::abs(a.x - a.target_deg) <= opt_.settle_band_deg && std::abs(a.xv) <= opt_.settle_rate_band_dps;
+    in_band =
+        std::abs(a.x - a.target_deg) <= opt_.settle_band_deg && std::abs(a.xv) <= opt_.settle_rate_band_dps;
   } else if (m == AxisMode::rate) {
     const double band = opt_.settle_rate_band_dps + 5e-6 * cfg_.rate_stability_ppm * std::abs(a.demand_dps);
     in_band = std::abs(a.xv - a.demand_dps) <= band;
@@ -162,6 +181,7 @@ void TurntableModel::rewrap(Axis& a) {
   a.p -= shift;
   a.r -= shift;
   a.x -= shift;
+  a.last_push -= shift;
   for (double& w : a.window) w -= shift;
   a.wsum -= shift * static_cast<double>(a.window.size());
 }
@@ -186,7 +206,8 @@ void TurntableModel::demand_position(int axis, double deg) {
   if (a.mode != AxisMode::position)
     throw TableCommandError(TableErrc::wrong_mode, fmt::format("axis {} is not in position mode", axis));
   if (!std::isfinite(deg) || std::abs(deg) > 360.0)
-    throw TableCommandError(TableErrc::out_of_range, fmt::format("position {} deg is out of range [-360, 360]", deg));
+    throw TableCommandError(TableErrc::out_of_range,
+                            fmt::format("position {} deg is out of range [-360, 360]", deg));
   if (deg != a.target_deg) a.settled_for = 0;
   a.target_deg = deg;
 }
@@ -197,8 +218,9 @@ void TurntableModel::demand_rate(int axis, double dps) {
   if (a.mode != AxisMode::rate)
     throw TableCommandError(TableErrc::wrong_mode, fmt::format("axis {} is not in rate mode", axis));
   if (!std::isfinite(dps) || std::abs(dps) > a.lim_rate[1])
-    throw TableCommandError(TableErrc::out_of_range,
-                            fmt::format("rate {} deg/s is beyond the rate limit {} deg/s", dps, a.lim_rate[1]));
+    throw TableCommandError(
+        TableErrc::out_of_range,
+        fmt::format("rate {} deg/s is beyond the rate limit {} deg/s", dps, a.lim_rate[1]));
   if (dps != a.demand_dps) a.settled_for = 0;
   a.demand_dps = dps;
 }
@@ -207,8 +229,9 @@ void TurntableModel::set_rate_limit(AxisMode mode, int axis, double dps) {
   const int k = mode_index(mode);
   Axis& a = axis_ref(axis);
   if (!std::isfinite(dps) || dps <= 0 || dps > cfg_.max_rate_dps)
-    throw TableCommandError(TableErrc::out_of_range,
-                            fmt::format("rate limit {} deg/s is out of range (0, {}]", dps, cfg_.max_rate_dps));
+    throw TableCommandError(
+        TableErrc::out_of_range,
+        fmt::format("rate limit {} deg/s is out of range (0, {}]", dps, cfg_.max_rate_dps));
   a.lim_rate[k] = dps;
   if (k == 1) a.demand_dps = std::clamp(a.demand_dps, -dps, dps);
 }
@@ -217,8 +240,9 @@ void TurntableModel::set_acc_limit(AxisMode mode, int axis, double dps2) {
   const int k = mode_index(mode);
   Axis& a = axis_ref(axis);
   if (!std::isfinite(dps2) || dps2 <= 0 || dps2 > cfg_.max_acc_dps2)
-    throw TableCommandError(TableErrc::out_of_range,
-                            fmt::format("acceleration limit {} deg/s^2 is out of range (0, {}]", dps2, cfg_.max_acc_dps2));
+    throw TableCommandError(
+        TableErrc::out_of_range,
+        fmt::format("acceleration limit {} deg/s^2 is out of range (0, {}]", dps2, cfg_.max_acc_dps2));
   a.lim_acc[k] = dps2;
 }
 
@@ -233,7 +257,9 @@ void TurntableModel::interlock_open(int axis) {
 void TurntableModel::interlock_close(int axis) {
   Axis& a = axis_ref(axis);
   if (a.interlock == InterlockState::fault)
-    throw TableCommandError(TableErrc::axis_fault, fmt::format("axis {} has fault {} (reset the interlock first)", axis, a.fault_code));
+    throw TableCommandError(
+        TableErrc::axis_fault,
+        fmt::format("axis {} has fault {} (reset the interlock first)", axis, a.fault_code));
   a.interlock = InterlockState::closed;
 }
 
@@ -258,6 +284,24 @@ void TurntableModel::arm_fault(int axis, int code, double delay_s) {
   a.armed_delay = a.armed_left = std::max(0.0, delay_s);
 }
 
+void TurntableModel::disarm_faults() {
+  for (Axis& a : ax_) a.armed = false;
+}
+
+void TurntableModel::power_cycle() {
+  for (Axis& a : ax_) {
+    a.mode = AxisMode::off;
+    a.interlock = opt_.start_interlock_closed ? InterlockState::closed : InterlockState::open;
+    a.fault_code = 0;
+    a.armed = false;
+    a.lim_rate[0] = a.lim_rate[1] = cfg_.max_rate_dps;
+    a.lim_acc[0] = a.lim_acc[1] = cfg_.max_acc_dps2;
+    a.demand_dps = 0;
+    a.target_deg = a.p;
+    a.settled_for = 0;
+  }
+}
+
 AxisMode TurntableModel::mode(int axis) const { return axis_ref(axis).mode; }
 InterlockState TurntableModel::interlock(int axis) const { return axis_ref(axis).interlock; }
 
@@ -277,8 +321,12 @@ int TurntableModel::status_byte() const {
   return b;
 }
 
-double TurntableModel::rate_limit_dps(AxisMode mode, int axis) const { return axis_ref(axis).lim_rate[mode_index(mode)]; }
-double TurntableModel::acc_limit_dps2(AxisMode mode, int axis) const { return axis_ref(axis).lim_acc[mode_index(mode)]; }
+double TurntableModel::rate_limit_dps(AxisMode mode, int axis) const {
+  return axis_ref(axis).lim_rate[mode_index(mode)];
+}
+double TurntableModel::acc_limit_dps2(AxisMode mode, int axis) const {
+  return axis_ref(axis).lim_acc[mode_index(mode)];
+}
 
 double TurntableModel::read_position_deg(int axis) {
   const Axis& a = axis_ref(axis);
@@ -300,9 +348,11 @@ double TurntableModel::reference_acc_dps2(int axis) const { return axis_ref(axis
 
 core::Mat3 TurntableModel::R_L_T() const {
   const double d = cfg_.axis_nonorthogonality_arcsec * kArcsec;
-  core::Mat3 R = core::rot_x(cfg_.level_error_arcsec[0] * kArcsec) * core::rot_y(cfg_.level_error_arcsec[1] * kArcsec) *
-                 core::rot_z(ax_[0].x * kDeg) * core::rot_x(cfg_.wobble_arcsec * kArcsec);
-  if (axes_ >= 2) R = R * Eigen::AngleAxisd(ax_[1].x * kDeg, core::Vec3(std::cos(d), 0, std::sin(d))).toRotationMatrix();
+  core::Mat3 R = core::rot_x(cfg_.level_error_arcsec[0] * kArcsec) *
+                 core::rot_y(cfg_.level_error_arcsec[1] * kArcsec) * core::rot_z(ax_[0].x * kDeg) *
+                 core::rot_x(cfg_.wobble_arcsec * kArcsec);
+  if (axes_ >= 2)
+    R = R * Eigen::AngleAxisd(ax_[1].x * kDeg, core::Vec3(std::cos(d), 0, std::sin(d))).toRotationMatrix();
   if (axes_ >= 3) R = R * core::rot_z(ax_[2].x * kDeg);
   return R;
 }
@@ -310,7 +360,8 @@ core::Mat3 TurntableModel::R_L_T() const {
 core::Vec3 TurntableModel::omega_T() const {
   const double d = cfg_.axis_nonorthogonality_arcsec * kArcsec;
   // Outer platform O: ω_O = R_x(w)ᵀ e_z θ̇1.
-  core::Vec3 w = core::rot_x(cfg_.wobble_arcsec * kArcsec).transpose() * core::Vec3::UnitZ() * (ax_[0].xv * kDeg);
+  core::Vec3 w =
+      core::rot_x(cfg_.wobble_arcsec * kArcsec).transpose() * core::Vec3::UnitZ() * (ax_[0].xv * kDeg);
   if (axes_ >= 2) {
     const core::Vec3 a2(std::cos(d), 0, std::sin(d));
     const core::Mat3 R_O_I = Eigen::AngleAxisd(ax_[1].x * kDeg, a2).toRotationMatrix();

@@ -70,14 +70,14 @@ class TableCommandError : public std::runtime_error {
 struct TurntableModelOptions {
   int axes = -1;  // -1: from the config (1..3 allowed here)
   MotionProfile profile = MotionProfile::scurve;
-  double t_jerk_s = 0.1;          // S-curve moving-average window
-  double natural_freq_hz = 4.0;   // second-order follower; ≤ 0: exact tracking (no overshoot)
+  double t_jerk_s = 0.1;         // S-curve moving-average window
+  double natural_freq_hz = 4.0;  // second-order follower; ≤ 0: exact tracking (no overshoot)
   double damping = 0.6;
   double settle_band_deg = 1e-3;  // 3.6″
   double settle_rate_band_dps = 1e-3;
   double settle_dwell_s = 0.5;
   double rate_noise_tau_s = 1.0;
-  double step_s = 1e-3;           // internal integration step
+  double step_s = 1e-3;  // internal integration step
   bool start_interlock_closed = true;
 };
 
@@ -110,6 +110,11 @@ class TurntableModel {
   // it is moving). code > 0.
   void inject_fault(int axis, int code);
   void arm_fault(int axis, int code, double delay_s);
+  void disarm_faults();  // cancels every armed (not yet fired) fault
+  // The controller's power-on state: every axis Off, faults cleared, interlocks as at start,
+  // limits back to the config maxima, armed faults cancelled. The axes brake to rest from where
+  // they are (the table does not jump).
+  void power_cycle();
 
   AxisMode mode(int axis) const;
   InterlockState interlock(int axis) const;
@@ -138,13 +143,15 @@ class TurntableModel {
     int fault_code = 0;
     double lim_rate[2] = {0, 0}, lim_acc[2] = {0, 0};  // [position, rate]
     double target_deg = 0, demand_dps = 0;
-    double p = 0, v = 0, a = 0;           // trapezoid state (°, °/s, °/s²)
-    std::vector<double> window;           // S-curve moving average of p
+    double p = 0, v = 0, a = 0;  // trapezoid state (°, °/s, °/s²)
+    std::vector<double> window;  // S-curve moving average of p
     std::size_t wpos = 0;
     double wsum = 0;
-    double r = 0, rv = 0, ra = 0;         // reference (after the S-curve filter)
-    double x = 0, xv = 0;                 // true axis
-    double eps = 0;                       // rate-stability process
+    double last_push = 0;          // the newest window entry
+    std::size_t same_run = 0;      // how many newest entries equal it (flat: ≥ size)
+    double r = 0, rv = 0, ra = 0;  // reference (after the S-curve filter)
+    double x = 0, xv = 0;          // true axis
+    double eps = 0;                // rate-stability process
     double settled_for = 0;
     bool armed = false;
     int armed_code = 0;
