@@ -3,4 +3,6 @@ fogrig_add_library(pipelines DIR ${CMAKE_CURRENT_SOURCE_DIR}/pipelines
   DEPS fogrig::core Eigen3::Eigen nlohmann_json::nlohmann_json Boost::boost)
 fogrig_add_library(procedures
   DEPS fogrig::core fogrig::daq fogrig::rig fogrig::storage fogrig::pipelines Boost::boost Threads::Threads
-       nlohmann_json::nlohmann_json fmt::fmt spdlog::spdlog)
+       nlohmann_json::nlohmann_json fmt::fmt spdlog::spdlog
+  # The engine's tests drive the real turntable and chamber emulators over TCP (tests only).
+  TEST_DEPS fogrig::sim)

@@ -3,12 +3,18 @@
 #include <charconv>
 #include <cmath>
 
+#include "procedures/library.hpp"
+
 namespace fogrig::procedures {
 
 using nlohmann::json;
 
 json ParamSpec::to_json() const {
-  json j{{"name", name}, {"type", type}, {"unit", unit}, {"description", description}, {"default", default_value}};
+  json j{{"name", name},
+         {"type", type},
+         {"unit", unit},
+         {"description", description},
+         {"default", default_value}};
   if (min) j["min"] = *min;
   if (max) j["max"] = *max;
   if (!choices.empty()) j["choices"] = choices;
@@ -47,8 +53,10 @@ json check_param(const ParamSpec& p, const json& v) {
     if (!std::isfinite(x)) throw PlanError(field, "must be finite");
     if (p.type == "integer" && std::floor(x) != x) throw PlanError(field, "must be an integer");
     auto unit = p.unit.empty() ? std::string{} : " " + p.unit;
-    if (p.min && x < *p.min) throw PlanError(field, "must be ≥ " + json(*p.min).dump() + unit + " (got " + v.dump() + ")");
-    if (p.max && x > *p.max) throw PlanError(field, "must be ≤ " + json(*p.max).dump() + unit + " (got " + v.dump() + ")");
+    if (p.min && x < *p.min)
+      throw PlanError(field, "must be ≥ " + json(*p.min).dump() + unit + " (got " + v.dump() + ")");
+    if (p.max && x > *p.max)
+      throw PlanError(field, "must be ≤ " + json(*p.max).dump() + unit + " (got " + v.dump() + ")");
     return p.type == "integer" ? json(static_cast<std::int64_t>(x)) : json(x);
   }
   if (p.type == "boolean") {
@@ -88,8 +96,10 @@ Plan Catalog::expand(const std::string& procedure, const json& params, const Rig
     }
   }
   for (const auto& p : spec->params) {
-    if (params.is_object() && params.contains(p.name)) resolved[p.name] = check_param(p, params.at(p.name));
-    else resolved[p.name] = p.default_value;
+    if (params.is_object() && params.contains(p.name))
+      resolved[p.name] = check_param(p, params.at(p.name));
+    else
+      resolved[p.name] = p.default_value;
   }
   Plan plan = spec->expand(resolved, rig);
   plan.procedure = procedure;
@@ -105,7 +115,8 @@ json Catalog::params_from_strings(const std::string& procedure, const std::vecto
   json out = json::object();
   for (const auto& item : kv) {
     const auto eq = item.find('=');
-    if (eq == std::string::npos || eq == 0) throw PlanError("params", "'" + item + "' is not of the form name=value");
+    if (eq == std::string::npos || eq == 0)
+      throw PlanError("params", "'" + item + "' is not of the form name=value");
     const std::string name = item.substr(0, eq), value = item.substr(eq + 1);
     const ParamSpec* p = nullptr;
     for (const auto& q : spec->params)
@@ -127,44 +138,17 @@ json Catalog::params_from_strings(const std::string& procedure, const std::vecto
   return out;
 }
 
-namespace {
-
-ProcedureSpec noise_procedure() {
-  ProcedureSpec s;
-  s.name = "noise";
-  s.title = "Noise (Allan deviation)";
-  s.description =
-      "Static acquisition on a level base in one segment; on completion the noise pipeline "
-      "computes the Allan deviation, PSD and the IEEE-952 coefficients Q, N, B, K, R per gyro.";
-  s.params = {
-      {"duration_s", "number", "s", "length of the static acquisition", 3600.0, 1.0, 360000.0, {}},
-      {"azimuth_deg", "number", "deg", "azimuth of X_P during the acquisition (recorded condition)", 0.0, -360.0,
-       360.0, {}},
-  };
-  s.expand = [](const json& p, const RigInfo& rig) {
-    Plan plan;
-    Step acq;
-    acq.id = "s1";
-    acq.group = StepGroup::main;
-    acq.type = StepType::acquire;
-    acq.title = "Static acquisition";
-    acq.label = "static";
-    acq.kind = "static";
-    acq.samples = static_cast<std::int64_t>(std::llround(p.at("duration_s").get<double>() * rig.imu_rate_hz));
-    acq.conditions = {{"setup", "Z"}, {"azimuth_deg", p.at("azimuth_deg")}, {"shield", false}};
-    plan.steps.push_back(acq);
-    plan.pipelines = {"noise"};
-    return plan;
-  };
-  return s;
-}
-
-}  // namespace
-
 const Catalog& Catalog::builtin() {
   static const Catalog c = [] {
     Catalog cat;
-    cat.add(noise_procedure());
+    cat.add(library::noise());
+    cat.add(library::multiposition());
+    cat.add(library::rate_ladder());
+    cat.add(library::axes_m1());
+    cat.add(library::axes_m2());
+    cat.add(library::magnetic());
+    cat.add(library::thermal());
+    cat.add(library::ground_calibration());
     return cat;
   }();
   return c;

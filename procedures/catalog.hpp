@@ -1,15 +1,14 @@
 // The catalogue of built-in procedures: each a template with a parameter schema that expands
 // into a concrete Plan. Names are the contract (issue list): noise, multiposition, rate-ladder,
-// axes-m1, axes-m2, magnetic, thermal, ground-calibration — each added as its rig support lands.
+// axes-m1, axes-m2, magnetic, thermal, ground-calibration (templates in library_*.cpp).
 #pragma once
 
 #include <functional>
 #include <map>
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
 #include <vector>
-
-#include <nlohmann/json.hpp>
 
 #include "procedures/plan.hpp"
 
@@ -31,6 +30,8 @@ struct ParamSpec {
 // What a template needs to know of the rig it will run on.
 struct RigInfo {
   double imu_rate_hz = 200.0;
+  double zero_azimuth_deg = 0.0;  // ψ0: azimuth of X_P at table angle θ1 = 0 (ψ = ψ0 − θ1)
+  double ambient_c = 22.0;        // the chamber's safe set point (cleanup)
 };
 
 struct ProcedureSpec {

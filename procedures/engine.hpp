@@ -5,21 +5,33 @@
 // resume, stop, abort, answer) come from any thread and only set requests that the run thread
 // acts on at its next checkpoint (between steps, and during waits and acquisitions).
 // On completion the plan's pipelines run on a worker pool and their results are stored.
+//
+// Devices: turntable and chamber steps drive the rig::Turntable / rig::Chamber of the options
+// (a plan that needs a missing one is refused at start, naming the step). Every wait is on the
+// rig clock (the IMU sample counter), so a plan runs the same in real time and at maximum sim
+// speed. A device error (rig::RigError) fails the step; stop, abort and failure end with the
+// cleanup steps and then the safe state (table stopped in position mode, chamber profile
+// terminated and set point ambient_c); halt skips both. Suspenders (SuspenderOptions) watch the
+// stream, the chamber, the table and the link during acquisitions and waits and pause (then
+// redo the step after a settle time) or abort the run; every interruption is an event.
+// A run found `running` at daemon start is `interrupted`; resume() continues it.
 #pragma once
 
 #include <chrono>
 #include <cstdint>
 #include <functional>
+#include <limits>
 #include <memory>
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <stdexcept>
 #include <string>
 
-#include <nlohmann/json.hpp>
-
 #include "procedures/catalog.hpp"
 #include "procedures/imu_recorder.hpp"
 #include "procedures/plan.hpp"
+#include "rig/chamber.hpp"
+#include "rig/turntable.hpp"
 #include "storage/run_store.hpp"
 
 namespace fogrig::procedures {
@@ -34,6 +46,31 @@ enum class Control { pause, resume, stop, abort, halt };
 // Throws PlanError("action") for an unknown name.
 Control control_from_string(const std::string& s);
 
+// What a suspender does when its condition trips: pause the run (status paused, the interrupted
+// step is redone once the condition has cleared for settle_s of rig time) or abort it.
+enum class SuspendPolicy { pause, abort };
+// Throws PlanError("policy") for an unknown name.
+SuspendPolicy suspend_policy_from_string(const std::string& s);
+
+struct SuspenderOptions {
+  // IMU stream lost: no sample for EngineOptions::stream_timeout (wall time).
+  SuspendPolicy stream_lost = SuspendPolicy::abort;
+  // Chamber out of band: |air − set point| > chamber_band_c during an acquisition, once the
+  // plan has commanded the chamber (0 = off).
+  SuspendPolicy chamber_out_of_band = SuspendPolicy::pause;
+  double chamber_band_c = 3.0;
+  // Table fault: an axis the plan uses reports a fault (status) or its interlock is not closed.
+  SuspendPolicy table_fault = SuspendPolicy::abort;
+  // Link errors: (crc_errors + sync_losses + lost_samples) / frames over one check window
+  // above link_error_rate (0 = off).
+  SuspendPolicy link_errors = SuspendPolicy::pause;
+  double link_error_rate = 0.01;
+  double check_interval_s = 1.0;  // rig time between device / link checks
+  double settle_s = 10.0;         // rig time the condition must stay clear before the step is redone
+  // Wall time a paused suspension may last before the run is aborted (0 = no limit).
+  std::chrono::milliseconds max_suspension{0};
+};
+
 struct EngineOptions {
   std::string db_path;
   RigInfo rig;
@@ -42,6 +79,16 @@ struct EngineOptions {
   // Wall time without a single new IMU sample after which an acquisition fails (stream lost).
   std::chrono::milliseconds stream_timeout{5000};
   int pipeline_threads = 1;
+  // The rig's devices (not owned; they must outlive the engine). Null = not on this rig.
+  rig::Turntable* turntable = nullptr;
+  rig::Chamber* chamber = nullptr;
+  double ambient_c = 22.0;  // the chamber's safe set point
+  // ψ0: azimuth of X_P at θ1 = 0 (measured azimuth_deg = ψ0 − θ1). When NaN it is taken from
+  // sim_config.turntable.zero_azimuth_deg, else rig_config.turntable.zero_azimuth_deg, else 0.
+  double zero_azimuth_deg = std::numeric_limits<double>::quiet_NaN();
+  // Turntable waits (settle) fail after this much rig time.
+  double settle_timeout_s = 600.0;
+  SuspenderOptions suspenders;
   // Called (from the run thread) for every event and progress update, for the live stream.
   std::function<void(const nlohmann::json&)> on_event;
 };
@@ -57,8 +104,18 @@ class Engine {
   // StateError (a run is already active).
   std::int64_t start(const std::string& procedure, const nlohmann::json& params,
                      const std::string& operator_name = "");
-  // Starts a user plan (already validated by Plan::from_json).
+  // Starts a user plan (already validated by Plan::from_json). Throws PlanError naming the
+  // first step that needs a device this rig lacks ("steps[3]").
   std::int64_t start_plan(const Plan& plan, const std::string& operator_name = "");
+  // Continues an interrupted run (status interrupted) from the step after its last completed
+  // one, recording the interruption as an event; returns `run`. A segment left open by the
+  // interruption is closed empty (its samples stay stored); the run's stream continues after
+  // its last stored sample. Before the first resumed step the engine replays the state-setting
+  // steps before it (the last mount/shield prompt, the last turntable step per axis, the last
+  // chamber set point or ramp and the wait_temp after it), and a turn whose acquisition was
+  // interrupted starts again from its recorded start position. Throws StateError when the run
+  // does not exist, is not interrupted, or another run is active.
+  std::int64_t resume(std::int64_t run);
 
   // Throws StateError when `run` is not the active run or the action does not apply.
   void control(std::int64_t run, Control action);
@@ -67,7 +124,8 @@ class Engine {
   void answer_prompt(std::int64_t run, const std::string& answer);
 
   std::optional<std::int64_t> active_run() const;
-  // The open prompt of the active run ({run, step, text, choices}) or null.
+  // The open prompt of the active run ({run, step, text, choices, timeout_s, action}) or null;
+  // `action` (null when none) is the control request of a manual step.
   nlohmann::json open_prompt() const;
   // Progress of the active run: {run, state, step, step_index, steps, fraction, eta_s, …}.
   nlohmann::json progress() const;

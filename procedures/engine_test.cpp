@@ -32,11 +32,11 @@ class TickingImu : public ImuRecorder {
     quit_ = true;
     thread_.join();
   }
-  void start_recording(std::int64_t run) override {
+  void start_recording(std::int64_t run, std::int64_t first_index) override {
     std::lock_guard lk(mu_);
     recording_ = true;
     run_ = run;
-    index_ = -1;
+    index_ = first_index - 1;
   }
   void stop_recording() override {
     std::lock_guard lk(mu_);
@@ -73,7 +73,8 @@ class EngineTest : public ::testing::Test {
  protected:
   void SetUp() override {
     dir_ = std::filesystem::temp_directory_path() /
-           ("fogrig_engine_" + std::to_string(::getpid()) + "_" + ::testing::UnitTest::GetInstance()->current_test_info()->name());
+           ("fogrig_engine_" + std::to_string(::getpid()) + "_" +
+            ::testing::UnitTest::GetInstance()->current_test_info()->name());
     std::filesystem::remove_all(dir_);
     std::filesystem::create_directories(dir_);
     db_ = (dir_ / "runs.db").string();
@@ -87,9 +88,7 @@ class EngineTest : public ::testing::Test {
     return o;
   }
 
-  static Plan plan(const json& steps) {
-    return Plan::from_json({{"procedure", "custom"}, {"steps", steps}});
-  }
+  static Plan plan(const json& steps) { return Plan::from_json({{"procedure", "custom"}, {"steps", steps}}); }
 
   std::vector<std::string> event_messages(std::int64_t run) {
     storage::RunStore store(db_);
@@ -108,7 +107,11 @@ TEST_F(EngineTest, CompletesAPlanAndRecordsSegments) {
   const auto run = engine.start_plan(plan(json::array({
       {{"id", "a"}, {"type", "acquire"}, {"label", "first"}, {"samples", 400}},
       {{"id", "w"}, {"type", "wait"}, {"duration_s", 1.0}},
-      {{"id", "b"}, {"type", "acquire"}, {"label", "second"}, {"samples", 200}, {"conditions", {{"azimuth_deg", 90}}}},
+      {{"id", "b"},
+       {"type", "acquire"},
+       {"label", "second"},
+       {"samples", 200},
+       {"conditions", {{"azimuth_deg", 90}}}},
   })));
   EXPECT_EQ(engine.wait(run), RunStatus::completed);
   storage::RunStore store(db_);
@@ -191,7 +194,8 @@ TEST_F(EngineTest, PromptIsAnsweredOrTimesOut) {
       {{"id", "p"}, {"type", "prompt"}, {"text", "Fit the magnetic shield"}, {"choices", {"done", "skip"}}},
       {{"id", "a"}, {"type", "acquire"}, {"label", "x"}, {"samples", 10}},
   })));
-  for (int i = 0; i < 200 && engine.open_prompt().is_null(); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  for (int i = 0; i < 200 && engine.open_prompt().is_null(); ++i)
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
   ASSERT_FALSE(engine.open_prompt().is_null());
   EXPECT_EQ(engine.open_prompt()["text"], "Fit the magnetic shield");
   EXPECT_THROW(engine.answer_prompt(run, "maybe"), PlanError);
@@ -215,7 +219,8 @@ TEST_F(EngineTest, LostStreamFailsTheStepSafely) {
   })));
   std::this_thread::sleep_for(std::chrono::milliseconds(30));
   imu.stall(true);
-  EXPECT_EQ(engine.wait(run), RunStatus::failed);
+  // The stream-lost suspender's default policy is abort.
+  EXPECT_EQ(engine.wait(run), RunStatus::aborted);
   storage::RunStore store(db_);
   EXPECT_NE(store.get_run(run)->reason.find("IMU stream lost"), std::string::npos);
 }
@@ -223,8 +228,10 @@ TEST_F(EngineTest, LostStreamFailsTheStepSafely) {
 TEST_F(EngineTest, OneRunAtATimeAndControlNeedsTheActiveRun) {
   TickingImu imu(1);
   Engine engine(options(), imu);
-  const auto run = engine.start_plan(plan(json::array({{{"id", "a"}, {"type", "acquire"}, {"label", "x"}, {"samples", 100000}}})));
-  EXPECT_THROW(engine.start_plan(plan(json::array({{{"id", "a"}, {"type", "wait"}, {"duration_s", 1}}}))), StateError);
+  const auto run = engine.start_plan(
+      plan(json::array({{{"id", "a"}, {"type", "acquire"}, {"label", "x"}, {"samples", 100000}}})));
+  EXPECT_THROW(engine.start_plan(plan(json::array({{{"id", "a"}, {"type", "wait"}, {"duration_s", 1}}}))),
+               StateError);
   EXPECT_THROW(engine.control(run + 1, Control::stop), StateError);
   EXPECT_THROW(engine.control(run, Control::resume), StateError);
   engine.control(run, Control::stop);
@@ -243,14 +250,20 @@ TEST(PlanValidation, ErrorsNameTheField) {
   EXPECT_EQ(field_of({{"steps", json::array()}}), "steps");
   EXPECT_EQ(field_of({{"steps", {{{"id", "a"}, {"type", "fly"}}}}}), "steps[0].type");
   EXPECT_EQ(field_of({{"steps", {{{"id", "a"}, {"type", "acquire"}, {"label", "x"}}}}}), "steps[0].samples");
-  EXPECT_EQ(field_of({{"steps", {{{"id", "a"}, {"type", "acquire"}, {"label", "x"}, {"samples", -3}}}}}), "steps[0].samples");
-  EXPECT_EQ(field_of({{"steps", {{{"id", "a"}, {"type", "wait"}, {"duration_s", 1}, {"colour", 1}}}}}), "steps[0].colour");
-  EXPECT_EQ(field_of({{"steps", {{{"id", "a"}, {"type", "wait"}, {"duration_s", 1}}, {{"id", "a"}, {"type", "wait"}, {"duration_s", 1}}}}}),
+  EXPECT_EQ(field_of({{"steps", {{{"id", "a"}, {"type", "acquire"}, {"label", "x"}, {"samples", -3}}}}}),
+            "steps[0].samples");
+  EXPECT_EQ(field_of({{"steps", {{{"id", "a"}, {"type", "wait"}, {"duration_s", 1}, {"colour", 1}}}}}),
+            "steps[0].colour");
+  EXPECT_EQ(field_of({{"steps",
+                       {{{"id", "a"}, {"type", "wait"}, {"duration_s", 1}},
+                        {{"id", "a"}, {"type", "wait"}, {"duration_s", 1}}}}}),
             "steps[1].id");
-  EXPECT_EQ(field_of({{"steps", {{{"id", "a"}, {"group", "cleanup"}, {"type", "wait"}, {"duration_s", 1}},
-                                 {{"id", "b"}, {"type", "wait"}, {"duration_s", 1}}}}}),
+  EXPECT_EQ(field_of({{"steps",
+                       {{{"id", "a"}, {"group", "cleanup"}, {"type", "wait"}, {"duration_s", 1}},
+                        {{"id", "b"}, {"type", "wait"}, {"duration_s", 1}}}}}),
             "steps[1].group");
-  EXPECT_EQ(field_of({{"steps", {{{"id", "a"}, {"type", "wait"}, {"duration_s", 1}}}}, {"bogus", 1}}), "bogus");
+  EXPECT_EQ(field_of({{"steps", {{{"id", "a"}, {"type", "wait"}, {"duration_s", 1}}}}, {"bogus", 1}}),
+            "bogus");
 }
 
 TEST(Catalog, NoiseExpandsWithDefaultsAndRejectsBadParams) {

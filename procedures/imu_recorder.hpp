@@ -5,17 +5,18 @@
 
 #include <chrono>
 #include <cstdint>
-
 #include <nlohmann/json.hpp>
+#include <optional>
 
 namespace fogrig::procedures {
 
 class ImuRecorder {
  public:
   virtual ~ImuRecorder() = default;
-  // Starts recording into `run` as stream 0; the run's sample indices start at 0 with the
-  // first sample received after this call (lost samples keep their index slots).
-  virtual void start_recording(std::int64_t run) = 0;
+  // Starts recording into `run` as stream 0; the run's sample indices start at `first_index`
+  // (0 for a new run; after the last stored sample for a resumed one) with the first sample
+  // received after this call (lost samples keep their index slots).
+  virtual void start_recording(std::int64_t run, std::int64_t first_index) = 0;
   // Stops recording and waits until every recorded sample is committed. Rethrows a storage
   // error of the recording (storage::StorageError).
   virtual void stop_recording() = 0;
@@ -25,8 +26,14 @@ class ImuRecorder {
   // sample at all — the stream is lost — or the recorder was stopped.
   virtual bool wait_for_index(std::int64_t index, std::chrono::milliseconds stall_timeout) = 0;
   virtual double rate_hz() const = 0;
-  // Link and decoder statistics for the run record and /api/v1/rig.
+  // Link and decoder statistics for the run record and /api/v1/rig. The engine's link-error
+  // suspender reads the counters "frames", "crc_errors", "sync_losses" and "lost_samples"
+  // when present.
   virtual nlohmann::json stats() const = 0;
+  // The unit's temperature (mean of its temperature channels in the last sample received,
+  // °C), or none when the stream carries no temperature or no sample came yet. The chamber's
+  // wait_temp steps with source "imu" wait on it.
+  virtual std::optional<double> temperature_c() const { return std::nullopt; }
 };
 
 }  // namespace fogrig::procedures

@@ -1,5 +1,6 @@
 #include "procedures/plan.hpp"
 
+#include <cmath>
 #include <set>
 
 namespace fogrig::procedures {
@@ -8,20 +9,59 @@ using nlohmann::json;
 
 std::string to_string(StepGroup g) {
   switch (g) {
-    case StepGroup::setup: return "setup";
-    case StepGroup::main: return "main";
-    case StepGroup::cleanup: return "cleanup";
+    case StepGroup::setup:
+      return "setup";
+    case StepGroup::main:
+      return "main";
+    case StepGroup::cleanup:
+      return "cleanup";
   }
   return "main";
 }
 
 std::string to_string(StepType t) {
   switch (t) {
-    case StepType::acquire: return "acquire";
-    case StepType::wait: return "wait";
-    case StepType::prompt: return "prompt";
+    case StepType::acquire:
+      return "acquire";
+    case StepType::wait:
+      return "wait";
+    case StepType::prompt:
+      return "prompt";
+    case StepType::turntable:
+      return "turntable";
+    case StepType::chamber:
+      return "chamber";
   }
   return "acquire";
+}
+
+namespace {
+void put(json& j, const char* key, const std::optional<double>& v) {
+  if (v) j[key] = *v;
+}
+}  // namespace
+
+json TableMotion::to_json() const {
+  json j{{"axis", axis}};
+  put(j, "position_deg", position_deg);
+  put(j, "move_by_deg", move_by_deg);
+  put(j, "rate_dps", rate_dps);
+  return j;
+}
+
+json ChamberCommand::to_json() const {
+  json j{{"action", action}};
+  put(j, "set_point_c", set_point_c);
+  put(j, "target_c", target_c);
+  put(j, "rate_c_per_min", rate_c_per_min);
+  if (action == "wait_temp") {
+    if (!cross.empty()) j["cross"] = cross;
+    j["band_c"] = band_c;
+    j["stable_s"] = stable_s;
+    j["source"] = source;
+    j["timeout_s"] = timeout_s;
+  }
+  return j;
 }
 
 json Step::to_json() const {
@@ -32,31 +72,75 @@ json Step::to_json() const {
       j["label"] = label;
       j["kind"] = kind;
       j["conditions"] = conditions;
+      if (motion) j["motion"] = motion->to_json();
+      if (!measure.empty()) j["measure"] = measure;
       break;
-    case StepType::wait: j["duration_s"] = duration_s; break;
+    case StepType::wait:
+      j["duration_s"] = duration_s;
+      break;
     case StepType::prompt:
       j["text"] = text;
       j["choices"] = choices;
       j["timeout_s"] = timeout_s;
+      if (!action.is_null()) j["action"] = action;
       break;
+    case StepType::turntable: {
+      j["axis"] = table.axis;
+      j["mode"] = table.mode;
+      put(j, "position_deg", table.position_deg);
+      put(j, "rate_dps", table.rate_dps);
+      j["wait_settled"] = table.wait_settled;
+      break;
+    }
+    case StepType::chamber: {
+      const json c = chamber.to_json();
+      for (auto it = c.begin(); it != c.end(); ++it) j[it.key()] = it.value();
+      break;
+    }
   }
+  if (expected_s > 0 && (type == StepType::turntable || type == StepType::chamber))
+    j["expected_s"] = expected_s;
   return j;
+}
+
+double Step::planned_duration_s(double rate_hz) const {
+  switch (type) {
+    case StepType::acquire: {
+      double t = static_cast<double>(samples) / rate_hz;
+      if (motion && motion->rate_dps && motion->move_by_deg)
+        t += std::abs(*motion->move_by_deg) / *motion->rate_dps + 1.0;
+      return t + expected_s;
+    }
+    case StepType::wait:
+      return duration_s;
+    default:
+      return expected_s;
+  }
 }
 
 json Plan::to_json() const {
   json steps_json = json::array();
   for (const auto& s : steps) steps_json.push_back(s.to_json());
-  return {{"procedure", procedure}, {"version", version},   {"params", params},
+  return {{"procedure", procedure}, {"version", version},  {"params", params},
           {"rate_hz", rate_hz},     {"steps", steps_json}, {"pipelines", pipelines}};
 }
 
 double Plan::duration_s() const {
   double t = 0;
-  for (const auto& s : steps) {
-    if (s.type == StepType::acquire) t += static_cast<double>(s.samples) / rate_hz;
-    if (s.type == StepType::wait) t += s.duration_s;
-  }
+  for (const auto& s : steps) t += s.planned_duration_s(rate_hz);
   return t;
+}
+
+bool Plan::needs_turntable() const {
+  for (const auto& s : steps)
+    if (s.needs_turntable()) return true;
+  return false;
+}
+
+bool Plan::needs_chamber() const {
+  for (const auto& s : steps)
+    if (s.needs_chamber()) return true;
+  return false;
 }
 
 namespace {
@@ -84,6 +168,25 @@ class Reader {
     if (!v.is_number()) throw PlanError(path(key), "must be a number");
     return v.get<double>();
   }
+  std::optional<double> opt_num(const std::string& key) const {
+    if (!has(key)) return std::nullopt;
+    const double x = num(key);
+    if (!std::isfinite(x)) throw PlanError(path(key), "must be finite");
+    return x;
+  }
+  bool boolean(const std::string& key, bool def) const {
+    if (!has(key)) return def;
+    const json& v = at(key);
+    if (!v.is_boolean()) throw PlanError(path(key), "must be true or false");
+    return v.get<bool>();
+  }
+  int axis(const std::string& key) const {
+    if (!has(key)) return 1;
+    const json& v = at(key);
+    if (!v.is_number_integer() || v.get<int>() < 1 || v.get<int>() > 3)
+      throw PlanError(path(key), "must be an axis number 1..3");
+    return v.get<int>();
+  }
   void only(const std::set<std::string>& allowed) const {
     for (const auto& [k, v] : j_.items())
       if (!allowed.count(k)) throw PlanError(path(k), "unknown key");
@@ -99,14 +202,19 @@ Step parse_step(const json& j, const std::string& where) {
   Step s;
   s.id = r.str("id");
   const std::string group = r.str("group", "main");
-  if (group == "setup") s.group = StepGroup::setup;
-  else if (group == "main") s.group = StepGroup::main;
-  else if (group == "cleanup") s.group = StepGroup::cleanup;
-  else throw PlanError(r.path("group"), "must be setup, main or cleanup (got '" + group + "')");
+  if (group == "setup")
+    s.group = StepGroup::setup;
+  else if (group == "main")
+    s.group = StepGroup::main;
+  else if (group == "cleanup")
+    s.group = StepGroup::cleanup;
+  else
+    throw PlanError(r.path("group"), "must be setup, main or cleanup (got '" + group + "')");
   const std::string type = r.str("type");
   s.title = r.str("title", "");
   if (type == "acquire") {
-    r.only({"id", "group", "type", "title", "samples", "duration_s", "label", "kind", "conditions"});
+    r.only({"id", "group", "type", "title", "samples", "duration_s", "label", "kind", "conditions", "motion",
+            "measure", "expected_s"});
     s.type = StepType::acquire;
     s.label = r.str("label");
     s.kind = r.str("kind", "static");
@@ -114,15 +222,48 @@ Step parse_step(const json& j, const std::string& where) {
       if (!r.at("conditions").is_object()) throw PlanError(r.path("conditions"), "must be an object");
       s.conditions = r.at("conditions");
     }
+    if (r.has("motion")) {
+      Reader m(r.at("motion"), r.path("motion"));
+      m.only({"axis", "position_deg", "move_by_deg", "rate_dps"});
+      TableMotion t;
+      t.axis = m.axis("axis");
+      t.position_deg = m.opt_num("position_deg");
+      t.move_by_deg = m.opt_num("move_by_deg");
+      t.rate_dps = m.opt_num("rate_dps");
+      if (t.position_deg.has_value() == t.move_by_deg.has_value())
+        throw PlanError(m.path("move_by_deg"), "a motion needs exactly one of move_by_deg and position_deg");
+      if (t.position_deg && std::abs(*t.position_deg) > 360)
+        throw PlanError(m.path("position_deg"), "must be within ±360°");
+      if (t.move_by_deg && (*t.move_by_deg == 0 || std::abs(*t.move_by_deg) > 720))
+        throw PlanError(m.path("move_by_deg"), "must be non-zero and within ±720°");
+      if (!t.rate_dps || !(*t.rate_dps > 0))
+        throw PlanError(m.path("rate_dps"), "the move rate must be > 0 °/s");
+      s.motion = t;
+    }
+    if (r.has("measure")) {
+      const json& m = r.at("measure");
+      if (!m.is_array())
+        throw PlanError(r.path("measure"), "must be an array of azimuth_deg, turn_deg, rate_dps");
+      for (const auto& x : m) {
+        const std::string name = x.is_string() ? x.get<std::string>() : "";
+        if (name != "azimuth_deg" && name != "turn_deg" && name != "rate_dps")
+          throw PlanError(r.path("measure"),
+                          "unknown measured condition " + x.dump() + " (azimuth_deg, turn_deg, rate_dps)");
+        if (name == "turn_deg" && !s.motion) throw PlanError(r.path("measure"), "turn_deg needs a motion");
+        s.measure.push_back(name);
+      }
+    }
+    s.expected_s = r.num("expected_s", 0.0);
     if (r.has("samples")) {
       const json& v = r.at("samples");
-      if (!v.is_number_integer() || v.get<std::int64_t>() < 1)
-        throw PlanError(r.path("samples"), "must be an integer ≥ 1");
+      const std::int64_t min = s.motion ? 0 : 1;
+      if (!v.is_number_integer() || v.get<std::int64_t>() < min)
+        throw PlanError(r.path("samples"), s.motion ? "must be an integer ≥ 0" : "must be an integer ≥ 1");
       s.samples = v.get<std::int64_t>();
     } else if (r.has("duration_s")) {
       s.duration_s = r.num("duration_s");
       if (!(s.duration_s > 0)) throw PlanError(r.path("duration_s"), "must be > 0 s");
-    } else {
+    } else if (!s.motion) {
       throw PlanError(r.path("samples"), "an acquire step needs samples or duration_s");
     }
   } else if (type == "wait") {
@@ -131,12 +272,13 @@ Step parse_step(const json& j, const std::string& where) {
     s.duration_s = r.num("duration_s");
     if (!(s.duration_s >= 0)) throw PlanError(r.path("duration_s"), "must be ≥ 0 s");
   } else if (type == "prompt") {
-    r.only({"id", "group", "type", "title", "text", "choices", "timeout_s"});
+    r.only({"id", "group", "type", "title", "text", "choices", "timeout_s", "action"});
     s.type = StepType::prompt;
     s.text = r.str("text");
     if (r.has("choices")) {
       const json& c = r.at("choices");
-      if (!c.is_array() || c.empty()) throw PlanError(r.path("choices"), "must be a non-empty array of strings");
+      if (!c.is_array() || c.empty())
+        throw PlanError(r.path("choices"), "must be a non-empty array of strings");
       for (const auto& x : c) {
         if (!x.is_string()) throw PlanError(r.path("choices"), "must be a non-empty array of strings");
         s.choices.push_back(x.get<std::string>());
@@ -146,9 +288,80 @@ Step parse_step(const json& j, const std::string& where) {
     }
     s.timeout_s = r.num("timeout_s", 0.0);
     if (s.timeout_s < 0) throw PlanError(r.path("timeout_s"), "must be ≥ 0 s");
+    if (r.has("action")) {
+      const json& a = r.at("action");
+      if (!a.is_object() || !a.contains("op") || !a["op"].is_string())
+        throw PlanError(r.path("action"), "must be a control request object with a string \"op\"");
+      s.action = a;
+    }
+  } else if (type == "turntable") {
+    r.only({"id", "group", "type", "title", "axis", "mode", "position_deg", "rate_dps", "wait_settled",
+            "expected_s"});
+    s.type = StepType::turntable;
+    s.table.axis = r.axis("axis");
+    s.table.mode = r.str("mode");
+    s.table.position_deg = r.opt_num("position_deg");
+    s.table.rate_dps = r.opt_num("rate_dps");
+    s.table.wait_settled = r.boolean("wait_settled", true);
+    s.expected_s = r.num("expected_s", 0.0);
+    if (s.table.mode == "position") {
+      if (!s.table.position_deg) throw PlanError(r.path("position_deg"), "is required in position mode");
+      if (std::abs(*s.table.position_deg) > 360)
+        throw PlanError(r.path("position_deg"), "must be within ±360°");
+      if (s.table.rate_dps && !(*s.table.rate_dps > 0))
+        throw PlanError(r.path("rate_dps"), "the move rate limit must be > 0 °/s");
+    } else if (s.table.mode == "rate") {
+      if (!s.table.rate_dps) throw PlanError(r.path("rate_dps"), "is required in rate mode");
+      if (s.table.position_deg) throw PlanError(r.path("position_deg"), "does not apply in rate mode");
+    } else if (s.table.mode == "stop") {
+      if (s.table.position_deg || s.table.rate_dps)
+        throw PlanError(r.path(s.table.position_deg ? "position_deg" : "rate_dps"), "does not apply to stop");
+    } else {
+      throw PlanError(r.path("mode"), "must be position, rate or stop (got '" + s.table.mode + "')");
+    }
+  } else if (type == "chamber") {
+    s.type = StepType::chamber;
+    ChamberCommand& c = s.chamber;
+    c.action = r.str("action");
+    s.expected_s = r.num("expected_s", 0.0);
+    if (c.action == "set_point") {
+      r.only({"id", "group", "type", "title", "action", "set_point_c", "expected_s"});
+      c.set_point_c = r.opt_num("set_point_c");
+      if (!c.set_point_c) throw PlanError(r.path("set_point_c"), "is required");
+    } else if (c.action == "ramp") {
+      r.only({"id", "group", "type", "title", "action", "target_c", "rate_c_per_min", "expected_s"});
+      c.target_c = r.opt_num("target_c");
+      if (!c.target_c) throw PlanError(r.path("target_c"), "is required");
+      c.rate_c_per_min = r.opt_num("rate_c_per_min");
+      if (!c.rate_c_per_min || !(*c.rate_c_per_min > 0))
+        throw PlanError(r.path("rate_c_per_min"), "must be > 0 °C/min");
+    } else if (c.action == "wait_temp") {
+      r.only({"id", "group", "type", "title", "action", "target_c", "band_c", "stable_s", "source",
+              "timeout_s", "cross", "expected_s"});
+      c.target_c = r.opt_num("target_c");
+      if (!c.target_c) throw PlanError(r.path("target_c"), "is required");
+      c.band_c = r.num("band_c", 0.5);
+      if (!(c.band_c > 0)) throw PlanError(r.path("band_c"), "must be > 0 °C");
+      c.stable_s = r.num("stable_s", 0.0);
+      if (!(c.stable_s >= 0)) throw PlanError(r.path("stable_s"), "must be ≥ 0 s");
+      c.cross = r.str("cross", "");
+      if (!c.cross.empty() && c.cross != "up" && c.cross != "down")
+        throw PlanError(r.path("cross"), "must be up or down (got '" + c.cross + "')");
+      c.source = r.str("source", "imu");
+      if (c.source != "imu" && c.source != "air") throw PlanError(r.path("source"), "must be imu or air");
+      c.timeout_s = r.num("timeout_s", 0.0);
+      if (!(c.timeout_s >= 0)) throw PlanError(r.path("timeout_s"), "must be ≥ 0 s");
+    } else if (c.action == "terminate") {
+      r.only({"id", "group", "type", "title", "action", "expected_s"});
+    } else {
+      throw PlanError(r.path("action"),
+                      "must be set_point, ramp, wait_temp or terminate (got '" + c.action + "')");
+    }
   } else {
-    throw PlanError(r.path("type"), "unknown step type '" + type + "' (acquire, wait, prompt)");
+    throw PlanError(r.path("type"),
+                    "unknown step type '" + type + "' (acquire, wait, prompt, turntable, chamber)");
   }
+  if (!(s.expected_s >= 0)) throw PlanError(r.path("expected_s"), "must be ≥ 0 s");
   return s;
 }
 
@@ -182,7 +395,8 @@ Plan Plan::from_json(const json& j) {
   // Groups must come in order: setup, then main, then cleanup.
   for (std::size_t i = 1; i < p.steps.size(); ++i)
     if (p.steps[i].group < p.steps[i - 1].group)
-      throw PlanError("steps[" + std::to_string(i) + "].group", "groups must be ordered setup, main, cleanup");
+      throw PlanError("steps[" + std::to_string(i) + "].group",
+                      "groups must be ordered setup, main, cleanup");
   if (r.has("pipelines")) {
     const json& pl = r.at("pipelines");
     if (!pl.is_array()) throw PlanError("pipelines", "must be an array of pipeline names");

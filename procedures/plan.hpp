@@ -7,12 +7,11 @@
 #pragma once
 
 #include <cstdint>
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <stdexcept>
 #include <string>
 #include <vector>
-
-#include <nlohmann/json.hpp>
 
 namespace fogrig::procedures {
 
@@ -28,7 +27,36 @@ class PlanError : public std::invalid_argument {
 };
 
 enum class StepGroup { setup, main, cleanup };
-enum class StepType { acquire, wait, prompt };
+enum class StepType { acquire, wait, prompt, turntable, chamber };
+
+// The table motion of a `turntable` step, or carried by an `acquire` step (docs/procedures.md).
+struct TableMotion {
+  int axis = 1;                        // 1..3
+  std::string mode = "position";       // turntable step: position | rate | stop
+  std::optional<double> position_deg;  // position: absolute table angle θ (|θ| ≤ 360)
+  std::optional<double> move_by_deg;   // acquire only: relative turn from the present position
+  std::optional<double> rate_dps;      // rate demand (signed), or the position-move rate limit (> 0)
+  bool wait_settled = true;            // turntable step: wait until settled (position and rate)
+
+  nlohmann::json to_json() const;
+};
+
+// A chamber step (docs/procedures.md).
+struct ChamberCommand {
+  std::string action;                    // set_point | ramp | wait_temp | terminate
+  std::optional<double> set_point_c;     // set_point
+  std::optional<double> target_c;        // ramp: the ramp's end; wait_temp: the temperature waited for
+  std::optional<double> rate_c_per_min;  // ramp (> 0)
+  double band_c = 0.5;                   // wait_temp: |T − target_c| ≤ band_c …
+  double stable_s = 0.0;                 // … continuously for stable_s of rig time
+  std::string source = "imu";            // wait_temp: "imu" (the unit's temperature) | "air"
+  // wait_temp: "" = within the band; "up" / "down" = the temperature has crossed target_c
+  // rising / falling (≥ / ≤ target_c; band and stable_s do not apply).
+  std::string cross;
+  double timeout_s = 0.0;  // wait_temp: rig time; 0 = none
+
+  nlohmann::json to_json() const;
+};
 
 struct Step {
   std::string id;  // unique in the plan: "s1", "s2", …
@@ -36,16 +64,41 @@ struct Step {
   StepType type = StepType::acquire;
   std::string title;  // what a person reads in the run record
   // acquire
-  std::int64_t samples = 0;      // number of samples to record in the segment
-  std::string label;             // segment label
-  std::string kind = "static";   // static | turn | rate | ramp | hold
+  std::int64_t samples = 0;     // samples to record (with a motion: after the table settled, ≥ 0)
+  std::string label;            // segment label
+  std::string kind = "static";  // static | turn | rate | ramp | hold
   nlohmann::json conditions = nlohmann::json::object();
   // wait
-  double duration_s = 0.0;       // rig time
+  double duration_s = 0.0;  // rig time
   // prompt
   std::string text;
   std::vector<std::string> choices;
-  double timeout_s = 0.0;        // 0 = wait forever
+  double timeout_s = 0.0;  // prompt: wall time; 0 = wait forever
+  nlohmann::json action;   // prompt: control-endpoint request of the manual step, or null
+  // acquire: optional table motion during the segment (position mode, move_by_deg or
+  // position_deg at the rate limit rate_dps): the segment starts with the move and ends
+  // `samples` after the table settled, so the turn is recorded whole. `measure` names the
+  // conditions the engine reads from the turntable and writes into the segment:
+  // "azimuth_deg" (ψ0 − θ1 at the first sample), "turn_deg" (θ1 end − start, signed),
+  // "rate_dps" (the table rate read at the first sample; with a motion, the move rate signed
+  // like the turn).
+  std::optional<TableMotion> motion;
+  std::vector<std::string> measure;
+  // turntable
+  TableMotion table;
+  // chamber
+  ChamberCommand chamber;
+  // Optional planner estimate of the step's rig time (turntable and chamber steps), s; used
+  // only for progress and the plan duration.
+  double expected_s = 0.0;
+
+  bool needs_turntable() const {
+    return type == StepType::turntable || motion.has_value() || !measure.empty();
+  }
+  bool needs_chamber() const { return type == StepType::chamber; }
+  // Rig-time duration of the step as planned, s: exact for acquire (samples) and wait, an
+  // estimate for turns (|move_by| / rate + 1 s settling) and expected_s for the rest.
+  double planned_duration_s(double rate_hz) const;
 
   nlohmann::json to_json() const;
 };
@@ -54,15 +107,17 @@ struct Plan {
   std::string procedure;
   int version = 1;
   nlohmann::json params = nlohmann::json::object();
-  double rate_hz = 200.0;              // the IMU rate the plan was expanded for
+  double rate_hz = 200.0;  // the IMU rate the plan was expanded for
   std::vector<Step> steps;
   std::vector<std::string> pipelines;  // run on completion, in order
 
   nlohmann::json to_json() const;
   // Validates and parses a plan document; throws PlanError naming the field.
   static Plan from_json(const nlohmann::json& j);
-  // Rig-time duration of the plan, s (acquire + wait steps; prompts count as 0).
+  // Rig-time duration of the plan, s: Σ Step::planned_duration_s (prompts count as 0).
   double duration_s() const;
+  bool needs_turntable() const;
+  bool needs_chamber() const;
 };
 
 std::string to_string(StepGroup g);

@@ -2,6 +2,8 @@
 
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
+
 namespace fogrig::procedures {
 
 StreamRecorder::StreamRecorder(storage::SampleWriter& writer, storage::StreamLayout layout,
@@ -16,10 +18,16 @@ void StreamRecorder::on_sample(const core::RawSample& sample) {
   {
     std::lock_guard lk(mu_);
     ++seen_;
+    if (layout_.temp_channels > 0) {
+      double sum = 0;
+      const int n = std::min<int>(layout_.temp_channels, static_cast<int>(sample.temp.size()));
+      for (int c = 0; c < n; ++c) sum += sample.temp[static_cast<std::size_t>(c)] * layout_.temp_lsb_c;
+      if (n > 0) temp_c_ = sum / n;
+    }
     if (tap_ && decimation_ > 0 && seen_ % static_cast<std::uint64_t>(decimation_) == 0) tap = tap_;
     if (recording_ && !error_) {
       if (!base_) base_ = sample.index;
-      s.index = sample.index - *base_;
+      s.index = sample.index - *base_ + first_index_;
       run = run_;
       record = true;
     }
@@ -47,13 +55,14 @@ void StreamRecorder::set_live_tap(std::function<void(const core::RawSample&)> ta
   decimation_ = decimation;
 }
 
-void StreamRecorder::start_recording(std::int64_t run) {
+void StreamRecorder::start_recording(std::int64_t run, std::int64_t first_index) {
   writer_.open_stream(run, 0, layout_);
   std::lock_guard lk(mu_);
   recording_ = true;
   run_ = run;
   base_.reset();
-  last_ = -1;
+  first_index_ = first_index;
+  last_ = first_index - 1;
   error_ = nullptr;
 }
 
@@ -91,6 +100,11 @@ nlohmann::json StreamRecorder::stats() const {
     j["last_index"] = last_;
   }
   return j;
+}
+
+std::optional<double> StreamRecorder::temperature_c() const {
+  std::lock_guard lk(mu_);
+  return temp_c_;
 }
 
 std::uint64_t StreamRecorder::samples_seen() const {

@@ -31,12 +31,13 @@ class StreamRecorder : public ImuRecorder, public daq::SampleSink {
   // Every `decimation`-th sample (any run or none) goes to `tap`, for the live view.
   void set_live_tap(std::function<void(const core::RawSample&)> tap, int decimation);
 
-  void start_recording(std::int64_t run) override;
+  void start_recording(std::int64_t run, std::int64_t first_index) override;
   void stop_recording() override;
   std::int64_t last_index() const override;
   bool wait_for_index(std::int64_t index, std::chrono::milliseconds stall_timeout) override;
   double rate_hz() const override { return layout_.rate_hz; }
   nlohmann::json stats() const override;
+  std::optional<double> temperature_c() const override;
 
   std::uint64_t samples_seen() const;
 
@@ -48,7 +49,9 @@ class StreamRecorder : public ImuRecorder, public daq::SampleSink {
   std::condition_variable cv_;
   bool recording_ = false;
   std::int64_t run_ = 0;
-  std::optional<std::int64_t> base_;  // acquisition index of the run's sample 0
+  std::optional<std::int64_t> base_;  // acquisition index of the run's sample first_index_
+  std::int64_t first_index_ = 0;
+  std::optional<double> temp_c_;  // of the last sample seen
   std::int64_t last_ = -1;
   std::uint64_t seen_ = 0;
   std::exception_ptr error_;

@@ -1,0 +1,306 @@
+// The engine on the rig: turntable and chamber steps, the safe state, device errors and the
+// suspenders, against the real emulators (sim::TurntableEmulator, sim::ChamberEmulator) over
+// TCP through the real drivers (rig::AcutrolTurntable, rig::WatlowChamber). The IMU is a
+// clock-only recorder whose sample counter is also the emulators' sim clock (the rig clock),
+// advancing `per_ms` samples per wall millisecond; its temperature is the chamber model's IMU
+// temperature at that instant.
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <condition_variable>
+#include <filesystem>
+#include <mutex>
+#include <thread>
+
+#include "procedures/engine.hpp"
+#include "procedures/engine_test_rig.hpp"
+
+namespace fogrig::procedures {
+namespace {
+
+using nlohmann::json;
+using storage::RunStatus;
+using namespace std::chrono_literals;
+using test::Rig;
+
+class EngineRigTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = std::filesystem::temp_directory_path() /
+           ("fogrig_engine_rig_" + std::to_string(::getpid()) + "_" +
+            ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    std::filesystem::remove_all(dir_);
+    std::filesystem::create_directories(dir_);
+    db_ = (dir_ / "runs.db").string();
+  }
+  void TearDown() override { std::filesystem::remove_all(dir_); }
+
+  EngineOptions options(Rig& rig) {
+    EngineOptions o;
+    o.db_path = db_;
+    o.stream_timeout = 500ms;
+    o.turntable = rig.turntable.get();
+    o.chamber = rig.chamber.get();
+    o.ambient_c = 22.0;
+    o.zero_azimuth_deg = 30.0;
+    o.suspenders.settle_s = 1.0;
+    return o;
+  }
+  static Plan plan(const json& steps) { return Plan::from_json({{"procedure", "custom"}, {"steps", steps}}); }
+
+  std::vector<storage::EventRecord> events(std::int64_t run) {
+    storage::RunStore store(db_);
+    return store.events(run);
+  }
+  bool has_event(std::int64_t run, const std::string& part) {
+    for (const auto& e : events(run))
+      if (e.message.find(part) != std::string::npos) return true;
+    return false;
+  }
+  // Waits until the run's events contain `part` (wall time limit).
+  bool wait_event(std::int64_t run, const std::string& part, std::chrono::milliseconds limit = 10s) {
+    const auto end = std::chrono::steady_clock::now() + limit;
+    while (std::chrono::steady_clock::now() < end) {
+      if (has_event(run, part)) return true;
+      std::this_thread::sleep_for(10ms);
+    }
+    return false;
+  }
+
+  std::filesystem::path dir_;
+  std::string db_;
+};
+
+TEST_F(EngineRigTest, TurnIsRecordedWholeWithMeasuredConditions) {
+  Rig rig(20);
+  Engine engine(options(rig), rig.imu);
+  const auto run = engine.start_plan(plan(json::array({
+      {{"id", "p0"},
+       {"type", "turntable"},
+       {"axis", 1},
+       {"mode", "position"},
+       {"position_deg", 0},
+       {"rate_dps", 30}},
+      {{"id", "t"},
+       {"type", "acquire"},
+       {"label", "turn"},
+       {"kind", "turn"},
+       {"motion", {{"axis", 1}, {"move_by_deg", 90}, {"rate_dps", 10}}},
+       {"measure", {"azimuth_deg", "turn_deg", "rate_dps"}},
+       {"conditions", {{"setup", "Z"}}}},
+      {{"id", "s"}, {"type", "acquire"}, {"label", "static"}, {"samples", 200}, {"measure", {"azimuth_deg"}}},
+      {{"id", "r"}, {"type", "turntable"}, {"mode", "rate"}, {"rate_dps", -5}},
+      {{"id", "a"},
+       {"type", "acquire"},
+       {"label", "rate"},
+       {"kind", "rate"},
+       {"samples", 400},
+       {"measure", {"rate_dps"}}},
+      {{"id", "x"}, {"type", "turntable"}, {"mode", "stop"}},
+  })));
+  ASSERT_EQ(engine.wait(run), RunStatus::completed) << storage::RunStore(db_).get_run(run)->reason;
+  storage::RunStore store(db_);
+  const auto segs = store.segments(run);
+  ASSERT_EQ(segs.size(), 3u);
+  const auto& turn = segs[0];
+  EXPECT_EQ(turn.kind, "turn");
+  EXPECT_NEAR(turn.conditions["turn_deg"].get<double>(), 90.0, 0.01);
+  EXPECT_NEAR(turn.conditions["azimuth_deg"].get<double>(), 30.0, 0.01);  // ψ0 − 0°
+  EXPECT_DOUBLE_EQ(turn.conditions["rate_dps"].get<double>(), 10.0);
+  EXPECT_EQ(turn.conditions["setup"], "Z");
+  // 9 s at 10 °/s plus acceleration and the 0.5 s settling dwell: the whole turn, not much more.
+  const auto n = turn.last_sample - turn.first_sample + 1;
+  EXPECT_GE(n, 9 * 200);
+  EXPECT_LE(n, 12 * 200);
+  EXPECT_NEAR(segs[1].conditions["azimuth_deg"].get<double>(), 300.0, 0.01);  // 30 − 90 → 300
+  EXPECT_NEAR(segs[2].conditions["rate_dps"].get<double>(), -5.0, 0.01);
+  EXPECT_EQ(rig.turntable->mode(1), rig::TableMode::position);
+}
+
+TEST_F(EngineRigTest, ChamberStepsWaitOnTheRigClock) {
+  Rig rig(200);
+  Engine engine(options(rig), rig.imu);
+  const auto run = engine.start_plan(plan(json::array({
+      {{"id", "sp"}, {"type", "chamber"}, {"action", "set_point"}, {"set_point_c", 30}},
+      {{"id", "w"},
+       {"type", "chamber"},
+       {"action", "wait_temp"},
+       {"source", "air"},
+       {"target_c", 30},
+       {"band_c", 0.3},
+       {"stable_s", 60}},
+      {{"id", "r"}, {"type", "chamber"}, {"action", "ramp"}, {"target_c", 31}, {"rate_c_per_min", 0.25}},
+      {{"id", "wi"}, {"type", "chamber"}, {"action", "wait_temp"}, {"target_c", 30}, {"band_c", 3.5}},
+      {{"id", "t"}, {"type", "chamber"}, {"action", "terminate"}},
+  })));
+  ASSERT_EQ(engine.wait(run), RunStatus::completed) << storage::RunStore(db_).get_run(run)->reason;
+  EXPECT_EQ(rig.chamber->profile_state(), rig::ChamberProfileState::idle);
+  // The air reached 30 °C only after ~τ·ln(8/0.3) ≈ 1000 s of rig time: the wait used the rig clock.
+  double waited = 0;
+  for (const auto& e : events(run))
+    if (e.message == "temperature reached" && e.data["step"] == "w")
+      waited = e.data["waited_s"].get<double>();
+  EXPECT_GT(waited, 600.0);
+  EXPECT_LT(waited, 3000.0);
+}
+
+TEST_F(EngineRigTest, SafeStateAfterAbortStopsTheTableAndSetsTheChamberToAmbient) {
+  Rig rig(20);
+  Engine engine(options(rig), rig.imu);
+  const auto run = engine.start_plan(plan(json::array({
+      {{"id", "c"}, {"type", "chamber"}, {"action", "ramp"}, {"target_c", 45}, {"rate_c_per_min", 1.0}},
+      {{"id", "r"}, {"type", "turntable"}, {"mode", "rate"}, {"rate_dps", 20}},
+      {{"id", "a"}, {"type", "acquire"}, {"label", "long"}, {"kind", "rate"}, {"samples", 10000000}},
+  })));
+  ASSERT_TRUE(wait_event(run, "step a started"));
+  EXPECT_EQ(rig.chamber->profile_state(), rig::ChamberProfileState::running);
+  EXPECT_NEAR(rig.table->truth().rate_dps[0], 20.0, 0.1);
+  engine.control(run, Control::abort);
+  EXPECT_EQ(engine.wait(run), RunStatus::aborted);
+  EXPECT_TRUE(has_event(run, "safe state"));
+  EXPECT_EQ(rig.turntable->mode(1), rig::TableMode::position);
+  EXPECT_EQ(rig.chamber->profile_state(), rig::ChamberProfileState::idle);
+  EXPECT_DOUBLE_EQ(rig.chamber->set_point_c(), 22.0);
+  // The table brakes in position mode: at rest within a few seconds of rig time.
+  auto rate_now = [&] { return rig.table->advance_to(rig.imu.sim_time_s()).rate_dps[0]; };
+  for (int i = 0; i < 200 && std::abs(rate_now()) > 1e-6; ++i) std::this_thread::sleep_for(10ms);
+  EXPECT_NEAR(rate_now(), 0.0, 1e-6);
+}
+
+TEST_F(EngineRigTest, DeviceErrorFailsTheStepThenSafeState) {
+  Rig rig(20);
+  rig.table->trip_interlock(1);
+  Engine engine(options(rig), rig.imu);
+  const auto run = engine.start_plan(plan(json::array({
+      {{"id", "c"}, {"type", "chamber"}, {"action", "set_point"}, {"set_point_c", 35}},
+      {{"id", "p"}, {"type", "turntable"}, {"mode", "position"}, {"position_deg", 10}},
+      {{"id", "k"}, {"group", "cleanup"}, {"type", "wait"}, {"duration_s", 0.5}},
+  })));
+  EXPECT_EQ(engine.wait(run), RunStatus::failed);
+  const auto rec = storage::RunStore(db_).get_run(run);
+  EXPECT_NE(rec->reason.find("step p failed"), std::string::npos) << rec->reason;
+  EXPECT_NE(rec->reason.find("interlock"), std::string::npos) << rec->reason;
+  bool device_event = false;
+  for (const auto& e : events(run)) device_event |= e.source == "turntable" && e.level == "error";
+  EXPECT_TRUE(device_event);
+  EXPECT_TRUE(has_event(run, "step k completed"));  // cleanup ran
+  EXPECT_DOUBLE_EQ(rig.chamber->set_point_c(), 22.0);
+}
+
+TEST_F(EngineRigTest, TableFaultSuspenderAbortsByDefault) {
+  Rig rig(20);
+  Engine engine(options(rig), rig.imu);
+  const auto run = engine.start_plan(plan(json::array({
+      {{"id", "p"}, {"type", "turntable"}, {"mode", "position"}, {"position_deg", 0}},
+      {{"id", "a"}, {"type", "acquire"}, {"label", "x"}, {"samples", 10000000}},
+  })));
+  ASSERT_TRUE(wait_event(run, "step a started"));
+  rig.table->fault_axis(1, 9);
+  EXPECT_EQ(engine.wait(run), RunStatus::aborted);
+  const auto rec = storage::RunStore(db_).get_run(run);
+  EXPECT_NE(rec->reason.find("table fault on axis 1"), std::string::npos) << rec->reason;
+}
+
+TEST_F(EngineRigTest, PausingSuspenderRedoesTheStepAfterSettling) {
+  Rig rig(20);
+  EngineOptions o = options(rig);
+  o.suspenders.table_fault = SuspendPolicy::pause;
+  Engine engine(o, rig.imu);
+  const auto run = engine.start_plan(plan(json::array({
+      {{"id", "p"}, {"type", "turntable"}, {"mode", "position"}, {"position_deg", 0}},
+      {{"id", "a"}, {"type", "acquire"}, {"label", "x"}, {"samples", 2000}},
+  })));
+  ASSERT_TRUE(wait_event(run, "step a started"));
+  rig.table->trip_interlock(1);
+  ASSERT_TRUE(wait_event(run, "suspended: table interlock open on axis 1"));
+  for (int i = 0; i < 100 && storage::RunStore(db_).get_run(run)->status != RunStatus::paused; ++i)
+    std::this_thread::sleep_for(10ms);
+  EXPECT_EQ(storage::RunStore(db_).get_run(run)->status, RunStatus::paused);
+  EXPECT_EQ(engine.progress()["state"], "suspended");
+  std::this_thread::sleep_for(100ms);
+  EXPECT_FALSE(has_event(run, "suspension cleared"));
+  rig.turntable->close_interlock(1);  // the operator closes the door
+  EXPECT_EQ(engine.wait(run), RunStatus::completed);
+  EXPECT_TRUE(has_event(run, "suspension cleared: redoing step a"));
+  const auto segs = storage::RunStore(db_).segments(run);
+  ASSERT_EQ(segs.size(), 2u);
+  EXPECT_LT(segs[0].last_sample, segs[0].first_sample);  // the interrupted one is discarded
+  EXPECT_EQ(segs[1].last_sample - segs[1].first_sample + 1, 2000);
+}
+
+TEST_F(EngineRigTest, ChamberOutOfBandPausesAndResumes) {
+  Rig rig(100);
+  Engine engine(options(rig), rig.imu);
+  const auto run = engine.start_plan(plan(json::array({
+      {{"id", "sp"}, {"type", "chamber"}, {"action", "set_point"}, {"set_point_c", 25}},
+      {{"id", "w"},
+       {"type", "chamber"},
+       {"action", "wait_temp"},
+       {"source", "air"},
+       {"target_c", 25},
+       {"band_c", 0.5}},
+      {{"id", "a"}, {"type", "acquire"}, {"label", "x"}, {"samples", 20000}},
+  })));
+  ASSERT_TRUE(wait_event(run, "step a started"));
+  auto op = rig.operator_chamber();
+  op.set_set_point_c(60);  // someone at the controller
+  ASSERT_TRUE(wait_event(run, "suspended: chamber out of band"));
+  op.set_set_point_c(25);
+  EXPECT_EQ(engine.wait(run), RunStatus::completed);
+  EXPECT_TRUE(has_event(run, "suspension cleared: redoing step a"));
+}
+
+TEST_F(EngineRigTest, LostStreamAndLinkErrorsPauseByPolicy) {
+  Rig rig(20);
+  EngineOptions o = options(rig);
+  o.suspenders.stream_lost = SuspendPolicy::pause;
+  o.stream_timeout = 200ms;
+  Engine engine(o, rig.imu);
+  const auto run = engine.start_plan(plan(json::array({
+      {{"id", "a"}, {"type", "acquire"}, {"label", "x"}, {"samples", 3000}},
+      {{"id", "b"}, {"type", "acquire"}, {"label", "y"}, {"samples", 3000}},
+  })));
+  ASSERT_TRUE(wait_event(run, "step a started"));
+  rig.imu.stall(true);
+  ASSERT_TRUE(wait_event(run, "suspended: IMU stream lost"));
+  rig.imu.stall(false);
+  ASSERT_TRUE(wait_event(run, "step b started"));
+  rig.imu.add_crc_errors(5000);
+  ASSERT_TRUE(wait_event(run, "suspended: link error rate"));
+  EXPECT_EQ(engine.wait(run), RunStatus::completed);
+  EXPECT_TRUE(has_event(run, "suspension cleared: redoing step a"));
+  EXPECT_TRUE(has_event(run, "suspension cleared: redoing step b"));
+}
+
+TEST_F(EngineRigTest, PromptCarriesItsActionAndMissingDevicesAreRefused) {
+  Rig rig(20);
+  Engine engine(options(rig), rig.imu);
+  const auto run = engine.start_plan(plan(json::array({
+      {{"id", "m"},
+       {"type", "prompt"},
+       {"text", "Mount X up"},
+       {"action", {{"op", "mount"}, {"setup", "X"}}}},
+  })));
+  for (int i = 0; i < 200 && engine.open_prompt().is_null(); ++i) std::this_thread::sleep_for(5ms);
+  const json p = engine.open_prompt();
+  ASSERT_FALSE(p.is_null());
+  EXPECT_EQ(p["action"], (json{{"op", "mount"}, {"setup", "X"}}));
+  engine.answer_prompt(run, "done");
+  EXPECT_EQ(engine.wait(run), RunStatus::completed);
+
+  EngineOptions bare;
+  bare.db_path = db_;
+  Engine no_rig(bare, rig.imu);
+  try {
+    no_rig.start_plan(plan(json::array({{{"id", "w"}, {"type", "wait"}, {"duration_s", 1}},
+                                        {{"id", "c"}, {"type", "chamber"}, {"action", "terminate"}}})));
+    FAIL() << "a chamber step on a rig without a chamber must be refused";
+  } catch (const PlanError& e) {
+    EXPECT_EQ(e.field(), "steps[1]");
+    EXPECT_NE(std::string(e.what()).find("chamber"), std::string::npos);
+  }
+  EXPECT_THROW(no_rig.start("multiposition", json::object()), PlanError);  // needs the turntable
+}
+
+}  // namespace
+}  // namespace fogrig::procedures

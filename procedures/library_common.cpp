@@ -1,0 +1,320 @@
+// The library's plan builder and the noise procedure.
+#include <cmath>
+#include <sstream>
+
+#include "procedures/library.hpp"
+
+namespace fogrig::procedures::library {
+
+using nlohmann::json;
+
+namespace {
+double wrap180(double d) {
+  d = std::fmod(d, 360.0);
+  if (d > 180.0) d -= 360.0;
+  if (d <= -180.0) d += 360.0;
+  return d;
+}
+}  // namespace
+
+Builder::Builder(const RigInfo& rig) : rig_(rig) {}
+
+Step& Builder::add(Step s) {
+  s.id = "s" + std::to_string(next_id_++);
+  plan_.steps.push_back(std::move(s));
+  return plan_.steps.back();
+}
+
+json Builder::conditions(json extra) const {
+  json c = json::object();
+  c["setup"] = setup_.empty() ? "Z" : setup_;
+  c["shield"] = shield_;
+  if (!part_.empty()) c["part"] = part_;
+  for (const auto& [k, v] : extra.items()) c[k] = v;
+  return c;
+}
+
+void Builder::mount(const std::string& setup) {
+  if (setup_ == setup) return;
+  mount_force(setup);
+}
+
+void Builder::mount_force(const std::string& setup) {
+  Step s;
+  s.type = StepType::prompt;
+  s.title = "Mount the IMU with " + setup + "_P up";
+  s.text = "Remount the IMU on the fixture face with " + setup + "_P pointing up, level, then confirm.";
+  s.choices = {"done"};
+  s.action = {{"op", "mount"}, {"setup", setup}};
+  add(std::move(s));
+  setup_ = setup;
+}
+
+void Builder::shield(bool fitted) {
+  if (shield_known_ && shield_ == fitted) return;
+  Step s;
+  s.type = StepType::prompt;
+  s.title = fitted ? "Fit the magnetic shield" : "Remove the magnetic shield";
+  s.text = fitted ? "Fit the magnetic shield over the IMU, then confirm."
+                  : "Make sure the magnetic shield is removed, then confirm.";
+  s.choices = {"done"};
+  s.action = {{"op", "shield"}, {"fitted", fitted}};
+  add(std::move(s));
+  shield_known_ = true;
+  shield_ = fitted;
+}
+
+void Builder::table_position(double position_deg, double rate_dps, int axis) {
+  Step s;
+  s.type = StepType::turntable;
+  s.title = "Table axis " + std::to_string(axis) + " to " + json(position_deg).dump() + "°";
+  s.table.axis = axis;
+  s.table.mode = "position";
+  s.table.position_deg = position_deg;
+  s.table.rate_dps = rate_dps;
+  s.table.wait_settled = true;
+  s.expected_s = std::abs(position_deg - position_) / rate_dps + 1.0;
+  add(std::move(s));
+  position_ = position_deg;
+  used_table_ = true;
+}
+
+void Builder::table_rate(double rate_dps, int axis) {
+  Step s;
+  s.type = StepType::turntable;
+  s.title = "Table axis " + std::to_string(axis) + " at " + json(rate_dps).dump() + " °/s";
+  s.table.axis = axis;
+  s.table.mode = "rate";
+  s.table.rate_dps = rate_dps;
+  s.table.wait_settled = true;
+  s.expected_s = 1.0;
+  add(std::move(s));
+  used_table_ = true;
+}
+
+void Builder::table_stop(int axis) {
+  Step s;
+  s.type = StepType::turntable;
+  s.title = "Stop table axis " + std::to_string(axis);
+  s.table.axis = axis;
+  s.table.mode = "stop";
+  s.table.wait_settled = true;
+  s.expected_s = 1.0;
+  add(std::move(s));
+  used_table_ = true;
+}
+
+Step& Builder::static_samples(const std::string& l, std::int64_t samples, json extra,
+                              const std::string& kind) {
+  Step s;
+  s.type = StepType::acquire;
+  s.title = "Acquire " + label(l);
+  s.label = label(l);
+  s.kind = kind;
+  s.samples = samples;
+  s.conditions = conditions(std::move(extra));
+  s.measure = {"azimuth_deg"};
+  used_table_ = true;
+  return add(std::move(s));
+}
+
+Step& Builder::static_segment(const std::string& l, double seconds, json extra, const std::string& kind) {
+  return static_samples(l, static_cast<std::int64_t>(std::llround(seconds * rig_.imu_rate_hz)),
+                        std::move(extra), kind);
+}
+
+Step& Builder::turn(const std::string& l, double to_deg, double rate_dps, json extra) {
+  Step s;
+  s.type = StepType::acquire;
+  s.title = "Turn " + label(l) + ": " + json(position_).dump() + "° → " + json(to_deg).dump() + "° at " +
+            json(rate_dps).dump() + " °/s";
+  s.label = label(l);
+  s.kind = "turn";
+  s.samples = 0;
+  s.conditions = conditions(std::move(extra));
+  TableMotion m;
+  m.axis = 1;
+  m.position_deg = to_deg;
+  m.rate_dps = rate_dps;
+  s.motion = m;
+  s.measure = {"azimuth_deg", "turn_deg", "rate_dps"};
+  s.expected_s = std::abs(to_deg - position_) / rate_dps + 1.0;
+  position_ = to_deg;
+  used_table_ = true;
+  return add(std::move(s));
+}
+
+Step& Builder::rate_segment(const std::string& l, double seconds, json extra) {
+  Step& s = static_segment(l, seconds, std::move(extra), "rate");
+  s.measure = {"azimuth_deg", "rate_dps"};
+  return s;
+}
+
+void Builder::wait(double seconds) {
+  Step s;
+  s.type = StepType::wait;
+  s.title = "Wait " + json(seconds).dump() + " s";
+  s.duration_s = seconds;
+  add(std::move(s));
+}
+
+void Builder::chamber_set(double c, double expected_s) {
+  Step s;
+  s.type = StepType::chamber;
+  s.title = "Chamber set point " + json(c).dump() + " °C";
+  s.chamber.action = "set_point";
+  s.chamber.set_point_c = c;
+  s.expected_s = expected_s;
+  add(std::move(s));
+  used_chamber_ = true;
+}
+
+void Builder::chamber_ramp(double target_c, double rate_c_per_min, double expected_s) {
+  Step s;
+  s.type = StepType::chamber;
+  s.title = "Chamber ramp to " + json(target_c).dump() + " °C at " + json(rate_c_per_min).dump() + " °C/min";
+  s.chamber.action = "ramp";
+  s.chamber.target_c = target_c;
+  s.chamber.rate_c_per_min = rate_c_per_min;
+  s.expected_s = expected_s;
+  add(std::move(s));
+  used_chamber_ = true;
+}
+
+void Builder::wait_temp(double target_c, double band_c, double stable_s, double timeout_s, double expected_s,
+                        const std::string& title) {
+  Step s;
+  s.type = StepType::chamber;
+  char buf[96];
+  std::snprintf(buf, sizeof buf, "Wait for the IMU at %.2f ± %.2f °C", target_c, band_c);
+  s.title = title.empty() ? std::string(buf) : title;
+  s.chamber.action = "wait_temp";
+  s.chamber.target_c = target_c;
+  s.chamber.band_c = band_c;
+  s.chamber.stable_s = stable_s;
+  s.chamber.timeout_s = timeout_s;
+  s.chamber.source = "imu";
+  s.expected_s = expected_s;
+  add(std::move(s));
+  used_chamber_ = true;
+}
+
+void Builder::wait_cross(double target_c, bool up, double timeout_s, double expected_s,
+                         const std::string& title) {
+  Step s;
+  s.type = StepType::chamber;
+  s.title = title;
+  s.chamber.action = "wait_temp";
+  s.chamber.target_c = target_c;
+  s.chamber.cross = up ? "up" : "down";
+  s.chamber.timeout_s = timeout_s;
+  s.chamber.source = "imu";
+  s.expected_s = expected_s;
+  add(std::move(s));
+  used_chamber_ = true;
+}
+
+void Builder::cleanup() {
+  const std::size_t first = plan_.steps.size();
+  if (used_table_) {
+    table_stop();
+    table_position(0.0);
+  }
+  if (used_chamber_) {
+    Step t;
+    t.type = StepType::chamber;
+    t.title = "Chamber profile off";
+    t.chamber.action = "terminate";
+    add(std::move(t));
+    chamber_set(rig_.ambient_c);
+  }
+  for (std::size_t i = first; i < plan_.steps.size(); ++i) plan_.steps[i].group = StepGroup::cleanup;
+}
+
+double Builder::table_for_azimuth(double psi_deg) const { return wrap180(rig_.zero_azimuth_deg - psi_deg); }
+
+Plan Builder::finish(std::vector<std::string> pipelines) {
+  cleanup();
+  plan_.pipelines = std::move(pipelines);
+  return plan_;
+}
+
+std::vector<double> number_list(const json& params, const std::string& name) {
+  const std::string text = params.at(name).get<std::string>();
+  std::vector<double> out;
+  std::stringstream ss(text);
+  std::string item;
+  while (std::getline(ss, item, ',')) {
+    const auto b = item.find_first_not_of(" \t"), e = item.find_last_not_of(" \t");
+    if (b == std::string::npos) throw PlanError("params." + name, "empty item in '" + text + "'");
+    const std::string t = item.substr(b, e - b + 1);
+    try {
+      std::size_t used = 0;
+      const double x = std::stod(t, &used);
+      if (used != t.size() || !std::isfinite(x)) throw std::invalid_argument(t);
+      out.push_back(x);
+    } catch (const std::exception&) {
+      throw PlanError("params." + name, "'" + t + "' is not a number");
+    }
+  }
+  if (out.empty()) throw PlanError("params." + name, "needs at least one number");
+  return out;
+}
+
+std::vector<std::string> setup_list(const json& params, const std::string& name) {
+  const std::string text = params.at(name).get<std::string>();
+  std::vector<std::string> out;
+  for (char c : text) {
+    if (c != 'Z' && c != 'X' && c != 'Y')
+      throw PlanError("params." + name, "must be a sequence of setups Z, X, Y (got '" + text + "')");
+    out.emplace_back(1, c);
+  }
+  if (out.empty()) throw PlanError("params." + name, "needs at least one setup");
+  return out;
+}
+
+void append_noise(Builder& b, double seconds, double azimuth_deg) {
+  b.mount("Z");
+  b.table_position(b.table_for_azimuth(azimuth_deg));
+  b.static_segment("static", seconds);
+}
+
+ProcedureSpec noise() {
+  ProcedureSpec s;
+  s.name = "noise";
+  s.title = "Noise (Allan deviation)";
+  s.description =
+      "Static acquisition on a level base in one segment; on completion the noise pipeline "
+      "computes the Allan deviation, PSD and the IEEE-952 coefficients Q, N, B, K, R per gyro. "
+      "Needs no turntable: the azimuth is the recorded condition.";
+  s.params = {
+      {"duration_s", "number", "s", "length of the static acquisition", 3600.0, 1.0, 360000.0, {}},
+      {"azimuth_deg",
+       "number",
+       "deg",
+       "azimuth of X_P during the acquisition (recorded condition)",
+       0.0,
+       -360.0,
+       360.0,
+       {}},
+  };
+  s.expand = [](const json& p, const RigInfo& rig) {
+    // No table: one explicit acquisition with the stated azimuth (runs on any rig).
+    Plan plan;
+    Step acq;
+    acq.id = "s1";
+    acq.group = StepGroup::main;
+    acq.type = StepType::acquire;
+    acq.title = "Static acquisition";
+    acq.label = "static";
+    acq.kind = "static";
+    acq.samples = static_cast<std::int64_t>(std::llround(p.at("duration_s").get<double>() * rig.imu_rate_hz));
+    acq.conditions = {{"setup", "Z"}, {"azimuth_deg", p.at("azimuth_deg")}, {"shield", false}};
+    plan.steps.push_back(acq);
+    plan.pipelines = {"noise"};
+    return plan;
+  };
+  return s;
+}
+
+}  // namespace fogrig::procedures::library
