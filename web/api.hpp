@@ -33,6 +33,11 @@ struct ApiHooks {
       start_run;
   // POST /api/v1/runs/{id}/pause|resume|stop|abort -> 202 {"id", "action"}.
   std::function<void(std::int64_t run, const std::string& action)> control_run;
+  // POST /api/v1/runs/{id}/resume of a run whose stored status is `interrupted` (the daemon died
+  // while it was active): continues it from its last completed step -> 202 {"id", "action":
+  // "resume", "resumed": true}. Without this hook such a request is a 409. (A paused run is
+  // resumed through control_run.)
+  std::function<void(std::int64_t run)> resume_interrupted;
   // POST /api/v1/runs/{id}/prompt {"answer": "..."} -> 202 {"id", "answer"}.
   std::function<void(std::int64_t run, const std::string& answer)> answer_prompt;
   // GET /api/v1/rig -> the returned object (devices, link statistics).

@@ -48,9 +48,16 @@ void add_control_routes(Router& r, const ApiEnv& env) {
             [env, a = std::string(action)](const Request& req, const PathParams& p) {
               req.query.only_keys({});
               const auto id = p.id("id");
+              storage::RunStatus status;
               {
                 auto stores = env.stores->lease();
-                require_run(stores.runs(), id);
+                status = require_run(stores.runs(), id).status;
+              }
+              if (a == "resume" && status == storage::RunStatus::interrupted) {
+                if (!env.ctx->hooks.resume_interrupted)
+                  throw Conflict(fmt::format("run {} is interrupted and this daemon cannot resume runs", id));
+                env.ctx->hooks.resume_interrupted(id);
+                return Response::json({{"id", id}, {"action", a}, {"resumed", true}}, 202);
               }
               env.ctx->hooks.control_run(id, a);
               return Response::json({{"id", id}, {"action", a}}, 202);

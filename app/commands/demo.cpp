@@ -1,16 +1,23 @@
 // fogrig demo: the virtual rig and the daemon in one process; runs a procedure, prints a
 // summary (estimates beside the injected truth) and serves the API until Ctrl-C (or --exit).
+#include <fmt/format.h>
+
 #include <csignal>
+#include <filesystem>
 #include <fstream>
 #include <iostream>
 #include <thread>
 
-#include <fmt/format.h>
-
 #include "app/commands/registry.hpp"
 #include "app/runtime/daemon.hpp"
 #include "app/runtime/signals.hpp"
+#include "app/runtime/virtual_operator.hpp"
 #include "procedures/catalog.hpp"
+#include "procedures/plan.hpp"
+#if __has_include("sim/control_client.hpp")  // TEMPORARY guard until the world's control client is committed
+#include "sim/control_client.hpp"
+#define FOGRIG_HAVE_CONTROL_CLIENT 1
+#endif
 #include "sim/virtual_rig.hpp"
 #include "storage/run_store.hpp"
 
@@ -28,6 +35,8 @@ struct DemoOptions {
   std::string sim_config;
   bool exit_after = false;
   bool quiet = false;
+  std::int64_t resume = 0;  // run id; 0 = start --procedure
+  std::string plan;         // a user plan (JSON file) instead of --procedure
 };
 
 json load_json_file(const std::string& path, const char* what) {
@@ -40,57 +49,131 @@ json load_json_file(const std::string& path, const char* what) {
   }
 }
 
-void print_summary(std::ostream& out, const storage::RunRecord& run, const std::vector<storage::ResultRecord>& results,
-                   double wall_s) {
-  const double rig_s = run.plan.value("rate_hz", 200.0) > 0 && run.progress.contains("rig_elapsed_s")
+std::string number_or_dash(const json& v) {
+  return v.is_number() ? fmt::format("{:.6g}", v.get<double>()) : std::string("-");
+}
+
+// The run and every pipeline result, generically: each parameter's estimate beside the truth the
+// virtual rig injected (when the pipeline knows it), and the result's tests and verdict.
+void print_summary(std::ostream& out, const storage::RunRecord& run,
+                   const std::vector<storage::ResultRecord>& results, double wall_s) {
+  const double rig_s = run.progress.contains("rig_elapsed_s") && run.progress["rig_elapsed_s"].is_number()
                            ? run.progress["rig_elapsed_s"].get<double>()
                            : 0.0;
-  out << fmt::format("run {} ({}) {}: {:.0f} s of rig time in {:.1f} s ({:.0f}x real time)\n", run.id, run.procedure,
-                     storage::to_string(run.status), rig_s, wall_s, wall_s > 0 ? rig_s / wall_s : 0.0);
+  out << fmt::format("run {} ({}) {}: {:.0f} s of rig time in {:.1f} s ({:.0f}x real time)\n", run.id,
+                     run.procedure, storage::to_string(run.status), rig_s, wall_s,
+                     wall_s > 0 ? rig_s / wall_s : 0.0);
   if (!run.reason.empty()) out << "  reason: " << run.reason << "\n";
+  if (results.empty()) out << "  no pipeline results\n";
+  constexpr std::size_t kMaxRows = 48;  // the rest: fogrig export / GET /api/v1/runs/{id}/results
   for (const auto& r : results) {
     const json& res = r.result;
-    out << fmt::format("  pipeline {}: {}\n", r.pipeline, res.value("verdict", ""));
-    if (r.pipeline == "noise") {
-      out << fmt::format("    {:<5} {:>12} {:>10} {:>7}   {:>10} {:>9} {:>7}   {:>11} {:>10} {:>7}\n", "gyro",
-                         "N °/√h", "injected", "err", "B °/h", "injected", "err", "K °/h/√h", "injected", "err");
-      for (int g = 1; g <= 4; ++g) {
-        auto find = [&](const std::string& name) -> const json* {
-          for (const auto& p : res["parameters"])
-            if (p["name"] == name) return &p;
-          return nullptr;
-        };
-        auto cell = [&](const std::string& name) {
-          const json* p = find(name + "_g" + std::to_string(g));
-          if (!p) return fmt::format("{:>10} {:>9} {:>7}", "-", "-", "-");
-          const double est = (*p)["estimate"].get<double>();
-          if (!p->contains("truth")) return fmt::format("{:>10.5f} {:>9} {:>7}", est, "-", "-");
-          const double truth = (*p)["truth"].get<double>();
-          const std::string err = truth != 0 ? fmt::format("{:+.1f}%", 100.0 * (est - truth) / truth) : "-";
-          return fmt::format("{:>10.5f} {:>9.5f} {:>7}", est, truth, err);
-        };
-        out << fmt::format("    g{:<4} {}   {}   {}\n", g, cell("N"), cell("B"), cell("K"));
+    out << fmt::format("  pipeline {}: {}\n", r.pipeline,
+                       res.value("verdict", res.contains("error") ? "error" : ""));
+    if (res.contains("error")) out << "    error: " << res["error"].dump() << "\n";
+    const json params = res.value("parameters", json::array());
+    if (!params.empty())
+      out << fmt::format("    {:<22} {:>13} {:>11} {:>13} {:>9}  {}\n", "parameter", "estimate", "std error",
+                         "injected", "error", "unit");
+    std::size_t rows = 0;
+    for (const auto& p : params) {
+      if (++rows > kMaxRows) {
+        out << fmt::format("    … {} more parameters (fogrig export --run {} --format json)\n",
+                           params.size() - kMaxRows, run.id);
+        break;
       }
+      std::string err = "-";
+      if (p.contains("truth") && p["truth"].is_number() && p["estimate"].is_number()) {
+        const double truth = p["truth"].get<double>(), est = p["estimate"].get<double>();
+        err = truth != 0 ? fmt::format("{:+.1f}%", 100.0 * (est - truth) / truth)
+                         : fmt::format("{:+.3g}", est - truth);
+      }
+      out << fmt::format("    {:<22} {:>13} {:>11} {:>13} {:>9}  {}\n", p.value("name", "?"),
+                         number_or_dash(p.value("estimate", json())),
+                         number_or_dash(p.value("std_error", json())),
+                         number_or_dash(p.value("truth", json())), err, p.value("unit", ""));
     }
+    for (const auto& t : res.value("tests", json::array()))
+      out << fmt::format("    test {:<18} F = {}  (1 %: {})  {}\n", t.value("name", "?"),
+                         number_or_dash(t.value("statistic", json())),
+                         number_or_dash(t.value("critical_1", json())),
+                         t.value("significant_1", false)   ? "significant at 1 %"
+                         : t.value("significant_5", false) ? "significant at 5 %"
+                                                           : "not significant");
   }
+}
+
+// The sim's device ports default to fixed numbers (a standalone `fogrig sim` a person pokes
+// with nc / mbpoll); the demo picks free ones unless its --sim-config names them.
+void free_ports_unless_given(sim::SimConfig& config, const json& given) {
+  auto named = [&](const char* section) {
+    return given.is_object() && given.contains(section) && given[section].is_object() &&
+           given[section].contains("port");
+  };
+  if (!named("turntable")) config.turntable.port = 0;
+  if (!named("chamber")) config.chamber.port = 0;
+  if (!named("control")) config.control.port = 0;
+}
+
+// Engine::resume (issue 5) — TEMPORARY guard while the engine adds it.
+template <class E>
+std::int64_t engine_resume(E& engine, std::int64_t run) {
+  if constexpr (requires { engine.resume(run); }) {
+    return engine.resume(run);
+  } else {
+    throw CommandError("--resume: this build's engine cannot resume runs yet");
+  }
+}
+
+std::string host_of(const json& ep) { return ep.value("host", std::string("127.0.0.1")); }
+unsigned short port_of(const json& ep, const char* device) {
+  const int p = ep.value("port", 0);
+  if (p < 1 || p > 65535)
+    throw std::runtime_error(fmt::format("virtual rig: bad {} endpoint {}", device, ep.dump()));
+  return static_cast<unsigned short>(p);
 }
 
 int run_demo(const DemoOptions& o) {
   sim::SimConfig config = sim::SimConfig::defaults();
+  json given;
   if (!o.sim_config.empty()) {
+    given = load_json_file(o.sim_config, "--sim-config");
     try {
-      config = sim::parse_sim_config(load_json_file(o.sim_config, "--sim-config"));
+      config = sim::parse_sim_config(given);
     } catch (const sim::SimConfigError& e) {
       throw CommandError(std::string("--sim-config: ") + e.what());
     }
   }
+  free_ports_unless_given(config, given);
   const auto& catalog = procedures::Catalog::builtin();
   json params;
-  try {
-    params = catalog.params_from_strings(o.procedure, o.params);
-    catalog.expand(o.procedure, params, procedures::RigInfo{config.imu.rate_hz});  // validate before starting anything
-  } catch (const procedures::PlanError& e) {
-    throw CommandError(e.what());
+  std::optional<procedures::Plan> user_plan;
+  if (!o.plan.empty()) {
+    if (o.resume != 0) throw CommandError("--plan and --resume: give one of them");
+    if (!o.params.empty()) throw CommandError("--param: not with --plan (the plan is explicit)");
+    try {
+      user_plan = procedures::Plan::from_json(load_json_file(o.plan, "--plan"));
+    } catch (const procedures::PlanError& e) {
+      throw CommandError(std::string("--plan ") + o.plan + ": " + e.what());
+    }
+  } else if (o.resume == 0) {
+    try {
+      params = catalog.params_from_strings(o.procedure, o.params);
+      catalog.expand(o.procedure, params,
+                     procedures::RigInfo{config.imu.rate_hz});  // validate before starting anything
+    } catch (const procedures::PlanError& e) {
+      throw CommandError(e.what());
+    }
+  } else {
+    if (!o.params.empty()) throw CommandError("--resume: a resumed run keeps its parameters (no --param)");
+    if (!std::filesystem::exists(o.db))
+      throw CommandError(fmt::format("--resume {}: no database at {}", o.resume, o.db));
+    storage::RunStore store(o.db);
+    const auto r = store.get_run(o.resume);
+    if (!r) throw CommandError(fmt::format("--resume {}: no such run in {}", o.resume, o.db));
+    if (storage::is_final(r->status))
+      throw CommandError(fmt::format("--resume {}: the run is {}; only an interrupted run can be resumed",
+                                     o.resume, storage::to_string(r->status)));
   }
   sim::Speed speed;
   try {
@@ -112,15 +195,65 @@ int run_demo(const DemoOptions& o) {
   d.http_port = o.port;
   d.sim_config = rig.truth();
   d.rig_config = {{"virtual", true}, {"endpoints", endpoints}};
+  d.ambient_c = config.chamber.ambient_c;
+  if (endpoints.contains("turntable")) {
+    rig::AcutrolOptions t;
+    t.endpoint.host = host_of(endpoints["turntable"]);
+    t.endpoint.port = port_of(endpoints["turntable"], "turntable");
+    d.turntable = t;
+    d.turntable_axes = config.turntable.axes;
+  }
+  if (endpoints.contains("chamber")) {
+    rig::WatlowOptions c;
+    c.host = host_of(endpoints["chamber"]);
+    c.port = port_of(endpoints["chamber"], "chamber");
+    d.chamber = c;
+  }
   Daemon daemon(d);
-  std::cout << fmt::format("fogrig demo: virtual rig {} · database {} · API {}\n", d.imu_device, o.db, daemon.url());
+  std::cout << fmt::format("fogrig demo: virtual rig {} · database {} · API {}\n", endpoints.dump(), o.db,
+                           daemon.url());
+
+  VirtualOperatorOptions vo;
+  vo.api_url = daemon.url();
+  vo.db_path = o.db;
+#ifdef FOGRIG_HAVE_CONTROL_CLIENT
+  std::shared_ptr<sim::ControlClient> control;
+  if (endpoints.contains("control")) {
+    control = std::make_shared<sim::ControlClient>(host_of(endpoints["control"]),
+                                                   port_of(endpoints["control"], "control"));
+    vo.perform = [control](const json& request) { return control->call(request); };
+  }
+#endif
+  VirtualOperator virtual_operator(daemon.engine(), vo);
 
   const auto t0 = std::chrono::steady_clock::now();
-  const std::int64_t run = daemon.engine().start(o.procedure, params, "demo");
-  std::cout << fmt::format("run {}: {} started ({} of rig time at speed {})\n", run, o.procedure,
-                           fmt::format("{:.0f} s", catalog.expand(o.procedure, params, {config.imu.rate_hz}).duration_s()),
-                           o.speed)
-            << std::flush;
+  std::int64_t run = 0;
+  if (o.resume != 0) {
+    try {
+      run = engine_resume(daemon.engine(), o.resume);
+    } catch (const procedures::StateError& e) {
+      throw CommandError(fmt::format("--resume {}: {}", o.resume, e.what()));
+    } catch (const procedures::PlanError& e) {
+      throw CommandError(fmt::format("--resume {}: {}", o.resume, e.what()));
+    }
+    storage::RunStore store(o.db);
+    std::cout << fmt::format("run {}: {} resumed (speed {})\n", run, store.get_run(run)->procedure, o.speed)
+              << std::flush;
+  } else if (user_plan) {
+    try {
+      run = daemon.engine().start_plan(*user_plan, "demo");
+    } catch (const procedures::PlanError& e) {
+      throw CommandError(std::string("--plan ") + o.plan + ": " + e.what());
+    }
+    std::cout << fmt::format("run {}: plan {} ({}) started ({:.0f} s of rig time at speed {})\n", run, o.plan,
+                             user_plan->procedure, user_plan->duration_s(), o.speed)
+              << std::flush;
+  } else {
+    run = daemon.engine().start(o.procedure, params, "demo");
+    std::cout << fmt::format("run {}: {} started ({:.0f} s of rig time at speed {})\n", run, o.procedure,
+                             catalog.expand(o.procedure, params, {config.imu.rate_hz}).duration_s(), o.speed)
+              << std::flush;
+  }
   std::thread progress([&] {
     while (daemon.engine().active_run() == run) {
       if (signals.wait_for(std::chrono::seconds(2))) {
@@ -135,7 +268,9 @@ int run_demo(const DemoOptions& o) {
       if (!o.quiet && p.contains("fraction"))
         std::cout << fmt::format("  {:5.1f} %  step {}  eta {}\n", 100.0 * p["fraction"].get<double>(),
                                  p.value("step", "-"),
-                                 p.contains("eta_s") && p["eta_s"].is_number() ? fmt::format("{:.0f} s", p["eta_s"].get<double>()) : "-")
+                                 p.contains("eta_s") && p["eta_s"].is_number()
+                                     ? fmt::format("{:.0f} s", p["eta_s"].get<double>())
+                                     : "-")
                   << std::flush;
     }
   });
@@ -147,9 +282,12 @@ int run_demo(const DemoOptions& o) {
     storage::RunStore store(o.db);
     print_summary(std::cout, *store.get_run(run), store.results(run), wall);
   }
+  if (virtual_operator.answered() > 0)
+    std::cout << fmt::format("virtual operator: {} prompts answered, {} actions performed\n",
+                             virtual_operator.answered(), virtual_operator.performed());
   if (!daemon.url().empty()) {
-    std::cout << fmt::format("API: {}/api/v1/runs/{}   results: {}/api/v1/runs/{}/results\n", daemon.url(), run,
-                             daemon.url(), run);
+    std::cout << fmt::format("API: {}/api/v1/runs/{}   results: {}/api/v1/runs/{}/results\n", daemon.url(),
+                             run, daemon.url(), run);
   }
   std::cout << std::flush;
   if (!o.exit_after && !signals.triggered()) {
@@ -159,19 +297,27 @@ int run_demo(const DemoOptions& o) {
   return status == storage::RunStatus::completed ? 0 : 1;
 }
 
-FOGRIG_COMMAND("demo", "Run a procedure on the virtual rig with the daemon, print a summary, serve the API",
-               [](CLI::App& sub) -> CommandAction {
-                 auto o = std::make_shared<DemoOptions>();
-                 sub.add_option("--procedure", o->procedure, "procedure to run")->capture_default_str();
-                 sub.add_option("--param", o->params, "procedure parameter name=value (repeatable)");
-                 sub.add_option("--speed", o->speed, "max, or a factor of real time (1 = real time)")->capture_default_str();
-                 sub.add_option("--db", o->db, "database file (runs are added to an existing one)")->capture_default_str();
-                 sub.add_option("--port", o->port, "HTTP port (0 = any free port)")->check(CLI::Range(0, 65535))->capture_default_str();
-                 sub.add_option("--sim-config", o->sim_config, "virtual rig configuration (JSON, docs/sim-config.md)");
-                 sub.add_flag("--exit", o->exit_after, "exit after the summary instead of serving");
-                 sub.add_flag("--quiet", o->quiet, "no progress lines");
-                 return [o] { return run_demo(*o); };
-               });
+FOGRIG_COMMAND(
+    "demo", "Run a procedure on the virtual rig with the daemon, print a summary, serve the API",
+    [](CLI::App& sub) -> CommandAction {
+      auto o = std::make_shared<DemoOptions>();
+      sub.add_option("--procedure", o->procedure, "procedure to run")->capture_default_str();
+      sub.add_option("--param", o->params, "procedure parameter name=value (repeatable)");
+      sub.add_option("--speed", o->speed, "max, or a factor of real time (1 = real time)")
+          ->capture_default_str();
+      sub.add_option("--db", o->db, "database file (runs are added to an existing one)")
+          ->capture_default_str();
+      sub.add_option("--port", o->port, "HTTP port (0 = any free port)")
+          ->check(CLI::Range(0, 65535))
+          ->capture_default_str();
+      sub.add_option("--sim-config", o->sim_config, "virtual rig configuration (JSON, docs/sim-config.md)");
+      sub.add_option("--plan", o->plan, "run this plan (JSON, docs/procedures.md) instead of --procedure");
+      sub.add_option("--resume", o->resume, "continue the interrupted run ID of --db (no --procedure)")
+          ->check(CLI::PositiveNumber);
+      sub.add_flag("--exit", o->exit_after, "exit after the summary instead of serving");
+      sub.add_flag("--quiet", o->quiet, "no progress lines");
+      return [o] { return run_demo(*o); };
+    });
 
 }  // namespace
 }  // namespace fogrig::app

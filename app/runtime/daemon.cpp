@@ -1,21 +1,23 @@
 #include "app/runtime/daemon.hpp"
 
+#include <spdlog/spdlog.h>
+
+#include <atomic>
+#include <boost/asio/executor_work_guard.hpp>
+#include <boost/asio/io_context.hpp>
+#include <condition_variable>
 #include <mutex>
 #include <stdexcept>
 #include <thread>
 #include <vector>
 
-#include <boost/asio/executor_work_guard.hpp>
-#include <boost/asio/io_context.hpp>
-#include <spdlog/spdlog.h>
-
 #include "daq/acquisition.hpp"
 #include "daq/serial_link.hpp"
+#include "procedures/catalog.hpp"
+#include "procedures/plan.hpp"
 #include "procedures/stream_recorder.hpp"
 #include "storage/run_store.hpp"
 #include "storage/sample_store.hpp"
-#include "procedures/catalog.hpp"
-#include "procedures/plan.hpp"
 #include "web/api.hpp"
 #include "web/errors.hpp"
 #include "web/server.hpp"
@@ -23,39 +25,6 @@
 namespace fogrig::app {
 
 using nlohmann::json;
-
-DaemonOptions DaemonOptions::from_json(const json& j) {
-  if (!j.is_object()) throw std::invalid_argument("daemon config: must be a JSON object");
-  DaemonOptions o;
-  for (const auto& [key, v] : j.items()) {
-    try {
-      if (key == "db") o.db_path = v.get<std::string>();
-      else if (key == "imu") {
-        for (const auto& [k, x] : v.items()) {
-          if (k == "device") o.imu_device = x.get<std::string>();
-          else if (k == "baud") o.imu_baud = x.get<unsigned>();
-          else if (k == "rate_hz") o.imu_rate_hz = x.get<double>();
-          else throw std::invalid_argument("daemon config: imu." + k + ": unknown key");
-        }
-      } else if (key == "http") {
-        for (const auto& [k, x] : v.items()) {
-          if (k == "bind") o.http_bind = x.get<std::string>();
-          else if (k == "port") o.http_port = x.get<int>();
-          else if (k == "static_dir") o.static_dir = x.get<std::string>();
-          else throw std::invalid_argument("daemon config: http." + k + ": unknown key");
-        }
-      } else if (key == "rig") {
-        o.rig_config = v;
-      } else {
-        throw std::invalid_argument("daemon config: " + key + ": unknown key");
-      }
-    } catch (const json::exception& e) {
-      throw std::invalid_argument("daemon config: " + key + ": wrong type (" + e.what() + ")");
-    }
-  }
-  if (o.imu_device.empty()) throw std::invalid_argument("daemon config: imu.device: is required");
-  return o;
-}
 
 namespace {
 storage::StreamLayout space_unit_layout(double rate_hz) {
@@ -87,6 +56,17 @@ json link_stats_json(const daq::LinkStats& s) {
 }
 }  // namespace
 
+// Engine::resume (issue 5) — TEMPORARY guard while the engine adds it.
+template <class E>
+void engine_resume(E& engine, std::int64_t run) {
+  if constexpr (requires { engine.resume(run); }) {
+    engine.resume(run);
+  } else {
+    throw procedures::StateError("run " + std::to_string(run) +
+                                 " is interrupted; this build's engine cannot resume runs yet");
+  }
+}
+
 // The engine behind the API's control endpoints; engine errors become HTTP errors.
 web::ApiHooks api_hooks(procedures::Engine& engine, std::function<json()> rig_status) {
   web::ApiHooks h;
@@ -117,6 +97,15 @@ web::ApiHooks api_hooks(procedures::Engine& engine, std::function<json()> rig_st
       throw web::Conflict(e.what());
     }
   };
+  h.resume_interrupted = [&engine](std::int64_t run) {
+    try {
+      engine_resume(engine, run);
+    } catch (const procedures::PlanError& e) {
+      throw web::BadRequest(e.what(), e.field());
+    } catch (const procedures::StateError& e) {
+      throw web::Conflict(e.what());
+    }
+  };
   h.rig_status = std::move(rig_status);
   h.list_procedures = [] {
     json a = json::array();
@@ -136,6 +125,17 @@ struct Daemon::Impl {
   std::unique_ptr<procedures::StreamRecorder> recorder;
   std::unique_ptr<daq::Acquisition> acquisition;
   std::shared_ptr<daq::SerialLink> link;
+  std::unique_ptr<rig::AcutrolTurntable> turntable;
+  std::unique_ptr<rig::WatlowChamber> chamber;
+  std::thread poller;
+  std::mutex poll_mu;
+  std::condition_variable poll_cv;
+  bool stopping = false;
+  std::atomic<std::int64_t> turntable_polled_ns{0}, chamber_polled_ns{0};  // steady clock; 0 = never
+  // The drivers' status as of the last poll: rig_status() reads these, never the drivers (whose
+  // status calls wait for a request in flight, up to its timeout on a dead device).
+  mutable std::mutex snap_mu;
+  json turntable_snap, chamber_snap;
   std::unique_ptr<procedures::Engine> engine;
   std::unique_ptr<web::Api> api;
   std::unique_ptr<web::Server> server;
@@ -143,6 +143,111 @@ struct Daemon::Impl {
   std::unique_ptr<storage::RunStore> events_store;  // link events into the active run
 
   explicit Impl(DaemonOptions o) : opt(std::move(o)) {}
+
+  // Opens the optional devices and polls them once; one that does not answer is a warning,
+  // not a failure (its driver reconnects on the next request; a step that needs it fails).
+  void open_devices() {
+    if (opt.turntable) turntable = std::make_unique<rig::AcutrolTurntable>(*opt.turntable);
+    if (opt.chamber) chamber = std::make_unique<rig::WatlowChamber>(*opt.chamber);
+    poll_once();
+    if (turntable) {
+      const json st = turntable->status_json();
+      if (turntable_polled_ns.load() != 0)
+        spdlog::info("turntable {}: {}", st.value("endpoint", ""), st.value("id", ""));
+      else
+        spdlog::warn("turntable {} does not answer ({}); the daemon keeps trying", st.value("endpoint", ""),
+                     st["link"].value("last_error", st.value("last_device_error", "")));
+    }
+    if (chamber) {
+      const json st = chamber->status();
+      if (chamber_polled_ns.load() != 0)
+        spdlog::info("chamber {}: air {} °C", st.value("endpoint", ""),
+                     st["last"].value("air_c", json()).dump());
+      else
+        spdlog::warn("chamber {} does not answer ({}); the daemon keeps trying", st.value("endpoint", ""),
+                     st["link"].value("last_error", ""));
+    }
+  }
+
+  // One refresh of the drivers' last known state; errors only show in their link statistics.
+  void poll_once() {
+    if (turntable) {
+      try {
+        if (turntable->status_json().value("id", "").empty()) turntable->identify();
+        for (int axis = 1; axis <= opt.turntable_axes; ++axis) {
+          turntable->position_deg(axis);
+          turntable->status(axis);
+        }
+        turntable_polled_ns = now_ns();
+      } catch (const std::exception&) {
+      }
+      json snap = turntable->status_json();  // may wait for a request in flight: never in rig_status()
+      std::lock_guard lk(snap_mu);
+      turntable_snap = std::move(snap);
+    }
+    if (chamber) {
+      try {
+        chamber->air_temperature_c();
+        chamber->set_point_c();
+        chamber->profile_state();
+        chamber_polled_ns = now_ns();
+      } catch (const std::exception&) {
+      }
+      json snap = chamber->status();
+      std::lock_guard lk(snap_mu);
+      chamber_snap = std::move(snap);
+    }
+  }
+
+  // Refreshes the drivers' last known state every poll_interval, during runs too (the drivers
+  // serialise requests, so a step's command waits at most one short poll request). A device
+  // that does not answer only shows in its link statistics and the state's age.
+  void poll_devices() {
+    std::unique_lock lk(poll_mu);
+    while (!poll_cv.wait_for(lk, opt.poll_interval, [this] { return stopping; })) {
+      lk.unlock();
+      poll_once();
+      lk.lock();
+    }
+  }
+
+  static std::int64_t now_ns() {
+    return std::chrono::duration_cast<std::chrono::nanoseconds>(
+               std::chrono::steady_clock::now().time_since_epoch())
+        .count();
+  }
+  // Seconds since the device last answered a poll, or null when it never did.
+  static json age_s(const std::atomic<std::int64_t>& polled_ns) {
+    const auto t = polled_ns.load();
+    if (t == 0) return nullptr;
+    return static_cast<double>(now_ns() - t) * 1e-9;
+  }
+
+  void stop_poller() {
+    {
+      std::lock_guard lk(poll_mu);
+      stopping = true;
+    }
+    poll_cv.notify_all();
+    if (poller.joinable()) poller.join();
+  }
+
+  // Stops what was started, in reverse order; safe on a partly constructed daemon.
+  void shutdown() {
+    server.reset();  // graceful: requests in flight get their answer
+    api.reset();
+    stop_poller();
+    engine.reset();  // stops an active run (its cleanup may still use the devices), waits for pipelines
+    turntable.reset();
+    chamber.reset();
+    if (link) link->stop();
+    if (acquisition) acquisition->stop();
+    work.reset();
+    io.stop();
+    for (auto& t : io_threads) t.join();
+    io_threads.clear();
+    writer.reset();  // flushes
+  }
 
   void on_link_event(const daq::LinkEvent& ev) {
     acquisition->on_link_event(ev);
@@ -155,7 +260,8 @@ struct Daemon::Impl {
       std::lock_guard lk(events_mu);
       events_store->add_event(*run, ev.is_error() ? "warning" : "info", "daq",
                               std::string("imu link ") + daq::to_string(ev.kind) + ": " + ev.message,
-                              {{"device", ev.device}, {"kind", daq::to_string(ev.kind)}}, recorder->last_index());
+                              {{"device", ev.device}, {"kind", daq::to_string(ev.kind)}},
+                              recorder->last_index());
     } catch (const std::exception& e) {
       spdlog::error("could not record the link event: {}", e.what());
     }
@@ -163,21 +269,33 @@ struct Daemon::Impl {
 };
 
 Daemon::Daemon(DaemonOptions options) : impl_(std::make_unique<Impl>(std::move(options))) {
+  try {
+    start();
+  } catch (...) {
+    impl_->shutdown();  // e.g. the HTTP port is taken: stop the threads already started
+    throw;
+  }
+}
+
+void Daemon::start() {
   Impl& d = *impl_;
   {
     storage::RunStore store(d.opt.db_path);
     d.interrupted = store.mark_interrupted("the daemon stopped while the run was active");
-    for (auto id : d.interrupted) spdlog::warn("run {} was active when the daemon stopped: now interrupted", id);
+    for (auto id : d.interrupted)
+      spdlog::warn("run {} was active when the daemon stopped: now interrupted", id);
   }
   d.events_store = std::make_unique<storage::RunStore>(d.opt.db_path);
   d.writer = std::make_unique<storage::SampleWriter>(d.opt.db_path);
-  d.recorder = std::make_unique<procedures::StreamRecorder>(
-      *d.writer, space_unit_layout(d.opt.imu_rate_hz), [this] { return link_stats_json(impl_->link->stats()); });
+  d.recorder =
+      std::make_unique<procedures::StreamRecorder>(*d.writer, space_unit_layout(d.opt.imu_rate_hz),
+                                                   [this] { return link_stats_json(impl_->link->stats()); });
   d.acquisition = std::make_unique<daq::Acquisition>(*d.recorder, daq::AcquisitionOptions{d.opt.imu_rate_hz});
   daq::SerialLinkOptions lo;
   lo.device = d.opt.imu_device;
   lo.baud = d.opt.imu_baud;
-  lo.reconnect_timeout = std::chrono::milliseconds(0);  // the daemon keeps trying; runs fail by their own timeout
+  lo.reconnect_timeout =
+      std::chrono::milliseconds(0);  // the daemon keeps trying; runs fail by their own timeout
   d.link = daq::SerialLink::create(
       d.io, lo, [acq = d.acquisition.get()](const daq::FogFrame& f) { acq->on_frame(f); },
       [this](const daq::LinkEvent& ev) { impl_->on_link_event(ev); });
@@ -185,14 +303,44 @@ Daemon::Daemon(DaemonOptions options) : impl_(std::make_unique<Impl>(std::move(o
   d.link->start();
   d.link->set_data_rate(static_cast<int>(d.opt.imu_rate_hz));
   d.link->set_streaming(true);
-  for (int i = 0; i < std::max(1, d.opt.io_threads); ++i) d.io_threads.emplace_back([&io = d.io] { io.run(); });
+  for (int i = 0; i < std::max(1, d.opt.io_threads); ++i)
+    d.io_threads.emplace_back([&io = d.io] { io.run(); });
+
+  d.open_devices();
 
   procedures::EngineOptions eo;
   eo.db_path = d.opt.db_path;
   eo.rig.imu_rate_hz = d.opt.imu_rate_hz;
   eo.rig_config = d.opt.rig_config;
-  eo.rig_config["imu"] = {{"device", d.opt.imu_device}, {"baud", d.opt.imu_baud}, {"rate_hz", d.opt.imu_rate_hz}};
+  eo.rig_config["imu"] = {
+      {"device", d.opt.imu_device}, {"baud", d.opt.imu_baud}, {"rate_hz", d.opt.imu_rate_hz}};
   eo.sim_config = d.opt.sim_config;
+  [&d](auto& e) {  // TEMPORARY guard until the engine's device options are committed (issue 5)
+    if constexpr (requires {
+                    e.turntable;
+                    e.chamber;
+                    e.ambient_c;
+                    e.zero_azimuth_deg;
+                  }) {
+      e.turntable = d.turntable.get();
+      e.chamber = d.chamber.get();
+      e.ambient_c = d.opt.ambient_c;
+      if (d.opt.sim_config.is_null()) e.zero_azimuth_deg = d.opt.zero_azimuth_deg;  // else the sim's truth
+    }
+  }(eo);
+  if (d.turntable) {
+    json& t = eo.rig_config["turntable"];
+    if (!t.is_object()) t = json::object();
+    t["endpoint"] = d.opt.turntable->endpoint.describe();
+    t["axes"] = d.opt.turntable_axes;
+    if (d.opt.sim_config.is_null()) t["zero_azimuth_deg"] = d.opt.zero_azimuth_deg;
+  }
+  if (d.chamber) {
+    json& c = eo.rig_config["chamber"];
+    if (!c.is_object()) c = json::object();
+    c["endpoint"] = d.opt.chamber->host + ":" + std::to_string(d.opt.chamber->port);
+  }
+  eo.rig_config["ambient_c"] = d.opt.ambient_c;
   d.engine = std::make_unique<procedures::Engine>(std::move(eo), *d.recorder);
   if (d.opt.http_port >= 0) {
     web::ApiContext ctx;
@@ -205,22 +353,16 @@ Daemon::Daemon(DaemonOptions options) : impl_(std::make_unique<Impl>(std::move(o
     so.port = static_cast<std::uint16_t>(d.opt.http_port);
     d.server = std::make_unique<web::Server>(d.api->handler(), so);
   }
+  if (d.turntable || d.chamber)
+    d.poller = std::thread([&d] { d.poll_devices(); });  // last: nothing throws after
 }
 
-Daemon::~Daemon() {
-  Impl& d = *impl_;
-  d.server.reset();  // graceful: requests in flight get their answer
-  d.api.reset();
-  d.engine.reset();  // stops an active run, waits for pipelines
-  if (d.link) d.link->stop();
-  d.acquisition->stop();
-  d.work.reset();
-  d.io.stop();
-  for (auto& t : d.io_threads) t.join();
-  d.writer.reset();  // flushes
-}
+Daemon::~Daemon() { impl_->shutdown(); }
 
 procedures::Engine& Daemon::engine() { return *impl_->engine; }
+
+rig::Turntable* Daemon::turntable() { return impl_->turntable.get(); }
+rig::Chamber* Daemon::chamber() { return impl_->chamber.get(); }
 
 std::string Daemon::url() const { return impl_->server ? impl_->server->url() : std::string{}; }
 
@@ -228,15 +370,43 @@ json Daemon::rig_status() const {
   const Impl& d = *impl_;
   const auto st = d.acquisition->status();
   json imu = link_stats_json(d.link->stats());
+  imu["configured"] = true;
   imu["rate_hz"] = d.opt.imu_rate_hz;
   imu["samples"] = st.samples;
   imu["index_gaps"] = st.index_gaps;
   imu["discontinuities"] = st.discontinuities;
   const auto ws = d.writer->stats();
+  json table = json{{"configured", false}};
+  json chamber = json{{"configured", false}};
+  {
+    std::lock_guard lk(d.snap_mu);
+    if (d.turntable) {
+      table = d.turntable_snap;
+      table["configured"] = true;
+      table["connected"] = table.contains("link") && table["link"].value("connected", false);
+      table["axes_polled"] = d.opt.turntable_axes;
+      if (table.contains("axes") && table["axes"].is_array() &&
+          table["axes"].size() > static_cast<std::size_t>(d.opt.turntable_axes))
+        table["axes"].erase(table["axes"].begin() + d.opt.turntable_axes, table["axes"].end());
+      table["state_age_s"] = Impl::age_s(d.turntable_polled_ns);
+    }
+    if (d.chamber) {
+      chamber = d.chamber_snap;
+      chamber["configured"] = true;
+      chamber["state_age_s"] = Impl::age_s(d.chamber_polled_ns);
+    }
+  }
   return {{"imu", imu},
-          {"storage", {{"samples_committed", ws.samples_committed}, {"chunks_committed", ws.chunks_committed},
-                       {"bytes_stored", ws.bytes_stored}, {"commits", ws.commits}, {"queue_depth", ws.queue_depth},
-                       {"queue_high_water", ws.queue_high_water}}},
+          {"turntable", table},
+          {"chamber", chamber},
+          {"ambient_c", d.opt.ambient_c},
+          {"storage",
+           {{"samples_committed", ws.samples_committed},
+            {"chunks_committed", ws.chunks_committed},
+            {"bytes_stored", ws.bytes_stored},
+            {"commits", ws.commits},
+            {"queue_depth", ws.queue_depth},
+            {"queue_high_water", ws.queue_high_water}}},
           {"simulated", !d.opt.sim_config.is_null()}};
 }
 

@@ -1,34 +1,50 @@
-// The daemon's composition root: one rig (an IMU on a serial line), the database, the
-// procedure engine and the HTTP API, wired together. Used by `fogrigd` and `fogrig demo`;
-// it knows nothing of the simulator (the demo starts the virtual rig and passes its device).
+// The daemon's composition root: one rig (an IMU on a serial line, optionally a turntable and
+// a thermal chamber), the database, the procedure engine and the HTTP API, wired together.
+// Used by `fogrigd` and `fogrig demo`; it knows nothing of the simulator (the demo starts the
+// virtual rig and passes its endpoints).
 //
 // Threads: an io_context with `io_threads` threads runs the serial link; the HTTP server has
-// its own pool; the sample writer and the engine have their own threads. Construction opens
-// everything (throws on a bad device, database or port); destruction stops a running run
-// (status stopped), flushes the samples and closes the link.
+// its own pool; the sample writer and the engine have their own threads; a poller thread reads
+// the turntable's and chamber's state every `poll_interval` (wall) while no run is active, so
+// GET /api/v1/rig shows live state without ever blocking on a device. Construction opens
+// everything (throws on a bad IMU device, database or port); a turntable or chamber that does
+// not answer at start is only a warning (its link reconnects; a step that needs it fails).
+// Destruction stops a running run (status stopped), flushes the samples and closes the links.
 #pragma once
 
+#include <chrono>
 #include <cstdint>
 #include <memory>
-#include <string>
-
 #include <nlohmann/json.hpp>
+#include <optional>
+#include <string>
+#include <vector>
 
 #include "procedures/engine.hpp"
+#include "rig/chamber_watlow.hpp"
+#include "rig/turntable_acutrol.hpp"
 
 namespace fogrig::app {
 
 struct DaemonOptions {
   std::string db_path = "fogrig.db";
-  std::string imu_device;               // e.g. /dev/ttyUSB0 or the virtual rig's pty
+  std::string imu_device;  // e.g. /dev/ttyUSB0 or the virtual rig's pty
   unsigned imu_baud = 921600;
   double imu_rate_hz = 200.0;
   std::string http_bind = "127.0.0.1";
-  int http_port = 8080;                 // 0 = pick a free port; -1 = no HTTP server
+  int http_port = 8080;  // 0 = pick a free port; -1 = no HTTP server
   int io_threads = 1;
   nlohmann::json rig_config = nlohmann::json::object();
-  nlohmann::json sim_config;            // the truth of a simulated rig, stored with each run
-  std::string static_dir;               // operator page files; empty = none
+  nlohmann::json sim_config;  // the truth of a simulated rig, stored with each run
+  std::string static_dir;     // operator page files; empty = none
+  // Optional devices: config "turntable" {"host","port"} (TCP) or {"device","baud"} (serial),
+  // "timeout_ms", "axes", "zero_azimuth_deg"; "chamber" {"host","port","unit_id","timeout_s"} (Modbus TCP).
+  std::optional<rig::AcutrolOptions> turntable;
+  int turntable_axes = 2;         // axes 1..N whose state the poller reads
+  double zero_azimuth_deg = 0.0;  // ψ0: azimuth of X_P at θ1 = 0 (turntable.zero_azimuth_deg)
+  std::optional<rig::WatlowOptions> chamber;
+  double ambient_c = 22.0;                        // the chamber's safe-state set point, °C
+  std::chrono::milliseconds poll_interval{1000};  // device state refresh while idle
 
   // Reads the daemon's JSON config (docs/daemon.md); throws std::invalid_argument naming the key.
   static DaemonOptions from_json(const nlohmann::json& j);
@@ -44,12 +60,18 @@ class Daemon {
   procedures::Engine& engine();
   // http://127.0.0.1:PORT, or empty without a server.
   std::string url() const;
-  // Devices and link statistics (GET /api/v1/rig).
+  // Devices and link statistics (GET /api/v1/rig, docs/api.md): {"imu", "turntable",
+  // "chamber", "storage", "simulated"}; each device has "configured" (false: nothing else).
+  // Never blocks on a device (last known values).
   nlohmann::json rig_status() const;
+  // The drivers, or null when not configured.
+  rig::Turntable* turntable();
+  rig::Chamber* chamber();
   // Runs that were found running at start-up and marked interrupted.
   const std::vector<std::int64_t>& interrupted_at_start() const;
 
  private:
+  void start();
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };

@@ -1,0 +1,172 @@
+// fogrig export --run ID [--db PATH] --format json|csv --out PATH [--segment LABEL | --segment-index N]
+//
+// json: the whole run record, {format, version, run, plan, segments:[{label, kind, stream,
+//       first_sample, last_sample (inclusive; null while open), conditions}], streams, events,
+//       results} — the same shapes as the HTTP API (web/run_json.hpp).
+// csv:  the samples of one segment: "index," + the daq CSV columns (daq/sample_csv.hpp), one row
+//       per stored sample, index = the run's stream-0 sample index.
+// The file is written beside --out and renamed into place, so a failed export leaves no half
+// file; --out - writes to stdout.
+#include <fmt/format.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+
+#include "app/commands/registry.hpp"
+#include "daq/sample_csv.hpp"
+#include "storage/run_store.hpp"
+#include "storage/sample_store.hpp"
+#include "web/run_json.hpp"
+
+namespace fogrig::app {
+namespace {
+
+using nlohmann::json;
+
+struct ExportOptions {
+  std::int64_t run = 0;
+  std::string db = "fogrig.db";
+  std::string format;
+  std::string out;
+  std::string segment;     // csv: the segment's label
+  int segment_index = -1;  // csv: or its position in the run's segments (0-based)
+};
+
+json export_json(const storage::RunStore& store, const storage::SampleReader& reader,
+                 const storage::RunRecord& run) {
+  json segments = json::array();
+  for (const auto& s : store.segments(run.id)) {
+    segments.push_back({{"label", s.label},
+                        {"kind", s.kind},
+                        {"stream", s.stream},
+                        {"first_sample", s.first_sample},
+                        {"last_sample", s.last_sample < 0 ? json() : json(s.last_sample)},
+                        {"conditions", s.conditions}});
+  }
+  json streams = json::array();
+  for (const auto& s : reader.streams(run.id)) streams.push_back(web::stream_json(s));
+  json events = json::array();
+  for (std::int64_t after = 0;;) {
+    const auto page = store.events(run.id, after, 10000);
+    for (const auto& e : page) events.push_back(web::event_json(e));
+    if (page.size() < 10000) break;
+    after = page.back().id;
+  }
+  json results = json::array();
+  for (const auto& r : store.results(run.id)) results.push_back(web::result_json(r));
+  json run_j = web::run_json(run);
+  run_j.erase("plan");
+  return {{"format", "fogrig-run-export"}, {"version", 1},       {"run", run_j},     {"plan", run.plan},
+          {"segments", segments},          {"streams", streams}, {"events", events}, {"results", results}};
+}
+
+storage::SegmentRecord pick_segment(const std::vector<storage::SegmentRecord>& segs, const ExportOptions& o) {
+  if (segs.empty()) throw CommandError(fmt::format("--run {}: the run has no segments to export", o.run));
+  auto labels = [&] {
+    std::string l;
+    for (std::size_t i = 0; i < segs.size(); ++i)
+      l += fmt::format("{}{}:{}", i ? ", " : "", i, segs[i].label);
+    return l;
+  };
+  if (o.segment_index >= 0) {
+    if (static_cast<std::size_t>(o.segment_index) >= segs.size())
+      throw CommandError(fmt::format("--segment-index {}: the run has {} segments ({})", o.segment_index,
+                                     segs.size(), labels()));
+    return segs[static_cast<std::size_t>(o.segment_index)];
+  }
+  if (o.segment.empty()) {
+    if (segs.size() == 1) return segs[0];
+    throw CommandError(
+        fmt::format("--format csv needs --segment LABEL or --segment-index N (segments: {})", labels()));
+  }
+  std::vector<const storage::SegmentRecord*> hits;
+  for (const auto& s : segs)
+    if (s.label == o.segment) hits.push_back(&s);
+  if (hits.empty())
+    throw CommandError(fmt::format("--segment {}: no such segment (segments: {})", o.segment, labels()));
+  if (hits.size() > 1)
+    throw CommandError(fmt::format("--segment {}: {} segments have this label; give --segment-index N ({})",
+                                   o.segment, hits.size(), labels()));
+  return *hits[0];
+}
+
+void write_csv(std::ostream& out, const storage::SampleReader& reader, const storage::RunRecord& run,
+               const storage::SegmentRecord& seg) {
+  if (seg.last_sample < 0)
+    throw CommandError(fmt::format("segment {} is still open (the run is recording it)", seg.label));
+  out << "index," << daq::kSampleCsvHeader << '\n';
+  // Read in slices so a long segment (a 10 h thermal run) never sits in memory whole.
+  constexpr std::int64_t kSlice = 200000;
+  for (std::int64_t from = seg.first_sample; from <= seg.last_sample; from += kSlice) {
+    const auto samples = reader.read(run.id, seg.stream, from, std::min(seg.last_sample, from + kSlice - 1));
+    for (const auto& s : samples) out << s.index << ',' << daq::sample_csv_row(s) << '\n';
+  }
+}
+
+int run_export(const ExportOptions& o) {
+  if (o.format != "json" && o.format != "csv")
+    throw CommandError("--format " + o.format + ": must be json or csv");
+  if (o.format == "json" && (!o.segment.empty() || o.segment_index >= 0))
+    throw CommandError("--segment/--segment-index: only with --format csv");
+  if (!std::filesystem::exists(o.db)) throw CommandError("--db " + o.db + ": no database there");
+  storage::RunStore store(o.db);
+  const auto run = store.get_run(o.run);
+  if (!run) throw CommandError(fmt::format("--run {}: no such run in {}", o.run, o.db));
+  storage::SampleReader reader(o.db);
+
+  auto write = [&](std::ostream& out) {
+    if (o.format == "json") {
+      out << export_json(store, reader, *run).dump(1) << '\n';
+    } else {
+      write_csv(out, reader, *run, pick_segment(store.segments(run->id), o));
+    }
+  };
+  if (o.out == "-") {
+    write(std::cout);
+    std::cout.flush();
+    return std::cout ? 0 : 1;
+  }
+  const std::filesystem::path target(o.out);
+  if (std::filesystem::is_directory(target)) throw CommandError("--out " + o.out + ": is a directory");
+  const std::filesystem::path tmp = target.string() + ".part";
+  {
+    std::ofstream f(tmp, std::ios::binary | std::ios::trunc);
+    if (!f) throw CommandError("--out " + o.out + ": cannot create the file");
+    try {
+      write(f);
+    } catch (...) {
+      f.close();
+      std::filesystem::remove(tmp);
+      throw;
+    }
+    f.flush();
+    if (!f) {
+      f.close();
+      std::filesystem::remove(tmp);
+      throw CommandError("--out " + o.out + ": write failed");
+    }
+  }
+  std::filesystem::rename(tmp, target);
+  std::cerr << fmt::format("run {} exported as {} to {}\n", run->id, o.format, o.out);
+  return 0;
+}
+
+FOGRIG_COMMAND("export", "Write a stored run (json) or the samples of one segment (csv) to a file",
+               [](CLI::App& sub) -> CommandAction {
+                 auto o = std::make_shared<ExportOptions>();
+                 sub.add_option("--run", o->run, "run id")->required()->check(CLI::PositiveNumber);
+                 sub.add_option("--db", o->db, "database file")->capture_default_str();
+                 sub.add_option("--format", o->format, "json (the run record) or csv (samples of a segment)")
+                     ->required();
+                 sub.add_option("--out", o->out, "output file (- = stdout)")->required();
+                 auto* seg = sub.add_option("--segment", o->segment, "csv: the segment's label");
+                 sub.add_option("--segment-index", o->segment_index, "csv: the segment's position (0-based)")
+                     ->check(CLI::NonNegativeNumber)
+                     ->excludes(seg);
+                 return [o] { return run_export(*o); };
+               });
+
+}  // namespace
+}  // namespace fogrig::app

@@ -1,0 +1,176 @@
+// DaemonOptions::from_json: the daemon's JSON config (docs/daemon.md). Unknown keys, wrong types
+// and out-of-range values are std::invalid_argument naming the full key
+// ("daemon config: turntable.prot: unknown key", "daemon config: chamber.port: must be a number").
+#include <stdexcept>
+
+#include "app/runtime/daemon.hpp"
+
+namespace fogrig::app {
+
+using nlohmann::json;
+
+namespace {
+
+[[noreturn]] void bad(const std::string& key, const std::string& what) {
+  throw std::invalid_argument("daemon config: " + key + ": " + what);
+}
+
+void require_object(const json& v, const std::string& key) {
+  if (!v.is_object()) bad(key, "must be an object");
+}
+
+std::string get_string(const json& x, const std::string& key) {
+  if (!x.is_string()) bad(key, "must be a string");
+  return x.get<std::string>();
+}
+
+double get_number(const json& x, const std::string& key) {
+  if (!x.is_number()) bad(key, "must be a number");
+  return x.get<double>();
+}
+
+long long get_int(const json& x, const std::string& key) {
+  if (!x.is_number_integer() && !x.is_number_unsigned()) bad(key, "must be an integer");
+  return x.get<long long>();
+}
+
+unsigned short get_port(const json& x, const std::string& key) {
+  const long long p = get_int(x, key);
+  if (p < 1 || p > 65535) bad(key, "must be a port 1..65535 (got " + std::to_string(p) + ")");
+  return static_cast<unsigned short>(p);
+}
+
+unsigned get_baud(const json& x, const std::string& key) {
+  const long long b = get_int(x, key);
+  if (b < 50 || b > 12000000) bad(key, "must be a line rate 50..12000000 (got " + std::to_string(b) + ")");
+  return static_cast<unsigned>(b);
+}
+
+rig::AcutrolOptions turntable_options(const json& v, int& axes, double& zero_azimuth_deg) {
+  require_object(v, "turntable");
+  rig::AcutrolOptions o;
+  bool tcp = false;
+  for (const auto& [k, x] : v.items()) {
+    const std::string key = "turntable." + k;
+    if (k == "host") {
+      o.endpoint.host = get_string(x, key);
+      if (o.endpoint.host.empty()) bad(key, "must not be empty");
+      tcp = true;
+    } else if (k == "port") {
+      o.endpoint.port = get_port(x, key);
+      tcp = true;
+    } else if (k == "device") {
+      o.endpoint.serial_path = get_string(x, key);
+      if (o.endpoint.serial_path.empty()) bad(key, "must not be empty");
+    } else if (k == "baud") {
+      o.endpoint.baud = get_baud(x, key);
+    } else if (k == "axes") {
+      const long long n = get_int(x, key);
+      if (n < 1 || n > 3) bad(key, "must be 1..3 (got " + std::to_string(n) + ")");
+      axes = static_cast<int>(n);
+    } else if (k == "zero_azimuth_deg") {
+      zero_azimuth_deg = get_number(x, key);
+      if (zero_azimuth_deg < -360 || zero_azimuth_deg > 360) bad(key, "must be −360..360");
+    } else if (k == "timeout_ms") {
+      const long long ms = get_int(x, key);
+      if (ms <= 0 || ms > 60000) bad(key, "must be 1..60000");
+      o.request_timeout = std::chrono::milliseconds(ms);
+    } else {
+      bad(key, "unknown key");
+    }
+  }
+  if (tcp && !o.endpoint.serial_path.empty())
+    bad("turntable", "give either host/port (TCP) or device/baud (serial), not both");
+  if (o.endpoint.serial_path.empty() && o.endpoint.port == 0)
+    bad("turntable.port", "is required (or turntable.device for a serial line)");
+  return o;
+}
+
+rig::WatlowOptions chamber_options(const json& v) {
+  require_object(v, "chamber");
+  rig::WatlowOptions o;
+  bool have_port = false;
+  for (const auto& [k, x] : v.items()) {
+    const std::string key = "chamber." + k;
+    if (k == "host") {
+      o.host = get_string(x, key);
+      if (o.host.empty()) bad(key, "must not be empty");
+    } else if (k == "port") {
+      o.port = get_port(x, key);
+      have_port = true;
+    } else if (k == "unit_id") {
+      const long long id = get_int(x, key);
+      if (id < 0 || id > 247) bad(key, "must be a Modbus unit id 0..247");
+      o.unit_id = static_cast<int>(id);
+    } else if (k == "timeout_s") {
+      o.response_timeout_s = get_number(x, key);
+      if (!(o.response_timeout_s > 0) || o.response_timeout_s > 60) bad(key, "must be > 0 and ≤ 60");
+    } else {
+      bad(key, "unknown key");
+    }
+  }
+  if (!have_port) bad("chamber.port", "is required");
+  return o;
+}
+
+}  // namespace
+
+DaemonOptions DaemonOptions::from_json(const json& j) {
+  if (!j.is_object()) throw std::invalid_argument("daemon config: must be a JSON object");
+  DaemonOptions o;
+  for (const auto& [key, v] : j.items()) {
+    if (key == "db") {
+      o.db_path = get_string(v, key);
+      if (o.db_path.empty()) bad(key, "must not be empty");
+    } else if (key == "imu") {
+      require_object(v, "imu");
+      for (const auto& [k, x] : v.items()) {
+        const std::string ik = "imu." + k;
+        if (k == "device")
+          o.imu_device = get_string(x, ik);
+        else if (k == "baud")
+          o.imu_baud = get_baud(x, ik);
+        else if (k == "rate_hz") {
+          o.imu_rate_hz = get_number(x, ik);
+          if (!(o.imu_rate_hz > 0) || o.imu_rate_hz > 10000) bad(ik, "must be > 0 and ≤ 10000");
+        } else
+          bad(ik, "unknown key");
+      }
+    } else if (key == "http") {
+      require_object(v, "http");
+      for (const auto& [k, x] : v.items()) {
+        const std::string hk = "http." + k;
+        if (k == "bind")
+          o.http_bind = get_string(x, hk);
+        else if (k == "port") {
+          const long long p = get_int(x, hk);
+          if (p < -1 || p > 65535) bad(hk, "must be -1 (no HTTP), 0 (any free port) or 1..65535");
+          o.http_port = static_cast<int>(p);
+        } else if (k == "static_dir")
+          o.static_dir = get_string(x, hk);
+        else
+          bad(hk, "unknown key");
+      }
+    } else if (key == "turntable") {
+      o.turntable = turntable_options(v, o.turntable_axes, o.zero_azimuth_deg);
+    } else if (key == "chamber") {
+      o.chamber = chamber_options(v);
+    } else if (key == "ambient_c") {
+      o.ambient_c = get_number(v, key);
+      if (o.ambient_c < -40 || o.ambient_c > 60) bad(key, "must be a room temperature −40..60 °C");
+    } else if (key == "poll_interval_ms") {
+      const long long ms = get_int(v, key);
+      if (ms < 50 || ms > 600000) bad(key, "must be 50..600000");
+      o.poll_interval = std::chrono::milliseconds(ms);
+    } else if (key == "rig") {
+      if (!v.is_object()) bad(key, "must be an object");
+      o.rig_config = v;
+    } else {
+      bad(key, "unknown key");
+    }
+  }
+  if (o.imu_device.empty()) bad("imu.device", "is required");
+  return o;
+}
+
+}  // namespace fogrig::app
