@@ -14,6 +14,9 @@ using nlohmann::json;
 namespace {
 
 constexpr const char* kHost = "127.0.0.1";
+// A person does not remount on a turning table; a settled axis still creeping by less than
+// this (the follower's last convergence) is at rest for the purpose.
+constexpr double kMountMaxRateDps = 0.01;
 
 // --- request fields ------------------------------------------------------------------------
 
@@ -255,7 +258,7 @@ json VirtualRig::op_mount(const json& r) {
   if (!setup) throw ControlError(fmt::format("mount: setup: \"{}\" is not one of \"Z\", \"X\", \"Y\"", s));
   const TurntableTruth t = turntable_->truth();
   for (std::size_t i = 0; i < t.rate_dps.size(); ++i)
-    if (t.rate_dps[i] != 0.0)
+    if (std::abs(t.rate_dps[i]) > kMountMaxRateDps)
       throw ControlError(
           fmt::format("mount: the table is moving (axis {} at {:.6g} deg/s): stop it before remounting",
                       i + 1, t.rate_dps[i]));

@@ -14,6 +14,7 @@
 #include <cstdio>
 #include <thread>
 
+#include "core/earth.hpp"
 #include "core/units.hpp"
 #include "sim/control_client.hpp"
 #include "sim/testing_imu_reader.hpp"
@@ -256,6 +257,45 @@ TEST(VirtualRig, ImuCablePullLosesFramesAndPowerCycleRestartsTheCounter) {
     }
   ASSERT_LT(zero + 50, since.size()) << "no restart at counter 0";
   for (std::size_t i = zero; i < zero + 50; ++i) EXPECT_EQ(since[i].frame.counter, i - zero);
+}
+
+// The table's own errors move the IMU: R_L_P = R_L_T(true angles, levelling, wobble,
+// non-orthogonality) · R_T_P(face), through the emulator's sample path.
+TEST(VirtualRig, TheTablesGeometryErrorsReachTheGyros) {
+  SimConfig c = quiet_config(json{{"turntable",
+                                   {{"level_error_arcsec", {300.0, -200.0}},
+                                    {"wobble_arcsec", 150.0},
+                                    {"axis_nonorthogonality_arcsec", 120.0},
+                                    {"rate_stability_ppm", 0.0}}}});
+  VirtualRig rig(c, free_ports());
+  for (const char* line : {":mode 1,pos", ":dem:pos 1,70", ":mode 2,pos", ":dem:pos 2,10"})
+    ASSERT_EQ(rig.turntable().handle_line(line), "OK") << line;
+  rig.control({{"op", "mount"}, {"setup", "Y"}});
+  rig.start(Speed::maximum());
+  testing::ImuReader reader(rig.imu().device());
+  ASSERT_TRUE(eventually(
+      [&] {
+        const auto t = rig.turntable().truth();
+        return t.position_deg[0] == 70.0 && t.position_deg[1] == 10.0 && t.rate_dps[0] == 0.0 &&
+               t.rate_dps[1] == 0.0;
+      },
+      20s));
+  const TurntableTruth t = rig.turntable().truth();
+  const core::Mat3 R_L_P = t.R_L_T * setup_attitude(FixtureSetup::y_up, 0.0);
+  const core::Mat3 perfect = core::rot_z(units::deg_to_rad(70.0)) * core::rot_x(units::deg_to_rad(10.0)) *
+                             setup_attitude(FixtureSetup::y_up, 0.0);
+  const core::Vec3 earth_L = core::earth_rate_L(c.site_si());
+  const auto frames = reader.frames_from(rig.samples_emitted(), 10);
+  ASSERT_EQ(frames.size(), 10u);
+  int differs = 0;
+  for (int g = 1; g <= 4; ++g) {
+    const std::int32_t want = daq::rate_rads_to_counts(rig.world().axis(g).dot(R_L_P.transpose() * earth_L));
+    const std::int32_t ideal =
+        daq::rate_rads_to_counts(rig.world().axis(g).dot(perfect.transpose() * earth_L));
+    differs = std::max(differs, std::abs(want - ideal));
+    for (const auto& f : frames) EXPECT_EQ(f.frame.rate[g - 1], want) << "gyro " << g;
+  }
+  EXPECT_GE(differs, 5);  // the errors are visible: the test can tell a perfect table from this one
 }
 
 // The coupled rig at --speed max with the default (full) error and noise models and the table
