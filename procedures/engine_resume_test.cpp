@@ -11,6 +11,7 @@
 #include <thread>
 
 #include "procedures/engine.hpp"
+#include "procedures/engine_test_rig.hpp"
 #include "procedures/stream_recorder.hpp"
 #include "storage/sample_store.hpp"
 
@@ -161,6 +162,112 @@ TEST_F(EngineResume, KilledRunIsInterruptedAndResumesFromTheLastCompletedStep) {
   const auto samples = reader.read(run, 0, segs[2].first_sample, segs[3].last_sample);
   EXPECT_EQ(static_cast<std::int64_t>(samples.size()), segs[3].last_sample - segs[2].first_sample + 1);
   EXPECT_TRUE(store.integrity_ok());
+}
+
+// Answers every open prompt of `engine` with its first choice until destroyed.
+class Operator {
+ public:
+  explicit Operator(Engine& e) : e_(e) {
+    thread_ = std::thread([this] {
+      while (!quit_) {
+        const json p = e_.open_prompt();
+        if (!p.is_null()) {
+          try {
+            e_.answer_prompt(p["run"].get<std::int64_t>(), p["choices"][0].get<std::string>());
+          } catch (const std::exception&) {
+          }
+        }
+        std::this_thread::sleep_for(2ms);
+      }
+    });
+  }
+  ~Operator() {
+    quit_ = true;
+    thread_.join();
+  }
+
+ private:
+  Engine& e_;
+  std::atomic<bool> quit_{false};
+  std::thread thread_;
+};
+
+TEST_F(EngineResume, ResumeReplaysTheRigStateOnAFreshRig) {
+  const Plan plan = Plan::from_json(
+      {{"procedure", "custom"},
+       {"steps", json::array({
+                     {{"id", "m"},
+                      {"type", "prompt"},
+                      {"text", "Mount X up"},
+                      {"action", {{"op", "mount"}, {"setup", "X"}}}},
+                     {{"id", "p"}, {"type", "turntable"}, {"mode", "position"}, {"position_deg", 45}},
+                     {{"id", "a"}, {"type", "acquire"}, {"label", "first"}, {"samples", 400}},
+                     {{"id", "b"}, {"type", "acquire"}, {"label", "second"}, {"samples", 100000}},
+                     {{"id", "c"},
+                      {"type", "acquire"},
+                      {"label", "third"},
+                      {"samples", 200},
+                      {"measure", {"azimuth_deg"}}},
+                 })}});
+  { storage::RunStore init(db_); }
+  const pid_t child = ::fork();
+  ASSERT_GE(child, 0);
+  if (child == 0) {
+    test::Rig rig(20);
+    EngineOptions o;
+    o.db_path = db_;
+    o.turntable = rig.turntable.get();
+    o.zero_azimuth_deg = 30;
+    Engine engine(o, rig.imu);
+    Operator op(engine);
+    engine.start_plan(plan);
+    std::this_thread::sleep_for(60s);
+    ::_exit(3);
+  }
+  std::int64_t run = 0;
+  bool in_b = false;
+  for (int i = 0; i < 1000 && !in_b; ++i) {
+    std::this_thread::sleep_for(10ms);
+    try {
+      storage::RunStore store(db_);
+      const auto runs = store.list_runs({});
+      if (runs.empty()) continue;
+      run = runs.front().id;
+      for (const auto& e : store.events(run)) in_b |= e.message == "step b started: acquire";
+    } catch (const storage::StorageError&) {
+    }
+  }
+  ASSERT_TRUE(in_b);
+  ::kill(child, SIGKILL);
+  int status = 0;
+  ::waitpid(child, &status, 0);
+  storage::RunStore store(db_);
+  ASSERT_EQ(store.mark_interrupted("killed"), std::vector<std::int64_t>{run});
+
+  test::Rig rig(20);  // a fresh rig: the table at 0
+  EngineOptions o;
+  o.db_path = db_;
+  o.turntable = rig.turntable.get();
+  o.zero_azimuth_deg = 30;
+  Engine engine(o, rig.imu);
+  Operator op(engine);
+  engine.resume(run);
+  // Step b (100000 samples) is long: stop it once it runs again, then check the replays.
+  bool replayed = false;  // b started again after the replays
+  for (int i = 0; i < 1000 && !replayed; ++i) {
+    std::this_thread::sleep_for(10ms);
+    int starts_b = 0;
+    for (const auto& e : store.events(run)) starts_b += e.message == "step b started: acquire";
+    replayed = starts_b == 2;
+  }
+  ASSERT_TRUE(replayed);
+  engine.control(run, Control::stop);
+  EXPECT_EQ(engine.wait(run), RunStatus::stopped);
+  std::vector<std::string> replays;
+  for (const auto& e : store.events(run))
+    if (e.message.rfind("replaying step ", 0) == 0) replays.push_back(e.data["step"]);
+  EXPECT_EQ(replays, (std::vector<std::string>{"m", "p"}));
+  EXPECT_NEAR(rig.turntable->position_deg(1), 45.0, 0.01);  // the replayed position step
 }
 
 }  // namespace
