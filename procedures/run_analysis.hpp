@@ -38,9 +38,17 @@ RunData load_run_data(const std::string& db_path, std::int64_t run,
 // The pure pipelines' input (SI, conditions parsed from the segment JSON, the run's site, start
 // times from the sample indices). Lost samples: static segments keep the stored samples only;
 // in motion segments (turn, rate) a gap is filled by linear interpolation between its
-// neighbours, so that integrated angles stay whole (`filled` counts them). A bad conditions
-// JSON throws std::invalid_argument naming the segment.
-pipelines::RunData to_pipeline_data(const RunData& data, std::int64_t* filled = nullptr);
+// neighbours, so that integrated angles stay whole. Static and rate segments whose first or last
+// samples still see the table moving (0.1 s means of a gyro departing from the segment's median
+// by more than 10 robust σ + 5 °/h, or for rates 100 ppm of the rate) are trimmed at both ends —
+// at most a quarter of the segment — and counted. A bad conditions JSON throws
+// std::invalid_argument naming the segment.
+struct LoadStats {
+  std::int64_t filled = 0;                                     // samples interpolated in motion segments
+  std::int64_t trimmed = 0;                                    // unsettled samples dropped at segment ends
+  nlohmann::json trimmed_segments = nlohmann::json::object();  // label -> samples dropped
+};
+pipelines::RunData to_pipeline_data(const RunData& data, LoadStats* stats = nullptr);
 
 // Runs pipeline `name` on run `run`. Throws PlanError("pipeline") for an unknown name and
 // std::invalid_argument when the run lacks the data the pipeline needs.

@@ -1,5 +1,8 @@
+#include <algorithm>
+#include <cmath>
 #include <stdexcept>
 
+#include "core/units.hpp"
 #include "procedures/run_analysis.hpp"
 #include "procedures/run_truth.hpp"
 
@@ -46,12 +49,57 @@ RunData load_run_data(const std::string& db_path, std::int64_t run,
   return d;
 }
 
-pipelines::RunData to_pipeline_data(const RunData& d, std::int64_t* filled) {
+namespace {
+
+double median_of(std::vector<double> v) {
+  if (v.empty()) return 0.0;
+  const auto mid = v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2);
+  std::nth_element(v.begin(), mid, v.end());
+  return *mid;
+}
+
+// Samples to drop at the start and the end of a static or rate segment where the table still
+// moves (see run_analysis.hpp).
+std::pair<std::size_t, std::size_t> unsettled_ends(const pipelines::SegmentData& s, double rate_hz) {
+  const std::size_t n = s.samples();
+  const auto block = static_cast<std::size_t>(std::max(1.0, std::round(0.1 * rate_hz)));
+  const std::size_t blocks = n / block;
+  if (blocks < 8) return {0, 0};
+  std::vector<std::vector<double>> means(s.rate_rads.size(), std::vector<double>(blocks));
+  std::vector<double> med(s.rate_rads.size()), thr(s.rate_rads.size());
+  for (std::size_t j = 0; j < s.rate_rads.size(); ++j) {
+    for (std::size_t b = 0; b < blocks; ++b) {
+      double sum = 0;
+      for (std::size_t k = b * block; k < (b + 1) * block; ++k) sum += s.rate_rads[j][k];
+      means[j][b] = sum / static_cast<double>(block);
+    }
+    med[j] = median_of(means[j]);
+    std::vector<double> dev(blocks);
+    for (std::size_t b = 0; b < blocks; ++b) dev[b] = std::abs(means[j][b] - med[j]);
+    const double sigma = 1.4826 * median_of(dev);
+    thr[j] = 10.0 * sigma + units::dph_to_rads(5.0) + (s.kind == "rate" ? 1e-4 * std::abs(med[j]) : 0.0);
+  }
+  auto settled = [&](std::size_t b) {
+    for (std::size_t j = 0; j < means.size(); ++j)
+      if (std::abs(means[j][b] - med[j]) > thr[j]) return false;
+    return true;
+  };
+  std::size_t lead = 0, trail = 0;
+  while (lead < blocks / 4 && !settled(lead)) ++lead;
+  while (trail < blocks / 4 && !settled(blocks - 1 - trail)) ++trail;
+  const std::size_t tail_rest = n - blocks * block;  // partial block at the end goes with the trail
+  return {lead * block, trail > 0 ? trail * block + tail_rest : 0};
+}
+
+}  // namespace
+
+pipelines::RunData to_pipeline_data(const RunData& d, LoadStats* stats) {
   pipelines::RunData out;
   out.run = d.run.id;
   out.site = run_site(d.run);
   out.rate_hz = d.layout.rate_hz;
-  std::int64_t fill = 0;
+  std::int64_t fill = 0, trimmed = 0;
+  nlohmann::json trimmed_segments = nlohmann::json::object();
   for (const auto& sd : d.segments) {
     pipelines::SegmentData s;
     s.label = sd.segment.label;
@@ -95,9 +143,28 @@ pipelines::RunData to_pipeline_data(const RunData& d, std::int64_t* filled) {
       fill += sd.missing;
     }
     if (s.samples() == 0) continue;  // a segment with nothing stored carries no information
+    if (s.kind == "static" || s.kind == "rate") {
+      const auto [lead, trail] = unsettled_ends(s, d.layout.rate_hz);
+      if (lead + trail > 0) {
+        const std::size_t n0 = s.samples();
+        for (auto* chans : {&s.rate_rads, &s.temp_c})
+          for (auto& ch : *chans) {
+            if (ch.size() != n0) continue;
+            ch.erase(ch.end() - static_cast<std::ptrdiff_t>(trail), ch.end());
+            ch.erase(ch.begin(), ch.begin() + static_cast<std::ptrdiff_t>(lead));
+          }
+        if (s.start_s) *s.start_s += static_cast<double>(lead) / d.layout.rate_hz;
+        trimmed += static_cast<std::int64_t>(lead + trail);
+        trimmed_segments[s.label] = lead + trail;
+      }
+    }
     out.segments.push_back(std::move(s));
   }
-  if (filled) *filled = fill;
+  if (stats) {
+    stats->filled = fill;
+    stats->trimmed = trimmed;
+    stats->trimmed_segments = trimmed_segments;
+  }
   return out;
 }
 

@@ -36,13 +36,13 @@ struct Loaded {
   pipelines::RunData data;
   std::vector<storage::SegmentRecord> records;  // of data.segments, same order
   std::optional<RunTruth> truth;
-  std::int64_t filled = 0;
+  LoadStats stats;
 };
 
 Loaded load(std::int64_t run, const std::string& db, const SegmentFilter& want) {
   Loaded l;
   RunData raw = load_run_data(db, run, want);
-  l.data = to_pipeline_data(raw, &l.filled);
+  l.data = to_pipeline_data(raw, &l.stats);
   for (const auto& s : raw.segments)
     if (!s.rate.empty() && !s.rate.front().empty()) l.records.push_back(s.segment);
   l.run = std::move(raw.run);
@@ -59,7 +59,11 @@ bool is_thermal_segment(const storage::SegmentRecord& s) {
 
 void note_common(Result& r, const Loaded& l) {
   r.diagnostics["segments_used"] = l.data.segments.size();
-  if (l.filled > 0) r.diagnostics["interpolated_samples"] = l.filled;
+  if (l.stats.filled > 0) r.diagnostics["interpolated_samples"] = l.stats.filled;
+  if (l.stats.trimmed > 0) {
+    r.diagnostics["unsettled_samples_trimmed"] = l.stats.trimmed;
+    r.diagnostics["unsettled_segments"] = l.stats.trimmed_segments;
+  }
   r.diagnostics["site"] = {{"lat_deg", units::rad_to_deg(l.data.site.lat_rad)},
                            {"lon_deg", units::rad_to_deg(l.data.site.lon_rad)}};
   r.diagnostics["simulated"] = l.truth.has_value();
@@ -392,20 +396,44 @@ Result ground_calibration_on_run(std::int64_t run, const std::string& db) {
   pipelines::validate(l.data, 4);
   const auto bias_ids = bias_static_ids(l.records);
   const std::set<std::int64_t> bias_set(bias_ids.begin(), bias_ids.end());
-  // Sub-datasets by role.
-  pipelines::RunData statics, motion, rates, thermal, mag;
-  for (auto* d : {&statics, &motion, &rates, &thermal, &mag})
-    d->run = l.data.run, d->site = l.data.site, d->rate_hz = l.data.rate_hz;
+  // Sub-datasets by role: by the "part" condition where the plan marks the parts (the library's
+  // ground-calibration does), else by kind and conditions.
+  auto part_of = [](const storage::SegmentRecord& r) {
+    return has(r.conditions, "part") && r.conditions["part"].is_string()
+               ? r.conditions["part"].get<std::string>()
+               : std::string();
+  };
+  bool parts = false;
+  for (const auto& rec : l.records) parts = parts || !part_of(rec).empty();
+  pipelines::RunData statics, motion, rates, thermal, mag, noise;
+  for (auto* d : {&statics, &motion, &rates, &thermal, &mag, &noise}) {
+    d->run = l.data.run;
+    d->site = l.data.site;
+    d->rate_hz = l.data.rate_hz;
+  }
+  bool part_statics = false;
+  for (const auto& rec : l.records)
+    part_statics = part_statics || (part_of(rec) == "multiposition" && rec.kind == "static");
   for (std::size_t k = 0; k < l.data.segments.size(); ++k) {
     const auto& s = l.data.segments[k];
     const auto& rec = l.records[k];
+    const std::string part = part_of(rec);
     const bool th = is_thermal_segment(rec);
-    const bool bias_static = s.kind == "static" && bias_set.count(rec.id) > 0;
+    const bool bias_static =
+        s.kind == "static" && (part_statics ? part == "multiposition" : bias_set.count(rec.id) > 0);
     if (bias_static) statics.segments.push_back(s);
-    if (bias_static || s.kind == "turn") motion.segments.push_back(s);
-    if (s.kind == "rate" && !th) rates.segments.push_back(s);
-    if (th) thermal.segments.push_back(s);
-    if (s.kind == "static" && !th && s.conditions.shield) mag.segments.push_back(s);
+    if (parts) {
+      if (part == "axes-m1" || part == "axes-m2") motion.segments.push_back(s);
+      if (part == "rate-ladder" && s.kind == "rate") rates.segments.push_back(s);
+      if (part == "thermal") thermal.segments.push_back(s);
+      if (part == "magnetic" && s.kind == "static") mag.segments.push_back(s);
+      if (part == "noise" && s.kind == "static") noise.segments.push_back(s);
+    } else {
+      if (bias_static || s.kind == "turn") motion.segments.push_back(s);
+      if (s.kind == "rate" && !th) rates.segments.push_back(s);
+      if (th) thermal.segments.push_back(s);
+      if (s.kind == "static" && !th && s.conditions.shield) mag.segments.push_back(s);
+    }
   }
   json sub = json::object(), skipped = json::object();
   auto attempt = [&](const std::string& name, const std::function<Result()>& f) -> std::optional<Result> {
@@ -465,6 +493,27 @@ Result ground_calibration_on_run(std::int64_t run, const std::string& db) {
     if (l.truth) set_magnetic_truth(r, *l.truth);
     return r;
   });
+  auto nz = attempt("noise", [&] {
+    if (noise.segments.empty()) throw std::invalid_argument("no noise segment (part \"noise\")");
+    pipelines::NoiseInput in;
+    in.rate_hz = noise.rate_hz;
+    for (std::size_t c = 0; c < noise.segments.front().rate_rads.size(); ++c) {
+      in.names.push_back("g" + std::to_string(c + 1));
+      std::vector<double> series;
+      for (const auto& seg : noise.segments)
+        series.insert(series.end(), seg.rate_rads[c].begin(), seg.rate_rads[c].end());
+      in.rates_rads.push_back(std::move(series));
+    }
+    Result r = pipelines::run_noise(in);
+    if (l.truth)
+      for (std::size_t g = 1; g <= l.truth->gyros.size(); ++g) {
+        const std::string sfx = "_g" + std::to_string(g);
+        r.set_truth("N" + sfx, l.truth->gyros[g - 1].arw_deg_rth);
+        r.set_truth("B" + sfx, l.truth->gyros[g - 1].bias_instability_dph);
+        r.set_truth("K" + sfx, l.truth->gyros[g - 1].rrw_dph_rth);
+      }
+    return r;
+  });
 
   Result out;
   out.pipeline = "ground-calibration";
@@ -480,6 +529,7 @@ Result ground_calibration_on_run(std::int64_t run, const std::string& db) {
   take(m1, [](const std::string&) { return true; });
   take(th, [](const std::string&) { return true; });
   take(mg, [](const std::string& n) { return n.size() > 4 && n.substr(n.size() - 4) == "_mag"; });
+  take(nz, [](const std::string& n) { return n.rfind("N_g", 0) == 0 || n.rfind("B_g", 0) == 0; });
   for (auto& t : th ? th->tests : std::vector<pipelines::HypothesisTest>{}) out.tests.push_back(t);
 
   // The calibration file.

@@ -224,6 +224,31 @@ TEST_F(RunPipelines, MultipositionBiasWithinTwoHundredthsOfADegreePerHour) {
   std::printf("multiposition (12 × 600 s): worst bias error %.4f deg/h\n", worst);
 }
 
+TEST_F(RunPipelines, StaticSegmentsThatStillSeeTheTableMovingAreTrimmed) {
+  // The first 0.5 s of each position still hold the end of the table move (10 °/s), the last
+  // 0.3 s the start of the next one: ≈ 300 °/h of bias if averaged in.
+  const std::uint64_t seed = fresh_seed();
+  const SyntheticConfig c = unit_config(seed, 20.0);
+  SyntheticRig rig(c);
+  pipelines::RunData d = multiposition_run(rig, 300.0);
+  for (auto& s : d.segments) {
+    const double az = *s.conditions.azimuth_deg;
+    const auto before = rig.motion_segment("m", "turn", s.conditions.setup, az + 5.0, 10.0, 5.0);
+    const auto after = rig.motion_segment("m", "turn", s.conditions.setup, az, 10.0, 3.0);
+    for (std::size_t j = 0; j < 4; ++j) {
+      std::vector<double> whole(before.rate_rads[j].end() - 10, before.rate_rads[j].end());
+      whole.insert(whole.end(), s.rate_rads[j].begin(), s.rate_rads[j].end());
+      whole.insert(whole.end(), after.rate_rads[j].begin(), after.rate_rads[j].begin() + 6);
+      s.rate_rads[j] = std::move(whole);
+    }
+  }
+  const auto run = write_run(db, "multiposition", d, sim_config_of(c));
+  const pipelines::Result r = analyze_run("multiposition", run, db);
+  EXPECT_LT(worst_error(r, "bias_g"), 0.03) << "seed " << seed << " " << r.diagnostics.dump();
+  ASSERT_TRUE(r.diagnostics.contains("unsettled_samples_trimmed"));
+  EXPECT_GE(r.diagnostics["unsettled_samples_trimmed"].get<int>(), 12 * 16);
+}
+
 // --- rate ladder -----------------------------------------------------------------------------
 
 pipelines::RunData ladder_run(SyntheticRig& rig, double segment_s) {
@@ -396,6 +421,56 @@ TEST_F(RunPipelines, ThermalAnovaOnAStoredRunMatchesThePureCellsAndFindsTheGradi
   for (std::size_t i = 0; i < r.tests.size(); ++i)
     EXPECT_NEAR(r.tests[i].statistic, pure.tests[i].statistic, 1e-9 * std::abs(pure.tests[i].statistic))
         << r.tests[i].name;
+}
+
+TEST_F(RunPipelines, ThermalDriftModelOnAStoredRunAgainstTheInjectedPolynomial) {
+  // Cells for the ANOVA, then two temperature cycles (fit, validation) whose T and G vary
+  // independently (two incommensurate harmonics, up to ≈ 1 °C/min), as 20 Hz counts.
+  SyntheticConfig c = unit_config(fresh_seed(), 20.0, 0.0);
+  for (int j = 0; j < 4; ++j) {
+    auto& th = c.gyros[static_cast<std::size_t>(j)].thermal;
+    th = core::ThermalModel::preset_model("batch1", j);
+    for (auto& t : th.terms)
+      t.coeff_dph *= 2.0;  // twice batch1: the ANOVA decides reliably on 2-minute cells
+  }
+  SyntheticRig rig(c);
+  pipelines::RunData d = empty_run(rig);
+  for (double T : {10.0, 20.0, 30.0, 40.0})
+    for (double G : {-0.25, 0.0, 0.25}) {
+      if ((T == 10.0 && G == -0.25) || (T == 40.0 && G == 0.25)) continue;
+      for (int k = 0; k < (G == 0.0 ? 4 : 2); ++k)
+        d.segments.push_back(rig.thermal_segment(
+            "T" + std::to_string(int(T)), 120.0, [=](double t) { return T + G * (t - 60.0) / 60.0; }, T, G));
+    }
+  const double period = 6000.0, w = 2.0 * units::kPi / period;
+  for (int cyc : {1, 2}) {
+    auto s = rig.thermal_segment(
+        "cycle" + std::to_string(cyc), period,
+        [=](double t) { return 25.0 + 8.0 * std::sin(w * t) + 3.0 * std::sin(2.7 * w * t + 0.6); }, 25.0,
+        0.0);
+    s.conditions.temp_level_c.reset();
+    s.conditions.grad_level_c_per_min.reset();
+    s.conditions.cycle = cyc;
+    d.segments.push_back(std::move(s));
+  }
+  const auto run = write_run(db, "thermal", d, sim_config_of(c));
+  const pipelines::Result r = analyze_run("thermal", run, db);
+  int checked = 0;
+  for (int g = 1; g <= 4; ++g) {
+    const std::string sfx = "_g" + std::to_string(g);
+    ASSERT_TRUE(r.diagnostics.contains("drift_validation" + sfx)) << r.verdict;
+    const auto& v = r.diagnostics["drift_validation" + sfx];
+    EXPECT_LT(v["after_std_dph"].get<double>(), v["before_std_dph"].get<double>()) << g;
+    for (const auto& p : r.parameters) {
+      if (p.name.size() != 4 + sfx.size() || p.name.substr(4) != sfx || p.name[2] - '0' + p.name[3] - '0' > 2)
+        continue;
+      ASSERT_TRUE(p.truth) << p.name;
+      EXPECT_LT(std::abs(*p.error()), 4.0 * *p.std_error + 2e-3)
+          << p.name << " " << p.estimate << " vs " << *p.truth;
+      ++checked;
+    }
+  }
+  EXPECT_EQ(checked, 4 * 6);  // c00 c10 c01 c20 c11 c02 per gyro
 }
 
 // --- errors ----------------------------------------------------------------------------------

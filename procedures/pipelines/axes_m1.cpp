@@ -78,9 +78,14 @@ Vec3 profile_reference_angles(const RunData& d, const SegmentData& s, double psi
   for (std::size_t k = 0; k < n; ++k)
     cum[k + 1] = cum[k] + (s.rate_rads[static_cast<std::size_t>(g_up - 1)][k] - w_up_earth) * T0;
   const double total = cum[n];
-  if (n == 0 || std::abs(total) < 0.5 * std::abs(turn) || total * turn <= 0.0)
-    return turn_reference_angles(d.site, setup, psi0, turn,
-                                 static_cast<double>(n) * T0);  // no usable profile
+  // A segment that does not span the whole motion cannot give the reference angles: the gyro
+  // along the turn axis sees it (its scale factor is far below 1 %).
+  if (!(std::abs(total - turn) <= 0.01 * std::abs(turn)))
+    throw std::invalid_argument(printf_string(
+        "axes: turn segment '%s' does not hold the whole turn: the gyro along the turn axis integrates %.2f° "
+        "against turn_deg %.2f° (the segment must span the motion, from before it starts to after the table "
+        "settled)",
+        s.label.c_str(), units::rad_to_deg(total), units::rad_to_deg(turn)));
   Vec3 sum = Vec3::Zero();
   for (std::size_t k = 0; k < n; ++k) {
     const double theta_mid = 0.5 * (cum[k] + cum[k + 1]) / total * turn;

@@ -123,6 +123,22 @@ TEST(AxesM1, TurnsRecordedWholeWithStillPartsKeepTheAccuracy) {
   }
 }
 
+TEST(AxesM1, ATurnSegmentCutShortIsNamed) {
+  // The segment ends while the table still moves (3.6° of 360° missing): method 1 cannot use it.
+  SyntheticRig rig(axes_config(2, false));
+  RunData d = axes_run(rig, 360.0, false);
+  for (auto& s : d.segments)
+    if (s.kind == "turn")
+      for (auto& ch : s.rate_rads) ch.resize(ch.size() * 99 / 100);
+  try {
+    analyze_axes_m1(d);
+    FAIL() << "expected an error";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("does not hold the whole turn"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("turn+_Z"), std::string::npos) << e.what();
+  }
+}
+
 TEST(AxesM1, MeetsTheTargetWithRealisticNoise) {
   // N = 0.005 °/√h, B = 0.02 °/h, one 360° turn per setup at 10 °/s, 2-minute static segments.
   double worst = 0, worst_z = 0;
