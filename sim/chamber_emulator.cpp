@@ -336,11 +336,11 @@ void ChamberEmulator::handle(int fd, const std::uint8_t* req, int len) {
   } else {
     exception = MODBUS_EXCEPTION_ILLEGAL_FUNCTION;
   }
+  ++served_;  // counted before the reply goes out: a client that has its reply sees the count
   if (exception != 0)
     modbus_reply_exception(ctx, req, static_cast<unsigned>(exception));
   else
     modbus_reply(ctx, req, len, map);
-  ++served_;
 }
 
 }  // namespace fogrig::sim

@@ -119,12 +119,13 @@ WorldSample World::step() {
       state_.R_L_P = state_.R_L_P * core::quat_exp(dt_s_ * s.omega_rel_P).toRotationMatrix();
     }
     state_.temp_c += state_.temp_rate_c_per_s * dt_s_;
+    // Counted under the lock: a setter that returns has its effect from sample samples() on.
+    samples_.store(n + 1, std::memory_order_release);
   }
   out.frame.counter = static_cast<std::uint16_t>(n & 0xFFFF);
   const auto t_us = static_cast<std::uint64_t>(std::llround(static_cast<double>(n) * 1e6 / config_.imu.rate_hz));
   out.frame.time_us = static_cast<std::uint32_t>(t_us & 0xFFFFFFFFu);
   out.frame.unit_status = daq::kUnitAllValid;
-  samples_.store(n + 1, std::memory_order_release);
   return out;
 }
 

@@ -62,7 +62,8 @@ class World {
   const core::Vec3& axis(int gyro) const { return axes_.at(gyro - 1); }
   const core::Vec3& coil(int gyro) const { return coils_.at(gyro - 1); }
 
-  // State setters: thread-safe, effective from the next sample.
+  // State setters: thread-safe, effective from the next sample: from sample samples() as read
+  // after the setter returns.
   void set_state(const WorldState& s);
   void set_attitude(const core::Mat3& R_L_P);
   void set_level_azimuth(double azimuth_rad);  // level, Z_P up, X_P at ψ (methods.md §1)
