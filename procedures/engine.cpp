@@ -336,7 +336,7 @@ struct Engine::Impl {
   }
 
   // Polls the axis on the rig clock until it is settled (fault → DeviceError from the status,
-  // or a step failure; timeout on the rig clock → step failure).
+  // or a step failure; timeout on the rig clock → step failure), then waits settle_margin_s.
   void wait_settled(int axis, bool interruptible) {
     rig::Turntable& t = *opt.turntable;
     const std::int64_t start = imu.last_index();
@@ -345,7 +345,12 @@ struct Engine::Impl {
     std::int64_t last = start;
     for (;;) {
       const rig::TableAxisStatus st = t.status(axis);
-      if (st.state == rig::TableAxisState::settled) return;
+      if (st.state == rig::TableAxisState::settled) {
+        // The samples of the motion still in flight (EngineOptions::settle_margin_s).
+        if (opt.settle_margin_s > 0)
+          wait_samples(imu.last_index() + samples_of(opt.settle_margin_s), interruptible, false);
+        return;
+      }
       if (st.state == rig::TableAxisState::fault)
         throw StepFailed("turntable axis " + std::to_string(axis) + " fault (code " +
                              std::to_string(st.fault_code) + ") while moving",

@@ -88,6 +88,12 @@ struct EngineOptions {
   double zero_azimuth_deg = std::numeric_limits<double>::quiet_NaN();
   // Turntable waits (settle) fail after this much rig time.
   double settle_timeout_s = 600.0;
+  // Rig time waited after the table reports settled, before the next step (a turn segment ends
+  // after it). The IMU samples of a moment reach the engine later than the table's state of the
+  // same moment: the serial line, the decoder and, on the virtual rig at --speed max, a full
+  // pseudo-terminal buffer (~22 KB, up to 2.5 s of samples). Without the margin a static
+  // segment would start with the end of the move, and a turn segment end before it.
+  double settle_margin_s = 3.0;
   SuspenderOptions suspenders;
   // Called (from the run thread) for every event and progress update, for the live stream.
   std::function<void(const nlohmann::json&)> on_event;

@@ -108,10 +108,12 @@ TEST_F(EngineRigTest, TurnIsRecordedWholeWithMeasuredConditions) {
   EXPECT_NEAR(turn.conditions["azimuth_deg"].get<double>(), 30.0, 0.01);  // ψ0 − 0°
   EXPECT_DOUBLE_EQ(turn.conditions["rate_dps"].get<double>(), 10.0);
   EXPECT_EQ(turn.conditions["setup"], "Z");
-  // 9 s at 10 °/s plus acceleration and the 0.5 s settling dwell: the whole turn, not much more.
+  // 9 s at 10 °/s plus acceleration, the 0.5 s settling dwell and the settle margin (samples
+  // of the motion still in flight): the whole turn, not much more.
   const auto n = turn.last_sample - turn.first_sample + 1;
-  EXPECT_GE(n, 9 * 200);
-  EXPECT_LE(n, 12 * 200);
+  const double margin = EngineOptions{}.settle_margin_s;
+  EXPECT_GE(n, (9 + margin) * 200);
+  EXPECT_LE(n, (12 + margin) * 200);
   EXPECT_NEAR(segs[1].conditions["azimuth_deg"].get<double>(), 300.0, 0.01);  // 30 − 90 → 300
   EXPECT_NEAR(segs[2].conditions["rate_dps"].get<double>(), -5.0, 0.01);
   EXPECT_EQ(rig.turntable->mode(1), rig::TableMode::position);
