@@ -14,10 +14,7 @@
 #include "app/runtime/virtual_operator.hpp"
 #include "procedures/catalog.hpp"
 #include "procedures/plan.hpp"
-#if __has_include("sim/control_client.hpp")  // TEMPORARY guard until the world's control client is committed
 #include "sim/control_client.hpp"
-#define FOGRIG_HAVE_CONTROL_CLIENT 1
-#endif
 #include "sim/virtual_rig.hpp"
 #include "storage/run_store.hpp"
 
@@ -115,16 +112,6 @@ void free_ports_unless_given(sim::SimConfig& config, const json& given) {
   if (!named("control")) config.control.port = 0;
 }
 
-// Engine::resume (issue 5) — TEMPORARY guard while the engine adds it.
-template <class E>
-std::int64_t engine_resume(E& engine, std::int64_t run) {
-  if constexpr (requires { engine.resume(run); }) {
-    return engine.resume(run);
-  } else {
-    throw CommandError("--resume: this build's engine cannot resume runs yet");
-  }
-}
-
 std::string host_of(const json& ep) { return ep.value("host", std::string("127.0.0.1")); }
 unsigned short port_of(const json& ep, const char* device) {
   const int p = ep.value("port", 0);
@@ -216,21 +203,19 @@ int run_demo(const DemoOptions& o) {
   VirtualOperatorOptions vo;
   vo.api_url = daemon.url();
   vo.db_path = o.db;
-#ifdef FOGRIG_HAVE_CONTROL_CLIENT
   std::shared_ptr<sim::ControlClient> control;
   if (endpoints.contains("control")) {
     control = std::make_shared<sim::ControlClient>(host_of(endpoints["control"]),
                                                    port_of(endpoints["control"], "control"));
     vo.perform = [control](const json& request) { return control->call(request); };
   }
-#endif
   VirtualOperator virtual_operator(daemon.engine(), vo);
 
   const auto t0 = std::chrono::steady_clock::now();
   std::int64_t run = 0;
   if (o.resume != 0) {
     try {
-      run = engine_resume(daemon.engine(), o.resume);
+      run = daemon.engine().resume(o.resume);
     } catch (const procedures::StateError& e) {
       throw CommandError(fmt::format("--resume {}: {}", o.resume, e.what()));
     } catch (const procedures::PlanError& e) {

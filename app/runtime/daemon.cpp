@@ -56,17 +56,6 @@ json link_stats_json(const daq::LinkStats& s) {
 }
 }  // namespace
 
-// Engine::resume (issue 5) — TEMPORARY guard while the engine adds it.
-template <class E>
-void engine_resume(E& engine, std::int64_t run) {
-  if constexpr (requires { engine.resume(run); }) {
-    engine.resume(run);
-  } else {
-    throw procedures::StateError("run " + std::to_string(run) +
-                                 " is interrupted; this build's engine cannot resume runs yet");
-  }
-}
-
 // The engine behind the API's control endpoints; engine errors become HTTP errors.
 web::ApiHooks api_hooks(procedures::Engine& engine, std::function<json()> rig_status) {
   web::ApiHooks h;
@@ -99,7 +88,7 @@ web::ApiHooks api_hooks(procedures::Engine& engine, std::function<json()> rig_st
   };
   h.resume_interrupted = [&engine](std::int64_t run) {
     try {
-      engine_resume(engine, run);
+      engine.resume(run);
     } catch (const procedures::PlanError& e) {
       throw web::BadRequest(e.what(), e.field());
     } catch (const procedures::StateError& e) {
@@ -315,19 +304,10 @@ void Daemon::start() {
   eo.rig_config["imu"] = {
       {"device", d.opt.imu_device}, {"baud", d.opt.imu_baud}, {"rate_hz", d.opt.imu_rate_hz}};
   eo.sim_config = d.opt.sim_config;
-  [&d](auto& e) {  // TEMPORARY guard until the engine's device options are committed (issue 5)
-    if constexpr (requires {
-                    e.turntable;
-                    e.chamber;
-                    e.ambient_c;
-                    e.zero_azimuth_deg;
-                  }) {
-      e.turntable = d.turntable.get();
-      e.chamber = d.chamber.get();
-      e.ambient_c = d.opt.ambient_c;
-      if (d.opt.sim_config.is_null()) e.zero_azimuth_deg = d.opt.zero_azimuth_deg;  // else the sim's truth
-    }
-  }(eo);
+  eo.turntable = d.turntable.get();
+  eo.chamber = d.chamber.get();
+  eo.ambient_c = d.opt.ambient_c;
+  if (d.opt.sim_config.is_null()) eo.zero_azimuth_deg = d.opt.zero_azimuth_deg;  // else the sim's truth
   if (d.turntable) {
     json& t = eo.rig_config["turntable"];
     if (!t.is_object()) t = json::object();
