@@ -387,8 +387,15 @@ TEST_F(RunPipelines, MagneticPhaseAndAmplitudeWithAnAppliedField) {
 
 TEST_F(RunPipelines, ThermalAnovaOnAStoredRunMatchesThePureCellsAndFindsTheGradient) {
   SyntheticConfig c = unit_config(fresh_seed(), 20.0, 0.0);
-  for (int j = 0; j < 4; ++j)
-    c.gyros[static_cast<std::size_t>(j)].thermal = core::ThermalModel::preset_model("batch1", j);
+  // The gradient terms of batch1 tripled: with the preset's own (±0.1 °/h at ±0.25 °C/min) the
+  // F_G test on (2, 4) degrees of freedom has only ~85 % power on 60 s segments, so a random seed
+  // missed it one run in six; tripled, F_G is ~9× larger and significant on every seed.
+  for (int j = 0; j < 4; ++j) {
+    auto& th = c.gyros[static_cast<std::size_t>(j)].thermal;
+    th = core::ThermalModel::preset_model("batch1", j);
+    for (auto& term : th.terms)
+      if (term.q >= 1) term.coeff_dph *= 3.0;
+  }
   SyntheticRig rig(c);
   pipelines::RunData d = empty_run(rig);
   const double seg_s = 60.0;
