@@ -5,6 +5,7 @@
 #include <boost/math/distributions/chi_squared.hpp>
 #include <charconv>
 #include <cmath>
+#include <cstdint>
 #include <cstring>
 #include <exception>
 #include <limits>
@@ -12,6 +13,10 @@
 #include <mutex>
 #include <stdexcept>
 #include <thread>
+
+#if defined(__linux__)
+#include <sys/mman.h>
+#endif
 
 namespace fogrig::pipelines {
 
@@ -81,109 +86,7 @@ std::vector<std::int64_t> averaging_factors(const TauSpec& spec, std::size_t n_r
 // ----------------------------------------------------------------------- phase and kernel
 
 namespace {
-// Writes the n + 1 phase points into out (no zero-fill pass: the caller's buffer may be raw).
-void build_phase(std::span<const double> rate, double rate_hz, double* out) {
-  if (!(rate_hz > 0.0)) throw std::invalid_argument("allan: rate_hz must be > 0");
-  // Blocked sums: a short double chain inside each block of 1024, block totals carried in long
-  // double — ~1e-16 relative over 7 M samples at a fraction of the cost of a long double loop.
-  constexpr std::size_t kBlock = 1024;
-  const std::size_t n = rate.size();
-  long double sum = 0.0L;
-  for (std::size_t b = 0; b < n; b += kBlock) {
-    const std::size_t e = std::min(n, b + kBlock);
-    double acc[4] = {0, 0, 0, 0};
-    std::size_t i = b;
-    for (; i + 4 <= e; i += 4)
-      for (std::size_t k = 0; k < 4; ++k) acc[k] += rate[i + k];
-    for (; i < e; ++i) acc[0] += rate[i];
-    sum += static_cast<long double>((acc[0] + acc[1]) + (acc[2] + acc[3]));
-  }
-  const double mean = n == 0 ? 0.0 : static_cast<double>(sum / static_cast<long double>(n));
-  const double tau0 = 1.0 / rate_hz;
-  out[0] = 0.0;
-  long double offset = 0.0L;  // phase at the start of the block
-  for (std::size_t b = 0; b < n; b += kBlock) {
-    const std::size_t e = std::min(n, b + kBlock);
-    const double base = static_cast<double>(offset);
-    double local = 0.0;
-    for (std::size_t i = b; i < e; ++i) {
-      local += (rate[i] - mean) * tau0;
-      out[i + 1] = base + local;
-    }
-    offset += static_cast<long double>(local);
-  }
-}
-}  // namespace
 
-std::vector<double> phase_from_rate(std::span<const double> rate, double rate_hz) {
-  std::vector<double> x(rate.size() + 1);
-  build_phase(rate, rate_hz, x.data());
-  return x;
-}
-
-#if defined(__GNUC__) && defined(__x86_64__) && !defined(__clang__) && !defined(__SANITIZE_ADDRESS__)
-#define FOGRIG_ALLAN_CLONES __attribute__((target_clones("arch=haswell", "default")))
-#else
-#define FOGRIG_ALLAN_CLONES
-#endif
-
-// GCC vector extensions: portable 4-wide doubles (two SSE2 ops without AVX). Only used inside
-// this file, so the ABI note about passing them without AVX does not apply.
-#pragma GCC diagnostic push
-#pragma GCC diagnostic ignored "-Wpsabi"
-namespace {
-using v4d = double __attribute__((vector_size(32)));
-
-inline v4d load4(const double* p) {
-  v4d v;
-  std::memcpy(&v, p, sizeof v);
-  return v;
-}
-
-// Σ over [b, e) in 16 lanes (four 4-wide vectors: enough independent chains to hide the add
-// latency); an AVX2+FMA clone where the CPU has it.
-FOGRIG_ALLAN_CLONES double block_sum(const double* x0, const double* x1, const double* x2, std::size_t b,
-                                     std::size_t e) {
-  v4d a0 = {0, 0, 0, 0}, a1 = a0, a2 = a0, a3 = a0;
-  std::size_t i = b;
-  for (; i + 16 <= e; i += 16) {
-    const v4d d0 = load4(x2 + i) - 2.0 * load4(x1 + i) + load4(x0 + i);
-    const v4d d1 = load4(x2 + i + 4) - 2.0 * load4(x1 + i + 4) + load4(x0 + i + 4);
-    const v4d d2 = load4(x2 + i + 8) - 2.0 * load4(x1 + i + 8) + load4(x0 + i + 8);
-    const v4d d3 = load4(x2 + i + 12) - 2.0 * load4(x1 + i + 12) + load4(x0 + i + 12);
-    a0 += d0 * d0;
-    a1 += d1 * d1;
-    a2 += d2 * d2;
-    a3 += d3 * d3;
-  }
-  const v4d a = (a0 + a1) + (a2 + a3);
-  double tail = 0.0;
-  for (; i < e; ++i) {
-    const double d = x2[i] - 2.0 * x1[i] + x0[i];
-    tail += d * d;
-  }
-  return ((a[0] + a[1]) + (a[2] + a[3])) + tail;
-}
-}  // namespace
-#pragma GCC diagnostic pop
-
-long double second_difference_sum(std::span<const double> phase, std::int64_t m) {
-  const auto n_phase = static_cast<std::int64_t>(phase.size());
-  if (m < 1 || n_phase < 2 * m + 1)
-    throw std::invalid_argument("allan: too few phase points for the averaging factor");
-  const std::size_t n = static_cast<std::size_t>(n_phase - 2 * m);
-  const double* x0 = phase.data();
-  const double* x1 = x0 + m;
-  const double* x2 = x0 + 2 * m;
-  // Blocks of 4096 terms are summed in 8 double lanes (vectorised, short rounding chains); the
-  // block sums go into a long double, so the error stays ~1e-16 relative for 7 M terms.
-  constexpr std::size_t kBlock = 4096;
-  long double total = 0.0L;
-  for (std::size_t b = 0; b < n; b += kBlock) total += block_sum(x0, x1, x2, b, std::min(n, b + kBlock));
-  return total;
-}
-
-namespace {
 // Calls f(0) … f(count − 1) on up to `threads` threads (the caller's among them), each index
 // once, in no particular order; the first exception is rethrown after all have finished.
 template <class F>
@@ -211,7 +114,299 @@ void parallel_for(std::size_t count, int threads, F&& f) {
   for (auto& t : pool) t.join();
   if (error) std::rethrow_exception(error);
 }
+
+// The phase array: 7.2 M samples are 58 MB, a fresh mapping each call. With 4 KiB pages its
+// first touch costs ~50 ms of page faults on the development VM; asking for transparent huge
+// pages (madvise mode, the Debian default) cuts that to ~12 ms. Falls back to operator new.
+class PhaseBuffer {
+ public:
+  explicit PhaseBuffer(std::size_t count) : count_(count) {
+#if defined(__linux__)
+    constexpr std::size_t kHuge = 2u << 20;
+    const std::size_t bytes = count * sizeof(double);
+    if (bytes >= 4 * kHuge) {
+      map_bytes_ = bytes + kHuge;
+      void* m = ::mmap(nullptr, map_bytes_, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
+      if (m != MAP_FAILED) {
+        map_ = m;
+        const auto a =
+            (reinterpret_cast<std::uintptr_t>(m) + kHuge - 1) & ~static_cast<std::uintptr_t>(kHuge - 1);
+        ::madvise(reinterpret_cast<void*>(a), (bytes / kHuge) * kHuge, MADV_HUGEPAGE);
+        data_ = reinterpret_cast<double*>(a);
+        return;
+      }
+    }
+#endif
+    owned_.reset(new double[count]);  // uninitialised: the caller fills it
+    data_ = owned_.get();
+  }
+  ~PhaseBuffer() {
+#if defined(__linux__)
+    if (map_ != nullptr) ::munmap(map_, map_bytes_);
+#endif
+  }
+  PhaseBuffer(const PhaseBuffer&) = delete;
+  PhaseBuffer& operator=(const PhaseBuffer&) = delete;
+  double* data() { return data_; }
+  std::span<const double> span() const { return {data_, count_}; }
+
+ private:
+  std::size_t count_;
+  double* data_ = nullptr;
+  void* map_ = nullptr;
+  std::size_t map_bytes_ = 0;
+  std::unique_ptr<double[]> owned_;
+};
+
+// Threads pay off only on long series (a thread start costs ~20 µs).
+int threads_for(std::size_t work, int requested) { return work < (1u << 20) ? 1 : allan_threads(requested); }
+
+// Writes the n + 1 phase points into out (no zero-fill pass: the caller's buffer may be raw).
+// Blocked sums: a short double chain inside each block of 1024, everything across blocks in
+// long double — ~1e-16 relative over 7 M samples at a fraction of the cost of a long double loop.
+// Both passes run over fixed blocks, on `threads` threads: the result does not depend on it.
+void build_phase(std::span<const double> rate, double rate_hz, double* out, int threads) {
+  if (!(rate_hz > 0.0)) throw std::invalid_argument("allan: rate_hz must be > 0");
+  constexpr std::size_t kBlock = 1024;
+  constexpr std::size_t kBlocksPerTask = 128;
+  const std::size_t n = rate.size();
+  const std::size_t blocks = (n + kBlock - 1) / kBlock;
+  const std::size_t tasks = (blocks + kBlocksPerTask - 1) / kBlocksPerTask;
+  const int nt = threads_for(n, threads);
+  // Pass 1: the raw sum of every block (4 chains of doubles).
+  std::vector<double> block_sum(blocks);
+  parallel_for(tasks, nt, [&](std::size_t t) {
+    for (std::size_t blk = t * kBlocksPerTask; blk < std::min(blocks, (t + 1) * kBlocksPerTask); ++blk) {
+      const std::size_t b = blk * kBlock, e = std::min(n, b + kBlock);
+      double acc[4] = {0, 0, 0, 0};
+      std::size_t i = b;
+      for (; i + 4 <= e; i += 4)
+        for (std::size_t k = 0; k < 4; ++k) acc[k] += rate[i + k];
+      for (; i < e; ++i) acc[0] += rate[i];
+      block_sum[blk] = (acc[0] + acc[1]) + (acc[2] + acc[3]);
+    }
+  });
+  long double sum = 0.0L;
+  for (double s : block_sum) sum += static_cast<long double>(s);
+  const double mean = n == 0 ? 0.0 : static_cast<double>(sum / static_cast<long double>(n));
+  const double tau0 = 1.0 / rate_hz;
+  // Phase at the start of every block: τ0·(Σ earlier raw sums − (samples before)·mean), in long
+  // double (the two terms are ~N·mean each; 64 bits keep their difference to ~1e-19·N·mean).
+  std::vector<double> base(blocks);
+  long double raw = 0.0L;
+  for (std::size_t blk = 0; blk < blocks; ++blk) {
+    base[blk] =
+        static_cast<double>(static_cast<long double>(tau0) *
+                            (raw - static_cast<long double>(blk * kBlock) * static_cast<long double>(mean)));
+    raw += static_cast<long double>(block_sum[blk]);
+  }
+  // Pass 2: the phase inside each block from its base.
+  out[0] = 0.0;
+  parallel_for(tasks, nt, [&](std::size_t t) {
+    for (std::size_t blk = t * kBlocksPerTask; blk < std::min(blocks, (t + 1) * kBlocksPerTask); ++blk) {
+      const std::size_t b = blk * kBlock, e = std::min(n, b + kBlock);
+      const double start = base[blk];
+      double local = 0.0;
+      for (std::size_t i = b; i < e; ++i) {
+        local += (rate[i] - mean) * tau0;
+        out[i + 1] = start + local;
+      }
+    }
+  });
+}
 }  // namespace
+
+std::vector<double> phase_from_rate(std::span<const double> rate, double rate_hz) {
+  std::vector<double> x(rate.size() + 1);
+  build_phase(rate, rate_hz, x.data(), 1);
+  return x;
+}
+
+// Kernels: GCC vector extensions, 4-wide doubles (two SSE2 ops on the x86-64 baseline), compiled
+// for the baseline, AVX2+FMA and (the chain kernel, 8-wide) AVX-512F, chosen at run time from
+// the CPU's feature bits — the binary stays portable. (An `arch=haswell` target_clones resolver
+// picks its body only on a CPU that *is* a Haswell, so on this Xeon the old kernel ran the SSE2
+// body, 2–3× slower.) The variants round differently in the last bits (FMA, lane counts); on one
+// machine the result is fixed. Only used inside this file, so the ABI note about passing wide
+// vectors without AVX does not apply.
+#if defined(__GNUC__) && defined(__x86_64__) && !defined(__clang__)
+#define FOGRIG_ALLAN_X86 1
+#define FOGRIG_ALLAN_AVX2 __attribute__((target("avx2,fma")))
+#define FOGRIG_ALLAN_AVX512 __attribute__((target("avx512f")))
+#else
+#define FOGRIG_ALLAN_X86 0
+#endif
+
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wpsabi"
+namespace {
+using v4d = double __attribute__((vector_size(32)));
+using v8d = double __attribute__((vector_size(64)));
+
+[[gnu::always_inline]] inline v4d load4(const double* p) {
+  v4d v;
+  std::memcpy(&v, p, sizeof v);
+  return v;
+}
+
+// Σ (x2 − 2x1 + x0)² over [b, e) in 16 lanes (four 4-wide vectors: enough independent chains to
+// hide the add latency).
+[[gnu::always_inline]] inline double block_sum_body(const double* x0, const double* x1, const double* x2,
+                                                    std::size_t b, std::size_t e) {
+  v4d a0 = {0, 0, 0, 0}, a1 = a0, a2 = a0, a3 = a0;
+  std::size_t i = b;
+  for (; i + 16 <= e; i += 16) {
+    const v4d d0 = load4(x2 + i) - 2.0 * load4(x1 + i) + load4(x0 + i);
+    const v4d d1 = load4(x2 + i + 4) - 2.0 * load4(x1 + i + 4) + load4(x0 + i + 4);
+    const v4d d2 = load4(x2 + i + 8) - 2.0 * load4(x1 + i + 8) + load4(x0 + i + 8);
+    const v4d d3 = load4(x2 + i + 12) - 2.0 * load4(x1 + i + 12) + load4(x0 + i + 12);
+    a0 += d0 * d0;
+    a1 += d1 * d1;
+    a2 += d2 * d2;
+    a3 += d3 * d3;
+  }
+  const v4d a = (a0 + a1) + (a2 + a3);
+  double tail = 0.0;
+  for (; i < e; ++i) {
+    const double d = x2[i] - 2.0 * x1[i] + x0[i];
+    tail += d * d;
+  }
+  return ((a[0] + a[1]) + (a[2] + a[3])) + tail;
+}
+
+// A doubling chain m_j = m_0·2^j (the octave set): x_{i+2m_j} = x_{i+m_{j+1}}, so G averaging
+// factors need only G + 2 loads per 4 terms (the base x_i, and cursors c_j = x + m_j, j ≤ G,
+// c_G = x + 2m_{G−1}) instead of 3G, and the cursor blocks stay hot between consecutive m.
+// out[j] += Σ_{i∈[b,e)} (c_{j+1}[i] − 2c_j[i] + x[i])².
+template <class V>
+[[gnu::always_inline]] inline V loadv(const double* p) {
+  V v;
+  std::memcpy(&v, p, sizeof v);
+  return v;
+}
+
+template <int G, class V = v4d>
+[[gnu::always_inline]] inline void chain_body(const double* x, const double* const* c, std::size_t b,
+                                              std::size_t e, double* out) {
+  constexpr std::size_t W = sizeof(V) / sizeof(double);
+  V acc[G];
+  for (int j = 0; j < G; ++j) acc[j] = V{};
+  std::size_t i = b;
+  for (; i + W <= e; i += W) {
+    const V x0 = loadv<V>(x + i);
+    V prev = loadv<V>(c[0] + i);
+#pragma GCC unroll 8
+    for (int j = 0; j < G; ++j) {
+      const V next = loadv<V>(c[j + 1] + i);
+      const V d = (next + x0) - 2.0 * prev;
+      acc[j] += d * d;
+      prev = next;
+    }
+  }
+  for (int j = 0; j < G; ++j) {
+    double tail = 0.0;
+    for (std::size_t k = i; k < e; ++k) {
+      const double d = (c[j + 1][k] + x[k]) - 2.0 * c[j][k];
+      tail += d * d;
+    }
+    double lanes = 0.0;
+    for (std::size_t l = 0; l < W; ++l) lanes += acc[j][l];
+    out[j] += lanes + tail;
+  }
+}
+
+constexpr int kChainMax = 8;  // 8 accumulators + 4 working vectors fit the 16 vector registers
+
+template <class V = v4d>
+[[gnu::always_inline]] inline void chain_dispatch(int g, const double* x, const double* const* c,
+                                                  std::size_t b, std::size_t e, double* out) {
+  switch (g) {
+    case 1:
+      return chain_body<1, V>(x, c, b, e, out);
+    case 2:
+      return chain_body<2, V>(x, c, b, e, out);
+    case 3:
+      return chain_body<3, V>(x, c, b, e, out);
+    case 4:
+      return chain_body<4, V>(x, c, b, e, out);
+    case 5:
+      return chain_body<5, V>(x, c, b, e, out);
+    case 6:
+      return chain_body<6, V>(x, c, b, e, out);
+    case 7:
+      return chain_body<7, V>(x, c, b, e, out);
+    default:
+      return chain_body<8, V>(x, c, b, e, out);
+  }
+}
+
+double block_sum_base(const double* x0, const double* x1, const double* x2, std::size_t b, std::size_t e) {
+  return block_sum_body(x0, x1, x2, b, e);
+}
+void chain_base(int g, const double* x, const double* const* c, std::size_t b, std::size_t e, double* out) {
+  chain_dispatch(g, x, c, b, e, out);
+}
+#if FOGRIG_ALLAN_X86
+FOGRIG_ALLAN_AVX2 double block_sum_avx2(const double* x0, const double* x1, const double* x2, std::size_t b,
+                                        std::size_t e) {
+  return block_sum_body(x0, x1, x2, b, e);
+}
+FOGRIG_ALLAN_AVX2 void chain_avx2(int g, const double* x, const double* const* c, std::size_t b,
+                                  std::size_t e, double* out) {
+  chain_dispatch(g, x, c, b, e, out);
+}
+FOGRIG_ALLAN_AVX512 void chain_avx512(int g, const double* x, const double* const* c, std::size_t b,
+                                      std::size_t e, double* out) {
+  chain_dispatch<v8d>(g, x, c, b, e, out);
+}
+bool use_avx512() {
+  static const bool yes = [] {
+    __builtin_cpu_init();
+    return __builtin_cpu_supports("avx512f") != 0;
+  }();
+  return yes;
+}
+bool use_avx2() {
+  static const bool yes = [] {
+    __builtin_cpu_init();
+    return __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
+  }();
+  return yes;
+}
+#endif
+
+double block_sum(const double* x0, const double* x1, const double* x2, std::size_t b, std::size_t e) {
+#if FOGRIG_ALLAN_X86
+  if (use_avx2()) return block_sum_avx2(x0, x1, x2, b, e);
+#endif
+  return block_sum_base(x0, x1, x2, b, e);
+}
+
+void chain_sums(int g, const double* x, const double* const* c, std::size_t b, std::size_t e, double* out) {
+#if FOGRIG_ALLAN_X86
+  if (use_avx512()) return chain_avx512(g, x, c, b, e, out);
+  if (use_avx2()) return chain_avx2(g, x, c, b, e, out);
+#endif
+  chain_base(g, x, c, b, e, out);
+}
+}  // namespace
+#pragma GCC diagnostic pop
+
+long double second_difference_sum(std::span<const double> phase, std::int64_t m) {
+  const auto n_phase = static_cast<std::int64_t>(phase.size());
+  if (m < 1 || n_phase < 2 * m + 1)
+    throw std::invalid_argument("allan: too few phase points for the averaging factor");
+  const std::size_t n = static_cast<std::size_t>(n_phase - 2 * m);
+  const double* x0 = phase.data();
+  const double* x1 = x0 + m;
+  const double* x2 = x0 + 2 * m;
+  // Blocks of 4096 terms are summed in 16 double lanes (vectorised, short rounding chains); the
+  // block sums go into a long double, so the error stays ~1e-16 relative for 7 M terms.
+  constexpr std::size_t kBlock = 4096;
+  long double total = 0.0L;
+  for (std::size_t b = 0; b < n; b += kBlock) total += block_sum(x0, x1, x2, b, std::min(n, b + kBlock));
+  return total;
+}
 
 int allan_threads(int requested) {
   if (requested > 0) return requested;
@@ -227,45 +422,76 @@ std::vector<long double> second_difference_sums(std::span<const double> phase,
       throw std::invalid_argument("allan: too few phase points for the averaging factor");
   std::vector<long double> out(ms.size(), 0.0L);
   if (ms.empty()) return out;
-  // Block-major passes: for each block of kBlock terms, every m of a group adds its terms while
-  // the block x[b, b+B) sits in L1/L2. At octave m, x[b+2m] of one m is x[b+m'] of the next
-  // (m' = 2m), so a group streams ~1 + K blocks per step instead of 3K for one pass per m —
-  // memory traffic is what bounds this loop. A group holds at most kGroup m's (a dense τ set
-  // would otherwise touch thousands of streams per block and defeat the caches and prefetchers).
-  //
-  // Threads: the term range is cut into fixed chunks (independent of the thread count), each
+  // One sweep over the terms i in blocks: for each block, every m adds its terms while the
+  // neighbourhood x[b … b + 2m + kBlock] is hot, so consecutive m share their cursor blocks and x
+  // streams from memory about once per cursor beyond the L2 window instead of three times per m.
+  // Runs of doubling m (m, 2m, 4m, … — the whole octave set) use the chain kernel (G + 2 loads
+  // per 4 terms for G factors); other m the three-stream kernel. Each m stops at its own
+  // n = N_x − 2m. The range is cut into fixed chunks (independent of the thread count), each
   // chunk's per-m sums are kept apart and added in chunk order, so the result is bit-identical
   // for any number of threads.
-  constexpr std::size_t kBlock = 2048;
-  constexpr std::size_t kChunk = 64 * kBlock;
-  constexpr std::size_t kGroup = 24;
+  constexpr std::size_t kBlock = 4096;
+  constexpr std::size_t kChunk = 32 * kBlock;
   std::vector<std::size_t> order(ms.size());
   for (std::size_t k = 0; k < order.size(); ++k) order[k] = k;
   std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return ms[a] < ms[b]; });
+  std::vector<std::size_t> sm(ms.size()), sn(ms.size());  // sorted m and their term counts
+  for (std::size_t k = 0; k < order.size(); ++k) {
+    sm[k] = static_cast<std::size_t>(ms[order[k]]);
+    sn[k] = phase.size() - 2 * sm[k];
+  }
+  // Runs: maximal stretches of at most kChainMax factors, each twice the one before.
+  struct Run {
+    std::size_t first, count;
+  };
+  std::vector<Run> runs;
+  for (std::size_t k = 0; k < sm.size();) {
+    std::size_t len = 1;
+    while (k + len < sm.size() && len < static_cast<std::size_t>(kChainMax) &&
+           sm[k + len] == 2 * sm[k + len - 1])
+      ++len;
+    runs.push_back({k, len});
+    k += len;
+  }
   const double* x = phase.data();
-  for (std::size_t g0 = 0; g0 < order.size(); g0 += kGroup) {
-    const std::size_t g1 = std::min(order.size(), g0 + kGroup);
-    const std::size_t kn = g1 - g0;
-    const std::size_t n_max = phase.size() - 2 * static_cast<std::size_t>(ms[order[g0]]);  // smallest m
-    const std::size_t chunks = (n_max + kChunk - 1) / kChunk;
-    std::vector<long double> partial(chunks * kn, 0.0L);
-    auto work = [&](std::size_t c) {
-      const std::size_t c0 = c * kChunk, c1 = std::min(n_max, c0 + kChunk);
-      long double* acc = partial.data() + c * kn;
-      for (std::size_t b = c0; b < c1; b += kBlock) {
-        for (std::size_t j = 0; j < kn; ++j) {
-          const auto m = static_cast<std::size_t>(ms[order[g0 + j]]);
-          const std::size_t n = phase.size() - 2 * m;
-          if (b >= n) break;  // sorted: every later m is shorter still
-          acc[j] += block_sum(x, x + m, x + 2 * m, b, std::min({n, b + kBlock, c1}));
+  const std::size_t kn = sm.size();
+  const std::size_t n_max = sn[0];  // smallest m
+  const std::size_t chunks = (n_max + kChunk - 1) / kChunk;
+  std::vector<long double> partial(chunks * kn, 0.0L);
+  auto work = [&](std::size_t ci) {
+    const std::size_t c0 = ci * kChunk, c1 = std::min(n_max, c0 + kChunk);
+    long double* acc = partial.data() + ci * kn;
+    const double* cur[kChainMax + 1];
+    double sums[kChainMax];
+    for (std::size_t b = c0; b < c1; b += kBlock) {
+      const std::size_t e = std::min(c1, b + kBlock);
+      for (const Run& r : runs) {
+        if (sn[r.first] <= b) break;  // sorted: every later m is shorter still
+        if (r.count == 1) {
+          const std::size_t m = sm[r.first];
+          acc[r.first] += block_sum(x, x + m, x + 2 * m, b, std::min(e, sn[r.first]));
+          continue;
+        }
+        for (std::size_t j = 0; j < r.count; ++j) cur[j] = x + sm[r.first + j];
+        cur[r.count] = x + 2 * sm[r.first + r.count - 1];
+        // Factors of the run still active in [b, e): the longest prefix, clipped at its last n.
+        std::size_t lo = b;
+        std::size_t active = r.count;
+        while (lo < e) {
+          while (active > 0 && sn[r.first + active - 1] <= lo) --active;
+          if (active == 0) break;
+          const std::size_t hi = std::min(e, sn[r.first + active - 1]);
+          for (std::size_t j = 0; j < active; ++j) sums[j] = 0.0;
+          chain_sums(static_cast<int>(active), x, cur, lo, hi, sums);
+          for (std::size_t j = 0; j < active; ++j) acc[r.first + j] += sums[j];
+          lo = hi;
         }
       }
-    };
-    // Threads pay off only on long series (a thread start costs ~20 µs).
-    parallel_for(chunks, n_max * kn < (1u << 20) ? 1 : allan_threads(threads), work);
-    for (std::size_t c = 0; c < chunks; ++c)
-      for (std::size_t j = 0; j < kn; ++j) out[order[g0 + j]] += partial[c * kn + j];
-  }
+    }
+  };
+  parallel_for(chunks, threads_for(n_max * kn, threads), work);
+  for (std::size_t c = 0; c < chunks; ++c)
+    for (std::size_t j = 0; j < kn; ++j) out[order[j]] += partial[c * kn + j];
   return out;
 }
 
@@ -534,9 +760,9 @@ AllanCurve overlapping_adev(std::span<const double> rate, double rate_hz, const 
   AllanCurve curve;
   curve.rate_hz = rate_hz;
   curve.n_samples = rate.size();
-  const std::unique_ptr<double[]> phase(new double[rate.size() + 1]);  // uninitialised: filled next
-  build_phase(rate, rate_hz, phase.get());
-  const std::span<const double> x(phase.get(), rate.size() + 1);
+  PhaseBuffer phase(rate.size() + 1);
+  build_phase(rate, rate_hz, phase.data(), options.threads);
+  const std::span<const double> x = phase.span();
   const auto n_phase = static_cast<std::int64_t>(x.size());
   const double tau0 = 1.0 / rate_hz;
   int last_alpha = options.assume_alpha;

@@ -1,12 +1,14 @@
 #include "procedures/pipelines/allan.hpp"
 
+#include <gtest/gtest.h>
+
+#include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <fstream>
 #include <random>
 #include <sstream>
 #include <string>
-
-#include <gtest/gtest.h>
 
 namespace fogrig::pipelines {
 namespace {
@@ -93,14 +95,18 @@ TEST(Allan, MatchesStable32OverlappingAdevAtEveryTau) {
   EXPECT_GT(static_cast<double>(within_one) / static_cast<double>(ref.size()), 0.95);
   RecordProperty("worst_rel_error", std::to_string(worst));
   RecordProperty("alpha_agreement", std::to_string(agree));
-  std::printf("Stable32 OADEV: %zu taus, worst relative difference %.2e; noise ID: %d/%d agree (ACF region), "
-              "%.1f %% overall\n", ref.size(), worst, acf_agree, acf_points, 100.0 * agree);
+  std::printf(
+      "Stable32 OADEV: %zu taus, worst relative difference %.2e; noise ID: %d/%d agree (ACF region), "
+      "%.1f %% overall\n",
+      ref.size(), worst, acf_agree, acf_points, 100.0 * agree);
 }
 
 TEST(Allan, TauSetsFollowAllantools) {
   // 100 rate samples -> 101 phase points; m_max = (101 − 2)/2 = 49.
-  EXPECT_EQ(averaging_factors(TauSpec::parse("octave"), 100, 1.0), (std::vector<std::int64_t>{1, 2, 4, 8, 16, 32}));
-  EXPECT_EQ(averaging_factors(TauSpec::parse("decade"), 100, 1.0), (std::vector<std::int64_t>{1, 2, 4, 10, 20, 40}));
+  EXPECT_EQ(averaging_factors(TauSpec::parse("octave"), 100, 1.0),
+            (std::vector<std::int64_t>{1, 2, 4, 8, 16, 32}));
+  EXPECT_EQ(averaging_factors(TauSpec::parse("decade"), 100, 1.0),
+            (std::vector<std::int64_t>{1, 2, 4, 10, 20, 40}));
   const auto all = averaging_factors(TauSpec::parse("all"), 100, 1.0);
   ASSERT_EQ(all.size(), 49u);
   EXPECT_EQ(all.front(), 1);
@@ -130,6 +136,104 @@ TEST(Allan, LargeMeanRateDoesNotCostPrecision) {
   ASSERT_EQ(ca.points.size(), cb.points.size());
   for (std::size_t k = 0; k < ca.points.size(); ++k)
     EXPECT_NEAR(cb.points[k].adev / ca.points[k].adev, 1.0, 1e-6) << "m " << ca.points[k].m;
+}
+
+// A random-walk phase with a drift (the shape of a gyro's integrated rate): n_phase points.
+std::vector<double> random_phase(std::size_t n_phase, std::uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  std::normal_distribution<double> g(0.0, 1.0);
+  std::vector<double> x(n_phase);
+  double walk = 0.0;
+  for (std::size_t i = 0; i < n_phase; ++i) {
+    walk += 1e-3 * g(rng);
+    x[i] = 0.5 * static_cast<double>(i) * 1e-4 + walk + 1e-4 * g(rng);
+  }
+  return x;
+}
+
+TEST(Allan, SweptSumsEqualThePlainPerTauKernel) {
+  // The one-sweep kernel (doubling chains, runs split at 8, per-m clipping at N_x − 2m, fixed
+  // chunks over threads) against the plain per-τ kernel and a long double brute force: sizes
+  // that are not multiples of the 4-lane, 4096-term block or 131072-term chunk, tiny series,
+  // and τ sets made of chains, single factors and chains not starting at 1.
+  const std::vector<std::size_t> sizes = {3, 4, 5, 7, 8, 9, 33, 4097, 3 * 4096 + 5, 2 * 131072 + 777, 300001};
+  for (std::size_t n_phase : sizes) {
+    const std::vector<double> x = random_phase(n_phase, 11 + n_phase);
+    const std::size_t n_rate = n_phase - 1;
+    std::vector<std::vector<std::int64_t>> sets = {averaging_factors(TauSpec::parse("octave"), n_rate, 1.0),
+                                                   averaging_factors(TauSpec::parse("decade"), n_rate, 1.0)};
+    if (n_phase < 5000) sets.push_back(averaging_factors(TauSpec::parse("all"), n_rate, 1.0));
+    std::vector<std::int64_t> mixed;
+    for (std::int64_t m : {3, 6, 12, 24, 48, 96, 192, 384, 768, 1536, 5000, 7, 100, 200})
+      if (2 * m + 1 <= static_cast<std::int64_t>(n_phase)) mixed.push_back(m);  // unsorted on purpose
+    sets.push_back(mixed);
+    for (const auto& ms : sets) {
+      if (ms.empty()) continue;
+      const std::vector<long double> one = second_difference_sums(x, ms, 1);
+      ASSERT_EQ(one.size(), ms.size());
+      for (std::size_t k = 0; k < ms.size(); ++k) {
+        const long double plain = second_difference_sum(x, ms[k]);
+        ASSERT_GT(plain, 0.0L);
+        EXPECT_NEAR(static_cast<double>(one[k] / plain), 1.0, 1e-12) << "N_x " << n_phase << " m " << ms[k];
+        if (n_phase < 5000) {
+          long double brute = 0.0L;
+          const auto m = static_cast<std::size_t>(ms[k]);
+          for (std::size_t i = 0; i + 2 * m < n_phase; ++i) {
+            const long double d = static_cast<long double>(x[i + 2 * m]) - 2.0L * x[i + m] + x[i];
+            brute += d * d;
+          }
+          EXPECT_NEAR(static_cast<double>(one[k] / brute), 1.0, 1e-12) << "N_x " << n_phase << " m " << ms[k];
+        }
+      }
+      for (int threads : {2, 3})
+        EXPECT_EQ(second_difference_sums(x, ms, threads), one) << "N_x " << n_phase << " threads " << threads;
+    }
+  }
+  EXPECT_THROW(second_difference_sums(std::vector<double>(5, 0.0), std::vector<std::int64_t>{1, 3}, 1),
+               std::invalid_argument);
+}
+
+TEST(Allan, PhaseAndCurveDoNotDependOnTheThreadCount) {
+  // 2.1 M samples: long enough that the phase build and the sums go parallel.
+  std::mt19937_64 rng(3);
+  std::normal_distribution<double> g(0.0, 1.0);
+  std::vector<double> y(2100000);
+  for (double& v : y) v = 15.0 + 4.2 * g(rng);
+  // The phase against a long double running sum of (y − ȳ)·τ0.
+  const std::vector<double> x = phase_from_rate(y, 200.0);
+  ASSERT_EQ(x.size(), y.size() + 1);
+  long double mean = 0.0L;
+  for (double v : y) mean += v;
+  mean /= static_cast<long double>(y.size());
+  long double ref = 0.0L, worst = 0.0L;
+  for (std::size_t i = 0; i < y.size(); ++i) {
+    ref += (static_cast<long double>(y[i]) - mean) / 200.0L;
+    worst = std::max(worst, std::abs(static_cast<long double>(x[i + 1]) - ref));
+  }
+  EXPECT_EQ(x[0], 0.0);
+  EXPECT_LT(static_cast<double>(worst), 1e-9) << "phase error (°/h·s; one step is ~0.02)";
+  AllanOptions opt;
+  opt.threads = 1;
+  const AllanCurve one = overlapping_adev(y, 200.0, opt);
+  for (int threads : {2, 4}) {
+    opt.threads = threads;
+    const AllanCurve many = overlapping_adev(y, 200.0, opt);
+    ASSERT_EQ(many.points.size(), one.points.size());
+    for (std::size_t k = 0; k < one.points.size(); ++k) {
+      EXPECT_EQ(many.points[k].adev, one.points[k].adev) << "threads " << threads << " m " << one.points[k].m;
+      EXPECT_EQ(many.points[k].ci_lo, one.points[k].ci_lo);
+      EXPECT_EQ(many.points[k].alpha, one.points[k].alpha);
+    }
+  }
+  // And the curve from the phase the test can see agrees with the driver's own buffer.
+  const std::vector<std::int64_t> ms = averaging_factors(TauSpec{}, y.size(), 200.0);
+  const std::vector<long double> sums = second_difference_sums(x, ms, 1);
+  for (std::size_t k = 0; k < ms.size(); ++k) {
+    const double tau = static_cast<double>(ms[k]) / 200.0;
+    const double n = static_cast<double>(x.size()) - 2.0 * static_cast<double>(ms[k]);
+    EXPECT_NEAR(std::sqrt(static_cast<double>(sums[k]) / (2.0 * tau * tau * n)) / one.points[k].adev, 1.0,
+                1e-12);
+  }
 }
 
 TEST(Allan, NoiseIdentificationOfPureNoises) {
@@ -198,7 +302,8 @@ TEST(Allan, ConfidenceIntervalsCoverTheTruthAtTheStatedRate) {
       if (c.points[k].ci_lo <= truth && truth <= c.points[k].ci_hi) ++inside[k];
     }
   }
-  for (int k = 0; k < 3; ++k) EXPECT_NEAR(inside[k] / static_cast<double>(records), 0.683, 0.07) << "point " << k;
+  for (int k = 0; k < 3; ++k)
+    EXPECT_NEAR(inside[k] / static_cast<double>(records), 0.683, 0.07) << "point " << k;
 }
 
 }  // namespace
