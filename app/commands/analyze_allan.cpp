@@ -2,11 +2,17 @@
 //                      [--taus octave|decade|all|<τ1,τ2,…>] [--json]
 // Overlapping Allan deviation with 68.3 % confidence intervals and the IEEE-952 coefficients
 // (weighted NNLS fit) of every rate column of a CSV (architecture.md, command-line contract).
+#include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <cstdio>
+#include <exception>
 #include <iostream>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <string_view>
+#include <thread>
+#include <vector>
 
 #include "app/commands/registry.hpp"
 #include "core/units.hpp"
@@ -50,39 +56,80 @@ int run_allan(const AllanArgs& a) {
   try {
     table = pipelines::read_csv_file(a.input);
   } catch (const pipelines::CsvError& e) {
-    if (e.line() == 0 && std::string_view(e.what()).find("cannot open") != std::string_view::npos)
+    if (e.kind() == pipelines::CsvError::Kind::cannot_open)
       throw CommandError("cannot open --input '" + a.input + "'");
     throw CommandError(a.input + ": " + e.what());
   }
-  nlohmann::json channels = nlohmann::json::array();
+  // The rate columns, each analysed on its own thread (the machine's cores shared out: with
+  // fewer channels than cores, each channel's kernel also splits over threads).
+  std::vector<std::size_t> rate_columns;
   for (std::size_t c = 0; c < table.names.size(); ++c) {
     const std::string& name = table.names[c];
     if (name == "t_s" || name == "time") continue;
-    const std::vector<double>& y = table.columns[c];
-    if (y.size() < 3)
-      throw CommandError(a.input + ": column '" + name + "' has " + std::to_string(y.size()) +
+    if (table.columns[c].size() < 3)
+      throw CommandError(a.input + ": column '" + name + "' has " + std::to_string(table.columns[c].size()) +
                          " rows (need ≥ 3)");
-    const pipelines::AllanCurve curve = pipelines::overlapping_adev(y, a.rate_hz, opt);  // input unit
+    rate_columns.push_back(c);
+  }
+  struct ChannelResult {
+    pipelines::AllanCurve curve;  // input unit, the --taus set
+    std::optional<pipelines::NoiseCoefficients> coefficients;
+  };
+  std::vector<ChannelResult> results(rate_columns.size());
+  const int cores = pipelines::allan_threads(0);
+  const std::size_t workers = std::min<std::size_t>(rate_columns.size(), static_cast<std::size_t>(cores));
+  pipelines::AllanOptions channel_opt = opt;
+  channel_opt.threads = workers == 0 ? 1 : std::max(1, cores / static_cast<int>(workers));
+  auto analyse = [&](std::size_t k) {
+    const std::vector<double>& y = table.columns[rate_columns[k]];
+    ChannelResult& r = results[k];
+    r.curve = pipelines::overlapping_adev(y, a.rate_hz, channel_opt);
     // Coefficients always from the octave curve (a sparse or dense --taus list must not change
     // them), scaled to rad/s: every term is linear in the rate unit.
+    pipelines::AllanOptions octave;
+    octave.threads = channel_opt.threads;
     pipelines::AllanCurve si = opt.taus.kind == pipelines::TauSpec::Kind::octave
-                                   ? curve
-                                   : pipelines::overlapping_adev(y, a.rate_hz, {});
+                                   ? r.curve
+                                   : pipelines::overlapping_adev(y, a.rate_hz, octave);
     for (auto& p : si.points) {
       p.adev *= to_rads;
       p.ci_lo *= to_rads;
       p.ci_hi *= to_rads;
     }
+    if (si.points.size() >= 2)
+      r.coefficients = pipelines::to_report_units(pipelines::fit_allan_model(si).value);
+  };
+  {
+    std::atomic<std::size_t> next{0};
+    std::vector<std::exception_ptr> errors(rate_columns.size());
+    auto loop = [&] {
+      for (std::size_t k; (k = next.fetch_add(1)) < rate_columns.size();) {
+        try {
+          analyse(k);
+        } catch (...) {
+          errors[k] = std::current_exception();
+        }
+      }
+    };
+    std::vector<std::thread> pool;
+    for (std::size_t t = 1; t < workers; ++t) pool.emplace_back(loop);
+    loop();
+    for (auto& t : pool) t.join();
+    for (const auto& e : errors)
+      if (e) std::rethrow_exception(e);  // the first failing channel in column order
+  }
+  nlohmann::json channels = nlohmann::json::array();
+  for (std::size_t k = 0; k < rate_columns.size(); ++k) {
+    const pipelines::AllanCurve& curve = results[k].curve;
     nlohmann::json coeff = nullptr;
-    if (si.points.size() >= 2) {
-      const pipelines::NoiseCoefficients k = pipelines::to_report_units(pipelines::fit_allan_model(si).value);
-      coeff = {{"Q_arcsec", finite_or_null(k.q)},
-               {"N_deg_rth", finite_or_null(k.n)},
-               {"B_dph", finite_or_null(k.b)},
-               {"K_dph_rth", finite_or_null(k.k)},
-               {"R_dph_h", finite_or_null(k.r)}};
+    if (const auto& c = results[k].coefficients) {
+      coeff = {{"Q_arcsec", finite_or_null(c->q)},
+               {"N_deg_rth", finite_or_null(c->n)},
+               {"B_dph", finite_or_null(c->b)},
+               {"K_dph_rth", finite_or_null(c->k)},
+               {"R_dph_h", finite_or_null(c->r)}};
     }
-    nlohmann::json ch = {{"name", name}};
+    nlohmann::json ch = {{"name", table.names[rate_columns[k]]}};
     std::vector<double> tau, adev, lo, hi;
     std::vector<std::int64_t> n;
     for (const auto& p : curve.points) {

@@ -125,6 +125,59 @@ const char* parse_fast(const char* p, const char* e, const char* limit, double& 
   return p;
 }
 
+// Large column vectors (7.2 M rows = 58 MB each) are fresh mappings; with 4 KiB pages their
+// first touch costs ~50 ms of page faults each on the development VM. Transparent huge pages
+// (madvise mode, the Debian default) cut that ~4×; a hint only, errors ignored.
+void advise_huge_pages(const void* data, std::size_t bytes) {
+  constexpr std::uintptr_t kHuge = 2u << 20;
+  if (bytes < 4 * kHuge) return;
+  const auto b = (reinterpret_cast<std::uintptr_t>(data) + kHuge - 1) & ~(kHuge - 1);
+  const auto e = (reinterpret_cast<std::uintptr_t>(data) + bytes) & ~(kHuge - 1);
+  if (e > b) ::madvise(reinterpret_cast<void*>(b), e - b, MADV_HUGEPAGE);
+}
+
+// The common row, fast: ncol cells of [-]d…d[.d…d] (1…7 integer and 0…7 fraction digits),
+// separated by sep, ending in "\n" or "\r\n" before `e`. Digits are read eight at a time
+// (SWAR), the value is one exact integer over an exact power of ten (Clinger: correctly
+// rounded, the same double as from_chars), with no data-dependent branch on the digit counts.
+// Bytes up to `limit` (≥ e) may be read. Returns the start of the next line with vals[0…ncol)
+// filled, or nullptr for anything else (blank, comment, spaces, '+', exponents, long numbers,
+// errors) — the general parser then handles the line and words its errors.
+const char* fast_row(const char* p, const char* e, const char* limit, char sep, std::size_t ncol,
+                     double* vals) {
+  static constexpr double kPow10[] = {1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7};
+  static constexpr std::uint64_t kPow10i[] = {1, 10, 100, 1000, 10000, 100000, 1000000, 10000000};
+  for (std::size_t k = 0; k < ncol; ++k) {
+    if (limit - p < 24) return nullptr;
+    const bool negative = *p == '-';
+    p += negative;
+    std::uint64_t w = 0, whole = 0, frac = 0;
+    std::memcpy(&w, p, 8);
+    const int n1 = leading_digits8(w, whole);
+    if (n1 == 0 || n1 == 8) return nullptr;
+    const char* q = p + n1;
+    double v = static_cast<double>(whole);
+    if (*q == '.') {
+      std::memcpy(&w, q + 1, 8);
+      const int n2 = leading_digits8(w, frac);
+      if (n2 == 0 || n2 == 8) return nullptr;
+      v = static_cast<double>(whole * kPow10i[n2] + frac) / kPow10[n2];  // < 10^14: exact
+      q += 1 + n2;
+    }
+    vals[k] = negative ? -v : v;
+    if (q >= e) return nullptr;
+    if (k + 1 < ncol) {
+      if (*q != sep) return nullptr;
+      p = q + 1;
+    } else {
+      if (*q == '\r') ++q;
+      if (q >= e || *q != '\n') return nullptr;
+      p = q + 1;
+    }
+  }
+  return p;
+}
+
 class Parser {
  public:
   explicit Parser(CsvTable& t) : t_(t) {}
@@ -147,7 +200,22 @@ class Parser {
 
   // Reserves every column for about `rows` values (a hint; growth still works past it).
   void reserve(std::size_t rows) {
-    for (auto& c : t_.columns) c.reserve(rows);
+    for (auto& c : t_.columns) {
+      c.reserve(rows);
+      advise_huge_pages(c.data(), c.capacity() * sizeof(double));
+    }
+  }
+
+  // Parses the line at p (ending before e) on the fast path; returns the start of the next
+  // line, or nullptr (nothing stored) when the line needs the general parser.
+  const char* try_fast(const char* p, const char* e, const char* limit) {
+    const std::size_t ncol = t_.columns.size();
+    if (ncol == 0 || ncol > kFastMaxColumns) return nullptr;
+    double vals[kFastMaxColumns];
+    const char* next = fast_row(p, e, limit, sep_, ncol, vals);
+    if (next == nullptr) return nullptr;
+    for (std::size_t k = 0; k < ncol; ++k) t_.columns[k].push_back(vals[k]);
+    return next;
   }
 
   void finish() const {
@@ -230,6 +298,7 @@ class Parser {
     }
   }
 
+  static constexpr std::size_t kFastMaxColumns = 64;
   CsvTable& t_;
   char sep_ = ',';
   const char* readable_end_ = nullptr;
@@ -252,24 +321,33 @@ std::size_t count_lines(const char* p, const char* e) {
 
 // Parses the data rows in [p, e) (whole lines) under `names`; line numbers start after
 // `first_line` (the number of lines before p).
+// `reserve_bytes` (≥ e − p): the columns are reserved for the rows of that many bytes, at the
+// line density of the first 64 KiB — the first chunk reserves for the whole file, so the other
+// chunks are appended without a regrowth.
 CsvTable parse_rows(const std::vector<std::string>& names, char sep, const char* p, const char* e,
-                    const char* readable_end, std::size_t first_line) {
+                    const char* readable_end, std::size_t first_line, std::size_t reserve_bytes = 0) {
   CsvTable t;
   t.names = names;
   Parser parser(t, sep);
   parser.set_readable_end(readable_end);
   // Reserve for the row count estimated from the first 64 KiB (saves the regrowth copies).
   const char* probe_end = p + std::min<std::size_t>(static_cast<std::size_t>(e - p), 64u << 10);
+  reserve_bytes = std::max(reserve_bytes, static_cast<std::size_t>(e - p));
   if (const std::size_t probe_lines = count_lines(p, probe_end); probe_lines > 0)
-    parser.reserve(
-        static_cast<std::size_t>(1.05 * static_cast<double>(e - p) * static_cast<double>(probe_lines) /
-                                 static_cast<double>(probe_end - p)) +
-        16);
+    parser.reserve(static_cast<std::size_t>(1.05 * static_cast<double>(reserve_bytes) *
+                                            static_cast<double>(probe_lines) /
+                                            static_cast<double>(probe_end - p)) +
+                   16);
   std::size_t line_no = first_line;
   while (p < e) {
+    ++line_no;
+    if (const char* next = parser.try_fast(p, e, readable_end); next != nullptr) {
+      p = next;
+      continue;
+    }
     const void* nl = std::memchr(p, '\n', static_cast<std::size_t>(e - p));
     const char* end = nl != nullptr ? static_cast<const char*>(nl) : e;
-    parser.line(std::string_view(p, static_cast<std::size_t>(end - p)), ++line_no);
+    parser.line(std::string_view(p, static_cast<std::size_t>(end - p)), line_no);
     p = end + 1;
   }
   return t;
@@ -279,18 +357,21 @@ class MappedFile {
  public:
   explicit MappedFile(const std::string& path) {
     fd_ = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
-    if (fd_ < 0) throw CsvError("csv: cannot open '" + path + "': " + std::strerror(errno), 0, "");
+    if (fd_ < 0)
+      throw CsvError("csv: cannot open '" + path + "': " + std::strerror(errno), 0, "",
+                     CsvError::Kind::cannot_open);
     struct stat st {};
     if (::fstat(fd_, &st) != 0 || !S_ISREG(st.st_mode)) {
       ::close(fd_);
-      throw CsvError("csv: '" + path + "' is not a regular file", 0, "");
+      throw CsvError("csv: '" + path + "' is not a regular file", 0, "", CsvError::Kind::not_a_file);
     }
     size_ = static_cast<std::size_t>(st.st_size);
     if (size_ > 0) {
       void* m = ::mmap(nullptr, size_, PROT_READ, MAP_PRIVATE, fd_, 0);
       if (m == MAP_FAILED) {
         ::close(fd_);
-        throw CsvError("csv: cannot map '" + path + "': " + std::strerror(errno), 0, "");
+        throw CsvError("csv: cannot map '" + path + "': " + std::strerror(errno), 0, "",
+                       CsvError::Kind::read_failed);
       }
       ::madvise(m, size_, MADV_SEQUENTIAL | MADV_WILLNEED);
       data_ = static_cast<const char*>(m);
@@ -356,7 +437,7 @@ CsvTable read_csv_file(const std::string& path, int threads) {
         }
       });
     try {
-      parts[0] = parse_rows(head.names, sep, cuts[0], cuts[1], end, line_no);
+      parts[0] = parse_rows(head.names, sep, cuts[0], cuts[1], end, line_no, bytes);
     } catch (...) {
       errors[0] = std::current_exception();
     }
@@ -376,14 +457,15 @@ CsvTable read_csv_file(const std::string& path, int threads) {
   for (std::size_t c = 0; c < t.columns.size(); ++c) {
     std::size_t rows = 0;
     for (const auto& part : parts) rows += part.columns[c].size();
-    if (nt == 1) {
-      t.columns[c] = std::move(parts[0].columns[c]);
-      continue;
+    // The first chunk's vectors were reserved for the whole file: the others are appended.
+    t.columns[c] = std::move(parts[0].columns[c]);
+    if (t.columns[c].capacity() < rows) {
+      t.columns[c].reserve(rows);
+      advise_huge_pages(t.columns[c].data(), rows * sizeof(double));
     }
-    t.columns[c].reserve(rows);
-    for (auto& part : parts) {
-      t.columns[c].insert(t.columns[c].end(), part.columns[c].begin(), part.columns[c].end());
-      std::vector<double>().swap(part.columns[c]);
+    for (std::size_t k = 1; k < nt; ++k) {
+      t.columns[c].insert(t.columns[c].end(), parts[k].columns[c].begin(), parts[k].columns[c].end());
+      std::vector<double>().swap(parts[k].columns[c]);
     }
   }
   return t;
@@ -415,7 +497,13 @@ CsvTable read_csv_table(std::istream& in) {
     std::string_view view(buf.data(), size);
     parser.set_readable_end(buf.data() + size);
     std::size_t start = 0;
+    const char* const data_end = buf.data() + size;
     while (true) {
+      if (const char* next = parser.try_fast(buf.data() + start, data_end, data_end); next != nullptr) {
+        ++line_no;
+        start = static_cast<std::size_t>(next - buf.data());
+        continue;
+      }
       const std::size_t nl = view.find('\n', start);
       if (nl == std::string_view::npos) break;
       parser.line(view.substr(start, nl - start), ++line_no);
@@ -433,7 +521,7 @@ CsvTable read_csv_table(std::istream& in) {
     carry = size - start;
     if (start > 0) std::memmove(buf.data(), buf.data() + start, carry);
   }
-  if (in.bad()) throw CsvError("csv: read error", line_no, "");
+  if (in.bad()) throw CsvError("csv: read error", line_no, "", CsvError::Kind::read_failed);
   parser.finish();
   return t;
 }

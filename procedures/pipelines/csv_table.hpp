@@ -1,7 +1,8 @@
 // A small, fast reader for numeric CSV tables: a header row of column names, then one number
 // per cell. Used by `fogrig analyze … --input FILE.csv` (7.2 M rows × 5 columns in well under a
-// second): the stream is read in 4 MiB blocks (a file: memory-mapped, in parallel chunks) and
-// every cell is parsed with a fast exact path or std::from_chars.
+// second): the stream is read in 4 MiB blocks (a file: memory-mapped, in parallel chunks); plain
+// rows of plain decimals take a branch-light exact path (digits read eight at a time), anything
+// else a general per-cell parser with std::from_chars — the same doubles either way.
 //
 // Format: fields separated by ',' (or ';' / tab, detected from the header line); lines end in
 // "\n" or "\r\n"; blank lines and lines starting with '#' are skipped; leading/trailing spaces
@@ -20,14 +21,20 @@ namespace fogrig::pipelines {
 
 class CsvError : public std::runtime_error {
  public:
-  CsvError(const std::string& message, std::size_t line, std::string column)
-      : std::runtime_error(message), line_(line), column_(std::move(column)) {}
+  // What went wrong: the file could not be opened (missing, no permission), it is not a
+  // regular file, reading or mapping it failed, or its content is not a valid table.
+  enum class Kind { cannot_open, not_a_file, read_failed, bad_content };
+
+  CsvError(const std::string& message, std::size_t line, std::string column, Kind kind = Kind::bad_content)
+      : std::runtime_error(message), line_(line), column_(std::move(column)), kind_(kind) {}
   std::size_t line() const { return line_; }             // 0 when not about a particular line
   const std::string& column() const { return column_; }  // empty when not about a column
+  Kind kind() const { return kind_; }
 
  private:
   std::size_t line_;
   std::string column_;
+  Kind kind_;
 };
 
 struct CsvTable {

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
@@ -176,6 +177,78 @@ TEST(CsvFile, ErrorsNameTheLineAcrossChunks) {
   } catch (const CsvError& e) {
     EXPECT_NE(std::string(e.what()).find("cannot open '/nonexistent/dir/x.csv'"), std::string::npos)
         << e.what();
+  }
+}
+
+TEST(CsvTable, RowFastPathAndGeneralParserAgreeCellByCell) {
+  // Rows of 4 cells mixing what the row fast path takes ([-]d…d[.d…d], ≤ 7+7 digits) with what
+  // it hands to the general parser (spaces, '+', exponents, long digit runs, "3.", ".5", CRLF):
+  // every value must be the one strtod gives, from the stream and the file reader alike.
+  const std::vector<std::string> odd = {" 1.5", "+2", "1e3", "-7.5E-2", "12345678.5",       "0.123456789",
+                                        "3.",   ".5", "-0",  "-0.000",  "9007199254740993", "00012.50"};
+  std::mt19937_64 rng(9);
+  std::uniform_real_distribution<double> u(-100.0, 100.0);
+  std::uniform_int_distribution<int> pick(0, 9);
+  std::string text = "a,b,c,d\n";
+  std::vector<std::vector<double>> want(4);
+  for (int r = 0; r < 30000; ++r) {
+    for (int k = 0; k < 4; ++k) {
+      std::string cell;
+      if (pick(rng) == 0) {
+        cell = odd[static_cast<std::size_t>(r + k) % odd.size()];
+      } else {
+        char buf[40];
+        const int len = std::snprintf(buf, sizeof buf, "%.*f", (r + k) % 8, u(rng));
+        cell.assign(buf, static_cast<std::size_t>(len));
+      }
+      want[static_cast<std::size_t>(k)].push_back(std::strtod(cell.c_str(), nullptr));
+      text += cell;
+      text += k < 3 ? "," : (r % 5 == 0 ? "\r\n" : "\n");
+    }
+  }
+  text += "1.25,-2,3.5,4";  // the last line without a newline, near the end of the buffer
+  for (int k = 0; k < 4; ++k)
+    want[static_cast<std::size_t>(k)].push_back(k == 0 ? 1.25 : k == 1 ? -2 : k == 2 ? 3.5 : 4);
+  const CsvTable t = parse(text);
+  ASSERT_EQ(t.rows(), want[0].size());
+  for (std::size_t k = 0; k < 4; ++k)
+    for (std::size_t i = 0; i < want[k].size(); ++i) {
+      ASSERT_EQ(t.columns[k][i], want[k][i]) << "row " << i << " column " << k;
+      ASSERT_EQ(std::signbit(t.columns[k][i]), std::signbit(want[k][i])) << "row " << i << " column " << k;
+    }
+  std::string path = ::testing::TempDir() + "fogrig_csv_rows_" + std::to_string(::getpid()) + ".csv";
+  std::ofstream(path, std::ios::binary) << text;
+  for (int threads : {1, 2}) EXPECT_EQ(read_csv_file(path, threads).columns, t.columns) << threads;
+  std::remove(path.c_str());
+  // A row that starts on the fast path and fails in a later cell is reported by the general
+  // parser with its line and column, and nothing of it is stored.
+  EXPECT_EQ(error_of("a,b,c\n1.5,2.5,3.5\n1.5,2.5,x\n"),
+            "csv: line 3, column 'c': 'x' is not a finite number");
+  EXPECT_EQ(error_of("a,b,c\n1.5,2.5\n"), "csv: line 2: 2 cells, the header has 3");
+  EXPECT_EQ(error_of("a,b\n1.5,2.5,3.5\n"), "csv: line 2: more cells than the 2 header columns");
+  EXPECT_EQ(error_of("a,b\n1.5,-\n"), "csv: line 2, column 'b': '-' is not a finite number");
+  EXPECT_EQ(error_of("a,b\n1.5,1.2.3\n"), "csv: line 2, column 'b': '1.2.3' is not a finite number");
+}
+
+TEST(CsvFile, ErrorKindsTellOpenFailuresFromBadContent) {
+  try {
+    read_csv_file("/nonexistent/dir/x.csv");
+    ADD_FAILURE() << "no error";
+  } catch (const CsvError& e) {
+    EXPECT_EQ(e.kind(), CsvError::Kind::cannot_open);
+  }
+  try {
+    read_csv_file(::testing::TempDir());
+    ADD_FAILURE() << "no error";
+  } catch (const CsvError& e) {
+    EXPECT_EQ(e.kind(), CsvError::Kind::not_a_file) << e.what();
+  }
+  try {
+    parse("a\nx\n");
+    ADD_FAILURE() << "no error";
+  } catch (const CsvError& e) {
+    EXPECT_EQ(e.kind(), CsvError::Kind::bad_content);
+    EXPECT_EQ(e.line(), 2u);
   }
 }
 
