@@ -1,9 +1,14 @@
 // Allan-deviation benchmark (methods.md §8): overlapping ADEV at octave τ on 10 h of 200 Hz
 // data (7.2 M samples), against allantools' oadev (~0.9 s for the same job, numpy), and the
-// whole `fogrig analyze allan` path (CSV of 7.2 M rows × 4 channels → ADEV with CIs and
-// coefficients) against the same 0.9 s. Aim: ≥ 10× faster than allantools for the ADEV.
+// whole `fogrig analyze allan` job (CSV of 7.2 M rows × 5 columns → 4 channels of ADEV with CIs
+// and coefficients) against the same 0.9 s. Aims: ADEV ≤ 90 ms (10× allantools), the CLI job
+// < 0.9 s. Every figure is the median of several runs, CPU and wall time both (on a shared
+// machine the CPU time is the steadier one; run at load < 1.5).
 //
 // Usage: allan_bench [path/to/fogrig]   (with a fogrig binary, its end-to-end run is timed too)
+#include <sys/resource.h>
+
+#include <algorithm>
 #include <charconv>
 #include <chrono>
 #include <cstdio>
@@ -16,7 +21,6 @@
 
 #include "procedures/pipelines/allan.hpp"
 #include "procedures/pipelines/csv_table.hpp"
-#include "procedures/pipelines/noise.hpp"
 
 namespace {
 
@@ -33,21 +37,33 @@ double cpu_seconds() {
   return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
 }
 
-// Best wall and CPU time of `runs` runs (CPU time is the honest figure on a shared machine).
+double children_cpu_seconds() {
+  rusage ru{};
+  getrusage(RUSAGE_CHILDREN, &ru);
+  return static_cast<double>(ru.ru_utime.tv_sec + ru.ru_stime.tv_sec) +
+         1e-6 * static_cast<double>(ru.ru_utime.tv_usec + ru.ru_stime.tv_usec);
+}
+
+// Median wall and CPU time of `runs` runs (each median taken on its own).
 struct Timing {
-  double wall = 1e9, cpu = 1e9;
+  double wall = 0, cpu = 0;
 };
+double median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  const std::size_t n = v.size();
+  return n % 2 == 1 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
 template <class F>
-Timing best_of(int runs, F&& f) {
-  Timing best;
+Timing median_of(int runs, F&& f) {
+  std::vector<double> wall, cpu;
   for (int i = 0; i < runs; ++i) {
     const auto t0 = Clock::now();
     const double c0 = cpu_seconds();
     f();
-    best.cpu = std::min(best.cpu, cpu_seconds() - c0);
-    best.wall = std::min(best.wall, seconds_since(t0));
+    cpu.push_back(cpu_seconds() - c0);
+    wall.push_back(seconds_since(t0));
   }
-  return best;
+  return {median(wall), median(cpu)};
 }
 
 void append_number(std::string& buf, double v, int decimals) {
@@ -71,33 +87,35 @@ int main(int argc, char** argv) {
       v = 15.0 + 4.2 * g(rng) + walk;  // °/h: Earth-rate-like offset, ARW, a little RRW
     }
   }
-  // One thread (CPU time = the honest figure on a shared machine), then every core (wall time:
-  // what a user waits; numpy's oadev uses one core).
+  // One thread (its CPU time: what the kernel costs), then every core (wall time: what a user
+  // waits; numpy's oadev uses one core).
   AllanOptions fast;
   fast.confidence_intervals = false;
   fast.threads = 1;
   std::size_t points = 0;
-  const Timing t_adev1 = best_of(5, [&] { points = overlapping_adev(ch[0], 200.0, fast).points.size(); });
+  const Timing t_adev1 = median_of(9, [&] { points = overlapping_adev(ch[0], 200.0, fast).points.size(); });
   fast.threads = 0;
-  const Timing t_adev = best_of(5, [&] { overlapping_adev(ch[0], 200.0, fast); });
+  const Timing t_adev = median_of(9, [&] { overlapping_adev(ch[0], 200.0, fast); });
   AllanOptions ci1;
   ci1.threads = 1;
-  const Timing t_ci1 = best_of(3, [&] { overlapping_adev(ch[0], 200.0, ci1); });
-  const Timing t_ci = best_of(3, [&] { overlapping_adev(ch[0], 200.0, AllanOptions{}); });
+  const Timing t_ci1 = median_of(5, [&] { overlapping_adev(ch[0], 200.0, ci1); });
+  const Timing t_ci = median_of(5, [&] { overlapping_adev(ch[0], 200.0, AllanOptions{}); });
+  constexpr double kLimit = 0.09;
   std::printf(
       "oadev octave, %zu samples, %zu taus, 1 thread: %.1f ms CPU (%.1f ms wall)  (allantools ~%.0f ms: "
-      "%.1fx "
-      "faster; limit 90 ms: %s)\n",
+      "%.1fx; "
+      "%.2f of the 90 ms limit: %s)\n",
       n, points, 1e3 * t_adev1.cpu, 1e3 * t_adev1.wall, 1e3 * kAllantoolsS, kAllantoolsS / t_adev1.cpu,
-      t_adev1.cpu <= 0.09 ? "met" : "MISSED");
-  std::printf("oadev octave, %d threads: %.1f ms wall (%.1f ms CPU)  (%.1fx allantools; limit 90 ms: %s)\n",
-              allan_threads(0), 1e3 * t_adev.wall, 1e3 * t_adev.cpu, kAllantoolsS / t_adev.wall,
-              t_adev.wall <= 0.09 ? "met" : "MISSED");
+      t_adev1.cpu / kLimit, t_adev1.cpu <= kLimit ? "met" : "MISSED");
   std::printf(
-      "oadev octave with noise ID, Greenhall EDF and chi2 CIs: 1 thread %.1f ms CPU; %d threads %.1f ms wall "
-      " "
-      "(%.1fx allantools' bare oadev)\n",
-      1e3 * t_ci1.cpu, allan_threads(0), 1e3 * t_ci.wall, kAllantoolsS / t_ci.wall);
+      "oadev octave, %d threads: %.1f ms wall (%.1f ms CPU)  (%.1fx allantools; %.2f of the limit: %s)\n",
+      allan_threads(0), 1e3 * t_adev.wall, 1e3 * t_adev.cpu, kAllantoolsS / t_adev.wall, t_adev.wall / kLimit,
+      t_adev.wall <= kLimit ? "met" : "MISSED");
+  std::printf(
+      "oadev octave with noise ID, Greenhall EDF and chi2 CIs: 1 thread %.1f ms CPU (%.1f ms wall); %d "
+      "threads "
+      "%.1f ms wall (%.1f ms CPU)\n",
+      1e3 * t_ci1.cpu, 1e3 * t_ci1.wall, allan_threads(0), 1e3 * t_ci.wall, 1e3 * t_ci.cpu);
 
   const std::string path = "/tmp/fogrig_allan_bench.csv";
   {
@@ -119,30 +137,29 @@ int main(int argc, char** argv) {
     out << buf;
     std::printf("wrote %s (%zu rows × 5 columns) in %.2f s\n", path.c_str(), n, seconds_since(t0));
   }
-  double t_read = 0.0;
-  const Timing t_total = best_of(2, [&] {
-    const auto r0 = Clock::now();
-    const CsvTable t = read_csv_file(path);
-    t_read = seconds_since(r0);
-    for (std::size_t c = 1; c < t.names.size(); ++c) {
-      const AllanCurve curve = overlapping_adev(t.columns[c], 200.0, AllanOptions{});
-      fit_allan_model(curve);
-    }
-  });
-  std::printf(
-      "analyze allan in-process (CSV read %.2f s wall + 4 channels ADEV/CI/fit): %.2f s wall (%.2f s CPU)  "
-      "(vs allantools' %.1f s for one channel's oadev alone: %.1fx; limit 0.9 s: %s)\n",
-      t_read, t_total.wall, t_total.cpu, kAllantoolsS, kAllantoolsS / t_total.wall,
-      t_total.wall <= kAllantoolsS ? "met" : "MISSED");
+  const Timing t_read = median_of(3, [&] { read_csv_file(path); });
+  std::printf("CSV read (read_csv_file, %d threads): %.2f s wall (%.2f s CPU)\n", allan_threads(0),
+              t_read.wall, t_read.cpu);
   if (argc > 1) {
     const std::string cmd = std::string(argv[1]) + " analyze allan --input " + path +
                             " --rate-hz 200 --unit dph --json > /dev/null";
-    const auto t0 = Clock::now();
-    const int rc = std::system(cmd.c_str());
-    const double t_cli = seconds_since(t0);
+    int rc = 0;
+    std::vector<double> wall, cpu;
+    for (int i = 0; i < 3; ++i) {
+      const double c0 = children_cpu_seconds();
+      const auto t0 = Clock::now();
+      rc |= std::system(cmd.c_str());
+      wall.push_back(seconds_since(t0));
+      cpu.push_back(children_cpu_seconds() - c0);
+    }
+    const double w = median(wall), c = median(cpu);
     std::printf(
-        "`fogrig analyze allan` end to end: %.2f s wall (rc %d; %.1fx allantools' one-channel oadev)\n",
-        t_cli, rc, kAllantoolsS / t_cli);
+        "`fogrig analyze allan --json` end to end (4 channels): %.2f s wall (%.2f s CPU), rc %d  (vs "
+        "allantools' "
+        "%.1f s for one channel's oadev alone: %.1fx; %.2f of the 0.9 s limit: %s)\n",
+        w, c, rc, kAllantoolsS, kAllantoolsS / w, w / kAllantoolsS, w < kAllantoolsS ? "met" : "MISSED");
+  } else {
+    std::printf("(pass the fogrig binary to time `fogrig analyze allan` end to end)\n");
   }
   std::remove(path.c_str());
   return 0;
