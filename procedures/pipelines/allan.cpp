@@ -560,8 +560,13 @@ bool identify_alpha_lag1(std::span<const double> phase, std::int64_t m, int& alp
   constexpr std::size_t kMaxPoints = 1u << 17;
   std::vector<double> v;
   v.reserve(std::min(kMaxPoints, phase.size() / static_cast<std::size_t>(m) + 1));
-  for (std::size_t i = 0; i < phase.size() && v.size() < kMaxPoints; i += static_cast<std::size_t>(m))
+  // A strided gather (one cache line per point once m ≥ 8): prefetched 16 points ahead, the
+  // hardware prefetcher does not follow strides across pages.
+  const auto step = static_cast<std::size_t>(m);
+  for (std::size_t i = 0; i < phase.size() && v.size() < kMaxPoints; i += step) {
+    if (step >= 8 && i + 16 * step < phase.size()) __builtin_prefetch(phase.data() + i + 16 * step);
     v.push_back(phase[i]);
+  }
   if (v.size() < 30) return false;
   detrend_quadratic(v);
   constexpr int kMaxDifferences = 2;  // ADEV: d_max = 2
