@@ -94,7 +94,9 @@ TEST_F(DemoTest, NoiseRunRecordsEverySampleAndRecoversTheInjectedArw) {
 }
 
 TEST_F(DemoTest, ServesTheApiUntilInterrupted) {
-  test::ChildProcess demo(FOGRIG_CLI, {"demo", "--param", "duration_s=30", "--port", "0", "--db", db("serve.db"), "--quiet"});
+  const std::string token_file = db("tokens.json");
+  test::ChildProcess demo(FOGRIG_CLI, {"demo", "--param", "duration_s=30", "--port", "0", "--db", db("serve.db"),
+                                       "--quiet", "--token-file", token_file});
   std::string url;
   const std::regex api_line(R"(^API: (http://[0-9.]+:[0-9]+)/)");
   for (int i = 0; i < 100 && url.empty(); ++i) {
@@ -108,6 +110,16 @@ TEST_F(DemoTest, ServesTheApiUntilInterrupted) {
   auto health = client.get("/api/v1/health");
   EXPECT_EQ(health.status, 200);
   EXPECT_EQ(health.json()["status"], "ok");
+  // The demo's API needs its tokens: fresh ones in a file only the user can read.
+  EXPECT_EQ(client.get("/api/v1/runs").status, 401);
+  EXPECT_EQ(std::filesystem::status(token_file).permissions() & std::filesystem::perms::all,
+            std::filesystem::perms::owner_read | std::filesystem::perms::owner_write);
+  std::ifstream tf(token_file);
+  const json tokens = json::parse(tf);
+  ASSERT_EQ(tokens["viewer"].get<std::string>().size(), 64u);
+  ASSERT_NE(tokens["viewer"], tokens["operator"]);
+  client.set_bearer_token(tokens["viewer"].get<std::string>());
+  EXPECT_EQ(client.post("/api/v1/runs/1/stop", json::object()).status, 403) << "a viewer cannot control";
   auto runs = client.get("/api/v1/runs");
   ASSERT_EQ(runs.status, 200) << runs.body;
   auto results = client.get("/api/v1/runs/1/results");

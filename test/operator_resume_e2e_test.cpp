@@ -13,6 +13,7 @@
 #include "storage/run_store.hpp"
 #include "storage/sample_store.hpp"
 #include "test/child_process.hpp"
+#include "web/auth.hpp"
 #include "web/client.hpp"
 
 namespace fogrig {
@@ -220,13 +221,19 @@ TEST_F(OperatorResumeTest, DemoResumesARunAfterKill9FromItsLastCompletedStep) {
 
 // fogrigd on `fogrig sim`: killed during a noise run, started again, and the run resumed over HTTP.
 TEST_F(OperatorResumeTest, DaemonResumesAnInterruptedRunOverHttp) {
+  const std::string kToken = web::random_token();
   test::ChildProcess sim(FOGRIG_CLI, {"sim", "--free-ports", "--speed", "5"});
   auto line = sim.read_line(30s);
   ASSERT_TRUE(line);
   const json ep = json::parse(*line);
-  const std::string config =
-      write("fogrigd.json",
-            {{"db", path("d.db")}, {"imu", {{"device", ep["imu"]["device"]}}}, {"http", {{"port", 0}}}});
+  const std::string config = write(
+      "fogrigd.json",
+      {{"db", path("d.db")},
+       {"imu", {{"device", ep["imu"]["device"]}}},
+       {"http", {{"port", 0}}},
+       {"auth",
+        {{"tokens",
+          json::array({{{"name", "test"}, {"role", "operator"}, {"sha256", web::sha256_hex(kToken)}}})}}}});
   auto start_daemon = [&](std::unique_ptr<test::ChildProcess>& d) {
     d = std::make_unique<test::ChildProcess>(FOGRIGD, std::vector<std::string>{"--config", config});
     for (int i = 0; i < 200; ++i) {
@@ -241,6 +248,7 @@ TEST_F(OperatorResumeTest, DaemonResumesAnInterruptedRunOverHttp) {
   ASSERT_FALSE(url.empty());
   {
     auto c = web::HttpClient::from_url(url);
+    c.set_bearer_token(kToken);
     auto r = c.post("/api/v1/runs", {{"procedure", "noise"}, {"params", {{"duration_s", 40}}}});
     ASSERT_EQ(r.status, 201) << r.body;
     ASSERT_TRUE(eventually(
@@ -257,6 +265,8 @@ TEST_F(OperatorResumeTest, DaemonResumesAnInterruptedRunOverHttp) {
   url = start_daemon(daemon);
   ASSERT_FALSE(url.empty());
   auto c = web::HttpClient::from_url(url);
+  EXPECT_EQ(c.post("/api/v1/runs/1/resume", json::object()).status, 401) << "control needs the token";
+  c.set_bearer_token(kToken);
   EXPECT_EQ(c.get("/api/v1/runs/1").json()["status"], "interrupted");
   EXPECT_EQ(c.post("/api/v1/runs/1/pause", json::object()).status, 409) << "not the active run";
   auto r = c.post("/api/v1/runs/1/resume", json::object());

@@ -31,7 +31,8 @@ const std::string& Api::openapi_document() {
 Api::Api(ApiContext ctx)
     : ctx_(std::move(ctx)),
       started_(std::chrono::steady_clock::now()),
-      stores_(std::make_unique<StorePool>(ctx_.db_path, ctx_.max_idle_stores)) {
+      stores_(std::make_unique<StorePool>(ctx_.db_path, ctx_.max_idle_stores)),
+      auth_(std::make_unique<Authenticator>(ctx_.auth)) {
   if (ctx_.version.empty()) ctx_.version = FOGRIG_VERSION;
   { auto first = stores_->lease(); }  // open (and migrate) now: a bad path fails here, not per request
 
@@ -45,6 +46,16 @@ Api::Api(ApiContext ctx)
   router_.add("GET", "/api/v1/openapi.json", [](const Request&, const PathParams&) {
     return Response::text(openapi_document(), std::string(kJsonContentType));
   });
+  if (ctx_.live) {
+    router_.add("GET", "/api/v1/live", [hub = ctx_.live](const Request& req, const PathParams&) {
+      req.query.only_keys({});
+      Response r;
+      r.content_type = "text/event-stream; charset=utf-8";
+      r.headers["X-Accel-Buffering"] = "no";  // a reverse proxy must not buffer the stream
+      r.stream = hub->subscribe();
+      return r;
+    });
+  }
   detail::add_run_routes(router_, env);
   detail::add_sample_routes(router_, env);
   detail::add_control_routes(router_, env);
@@ -53,7 +64,44 @@ Api::Api(ApiContext ctx)
 
 Api::~Api() = default;
 
-Response Api::handle(const Request& req) const { return router_.handle(req); }
+std::optional<Role> Api::required_role(const Request& req) {
+  const bool api = req.path.rfind("/api/", 0) == 0 || req.path == "/metrics";
+  if (!api || req.path == "/api/v1/health") return std::nullopt;
+  const bool read = req.method == "GET" || req.method == "HEAD";
+  return read ? Role::viewer : Role::operator_;
+}
+
+Response Api::handle(const Request& req) const {
+  if (auth_->enabled()) {
+    if (const auto role = required_role(req)) {
+      const bool read = req.method == "GET" || req.method == "HEAD";
+      const auto d = auth_->check(req.header("Authorization"), req.remote_address, *role, read);
+      switch (d.kind) {
+        case AuthDecision::allowed:
+          break;
+        case AuthDecision::unauthorized: {
+          Response r = error_response(401, "unauthorized", d.message);
+          r.headers["WWW-Authenticate"] =
+              req.header("Authorization").empty()
+                  ? std::string(R"(Bearer realm="fogrig")")
+                  : std::string(R"(Bearer realm="fogrig", error="invalid_token")");
+          return r;
+        }
+        case AuthDecision::forbidden: {
+          Response r = error_response(403, "forbidden", d.message);
+          r.headers["WWW-Authenticate"] = R"(Bearer realm="fogrig", error="insufficient_scope")";
+          return r;
+        }
+        case AuthDecision::rate_limited: {
+          Response r = error_response(429, "too_many_requests", d.message);
+          r.headers["Retry-After"] = std::to_string(d.retry_after.count());
+          return r;
+        }
+      }
+    }
+  }
+  return router_.handle(req);
+}
 
 Handler Api::handler() const {
   return [this](const Request& req) { return handle(req); };

@@ -19,9 +19,12 @@
 #include <functional>
 #include <memory>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <string>
 #include <vector>
 
+#include "web/auth.hpp"
+#include "web/live_hub.hpp"
 #include "web/router.hpp"
 
 namespace fogrig::web {
@@ -52,6 +55,12 @@ struct ApiContext {
   std::string static_dir;           // files served at GET / (index.html); empty = none
   std::size_t max_idle_stores = 4;  // idle store pairs kept open in the pool
   ApiHooks hooks;
+  // Bearer tokens (web/auth.hpp, docs/api.md "Authorisation"); disabled by default. When
+  // enabled: GET /api/v1/health and the static files are open; other GET/HEAD requests need
+  // viewer, every other method operator.
+  AuthOptions auth;
+  // GET /api/v1/live (server-sent events) streams what is published here; null = no route.
+  std::shared_ptr<LiveHub> live;
 };
 
 class StorePool;
@@ -64,8 +73,11 @@ class Api {
   Api(const Api&) = delete;
   Api& operator=(const Api&) = delete;
 
-  // Thread-safe. Never throws: errors are JSON error responses.
+  // Thread-safe. Never throws: errors are JSON error responses. Checks the bearer token first
+  // (401 with WWW-Authenticate: Bearer, 403 for a role too low, 429 with Retry-After).
   Response handle(const Request& req) const;
+  // The role a request needs (nullopt: open).
+  static std::optional<Role> required_role(const Request& req);
   // A Handler for web::Server that calls handle(); the Api must outlive the server.
   Handler handler() const;
   // Every (method, pattern) this Api serves (depends on the hooks set).
@@ -77,6 +89,7 @@ class Api {
   ApiContext ctx_;
   std::chrono::steady_clock::time_point started_;
   std::unique_ptr<StorePool> stores_;
+  std::unique_ptr<Authenticator> auth_;
   Router router_;
 };
 

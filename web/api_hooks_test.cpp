@@ -40,7 +40,10 @@ ApiHooks recording_hooks(Calls& calls) {
 
 class ApiHooksTest : public testing::ApiServerTest {
  protected:
-  void SetUp() override { start(recording_hooks(calls)); }
+  void SetUp() override {
+    live = std::make_shared<LiveHub>();
+    start(recording_hooks(calls));
+  }
   Calls calls;
 };
 

@@ -40,6 +40,7 @@ struct HttpClient::Impl {
   std::optional<tcp::socket> socket;
   beast::flat_buffer buffer;
   int connects = 0;
+  std::string bearer;
 
   // Runs the io_context until `done` or the timeout; on timeout closes the socket.
   void run(const bool& done, const char* what) {
@@ -159,6 +160,8 @@ HttpClient::~HttpClient() = default;
 HttpClient::HttpClient(HttpClient&&) noexcept = default;
 HttpClient& HttpClient::operator=(HttpClient&&) noexcept = default;
 
+void HttpClient::set_bearer_token(std::string token) { impl_->bearer = std::move(token); }
+
 ClientResponse HttpClient::request(const std::string& method, const std::string& target,
                                    const std::string& body, const Headers& headers) {
   // A kept-alive connection the server has since closed fails on first use: retry a GET once
@@ -170,6 +173,7 @@ ClientResponse HttpClient::request(const std::string& method, const std::string&
     if (req.method() == http::verb::unknown) req.method_string(method);
     req.set(http::field::host, fmt::format("{}:{}", impl_->host, impl_->port));
     req.set(http::field::user_agent, "fogrig-client");
+    if (!impl_->bearer.empty()) req.set(http::field::authorization, "Bearer " + impl_->bearer);
     for (const auto& [name, value] : headers) req.set(name, value);
     req.body() = body;
     req.keep_alive(true);

@@ -48,6 +48,10 @@ class HttpClient {
   HttpClient(HttpClient&&) noexcept;
   HttpClient& operator=(HttpClient&&) noexcept;
 
+  // Sent as `Authorization: Bearer TOKEN` with every request() from now on ("" = none); a
+  // header passed to request() overrides it.
+  void set_bearer_token(std::string token);
+
   ClientResponse request(const std::string& method, const std::string& target, const std::string& body = {},
                          const Headers& headers = {});
   ClientResponse get(const std::string& target) { return request("GET", target); }

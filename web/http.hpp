@@ -4,7 +4,10 @@
 // socket and compiled without Boost.Beast; web/server.cpp converts to and from Beast messages.
 #pragma once
 
+#include <chrono>
+#include <functional>
 #include <map>
+#include <memory>
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
@@ -32,6 +35,7 @@ struct Request {
   Query query;         // parsed query string
   Headers headers;
   std::string body;
+  std::string remote_address;  // the peer's IP address (set by the server; "" in handler tests)
 
   // Builds path and query from a raw target; throws BadRequest (field "target") when the
   // target is not an origin-form path or has a bad percent escape.
@@ -40,11 +44,28 @@ struct Request {
   std::string header(const std::string& name) const;
 };
 
+// The body of a streamed response (server-sent events): the server writes the head, then what
+// take() returns whenever the source calls its wake function, a heartbeat() after
+// heartbeat_interval() without data, and closing() before it closes on shutdown. The connection
+// is not kept alive. start(), take() and finished() are called on the connection's strand;
+// the wake function may be called from any thread.
+class StreamSource {
+ public:
+  virtual ~StreamSource() = default;
+  virtual void start(std::function<void()> wake) = 0;
+  virtual std::string take() = 0;  // "" = nothing now
+  virtual std::string heartbeat() = 0;
+  virtual std::string closing() = 0;
+  virtual bool finished() const = 0;  // the source has ended (after take() returned the rest)
+  virtual std::chrono::milliseconds heartbeat_interval() const = 0;
+};
+
 struct Response {
   int status = 200;
   std::string content_type{kJsonContentType};
   std::string body;
   Headers headers;  // extra headers (e.g. Allow); Content-Type/Length are set by the server
+  std::shared_ptr<StreamSource> stream;  // set: a streamed body instead of `body`
 
   static Response json(const nlohmann::json& body, int status = 200);
   static Response text(std::string body, std::string content_type, int status = 200);

@@ -4,10 +4,12 @@
 // it is a false positive in a system header that pragmas around the #include cannot reach.
 #pragma GCC diagnostic ignored "-Wnull-dereference"
 
+#include <fmt/format.h>
 #include <spdlog/spdlog.h>
 
 #include <boost/asio/dispatch.hpp>
 #include <boost/asio/post.hpp>
+#include <boost/asio/write.hpp>
 
 namespace fogrig::web::detail {
 
@@ -86,6 +88,14 @@ Session::~Session() {
 }
 
 void Session::run() {
+  beast::error_code ec;
+  const auto peer = stream_.socket().remote_endpoint(ec);
+  if (!ec) {
+    const auto a = peer.address();
+    remote_address_ = a.is_v6() && a.to_v6().is_v4_mapped()
+                          ? net::ip::make_address_v4(net::ip::v4_mapped, a.to_v6()).to_string()
+                          : a.to_string();
+  }
   id_ = shared_->add(weak_from_this());
   registered_ = true;
   ++shared_->connections;
@@ -98,6 +108,7 @@ void Session::run() {
 void Session::begin_shutdown() {
   net::post(stream_.get_executor(), [self = shared_from_this()] {
     self->stopping_ = true;
+    if (self->stream_source_) return self->stream_pump();  // writes the closing event, then closes
     if (self->idle()) self->close_now();
   });
 }
@@ -167,6 +178,7 @@ void Session::handle_request() {
       Request r = Request::from_target(std::string(req.method_string()), std::string(req.target()),
                                        std::move(req.body()));
       for (const auto& field : req) r.headers[std::string(field.name_string())] = std::string(field.value());
+      r.remote_address = remote_address_;
       resp = shared_->handler(r);
     } catch (const HttpError& e) {
       resp = error_response(e);
@@ -177,6 +189,7 @@ void Session::handle_request() {
     }
   }
   ++shared_->requests;
+  if (resp.stream) return start_stream(resp, req.version());
   // Decided after the handler: a stop() that came while it ran closes this connection.
   const bool keep_alive = req.keep_alive() && !stopping_ && !shared_->stopping;
 
@@ -264,9 +277,78 @@ void Session::drain(std::size_t drained) {
                           });
 }
 
+// --- streamed responses ---------------------------------------------------------------------
+// The head goes out with Connection: close and no length (the body ends when the connection
+// does). No further request is read; a read on the raw socket only notices the client leaving.
+void Session::start_stream(const web::Response& resp, unsigned version) {
+  no_more_reads_ = true;
+  stream_source_ = resp.stream;
+  std::string head =
+      fmt::format("HTTP/{}.{} {} {}\r\nServer: {}\r\nContent-Type: {}\r\n", version / 10, version % 10,
+                  resp.status, std::string(http::obsolete_reason(static_cast<http::status>(resp.status))),
+                  shared_->options.server_name, resp.content_type);
+  for (const auto& [name, value] : resp.headers) head += name + ": " + value + "\r\n";
+  head += "Cache-Control: no-cache\r\nConnection: close\r\n\r\n";
+  stream_out_ = std::move(head);
+  heartbeat_timer_.emplace(stream_.get_executor());
+  stream_.socket().async_read_some(net::buffer(drain_buffer_),
+                                   [self = shared_from_this()](beast::error_code, std::size_t) {
+                                     self->close_now();  // the client left (or sent something: not allowed)
+                                   });
+  std::weak_ptr<Session> weak = weak_from_this();
+  stream_source_->start([weak, ex = stream_.get_executor()] {
+    net::post(ex, [weak] {
+      if (auto self = weak.lock()) self->stream_pump();
+    });
+  });
+  stream_writing_ = true;
+  stream_write(std::move(stream_out_), false);
+}
+
+void Session::stream_pump() {
+  if (closed_ || stream_writing_ || stream_closing_) return;
+  std::string text = stream_source_->take();
+  if (stopping_ || shared_->stopping || stream_source_->finished()) {
+    stream_closing_ = true;
+    text += stream_source_->closing();
+    stream_writing_ = true;
+    return stream_write(std::move(text), true);
+  }
+  if (text.empty()) return;
+  stream_writing_ = true;
+  stream_write(std::move(text), false);
+}
+
+void Session::stream_write(std::string text, bool last) {
+  stream_out_ = std::move(text);
+  stream_.expires_after(shared_->options.write_timeout);
+  net::async_write(stream_, net::buffer(stream_out_),
+                   [self = shared_from_this(), last](beast::error_code ec, std::size_t) {
+                     self->stream_writing_ = false;
+                     if (self->closed_) return;
+                     if (ec) {
+                       spdlog::debug("web: connection {} stream write: {}", self->id_, ec.message());
+                       return self->close_now();
+                     }
+                     if (last) return self->close_gracefully();
+                     self->arm_heartbeat();
+                     self->stream_pump();
+                   });
+}
+
+void Session::arm_heartbeat() {
+  heartbeat_timer_->expires_after(stream_source_->heartbeat_interval());
+  heartbeat_timer_->async_wait([self = shared_from_this()](beast::error_code ec) {
+    if (ec || self->closed_ || self->stream_writing_ || self->stream_closing_) return;
+    self->stream_writing_ = true;
+    self->stream_write(self->stream_source_->heartbeat(), false);
+  });
+}
+
 void Session::close_now() {
   if (closed_) return;
   closed_ = true;
+  if (heartbeat_timer_) heartbeat_timer_->cancel();
   beast::error_code ec;
   stream_.socket().shutdown(tcp::socket::shutdown_both, ec);
   stream_.close();

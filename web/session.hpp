@@ -5,6 +5,7 @@
 #include <array>
 #include <atomic>
 #include <boost/asio/ip/tcp.hpp>
+#include <boost/asio/steady_timer.hpp>
 #include <boost/beast/core.hpp>
 #include <boost/beast/http.hpp>
 #include <condition_variable>
@@ -66,6 +67,11 @@ class Session : public std::enable_shared_from_this<Session> {
   void drain(std::size_t drained);
   void close_now();
   bool idle() const;
+  // Streamed responses (server-sent events, web/http.hpp StreamSource).
+  void start_stream(const web::Response& resp, unsigned version);
+  void stream_pump();
+  void stream_write(std::string text, bool last);
+  void arm_heartbeat();
 
   boost::beast::tcp_stream stream_;
   boost::beast::flat_buffer buffer_;
@@ -73,6 +79,7 @@ class Session : public std::enable_shared_from_this<Session> {
   std::deque<Response> queue_;
   std::shared_ptr<ServerShared> shared_;
   std::uint64_t id_ = 0;
+  std::string remote_address_;
   bool registered_ = false;
   bool reading_ = false;
   bool stopping_ = false;
@@ -80,6 +87,11 @@ class Session : public std::enable_shared_from_this<Session> {
   bool no_more_reads_ = false;  // a response closes the connection: read no further request
   bool linger_ = false;         // drain the client's unread bytes before closing (after 413/431/400)
   std::array<char, 16384> drain_buffer_{};
+  std::shared_ptr<StreamSource> stream_source_;
+  std::optional<boost::asio::steady_timer> heartbeat_timer_;
+  std::string stream_out_;
+  bool stream_writing_ = false;
+  bool stream_closing_ = false;  // the closing text is written or being written
 };
 
 }  // namespace fogrig::web::detail

@@ -9,6 +9,7 @@
 #include <filesystem>
 #include <memory>
 #include <string>
+#include <thread>
 
 #include "storage/run_store.hpp"
 #include "storage/sample_store.hpp"
@@ -89,6 +90,8 @@ class ApiServerTest : public ::testing::Test {
     ApiContext ctx;
     ctx.db_path = db_path;
     ctx.hooks = std::move(hooks);
+    ctx.auth = auth;
+    ctx.live = live;
     api = std::make_unique<Api>(std::move(ctx));
     server = std::make_unique<Server>(api->handler(), options);
     client = std::make_unique<HttpClient>("127.0.0.1", server->port());
@@ -101,10 +104,23 @@ class ApiServerTest : public ::testing::Test {
   TempDir dir;
   std::string db_path = dir.file("runs.db");
   SampleDb db{db_path};
+  AuthOptions auth;               // set before start() to require tokens
+  std::shared_ptr<LiveHub> live;  // set before start() for GET /api/v1/live
   std::unique_ptr<Api> api;
   std::unique_ptr<Server> server;
   std::unique_ptr<HttpClient> client;
 };
+
+// Polls `ok` every 10 ms until it is true or `timeout` has passed; returns the last value.
+template <class F>
+bool eventually(F ok, std::chrono::milliseconds timeout) {
+  const auto end = std::chrono::steady_clock::now() + timeout;
+  while (std::chrono::steady_clock::now() < end) {
+    if (ok()) return true;
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  return ok();
+}
 
 // The error object of a response, checking the JSON error shape.
 inline nlohmann::json error_of(const ClientResponse& r) {

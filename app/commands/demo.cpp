@@ -1,8 +1,13 @@
 // fogrig demo: the virtual rig and the daemon in one process; runs a procedure, prints a
 // summary (estimates beside the injected truth) and serves the API until Ctrl-C (or --exit).
+#include <fcntl.h>
 #include <fmt/format.h>
+#include <sys/stat.h>
+#include <unistd.h>
 
+#include <cerrno>
 #include <csignal>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
@@ -17,6 +22,7 @@
 #include "sim/control_client.hpp"
 #include "sim/virtual_rig.hpp"
 #include "storage/run_store.hpp"
+#include "web/auth.hpp"
 
 namespace fogrig::app {
 namespace {
@@ -34,6 +40,34 @@ struct DemoOptions {
   bool quiet = false;
   std::int64_t resume = 0;  // run id; 0 = start --procedure
   std::string plan;         // a user plan (JSON file) instead of --procedure
+  std::string token_file;   // where the fresh viewer/operator tokens are written; empty = nowhere
+};
+
+// The demo's API always needs tokens: a fresh viewer and operator token per start, configured
+// by their SHA-256 only; written (mode 0600) to --token-file for a person or a test to use.
+struct DemoTokens {
+  std::string viewer = web::random_token();
+  std::string op = web::random_token();
+
+  web::AuthOptions auth() const {
+    web::AuthOptions a;
+    a.enabled = true;
+    a.tokens.push_back({"demo viewer", web::Role::viewer, web::sha256(viewer)});
+    a.tokens.push_back({"demo operator", web::Role::operator_, web::sha256(op)});
+    return a;
+  }
+
+  void write(const std::string& path) const {
+    const int fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0600);
+    if (fd < 0)
+      throw CommandError(fmt::format("--token-file: cannot write {}: {}", path, std::strerror(errno)));
+    const std::string text = json{{"viewer", viewer}, {"operator", op}}.dump() + "\n";
+    const bool ok =
+        ::fchmod(fd, 0600) == 0 && ::write(fd, text.data(), text.size()) == static_cast<ssize_t>(text.size());
+    const int err = errno;
+    ::close(fd);
+    if (!ok) throw CommandError(fmt::format("--token-file: cannot write {}: {}", path, std::strerror(err)));
+  }
 };
 
 json load_json_file(const std::string& path, const char* what) {
@@ -169,6 +203,9 @@ int run_demo(const DemoOptions& o) {
     throw CommandError(std::string("--speed: ") + e.what());
   }
 
+  const DemoTokens tokens;
+  if (!o.token_file.empty()) tokens.write(o.token_file);
+
   SignalWatcher signals;
   sim::VirtualRig rig(config);
   rig.start(speed);
@@ -183,6 +220,7 @@ int run_demo(const DemoOptions& o) {
   d.sim_config = rig.truth();
   d.rig_config = {{"virtual", true}, {"endpoints", endpoints}};
   d.ambient_c = config.chamber.ambient_c;
+  d.auth = tokens.auth();
   if (endpoints.contains("turntable")) {
     rig::AcutrolOptions t;
     t.endpoint.host = host_of(endpoints["turntable"]);
@@ -202,6 +240,7 @@ int run_demo(const DemoOptions& o) {
 
   VirtualOperatorOptions vo;
   vo.api_url = daemon.url();
+  vo.api_token = tokens.op;
   vo.db_path = o.db;
   std::shared_ptr<sim::ControlClient> control;
   if (endpoints.contains("control")) {
@@ -299,6 +338,9 @@ FOGRIG_COMMAND(
       sub.add_option("--plan", o->plan, "run this plan (JSON, docs/procedures.md) instead of --procedure");
       sub.add_option("--resume", o->resume, "continue the interrupted run ID of --db (no --procedure)")
           ->check(CLI::PositiveNumber);
+      sub.add_option(
+          "--token-file", o->token_file,
+          "write fresh API tokens {\"viewer\", \"operator\"} here (mode 0600); the API needs them");
       sub.add_flag("--exit", o->exit_after, "exit after the summary instead of serving");
       sub.add_flag("--quiet", o->quiet, "no progress lines");
       return [o] { return run_demo(*o); };

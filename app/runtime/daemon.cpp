@@ -11,6 +11,7 @@
 #include <thread>
 #include <vector>
 
+#include "core/units.hpp"
 #include "daq/acquisition.hpp"
 #include "daq/serial_link.hpp"
 #include "procedures/catalog.hpp"
@@ -20,6 +21,7 @@
 #include "storage/sample_store.hpp"
 #include "web/api.hpp"
 #include "web/errors.hpp"
+#include "web/live_hub.hpp"
 #include "web/server.hpp"
 
 namespace fogrig::app {
@@ -58,6 +60,46 @@ json link_stats_json(const daq::LinkStats& s) {
           {"status_faults", s.decoder.status_faults}};
 }
 }  // namespace
+
+// The live stream's samples: the unit's stream averaged over blocks of `n` samples (~10 Hz per
+// channel), rates in °/s, temperatures in °C. Called on the acquisition's thread only.
+class LiveSampler {
+ public:
+  LiveSampler(std::shared_ptr<web::LiveHub> hub, const storage::StreamLayout& layout, double points_hz)
+      : hub_(std::move(hub)),
+        layout_(layout),
+        n_(std::max(1, static_cast<int>(layout.rate_hz / points_hz + 0.5))) {}
+
+  void on_sample(const core::RawSample& s) {
+    for (int c = 0; c < layout_.rate_channels; ++c) rate_[c] += s.rate[c];
+    for (int c = 0; c < layout_.temp_channels; ++c) temp_[c] += s.temp[c];
+    if (++count_ < n_) return;
+    json rates = json::object(), temps = json::object();
+    for (int c = 0; c < layout_.rate_channels; ++c) {
+      const double lsb = c < static_cast<int>(layout_.channel_lsb.size()) ? layout_.channel_lsb[c]
+                                                                          : storage::default_rate_lsb_rads();
+      rates[layout_.channel_names.at(c)] = units::rads_to_dps(rate_[c] / count_ * lsb);
+    }
+    for (int c = 0; c < layout_.temp_channels; ++c)
+      temps["t" + std::to_string(c + 1)] = temp_[c] / count_ * layout_.temp_lsb_c;
+    hub_->publish("samples", {{"index", s.index},
+                              {"t_s", static_cast<double>(s.index) / layout_.rate_hz},
+                              {"n", count_},
+                              {"rate_dps", std::move(rates)},
+                              {"temp_c", std::move(temps)}});
+    rate_.fill(0);
+    temp_.fill(0);
+    count_ = 0;
+  }
+
+ private:
+  std::shared_ptr<web::LiveHub> hub_;
+  storage::StreamLayout layout_;
+  int n_;
+  int count_ = 0;
+  std::array<double, core::kMaxRateChannels> rate_{};
+  std::array<double, core::kMaxTempChannels> temp_{};
+};
 
 // The engine behind the API's control endpoints; engine errors become HTTP errors.
 web::ApiHooks api_hooks(procedures::Engine& engine, std::function<json()> rig_status) {
@@ -132,7 +174,9 @@ struct Daemon::Impl {
   std::unique_ptr<web::Api> api;
   std::unique_ptr<web::Server> server;
   std::mutex events_mu;
-  std::unique_ptr<storage::RunStore> events_store;  // link events into the active run
+  std::unique_ptr<storage::RunStore> events_store;                        // link events into the active run
+  std::shared_ptr<web::LiveHub> live = std::make_shared<web::LiveHub>();  // GET /api/v1/live
+  std::shared_ptr<LiveSampler> live_sampler;
 
   explicit Impl(DaemonOptions o) : opt(std::move(o)) {}
 
@@ -226,6 +270,7 @@ struct Daemon::Impl {
 
   // Stops what was started, in reverse order; safe on a partly constructed daemon.
   void shutdown() {
+    live->close();   // live clients get their closing event
     server.reset();  // graceful: requests in flight get their answer
     api.reset();
     stop_poller();
@@ -245,6 +290,10 @@ struct Daemon::Impl {
     acquisition->on_link_event(ev);
     spdlog::log(ev.is_error() ? spdlog::level::warn : spdlog::level::info, "imu link {}: {} {}", ev.device,
                 daq::to_string(ev.kind), ev.message);
+    live->publish("link", {{"device", ev.device},
+                           {"kind", daq::to_string(ev.kind)},
+                           {"error", ev.is_error()},
+                           {"message", ev.message}});
     if (!engine) return;
     const auto run = engine->active_run();
     if (!run) return;
@@ -282,6 +331,8 @@ void Daemon::start() {
   d.recorder =
       std::make_unique<procedures::StreamRecorder>(*d.writer, space_unit_layout(d.opt.imu_rate_hz),
                                                    [this] { return link_stats_json(impl_->link->stats()); });
+  d.live_sampler = std::make_shared<LiveSampler>(d.live, space_unit_layout(d.opt.imu_rate_hz), 10.0);
+  d.recorder->set_live_tap([s = d.live_sampler](const core::RawSample& x) { s->on_sample(x); }, 1);
   d.acquisition = std::make_unique<daq::Acquisition>(*d.recorder, daq::AcquisitionOptions{d.opt.imu_rate_hz});
   daq::SerialLinkOptions lo;
   lo.device = d.opt.imu_device;
@@ -324,12 +375,20 @@ void Daemon::start() {
     c["endpoint"] = d.opt.chamber->host + ":" + std::to_string(d.opt.chamber->port);
   }
   eo.rig_config["ambient_c"] = d.opt.ambient_c;
+  eo.on_event = [hub = d.live](const json& j) { hub->publish(j.value("type", std::string("event")), j); };
   d.engine = std::make_unique<procedures::Engine>(std::move(eo), *d.recorder);
   if (d.opt.http_port >= 0) {
     web::ApiContext ctx;
     ctx.db_path = d.opt.db_path;
     ctx.static_dir = d.opt.static_dir;
     ctx.hooks = api_hooks(*d.engine, [this] { return rig_status(); });
+    ctx.auth = d.opt.auth;
+    ctx.live = d.live;
+    if (ctx.auth.enabled)
+      spdlog::info("web: bearer tokens required ({} configured{})", ctx.auth.tokens.size(),
+                   ctx.auth.open_reads_on_loopback ? "; reads open on loopback" : "");
+    else
+      spdlog::warn("web: no \"auth\" in the config: the API is open to every local user");
     d.api = std::make_unique<web::Api>(std::move(ctx));
     web::ServerOptions so;
     so.bind_address = d.opt.http_bind;

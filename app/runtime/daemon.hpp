@@ -23,6 +23,7 @@
 #include "procedures/engine.hpp"
 #include "rig/chamber_watlow.hpp"
 #include "rig/turntable_acutrol.hpp"
+#include "web/auth.hpp"
 
 namespace fogrig::app {
 
@@ -45,6 +46,10 @@ struct DaemonOptions {
   std::optional<rig::WatlowOptions> chamber;
   double ambient_c = 22.0;                        // the chamber's safe-state set point, °C
   std::chrono::milliseconds poll_interval{1000};  // device state refresh while idle
+  // Bearer tokens of the API (config "auth": {"tokens": [{"name","role","sha256"}],
+  // "open_reads_on_loopback", "max_failures", "failure_window_s"}); disabled without "auth",
+  // which only a loopback http.bind allows.
+  web::AuthOptions auth;
 
   // Reads the daemon's JSON config (docs/daemon.md); throws std::invalid_argument naming the key.
   static DaemonOptions from_json(const nlohmann::json& j);

@@ -113,6 +113,67 @@ rig::WatlowOptions chamber_options(const json& v) {
   return o;
 }
 
+web::AuthOptions auth_options(const json& v) {
+  require_object(v, "auth");
+  web::AuthOptions o;
+  o.enabled = true;
+  bool have_tokens = false;
+  for (const auto& [k, x] : v.items()) {
+    const std::string key = "auth." + k;
+    if (k == "tokens") {
+      if (!x.is_array()) bad(key, "must be an array of {\"name\", \"role\", \"sha256\"}");
+      have_tokens = true;
+      for (std::size_t i = 0; i < x.size(); ++i) {
+        const std::string tk = key + "[" + std::to_string(i) + "]";
+        require_object(x[i], tk);
+        web::TokenEntry t;
+        bool have_role = false, have_hash = false;
+        for (const auto& [tkk, tv] : x[i].items()) {
+          const std::string fk = tk + "." + tkk;
+          if (tkk == "name") {
+            t.name = get_string(tv, fk);
+          } else if (tkk == "role") {
+            try {
+              t.role = web::role_from_string(get_string(tv, fk));
+            } catch (const std::invalid_argument& e) {
+              bad(fk, e.what());
+            }
+            have_role = true;
+          } else if (tkk == "sha256") {
+            try {
+              t.sha256 = web::digest_from_hex(get_string(tv, fk));
+            } catch (const std::invalid_argument& e) {
+              bad(fk, e.what());
+            }
+            have_hash = true;
+          } else {
+            bad(fk, "unknown key");
+          }
+        }
+        if (!have_role) bad(tk + ".role", "is required");
+        if (!have_hash) bad(tk + ".sha256", "is required (sha256sum of the token)");
+        if (t.name.empty()) t.name = "token " + std::to_string(i);
+        o.tokens.push_back(std::move(t));
+      }
+    } else if (k == "open_reads_on_loopback") {
+      if (!x.is_boolean()) bad(key, "must be true or false");
+      o.open_reads_on_loopback = x.get<bool>();
+    } else if (k == "max_failures") {
+      const long long n = get_int(x, key);
+      if (n < 1 || n > 1000000) bad(key, "must be 1..1000000");
+      o.max_failures = static_cast<int>(n);
+    } else if (k == "failure_window_s") {
+      const long long n = get_int(x, key);
+      if (n < 1 || n > 86400) bad(key, "must be 1..86400");
+      o.failure_window = std::chrono::seconds(n);
+    } else {
+      bad(key, "unknown key");
+    }
+  }
+  if (!have_tokens || o.tokens.empty()) bad("auth.tokens", "at least one token is required");
+  return o;
+}
+
 }  // namespace
 
 DaemonOptions DaemonOptions::from_json(const json& j) {
@@ -162,6 +223,8 @@ DaemonOptions DaemonOptions::from_json(const json& j) {
       const long long ms = get_int(v, key);
       if (ms < 50 || ms > 600000) bad(key, "must be 50..600000");
       o.poll_interval = std::chrono::milliseconds(ms);
+    } else if (key == "auth") {
+      o.auth = auth_options(v);
     } else if (key == "rig") {
       if (!v.is_object()) bad(key, "must be an object");
       o.rig_config = v;
@@ -170,6 +233,8 @@ DaemonOptions DaemonOptions::from_json(const json& j) {
     }
   }
   if (o.imu_device.empty()) bad("imu.device", "is required");
+  if (!o.auth.enabled && o.http_port >= 0 && !web::is_loopback_address(o.http_bind))
+    bad("auth", "is required when http.bind is not a loopback address (got " + o.http_bind + ")");
   return o;
 }
 

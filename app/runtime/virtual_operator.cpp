@@ -68,7 +68,10 @@ void VirtualOperator::handle(const json& prompt) {
   const std::string text = prompt.value("text", "");
   storage::RunStore store(opt_.db_path);
   std::optional<web::HttpClient> http;
-  if (!opt_.api_url.empty()) http.emplace(web::HttpClient::from_url(opt_.api_url));
+  if (!opt_.api_url.empty()) {
+    http.emplace(web::HttpClient::from_url(opt_.api_url));
+    http->set_bearer_token(opt_.api_token);
+  }
 
   const json action = prompt_action(prompt, store);
   if (action.is_object()) {

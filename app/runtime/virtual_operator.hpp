@@ -3,12 +3,12 @@
 // It watches the engine's open prompt. A prompt with an `action` (a sim control request, e.g.
 // {"op":"mount","setup":"X"}) is performed through `perform` (the demo passes
 // sim::ControlClient::call on the virtual rig's control endpoint); then the prompt is answered
-// with its first choice through the daemon's own HTTP API (POST /api/v1/runs/{id}/prompt), as a
-// person at the operator page would. A prompt without an action gets the first choice too.
-// Every prompt it answers is recorded as an event (source "operator", data.virtual_operator =
-// true), and so is every action it performed. An action that fails (the control endpoint
-// refuses or is unreachable) is recorded as an error event and the run is aborted through the
-// API: the virtual operator never leaves a run waiting.
+// with its first choice through the daemon's own HTTP API (POST /api/v1/runs/{id}/prompt, with
+// the operator token `api_token`), as a person at the operator page would. A prompt without an action gets
+// the first choice too. Every prompt it answers is recorded as an event (source "operator",
+// data.virtual_operator = true), and so is every action it performed. An action that fails (the control
+// endpoint refuses or is unreachable) is recorded as an error event and the run is aborted through the API:
+// the virtual operator never leaves a run waiting.
 //
 // Threads: one thread of its own, started by the constructor, stopped and joined by the
 // destructor. The engine must outlive it. answered()/performed() are thread-safe.
@@ -27,8 +27,9 @@
 namespace fogrig::app {
 
 struct VirtualOperatorOptions {
-  std::string api_url;  // http://127.0.0.1:PORT of the daemon; empty = answer the engine directly
-  std::string db_path;  // the run database (events)
+  std::string api_url;    // http://127.0.0.1:PORT of the daemon; empty = answer the engine directly
+  std::string api_token;  // bearer token (operator role) for the API; "" = the API has no auth
+  std::string db_path;    // the run database (events)
   // Performs a control request and returns its reply; throws std::runtime_error on failure.
   // Empty = no control endpoint (every action fails).
   std::function<nlohmann::json(const nlohmann::json& request)> perform;
