@@ -3,10 +3,12 @@
 #include <cmath>
 #include <stdexcept>
 
+#include "daq/unit_driver.hpp"
+
 namespace fogrig::daq {
 
 Acquisition::Acquisition(SampleSink& sink, AcquisitionOptions options) : sink_(sink), options_(options) {
-  if (!(options_.rate_hz > 0.0)) throw std::invalid_argument("acquisition: rate_hz must be > 0");
+  if (!(options_.rate_hz >= 0.0)) throw std::invalid_argument("acquisition: rate_hz must be >= 0");
 }
 
 core::RawSample Acquisition::to_raw_sample(const FogFrame& f, std::int64_t index) {
@@ -14,20 +16,23 @@ core::RawSample Acquisition::to_raw_sample(const FogFrame& f, std::int64_t index
   s.index = index;
   s.counter = f.counter;
   s.time_us = f.time_us;
-  for (int g = 0; g < kFogGyros; ++g) {
-    s.rate[g] = f.rate[g];
-    s.temp[g] = f.temp[g];
-    s.status[g] = f.gyro_status[g];
-  }
+  static_assert(core::kMaxRateChannels == kMaxFrameChannels && core::kMaxTempChannels == kFogGyros);
+  s.rate = f.rate;
+  s.temp = f.temp;
+  s.status = f.gyro_status;
   s.unit_status = f.unit_status;
   return s;
 }
 
 void Acquisition::on_frame(const FogFrame& f) {
   std::int64_t index = 0;
+  bool new_unit = false;
   {
     std::lock_guard lock(mu_);
     if (status_.stopped) return;
+    new_unit = !have_unit_ || unit_ != f.unit;
+    have_unit_ = true;
+    unit_ = f.unit;
     if (have_prev_) {
       std::int64_t advance = 1;
       if (!discontinuity_) {
@@ -35,7 +40,8 @@ void Acquisition::on_frame(const FogFrame& f) {
       } else {
         const std::uint32_t dt_us = f.time_us - prev_time_us_;  // mod 2³²
         if (dt_us < 0x80000000u) {
-          const double steps = std::nearbyint(dt_us * options_.rate_hz * 1e-6);
+          const double rate = options_.rate_hz > 0.0 ? options_.rate_hz : unit_driver(f.unit).rate_hz;
+          const double steps = std::nearbyint(dt_us * rate * 1e-6);
           if (steps > 1.0) advance = static_cast<std::int64_t>(steps);
         }
       }
@@ -48,6 +54,7 @@ void Acquisition::on_frame(const FogFrame& f) {
     prev_time_us_ = f.time_us;
   }
   try {
+    if (new_unit) sink_.on_unit(f.unit);
     sink_.on_sample(to_raw_sample(f, index));
   } catch (...) {
     std::lock_guard lock(mu_);

@@ -31,10 +31,16 @@ class SampleSink {
  public:
   virtual ~SampleSink() = default;
   virtual void on_sample(const core::RawSample& sample) = 0;
+  // The unit type of the samples that follow: called before the first sample and again when
+  // the type on the line changes (then the index continues; a sink that cannot mix types, like
+  // the CSV, throws). Default: ignored.
+  virtual void on_unit(UnitType /*unit*/) {}
 };
 
 struct AcquisitionOptions {
-  double rate_hz = 200.0;         // nominal data rate: converts time-tag gaps to samples after a reconnect
+  // Nominal data rate: converts time-tag gaps to samples after a reconnect; 0 = the nominal rate
+  // of the frame's unit type (daq/unit_driver.hpp: 200 Hz space, 800 Hz launch vehicle).
+  double rate_hz = 200.0;
   std::uint64_t max_samples = 0;  // stop by itself after delivering this many (0: no limit)
 };
 
@@ -82,6 +88,8 @@ class Acquisition {
   AcquisitionStatus status_;
   std::exception_ptr sink_error_;
   bool have_prev_ = false;
+  bool have_unit_ = false;
+  UnitType unit_ = UnitType::space;
   bool discontinuity_ = false;
   std::uint16_t prev_counter_ = 0;
   std::uint32_t prev_time_us_ = 0;

@@ -7,10 +7,11 @@
 
 namespace fogrig::daq {
 
-ReplayResult replay_capture(std::istream& in, SampleSink& sink, std::size_t chunk_bytes) {
+ReplayResult replay_capture(std::istream& in, SampleSink& sink, std::size_t chunk_bytes,
+                            DecoderOptions decoder_options) {
   if (chunk_bytes == 0) throw std::invalid_argument("replay: chunk_bytes must be > 0");
-  FrameDecoder decoder;
-  Acquisition acq(sink);
+  FrameDecoder decoder(decoder_options);
+  Acquisition acq(sink, AcquisitionOptions{.rate_hz = 0.0});
   std::vector<std::uint8_t> buf(chunk_bytes);
   while (in) {
     in.read(reinterpret_cast<char*>(buf.data()), static_cast<std::streamsize>(buf.size()));
@@ -26,8 +27,9 @@ ReplayResult replay_capture(std::istream& in, SampleSink& sink, std::size_t chun
 
 std::string summary_json(const DecoderStats& s) {
   return fmt::format(
-      R"({{"frames":{},"crc_errors":{},"sync_losses":{},"lost_samples":{},"status_faults":{},"bytes":{},"garbage_bytes":{}}})",
-      s.frames, s.crc_errors, s.sync_losses, s.lost_samples, s.status_faults, s.bytes, s.garbage_bytes);
+      R"({{"frames":{},"crc_errors":{},"sync_losses":{},"lost_samples":{},"status_faults":{},"bytes":{},"garbage_bytes":{},"bit_replies":{}}})",
+      s.frames, s.crc_errors, s.sync_losses, s.lost_samples, s.status_faults, s.bytes, s.garbage_bytes,
+      s.bit_replies);
 }
 
 }  // namespace fogrig::daq

@@ -53,7 +53,22 @@ std::vector<Capture> captures() {
   SyntheticStreamOptions gaps{.seed = 303, .frames = 2000, .first_counter = 65500};
   gaps.drop_prob = 0.1;
   gaps.fault_prob = 0.01;
-  return {{"clean", clean}, {"torture", torture}, {"gaps", gaps}};
+  // The launch-vehicle unit (42-byte frames, 800 Hz) with every defect of the torture capture.
+  SyntheticStreamOptions lv{.unit = UnitType::launch_vehicle,
+                            .seed = 404,
+                            .frames = 4000,
+                            .first_counter = 65200,
+                            .period_us = 1250};
+  lv.garbage_prob = 0.03;
+  lv.max_garbage = 50;
+  lv.drop_prob = 0.02;
+  lv.corrupt_payload_prob = 0.02;
+  lv.corrupt_sync_prob = 0.02;
+  lv.truncate_prob = 0.01;
+  lv.fake_sync_prob = 0.1;
+  lv.fault_prob = 0.02;
+  lv.bit_prob = 0.005;  // BIT replies interleaved, as after ?BIT
+  return {{"clean", clean}, {"torture", torture}, {"gaps", gaps}, {"lv_torture", lv}};
 }
 
 fs::path data_dir() { return fs::path(FOGRIG_SOURCE_DIR) / "test" / "data" / "captures"; }
@@ -96,7 +111,7 @@ TEST(CaptureReplay, GoldenSummariesAndDigests) {
     ASSERT_TRUE(fs::exists(bin)) << bin << " missing; run with FOGRIG_REBUILD_GOLDENS=1";
     std::ifstream in(bin, std::ios::binary);
     std::ostringstream csv;
-    CsvSampleSink sink(csv);
+    CsvSampleSink sink(csv, std::nullopt);          // the header of the unit type found on the line
     const auto r = replay_capture(in, sink, 1000);  // odd chunk size: frames straddle reads
     EXPECT_EQ(r.decoder, s.expected) << "decoder disagrees with the counts derived from the bytes";
     EXPECT_EQ(r.acquisition.samples, s.frames.size());
@@ -119,7 +134,7 @@ TEST(CaptureReplay, ThroughPtyMatchesGolden) {
     auto guard = boost::asio::make_work_guard(io);
     std::thread runner([&io] { io.run(); });
     std::ostringstream csv;
-    CsvSampleSink sink(csv);
+    CsvSampleSink sink(csv, std::nullopt);
     Acquisition acq(sink);
     auto link =
         SerialLink::create(io, {.device = pty.slave_path()}, [&](const FogFrame& f) { acq.on_frame(f); });

@@ -1,6 +1,7 @@
 #include "daq/fog_frame.hpp"
 
 #include <cmath>
+#include <cstdio>
 #include <limits>
 
 #include "core/units.hpp"
@@ -26,8 +27,16 @@ std::uint32_t get32(const std::uint8_t* p) {
 }  // namespace
 
 bool FogFrame::healthy() const {
-  for (auto s : gyro_status)
+  if (unit == UnitType::launch_vehicle) {
+    const auto sensors = static_cast<std::uint8_t>(unit_status & 0xFF);
+    const auto u = static_cast<std::uint8_t>(unit_status >> 8);
+    return sensors == kLvSensorsAllValid && (u & kLvUnitAllValid) != 0 &&
+           (u & (kLvUnitBoot | kLvUnitCommandLinkError)) == 0;
+  }
+  for (int g = 0; g < kFogGyros; ++g) {
+    const auto s = gyro_status[g];
     if ((s & kGyroValid) == 0 || (s & 0x4F) != 0) return false;
+  }
   return (unit_status & kUnitAllValid) != 0 && (unit_status & (kUnitBoot | kUnitCommandLinkError)) == 0;
 }
 
@@ -55,12 +64,119 @@ FogFrame parse_fog_frame(std::span<const std::uint8_t, kFogFrameSize> b) {
   return f;
 }
 
+std::array<std::uint8_t, kMaxFrameChannels> lv_channel_status(std::uint8_t sensors) {
+  std::array<std::uint8_t, kMaxFrameChannels> st{};
+  for (int c = 0; c < kLvGyros + kLvAccels; ++c) {
+    std::uint8_t v = (sensors >> c) & 1u ? kGyroValid : 0;
+    if (sensors & kLvTempOutOfRange) v |= kGyroTempOutOfRange;
+    if (sensors & kLvStartUp) v |= kGyroStartUp;
+    st[static_cast<std::size_t>(c)] = v;
+  }
+  return st;
+}
+
+std::array<std::uint8_t, kLvFrameSize> encode_lv_frame(const FogFrame& f) {
+  std::array<std::uint8_t, kLvFrameSize> b{};
+  for (int i = 0; i < 4; ++i) b[i] = kLvSync[i];
+  put16(&b[4], f.counter);
+  put32(&b[6], f.time_us);
+  for (int c = 0; c < kLvGyros + kLvAccels; ++c) put32(&b[10 + 4 * c], static_cast<std::uint32_t>(f.rate[c]));
+  put16(&b[34], static_cast<std::uint16_t>(f.temp[0]));
+  b[36] = static_cast<std::uint8_t>(f.unit_status & 0xFF);
+  b[37] = static_cast<std::uint8_t>(f.unit_status >> 8);
+  put32(&b[38], crc32_mpeg2(std::span<const std::uint8_t>(b.data(), kLvFrameSize - 4)));
+  return b;
+}
+
+FogFrame parse_lv_frame(std::span<const std::uint8_t, kLvFrameSize> b) {
+  FogFrame f;
+  f.unit = UnitType::launch_vehicle;
+  f.counter = get16(&b[4]);
+  f.time_us = get32(&b[6]);
+  for (int c = 0; c < kLvGyros + kLvAccels; ++c) f.rate[c] = static_cast<std::int32_t>(get32(&b[10 + 4 * c]));
+  f.temp[0] = static_cast<std::int16_t>(get16(&b[34]));
+  f.unit_status = static_cast<std::uint16_t>((b[37] << 8) | b[36]);
+  f.gyro_status = lv_channel_status(b[36]);
+  return f;
+}
+
+std::vector<std::uint8_t> encode_frame(const FogFrame& f) {
+  if (f.unit == UnitType::launch_vehicle) {
+    const auto b = encode_lv_frame(f);
+    return {b.begin(), b.end()};
+  }
+  const auto b = encode_fog_frame(f);
+  return {b.begin(), b.end()};
+}
+
+std::array<std::uint8_t, kBitFrameSize> encode_bit_reply(const BitReply& r) {
+  std::array<std::uint8_t, kBitFrameSize> b{};
+  for (int i = 0; i < 4; ++i) b[i] = kBitSync[i];
+  b[4] = static_cast<std::uint8_t>(r.unit);
+  b[5] = r.failed == 0 ? 0 : 1;
+  put16(&b[6], r.failed);
+  for (int t = 0; t < 4; ++t) put16(&b[8 + 2 * t], static_cast<std::uint16_t>(r.temp[t]));
+  put32(&b[16], r.firmware);
+  put16(&b[20], r.counter);
+  put32(&b[24], crc32_mpeg2(std::span<const std::uint8_t>(b.data(), kBitFrameSize - 4)));
+  return b;
+}
+
+BitReply parse_bit_reply(std::span<const std::uint8_t, kBitFrameSize> b) {
+  BitReply r;
+  r.unit = b[4] == 1 ? UnitType::launch_vehicle : UnitType::space;
+  r.failed = get16(&b[6]);
+  if (b[5] != 0 && r.failed == 0) r.failed = kBitUnitFailure;  // "fail" with no sensor named
+  for (int t = 0; t < 4; ++t) r.temp[t] = static_cast<std::int16_t>(get16(&b[8 + 2 * t]));
+  r.firmware = get32(&b[16]);
+  r.counter = get16(&b[20]);
+  return r;
+}
+
+std::string BitReply::firmware_string() const {
+  return std::to_string(firmware >> 24) + "." + std::to_string((firmware >> 16) & 0xFF) + "." +
+         std::to_string(firmware & 0xFFFF);
+}
+
+std::string BitReply::describe() const {
+  const bool lv = unit == UnitType::launch_vehicle;
+  std::string s = passed() ? "BIT pass" : "BIT FAIL:";
+  if (!passed()) {
+    for (int i = 0; i < (lv ? 6 : 4); ++i) {
+      if ((failed >> i) & 1u) {
+        s += ' ';
+        s += lv && i >= 3 ? 'a' : 'g';
+        s += std::to_string(lv && i >= 3 ? i - 2 : i + 1);
+      }
+    }
+    if (failed & kBitUnitFailure) s += " unit";
+  }
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.2f", temp[0] * kTempLsbC);
+  s += std::string(" (") + (lv ? "launch-vehicle" : "space") + " unit, firmware " + firmware_string() +
+       ", BIT #" + std::to_string(counter) + ", " + buf + " °C)";
+  return s;
+}
+
+double accel_counts_to_mps2(std::int32_t counts) { return counts * kAccelLsbMps2; }
+
+std::int32_t accel_mps2_to_counts(double mps2) {
+  const double c = std::nearbyint(mps2 / kAccelLsbMps2);
+  if (c >= static_cast<double>(std::numeric_limits<std::int32_t>::max()))
+    return std::numeric_limits<std::int32_t>::max();
+  if (c <= static_cast<double>(std::numeric_limits<std::int32_t>::min()))
+    return std::numeric_limits<std::int32_t>::min();
+  return static_cast<std::int32_t>(c);
+}
+
 double rate_counts_to_rads(std::int32_t counts) { return units::dps_to_rads(counts * kRateLsbDps); }
 
 std::int32_t rate_rads_to_counts(double rads) {
   const double c = std::nearbyint(units::rads_to_dps(rads) / kRateLsbDps);
-  if (c >= static_cast<double>(std::numeric_limits<std::int32_t>::max())) return std::numeric_limits<std::int32_t>::max();
-  if (c <= static_cast<double>(std::numeric_limits<std::int32_t>::min())) return std::numeric_limits<std::int32_t>::min();
+  if (c >= static_cast<double>(std::numeric_limits<std::int32_t>::max()))
+    return std::numeric_limits<std::int32_t>::max();
+  if (c <= static_cast<double>(std::numeric_limits<std::int32_t>::min()))
+    return std::numeric_limits<std::int32_t>::min();
   return static_cast<std::int32_t>(c);
 }
 

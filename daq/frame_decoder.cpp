@@ -45,23 +45,49 @@ void FrameDecoder::feed_impl(std::span<const std::uint8_t> bytes, Emit&& emit) {
   pending_.assign(joined_.begin() + static_cast<std::ptrdiff_t>(used), joined_.end());
 }
 
+const UnitDriver* FrameDecoder::driver_for(std::uint8_t type_byte) const {
+  for (const auto& d : unit_drivers()) {
+    if (d.sync[3] != type_byte) continue;
+    if (options_.unit && *options_.unit != d.type) return nullptr;
+    return &d;
+  }
+  return nullptr;
+}
+
 template <typename Emit>
 std::size_t FrameDecoder::scan(std::span<const std::uint8_t> data, Emit& emit) {
+  // Every sync of the table is FE 81 FF <type>; the prefix has no self-overlap with any sync.
+  static constexpr std::uint8_t kPrefix[3] = {0xFE, 0x81, 0xFF};
   const std::uint8_t* d = data.data();
   const std::size_t n = data.size();
   std::size_t p = 0;
   while (p < n) {
     if (!locked_) {
       // Hunting: jump to the next possible sync start.
-      const void* q = std::memchr(d + p, kFogSync[0], n - p);
+      const void* q = std::memchr(d + p, kPrefix[0], n - p);
       const std::size_t next = q ? static_cast<std::size_t>(static_cast<const std::uint8_t*>(q) - d) : n;
       stats_.garbage_bytes += next - p;
       p = next;
       if (p == n) break;
     }
     const std::size_t rem = n - p;
-    const std::size_t m = std::min<std::size_t>(rem, kFogSync.size());
-    if (std::memcmp(d + p, kFogSync.data(), m) != 0) {
+    const std::size_t m = std::min<std::size_t>(rem, 3);
+    const bool prefix = std::memcmp(d + p, kPrefix, m) == 0;
+    if (prefix && rem >= 4 && d[p + 3] == kBitSync[3]) {  // a BIT reply (any unit type)
+      if (rem < kBitFrameSize) break;
+      if (crc32_mpeg2(std::span<const std::uint8_t>(d + p, kBitFrameSize - 4)) ==
+          get32(d + p + kBitFrameSize - 4)) {
+        const BitReply r =
+            parse_bit_reply(std::span<const std::uint8_t, kBitFrameSize>(d + p, kBitFrameSize));
+        ++stats_.bit_replies;
+        stats_.frame_bytes += kBitFrameSize;
+        last_bit_ = r;
+        p += kBitFrameSize;  // the lock (or hunt) state is unchanged: a BIT reply is no sync loss
+        if (on_bit_) on_bit_(r);
+        continue;
+      }
+      // A damaged BIT reply: a CRC error like any sync-led candidate.
+      ++stats_.crc_errors;
       if (locked_) {
         ++stats_.sync_losses;
         locked_ = false;
@@ -70,9 +96,19 @@ std::size_t FrameDecoder::scan(std::span<const std::uint8_t> data, Emit& emit) {
       ++p;
       continue;
     }
-    if (rem < kFogFrameSize) break;  // wait for the rest of this candidate
-    if (crc32_mpeg2(std::span<const std::uint8_t>(d + p, kFogFrameSize - 4)) !=
-        get32(d + p + kFogFrameSize - 4)) {
+    const UnitDriver* drv = rem >= 4 && prefix ? driver_for(d[p + 3]) : nullptr;
+    if (!prefix || (rem >= 4 && drv == nullptr)) {
+      if (locked_) {
+        ++stats_.sync_losses;
+        locked_ = false;
+      }
+      ++stats_.garbage_bytes;
+      ++p;
+      continue;
+    }
+    if (drv == nullptr || rem < drv->frame_size) break;  // wait for the rest of this candidate
+    const std::size_t size = drv->frame_size;
+    if (crc32_mpeg2(std::span<const std::uint8_t>(d + p, size - 4)) != get32(d + p + size - 4)) {
       ++stats_.crc_errors;
       if (locked_) {
         ++stats_.sync_losses;
@@ -84,17 +120,21 @@ std::size_t FrameDecoder::scan(std::span<const std::uint8_t> data, Emit& emit) {
       ++p;
       continue;
     }
-    const FogFrame f = parse_fog_frame(std::span<const std::uint8_t, kFogFrameSize>(d + p, kFogFrameSize));
-    accept(f);
+    const FogFrame f = drv->parse(d + p);
+    accept(f, size);
     locked_ = true;
-    p += kFogFrameSize;
+    p += size;
     emit(f);
   }
   return p;
 }
 
-void FrameDecoder::accept(const FogFrame& f) {
+void FrameDecoder::accept(const FogFrame& f, std::size_t size) {
   ++stats_.frames;
+  stats_.frame_bytes += size;
+  if (have_unit_ && unit_ != f.unit) have_prev_ = false;  // another unit type: a new baseline
+  have_unit_ = true;
+  unit_ = f.unit;
   if (have_prev_) stats_.lost_samples += static_cast<std::uint16_t>(f.counter - prev_counter_ - 1);
   prev_counter_ = f.counter;
   have_prev_ = true;

@@ -57,7 +57,7 @@ TEST(FrameDecoder, CleanStreamHasNoErrors) {
   const auto r = decode_all(frames_bytes(100, 50));
   ASSERT_EQ(r.frames.size(), 50u);
   EXPECT_EQ(r.frames[49].counter, 149);
-  EXPECT_EQ(r.stats, (DecoderStats{.bytes = 50 * 44, .frames = 50}));
+  EXPECT_EQ(r.stats, (DecoderStats{.bytes = 50 * 44, .frames = 50, .frame_bytes = 50 * 44}));
 }
 
 TEST(FrameDecoder, LeadingGarbageIsNotASyncLoss) {
@@ -229,7 +229,7 @@ TEST(FrameDecoder, PartialFrameWaitsAcrossFeeds) {
     EXPECT_EQ(f.counter, 1);
   });
   EXPECT_EQ(calls, 1);
-  EXPECT_EQ(d.stats(), (DecoderStats{.bytes = 88, .frames = 2}));
+  EXPECT_EQ(d.stats(), (DecoderStats{.bytes = 88, .frames = 2, .frame_bytes = 88}));
 }
 
 TEST(FrameDecoder, ResetBaselineForgetsCounterAndPartialFrame) {

@@ -52,6 +52,7 @@ struct SerialLink::Impl {
         options(std::move(o)),
         on_frame(std::move(f)),
         on_event(std::move(e)),
+        decoder(options.decoder),
         buffer(options.read_buffer_bytes == 0 ? 4096 : options.read_buffer_bytes) {
     stats.device = options.device;
     stats.baud = options.baud;
@@ -117,13 +118,14 @@ struct SerialLink::Impl {
   void on_read(const Self& self, const error_code& ec, std::size_t n) {
     if (stopped || ec == asio::error::operation_aborted) return;
     if (n > 0) {
-      const std::uint64_t frames_before = decoder.stats().frames;
+      const std::uint64_t frames_before = decoder.stats().frames + decoder.stats().bit_replies;
       decoder.feed(std::span<const std::uint8_t>(buffer.data(), n), [this](const FogFrame& f) {
         if (!stopped && on_frame) on_frame(f);
       });
-      check_sync(decoder.stats().frames > frames_before, n);
+      check_sync(decoder.stats().frames + decoder.stats().bit_replies > frames_before, n);
       std::lock_guard lock(stats_mu);
       stats.decoder = decoder.stats();
+      stats.last_bit = decoder.last_bit();
     }
     if (ec) {
       lose(self, ec == asio::error::eof ? std::string("end of file") : ec.message());
@@ -269,6 +271,12 @@ std::shared_ptr<SerialLink> SerialLink::create(asio::io_context& io, SerialLinkO
   if (options.device.empty()) throw LinkError("serial link: no device path given");
   return std::shared_ptr<SerialLink>(
       new SerialLink(io, std::move(options), std::move(on_frame), std::move(on_event)));
+}
+
+void SerialLink::set_bit_callback(BitCallback cb) {
+  impl_->decoder.set_bit_callback([this, cb = std::move(cb)](const BitReply& r) {
+    if (!impl_->stopped && cb) cb(r);
+  });
 }
 
 void SerialLink::start() {

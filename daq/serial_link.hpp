@@ -23,6 +23,7 @@
 #include <cstdint>
 #include <functional>
 #include <memory>
+#include <optional>
 #include <stdexcept>
 #include <string>
 
@@ -45,6 +46,8 @@ struct SerialLinkOptions {
   // Bytes received without a single valid frame after which the link reports no_sync (a wrong
   // baud rate, or not a FOG unit on the line); 0 = never. 2048 B is 46 frames, 22 ms at 921600.
   std::size_t no_sync_bytes = 2048;
+  // Which unit types the decoder accepts (default: every type of the driver table, by sync).
+  DecoderOptions decoder{};
 };
 
 // no_sync: bytes arrive but no valid frame (SerialLinkOptions::no_sync_bytes); sync_recovered:
@@ -74,14 +77,16 @@ struct LinkStats {
   bool in_sync = true;
   std::uint64_t bytes_since_frame = 0;
   std::uint64_t no_sync_episodes = 0;
-  std::string last_error;  // empty when none yet
-  DecoderStats decoder;    // cumulative over reconnects
+  std::string last_error;            // empty when none yet
+  DecoderStats decoder;              // cumulative over reconnects (bit_replies: BIT reply frames received)
+  std::optional<BitReply> last_bit;  // the last BIT reply received (docs/protocols/imu.md)
 };
 
 class SerialLink : public std::enable_shared_from_this<SerialLink> {
  public:
   using FrameCallback = std::function<void(const FogFrame&)>;
   using EventCallback = std::function<void(const LinkEvent&)>;
+  using BitCallback = std::function<void(const BitReply&)>;
 
   static std::shared_ptr<SerialLink> create(boost::asio::io_context& io, SerialLinkOptions options,
                                             FrameCallback on_frame, EventCallback on_event = {});
@@ -89,6 +94,8 @@ class SerialLink : public std::enable_shared_from_this<SerialLink> {
   SerialLink(const SerialLink&) = delete;
   SerialLink& operator=(const SerialLink&) = delete;
 
+  // Called on the strand for each BIT reply frame (the answer to request_bit()). Set before start().
+  void set_bit_callback(BitCallback cb);
   // Opens and configures the device synchronously (throws LinkError), then starts reading.
   void start();
   // Closes the port and stops reconnecting; idempotent; any thread (also from a callback).

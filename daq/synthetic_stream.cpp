@@ -23,19 +23,34 @@ class Rng {
 constexpr std::uint8_t kGyroFaults[] = {kGyroAdcSaturation, kGyroOverRange, kGyroLowOpticalPower,
                                         kGyroTempOutOfRange, kGyroStartUp};
 
-void add_expected(SyntheticStream& s, const std::vector<std::size_t>& good_starts) {
+void add_expected(SyntheticStream& s, const std::vector<std::size_t>& good_starts,
+                  const std::vector<std::size_t>& bit_starts, std::size_t size) {
   DecoderStats& e = s.expected;
   e.bytes = s.bytes.size();
   e.frames = s.frames.size();
-  e.garbage_bytes = e.bytes - kFogFrameSize * e.frames;
-  for (std::size_t i = 0; i + 1 < good_starts.size(); ++i)
-    if (good_starts[i + 1] != good_starts[i] + kFogFrameSize) ++e.sync_losses;
+  e.bit_replies = bit_starts.size();
+  e.frame_bytes = size * e.frames + kBitFrameSize * bit_starts.size();
+  e.garbage_bytes = e.bytes - e.frame_bytes;
+  std::size_t b = 0;
+  for (std::size_t i = 0; i + 1 < good_starts.size(); ++i) {
+    std::size_t pos = good_starts[i] + size;
+    while (b < bit_starts.size() && bit_starts[b] < pos) ++b;
+    while (b < bit_starts.size() && bit_starts[b] == pos) pos += kBitFrameSize, ++b;
+    if (good_starts[i + 1] != pos) ++e.sync_losses;
+  }
+  // Good items (frames of A and BIT replies), by start, with their lengths.
+  std::vector<std::pair<std::size_t, std::size_t>> items;
+  for (auto g : good_starts) items.emplace_back(g, size);
+  for (auto g : bit_starts) items.emplace_back(g, kBitFrameSize);
+  std::sort(items.begin(), items.end());
   std::size_t next_good = 0;
-  for (std::size_t p = 0; p + kFogSync.size() <= s.bytes.size(); ++p) {
-    while (next_good < good_starts.size() && good_starts[next_good] + kFogFrameSize <= p) ++next_good;
-    const bool in_good = next_good < good_starts.size() && good_starts[next_good] <= p;
+  for (std::size_t p = 0; p + 4 <= s.bytes.size(); ++p) {
+    while (next_good < items.size() && items[next_good].first + items[next_good].second <= p) ++next_good;
+    const bool in_good = next_good < items.size() && items[next_good].first <= p;
+    const auto at = s.bytes.begin() + static_cast<std::ptrdiff_t>(p);
     if (!in_good &&
-        std::equal(kFogSync.begin(), kFogSync.end(), s.bytes.begin() + static_cast<std::ptrdiff_t>(p)))
+        (std::equal(kFogSync.begin(), kFogSync.end(), at) || std::equal(kLvSync.begin(), kLvSync.end(), at) ||
+         std::equal(kBitSync.begin(), kBitSync.end(), at)))
       ++e.crc_errors;
   }
   for (std::size_t i = 0; i < s.frames.size(); ++i) {
@@ -60,6 +75,19 @@ FogFrame make_healthy_frame(std::uint16_t counter, std::uint32_t time_us, std::i
   return f;
 }
 
+FogFrame make_healthy_lv_frame(std::uint16_t counter, std::uint32_t time_us, std::int32_t rate_counts) {
+  FogFrame f;
+  f.unit = UnitType::launch_vehicle;
+  f.counter = counter;
+  f.time_us = time_us;
+  for (int g = 0; g < kLvGyros; ++g) f.rate[g] = rate_counts + g;
+  f.rate[5] = accel_mps2_to_counts(9.80665);
+  f.temp[0] = static_cast<std::int16_t>(25 * 256);
+  f.unit_status = static_cast<std::uint16_t>((kLvUnitAllValid << 8) | kLvSensorsAllValid);
+  f.gyro_status = lv_channel_status(kLvSensorsAllValid);
+  return f;
+}
+
 SyntheticStream make_synthetic_stream(const SyntheticStreamOptions& o) {
   if (o.frames < 1) throw std::invalid_argument("synthetic stream: frames must be >= 1");
   if (o.max_garbage < 1) throw std::invalid_argument("synthetic stream: max_garbage must be >= 1");
@@ -67,38 +95,56 @@ SyntheticStream make_synthetic_stream(const SyntheticStreamOptions& o) {
   Rng rng(o.seed);
   SyntheticStream s;
   std::vector<std::size_t> good_starts;
+  std::vector<std::size_t> bit_starts;
   for (int i = 0; i < o.frames; ++i) {
     const bool last = i + 1 == o.frames;  // always sent intact, so the stream ends on a frame
+    const bool lv = o.unit == UnitType::launch_vehicle;
     FogFrame f;
+    f.unit = o.unit;
     f.counter = static_cast<std::uint16_t>(o.first_counter + i);
     f.time_us = o.first_time_us + static_cast<std::uint32_t>(i) * o.period_us;
-    for (int g = 0; g < kFogGyros; ++g) {
+    const int channels = f.channels();
+    for (int g = 0; g < channels; ++g) {  // draws interleaved rate, temperature (space captures unchanged)
       const auto span = static_cast<std::uint64_t>(o.rate_span_counts);
       f.rate[g] = static_cast<std::int32_t>(static_cast<std::int64_t>(o.rate_mean_counts) +
                                             static_cast<std::int64_t>(rng.below(2 * span + 1)) -
                                             static_cast<std::int64_t>(span));
-      f.temp[g] = static_cast<std::int16_t>(20 * 256 + static_cast<int>(rng.below(2048)));
-      f.gyro_status[g] = kGyroValid;
+      if (g < f.temps()) f.temp[g] = static_cast<std::int16_t>(20 * 256 + static_cast<int>(rng.below(2048)));
     }
-    f.unit_status = kUnitAllValid;
-    if (rng.chance(o.fake_sync_prob)) f.rate[rng.below(kFogGyros)] = static_cast<std::int32_t>(0xFE81FF5Au);
+    if (lv) {
+      f.unit_status = static_cast<std::uint16_t>((kLvUnitAllValid << 8) | kLvSensorsAllValid);
+    } else {
+      for (int g = 0; g < kFogGyros; ++g) f.gyro_status[g] = kGyroValid;
+      f.unit_status = kUnitAllValid;
+    }
+    if (rng.chance(o.fake_sync_prob))
+      f.rate[rng.below(static_cast<std::uint64_t>(channels))] =
+          static_cast<std::int32_t>(lv ? 0xFE81FF5Bu : 0xFE81FF5Au);
     if (rng.chance(o.fault_prob)) {
-      if (rng.below(2) == 0) {
+      if (lv) {
+        // A sensor's valid bit cleared, or a command-link error.
+        if (rng.below(2) == 0)
+          f.unit_status = static_cast<std::uint16_t>(f.unit_status & ~(1u << rng.below(6)));
+        else
+          f.unit_status = static_cast<std::uint16_t>(f.unit_status | kLvUnitCommandLinkError << 8);
+      } else if (rng.below(2) == 0) {
         f.gyro_status[rng.below(kFogGyros)] |= kGyroFaults[rng.below(std::size(kGyroFaults))];
       } else {
         f.unit_status = static_cast<std::uint16_t>(kUnitAllValid | kUnitCommandLinkError);
       }
     }
+    if (lv) f.gyro_status = lv_channel_status(static_cast<std::uint8_t>(f.unit_status & 0xFF));
     if (rng.chance(o.garbage_prob)) {
       const auto n = 1 + rng.below(static_cast<std::uint64_t>(o.max_garbage));
       for (std::uint64_t k = 0; k < n; ++k) s.bytes.push_back(static_cast<std::uint8_t>(rng.next()));
     }
     if (!last && rng.chance(o.drop_prob)) continue;
-    auto wire = encode_fog_frame(f);
-    std::size_t send = kFogFrameSize;
+    auto wire = encode_frame(f);
+    const std::size_t size = wire.size();
+    std::size_t send = size;
     bool damaged = false;
     if (!last && rng.chance(o.corrupt_payload_prob)) {
-      wire[4 + rng.below(kFogFrameSize - 4)] ^= static_cast<std::uint8_t>(1 + rng.below(255));
+      wire[4 + rng.below(size - 4)] ^= static_cast<std::uint8_t>(1 + rng.below(255));
       damaged = true;
     }
     if (!last && rng.chance(o.corrupt_sync_prob)) {
@@ -106,7 +152,7 @@ SyntheticStream make_synthetic_stream(const SyntheticStreamOptions& o) {
       damaged = true;
     }
     if (!last && rng.chance(o.truncate_prob)) {
-      send = 1 + rng.below(kFogFrameSize - 1);
+      send = 1 + rng.below(size - 1);
       damaged = true;
     }
     if (!damaged) {
@@ -114,8 +160,20 @@ SyntheticStream make_synthetic_stream(const SyntheticStreamOptions& o) {
       s.frames.push_back(f);
     }
     s.bytes.insert(s.bytes.end(), wire.begin(), wire.begin() + static_cast<std::ptrdiff_t>(send));
+    if (!last && rng.chance(o.bit_prob)) {
+      BitReply r;
+      r.unit = o.unit;
+      r.failed = static_cast<std::uint16_t>(rng.below(4) == 0 ? 1u << rng.below(lv ? 6 : 4) : 0u);
+      r.temp[0] = f.temp[0];
+      r.firmware = 0x01020003;
+      r.counter = static_cast<std::uint16_t>(s.bits.size() + 1);
+      const auto bw = encode_bit_reply(r);
+      bit_starts.push_back(s.bytes.size());
+      s.bits.push_back(r);
+      s.bytes.insert(s.bytes.end(), bw.begin(), bw.end());
+    }
   }
-  add_expected(s, good_starts);
+  add_expected(s, good_starts, bit_starts, unit_driver(o.unit).frame_size);
   return s;
 }
 

@@ -3,11 +3,15 @@
 // std distributions).
 //
 // The expected DecoderStats are derived from the finished byte stream by definition, not by
-// simulating the decoder: with A the set of intended good frames (all others are damaged),
-//   frames       = |A|,   garbage_bytes = bytes − 44·|A|   (the stream ends on a good frame),
+// simulating the decoder: with A the set of intended good frames (all others are damaged) and
+// L the unit's frame length (44 space, 42 launch vehicle),
+//   frames       = |A|,   garbage_bytes = bytes − L·|A|   (the stream ends on a good frame),
 //   sync_losses  = frames of A not directly followed by another frame of A (except the last),
-//   crc_errors   = occurrences of the full sync FE 81 FF 5A that do not start or lie inside a
-//                  frame of A (a hunting decoder checks each one and its CRC fails),
+//                  BIT replies in between being transparent (a BIT reply is not a sync loss),
+//   bit_replies  = BIT replies inserted;  frame_bytes = L·|A| + 28·bit_replies,
+//   crc_errors   = occurrences of a full sync (FE 81 FF 5A, 5B or the BIT reply's 5C: an
+//                  auto-detecting decoder checks each) that do not start or lie inside a frame
+//                  of A (a hunting decoder checks each one and its CRC fails),
 //   lost_samples = Σ (counter − previous − 1) mod 2¹⁶ over A,  status_faults = faulty frames of A.
 #pragma once
 
@@ -20,6 +24,7 @@
 namespace fogrig::daq {
 
 struct SyntheticStreamOptions {
+  UnitType unit = UnitType::space;
   std::uint64_t seed = 1;
   int frames = 1000;  // frames the unit emits (the counter advances for each)
   std::uint16_t first_counter = 0;
@@ -32,8 +37,9 @@ struct SyntheticStreamOptions {
   double corrupt_payload_prob = 0.0;  // one byte of 4..43 altered: CRC fails
   double corrupt_sync_prob = 0.0;     // one byte of the sync altered
   double truncate_prob = 0.0;         // only the first 1..43 bytes are sent
-  double fake_sync_prob = 0.0;        // a rate field holds FE 81 FF 5A
+  double fake_sync_prob = 0.0;        // a rate field holds the unit's sync
   double fault_prob = 0.0;            // a gyro or unit status fault bit set
+  double bit_prob = 0.0;              // an intact BIT reply frame follows the frame (not the last)
   // Rates drawn uniformly in ±rate_span_counts around rate_mean_counts.
   std::int32_t rate_mean_counts = 0;
   std::int32_t rate_span_counts = 1 << 20;
@@ -43,11 +49,14 @@ struct SyntheticStream {
   std::vector<std::uint8_t> bytes;
   std::vector<FogFrame> frames;  // the frames a correct decoder returns, in order
   DecoderStats expected;         // the counts a correct decoder reports after all bytes
+  std::vector<BitReply> bits;    // the BIT replies, in order
 };
 
 SyntheticStream make_synthetic_stream(const SyntheticStreamOptions& options);
 
 // A healthy frame with the given counter, as the emulator would send it.
 FogFrame make_healthy_frame(std::uint16_t counter, std::uint32_t time_us, std::int32_t rate_counts = 0);
+// The same for the launch-vehicle unit (3 gyros at rate_counts + g, accelerometers at 1 g on a3).
+FogFrame make_healthy_lv_frame(std::uint16_t counter, std::uint32_t time_us, std::int32_t rate_counts = 0);
 
 }  // namespace fogrig::daq

@@ -16,6 +16,7 @@ endif()
 add_executable(fuzz_frame_decoder fuzz_frame_decoder.cpp
   ${PROJECT_SOURCE_DIR}/daq/frame_decoder.cpp
   ${PROJECT_SOURCE_DIR}/daq/fog_frame.cpp
+  ${PROJECT_SOURCE_DIR}/daq/unit_driver.cpp
   ${PROJECT_SOURCE_DIR}/daq/crc32.cpp)
 target_link_libraries(fuzz_frame_decoder PRIVATE fogrig::options)
 target_compile_options(fuzz_frame_decoder PRIVATE -fsanitize=fuzzer,address,undefined -fno-omit-frame-pointer)

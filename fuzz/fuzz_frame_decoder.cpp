@@ -1,5 +1,8 @@
-// libFuzzer target for the FOG FrameDecoder. Properties checked on every input:
-//  * byte accounting: bytes == 44·frames + garbage_bytes + buffered(), buffered() < 44;
+// libFuzzer target for the FOG FrameDecoder (every unit type of the driver table: the space
+// frame FE81FF5A and the launch-vehicle frame FE81FF5B). Properties checked on every input:
+//  * byte accounting: bytes == frame_bytes + garbage_bytes + buffered(), buffered() < 44, and
+//    frame_bytes == Σ the frame length of each returned frame's unit type + 28 per BIT reply;
+//  * every BIT reply (FE81FF5C) re-encodes to itself;
 //  * splitting the input at fuzzer-chosen points gives the same frames and counts as one feed;
 //  * every frame returned re-encodes to a frame that decodes to itself (CRC good);
 //  * counters never exceed what the input could produce.
@@ -27,13 +30,24 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   const std::span<const std::uint8_t> stream(data + 1, size - 1);
 
   FrameDecoder whole;
+  std::vector<BitReply> bits;
+  whole.set_bit_callback([&bits](const BitReply& r) { bits.push_back(r); });
   std::vector<FogFrame> a;
   whole.feed(stream, a);
   const DecoderStats& s = whole.stats();
   check(s.bytes == stream.size());
-  check(s.bytes == s.frames * kFogFrameSize + s.garbage_bytes + whole.buffered());
-  check(whole.buffered() < kFogFrameSize);
+  check(s.bytes == s.frame_bytes + s.garbage_bytes + whole.buffered());
+  check(whole.buffered() < kMaxFrameSize);
   check(s.frames == a.size());
+  check(s.bit_replies == bits.size());
+  for (const auto& r : bits) {
+    const auto w = encode_bit_reply(r);
+    BitReply again = parse_bit_reply(w);
+    check(again == r);
+  }
+  std::uint64_t frame_bytes = kBitFrameSize * s.bit_replies;  // BIT replies count in frame_bytes
+  for (const auto& f : a) frame_bytes += unit_driver(f.unit).frame_size;
+  check(frame_bytes == s.frame_bytes);
   check(s.status_faults <= s.frames);
   check(s.crc_errors <= s.bytes / 4);
   check(s.sync_losses <= s.frames);
@@ -54,7 +68,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   check(split.buffered() == whole.buffered());
 
   for (const auto& f : a) {
-    const auto wire = encode_fog_frame(f);
+    const auto wire = encode_frame(f);
     FrameDecoder again;
     std::vector<FogFrame> one;
     again.feed(wire, one);
@@ -63,6 +77,14 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
 
   whole.reset_baseline();
   check(whole.buffered() == 0);
-  check(whole.stats().bytes == whole.stats().frames * kFogFrameSize + whole.stats().garbage_bytes);
+  check(whole.stats().bytes == whole.stats().frame_bytes + whole.stats().garbage_bytes);
+
+  // A decoder configured for one unit type returns only frames of that type.
+  FrameDecoder lv_only(DecoderOptions{.unit = UnitType::launch_vehicle});
+  std::vector<FogFrame> c;
+  lv_only.feed(stream, c);
+  for (const auto& f : c) check(f.unit == UnitType::launch_vehicle);
+  check(lv_only.stats().bytes ==
+        lv_only.stats().frame_bytes + lv_only.stats().garbage_bytes + lv_only.buffered());
   return 0;
 }
