@@ -19,6 +19,12 @@ constexpr std::int64_t kMaxCatchUp = 4000;  // samples produced per loop turn wh
 
 ImuEmulator::ImuEmulator(World& world, ImuEmulatorOptions options)
     : world_(world), options_(std::move(options)) {
+  lv_ = world_.config().imu.launch_vehicle();
+  std::uint16_t failed = world_.config().imu.bit_unit_failure ? daq::kBitUnitFailure : 0;
+  for (int k : world_.config().imu.bit_fail_sensors)
+    failed = static_cast<std::uint16_t>(failed | (1u << (k - 1)));
+  bit_failed_.store(failed);
+  frame_size_ = lv_ ? daq::kLvFrameSize : daq::kFogFrameSize;
   streaming_ = world_.config().imu.start_streaming;
   if (!options_.record_path.empty()) {
     record_ = std::fopen(options_.record_path.c_str(), "ab");
@@ -79,6 +85,7 @@ void ImuEmulator::on_reader_change(bool connected) {
   pending_.clear();
   pending_pos_ = 0;
   frame_offset_ = 0;
+  item_sizes_.clear();
   pty_.discard_unread();
 }
 
@@ -104,6 +111,7 @@ void ImuEmulator::restart_unit() {
   pending_.clear();
   pending_pos_ = 0;
   frame_offset_ = 0;
+  item_sizes_.clear();
   pty_.discard_unread();
   stats_.streaming = streaming_;
   stats_.output_rate_hz = world_.rate_hz();
@@ -137,7 +145,8 @@ void ImuEmulator::handle_commands() {
           }
           break;
         }
-        case UnitCommand::Kind::built_in_test:  // accepted; the BIT reply frame is not defined yet
+        case UnitCommand::Kind::built_in_test:  // the reply goes out between two frames
+          queue_bit_reply();
           break;
         case UnitCommand::Kind::invalid:
           ok = false;
@@ -152,6 +161,24 @@ void ImuEmulator::handle_commands() {
   }
 }
 
+void ImuEmulator::set_bit_failures(std::uint16_t failed) { bit_failed_.store(failed); }
+
+void ImuEmulator::queue_bit_reply() {
+  daq::BitReply r;
+  r.unit = lv_ ? daq::UnitType::launch_vehicle : daq::UnitType::space;
+  r.failed = bit_failed_.load();
+  const double temp_c = world_.state().temp_c;
+  for (int t = 0; t < (lv_ ? 1 : 4); ++t)
+    r.temp[t] = daq::temp_c_to_counts(temp_c + (lv_ ? 0.0 : world_.config().imu.gyros[t].temp_offset_c));
+  r.firmware = kImuFirmwareId;
+  r.counter = ++bit_counter_;
+  const auto bytes = daq::encode_bit_reply(r);
+  pending_.insert(pending_.end(), bytes.begin(), bytes.end());
+  item_sizes_.push_back(static_cast<std::uint16_t>(daq::kBitFrameSize));
+  std::lock_guard lock(stats_mutex_);
+  ++stats_.bit_replies;
+}
+
 void ImuEmulator::produce(std::int64_t samples, bool reader) {
   std::uint64_t no_reader = 0, overrun = 0;
   for (std::int64_t i = 0; i < samples; ++i) {
@@ -161,27 +188,45 @@ void ImuEmulator::produce(std::int64_t samples, bool reader) {
       block_frame_ = s.frame;
       block_sum_ = {};
       for (auto& st : block_frame_.gyro_status) st = 0;
+      block_sensors_ = 0xFF;
     }
     for (int g = 0; g < 4; ++g) {
       block_sum_[g] += s.measured_rads[g];
       block_frame_.gyro_status[g] |= s.frame.gyro_status[g];
       block_frame_.temp[g] = s.frame.temp[g];
     }
+    for (int a = 0; a < 3; ++a) block_sum_[4 + a] += s.measured_accel_mps2[a];
+    block_sensors_ &= static_cast<std::uint8_t>(s.frame.unit_status & 0xFF);  // LV: valid in every sample
     if (++block_count_ < decimation_) continue;
     daq::FogFrame f = block_frame_;
-    for (int g = 0; g < 4; ++g) f.rate[g] = daq::rate_rads_to_counts(block_sum_[g] / block_count_);
     f.counter = out_counter_++;
-    f.unit_status =
-        static_cast<std::uint16_t>(daq::kUnitAllValid | (link_error_ ? daq::kUnitCommandLinkError : 0));
+    if (lv_) {
+      for (int g = 0; g < daq::kLvGyros; ++g)
+        f.rate[g] = daq::rate_rads_to_counts(block_sum_[g] / block_count_);
+      for (int a = 0; a < daq::kLvAccels; ++a)
+        f.rate[3 + a] = daq::accel_mps2_to_counts(block_sum_[4 + a] / block_count_);
+      const auto unit =
+          static_cast<std::uint8_t>(daq::kLvUnitAllValid | (link_error_ ? daq::kLvUnitCommandLinkError : 0));
+      f.unit_status = static_cast<std::uint16_t>((unit << 8) | block_sensors_);
+      f.gyro_status = daq::lv_channel_status(block_sensors_);
+    } else {
+      for (int g = 0; g < 4; ++g) f.rate[g] = daq::rate_rads_to_counts(block_sum_[g] / block_count_);
+      f.unit_status =
+          static_cast<std::uint16_t>(daq::kUnitAllValid | (link_error_ ? daq::kUnitCommandLinkError : 0));
+    }
     block_count_ = 0;
     if (!reader) {
       ++no_reader;
-    } else if (!speed_.max &&
-               pending_.size() - pending_pos_ + daq::kFogFrameSize > options_.max_pending_bytes) {
+    } else if (!speed_.max && pending_.size() - pending_pos_ + frame_size_ > options_.max_pending_bytes) {
       ++overrun;
+    } else if (lv_) {
+      const auto bytes = daq::encode_lv_frame(f);
+      pending_.insert(pending_.end(), bytes.begin(), bytes.end());
+      item_sizes_.push_back(static_cast<std::uint16_t>(frame_size_));
     } else {
       const auto bytes = daq::encode_fog_frame(f);
       pending_.insert(pending_.end(), bytes.begin(), bytes.end());
+      item_sizes_.push_back(static_cast<std::uint16_t>(frame_size_));
     }
   }
   if (no_reader + overrun > 0) {
@@ -210,8 +255,14 @@ void ImuEmulator::flush_pending() {
     pending_pos_ = 0;
   }
   if (written > 0) {
-    const std::uint64_t frames = (frame_offset_ + written) / daq::kFogFrameSize;
-    frame_offset_ = (frame_offset_ + written) % daq::kFogFrameSize;
+    // Complete items written: sample frames count, BIT replies (28 bytes) do not.
+    std::uint64_t frames = 0;
+    frame_offset_ += written;
+    while (!item_sizes_.empty() && frame_offset_ >= item_sizes_.front()) {
+      frame_offset_ -= item_sizes_.front();
+      if (item_sizes_.front() != daq::kBitFrameSize) ++frames;
+      item_sizes_.pop_front();
+    }
     std::lock_guard lock(stats_mutex_);
     stats_.bytes_written += written;
     stats_.frames_written += frames;
@@ -245,7 +296,8 @@ void ImuEmulator::run() {
     }
     if (speed_.max) {
       if (!reader || !streaming_) {
-        wait(0, kIdleWaitS);
+        if (reader && pending_pos_ < pending_.size()) flush_pending();  // a BIT reply with streaming off
+        wait(reader && pending_pos_ < pending_.size() ? (POLLOUT | POLLIN) : 0, kIdleWaitS);
         continue;
       }
       if (pending_pos_ == pending_.size())

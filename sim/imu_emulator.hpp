@@ -1,5 +1,6 @@
-// The emulated FOG unit on a real pseudo-terminal: it streams the World's samples as 44-byte
-// frames (daq/fog_frame.hpp) to the pty master, and reads the host's configuration commands
+// The emulated FOG unit on a real pseudo-terminal: it streams the World's samples as frames of
+// the configured unit (imu.unit: the 44-byte space frame, or the 42-byte launch-vehicle frame;
+// daq/fog_frame.hpp) to the pty master, and reads the host's configuration commands
 // (`=DR,<hz>`, `=STREAM,1|0`, `?BIT`) from it. A host opens device() like a serial port.
 //
 // Pacing (Speed):
@@ -19,8 +20,9 @@
 // Commands: `=STREAM,0|1` stops/starts the output (at max speed the clock stops with it);
 // `=DR,<hz>` sets the output rate to a divisor of imu.rate_hz — each output frame is then the
 // mean of rate_hz/hz world samples (time tag of the first, temperatures of the last) and the
-// world clock still ticks at rate_hz; `?BIT` is accepted and ignored (its reply frame is not
-// defined yet). Anything else — an unknown line, a DR that does not divide the rate — is a
+// world clock still ticks at rate_hz; `?BIT` queues one BIT reply frame (daq::BitReply, sync
+// FE81FF5C; failed sensors from imu.bit_fail_sensors / set_bit_failures()) between two frames,
+// sent even with streaming off. Anything else — an unknown line, a DR that does not divide the rate — is a
 // command error: counted, and the unit status carries b0 (command-link error) until the next
 // valid command. The sample counter counts output frames (including frames dropped on the line).
 //
@@ -32,6 +34,7 @@
 #include <condition_variable>
 #include <cstdint>
 #include <cstdio>
+#include <deque>
 #include <mutex>
 #include <string>
 #include <thread>
@@ -45,6 +48,9 @@
 
 namespace fogrig::sim {
 
+// The firmware id the emulated unit reports in its BIT reply: 1.2.3.
+inline constexpr std::uint32_t kImuFirmwareId = 0x01020003;
+
 struct ImuEmulatorStats {
   std::uint64_t frames_written = 0;  // complete frames that went into the pty
   std::uint64_t bytes_written = 0;
@@ -54,6 +60,7 @@ struct ImuEmulatorStats {
   std::uint64_t reader_connects = 0;
   std::uint64_t commands = 0;        // valid commands
   std::uint64_t command_errors = 0;  // invalid lines
+  std::uint64_t bit_replies = 0;     // BIT reply frames queued for the host
   bool reader_connected = false;
   bool streaming = false;
   double output_rate_hz = 0.0;
@@ -91,6 +98,11 @@ class ImuEmulator {
   // full output rate, no command-link error; frames queued for the host are lost.
   void power_cycle();
 
+  // The BIT result the unit reports from now on (failed-sensor word of the BIT reply: bit i =
+  // sensor i + 1, daq::kBitUnitFailure = unit level). Any thread.
+  void set_bit_failures(std::uint16_t failed);
+  std::uint16_t bit_failures() const { return bit_failed_.load(); }
+
   ImuEmulatorStats stats() const;
   // The shared sim clock: world samples so far (t = samples·T0).
   std::int64_t samples() const { return world_.samples(); }
@@ -102,6 +114,7 @@ class ImuEmulator {
   void restart_unit();      // power cycle (streaming thread)
   void on_reader_change(bool connected);
   void produce(std::int64_t samples, bool reader);  // steps the world
+  void queue_bit_reply();                           // between two frames
   void flush_pending();
   void wait(int events, double timeout_s);  // poll the master (or sleep when no reader)
 
@@ -117,6 +130,7 @@ class ImuEmulator {
   std::atomic<bool> stop_{false};
   std::atomic<bool> cable_{true};
   std::atomic<bool> power_cycle_{false};
+  std::atomic<std::uint16_t> bit_failed_{0};
   std::mutex sleep_mutex_;
   std::condition_variable sleep_cv_;
 
@@ -126,12 +140,18 @@ class ImuEmulator {
   bool link_error_ = false;
   int decimation_ = 1;
   int block_count_ = 0;
-  std::array<double, 4> block_sum_{};
+  std::array<double, 7> block_sum_{};  // gyros 1..4, then accelerometers 1..3 (LV unit)
+  std::uint8_t block_sensors_ = 0xFF;  // LV sensor status: AND over the block
+  bool lv_ = false;                    // the launch-vehicle unit (imu.unit)
+  std::size_t frame_size_ = daq::kFogFrameSize;
   daq::FogFrame block_frame_;
   std::uint16_t out_counter_ = 0;
+  std::uint16_t bit_counter_ = 0;
+  int bit_requests_ = 0;  // ?BIT received, reply not yet queued
   std::vector<std::uint8_t> pending_;
   std::size_t pending_pos_ = 0;
-  std::size_t frame_offset_ = 0;  // bytes of the current frame already written
+  std::size_t frame_offset_ = 0;          // bytes of the front queued item already written
+  std::deque<std::uint16_t> item_sizes_;  // sizes of the items in pending_ (frames, BIT replies)
 
   mutable std::mutex stats_mutex_;
   ImuEmulatorStats stats_;

@@ -1,10 +1,10 @@
 #include "sim/sim_config.hpp"
 
+#include <fmt/format.h>
+
 #include <cctype>
 #include <cmath>
 #include <fstream>
-
-#include <fmt/format.h>
 
 #include "core/units.hpp"
 #include "sim/json_reader.hpp"
@@ -45,7 +45,8 @@ GyroConfig default_gyro(int index) {
   return g;
 }
 
-core::ThermalModel parse_thermal(const json& j, const std::string& path, int index, core::ThermalModel current) {
+core::ThermalModel parse_thermal(const json& j, const std::string& path, int index,
+                                 core::ThermalModel current) {
   ObjectReader r(j, path);
   std::string preset = r.has("coefficients") ? "custom" : current.preset;
   r.get("preset", preset, {"none", "batch1", "batch2", "custom"});
@@ -91,13 +92,31 @@ void parse_gyro(const json& j, const std::string& path, int index, GyroConfig& g
   r.get("mag_dir_deg", e.mag_dir_deg, Range{-360.0, 360.0});
   r.get("mag_axial_dph_per_ut", e.mag_axial_dph_per_ut, Range{-10.0, 10.0});
   r.get("temp_offset_c", g.temp_offset_c, Range{-20.0, 20.0});
-  if (const json* t = r.child("thermal")) e.thermal = parse_thermal(*t, r.path_of("thermal"), index, e.thermal);
+  if (const json* t = r.child("thermal"))
+    e.thermal = parse_thermal(*t, r.path_of("thermal"), index, e.thermal);
+  r.finish();
+}
+
+void parse_accel(const json& j, const std::string& path, AccelConfig& a) {
+  ObjectReader r(j, path);
+  r.get("bias_ug", a.bias_ug, Range{-1e6, 1e6});
+  r.get("noise_ug_rthz", a.noise_ug_rthz, Range{0.0, 1e5});
   r.finish();
 }
 
 void parse_imu(const json& j, ImuConfig& imu) {
   ObjectReader r(j, "imu");
-  r.get("type", imu.type, {"space4"});
+  const bool has_unit = r.has("unit"), has_type = r.has("type");
+  r.get("unit", imu.unit, {"space", "launch-vehicle"});
+  r.get("type", imu.type, {"space4", "lv6"});
+  if (has_unit && has_type && (imu.type == "lv6") != (imu.unit == "launch-vehicle")) {
+    fail(r.path_of("type"),
+         fmt::format("\"{}\" does not match imu.unit \"{}\" (space: space4, launch-vehicle: lv6)", imu.type,
+                     imu.unit));
+  }
+  if (!has_unit && has_type) imu.unit = imu.type == "lv6" ? "launch-vehicle" : "space";
+  imu.type = imu.launch_vehicle() ? "lv6" : "space4";
+  if (imu.launch_vehicle()) imu.rate_hz = 800.0;  // the unit's nominal rate unless rate_hz is given
   r.get("rate_hz", imu.rate_hz, Range{0.0, 10000.0, true});
   r.get("baud", imu.baud, 1, 100000000);
   r.get("range_dps", imu.range_dps, Range{0.0, 1000.0, true});
@@ -109,6 +128,30 @@ void parse_imu(const json& j, ImuConfig& imu) {
     if (!g->is_array()) fail(gp, "must be an array of 4 gyros, got " + detail::type_name(*g));
     if (g->size() != 4) fail(gp, fmt::format("must have 4 entries (gyros 1..4), got {}", g->size()));
     for (int i = 0; i < 4; ++i) parse_gyro((*g)[i], fmt::format("{}[{}]", gp, i), i, imu.gyros[i]);
+  }
+  if (const json* a = r.child("accels")) {
+    const std::string ap = r.path_of("accels");
+    if (!a->is_array()) fail(ap, "must be an array of 3 accelerometers, got " + detail::type_name(*a));
+    if (a->size() != 3) fail(ap, fmt::format("must have 3 entries (accelerometers 1..3), got {}", a->size()));
+    for (int i = 0; i < 3; ++i)
+      parse_accel((*a)[i], fmt::format("{}[{}]", ap, i), imu.accels[static_cast<std::size_t>(i)]);
+  }
+  r.get("bit_unit_failure", imu.bit_unit_failure);
+  if (const json* b = r.child("bit_fail_sensors")) {
+    const std::string bp = r.path_of("bit_fail_sensors");
+    if (!b->is_array()) fail(bp, "must be an array of sensor numbers, got " + detail::type_name(*b));
+    imu.bit_fail_sensors.clear();
+    const int sensors = imu.launch_vehicle() ? 6 : 4;
+    for (std::size_t i = 0; i < b->size(); ++i) {
+      const json& v = (*b)[i];
+      const std::string ip = fmt::format("{}[{}]", bp, i);
+      if (!v.is_number_integer()) fail(ip, "must be an integer, got " + detail::type_name(v));
+      const int k = v.get<int>();
+      if (k < 1 || k > sensors)
+        fail(ip, fmt::format("{} is not a sensor of the {} unit (1..{}{})", k, imu.unit, sensors,
+                             sensors == 6 ? ": gyros 1..3, accelerometers 4..6" : ""));
+      imu.bit_fail_sensors.push_back(k);
+    }
   }
   if (const json* m = r.child("misalignment_arcsec")) {
     ObjectReader mr(*m, r.path_of("misalignment_arcsec"));
@@ -135,6 +178,10 @@ void parse_imu(const json& j, ImuConfig& imu) {
       e.thermal = core::ThermalModel{};
     }
   }
+  for (auto& a : imu.accels) {
+    if (!imu.noise) a.noise_ug_rthz = 0.0;
+    if (!imu.errors) a.bias_ug = 0.0;
+  }
   if (!imu.errors) imu.misalignment_arcsec = MisalignmentConfig{};
 }
 
@@ -149,12 +196,14 @@ void parse_turntable(const json& j, TurntableConfig& t) {
   r.get("axis_nonorthogonality_arcsec", t.axis_nonorthogonality_arcsec, Range{-3600.0, 3600.0});
   if (const json* l = r.child("level_error_arcsec")) {
     const std::string lp = r.path_of("level_error_arcsec");
-    if (!l->is_array() || l->size() != 2) fail(lp, "must be an array of 2 numbers (″ about two horizontal axes)");
+    if (!l->is_array() || l->size() != 2)
+      fail(lp, "must be an array of 2 numbers (″ about two horizontal axes)");
     for (int i = 0; i < 2; ++i) {
       const json& v = (*l)[i];
       const std::string ip = fmt::format("{}[{}]", lp, i);
       if (!v.is_number()) fail(ip, "must be a number, got " + detail::type_name(v));
-      if (std::abs(v.get<double>()) > 3600.0) fail(ip, fmt::format("{} is out of range [-3600, 3600]", v.get<double>()));
+      if (std::abs(v.get<double>()) > 3600.0)
+        fail(ip, fmt::format("{} is out of range [-3600, 3600]", v.get<double>()));
       t.level_error_arcsec[i] = v.get<double>();
     }
   }
@@ -173,7 +222,8 @@ void parse_chamber(const json& j, ChamberConfig& c) {
   r.get("max_c", c.max_c, Range{-100.0, 200.0});
   r.get("port", c.port, 0, 65535);
   r.finish();
-  if (!(c.min_c < c.max_c)) fail("chamber.max_c", fmt::format("{} must be above chamber.min_c ({})", c.max_c, c.min_c));
+  if (!(c.min_c < c.max_c))
+    fail("chamber.max_c", fmt::format("{} must be above chamber.min_c ({})", c.max_c, c.min_c));
 }
 
 }  // namespace
@@ -181,6 +231,7 @@ void parse_chamber(const json& j, ChamberConfig& c) {
 SimConfig SimConfig::defaults() {
   SimConfig c;
   for (int i = 0; i < 4; ++i) c.imu.gyros[i] = default_gyro(i);
+  c.imu.accels = {AccelConfig{50.0, 25.0}, AccelConfig{-30.0, 25.0}, AccelConfig{20.0, 25.0}};
   return c;
 }
 
@@ -271,6 +322,9 @@ json to_json(const SimConfig& c) {
                        {"reference_temp_c", e.thermal.reference_temp_c},
                        {"coefficients", coeffs}}}});
   }
+  json accels = json::array();
+  for (const auto& a : c.imu.accels)
+    accels.push_back({{"bias_ug", a.bias_ug}, {"noise_ug_rthz", a.noise_ug_rthz}});
   const MisalignmentConfig& d = c.imu.misalignment_arcsec;
   const TurntableConfig& t = c.turntable;
   return json{
@@ -283,7 +337,8 @@ json to_json(const SimConfig& c) {
         {"b0_nt", c.magnetic.b0_nt},
         {"shield_attenuation", c.magnetic.shield_attenuation}}},
       {"imu",
-       {{"type", c.imu.type},
+       {{"unit", c.imu.unit},
+        {"type", c.imu.type},
         {"rate_hz", c.imu.rate_hz},
         {"baud", c.imu.baud},
         {"range_dps", c.imu.range_dps},
@@ -291,9 +346,18 @@ json to_json(const SimConfig& c) {
         {"errors", c.imu.errors},
         {"start_streaming", c.imu.start_streaming},
         {"gyros", gyros},
+        {"accels", accels},
+        {"bit_fail_sensors", c.imu.bit_fail_sensors},
+        {"bit_unit_failure", c.imu.bit_unit_failure},
         {"misalignment_arcsec",
-         {{"d12", d.d12}, {"d13", d.d13}, {"d21", d.d21}, {"d23", d.d23},
-          {"d31", d.d31}, {"d32", d.d32}, {"d42", d.d42}, {"d43", d.d43}}}}},
+         {{"d12", d.d12},
+          {"d13", d.d13},
+          {"d21", d.d21},
+          {"d23", d.d23},
+          {"d31", d.d31},
+          {"d32", d.d32},
+          {"d42", d.d42},
+          {"d43", d.d43}}}}},
       {"turntable",
        {{"axes", t.axes},
         {"zero_azimuth_deg", t.zero_azimuth_deg},

@@ -14,10 +14,10 @@
 
 #include <array>
 #include <cstdint>
+#include <nlohmann/json.hpp>
 #include <stdexcept>
 #include <string>
-
-#include <nlohmann/json.hpp>
+#include <vector>
 
 #include "core/earth.hpp"
 #include "core/gyro_model.hpp"
@@ -60,17 +60,35 @@ struct MisalignmentConfig {
   double d12 = 0, d13 = 0, d21 = 0, d23 = 0, d31 = 0, d32 = 0, d42 = 0, d43 = 0;  // ″
 };
 
+// One accelerometer of the launch-vehicle unit: it reads the specific force along its body axis
+// (X_P, Y_P, Z_P for a1..a3) plus a bias and white noise.
+struct AccelConfig {
+  double bias_ug = 0.0;        // µg (1 µg = 9.80665e-6 m/s²)
+  double noise_ug_rthz = 0.0;  // white-noise density, µg/√Hz: per-sample σ = density·√rate_hz
+};
+
 struct ImuConfig {
-  std::string type = "space4";  // the 4-gyro space unit (the only type so far)
-  double rate_hz = 200.0;
-  int baud = 921600;            // reported in the endpoints; a pty has no real baud rate
-  double range_dps = 10.0;      // full scale; |rate| beyond it sets the over-range status bit
+  // The unit under test (daq/unit_driver.hpp): "space" (4 FOG, 200 Hz, FE81FF5A) or
+  // "launch-vehicle" (3 FOG + 3 accelerometers, 800 Hz, FE81FF5B). `type` is the same choice in
+  // the storage's names ("space4" | "lv6"); either key selects it, both must agree.
+  std::string unit = "space";
+  std::string type = "space4";
+  double rate_hz = 200.0;   // default 800 for the launch-vehicle unit
+  int baud = 921600;        // reported in the endpoints; a pty has no real baud rate
+  double range_dps = 10.0;  // full scale; |rate| beyond it sets the over-range status bit
   // Convenience switches, applied when parsing (the resolved values show the zeros):
-  bool noise = true;   // false: every noise term of every gyro is zero
-  bool errors = true;  // false: every deterministic error, thermal model and misalignment is zero
+  bool noise = true;            // false: every noise term of every gyro is zero
+  bool errors = true;           // false: every deterministic error, thermal model and misalignment is zero
   bool start_streaming = true;  // false: the unit is silent until the host sends =STREAM,1
-  std::array<GyroConfig, 4> gyros;
+  std::array<GyroConfig, 4> gyros;  // the launch-vehicle unit uses gyros 1..3 (X_P, Y_P, Z_P)
   MisalignmentConfig misalignment_arcsec;
+  std::array<AccelConfig, 3> accels;  // launch-vehicle unit only
+  // Built-in test: the sensors (1-based: space gyros 1..4; LV gyros 1..3 then accels 4..6) that
+  // fail their BIT, and a unit-level failure; the control endpoint can change both at run time.
+  std::vector<int> bit_fail_sensors;
+  bool bit_unit_failure = false;
+
+  bool launch_vehicle() const { return unit == "launch-vehicle"; }
 };
 
 struct TurntableConfig {

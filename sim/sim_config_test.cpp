@@ -100,29 +100,40 @@ TEST(SimConfig, UnknownKeysAreNamedWithTheirPath) {
             "imu.misalignment_arcsec.d14: unknown key");
   EXPECT_EQ(error_of(json::parse(R"({"imu": {"gyros": [{}, {}, {}, {"thermal": {"prest": "none"}}]}})")),
             "imu.gyros[3].thermal.prest: unknown key");
-  EXPECT_EQ(error_of(json::parse(R"({"imu": {"gyros": [{}, {}, {}, {"thermal": {"coefficients": {"c40": 1}}}]}})"))
-                .rfind("imu.gyros[3].thermal.coefficients.c40: unknown key", 0),
-            0u);
+  EXPECT_EQ(
+      error_of(json::parse(R"({"imu": {"gyros": [{}, {}, {}, {"thermal": {"coefficients": {"c40": 1}}}]}})"))
+          .rfind("imu.gyros[3].thermal.coefficients.c40: unknown key", 0),
+      0u);
 }
 
 TEST(SimConfig, WrongTypesAndRangesAreNamed) {
   auto starts = [](const std::string& msg, const std::string& prefix) { return msg.rfind(prefix, 0) == 0; };
-  EXPECT_TRUE(starts(error_of(json::parse(R"({"imu": {"rate_hz": "200"}})")), "imu.rate_hz: must be a number"));
+  EXPECT_TRUE(
+      starts(error_of(json::parse(R"({"imu": {"rate_hz": "200"}})")), "imu.rate_hz: must be a number"));
   EXPECT_TRUE(starts(error_of(json::parse(R"({"imu": {"rate_hz": 0}})")), "imu.rate_hz: 0 is out of range"));
-  EXPECT_TRUE(starts(error_of(json::parse(R"({"site": {"lat_deg": 95}})")), "site.lat_deg: 95 is out of range"));
+  EXPECT_TRUE(
+      starts(error_of(json::parse(R"({"site": {"lat_deg": 95}})")), "site.lat_deg: 95 is out of range"));
   EXPECT_TRUE(starts(error_of(json::parse(R"({"seed": -1})")), "seed: must be a non-negative integer"));
   EXPECT_TRUE(starts(error_of(json::parse(R"({"seed": 1.5})")), "seed: must be a non-negative integer"));
-  EXPECT_TRUE(starts(error_of(json::parse(R"({"turntable": {"axes": 3}})")), "turntable.axes: 3 is out of range"));
-  EXPECT_TRUE(starts(error_of(json::parse(R"({"turntable": {"port": 8.5}})")), "turntable.port: must be an integer"));
-  EXPECT_TRUE(starts(error_of(json::parse(R"({"imu": {"type": "lv6"}})")), "imu.type: 'lv6' is not one of: space4"));
-  EXPECT_TRUE(starts(error_of(json::parse(R"({"imu": {"gyros": [{}, {}]}})")), "imu.gyros: must have 4 entries"));
+  EXPECT_TRUE(
+      starts(error_of(json::parse(R"({"turntable": {"axes": 3}})")), "turntable.axes: 3 is out of range"));
+  EXPECT_TRUE(
+      starts(error_of(json::parse(R"({"turntable": {"port": 8.5}})")), "turntable.port: must be an integer"));
+  EXPECT_TRUE(starts(error_of(json::parse(R"({"imu": {"type": "lv8"}})")),
+                     "imu.type: 'lv8' is not one of: space4, lv6"));
+  EXPECT_TRUE(starts(error_of(json::parse(R"({"imu": {"unit": "lv"}})")),
+                     "imu.unit: 'lv' is not one of: space, launch-vehicle"));
+  EXPECT_TRUE(
+      starts(error_of(json::parse(R"({"imu": {"gyros": [{}, {}]}})")), "imu.gyros: must have 4 entries"));
   EXPECT_TRUE(starts(error_of(json::parse(R"({"imu": {"gyros": [{}, {}, {"arw_deg_rth": -1}, {}]}})")),
                      "imu.gyros[2].arw_deg_rth: -1 is out of range"));
   EXPECT_TRUE(starts(error_of(json::parse(R"({"imu": {"noise": 0}})")), "imu.noise: must be true or false"));
-  EXPECT_TRUE(starts(error_of(json::parse(R"({"imu": {"gyros": [{}, {}, {}, {"thermal": {"preset": "hot"}}]}})")),
-                     "imu.gyros[3].thermal.preset: 'hot' is not one of"));
-  EXPECT_TRUE(starts(error_of(json::parse(R"({"imu": {"gyros": [{"thermal": {"preset": "custom"}}, {}, {}, {}]}})")),
-                     "imu.gyros[0].thermal.preset: 'custom' needs"));
+  EXPECT_TRUE(
+      starts(error_of(json::parse(R"({"imu": {"gyros": [{}, {}, {}, {"thermal": {"preset": "hot"}}]}})")),
+             "imu.gyros[3].thermal.preset: 'hot' is not one of"));
+  EXPECT_TRUE(
+      starts(error_of(json::parse(R"({"imu": {"gyros": [{"thermal": {"preset": "custom"}}, {}, {}, {}]}})")),
+             "imu.gyros[0].thermal.preset: 'custom' needs"));
   EXPECT_TRUE(starts(error_of(json::parse(R"({"turntable": {"level_error_arcsec": [1, "x"]}})")),
                      "turntable.level_error_arcsec[1]: must be a number"));
   EXPECT_TRUE(starts(error_of(json::parse(R"({"chamber": {"min_c": 50, "max_c": 40}})")), "chamber.max_c:"));

@@ -14,6 +14,7 @@ using nlohmann::json;
 namespace {
 
 constexpr const char* kHost = "127.0.0.1";
+constexpr int kTurntableSerialBaud = 115200;  // reported; a pty has no real baud rate
 // A person does not remount on a turning table; a settled axis still creeping by less than
 // this (the follower's last convergence) is at rest for the purpose.
 constexpr double kMountMaxRateDps = 0.01;
@@ -167,6 +168,7 @@ VirtualRig::VirtualRig(SimConfig config, VirtualRigOptions options)
   io_ = std::make_unique<boost::asio::io_context>();
   turntable_ = std::make_unique<TurntableEmulator>(*io_, c.turntable, c.seed, clock, options.turntable);
   turntable_->start(kHost);
+  turntable_serial_ = turntable_->serve_pty();  // the same controller on its serial port
   ChamberModelParams chamber = ChamberModelParams::from_config(c.chamber);
   chamber.imu_starts_warm = true;  // the unit has been powered in the closed chamber
   try {
@@ -220,6 +222,7 @@ void VirtualRig::pre_sample(double t_s, WorldState& s) {
 json VirtualRig::endpoints() const {
   return json{{"imu", {{"device", imu_->device()}, {"baud", imu_->baud()}}},
               {"turntable", {{"host", kHost}, {"port", turntable_->port()}}},
+              {"turntable_serial", {{"device", turntable_serial_}, {"baud", kTurntableSerialBaud}}},
               {"chamber", {{"host", kHost}, {"port", chamber_->port()}}},
               {"control", {{"host", kHost}, {"port", control_->port()}}}};
 }
@@ -400,7 +403,37 @@ json VirtualRig::op_fault(const json& r) {
           "fault: kind: \"{}\" is not a chamber fault (comm_loss, no_reply, slow_replies, clear)", kind));
     }
   } else {
-    throw ControlError("fault: device: the imu has no fault kinds (use cable or power_cycle)");
+    // The IMU's built-in test result (docs/protocols/imu.md): what its next BIT replies report.
+    const bool lv = world_.config().imu.launch_vehicle();
+    const int sensors = lv ? 6 : 4;
+    if (kind == "bit_failure") {
+      only_keys(r, what, {"device", "kind", "sensors", "unit"});
+      std::uint16_t failed = 0;
+      json list = json::array();
+      if (r.contains("sensors")) {
+        if (!r.at("sensors").is_array())
+          throw ControlError(fmt::format("{}: sensors: must be an array of sensor numbers", what));
+        for (const auto& v : r.at("sensors")) {
+          if (!v.is_number_integer() || v.get<int>() < 1 || v.get<int>() > sensors)
+            throw ControlError(fmt::format("{}: sensors: {} is not a sensor of the {} unit (1..{})", what,
+                                           v.dump(), world_.config().imu.unit, sensors));
+          failed = static_cast<std::uint16_t>(failed | (1u << (v.get<int>() - 1)));
+          list.push_back(v);
+        }
+      }
+      const bool unit = r.contains("unit") && need_bool(r, what, "unit");
+      if (unit) failed = static_cast<std::uint16_t>(failed | daq::kBitUnitFailure);
+      if (failed == 0)
+        throw ControlError(fmt::format("{}: give sensors (1..{}) or unit: true", what, sensors));
+      imu_->set_bit_failures(failed);
+      reply["sensors"] = list;
+      reply["unit"] = unit;
+    } else if (kind == "clear") {
+      only_keys(r, what, {"device", "kind"});
+      imu_->set_bit_failures(0);
+    } else {
+      throw ControlError(fmt::format("fault: kind: \"{}\" is not an imu fault (bit_failure, clear)", kind));
+    }
   }
   return reply;
 }

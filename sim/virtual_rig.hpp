@@ -62,7 +62,9 @@ class VirtualRig {
   void set_speed(Speed speed) { imu_->set_speed(speed); }
 
   // {"imu": {"device": "/dev/pts/N", "baud": 921600},
-  //  "turntable": {"host": "127.0.0.1", "port": P}, "chamber": {"host": "127.0.0.1", "port": P},
+  //  "turntable": {"host": "127.0.0.1", "port": P},
+  //  "turntable_serial": {"device": "/dev/pts/M", "baud": 115200},  (the same controller on a pty)
+  //  "chamber": {"host": "127.0.0.1", "port": P},
   //  "control": {"host": "127.0.0.1", "port": P}} — the first stdout line of `fogrig sim`.
   nlohmann::json endpoints() const;
 
@@ -108,6 +110,7 @@ class VirtualRig {
   std::thread io_thread_;
   std::unique_ptr<ImuEmulator> imu_;
   std::unique_ptr<TurntableEmulator> turntable_;
+  std::string turntable_serial_;  // slave path of the turntable's serial pty
   std::unique_ptr<ChamberEmulator> chamber_;
   std::unique_ptr<ControlServer> control_;
   // Chamber link: the cable and the injected fault combine into the emulator's comm fault.

@@ -16,7 +16,21 @@ core::GyroNoise make_noise(const SimConfig& c, int gyro) {
                          core::channel_seed(c.seed, static_cast<std::uint64_t>(gyro)));
 }
 
+core::GyroNoise make_accel_noise(const SimConfig& c, int accel) {
+  // White noise: GyroNoise's N term with the density in (m/s²)/√Hz gives σ = N·√rate per sample.
+  core::NoiseParams p;
+  p.arw_rad_rts = c.imu.accels[static_cast<std::size_t>(accel - 1)].noise_ug_rthz * 9.80665e-6;
+  return core::GyroNoise(p, 1.0 / c.imu.rate_hz,
+                         core::channel_seed(c.seed, static_cast<std::uint64_t>(100 + accel)));
+}
+
 }  // namespace
+
+double normal_gravity_mps2(const core::Site& site) {
+  const double s2 = std::sin(site.lat_rad) * std::sin(site.lat_rad);
+  const double g0 = 9.7803253359 * (1.0 + 0.00193185265241 * s2) / std::sqrt(1.0 - 0.00669437999013 * s2);
+  return g0 - 3.086e-6 * site.height_m;
+}
 
 core::Vec3 WorldState::field_P_tesla(double shield_attenuation) const {
   const core::Vec3 b = R_L_P.transpose() * field_L_tesla;
@@ -37,7 +51,9 @@ World::World(SimConfig config)
       dt_s_(1.0 / config_.imu.rate_hz),
       site_(config_.site_si()),
       earth_rate_L_(core::earth_rate_L(site_)),
-      noise_{make_noise(config_, 1), make_noise(config_, 2), make_noise(config_, 3), make_noise(config_, 4)} {
+      noise_{make_noise(config_, 1), make_noise(config_, 2), make_noise(config_, 3), make_noise(config_, 4)},
+      accel_noise_{make_accel_noise(config_, 1), make_accel_noise(config_, 2), make_accel_noise(config_, 3)},
+      gravity_mps2_(normal_gravity_mps2(site_)) {
   const core::Misalignment m = config_.misalignment_rad();
   for (int j = 1; j <= 4; ++j) {
     errors_[j - 1] = config_.gyro_error_model(j);
@@ -96,7 +112,8 @@ WorldSample World::step() {
     // The frame carries the mean rate over the sample interval: take the attitude at its middle.
     const bool rotating = !s.omega_rel_P.isZero(0.0);
     const core::Mat3 R_mid =
-        rotating ? core::Mat3(s.R_L_P * core::quat_exp(0.5 * dt_s_ * s.omega_rel_P).toRotationMatrix()) : s.R_L_P;
+        rotating ? core::Mat3(s.R_L_P * core::quat_exp(0.5 * dt_s_ * s.omega_rel_P).toRotationMatrix())
+                 : s.R_L_P;
     const core::Vec3 omega_P = R_mid.transpose() * earth_rate_L_ + s.omega_rel_P;
     const core::Vec3 b_P = R_mid.transpose() * s.field_L_tesla;
     const core::Vec3 field_P = s.shielded ? core::Vec3(b_P / config_.magnetic.shield_attenuation) : b_P;
@@ -115,6 +132,14 @@ WorldSample World::step() {
       if (std::abs(out.true_rads[g]) > range_rads) status |= daq::kGyroOverRange;
       out.frame.gyro_status[g] = status;
     }
+    if (config_.imu.launch_vehicle()) {
+      const core::Vec3 f_P = R_mid.transpose() * core::Vec3(0.0, 0.0, gravity_mps2_);
+      for (int a = 0; a < 3; ++a) {
+        out.true_accel_mps2[a] = f_P[a];
+        const double bias = config_.imu.accels[static_cast<std::size_t>(a)].bias_ug * 9.80665e-6;
+        out.measured_accel_mps2[a] = accel_noise_[a].sample(f_P[a] + bias);
+      }
+    }
     if (rotating) {
       state_.R_L_P = state_.R_L_P * core::quat_exp(dt_s_ * s.omega_rel_P).toRotationMatrix();
     }
@@ -123,10 +148,28 @@ WorldSample World::step() {
     samples_.store(n + 1, std::memory_order_release);
   }
   out.frame.counter = static_cast<std::uint16_t>(n & 0xFFFF);
-  const auto t_us = static_cast<std::uint64_t>(std::llround(static_cast<double>(n) * 1e6 / config_.imu.rate_hz));
+  const auto t_us =
+      static_cast<std::uint64_t>(std::llround(static_cast<double>(n) * 1e6 / config_.imu.rate_hz));
   out.frame.time_us = static_cast<std::uint32_t>(t_us & 0xFFFFFFFFu);
   out.frame.unit_status = daq::kUnitAllValid;
+  if (config_.imu.launch_vehicle()) to_lv_frame(out);
   return out;
+}
+
+void World::to_lv_frame(WorldSample& s) {
+  daq::FogFrame& f = s.frame;
+  f.unit = daq::UnitType::launch_vehicle;
+  std::uint8_t sensors = 0;
+  for (int g = 0; g < daq::kLvGyros; ++g)  // an over-range gyro is reported not valid
+    if ((f.gyro_status[g] & daq::kGyroOverRange) == 0)
+      sensors |= static_cast<std::uint8_t>(daq::kLvGyroValid0 << g);
+  for (int a = 0; a < daq::kLvAccels; ++a) {
+    f.rate[3 + a] = daq::accel_mps2_to_counts(s.measured_accel_mps2[a]);
+    sensors |= static_cast<std::uint8_t>(daq::kLvAccelValid0 << a);
+  }
+  f.temp = {f.temp[0], 0, 0, 0};
+  f.unit_status = static_cast<std::uint16_t>((daq::kLvUnitAllValid << 8) | sensors);
+  f.gyro_status = daq::lv_channel_status(sensors);
 }
 
 }  // namespace fogrig::sim

@@ -8,6 +8,10 @@
 // core::channel_seed(seed, gyro 1..4)). A world is reproducible from its config and the calls
 // made on it.
 //
+// Launch-vehicle unit: gyros 1..3 as above (orthogonal X_P, Y_P, Z_P), gyro 4 unused, and three
+// accelerometers along X_P, Y_P, Z_P reading the specific force R_L_P^T·(0, 0, g) (level Z up:
+// a3 = +g) + bias + white noise (seeded by core::channel_seed(seed, 101..103)).
+//
 // For now the unit is static and level, Z_P up, at an azimuth (set_level_azimuth). The turntable
 // and chamber models of the coupled world drive the state through the setters or, per sample,
 // through the pre-sample hook. Threads: step() is called by one thread (the IMU emulator); the
@@ -29,11 +33,11 @@
 namespace fogrig::sim {
 
 struct WorldState {
-  core::Mat3 R_L_P = core::Mat3::Identity();  // attitude of the IMU (P) in L (NWU)
-  core::Vec3 omega_rel_P = core::Vec3::Zero();  // rotation rate of P relative to L, P axes, rad/s
-  double temp_c = 22.0;                       // IMU temperature
-  double temp_rate_c_per_s = 0.0;             // dT/dt, integrated by the world
-  bool shielded = false;                      // the magnetic shield divides the field
+  core::Mat3 R_L_P = core::Mat3::Identity();      // attitude of the IMU (P) in L (NWU)
+  core::Vec3 omega_rel_P = core::Vec3::Zero();    // rotation rate of P relative to L, P axes, rad/s
+  double temp_c = 22.0;                           // IMU temperature
+  double temp_rate_c_per_s = 0.0;                 // dT/dt, integrated by the world
+  bool shielded = false;                          // the magnetic shield divides the field
   core::Vec3 field_L_tesla = core::Vec3::Zero();  // Earth field at the IMU (NWU), unshielded
 
   core::Vec3 field_P_tesla(double shield_attenuation) const;
@@ -43,12 +47,19 @@ struct WorldState {
 struct WorldSample {
   std::int64_t index = 0;
   double t_s = 0.0;
-  daq::FogFrame frame;                   // counter = index mod 2¹⁶, time_us = t in µs mod 2³²
-  std::array<double, 4> ideal_rads{};    // each gyro's deterministic output (errors, no noise)
-  std::array<double, 4> measured_rads{}; // with noise, before rounding to the LSB
-  std::array<double, 4> true_rads{};     // a_j · ω_P on the gyro's actual (misaligned) axis
-  std::array<double, 4> temp_c{};        // gyro temperatures
+  daq::FogFrame frame;                    // counter = index mod 2¹⁶, time_us = t in µs mod 2³²
+  std::array<double, 4> ideal_rads{};     // each gyro's deterministic output (errors, no noise)
+  std::array<double, 4> measured_rads{};  // with noise, before rounding to the LSB
+  std::array<double, 4> true_rads{};      // a_j · ω_P on the gyro's actual (misaligned) axis
+  std::array<double, 4> temp_c{};         // gyro temperatures
+  // Launch-vehicle unit (imu.unit "launch-vehicle"): the frame is an LV frame (gyros 1..3 in
+  // rate[0..2], accelerometers in rate[3..5]); the specific force along X_P, Y_P, Z_P:
+  std::array<double, 3> true_accel_mps2{};      // R_mid^T · (0, 0, g) (at rest: gravity reaction)
+  std::array<double, 3> measured_accel_mps2{};  // + bias + white noise, before rounding to the LSB
 };
+
+// Normal gravity (WGS-84 Somigliana, free-air height correction), m/s².
+double normal_gravity_mps2(const core::Site& site);
 
 class World {
  public:
@@ -87,6 +98,8 @@ class World {
   double time_s() const { return static_cast<double>(samples()) * dt_s_; }
 
  private:
+  static void to_lv_frame(WorldSample& s);  // the space frame of s as the LV unit sends it
+
   SimConfig config_;
   double dt_s_;
   core::Site site_;
@@ -95,6 +108,8 @@ class World {
   std::array<core::Vec3, 4> axes_;
   std::array<core::Vec3, 4> coils_;
   std::array<core::GyroNoise, 4> noise_;
+  std::array<core::GyroNoise, 3> accel_noise_;  // white noise only (launch-vehicle unit)
+  double gravity_mps2_;
   mutable std::mutex mutex_;
   WorldState state_;
   PreSampleHook hook_;
