@@ -1,6 +1,7 @@
 // DAQ benchmark: FrameDecoder throughput on one core, on a clean stream and on a torture stream
 // (garbage, corruption, truncation, fake syncs), against the stated limit and against the
-// CRC-only floor (computing the frame CRCs of the same bytes and nothing else).
+// CRC-only floor (computing the frame CRCs of the same bytes and nothing else); and the same
+// clean figure for the launch-vehicle unit's 42-byte frames (800 Hz: the limit is 4× the rate).
 //
 //   daq_bench [--frames N] [--chunk BYTES]      (default 1 M frames, 4096-byte reads)
 //
@@ -96,13 +97,21 @@ int main(int argc, char** argv) {
   const Figure fc = decode(c.bytes, chunk, reps);
   const Figure ft = decode(t.bytes, chunk, reps);
   const double floor = crc_floor_fps(c.bytes, reps);
+  SyntheticStreamOptions lv_clean = clean;
+  lv_clean.unit = UnitType::launch_vehicle;
+  lv_clean.period_us = 1250;
+  const auto lv = make_synthetic_stream(lv_clean);
+  const Figure fl = decode(lv.bytes, chunk, reps);
   std::printf("daq_bench: %d frames, %zu-byte reads, best of %d, one core\n", frames, chunk, reps);
   std::printf(
       "decode clean   : %10.3g frames/s  %7.1f MB/s  ratio to limit %.1f  ratio to CRC-only floor %.2f\n",
       fc.fps, fc.mbps, fc.fps / kLimitFps, fc.fps / floor);
   std::printf("decode torture : %10.3g frames/s  %7.1f MB/s  ratio to limit %.1f  (%llu frames kept)\n",
               ft.fps, ft.mbps, ft.fps / kLimitFps, static_cast<unsigned long long>(ft.frames));
+  std::printf(
+      "decode LV clean: %10.3g frames/s  %7.1f MB/s  ratio to limit %.1f  (42-byte frames, auto-detect)\n",
+      fl.fps, fl.mbps, fl.fps / kLimitFps);
   std::printf("CRC-only floor : %10.3g frames/s\n", floor);
   std::printf("limit          : %10.3g frames/s (10 h at 200 Hz replays in < 8 s)\n", kLimitFps);
-  return fc.fps >= kLimitFps && ft.fps >= kLimitFps ? 0 : 1;
+  return fc.fps >= kLimitFps && ft.fps >= kLimitFps && fl.fps >= kLimitFps ? 0 : 1;
 }

@@ -45,13 +45,16 @@ void FrameDecoder::feed_impl(std::span<const std::uint8_t> bytes, Emit&& emit) {
   pending_.assign(joined_.begin() + static_cast<std::ptrdiff_t>(used), joined_.end());
 }
 
+// The driver entries by sync type byte, resolved once (the table is fixed).
+const UnitDriver* const kSpaceDriver = &unit_driver(UnitType::space);
+const UnitDriver* const kLvDriver = &unit_driver(UnitType::launch_vehicle);
+
 const UnitDriver* FrameDecoder::driver_for(std::uint8_t type_byte) const {
-  for (const auto& d : unit_drivers()) {
-    if (d.sync[3] != type_byte) continue;
-    if (options_.unit && *options_.unit != d.type) return nullptr;
-    return &d;
-  }
-  return nullptr;
+  const UnitDriver* d = type_byte == kFogSync[3]  ? kSpaceDriver
+                        : type_byte == kLvSync[3] ? kLvDriver
+                                                  : nullptr;
+  if (d != nullptr && options_.unit && *options_.unit != d->type) return nullptr;
+  return d;
 }
 
 template <typename Emit>
@@ -120,7 +123,11 @@ std::size_t FrameDecoder::scan(std::span<const std::uint8_t> data, Emit& emit) {
       ++p;
       continue;
     }
-    const FogFrame f = drv->parse(d + p);
+    // Direct calls (inlined) rather than the driver's parse pointer: this is the hot path.
+    const FogFrame f =
+        drv == kSpaceDriver
+            ? parse_fog_frame(std::span<const std::uint8_t, kFogFrameSize>(d + p, kFogFrameSize))
+            : parse_lv_frame(std::span<const std::uint8_t, kLvFrameSize>(d + p, kLvFrameSize));
     accept(f, size);
     locked_ = true;
     p += size;
