@@ -41,6 +41,20 @@ storage::StreamLayout space_unit_layout(double rate_hz) {
   return l;
 }
 
+// The unit's last built-in-test reply (docs/protocols/imu.md), for GET /api/v1/rig and events.
+json bit_json(const daq::BitReply& r) {
+  json failed = json::array();
+  const bool lv = r.unit == daq::UnitType::launch_vehicle;
+  for (int i = 0; i < (lv ? 6 : 4); ++i)
+    if ((r.failed >> i) & 1u)
+      failed.push_back(lv && i >= 3 ? "a" + std::to_string(i - 2) : "g" + std::to_string(i + 1));
+  if (r.failed & daq::kBitUnitFailure) failed.push_back("unit");
+  return {{"passed", r.passed()},     {"unit", daq::to_string(r.unit)},
+          {"failed", failed},         {"firmware", r.firmware_string()},
+          {"bit_counter", r.counter}, {"temp_c", r.temp[0] * daq::kTempLsbC},
+          {"message", r.describe()}};
+}
+
 json link_stats_json(const daq::LinkStats& s) {
   return {{"device", s.device},
           {"baud", s.baud},
@@ -57,7 +71,9 @@ json link_stats_json(const daq::LinkStats& s) {
           {"sync_losses", s.decoder.sync_losses},
           {"crc_errors", s.decoder.crc_errors},
           {"lost_samples", s.decoder.lost_samples},
-          {"status_faults", s.decoder.status_faults}};
+          {"status_faults", s.decoder.status_faults},
+          {"bit_replies", s.decoder.bit_replies},
+          {"bit", s.last_bit ? bit_json(*s.last_bit) : json(nullptr)}};
 }
 }  // namespace
 
@@ -286,6 +302,24 @@ struct Daemon::Impl {
     writer.reset();  // flushes
   }
 
+  // A BIT reply (the daemon asks with ?BIT at start-up): logged, published live, and recorded
+  // as an event of the active run when there is one (GET /api/v1/rig shows the last one).
+  void on_bit(const daq::BitReply& r) {
+    const json j = bit_json(r);
+    spdlog::log(r.passed() ? spdlog::level::info : spdlog::level::warn, "imu: {}", r.describe());
+    live->publish("bit", j);
+    if (!engine) return;
+    const auto run = engine->active_run();
+    if (!run) return;
+    try {
+      std::lock_guard lk(events_mu);
+      events_store->add_event(*run, r.passed() ? "info" : "warning", "daq", "imu " + r.describe(), j,
+                              recorder->last_index());
+    } catch (const std::exception& e) {
+      spdlog::error("could not record the BIT result: {}", e.what());
+    }
+  }
+
   void on_link_event(const daq::LinkEvent& ev) {
     acquisition->on_link_event(ev);
     spdlog::log(ev.is_error() ? spdlog::level::warn : spdlog::level::info, "imu link {}: {} {}", ev.device,
@@ -342,10 +376,12 @@ void Daemon::start() {
   d.link = daq::SerialLink::create(
       d.io, lo, [acq = d.acquisition.get()](const daq::FogFrame& f) { acq->on_frame(f); },
       [this](const daq::LinkEvent& ev) { impl_->on_link_event(ev); });
+  d.link->set_bit_callback([this](const daq::BitReply& r) { impl_->on_bit(r); });
   d.work.emplace(d.io.get_executor());
   d.link->start();
   d.link->set_data_rate(static_cast<int>(d.opt.imu_rate_hz));
   d.link->set_streaming(true);
+  d.link->request_bit();  // the unit's built-in test: its reply lands in GET /api/v1/rig ("bit")
   for (int i = 0; i < std::max(1, d.opt.io_threads); ++i)
     d.io_threads.emplace_back([&io = d.io] { io.run(); });
 
