@@ -32,7 +32,8 @@ Api::Api(ApiContext ctx)
     : ctx_(std::move(ctx)),
       started_(std::chrono::steady_clock::now()),
       stores_(std::make_unique<StorePool>(ctx_.db_path, ctx_.max_idle_stores)),
-      auth_(std::make_unique<Authenticator>(ctx_.auth)) {
+      auth_(std::make_unique<Authenticator>(ctx_.auth)),
+      http_metrics_(std::make_unique<HttpMetrics>()) {
   if (ctx_.version.empty()) ctx_.version = FOGRIG_VERSION;
   { auto first = stores_->lease(); }  // open (and migrate) now: a bad path fails here, not per request
 
@@ -56,6 +57,10 @@ Api::Api(ApiContext ctx)
       return r;
     });
   }
+  router_.add("GET", "/metrics", [this](const Request& req, const PathParams&) {
+    req.query.only_keys({});
+    return Response::text(metrics_text(), "text/plain; version=0.0.4; charset=utf-8");
+  });
   detail::add_run_routes(router_, env);
   detail::add_sample_routes(router_, env);
   detail::add_control_routes(router_, env);
@@ -71,7 +76,57 @@ std::optional<Role> Api::required_role(const Request& req) {
   return read ? Role::viewer : Role::operator_;
 }
 
+std::string Api::metrics_text() const {
+  std::string out = ctx_.hooks.metrics ? ctx_.hooks.metrics() : std::string{};
+  {
+    std::vector<std::pair<PromLabels, double>> runs;
+    auto stores = stores_->lease();
+    for (const auto st :
+         {storage::RunStatus::planned, storage::RunStatus::running, storage::RunStatus::paused,
+          storage::RunStatus::completed, storage::RunStatus::stopped, storage::RunStatus::aborted,
+          storage::RunStatus::halted, storage::RunStatus::failed, storage::RunStatus::interrupted}) {
+      storage::RunFilter f;
+      f.status = st;
+      f.limit = 1000;
+      double n = 0;
+      while (true) {
+        const auto page = stores.runs().list_runs(f);
+        n += static_cast<double>(page.size());
+        if (page.size() < 1000) break;
+        f.before = page.back().id;
+      }
+      runs.push_back({{{"status", std::string(storage::to_string(st))}}, n});
+    }
+    prometheus_family(out, "fogrig_runs", "gauge", "Runs in the database by status", runs);
+  }
+  if (ctx_.live) {
+    const auto ls = ctx_.live->stats();
+    prometheus_family(out, "fogrig_live_clients", "gauge", "Clients of GET /api/v1/live",
+                      {{{}, double(ls.subscribers)}});
+    prometheus_family(out, "fogrig_live_events_total", "counter", "Events published to the live stream",
+                      {{{}, double(ls.published)}});
+    prometheus_family(out, "fogrig_live_dropped_total", "counter",
+                      "Live events dropped from the queues of slow clients", {{{}, double(ls.dropped)}});
+  }
+  prometheus_family(out, "fogrig_auth_failures_total", "counter", "Requests with an invalid bearer token",
+                    {{{}, double(auth_->failures())}});
+  prometheus_family(
+      out, "fogrig_uptime_seconds", "gauge", "Seconds since the API started",
+      {{{}, std::chrono::duration<double>(std::chrono::steady_clock::now() - started_).count()}});
+  http_metrics_->write(out);
+  return out;
+}
+
 Response Api::handle(const Request& req) const {
+  const auto t0 = std::chrono::steady_clock::now();
+  Response resp = authorised_handle(req);
+  const auto route = router_.route_of(req);
+  http_metrics_->observe(req.method, route.empty() ? "other" : route, resp.status,
+                         std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+  return resp;
+}
+
+Response Api::authorised_handle(const Request& req) const {
   if (auth_->enabled()) {
     if (const auto role = required_role(req)) {
       const bool read = req.method == "GET" || req.method == "HEAD";

@@ -25,6 +25,7 @@
 
 #include "web/auth.hpp"
 #include "web/live_hub.hpp"
+#include "web/metrics.hpp"
 #include "web/router.hpp"
 
 namespace fogrig::web {
@@ -47,6 +48,10 @@ struct ApiHooks {
   std::function<nlohmann::json()> rig_status;
   // GET /api/v1/procedures -> {"procedures": returned array} (catalogue with parameter schemas).
   std::function<nlohmann::json()> list_procedures;
+  // GET /metrics: the daemon's own families in Prometheus text format (frames, CRC errors,
+  // lost samples per unit, storage queue, commits), put before the API's (HTTP requests,
+  // latency, runs by status, live clients). Unset: only the API's.
+  std::function<std::string()> metrics;
 };
 
 struct ApiContext {
@@ -76,6 +81,8 @@ class Api {
   // Thread-safe. Never throws: errors are JSON error responses. Checks the bearer token first
   // (401 with WWW-Authenticate: Bearer, 403 for a role too low, 429 with Retry-After).
   Response handle(const Request& req) const;
+  // The text of GET /metrics.
+  std::string metrics_text() const;
   // The role a request needs (nullopt: open).
   static std::optional<Role> required_role(const Request& req);
   // A Handler for web::Server that calls handle(); the Api must outlive the server.
@@ -86,10 +93,13 @@ class Api {
   static const std::string& openapi_document();
 
  private:
+  Response authorised_handle(const Request& req) const;
+
   ApiContext ctx_;
   std::chrono::steady_clock::time_point started_;
   std::unique_ptr<StorePool> stores_;
   std::unique_ptr<Authenticator> auth_;
+  std::unique_ptr<HttpMetrics> http_metrics_;
   Router router_;
 };
 

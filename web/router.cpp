@@ -108,6 +108,15 @@ Response Router::handle(const Request& req) const {
   }
 }
 
+std::string Router::route_of(const Request& req) const {
+  const auto path = split_path(req.path);
+  for (const auto& r : routes_) {
+    PathParams params;
+    if (r.method == req.method && match(r, path, params)) return r.pattern;
+  }
+  return {};
+}
+
 std::vector<RouteInfo> Router::routes() const {
   std::vector<RouteInfo> out;
   out.reserve(routes_.size());

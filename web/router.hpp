@@ -51,6 +51,8 @@ class Router {
 
   Response handle(const Request& req) const;
   std::vector<RouteInfo> routes() const;
+  // The pattern of the route that matches path and method, or "" (metrics labels).
+  std::string route_of(const Request& req) const;
 
  private:
   struct Route {

@@ -22,6 +22,7 @@
 #include "web/api.hpp"
 #include "web/errors.hpp"
 #include "web/live_hub.hpp"
+#include "web/metrics.hpp"
 #include "web/server.hpp"
 
 namespace fogrig::app {
@@ -302,6 +303,48 @@ struct Daemon::Impl {
     writer.reset();  // flushes
   }
 
+  // The daemon's families of GET /metrics (web/metrics.hpp; docs/api.md "Metrics").
+  std::string metrics() const {
+    const auto s = link->stats();
+    const auto st = acquisition->status();
+    const auto ws = writer->stats();
+    const web::PromLabels u{{"unit", "imu"}, {"device", s.device}};
+    std::string out;
+    auto one = [&](const char* name, const char* type, const char* help, const web::PromLabels& labels,
+                   double v) {
+      web::prometheus_family(out, name, type, help, {{labels, v}});
+    };
+    one("fogrig_imu_frames_total", "counter", "Valid frames decoded from the unit", u,
+        static_cast<double>(s.decoder.frames));
+    one("fogrig_imu_crc_errors_total", "counter", "Frames with a bad CRC", u,
+        static_cast<double>(s.decoder.crc_errors));
+    one("fogrig_imu_lost_samples_total", "counter", "Samples lost (frame counter gaps)", u,
+        static_cast<double>(s.decoder.lost_samples));
+    one("fogrig_imu_sync_losses_total", "counter", "Losses of frame sync", u,
+        static_cast<double>(s.decoder.sync_losses));
+    one("fogrig_imu_garbage_bytes_total", "counter", "Bytes outside valid frames", u,
+        static_cast<double>(s.decoder.garbage_bytes));
+    one("fogrig_imu_reconnects_total", "counter", "Serial line reconnects", u,
+        static_cast<double>(s.reconnects));
+    one("fogrig_imu_connected", "gauge", "1 while the serial line is open", u, s.connected ? 1.0 : 0.0);
+    one("fogrig_imu_in_sync", "gauge", "1 while frames decode", u, s.in_sync ? 1.0 : 0.0);
+    one("fogrig_imu_samples_total", "counter", "Samples delivered by the acquisition", u,
+        static_cast<double>(st.samples));
+    one("fogrig_storage_queue_depth", "gauge", "Samples waiting for the storage writer", {},
+        static_cast<double>(ws.queue_depth));
+    one("fogrig_storage_queue_high_water", "gauge", "Deepest storage queue so far", {},
+        static_cast<double>(ws.queue_high_water));
+    one("fogrig_storage_commits_total", "counter", "SQLite transactions committed by the sample writer", {},
+        static_cast<double>(ws.commits));
+    one("fogrig_storage_samples_committed_total", "counter", "Samples committed to the database", {},
+        static_cast<double>(ws.samples_committed));
+    one("fogrig_storage_bytes_stored_total", "counter", "Compressed sample bytes stored", {},
+        static_cast<double>(ws.bytes_stored));
+    one("fogrig_engine_active_run", "gauge", "Id of the active run (0 = none)", {},
+        engine && engine->active_run() ? static_cast<double>(*engine->active_run()) : 0.0);
+    return out;
+  }
+
   // A BIT reply (the daemon asks with ?BIT at start-up): logged, published live, and recorded
   // as an event of the active run when there is one (GET /api/v1/rig shows the last one).
   void on_bit(const daq::BitReply& r) {
@@ -420,6 +463,7 @@ void Daemon::start() {
     ctx.hooks = api_hooks(*d.engine, [this] { return rig_status(); });
     ctx.auth = d.opt.auth;
     ctx.live = d.live;
+    ctx.hooks.metrics = [this] { return impl_->metrics(); };
     if (ctx.auth.enabled)
       spdlog::info("web: bearer tokens required ({} configured{})", ctx.auth.tokens.size(),
                    ctx.auth.open_reads_on_loopback ? "; reads open on loopback" : "");
