@@ -145,7 +145,8 @@ struct Engine::Impl {
   std::set<int> axes;                  // table axes the plan uses
   std::map<int, double> table_target;  // last commanded absolute position per axis
   bool chamber_commanded = false;
-  std::int64_t next_check = 0;  // sample index of the next suspender check
+  std::int64_t cross_index = -1;  // sample of the last crossing wait's crossing (−1: none)
+  std::int64_t next_check = 0;    // sample index of the next suspender check
   std::int64_t link_frames = -1, link_errs = 0;
   std::map<std::string, double> turn_start;  // step id → table position at the start of its turn
 
@@ -459,7 +460,9 @@ struct Engine::Impl {
   void acquire(storage::RunStore& store, std::int64_t run, const Step& s, bool interruptible) {
     if (!s.motion) {
       const json conditions = measured_conditions(s, std::nullopt);
-      const std::int64_t first = imu.last_index() + 1;
+      std::int64_t first = imu.last_index() + 1;
+      if (s.from_crossing && cross_index >= 0 && cross_index < first) first = cross_index;
+      cross_index = -1;
       set_step_clock(first, s.samples);
       const std::int64_t seg = store.begin_segment(run, 0, s.label, s.kind, first, conditions);
       try {
@@ -554,6 +557,22 @@ struct Engine::Impl {
         chamber_commanded = true;
       } else if (c.action == "terminate") {
         ch.terminate_profile();
+      } else if (c.action == "profile") {
+        // Every phase starts at its planned sample from the step's start, so the time the
+        // commands take does not add up (rig time, as everywhere).
+        const std::int64_t start = imu.last_index();
+        std::int64_t total = 0;
+        for (const auto& p : c.phases) total += samples_of(p.duration_s);
+        set_step_clock(start + 1, total);
+        std::int64_t at = start;
+        for (const auto& p : c.phases) {
+          if (ch.profile_state() != rig::ChamberProfileState::idle) ch.terminate_profile();
+          ch.set_set_point_c(p.set_point_c);
+          if (p.ramp_to_c) ch.start_ramp(*p.ramp_to_c, *p.rate_c_per_min);
+          chamber_commanded = true;
+          at += samples_of(p.duration_s);
+          if (at > imu.last_index()) wait_samples(at, interruptible, false);
+        }
       } else {  // wait_temp
         const std::int64_t start = imu.last_index();
         const std::int64_t stable_n = samples_of(c.stable_s);
@@ -578,7 +597,10 @@ struct Engine::Impl {
               temp = ch.air_temperature_c();
             }
             if (!c.cross.empty()) {
-              if (c.cross == "up" ? temp >= *c.target_c : temp <= *c.target_c) break;
+              if (c.cross == "up" ? temp >= *c.target_c : temp <= *c.target_c) {
+                cross_index = now;  // the sample whose temperature crossed (an acquire may start there)
+                break;
+              }
             } else if (std::abs(temp - *c.target_c) <= c.band_c) {
               if (in_band_since < 0) in_band_since = std::max<std::int64_t>(now, 0);
               if (now - in_band_since >= stable_n) break;

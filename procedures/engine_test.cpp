@@ -264,6 +264,27 @@ TEST(PlanValidation, ErrorsNameTheField) {
             "steps[1].group");
   EXPECT_EQ(field_of({{"steps", {{{"id", "a"}, {"type", "wait"}, {"duration_s", 1}}}}, {"bogus", 1}}),
             "bogus");
+  auto profile = [](const json& phases) {
+    return json{{"steps", {{{"id", "p"}, {"type", "chamber"}, {"action", "profile"}, {"phases", phases}}}}};
+  };
+  EXPECT_EQ(field_of(profile(json::array())), "steps[0].phases");
+  EXPECT_EQ(field_of(profile({{{"duration_s", 10}}})), "steps[0].phases[0].set_point_c");
+  EXPECT_EQ(field_of(profile(
+                {{{"set_point_c", 30}, {"duration_s", 10}}, {{"set_point_c", 30}, {"duration_s", -1}}})),
+            "steps[0].phases[1].duration_s");
+  EXPECT_EQ(field_of(profile({{{"set_point_c", 30}, {"duration_s", 0}, {"ramp_to_c", 40}}})),
+            "steps[0].phases[0].rate_c_per_min");
+  EXPECT_EQ(
+      field_of(profile({{{"set_point_c", 30}, {"duration_s", 0}, {"ramp_to_c", 40}, {"rate_c_per_min", 0}}})),
+      "steps[0].phases[0].rate_c_per_min");
+  EXPECT_EQ(field_of(profile({{{"set_point_c", 30}, {"duration_s", 0}, {"heat", 1}}})),
+            "steps[0].phases[0].heat");
+  // A valid profile round-trips through the plan JSON, and its duration is the phases' sum.
+  const Plan ok = Plan::from_json(
+      profile({{{"set_point_c", 50}, {"duration_s", 300}},
+               {{"set_point_c", 20}, {"duration_s", 120.5}, {"ramp_to_c", 5}, {"rate_c_per_min", 0.25}}}));
+  EXPECT_DOUBLE_EQ(ok.duration_s(), 420.5);
+  EXPECT_EQ(Plan::from_json(ok.to_json()).to_json(), ok.to_json());
 }
 
 TEST(Catalog, NoiseExpandsWithDefaultsAndRejectsBadParams) {

@@ -42,9 +42,11 @@ class Builder {
   // A constant-rate segment (the table already at its rate: rate and azimuth measured).
   Step& rate_segment(const std::string& label, double seconds,
                      nlohmann::json extra = nlohmann::json::object());
-  void wait(double seconds);
+  void wait(double seconds, const std::string& title = "");
   void chamber_set(double set_point_c, double expected_s = 0.0);
   void chamber_ramp(double target_c, double rate_c_per_min, double expected_s = 0.0);
+  // One step of back-to-back set-point phases timed on the IMU clock (ChamberCommand::phases).
+  void chamber_profile(std::vector<ChamberPhase> phases, const std::string& title);
   void wait_temp(double target_c, double band_c, double stable_s, double timeout_s, double expected_s = 0.0,
                  const std::string& title = "");
   // Waits until the IMU temperature has crossed target_c rising (up) or falling.

@@ -150,10 +150,10 @@ Step& Builder::rate_segment(const std::string& l, double seconds, json extra) {
   return s;
 }
 
-void Builder::wait(double seconds) {
+void Builder::wait(double seconds, const std::string& title) {
   Step s;
   s.type = StepType::wait;
-  s.title = "Wait " + json(seconds).dump() + " s";
+  s.title = title.empty() ? "Wait " + json(seconds).dump() + " s" : title;
   s.duration_s = seconds;
   add(std::move(s));
 }
@@ -177,6 +177,16 @@ void Builder::chamber_ramp(double target_c, double rate_c_per_min, double expect
   s.chamber.target_c = target_c;
   s.chamber.rate_c_per_min = rate_c_per_min;
   s.expected_s = expected_s;
+  add(std::move(s));
+  used_chamber_ = true;
+}
+
+void Builder::chamber_profile(std::vector<ChamberPhase> phases, const std::string& title) {
+  Step s;
+  s.type = StepType::chamber;
+  s.title = title;
+  s.chamber.action = "profile";
+  s.chamber.phases = std::move(phases);
   add(std::move(s));
   used_chamber_ = true;
 }

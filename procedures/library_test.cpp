@@ -220,7 +220,7 @@ TEST_F(LibraryOnRig, ThermalWithAFastChamberRunsEndToEnd) {
                         {"air_time_constant_s", 30},
                         {"imu_time_constant_s", 90},
                         {"hold_stable_s", 30}});
-  EXPECT_GT(t, 3600.0);  // 4 passes over 35 °C at 1 °C/min at least
+  EXPECT_GT(t, 28 * 30.0);  // the 28 segments at least
 }
 
 TEST_F(LibraryOnRig, FullThermalCyclogramDuration) {

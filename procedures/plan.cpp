@@ -1,5 +1,6 @@
 #include "procedures/plan.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <set>
 
@@ -54,6 +55,16 @@ json ChamberCommand::to_json() const {
   put(j, "set_point_c", set_point_c);
   put(j, "target_c", target_c);
   put(j, "rate_c_per_min", rate_c_per_min);
+  if (action == "profile") {
+    json ph = json::array();
+    for (const auto& p : phases) {
+      json x{{"set_point_c", p.set_point_c}, {"duration_s", p.duration_s}};
+      put(x, "ramp_to_c", p.ramp_to_c);
+      put(x, "rate_c_per_min", p.rate_c_per_min);
+      ph.push_back(std::move(x));
+    }
+    j["phases"] = std::move(ph);
+  }
   if (action == "wait_temp") {
     if (!cross.empty()) j["cross"] = cross;
     j["band_c"] = band_c;
@@ -74,6 +85,7 @@ json Step::to_json() const {
       j["conditions"] = conditions;
       if (motion) j["motion"] = motion->to_json();
       if (!measure.empty()) j["measure"] = measure;
+      if (from_crossing) j["from_crossing"] = true;
       break;
     case StepType::wait:
       j["duration_s"] = duration_s;
@@ -113,6 +125,13 @@ double Step::planned_duration_s(double rate_hz) const {
     }
     case StepType::wait:
       return duration_s;
+    case StepType::chamber:
+      if (chamber.action == "profile") {
+        double t = 0;
+        for (const auto& p : chamber.phases) t += p.duration_s;
+        return std::max(t, expected_s);
+      }
+      return expected_s;
     default:
       return expected_s;
   }
@@ -214,7 +233,8 @@ Step parse_step(const json& j, const std::string& where) {
   s.title = r.str("title", "");
   if (type == "acquire") {
     r.only({"id", "group", "type", "title", "samples", "duration_s", "label", "kind", "conditions", "motion",
-            "measure", "expected_s"});
+            "measure", "from_crossing", "expected_s"});
+    s.from_crossing = r.boolean("from_crossing", false);
     s.type = StepType::acquire;
     s.label = r.str("label");
     s.kind = r.str("kind", "static");
@@ -353,9 +373,32 @@ Step parse_step(const json& j, const std::string& where) {
       if (!(c.timeout_s >= 0)) throw PlanError(r.path("timeout_s"), "must be ≥ 0 s");
     } else if (c.action == "terminate") {
       r.only({"id", "group", "type", "title", "action", "expected_s"});
+    } else if (c.action == "profile") {
+      r.only({"id", "group", "type", "title", "action", "phases", "expected_s"});
+      const json& ph = r.at("phases");
+      if (!ph.is_array() || ph.empty()) throw PlanError(r.path("phases"), "must be a non-empty array");
+      for (std::size_t k = 0; k < ph.size(); ++k) {
+        Reader q(ph[k], r.path("phases") + "[" + std::to_string(k) + "]");
+        q.only({"set_point_c", "duration_s", "ramp_to_c", "rate_c_per_min"});
+        ChamberPhase p;
+        const auto sp = q.opt_num("set_point_c");
+        if (!sp) throw PlanError(q.path("set_point_c"), "is required");
+        p.set_point_c = *sp;
+        p.duration_s = q.num("duration_s");
+        if (!(p.duration_s >= 0) || !std::isfinite(p.duration_s))
+          throw PlanError(q.path("duration_s"), "must be ≥ 0 s");
+        p.ramp_to_c = q.opt_num("ramp_to_c");
+        p.rate_c_per_min = q.opt_num("rate_c_per_min");
+        if (p.ramp_to_c.has_value() != p.rate_c_per_min.has_value())
+          throw PlanError(q.path(p.ramp_to_c ? "rate_c_per_min" : "ramp_to_c"),
+                          "a ramp needs both ramp_to_c and rate_c_per_min");
+        if (p.rate_c_per_min && !(*p.rate_c_per_min > 0))
+          throw PlanError(q.path("rate_c_per_min"), "must be > 0 °C/min");
+        c.phases.push_back(p);
+      }
     } else {
       throw PlanError(r.path("action"),
-                      "must be set_point, ramp, wait_temp or terminate (got '" + c.action + "')");
+                      "must be set_point, ramp, wait_temp, terminate or profile (got '" + c.action + "')");
     }
   } else {
     throw PlanError(r.path("type"),

@@ -42,8 +42,17 @@ struct TableMotion {
 };
 
 // A chamber step (docs/procedures.md).
+// One phase of a chamber profile step: the set point (and optionally a ramp from it), held
+// for duration_s of rig time.
+struct ChamberPhase {
+  double set_point_c = 0.0;
+  double duration_s = 0.0;
+  std::optional<double> ramp_to_c;       // start a ramp from set_point_c to here …
+  std::optional<double> rate_c_per_min;  // … at this rate (> 0)
+};
+
 struct ChamberCommand {
-  std::string action;                    // set_point | ramp | wait_temp | terminate
+  std::string action;                    // set_point | ramp | wait_temp | terminate | profile
   std::optional<double> set_point_c;     // set_point
   std::optional<double> target_c;        // ramp: the ramp's end; wait_temp: the temperature waited for
   std::optional<double> rate_c_per_min;  // ramp (> 0)
@@ -54,6 +63,10 @@ struct ChamberCommand {
   // rising / falling (≥ / ≤ target_c; band and stable_s do not apply).
   std::string cross;
   double timeout_s = 0.0;  // wait_temp: rig time; 0 = none
+  // profile: phases run back to back inside one step, each timed from the step's first sample
+  // on the IMU clock (no step overhead between them: the time-optimal chamber moves of the
+  // thermal cyclogram switch at exact moments even at --speed max).
+  std::vector<ChamberPhase> phases;
 
   nlohmann::json to_json() const;
 };
@@ -84,6 +97,10 @@ struct Step {
   // like the turn).
   std::optional<TableMotion> motion;
   std::vector<std::string> measure;
+  // acquire without a motion: true = the segment starts at the sample where the preceding
+  // crossing wait (chamber wait_temp with `cross`) saw the IMU temperature cross its target,
+  // not at the step's start (a ramp segment centred on its level, whatever the step overhead).
+  bool from_crossing = false;
   // turntable
   TableMotion table;
   // chamber
