@@ -1,10 +1,11 @@
-// GET /api/v1/runs, /runs/{id}, /runs/{id}/segments|events|results|streams.
+// GET /api/v1/runs, /runs/{id}, /runs/{id}/segments|events|results|streams|report.json|report.csv.
 #include <fmt/format.h>
 
 #include <limits>
 #include <stdexcept>
 
 #include "web/api_routes.hpp"
+#include "web/report.hpp"
 #include "web/run_json.hpp"
 
 namespace fogrig::web::detail {
@@ -77,6 +78,24 @@ void add_run_routes(Router& r, const ApiEnv& env) {
         {{"run", id}, {"events", list}, {"last_id", events.empty() ? after : events.back().id}});
   });
 
+  r.add("GET", "/api/v1/runs/{id}/report.json", [env](const Request& req, const PathParams& p) {
+    req.query.only_keys({});
+    const auto id = p.id("id");
+    auto stores = env.stores->lease();
+    const auto run = require_run(stores.runs(), id);
+    Response resp = Response::json(run_export_json(stores.runs(), stores.samples(), run));
+    resp.headers["Content-Disposition"] = fmt::format("inline; filename=\"fogrig-run-{}.json\"", id);
+    return resp;
+  });
+  r.add("GET", "/api/v1/runs/{id}/report.csv", [env](const Request& req, const PathParams& p) {
+    req.query.only_keys({});
+    const auto id = p.id("id");
+    auto stores = env.stores->lease();
+    require_run(stores.runs(), id);
+    Response resp = Response::text(results_csv(stores.runs().results(id)), "text/csv; charset=utf-8");
+    resp.headers["Content-Disposition"] = fmt::format("inline; filename=\"fogrig-run-{}-results.csv\"", id);
+    return resp;
+  });
   r.add("GET", "/api/v1/runs/{id}/results", [env](const Request& req, const PathParams& p) {
     req.query.only_keys({});
     const auto id = p.id("id");

@@ -2,7 +2,7 @@
 //
 // json: the whole run record, {format, version, run, plan, segments:[{label, kind, stream,
 //       first_sample, last_sample (inclusive; null while open), conditions}], streams, events,
-//       results} — the same shapes as the HTTP API (web/run_json.hpp).
+//       results} — web/report.hpp, the same document as GET /api/v1/runs/{id}/report.json.
 // csv:  the samples of one segment: "index," + the daq CSV columns (daq/sample_csv.hpp), one row
 //       per stored sample, index = the run's stream-0 sample index.
 // The file is written beside --out and renamed into place, so a failed export leaves no half
@@ -18,7 +18,7 @@
 #include "daq/sample_csv.hpp"
 #include "storage/run_store.hpp"
 #include "storage/sample_store.hpp"
-#include "web/run_json.hpp"
+#include "web/report.hpp"
 
 namespace fogrig::app {
 namespace {
@@ -33,34 +33,6 @@ struct ExportOptions {
   std::string segment;     // csv: the segment's label
   int segment_index = -1;  // csv: or its position in the run's segments (0-based)
 };
-
-json export_json(const storage::RunStore& store, const storage::SampleReader& reader,
-                 const storage::RunRecord& run) {
-  json segments = json::array();
-  for (const auto& s : store.segments(run.id)) {
-    segments.push_back({{"label", s.label},
-                        {"kind", s.kind},
-                        {"stream", s.stream},
-                        {"first_sample", s.first_sample},
-                        {"last_sample", s.last_sample < 0 ? json() : json(s.last_sample)},
-                        {"conditions", s.conditions}});
-  }
-  json streams = json::array();
-  for (const auto& s : reader.streams(run.id)) streams.push_back(web::stream_json(s));
-  json events = json::array();
-  for (std::int64_t after = 0;;) {
-    const auto page = store.events(run.id, after, 10000);
-    for (const auto& e : page) events.push_back(web::event_json(e));
-    if (page.size() < 10000) break;
-    after = page.back().id;
-  }
-  json results = json::array();
-  for (const auto& r : store.results(run.id)) results.push_back(web::result_json(r));
-  json run_j = web::run_json(run);
-  run_j.erase("plan");
-  return {{"format", "fogrig-run-export"}, {"version", 1},       {"run", run_j},     {"plan", run.plan},
-          {"segments", segments},          {"streams", streams}, {"events", events}, {"results", results}};
-}
 
 storage::SegmentRecord pick_segment(const std::vector<storage::SegmentRecord>& segs, const ExportOptions& o) {
   if (segs.empty()) throw CommandError(fmt::format("--run {}: the run has no segments to export", o.run));
@@ -118,7 +90,7 @@ int run_export(const ExportOptions& o) {
 
   auto write = [&](std::ostream& out) {
     if (o.format == "json") {
-      out << export_json(store, reader, *run).dump(1) << '\n';
+      out << web::run_export_json(store, reader, *run).dump(1) << '\n';
     } else {
       write_csv(out, reader, *run, pick_segment(store.segments(run->id), o));
     }

@@ -1,0 +1,28 @@
+// Run reports shared by the API (GET /api/v1/runs/{id}/report.json|csv) and `fogrig export`
+// (app/commands/export.cpp): one implementation, so the file a person exports offline and the
+// one the daemon serves are the same.
+#pragma once
+
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "storage/run_store.hpp"
+#include "storage/sample_store.hpp"
+
+namespace fogrig::web {
+
+// The whole run: {format: "fogrig-run-export", version: 1, run, plan, segments: [{label, kind,
+// stream, first_sample, last_sample (inclusive; null while open), conditions}], streams, events,
+// results} — the shapes of the HTTP API (web/run_json.hpp).
+nlohmann::json run_export_json(const storage::RunStore& store, const storage::SampleReader& reader,
+                               const storage::RunRecord& run);
+
+// The results table, one row per estimated parameter of each pipeline's latest result:
+//   pipeline,verdict,parameter,estimate,std_error,unit,truth,error
+// (truth/error empty unless the run was simulated and the pipeline knows the injected value;
+// error = estimate − truth). A result without parameters gives one row with its verdict.
+// Fields are quoted per RFC 4180 where needed; numbers with 10 significant digits.
+std::string results_csv(const std::vector<storage::ResultRecord>& results);
+
+}  // namespace fogrig::web
