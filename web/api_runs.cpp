@@ -87,6 +87,13 @@ void add_run_routes(Router& r, const ApiEnv& env) {
     resp.headers["Content-Disposition"] = fmt::format("inline; filename=\"fogrig-run-{}.json\"", id);
     return resp;
   });
+  r.add("GET", "/api/v1/runs/{id}/report.html", [env](const Request& req, const PathParams& p) {
+    req.query.only_keys({});
+    const auto id = p.id("id");
+    auto stores = env.stores->lease();
+    const auto run = require_run(stores.runs(), id);
+    return Response::text(run_report_html(stores.runs(), stores.samples(), run), "text/html; charset=utf-8");
+  });
   r.add("GET", "/api/v1/runs/{id}/report.csv", [env](const Request& req, const PathParams& p) {
     req.query.only_keys({});
     const auto id = p.id("id");

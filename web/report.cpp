@@ -2,7 +2,9 @@
 
 #include <fmt/format.h>
 
+#include "core/units.hpp"
 #include "web/run_json.hpp"
+#include "web/svg_plot.hpp"
 
 namespace fogrig::web {
 
@@ -79,6 +81,204 @@ std::string results_csv(const std::vector<storage::ResultRecord>& results) {
                          csv_text(p.value("unit", json())), csv_number(truth), error);
     }
   }
+  return out;
+}
+
+namespace {
+
+std::string num(const json& v) {
+  return v.is_number() ? fmt::format("{:.6g}", v.get<double>()) : std::string("–");
+}
+
+constexpr const char* kStyle = R"(
+body{font-family:sans-serif;font-size:13px;margin:24px;color:#222;max-width:1000px}
+h1{font-size:20px}h2{font-size:16px;border-bottom:1px solid #ccc;padding-bottom:2px;margin-top:24px}
+table{border-collapse:collapse;margin:6px 0}td,th{border:1px solid #ccc;padding:2px 6px;text-align:left;vertical-align:top}
+td.n{text-align:right;font-variant-numeric:tabular-nums}th{background:#f2f2f2}
+.pass{color:#176a17;font-weight:bold}.fail{color:#b00;font-weight:bold}code{font-size:11px}
+svg.plot{display:block;margin:8px 0;max-width:100%;height:auto}
+@media print{body{margin:0;max-width:none}h2{page-break-after:avoid}svg.plot,table{page-break-inside:avoid}}
+@page{size:A4;margin:15mm}
+)";
+
+std::string verdict_html(const std::string& v) {
+  const char* cls = v == "pass" ? "pass" : (v == "fail" ? "fail" : "");
+  return fmt::format("<span class=\"{}\">{}</span>", cls, html_escape(v.empty() ? "–" : v));
+}
+
+void stream_plots(std::string& out, const storage::SampleReader& reader, std::int64_t run) {
+  const auto streams = reader.streams(run);
+  for (const auto& info : streams) {
+    if (info.stream != 0 || info.samples == 0) continue;
+    const auto& l = info.layout;
+    for (int c = 0; c < l.rate_channels; ++c) {
+      const std::string name =
+          c < static_cast<int>(l.channel_names.size()) ? l.channel_names[c] : fmt::format("g{}", c + 1);
+      PlotSeries s{name + " mean", {}, {}, {}, {}, false};
+      for (const auto& b : reader.decimate(run, 0, name, info.first_index, info.last_index, 600)) {
+        s.x.push_back(0.5 * static_cast<double>(b.from + b.to) / l.rate_hz);
+        s.y.push_back(units::rads_to_dph(b.mean));
+        s.lo.push_back(units::rads_to_dph(b.min));
+        s.hi.push_back(units::rads_to_dph(b.max));
+      }
+      out += svg_plot({s}, {fmt::format("Rate {} (min/max band, mean)", name), "time (s)", "rate (°/h)"});
+    }
+    std::vector<PlotSeries> temps;
+    for (int c = 0; c < l.temp_channels; ++c) {
+      const std::string name = fmt::format("t{}", c + 1);
+      PlotSeries s{name, {}, {}, {}, {}, false};
+      for (const auto& b : reader.decimate(run, 0, name, info.first_index, info.last_index, 600)) {
+        s.x.push_back(0.5 * static_cast<double>(b.from + b.to) / l.rate_hz);
+        s.y.push_back(b.mean);
+      }
+      temps.push_back(std::move(s));
+    }
+    if (!temps.empty()) out += svg_plot(temps, {"Temperatures", "time (s)", "temperature (°C)"});
+  }
+}
+
+void allan_plots(std::string& out, const std::vector<storage::ResultRecord>& results) {
+  for (const auto& r : results) {
+    if (!r.result.is_object()) continue;
+    // The noise pipeline's curves: result.diagnostics.gyros.<name>.allan (or result.gyros).
+    const json* gyros = nullptr;
+    if (r.result.contains("diagnostics") && r.result["diagnostics"].is_object() &&
+        r.result["diagnostics"].contains("gyros"))
+      gyros = &r.result["diagnostics"]["gyros"];
+    else if (r.result.contains("gyros"))
+      gyros = &r.result["gyros"];
+    if (!gyros || !gyros->is_object()) continue;
+    std::vector<PlotSeries> series;
+    for (const auto& [gyro, g] : gyros->items()) {
+      if (!g.is_object() || !g.contains("allan")) continue;
+      const json& a = g["allan"];
+      PlotSeries s{gyro, {}, {}, {}, {}, true};
+      auto vec = [&](const char* k) {
+        std::vector<double> v;
+        if (a.contains(k) && a[k].is_array())
+          for (const auto& x : a[k]) v.push_back(x.is_number() ? x.get<double>() : std::nan(""));
+        return v;
+      };
+      s.x = vec("tau_s");
+      s.y = vec("adev_dph");
+      s.lo = vec("ci_lo_dph");
+      s.hi = vec("ci_hi_dph");
+      series.push_back(std::move(s));
+    }
+    if (!series.empty())
+      out += svg_plot(series, {fmt::format("Allan deviation ({}) with confidence intervals", r.pipeline),
+                               "τ (s)", "σ(τ) (°/h)", true, true});
+  }
+}
+
+void results_tables(std::string& out, const std::vector<storage::ResultRecord>& results) {
+  for (const auto& r : results) {
+    const json& res = r.result;
+    out += fmt::format("<h3>{} — {}</h3>\n", html_escape(r.pipeline),
+                       verdict_html(res.is_object() ? res.value("verdict", std::string()) : std::string()));
+    if (res.is_object() && res.contains("error"))
+      out += fmt::format("<p class=\"fail\">error: {}</p>\n", html_escape(res["error"].dump()));
+    const json params = res.is_object() ? res.value("parameters", json::array()) : json::array();
+    if (params.is_array() && !params.empty()) {
+      out +=
+          "<table><tr><th>parameter</th><th>estimate</th><th>± std error</th><th>unit</th><th>injected</th>"
+          "<th>error</th></tr>\n";
+      for (const auto& p : params) {
+        if (!p.is_object()) continue;
+        const json est = p.value("estimate", json()), truth = p.value("truth", json());
+        std::string err = "–";
+        if (est.is_number() && truth.is_number()) {
+          const double e = est.get<double>() - truth.get<double>();
+          err = truth.get<double>() != 0
+                    ? fmt::format("{:+.3g} ({:+.1f} %)", e, 100 * e / truth.get<double>())
+                    : fmt::format("{:+.3g}", e);
+        }
+        out += fmt::format(
+            "<tr><td>{}</td><td class=\"n\">{}</td><td class=\"n\">{}</td><td>{}</td><td class=\"n\">{}</td>"
+            "<td class=\"n\">{}</td></tr>\n",
+            html_escape(p.value("name", std::string("?"))), num(est), num(p.value("std_error", json())),
+            html_escape(p.value("unit", std::string())), num(truth), html_escape(err));
+      }
+      out += "</table>\n";
+    }
+    const json tests = res.is_object() ? res.value("tests", json::array()) : json::array();
+    if (tests.is_array() && !tests.empty()) {
+      out +=
+          "<table><tr><th>test</th><th>statistic</th><th>critical 5 %</th><th>critical 1 "
+          "%</th><th>result</th></tr>\n";
+      for (const auto& t : tests) {
+        if (!t.is_object()) continue;
+        const char* verdict = t.value("significant_1", false)   ? "significant at 1 %"
+                              : t.value("significant_5", false) ? "significant at 5 %"
+                                                                : "not significant";
+        out += fmt::format(
+            "<tr><td>{}</td><td class=\"n\">{}</td><td class=\"n\">{}</td><td "
+            "class=\"n\">{}</td><td>{}</td></tr>\n",
+            html_escape(t.value("name", std::string("?"))), num(t.value("statistic", json())),
+            num(t.value("critical_5", json())), num(t.value("critical_1", json())), verdict);
+      }
+      out += "</table>\n";
+    }
+  }
+}
+
+}  // namespace
+
+std::string run_report_html(const storage::RunStore& store, const storage::SampleReader& reader,
+                            const storage::RunRecord& run) {
+  const auto results = store.results(run.id);
+  std::string out = fmt::format(
+      "<!doctype html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>fogrig run {} — {}</title>"
+      "<style>{}</style></head><body>\n<h1>Run {}: {}</h1>\n",
+      run.id, html_escape(run.procedure), kStyle, run.id, html_escape(run.procedure));
+  out += "<table>";
+  auto row = [&](const char* k, const std::string& v) {
+    out += fmt::format("<tr><th>{}</th><td>{}</td></tr>", k, html_escape(v));
+  };
+  row("status", std::string(storage::to_string(run.status)));
+  if (!run.reason.empty()) row("reason", run.reason);
+  row("operator", run.operator_name);
+  row("created", run.created_at);
+  row("started", run.started_at);
+  row("ended", run.ended_at);
+  row("rig",
+      run.sim_config.is_null() ? "real rig" : "virtual rig (simulated: estimates beside the injected truth)");
+  row("parameters", run.params.dump());
+  out += "</table>\n<h2>Conditions</h2>\n";
+  const auto segments = store.segments(run.id);
+  if (segments.empty())
+    out += "<p>No segments.</p>\n";
+  else {
+    out += "<table><tr><th>segment</th><th>kind</th><th>samples</th><th>conditions</th></tr>\n";
+    for (const auto& s : segments)
+      out +=
+          fmt::format("<tr><td>{}</td><td>{}</td><td class=\"n\">{}–{}</td><td><code>{}</code></td></tr>\n",
+                      html_escape(s.label), html_escape(s.kind), s.first_sample,
+                      s.last_sample < 0 ? std::string("open") : std::to_string(s.last_sample),
+                      html_escape(s.conditions.dump()));
+    out += "</table>\n";
+  }
+  out += "<h2>Data</h2>\n";
+  stream_plots(out, reader, run.id);
+  allan_plots(out, results);
+  out += "<h2>Results</h2>\n";
+  if (results.empty()) out += "<p>No pipeline results.</p>\n";
+  results_tables(out, results);
+  std::string notes;
+  for (std::int64_t after = 0;;) {
+    const auto page = store.events(run.id, after, 10000);
+    for (const auto& e : page)
+      if (e.level == "warning" || e.level == "error")
+        notes += fmt::format("<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>\n", html_escape(e.time),
+                             html_escape(e.level), html_escape(e.source), html_escape(e.message));
+    if (page.size() < 10000) break;
+    after = page.back().id;
+  }
+  out += "<h2>Warnings and errors</h2>\n";
+  out += notes.empty() ? std::string("<p>None.</p>\n")
+                       : "<table><tr><th>time</th><th>level</th><th>source</th><th>message</th></tr>\n" +
+                             notes + "</table>\n";
+  out += "</body></html>\n";
   return out;
 }
 

@@ -25,4 +25,12 @@ nlohmann::json run_export_json(const storage::RunStore& store, const storage::Sa
 // Fields are quoted per RFC 4180 where needed; numbers with 10 significant digits.
 std::string results_csv(const std::vector<storage::ResultRecord>& results);
 
+// A self-contained HTML page (inline CSS and SVG, no script, print CSS for PDF): the run and its
+// conditions (segments), plots of the rate channels (min/max band and mean, decimated to 600
+// points) and temperatures of stream 0, the Allan deviation with its confidence intervals for
+// each noise result, the results table (estimate ± std error, truth and error when simulated,
+// tests, verdicts) and the run's warnings and errors.
+std::string run_report_html(const storage::RunStore& store, const storage::SampleReader& reader,
+                            const storage::RunRecord& run);
+
 }  // namespace fogrig::web

@@ -2,6 +2,7 @@
 // `fogrig export`).
 #include <sstream>
 
+#include "web/svg_plot.hpp"
 #include "web/test_fixture.hpp"
 
 namespace fogrig::web {
@@ -57,6 +58,58 @@ TEST_F(ReportTest, CsvIsTheResultsTable) {
   EXPECT_NE(r.body.find("noise,pass,\"B, \"\"g2\"\"\",0.5,,deg/h,,\n"), std::string::npos) << r.body;
   EXPECT_EQ(get("/api/v1/runs/2/report.csv").body,
             "pipeline,verdict,parameter,estimate,std_error,unit,truth,error\n");
+}
+
+TEST_F(ReportTest, HtmlIsSelfContainedWithPlotsAndTables) {
+  {
+    storage::RunStore store(db_path);
+    store.put_result(
+        db.run1, "noise", 1,
+        {{"pipeline", "noise"},
+         {"verdict", "pass"},
+         {"parameters", {{{"name", "N_g1"}, {"estimate", 0.0021}, {"std_error", 1e-5}, {"truth", 0.002}}}},
+         {"diagnostics",  // where the noise pipeline puts its curves
+          {{"gyros",
+            {{"g1",
+              {{"allan",
+                {{"tau_s", {0.1, 1.0, 10.0}},
+                 {"adev_dph", {1.0, 0.3, 0.1}},
+                 {"ci_lo_dph", {0.9, 0.25, 0.07}},
+                 {"ci_hi_dph", {1.1, 0.35, 0.14}}}}}}}}}}});
+  }
+  start();
+  const auto r = get("/api/v1/runs/1/report.html");
+  ASSERT_EQ(r.status, 200) << r.body;
+  EXPECT_EQ(r.header("Content-Type"), "text/html; charset=utf-8");
+  const auto& h = r.body;
+  EXPECT_EQ(h.rfind("<!doctype html>", 0), 0u);
+  EXPECT_EQ(h.find("<script"), std::string::npos);
+  EXPECT_EQ(h.find("src=\""), std::string::npos) << "nothing external";
+  EXPECT_NE(h.find("@media print"), std::string::npos);
+  EXPECT_GE(testing::count(h, "<svg"), 4u) << "rate channels, temperatures, Allan";
+  EXPECT_NE(h.find("Rate g1"), std::string::npos);
+  EXPECT_NE(h.find("Temperatures"), std::string::npos);
+  EXPECT_NE(h.find("Allan deviation (noise)"), std::string::npos);
+  EXPECT_NE(h.find("<td>az0</td>"), std::string::npos) << "conditions";
+  EXPECT_NE(h.find("<td>N_g1</td><td class=\"n\">0.0021</td><td class=\"n\">1e-05</td>"), std::string::npos);
+  EXPECT_NE(h.find("(+5.0 %)"), std::string::npos) << "error against the injected truth";
+  EXPECT_NE(h.find("gap of 2 samples"), std::string::npos) << "warnings listed";
+  EXPECT_NE(h.find("class=\"pass\""), std::string::npos);
+  EXPECT_EQ(get("/api/v1/runs/3/report.html").status, 200) << "a run without data";
+  EXPECT_EQ(get("/api/v1/runs/99/report.html").status, 404);
+}
+
+TEST(SvgPlot, LogAxesAndEscaping) {
+  const auto svg = svg_plot({{"a<b", {1, 10, 100}, {1, 0.1, 0.01}, {0.5, 0.05, 0.005}, {2, 0.2, 0.02}, true},
+                             {"bad", {0, -1}, {1, 1}, {}, {}, false}},
+                            {"t&t", "x", "y", true, true});
+  EXPECT_EQ(svg.rfind("<svg", 0), 0u);
+  EXPECT_NE(svg.find("a&lt;b"), std::string::npos);
+  EXPECT_NE(svg.find("t&amp;t"), std::string::npos);
+  EXPECT_EQ(testing::count(svg, "<polyline"), 1u) << "a series with no point on a log axis draws nothing";
+  EXPECT_NE(svg.find("<path d=\"M"), std::string::npos) << "error bars";
+  EXPECT_NE(svg.find(">100<"), std::string::npos) << "decade ticks";
+  EXPECT_NE(svg_plot({}, {"empty", "x", "y"}).find("no data"), std::string::npos);
 }
 
 }  // namespace

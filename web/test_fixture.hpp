@@ -122,6 +122,13 @@ bool eventually(F ok, std::chrono::milliseconds timeout) {
   return ok();
 }
 
+// Occurrences of `what` in `text`.
+inline std::size_t count(const std::string& text, const std::string& what) {
+  std::size_t n = 0;
+  for (auto p = text.find(what); p != std::string::npos; p = text.find(what, p + 1)) ++n;
+  return n;
+}
+
 // The error object of a response, checking the JSON error shape.
 inline nlohmann::json error_of(const ClientResponse& r) {
   const auto j = r.json();

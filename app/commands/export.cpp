@@ -1,4 +1,8 @@
-// fogrig export --run ID [--db PATH] --format json|csv --out PATH [--segment LABEL | --segment-index N]
+// fogrig export --run ID [--db PATH] --format json|csv|html|bundle --out PATH [--segment LABEL |
+// --segment-index N]
+//
+// html:   the report of web/report.hpp (= GET /api/v1/runs/{id}/report.html): self-contained, inline SVG.
+// bundle: a new directory PATH with report.html, run.json and results.csv.
 //
 // json: the whole run record, {format, version, run, plan, segments:[{label, kind, stream,
 //       first_sample, last_sample (inclusive; null while open), conditions}], streams, events,
@@ -77,10 +81,44 @@ void write_csv(std::ostream& out, const storage::SampleReader& reader, const sto
   }
 }
 
+void write_file(const std::filesystem::path& path, const std::string& text) {
+  std::ofstream f(path, std::ios::binary | std::ios::trunc);
+  f << text;
+  f.flush();
+  if (!f) throw CommandError("--out: cannot write " + path.string());
+}
+
+// A directory: report.html, run.json (the json export) and results.csv (web/report.hpp), built
+// beside --out and renamed into place.
+int write_bundle(const ExportOptions& o, const storage::RunStore& store, const storage::SampleReader& reader,
+                 const storage::RunRecord& run) {
+  if (o.out == "-") throw CommandError("--out -: a bundle is a directory, not stdout");
+  const std::filesystem::path target(o.out);
+  if (std::filesystem::exists(target))
+    throw CommandError("--out " + o.out + ": exists (a bundle is a new directory)");
+  const std::filesystem::path tmp = target.string() + ".part";
+  std::filesystem::remove_all(tmp);
+  std::filesystem::create_directories(tmp);
+  try {
+    write_file(tmp / "report.html", web::run_report_html(store, reader, run));
+    write_file(tmp / "run.json", web::run_export_json(store, reader, run).dump(1) + "\n");
+    write_file(tmp / "results.csv", web::results_csv(store.results(run.id)));
+  } catch (...) {
+    std::filesystem::remove_all(tmp);
+    throw;
+  }
+  std::filesystem::rename(tmp, target);
+  std::cerr << fmt::format("run {} exported as a bundle (report.html, run.json, results.csv) to {}\n", run.id,
+                           o.out);
+  return 0;
+}
+
 int run_export(const ExportOptions& o) {
-  if (o.format != "json" && o.format != "csv")
-    throw CommandError("--format " + o.format + ": must be json or csv");
-  if (o.format == "json" && (!o.segment.empty() || o.segment_index >= 0))
+  if (o.format != "json" && o.format != "csv" && o.format != "html" && o.format != "bundle")
+    throw CommandError(
+        "--format " + o.format +
+        ": must be json or csv (samples of a segment), html (the report) or bundle (a directory)");
+  if (o.format != "csv" && (!o.segment.empty() || o.segment_index >= 0))
     throw CommandError("--segment/--segment-index: only with --format csv");
   if (!std::filesystem::exists(o.db)) throw CommandError("--db " + o.db + ": no database there");
   storage::RunStore store(o.db);
@@ -91,10 +129,13 @@ int run_export(const ExportOptions& o) {
   auto write = [&](std::ostream& out) {
     if (o.format == "json") {
       out << web::run_export_json(store, reader, *run).dump(1) << '\n';
+    } else if (o.format == "html") {
+      out << web::run_report_html(store, reader, *run);
     } else {
       write_csv(out, reader, *run, pick_segment(store.segments(run->id), o));
     }
   };
+  if (o.format == "bundle") return write_bundle(o, store, reader, *run);
   if (o.out == "-") {
     write(std::cout);
     std::cout.flush();
@@ -125,20 +166,24 @@ int run_export(const ExportOptions& o) {
   return 0;
 }
 
-FOGRIG_COMMAND("export", "Write a stored run (json) or the samples of one segment (csv) to a file",
-               [](CLI::App& sub) -> CommandAction {
-                 auto o = std::make_shared<ExportOptions>();
-                 sub.add_option("--run", o->run, "run id")->required()->check(CLI::PositiveNumber);
-                 sub.add_option("--db", o->db, "database file")->capture_default_str();
-                 sub.add_option("--format", o->format, "json (the run record) or csv (samples of a segment)")
-                     ->required();
-                 sub.add_option("--out", o->out, "output file (- = stdout)")->required();
-                 auto* seg = sub.add_option("--segment", o->segment, "csv: the segment's label");
-                 sub.add_option("--segment-index", o->segment_index, "csv: the segment's position (0-based)")
-                     ->check(CLI::NonNegativeNumber)
-                     ->excludes(seg);
-                 return [o] { return run_export(*o); };
-               });
+FOGRIG_COMMAND(
+    "export",
+    "Write a stored run (json), the samples of one segment (csv), its report (html) or all (bundle)",
+    [](CLI::App& sub) -> CommandAction {
+      auto o = std::make_shared<ExportOptions>();
+      sub.add_option("--run", o->run, "run id")->required()->check(CLI::PositiveNumber);
+      sub.add_option("--db", o->db, "database file")->capture_default_str();
+      sub.add_option(
+             "--format", o->format,
+             "json (the run record), csv (samples of a segment), html (the report) or bundle (a directory)")
+          ->required();
+      sub.add_option("--out", o->out, "output file (- = stdout)")->required();
+      auto* seg = sub.add_option("--segment", o->segment, "csv: the segment's label");
+      sub.add_option("--segment-index", o->segment_index, "csv: the segment's position (0-based)")
+          ->check(CLI::NonNegativeNumber)
+          ->excludes(seg);
+      return [o] { return run_export(*o); };
+    });
 
 }  // namespace
 }  // namespace fogrig::app
