@@ -4,6 +4,7 @@
 #include <cmath>
 #include <map>
 #include <numeric>
+#include <set>
 #include <stdexcept>
 
 #include "core/gyro_model.hpp"
@@ -24,11 +25,12 @@ Result analyze_thermal_cells(const std::vector<AnovaCell>& cells, const std::str
   r.diagnostics["anova" + suffix] = to_json(a);
   r.diagnostics["type2_anova" + suffix] = to_json(t2);
   r.diagnostics["thermal_model_indicated" + suffix] = sig;
-  r.verdict = printf_string("F_T %.2f, F_G %.2f, F_TG %.2f (5 %% critical %.2f, %.2f, %.2f): %s", a.F_T.statistic,
-                            a.F_G.statistic, a.F_TG.statistic, a.F_T.critical_5, a.F_G.critical_5, a.F_TG.critical_5,
-                            sig ? "a thermal factor is significant — build the thermal drift model"
-                                : "no thermal factor is significant — thermal compensation is not effective for this "
-                                  "unit; skipped");
+  r.verdict =
+      printf_string("F_T %.2f, F_G %.2f, F_TG %.2f (5 %% critical %.2f, %.2f, %.2f): %s", a.F_T.statistic,
+                    a.F_G.statistic, a.F_TG.statistic, a.F_T.critical_5, a.F_G.critical_5, a.F_TG.critical_5,
+                    sig ? "a thermal factor is significant — build the thermal drift model"
+                        : "no thermal factor is significant — thermal compensation is not effective for this "
+                          "unit; skipped");
   return r;
 }
 
@@ -55,7 +57,8 @@ Result analyze_thermal(const RunData& data, const ThermalOptions& opt) {
   r.run = data.run;
   std::string verdict;
   for (int g : gyros) {
-    if (g < 1 || g > n_gyros) throw std::invalid_argument("thermal: gyro " + std::to_string(g) + " is not in the data");
+    if (g < 1 || g > n_gyros)
+      throw std::invalid_argument("thermal: gyro " + std::to_string(g) + " is not in the data");
     const std::string sfx = "_g" + std::to_string(g);
     std::map<std::pair<double, double>, AnovaCell> cells;
     for (const auto& s : data.segments) {
@@ -72,7 +75,8 @@ Result analyze_thermal(const RunData& data, const ThermalOptions& opt) {
     }
     std::vector<AnovaCell> list;
     for (auto& [k, c] : cells) list.push_back(std::move(c));
-    if (list.empty()) throw std::invalid_argument("thermal: no segment has temp_level_c and grad_level_c_per_min");
+    if (list.empty())
+      throw std::invalid_argument("thermal: no segment has temp_level_c and grad_level_c_per_min");
     Result part = analyze_thermal_cells(list, sfx);
     for (auto& t : part.tests) r.tests.push_back(t);
     for (auto& [k, v] : part.diagnostics.items()) r.diagnostics[k] = v;
@@ -83,6 +87,7 @@ Result analyze_thermal(const RunData& data, const ThermalOptions& opt) {
     }
     // Drift model: 10 s means of the temperature series, cycle 1 for the fit, cycle 2 to validate.
     std::vector<ThermalPoint> fit_pts, val_pts;
+    std::set<double> fit_grad_levels;  // a polynomial in G of degree ≥ their number is not identifiable
     bool any_cycle = false;
     for (const auto& s : data.segments) any_cycle = any_cycle || s.conditions.cycle.has_value();
     for (const auto& s : data.segments) {
@@ -94,7 +99,10 @@ Result analyze_thermal(const RunData& data, const ThermalOptions& opt) {
       const auto pts = window_means(s.temp_c[g - 1], e, data.rate_hz, opt.window_s);
       // With cycles marked, only cycle 1 (fit) and cycle 2 (validation) take part.
       const int cyc = any_cycle ? s.conditions.cycle.value_or(0) : 1;
-      if (cyc == 1) fit_pts.insert(fit_pts.end(), pts.begin(), pts.end());
+      if (cyc == 1) {
+        fit_pts.insert(fit_pts.end(), pts.begin(), pts.end());
+        if (s.conditions.grad_level_c_per_min) fit_grad_levels.insert(*s.conditions.grad_level_c_per_min);
+      }
       if (cyc == 2) val_pts.insert(val_pts.end(), pts.begin(), pts.end());
     }
     if (fit_pts.empty()) {
@@ -103,7 +111,8 @@ Result analyze_thermal(const RunData& data, const ThermalOptions& opt) {
     }
     DriftModel m;
     try {
-      m = fit_drift_model(fit_pts, opt.reference_temp_c, opt.degree);
+      m = fit_drift_model(fit_pts, opt.reference_temp_c, opt.degree,
+                          fit_grad_levels.empty() ? -1 : static_cast<int>(fit_grad_levels.size()) - 1);
     } catch (const std::invalid_argument& e) {
       r.diagnostics["drift_model" + sfx] = {{"error", e.what()}};
       verdict += std::string("; ") + e.what() + ". ";
@@ -132,7 +141,8 @@ Result analyze_thermal(const RunData& data, const ThermalOptions& opt) {
 std::vector<AnovaCell> thermal_cells_from_csv(const CsvTable& t) {
   auto col = [&](const char* name) -> const std::vector<double>& {
     const std::size_t k = t.find(name);
-    if (k == CsvTable::npos) throw std::invalid_argument(std::string("thermal CSV: missing column '") + name + "'");
+    if (k == CsvTable::npos)
+      throw std::invalid_argument(std::string("thermal CSV: missing column '") + name + "'");
     return t.columns[k];
   };
   const auto& tl = col("temp_level_c");
@@ -149,7 +159,8 @@ std::vector<AnovaCell> thermal_cells_from_csv(const CsvTable& t) {
     auto [it, fresh] = segs.try_emplace(seg[i], Seg{tl[i], gl[i], {}});
     if (!fresh && (it->second.t != tl[i] || it->second.g != gl[i]))
       throw std::invalid_argument("thermal CSV: segment " + printf_string("%g", seg[i]) +
-                                  " changes its temperature or gradient level at data row " + std::to_string(i + 1));
+                                  " changes its temperature or gradient level at data row " +
+                                  std::to_string(i + 1));
     it->second.samples.emplace_back(smp[i], err[i]);
   }
   std::map<std::pair<double, double>, AnovaCell> cells;

@@ -8,10 +8,12 @@
 
 namespace fogrig::pipelines {
 
-std::vector<ThermalPoint> window_means(const std::vector<double>& temp, const std::vector<double>& err, double rate_hz,
-                                       double window_s) {
-  if (temp.size() != err.size()) throw std::invalid_argument("window_means: temperature and error differ in length");
-  if (!(rate_hz > 0.0) || !(window_s > 0.0)) throw std::invalid_argument("window_means: rate_hz and window_s must be > 0");
+std::vector<ThermalPoint> window_means(const std::vector<double>& temp, const std::vector<double>& err,
+                                       double rate_hz, double window_s) {
+  if (temp.size() != err.size())
+    throw std::invalid_argument("window_means: temperature and error differ in length");
+  if (!(rate_hz > 0.0) || !(window_s > 0.0))
+    throw std::invalid_argument("window_means: rate_hz and window_s must be > 0");
   const auto w = static_cast<std::size_t>(std::max(1.0, std::round(window_s * rate_hz)));
   const std::size_t n = temp.size() / w;
   std::vector<ThermalPoint> pts(n);
@@ -45,7 +47,8 @@ std::vector<std::pair<int, int>> make_terms(int degree) {
 double DriftModel::drift_dph(double temp_c, double grad) const {
   const double t = temp_c - reference_temp_c;
   double s = 0.0;
-  for (std::size_t k = 0; k < terms.size(); ++k) s += coeffs[k] * std::pow(t, terms[k].first) * std::pow(grad, terms[k].second);
+  for (std::size_t k = 0; k < terms.size(); ++k)
+    s += coeffs[k] * std::pow(t, terms[k].first) * std::pow(grad, terms[k].second);
   return s;
 }
 
@@ -54,22 +57,36 @@ std::string DriftModel::coeff_name(int p, int q) { return "c_" + std::to_string(
 nlohmann::json DriftModel::to_json() const {
   nlohmann::json c = nlohmann::json::array();
   for (std::size_t k = 0; k < terms.size(); ++k)
-    c.push_back({{"name", coeff_name(terms[k].first, terms[k].second)}, {"p", terms[k].first}, {"q", terms[k].second},
-                 {"estimate", coeffs[k]}, {"std_error", std_errors[k]}});
-  return {{"reference_temp_c", reference_temp_c}, {"degree", degree}, {"coefficients", c},
-          {"residual_rms_dph", residual_rms_dph}, {"points", points}};
+    c.push_back({{"name", coeff_name(terms[k].first, terms[k].second)},
+                 {"p", terms[k].first},
+                 {"q", terms[k].second},
+                 {"estimate", coeffs[k]},
+                 {"std_error", std_errors[k]}});
+  return {{"reference_temp_c", reference_temp_c},
+          {"degree", degree},
+          {"coefficients", c},
+          {"dropped_terms", dropped_terms},
+          {"residual_rms_dph", residual_rms_dph},
+          {"residual_lag1_autocorrelation", residual_lag1_autocorrelation},
+          {"std_error_inflation", std_error_inflation},
+          {"points", points}};
 }
 
-DriftModel fit_drift_model(const std::vector<ThermalPoint>& pts, double ref, int degree) {
+DriftModel fit_drift_model(const std::vector<ThermalPoint>& pts, double ref, int degree, int max_grad_power) {
   if (degree < 0 || degree > 5) throw std::invalid_argument("drift model: degree must be 0..5");
   DriftModel m;
   m.reference_temp_c = ref;
   m.degree = degree;
-  m.terms = make_terms(degree);
+  for (const auto& t : make_terms(degree)) {
+    if (max_grad_power >= 0 && t.second > max_grad_power)
+      m.dropped_terms.push_back(DriftModel::coeff_name(t.first, t.second));
+    else
+      m.terms.push_back(t);
+  }
   const auto cols = static_cast<Eigen::Index>(m.terms.size());
   if (static_cast<Eigen::Index>(pts.size()) <= cols)
-    throw std::invalid_argument("drift model: " + std::to_string(pts.size()) + " points for " + std::to_string(cols) +
-                                " coefficients");
+    throw std::invalid_argument("drift model: " + std::to_string(pts.size()) + " points for " +
+                                std::to_string(cols) + " coefficients");
   // Scale T and G to O(1) for conditioning; coefficients are unscaled afterwards.
   double ts = 1e-12, gs = 1e-12;
   for (const auto& p : pts) {
@@ -88,14 +105,23 @@ DriftModel fit_drift_model(const std::vector<ThermalPoint>& pts, double ref, int
   try {
     f = least_squares(A, b);
   } catch (const std::invalid_argument&) {
-    throw std::invalid_argument("drift model: the temperatures and gradients of the fit cycle do not determine the " +
-                                std::to_string(cols) + " coefficients (too few distinct T/G values)");
+    throw std::invalid_argument(
+        "drift model: the temperatures and gradients of the fit cycle do not determine the " +
+        std::to_string(cols) + " coefficients (too few distinct T/G values)");
   }
   const Eigen::VectorXd se = f.std_errors();
+  double num = 0, den = 0;
+  for (Eigen::Index i = 0; i < f.residuals.size(); ++i) {
+    den += f.residuals(i) * f.residuals(i);
+    if (i > 0) num += f.residuals(i) * f.residuals(i - 1);
+  }
+  m.residual_lag1_autocorrelation = den > 0 ? num / den : 0.0;
+  const double rho = std::clamp(m.residual_lag1_autocorrelation, 0.0, 0.99);
+  m.std_error_inflation = std::sqrt((1 + rho) / (1 - rho));
   for (Eigen::Index k = 0; k < cols; ++k) {
     const double scale = std::pow(ts, m.terms[k].first) * std::pow(gs, m.terms[k].second);
     m.coeffs.push_back(f.x(k) / scale);
-    m.std_errors.push_back(se(k) / scale);
+    m.std_errors.push_back(se(k) / scale * m.std_error_inflation);
   }
   m.residual_rms_dph = f.rms;
   m.points = static_cast<int>(pts.size());
@@ -127,8 +153,12 @@ DriftValidation validate_drift_model(const DriftModel& m, const std::vector<Ther
 }
 
 nlohmann::json DriftValidation::to_json() const {
-  return {{"points", points}, {"before_std_dph", before_std_dph}, {"after_std_dph", after_std_dph},
-          {"before_pp_dph", before_pp_dph}, {"after_pp_dph", after_pp_dph}, {"after_mean_dph", after_mean_dph}};
+  return {{"points", points},
+          {"before_std_dph", before_std_dph},
+          {"after_std_dph", after_std_dph},
+          {"before_pp_dph", before_pp_dph},
+          {"after_pp_dph", after_pp_dph},
+          {"after_mean_dph", after_mean_dph}};
 }
 
 }  // namespace fogrig::pipelines

@@ -7,11 +7,10 @@
 // std::invalid_argument naming the problem.
 #pragma once
 
+#include <nlohmann/json.hpp>
 #include <string>
 #include <utility>
 #include <vector>
-
-#include <nlohmann/json.hpp>
 
 namespace fogrig::pipelines {
 
@@ -24,8 +23,9 @@ struct ThermalPoint {
 // Window means (window_s, e.g. 10 s) of a temperature and an error series sampled at rate_hz;
 // G is the central difference of the window-mean temperatures (one-sided at the ends). A
 // trailing partial window is dropped. Series shorter than two windows give no points.
-std::vector<ThermalPoint> window_means(const std::vector<double>& temp_c, const std::vector<double>& error_dph,
-                                       double rate_hz, double window_s = 10.0);
+std::vector<ThermalPoint> window_means(const std::vector<double>& temp_c,
+                                       const std::vector<double>& error_dph, double rate_hz,
+                                       double window_s = 10.0);
 
 struct DriftModel {
   double reference_temp_c = 25.0;
@@ -35,6 +35,14 @@ struct DriftModel {
   std::vector<double> std_errors;
   double residual_rms_dph = 0.0;
   int points = 0;
+  // Terms left out because the design cannot tell them apart (G^q with q ≥ the number of
+  // distinct gradient levels: on G ∈ {−g, 0, g}, G³ = g²·G exactly), as "c_pq".
+  std::vector<std::string> dropped_terms;
+  // Lag-1 autocorrelation of the residuals in point order, and the factor the standard errors
+  // were multiplied by for it, sqrt((1 + ρ)/(1 − ρ)) when ρ > 0 (10 s means of a gyro with bias
+  // instability are not independent; plain least-squares errors would be too small).
+  double residual_lag1_autocorrelation = 0.0;
+  double std_error_inflation = 1.0;
 
   double drift_dph(double temp_c, double grad_c_per_min) const;
   static std::string coeff_name(int p, int q);  // "c_pq", e.g. c_10, c_21
@@ -42,7 +50,10 @@ struct DriftModel {
 };
 
 // Throws when there are fewer points than terms + 1 or the points do not determine the terms.
-DriftModel fit_drift_model(const std::vector<ThermalPoint>& points, double reference_temp_c = 25.0, int degree = 3);
+// max_grad_power (−1 = degree) drops the terms with a higher power of G: pass the number of
+// distinct gradient levels of the design minus one.
+DriftModel fit_drift_model(const std::vector<ThermalPoint>& points, double reference_temp_c = 25.0,
+                           int degree = 3, int max_grad_power = -1);
 
 struct DriftValidation {
   int points = 0;

@@ -1,9 +1,11 @@
 #include "procedures/pipelines/thermal.hpp"
 
-#include <cmath>
-#include <sstream>
-
 #include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+#include <sstream>
+#include <tuple>
 
 #include "core/units.hpp"
 #include "procedures/pipelines/synthetic.hpp"
@@ -14,7 +16,8 @@ namespace {
 
 constexpr double kRateHz = 10.0;  // tests use 10 Hz: the ANOVA and the 10 s means only need the noise level
 
-SyntheticConfig thermal_config(const std::string& preset, double bi_dph, std::uint64_t seed, double rate_hz = kRateHz) {
+SyntheticConfig thermal_config(const std::string& preset, double bi_dph, std::uint64_t seed,
+                               double rate_hz = kRateHz) {
   SyntheticConfig c;
   c.rate_hz = rate_hz;
   c.seed = seed;
@@ -39,8 +42,8 @@ RunData anova_run(SyntheticRig& rig, double segment_s) {
       const int m = G == 0.0 ? 4 : 2;
       for (int k = 0; k < m; ++k) {
         auto temp = [=](double t) { return T + G * (t - segment_s / 2.0) / 60.0; };
-        d.segments.push_back(rig.thermal_segment("T" + std::to_string(int(T)) + "G" + std::to_string(G), segment_s,
-                                                 temp, T, G));
+        d.segments.push_back(rig.thermal_segment("T" + std::to_string(int(T)) + "G" + std::to_string(G),
+                                                 segment_s, temp, T, G));
       }
     }
   return d;
@@ -60,7 +63,10 @@ TEST(Thermal, CsvFormMatchesTheCellAnova) {
   std::vector<AnovaCell> cells;
   int seg = 0;
   std::uint64_t state = 12345;
-  auto rnd = [&] { state = state * 6364136223846793005ULL + 1442695040888963407ULL; return double(state >> 11) / 9007199254740992.0 - 0.5; };
+  auto rnd = [&] {
+    state = state * 6364136223846793005ULL + 1442695040888963407ULL;
+    return double(state >> 11) / 9007199254740992.0 - 0.5;
+  };
   for (double T : {10.0, 20.0, 30.0})
     for (double G : {-0.25, 0.0, 0.25}) {
       AnovaCell c{T, G, {}};
@@ -89,7 +95,8 @@ TEST(Thermal, CsvFormMatchesTheCellAnova) {
 
   std::istringstream bad("temp_level_c,segment,sample,error_dph\n10,1,0,0.1\n");
   EXPECT_THROW(thermal_cells_from_csv(read_csv_table(bad)), std::invalid_argument);
-  std::istringstream moving("temp_level_c,grad_level_c_per_min,segment,sample,error_dph\n10,0,1,0,0.1\n20,0,1,1,0.1\n");
+  std::istringstream moving(
+      "temp_level_c,grad_level_c_per_min,segment,sample,error_dph\n10,0,1,0,0.1\n20,0,1,1,0.1\n");
   EXPECT_THROW(thermal_cells_from_csv(read_csv_table(moving)), std::invalid_argument);
 }
 
@@ -107,7 +114,8 @@ TEST(Thermal, RunAnovaFindsTheBatch1GradientEffect) {
 TEST(Thermal, NoThermalEffectSkipsTheModel) {
   SyntheticRig rig(thermal_config("none", 0.0, 7));  // white noise only
   const Result r = analyze_thermal(anova_run(rig, 120.0), ThermalOptions{{3}, 10.0, 25.0, 3});
-  for (const auto& t : r.tests) EXPECT_FALSE(t.significant_5) << t.name << " " << t.statistic << " " << r.verdict;
+  for (const auto& t : r.tests)
+    EXPECT_FALSE(t.significant_5) << t.name << " " << t.statistic << " " << r.verdict;
   EXPECT_NE(r.verdict.find("not effective"), std::string::npos) << r.verdict;
   EXPECT_TRUE(r.parameters.empty());
 }
@@ -145,8 +153,9 @@ void drift_case(double bi_dph, double max_model_rms) {
   }
   const double model_error_rms = std::sqrt(sq / n);
   const auto& v = r.diagnostics["drift_validation_g3"];
-  std::printf("B %.3f: drift model: model-vs-truth RMS %.4f deg/h; cycle 2 bias variation %.4f -> %.4f deg/h\n",
-              bi_dph, model_error_rms, v["before_std_dph"].get<double>(), v["after_std_dph"].get<double>());
+  std::printf(
+      "B %.3f: drift model: model-vs-truth RMS %.4f deg/h; cycle 2 bias variation %.4f -> %.4f deg/h\n",
+      bi_dph, model_error_rms, v["before_std_dph"].get<double>(), v["after_std_dph"].get<double>());
   EXPECT_LT(model_error_rms, max_model_rms);
   EXPECT_LT(v["after_std_dph"].get<double>(), v["before_std_dph"].get<double>());
   // The leading coefficients against the injected ones, within 4 standard errors.
@@ -177,12 +186,46 @@ TEST(ThermalModel, WindowMeansAndExactFit) {
   auto pts = window_means(temp, err, 10.0, 10.0);
   ASSERT_EQ(pts.size(), 360u);
   // A known cubic on the points is reproduced exactly.
-  for (auto& p : pts) p.error_dph = 0.3 + 0.01 * (p.temp_c - 25) + 0.5 * p.grad_c_per_min - 0.002 * std::pow(p.temp_c - 25, 2) * p.grad_c_per_min;
+  for (auto& p : pts)
+    p.error_dph = 0.3 + 0.01 * (p.temp_c - 25) + 0.5 * p.grad_c_per_min -
+                  0.002 * std::pow(p.temp_c - 25, 2) * p.grad_c_per_min;
   const DriftModel m = fit_drift_model(pts, 25.0, 3);
   EXPECT_NEAR(m.coeffs[0], 0.3, 1e-9);
   EXPECT_NEAR(m.residual_rms_dph, 0.0, 1e-9);
   EXPECT_NEAR(m.drift_dph(30.0, 0.1), 0.3 + 0.05 + 0.05 - 0.002 * 25 * 0.1, 1e-8);
   EXPECT_THROW(fit_drift_model(std::vector<ThermalPoint>(5), 25.0, 3), std::invalid_argument);
+}
+
+TEST(ThermalModel, ThreeGradientLevelsDropTheCubeOfGAndCorrelatedResidualsWidenTheErrors) {
+  // The cyclogram's design: G only at −0.25, 0, +0.25 °C/min, T spread over 7.5…42.5 °C.
+  std::vector<ThermalPoint> pts;
+  std::mt19937 rng(7);
+  std::normal_distribution<double> white(0.0, 0.01);
+  double ar = 0.0;
+  for (double G : {-0.25, 0.0, 0.25})
+    for (int i = 0; i < 400; ++i) {
+      const double T = 7.5 + 35.0 * i / 399.0, t = T - 25;
+      ar = 0.9 * ar + white(rng);  // slowly correlated noise, like a wandering bias
+      pts.push_back({T, G, 0.7 + 0.004 * t + 0.4 * G + 1e-4 * t * t + 0.008 * t * G + 0.2 * G * G + ar});
+    }
+  // A full cubic cannot be fitted: G³ = 0.0625·G on these points.
+  EXPECT_THROW(fit_drift_model(pts, 25.0, 3), std::invalid_argument);
+  const DriftModel m = fit_drift_model(pts, 25.0, 3, 2);
+  EXPECT_EQ(m.dropped_terms, std::vector<std::string>{"c_03"});
+  ASSERT_EQ(m.terms.size(), 9u);
+  auto coeff = [&](int p, int q) {
+    for (std::size_t k = 0; k < m.terms.size(); ++k)
+      if (m.terms[k] == std::pair{p, q}) return std::pair{m.coeffs[k], m.std_errors[k]};
+    return std::pair{std::nan(""), std::nan("")};
+  };
+  for (auto [p, q, truth] : {std::tuple{0, 1, 0.4}, {1, 0, 0.004}, {0, 2, 0.2}, {1, 1, 0.008}}) {
+    const auto [est, se] = coeff(p, q);
+    EXPECT_LT(std::abs(est - truth), 4 * se) << DriftModel::coeff_name(p, q) << " " << est << " ± " << se;
+  }
+  // AR(1) with φ = 0.9 in point order: the errors are widened by about sqrt(1.9/0.1) ≈ 4.4.
+  EXPECT_GT(m.residual_lag1_autocorrelation, 0.8);
+  EXPECT_GT(m.std_error_inflation, 3.0);
+  EXPECT_EQ(m.to_json()["dropped_terms"], nlohmann::json::array({"c_03"}));
 }
 
 }  // namespace
