@@ -228,7 +228,7 @@ ProcedureSpec ground_calibration() {
   s.params = {number("noise_s", "s", "noise acquisition (0 = skip)", 3600.0, 0.0, 360000.0),
               number("static_s", "s", "static acquisitions of the magnetic, axes and multi-position parts",
                      120.0, 1.0, 36000.0),
-              number("rate_dwell_s", "s", "acquisition per rate of the ladder", 60.0, 1.0, 36000.0),
+              number("rate_dwell_s", "s", "acquisition per rate of the ladder", 120.0, 1.0, 36000.0),
               boolean("thermal", "include the thermal cyclogram", true),
               integer("thermal_segment_samples", "samples per thermal segment", 240000, 200, 2400000)};
   s.expand = [](const json& p, const RigInfo& rig) {
