@@ -2,6 +2,9 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
+#include <cmath>
+
 #include "core/units.hpp"
 #include "web/run_json.hpp"
 #include "web/svg_plot.hpp"
@@ -84,6 +87,18 @@ std::string results_csv(const std::vector<storage::ResultRecord>& results) {
   return out;
 }
 
+double allan_model_dph(const json& c, double tau_s) {
+  auto get = [&](const char* k) {
+    return c.is_object() && c.contains(k) && c[k].is_number() ? c[k].get<double>() : 0.0;
+  };
+  const double t = tau_s / 3600.0;  // h
+  const double q = get("Q_arcsec") / 3600.0, n = get("N_deg_rth"), b = get("B_dph"), k = get("K_dph_rth"),
+               r = get("R_dph_h");
+  constexpr double kPi = 3.14159265358979323846;
+  return std::sqrt(3 * q * q / (t * t) + n * n / t + 2 * std::log(2.0) / kPi * b * b + k * k * t / 3 +
+                   r * r * t * t / 2);
+}
+
 namespace {
 
 std::string num(const json& v) {
@@ -163,11 +178,27 @@ void allan_plots(std::string& out, const std::vector<storage::ResultRecord>& res
       s.y = vec("adev_dph");
       s.lo = vec("ci_lo_dph");
       s.hi = vec("ci_hi_dph");
+      const int color = static_cast<int>(series.size());
+      s.color = color;
+      const auto taus = s.x;
       series.push_back(std::move(s));
+      if (g.contains("fit") && g["fit"].is_object() && g["fit"].contains("coefficients") && !taus.empty()) {
+        PlotSeries fit{gyro + " fit", {}, {}, {}, {}, false, true, color};
+        const double lo = *std::min_element(taus.begin(), taus.end());
+        const double hi = *std::max_element(taus.begin(), taus.end());
+        for (int i = 0; i <= 40 && lo > 0 && hi > lo; ++i) {
+          const double tau = lo * std::pow(hi / lo, i / 40.0);
+          fit.x.push_back(tau);
+          fit.y.push_back(allan_model_dph(g["fit"]["coefficients"], tau));
+        }
+        series.push_back(std::move(fit));
+      }
     }
     if (!series.empty())
-      out += svg_plot(series, {fmt::format("Allan deviation ({}) with confidence intervals", r.pipeline),
-                               "τ (s)", "σ(τ) (°/h)", true, true});
+      out += svg_plot(
+          series, {fmt::format("Allan deviation ({}) with confidence intervals and the fitted model (dashed)",
+                               r.pipeline),
+                   "τ (s)", "σ(τ) (°/h)", true, true});
   }
 }
 

@@ -25,6 +25,11 @@ nlohmann::json run_export_json(const storage::RunStore& store, const storage::Sa
 // Fields are quoted per RFC 4180 where needed; numbers with 10 significant digits.
 std::string results_csv(const std::vector<storage::ResultRecord>& results);
 
+// The Allan deviation (°/h) of the IEEE Std 952 model at τ (s) from the noise pipeline's fit
+// coefficients {Q_arcsec, N_deg_rth, B_dph, K_dph_rth, R_dph_h} (null or missing terms = 0):
+// σ² = 3Q²/τ² + N²/τ + (2 ln 2/π) B² + K² τ/3 + R² τ²/2, with τ in hours and Q in degrees.
+double allan_model_dph(const nlohmann::json& coefficients, double tau_s);
+
 // A self-contained HTML page (inline CSS and SVG, no script, print CSS for PDF): the run and its
 // conditions (segments), plots of the rate channels (min/max band and mean, decimated to 600
 // points) and temperatures of stream 0, the Allan deviation with its confidence intervals for

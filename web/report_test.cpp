@@ -1,7 +1,9 @@
 // GET /api/v1/runs/{id}/report.json|csv over a real socket (web/report.hpp, shared with
 // `fogrig export`).
+#include <cmath>
 #include <sstream>
 
+#include "web/report.hpp"
 #include "web/svg_plot.hpp"
 #include "web/test_fixture.hpp"
 
@@ -75,7 +77,8 @@ TEST_F(ReportTest, HtmlIsSelfContainedWithPlotsAndTables) {
                 {{"tau_s", {0.1, 1.0, 10.0}},
                  {"adev_dph", {1.0, 0.3, 0.1}},
                  {"ci_lo_dph", {0.9, 0.25, 0.07}},
-                 {"ci_hi_dph", {1.1, 0.35, 0.14}}}}}}}}}}});
+                 {"ci_hi_dph", {1.1, 0.35, 0.14}}}},
+               {"fit", {{"coefficients", {{"N_deg_rth", 0.005}, {"B_dph", 0.1}}}}}}}}}}}});
   }
   start();
   const auto r = get("/api/v1/runs/1/report.html");
@@ -90,6 +93,8 @@ TEST_F(ReportTest, HtmlIsSelfContainedWithPlotsAndTables) {
   EXPECT_NE(h.find("Rate g1"), std::string::npos);
   EXPECT_NE(h.find("Temperatures"), std::string::npos);
   EXPECT_NE(h.find("Allan deviation (noise)"), std::string::npos);
+  EXPECT_NE(h.find(">g1 fit<"), std::string::npos);
+  EXPECT_NE(h.find("stroke-dasharray"), std::string::npos) << "the fitted model, dashed";
   EXPECT_NE(h.find("<td>az0</td>"), std::string::npos) << "conditions";
   EXPECT_NE(h.find("<td>N_g1</td><td class=\"n\">0.0021</td><td class=\"n\">1e-05</td>"), std::string::npos);
   EXPECT_NE(h.find("(+5.0 %)"), std::string::npos) << "error against the injected truth";
@@ -97,6 +102,18 @@ TEST_F(ReportTest, HtmlIsSelfContainedWithPlotsAndTables) {
   EXPECT_NE(h.find("class=\"pass\""), std::string::npos);
   EXPECT_EQ(get("/api/v1/runs/3/report.html").status, 200) << "a run without data";
   EXPECT_EQ(get("/api/v1/runs/99/report.html").status, 404);
+}
+
+TEST(Report, AllanModelOfTheFitCoefficients) {
+  // White noise N = 0.005 °/√h: σ(1 s) = N·60 = 0.3 °/h; σ(1 h) = N.
+  EXPECT_NEAR(allan_model_dph({{"N_deg_rth", 0.005}}, 1.0), 0.3, 1e-12);
+  EXPECT_NEAR(allan_model_dph({{"N_deg_rth", 0.005}}, 3600.0), 0.005, 1e-12);
+  // Bias instability alone is flat at sqrt(2 ln 2 / π) B ≈ 0.664 B; nulls count as 0.
+  EXPECT_NEAR(allan_model_dph({{"B_dph", 0.1}, {"K_dph_rth", nullptr}}, 10.0), 0.06643, 1e-4);
+  // Rate random walk K: σ(τ) = K sqrt(τ/3) with τ in h.
+  EXPECT_NEAR(allan_model_dph({{"K_dph_rth", 0.3}}, 3 * 3600.0), 0.3, 1e-12);
+  // Quantisation Q (arcsec): σ = sqrt(3) Q/τ.
+  EXPECT_NEAR(allan_model_dph({{"Q_arcsec", 3600.0}}, 3600.0), std::sqrt(3.0), 1e-12);
 }
 
 TEST(SvgPlot, LogAxesAndEscaping) {

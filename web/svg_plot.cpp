@@ -138,7 +138,8 @@ std::string svg_plot(const std::vector<PlotSeries>& series, const PlotOptions& o
                        L + W / 2, T + H / 2);
   for (std::size_t k = 0; k < series.size(); ++k) {
     const auto& s = series[k];
-    const char* color = kColors[k % std::size(kColors)];
+    const char* color =
+        kColors[static_cast<std::size_t>(s.color >= 0 ? s.color : static_cast<int>(k)) % std::size(kColors)];
     std::string line, band_top, band_bottom, bars;
     for (std::size_t i = 0; i < s.x.size() && i < s.y.size(); ++i) {
       if (!ax.ok(s.x[i]) || !ay.ok(s.y[i])) continue;
@@ -157,8 +158,8 @@ std::string svg_plot(const std::vector<PlotSeries>& series, const PlotOptions& o
                          band_top, band_bottom, color);
     if (!bars.empty()) svg += fmt::format("<path d=\"{}\" stroke=\"{}\" stroke-width=\"1\"/>\n", bars, color);
     if (!line.empty())
-      svg += fmt::format("<polyline points=\"{}\" fill=\"none\" stroke=\"{}\" stroke-width=\"1.3\"/>\n", line,
-                         color);
+      svg += fmt::format("<polyline points=\"{}\" fill=\"none\" stroke=\"{}\" stroke-width=\"1.3\"{}/>\n",
+                         line, color, s.dashed ? " stroke-dasharray=\"5 3\"" : "");
     svg += fmt::format(
         "<rect x=\"{0}\" y=\"{1}\" width=\"10\" height=\"3\" fill=\"{2}\"/><text x=\"{3}\" "
         "y=\"{4}\">{5}</text>\n",

@@ -13,6 +13,8 @@ struct PlotSeries {
   std::vector<double> x, y;
   std::vector<double> lo, hi;  // empty, or one per point: error bars (bars=true) or a band
   bool bars = false;
+  bool dashed = false;  // e.g. a fitted model beside the measured curve
+  int color = -1;       // palette index; -1 = the series' position
 };
 
 struct PlotOptions {
