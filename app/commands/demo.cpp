@@ -221,6 +221,9 @@ int run_demo(const DemoOptions& o) {
   d.rig_config = {{"virtual", true}, {"endpoints", endpoints}};
   d.ambient_c = config.chamber.ambient_c;
   d.auth = tokens.auth();
+  // Without --token-file nobody holds a token: reads (the web page, curl) are then open on
+  // loopback, and control stays with the operator token only the virtual operator has.
+  d.auth.open_reads_on_loopback = o.token_file.empty();
   if (endpoints.contains("turntable")) {
     rig::AcutrolOptions t;
     t.endpoint.host = host_of(endpoints["turntable"]);
@@ -312,6 +315,11 @@ int run_demo(const DemoOptions& o) {
   if (!daemon.url().empty()) {
     std::cout << fmt::format("API: {}/api/v1/runs/{}   results: {}/api/v1/runs/{}/results\n", daemon.url(),
                              run, daemon.url(), run);
+    std::cout << (o.token_file.empty()
+                      ? std::string("API reads open on loopback; to start or stop runs over HTTP, run the demo with "
+                                    "--token-file PATH and send the operator token as 'Authorization: Bearer …'\n")
+                      : fmt::format("API tokens (viewer, operator) in {}: send them as 'Authorization: Bearer …'\n",
+                                    o.token_file));
   }
   std::cout << std::flush;
   if (!o.exit_after && !signals.triggered()) {
