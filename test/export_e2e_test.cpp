@@ -8,6 +8,8 @@
 #include <fstream>
 #include <sstream>
 
+#include "core/raw_sample.hpp"
+#include "daq/unit_driver.hpp"
 #include "storage/run_store.hpp"
 #include "storage/sample_store.hpp"
 #include "test/child_process.hpp"
@@ -141,6 +143,51 @@ TEST_F(ExportTest, CsvHoldsEverySampleOfTheSegmentLosslessly) {
                           "--out", path("i0.csv")});
   ASSERT_EQ(c2, 0) << m2;
   EXPECT_EQ(std::filesystem::file_size(path("i0.csv")), std::filesystem::file_size(out));
+}
+
+// A stream recorded from a launch-vehicle unit (lv6 layout) exports with its own columns.
+TEST_F(ExportTest, CsvOfALaunchVehicleStreamHasItsColumns) {
+  const std::string db = path("lv.db");
+  std::int64_t run = 0;
+  {
+    storage::RunStore store(db);
+    run = store.create_run("replay", json::object(), json::object(), json::object(), nullptr, "test");
+    storage::SampleWriter w(db);
+    w.open_stream(run, 0,
+                  storage::StreamLayout::from_json(daq::stream_layout_json(daq::UnitType::launch_vehicle)));
+    for (int i = 0; i < 10; ++i) {
+      core::RawSample s;
+      s.index = i;
+      s.counter = static_cast<std::uint16_t>(i);
+      s.time_us = static_cast<std::uint32_t>(1250 * i);
+      for (int c = 0; c < 6; ++c) s.rate[static_cast<std::size_t>(c)] = 1000 * (c + 1) + i;
+      s.temp[0] = static_cast<std::int16_t>(25 * 256);
+      w.push(run, 0, s);
+    }
+    w.flush();
+    store.end_segment(store.begin_segment(run, 0, "all", "static", 0, json::object()), 9);
+  }
+  const std::string out = path("lv.csv");
+  auto [code, msg] =
+      fogrig({"export", "--run", std::to_string(run), "--db", db, "--format", "csv", "--out", out});
+  ASSERT_EQ(code, 0) << msg;
+  std::ifstream f(out);
+  std::string line;
+  ASSERT_TRUE(std::getline(f, line));
+  EXPECT_EQ(line, "index," + daq::csv_header(daq::UnitType::launch_vehicle));
+  EXPECT_NE(line.find("a1_mps2"), std::string::npos) << line;
+  int rows = 0;
+  while (std::getline(f, line)) {
+    std::stringstream ss(line);
+    std::string cell;
+    std::vector<std::string> cells;
+    while (std::getline(ss, cell, ',')) cells.push_back(cell);
+    ASSERT_EQ(cells.size(), 11u) << line;  // index + counter,time_us, 3 gyros, 3 accelerometers, t1, status
+    // The accelerometers come back from their counts (LSB 2⁻²⁰ m/s²), not as gyros.
+    EXPECT_EQ(std::llround(std::stod(cells[6]) * 1048576.0), 4000 + rows) << line;
+    ++rows;
+  }
+  EXPECT_EQ(rows, 10);
 }
 
 TEST_F(ExportTest, BadArgumentsNameTheProblem) {

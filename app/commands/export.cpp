@@ -20,6 +20,7 @@
 
 #include "app/commands/registry.hpp"
 #include "daq/sample_csv.hpp"
+#include "daq/unit_driver.hpp"
 #include "storage/run_store.hpp"
 #include "storage/sample_store.hpp"
 #include "web/report.hpp"
@@ -72,12 +73,18 @@ void write_csv(std::ostream& out, const storage::SampleReader& reader, const sto
                const storage::SegmentRecord& seg) {
   if (seg.last_sample < 0)
     throw CommandError(fmt::format("segment {} is still open (the run is recording it)", seg.label));
-  out << "index," << daq::kSampleCsvHeader << '\n';
+  // The columns of the unit that recorded the stream (a launch-vehicle unit: 3 gyros, 3 accelerometers).
+  daq::UnitType unit = daq::UnitType::space;
+  for (const auto& st : reader.streams(run.id))
+    if (st.stream == seg.stream)
+      for (const auto& d : daq::unit_drivers())
+        if (st.layout.unit_type == d.storage_type) unit = d.type;
+  out << "index," << daq::csv_header(unit) << '\n';
   // Read in slices so a long segment (a 10 h thermal run) never sits in memory whole.
   constexpr std::int64_t kSlice = 200000;
   for (std::int64_t from = seg.first_sample; from <= seg.last_sample; from += kSlice) {
     const auto samples = reader.read(run.id, seg.stream, from, std::min(seg.last_sample, from + kSlice - 1));
-    for (const auto& s : samples) out << s.index << ',' << daq::sample_csv_row(s) << '\n';
+    for (const auto& s : samples) out << s.index << ',' << daq::sample_csv_row(s, unit) << '\n';
   }
 }
 
