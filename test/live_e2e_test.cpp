@@ -49,6 +49,7 @@ TEST(LiveE2E, StreamOfADemoRun) {
   const auto events = web::testing::parse_events(live.text);
   std::map<std::string, int> kinds;
   std::int64_t last_index = -1, last_id = 0;
+  int index_restarts = 0;  // the live index is the acquisition's until the run's stream begins
   for (const auto& e : events) {
     ++kinds[e.event];
     const auto id = std::stoll(e.id);
@@ -57,7 +58,9 @@ TEST(LiveE2E, StreamOfADemoRun) {
     const json d = json::parse(e.data);
     if (e.event == "samples") {
       EXPECT_EQ(d["n"], 20) << "200 Hz averaged to 10 points/s";
-      if (last_index >= 0) {
+      if (last_index >= 0 && d["index"].get<std::int64_t>() < last_index) {
+        ++index_restarts;
+      } else if (last_index >= 0) {
         EXPECT_EQ(d["index"].get<std::int64_t>() - last_index, 20) << e.data;
       }
       last_index = d["index"].get<std::int64_t>();
@@ -76,6 +79,7 @@ TEST(LiveE2E, StreamOfADemoRun) {
   EXPECT_GT(kinds["progress"], 0);
   EXPECT_GT(kinds["event"], 0);
   EXPECT_EQ(kinds["dropped"], 0) << "a reading client loses nothing";
+  EXPECT_LE(index_restarts, 1) << "only when the run's stream began";
 
   demo.signal(SIGINT);
   EXPECT_TRUE(live.contains("event: shutdown\n", 20s));

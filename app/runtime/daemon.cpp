@@ -88,6 +88,13 @@ class LiveSampler {
         n_(std::max(1, static_cast<int>(layout.rate_hz / points_hz + 0.5))) {}
 
   void on_sample(const core::RawSample& s) {
+    // The index restarts when a run's stream begins (or resumes): never mix the two in a bucket.
+    if (s.index < last_index_) {
+      rate_.fill(0);
+      temp_.fill(0);
+      count_ = 0;
+    }
+    last_index_ = s.index;
     for (int c = 0; c < layout_.rate_channels; ++c) rate_[c] += s.rate[c];
     for (int c = 0; c < layout_.temp_channels; ++c) temp_[c] += s.temp[c];
     if (++count_ < n_) return;
@@ -114,6 +121,7 @@ class LiveSampler {
   storage::StreamLayout layout_;
   int n_;
   int count_ = 0;
+  std::int64_t last_index_ = -1;
   std::array<double, core::kMaxRateChannels> rate_{};
   std::array<double, core::kMaxTempChannels> temp_{};
 };
