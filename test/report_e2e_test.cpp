@@ -50,6 +50,19 @@ TEST(ReportE2E, ExportAndApiServeTheSameReports) {
     if (std::regex_search(*line, m, api_line)) url = m[1];
   }
   ASSERT_FALSE(url.empty());
+  {
+    // The report below needs a completed run with its noise result; when it is not, say why
+    // (status, reason, the run's last events) so that a failure here can be read.
+    auto c = web::HttpClient::from_url(url);
+    std::ifstream tf0(tokens);
+    c.set_bearer_token(json::parse(tf0)["viewer"].get<std::string>());
+    const auto run = c.get("/api/v1/runs/1");
+    if (run.status != 200 || run.json().value("status", "") != "completed") {
+      const auto ev = c.get("/api/v1/runs/1/events");
+      ADD_FAILURE() << "the demo run did not complete: " << run.body
+                    << "\nevents: " << ev.body.substr(0, 4000);
+    }
+  }
 
   // Offline, from the same database (the run is final: the demo is only serving now).
   const auto html_path = dir / "r.html";
