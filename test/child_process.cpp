@@ -6,7 +6,9 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <nlohmann/json.hpp>
 #include <stdexcept>
+#include <thread>
 
 namespace fogrig::test {
 
@@ -101,6 +103,27 @@ std::optional<int> ChildProcess::wait(std::chrono::milliseconds timeout) {
   if (WIFEXITED(status_)) return WEXITSTATUS(status_);
   if (WIFSIGNALED(status_)) return 128 + WTERMSIG(status_);
   return -1;
+}
+
+bool eventually(const std::function<bool()>& ok, std::chrono::milliseconds limit,
+                std::chrono::milliseconds poll) {
+  const auto deadline = Clock::now() + limit;
+  while (Clock::now() < deadline) {
+    if (ok()) return true;
+    std::this_thread::sleep_for(poll);
+  }
+  return ok();
+}
+
+std::string start_daemon(const std::string& binary, const std::string& config,
+                         std::unique_ptr<ChildProcess>& daemon) {
+  daemon = std::make_unique<ChildProcess>(binary, std::vector<std::string>{"--config", config});
+  for (int i = 0; i < 200; ++i) {
+    auto l = daemon->read_line(std::chrono::seconds(30));
+    if (!l) break;
+    if (!l->empty() && l->front() == '{') return nlohmann::json::parse(*l).at("url").get<std::string>();
+  }
+  return {};
 }
 
 std::pair<int, std::string> run_command(const std::string& binary, const std::vector<std::string>& args,

@@ -30,15 +30,6 @@ using nlohmann::json;
 using namespace std::chrono_literals;
 using Clock = std::chrono::steady_clock;
 
-bool eventually(const std::function<bool()>& ok, std::chrono::milliseconds limit) {
-  const auto deadline = Clock::now() + limit;
-  while (Clock::now() < deadline) {
-    if (ok()) return true;
-    std::this_thread::sleep_for(10ms);
-  }
-  return ok();
-}
-
 TEST(CrashCampaign, KilledDaemonLosesAtMostTheCommitIntervalAndTheRunResumes) {
   int kills = 4;
   if (const char* e = std::getenv("FOGRIG_CRASH_KILLS")) kills = std::max(1, std::atoi(e));
@@ -64,15 +55,6 @@ TEST(CrashCampaign, KilledDaemonLosesAtMostTheCommitIntervalAndTheRunResumes) {
                                                            {"role", "operator"},
                                                            {"sha256", web::sha256_hex(token)}}})}}}}
                                .dump();
-  auto start_daemon = [&](std::unique_ptr<test::ChildProcess>& d) {
-    d = std::make_unique<test::ChildProcess>(FOGRIGD, std::vector<std::string>{"--config", config});
-    for (int i = 0; i < 200; ++i) {
-      auto l = d->read_line(30s);
-      if (!l) break;
-      if (!l->empty() && l->front() == '{') return json::parse(*l).at("url").get<std::string>();
-    }
-    return std::string{};
-  };
   auto stored = [&](std::int64_t run) {
     storage::SampleReader r(db);
     const auto s = r.streams(run);
@@ -80,7 +62,7 @@ TEST(CrashCampaign, KilledDaemonLosesAtMostTheCommitIntervalAndTheRunResumes) {
   };
 
   std::unique_ptr<test::ChildProcess> daemon;
-  std::string url = start_daemon(daemon);
+  std::string url = test::start_daemon(FOGRIGD, config, daemon);
   ASSERT_FALSE(url.empty());
   {
     auto c = web::HttpClient::from_url(url);
@@ -94,7 +76,7 @@ TEST(CrashCampaign, KilledDaemonLosesAtMostTheCommitIntervalAndTheRunResumes) {
   for (int k = 0; k < kills; ++k) {
     // Acquiring: the stored count grows.
     const std::int64_t before = stored(1);
-    ASSERT_TRUE(eventually([&] { return stored(1) > before + 100; }, 30s)) << "kill " << k;
+    ASSERT_TRUE(test::eventually([&] { return stored(1) > before + 100; }, 30s, 10ms)) << "kill " << k;
     std::this_thread::sleep_for(std::chrono::milliseconds(pause_ms(rng)));
     const auto t0 = Clock::now();
     const auto produced = control.call({{"op", "state"}}).at("samples").get<std::int64_t>();
@@ -121,7 +103,7 @@ TEST(CrashCampaign, KilledDaemonLosesAtMostTheCommitIntervalAndTheRunResumes) {
       worst_ms = std::max(worst_ms, lost_ms);
       sum_ms += lost_ms;
     }
-    url = start_daemon(daemon);
+    url = test::start_daemon(FOGRIGD, config, daemon);
     ASSERT_FALSE(url.empty());
     auto c = web::HttpClient::from_url(url);
     c.set_bearer_token(token);
@@ -136,7 +118,8 @@ TEST(CrashCampaign, KilledDaemonLosesAtMostTheCommitIntervalAndTheRunResumes) {
     auto c = web::HttpClient::from_url(url);
     c.set_bearer_token(token);
     EXPECT_EQ(c.post("/api/v1/runs/1/stop", json::object()).status, 202);
-    EXPECT_TRUE(eventually([&] { return c.get("/api/v1/runs/1").json()["status"] == "stopped"; }, 30s));
+    EXPECT_TRUE(
+        test::eventually([&] { return c.get("/api/v1/runs/1").json()["status"] == "stopped"; }, 30s, 10ms));
     const auto events = c.get("/api/v1/runs/1/events").json();
     int interruptions = 0;
     for (const auto& e : events["events"])

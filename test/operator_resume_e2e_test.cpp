@@ -44,15 +44,6 @@ class OperatorResumeTest : public ::testing::Test {
     std::string out = p.read_all(limit);
     return {p.wait(10s).value_or(-1), out};
   }
-  // Waits until `ok()` (polled every 20 ms) or the deadline.
-  static bool eventually(const std::function<bool()>& ok, std::chrono::seconds limit) {
-    const auto deadline = Clock::now() + limit;
-    while (Clock::now() < deadline) {
-      if (ok()) return true;
-      std::this_thread::sleep_for(20ms);
-    }
-    return ok();
-  }
   std::filesystem::path dir_;
 };
 
@@ -156,7 +147,7 @@ TEST_F(OperatorResumeTest, DemoResumesARunAfterKill9FromItsLastCompletedStep) {
   {
     test::ChildProcess demo(FOGRIG_CLI,
                             {"demo", "--plan", plan, "--speed", "10", "--port", "0", "--db", db, "--quiet"});
-    ASSERT_TRUE(eventually(
+    ASSERT_TRUE(test::eventually(
         [&] {
           if (!std::filesystem::exists(db)) return false;
           try {
@@ -234,24 +225,15 @@ TEST_F(OperatorResumeTest, DaemonResumesAnInterruptedRunOverHttp) {
        {"auth",
         {{"tokens",
           json::array({{{"name", "test"}, {"role", "operator"}, {"sha256", web::sha256_hex(kToken)}}})}}}});
-  auto start_daemon = [&](std::unique_ptr<test::ChildProcess>& d) {
-    d = std::make_unique<test::ChildProcess>(FOGRIGD, std::vector<std::string>{"--config", config});
-    for (int i = 0; i < 200; ++i) {
-      auto l = d->read_line(30s);
-      if (!l) break;
-      if (!l->empty() && l->front() == '{') return json::parse(*l).at("url").get<std::string>();
-    }
-    return std::string{};
-  };
   std::unique_ptr<test::ChildProcess> daemon;
-  std::string url = start_daemon(daemon);
+  std::string url = test::start_daemon(FOGRIGD, config, daemon);
   ASSERT_FALSE(url.empty());
   {
     auto c = web::HttpClient::from_url(url);
     c.set_bearer_token(kToken);
     auto r = c.post("/api/v1/runs", {{"procedure", "noise"}, {"params", {{"duration_s", 40}}}});
     ASSERT_EQ(r.status, 201) << r.body;
-    ASSERT_TRUE(eventually(
+    ASSERT_TRUE(test::eventually(
         [&] {
           auto g = c.get("/api/v1/runs/1/streams");  // a quarter stored (stored progress is per step)
           return g.status == 200 && !g.json()["streams"].empty() &&
@@ -262,7 +244,7 @@ TEST_F(OperatorResumeTest, DaemonResumesAnInterruptedRunOverHttp) {
   daemon->signal(SIGKILL);
   EXPECT_EQ(daemon->wait(10s), std::optional<int>(128 + SIGKILL));
 
-  url = start_daemon(daemon);
+  url = test::start_daemon(FOGRIGD, config, daemon);
   ASSERT_FALSE(url.empty());
   auto c = web::HttpClient::from_url(url);
   EXPECT_EQ(c.post("/api/v1/runs/1/resume", json::object()).status, 401) << "control needs the token";
@@ -273,11 +255,11 @@ TEST_F(OperatorResumeTest, DaemonResumesAnInterruptedRunOverHttp) {
   ASSERT_EQ(r.status, 202) << r.body;
   EXPECT_EQ(r.json()["resumed"], true);
   EXPECT_EQ(c.post("/api/v1/runs/1/resume", json::object()).status, 409) << "it is running now";
-  ASSERT_TRUE(eventually([&] { return c.get("/api/v1/runs/1").json()["status"] == "completed"; }, 120s))
+  ASSERT_TRUE(test::eventually([&] { return c.get("/api/v1/runs/1").json()["status"] == "completed"; }, 120s))
       << c.get("/api/v1/runs/1").body;
   // The pipeline runs after the run completed, on the resumed run's data.
-  EXPECT_TRUE(
-      eventually([&] { return c.get("/api/v1/runs/1/results").body.find("N_g1") != std::string::npos; }, 60s))
+  EXPECT_TRUE(test::eventually(
+      [&] { return c.get("/api/v1/runs/1/results").body.find("N_g1") != std::string::npos; }, 60s))
       << c.get("/api/v1/runs/1/results").body;
   EXPECT_EQ(c.post("/api/v1/runs/1/resume", json::object()).status, 409) << "a completed run";
   daemon->signal(SIGTERM);

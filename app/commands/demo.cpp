@@ -168,6 +168,7 @@ int run_demo(const DemoOptions& o) {
   free_ports_unless_given(config, given);
   const auto& catalog = procedures::Catalog::builtin();
   json params;
+  double planned_s = 0;  // the expanded plan's rig time (a built-in procedure)
   std::optional<procedures::Plan> user_plan;
   if (!o.plan.empty()) {
     if (o.resume != 0) throw CommandError("--plan and --resume: give one of them");
@@ -180,8 +181,8 @@ int run_demo(const DemoOptions& o) {
   } else if (o.resume == 0) {
     try {
       params = catalog.params_from_strings(o.procedure, o.params);
-      catalog.expand(o.procedure, params,
-                     procedures::RigInfo{config.imu.rate_hz});  // validate before starting anything
+      // Validates before starting anything; the duration is printed when the run starts.
+      planned_s = catalog.expand(o.procedure, params, procedures::RigInfo{config.imu.rate_hz}).duration_s();
     } catch (const procedures::PlanError& e) {
       throw CommandError(e.what());
     }
@@ -278,7 +279,7 @@ int run_demo(const DemoOptions& o) {
   } else {
     run = daemon.engine().start(o.procedure, params, "demo");
     std::cout << fmt::format("run {}: {} started ({:.0f} s of rig time at speed {})\n", run, o.procedure,
-                             catalog.expand(o.procedure, params, {config.imu.rate_hz}).duration_s(), o.speed)
+                             planned_s, o.speed)
               << std::flush;
   }
   std::thread progress([&] {
@@ -316,10 +317,12 @@ int run_demo(const DemoOptions& o) {
     std::cout << fmt::format("API: {}/api/v1/runs/{}   results: {}/api/v1/runs/{}/results\n", daemon.url(),
                              run, daemon.url(), run);
     std::cout << (o.token_file.empty()
-                      ? std::string("API reads open on loopback; to start or stop runs over HTTP, run the demo with "
-                                    "--token-file PATH and send the operator token as 'Authorization: Bearer …'\n")
-                      : fmt::format("API tokens (viewer, operator) in {}: send them as 'Authorization: Bearer …'\n",
-                                    o.token_file));
+                      ? std::string(
+                            "API reads open on loopback; to start or stop runs over HTTP, run the demo with "
+                            "--token-file PATH and send the operator token as 'Authorization: Bearer …'\n")
+                      : fmt::format(
+                            "API tokens (viewer, operator) in {}: send them as 'Authorization: Bearer …'\n",
+                            o.token_file));
   }
   std::cout << std::flush;
   if (!o.exit_after && !signals.triggered()) {
