@@ -102,12 +102,14 @@ TEST_F(OperatorResumeTest, PromptWithAnActionRunsUnattendedThroughTheVirtualOper
   ASSERT_EQ(segs.size(), 2u);
   EXPECT_EQ(segs[1].label, "shielded");
   EXPECT_EQ(segs[1].last_sample - segs[1].first_sample + 1, 400);
-  std::int64_t answered_at = -1;  // the engine's record of the answer it received through the API
+  // The engine's record of the answer it received through the API. Its sample is −1 when the
+  // answer came before the stream's first sample (the prompt is the first step).
+  std::optional<std::int64_t> answered_at;
   for (const auto& e : store.events(1))
     if (e.source == "operator" && !e.data.contains("virtual_operator") && e.data.value("step", "") == "s1")
       answered_at = e.sample;
-  ASSERT_GE(answered_at, 0);
-  EXPECT_GE(segs[0].first_sample, answered_at) << "the acquisition starts after the prompt was answered";
+  ASSERT_TRUE(answered_at.has_value()) << "the engine recorded the answer";
+  EXPECT_GE(segs[0].first_sample, *answered_at) << "the acquisition starts after the prompt was answered";
 }
 
 TEST_F(OperatorResumeTest, AnActionTheRigRefusesAbortsTheRunInsteadOfWaiting) {
