@@ -1,0 +1,85 @@
+// The operator page: a hash router over four views (runs, a run, live, start), the API token
+// (kept in sessionStorage, sent as Authorization: Bearer) and the daemon's health.
+import { api, setToken, token } from './api.js';
+import { liveView } from './live_view.js';
+import { onState, reconnect } from './live.js';
+import { destroyPlots } from './plots.js';
+import { runView } from './run.js';
+import { runsView } from './runs.js';
+import { startView } from './start.js';
+
+const view = document.getElementById('view');
+const banner = document.getElementById('banner');
+let cleanup = null;
+
+function showError(e) {
+  banner.hidden = !e;
+  banner.textContent = e ? (e.describe ? e.describe() : String(e)) : '';
+}
+
+function go(hash) {
+  if (location.hash === hash) route();
+  else location.hash = hash;
+}
+
+function route() {
+  if (cleanup) cleanup();
+  cleanup = null;
+  destroyPlots();
+  showError(null);
+  const hash = location.hash.replace(/^#/, '') || '/runs';
+  const [path, query] = hash.split('?');
+  const params = new URLSearchParams(query || '');
+  const parts = path.split('/').filter(Boolean);
+  const ctx = { go, showError, params };
+  for (const a of document.querySelectorAll('[data-nav]')) a.classList.toggle('active', a.dataset.nav === parts[0]);
+  if (parts[0] === 'runs' && parts[1]) cleanup = runView(view, Number(parts[1]), ctx);
+  else if (parts[0] === 'live') cleanup = liveView(view, ctx);
+  else if (parts[0] === 'start') cleanup = startView(view, ctx);
+  else cleanup = runsView(view, params, ctx);
+  window.scrollTo(0, 0);
+}
+
+function tokenState() {
+  document.getElementById('token-state').textContent = token() ? 'token set (this tab)' : 'no token';
+}
+
+document.getElementById('token-form').addEventListener('submit', (e) => {
+  e.preventDefault();
+  const input = document.getElementById('token');
+  setToken(input.value.trim());
+  input.value = '';
+  tokenState();
+  reconnect();
+  route();
+});
+document.getElementById('token-clear').addEventListener('click', () => {
+  setToken('');
+  tokenState();
+  reconnect();
+  route();
+});
+
+async function health() {
+  const el = document.getElementById('health');
+  try {
+    const h = await api('/api/v1/health');
+    el.textContent = `fogrigd ${h.version} · up ${Math.round(h.uptime_s)} s`;
+    el.title = `database ${h.db}`;
+    el.classList.remove('error');
+  } catch (e) {
+    el.textContent = e.describe ? e.describe() : String(e);
+    el.classList.add('error');
+  }
+}
+
+onState((s) => {
+  const el = document.getElementById('health');
+  el.dataset.live = s;
+});
+
+window.addEventListener('hashchange', route);
+tokenState();
+health();
+setInterval(health, 10000);
+route();

@@ -1,0 +1,102 @@
+// The runs list: filters (procedure, status, text), paging with the API's next_before.
+import { api } from './api.js';
+import { clear, duration, h, statusBadge, time } from './dom.js';
+
+const STATUSES = ['planned', 'running', 'paused', 'completed', 'stopped', 'aborted', 'halted', 'failed', 'interrupted'];
+const PAGE = 25;
+
+function runDuration(r) {
+  const p = r.progress || {};
+  if (typeof p.rig_elapsed_s === 'number') return duration(p.rig_elapsed_s);
+  return '–';
+}
+
+// params: URLSearchParams of the hash (#/runs?procedure=&status=&q=&before=&limit=).
+export function runsView(root, params, { go, showError }) {
+  const procedure = params.get('procedure') || '';
+  const status = params.get('status') || '';
+  const q = (params.get('q') || '').trim().toLowerCase();
+  const before = params.get('before') || '';
+  const pages = (params.get('pages') || '').split(',').filter(Boolean);  // befores of newer pages
+
+  const link = (changes) => {
+    const p = new URLSearchParams(params);
+    for (const [k, v] of Object.entries(changes)) {
+      if (v) p.set(k, v);
+      else p.delete(k);
+    }
+    return `#/runs?${p.toString()}`;
+  };
+
+  const procSelect = h('select', { name: 'procedure', id: 'filter-procedure' }, h('option', { value: '' }, 'any procedure'));
+  const statusSelect = h('select', { name: 'status', id: 'filter-status' }, h('option', { value: '' }, 'any status'),
+    STATUSES.map((s) => h('option', { value: s, selected: s === status }, s)));
+  const text = h('input', { name: 'q', id: 'filter-text', type: 'search', placeholder: 'text: id, operator, reason…', value: params.get('q') || '' });
+  const form = h('form', { class: 'filters', onsubmit: (e) => {
+    e.preventDefault();
+    go(link({ procedure: procSelect.value, status: statusSelect.value, q: text.value.trim(), before: '', pages: '' }));
+  } }, h('label', {}, 'Procedure ', procSelect), h('label', {}, 'Status ', statusSelect), text,
+  h('button', { type: 'submit' }, 'Filter'),
+  (procedure || status || q) ? h('a', { href: '#/runs', class: 'button link' }, 'clear') : null);
+  procSelect.addEventListener('change', () => form.requestSubmit());
+  statusSelect.addEventListener('change', () => form.requestSubmit());
+
+  const body = h('tbody', {}, h('tr', {}, h('td', { colspan: 8, class: 'muted' }, 'loading…')));
+  const pager = h('div', { class: 'pager' });
+  const note = h('p', { class: 'muted small' });
+  clear(root,
+    h('h1', {}, 'Runs'),
+    form,
+    h('table', { class: 'runs', id: 'runs-table' },
+      h('thead', {}, h('tr', {}, ['id', 'procedure', 'status', 'created', 'rig time', 'progress', 'operator', 'reason'].map((c) => h('th', {}, c)))),
+      body),
+    pager, note);
+
+  api('/api/v1/procedures').then((d) => {
+    for (const p of d.procedures) procSelect.append(h('option', { value: p.name, selected: p.name === procedure }, p.name));
+  }).catch(() => {
+    if (procedure) procSelect.append(h('option', { value: procedure, selected: true }, procedure));
+  });
+
+  let timer = null;
+  async function load() {
+    const limit = Math.min(1000, Math.max(1, Math.floor(Number(params.get('limit'))) || PAGE));
+    const query = new URLSearchParams({ limit: String(limit) });
+    if (procedure) query.set('procedure', procedure);
+    if (status) query.set('status', status);
+    if (before) query.set('before', before);
+    try {
+      const d = await api(`/api/v1/runs?${query}`);
+      let runs = d.runs;
+      if (q) {
+        runs = runs.filter((r) => [String(r.id), r.procedure, r.status, r.operator_name, r.reason].join(' ').toLowerCase().includes(q));
+        note.textContent = `text "${q}" filters the ${d.runs.length} runs of this page`;
+      }
+      const none = before && d.runs.length === 0 ? 'no older runs' : 'no runs';
+      clear(body, runs.length === 0 ? h('tr', {}, h('td', { colspan: 8, class: 'muted' }, none)) : runs.map((r) => {
+        const frac = r.progress && typeof r.progress.fraction === 'number' ? r.progress.fraction : null;
+        return h('tr', { class: 'clickable', dataset: { run: r.id }, onclick: () => go(`#/runs/${r.id}`) },
+          h('td', { class: 'num' }, h('a', { href: `#/runs/${r.id}` }, String(r.id))),
+          h('td', {}, r.procedure, r.simulated ? h('span', { class: 'tag' }, 'sim') : null),
+          h('td', {}, statusBadge(r.status)),
+          h('td', {}, time(r.created_at)),
+          h('td', { class: 'num' }, runDuration(r)),
+          h('td', {}, frac === null ? '–' : h('progress', { max: 1, value: frac, title: `${(100 * frac).toFixed(1)} %` })),
+          h('td', {}, r.operator_name || ''),
+          h('td', { class: 'reason' }, r.reason || ''));
+      }));
+      // pages: the stack of `before` values of the newer pages ('top' = the first page).
+      const prev = pages[pages.length - 1];
+      clear(pager,
+        prev ? h('a', { class: 'button', id: 'newer', href: link({ before: prev === 'top' ? '' : prev, pages: pages.slice(0, -1).join(',') }) }, '← newer') : null,
+        d.next_before ? h('a', { class: 'button', id: 'older', href: link({ before: String(d.next_before), pages: [...pages, before || 'top'].join(',') }) }, 'older →') : null);
+      showError(null);
+    } catch (e) {
+      showError(e);
+      clear(body, h('tr', {}, h('td', { colspan: 8, class: 'error' }, e.describe ? e.describe() : String(e))));
+    }
+    if (!before) timer = setTimeout(load, 5000);  // the first page follows new runs
+  }
+  load();
+  return () => clearTimeout(timer);
+}
