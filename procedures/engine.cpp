@@ -1038,15 +1038,52 @@ std::int64_t Engine::start(const std::string& procedure, const json& params,
   RigInfo rig = impl_->opt.rig;
   rig.zero_azimuth_deg = impl_->psi0;
   rig.ambient_c = impl_->opt.ambient_c;
-  const Plan plan = Catalog::builtin().expand(procedure, params, rig);
+  // `unit` (a rig with several units): which unit the plan runs on — its stream 0, clock and
+  // data rate. Not a parameter of the procedure's template; kept in the plan's params.
+  json p = params;
+  std::string unit;
+  if (p.is_object() && p.contains("unit")) {
+    if (!p["unit"].is_string()) throw PlanError("params.unit", "must be the name of one of the rig's units");
+    unit = p["unit"].get<std::string>();
+    p.erase("unit");
+    if (impl_->imu.units().empty()) throw PlanError("params.unit", "this rig has one IMU unit");
+    try {
+      rig.imu_rate_hz = impl_->imu.unit_rate_hz(unit);
+    } catch (const std::invalid_argument& e) {
+      throw PlanError("params.unit", e.what());
+    }
+  }
+  Plan plan = Catalog::builtin().expand(procedure, p, rig);
+  if (!unit.empty()) plan.params["unit"] = unit;
   return start_plan(plan, operator_name);
 }
+
+namespace {
+// The plan's unit (params.unit), "" = the rig's primary unit.
+std::string plan_unit(const Plan& plan) {
+  if (!plan.params.is_object() || !plan.params.contains("unit")) return "";
+  if (!plan.params["unit"].is_string())
+    throw PlanError("params.unit", "must be the name of one of the rig's units");
+  return plan.params["unit"].get<std::string>();
+}
+
+void select_plan_unit(ImuRecorder& imu, const Plan& plan) {
+  try {
+    imu.select_unit(plan_unit(plan));
+  } catch (const PlanError&) {
+    throw;
+  } catch (const std::invalid_argument& e) {
+    throw PlanError("params.unit", e.what());
+  }
+}
+}  // namespace
 
 std::int64_t Engine::start_plan(const Plan& plan, const std::string& operator_name) {
   check_devices(plan, impl_->opt);
   std::unique_lock lk(impl_->mu);
   if (impl_->active) throw StateError("run " + std::to_string(*impl_->active) + " is active; stop it first");
   if (impl_->runner.joinable()) impl_->runner.join();
+  select_plan_unit(impl_->imu, plan);
   storage::RunStore store(impl_->opt.db_path);
   const std::int64_t run = store.create_run(plan.procedure, plan.params, plan.to_json(),
                                             impl_->opt.rig_config, impl_->opt.sim_config, operator_name);
@@ -1078,6 +1115,7 @@ std::int64_t Engine::resume(std::int64_t run) {
                      ", not interrupted: only an interrupted run can be resumed");
   const Plan plan = Plan::from_json(rec->plan);
   check_devices(plan, impl_->opt);
+  select_plan_unit(impl_->imu, plan);  // the unit it ran on stays its stream 0
 
   // Where it stopped: the last completed step (not a replay), and turns caught mid-way.
   std::optional<std::size_t> last_completed;

@@ -15,6 +15,9 @@
 // stream, the chamber, the table and the link during acquisitions and waits and pause (then
 // redo the step after a settle time) or abort the run; every interruption is an event.
 // A run found `running` at daemon start is `interrupted`; resume() continues it.
+// Several units (ImuRecorder::units()): params.unit names the unit a run uses as its stream 0,
+// rig clock and data rate (default: the primary, the first configured); the other units are
+// recorded beside it (streams 1..). The pipelines read stream 0, so they analyse that unit.
 #pragma once
 
 #include <chrono>
@@ -106,8 +109,8 @@ class Engine {
   Engine(const Engine&) = delete;
   Engine& operator=(const Engine&) = delete;
 
-  // Expands a built-in procedure and starts it. Throws PlanError (bad name or parameter) or
-  // StateError (a run is already active).
+  // Expands a built-in procedure and starts it. Throws PlanError (bad name or parameter; an
+  // unknown params.unit names the rig's units) or StateError (a run is already active).
   std::int64_t start(const std::string& procedure, const nlohmann::json& params,
                      const std::string& operator_name = "");
   // Starts a user plan (already validated by Plan::from_json). Throws PlanError naming the

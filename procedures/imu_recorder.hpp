@@ -7,6 +7,9 @@
 #include <cstdint>
 #include <nlohmann/json.hpp>
 #include <optional>
+#include <stdexcept>
+#include <string>
+#include <vector>
 
 namespace fogrig::procedures {
 
@@ -34,6 +37,18 @@ class ImuRecorder {
   // °C), or none when the stream carries no temperature or no sample came yet. The chamber's
   // wait_temp steps with source "imu" wait on it.
   virtual std::optional<double> temperature_c() const { return std::nullopt; }
+
+  // Several units (a daemon with a `units` list): their names, the first the primary; empty
+  // for a recorder of one unnamed unit. The plan parameter `unit` (Engine) names one of them.
+  virtual std::vector<std::string> units() const { return {}; }
+  // Makes unit `name` the recording's stream 0 and the rig clock ("" = the primary) for the
+  // recordings that follow; the other units are recorded beside it as streams 1.. . Called by
+  // the engine between runs only. Throws std::invalid_argument naming the known units.
+  virtual void select_unit(const std::string& name) {
+    if (!name.empty()) throw std::invalid_argument("this rig has one IMU unit (no unit '" + name + "')");
+  }
+  // The data rate of unit `name` ("" = the primary), for expanding a plan on it.
+  virtual double unit_rate_hz(const std::string& /*name*/) const { return rate_hz(); }
 };
 
 }  // namespace fogrig::procedures

@@ -38,6 +38,10 @@ struct StreamLayout {
   std::vector<std::string> channel_names{"g1", "g2", "g3", "g4"};
   std::vector<double> channel_lsb{};  // SI per count of each rate channel (rad/s, or m/s²)
   double temp_lsb_c = 1.0 / 256.0;
+  // The daemon's name of the unit that recorded the stream (config units[].name, e.g. "imu",
+  // "lv"); empty when not named (streams written before several units per daemon). JSON key
+  // "unit_name", written only when not empty.
+  std::string unit_name;
 
   // SI per count of rate channel i: channel_lsb[i], or default_rate_lsb_rads() when empty.
   double rate_lsb(int channel) const;

@@ -77,6 +77,7 @@ TEST_F(SampleStoreTest, HundredThousandSamplesRoundTripWithGaps) {
   lv.temp_channels = 2;
   lv.channel_names = {"g1", "g2", "g3", "a1", "a2", "a3"};
   lv.channel_lsb = {1e-6, 1e-6, 1e-6, 1e-3, 1e-3, 1e-3};
+  lv.unit_name = "lv";  // the daemon's unit name (config units[].name)
   auto b = make(20000, 2);
   for (auto& s : b) s.rate[5] = static_cast<std::int32_t>(s.index * 3), s.temp[2] = s.temp[3] = 0;
   {
@@ -102,6 +103,9 @@ TEST_F(SampleStoreTest, HundredThousandSamplesRoundTripWithGaps) {
   EXPECT_EQ(streams[0].last_index, a.back().index);
   EXPECT_EQ(streams[1].layout.unit_type, "lv6");
   EXPECT_EQ(streams[1].layout.channel_names[4], "a2");
+  EXPECT_EQ(streams[1].layout.unit_name, "lv");
+  EXPECT_EQ(streams[0].layout.unit_name, "") << "an unnamed stream stays unnamed";
+  EXPECT_FALSE(streams[0].layout.to_json().contains("unit_name"));
   EXPECT_EQ(r.read(run, 0, 0, a.back().index), a);
   // Channels by layout name or position: lv6 "a3" = "g6" is rate[5] in m/s² (LSB 1e-3).
   for (const char* name : {"a3", "g6"}) {

@@ -15,10 +15,12 @@ double StreamLayout::rate_lsb(int channel) const {
 }
 
 nlohmann::json StreamLayout::to_json() const {
-  return {{"unit_type", unit_type},         {"rate_hz", rate_hz},
-          {"rate_channels", rate_channels}, {"temp_channels", temp_channels},
-          {"channel_names", channel_names}, {"channel_lsb", channel_lsb},
-          {"temp_lsb_c", temp_lsb_c}};
+  nlohmann::json j = {{"unit_type", unit_type},         {"rate_hz", rate_hz},
+                      {"rate_channels", rate_channels}, {"temp_channels", temp_channels},
+                      {"channel_names", channel_names}, {"channel_lsb", channel_lsb},
+                      {"temp_lsb_c", temp_lsb_c}};
+  if (!unit_name.empty()) j["unit_name"] = unit_name;
+  return j;
 }
 
 StreamLayout StreamLayout::from_json(const nlohmann::json& j) {
@@ -40,6 +42,8 @@ StreamLayout StreamLayout::from_json(const nlohmann::json& j) {
         l.channel_lsb = value.get<std::vector<double>>();
       else if (key == "temp_lsb_c")
         l.temp_lsb_c = value.get<double>();
+      else if (key == "unit_name")
+        l.unit_name = value.get<std::string>();
       else
         throw std::invalid_argument(fmt::format("stream layout: unknown key '{}'", key));
     } catch (const nlohmann::json::exception& e) {

@@ -14,6 +14,7 @@
 #include "core/units.hpp"
 #include "daq/acquisition.hpp"
 #include "daq/serial_link.hpp"
+#include "daq/unit_driver.hpp"
 #include "procedures/catalog.hpp"
 #include "procedures/plan.hpp"
 #include "procedures/stream_recorder.hpp"
@@ -30,15 +31,12 @@ namespace fogrig::app {
 using nlohmann::json;
 
 namespace {
-storage::StreamLayout space_unit_layout(double rate_hz) {
-  storage::StreamLayout l;
-  l.unit_type = "space4";
-  l.rate_hz = rate_hz;
-  l.rate_channels = 4;
-  l.temp_channels = 4;
-  l.channel_names = {"g1", "g2", "g3", "g4"};
-  const double lsb = storage::default_rate_lsb_rads();
-  l.channel_lsb = {lsb, lsb, lsb, lsb};
+// The stored layout of a unit: its declared type's (for auto, the space unit's until the first
+// frame tells), at its rate (0: the type's nominal rate), named by the unit.
+storage::StreamLayout unit_layout(const UnitOptions& u) {
+  const daq::UnitType type = u.type == "lv6" ? daq::UnitType::launch_vehicle : daq::UnitType::space;
+  auto l = storage::StreamLayout::from_json(daq::stream_layout_json(type, u.rate_hz));
+  l.unit_name = u.name;
   return l;
 }
 
@@ -181,9 +179,16 @@ struct Daemon::Impl {
   std::optional<boost::asio::executor_work_guard<boost::asio::io_context::executor_type>> work;
   std::vector<std::thread> io_threads;
   std::unique_ptr<storage::SampleWriter> writer;
-  std::unique_ptr<procedures::StreamRecorder> recorder;
-  std::unique_ptr<daq::Acquisition> acquisition;
-  std::shared_ptr<daq::SerialLink> link;
+  // One per configured unit, in config order (the first is the primary): its serial link (own
+  // strand), acquisition and stream recorder.
+  struct Unit {
+    UnitOptions opt;
+    std::unique_ptr<procedures::StreamRecorder> recorder;
+    std::unique_ptr<daq::Acquisition> acquisition;
+    std::shared_ptr<daq::SerialLink> link;
+  };
+  std::vector<std::unique_ptr<Unit>> units;
+  std::unique_ptr<procedures::MultiStreamRecorder> recorder;  // what the engine records
   std::unique_ptr<rig::AcutrolTurntable> turntable;
   std::unique_ptr<rig::WatlowChamber> chamber;
   std::thread poller;
@@ -302,8 +307,10 @@ struct Daemon::Impl {
     engine.reset();  // stops an active run (its cleanup may still use the devices), waits for pipelines
     turntable.reset();
     chamber.reset();
-    if (link) link->stop();
-    if (acquisition) acquisition->stop();
+    for (auto& u : units) {
+      if (u->link) u->link->stop();
+      if (u->acquisition) u->acquisition->stop();
+    }
     work.reset();
     io.stop();
     for (auto& t : io_threads) t.join();
@@ -313,69 +320,86 @@ struct Daemon::Impl {
 
   // The daemon's families of GET /metrics (web/metrics.hpp; docs/api.md "Metrics").
   std::string metrics() const {
-    const auto s = link->stats();
-    const auto st = acquisition->status();
-    const auto ws = writer->stats();
-    const web::PromLabels u{{"unit", "imu"}, {"device", s.device}};
-    std::string out;
-    auto one = [&](const char* name, const char* type, const char* help, const web::PromLabels& labels,
-                   double v) {
-      web::prometheus_family(out, name, type, help, {{labels, v}});
+    struct Snap {
+      web::PromLabels labels;
+      daq::LinkStats link;
+      daq::AcquisitionStatus acq;
     };
-    one("fogrig_imu_frames_total", "counter", "Valid frames decoded from the unit", u,
-        static_cast<double>(s.decoder.frames));
-    one("fogrig_imu_crc_errors_total", "counter", "Frames with a bad CRC", u,
-        static_cast<double>(s.decoder.crc_errors));
-    one("fogrig_imu_lost_samples_total", "counter", "Samples lost (frame counter gaps)", u,
-        static_cast<double>(s.decoder.lost_samples));
-    one("fogrig_imu_sync_losses_total", "counter", "Losses of frame sync", u,
-        static_cast<double>(s.decoder.sync_losses));
-    one("fogrig_imu_garbage_bytes_total", "counter", "Bytes outside valid frames", u,
-        static_cast<double>(s.decoder.garbage_bytes));
-    one("fogrig_imu_reconnects_total", "counter", "Serial line reconnects", u,
-        static_cast<double>(s.reconnects));
-    one("fogrig_imu_connected", "gauge", "1 while the serial line is open", u, s.connected ? 1.0 : 0.0);
-    one("fogrig_imu_in_sync", "gauge", "1 while frames decode", u, s.in_sync ? 1.0 : 0.0);
-    one("fogrig_imu_samples_total", "counter", "Samples delivered by the acquisition", u,
-        static_cast<double>(st.samples));
-    one("fogrig_storage_queue_depth", "gauge", "Samples waiting for the storage writer", {},
+    std::vector<Snap> snaps;
+    for (const auto& u : units) {
+      auto ls = u->link->stats();
+      web::PromLabels labels{{"unit", u->opt.name}, {"device", ls.device}};
+      snaps.push_back({std::move(labels), std::move(ls), u->acquisition->status()});
+    }
+    const auto ws = writer->stats();
+    std::string out;
+    // One sample per unit, labelled {unit, device}.
+    auto per_unit = [&](const char* name, const char* type, const char* help, auto value) {
+      std::vector<std::pair<web::PromLabels, double>> samples;
+      for (const auto& sn : snaps) samples.emplace_back(sn.labels, static_cast<double>(value(sn)));
+      web::prometheus_family(out, name, type, help, samples);
+    };
+    auto one = [&](const char* name, const char* type, const char* help, double v) {
+      web::prometheus_family(out, name, type, help, {{{}, v}});
+    };
+    per_unit("fogrig_imu_frames_total", "counter", "Valid frames decoded from the unit",
+             [](const Snap& x) { return x.link.decoder.frames; });
+    per_unit("fogrig_imu_crc_errors_total", "counter", "Frames with a bad CRC",
+             [](const Snap& x) { return x.link.decoder.crc_errors; });
+    per_unit("fogrig_imu_lost_samples_total", "counter", "Samples lost (frame counter gaps)",
+             [](const Snap& x) { return x.link.decoder.lost_samples; });
+    per_unit("fogrig_imu_sync_losses_total", "counter", "Losses of frame sync",
+             [](const Snap& x) { return x.link.decoder.sync_losses; });
+    per_unit("fogrig_imu_garbage_bytes_total", "counter", "Bytes outside valid frames",
+             [](const Snap& x) { return x.link.decoder.garbage_bytes; });
+    per_unit("fogrig_imu_reconnects_total", "counter", "Serial line reconnects",
+             [](const Snap& x) { return x.link.reconnects; });
+    per_unit("fogrig_imu_connected", "gauge", "1 while the serial line is open",
+             [](const Snap& x) { return x.link.connected ? 1 : 0; });
+    per_unit("fogrig_imu_in_sync", "gauge", "1 while frames decode",
+             [](const Snap& x) { return x.link.in_sync ? 1 : 0; });
+    per_unit("fogrig_imu_samples_total", "counter", "Samples delivered by the acquisition",
+             [](const Snap& x) { return x.acq.samples; });
+    one("fogrig_storage_queue_depth", "gauge", "Samples waiting for the storage writer",
         static_cast<double>(ws.queue_depth));
-    one("fogrig_storage_queue_high_water", "gauge", "Deepest storage queue so far", {},
+    one("fogrig_storage_queue_high_water", "gauge", "Deepest storage queue so far",
         static_cast<double>(ws.queue_high_water));
-    one("fogrig_storage_commits_total", "counter", "SQLite transactions committed by the sample writer", {},
+    one("fogrig_storage_commits_total", "counter", "SQLite transactions committed by the sample writer",
         static_cast<double>(ws.commits));
-    one("fogrig_storage_samples_committed_total", "counter", "Samples committed to the database", {},
+    one("fogrig_storage_samples_committed_total", "counter", "Samples committed to the database",
         static_cast<double>(ws.samples_committed));
-    one("fogrig_storage_bytes_stored_total", "counter", "Compressed sample bytes stored", {},
+    one("fogrig_storage_bytes_stored_total", "counter", "Compressed sample bytes stored",
         static_cast<double>(ws.bytes_stored));
-    one("fogrig_engine_active_run", "gauge", "Id of the active run (0 = none)", {},
+    one("fogrig_engine_active_run", "gauge", "Id of the active run (0 = none)",
         engine && engine->active_run() ? static_cast<double>(*engine->active_run()) : 0.0);
     return out;
   }
 
   // A BIT reply (the daemon asks with ?BIT at start-up): logged, published live, and recorded
   // as an event of the active run when there is one (GET /api/v1/rig shows the last one).
-  void on_bit(const daq::BitReply& r) {
-    const json j = bit_json(r);
-    spdlog::log(r.passed() ? spdlog::level::info : spdlog::level::warn, "imu: {}", r.describe());
+  void on_bit(const Unit& u, const daq::BitReply& r) {
+    json j = bit_json(r);
+    j["name"] = u.opt.name;
+    spdlog::log(r.passed() ? spdlog::level::info : spdlog::level::warn, "{}: {}", u.opt.name, r.describe());
     live->publish("bit", j);
     if (!engine) return;
     const auto run = engine->active_run();
     if (!run) return;
     try {
       std::lock_guard lk(events_mu);
-      events_store->add_event(*run, r.passed() ? "info" : "warning", "daq", "imu " + r.describe(), j,
-                              recorder->last_index());
+      events_store->add_event(*run, r.passed() ? "info" : "warning", "daq", u.opt.name + " " + r.describe(),
+                              j, recorder->last_index());
     } catch (const std::exception& e) {
       spdlog::error("could not record the BIT result: {}", e.what());
     }
   }
 
-  void on_link_event(const daq::LinkEvent& ev) {
-    acquisition->on_link_event(ev);
-    spdlog::log(ev.is_error() ? spdlog::level::warn : spdlog::level::info, "imu link {}: {} {}", ev.device,
-                daq::to_string(ev.kind), ev.message);
-    live->publish("link", {{"device", ev.device},
+  void on_link_event(const Unit& u, const daq::LinkEvent& ev) {
+    u.acquisition->on_link_event(ev);
+    spdlog::log(ev.is_error() ? spdlog::level::warn : spdlog::level::info, "{} link {}: {} {}", u.opt.name,
+                ev.device, daq::to_string(ev.kind), ev.message);
+    live->publish("link", {{"unit", u.opt.name},
+                           {"device", ev.device},
                            {"kind", daq::to_string(ev.kind)},
                            {"error", ev.is_error()},
                            {"message", ev.message}});
@@ -384,13 +408,33 @@ struct Daemon::Impl {
     if (!run) return;
     try {
       std::lock_guard lk(events_mu);
-      events_store->add_event(*run, ev.is_error() ? "warning" : "info", "daq",
-                              std::string("imu link ") + daq::to_string(ev.kind) + ": " + ev.message,
-                              {{"device", ev.device}, {"kind", daq::to_string(ev.kind)}},
-                              recorder->last_index());
+      events_store->add_event(
+          *run, ev.is_error() ? "warning" : "info", "daq",
+          u.opt.name + " link " + daq::to_string(ev.kind) + ": " + ev.message,
+          {{"unit", u.opt.name}, {"device", ev.device}, {"kind", daq::to_string(ev.kind)}},
+          recorder->last_index());
     } catch (const std::exception& e) {
       spdlog::error("could not record the link event: {}", e.what());
     }
+  }
+
+  // A unit's link state and counters (GET /api/v1/rig "units"[i]; "imu" is the primary's).
+  json unit_status(const Unit& u) const {
+    const auto st = u.acquisition->status();
+    json j = link_stats_json(u.link->stats());
+    const auto layout = u.recorder->layout();
+    const auto seen = u.recorder->unit_seen();
+    j["name"] = u.opt.name;
+    j["configured"] = true;
+    j["type"] = u.opt.type;
+    j["unit_type"] = layout.unit_type;  // the stream layout it records (auto: the type on the line)
+    j["unit_seen"] = seen ? json(daq::unit_driver(*seen).storage_type) : json(nullptr);
+    j["rate_hz"] = layout.rate_hz;
+    j["samples"] = st.samples;
+    j["index_gaps"] = st.index_gaps;
+    j["discontinuities"] = st.discontinuities;
+    j["primary"] = &u == units.front().get();
+    return j;
   }
 };
 
@@ -413,37 +457,89 @@ void Daemon::start() {
   }
   d.events_store = std::make_unique<storage::RunStore>(d.opt.db_path);
   d.writer = std::make_unique<storage::SampleWriter>(d.opt.db_path);
-  d.recorder =
-      std::make_unique<procedures::StreamRecorder>(*d.writer, space_unit_layout(d.opt.imu_rate_hz),
-                                                   [this] { return link_stats_json(impl_->link->stats()); });
-  d.live_sampler = std::make_shared<LiveSampler>(d.live, space_unit_layout(d.opt.imu_rate_hz), 10.0);
-  d.recorder->set_live_tap([s = d.live_sampler](const core::RawSample& x) { s->on_sample(x); }, 1);
-  d.acquisition = std::make_unique<daq::Acquisition>(*d.recorder, daq::AcquisitionOptions{d.opt.imu_rate_hz});
-  daq::SerialLinkOptions lo;
-  lo.device = d.opt.imu_device;
-  lo.baud = d.opt.imu_baud;
-  lo.reconnect_timeout =
-      std::chrono::milliseconds(0);  // the daemon keeps trying; runs fail by their own timeout
-  d.link = daq::SerialLink::create(
-      d.io, lo, [acq = d.acquisition.get()](const daq::FogFrame& f) { acq->on_frame(f); },
-      [this](const daq::LinkEvent& ev) { impl_->on_link_event(ev); });
-  d.link->set_bit_callback([this](const daq::BitReply& r) { impl_->on_bit(r); });
+  std::vector<procedures::MultiStreamRecorder::Unit> recs;
+  for (const auto& uo : d.opt.unit_list()) {
+    auto u = std::make_unique<Impl::Unit>();
+    u->opt = uo;
+    Impl::Unit* up = u.get();
+    u->recorder = std::make_unique<procedures::StreamRecorder>(
+        *d.writer, unit_layout(uo), [up] { return link_stats_json(up->link->stats()); });
+    if (uo.type == "auto") u->recorder->follow_unit_type(uo.rate_hz);
+    // rate 0: the acquisition takes the nominal rate of the frame's type
+    u->acquisition = std::make_unique<daq::Acquisition>(*u->recorder, daq::AcquisitionOptions{uo.rate_hz});
+    daq::SerialLinkOptions lo;
+    lo.device = uo.device;
+    lo.baud = uo.baud;
+    lo.reconnect_timeout =
+        std::chrono::milliseconds(0);  // the daemon keeps trying; runs fail by their own timeout
+    if (uo.type == "space4") lo.decoder.unit = daq::UnitType::space;  // another type on the line: no_sync
+    if (uo.type == "lv6") lo.decoder.unit = daq::UnitType::launch_vehicle;
+    u->link = daq::SerialLink::create(
+        d.io, lo, [acq = up->acquisition.get()](const daq::FogFrame& f) { acq->on_frame(f); },
+        [this, up](const daq::LinkEvent& ev) { impl_->on_link_event(*up, ev); });
+    u->link->set_bit_callback([this, up](const daq::BitReply& r) { impl_->on_bit(*up, r); });
+    recs.push_back({uo.name, u->recorder.get()});
+    d.units.push_back(std::move(u));
+  }
+  d.recorder = std::make_unique<procedures::MultiStreamRecorder>(std::move(recs), d.opt.db_path);
+  Impl::Unit& primary = *d.units.front();
   d.work.emplace(d.io.get_executor());
-  d.link->start();
-  d.link->set_data_rate(static_cast<int>(d.opt.imu_rate_hz));
-  d.link->set_streaming(true);
-  d.link->request_bit();  // the unit's built-in test: its reply lands in GET /api/v1/rig ("bit")
+  for (auto& u : d.units) {
+    u->link->start();  // throws LinkError naming the device
+    // =DR first when the rate is known (a declared type or an explicit rate); an auto unit at its
+    // nominal rate gets it once its first frame tells the type.
+    if (u->opt.type != "auto" || u->opt.rate_hz > 0)
+      u->link->set_data_rate(static_cast<int>(u->recorder->rate_hz()));
+    u->link->set_streaming(true);
+  }
   for (int i = 0; i < std::max(1, d.opt.io_threads); ++i)
     d.io_threads.emplace_back([&io = d.io] { io.run(); });
+  // The type of every unit: its first frame (auto), waited for at most detect_timeout together.
+  const auto detect_until = std::chrono::steady_clock::now() + std::chrono::milliseconds(3000);
+  for (auto& u : d.units) {
+    if (u->opt.type != "auto") continue;
+    while (!u->recorder->unit_seen() && std::chrono::steady_clock::now() < detect_until)
+      std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    if (const auto seen = u->recorder->unit_seen()) {
+      if (u->opt.rate_hz <= 0) u->link->set_data_rate(static_cast<int>(u->recorder->rate_hz()));
+    } else {
+      spdlog::warn("unit {} ({}): no frame within 3 s; taken as a {} unit until its frames tell", u->opt.name,
+                   u->opt.device, u->recorder->layout().unit_type);
+      if (u->opt.rate_hz <= 0) u->link->set_data_rate(static_cast<int>(u->recorder->rate_hz()));
+    }
+  }
+  for (auto& u : d.units) {
+    u->link->request_bit();  // the unit's built-in test: its reply lands in GET /api/v1/rig ("bit")
+    spdlog::info("unit {}: {} on {} at {} baud, {} Hz{}", u->opt.name, u->recorder->layout().unit_type,
+                 u->opt.device, u->opt.baud, u->recorder->rate_hz(),
+                 &u == &d.units.front() ? " (primary)" : "");
+  }
+  // The live view follows the primary unit (its layout is known now).
+  d.live_sampler = std::make_shared<LiveSampler>(d.live, primary.recorder->layout(), 10.0);
+  primary.recorder->set_live_tap([s = d.live_sampler](const core::RawSample& x) { s->on_sample(x); }, 1);
 
   d.open_devices();
 
   procedures::EngineOptions eo;
   eo.db_path = d.opt.db_path;
-  eo.rig.imu_rate_hz = d.opt.imu_rate_hz;
+  eo.rig.imu_rate_hz = primary.recorder->rate_hz();
   eo.rig_config = d.opt.rig_config;
-  eo.rig_config["imu"] = {
-      {"device", d.opt.imu_device}, {"baud", d.opt.imu_baud}, {"rate_hz", d.opt.imu_rate_hz}};
+  eo.rig_config["imu"] = {{"device", primary.opt.device},
+                          {"baud", primary.opt.baud},
+                          {"rate_hz", primary.recorder->rate_hz()},
+                          {"name", primary.opt.name},
+                          {"unit_type", primary.recorder->layout().unit_type}};
+  if (d.units.size() > 1) {
+    json us = json::array();
+    for (const auto& u : d.units)
+      us.push_back({{"name", u->opt.name},
+                    {"device", u->opt.device},
+                    {"baud", u->opt.baud},
+                    {"type", u->opt.type},
+                    {"unit_type", u->recorder->layout().unit_type},
+                    {"rate_hz", u->recorder->rate_hz()}});
+    eo.rig_config["units"] = std::move(us);
+  }
   eo.sim_config = d.opt.sim_config;
   eo.turntable = d.turntable.get();
   eo.chamber = d.chamber.get();
@@ -498,13 +594,9 @@ std::string Daemon::url() const { return impl_->server ? impl_->server->url() : 
 
 json Daemon::rig_status() const {
   const Impl& d = *impl_;
-  const auto st = d.acquisition->status();
-  json imu = link_stats_json(d.link->stats());
-  imu["configured"] = true;
-  imu["rate_hz"] = d.opt.imu_rate_hz;
-  imu["samples"] = st.samples;
-  imu["index_gaps"] = st.index_gaps;
-  imu["discontinuities"] = st.discontinuities;
+  json units = json::array();
+  for (const auto& u : d.units) units.push_back(d.unit_status(*u));
+  json imu = units.front();
   const auto ws = d.writer->stats();
   json table = json{{"configured", false}};
   json chamber = json{{"configured", false}};
@@ -527,6 +619,7 @@ json Daemon::rig_status() const {
     }
   }
   return {{"imu", imu},
+          {"units", units},
           {"turntable", table},
           {"chamber", chamber},
           {"ambient_c", d.opt.ambient_c},

@@ -3,7 +3,8 @@
 // Used by `fogrigd` and `fogrig demo`; it knows nothing of the simulator (the demo starts the
 // virtual rig and passes its endpoints).
 //
-// Threads: an io_context with `io_threads` threads runs the serial link; the HTTP server has
+// Threads: an io_context with `io_threads` threads runs the serial links (one per unit, each on
+// its own strand, with its own acquisition and stream recorder); the HTTP server has
 // its own pool; the sample writer and the engine have their own threads; a poller thread reads
 // the turntable's and chamber's state every `poll_interval` (wall) while no run is active, so
 // GET /api/v1/rig shows live state without ever blocking on a device. Construction opens
@@ -27,11 +28,25 @@
 
 namespace fogrig::app {
 
+// One FOG unit on its own serial line (config "units": [{"name", "device", "baud", "type",
+// "rate_hz"}], docs/daemon.md).
+struct UnitOptions {
+  std::string name = "imu";  // [A-Za-z0-9_.-]+, unique: stream unit_name, metrics label, plan params.unit
+  std::string device;
+  unsigned baud = 921600;
+  std::string type = "auto";  // space4 | lv6 | auto (the type the first frame carries)
+  double rate_hz = 0.0;       // sent as =DR; 0 = the type's nominal rate (200 space, 800 lv6)
+};
+
 struct DaemonOptions {
   std::string db_path = "fogrig.db";
-  std::string imu_device;  // e.g. /dev/ttyUSB0 or the virtual rig's pty
+  // The units; the first is the primary (the rig clock and the pipelines' stream unless a plan
+  // names another with params.unit). Empty: one unit "imu" (type auto) from imu_device,
+  // imu_baud, imu_rate_hz — the single-unit config "imu": {"device", "baud", "rate_hz"}.
+  std::vector<UnitOptions> units;
+  std::string imu_device;  // e.g. /dev/ttyUSB0 or the virtual rig's pty (with "units": the primary's)
   unsigned imu_baud = 921600;
-  double imu_rate_hz = 200.0;
+  double imu_rate_hz = 0.0;  // 0 = the nominal rate of the type on the line
   std::string http_bind = "127.0.0.1";
   int http_port = 8080;  // 0 = pick a free port; -1 = no HTTP server
   int io_threads = 1;
@@ -53,6 +68,8 @@ struct DaemonOptions {
 
   // Reads the daemon's JSON config (docs/daemon.md); throws std::invalid_argument naming the key.
   static DaemonOptions from_json(const nlohmann::json& j);
+  // `units`, or the one unit of the imu_* fields when it is empty.
+  std::vector<UnitOptions> unit_list() const;
 };
 
 class Daemon {
@@ -65,8 +82,9 @@ class Daemon {
   procedures::Engine& engine();
   // http://127.0.0.1:PORT, or empty without a server.
   std::string url() const;
-  // Devices and link statistics (GET /api/v1/rig, docs/api.md): {"imu", "turntable",
-  // "chamber", "storage", "simulated"}; each device has "configured" (false: nothing else).
+  // Devices and link statistics (GET /api/v1/rig, docs/api.md): {"imu" (the primary unit),
+  // "units" (every unit: name, type, link state and counters), "turntable", "chamber",
+  // "storage", "simulated"}; each device has "configured" (false: nothing else).
   // Never blocks on a device (last known values).
   nlohmann::json rig_status() const;
   // The drivers, or null when not configured.

@@ -1,7 +1,9 @@
 // DaemonOptions::from_json: the daemon's JSON config (docs/daemon.md). Unknown keys, wrong types
 // and out-of-range values are std::invalid_argument naming the full key
 // ("daemon config: turntable.prot: unknown key", "daemon config: chamber.port: must be a number").
+#include <cctype>
 #include <stdexcept>
+#include <vector>
 
 #include "app/runtime/daemon.hpp"
 
@@ -174,7 +176,70 @@ web::AuthOptions auth_options(const json& v) {
   return o;
 }
 
+bool valid_unit_name(const std::string& n) {
+  if (n.empty() || n.size() > 64) return false;
+  for (const char c : n)
+    if (!std::isalnum(static_cast<unsigned char>(c)) && c != '_' && c != '-' && c != '.') return false;
+  return true;
+}
+
+std::vector<UnitOptions> units_options(const json& v) {
+  if (!v.is_array() || v.empty())
+    bad("units", "must be a non-empty array of {\"name\", \"device\", \"baud\", \"type\", \"rate_hz\"}");
+  std::vector<UnitOptions> units;
+  for (std::size_t i = 0; i < v.size(); ++i) {
+    const std::string uk = "units[" + std::to_string(i) + "]";
+    require_object(v[i], uk);
+    UnitOptions u;
+    bool have_name = false;
+    for (const auto& [k, x] : v[i].items()) {
+      const std::string key = uk + "." + k;
+      if (k == "name") {
+        u.name = get_string(x, key);
+        if (!valid_unit_name(u.name)) bad(key, "must be 1..64 of A-Z a-z 0-9 _ - . (got '" + u.name + "')");
+        have_name = true;
+      } else if (k == "device") {
+        u.device = get_string(x, key);
+        if (u.device.empty()) bad(key, "must not be empty");
+      } else if (k == "baud") {
+        u.baud = get_baud(x, key);
+      } else if (k == "type") {
+        u.type = get_string(x, key);
+        if (u.type != "space4" && u.type != "lv6" && u.type != "auto")
+          bad(key, "must be space4, lv6 or auto (got '" + u.type + "')");
+      } else if (k == "rate_hz") {
+        u.rate_hz = get_number(x, key);
+        if (!(u.rate_hz > 0) || u.rate_hz > 10000) bad(key, "must be > 0 and ≤ 10000");
+      } else {
+        bad(key, "unknown key");
+      }
+    }
+    if (!have_name) bad(uk + ".name", "is required");
+    if (u.device.empty()) bad(uk + ".device", "is required");
+    for (std::size_t j = 0; j < units.size(); ++j) {
+      if (units[j].name == u.name)
+        bad(uk + ".name", "duplicate unit name '" + u.name + "' (also units[" + std::to_string(j) + "])");
+      if (units[j].device == u.device)
+        bad(uk + ".device", "duplicate device " + u.device + " (also units[" + std::to_string(j) + "], '" +
+                                units[j].name + "')");
+    }
+    units.push_back(std::move(u));
+  }
+  return units;
+}
+
 }  // namespace
+
+std::vector<UnitOptions> DaemonOptions::unit_list() const {
+  if (!units.empty()) return units;
+  UnitOptions u;
+  u.name = "imu";
+  u.device = imu_device;
+  u.baud = imu_baud;
+  u.type = "auto";
+  u.rate_hz = imu_rate_hz;
+  return {u};
+}
 
 DaemonOptions DaemonOptions::from_json(const json& j) {
   if (!j.is_object()) throw std::invalid_argument("daemon config: must be a JSON object");
@@ -197,6 +262,8 @@ DaemonOptions DaemonOptions::from_json(const json& j) {
         } else
           bad(ik, "unknown key");
       }
+    } else if (key == "units") {
+      o.units = units_options(v);
     } else if (key == "http") {
       require_object(v, "http");
       for (const auto& [k, x] : v.items()) {
@@ -232,7 +299,13 @@ DaemonOptions DaemonOptions::from_json(const json& j) {
       bad(key, "unknown key");
     }
   }
-  if (o.imu_device.empty()) bad("imu.device", "is required");
+  if (!o.units.empty()) {
+    if (j.contains("imu")) bad("imu", "give either \"imu\" (one unit) or \"units\" (a list), not both");
+    o.imu_device = o.units.front().device;  // the primary's, for the start line
+    o.imu_baud = o.units.front().baud;
+    o.imu_rate_hz = o.units.front().rate_hz;
+  }
+  if (o.imu_device.empty()) bad("imu.device", "is required (or a \"units\" list)");
   if (!o.auth.enabled && o.http_port >= 0 && !web::is_loopback_address(o.http_bind))
     bad("auth", "is required when http.bind is not a loopback address (got " + o.http_bind + ")");
   return o;
