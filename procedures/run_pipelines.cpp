@@ -217,11 +217,14 @@ Result noise_on_run(std::int64_t run, const std::string& db) {
   in.rate_hz = d.layout.rate_hz;
   std::int64_t missing = 0;
   for (int c = 0; c < d.layout.rate_channels; ++c) {
-    in.names.push_back(c < static_cast<int>(d.layout.channel_names.size()) ? d.layout.channel_names[c]
-                                                                           : "g" + std::to_string(c + 1));
+    const std::string name = d.layout.rate_channel_name(c);
     std::vector<double> series;
     for (const auto& seg : d.segments) series.insert(series.end(), seg.rate[c].begin(), seg.rate[c].end());
-    in.rates_rads.push_back(std::move(series));
+    // The launch-vehicle unit's accelerometers (lv6 channels 4..6, m/s²) are not gyros: the
+    // pipeline reports them in their own units (pipelines/noise.hpp).
+    const bool accel = d.layout.unit_type == "lv6" && c >= 3;
+    (accel ? in.accel_names : in.names).push_back(name);
+    (accel ? in.accels_mps2 : in.rates_rads).push_back(std::move(series));
   }
   for (const auto& seg : d.segments) missing += seg.missing;
   Result r = pipelines::run_noise(in);
@@ -229,7 +232,7 @@ Result noise_on_run(std::int64_t run, const std::string& db) {
   r.diagnostics["missing_samples"] = missing;
   if (missing > 0) r.diagnostics["note"] = "lost samples were skipped (series concatenated)";
   if (auto t = run_truth(d.run)) {
-    for (int g = 1; g <= d.layout.rate_channels && g <= static_cast<int>(t->gyros.size()); ++g) {
+    for (int g = 1; g <= static_cast<int>(in.names.size()) && g <= static_cast<int>(t->gyros.size()); ++g) {
       const std::string s = "_" + in.names[g - 1];
       const auto& e = t->gyros[g - 1];
       r.set_truth("Q" + s, e.quant_arcsec);
@@ -238,6 +241,13 @@ Result noise_on_run(std::int64_t run, const std::string& db) {
       r.set_truth("K" + s, e.rrw_dph_rth);
       r.set_truth("R" + s, 0.0);  // the virtual rig injects no rate ramp
     }
+    // The accelerometers' white-noise density of the sim config (imu.accels[i].noise_ug_rthz).
+    const json& sc = d.run.sim_config;
+    if (sc.contains("imu") && sc["imu"].contains("accels") && sc["imu"]["accels"].is_array())
+      for (std::size_t a = 0; a < in.accel_names.size() && a < sc["imu"]["accels"].size(); ++a)
+        if (sc["imu"]["accels"][a].contains("noise_ug_rthz") &&
+            sc["imu"]["accels"][a]["noise_ug_rthz"].is_number())
+          r.set_truth("N_" + in.accel_names[a], sc["imu"]["accels"][a]["noise_ug_rthz"].get<double>());
   }
   return r;
 }

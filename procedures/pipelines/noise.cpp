@@ -1,12 +1,12 @@
 #include "procedures/pipelines/noise.hpp"
 
+#include <Eigen/Dense>
 #include <cmath>
 #include <limits>
 #include <numbers>
 #include <sstream>
 #include <stdexcept>
-
-#include <Eigen/Dense>
+#include <tuple>
 
 #include "core/units.hpp"
 
@@ -20,11 +20,16 @@ constexpr int kTerms = 5;            // Q, N, B, K, R
 
 double basis(int j, double tau) {
   switch (j) {
-    case 0: return 3.0 / (tau * tau);
-    case 1: return 1.0 / tau;
-    case 2: return 2.0 * std::numbers::ln2 / std::numbers::pi;
-    case 3: return tau / 3.0;
-    default: return tau * tau / 2.0;
+    case 0:
+      return 3.0 / (tau * tau);
+    case 1:
+      return 1.0 / tau;
+    case 2:
+      return 2.0 * std::numbers::ln2 / std::numbers::pi;
+    case 3:
+      return tau / 3.0;
+    default:
+      return tau * tau / 2.0;
   }
 }
 
@@ -177,7 +182,8 @@ CoefficientFit fit_allan_model(const AllanCurve& curve) {
     as.col(c) /= scale(c);
   }
   const Eigen::MatrixXd scaled_cov = (as.transpose() * as).inverse();
-  const Eigen::MatrixXd cov = scale.cwiseInverse().asDiagonal() * scaled_cov * scale.cwiseInverse().asDiagonal();
+  const Eigen::MatrixXd cov =
+      scale.cwiseInverse().asDiagonal() * scaled_cov * scale.cwiseInverse().asDiagonal();
   const double dof = static_cast<double>(rows - nc);
   fit.chi2_per_dof = dof > 0.0 ? best_chi2 / dof : 0.0;
   const double inflate = std::max(1.0, fit.chi2_per_dof);
@@ -204,7 +210,9 @@ NoiseCoefficients to_report_units(const NoiseCoefficients& si) {
 
 namespace {
 
-nlohmann::json number_or_null(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); }
+nlohmann::json number_or_null(double v) {
+  return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr);
+}
 
 nlohmann::json coefficients_json(const NoiseCoefficients& c) {
   return {{"Q_arcsec", number_or_null(c.q)},
@@ -233,7 +241,9 @@ Result run_noise(const NoiseInput& input) {
   for (std::size_t g = 0; g < input.names.size(); ++g) {
     const std::string& name = input.names[g];
     const std::vector<double>& rate = input.rates_rads[g];
-    if (rate.size() < 64) throw std::invalid_argument("noise: series '" + name + "' has " + std::to_string(rate.size()) + " samples (need ≥ 64)");
+    if (rate.size() < 64)
+      throw std::invalid_argument("noise: series '" + name + "' has " + std::to_string(rate.size()) +
+                                  " samples (need ≥ 64)");
     AllanOptions aopt;
     aopt.taus = opt.taus;
     aopt.edf = opt.edf;
@@ -265,14 +275,15 @@ Result run_noise(const NoiseInput& input) {
     const Spectrum psd = welch_psd(rate_dph, input.rate_hz, opt.welch);
     double density = kNaN;
     try {
-      density = noise_density_deg_rth(band_mean(psd, opt.white_band_lo_hz, opt.white_band_hi_frac * input.rate_hz));
+      density =
+          noise_density_deg_rth(band_mean(psd, opt.white_band_lo_hz, opt.white_band_hi_frac * input.rate_hz));
     } catch (const std::invalid_argument&) {
       // band outside the spectrum (very short record): no density
     }
     const Spectrum shown = log_decimate(psd, opt.psd_points_per_decade);
-    nlohmann::json allan = {{"tau_s", nlohmann::json::array()}, {"adev_dph", nlohmann::json::array()},
+    nlohmann::json allan = {{"tau_s", nlohmann::json::array()},     {"adev_dph", nlohmann::json::array()},
                             {"ci_lo_dph", nlohmann::json::array()}, {"ci_hi_dph", nlohmann::json::array()},
-                            {"n", nlohmann::json::array()}, {"alpha", nlohmann::json::array()},
+                            {"n", nlohmann::json::array()},         {"alpha", nlohmann::json::array()},
                             {"edf", nlohmann::json::array()}};
     for (const AllanPoint& p : curve.points) {
       allan["tau_s"].push_back(p.tau_s);
@@ -285,24 +296,84 @@ Result run_noise(const NoiseInput& input) {
     }
     gyros[name] = {{"samples", rate.size()},
                    {"allan", std::move(allan)},
-                   {"fit", {{"coefficients", coefficients_json(est)},
-                            {"std_error", coefficients_json(se)},
-                            {"chi2_per_dof", fit.chi2_per_dof},
-                            {"points", fit.points}}},
+                   {"fit",
+                    {{"coefficients", coefficients_json(est)},
+                     {"std_error", coefficients_json(se)},
+                     {"chi2_per_dof", fit.chi2_per_dof},
+                     {"points", fit.points}}},
                    {"slope_read", coefficients_json(slopes)},
-                   {"psd", {{"f_hz", shown.f_hz}, {"psd_dph2_hz", shown.psd}, {"segments", psd.segments},
-                            {"segment_len", psd.f_hz.size() > 1 ? 2 * (psd.f_hz.size() - 1) : 0}}},
+                   {"psd",
+                    {{"f_hz", shown.f_hz},
+                     {"psd_dph2_hz", shown.psd},
+                     {"segments", psd.segments},
+                     {"segment_len", psd.f_hz.size() > 1 ? 2 * (psd.f_hz.size() - 1) : 0}}},
                    {"noise_density_deg_rth", number_or_null(density)},
                    {"white_band_hz", {opt.white_band_lo_hz, opt.white_band_hi_frac * input.rate_hz}}};
     if (g > 0) verdict << "; ";
-    verdict << name << ": N " << est.n << " deg/rth (PSD " << density << "), B " << est.b << " deg/h, K " << est.k
-            << " deg/h/rth";
+    verdict << name << ": N " << est.n << " deg/rth (PSD " << density << "), B " << est.b << " deg/h, K "
+            << est.k << " deg/h/rth";
     if (std::isfinite(est.n)) worst_n = std::max(worst_n, est.n);
   }
-  result.diagnostics = {{"rate_hz", input.rate_hz},
-                        {"estimator", "overlapping ADEV on the integrated angle; coefficients by weighted NNLS fit"},
-                        {"gyros", std::move(gyros)}};
+  result.diagnostics = {
+      {"rate_hz", input.rate_hz},
+      {"estimator", "overlapping ADEV on the integrated angle; coefficients by weighted NNLS fit"},
+      {"gyros", std::move(gyros)}};
   verdict << ". Worst N " << worst_n << " deg/rth vs the paper's 0.005 deg/rth.";
+  if (!input.accel_names.empty()) {
+    if (input.accel_names.size() != input.accels_mps2.size())
+      throw std::invalid_argument("noise: " + std::to_string(input.accel_names.size()) +
+                                  " accelerometer names for " + std::to_string(input.accels_mps2.size()) +
+                                  " series");
+    constexpr double kUg = 9.80665e-6;  // m/s² per µg
+    nlohmann::json accels = nlohmann::json::object();
+    verdict << " Accelerometers:";
+    for (std::size_t a = 0; a < input.accel_names.size(); ++a) {
+      const std::string& name = input.accel_names[a];
+      const std::vector<double>& acc = input.accels_mps2[a];
+      if (acc.size() < 64)
+        throw std::invalid_argument("noise: series '" + name + "' has " + std::to_string(acc.size()) +
+                                    " samples (need ≥ 64)");
+      AllanOptions aopt;
+      aopt.taus = opt.taus;
+      aopt.edf = opt.edf;
+      const AllanCurve curve = overlapping_adev(acc, input.rate_hz, aopt);
+      const CoefficientFit fit = fit_allan_model(curve);  // in m/s²: N in m/s²·√s, B in m/s²
+      const double n_ug = fit.value.n / kUg, b_ug = fit.value.b / kUg;
+      const double n_se = fit.std_error.n / kUg, b_se = fit.std_error.b / kUg;
+      for (const auto& [prefix, unit, value, error] :
+           {std::tuple{"N_", "ug/rtHz", n_ug, n_se}, std::tuple{"B_", "ug", b_ug, b_se}}) {
+        Parameter p;
+        p.name = std::string(prefix) + name;
+        p.unit = unit;
+        p.estimate = std::isfinite(value) ? value : 0.0;
+        if (std::isfinite(error)) p.std_error = error;
+        result.parameters.push_back(std::move(p));
+      }
+      double mean = 0.0;
+      for (const double v : acc) mean += v;
+      mean /= static_cast<double>(acc.size());
+      nlohmann::json allan = {{"tau_s", nlohmann::json::array()},
+                              {"adev_ug", nlohmann::json::array()},
+                              {"ci_lo_ug", nlohmann::json::array()},
+                              {"ci_hi_ug", nlohmann::json::array()}};
+      for (const AllanPoint& p : curve.points) {
+        allan["tau_s"].push_back(p.tau_s);
+        allan["adev_ug"].push_back(p.adev / kUg);
+        allan["ci_lo_ug"].push_back(p.ci_lo / kUg);
+        allan["ci_hi_ug"].push_back(p.ci_hi / kUg);
+      }
+      accels[name] = {{"samples", acc.size()},
+                      {"mean_mps2", mean},
+                      {"allan", std::move(allan)},
+                      {"noise_density_ug_rthz", number_or_null(n_ug)},
+                      {"velocity_random_walk_m_s_rth", number_or_null(fit.value.n * 60.0)},
+                      {"bias_instability_ug", number_or_null(b_ug)},
+                      {"chi2_per_dof", fit.chi2_per_dof}};
+      verdict << (a ? "; " : " ") << name << ": N " << n_ug << " ug/rtHz, B " << b_ug << " ug";
+    }
+    verdict << ".";
+    result.diagnostics["accelerometers"] = std::move(accels);
+  }
   result.verdict = verdict.str();
   return result;
 }

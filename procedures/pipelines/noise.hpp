@@ -46,26 +46,33 @@ CoefficientFit fit_allan_model(const AllanCurve& curve);
 NoiseCoefficients to_report_units(const NoiseCoefficients& si);
 
 struct NoiseOptions {
-  TauSpec taus;                       // octave by default
+  TauSpec taus;  // octave by default
   EdfMethod edf = EdfMethod::greenhall;
-  WelchOptions welch;                 // segment 0 = automatic
-  int psd_points_per_decade = 20;     // log-spaced decimation of the PSD for output
-  double white_band_lo_hz = 1.0;      // band of the white-noise level (mean of the Welch bins);
-  double white_band_hi_frac = 0.4;    // upper edge as a fraction of rate_hz
+  WelchOptions welch;               // segment 0 = automatic
+  int psd_points_per_decade = 20;   // log-spaced decimation of the PSD for output
+  double white_band_lo_hz = 1.0;    // band of the white-noise level (mean of the Welch bins);
+  double white_band_hi_frac = 0.4;  // upper edge as a fraction of rate_hz
 };
 
 struct NoiseInput {
   double rate_hz = 200.0;
-  std::vector<std::string> names;                // "g1".."g4": parameter suffixes
+  std::vector<std::string> names;               // "g1".."g4": parameter suffixes
   std::vector<std::vector<double>> rates_rads;  // one rate series (rad/s) per name
+  // Accelerometers (the launch-vehicle unit's a1..a3), m/s²: not gyros, so no Q/N/B/K/R in
+  // gyro units. Each gets, from the same ADEV model fit of its series in m/s², N_<a> — the
+  // white-noise density, µg/√Hz (= velocity random walk; ×0.0005884 gives m/s/√h) — and B_<a>,
+  // the bias instability in µg; its Allan curve (µg) is in diagnostics.accelerometers.<a>.
+  std::vector<std::string> accel_names;
+  std::vector<std::vector<double>> accels_mps2;
   NoiseOptions options;
 };
 
 // The `noise` pipeline. Parameters Q_<g> N_<g> B_<g> K_<g> R_<g> per gyro (units "arcsec",
 // "deg/rth", "deg/h", "deg/h/rth", "deg/h/h"; the fit, with std_error where the term is active);
 // diagnostics.gyros.<g> hold the ADEV curve (°/h), the slope-read values, the PSD ((°/h)²/Hz)
-// and the noise density (°/√h). Truth is set by the caller (Result::set_truth). Throws
-// std::invalid_argument when names and series disagree or a series is too short.
+// and the noise density (°/√h); accelerometers as NoiseInput says. Truth is set by the caller
+// (Result::set_truth). Throws std::invalid_argument when names and series disagree or a series
+// is too short.
 Result run_noise(const NoiseInput& input);
 
 }  // namespace fogrig::pipelines

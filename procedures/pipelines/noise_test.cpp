@@ -1,6 +1,7 @@
 #include "procedures/pipelines/noise.hpp"
 
 #include <cmath>
+#include <random>
 
 #include <gtest/gtest.h>
 
@@ -105,6 +106,50 @@ TEST(Noise, SlopeReadingAndFitOnAnExactCurve) {
   const NoiseCoefficients s = read_slopes(c);
   EXPECT_NEAR(s.b / b, 1.0, 0.05);  // σ_min ≥ the floor: slightly high
   EXPECT_TRUE(std::isnan(s.k));
+}
+
+TEST(Noise, AccelerometersAreReportedInTheirOwnUnits) {
+  // The launch-vehicle unit: 3 gyros + 3 accelerometers at 800 Hz. Accelerometer white noise of
+  // 25 µg/√Hz (per-sample σ = density·√rate, as the simulator makes it) on 1 g and on 0 g, 60 s.
+  const double rate = 800.0, kUg = 9.80665e-6;
+  std::mt19937_64 rng(7);
+  std::normal_distribution<double> white(0.0, 25.0 * kUg * std::sqrt(rate));
+  NoiseInput in;
+  in.rate_hz = rate;
+  in.names = {"g1", "g2", "g3"};
+  for (int g = 0; g < 3; ++g) {
+    std::vector<double> r(static_cast<std::size_t>(60 * rate));
+    core::NoiseParams p;
+    p.arw_rad_rts = deg_rth_to_rad_rts(0.005);
+    core::GyroNoise noise(p, 1.0 / rate, core::channel_seed(3, g));
+    for (double& v : r) v = noise.sample(0.0);
+    in.rates_rads.push_back(std::move(r));
+  }
+  in.accel_names = {"a1", "a2", "a3"};
+  for (const double level : {0.0, 0.0, -9.80665}) {
+    std::vector<double> a(static_cast<std::size_t>(60 * rate));
+    for (double& v : a) v = level + white(rng);
+    in.accels_mps2.push_back(std::move(a));
+  }
+  const Result r = run_noise(in);
+  for (const char* g : {"g1", "g2", "g3"}) ASSERT_NE(r.find(std::string("N_") + g), nullptr) << g;
+  for (const char* a : {"a1", "a2", "a3"}) {
+    const auto* n = r.find(std::string("N_") + a);
+    ASSERT_NE(n, nullptr) << a;
+    EXPECT_EQ(n->unit, "ug/rtHz");
+    EXPECT_NEAR(n->estimate / 25.0, 1.0, 0.05) << a;
+    ASSERT_NE(r.find(std::string("B_") + a), nullptr);
+    EXPECT_EQ(r.find(std::string("B_") + a)->unit, "ug");
+    EXPECT_EQ(r.find(std::string("Q_") + a), nullptr) << "no gyro coefficients for an accelerometer";
+    const auto& d = r.diagnostics["accelerometers"][a];
+    EXPECT_EQ(d["samples"], 48000);
+    EXPECT_NEAR(d["velocity_random_walk_m_s_rth"].get<double>(), 25.0 * kUg * 60.0, 0.05 * 25.0 * kUg * 60.0);
+  }
+  EXPECT_NEAR(r.diagnostics["accelerometers"]["a3"]["mean_mps2"].get<double>(), -9.80665, 1e-3);
+  EXPECT_FALSE(r.diagnostics["gyros"].contains("a1"));
+  // Names and series must agree.
+  in.accel_names.pop_back();
+  EXPECT_THROW(run_noise(in), std::invalid_argument);
 }
 
 TEST(Noise, RejectsBadInput) {
