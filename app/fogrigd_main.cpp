@@ -7,6 +7,7 @@
 
 #include "app/runtime/daemon.hpp"
 #include "app/runtime/signals.hpp"
+#include "web/ui/static_dir.hpp"
 
 int main(int argc, char** argv) {
   CLI::App app{"fogrigd — the fogrig daemon: procedures, acquisition, storage and the HTTP API", "fogrigd"};
@@ -15,7 +16,12 @@ int main(int argc, char** argv) {
   CLI11_PARSE(app, argc, argv);
   try {
     std::ifstream in(config_path);
-    const auto options = fogrig::app::DaemonOptions::from_json(nlohmann::json::parse(in));
+    const auto config = nlohmann::json::parse(in);
+    auto options = fogrig::app::DaemonOptions::from_json(config);
+    // No http.static_dir in the config: serve the operator page this build made (a configured
+    // value, even "", wins).
+    if (!config.contains("http") || !config["http"].contains("static_dir"))
+      options.static_dir = fogrig::web::operator_page_dir();
     fogrig::app::SignalWatcher signals;
     fogrig::app::Daemon daemon(options);
     std::cout << nlohmann::json{{"url", daemon.url()}, {"db", options.db_path}, {"imu", options.imu_device}}.dump()

@@ -5,6 +5,7 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <atomic>
 #include <cerrno>
 #include <csignal>
 #include <cstring>
@@ -23,6 +24,7 @@
 #include "sim/virtual_rig.hpp"
 #include "storage/run_store.hpp"
 #include "web/auth.hpp"
+#include "web/ui/static_dir.hpp"
 
 namespace fogrig::app {
 namespace {
@@ -38,9 +40,50 @@ struct DemoOptions {
   std::string sim_config;
   bool exit_after = false;
   bool quiet = false;
-  std::int64_t resume = 0;  // run id; 0 = start --procedure
-  std::string plan;         // a user plan (JSON file) instead of --procedure
-  std::string token_file;   // where the fresh viewer/operator tokens are written; empty = nowhere
+  std::int64_t resume = 0;      // run id; 0 = start --procedure
+  std::string plan;             // a user plan (JSON file) instead of --procedure
+  std::string token_file;       // where the fresh viewer/operator tokens are written; empty = nowhere
+  std::string static_dir;       // the operator page's files; empty = the page this build made
+  bool manual_prompts = false;  // the virtual operator performs prompt actions, a person answers
+};
+
+// The rig's pace: --speed while a run acquires; real time while no run is active or the active
+// run waits at a prompt for a person — live data without burning the CPU or filling the database.
+// A run started over the API (the operator page) so runs at --speed as the demo's own run does.
+class Pacer {
+ public:
+  Pacer(sim::VirtualRig& rig, procedures::Engine& engine, sim::Speed speed)
+      : rig_(rig), engine_(engine), speed_(speed), thread_([this] { loop(); }) {}
+  ~Pacer() {
+    stop_ = true;
+    thread_.join();
+  }
+  Pacer(const Pacer&) = delete;
+  Pacer& operator=(const Pacer&) = delete;
+
+ private:
+  void loop() {
+    bool fast = true;  // the rig was started at speed_
+    while (!stop_) {
+      bool want = false;
+      try {
+        want = engine_.active_run().has_value() && engine_.open_prompt().is_null();
+      } catch (const std::exception&) {
+        want = false;
+      }
+      if (want != fast) {
+        rig_.set_speed(want ? speed_ : sim::Speed::real_time());
+        fast = want;
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    }
+  }
+
+  sim::VirtualRig& rig_;
+  procedures::Engine& engine_;
+  const sim::Speed speed_;
+  std::atomic<bool> stop_{false};
+  std::thread thread_;
 };
 
 // The demo's API always needs tokens: a fresh viewer and operator token per start, configured
@@ -204,6 +247,13 @@ int run_demo(const DemoOptions& o) {
     throw CommandError(std::string("--speed: ") + e.what());
   }
 
+  std::string static_dir = o.static_dir;
+  if (static_dir.empty()) {
+    static_dir = web::operator_page_dir();
+  } else if (!std::filesystem::is_regular_file(std::filesystem::path(static_dir) / "index.html")) {
+    throw CommandError(fmt::format("--static-dir: no index.html in {}", static_dir));
+  }
+
   const DemoTokens tokens;
   if (!o.token_file.empty()) tokens.write(o.token_file);
 
@@ -222,6 +272,7 @@ int run_demo(const DemoOptions& o) {
   d.rig_config = {{"virtual", true}, {"endpoints", endpoints}};
   d.ambient_c = config.chamber.ambient_c;
   d.auth = tokens.auth();
+  d.static_dir = static_dir;
   // Without --token-file nobody holds a token: reads (the web page, curl) are then open on
   // loopback, and control stays with the operator token only the virtual operator has.
   d.auth.open_reads_on_loopback = o.token_file.empty();
@@ -246,6 +297,7 @@ int run_demo(const DemoOptions& o) {
   vo.api_url = daemon.url();
   vo.api_token = tokens.op;
   vo.db_path = o.db;
+  vo.answer_prompts = !o.manual_prompts;
   std::shared_ptr<sim::ControlClient> control;
   if (endpoints.contains("control")) {
     control = std::make_shared<sim::ControlClient>(host_of(endpoints["control"]),
@@ -253,6 +305,7 @@ int run_demo(const DemoOptions& o) {
     vo.perform = [control](const json& request) { return control->call(request); };
   }
   VirtualOperator virtual_operator(daemon.engine(), vo);
+  Pacer pacer(rig, daemon.engine(), speed);
 
   const auto t0 = std::chrono::steady_clock::now();
   std::int64_t run = 0;
@@ -305,7 +358,6 @@ int run_demo(const DemoOptions& o) {
   const auto status = daemon.engine().wait(run);
   progress.join();
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  rig.set_speed(sim::Speed::real_time());  // idle at real time: live data without burning the CPU
   {
     storage::RunStore store(o.db);
     print_summary(std::cout, *store.get_run(run), store.results(run), wall);
@@ -323,6 +375,8 @@ int run_demo(const DemoOptions& o) {
                       : fmt::format(
                             "API tokens (viewer, operator) in {}: send them as 'Authorization: Bearer …'\n",
                             o.token_file));
+    if (!static_dir.empty())
+      std::cout << fmt::format("operator page: {}/ (files from {})\n", daemon.url(), static_dir);
   }
   std::cout << std::flush;
   if (!o.exit_after && !signals.triggered()) {
@@ -352,6 +406,11 @@ FOGRIG_COMMAND(
       sub.add_option(
           "--token-file", o->token_file,
           "write fresh API tokens {\"viewer\", \"operator\"} here (mode 0600); the API needs them");
+      sub.add_option("--static-dir", o->static_dir,
+                     "serve the operator page from this directory (default: the page this build made)");
+      sub.add_flag("--manual-prompts", o->manual_prompts,
+                   "the virtual operator performs prompt actions on the rig but leaves the answers to a "
+                   "person (the operator page)");
       sub.add_flag("--exit", o->exit_after, "exit after the summary instead of serving");
       sub.add_flag("--quiet", o->quiet, "no progress lines");
       return [o] { return run_demo(*o); };

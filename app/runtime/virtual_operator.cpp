@@ -95,6 +95,11 @@ void VirtualOperator::handle(const json& prompt) {
                     {{"step", step}, {"action", action}, {"reply", reply}, {"virtual_operator", true}});
   }
 
+  if (!opt_.answer_prompts) {
+    store.add_event(run, "info", "operator", "virtual operator: waiting for a person to answer: " + text,
+                    {{"step", step}, {"action", action}, {"virtual_operator", true}});
+    return;
+  }
   const auto& choices = prompt.value("choices", json::array());
   if (!choices.is_array() || choices.empty() || !choices[0].is_string()) {
     store.add_event(run, "warning", "operator", "virtual operator: the prompt has no choice to answer with",

@@ -34,6 +34,9 @@ struct VirtualOperatorOptions {
   // Empty = no control endpoint (every action fails).
   std::function<nlohmann::json(const nlohmann::json& request)> perform;
   std::chrono::milliseconds poll_interval{5};
+  // false: perform the prompt's action (the virtual rig has no hands) but leave the answer to a
+  // person, e.g. on the operator page (`fogrig demo --manual-prompts`).
+  bool answer_prompts = true;
 };
 
 class VirtualOperator {
