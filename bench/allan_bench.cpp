@@ -1,9 +1,9 @@
 // Allan-deviation benchmark (methods.md §8): overlapping ADEV at octave τ on 10 h of 200 Hz
 // data (7.2 M samples), against allantools' oadev (~0.9 s for the same job, numpy), and the
 // whole `fogrig analyze allan` job (CSV of 7.2 M rows × 5 columns → 4 channels of ADEV with CIs
-// and coefficients) against the same 0.9 s. Aims: ADEV ≤ 90 ms (10× allantools), the CLI job
-// < 0.9 s. Every figure is the median of several runs, CPU and wall time both (on a shared
-// machine the CPU time is the steadier one; run at load < 1.5).
+// and coefficients; and the same for one rate column) against the same 0.9 s. Aims: ADEV ≤ 90 ms
+// (10× allantools), the CLI job < 0.9 s. Every figure is the median of several runs, CPU and wall time both
+// (on a shared machine the CPU time is the steadier one; run at load < 1.5).
 //
 // Usage: allan_bench [path/to/fogrig]   (with a fogrig binary, its end-to-end run is timed too)
 #include <sys/resource.h>
@@ -117,50 +117,64 @@ int main(int argc, char** argv) {
       "%.1f ms wall (%.1f ms CPU)\n",
       1e3 * t_ci1.cpu, 1e3 * t_ci1.wall, allan_threads(0), 1e3 * t_ci.wall, 1e3 * t_ci.cpu);
 
-  const std::string path = "/tmp/fogrig_allan_bench.csv";
-  {
-    const auto t0 = Clock::now();
-    std::ofstream out(path, std::ios::binary);
-    std::string buf = "t_s,g1,g2,g3,g4\n";
-    for (std::size_t i = 0; i < n; ++i) {
-      append_number(buf, static_cast<double>(i) * 0.005, 3);
-      for (int c = 0; c < 4; ++c) {
-        buf.push_back(',');
-        append_number(buf, ch[static_cast<std::size_t>(c)][i], 6);
-      }
-      buf.push_back('\n');
-      if (buf.size() > (8u << 20)) {
-        out << buf;
-        buf.clear();
-      }
-    }
-    out << buf;
-    std::printf("wrote %s (%zu rows × 5 columns) in %.2f s\n", path.c_str(), n, seconds_since(t0));
-  }
-  const Timing t_read = median_of(3, [&] { read_csv_file(path); });
-  std::printf("CSV read (read_csv_file, %d threads): %.2f s wall (%.2f s CPU)\n", allan_threads(0),
-              t_read.wall, t_read.cpu);
-  if (argc > 1) {
-    const std::string cmd = std::string(argv[1]) + " analyze allan --input " + path +
-                            " --rate-hz 200 --unit dph --json > /dev/null";
-    int rc = 0;
-    std::vector<double> wall, cpu;
-    for (int i = 0; i < 3; ++i) {
-      const double c0 = children_cpu_seconds();
+  // The CLI job on two CSVs of 7.2 M rows: one rate column (the like-for-like job: allantools'
+  // 0.9 s is one channel's oadev, without reading any file) and four (a whole IMU).
+  int failures = 0;
+  for (const int channels : {1, 4}) {
+    const std::string path = "/tmp/fogrig_allan_bench_" + std::to_string(channels) + ".csv";
+    {
       const auto t0 = Clock::now();
-      rc |= std::system(cmd.c_str());
-      wall.push_back(seconds_since(t0));
-      cpu.push_back(children_cpu_seconds() - c0);
+      std::ofstream out(path, std::ios::binary);
+      std::string buf = "t_s";
+      for (int c = 0; c < channels; ++c) buf += ",g" + std::to_string(c + 1);
+      buf.push_back('\n');
+      for (std::size_t i = 0; i < n; ++i) {
+        append_number(buf, static_cast<double>(i) * 0.005, 3);
+        for (int c = 0; c < channels; ++c) {
+          buf.push_back(',');
+          append_number(buf, ch[static_cast<std::size_t>(c)][i], 6);
+        }
+        buf.push_back('\n');
+        if (buf.size() > (8u << 20)) {
+          out << buf;
+          buf.clear();
+        }
+      }
+      out << buf;
+      std::printf("wrote %s (%zu rows × %d columns) in %.2f s\n", path.c_str(), n, channels + 1,
+                  seconds_since(t0));
     }
-    const double w = median(wall), c = median(cpu);
+    const Timing t_read = median_of(5, [&] { read_csv_file(path, CsvReadOptions{0, {"t_s"}}); });
     std::printf(
-        "`fogrig analyze allan --json` end to end (4 channels): %.2f s wall (%.2f s CPU), rc %d  (vs "
-        "allantools' "
-        "%.1f s for one channel's oadev alone: %.1fx; %.2f of the 0.9 s limit: %s)\n",
-        w, c, rc, kAllantoolsS, kAllantoolsS / w, w / kAllantoolsS, w < kAllantoolsS ? "met" : "MISSED");
-  } else {
-    std::printf("(pass the fogrig binary to time `fogrig analyze allan` end to end)\n");
+        "CSV read as the CLI reads it (t_s checked, not kept; %d threads): %.2f s wall (%.2f s CPU)\n",
+        allan_threads(0), t_read.wall, t_read.cpu);
+    if (argc > 1) {
+      const std::string cmd = std::string(argv[1]) + " analyze allan --input " + path +
+                              " --rate-hz 200 --unit dph --json > /dev/null";
+      int rc = 0;
+      std::vector<double> wall, cpu;
+      for (int i = 0; i < 5; ++i) {
+        const double c0 = children_cpu_seconds();
+        const auto t0 = Clock::now();
+        rc |= std::system(cmd.c_str());
+        wall.push_back(seconds_since(t0));
+        cpu.push_back(children_cpu_seconds() - c0);
+      }
+      const double w = median(wall), c = median(cpu);
+      std::printf(
+          "`fogrig analyze allan --json` end to end, %d channel%s: %.2f s wall median of 5 (best %.2f; %.2f "
+          "s "
+          "CPU), rc %d  (allantools %.1f s for one channel's oadev alone: %.1fx; %.2f of the 0.9 s limit: "
+          "%s)\n",
+          channels, channels == 1 ? "" : "s", w, *std::min_element(wall.begin(), wall.end()), c, rc,
+          kAllantoolsS, kAllantoolsS / w, w / kAllantoolsS,
+          rc == 0 && w < kAllantoolsS ? "met" : (rc != 0 ? "FAILED (the command failed)" : "MISSED"));
+      failures += rc != 0;
+    } else if (channels == 1) {
+      std::printf("(pass the fogrig binary to time `fogrig analyze allan` end to end)\n");
+    }
+    if (std::getenv("FOGRIG_KEEP_CSV") == nullptr)
+      std::remove(path.c_str());  // keep them to profile the reader
   }
-  std::remove(path.c_str());
-  return 0;
+  return failures == 0 ? 0 : 1;
 }

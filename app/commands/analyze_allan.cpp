@@ -54,7 +54,8 @@ int run_allan(const AllanArgs& a) {
   }
   pipelines::CsvTable table;
   try {
-    table = pipelines::read_csv_file(a.input);
+    // The time column is checked but not kept: the rate is given, and 58 MB less is written.
+    table = pipelines::read_csv_file(a.input, pipelines::CsvReadOptions{0, {"t_s", "time"}});
   } catch (const pipelines::CsvError& e) {
     if (e.kind() == pipelines::CsvError::Kind::cannot_open)
       throw CommandError("cannot open --input '" + a.input + "'");
@@ -65,7 +66,6 @@ int run_allan(const AllanArgs& a) {
   std::vector<std::size_t> rate_columns;
   for (std::size_t c = 0; c < table.names.size(); ++c) {
     const std::string& name = table.names[c];
-    if (name == "t_s" || name == "time") continue;
     if (table.columns[c].size() < 3)
       throw CommandError(a.input + ": column '" + name + "' has " + std::to_string(table.columns[c].size()) +
                          " rows (need ≥ 3)");
@@ -81,7 +81,7 @@ int run_allan(const AllanArgs& a) {
   pipelines::AllanOptions channel_opt = opt;
   channel_opt.threads = workers == 0 ? 1 : std::max(1, cores / static_cast<int>(workers));
   auto analyse = [&](std::size_t k) {
-    const std::vector<double>& y = table.columns[rate_columns[k]];
+    const pipelines::CsvColumn& y = table.columns[rate_columns[k]];
     ChannelResult& r = results[k];
     r.curve = pipelines::overlapping_adev(y, a.rate_hz, channel_opt);
     // Coefficients always from the octave curve (a sparse or dense --taus list must not change

@@ -15,6 +15,10 @@
 #include <string_view>
 #include <thread>
 
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
+
 namespace fogrig::pipelines {
 
 std::size_t CsvTable::find(const std::string& name) const {
@@ -214,9 +218,18 @@ class Parser {
     double vals[kFastMaxColumns];
     const char* next = fast_row(p, e, limit, sep_, ncol, vals);
     if (next == nullptr) return nullptr;
-    for (std::size_t k = 0; k < ncol; ++k) t_.columns[k].push_back(vals[k]);
+    store(vals);
     return next;
   }
+
+  // Rows go straight to out[k][0…capacity) (k over the header's columns; nullptr: the column
+  // is checked but not kept) instead of being appended to the table's columns.
+  void set_output(std::vector<double*> out, std::size_t capacity) {
+    out_ = std::move(out);
+    capacity_ = capacity;
+    direct_ = true;
+  }
+  std::size_t rows_written() const { return written_; }
 
   void finish() const {
     if (t_.names.empty()) throw CsvError("csv: no header row (expected column names, e.g. t_s,g1,g2)", 0, "");
@@ -252,10 +265,23 @@ class Parser {
     t_.columns.resize(t_.names.size());
   }
 
+  __attribute__((always_inline)) void store(const double* vals) {
+    const std::size_t ncol = t_.names.size();
+    if (direct_) {
+      if (written_ >= capacity_) throw std::logic_error("csv: more rows than the lines counted");
+      for (std::size_t k = 0; k < ncol; ++k)
+        if (out_[k] != nullptr) out_[k][written_] = vals[k];
+    } else {
+      for (std::size_t k = 0; k < ncol; ++k) t_.columns[k].push_back(vals[k]);
+    }
+    ++written_;
+  }
+
   void row(std::string_view text, std::size_t line_no) {
     const char* p = text.data();
     const char* const e = p + text.size();
     const std::size_t ncol = t_.names.size();
+    row_.resize(ncol);
     for (std::size_t k = 0; k < ncol; ++k) {
       while (p < e && (*p == ' ' || (*p == '\t' && sep_ != '\t'))) ++p;
       const char* cell = p;
@@ -294,50 +320,58 @@ class Parser {
                            std::to_string(ncol) + " header columns",
                        line_no, "");
       }
-      t_.columns[k].push_back(v);
+      row_[k] = v;
     }
+    store(row_.data());
   }
 
   static constexpr std::size_t kFastMaxColumns = 64;
   CsvTable& t_;
   char sep_ = ',';
   const char* readable_end_ = nullptr;
+  std::vector<double> row_;  // the general parser's cells of one row
+  bool direct_ = false;
+  std::vector<double*> out_;
+  std::size_t capacity_ = 0;
+  std::size_t written_ = 0;
 };
 
 }  // namespace
 
 namespace {
 
+// The '\n' bytes in [p, e): 16 bytes a step (SSE2), at memory speed — the per-line memchr loop
+// cost a tenth of the whole read.
 std::size_t count_lines(const char* p, const char* e) {
   std::size_t n = 0;
-  while (p < e) {
-    const void* nl = std::memchr(p, '\n', static_cast<std::size_t>(e - p));
-    if (nl == nullptr) break;
-    ++n;
-    p = static_cast<const char*>(nl) + 1;
+#if defined(__SSE2__)
+  const __m128i newline = _mm_set1_epi8('\n');
+  while (e - p >= 16) {
+    // Up to 255 steps per round: each byte lane counts its matches (cmpeq is −1 per match).
+    const std::size_t steps = std::min<std::size_t>(static_cast<std::size_t>(e - p) / 16, 255);
+    __m128i lanes = _mm_setzero_si128();
+    for (std::size_t i = 0; i < steps; ++i, p += 16)
+      lanes =
+          _mm_sub_epi8(lanes, _mm_cmpeq_epi8(_mm_loadu_si128(reinterpret_cast<const __m128i*>(p)), newline));
+    const __m128i sums = _mm_sad_epu8(lanes, _mm_setzero_si128());
+    n += static_cast<std::size_t>(_mm_cvtsi128_si64(sums)) +
+         static_cast<std::size_t>(_mm_cvtsi128_si64(_mm_unpackhi_epi64(sums, sums)));
   }
+#endif
+  for (; p < e; ++p) n += *p == '\n';
   return n;
 }
 
-// Parses the data rows in [p, e) (whole lines) under `names`; line numbers start after
-// `first_line` (the number of lines before p).
-// `reserve_bytes` (≥ e − p): the columns are reserved for the rows of that many bytes, at the
-// line density of the first 64 KiB — the first chunk reserves for the whole file, so the other
-// chunks are appended without a regrowth.
-CsvTable parse_rows(const std::vector<std::string>& names, char sep, const char* p, const char* e,
-                    const char* readable_end, std::size_t first_line, std::size_t reserve_bytes = 0) {
+// Parses the data rows in [p, e) (whole lines) under `names` straight into out[k][0…capacity)
+// (nullptr: not kept); line numbers start after `first_line`. Returns the rows written.
+std::size_t parse_rows_into(const std::vector<std::string>& names, char sep, const char* p, const char* e,
+                            const char* readable_end, std::size_t first_line, std::vector<double*> out,
+                            std::size_t capacity) {
   CsvTable t;
   t.names = names;
   Parser parser(t, sep);
   parser.set_readable_end(readable_end);
-  // Reserve for the row count estimated from the first 64 KiB (saves the regrowth copies).
-  const char* probe_end = p + std::min<std::size_t>(static_cast<std::size_t>(e - p), 64u << 10);
-  reserve_bytes = std::max(reserve_bytes, static_cast<std::size_t>(e - p));
-  if (const std::size_t probe_lines = count_lines(p, probe_end); probe_lines > 0)
-    parser.reserve(static_cast<std::size_t>(1.05 * static_cast<double>(reserve_bytes) *
-                                            static_cast<double>(probe_lines) /
-                                            static_cast<double>(probe_end - p)) +
-                   16);
+  parser.set_output(std::move(out), capacity);
   std::size_t line_no = first_line;
   while (p < e) {
     ++line_no;
@@ -350,7 +384,7 @@ CsvTable parse_rows(const std::vector<std::string>& names, char sep, const char*
     parser.line(std::string_view(p, static_cast<std::size_t>(end - p)), line_no);
     p = end + 1;
   }
-  return t;
+  return parser.rows_written();
 }
 
 class MappedFile {
@@ -394,7 +428,7 @@ class MappedFile {
 
 }  // namespace
 
-CsvTable read_csv_file(const std::string& path, int threads) {
+CsvTable read_csv_file(const std::string& path, const CsvReadOptions& options) {
   const MappedFile file(path);
   const char* const begin = file.data();
   const char* const end = begin + file.size();
@@ -410,9 +444,18 @@ CsvTable read_csv_file(const std::string& path, int threads) {
     p = e + 1;
   }
   header_parser.finish();
-  if (p >= end) return head;
+  const std::size_t ncol = head.names.size();
+  std::vector<bool> keep(ncol);
+  CsvTable t;
+  for (std::size_t k = 0; k < ncol; ++k) {
+    keep[k] = std::find(options.skip.begin(), options.skip.end(), head.names[k]) == options.skip.end();
+    if (keep[k]) t.names.push_back(head.names[k]);
+  }
+  t.columns.resize(t.names.size());
+  if (p >= end) return t;
   const char sep = header_parser.separator();
-  // Cut the rows into one chunk per thread at line ends; parse the chunks in parallel.
+  // Cut the rows into one chunk per thread at line ends.
+  int threads = options.threads;
   if (threads <= 0) threads = static_cast<int>(std::clamp(std::thread::hardware_concurrency(), 1u, 8u));
   constexpr std::size_t kMinChunk = 4u << 20;  // small files: one thread
   const auto bytes = static_cast<std::size_t>(end - p);
@@ -424,49 +467,48 @@ CsvTable read_csv_file(const std::string& path, int threads) {
     cuts.push_back(nl != nullptr ? static_cast<const char*>(nl) + 1 : end);
   }
   cuts.push_back(end);
-  std::vector<CsvTable> parts(nt);
-  std::vector<std::exception_ptr> errors(nt);
-  {
+  auto in_parallel = [nt](auto&& job) {
     std::vector<std::thread> pool;
-    for (std::size_t k = 1; k < nt; ++k)
-      pool.emplace_back([&, k] {
-        try {
-          parts[k] = parse_rows(head.names, sep, cuts[k], cuts[k + 1], end, 0);
-        } catch (...) {
-          errors[k] = std::current_exception();
-        }
-      });
+    for (std::size_t k = 1; k < nt; ++k) pool.emplace_back([&job, k] { job(k); });
+    job(std::size_t{0});
+    for (auto& th : pool) th.join();
+  };
+  // 1. The lines of each chunk (an upper bound on its rows: blank and comment lines store
+  //    nothing) give each chunk its place in the columns, so no chunk is copied afterwards.
+  std::vector<std::size_t> lines(nt);
+  in_parallel([&](std::size_t k) {
+    lines[k] = count_lines(cuts[k], cuts[k + 1]) + (k + 1 == nt && end[-1] != '\n' ? 1 : 0);
+  });
+  std::vector<std::size_t> first(nt + 1, 0);  // first row (= line after the header) of each chunk
+  for (std::size_t k = 0; k < nt; ++k) first[k + 1] = first[k] + lines[k];
+  for (auto& c : t.columns) {
+    c.resize(first[nt]);  // not cleared: every row is written below
+    advise_huge_pages(c.data(), c.size() * sizeof(double));
+  }
+  // 2. Each chunk parses into its own rows, first touching its own pages.
+  std::vector<std::size_t> rows(nt);
+  std::vector<std::exception_ptr> errors(nt);
+  in_parallel([&](std::size_t k) {
+    std::vector<double*> out(ncol, nullptr);
+    for (std::size_t c = 0, kept = 0; c < ncol; ++c)
+      if (keep[c]) out[c] = t.columns[kept++].data() + first[k];
     try {
-      parts[0] = parse_rows(head.names, sep, cuts[0], cuts[1], end, line_no, bytes);
+      rows[k] = parse_rows_into(head.names, sep, cuts[k], cuts[k + 1], end, line_no + first[k],
+                                std::move(out), lines[k]);
     } catch (...) {
-      errors[0] = std::current_exception();
+      errors[k] = std::current_exception();
     }
-    for (auto& t : pool) t.join();
-  }
-  // The first bad chunk in file order is parsed again knowing its first line number, so the
-  // error names the line as an editor shows it.
-  for (std::size_t k = 0; k < nt; ++k) {
-    if (!errors[k]) continue;
-    if (k == 0) std::rethrow_exception(errors[0]);
-    parse_rows(head.names, sep, cuts[k], cuts[k + 1], end, line_no + count_lines(cuts[0], cuts[k]));
-    std::rethrow_exception(errors[k]);  // not reached: the same rows fail again
-  }
-  CsvTable t;
-  t.names = head.names;
-  t.columns.resize(t.names.size());
-  for (std::size_t c = 0; c < t.columns.size(); ++c) {
-    std::size_t rows = 0;
-    for (const auto& part : parts) rows += part.columns[c].size();
-    // The first chunk's vectors were reserved for the whole file: the others are appended.
-    t.columns[c] = std::move(parts[0].columns[c]);
-    if (t.columns[c].capacity() < rows) {
-      t.columns[c].reserve(rows);
-      advise_huge_pages(t.columns[c].data(), rows * sizeof(double));
-    }
+  });
+  for (const auto& e : errors)
+    if (e) std::rethrow_exception(e);  // the first bad chunk in file order names its line
+  // 3. Close the gaps left by blank and comment lines (none in a plain file).
+  for (auto& c : t.columns) {
+    std::size_t at = rows[0];
     for (std::size_t k = 1; k < nt; ++k) {
-      t.columns[c].insert(t.columns[c].end(), parts[k].columns[c].begin(), parts[k].columns[c].end());
-      std::vector<double>().swap(parts[k].columns[c]);
+      if (at != first[k]) std::memmove(c.data() + at, c.data() + first[k], rows[k] * sizeof(double));
+      at += rows[k];
     }
+    c.resize(at);
   }
   return t;
 }

@@ -13,8 +13,11 @@
 
 #include <cstddef>
 #include <istream>
+#include <memory>
+#include <new>
 #include <stdexcept>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace fogrig::pipelines {
@@ -37,9 +40,33 @@ class CsvError : public std::runtime_error {
   Kind kind_;
 };
 
+// std::allocator, except that a value-less construct (resize, the size constructor) leaves a
+// double uninitialised: the reader writes every element, so a 58 MB column is neither cleared
+// twice nor first touched by one thread for all.
+template <class T>
+struct UninitializedAllocator : std::allocator<T> {
+  template <class U>
+  struct rebind {
+    using other = UninitializedAllocator<U>;
+  };
+  UninitializedAllocator() = default;
+  template <class U>
+  UninitializedAllocator(const UninitializedAllocator<U>& /*other*/) noexcept {
+  }  // NOLINT(google-explicit-constructor)
+  template <class U>
+  void construct(U* p) noexcept {
+    ::new (static_cast<void*>(p)) U;
+  }
+  template <class U, class... Args>
+  void construct(U* p, Args&&... args) {
+    ::new (static_cast<void*>(p)) U(std::forward<Args>(args)...);
+  }
+};
+using CsvColumn = std::vector<double, UninitializedAllocator<double>>;
+
 struct CsvTable {
-  std::vector<std::string> names;            // header cells, trimmed
-  std::vector<std::vector<double>> columns;  // columns[k][row], same order as names
+  std::vector<std::string> names;  // header cells, trimmed (the kept columns only)
+  std::vector<CsvColumn> columns;  // columns[k][row], same order as names
 
   std::size_t rows() const { return columns.empty() ? 0 : columns.front().size(); }
   // Index of the column with this name, or npos.
@@ -50,9 +77,17 @@ struct CsvTable {
 // Reads the whole stream. Throws CsvError (no header, duplicate or empty column name, wrong
 // cell count, a cell that is not a finite number).
 CsvTable read_csv_table(std::istream& in);
-// The same for a file, memory-mapped and parsed on `threads` threads (0 = one per core, at most
-// 8; files under 4 MiB use one). Same table and the same errors (first bad line in file order)
-// as read_csv_table; also throws CsvError when the file cannot be opened.
-CsvTable read_csv_file(const std::string& path, int threads = 0);
+struct CsvReadOptions {
+  int threads = 0;                // 0 = one per core, at most 8; files under 4 MiB use one
+  std::vector<std::string> skip;  // columns checked like the others but not kept (e.g. "t_s")
+};
+// The same for a file, memory-mapped and parsed in parallel chunks, each written straight into
+// its rows of the result (the lines of each chunk are counted first). Same table and the same
+// errors (first bad line in file order) as read_csv_table, minus the skipped columns; also throws
+// CsvError when the file cannot be opened.
+CsvTable read_csv_file(const std::string& path, const CsvReadOptions& options);
+inline CsvTable read_csv_file(const std::string& path, int threads = 0) {
+  return read_csv_file(path, CsvReadOptions{threads, {}});
+}
 
 }  // namespace fogrig::pipelines

@@ -149,6 +149,33 @@ TEST(CsvFile, ParallelChunksGiveTheSameTableAsTheStreamReader) {
   }
 }
 
+TEST(CsvFile, SkippedColumnsAreCheckedButNotKept) {
+  // > 8 MiB on 1…4 threads, the last line without a newline: the kept columns equal the stream
+  // reader's, the skipped one is gone, and a bad cell in a skipped column is still an error.
+  std::string text = "t_s,g1,g2\n";
+  const int rows = 300000;
+  for (int i = 0; i < rows; ++i)
+    text += std::to_string(i * 0.005) + "," + std::to_string(i * 0.25) + "," + std::to_string(-i) +
+            (i + 1 < rows ? "\n" : "");
+  ASSERT_GT(text.size(), 8u << 20);
+  const CsvTable want = parse(text);
+  const TempFile f(text);
+  for (int threads : {1, 2, 4}) {
+    const CsvTable got = read_csv_file(f.path, CsvReadOptions{threads, {"t_s", "time"}});
+    ASSERT_EQ(got.names, (std::vector<std::string>{"g1", "g2"})) << threads;
+    ASSERT_EQ(got.rows(), static_cast<std::size_t>(rows)) << threads;
+    EXPECT_EQ(got.columns[0], want.columns[1]) << threads;
+    EXPECT_EQ(got.columns[1], want.columns[2]) << threads;
+  }
+  const TempFile bad("t_s,g1\n0,1\nx,2\n");
+  try {
+    read_csv_file(bad.path, CsvReadOptions{1, {"t_s"}});
+    ADD_FAILURE() << "no error";
+  } catch (const CsvError& e) {
+    EXPECT_STREQ(e.what(), "csv: line 3, column 't_s': 'x' is not a finite number");
+  }
+}
+
 TEST(CsvFile, ErrorsNameTheLineAcrossChunks) {
   std::string text = "t_s,g1\n";
   const int rows = 600000;  // > 8 MiB: the bad row is in the second half

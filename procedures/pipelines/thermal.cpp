@@ -139,7 +139,7 @@ Result analyze_thermal(const RunData& data, const ThermalOptions& opt) {
 }
 
 std::vector<AnovaCell> thermal_cells_from_csv(const CsvTable& t) {
-  auto col = [&](const char* name) -> const std::vector<double>& {
+  auto col = [&](const char* name) -> const CsvColumn& {
     const std::size_t k = t.find(name);
     if (k == CsvTable::npos)
       throw std::invalid_argument(std::string("thermal CSV: missing column '") + name + "'");
