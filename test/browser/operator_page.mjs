@@ -118,6 +118,7 @@ async function main() {
   if (!/N_g1/.test(results) || !/±/.test(results) || !/truth/.test(results)) fail(`noise results read: ${results.slice(0, 300)}`);
   if ((await page.locator('#segments tbody tr').count()) !== 1) fail('run 1 should show its one segment');
   await shot('03-run-noise.png');
+  await page.locator('#plots').screenshot({ path: path.join(out, '03-run-noise-plots.png') });
   // The report opens in a new tab, fetched with the token (a plain link could not send it).
   const [report] = await Promise.all([page.context().waitForEvent('page'), page.click('a.button:text("Report (HTML)")')]);
   await report.waitForLoadState();
@@ -210,7 +211,9 @@ async function main() {
   await page.waitForSelector('#live-panel');
   await page.goto(`${url}/#/runs/1`);
   await page.waitForFunction(() => document.querySelectorAll('#plots .plot canvas').length >= 6);
+  await page.setViewportSize({ width: 760, height: 1000 });  // about A4's printable width
   await page.emulateMedia({ media: 'print' });
+  await page.waitForTimeout(300);  // the plots follow their boxes (ResizeObserver)
   await shot('08-run-print.png');
 
   if (errors.length) fail(`console errors:\n${errors.join('\n')}`);

@@ -17,6 +17,19 @@ function autosize(plot, el, height) {
 
 const plots = new Set();
 
+// Printing: the page is laid out at the paper's width (about 700 px of A4 at 96 dpi), which
+// the plots (canvases of a set size) do not follow by themselves; fit them before printing
+// and back to their boxes after.
+function fitAll(print) {
+  for (const p of plots) {
+    const box = p.root.parentElement;
+    const width = print ? (box.closest('.grid2') ? 340 : 700) : widthOf(box);
+    p.setSize({ width, height: p.height });
+  }
+}
+window.addEventListener('beforeprint', () => fitAll(true));
+window.addEventListener('afterprint', () => fitAll(false));
+
 // Destroys every plot made since the last call (a view change).
 export function destroyPlots() {
   for (const p of plots) p.destroy();
@@ -113,6 +126,7 @@ export function allanPlot(el, { title, allan, fit, color = COLORS[0], height = 2
     series.push({ label: 'CI low', stroke: color + '66', width: 0.75, dash: [2, 3], points: { show: false } });
     data.push(allan.ci_hi_dph, allan.ci_lo_dph);
     bands.push({ series: [2, 3], fill: color + '22' });
+    el.classList.add('with-ci');  // app.css keeps the band's two edges out of the legend
   }
   if (fit && fit.coefficients) {
     series.push({ label: 'fit', stroke: '#333', width: 1.25, dash: [6, 4], points: { show: false } });
