@@ -3,7 +3,12 @@
 // CRC-only floor (computing the frame CRCs of the same bytes and nothing else); and the same
 // clean figure for the launch-vehicle unit's 42-byte frames (800 Hz: the limit is 4× the rate).
 //
-//   daq_bench [--frames N] [--chunk BYTES]      (default 1 M frames, 4096-byte reads)
+//   daq_bench [--frames N] [--chunk BYTES] [--reps R]   (default 1 M frames, 4096-byte reads, best of 5)
+//
+// Load matters: under other work the figures drop by 2× and more (the 7.5 M frames/s seen in
+// session 4 was the same code as the 12.6 M, on a loaded machine). Each figure is the best of
+// R repetitions, the line prints the load average, and `taskset -c 1 daq_bench` pins one core;
+// compare the ratio to the CRC-only floor of the same run rather than figures across runs.
 //
 // Limit: 1 M frames/s — a 10 h, 200 Hz run (7.2 M frames) replays in under 8 s; live, one
 // core would carry 5000 units at 200 Hz.
@@ -11,6 +16,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <fstream>
 #include <string>
 #include <vector>
 
@@ -73,14 +79,17 @@ double crc_floor_fps(const std::vector<std::uint8_t>& bytes, int reps) {
 int main(int argc, char** argv) {
   int frames = 1'000'000;
   std::size_t chunk = 4096;
+  int reps = 5;
   for (int i = 1; i + 1 < argc; i += 2) {
     if (std::strcmp(argv[i], "--frames") == 0)
       frames = std::atoi(argv[i + 1]);
     else if (std::strcmp(argv[i], "--chunk") == 0)
       chunk = static_cast<std::size_t>(std::atoll(argv[i + 1]));
+    else if (std::strcmp(argv[i], "--reps") == 0)
+      reps = std::atoi(argv[i + 1]);
   }
-  if (frames < 1 || chunk < 1) {
-    std::fprintf(stderr, "usage: daq_bench [--frames N>=1] [--chunk BYTES>=1]\n");
+  if (frames < 1 || chunk < 1 || reps < 1) {
+    std::fprintf(stderr, "usage: daq_bench [--frames N>=1] [--chunk BYTES>=1] [--reps R>=1]\n");
     return 2;
   }
   SyntheticStreamOptions clean{.seed = 1, .frames = frames};
@@ -93,7 +102,6 @@ int main(int argc, char** argv) {
   torture.fake_sync_prob = 0.2;
   const auto c = make_synthetic_stream(clean);
   const auto t = make_synthetic_stream(torture);
-  const int reps = 5;
   const Figure fc = decode(c.bytes, chunk, reps);
   const Figure ft = decode(t.bytes, chunk, reps);
   const double floor = crc_floor_fps(c.bytes, reps);
@@ -102,7 +110,10 @@ int main(int argc, char** argv) {
   lv_clean.period_us = 1250;
   const auto lv = make_synthetic_stream(lv_clean);
   const Figure fl = decode(lv.bytes, chunk, reps);
-  std::printf("daq_bench: %d frames, %zu-byte reads, best of %d, one core\n", frames, chunk, reps);
+  std::string load = "?";
+  if (std::ifstream la("/proc/loadavg"); la) la >> load;
+  std::printf("daq_bench: %d frames, %zu-byte reads, best of %d, one core; load average %s\n", frames, chunk,
+              reps, load.c_str());
   std::printf(
       "decode clean   : %10.3g frames/s  %7.1f MB/s  ratio to limit %.1f  ratio to CRC-only floor %.2f\n",
       fc.fps, fc.mbps, fc.fps / kLimitFps, fc.fps / floor);
