@@ -48,7 +48,8 @@ struct DemoOptions {
 };
 
 // The rig's pace: --speed while a run acquires; real time while no run is active or the active
-// run waits at a prompt for a person — live data without burning the CPU or filling the database.
+// run waits for a person (at a prompt, or paused by the operator) — live data without burning
+// the CPU or filling the database. (A run a suspender paused stays fast: it waits on rig time.)
 // A run started over the API (the operator page) so runs at --speed as the demo's own run does.
 class Pacer {
  public:
@@ -67,7 +68,8 @@ class Pacer {
     while (!stop_) {
       bool want = false;
       try {
-        want = engine_.active_run().has_value() && engine_.open_prompt().is_null();
+        want = engine_.active_run().has_value() && engine_.open_prompt().is_null() &&
+               engine_.progress().value("state", "") != "paused";
       } catch (const std::exception&) {
         want = false;
       }

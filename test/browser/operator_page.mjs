@@ -190,23 +190,51 @@ async function main() {
   const run2 = await page.evaluate(async (t) => (await fetch('/api/v1/runs/2', { headers: { Authorization: `Bearer ${t}` } })).json(), tokens.viewer);
   if (run2.status !== 'completed' || run2.operator_name !== 'browser test') fail(`run 2: ${run2.status}, operator ${run2.operator_name}`);
 
-  // 7. Paging (one run a page): newest first, older, back to newer; the procedure filter.
+  // 7. Control from the live page: pause (requested at the prompt, taken at the checkpoint
+  // after it), resume, stop.
+  await page.click('nav a[data-nav=start]');
+  await page.waitForSelector('#procedure option[value=multiposition]', { state: 'attached' });
+  await page.selectOption('#procedure', 'multiposition');
+  await page.fill('#param-positions', '8');
+  await page.fill('#param-dwell_s', '60');
+  await page.click('#start-submit');
+  await page.waitForURL(/#\/runs\/3$/);
+  await page.click('nav a[data-nav=live]');
+  await page.waitForSelector('#live-panel #prompt:not([hidden]) #prompt-submit');
+  await page.click('#btn-pause');
+  await page.waitForSelector('#live-events li:text("pause requested")');
+  await page.click('#prompt-submit');
+  await page.waitForSelector('#live-status .status-paused');
+  await page.waitForSelector('#btn-resume:not([disabled])');
+  await shot('08-live-paused.png');
+  await page.click('#btn-resume');
+  await page.waitForSelector('#live-status .status-running');
+  await page.click('#btn-stop');
+  await page.waitForSelector('#live-status .status-stopped', { timeout: 30000 });
+  const run3 = await page.evaluate(async (t) => (await fetch('/api/v1/runs/3', { headers: { Authorization: `Bearer ${t}` } })).json(), tokens.viewer);
+  if (run3.status !== 'stopped') fail(`run 3 is ${run3.status}, not stopped`);
+
+  // 8. Paging (one run a page): newest first, older, back to newer; the procedure filter.
   await page.goto(`${url}/#/runs?limit=1`);
+  await page.waitForSelector('#runs-table tr[data-run="3"]');
+  await page.click('#older');
   await page.waitForSelector('#runs-table tr[data-run="2"]');
   await page.click('#older');
   await page.waitForSelector('#runs-table tr[data-run="1"]');
   await page.click('#newer');
   await page.waitForSelector('#runs-table tr[data-run="2"]');
-  await page.goto(`${url}/#/runs?procedure=multiposition`);
+  await page.click('#newer');
+  await page.waitForSelector('#runs-table tr[data-run="3"]');
+  await page.goto(`${url}/#/runs?procedure=multiposition&status=completed`);
   await page.waitForSelector('#runs-table tr[data-run="2"]');
-  if ((await page.locator('#runs-table tbody tr').count()) !== 1) fail('the procedure filter shows other runs');
+  if ((await page.locator('#runs-table tbody tr').count()) !== 1) fail('the procedure and status filters show other runs');
   await page.goto(`${url}/#/runs`);
   await page.waitForSelector('#runs-table tr[data-run="1"]');
   await page.fill('#filter-text', 'browser');
   await page.click('.filters button[type=submit]');
-  await page.waitForFunction(() => !document.querySelector('#runs-table tr[data-run="1"]') && document.querySelector('#runs-table tr[data-run="2"]'));
+  await page.waitForFunction(() => !document.querySelector('#runs-table tr[data-run="1"]') && document.querySelector('#runs-table tr[data-run="2"]') && document.querySelector('#runs-table tr[data-run="3"]'));
 
-  // 8. The live page shows the last run's state; print media hides the controls.
+  // 9. The live page shows the last run's state; print media hides the controls.
   await page.click('nav a[data-nav=live]');
   await page.waitForSelector('#live-panel');
   await page.goto(`${url}/#/runs/1`);
@@ -214,7 +242,7 @@ async function main() {
   await page.setViewportSize({ width: 760, height: 1000 });  // about A4's printable width
   await page.emulateMedia({ media: 'print' });
   await page.waitForTimeout(300);  // the plots follow their boxes (ResizeObserver)
-  await shot('08-run-print.png');
+  await shot('09-run-print.png');
 
   if (errors.length) fail(`console errors:\n${errors.join('\n')}`);
   log('operator page test passed');

@@ -51,15 +51,22 @@ export function livePanel(el, { runId = null, showError, onFinal = null, onResul
     }
   }
 
+  // The buttons are made once and only enabled/disabled: progress events re-render the panel
+  // several times a second, and a button replaced under the pointer would lose the click.
+  const buttons = {
+    pause: h('button', { id: 'btn-pause', onclick: () => control('pause') }, 'Pause'),
+    resume: h('button', { id: 'btn-resume', onclick: () => control('resume') }, 'Resume'),
+    stop: h('button', { id: 'btn-stop', onclick: () => control('stop') }, 'Stop'),
+    abort: h('button', { id: 'btn-abort', class: 'danger', onclick: () => control('abort') }, 'Abort'),
+  };
+  controls.append(...Object.values(buttons));
+
   function renderControls() {
     const st = finalStatus || (progress && progress.state) || (run && run.status);
     const paused = st === 'paused' || (run && run.status === 'paused');
-    clear(controls, run && !finalStatus ? [
-      h('button', { id: 'btn-pause', onclick: () => control('pause'), disabled: paused }, 'Pause'),
-      h('button', { id: 'btn-resume', onclick: () => control('resume'), disabled: !paused }, 'Resume'),
-      h('button', { id: 'btn-stop', onclick: () => control('stop') }, 'Stop'),
-      h('button', { id: 'btn-abort', class: 'danger', onclick: () => control('abort') }, 'Abort'),
-    ] : null);
+    controls.hidden = !run || !!finalStatus;
+    buttons.pause.disabled = paused;
+    buttons.resume.disabled = !paused;
   }
 
   function renderPrompt() {
@@ -200,6 +207,8 @@ export function livePanel(el, { runId = null, showError, onFinal = null, onResul
       }
     } else if (type === 'event') {
       addRecent(`${d.source}: ${d.message}`, d.level);
+      // Paused and resumed at a checkpoint: no progress event says so, the run's status does.
+      if (run && d.source === 'engine' && /^run (paused|resumed)/.test(d.message || '')) follow(run.id);
     } else if (type === 'state') {
       finalStatus = d.status;
       prompt = null;
