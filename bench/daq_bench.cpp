@@ -5,13 +5,13 @@
 //
 //   daq_bench [--frames N] [--chunk BYTES] [--reps R]   (default 1 M frames, 4096-byte reads, best of 5)
 //
-// Load matters: under other work the figures drop by 2× and more (the 7.5 M frames/s seen in
-// session 4 was the same code as the 12.6 M, on a loaded machine). Each figure is the best of
-// R repetitions, the line prints the load average, and `taskset -c 1 daq_bench` pins one core;
-// compare the ratio to the CRC-only floor of the same run rather than figures across runs.
-//
-// Limit: 1 M frames/s — a 10 h, 200 Hz run (7.2 M frames) replays in under 8 s; live, one
-// core would carry 5000 units at 200 Hz.
+// Load matters: under other work the figures drop by 2× and more, the CRC-only floor with them
+// (session 4's 7.5 M frames/s against 12.6 M before was load, not the driver-table decoder:
+// built side by side and run interleaved, pinned to one core, the decoder before the LV unit
+// (6388713) and this one give the same best figure, 22.4 M and 21.7 M frames/s, 0.45 and 0.46
+// of their floors; docs in daq/README.md). Each figure is the best of R repetitions, the output
+// prints the load average, `taskset -c 1 daq_bench` pins one core; compare the ratio to the
+// CRC-only floor of the same run rather than figures across runs.
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
