@@ -121,19 +121,26 @@ async function streamPlots(el, run, streams, segments) {
     const rate = layout.rate_hz || 1;
     const segs = segments.filter((g) => g.stream === s.stream && g.last_sample !== null)
       .map((g) => ({ from_s: g.first_sample / rate, to_s: g.last_sample / rate, label: g.label }));
-    for (const [names_, title] of [[rateNames, 'Angular rate (bucket means)'], [tempNames, 'Temperatures']]) {
-      if (!names_.length) continue;
-      const chans = await Promise.all(names_.map((n) => channel(run.id, s.stream, n)));
-      const box = h('div', { class: 'plot', dataset: { plot: title.split(' ')[0].toLowerCase() } });
-      el.append(box);
-      // Every channel of a stream has the same buckets; take the x of the first.
-      timePlot(box, {
-        title: `${title} · stream ${s.stream} (${layout.unit_type || ''}), shaded: segments`,
-        yLabel: chans[0].unit,
-        x: chans[0].x,
-        series: names_.map((n, i) => ({ label: n, values: chans[i].x.length === chans[0].x.length ? chans[i].mean : chans[0].x.map(() => null) })),
-        segments: segs,
-      });
+    for (const [group, title] of [[rateNames, 'Angular rate'], [tempNames, 'Temperatures']]) {
+      if (!group.length) continue;
+      const chans = await Promise.all(group.map((n) => channel(run.id, s.stream, n)));
+      // One plot per unit: an lv6 unit's channels 4..6 are accelerations (m/s^2).
+      const units = [...new Set(chans.map((c) => c.unit))];
+      for (const unit of units) {
+        const idx = group.map((_, i) => i).filter((i) => chans[i].unit === unit);
+        const first = chans[idx[0]];
+        const name = unit === 'm/s^2' ? 'Acceleration' : title;
+        const box = h('div', { class: 'plot', dataset: { plot: name.split(' ')[0].toLowerCase() } });
+        el.append(box);
+        // Every channel of a stream has the same buckets; take the x of the first.
+        timePlot(box, {
+          title: `${name} (bucket means) · stream ${s.stream} (${layout.unit_type || ''}), shaded: segments`,
+          yLabel: unit,
+          x: first.x,
+          series: idx.map((i) => ({ label: group[i], values: chans[i].x.length === first.x.length ? chans[i].mean : first.x.map(() => null) })),
+          segments: segs,
+        });
+      }
     }
   }
 }
