@@ -32,6 +32,7 @@ export function livePanel(el, { runId = null, showError, onFinal = null, onResul
     facts, promptBox, controls, message, plotBox, h('h3', {}, 'Recent events'), eventsList));
 
   let plot = null;
+  let plotUnit;
   const labels = [];
 
   function showMessage(e) {
@@ -180,8 +181,15 @@ export function livePanel(el, { runId = null, showError, onFinal = null, onResul
   function onEvent(type, d) {
     if (type === 'samples') {
       const rates = d.rate_dps || {};
+      // One unit's gyros: a daemon with several units tags its samples; an lv6 unit's
+      // accelerometer channels (a1..a3) are not rates.
+      if (d.unit !== undefined) {
+        if (plotUnit === undefined) plotUnit = d.unit;
+        if (d.unit !== plotUnit) return;
+      }
       if (!plot) {
-        labels.push(...Object.keys(rates));
+        const gyros = Object.keys(rates).filter((k) => /^g\d+$/.test(k));
+        labels.push(...(gyros.length ? gyros : Object.keys(rates)));
         plot = livePlot(plotBox, { title: 'Live angular rate (20-sample means)', yLabel: '°/h', labels });
       }
       plot.push(d.t_s, labels.map((k) => (typeof rates[k] === 'number' ? rates[k] * 3600 : null)));

@@ -93,6 +93,8 @@ export function livePlot(el, { title, yLabel, labels, keep = 600, height = 240 }
   return {
     plot,
     push(t, values) {
+      // The daemon's sample index restarts with each run's stream: start the plot afresh.
+      if (data[0].length && t < data[0][data[0].length - 1]) for (const d of data) d.length = 0;
       data[0].push(t);
       values.forEach((v, i) => data[i + 1].push(v));
       if (data[0].length > keep) for (const d of data) d.splice(0, d.length - keep);
