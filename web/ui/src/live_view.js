@@ -2,7 +2,7 @@
 // prompt with an answer form, and pause/resume/stop/abort. Fed by GET /api/v1/live.
 import { api } from './api.js';
 import { clear, duration, h, num, statusBadge } from './dom.js';
-import { subscribe } from './live.js';
+import { onState, subscribe } from './live.js';
 import { livePlot } from './plots.js';
 
 const FINAL = new Set(['completed', 'stopped', 'aborted', 'halted', 'failed', 'interrupted']);
@@ -15,6 +15,7 @@ export function livePanel(el, { runId = null, showError, onFinal = null, onResul
   let progress = null;
   let finalStatus = null;
   const recent = [];
+  let seeded = false;       // recent events filled from the API once
 
   const title = h('h2', {}, 'Live');
   const status = h('span', { id: 'live-status' });
@@ -140,7 +141,8 @@ export function livePanel(el, { runId = null, showError, onFinal = null, onResul
       // A page opened while a prompt waits missed its live event: the run's events tell
       // (an "operator prompt" of a step that has not ended since).
       const ev = await api(`/api/v1/runs/${id}/events?limit=10000`);
-      if (recent.length === 0) {
+      if (!seeded) {
+        seeded = true;
         for (const e of ev.events.slice(-10)) recent.unshift({ text: `${e.source}: ${e.message}`, level: e.level, at: new Date(e.time) });
         renderRecent();
       }
@@ -231,9 +233,20 @@ export function livePanel(el, { runId = null, showError, onFinal = null, onResul
   }
 
   const unsubscribe = subscribe(onEvent);
+  // What happened before the stream was open (a prompt, the end of the run) is read from the
+  // API again each time it opens: the first load below may have raced the connection.
+  const stopState = onState((st) => {
+    if (st !== 'open') return;
+    if (run) follow(run.id);
+    else if (runId !== null) follow(runId);
+    else findActive();
+  });
   if (runId !== null) follow(runId);
   else findActive();
-  return unsubscribe;
+  return () => {
+    stopState();
+    unsubscribe();
+  };
 }
 
 export function liveView(root, { showError }) {
