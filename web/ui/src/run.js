@@ -74,7 +74,7 @@ function errorCell(p) {
   if (typeof p.truth !== 'number' || typeof p.estimate !== 'number') return '–';
   const err = typeof p.error === 'number' ? p.error : p.estimate - p.truth;
   if (p.truth === 0) return num(err, 3);
-  return `${num(err, 3)} (${(100 * err / p.truth).toFixed(1)} %)`;
+  return `${num(err, 3)} (${(100 * err / Math.abs(p.truth)).toFixed(1)} %)`;  // the sign of the error
 }
 
 function resultsSection(results) {
