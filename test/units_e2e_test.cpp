@@ -5,6 +5,7 @@
 // lists them and GET /metrics labels them. The lv6 stream keeps its layout (3 gyros + 3
 // accelerometers at 800 Hz) through the noise pipeline, the samples endpoint and the export.
 #include <gtest/gtest.h>
+#include <signal.h>
 #include <unistd.h>
 
 #include <filesystem>
@@ -218,6 +219,55 @@ TEST_F(UnitsE2E, TwoUnitsFromTwoSimulatorsRecordAStreamEachWithoutLoss) {
   EXPECT_EQ(bad.status, 400) << bad.body;
   EXPECT_NE(bad.body.find("params.unit"), std::string::npos) << bad.body;
   EXPECT_NE(bad.body.find("left, right"), std::string::npos) << bad.body;
+}
+
+// kill -9 during a two-unit run on the second unit (params.unit), restart, resume over HTTP:
+// both streams keep their numbers and names and continue after their last stored sample.
+TEST_F(UnitsE2E, AResumedRunKeepsEveryUnitsStream) {
+  const json a = start_sim();
+  const json b = start_sim();
+  const json config = {
+      {"db", db_},
+      {"units",
+       {{{"name", "a"}, {"device", a["imu"]["device"]}}, {{"name", "b"}, {"device", b["imu"]["device"]}}}},
+      {"http", {{"port", 0}}}};
+  auto c = web::HttpClient::from_url(start_daemon(config));
+  auto r =
+      c.post("/api/v1/runs", {{"procedure", "noise"}, {"params", {{"duration_s", 3600}, {"unit", "b"}}}});
+  ASSERT_EQ(r.status, 201) << r.body;
+  const auto id = r.json().at("id").get<std::int64_t>();
+  auto stored = [&](int stream) {
+    storage::SampleReader reader(db_);
+    for (const auto& s : reader.streams(id))
+      if (s.stream == stream) return s.samples;
+    return std::int64_t{0};
+  };
+  ASSERT_TRUE(test::eventually([&] { return stored(0) > 200 && stored(1) > 200; }, 20s, 20ms));
+  daemon_->signal(SIGKILL);
+  ASSERT_EQ(daemon_->wait(10s), std::optional<int>(128 + SIGKILL));
+  const std::int64_t before0 = stored(0), before1 = stored(1);
+
+  c = web::HttpClient::from_url(start_daemon(config));
+  EXPECT_EQ(c.get("/api/v1/runs/" + std::to_string(id)).json()["status"], "interrupted");
+  ASSERT_EQ(c.post("/api/v1/runs/" + std::to_string(id) + "/resume", json::object()).status, 202);
+  ASSERT_TRUE(
+      test::eventually([&] { return stored(0) > before0 + 200 && stored(1) > before1 + 200; }, 20s, 20ms))
+      << stored(0) << " " << stored(1);
+  EXPECT_EQ(c.post("/api/v1/runs/" + std::to_string(id) + "/stop", json::object()).status, 202);
+  ASSERT_TRUE(test::eventually(
+      [&] { return c.get("/api/v1/runs/" + std::to_string(id)).json()["status"] == "stopped"; }, 30s, 20ms));
+  storage::SampleReader reader(db_);
+  const auto streams = reader.streams(id);
+  ASSERT_EQ(streams.size(), 2u);
+  EXPECT_EQ(streams[0].layout.unit_name, "b") << "the plan's unit stays stream 0";
+  EXPECT_EQ(streams[1].layout.unit_name, "a");
+  for (const auto& s : streams) {
+    const auto samples = reader.read(id, s.stream, s.first_index, s.last_index);
+    EXPECT_EQ(static_cast<std::int64_t>(samples.size()), s.samples);
+    for (std::size_t i = 1; i < samples.size(); ++i)
+      ASSERT_LT(samples[i - 1].index, samples[i].index) << "stream " << s.stream;
+    EXPECT_GT(s.samples, (s.stream == 0 ? before0 : before1) + 200) << "stream " << s.stream << " continued";
+  }
 }
 
 TEST_F(UnitsE2E, LaunchVehicleUnitIsRecordedWithItsLayoutAndAnalysed) {
