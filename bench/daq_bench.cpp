@@ -7,9 +7,9 @@
 //
 // Load matters: under other work the figures drop by 2× and more, the CRC-only floor with them
 // (session 4's 7.5 M frames/s against 12.6 M before was load, not the driver-table decoder:
-// built side by side and run interleaved, pinned to one core, the decoder before the LV unit
-// (6388713) and this one give the same best figure, 22.4 M and 21.7 M frames/s, 0.45 and 0.46
-// of their floors; docs in daq/README.md). Each figure is the best of R repetitions, the output
+// built side by side and run interleaved, pinned to one core at load 1.2–1.5, the decoder
+// before the LV unit (6388713) gives 23.5 M and this one 21.1 M frames/s, 0.47 and 0.46 of their
+// floors; daq/README.md). Each figure is the best of R repetitions, the output
 // prints the load average, `taskset -c 1 daq_bench` pins one core; compare the ratio to the
 // CRC-only floor of the same run rather than figures across runs.
 #include <chrono>
