@@ -5,6 +5,7 @@
 
 #include <chrono>
 #include <ctime>
+#include <stdexcept>
 
 namespace fogrig::storage {
 namespace {
@@ -43,8 +44,29 @@ Database::Database(const std::string& path, DatabaseOptions options) : path_(pat
   }
 }
 
+struct Database::Cached {
+  Statement statement;
+  bool in_use = false;
+};
+
 Database::~Database() {
+  cache_.clear();  // finalize the kept statements first
   if (db_) sqlite3_close_v2(db_);
+}
+
+CachedStatement Database::cached(std::string_view sql) {
+  auto it = cache_.find(std::string(sql));
+  if (it == cache_.end())
+    it = cache_.emplace(std::string(sql), std::make_unique<Cached>(Cached{Statement(*this, sql)})).first;
+  Cached& c = *it->second;
+  if (c.in_use) throw std::logic_error("storage: cached statement already in use: " + it->first);
+  c.in_use = true;
+  return CachedStatement(c.statement, c.in_use);
+}
+
+CachedStatement::~CachedStatement() {
+  st_->reset();
+  *in_use_ = false;
 }
 
 void Database::fail(std::string_view what, std::string_view sql, int rc) const {

@@ -10,9 +10,11 @@
 #pragma once
 
 #include <cstdint>
+#include <memory>
 #include <span>
 #include <string>
 #include <string_view>
+#include <unordered_map>
 
 #include "storage/run_store.hpp"  // StorageError
 
@@ -27,6 +29,7 @@ struct DatabaseOptions {
 };
 
 class Statement;
+class CachedStatement;
 
 class Database {
  public:
@@ -38,6 +41,11 @@ class Database {
   // Runs one or more statements that return no rows of interest.
   void exec(std::string_view sql);
   Statement prepare(std::string_view sql);
+  // The connection's own prepared statement for this SQL, prepared on first use and kept (a
+  // small query costs less than preparing it: GET /api/v1/runs spent 40 % of its time in the
+  // SQL parser). The guard resets it and clears its bindings; one guard per SQL at a time
+  // (std::logic_error otherwise).
+  CachedStatement cached(std::string_view sql);
   // The single value of a one-row, one-column query (e.g. a PRAGMA) as text.
   std::string query_text(std::string_view sql);
   std::int64_t query_int(std::string_view sql);
@@ -51,8 +59,10 @@ class Database {
   [[noreturn]] void fail(std::string_view what, std::string_view sql, int rc) const;
 
  private:
+  struct Cached;
   sqlite3* db_ = nullptr;
   std::string path_;
+  std::unordered_map<std::string, std::unique_ptr<Cached>> cache_;  // finalized before the close
 };
 
 class Statement {
@@ -93,6 +103,20 @@ class Statement {
   Database* db_ = nullptr;
   sqlite3_stmt* stmt_ = nullptr;
   std::string sql_;
+};
+
+class CachedStatement {
+ public:
+  CachedStatement(Statement& st, bool& in_use) noexcept : st_(&st), in_use_(&in_use) {}
+  ~CachedStatement();
+  CachedStatement(const CachedStatement&) = delete;
+  CachedStatement& operator=(const CachedStatement&) = delete;
+  Statement& operator*() const { return *st_; }
+  Statement* operator->() const { return st_; }
+
+ private:
+  Statement* st_;
+  bool* in_use_;
 };
 
 class Transaction {

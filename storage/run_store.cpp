@@ -158,7 +158,8 @@ std::vector<std::int64_t> RunStore::mark_interrupted(const std::string& reason) 
 
 std::optional<RunRecord> RunStore::get_run(std::int64_t run) const {
   std::lock_guard lock(impl_->mu);
-  auto st = impl_->db.prepare(fmt::format("SELECT {} FROM runs WHERE id = ?", kRunColumns));
+  auto guard = impl_->db.cached(fmt::format("SELECT {} FROM runs WHERE id = ?", kRunColumns));
+  Statement& st = *guard;
   st.bind(1, run);
   if (!st.step()) return std::nullopt;
   return read_run(st);
@@ -169,10 +170,15 @@ std::vector<RunRecord> RunStore::list_runs(const RunFilter& filter) const {
   if (filter.limit < 1 || filter.limit > 1000) {
     throw std::invalid_argument(fmt::format("limit {} is out of range 1..1000", filter.limit));
   }
-  auto st = impl_->db.prepare(
+  constexpr const char* kSummaryColumns =
+      "id, procedure, 'null', 'null', 'null', CASE WHEN sim_config IS NULL OR sim_config = 'null' THEN "
+      "'null' "
+      "ELSE '{}' END, status, created_at, started_at, ended_at, operator, reason, progress";
+  auto guard = impl_->db.cached(
       fmt::format("SELECT {} FROM runs WHERE (?1 IS NULL OR status = ?1) AND (?2 IS NULL OR procedure = ?2) "
                   "AND (?3 IS NULL OR id < ?3) ORDER BY id DESC LIMIT ?4",
-                  kRunColumns));
+                  filter.summary ? kSummaryColumns : kRunColumns));
+  Statement& st = *guard;
   if (filter.status) st.bind(1, to_string(*filter.status));
   if (filter.procedure) st.bind(2, *filter.procedure);
   if (filter.before) st.bind(3, *filter.before);
@@ -180,6 +186,16 @@ std::vector<RunRecord> RunStore::list_runs(const RunFilter& filter) const {
   std::vector<RunRecord> out;
   while (st.step()) out.push_back(read_run(st));
   return out;
+}
+
+std::vector<std::int64_t> RunStore::count_by_status() const {
+  std::lock_guard lock(impl_->mu);
+  std::vector<std::int64_t> n(kStatusNames.size(), 0);
+  auto guard = impl_->db.cached("SELECT status, COUNT(*) FROM runs GROUP BY status");
+  Statement& st = *guard;
+  while (st.step())
+    n.at(static_cast<std::size_t>(run_status_from_string(st.column_text(0)))) = st.column_int64(1);
+  return n;
 }
 
 std::int64_t RunStore::begin_segment(std::int64_t run, int stream, const std::string& label,
@@ -208,9 +224,10 @@ void RunStore::end_segment(std::int64_t segment, std::int64_t last_sample) {
 
 std::vector<SegmentRecord> RunStore::segments(std::int64_t run) const {
   std::lock_guard lock(impl_->mu);
-  auto st = impl_->db.prepare(
+  auto guard = impl_->db.cached(
       "SELECT id, run_id, stream, label, kind, first_sample, last_sample, conditions FROM segments "
       "WHERE run_id = ? ORDER BY id");
+  Statement& st = *guard;
   st.bind(1, run);
   std::vector<SegmentRecord> out;
   while (st.step()) {
@@ -232,8 +249,9 @@ std::int64_t RunStore::add_event(std::int64_t run, const std::string& level, con
                                  const std::string& message, const nlohmann::json& data,
                                  std::int64_t sample) {
   std::lock_guard lock(impl_->mu);
-  auto st = impl_->db.prepare(
+  auto guard = impl_->db.cached(
       "INSERT INTO events(run_id, time, sample, level, source, message, data) VALUES (?, ?, ?, ?, ?, ?, ?)");
+  Statement& st = *guard;
   st.bind(1, run).bind(2, utc_now_iso()).bind(3, sample).bind(4, level).bind(5, source).bind(6, message);
   st.bind(7, data.dump()).run();
   return impl_->db.last_insert_rowid();
@@ -241,9 +259,10 @@ std::int64_t RunStore::add_event(std::int64_t run, const std::string& level, con
 
 std::vector<EventRecord> RunStore::events(std::int64_t run, std::int64_t after_id, int limit) const {
   std::lock_guard lock(impl_->mu);
-  auto st = impl_->db.prepare(
+  auto guard = impl_->db.cached(
       "SELECT id, run_id, time, sample, level, source, message, data FROM events WHERE run_id = ? AND id > ? "
       "ORDER BY id LIMIT ?");
+  Statement& st = *guard;
   st.bind(1, run).bind(2, after_id).bind(3, limit);
   std::vector<EventRecord> out;
   while (st.step()) {
@@ -272,9 +291,10 @@ std::int64_t RunStore::put_result(std::int64_t run, const std::string& pipeline,
 
 std::vector<ResultRecord> RunStore::results(std::int64_t run) const {
   std::lock_guard lock(impl_->mu);
-  auto st = impl_->db.prepare(
+  auto guard = impl_->db.cached(
       "SELECT id, run_id, pipeline, version, result, created_at FROM results WHERE id IN "
       "(SELECT max(id) FROM results WHERE run_id = ? GROUP BY pipeline) ORDER BY pipeline");
+  Statement& st = *guard;
   st.bind(1, run);
   std::vector<ResultRecord> out;
   while (st.step()) {

@@ -84,6 +84,10 @@ struct RunFilter {
   std::optional<std::string> procedure;
   int limit = 100;                     // 1..1000
   std::optional<std::int64_t> before;  // ids < before (paging, newest first)
+  // Summary rows only, for lists: params, plan and rig_config are left null and sim_config is
+  // {} for a simulated run (null otherwise) — a thermal plan is ~100 KB of JSON not parsed
+  // per listed run.
+  bool summary = false;
 };
 
 class RunStore {
@@ -110,6 +114,8 @@ class RunStore {
   std::optional<RunRecord> get_run(std::int64_t run) const;
   // Newest first (id descending). A limit outside 1..1000 throws std::invalid_argument.
   std::vector<RunRecord> list_runs(const RunFilter& filter) const;
+  // The number of runs in each status (index: RunStatus), one COUNT query.
+  std::vector<std::int64_t> count_by_status() const;
 
   std::int64_t begin_segment(std::int64_t run, int stream, const std::string& label, const std::string& kind,
                              std::int64_t first_sample, const nlohmann::json& conditions);

@@ -110,6 +110,39 @@ TEST_F(RunStoreTest, MarkInterruptedTurnsRunningAndPausedOnly) {
   EXPECT_EQ(store.get_run(a)->status, RunStatus::running);
 }
 
+TEST_F(RunStoreTest, SummaryListsAndCountsByStatus) {
+  const auto real = make();
+  const auto sim = store.create_run("noise", {{"duration_s", 60}}, {{"steps", json::array({1, 2, 3})}},
+                                    {{"imu", "space4"}}, {{"seed", 7}}, "bob");
+  store.set_status(sim, RunStatus::running);
+  RunFilter f;
+  f.summary = true;
+  const auto rows = store.list_runs(f);
+  ASSERT_EQ(rows.size(), 2u);
+  const auto full = store.list_runs({});
+  for (std::size_t i = 0; i < rows.size(); ++i) {
+    // The summary fields equal the full record's; the big JSON columns are not read.
+    EXPECT_EQ(rows[i].id, full[i].id);
+    EXPECT_EQ(rows[i].procedure, full[i].procedure);
+    EXPECT_EQ(rows[i].status, full[i].status);
+    EXPECT_EQ(rows[i].created_at, full[i].created_at);
+    EXPECT_EQ(rows[i].operator_name, full[i].operator_name);
+    EXPECT_EQ(rows[i].progress, full[i].progress);
+    EXPECT_TRUE(rows[i].plan.is_null());
+    EXPECT_TRUE(rows[i].params.is_null());
+    EXPECT_EQ(rows[i].sim_config.is_null(), full[i].sim_config.is_null());
+  }
+  EXPECT_EQ(rows[0].id, sim);
+  EXPECT_FALSE(rows[0].sim_config.is_null());
+  EXPECT_TRUE(rows[1].sim_config.is_null());
+  const auto n = store.count_by_status();
+  ASSERT_EQ(n.size(), 9u);
+  EXPECT_EQ(n[static_cast<std::size_t>(RunStatus::planned)], 1);
+  EXPECT_EQ(n[static_cast<std::size_t>(RunStatus::running)], 1);
+  EXPECT_EQ(n[static_cast<std::size_t>(RunStatus::completed)], 0);
+  EXPECT_EQ(real, rows[1].id);
+}
+
 TEST_F(RunStoreTest, ListRunsNewestFirstWithFilters) {
   std::vector<std::int64_t> ids;
   for (int i = 0; i < 6; ++i) ids.push_back(make(i % 2 ? "axes-m1" : "bias-static"));

@@ -81,22 +81,10 @@ std::string Api::metrics_text() const {
   {
     std::vector<std::pair<PromLabels, double>> runs;
     auto stores = stores_->lease();
-    for (const auto st :
-         {storage::RunStatus::planned, storage::RunStatus::running, storage::RunStatus::paused,
-          storage::RunStatus::completed, storage::RunStatus::stopped, storage::RunStatus::aborted,
-          storage::RunStatus::halted, storage::RunStatus::failed, storage::RunStatus::interrupted}) {
-      storage::RunFilter f;
-      f.status = st;
-      f.limit = 1000;
-      double n = 0;
-      while (true) {
-        const auto page = stores.runs().list_runs(f);
-        n += static_cast<double>(page.size());
-        if (page.size() < 1000) break;
-        f.before = page.back().id;
-      }
-      runs.push_back({{{"status", std::string(storage::to_string(st))}}, n});
-    }
+    const auto counts = stores.runs().count_by_status();
+    for (std::size_t i = 0; i < counts.size(); ++i)
+      runs.push_back({{{"status", std::string(storage::to_string(static_cast<storage::RunStatus>(i)))}},
+                      static_cast<double>(counts[i])});
     prometheus_family(out, "fogrig_runs", "gauge", "Runs in the database by status", runs);
   }
   if (ctx_.live) {

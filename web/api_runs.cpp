@@ -37,6 +37,7 @@ void add_run_routes(Router& r, const ApiEnv& env) {
     filter.procedure = req.query.get("procedure");
     filter.limit = static_cast<int>(req.query.integer("limit", 1, 1000, 100));
     filter.before = req.query.opt_integer("before", 1, kMaxId);
+    filter.summary = true;
     auto stores = env.stores->lease();
     const auto runs = stores.runs().list_runs(filter);
     nlohmann::json list = nlohmann::json::array();
