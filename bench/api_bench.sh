@@ -65,7 +65,9 @@ bad=$(awk '/Non-2xx/ {print $NF}' "$dir/wrk_runs.txt")
 
 echo "== GET /api/v1/runs/1/samples (10 h run, g1, max_points=1000), one connection, ${seconds}s"
 samples_url="$url/api/v1/runs/1/samples?channel=g1&max_points=1000"
-points=$(curl -sf -H "$auth" "$samples_url" | json 'len(d["min"])')
+# The first request reads the stream's chunk summaries into the server's cache (cold).
+cold=$(curl -sf -o "$dir/samples.json" -w '%{time_total}' -H "$auth" "$samples_url")
+points=$(json 'len(d["min"])' <"$dir/samples.json")
 wrk -t1 -c1 -d"${seconds}s" --latency -H "$auth" "$samples_url" | tee "$dir/wrk_samples.txt"
 s50=$(awk '$1 == "50%" {print $2}' "$dir/wrk_samples.txt")
 s99=$(awk '$1 == "99%" {print $2}' "$dir/wrk_samples.txt")
@@ -78,10 +80,10 @@ for _ in $(seq $((acquire_s * 5 + 300))); do
 done
 rig=$(curl -sf -H "$auth" "$url/api/v1/rig")
 streams=$(curl -sf -H "$auth" "$url/api/v1/runs/2/streams")
-python3 - "$rps" "$p99" "${bad:-0}" "$points" "$s50" "$s99" "$st" "$acquire_s" "$rig" "$streams" <<'PY'
+python3 - "$rps" "$p99" "${bad:-0}" "$points" "$s50" "$s99" "$st" "$acquire_s" "$rig" "$streams" "$cold" <<'PY'
 import json, sys
 rps, p99, bad, points, s50, s99, status, acquire_s = sys.argv[1:9]
-rig, streams = json.loads(sys.argv[9]), json.loads(sys.argv[10])["streams"]
+rig, streams, cold = json.loads(sys.argv[9]), json.loads(sys.argv[10])["streams"], float(sys.argv[11])
 def ms(s):
     return float(s[:-2]) if s.endswith("ms") else float(s[:-2]) / 1000 if s.endswith("us") else float(s[:-1]) * 1000
 units = rig.get("units") or [rig.get("imu", {})]
@@ -98,6 +100,6 @@ ok_loss = status == "completed" and s0["samples"] == span and s0["samples"] >= e
 print(f"GET /api/v1/runs: {rps:.0f} req/s, p99 {ms(p99):.1f} ms, non-2xx {bad} "
       f"(aim >= 5000 req/s: ratio {rps / 5000:.2f}); acquisition loss: {'none' if ok_loss else 'LOSS/FAILED'}")
 print(f"samples endpoint, 10 h run, {points} points: p50 {ms(s50):.1f} ms, p99 {ms(s99):.1f} ms "
-      f"(aim < 50 ms: ratio {ms(s99) / 50:.2f} at p99)")
+      f"(aim < 50 ms: ratio {ms(s99) / 50:.2f} at p99); the first request (cold cache) {cold * 1000:.1f} ms")
 sys.exit(0 if ok_loss and int(bad) == 0 else 1)
 PY

@@ -1,8 +1,11 @@
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
+#include <map>
 #include <mutex>
+#include <utility>
 
 #include "storage/database.hpp"
 #include "storage/sample_codec.hpp"
@@ -51,8 +54,68 @@ struct Bucket {
 
 }  // namespace
 
+struct SummaryCache::Impl {
+  struct Chunk {
+    std::int64_t id, first, last, count;
+    std::size_t offset, size;  // of its summary in Stream::bytes
+  };
+  struct Stream {
+    std::mutex mu;              // held while it is refreshed or walked
+    std::vector<Chunk> chunks;  // by first_index
+    std::vector<std::uint8_t> bytes;
+    std::int64_t samples = 0;
+  };
+  using Key = std::pair<std::int64_t, int>;  // run, stream
+
+  explicit Impl(std::size_t max) : max_chunks(max) {}
+
+  std::shared_ptr<Stream> get(Key key) {
+    std::lock_guard lk(mu);
+    auto& slot = streams[key];
+    if (!slot.stream) slot.stream = std::make_shared<Stream>();
+    slot.used = ++tick;
+    return slot.stream;
+  }
+
+  // `added` summaries were appended to a stream: count them and drop the least recently used
+  // other streams while over the bound (a dropped stream in use lives on with its reader).
+  void grew(Key key, std::size_t added) {
+    std::lock_guard lk(mu);
+    auto it = streams.find(key);
+    if (it == streams.end()) return;
+    it->second.chunks += added;
+    total += added;
+    while (total > max_chunks && streams.size() > 1) {
+      auto lru = streams.end();
+      for (auto s = streams.begin(); s != streams.end(); ++s)
+        if (s->first != key && (lru == streams.end() || s->second.used < lru->second.used)) lru = s;
+      if (lru == streams.end()) break;
+      total -= lru->second.chunks;
+      streams.erase(lru);
+    }
+  }
+
+  struct Slot {
+    std::shared_ptr<Stream> stream;
+    std::size_t chunks = 0;
+    std::uint64_t used = 0;
+  };
+  const std::size_t max_chunks;
+  mutable std::mutex mu;
+  std::map<Key, Slot> streams;
+  std::size_t total = 0;
+  std::uint64_t tick = 0;
+};
+
+SummaryCache::SummaryCache(std::size_t max_chunks) : impl_(std::make_unique<Impl>(max_chunks)) {}
+SummaryCache::~SummaryCache() = default;
+std::size_t SummaryCache::chunks() const {
+  std::lock_guard lk(impl_->mu);
+  return impl_->total;
+}
+
 struct SampleReader::Impl {
-  explicit Impl(const std::string& path) : db(path) {
+  Impl(const std::string& path, std::shared_ptr<SummaryCache> c) : db(path), cache(std::move(c)) {
     migrate(db);
     // Reads map the file instead of copying pages through read(); 1 GiB of address space.
     db.exec("PRAGMA mmap_size=1073741824; PRAGMA cache_size=-32768");
@@ -70,6 +133,32 @@ struct SampleReader::Impl {
     last_of = db.prepare(
         "SELECT last_index FROM sample_chunks WHERE run_id = ? AND stream = ? ORDER BY first_index DESC "
         "LIMIT 1");
+    summaries_after = db.prepare(
+        "SELECT id, first_index, last_index, count, summary FROM sample_chunks "
+        "WHERE run_id = ?1 AND stream = ?2 AND first_index > ?3 ORDER BY first_index");
+  }
+
+  // The cached summaries of a stream, brought up to date (its mutex held by the caller).
+  void refresh(SummaryCache::Impl::Key key, SummaryCache::Impl::Stream& s) {
+    Statement& st = *summaries_after;
+    st.bind(1, key.first).bind(2, key.second);
+    st.bind(3, s.chunks.empty() ? std::numeric_limits<std::int64_t>::min() : s.chunks.back().first);
+    std::size_t added = 0;
+    try {
+      while (st.step()) {
+        const auto blob = st.column_blob(4);
+        s.chunks.push_back({st.column_int64(0), st.column_int64(1), st.column_int64(2), st.column_int64(3),
+                            s.bytes.size(), blob.size()});
+        s.bytes.insert(s.bytes.end(), blob.begin(), blob.end());
+        s.samples += s.chunks.back().count;
+        ++added;
+      }
+    } catch (...) {
+      st.reset();
+      throw;
+    }
+    st.reset();
+    if (added > 0) cache->impl_->grew(key, added);
   }
 
   std::optional<StreamLayout> layout(std::int64_t run, int stream) {
@@ -91,10 +180,13 @@ struct SampleReader::Impl {
 
   mutable std::mutex mu;
   Database db;
-  std::optional<Statement> layout_of, overlapping_data, overlapping_summaries, data_of, first_of, last_of;
+  std::shared_ptr<SummaryCache> cache;
+  std::optional<Statement> layout_of, overlapping_data, overlapping_summaries, data_of, first_of, last_of,
+      summaries_after;
 };
 
-SampleReader::SampleReader(const std::string& db_path) : impl_(std::make_unique<Impl>(db_path)) {}
+SampleReader::SampleReader(const std::string& db_path, std::shared_ptr<SummaryCache> cache)
+    : impl_(std::make_unique<Impl>(db_path, std::move(cache))) {}
 SampleReader::~SampleReader() = default;
 
 std::vector<StreamInfo> SampleReader::streams(std::int64_t run) const {
@@ -117,6 +209,34 @@ std::vector<StreamInfo> SampleReader::streams(std::int64_t run) const {
     if (auto l = impl_->one_index(*impl_->last_of, run, info.stream)) info.last_index = *l;
   }
   return out;
+}
+
+std::optional<StreamInfo> SampleReader::stream(std::int64_t run, int stream) const {
+  std::lock_guard lk(impl_->mu);
+  auto& m = *impl_;
+  auto layout = m.layout(run, stream);
+  if (!layout) return std::nullopt;
+  StreamInfo info;
+  info.stream = stream;
+  info.layout = std::move(*layout);
+  if (m.cache) {
+    const SummaryCache::Impl::Key key{run, stream};
+    const auto s = m.cache->impl_->get(key);
+    std::lock_guard slk(s->mu);
+    m.refresh(key, *s);
+    info.samples = s->samples;
+    if (!s->chunks.empty()) {
+      info.first_index = s->chunks.front().first;
+      info.last_index = s->chunks.back().last;
+    }
+    return info;
+  }
+  auto st = m.db.cached("SELECT coalesce(sum(count), 0) FROM sample_chunks WHERE run_id = ? AND stream = ?");
+  (*st).bind(1, run).bind(2, stream);
+  if ((*st).step()) info.samples = (*st).column_int64(0);
+  if (auto f = m.one_index(*m.first_of, run, stream)) info.first_index = *f;
+  if (auto l = m.one_index(*m.last_of, run, stream)) info.last_index = *l;
+  return info;
 }
 
 std::vector<core::RawSample> SampleReader::read(std::int64_t run, int stream, std::int64_t from,
@@ -151,8 +271,23 @@ std::vector<DecimatedPoint> SampleReader::decimate(std::int64_t run, int stream,
   const auto layout = m.layout(run, stream);
   if (!layout) throw std::invalid_argument(fmt::format("run {} has no stream {}", run, stream));
   const ChannelRef ch = resolve_channel(*layout, channel);
-  const auto first = m.one_index(*m.first_of, run, stream);
-  const auto last = m.one_index(*m.last_of, run, stream);
+  // With a cache: its summaries of the stream, up to date, held for the walk below.
+  std::shared_ptr<SummaryCache::Impl::Stream> cached;
+  std::unique_lock<std::mutex> cached_lock;
+  std::optional<std::int64_t> first, last;
+  if (m.cache) {
+    const SummaryCache::Impl::Key key{run, stream};
+    cached = m.cache->impl_->get(key);
+    cached_lock = std::unique_lock(cached->mu);
+    m.refresh(key, *cached);
+    if (!cached->chunks.empty()) {
+      first = cached->chunks.front().first;
+      last = cached->chunks.back().last;
+    }
+  } else {
+    first = m.one_index(*m.first_of, run, stream);
+    last = m.one_index(*m.last_of, run, stream);
+  }
   if (!first || !last) return {};
   from = std::max(from, *first);
   to = std::min(to, *last);
@@ -167,34 +302,50 @@ std::vector<DecimatedPoint> SampleReader::decimate(std::int64_t run, int stream,
   auto bucket_of = [&](std::int64_t i) { return static_cast<std::size_t>((i - from) / width); };
 
   std::vector<std::int64_t> idx, val;
-  Statement& st = *m.overlapping_summaries;
-  st.bind(1, run).bind(2, stream).bind(3, from).bind(4, to);
-  try {
-    while (st.step()) {
-      const std::int64_t c_first = st.column_int64(1);
-      const std::int64_t c_last = st.column_int64(2);
-      if (c_first >= from && c_last <= to && bucket_of(c_first) == bucket_of(c_last)) {
-        buckets[bucket_of(c_first)].add(decode_summary_channel(st.column_blob(4), ch.temp, ch.index),
-                                        st.column_int64(3));
-        continue;
-      }
-      // A chunk across a bucket edge or the range's ends: decode its samples of this channel.
-      Statement& data = *m.data_of;
-      data.bind(1, st.column_int64(0));
-      idx.clear();
-      val.clear();
-      if (data.step()) decode_chunk_channel(data.column_blob(0), ch.temp, ch.index, idx, val);
-      data.reset();
-      for (std::size_t i = 0; i < idx.size(); ++i) {
-        if (idx[i] >= from && idx[i] <= to) buckets[bucket_of(idx[i])].add(val[i]);
-      }
+  // One overlapping chunk: inside one bucket its summary is enough; across a bucket edge or the
+  // range's ends its samples of this channel are decoded.
+  auto visit = [&](std::int64_t id, std::int64_t c_first, std::int64_t c_last, std::int64_t count,
+                   std::span<const std::uint8_t> summary) {
+    if (c_first >= from && c_last <= to && bucket_of(c_first) == bucket_of(c_last)) {
+      buckets[bucket_of(c_first)].add(decode_summary_channel(summary, ch.temp, ch.index), count);
+      return;
     }
-  } catch (...) {
+    Statement& data = *m.data_of;
+    data.bind(1, id);
+    idx.clear();
+    val.clear();
+    try {
+      if (data.step()) decode_chunk_channel(data.column_blob(0), ch.temp, ch.index, idx, val);
+    } catch (...) {
+      data.reset();
+      throw;
+    }
+    data.reset();
+    for (std::size_t i = 0; i < idx.size(); ++i) {
+      if (idx[i] >= from && idx[i] <= to) buckets[bucket_of(idx[i])].add(val[i]);
+    }
+  };
+  if (cached) {
+    const auto& chunks = cached->chunks;
+    // Chunks do not overlap and come in index order, so their last indices are sorted too.
+    auto it = std::lower_bound(chunks.begin(), chunks.end(), from,
+                               [](const SummaryCache::Impl::Chunk& c, std::int64_t v) { return c.last < v; });
+    for (; it != chunks.end() && it->first <= to; ++it)
+      visit(it->id, it->first, it->last, it->count,
+            std::span<const std::uint8_t>(cached->bytes.data() + it->offset, it->size));
+  } else {
+    Statement& st = *m.overlapping_summaries;
+    st.bind(1, run).bind(2, stream).bind(3, from).bind(4, to);
+    try {
+      while (st.step())
+        visit(st.column_int64(0), st.column_int64(1), st.column_int64(2), st.column_int64(3),
+              st.column_blob(4));
+    } catch (...) {
+      st.reset();
+      throw;
+    }
     st.reset();
-    m.data_of->reset();
-    throw;
   }
-  st.reset();
 
   std::vector<DecimatedPoint> out;
   out.reserve(nbuckets);

@@ -120,6 +120,26 @@ struct DecimatedPoint {
   std::int64_t count = 0;
 };
 
+// Chunk summaries (index range, count, summary bytes) of streams kept in memory, shared by the
+// readers of one database (e.g. an HTTP server's pool of connections): a decimated read of a
+// 10 h stream then walks its 36 000 summaries in memory instead of through SQLite (~60 ms each
+// time before), and a growing stream's new chunks are fetched incrementally (chunks are never
+// rewritten). At most `max_chunks` summaries are kept; the least recently used streams go
+// first. Thread-safe.
+class SummaryCache {
+ public:
+  explicit SummaryCache(std::size_t max_chunks = 4'000'000);
+  ~SummaryCache();
+  SummaryCache(const SummaryCache&) = delete;
+  SummaryCache& operator=(const SummaryCache&) = delete;
+  std::size_t chunks() const;  // summaries held now
+
+ private:
+  friend class SampleReader;
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
 // Channel selectors for decimated reads: rate channel i by its layout name (channel_names[i])
 // or by the positional alias "g<i+1>" (so lv6 "g4" is its first accelerometer; SI: counts ×
 // rate_lsb), "t1".."t<n>" (temperature °C). Buckets are
@@ -129,12 +149,15 @@ struct DecimatedPoint {
 // connection; its methods are serialised internally (thread-safe).
 class SampleReader {
  public:
-  explicit SampleReader(const std::string& db_path);
+  // With a cache, decimate() and stream() read chunk summaries through it.
+  explicit SampleReader(const std::string& db_path, std::shared_ptr<SummaryCache> cache = nullptr);
   ~SampleReader();
   SampleReader(const SampleReader&) = delete;
   SampleReader& operator=(const SampleReader&) = delete;
 
   std::vector<StreamInfo> streams(std::int64_t run) const;
+  // One stream's info (the same as its streams() entry), or nullopt when the run has no such stream.
+  std::optional<StreamInfo> stream(std::int64_t run, int stream) const;
   // Stored samples of a stream with from <= index <= to, in index order.
   std::vector<core::RawSample> read(std::int64_t run, int stream, std::int64_t from, std::int64_t to) const;
   // At most max_points buckets over [from, to] of one channel; throws std::invalid_argument

@@ -143,45 +143,106 @@ TEST_F(SampleStoreTest, DecimateMatchesBruteForce) {
     w.open_stream(run, 0, StreamLayout{});
     w.push(run, 0, a);
   }
-  SampleReader r(path);
+  // The same contract read through SQLite and through a summary cache (cold, then warm).
+  auto cache = std::make_shared<SummaryCache>();
+  for (int pass = 0; pass < 3; ++pass) {
+    SampleReader r(path, pass == 0 ? nullptr : cache);
+    const double lsb = default_rate_lsb_rads();
+    EXPECT_NEAR(lsb, 4.76837158203125e-7 * M_PI / 180.0, 1e-22);
+    struct Case {
+      std::string channel;
+      bool temp;
+      int ch;
+      double scale;
+      std::int64_t from, to;
+      int points;
+    };
+    for (const Case& c : std::vector<Case>{{"g1", false, 0, lsb, 0, 1 << 30, 1000},
+                                           {"g3", false, 2, lsb, 1234, 40000, 77},
+                                           {"t2", true, 1, 1.0 / 256.0, -100, 54999, 1},
+                                           {"g4", false, 3, lsb, 30000, 30005, 1000},
+                                           {"t4", true, 3, 1.0 / 256.0, 19990, 25010, 3}}) {
+      const auto got = r.decimate(run, 0, c.channel, c.from, c.to, c.points);
+      const auto want = reference_decimate(a, c.temp, c.ch, c.scale, c.from, c.to, c.points);
+      ASSERT_EQ(got.size(), want.size()) << c.channel;
+      ASSERT_LE(got.size(), static_cast<std::size_t>(c.points));
+      for (std::size_t i = 0; i < got.size(); ++i) {
+        EXPECT_EQ(got[i].from, want[i].from) << c.channel << " " << i;
+        EXPECT_EQ(got[i].to, want[i].to);
+        EXPECT_EQ(got[i].count, want[i].count);
+        EXPECT_DOUBLE_EQ(got[i].min, want[i].min);
+        EXPECT_DOUBLE_EQ(got[i].max, want[i].max);
+        EXPECT_NEAR(got[i].mean, want[i].mean, 1e-12 * std::abs(want[i].mean) + 1e-15);
+      }
+    }
+    // Earth rate + bias of gyro 1 (7177 LSB) is recovered as the overall mean, in rad/s.
+    const auto one = r.decimate(run, 0, "g1", 0, 1 << 30, 1);
+    ASSERT_EQ(one.size(), 1u);
+    EXPECT_EQ(one[0].count, 50000);
+    EXPECT_NEAR(one[0].mean / lsb, 7177.0, 3 * 2471.0 / std::sqrt(50000.0));
+    EXPECT_THROW(r.decimate(run, 0, "g5", 0, 10, 10), std::invalid_argument);
+    EXPECT_THROW(r.decimate(run, 0, "x", 0, 10, 10), std::invalid_argument);
+    EXPECT_THROW(r.decimate(run, 3, "g1", 0, 10, 10), std::invalid_argument);
+    EXPECT_THROW(r.decimate(run, 0, "g1", 0, 10, 0), std::invalid_argument);
+    EXPECT_TRUE(r.decimate(run, 0, "g1", 10, 5, 10).empty());
+    const auto info = r.stream(run, 0);
+    ASSERT_TRUE(info.has_value());
+    EXPECT_EQ(info->samples, 50000);
+    EXPECT_EQ(info->first_index, a.front().index);
+    EXPECT_EQ(info->last_index, a.back().index);
+    EXPECT_FALSE(r.stream(run, 3).has_value());
+  }
+  EXPECT_EQ(cache->chunks(), static_cast<std::size_t>(chunk_rows(0)));
+}
+
+TEST_F(SampleStoreTest, CachedSummariesFollowAGrowingStreamAndStayBounded) {
+  const auto a = make(30000, 7);
+  const std::vector<RawSample> head(a.begin(), a.begin() + 12000);
+  const std::vector<RawSample> tail(a.begin() + 12000, a.end());
+  SampleWriterOptions o;
+  o.chunk_samples = 200;
+  {
+    SampleWriter w(path, o);
+    w.open_stream(run, 0, StreamLayout{});
+    w.push(run, 0, head);
+  }
+  auto cache = std::make_shared<SummaryCache>(200);  // 150 chunks per stream below
+  SampleReader r(path, cache);
   const double lsb = default_rate_lsb_rads();
-  EXPECT_NEAR(lsb, 4.76837158203125e-7 * M_PI / 180.0, 1e-22);
-  struct Case {
-    std::string channel;
-    bool temp;
-    int ch;
-    double scale;
-    std::int64_t from, to;
-    int points;
-  };
-  for (const Case& c : std::vector<Case>{{"g1", false, 0, lsb, 0, 1 << 30, 1000},
-                                         {"g3", false, 2, lsb, 1234, 40000, 77},
-                                         {"t2", true, 1, 1.0 / 256.0, -100, 54999, 1},
-                                         {"g4", false, 3, lsb, 30000, 30005, 1000},
-                                         {"t4", true, 3, 1.0 / 256.0, 19990, 25010, 3}}) {
-    const auto got = r.decimate(run, 0, c.channel, c.from, c.to, c.points);
-    const auto want = reference_decimate(a, c.temp, c.ch, c.scale, c.from, c.to, c.points);
-    ASSERT_EQ(got.size(), want.size()) << c.channel;
-    ASSERT_LE(got.size(), static_cast<std::size_t>(c.points));
+  auto check = [&](const std::vector<RawSample>& stored) {
+    const auto got = r.decimate(run, 0, "g2", 0, 1 << 30, 97);
+    const auto want = reference_decimate(stored, false, 1, lsb, 0, 1 << 30, 97);
+    ASSERT_EQ(got.size(), want.size());
     for (std::size_t i = 0; i < got.size(); ++i) {
-      EXPECT_EQ(got[i].from, want[i].from) << c.channel << " " << i;
-      EXPECT_EQ(got[i].to, want[i].to);
+      EXPECT_EQ(got[i].from, want[i].from);
       EXPECT_EQ(got[i].count, want[i].count);
       EXPECT_DOUBLE_EQ(got[i].min, want[i].min);
       EXPECT_DOUBLE_EQ(got[i].max, want[i].max);
-      EXPECT_NEAR(got[i].mean, want[i].mean, 1e-12 * std::abs(want[i].mean) + 1e-15);
     }
+    EXPECT_EQ(r.stream(run, 0)->samples, static_cast<std::int64_t>(stored.size()));
+    EXPECT_EQ(r.stream(run, 0)->last_index, stored.back().index);
+  };
+  check(head);
+  EXPECT_EQ(cache->chunks(), 60u);
+  {
+    SampleWriter w(path, o);  // the stream grows after the cache has read it (as on a resume)
+    w.open_stream(run, 0, StreamLayout{});
+    w.push(run, 0, tail);
   }
-  // Earth rate + bias of gyro 1 (7177 LSB) is recovered as the overall mean, in rad/s.
-  const auto one = r.decimate(run, 0, "g1", 0, 1 << 30, 1);
-  ASSERT_EQ(one.size(), 1u);
-  EXPECT_EQ(one[0].count, 50000);
-  EXPECT_NEAR(one[0].mean / lsb, 7177.0, 3 * 2471.0 / std::sqrt(50000.0));
-  EXPECT_THROW(r.decimate(run, 0, "g5", 0, 10, 10), std::invalid_argument);
-  EXPECT_THROW(r.decimate(run, 0, "x", 0, 10, 10), std::invalid_argument);
-  EXPECT_THROW(r.decimate(run, 3, "g1", 0, 10, 10), std::invalid_argument);
-  EXPECT_THROW(r.decimate(run, 0, "g1", 0, 10, 0), std::invalid_argument);
-  EXPECT_TRUE(r.decimate(run, 0, "g1", 10, 5, 10).empty());
+  check(a);
+  EXPECT_EQ(cache->chunks(), 150u);
+  // A second stream pushes the cache past its bound: the first stream is dropped, and read
+  // again (correctly) when asked for.
+  const auto run2 = runs.create_run("bias-static", {}, {}, {}, nullptr, "test");
+  {
+    SampleWriter w(path, o);
+    w.open_stream(run2, 0, StreamLayout{});
+    w.push(run2, 0, a);
+  }
+  EXPECT_EQ(r.stream(run2, 0)->samples, 30000);
+  EXPECT_EQ(cache->chunks(), 150u);
+  check(a);
+  EXPECT_EQ(cache->chunks(), 150u);
 }
 
 TEST_F(SampleStoreTest, BackPressureBlocksAndDropsNothing) {

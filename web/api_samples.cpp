@@ -78,10 +78,7 @@ void add_sample_routes(Router& r, const ApiEnv& env) {
 
     auto stores = env.stores->lease();
     require_run(stores.runs(), id);
-    std::optional<storage::StreamInfo> info;
-    for (auto& s : stores.samples().streams(id)) {
-      if (s.stream == stream) info = std::move(s);
-    }
+    const std::optional<storage::StreamInfo> info = stores.samples().stream(id, stream);
     if (!info) throw NotFound(fmt::format("run {} has no stream {}", id, stream), "stream");
     const Channel channel = resolve_channel(info->layout, q.get_or("channel", "g1"));
     const auto [unit, scale] = output_unit(channel.quantity, q);

@@ -2,7 +2,8 @@
 //
 // RunStore owns one SQLite connection and is not thread-safe; a request leases a pair for its
 // duration, so concurrent requests never share a connection and no request waits for another.
-// Returned pairs are kept for reuse (at most max_idle; the rest are closed). Thread-safe.
+// Returned pairs are kept for reuse (at most max_idle; the rest are closed). The sample readers
+// share one storage::SummaryCache. Thread-safe.
 #pragma once
 
 #include <cstddef>
@@ -19,7 +20,8 @@ namespace fogrig::web {
 class StorePool {
  public:
   struct Stores {
-    explicit Stores(const std::string& path) : runs(path), samples(path) {}
+    Stores(const std::string& path, std::shared_ptr<storage::SummaryCache> cache)
+        : runs(path), samples(path, std::move(cache)) {}
     storage::RunStore runs;
     storage::SampleReader samples;
   };
@@ -42,7 +44,9 @@ class StorePool {
     std::unique_ptr<Stores> stores_;
   };
 
-  StorePool(std::string db_path, std::size_t max_idle) : path_(std::move(db_path)), max_idle_(max_idle) {}
+  // The pairs share one cache of chunk summaries (decimated reads of long runs from memory).
+  StorePool(std::string db_path, std::size_t max_idle)
+      : path_(std::move(db_path)), max_idle_(max_idle), cache_(std::make_shared<storage::SummaryCache>()) {}
 
   // Reuses an idle pair or opens a new one (throws storage::StorageError on failure).
   Lease lease() {
@@ -54,7 +58,7 @@ class StorePool {
         return Lease(*this, std::move(s));
       }
     }
-    return Lease(*this, std::make_unique<Stores>(path_));
+    return Lease(*this, std::make_unique<Stores>(path_, cache_));
   }
 
   const std::string& path() const { return path_; }
@@ -67,6 +71,7 @@ class StorePool {
 
   std::string path_;
   std::size_t max_idle_;
+  std::shared_ptr<storage::SummaryCache> cache_;
   std::mutex mutex_;
   std::vector<std::unique_ptr<Stores>> idle_;
 };
