@@ -65,7 +65,7 @@ bad=$(awk '/Non-2xx/ {print $NF}' "$dir/wrk_runs.txt")
 
 echo "== GET /api/v1/runs/1/samples (10 h run, g1, max_points=1000), one connection, ${seconds}s"
 samples_url="$url/api/v1/runs/1/samples?channel=g1&max_points=1000"
-# The first request reads the stream's chunk summaries into the server's cache (cold).
+# The first request for run 1 (its summaries were read into the cache at start-up, in the background).
 cold=$(curl -sf -o "$dir/samples.json" -w '%{time_total}' -H "$auth" "$samples_url")
 points=$(json 'len(d["min"])' <"$dir/samples.json")
 wrk -t1 -c1 -d"${seconds}s" --latency -H "$auth" "$samples_url" | tee "$dir/wrk_samples.txt"
@@ -100,6 +100,6 @@ ok_loss = status == "completed" and s0["samples"] == span and s0["samples"] >= e
 print(f"GET /api/v1/runs: {rps:.0f} req/s, p99 {ms(p99):.1f} ms, non-2xx {bad} "
       f"(aim >= 5000 req/s: ratio {rps / 5000:.2f}); acquisition loss: {'none' if ok_loss else 'LOSS/FAILED'}")
 print(f"samples endpoint, 10 h run, {points} points: p50 {ms(s50):.1f} ms, p99 {ms(s99):.1f} ms "
-      f"(aim < 50 ms: ratio {ms(s99) / 50:.2f} at p99); the first request (cold cache) {cold * 1000:.1f} ms")
+      f"(aim < 50 ms: ratio {ms(s99) / 50:.2f} at p99); the first request {cold * 1000:.1f} ms")
 sys.exit(0 if ok_loss and int(bad) == 0 else 1)
 PY

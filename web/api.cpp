@@ -65,6 +65,21 @@ Api::Api(ApiContext ctx)
   detail::add_sample_routes(router_, env);
   detail::add_control_routes(router_, env);
   if (!ctx_.static_dir.empty()) router_.set_fallback(detail::static_files(ctx_.static_dir));
+  warmer_ = std::jthread([pool = stores_.get()](const std::stop_token& stop) {
+    try {
+      auto stores = pool->lease();
+      storage::RunFilter newest;
+      newest.limit = 20;
+      newest.summary = true;
+      for (const auto& run : stores.runs().list_runs(newest))
+        for (const auto& s : stores.samples().streams(run.id)) {
+          if (stop.stop_requested()) return;
+          stores.samples().stream(run.id, s.stream);  // reads its summaries into the cache
+        }
+    } catch (const std::exception&) {
+      // Only a head start: a request reads what it needs itself and reports any error.
+    }
+  });
 }
 
 Api::~Api() = default;

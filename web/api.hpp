@@ -21,6 +21,7 @@
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "web/auth.hpp"
@@ -101,6 +102,9 @@ class Api {
   std::unique_ptr<Authenticator> auth_;
   std::unique_ptr<HttpMetrics> http_metrics_;
   Router router_;
+  // Reads the chunk summaries of the newest runs into the pool's cache in the background, so
+  // their plots answer fast from the first request; last member: stopped and joined first.
+  std::jthread warmer_;
 };
 
 }  // namespace fogrig::web
