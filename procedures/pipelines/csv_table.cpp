@@ -15,7 +15,7 @@
 #include <string_view>
 #include <thread>
 
-#if defined(__SSE2__)
+#if defined(__SSE2__) && defined(__x86_64__)
 #include <emmintrin.h>
 #endif
 
@@ -344,7 +344,7 @@ namespace {
 // cost a tenth of the whole read.
 std::size_t count_lines(const char* p, const char* e) {
   std::size_t n = 0;
-#if defined(__SSE2__)
+#if defined(__SSE2__) && defined(__x86_64__)
   const __m128i newline = _mm_set1_epi8('\n');
   while (e - p >= 16) {
     // Up to 255 steps per round: each byte lane counts its matches (cmpeq is −1 per match).
