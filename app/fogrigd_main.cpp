@@ -1,9 +1,10 @@
 // fogrigd: the daemon on a rig. fogrigd --config FILE (docs/daemon.md).
-#include <fstream>
-#include <iostream>
+#include <spdlog/spdlog.h>
 
 #include <CLI/CLI.hpp>
-#include <spdlog/spdlog.h>
+#include <cstdio>
+#include <fstream>
+#include <iostream>
 
 #include "app/runtime/daemon.hpp"
 #include "app/runtime/signals.hpp"
@@ -12,7 +13,9 @@
 int main(int argc, char** argv) {
   CLI::App app{"fogrigd — the fogrig daemon: procedures, acquisition, storage and the HTTP API", "fogrigd"};
   std::string config_path;
-  app.add_option("--config", config_path, "daemon configuration (JSON)")->required()->check(CLI::ExistingFile);
+  app.add_option("--config", config_path, "daemon configuration (JSON)")
+      ->required()
+      ->check(CLI::ExistingFile);
   CLI11_PARSE(app, argc, argv);
   try {
     std::ifstream in(config_path);
@@ -24,8 +27,13 @@ int main(int argc, char** argv) {
       options.static_dir = fogrig::web::operator_page_dir();
     fogrig::app::SignalWatcher signals;
     fogrig::app::Daemon daemon(options);
-    std::cout << nlohmann::json{{"url", daemon.url()}, {"db", options.db_path}, {"imu", options.imu_device}}.dump()
-              << std::endl;
+    // The machine-read first line, in one write: the daemon's threads already log to stdout, and
+    // a log line must not land inside it (a test once read the JSON with a log line appended).
+    const std::string ready =
+        nlohmann::json{{"url", daemon.url()}, {"db", options.db_path}, {"imu", options.imu_device}}.dump() +
+        "\n";
+    std::fwrite(ready.data(), 1, ready.size(), stdout);
+    std::fflush(stdout);
     signals.wait();
     spdlog::info("fogrigd: shutting down");
     return 0;

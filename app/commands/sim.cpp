@@ -10,6 +10,7 @@
 #include <pthread.h>
 
 #include <csignal>
+#include <cstdio>
 #include <iostream>
 #include <memory>
 
@@ -55,7 +56,10 @@ int run_sim(const SimOptions& o) {
   }
   sim::VirtualRig& rig = *rig_ptr;
   rig.start(speed);
-  std::cout << rig.endpoints().dump() << std::endl;  // the first stdout line, flushed
+  // The first stdout line, flushed, in one write (the rig's threads may log to stdout already).
+  const std::string endpoints = rig.endpoints().dump() + "\n";
+  std::fwrite(endpoints.data(), 1, endpoints.size(), stdout);
+  std::fflush(stdout);
 
   int sig = 0;
   sigwait(&signals, &sig);
