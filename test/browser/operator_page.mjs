@@ -178,7 +178,21 @@ async function main() {
   await page.click('#prompt-submit');
   await page.waitForSelector('#prompt', { state: 'hidden' });
   await page.goto(`${url}/#/runs/2`);
-  await page.waitForSelector('.run-head h1 .status-completed', { timeout: 40000 });
+  try {
+    await page.waitForSelector('.run-head h1 .status-completed', { timeout: 40000 });
+  } catch (e) {
+    // Say where the run stood (it failed once in CI with no clue: stalled run or stale page?).
+    const why = await page.evaluate(async (t) => {
+      const h = { headers: { Authorization: `Bearer ${t}` } };
+      const run = await (await fetch('/api/v1/runs/2', h)).json();
+      const ev = await (await fetch('/api/v1/runs/2/events', h)).json();
+      return { status: run.status, reason: run.reason, progress: run.progress,
+               events: ev.events.slice(-15).map((x) => `${x.time} ${x.source}: ${x.message}`) };
+    }, tokens.viewer);
+    console.log(`run 2 after 40 s: ${JSON.stringify(why, null, 1)}`);
+    await shot('07-run-not-completed.png');
+    throw e;
+  }
   await page.waitForFunction(() => document.querySelectorAll('#plots .plot canvas').length >= 2, null, { timeout: 20000 });
   const events = await page.textContent('#events');
   if (!/run completed/.test(events)) fail('run 2 has no "run completed" event');
