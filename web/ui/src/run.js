@@ -186,8 +186,19 @@ export function runView(root, id, { go, showError }) {
           timer = setTimeout(() => go(location.hash), 1200);
         };
         const stop = livePanel(live, { runId: run.id, showError, onFinal: settle, onResult: settle });
+        // And a slow poll of the run's state, should the live stream miss the final event (e.g.
+        // the run ended while the stream was connecting).
+        const poll = setInterval(async () => {
+          try {
+            const now = await api(`/api/v1/runs/${id}`);
+            if (!ACTIVE.has(now.status)) settle();
+          } catch (e) {
+            // the next poll or the live stream tells
+          }
+        }, 3000);
         stopLive = () => {
           clearTimeout(timer);
+          clearInterval(poll);
           stop();
         };
       }
