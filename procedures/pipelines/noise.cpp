@@ -222,6 +222,21 @@ nlohmann::json coefficients_json(const NoiseCoefficients& c) {
           {"R_dph_h", number_or_null(c.r)}};
 }
 
+// The overlapping ADEV of one series (≥ 64 samples) and its IEEE-952 fit, for gyros and
+// accelerometers alike.
+std::pair<AllanCurve, CoefficientFit> allan_fit(const std::string& name, const std::vector<double>& series,
+                                                double rate_hz, const NoiseOptions& opt) {
+  if (series.size() < 64)
+    throw std::invalid_argument("noise: series '" + name + "' has " + std::to_string(series.size()) +
+                                " samples (need ≥ 64)");
+  AllanOptions aopt;
+  aopt.taus = opt.taus;
+  aopt.edf = opt.edf;
+  AllanCurve curve = overlapping_adev(series, rate_hz, aopt);
+  CoefficientFit fit = fit_allan_model(curve);
+  return {std::move(curve), std::move(fit)};
+}
+
 }  // namespace
 
 Result run_noise(const NoiseInput& input) {
@@ -241,14 +256,7 @@ Result run_noise(const NoiseInput& input) {
   for (std::size_t g = 0; g < input.names.size(); ++g) {
     const std::string& name = input.names[g];
     const std::vector<double>& rate = input.rates_rads[g];
-    if (rate.size() < 64)
-      throw std::invalid_argument("noise: series '" + name + "' has " + std::to_string(rate.size()) +
-                                  " samples (need ≥ 64)");
-    AllanOptions aopt;
-    aopt.taus = opt.taus;
-    aopt.edf = opt.edf;
-    const AllanCurve curve = overlapping_adev(rate, input.rate_hz, aopt);
-    const CoefficientFit fit = fit_allan_model(curve);
+    const auto [curve, fit] = allan_fit(name, rate, input.rate_hz, opt);
     const NoiseCoefficients est = to_report_units(fit.value);
     const NoiseCoefficients se = to_report_units(fit.std_error);
     const NoiseCoefficients slopes = to_report_units(read_slopes(curve));
@@ -330,14 +338,7 @@ Result run_noise(const NoiseInput& input) {
     for (std::size_t a = 0; a < input.accel_names.size(); ++a) {
       const std::string& name = input.accel_names[a];
       const std::vector<double>& acc = input.accels_mps2[a];
-      if (acc.size() < 64)
-        throw std::invalid_argument("noise: series '" + name + "' has " + std::to_string(acc.size()) +
-                                    " samples (need ≥ 64)");
-      AllanOptions aopt;
-      aopt.taus = opt.taus;
-      aopt.edf = opt.edf;
-      const AllanCurve curve = overlapping_adev(acc, input.rate_hz, aopt);
-      const CoefficientFit fit = fit_allan_model(curve);  // in m/s²: N in m/s²·√s, B in m/s²
+      const auto [curve, fit] = allan_fit(name, acc, input.rate_hz, opt);  // N in m/s²·√s, B in m/s²
       const double n_ug = fit.value.n / kUg, b_ug = fit.value.b / kUg;
       const double n_se = fit.std_error.n / kUg, b_se = fit.std_error.b / kUg;
       for (const auto& [prefix, unit, value, error] :
