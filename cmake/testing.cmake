@@ -4,16 +4,32 @@ include(GoogleTest)
 if(FOGRIG_BUILD_TESTS)
   enable_testing()
 endif()
+# The paths of test/test_paths.hpp, in one generated file: test sources are compiled with no
+# absolute path on their command line, so ccache (CCACHE_BASEDIR) shares them between clones.
+if(FOGRIG_BUILD_TESTS)
+  file(GENERATE OUTPUT ${PROJECT_BINARY_DIR}/fogrig_test_paths.cpp CONTENT
+"#include \"test/test_paths.hpp\"
+namespace fogrig::test_paths {
+const char* source_dir() { return \"${PROJECT_SOURCE_DIR}\"; }
+const char* binary_dir() { return \"${PROJECT_BINARY_DIR}\"; }
+const char* fogrig_cli() { return \"$<TARGET_FILE:fogrig>\"; }
+const char* fogrigd() { return \"$<TARGET_FILE:fogrigd>\"; }
+}  // namespace fogrig::test_paths
+")
+  add_library(fogrig_test_paths STATIC ${PROJECT_BINARY_DIR}/fogrig_test_paths.cpp)
+  target_link_libraries(fogrig_test_paths PRIVATE fogrig::options)
+endif()
+
 function(fogrig_add_tests)
   if(NOT FOGRIG_BUILD_TESTS)
     return()
   endif()
   cmake_parse_arguments(T "" "NAME" "SOURCES;LIBS" ${ARGN})
   add_executable(${T_NAME} ${T_SOURCES})
-  target_link_libraries(${T_NAME} PRIVATE ${T_LIBS} fogrig::options GTest::gtest GTest::gtest_main GTest::gmock)
-  target_compile_definitions(${T_NAME} PRIVATE
-    FOGRIG_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
-    FOGRIG_BINARY_DIR="${PROJECT_BINARY_DIR}")
+  target_link_libraries(${T_NAME} PRIVATE ${T_LIBS} fogrig_test_paths fogrig::options GTest::gtest GTest::gtest_main
+                        GTest::gmock)
+  # FOGRIG_SOURCE_DIR, FOGRIG_BINARY_DIR, FOGRIG_CLI, FOGRIGD (test/test_paths.hpp).
+  target_compile_options(${T_NAME} PRIVATE -include ${PROJECT_SOURCE_DIR}/test/test_paths.hpp)
   gtest_discover_tests(${T_NAME} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
 endfunction()
 

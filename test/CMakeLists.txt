@@ -5,8 +5,6 @@ if(integration_sources)
     SOURCES ${integration_sources} ${CMAKE_CURRENT_SOURCE_DIR}/child_process.cpp
     LIBS fogrig::web fogrig::procedures fogrig::storage fogrig::sim fogrig::daq)
   add_dependencies(integration_tests fogrig fogrigd)
-  target_compile_definitions(integration_tests PRIVATE
-    FOGRIG_CLI="$<TARGET_FILE:fogrig>" FOGRIGD="$<TARGET_FILE:fogrigd>")
 endif()
 
 # The operator page in a real browser (test/browser, docs/operator-page.md): Debian's chromium,
@@ -24,4 +22,16 @@ if(TARGET fogrig_web_ui)
     message(WARNING "chromium not found: the browser test of the operator page is not registered "
                     "(scripts/install-deps installs Debian's chromium)")
   endif()
+endif()
+
+# Load (issue 9): wrk against the API while fogrigd acquires 4 units of 200 Hz in real time
+# (bench/load_bench.sh, 5 s per endpoint; 60 s with FOGRIG_LONG=1); fails on any lost frame,
+# stream gap or non-2xx reply. Needs wrk (scripts/install-deps).
+find_program(FOGRIG_WRK wrk)
+if(FOGRIG_WRK)
+  add_test(NAME load.four_units
+    COMMAND ${PROJECT_SOURCE_DIR}/bench/load_bench.sh ${CMAKE_BINARY_DIR} ci 4)
+  set_tests_properties(load.four_units PROPERTIES LABELS load TIMEOUT 600)
+else()
+  message(WARNING "wrk not found: the load test is not registered (scripts/install-deps installs it)")
 endif()

@@ -91,7 +91,7 @@ TEST(StaticFiles, ShippedIndexPageIsServed) {
   testing::TempDir dir;
   ApiContext ctx;
   ctx.db_path = dir.file("runs.db");
-  ctx.static_dir = FOGRIG_SOURCE_DIR "/web/static";
+  ctx.static_dir = std::string(FOGRIG_SOURCE_DIR) + "/web/static";
   Api api(ctx);
   const auto r = api.handle(Request::from_target("GET", "/"));
   EXPECT_EQ(r.status, 200);
