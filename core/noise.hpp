@@ -19,6 +19,23 @@ struct NoiseParams {
   double bi_tau_max_s = 3.0e4;
 };
 
+// The Gauss–Markov terms by which GyroNoise approximates flicker noise of bias instability B
+// (rad/s or any rate unit; the variances come out in its square): correlation times τ_k from
+// tau_min_s, two per decade, up to tau_max_s, each of standard deviation q = B·√(Δ/π)
+// (Δ = ln 10 / 2, the spacing in ln τ), so the sum has the one-sided PSD ≈ B²/(π f) between
+// the corners and the Allan floor ≈ 0.6643·B. Pipelines use it to model what the bias
+// instability does to a mean.
+struct GaussMarkovTerm {
+  double tau_s;
+  double sigma;  // in the unit of bias_instability
+};
+std::vector<GaussMarkovTerm> flicker_terms(double bias_instability, double tau_min_s, double tau_max_s);
+
+// Covariance of the means of a unit-variance first-order Gauss–Markov process (correlation
+// time tau_s) over two intervals of lengths t1_s and t2_s, the second starting gap_s ≥ 0 after
+// the first ends (gap_s < 0: the same interval, t1_s = t2_s). Continuous-time formula.
+double gauss_markov_mean_covariance(double tau_s, double t1_s, double t2_s, double gap_s);
+
 class GyroNoise {
  public:
   GyroNoise(const NoiseParams& params, double dt_s, std::uint64_t seed);

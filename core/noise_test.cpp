@@ -77,6 +77,32 @@ TEST(Noise, BiasInstabilityVarianceMatchesSumOfTerms) {
   EXPECT_NEAR(variance(v) / (3.0 * q2), 1.0, 0.1);
 }
 
+TEST(Noise, GaussMarkovMeanCovarianceMatchesTheDoubleIntegral) {
+  // (1/(T1 T2)) ∫∫ e^{−|t−s|/τ} by the midpoint rule, for one interval and for two apart.
+  auto numeric = [](double tau, double t1, double t2, double start2) {
+    const int n = 1000;
+    double sum = 0;
+    for (int i = 0; i < n; ++i)
+      for (int j = 0; j < n; ++j) {
+        const double t = (i + 0.5) * t1 / n, s = start2 + (j + 0.5) * t2 / n;
+        sum += std::exp(-std::abs(t - s) / tau);
+      }
+    return sum / (static_cast<double>(n) * n);
+  };
+  for (double tau : {0.5, 20.0, 600.0, 2.0e4}) {
+    EXPECT_NEAR(gauss_markov_mean_covariance(tau, 100.0, 100.0, -1.0), numeric(tau, 100.0, 100.0, 0.0), 2e-4) << tau;
+    EXPECT_NEAR(gauss_markov_mean_covariance(tau, 100.0, 50.0, 30.0), numeric(tau, 100.0, 50.0, 130.0), 2e-4) << tau;
+  }
+  EXPECT_NEAR(gauss_markov_mean_covariance(1e9, 10.0, 10.0, -1.0), 1.0, 1e-6);  // τ ≫ T: the full variance
+}
+
+TEST(Noise, FlickerTermsAreThoseTheGeneratorUses) {
+  const auto t = flicker_terms(2.0, 0.2, 3.0e4);
+  ASSERT_EQ(t.size(), 11u);  // 0.2 s … 2·10⁴ s, two per decade
+  EXPECT_NEAR(t.back().tau_s, 2.0e4, 1e-6);
+  for (const auto& x : t) EXPECT_NEAR(x.sigma * x.sigma, std::log(10.0) / 2.0 * 4.0 / units::kPi, 1e-12);
+}
+
 TEST(Noise, QuantizationKeepsAngleOnGrid) {
   NoiseParams p;
   p.quant_rad = units::arcsec_to_rad(0.5);

@@ -304,8 +304,12 @@ Result rate_ladder_on_run(std::int64_t run, const std::string& db) {
   require(l, run, "rate-ladder", "rate", "constant-rate segments with setup, rate_dps and azimuth_deg");
   Result r = pipelines::analyze_rate_ladder(l.data);
   note_common(r, l);
-  r.diagnostics["axes"] = "nominal (the skew gyro's scale factor needs the axes: see ground-calibration)";
-  if (l.truth) set_sf_truth(r, *l.truth);
+  r.diagnostics["axes"] =
+      "nominal priors; a gyro turned about three axes (the skew gyro) gets its sensitivity vector fitted";
+  if (l.truth) {
+    set_sf_truth(r, *l.truth);
+    set_axes_truth(r, *l.truth);
+  }
   return r;
 }
 
@@ -421,6 +425,7 @@ Result ground_calibration_on_run(std::int64_t run, const std::string& db) {
     d->site = l.data.site;
     d->rate_hz = l.data.rate_hz;
   }
+  std::vector<const pipelines::SegmentData*> other_statics;  // for the bias-instability estimate
   bool part_statics = false;
   for (const auto& rec : l.records)
     part_statics = part_statics || (part_of(rec) == "multiposition" && rec.kind == "static");
@@ -432,6 +437,7 @@ Result ground_calibration_on_run(std::int64_t run, const std::string& db) {
     const bool bias_static =
         s.kind == "static" && (part_statics ? part == "multiposition" : bias_set.count(rec.id) > 0);
     if (bias_static) statics.segments.push_back(s);
+    else if (s.kind == "static" && !th) other_statics.push_back(&s);
     if (parts) {
       if (part == "axes-m1" || part == "axes-m2") motion.segments.push_back(s);
       if (part == "rate-ladder" && s.kind == "rate") rates.segments.push_back(s);
@@ -459,7 +465,9 @@ Result ground_calibration_on_run(std::int64_t run, const std::string& db) {
   };
   auto mp = attempt("multiposition", [&] {
     if (statics.segments.empty()) throw std::invalid_argument("no static segments");
-    Result r = pipelines::analyze_multiposition(statics);
+    pipelines::MultipositionOptions o;
+    o.instability_segments = other_statics;  // the noise, magnetic and axes statics (own means)
+    Result r = pipelines::analyze_multiposition(statics, o);
     set_bias_truth(r, l.truth, statics);
     return r;
   });
