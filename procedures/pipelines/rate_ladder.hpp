@@ -6,7 +6,13 @@
 // (sf_asym_gN, ppm: +k2 for positive rates, −k2 for negative, as core::GyroErrorModel) and
 // the non-linearity (sf_nonlin_gN: largest residual in ppm of the full-scale rate).
 // Inputs: segments of kind "rate" with setup, rate_dps and azimuth_deg (ψ0); a gyro uses the
-// segments whose up axis lies along its nominal axis (|a_j·up| > 0.5). Pure; thread-safe.
+// segments whose up axis lies along its prior axis (|a_j·up| > 0.5).
+// A gyro that was rotated about three independent axes — the skew gyro 4 in the Z, X and Y
+// setups — gets its sensitivity vector s = (1 + k)·a fitted instead, with the input rate as a
+// vector ω̄ in P: ω̄_out = b + s·ω̄ + k2·|â·ω̄| (â = s/|s|, one refit with the fitted â): k = |s| − 1
+// needs no prior axis, and the direction â gives d42, d43 (″, parameters; SEs by the delta
+// method), also the vector and axis in diagnostics (method "sensitivity vector").
+// Pure; thread-safe.
 #pragma once
 
 #include "core/gyro_model.hpp"
@@ -17,9 +23,8 @@ namespace fogrig::pipelines {
 
 struct RateLadderOptions {
   double full_scale_dps = 10.0;  // range of the unit, for the non-linearity in ppm of full scale
-  // Axis angles from the axes calibration (run it first). The skew gyro's projection on the
-  // rotation axis changes to first order with d42/d43 (√2·δ42 relative in Z up: 424 ppm for
-  // 60″), so without them its SF differs between setups; gyros 1–3 see δ² only.
+  // Prior axis angles (e.g. from the axes calibration). Gyros 1–3 see them to second order
+  // only (δ²); the skew gyro's fit of its sensitivity vector uses them as the starting point only.
   core::Misalignment axes;
 };
 

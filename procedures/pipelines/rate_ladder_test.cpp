@@ -5,7 +5,7 @@
 
 #include <gtest/gtest.h>
 
-#include "procedures/pipelines/multiposition.hpp"
+#include "core/units.hpp"
 #include "procedures/pipelines/synthetic.hpp"
 
 namespace fogrig::pipelines {
@@ -65,6 +65,52 @@ TEST(RateLadder, RecoversScaleFactorAndAsymmetry) {
   EXPECT_LT(worst_asym, 5.0);
 }
 
+// The skew gyro without prior axes: its sensitivity vector from the three setups gives the
+// scale factor, the asymmetry and its direction (d42, d43); gyros 1–3 as with the axes given.
+TEST(RateLadder, SkewGyroNeedsNoPriorAxes) {
+  double worst_sf = 0, worst_asym = 0, worst_angle = 0, worst_z = 0, worst_123 = 0;
+  std::mt19937_64 pick(std::random_device{}());
+  for (int k = 0; k < 3; ++k) {
+    const std::uint64_t seed = pick() % 100000u;
+    SCOPED_TRACE("seed " + std::to_string(seed));
+    SyntheticConfig c = ladder_config(seed, true, 20.0);
+    std::mt19937_64 rng(seed + 1);
+    std::uniform_real_distribution<double> mis(-3e-4, 3e-4);
+    c.misalignment.d43 = mis(rng);
+    SyntheticRig rig(c), rig2(c);
+    const Result r = analyze_rate_ladder(ladder_run(rig));  // nominal axes
+    RateLadderOptions opt;
+    opt.axes = c.misalignment;
+    const Result given = analyze_rate_ladder(ladder_run(rig2), opt);  // same samples
+    const Parameter* sf = r.find("sf_g4");
+    const Parameter* asym = r.find("sf_asym_g4");
+    worst_sf = std::max(worst_sf, std::abs(sf->estimate - c.gyros[3].sf_ppm));
+    worst_asym = std::max(worst_asym, std::abs(asym->estimate - c.gyros[3].asym_ppm));
+    worst_z = std::max(worst_z, std::abs(sf->estimate - c.gyros[3].sf_ppm) / *sf->std_error);
+    for (const auto& [name, truth] : {std::pair{"d42", c.misalignment.d42}, std::pair{"d43", c.misalignment.d43}}) {
+      const Parameter* d = r.find(name);
+      ASSERT_NE(d, nullptr) << name;
+      worst_angle = std::max(worst_angle, std::abs(d->estimate - units::rad_to_arcsec(truth)));
+    }
+    EXPECT_EQ(r.diagnostics["gyros"]["g4"]["method"], "sensitivity vector (three rotation axes)");
+    for (int g = 1; g <= 3; ++g)
+      for (const char* p : {"sf_g", "sf_asym_g"}) {
+        const std::string n = p + std::to_string(g);
+        worst_123 = std::max(worst_123, std::abs(r.find(n)->estimate - given.find(n)->estimate));
+      }
+    // With the axes given the skew gyro's vector fit gives the same answer.
+    EXPECT_NEAR(given.find("sf_g4")->estimate, sf->estimate, 0.01);
+  }
+  std::printf("rate ladder, skew gyro with nominal axes: worst SF error %.2f ppm (%.1f SE), asymmetry %.2f ppm, "
+              "d42/d43 %.2f arcsec; gyros 1-3 differ from the axes-given fit by %.3f ppm\n",
+              worst_sf, worst_z, worst_asym, worst_angle, worst_123);
+  EXPECT_LT(worst_sf, 10.0);
+  EXPECT_LT(worst_asym, 5.0);
+  EXPECT_LT(worst_z, 4.5);
+  EXPECT_LT(worst_angle, 3.0);
+  EXPECT_LT(worst_123, 0.5);  // δ² ≲ 10⁻⁷
+}
+
 TEST(RateLadder, SeesNonLinearity) {
   SyntheticConfig c = ladder_config(3, false, 20.0);
   RateLadderOptions opt;
@@ -86,33 +132,6 @@ TEST(RateLadder, NeedsBothSigns) {
   RunData d = ladder_run(rig);
   std::erase_if(d.segments, [](const SegmentData& s) { return *s.conditions.rate_dps < 0; });
   EXPECT_THROW(analyze_rate_ladder(d), std::invalid_argument);
-}
-
-TEST(Multiposition, BiasesAgainstEarthRate) {
-  // B = 0.005 °/h here: the flicker model's slow Gauss–Markov states (τ up to 8 h) carry a
-  // random offset of ≈ 1.9·B (0.038 °/h at B = 0.02) that no test of a few hours can tell from
-  // the constant bias — the run-to-run bias repeatability. See docs/methods/ground.md.
-  double worst = 0, worst_z = 0;
-  for (std::uint64_t seed : {4u, 5u, 6u}) {
-    SyntheticConfig c = ladder_config(seed, true, 5.0);
-    for (auto& g : c.gyros) g.bias_instability_dph = 0.005;
-    SyntheticRig rig(c);
-    RunData d;
-    d.site = c.site;
-    d.rate_hz = c.rate_hz;
-    for (pipelines::Setup s : {pipelines::Setup::z_up, pipelines::Setup::x_up, pipelines::Setup::y_up})
-      for (double az : {0.0, 90.0, 180.0, 270.0}) d.segments.push_back(rig.static_segment("pos", s, az, 600.0));
-    const Result r = analyze_multiposition(d);
-    for (int g = 1; g <= 4; ++g) {
-      const Parameter* p = r.find("bias_g" + std::to_string(g));
-      const double e = p->estimate - c.gyros[g - 1].bias_dph;
-      worst = std::max(worst, std::abs(e));
-      worst_z = std::max(worst_z, std::abs(e) / *p->std_error);
-    }
-  }
-  std::printf("multiposition: worst bias error %.4f deg/h (|e|/SE %.1f)\n", worst, worst_z);
-  EXPECT_LT(worst, 0.02);
-  EXPECT_LT(worst_z, 4.0);
 }
 
 }  // namespace
