@@ -1,5 +1,6 @@
 #include "procedures/pipelines/rate_ladder.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <stdexcept>
 #include <string>
@@ -52,7 +53,13 @@ Result analyze_rate_ladder(const RunData& data, const RateLadderOptions& opt) {
     // sensitivity vector s = (1 + k)·a itself is fitted: no prior axis needed.
     const bool vector = matrix_rank(ups) == 3 && v_in.size() >= 6;
     const std::size_t n = v_in.size();
-    const Eigen::Index cols = vector ? 5 : 3;
+    // The vector fit has one bias per setup: the unshielded magnetic error (and any mounting
+    // effect) differs between setups, and a common bias would leak into s.
+    std::vector<Setup> setups;
+    for (const auto* s : used)
+      if (std::find(setups.begin(), setups.end(), s->conditions.setup) == setups.end())
+        setups.push_back(s->conditions.setup);
+    const Eigen::Index cols = vector ? 4 + static_cast<Eigen::Index>(setups.size()) : 3;
     LsqFit f;
     core::Vec3 dir = a, sens = a;
     for (int pass = 0; pass < (vector ? 2 : 1); ++pass) {  // pass 2: |â·ω| with the fitted direction
@@ -61,9 +68,11 @@ Result analyze_rate_ladder(const RunData& data, const RateLadderOptions& opt) {
       for (std::size_t i = 0; i < n; ++i) {
         const auto r = static_cast<Eigen::Index>(i);
         const double w = dir.dot(v_in[i]);
-        if (vector)
-          A.row(r) << v_in[i].x(), v_in[i].y(), v_in[i].z(), std::abs(w), 1.0;
-        else
+        if (vector) {
+          A.row(r).setZero();
+          A.row(r).head<4>() << v_in[i].x(), v_in[i].y(), v_in[i].z(), std::abs(w);
+          A(r, 4 + std::find(setups.begin(), setups.end(), used[i]->conditions.setup) - setups.begin()) = 1.0;
+        } else
           A.row(r) << w, std::abs(w), 1.0;
         b(r) = w_out[i] - a.dot(v_in[i]);  // fit the deviation from the prior, not 1 + k
       }
@@ -79,7 +88,7 @@ Result analyze_rate_ladder(const RunData& data, const RateLadderOptions& opt) {
       k = sens.norm() - 1.0;
       const Eigen::RowVector3d J = dir.transpose();
       k_se = f.dof > 0 ? std::sqrt((J * f.cov.topLeftCorner<3, 3>() * J.transpose())(0, 0)) : std::nan("");
-      k2 = f.x(3), k2_se = se(3), bias = f.x(4);
+      k2 = f.x(3), k2_se = se(3), bias = f.x.tail(static_cast<Eigen::Index>(setups.size())).mean();
     } else {
       k = f.x(0), k_se = se(0), k2 = f.x(1), k2_se = se(1), bias = f.x(2);
     }
@@ -101,6 +110,10 @@ Result analyze_rate_ladder(const RunData& data, const RateLadderOptions& opt) {
     if (vector) {
       gj["sensitivity_vector"] = {sens.x(), sens.y(), sens.z()};
       gj["axis"] = {dir.x(), dir.y(), dir.z()};
+      nlohmann::json bs = nlohmann::json::object();
+      for (std::size_t i = 0; i < setups.size(); ++i)
+        bs[std::string(to_string(setups[i]))] = units::rads_to_dph(f.x(4 + static_cast<Eigen::Index>(i)));
+      gj["bias_by_setup_dph"] = bs;
       if (g == 4) {
         // a4 = −(cos β cos α, cos β sin α, sin β), α = π/4 + δ43, β = (γ − π/2) − δ42.
         auto angles = [](const core::Vec3& s) {

@@ -9,7 +9,8 @@
 // segments whose up axis lies along its prior axis (|a_j·up| > 0.5).
 // A gyro that was rotated about three independent axes — the skew gyro 4 in the Z, X and Y
 // setups — gets its sensitivity vector s = (1 + k)·a fitted instead, with the input rate as a
-// vector ω̄ in P: ω̄_out = b + s·ω̄ + k2·|â·ω̄| (â = s/|s|, one refit with the fitted â): k = |s| − 1
+// vector ω̄ in P: ω̄_out = b_setup + s·ω̄ + k2·|â·ω̄| (â = s/|s|, one refit with the fitted â; a
+// bias per setup, since the unshielded magnetic error differs between them): k = |s| − 1
 // needs no prior axis, and the direction â gives d42, d43 (″, parameters; SEs by the delta
 // method), also the vector and axis in diagnostics (method "sensitivity vector").
 // Pure; thread-safe.
