@@ -33,6 +33,10 @@ ImuEmulator::ImuEmulator(World& world, ImuEmulatorOptions options)
   }
   stats_.streaming = streaming_;
   stats_.output_rate_hz = world_.rate_hz();
+  // Its own stream, apart from the gyros' (channel_seed(seed, j), small j) and the accelerometers'.
+  noise_rng_.seed(world_.config().seed * 0x9E3779B97F4A7C15ull + 0x6C696E65ull);  // "line"
+  noise_requested_ = world_.config().imu.line_noise;
+  noise_changed_ = true;
 }
 
 ImuEmulator::~ImuEmulator() {
@@ -173,10 +177,69 @@ void ImuEmulator::queue_bit_reply() {
   r.firmware = kImuFirmwareId;
   r.counter = ++bit_counter_;
   const auto bytes = daq::encode_bit_reply(r);
-  pending_.insert(pending_.end(), bytes.begin(), bytes.end());
-  item_sizes_.push_back(static_cast<std::uint16_t>(daq::kBitFrameSize));
+  queue_item(bytes, false);
   std::lock_guard lock(stats_mutex_);
   ++stats_.bit_replies;
+}
+
+void ImuEmulator::set_line_noise(LineNoiseConfig noise) {
+  {
+    std::lock_guard lock(noise_mutex_);
+    noise_requested_ = noise;
+  }
+  noise_changed_ = true;
+}
+
+LineNoiseConfig ImuEmulator::line_noise() const {
+  std::lock_guard lock(noise_mutex_);
+  return noise_requested_;
+}
+
+namespace {
+// Trials until the next success of a Bernoulli(p) sequence (0 = the next trial), −1 for p = 0.
+std::int64_t next_event(std::mt19937_64& rng, double p) {
+  if (p <= 0.0) return -1;
+  return std::geometric_distribution<std::int64_t>(p)(rng);
+}
+}  // namespace
+
+void ImuEmulator::queue_item(std::span<const std::uint8_t> bytes, bool frame) {
+  if (noise_changed_.exchange(false)) {
+    std::lock_guard lock(noise_mutex_);
+    noise_ = noise_requested_;
+    bits_to_flip_ = next_event(noise_rng_, noise_.ber);
+    bytes_to_drop_ = next_event(noise_rng_, noise_.drop_byte_rate);
+  }
+  const std::size_t before = pending_.size();
+  if (!noise_.active()) {
+    pending_.insert(pending_.end(), bytes.begin(), bytes.end());
+    item_sizes_.push_back({static_cast<std::uint16_t>(bytes.size()), frame});
+    return;
+  }
+  std::uint64_t flipped = 0, dropped = 0;
+  for (std::uint8_t b : bytes) {
+    while (bits_to_flip_ >= 0 && bits_to_flip_ < 8) {  // a flip inside this byte
+      b = static_cast<std::uint8_t>(b ^ (1u << bits_to_flip_));
+      ++flipped;
+      const std::int64_t gap = next_event(noise_rng_, noise_.ber);
+      bits_to_flip_ += gap + 1;
+    }
+    if (bits_to_flip_ >= 0) bits_to_flip_ -= 8;
+    if (bytes_to_drop_ == 0) {
+      ++dropped;
+      bytes_to_drop_ = next_event(noise_rng_, noise_.drop_byte_rate);
+      continue;
+    }
+    if (bytes_to_drop_ > 0) --bytes_to_drop_;
+    pending_.push_back(b);
+  }
+  item_sizes_.push_back({static_cast<std::uint16_t>(pending_.size() - before), frame});
+  if (flipped + dropped > 0) {
+    std::lock_guard lock(stats_mutex_);
+    stats_.line_bits_flipped += flipped;
+    stats_.line_bytes_dropped += dropped;
+    if (frame) ++stats_.line_frames_hit;
+  }
 }
 
 void ImuEmulator::produce(std::int64_t samples, bool reader) {
@@ -220,13 +283,9 @@ void ImuEmulator::produce(std::int64_t samples, bool reader) {
     } else if (!speed_.max && pending_.size() - pending_pos_ + frame_size_ > options_.max_pending_bytes) {
       ++overrun;
     } else if (lv_) {
-      const auto bytes = daq::encode_lv_frame(f);
-      pending_.insert(pending_.end(), bytes.begin(), bytes.end());
-      item_sizes_.push_back(static_cast<std::uint16_t>(frame_size_));
+      queue_item(daq::encode_lv_frame(f), true);
     } else {
-      const auto bytes = daq::encode_fog_frame(f);
-      pending_.insert(pending_.end(), bytes.begin(), bytes.end());
-      item_sizes_.push_back(static_cast<std::uint16_t>(frame_size_));
+      queue_item(daq::encode_fog_frame(f), true);
     }
   }
   if (no_reader + overrun > 0) {
@@ -258,9 +317,9 @@ void ImuEmulator::flush_pending() {
     // Complete items written: sample frames count, BIT replies (28 bytes) do not.
     std::uint64_t frames = 0;
     frame_offset_ += written;
-    while (!item_sizes_.empty() && frame_offset_ >= item_sizes_.front()) {
-      frame_offset_ -= item_sizes_.front();
-      if (item_sizes_.front() != daq::kBitFrameSize) ++frames;
+    while (!item_sizes_.empty() && frame_offset_ >= item_sizes_.front().size) {
+      frame_offset_ -= item_sizes_.front().size;
+      if (item_sizes_.front().frame) ++frames;
       item_sizes_.pop_front();
     }
     std::lock_guard lock(stats_mutex_);

@@ -36,6 +36,7 @@
 #include <cstdio>
 #include <deque>
 #include <mutex>
+#include <random>
 #include <string>
 #include <thread>
 #include <vector>
@@ -61,6 +62,9 @@ struct ImuEmulatorStats {
   std::uint64_t commands = 0;        // valid commands
   std::uint64_t command_errors = 0;  // invalid lines
   std::uint64_t bit_replies = 0;     // BIT reply frames queued for the host
+  std::uint64_t line_bits_flipped = 0;   // line noise: bits inverted on their way to the pty
+  std::uint64_t line_bytes_dropped = 0;  // line noise: bytes that never reached the pty
+  std::uint64_t line_frames_hit = 0;     // sample frames with at least one flipped bit or dropped byte
   bool reader_connected = false;
   bool streaming = false;
   double output_rate_hz = 0.0;
@@ -103,6 +107,12 @@ class ImuEmulator {
   void set_bit_failures(std::uint16_t failed);
   std::uint16_t bit_failures() const { return bit_failed_.load(); }
 
+  // Noise on the line from now on (imu.line_noise; 0/0 ends it): every byte queued for the host
+  // (frames and BIT replies) has each bit flipped with probability ber and is dropped with
+  // probability drop_byte_rate. The draws come from a generator seeded by the sim seed. Any thread.
+  void set_line_noise(LineNoiseConfig noise);
+  LineNoiseConfig line_noise() const;
+
   ImuEmulatorStats stats() const;
   // The shared sim clock: world samples so far (t = samples·T0).
   std::int64_t samples() const { return world_.samples(); }
@@ -115,6 +125,8 @@ class ImuEmulator {
   void on_reader_change(bool connected);
   void produce(std::int64_t samples, bool reader);  // steps the world
   void queue_bit_reply();                           // between two frames
+  // Appends one item (a frame or a BIT reply) to the queue for the host, through the line noise.
+  void queue_item(std::span<const std::uint8_t> bytes, bool frame);
   void flush_pending();
   void wait(int events, double timeout_s);  // poll the master (or sleep when no reader)
 
@@ -150,8 +162,21 @@ class ImuEmulator {
   int bit_requests_ = 0;  // ?BIT received, reply not yet queued
   std::vector<std::uint8_t> pending_;
   std::size_t pending_pos_ = 0;
-  std::size_t frame_offset_ = 0;          // bytes of the front queued item already written
-  std::deque<std::uint16_t> item_sizes_;  // sizes of the items in pending_ (frames, BIT replies)
+  std::size_t frame_offset_ = 0;  // bytes of the front queued item already written
+  struct QueuedItem {
+    std::uint16_t size;  // bytes in pending_ (after the line noise dropped some)
+    bool frame;          // a sample frame (counted in frames_written); false: a BIT reply
+  };
+  std::deque<QueuedItem> item_sizes_;  // the items in pending_, in order
+
+  // Line noise (streaming thread; the requested settings under noise_mutex_).
+  mutable std::mutex noise_mutex_;
+  LineNoiseConfig noise_requested_;
+  std::atomic<bool> noise_changed_{false};
+  LineNoiseConfig noise_;
+  std::mt19937_64 noise_rng_;
+  std::int64_t bits_to_flip_ = -1;   // bits until the next flipped one (−1: none)
+  std::int64_t bytes_to_drop_ = -1;  // bytes until the next dropped one (−1: none)
 
   mutable std::mutex stats_mutex_;
   ImuEmulatorStats stats_;

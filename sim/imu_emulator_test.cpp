@@ -302,3 +302,80 @@ TEST(ImuEmulator, RecordCapturesEveryByteWrittenToThePty) {
   EXPECT_EQ(file.size(), written);
   EXPECT_EQ(file, seen);
 }
+
+// Line noise (imu.line_noise / the control op fault imu line_noise): the same world seen
+// through a clean and a noisy line differs in exactly the flipped bits, at the configured bit
+// error rate; the same seed corrupts the same bits.
+TEST(ImuEmulator, LineNoiseFlipsBitsAtTheConfiguredRateFromTheSeed) {
+  constexpr double kBer = 1e-4;
+  constexpr std::size_t kBytes = 44 * 20000;
+  auto raw_of = [&](double ber, fogrig::sim::ImuEmulatorStats* st) {
+    json j = {{"seed", 7u}};
+    if (ber > 0) j["imu"]["line_noise"] = {{"ber", ber}};
+    VirtualRig rig(parse_sim_config(j), kFreePorts);
+    rig.start(Speed::maximum());
+    Reader reader(rig.imu().device());
+    const auto deadline = Clock::now() + 30s;
+    while (reader.raw.size() < kBytes && Clock::now() < deadline) reader.frames(1000, 1s);
+    if (st) *st = rig.imu().stats();
+    return std::vector<std::uint8_t>(reader.raw.begin(),
+                                     reader.raw.begin() + static_cast<std::ptrdiff_t>(
+                                                              std::min(kBytes, reader.raw.size())));
+  };
+  fogrig::sim::ImuEmulatorStats noisy_stats;
+  const auto clean = raw_of(0.0, nullptr);
+  const auto noisy = raw_of(kBer, &noisy_stats);
+  const auto again = raw_of(kBer, nullptr);
+  ASSERT_EQ(clean.size(), kBytes);
+  ASSERT_EQ(noisy.size(), kBytes);
+  EXPECT_EQ(noisy, again) << "the same seed flips the same bits";
+  std::uint64_t flipped = 0;
+  std::size_t frames_hit = 0;
+  for (std::size_t f = 0; f < kBytes / 44; ++f) {
+    int bits = 0;
+    for (std::size_t i = f * 44; i < f * 44 + 44; ++i)
+      bits += __builtin_popcount(static_cast<unsigned>(clean[i] ^ noisy[i]));
+    flipped += static_cast<std::uint64_t>(bits);
+    frames_hit += bits > 0;
+  }
+  // Poisson: 8·44·20000·1e-4 = 704 expected, σ ≈ 26.5.
+  const double expected = 8.0 * kBytes * kBer;
+  EXPECT_NEAR(static_cast<double>(flipped), expected, 5.0 * std::sqrt(expected));
+  const double p_frame = 1.0 - std::pow(1.0 - kBer, 8.0 * 44);  // 3.46 %
+  EXPECT_NEAR(static_cast<double>(frames_hit), p_frame * 20000, 5.0 * std::sqrt(p_frame * 20000));
+  // The emulator counted at least those (it had queued more frames by then).
+  EXPECT_GE(noisy_stats.line_bits_flipped, flipped);
+  EXPECT_GE(noisy_stats.line_frames_hit, frames_hit);
+  EXPECT_EQ(noisy_stats.line_bytes_dropped, 0u);
+}
+
+// Dropped bytes through the control op: the decoder loses exactly the frames the emulator hit
+// (a frame short of a byte fails its CRC or its sync; the next one is found again), and `state`
+// reports the counters.
+TEST(ImuEmulator, LineNoiseDroppedBytesCostExactlyTheHitFramesAndResync) {
+  VirtualRig rig(parse_sim_config(json{{"seed", 3u}}), kFreePorts);
+  rig.start(Speed::maximum());
+  Reader reader(rig.imu().device());
+  ASSERT_EQ(reader.frames(500, 10s).size(), 500u);
+  const json on = rig.control({{"op", "fault"}, {"device", "imu"}, {"kind", "line_noise"}, {"drop_byte_rate", 1e-3}});
+  EXPECT_EQ(on["drop_byte_rate"], 1e-3);
+  EXPECT_EQ(on["ber"], 0.0);
+  ASSERT_GT(reader.frames(20000, 30s).size(), 18000u);
+  rig.control({{"op", "fault"}, {"device", "imu"}, {"kind", "clear"}});
+  // A clean tail: every noisy frame has reached the pty and been followed by a good one.
+  ASSERT_EQ(reader.frames(3000, 10s).size(), 3000u);
+  const auto st = rig.imu().stats();
+  ASSERT_GT(st.line_frames_hit, 200u);  // ≈ 44·20000·1e-3 = 880
+  EXPECT_EQ(reader.stats().lost_samples, st.line_frames_hit) << "one frame lost per hit frame";
+  const double rate = static_cast<double>(st.line_bytes_dropped) / static_cast<double>(st.bytes_written);
+  EXPECT_NEAR(rate, 1e-3, 2e-4);
+  const json state = rig.control({{"op", "state"}});
+  EXPECT_EQ(state["imu"]["line_noise"]["bytes_dropped"], st.line_bytes_dropped);
+  EXPECT_EQ(state["imu"]["line_noise"]["frames_hit"], st.line_frames_hit);
+  EXPECT_EQ(state["imu"]["line_noise"]["drop_byte_rate"], 0.0) << "clear ended it";
+  // Refused requests name the field.
+  EXPECT_THROW(rig.control({{"op", "fault"}, {"device", "imu"}, {"kind", "line_noise"}}),
+               fogrig::sim::ControlError);
+  EXPECT_THROW(rig.control({{"op", "fault"}, {"device", "imu"}, {"kind", "line_noise"}, {"ber", 0.9}}),
+               fogrig::sim::ControlError);
+}

@@ -137,6 +137,12 @@ void parse_imu(const json& j, ImuConfig& imu) {
       parse_accel((*a)[i], fmt::format("{}[{}]", ap, i), imu.accels[static_cast<std::size_t>(i)]);
   }
   r.get("bit_unit_failure", imu.bit_unit_failure);
+  if (const json* n = r.child("line_noise")) {
+    ObjectReader nr(*n, r.path_of("line_noise"));
+    nr.get("ber", imu.line_noise.ber, Range{0.0, 0.5});
+    nr.get("drop_byte_rate", imu.line_noise.drop_byte_rate, Range{0.0, 0.5});
+    nr.finish();
+  }
   if (const json* b = r.child("bit_fail_sensors")) {
     const std::string bp = r.path_of("bit_fail_sensors");
     if (!b->is_array()) fail(bp, "must be an array of sensor numbers, got " + detail::type_name(*b));
@@ -349,6 +355,7 @@ json to_json(const SimConfig& c) {
         {"accels", accels},
         {"bit_fail_sensors", c.imu.bit_fail_sensors},
         {"bit_unit_failure", c.imu.bit_unit_failure},
+        {"line_noise", {{"ber", c.imu.line_noise.ber}, {"drop_byte_rate", c.imu.line_noise.drop_byte_rate}}},
         {"misalignment_arcsec",
          {{"d12", d.d12},
           {"d13", d.d13},

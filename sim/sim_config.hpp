@@ -67,6 +67,15 @@ struct AccelConfig {
   double noise_ug_rthz = 0.0;  // white-noise density, µg/√Hz: per-sample σ = density·√rate_hz
 };
 
+// Noise on the IMU's serial line (what the emulator writes to the pty): each bit is flipped
+// with probability `ber`, each byte dropped with probability `drop_byte_rate`; drawn from the
+// sim seed, so the same config corrupts the same bytes. 0/0 = a clean line.
+struct LineNoiseConfig {
+  double ber = 0.0;
+  double drop_byte_rate = 0.0;
+  bool active() const { return ber > 0.0 || drop_byte_rate > 0.0; }
+};
+
 struct ImuConfig {
   // The unit under test (daq/unit_driver.hpp): "space" (4 FOG, 200 Hz, FE81FF5A) or
   // "launch-vehicle" (3 FOG + 3 accelerometers, 800 Hz, FE81FF5B). `type` is the same choice in
@@ -87,6 +96,7 @@ struct ImuConfig {
   // fail their BIT, and a unit-level failure; the control endpoint can change both at run time.
   std::vector<int> bit_fail_sensors;
   bool bit_unit_failure = false;
+  LineNoiseConfig line_noise;  // the serial line's bit errors and dropped bytes
 
   bool launch_vehicle() const { return unit == "launch-vehicle"; }
 };

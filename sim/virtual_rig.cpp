@@ -428,11 +428,24 @@ json VirtualRig::op_fault(const json& r) {
       imu_->set_bit_failures(failed);
       reply["sensors"] = list;
       reply["unit"] = unit;
+    } else if (kind == "line_noise") {
+      // Bit errors and dropped bytes on the serial line (the bytes the unit writes).
+      only_keys(r, what, {"device", "kind", "ber", "drop_byte_rate"});
+      if (!r.contains("ber") && !r.contains("drop_byte_rate"))
+        throw ControlError(fmt::format("{}: give ber and/or drop_byte_rate (0..0.5)", what));
+      LineNoiseConfig noise;
+      noise.ber = number_or(r, what, "ber", 0.0, 0.0, 0.5);
+      noise.drop_byte_rate = number_or(r, what, "drop_byte_rate", 0.0, 0.0, 0.5);
+      imu_->set_line_noise(noise);
+      reply["ber"] = noise.ber;
+      reply["drop_byte_rate"] = noise.drop_byte_rate;
     } else if (kind == "clear") {
       only_keys(r, what, {"device", "kind"});
       imu_->set_bit_failures(0);
+      imu_->set_line_noise({});
     } else {
-      throw ControlError(fmt::format("fault: kind: \"{}\" is not an imu fault (bit_failure, clear)", kind));
+      throw ControlError(
+          fmt::format("fault: kind: \"{}\" is not an imu fault (bit_failure, line_noise, clear)", kind));
     }
   }
   return reply;
@@ -478,6 +491,7 @@ json VirtualRig::state() const {
   chamber["requests"] = chamber_->requests_served();
 
   const ImuEmulatorStats st = imu_->stats();
+  const LineNoiseConfig noise = imu_->line_noise();
   const FixtureSetup setup = this->setup();
   const double theta1 = truth.position_deg[0];
   return {{"sim_time_s", world_.time_s()},
@@ -493,7 +507,13 @@ json VirtualRig::state() const {
             {"output_rate_hz", st.output_rate_hz},
             {"reader_connected", st.reader_connected},
             {"frames_written", st.frames_written},
-            {"frames_dropped", st.frames_dropped_no_reader + st.frames_dropped_overrun}}},
+            {"frames_dropped", st.frames_dropped_no_reader + st.frames_dropped_overrun},
+            {"line_noise",
+             {{"ber", noise.ber},
+              {"drop_byte_rate", noise.drop_byte_rate},
+              {"bits_flipped", st.line_bits_flipped},
+              {"bytes_dropped", st.line_bytes_dropped},
+              {"frames_hit", st.line_frames_hit}}}}},
           {"turntable", {{"axes", axes}, {"reply_delay_s", turntable_->reply_delay()}}},
           {"chamber", chamber},
           {"cables",
