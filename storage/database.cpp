@@ -71,7 +71,13 @@ CachedStatement::~CachedStatement() {
 
 void Database::fail(std::string_view what, std::string_view sql, int rc) const {
   const char* msg = db_ ? sqlite3_errmsg(db_) : sqlite3_errstr(rc);
-  throw StorageError(fmt::format("sqlite {} '{}' on {}: {} (code {})", what, shorten(sql), path_, msg, rc));
+  // SQLITE_FULL ("database or disk is full"): say it first, it is what the operator must fix.
+  // SQLITE_BUSY past the busy timeout: another connection holds the lock.
+  const char* prefix = (rc & 0xff) == SQLITE_FULL   ? "disk full: "
+                       : (rc & 0xff) == SQLITE_BUSY ? "database locked by another connection: "
+                                                    : "";
+  throw StorageError(
+      fmt::format("{}sqlite {} '{}' on {}: {} (code {})", prefix, what, shorten(sql), path_, msg, rc));
 }
 
 void Database::exec(std::string_view sql) {

@@ -9,6 +9,13 @@
 // every commit_interval, so a crash loses at most that much. A write error is kept and
 // rethrown (as StorageError) from the next push()/flush(); it is never swallowed.
 //
+// A database locked by another connection (a long reader-writer, `sqlite3 DB "BEGIN
+// IMMEDIATE"`) is waited for as long as the samples fit in the queue: the writer retries the
+// lock every few ms while the producers keep queueing, so a lock shorter than the buffer
+// (queue_capacity samples: 82 s of one 200 Hz unit) loses nothing. When the queue is full the
+// writer gives up with a StorageError naming the lock and the buffer, rather than block the
+// acquisition. A full disk is a StorageError beginning "disk full".
+//
 // Partial chunks: when samples arrive slower than a chunk fills (a real 200 Hz stream), the
 // writer stores the open chunk as it stands before each commit and rewrites that same row as it
 // grows, so a crash loses at most commit_interval of samples while chunks stay ≈ chunk_samples
@@ -73,6 +80,12 @@ struct SampleWriterStats {
   std::uint64_t commits = 0;
   std::size_t queue_depth = 0;
   std::size_t queue_high_water = 0;
+  // The database locked by another connection: transactions that had to wait for the write
+  // lock, and the longest wait (ms) — the samples were buffered meanwhile.
+  std::uint64_t lock_waits = 0;
+  std::uint64_t lock_wait_max_ms = 0;
+  std::uint64_t errors = 0;      // write errors (each failed the writer until the next open_stream)
+  std::uint64_t recoveries = 0;  // restarts after an error (open_stream on a failed writer)
 };
 
 class SampleWriter {
@@ -86,6 +99,10 @@ class SampleWriter {
   // replacing an earlier one). Waits until the stream row is committed; throws StorageError
   // (e.g. the run does not exist) or std::invalid_argument (bad layout). When the stream already
   // has stored samples (a resumed run), new indices must follow the stored ones.
+  // On a writer failed by an error (a full disk, a lock held past the buffer) it first starts
+  // over: the transaction in flight is rolled back (what was committed stays), the connection
+  // is reopened and every stream is forgotten (each must be opened again); the samples that
+  // were not committed when the error struck are lost with it (the error reported them).
   void open_stream(std::int64_t run, int stream, const StreamLayout& layout);
   // Queues one sample; blocks while the queue is full. Indices of a stream must increase
   // (std::invalid_argument otherwise); the stream must have been opened (std::logic_error).

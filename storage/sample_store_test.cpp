@@ -362,3 +362,75 @@ TEST(StreamLayout, JsonRoundTripAndErrorsNameTheKey) {
 
 }  // namespace
 }  // namespace fogrig::storage
+
+namespace fogrig::storage {
+namespace {
+
+// Another connection holds the write lock longer than SQLite's 5 s busy timeout: the writer
+// keeps the samples queued and retries, and commits every one once the lock is released.
+TEST_F(SampleStoreTest, ALockShorterThanTheBufferLosesNothing) {
+  const auto a = make(3000, 8);
+  SampleWriter w(path);
+  w.open_stream(run, 0, StreamLayout{});
+  w.push(run, 0, std::span<const RawSample>(a.data(), 500));
+  w.flush();
+  {
+    Database other(path);
+    other.exec("BEGIN IMMEDIATE");
+    const auto t0 = std::chrono::steady_clock::now();
+    for (std::size_t i = 500; i < a.size(); i += 100) {  // 2500 samples over ≈ 5.5 s
+      w.push(run, 0, std::span<const RawSample>(a.data() + i, 100));
+      std::this_thread::sleep_until(t0 + std::chrono::milliseconds(220 * ((i - 500) / 100 + 1)));
+    }
+    EXPECT_LT(w.stats().samples_committed, a.size()) << "the lock held the writer back";
+    other.exec("COMMIT");
+  }
+  w.flush();
+  const auto st = w.stats();
+  EXPECT_EQ(st.samples_committed, a.size());
+  EXPECT_EQ(st.errors, 0u);
+  EXPECT_GE(st.lock_waits, 1u);
+  EXPECT_GE(st.lock_wait_max_ms, 5000u) << "longer than the connection's busy timeout";
+  EXPECT_EQ(SampleReader(path).read(run, 0, 0, 1 << 30), a);
+}
+
+// A lock longer than the queue holds: the writer gives up with an error naming the lock (the
+// producer is not blocked forever), what was committed stays, and the next open_stream starts
+// the writer over.
+TEST_F(SampleStoreTest, ALockLongerThanTheBufferFailsLoudlyAndTheWriterStartsOver) {
+  SampleWriterOptions o;
+  o.queue_capacity = 200;
+  const auto a = make(3000, 9);
+  SampleWriter w(path, o);
+  w.open_stream(run, 0, StreamLayout{});
+  w.push(run, 0, std::span<const RawSample>(a.data(), 500));
+  w.flush();
+  {
+    Database other(path);
+    other.exec("BEGIN IMMEDIATE");
+    try {
+      for (std::size_t i = 500; i < a.size(); ++i) w.push(run, 0, a[i]);
+      w.flush();
+      FAIL() << "the writer waited for the lock beyond its buffer";
+    } catch (const StorageError& e) {
+      EXPECT_NE(std::string(e.what()).find("locked by another connection"), std::string::npos) << e.what();
+    }
+    other.exec("ROLLBACK");
+  }
+  EXPECT_EQ(w.stats().errors, 1u);
+  EXPECT_EQ(SampleReader(path).read(run, 0, 0, 1 << 30),
+            std::vector<RawSample>(a.begin(), a.begin() + 500))
+      << "the committed samples are intact";
+  // Start over: the stream continues after its last stored sample.
+  w.open_stream(run, 0, StreamLayout{});
+  EXPECT_EQ(w.stats().recoveries, 1u);
+  EXPECT_THROW(w.push(run, 0, a[499]), std::invalid_argument);
+  w.push(run, 0, std::span<const RawSample>(a.data() + 2000, 1000));
+  w.flush();
+  const auto stored = SampleReader(path).read(run, 0, 0, 1 << 30);
+  ASSERT_EQ(stored.size(), 1500u);
+  EXPECT_EQ(stored.back(), a.back());
+}
+
+}  // namespace
+}  // namespace fogrig::storage

@@ -1,5 +1,6 @@
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
+#include <sqlite3.h>
 
 #include <condition_variable>
 #include <deque>
@@ -52,6 +53,17 @@ std::exception_ptr as_storage_error(std::exception_ptr e) {
   }
 }
 
+// The message of a StorageError (as_storage_error made every error one).
+std::string what_of(const std::exception_ptr& e) {
+  try {
+    std::rethrow_exception(e);
+  } catch (const std::exception& x) {
+    return x.what();
+  } catch (...) {
+    return "unknown error";
+  }
+}
+
 // The writer thread's view of a stream: the chunk being filled and where it is stored.
 struct OpenChunk {
   int rate_channels = 0;
@@ -82,6 +94,8 @@ struct SampleWriter::Impl {
   std::deque<OpenCommand> commands;
   std::uint64_t commands_queued = 0, commands_done = 0;
   std::exception_ptr error;                                    // sticky: the writer is broken
+  bool recover = false;                                        // open_stream asks for a restart
+  std::uint64_t restarts = 0;                                  // restart attempts done
   std::map<std::uint64_t, std::exception_ptr> command_errors;  // per open_stream ticket
   std::map<Key, StreamEntry> opened;
   SampleWriterStats stats;
@@ -95,6 +109,9 @@ struct SampleWriter::Impl {
   bool in_tx = false;
   std::uint64_t tx_samples = 0, tx_chunks = 0;
   std::int64_t tx_bytes = 0;
+  // The busy handler: when the current wait for the write lock began, and why it gave up.
+  std::optional<Clock::time_point> lock_wait_since;
+  std::string lock_gave_up;
 
   Impl(std::string p, SampleWriterOptions o) : opt(o), path(std::move(p)) {
     if (opt.queue_capacity < 1)
@@ -125,6 +142,47 @@ struct SampleWriter::Impl {
     if (in_tx) return;
     db->exec("BEGIN IMMEDIATE");
     in_tx = true;
+    end_lock_wait();
+  }
+
+  // SQLite's busy handler of the writer's connection (another connection holds the write lock):
+  // keep retrying while the producers' samples still fit in the queue; give up when it is full
+  // (or the writer is closing), so the acquisition is never blocked by someone else's lock.
+  static int on_busy(void* self, int attempt) {
+    auto& m = *static_cast<Impl*>(self);
+    const auto now = Clock::now();
+    if (attempt == 0 || !m.lock_wait_since) m.lock_wait_since = now;
+    std::size_t queued = 0;
+    bool stopping = false;
+    {
+      std::lock_guard lk(m.mu);
+      queued = m.queue.size();
+      stopping = m.stop;
+    }
+    const double waited_s = std::chrono::duration<double>(now - *m.lock_wait_since).count();
+    if (attempt > 0 && attempt % 200 == 0)  // ≈ every second
+      spdlog::warn("sample writer: {} locked by another connection for {:.1f} s; {} of {} samples buffered",
+                   m.path, waited_s, queued, m.opt.queue_capacity);
+    if (queued >= m.opt.queue_capacity || stopping) {
+      m.lock_gave_up = fmt::format(
+          "the database was locked by another connection for {:.1f} s, longer than the writer's buffer "
+          "holds ({} samples queued, the capacity): samples not yet committed are lost",
+          waited_s, queued);
+      return 0;
+    }
+    sqlite3_sleep(5);
+    return 1;
+  }
+
+  void end_lock_wait() {
+    if (!lock_wait_since) return;
+    const auto ms = std::chrono::duration_cast<std::chrono::milliseconds>(Clock::now() - *lock_wait_since);
+    lock_wait_since.reset();
+    std::lock_guard lk(mu);
+    ++stats.lock_waits;
+    stats.lock_wait_max_ms = std::max<std::uint64_t>(stats.lock_wait_max_ms, static_cast<std::uint64_t>(ms.count()));
+    if (ms.count() >= 1000)
+      spdlog::warn("sample writer: got the write lock of {} after {} ms; nothing lost", path, ms.count());
   }
 
   void write_chunk(OpenChunk& c, const Key& key) {
@@ -209,6 +267,7 @@ struct SampleWriter::Impl {
   void open_db() {
     db = std::make_unique<Database>(path);
     migrate(*db);
+    sqlite3_busy_handler(db->handle(), &Impl::on_busy, this);
     insert_chunk.emplace(
         *db,
         "INSERT INTO sample_chunks(run_id, stream, first_index, last_index, count, encoding, "
@@ -242,7 +301,8 @@ struct SampleWriter::Impl {
       {
         std::unique_lock lk(mu);
         auto has_work = [&] {
-          return stop || flush_requested > flush_done || !commands.empty() || queue.size() >= wake_threshold;
+          return stop || flush_requested > flush_done || !commands.empty() || queue.size() >= wake_threshold ||
+                 (recover && error);
         };
         while (!has_work()) {
           std::optional<Clock::time_point> deadline = oldest;
@@ -257,6 +317,12 @@ struct SampleWriter::Impl {
             work_cv.wait(lk);
           }
           writer_waiting = false;
+        }
+        if (error && recover && !stop) {
+          recover = false;
+          lk.unlock();
+          restart();
+          continue;
         }
         batch.swap(queue);
         batch_since = queue_since;
@@ -278,7 +344,18 @@ struct SampleWriter::Impl {
             }
             in_tx = false;
           }
-          set_error(std::current_exception());
+          auto e = as_storage_error(std::current_exception());
+          if (!lock_gave_up.empty()) {  // SQLITE_BUSY from our busy handler: say why
+            e = std::make_exception_ptr(StorageError(lock_gave_up + " (" + what_of(e) + ")"));
+            lock_gave_up.clear();
+          }
+          lock_wait_since.reset();
+          spdlog::error("sample writer on {}: {}", path, what_of(e));
+          {
+            std::lock_guard lk(mu);
+            ++stats.errors;
+          }
+          set_error(e);
         }
       }
       batch.clear();
@@ -294,6 +371,46 @@ struct SampleWriter::Impl {
     insert_chunk.reset();
     update_chunk.reset();
     db.reset();
+  }
+
+  // After an error, on open_stream's request: a fresh connection and no open streams; what was
+  // queued when the error struck is dropped (it was never committed). The producers waiting in
+  // open_stream see the error cleared, or the new error of a reopen that failed.
+  void restart() {
+    std::exception_ptr reopen_error;
+    try {
+      if (in_tx) {
+        try {
+          db->exec("ROLLBACK");
+        } catch (...) {
+        }
+        in_tx = false;
+      }
+      insert_chunk.reset();
+      update_chunk.reset();
+      db.reset();
+      chunks.clear();
+      tx_samples = tx_chunks = 0;
+      tx_bytes = 0;
+      open_db();
+    } catch (...) {
+      reopen_error = as_storage_error(std::current_exception());
+    }
+    {
+      std::lock_guard lk(mu);
+      queue.clear();
+      opened.clear();
+      recover = false;
+      ++restarts;
+      if (reopen_error) {
+        error = reopen_error;
+      } else {
+        error = nullptr;
+        ++stats.recoveries;
+      }
+    }
+    space_cv.notify_all();
+    done_cv.notify_all();
   }
 
   void process(const std::vector<Item>& batch, const std::deque<OpenCommand>& cmds,
@@ -371,6 +488,12 @@ void SampleWriter::open_stream(std::int64_t run, int stream, const StreamLayout&
   layout.validate();
   auto& m = *impl_;
   std::unique_lock lk(m.mu);
+  if (m.error && !m.stop) {  // start over (see the header): a new run after a failed one
+    const std::uint64_t restarts = m.restarts;
+    m.recover = true;
+    m.work_cv.notify_one();
+    m.done_cv.wait(lk, [&] { return m.restarts > restarts || !m.error; });
+  }
   m.rethrow_locked();
   if (const auto it = m.opened.find(Key{run, stream}); it != m.opened.end()) {
     if (it->second.rate_channels != layout.rate_channels ||
