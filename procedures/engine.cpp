@@ -8,6 +8,9 @@
 #include <boost/asio/thread_pool.hpp>
 #include <cmath>
 #include <condition_variable>
+#include <deque>
+#include <filesystem>
+#include <fstream>
 #include <map>
 #include <mutex>
 #include <set>
@@ -39,6 +42,9 @@ SuspendPolicy suspend_policy_from_string(const std::string& s) {
 }
 
 namespace {
+// How long a run's failure is retried into a database another connection keeps locked.
+constexpr auto kRecordFailureFor = std::chrono::seconds(60);
+
 // Why the main sequence ended early.
 enum class Ending { none, stop, abort, halt, fail };
 
@@ -110,12 +116,15 @@ std::set<int> plan_axes(const Plan& plan) {
   return axes;
 }
 
-std::int64_t link_errors_of(const json& st) {
-  std::int64_t n = 0;
-  for (const char* k : {"crc_errors", "sync_losses", "lost_samples"})
-    if (st.contains(k) && st[k].is_number()) n += st[k].get<std::int64_t>();
-  return n;
+std::int64_t counter_of(const json& st, const char* key) {
+  return st.contains(key) && st[key].is_number() ? st[key].get<std::int64_t>() : 0;
 }
+
+// One reading of the link counters at a rig-time sample (the link-error suspender's window).
+struct LinkSnapshot {
+  std::int64_t index;  // rig clock (sample index) of the reading
+  std::int64_t frames, crc_errors, lost_samples;
+};
 }  // namespace
 
 struct Engine::Impl {
@@ -147,7 +156,7 @@ struct Engine::Impl {
   bool chamber_commanded = false;
   std::int64_t cross_index = -1;  // sample of the last crossing wait's crossing (−1: none)
   std::int64_t next_check = 0;    // sample index of the next suspender check
-  std::int64_t link_frames = -1, link_errs = 0;
+  std::deque<LinkSnapshot> link_window;  // readings over the last link_window_s (oldest first)
   std::map<std::string, double> turn_start;  // step id → table position at the start of its turn
 
   Impl(EngineOptions o, ImuRecorder& i)
@@ -254,26 +263,40 @@ struct Engine::Impl {
     if ((kind.empty() || kind == "link") && so.link_error_rate > 0) {
       const json st = imu.stats();
       if (st.contains("frames") && st["frames"].is_number()) {
-        const std::int64_t frames = st["frames"].get<std::int64_t>();
-        const std::int64_t errs = link_errors_of(st);
-        std::optional<Suspended> trip;
-        if (link_frames >= 0 && frames > link_frames) {
-          const double rate =
-              static_cast<double>(errs - link_errs) / static_cast<double>(frames - link_frames);
-          if (rate > so.link_error_rate) {
-            char buf[160];
-            std::snprintf(buf, sizeof buf, "link error rate %.4f above %.4f (%lld errors in %lld frames)",
-                          rate, so.link_error_rate, static_cast<long long>(errs - link_errs),
-                          static_cast<long long>(frames - link_frames));
-            trip = Suspended{"link", buf, so.link_errors};
-          }
-        }
-        link_frames = frames;
-        link_errs = errs;
-        if (trip) return trip;
+        if (auto trip = link_check(st)) return trip;
       }
     }
     return std::nullopt;
+  }
+
+  // The link-error suspender: the fraction of frames lost over the last link_window_s of rig
+  // time (SuspenderOptions::link_errors).
+  std::optional<Suspended> link_check(const json& st) {
+    const SuspenderOptions& so = opt.suspenders;
+    const LinkSnapshot now{imu.last_index(), counter_of(st, "frames"), counter_of(st, "crc_errors"),
+                           counter_of(st, "lost_samples")};
+    if (!link_window.empty() && (now.frames < link_window.back().frames || now.index < link_window.back().index))
+      link_window.clear();  // counters or clock restarted (a resumed run, a new link): a new window
+    link_window.push_back(now);
+    const std::int64_t window_n = std::max<std::int64_t>(1, samples_of(so.link_window_s));
+    // Keep one reading at least a full window old (the base), drop older ones.
+    while (link_window.size() > 2 && link_window[1].index <= now.index - window_n) link_window.pop_front();
+    const LinkSnapshot& base = link_window.front();
+    const std::int64_t frames = now.frames - base.frames;
+    const std::int64_t lost =
+        std::max(now.lost_samples - base.lost_samples, now.crc_errors - base.crc_errors);
+    if (lost <= 0 || frames + lost <= 0) return std::nullopt;
+    const double rate = static_cast<double>(lost) / static_cast<double>(frames + lost);
+    const bool full = base.index <= now.index - window_n;
+    const bool trips = full ? rate > so.link_error_rate
+                            : static_cast<double>(lost) > so.link_error_rate * static_cast<double>(window_n);
+    if (!trips) return std::nullopt;
+    char buf[200];
+    std::snprintf(buf, sizeof buf,
+                  "link error rate %.4f above %.4f (%lld frames lost of %lld in %.1f s of rig time)", rate,
+                  so.link_error_rate, static_cast<long long>(lost), static_cast<long long>(frames + lost),
+                  rig_s(now.index - base.index));
+    return Suspended{"link", buf, so.link_errors};
   }
 
   // The chamber band is watched during acquisitions only (a set-point change or a boost between
@@ -352,10 +375,18 @@ struct Engine::Impl {
           wait_samples(imu.last_index() + samples_of(opt.settle_margin_s), interruptible, false);
         return;
       }
-      if (st.state == rig::TableAxisState::fault)
+      if (st.state == rig::TableAxisState::fault) {
+        // The table-fault suspender's policy holds during a move as during an acquisition
+        // (it used to be a plain step failure here: `failed`, whatever the policy said).
+        if (interruptible)
+          throw Suspended{"table",
+                          "table fault on axis " + std::to_string(axis) + " (code " +
+                              std::to_string(st.fault_code) + ") while moving",
+                          opt.suspenders.table_fault};
         throw StepFailed("turntable axis " + std::to_string(axis) + " fault (code " +
                              std::to_string(st.fault_code) + ") while moving",
                          "turntable");
+      }
       if (imu.last_index() > limit)
         throw StepFailed("turntable axis " + std::to_string(axis) + " not settled after " +
                              json(opt.settle_timeout_s).dump() + " s of rig time",
@@ -364,10 +395,12 @@ struct Engine::Impl {
     }
   }
 
-  // Rate → 0 and position mode on every axis the plan used (errors are reported, not thrown).
-  void stop_table(storage::RunStore* store, std::int64_t run) {
-    if (opt.turntable == nullptr) return;
+  // Rate → 0 and position mode on every axis the plan used (errors are reported, not thrown);
+  // false when an axis refused.
+  bool stop_table(storage::RunStore* store, std::int64_t run) {
+    if (opt.turntable == nullptr) return true;
     rig::Turntable& t = *opt.turntable;
+    bool ok = true;
     for (int axis : axes) {
       try {
         if (t.mode(axis) == rig::TableMode::rate) t.set_rate(axis, 0.0);
@@ -378,15 +411,17 @@ struct Engine::Impl {
             "safe state: stopping turntable axis " + std::to_string(axis) + " failed: " + e.what();
         spdlog::error("run {}: {}", run, m);
         if (store) event(*store, run, "error", m, {{"axis", axis}}, "turntable");
+        ok = false;
       }
     }
+    return ok;
   }
 
   void safe_state(storage::RunStore& store, std::int64_t run) {
     json done = json::object();
     if (opt.turntable != nullptr && !axes.empty()) {
-      stop_table(&store, run);
-      done["turntable"] = "stopped, position mode";
+      // A faulted axis refuses commands: it is Off and brakes by itself (say so, not "stopped").
+      done["turntable"] = stop_table(&store, run) ? "stopped, position mode" : "not commanded: see the error event";
     }
     if (opt.chamber != nullptr && chamber_commanded) {
       try {
@@ -474,7 +509,14 @@ struct Engine::Impl {
               {{"step", s.id}, {"first_sample", first}, {"last_sample", imu.last_index()}});
         throw;
       } catch (...) {
-        store.end_segment(seg, std::max(first - 1, std::min(imu.last_index(), first + s.samples - 1)));
+        // A storage error is the cause; closing the segment may fail the same way (a locked
+        // database, a full disk): then it stays open (closed empty on resume) and the cause is
+        // what the run records.
+        try {
+          store.end_segment(seg, std::max(first - 1, std::min(imu.last_index(), first + s.samples - 1)));
+        } catch (const storage::StorageError& e) {
+          spdlog::error("run {}: closing segment {} failed: {}", run, s.label, e.what());
+        }
         throw;
       }
       store.end_segment(seg, first + s.samples - 1);
@@ -615,6 +657,9 @@ struct Engine::Impl {
                           c.source.c_str(), temp, *c.target_c, c.band_c, c.timeout_s);
             throw StepFailed(buf, "chamber");
           }
+          // Hours of waiting for a temperature are watched like a wait step (table, link; the
+          // chamber band is not: the air is meant to be away from the set point here).
+          if (interruptible) check_suspenders(false);
           tick(interruptible, last_progress, last);
         }
         event(store, run, "info", "temperature reached",
@@ -775,8 +820,29 @@ struct Engine::Impl {
     bool replay;        // a state-restoring replay of a resumed run
   };
 
+  // The disk-full reserve (EngineOptions::storage_reserve_path): made when missing (a full disk
+  // makes it later), deleted to record a disk-full failure.
+  void ensure_reserve() const {
+    if (opt.storage_reserve_path.empty()) return;
+    std::error_code ec;
+    if (std::filesystem::file_size(opt.storage_reserve_path, ec) >= opt.storage_reserve_bytes && !ec) return;
+    std::ofstream f(opt.storage_reserve_path, std::ios::binary | std::ios::trunc);
+    const std::vector<char> block(64 * 1024, 0);
+    for (std::size_t n = 0; f && n < opt.storage_reserve_bytes; n += block.size()) f.write(block.data(), block.size());
+    f.close();
+    if (!f) {
+      std::filesystem::remove(opt.storage_reserve_path, ec);
+      spdlog::warn("engine: cannot make the storage reserve {} (disk full?)", opt.storage_reserve_path);
+    }
+  }
+  bool release_reserve() const {
+    std::error_code ec;
+    return !opt.storage_reserve_path.empty() && std::filesystem::remove(opt.storage_reserve_path, ec);
+  }
+
   void execute(std::int64_t run, Plan plan, std::vector<Exec> seq, std::int64_t first_index,
                std::map<std::string, double> resume_turn_start) {
+    ensure_reserve();
     RunStatus final_status = RunStatus::completed;
     std::string reason;
     axes = plan_axes(plan);
@@ -784,7 +850,7 @@ struct Engine::Impl {
     turn_start = std::move(resume_turn_start);
     chamber_commanded = false;
     next_check = first_index;
-    link_frames = -1;
+    link_window.clear();
     try {
       storage::RunStore store(opt.db_path);
       run_wall_start = Clock::now();
@@ -917,12 +983,30 @@ struct Engine::Impl {
       } catch (const std::exception& e2) {
         spdlog::error("run {}: stopping the recording failed too: {}", run, e2.what());
       }
-      try {
-        storage::RunStore store(opt.db_path);
-        store.set_status(run, RunStatus::failed, reason);
-        store.add_event(run, "error", "engine", reason);
-      } catch (const std::exception& e2) {
-        spdlog::error("run {}: could not record the failure: {}", run, e2.what());
+      // Record the failure; a database still locked by another connection is waited for (up to
+      // kRecordFailureFor), so the run does not stay `running` in the record.
+      const auto give_up = Clock::now() + kRecordFailureFor;
+      for (;;) {
+        try {
+          storage::RunStore store(opt.db_path);
+          store.set_status(run, RunStatus::failed, reason);
+          store.add_event(run, "error", "engine", reason);
+          break;
+        } catch (const std::exception& e2) {
+          const std::string what2 = e2.what();
+          if (what2.find("disk full") != std::string::npos && release_reserve()) {
+            spdlog::warn("run {}: disk full: the storage reserve {} is released to record the failure", run,
+                         opt.storage_reserve_path);
+            continue;
+          }
+          const bool locked = what2.find("locked by another connection") != std::string::npos;
+          if (!locked || Clock::now() > give_up) {
+            spdlog::error("run {}: could not record the failure: {}", run, e2.what());
+            break;
+          }
+          spdlog::warn("run {}: recording the failure: {}; retrying", run, e2.what());
+          std::this_thread::sleep_for(std::chrono::milliseconds(200));
+        }
       }
       emit({{"type", "event"}, {"run", run}, {"level", "error"}, {"source", "engine"}, {"message", reason}});
     }

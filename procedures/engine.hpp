@@ -64,10 +64,15 @@ struct SuspenderOptions {
   double chamber_band_c = 3.0;
   // Table fault: an axis the plan uses reports a fault (status) or its interlock is not closed.
   SuspendPolicy table_fault = SuspendPolicy::abort;
-  // Link errors: (crc_errors + sync_losses + lost_samples) / frames over one check window
-  // above link_error_rate (0 = off).
+  // Link errors: the fraction of the unit's frames lost on the line over the last
+  // link_window_s of rig time above link_error_rate (0 = off). A frame lost is counted once:
+  // max(Δlost_samples, Δcrc_errors) — a frame rejected by its CRC is also a counter gap (and a
+  // sync loss), so summing the counters would count one bad frame three times. The fraction is
+  // lost / (frames + lost). Before a full window has passed it trips only when the errors
+  // already exceed link_error_rate of a full window (a burst trips at once).
   SuspendPolicy link_errors = SuspendPolicy::pause;
   double link_error_rate = 0.01;
+  double link_window_s = 10.0;
   double check_interval_s = 1.0;  // rig time between device / link checks
   double settle_s = 10.0;         // rig time the condition must stay clear before the step is redone
   // Wall time a paused suspension may last before the run is aborted (0 = no limit).
@@ -98,6 +103,11 @@ struct EngineOptions {
   // segment would start with the end of the move, and a turn segment end before it.
   double settle_margin_s = 3.0;
   SuspenderOptions suspenders;
+  // A file of storage_reserve_bytes kept beside the database (created at each run's start when
+  // missing; "" = none): when a run fails because the disk is full, it is deleted so that the
+  // failure (status, reason, event) can still be recorded. The daemon uses "<db>.reserve".
+  std::string storage_reserve_path;
+  std::size_t storage_reserve_bytes = 1 << 20;
   // Called (from the run thread) for every event and progress update, for the live stream.
   std::function<void(const nlohmann::json&)> on_event;
 };

@@ -203,6 +203,26 @@ TEST_F(EngineRigTest, TableFaultSuspenderAbortsByDefault) {
   EXPECT_NE(rec->reason.find("table fault on axis 1"), std::string::npos) << rec->reason;
 }
 
+// A fault in the middle of a move is the table-fault suspender's (abort by default), as during
+// an acquisition — it used to fail the step (`failed`) whatever the policy; the safe state runs.
+TEST_F(EngineRigTest, TableFaultMidMoveIsTheTableSuspendersToo) {
+  Rig rig(20);
+  Engine engine(options(rig), rig.imu);
+  rig.table->arm_fault(1, 5, 2.0);  // 2 s of sim time into the next move (9 s long)
+  const auto run = engine.start_plan(plan(json::array({
+      {{"id", "c"}, {"type", "chamber"}, {"action", "set_point"}, {"set_point_c", 35}},
+      {{"id", "p"}, {"type", "turntable"}, {"mode", "position"}, {"position_deg", 90}, {"rate_dps", 10}},
+      {{"id", "a"}, {"type", "acquire"}, {"label", "x"}, {"samples", 2000}},
+  })));
+  EXPECT_EQ(engine.wait(run), RunStatus::aborted);
+  const auto rec = storage::RunStore(db_).get_run(run);
+  EXPECT_NE(rec->reason.find("aborted by suspender: table fault on axis 1 (code 5) while moving"), std::string::npos)
+      << rec->reason;
+  EXPECT_TRUE(has_event(run, "step p suspended"));
+  EXPECT_TRUE(has_event(run, "safe state"));
+  EXPECT_DOUBLE_EQ(rig.chamber->set_point_c(), 22.0);
+}
+
 TEST_F(EngineRigTest, PausingSuspenderRedoesTheStepAfterSettling) {
   Rig rig(20);
   EngineOptions o = options(rig);
@@ -272,6 +292,29 @@ TEST_F(EngineRigTest, LostStreamAndLinkErrorsPauseByPolicy) {
   EXPECT_EQ(engine.wait(run), RunStatus::completed);
   EXPECT_TRUE(has_event(run, "suspension cleared: redoing step a"));
   EXPECT_TRUE(has_event(run, "suspension cleared: redoing step b"));
+}
+
+// A frame lost on the line is one lost frame (not its CRC error + sync loss + counter gap, three
+// errors), judged over link_window_s: a steady 0.5 % loss (a 1e-5 bit error rate loses 0.35 %)
+// stays under the 1 % threshold; 2 % pauses, and the run goes on once the line is clean again.
+TEST_F(EngineRigTest, LinkSuspenderCountsEachLostFrameOnceOverItsWindow) {
+  Rig rig(20);
+  Engine engine(options(rig), rig.imu);
+  rig.imu.lose_one_frame_in(200);
+  const auto run = engine.start_plan(plan(json::array({
+      {{"id", "a"}, {"type", "acquire"}, {"label", "x"}, {"samples", 40000}},
+  })));
+  EXPECT_EQ(engine.wait(run), RunStatus::completed);
+  EXPECT_FALSE(has_event(run, "suspended")) << "0.5 % frame loss is under the 1 % threshold";
+
+  rig.imu.lose_one_frame_in(50);
+  const auto run2 = engine.start_plan(plan(json::array({
+      {{"id", "b"}, {"type", "acquire"}, {"label", "y"}, {"samples", 40000}},
+  })));
+  ASSERT_TRUE(wait_event(run2, "suspended: link error rate 0.02"));
+  rig.imu.lose_one_frame_in(0);
+  EXPECT_EQ(engine.wait(run2), RunStatus::completed);
+  EXPECT_TRUE(has_event(run2, "suspension cleared: redoing step b"));
 }
 
 TEST_F(EngineRigTest, PromptCarriesItsActionAndMissingDevicesAreRefused) {

@@ -35,6 +35,13 @@ class SimClockImu : public ImuRecorder {
           if (!stalled_) {
             world_ += per_ms_;
             frames_ += per_ms_;
+            if (lose_every_ > 0)  // one frame in lose_every_ is lost as the real decoder counts it
+              for (loss_acc_ += per_ms_; loss_acc_ >= lose_every_; loss_acc_ -= lose_every_) {
+                --frames_;
+                ++crc_errors_;
+                ++sync_losses_;
+                ++lost_samples_;
+              }
           }
           tick = on_tick_;
           t = static_cast<double>(world_) / 200.0;
@@ -69,7 +76,10 @@ class SimClockImu : public ImuRecorder {
   double rate_hz() const override { return 200.0; }
   json stats() const override {
     std::lock_guard lk(mu_);
-    return {{"frames", frames_}, {"crc_errors", crc_errors_}, {"sync_losses", 0}, {"lost_samples", 0}};
+    return {{"frames", frames_},
+            {"crc_errors", crc_errors_},
+            {"sync_losses", sync_losses_},
+            {"lost_samples", lost_samples_}};
   }
   std::optional<double> temperature_c() const override {
     if (chamber_ == nullptr) return std::nullopt;
@@ -87,6 +97,13 @@ class SimClockImu : public ImuRecorder {
     std::lock_guard lk(mu_);
     crc_errors_ += n;
   }
+  // From now on one frame in `n` (0 = none) is lost on the line: it does not arrive (frames)
+  // and is a CRC error, a sync loss and a counter gap, as daq::FrameDecoder counts a corrupted frame.
+  void lose_one_frame_in(std::int64_t n) {
+    std::lock_guard lk(mu_);
+    lose_every_ = n;
+    loss_acc_ = 0;
+  }
   void attach(sim::ChamberEmulator* c) { chamber_ = c; }
   // Called on the clock thread with the sim time after every advance (set before recording).
   void on_tick(std::function<void(double)> f) {
@@ -99,6 +116,7 @@ class SimClockImu : public ImuRecorder {
   mutable std::mutex mu_;
   std::condition_variable cv_;
   std::int64_t world_ = 0, base_ = 0, first_ = 0, frames_ = 0, crc_errors_ = 0;
+  std::int64_t sync_losses_ = 0, lost_samples_ = 0, lose_every_ = 0, loss_acc_ = 0;
   bool recording_ = false, stalled_ = false;
   sim::ChamberEmulator* chamber_ = nullptr;
   std::function<void(double)> on_tick_;

@@ -370,6 +370,13 @@ struct Daemon::Impl {
         static_cast<double>(ws.samples_committed));
     one("fogrig_storage_bytes_stored_total", "counter", "Compressed sample bytes stored",
         static_cast<double>(ws.bytes_stored));
+    one("fogrig_storage_lock_waits_total", "counter",
+        "Sample-writer transactions that waited for another connection's lock",
+        static_cast<double>(ws.lock_waits));
+    one("fogrig_storage_lock_wait_max_seconds", "gauge", "Longest wait of the sample writer for the lock",
+        static_cast<double>(ws.lock_wait_max_ms) / 1000.0);
+    one("fogrig_storage_errors_total", "counter", "Sample-writer errors (each failed the run recording)",
+        static_cast<double>(ws.errors));
     one("fogrig_engine_active_run", "gauge", "Id of the active run (0 = none)",
         engine && engine->active_run() ? static_cast<double>(*engine->active_run()) : 0.0);
     return out;
@@ -544,6 +551,7 @@ void Daemon::start() {
   eo.turntable = d.turntable.get();
   eo.chamber = d.chamber.get();
   eo.ambient_c = d.opt.ambient_c;
+  eo.storage_reserve_path = d.opt.db_path + ".reserve";  // room to record a disk-full failure
   if (d.opt.sim_config.is_null()) eo.zero_azimuth_deg = d.opt.zero_azimuth_deg;  // else the sim's truth
   if (d.turntable) {
     json& t = eo.rig_config["turntable"];
@@ -629,7 +637,11 @@ json Daemon::rig_status() const {
             {"bytes_stored", ws.bytes_stored},
             {"commits", ws.commits},
             {"queue_depth", ws.queue_depth},
-            {"queue_high_water", ws.queue_high_water}}},
+            {"queue_high_water", ws.queue_high_water},
+            {"lock_waits", ws.lock_waits},
+            {"lock_wait_max_ms", ws.lock_wait_max_ms},
+            {"errors", ws.errors},
+            {"recoveries", ws.recoveries}}},
           {"simulated", !d.opt.sim_config.is_null()}};
 }
 
