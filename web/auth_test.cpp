@@ -101,6 +101,23 @@ TEST_F(AuthTest, RolesAndStatusCodes) {
   EXPECT_EQ(r.status, 200);
 }
 
+// Regression (found writing fuzz_http_request's "no answer without a token" property):
+// "//api/v1/runs" matched the runs route (the router skips
+// empty segments) while the role check saw no "/api/" prefix and let it through without a token.
+TEST_F(AuthTest, EmptyPathSegmentsCannotBypassTheRoleCheck) {
+  start(start_hook());
+  for (const char* t : {"//api/v1/runs", "//api/v1/runs/1", "/api//v1/runs", "///metrics", "//metrics",
+                        "/%2Fapi/v1/runs", "/api/v1//runs"}) {
+    const auto r = get(t);
+    EXPECT_EQ(r.status, 400) << t << " -> " << r.body;
+    EXPECT_EQ(error_of(r)["field"], "target") << t;
+    EXPECT_EQ(r.body.find("alice"), std::string::npos) << t << " leaks a run: " << r.body;
+  }
+  const auto post = as("", "POST", "//api/v1/runs", R"({"procedure":"noise"})");
+  EXPECT_EQ(post.status, 400) << post.body;
+  EXPECT_EQ(get("/api/v1/runs").status, 401);
+}
+
 TEST_F(AuthTest, FailedTokensAreRateLimitedPerAddress) {
   start(start_hook());
   for (int i = 0; i < 3; ++i) {
