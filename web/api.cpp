@@ -2,6 +2,8 @@
 
 #include <fmt/format.h>
 
+#include <filesystem>
+
 #include "web/api_routes.hpp"
 #include "web/store_pool.hpp"
 
@@ -41,8 +43,11 @@ Api::Api(ApiContext ctx)
   router_.add("GET", "/api/v1/health", [env](const Request& req, const PathParams&) {
     req.query.only_keys({});
     const auto up = std::chrono::duration<double>(std::chrono::steady_clock::now() - env.started).count();
-    return Response::json(
-        {{"status", "ok"}, {"version", env.ctx->version}, {"uptime_s", up}, {"db", env.ctx->db_path}});
+    // The database file's name only: health is open to everyone, its directory is nobody's business.
+    return Response::json({{"status", "ok"},
+                           {"version", env.ctx->version},
+                           {"uptime_s", up},
+                           {"db", std::filesystem::path(env.ctx->db_path).filename().string()}});
   });
   router_.add("GET", "/api/v1/openapi.json", [](const Request&, const PathParams&) {
     return Response::text(openapi_document(), std::string(kJsonContentType));

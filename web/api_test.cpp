@@ -26,7 +26,9 @@ TEST_F(ApiTest, Health) {
   EXPECT_EQ(j["status"], "ok");
   EXPECT_TRUE(std::regex_match(j["version"].get<std::string>(), std::regex(R"(\d+\.\d+\.\d+)"))) << j;
   EXPECT_GE(j["uptime_s"].get<double>(), 0.0);
-  EXPECT_EQ(j["db"], db_path);
+  // The database's file name, not its path: health is open to everyone.
+  EXPECT_EQ(j["db"], "runs.db");
+  EXPECT_EQ(r.body.find(dir.path().string()), std::string::npos) << r.body;
   EXPECT_EQ(error_of(get("/api/v1/health?verbose=1"))["field"], "verbose");
 }
 
