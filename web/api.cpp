@@ -2,6 +2,8 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
+#include <cctype>
 #include <filesystem>
 
 #include "web/api_routes.hpp"
@@ -160,6 +162,30 @@ Response Api::authorised_handle(const Request& req) const {
           r.headers["Retry-After"] = std::to_string(d.retry_after.count());
           return r;
         }
+      }
+    }
+  }
+  // A POST that a route takes must carry JSON (docs/api.md "Conventions"): a body needs
+  // Content-Type: application/json, and any other declared type is refused even without a body.
+  // Besides clear errors this keeps browsers' cross-site "simple requests" (forms, text/plain)
+  // away from the control endpoints of a daemon without tokens.
+  if (req.method == "POST" && !router_.route_of(req).empty()) {
+    const auto it = req.headers.find("Content-Type");
+    if (it != req.headers.end() || !req.body.empty()) {
+      std::string type = it == req.headers.end() ? std::string{} : it->second.substr(0, it->second.find(';'));
+      type.erase(std::remove_if(type.begin(), type.end(), [](unsigned char c) { return std::isspace(c); }),
+                 type.end());
+      std::transform(type.begin(), type.end(), type.begin(), [](unsigned char c) { return std::tolower(c); });
+      const bool json = type == "application/json" ||
+                        (type.rfind("application/", 0) == 0 && type.size() > 5 &&
+                         type.compare(type.size() - 5, 5, "+json") == 0);
+      if (!json) {
+        return error_response(415, "unsupported_media_type",
+                              it == req.headers.end()
+                                  ? std::string("a request body needs Content-Type: application/json")
+                                  : fmt::format("Content-Type must be application/json (got '{}')",
+                                                it->second.substr(0, 100)),
+                              "Content-Type");
       }
     }
   }
