@@ -7,7 +7,12 @@
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
 
+#include <sys/resource.h>
+
+#include <algorithm>
 #include <boost/asio/executor_work_guard.hpp>
+#include <boost/asio/steady_timer.hpp>
+#include <boost/asio/write.hpp>
 #include <boost/asio/io_context.hpp>
 #include <boost/asio/strand.hpp>
 #include <future>
@@ -61,6 +66,7 @@ class Listener : public std::enable_shared_from_this<Listener> {
     net::post(acceptor_.get_executor(), [self = shared_from_this(), done] {
       beast::error_code ec;
       self->acceptor_.close(ec);
+      self->retry_.cancel();
       done->set_value();
     });
     return future;
@@ -75,17 +81,51 @@ class Listener : public std::enable_shared_from_this<Listener> {
   void on_accept(beast::error_code ec, tcp::socket socket) {
     if (!acceptor_.is_open() || ec == net::error::operation_aborted) return;
     if (ec) {
-      spdlog::warn("web: accept failed: {}", ec.message());
-    } else if (!shared_->stopping) {
-      std::make_shared<Session>(std::move(socket), shared_)->run();
+      // E.g. EMFILE: the connection stays in the backlog; retry shortly instead of spinning.
+      if (++accept_failures == 1 || accept_failures % 1000 == 0)
+        spdlog::warn("web: accept failed ({} times so far): {}", accept_failures, ec.message());
+      retry_.expires_after(std::chrono::milliseconds(50));
+      retry_.async_wait([self = shared_from_this()](beast::error_code wait_ec) {
+        if (!wait_ec) self->do_accept();
+      });
+      return;
+    }
+    if (!shared_->stopping) {
+      std::string address = peer_address(socket);
+      if (shared_->admit(address)) {
+        std::make_shared<Session>(std::move(socket), shared_, std::move(address))->run();
+      } else {
+        refuse(socket, address);
+      }
     }
     do_accept();
   }
 
+  // Over a connection cap: a short 503 (the socket's send buffer is empty, so this write does
+  // not block) and close.
+  void refuse(tcp::socket& socket, const std::string& address) {
+    const auto n = ++shared_->rejected;
+    if (n == 1 || n % 1000 == 0)
+      spdlog::warn("web: refused a connection from {} over the connection cap ({} refused so far)", address, n);
+    static const std::string body =
+        R"({"error":{"code":"too_many_connections","message":"too many open connections; retry later"}})";
+    static const std::string reply = fmt::format(
+        "HTTP/1.1 503 Service Unavailable\r\nContent-Type: application/json; charset=utf-8\r\n"
+        "Content-Length: {}\r\nRetry-After: 1\r\nConnection: close\r\n\r\n{}",
+        body.size(), body);
+    beast::error_code ec;
+    socket.non_blocking(true, ec);
+    net::write(socket, net::buffer(reply), ec);
+    socket.shutdown(tcp::socket::shutdown_send, ec);
+    socket.close(ec);
+  }
+
   net::io_context& ioc_;
   tcp::acceptor acceptor_;
+  net::steady_timer retry_{acceptor_.get_executor()};
   std::shared_ptr<ServerShared> shared_;
   std::uint16_t port_ = 0;
+  std::uint64_t accept_failures = 0;
 };
 
 }  // namespace
@@ -111,9 +151,31 @@ struct Server::Impl {
     const auto addr = net::ip::make_address(o.bind_address, ec);
     if (ec) throw std::system_error(ec, "web server: bad bind address '" + o.bind_address + "'");
     address = addr.to_string();
+    shared->max_connections = connection_cap(o.max_connections);
     listener = std::make_shared<detail::Listener>(*ioc, tcp::endpoint{addr, o.port}, shared);
     listener->run();
     spdlog::info("web: listening on {}", url_for(address, listener->port()));
+  }
+
+  // The total cap within the open-file limit: raises the soft RLIMIT_NOFILE towards the hard
+  // one when the cap needs more, and keeps kReserve descriptors for everything else (SQLite,
+  // the serial ports, the devices' sockets, logs).
+  static std::size_t connection_cap(std::size_t wanted) {
+    constexpr rlim_t kReserve = 128;
+    rlimit lim{};
+    if (::getrlimit(RLIMIT_NOFILE, &lim) != 0) return wanted;
+    const rlim_t need = static_cast<rlim_t>(wanted) + kReserve;
+    if (lim.rlim_cur != RLIM_INFINITY && lim.rlim_cur < need) {
+      rlimit raised = lim;
+      raised.rlim_cur = lim.rlim_max == RLIM_INFINITY ? need : std::min(need, lim.rlim_max);
+      if (::setrlimit(RLIMIT_NOFILE, &raised) == 0) lim = raised;
+    }
+    if (lim.rlim_cur == RLIM_INFINITY || lim.rlim_cur >= need) return wanted;
+    const std::size_t cap = lim.rlim_cur > 2 * kReserve ? static_cast<std::size_t>(lim.rlim_cur - kReserve)
+                                                        : static_cast<std::size_t>(lim.rlim_cur / 2);
+    spdlog::warn("web: at most {} connections (open-file limit {}; max_connections {})", cap,
+                 static_cast<unsigned long long>(lim.rlim_cur), wanted);
+    return std::max<std::size_t>(cap, 1);
   }
 
   static std::string url_for(const std::string& address, std::uint16_t port) {
@@ -156,7 +218,8 @@ std::uint16_t Server::port() const { return impl_->listener->port(); }
 std::string Server::url() const { return Impl::url_for(impl_->address, port()); }
 
 ServerStats Server::stats() const {
-  return {impl_->shared->connections.load(), impl_->shared->requests.load(), impl_->shared->open_sessions()};
+  return {impl_->shared->connections.load(), impl_->shared->requests.load(), impl_->shared->open_sessions(),
+          impl_->shared->rejected.load(), impl_->shared->max_connections};
 }
 
 void Server::stop() { impl_->stop(); }

@@ -15,6 +15,12 @@
 // keep-alive limit); a body over body_limit gets 413, headers over header_limit 431, a
 // malformed request 400, and the connection is then closed. Keep-alive and pipelining are
 // supported; at most queue_limit responses wait per connection before reading pauses.
+// Connections: at most max_connections open at once and max_connections_per_address from one
+// peer address; a connection over either cap gets a 503 "too_many_connections" and is closed at
+// once (so idle or trickling clients cannot exhaust the file descriptors; the read timeout cuts
+// them). The total cap is also kept below the process's open-file limit (RLIMIT_NOFILE, whose
+// soft limit the server raises towards the hard limit when it needs more). When accept() fails
+// (e.g. EMFILE) the listener retries after 50 ms instead of spinning.
 // Errors: the constructors throw std::system_error naming the address when it cannot bind.
 #pragma once
 
@@ -41,6 +47,8 @@ struct ServerOptions {
   std::size_t body_limit = 1 << 20;                 // bytes
   std::size_t header_limit = 16 << 10;              // bytes
   std::size_t queue_limit = 8;                      // pipelined responses per connection
+  std::size_t max_connections = 1024;               // open at once (all peers)
+  std::size_t max_connections_per_address = 128;    // open at once from one peer address
   std::chrono::milliseconds shutdown_grace{5'000};  // then slow connections are cut
   std::string server_name = "fogrig";
 };
@@ -49,6 +57,8 @@ struct ServerStats {
   std::uint64_t connections = 0;  // accepted so far
   std::uint64_t requests = 0;     // handled so far (including error responses)
   std::size_t open_connections = 0;
+  std::uint64_t rejected = 0;        // refused (503) over a connection cap
+  std::size_t max_connections = 0;   // the total cap in effect (after the open-file limit)
 };
 
 class Server {

@@ -5,6 +5,7 @@
 
 #include <atomic>
 #include <boost/asio/io_context.hpp>
+#include <functional>
 #include <future>
 #include <thread>
 
@@ -20,6 +21,15 @@ Response echo(const Request& req) {
                          {"path", req.path},
                          {"body_size", req.body.size()},
                          {"q", req.query.get_or("q", "")}});
+}
+
+bool eventually_true(const std::function<bool()>& ok, std::chrono::milliseconds limit) {
+  const auto end = std::chrono::steady_clock::now() + limit;
+  while (std::chrono::steady_clock::now() < end) {
+    if (ok()) return true;
+    std::this_thread::sleep_for(10ms);
+  }
+  return ok();
 }
 
 HttpClient client_for(const Server& s, std::chrono::milliseconds timeout = 5s) {
@@ -132,6 +142,45 @@ TEST(Server, ReadTimeoutClosesAHalfSentRequest) {
   auto idle = client_for(server);
   EXPECT_EQ(idle.get("/one").status, 200);
   EXPECT_TRUE(idle.wait_closed(3s));
+}
+
+// Over the per-address cap a connection gets 503 too_many_connections and is closed at once;
+// the connections already open keep working, and a place freed is taken again.
+TEST(Server, ConnectionsOverTheCapAre503AndClosed) {
+  ServerOptions o;
+  o.max_connections_per_address = 3;
+  Server server(echo, o);
+  std::vector<HttpClient> held;
+  for (int i = 0; i < 3; ++i) {
+    held.push_back(client_for(server));
+    ASSERT_EQ(held.back().get("/held").status, 200);  // connected and kept alive
+  }
+  for (int i = 0; i < 4; ++i) {
+    auto extra = client_for(server);
+    extra.send_raw("GET /x HTTP/1.1\r\nHost: t\r\n\r\n");
+    const auto r = extra.read_response();
+    EXPECT_EQ(r.status, 503);
+    EXPECT_EQ(r.header("Retry-After"), "1");
+    EXPECT_EQ(r.json()["error"]["code"], "too_many_connections");
+    EXPECT_TRUE(extra.wait_closed(3s));
+  }
+  EXPECT_EQ(server.stats().rejected, 4u);
+  EXPECT_EQ(server.stats().max_connections, 1024u);
+  for (auto& c : held) EXPECT_EQ(c.get("/still").status, 200);
+  held.front().close();
+  ASSERT_TRUE(eventually_true([&] { return server.stats().open_connections == 2; }, 5s));
+  auto again = client_for(server);
+  EXPECT_EQ(again.get("/again").status, 200);
+  // The total cap the same way.
+  ServerOptions t;
+  t.max_connections = 1;
+  Server one(echo, t);
+  auto first = client_for(one);
+  EXPECT_EQ(first.get("/a").status, 200);
+  auto second = client_for(one);
+  second.send_raw("GET /b HTTP/1.1\r\nHost: t\r\n\r\n");
+  EXPECT_EQ(second.read_response().status, 503);
+  EXPECT_EQ(one.stats().max_connections, 1u);
 }
 
 TEST(Server, GracefulShutdownLetsTheRequestInFlightFinish) {

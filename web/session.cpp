@@ -40,6 +40,25 @@ std::size_t ServerShared::open_sessions() {
   return sessions.size();
 }
 
+bool ServerShared::admit(const std::string& address) {
+  std::lock_guard lock(mutex);
+  auto& n = per_address[address];
+  if (admitted >= max_connections || n >= options.max_connections_per_address) {
+    if (n == 0) per_address.erase(address);
+    return false;
+  }
+  ++n;
+  ++admitted;
+  return true;
+}
+
+void ServerShared::release(const std::string& address) {
+  std::lock_guard lock(mutex);
+  --admitted;
+  const auto it = per_address.find(address);
+  if (it != per_address.end() && --it->second == 0) per_address.erase(it);
+}
+
 std::vector<std::shared_ptr<Session>> ServerShared::live_sessions() {
   std::lock_guard lock(mutex);
   std::vector<std::shared_ptr<Session>> out;
@@ -80,22 +99,56 @@ bool is_http_parse_error(const beast::error_code& ec) {
 
 }  // namespace
 
-Session::Session(tcp::socket&& socket, std::shared_ptr<ServerShared> shared)
-    : stream_(std::move(socket)), shared_(std::move(shared)) {}
+web::Response respond(const Handler& handler, http::request<http::string_body>&& req,
+                      const std::string& remote_address) {
+  try {
+    Request r = Request::from_target(std::string(req.method_string()), std::string(req.target()),
+                                     std::move(req.body()));
+    for (const auto& field : req) r.headers[std::string(field.name_string())] = std::string(field.value());
+    r.remote_address = remote_address;
+    return handler(r);
+  } catch (const HttpError& e) {
+    return error_response(e);
+  } catch (const std::exception& e) {
+    spdlog::error("web: handler failed on {} {}: {}", std::string(req.method_string()),
+                  std::string(req.target()), e.what());
+    return error_response(500, "internal", e.what());
+  }
+}
+
+std::optional<ParseErrorReply> parse_error_reply(const beast::error_code& ec, const ServerOptions& options) {
+  if (ec == http::error::end_of_stream || ec == http::error::partial_message || ec == http::error::need_more)
+    return std::nullopt;  // the client left (mid-request or between requests)
+  if (ec == http::error::body_limit)
+    return ParseErrorReply{413, "payload_too_large",
+                           "request body exceeds the limit of " + std::to_string(options.body_limit) + " bytes"};
+  if (ec == http::error::header_limit)
+    return ParseErrorReply{
+        431, "header_too_large",
+        "request header exceeds the limit of " + std::to_string(options.header_limit) + " bytes"};
+  if (is_http_parse_error(ec)) return ParseErrorReply{400, "bad_request", "malformed HTTP request: " + ec.message()};
+  return std::nullopt;
+}
+
+std::string peer_address(const tcp::socket& socket) {
+  beast::error_code ec;
+  const auto peer = socket.remote_endpoint(ec);
+  if (ec) return {};
+  const auto a = peer.address();
+  return a.is_v6() && a.to_v6().is_v4_mapped()
+             ? net::ip::make_address_v4(net::ip::v4_mapped, a.to_v6()).to_string()
+             : a.to_string();
+}
+
+Session::Session(tcp::socket&& socket, std::shared_ptr<ServerShared> shared, std::string remote_address)
+    : stream_(std::move(socket)), shared_(std::move(shared)), remote_address_(std::move(remote_address)) {}
 
 Session::~Session() {
+  shared_->release(remote_address_);
   if (registered_) shared_->remove(id_);
 }
 
 void Session::run() {
-  beast::error_code ec;
-  const auto peer = stream_.socket().remote_endpoint(ec);
-  if (!ec) {
-    const auto a = peer.address();
-    remote_address_ = a.is_v6() && a.to_v6().is_v4_mapped()
-                          ? net::ip::make_address_v4(net::ip::v4_mapped, a.to_v6()).to_string()
-                          : a.to_string();
-  }
   id_ = shared_->add(weak_from_this());
   registered_ = true;
   ++shared_->connections;
@@ -150,18 +203,8 @@ void Session::on_read(beast::error_code ec, std::size_t /*bytes*/) {
     spdlog::debug("web: connection {} read timeout", id_);
     return close_now();
   }
-  if (ec == http::error::body_limit) {
-    return reply_error(
-        413, "payload_too_large",
-        "request body exceeds the limit of " + std::to_string(shared_->options.body_limit) + " bytes");
-  }
-  if (ec == http::error::header_limit) {
-    return reply_error(
-        431, "header_too_large",
-        "request header exceeds the limit of " + std::to_string(shared_->options.header_limit) + " bytes");
-  }
-  if (is_http_parse_error(ec))
-    return reply_error(400, "bad_request", "malformed HTTP request: " + ec.message());
+  if (auto reply = parse_error_reply(ec, shared_->options))
+    return reply_error(reply->status, reply->code, reply->message);
   if (ec) {
     if (ec != net::error::operation_aborted) spdlog::debug("web: connection {} read: {}", id_, ec.message());
     return close_now();
@@ -172,28 +215,18 @@ void Session::on_read(beast::error_code ec, std::size_t /*bytes*/) {
 void Session::handle_request() {
   auto req = parser_->release();
   web::Response resp;
+  const unsigned version = req.version();
+  const bool client_keep_alive = req.keep_alive();
   {
     HandlerScope scope(*shared_);
-    try {
-      Request r = Request::from_target(std::string(req.method_string()), std::string(req.target()),
-                                       std::move(req.body()));
-      for (const auto& field : req) r.headers[std::string(field.name_string())] = std::string(field.value());
-      r.remote_address = remote_address_;
-      resp = shared_->handler(r);
-    } catch (const HttpError& e) {
-      resp = error_response(e);
-    } catch (const std::exception& e) {
-      spdlog::error("web: handler failed on {} {}: {}", std::string(req.method_string()),
-                    std::string(req.target()), e.what());
-      resp = error_response(500, "internal", e.what());
-    }
+    resp = respond(shared_->handler, std::move(req), remote_address_);
   }
   ++shared_->requests;
-  if (resp.stream) return start_stream(resp, req.version());
+  if (resp.stream) return start_stream(resp, version);
   // Decided after the handler: a stop() that came while it ran closes this connection.
-  const bool keep_alive = req.keep_alive() && !stopping_ && !shared_->stopping;
+  const bool keep_alive = client_keep_alive && !stopping_ && !shared_->stopping;
 
-  Response res{static_cast<http::status>(resp.status), req.version()};
+  Response res{static_cast<http::status>(resp.status), version};
   res.set(http::field::server, shared_->options.server_name);
   res.set(http::field::content_type, resp.content_type);
   for (const auto& [name, value] : resp.headers) res.set(name, value);

@@ -23,6 +23,28 @@ namespace fogrig::web::detail {
 
 class Session;
 
+// The request as the handler layer sees it (web/http.hpp), from a parsed Beast request: the
+// target split and percent-decoded, every header, the peer's address; then the handler's
+// response. A bad target is a 400, a handler's HttpError its JSON error, any other exception a
+// logged 500 "internal". Used by Session and by fuzz/fuzz_http_request.cpp.
+web::Response respond(const Handler& handler,
+                      boost::beast::http::request<boost::beast::http::string_body>&& req,
+                      const std::string& remote_address);
+
+// The peer's IP address as text (IPv4-mapped IPv6 as IPv4); "" when the socket has none.
+std::string peer_address(const boost::asio::ip::tcp::socket& socket);
+
+// The error reply for a read error of the request parser: 413 (body over body_limit), 431
+// (header over header_limit) or 400 (malformed HTTP); nullopt for a transport error (timeout,
+// reset, end of stream), after which the connection just closes.
+struct ParseErrorReply {
+  int status;
+  const char* code;
+  std::string message;
+};
+std::optional<ParseErrorReply> parse_error_reply(const boost::beast::error_code& ec,
+                                                 const ServerOptions& options);
+
 // State shared by the listener, the sessions and Server::stop(); sessions hold it by
 // shared_ptr so they may outlive the Server object on a caller's io_context.
 struct ServerShared {
@@ -31,12 +53,20 @@ struct ServerShared {
   std::atomic<bool> stopping{false};
   std::atomic<std::uint64_t> connections{0};
   std::atomic<std::uint64_t> requests{0};
+  std::atomic<std::uint64_t> rejected{0};
+  std::size_t max_connections = 0;  // in effect: options.max_connections within RLIMIT_NOFILE
 
   std::mutex mutex;
   std::condition_variable changed;  // a session ended or a handler returned
   std::map<std::uint64_t, std::weak_ptr<Session>> sessions;
   std::uint64_t next_session = 0;
   int handlers_running = 0;
+  std::size_t admitted = 0;                        // connections counted against the caps
+  std::map<std::string, std::size_t> per_address;  // of them, by peer address
+
+  // Counts a new connection from `address` against the caps; false = over a cap (not counted).
+  bool admit(const std::string& address);
+  void release(const std::string& address);
 
   std::uint64_t add(std::weak_ptr<Session> s);
   void remove(std::uint64_t id);
@@ -48,7 +78,9 @@ class Session : public std::enable_shared_from_this<Session> {
  public:
   using Response = boost::beast::http::response<boost::beast::http::string_body>;
 
-  Session(boost::asio::ip::tcp::socket&& socket, std::shared_ptr<ServerShared> shared);
+  // `remote_address` has been admitted (ServerShared::admit); the session releases it.
+  Session(boost::asio::ip::tcp::socket&& socket, std::shared_ptr<ServerShared> shared,
+          std::string remote_address);
   ~Session();
   void run();             // registers with `shared` and starts reading
   void begin_shutdown();  // thread-safe: close when idle, else after the response in flight

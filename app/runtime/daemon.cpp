@@ -577,6 +577,10 @@ void Daemon::start() {
     web::ServerOptions so;
     so.bind_address = d.opt.http_bind;
     so.port = static_cast<std::uint16_t>(d.opt.http_port);
+    so.read_timeout = d.opt.http_read_timeout;
+    so.body_limit = d.opt.http_body_limit;
+    so.max_connections = d.opt.http_max_connections;
+    so.max_connections_per_address = d.opt.http_max_connections_per_address;
     d.server = std::make_unique<web::Server>(d.api->handler(), so);
   }
   if (d.turntable || d.chamber)

@@ -49,6 +49,13 @@ struct DaemonOptions {
   double imu_rate_hz = 0.0;  // 0 = the nominal rate of the type on the line
   std::string http_bind = "127.0.0.1";
   int http_port = 8080;  // 0 = pick a free port; -1 = no HTTP server
+  // Limits of the HTTP server (web/server.hpp ServerOptions; docs/api.md "Limits"): config
+  // http.read_timeout_ms, http.max_body_bytes, http.max_connections,
+  // http.max_connections_per_address.
+  std::chrono::milliseconds http_read_timeout{30'000};
+  std::size_t http_body_limit = 1 << 20;
+  std::size_t http_max_connections = 1024;
+  std::size_t http_max_connections_per_address = 128;
   int io_threads = 1;
   nlohmann::json rig_config = nlohmann::json::object();
   nlohmann::json sim_config;  // the truth of a simulated rig, stored with each run

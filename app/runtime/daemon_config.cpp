@@ -274,10 +274,24 @@ DaemonOptions DaemonOptions::from_json(const json& j) {
           const long long p = get_int(x, hk);
           if (p < -1 || p > 65535) bad(hk, "must be -1 (no HTTP), 0 (any free port) or 1..65535");
           o.http_port = static_cast<int>(p);
-        } else if (k == "static_dir")
+        } else if (k == "static_dir") {
           o.static_dir = get_string(x, hk);
-        else
+        } else if (k == "read_timeout_ms") {
+          const long long ms = get_int(x, hk);
+          if (ms < 100 || ms > 600000) bad(hk, "must be 100..600000");
+          o.http_read_timeout = std::chrono::milliseconds(ms);
+        } else if (k == "max_body_bytes") {
+          const long long n = get_int(x, hk);
+          if (n < 1024 || n > (1LL << 30)) bad(hk, "must be 1024..1073741824");
+          o.http_body_limit = static_cast<std::size_t>(n);
+        } else if (k == "max_connections" || k == "max_connections_per_address") {
+          const long long n = get_int(x, hk);
+          if (n < 1 || n > 100000) bad(hk, "must be 1..100000");
+          (k == "max_connections" ? o.http_max_connections : o.http_max_connections_per_address) =
+              static_cast<std::size_t>(n);
+        } else {
           bad(hk, "unknown key");
+        }
       }
     } else if (key == "turntable") {
       o.turntable = turntable_options(v, o.turntable_axes, o.zero_azimuth_deg);
