@@ -1,9 +1,10 @@
 # libFuzzer targets: clang only, and only with -DFOGRIG_FUZZ=ON, e.g.
 #   cmake -S . -B build-fuzz -G Ninja -DCMAKE_CXX_COMPILER=clang++-14 -DFOGRIG_FUZZ=ON
-#   ninja -C build-fuzz fuzz_frame_decoder fuzz_csv_reader
+#   ninja -C build-fuzz fuzz_frame_decoder fuzz_csv_reader fuzz_plan_json fuzz_sim_config fuzz_http_request
 #   build-fuzz/fuzz/fuzz_frame_decoder fuzz/corpus/fuzz_frame_decoder -max_total_time=60
-# The decoder sources are compiled into the target so that they carry the fuzzer's coverage
-# instrumentation (the regular fogrig_daq library is not instrumented).
+# (or `cmake --preset fuzz && cmake --build --preset fuzz`: build/fuzz). The sources under test
+# are compiled into the target (or into an instrumented static library here) so that they carry
+# the fuzzer's coverage instrumentation; the regular fogrig_* libraries are not instrumented.
 option(FOGRIG_FUZZ "Build the libFuzzer targets (needs clang)" OFF)
 if(NOT FOGRIG_FUZZ)
   return()
@@ -27,3 +28,47 @@ add_executable(fuzz_csv_reader fuzz_csv_reader.cpp ${PROJECT_SOURCE_DIR}/procedu
 target_link_libraries(fuzz_csv_reader PRIVATE fogrig::options)
 target_compile_options(fuzz_csv_reader PRIVATE -fsanitize=fuzzer,address,undefined -fno-omit-frame-pointer)
 target_link_options(fuzz_csv_reader PRIVATE -fsanitize=fuzzer,address,undefined)
+
+# Undefined behaviour stops the campaign (UBSan would otherwise print and carry on).
+set(fogrig_fuzz_flags -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
+set(fogrig_fuzz_lib_flags -fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=undefined
+    -fno-omit-frame-pointer)
+
+# Plan and procedure JSON (procedures/plan.cpp, catalog.cpp and the templates of the library).
+add_executable(fuzz_plan_json fuzz_plan_json.cpp
+  ${PROJECT_SOURCE_DIR}/procedures/plan.cpp
+  ${PROJECT_SOURCE_DIR}/procedures/catalog.cpp
+  ${PROJECT_SOURCE_DIR}/procedures/library_common.cpp
+  ${PROJECT_SOURCE_DIR}/procedures/library_ground.cpp
+  ${PROJECT_SOURCE_DIR}/procedures/library_thermal.cpp
+  ${PROJECT_SOURCE_DIR}/procedures/thermal_transit.cpp)
+target_link_libraries(fuzz_plan_json PRIVATE fogrig::options fogrig::core nlohmann_json::nlohmann_json fmt::fmt)
+target_compile_options(fuzz_plan_json PRIVATE ${fogrig_fuzz_flags})
+target_link_options(fuzz_plan_json PRIVATE -fsanitize=fuzzer,address,undefined)
+
+# The sim config (sim/sim_config.cpp, json_reader.cpp).
+add_executable(fuzz_sim_config fuzz_sim_config.cpp
+  ${PROJECT_SOURCE_DIR}/sim/sim_config.cpp
+  ${PROJECT_SOURCE_DIR}/sim/json_reader.cpp)
+target_link_libraries(fuzz_sim_config PRIVATE fogrig::options fogrig::core nlohmann_json::nlohmann_json fmt::fmt)
+target_compile_options(fuzz_sim_config PRIVATE ${fogrig_fuzz_flags})
+target_link_options(fuzz_sim_config PRIVATE -fsanitize=fuzzer,address,undefined)
+
+# HTTP request handling: the whole web layer as an instrumented static library (its own copy of
+# the embedded OpenAPI document), on the regular storage library.
+file(GLOB fuzz_web_sources CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/web/*.cpp)
+list(FILTER fuzz_web_sources EXCLUDE REGEX "_test\\.cpp$")
+set(fuzz_openapi_cpp ${CMAKE_CURRENT_BINARY_DIR}/openapi_embedded.cpp)
+add_custom_command(OUTPUT ${fuzz_openapi_cpp}
+  COMMAND ${CMAKE_COMMAND} -DIN=${PROJECT_SOURCE_DIR}/docs/api/openapi.json -DOUT=${fuzz_openapi_cpp}
+          -DSYMBOL=fogrig::web::detail::kOpenApiJson -P ${PROJECT_SOURCE_DIR}/web/embed_text.cmake
+  DEPENDS ${PROJECT_SOURCE_DIR}/docs/api/openapi.json ${PROJECT_SOURCE_DIR}/web/embed_text.cmake)
+add_library(fuzz_web_instrumented STATIC ${fuzz_web_sources} ${fuzz_openapi_cpp})
+target_link_libraries(fuzz_web_instrumented PUBLIC fogrig::options fogrig::storage OpenSSL::Crypto Boost::boost
+  Threads::Threads nlohmann_json::nlohmann_json fmt::fmt spdlog::spdlog)
+target_compile_definitions(fuzz_web_instrumented PRIVATE FOGRIG_VERSION="${PROJECT_VERSION}")
+target_compile_options(fuzz_web_instrumented PRIVATE ${fogrig_fuzz_lib_flags})
+add_executable(fuzz_http_request fuzz_http_request.cpp)
+target_link_libraries(fuzz_http_request PRIVATE fuzz_web_instrumented)
+target_compile_options(fuzz_http_request PRIVATE ${fogrig_fuzz_flags})
+target_link_options(fuzz_http_request PRIVATE -fsanitize=fuzzer,address,undefined)
