@@ -164,6 +164,8 @@ bool Plan::needs_chamber() const {
 
 namespace {
 
+constexpr double kMaxSamples = 1e12;  // samples of one acquire step (≈ 3 years at 10 kHz)
+
 class Reader {
  public:
   Reader(const json& j, std::string where) : j_(j), where_(std::move(where)) {
@@ -202,13 +204,14 @@ class Reader {
   int axis(const std::string& key) const {
     if (!has(key)) return 1;
     const json& v = at(key);
-    if (!v.is_number_integer() || v.get<int>() < 1 || v.get<int>() > 3)
+    // As int64: get<int>() would truncate 4294967297 to axis 1.
+    if (!v.is_number_integer() || v.get<std::int64_t>() < 1 || v.get<std::int64_t>() > 3)
       throw PlanError(path(key), "must be an axis number 1..3");
-    return v.get<int>();
+    return static_cast<int>(v.get<std::int64_t>());
   }
   void only(const std::set<std::string>& allowed) const {
-    for (const auto& [k, v] : j_.items())
-      if (!allowed.count(k)) throw PlanError(path(k), "unknown key");
+    for (const auto& [k, v] : j_.items())  // an empty key is named "" (a field must not be empty)
+      if (!allowed.count(k)) throw PlanError(path(k.empty() ? "\"\"" : k), "unknown key");
   }
 
  private:
@@ -232,8 +235,11 @@ Step parse_step(const json& j, const std::string& where) {
   const std::string type = r.str("type");
   s.title = r.str("title", "");
   if (type == "acquire") {
+    // No expected_s (docs/procedures.md: turntable and chamber steps only): an acquire step's
+    // duration is its samples and motion, and to_json() never wrote an estimate back (a plan
+    // that had one changed its duration in the round trip).
     r.only({"id", "group", "type", "title", "samples", "duration_s", "label", "kind", "conditions", "motion",
-            "measure", "from_crossing", "expected_s"});
+            "measure", "from_crossing"});
     s.from_crossing = r.boolean("from_crossing", false);
     s.type = StepType::acquire;
     s.label = r.str("label");
@@ -273,7 +279,6 @@ Step parse_step(const json& j, const std::string& where) {
         s.measure.push_back(name);
       }
     }
-    s.expected_s = r.num("expected_s", 0.0);
     if (r.has("samples")) {
       const json& v = r.at("samples");
       const std::int64_t min = s.motion ? 0 : 1;
@@ -415,21 +420,31 @@ Plan Plan::from_json(const json& j) {
   r.only({"procedure", "version", "params", "rate_hz", "steps", "pipelines"});
   Plan p;
   p.procedure = r.str("procedure", "custom");
-  p.version = static_cast<int>(r.num("version", 1));
+  const double version = r.num("version", 1);
+  if (!(version >= 1 && version <= 1e6) || std::floor(version) != version)
+    throw PlanError("version", "must be an integer 1..1000000");
+  p.version = static_cast<int>(version);
   if (r.has("params")) {
     if (!r.at("params").is_object()) throw PlanError("params", "must be an object");
     p.params = r.at("params");
   }
   p.rate_hz = r.num("rate_hz", 200.0);
-  if (!(p.rate_hz > 0)) throw PlanError("rate_hz", "must be > 0");
+  if (!(p.rate_hz > 0) || p.rate_hz > 100000) throw PlanError("rate_hz", "must be > 0 and ≤ 100000 Hz");
   const json& steps = r.at("steps");
   if (!steps.is_array() || steps.empty()) throw PlanError("steps", "must be a non-empty array");
   std::set<std::string> ids;
   for (std::size_t i = 0; i < steps.size(); ++i) {
     const std::string where = "steps[" + std::to_string(i) + "]";
     Step s = parse_step(steps[i], where);
-    if (s.type == StepType::acquire && s.samples == 0) {
-      s.samples = static_cast<std::int64_t>(s.duration_s * p.rate_hz + 0.5);
+    if (s.type == StepType::acquire && s.samples == 0 && s.duration_s > 0) {
+      // duration_s becomes samples at the plan's rate: at least one, and few enough for an int64
+      // (the cast of a larger double is undefined).
+      const double n = std::round(s.duration_s * p.rate_hz);
+      if (!(n >= 1) || n > kMaxSamples)
+        throw PlanError(where + ".duration_s",
+                        "gives " + json(n).dump() + " samples at rate_hz " + json(p.rate_hz).dump() +
+                            "; must be 1.." + json(kMaxSamples).dump());
+      s.samples = static_cast<std::int64_t>(n);
       s.duration_s = 0;
     }
     if (!ids.insert(s.id).second) throw PlanError(where + ".id", "duplicate step id '" + s.id + "'");
@@ -440,6 +455,8 @@ Plan Plan::from_json(const json& j) {
     if (p.steps[i].group < p.steps[i - 1].group)
       throw PlanError("steps[" + std::to_string(i) + "].group",
                       "groups must be ordered setup, main, cleanup");
+  if (!std::isfinite(p.duration_s()))
+    throw PlanError("steps", "the planned duration is not finite (durations or move rates out of range)");
   if (r.has("pipelines")) {
     const json& pl = r.at("pipelines");
     if (!pl.is_array()) throw PlanError("pipelines", "must be an array of pipeline names");
