@@ -146,11 +146,12 @@ void parse_imu(const json& j, ImuConfig& imu) {
       const json& v = (*b)[i];
       const std::string ip = fmt::format("{}[{}]", bp, i);
       if (!v.is_number_integer()) fail(ip, "must be an integer, got " + detail::type_name(v));
-      const int k = v.get<int>();
+      // As int64: get<int>() would truncate 4294967297 to sensor 1.
+      const std::int64_t k = v.get<std::int64_t>();
       if (k < 1 || k > sensors)
         fail(ip, fmt::format("{} is not a sensor of the {} unit (1..{}{})", k, imu.unit, sensors,
                              sensors == 6 ? ": gyros 1..3, accelerometers 4..6" : ""));
-      imu.bit_fail_sensors.push_back(k);
+      imu.bit_fail_sensors.push_back(static_cast<int>(k));
     }
   }
   if (const json* m = r.child("misalignment_arcsec")) {

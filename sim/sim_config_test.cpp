@@ -191,3 +191,13 @@ TEST(SimConfig, FileErrorsNameTheFile) {
   std::ofstream(path) << "{\"seed\": 4}";
   EXPECT_EQ(fogrig::sim::load_sim_config_file(path).seed, 4u);
 }
+
+// fuzz_sim_config: a sensor number beyond int was truncated (4294967297 became sensor 1).
+TEST(SimConfig, BitFailSensorsAreCheckedBeforeNarrowing) {
+  EXPECT_NE(error_of(json::parse(R"({"imu": {"bit_fail_sensors": [4294967297]}})"))
+                .find("imu.bit_fail_sensors[0]: 4294967297 is not a sensor"),
+            std::string::npos);
+  EXPECT_NE(error_of(json::parse(R"({"imu": {"bit_fail_sensors": [18446744073709551615]}})")), "");
+  EXPECT_EQ(parse_sim_config(json::parse(R"({"imu": {"bit_fail_sensors": [4]}})")).imu.bit_fail_sensors,
+            std::vector<int>{4});
+}
