@@ -9,8 +9,9 @@
 //  * a JSON response body parses; an error (status >= 400) has the documented shape
 //    {"error": {"code": string, "message": string, "field"?: string}} with the status's code;
 //  * no body holds a token, a token's SHA-256, the temporary directory's path (the database,
-//    the secret file) or the secret file's content; a 200 from the static files is one of the
-//    files in the static directory, byte for byte.
+//    the secret file) or the secret file's content unless the request itself carried it (a
+//    path echoed in a 404); a 200 from the static files is one of the files in the static
+//    directory, byte for byte.
 // The first input byte picks the Api: bit 0 set = tokens required (viewer / operator tokens
 // below; the failure limit is set high so that fuzzing does not lock itself out, the lockout
 // has its own tests), else open. The control hooks are set so that their routes exist and the
@@ -194,8 +195,10 @@ void check_response(const web::Response& r, const std::string& request) {
   } else if (r.status >= 400) {
     fail("error response is not JSON", std::to_string(r.status) + " " + r.content_type);
   }
+  // (What the request itself carries may be echoed, e.g. its path in a 404: not a leak.)
   for (const auto& f : harness().forbidden)
-    if (r.body.find(f) != std::string::npos) fail("response leaks", f + "\nin " + request + "\n-> " + r.body);
+    if (r.body.find(f) != std::string::npos && request.find(f) == std::string::npos)
+      fail("response leaks", f + "\nin " + request + "\n-> " + r.body);
 }
 
 }  // namespace

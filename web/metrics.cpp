@@ -1,5 +1,9 @@
 #include "web/metrics.hpp"
 
+#include <algorithm>
+#include <array>
+#include <string_view>
+
 #include <fmt/format.h>
 
 namespace fogrig::web {
@@ -42,8 +46,14 @@ void prometheus_family(std::string& out, const std::string& name, const std::str
 }
 
 void HttpMetrics::observe(const std::string& method, const std::string& route, int status, double seconds) {
+  // The method as a label only when it is a standard one: a client may send any token as its
+  // method, and each would be a new series kept forever (memory, and /metrics repeating what
+  // any client sent).
+  static constexpr std::array<std::string_view, 9> kMethods = {"GET",    "HEAD",    "POST",  "PUT",  "DELETE",
+                                                               "PATCH", "OPTIONS", "TRACE", "CONNECT"};
+  const bool known = std::find(kMethods.begin(), kMethods.end(), method) != kMethods.end();
   std::lock_guard lk(mu_);
-  ++requests_[{method, route, status}];
+  ++requests_[{known ? method : std::string("other"), route, status}];
   auto& h = latency_[route];
   ++h.count;
   h.sum += seconds;

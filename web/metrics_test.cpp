@@ -105,3 +105,25 @@ TEST(Metrics, LabelValuesAreEscaped) {
 
 }  // namespace
 }  // namespace fogrig::web
+
+namespace fogrig::web {
+namespace {
+
+// Regression (fuzz_http_request): any token a client sent as its method became a label value
+// kept forever — unbounded series, and /metrics repeating what clients sent (a token's hash
+// sent as a method showed up there for every viewer).
+TEST(Metrics, UnknownMethodsShareOneLabel) {
+  HttpMetrics m;
+  for (int i = 0; i < 1000; ++i) m.observe("X" + std::to_string(i), "other", 405, 0.001);
+  m.observe("GET", "/api/v1/runs", 200, 0.001);
+  std::string out;
+  m.write(out);
+  EXPECT_EQ(out.find("X1"), std::string::npos) << out.substr(0, 400);
+  EXPECT_NE(out.find(R"(fogrig_http_requests_total{method="other",route="other",status="405"} 1000)"),
+            std::string::npos)
+      << out.substr(0, 800);
+  EXPECT_NE(out.find(R"(method="GET",route="/api/v1/runs",status="200"} 1)"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace fogrig::web
