@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <thread>
 
@@ -368,6 +370,45 @@ namespace {
 
 // Another connection holds the write lock longer than SQLite's 5 s busy timeout: the writer
 // keeps the samples queued and retries, and commits every one once the lock is released.
+// The writer takes the write lock only to store what is ready, not while samples arrive: another
+// connection (the engine's run store) gets the lock within milliseconds while a producer pushes
+// at full speed. The writer used to keep its transaction open from the first full chunk until
+// the commit was due (80 % of the commit interval), so at --speed max the lock was nearly always
+// held and the engine's writes could starve past their busy timeout ("database is locked").
+TEST_F(SampleStoreTest, AnotherConnectionGetsTheWriteLockWhileSamplesStream) {
+  SampleWriterOptions o;
+  o.commit_interval = 1000ms;  // the old code: the lock held ≈ 800 ms of every second
+  const auto a = make(200'000, 11);
+  SampleWriter w(path, o);
+  w.open_stream(run, 0, StreamLayout{});
+  std::atomic<bool> done{false};
+  std::thread producer([&] {
+    for (std::size_t i = 0; i < a.size(); i += 200) {
+      w.push(run, 0, std::span<const RawSample>(a.data() + i, 200));
+      std::this_thread::sleep_for(2ms);  // ≈ 100 000 samples/s, a --speed max stream
+    }
+    done = true;
+  });
+  Database other(path, DatabaseOptions{.busy_timeout_ms = 3000});
+  std::vector<double> waits_ms;
+  std::this_thread::sleep_for(300ms);
+  while (!done && waits_ms.size() < 40) {
+    const auto t0 = std::chrono::steady_clock::now();
+    other.exec("BEGIN IMMEDIATE");
+    waits_ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+    other.exec("COMMIT");
+    std::this_thread::sleep_for(37ms);
+  }
+  producer.join();
+  w.flush();
+  ASSERT_GE(waits_ms.size(), 10u);
+  std::sort(waits_ms.begin(), waits_ms.end());
+  const double median = waits_ms[waits_ms.size() / 2];
+  EXPECT_LT(median, 50.0) << "median wait for the write lock, ms (worst " << waits_ms.back() << ")";
+  EXPECT_EQ(w.stats().samples_committed, a.size());
+  EXPECT_EQ(SampleReader(path).read(run, 0, 0, 1 << 30), a);
+}
+
 TEST_F(SampleStoreTest, ALockShorterThanTheBufferLosesNothing) {
   const auto a = make(3000, 8);
   SampleWriter w(path);
@@ -400,7 +441,7 @@ TEST_F(SampleStoreTest, ALockShorterThanTheBufferLosesNothing) {
 TEST_F(SampleStoreTest, ALockLongerThanTheBufferFailsLoudlyAndTheWriterStartsOver) {
   SampleWriterOptions o;
   o.queue_capacity = 200;
-  const auto a = make(3000, 9);
+  const auto a = make(20000, 9);
   SampleWriter w(path, o);
   w.open_stream(run, 0, StreamLayout{});
   w.push(run, 0, std::span<const RawSample>(a.data(), 500));
@@ -409,7 +450,14 @@ TEST_F(SampleStoreTest, ALockLongerThanTheBufferFailsLoudlyAndTheWriterStartsOve
     Database other(path);
     other.exec("BEGIN IMMEDIATE");
     try {
-      for (std::size_t i = 500; i < a.size(); ++i) w.push(run, 0, a[i]);
+      // The acquisition keeps pushing (≈ 10 000 samples/s) while the lock is held: the queue fills
+      // once the writer waits for the lock at its commit. (The writer keeps the samples it took
+      // from the queue in memory until then: a producer that stopped pushing would leave the
+      // writer waiting for the lock as long as the other connection holds it.)
+      for (std::size_t i = 500; i < a.size(); ++i) {
+        w.push(run, 0, a[i]);
+        if (i % 10 == 0) std::this_thread::sleep_for(1ms);
+      }
       w.flush();
       FAIL() << "the writer waited for the lock beyond its buffer";
     } catch (const StorageError& e) {
@@ -425,7 +473,7 @@ TEST_F(SampleStoreTest, ALockLongerThanTheBufferFailsLoudlyAndTheWriterStartsOve
   w.open_stream(run, 0, StreamLayout{});
   EXPECT_EQ(w.stats().recoveries, 1u);
   EXPECT_THROW(w.push(run, 0, a[499]), std::invalid_argument);
-  w.push(run, 0, std::span<const RawSample>(a.data() + 2000, 1000));
+  w.push(run, 0, std::span<const RawSample>(a.data() + 19000, 1000));
   w.flush();
   const auto stored = SampleReader(path).read(run, 0, 0, 1 << 30);
   ASSERT_EQ(stored.size(), 1500u);

@@ -185,32 +185,58 @@ struct SampleWriter::Impl {
       spdlog::warn("sample writer: got the write lock of {} after {} ms; nothing lost", path, ms.count());
   }
 
-  void write_chunk(OpenChunk& c, const Key& key) {
-    begin_tx();
-    const auto blob = encode_chunk(c.samples, c.rate_channels, c.temp_channels, opt.zstd_level);
-    const auto summary = encode_summary(summarize_chunk(c.samples, c.rate_channels, c.temp_channels));
-    Statement& st = c.row_id == 0 ? *insert_chunk : *update_chunk;
-    if (c.row_id == 0) {
-      st.bind(1, key.first).bind(2, key.second);
+  // A chunk encoded and waiting for the commit: the writer holds the database's write lock only
+  // while it stores what is ready (commit()), never while it encodes or waits for samples — else
+  // at --speed max it held the lock most of the time, and the engine's connection, retrying on
+  // SQLite's busy handler, could starve past its busy timeout ("database is locked").
+  struct ReadyChunk {
+    Key key;
+    std::int64_t row_id;  // 0: a new row
+    std::int64_t first_index, last_index, count;
+    std::vector<std::uint8_t> summary, blob;
+    std::size_t stored_bytes;  // of the row's previous version
+  };
+  std::vector<ReadyChunk> sealed;
+
+  ReadyChunk encode(const OpenChunk& c, const Key& key) const {
+    return {key,
+            c.row_id,
+            c.samples.front().index,
+            c.samples.back().index,
+            static_cast<std::int64_t>(c.samples.size()),
+            encode_summary(summarize_chunk(c.samples, c.rate_channels, c.temp_channels)),
+            encode_chunk(c.samples, c.rate_channels, c.temp_channels, opt.zstd_level),
+            c.stored_bytes};
+  }
+
+  // A full chunk: encoded now, stored (from `sealed`) at the next commit; the stream starts a new one.
+  void seal_chunk(OpenChunk& c, const Key& key) {
+    sealed.push_back(encode(c, key));
+    c.samples.clear();
+    c.row_id = 0;
+    c.stored_bytes = 0;
+    c.dirty = false;
+  }
+
+  // Inside the transaction: stores one chunk; returns its row id.
+  std::int64_t store(const ReadyChunk& r) {
+    Statement& st = r.row_id == 0 ? *insert_chunk : *update_chunk;
+    if (r.row_id == 0) {
+      st.bind(1, r.key.first).bind(2, r.key.second);
     } else {
-      st.bind(2, c.row_id);
+      st.bind(2, r.row_id);
     }
-    st.bind(3, c.samples.front().index).bind(4, c.samples.back().index);
-    st.bind(5, static_cast<std::int64_t>(c.samples.size())).bind(6, int{kChunkFormat});
-    st.bind_blob(7, summary).bind_blob(8, blob);
+    st.bind(3, r.first_index).bind(4, r.last_index);
+    st.bind(5, r.count).bind(6, int{kChunkFormat});
+    st.bind_blob(7, r.summary).bind_blob(8, r.blob);
     st.run();
-    if (c.row_id == 0) {
-      c.row_id = db->last_insert_rowid();
+    std::int64_t row = r.row_id;
+    if (row == 0) {
+      row = db->last_insert_rowid();
       ++tx_chunks;
     }
-    tx_bytes += static_cast<std::int64_t>(blob.size()) - static_cast<std::int64_t>(c.stored_bytes);
-    c.stored_bytes = blob.size();
-    c.dirty = false;
-    if (c.samples.size() >= static_cast<std::size_t>(opt.chunk_samples)) {
-      c.samples.clear();
-      c.row_id = 0;
-      c.stored_bytes = 0;
-    }
+    tx_bytes += static_cast<std::int64_t>(r.blob.size()) - static_cast<std::int64_t>(r.stored_bytes);
+    return row;
   }
 
   // Runs in its own transaction so that a bad command (e.g. an unknown run) fails alone.
@@ -248,9 +274,21 @@ struct SampleWriter::Impl {
   }
 
   void commit() {
+    // The open chunks' new samples are encoded before the transaction begins, too.
+    std::vector<std::pair<OpenChunk*, ReadyChunk>> partial;
     for (auto& [key, c] : chunks) {
-      if (c.dirty && !c.samples.empty()) write_chunk(c, key);
+      if (c.dirty && !c.samples.empty()) partial.emplace_back(&c, encode(c, key));
     }
+    if (!sealed.empty() || !partial.empty()) {
+      begin_tx();
+      for (const auto& r : sealed) store(r);
+      for (auto& [c, r] : partial) {
+        c->row_id = store(r);
+        c->stored_bytes = r.blob.size();
+        c->dirty = false;
+      }
+    }
+    sealed.clear();
     if (in_tx) {
       db->exec("COMMIT");
       in_tx = false;
@@ -390,6 +428,7 @@ struct SampleWriter::Impl {
       update_chunk.reset();
       db.reset();
       chunks.clear();
+      sealed.clear();
       tx_samples = tx_chunks = 0;
       tx_bytes = 0;
       open_db();
@@ -436,7 +475,7 @@ struct SampleWriter::Impl {
         c->samples.push_back(item.sample);
         c->dirty = true;
         ++tx_samples;
-        if (c->samples.size() >= static_cast<std::size_t>(opt.chunk_samples)) write_chunk(*c, key);
+        if (c->samples.size() >= static_cast<std::size_t>(opt.chunk_samples)) seal_chunk(*c, key);
       }
     }
     bool flushing;
