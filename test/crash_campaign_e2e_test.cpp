@@ -4,7 +4,7 @@
 // ok, the run is `interrupted`, and the samples lost are at most the commit interval. The loss
 // is measured against the simulator's own clock: the control endpoint's sample count read just
 // before the kill, plus the time to the kill, minus the last stored sample's counter.
-// FOGRIG_CRASH_KILLS=N sets N (default 4; the long campaign uses 50).
+// FOGRIG_CRASH_KILLS=N sets N (default 4; FOGRIG_LONG=1, i.e. scripts/test --long: 50).
 #include <gtest/gtest.h>
 #include <signal.h>
 #include <unistd.h>
@@ -31,7 +31,7 @@ using namespace std::chrono_literals;
 using Clock = std::chrono::steady_clock;
 
 TEST(CrashCampaign, KilledDaemonLosesAtMostTheCommitIntervalAndTheRunResumes) {
-  int kills = 4;
+  int kills = std::getenv("FOGRIG_LONG") ? 50 : 4;
   if (const char* e = std::getenv("FOGRIG_CRASH_KILLS")) kills = std::max(1, std::atoi(e));
   const auto dir = std::filesystem::temp_directory_path() / ("fogrig_crash_" + std::to_string(::getpid()));
   std::filesystem::remove_all(dir);
