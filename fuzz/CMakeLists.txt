@@ -14,25 +14,26 @@ if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
   return()
 endif()
 
+# Undefined behaviour stops the campaign (UBSan would otherwise print and carry on).
+set(fogrig_fuzz_flags -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
+set(fogrig_fuzz_lib_flags -fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=undefined
+    -fno-omit-frame-pointer)
+
 add_executable(fuzz_frame_decoder fuzz_frame_decoder.cpp
   ${PROJECT_SOURCE_DIR}/daq/frame_decoder.cpp
   ${PROJECT_SOURCE_DIR}/daq/fog_frame.cpp
   ${PROJECT_SOURCE_DIR}/daq/unit_driver.cpp
   ${PROJECT_SOURCE_DIR}/daq/crc32.cpp)
 target_link_libraries(fuzz_frame_decoder PRIVATE fogrig::options)
-target_compile_options(fuzz_frame_decoder PRIVATE -fsanitize=fuzzer,address,undefined -fno-omit-frame-pointer)
+target_compile_options(fuzz_frame_decoder PRIVATE ${fogrig_fuzz_flags})
 target_link_options(fuzz_frame_decoder PRIVATE -fsanitize=fuzzer,address,undefined)
 
 # The CSV readers (procedures/pipelines/csv_table.cpp), the same way.
 add_executable(fuzz_csv_reader fuzz_csv_reader.cpp ${PROJECT_SOURCE_DIR}/procedures/pipelines/csv_table.cpp)
 target_link_libraries(fuzz_csv_reader PRIVATE fogrig::options)
-target_compile_options(fuzz_csv_reader PRIVATE -fsanitize=fuzzer,address,undefined -fno-omit-frame-pointer)
+target_compile_options(fuzz_csv_reader PRIVATE ${fogrig_fuzz_flags})
 target_link_options(fuzz_csv_reader PRIVATE -fsanitize=fuzzer,address,undefined)
 
-# Undefined behaviour stops the campaign (UBSan would otherwise print and carry on).
-set(fogrig_fuzz_flags -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
-set(fogrig_fuzz_lib_flags -fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=undefined
-    -fno-omit-frame-pointer)
 
 # Plan and procedure JSON (procedures/plan.cpp, catalog.cpp and the templates of the library).
 add_executable(fuzz_plan_json fuzz_plan_json.cpp
