@@ -311,7 +311,19 @@ TEST_F(EngineRigTest, LinkSuspenderCountsEachLostFrameOnceOverItsWindow) {
   const auto run2 = engine.start_plan(plan(json::array({
       {{"id", "b"}, {"type", "acquire"}, {"label", "y"}, {"samples", 40000}},
   })));
-  ASSERT_TRUE(wait_event(run2, "suspended: link error rate 0.02"));
+  ASSERT_TRUE(wait_event(run2, "suspended: link error rate ", 30s)) << [&] {
+    std::string all;
+    for (const auto& e : events(run2)) all += e.message + "\n";
+    return all;
+  }();
+  // The window holds a whole number of lost frames: 2 % of it is 0.0195..0.0205, not exactly 0.02.
+  for (const auto& e : events(run2)) {
+    const auto at = e.message.find("link error rate ");
+    if (at == std::string::npos) continue;
+    const double rate = std::stod(e.message.substr(at + 16));
+    EXPECT_NEAR(rate, 0.02, 0.003) << e.message;
+    break;
+  }
   rig.imu.lose_one_frame_in(0);
   EXPECT_EQ(engine.wait(run2), RunStatus::completed);
   EXPECT_TRUE(has_event(run2, "suspension cleared: redoing step b"));
