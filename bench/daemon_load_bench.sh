@@ -15,28 +15,7 @@ cd "$(dirname "$0")/.."
 build=${1:-build/release}
 window=${2:-30}
 counts=${3:-1}
-tmp=$(mktemp -d)
-pids=()
-cleanup() {
-  for p in "${pids[@]}"; do kill "$p" 2>/dev/null || true; done
-  wait 2>/dev/null || true
-  rm -rf "$tmp"
-}
-trap cleanup EXIT
-
-# Waits until file $1 has a line starting with "{" and prints it.
-first_json_line() {
-  for _ in $(seq 1 600); do
-    if line=$(grep -m1 '^{' "$1" 2>/dev/null); then
-      echo "$line"
-      return 0
-    fi
-    sleep 0.05
-  done
-  echo "no JSON line in $1" >&2
-  cat "$1" >&2
-  return 1
-}
+source bench/common.sh  # $tmp, $pids (cleaned up at exit), first_json_line
 ticks() { awk '{print $14 + $15}' "/proc/$1/stat"; }
 hz=$(getconf CLK_TCK)
 

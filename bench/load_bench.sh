@@ -25,28 +25,7 @@ if [[ $seconds == ci ]]; then
 fi
 n=${3:-4}
 command -v wrk >/dev/null || { apt-get update -qq && apt-get install -y -qq wrk >/dev/null; }
-tmp=$(mktemp -d)
-pids=()
-cleanup() {
-  for p in "${pids[@]}"; do kill "$p" 2>/dev/null || true; done
-  wait 2>/dev/null || true
-  rm -rf "$tmp"
-}
-trap cleanup EXIT
-
-# Waits until file $1 has a line starting with "{" and prints it.
-first_json_line() {
-  for _ in $(seq 1 600); do
-    if line=$(grep -m1 '^{' "$1" 2>/dev/null); then
-      echo "$line"
-      return 0
-    fi
-    sleep 0.05
-  done
-  echo "no JSON line in $1" >&2
-  cat "$1" >&2
-  return 1
-}
+source bench/common.sh  # $tmp, $pids (cleaned up at exit), first_json_line
 field() { python3 -c 'import json,sys; d=json.loads(sys.argv[1]); print(eval(sys.argv[2]))' "$1" "$2"; }
 
 sim_pids=()
