@@ -14,7 +14,8 @@
 // lock every few ms while the producers keep queueing, so a lock shorter than the buffer
 // (queue_capacity samples: 82 s of one 200 Hz unit) loses nothing. When the queue is full the
 // writer gives up with a StorageError naming the lock and the buffer, rather than block the
-// acquisition. A full disk is a StorageError beginning "disk full".
+// acquisition; it also gives up after max_lock_wait (120 s), so a flush() with no producer
+// pushing never waits forever. A full disk is a StorageError beginning "disk full".
 //
 // Partial chunks: when samples arrive slower than a chunk fills (a real 200 Hz stream), the
 // writer stores the open chunk as it stands before each commit and rewrites that same row as it
@@ -70,6 +71,10 @@ struct SampleWriterOptions {
   std::chrono::milliseconds commit_interval{250};
   int chunk_samples = 200;
   int zstd_level = 3;  // 1 is ~15 % cheaper for ~1 % more bytes on gyro noise (see storage_bench)
+  // The longest the writer waits for a write lock held by another connection, even while the
+  // queue has room: a flush() with no producer pushing would otherwise wait as long as the lock
+  // is held (a forgotten `sqlite3 DB "BEGIN IMMEDIATE"`), and the run with it.
+  std::chrono::milliseconds max_lock_wait{120000};
 };
 
 struct SampleWriterStats {

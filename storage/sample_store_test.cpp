@@ -480,5 +480,35 @@ TEST_F(SampleStoreTest, ALockLongerThanTheBufferFailsLoudlyAndTheWriterStartsOve
   EXPECT_EQ(stored.back(), a.back());
 }
 
+// A lock held with no producer pushing: the queue never fills, so without a bound a flush() would
+// wait as long as the other connection holds the lock. It gives up after max_lock_wait, naming
+// the lock; what was committed stays.
+TEST_F(SampleStoreTest, AFlushUnderAForeignLockWithNoProducerGivesUpAfterTheMaxLockWait) {
+  SampleWriterOptions o;
+  o.max_lock_wait = 800ms;
+  const auto a = make(1000, 10);
+  SampleWriter w(path, o);
+  w.open_stream(run, 0, StreamLayout{});
+  w.push(run, 0, std::span<const RawSample>(a.data(), 500));
+  w.flush();
+  Database other(path);
+  other.exec("BEGIN IMMEDIATE");
+  w.push(run, 0, std::span<const RawSample>(a.data() + 500, 300));
+  const auto t0 = std::chrono::steady_clock::now();
+  try {
+    w.flush();
+    FAIL() << "the flush waited for the lock and then committed while it was held";
+  } catch (const StorageError& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("locked by another connection"), std::string::npos) << what;
+    EXPECT_NE(what.find("max_lock_wait"), std::string::npos) << what;
+  }
+  const double waited_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  EXPECT_GE(waited_s, 0.7);
+  EXPECT_LT(waited_s, 10.0);
+  other.exec("ROLLBACK");
+  EXPECT_EQ(SampleReader(path).read(run, 0, 0, 1 << 30), std::vector<RawSample>(a.begin(), a.begin() + 500));
+}
+
 }  // namespace
 }  // namespace fogrig::storage

@@ -170,6 +170,13 @@ struct SampleWriter::Impl {
           waited_s, queued);
       return 0;
     }
+    if (now - *m.lock_wait_since >= m.opt.max_lock_wait) {
+      m.lock_gave_up = fmt::format(
+          "the database was locked by another connection for {:.1f} s, longer than the writer waits "
+          "(max_lock_wait {} s; {} samples queued): samples not yet committed are lost",
+          waited_s, std::chrono::duration<double>(m.opt.max_lock_wait).count(), queued);
+      return 0;
+    }
     sqlite3_sleep(5);
     return 1;
   }
