@@ -133,14 +133,21 @@ export function livePanel(el, { runId = null, showError, onFinal = null, onResul
     clear(eventsList, recent.map((r) => h('li', { class: `level-${r.level}` }, h('span', { class: 'muted' }, r.at.toLocaleTimeString()), ' ', r.text)));
   }
 
+  // follow() is called from live events, the stream's (re)opening and the first load, and its
+  // fetches may complete out of order: only the latest call applies what it read, else an older
+  // read (a run still paused) could overwrite a newer one (resumed) and hide the Stop button.
+  let followSeq = 0;
   async function follow(id) {
+    const seq = ++followSeq;
     try {
-      run = await api(`/api/v1/runs/${id}`);
-      finalStatus = FINAL.has(run.status) ? run.status : null;
-      progress = run.progress || null;
+      const fetched = await api(`/api/v1/runs/${id}`);
       // A page opened while a prompt waits missed its live event: the run's events tell
       // (an "operator prompt" of a step that has not ended since).
       const ev = await api(`/api/v1/runs/${id}/events?limit=10000`);
+      if (seq !== followSeq) return;
+      run = fetched;
+      finalStatus = FINAL.has(run.status) ? run.status : null;
+      progress = run.progress || null;
       if (!seeded) {
         seeded = true;
         for (const e of ev.events.slice(-10)) recent.unshift({ text: `${e.source}: ${e.message}`, level: e.level, at: new Date(e.time) });
@@ -161,6 +168,7 @@ export function livePanel(el, { runId = null, showError, onFinal = null, onResul
       }
       showMessage(null);
     } catch (e) {
+      if (seq !== followSeq) return;
       showMessage(e);
     }
     renderProgress();
