@@ -95,6 +95,7 @@ std::shared_ptr<LiveHub::Subscription> LiveHub::subscribe() {
   if (subs_.size() >= opt_.max_subscribers)
     throw HttpError(503, "unavailable",
                     fmt::format("the live stream has its maximum of {} subscribers", opt_.max_subscribers));
+  if (last_progress_) sub->queue_.push_back(*last_progress_);
   subs_.push_back(sub);
   return sub;
 }
@@ -117,10 +118,19 @@ void LiveHub::publish(const std::string& type, const nlohmann::json& data) {
       }
     }
   }
-  if (subs.empty()) return;
+  const bool progress = type == "progress";
+  if (type == "state") {
+    std::lock_guard lk(mu_);
+    last_progress_.reset();
+  }
+  if (subs.empty() && !progress) return;
   item.text = std::make_shared<const std::string>(
       fmt::format("id: {}\nevent: {}\ndata: {}\n\n", item.id, type,
                   data.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace)));
+  if (progress) {
+    std::lock_guard lk(mu_);
+    if (!last_progress_ || last_progress_->id < item.id) last_progress_ = item;
+  }
   for (auto& s : subs) s->push(item, opt_.queue_limit, dropped_);
 }
 

@@ -22,6 +22,7 @@
 #include <functional>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
@@ -78,7 +79,10 @@ class LiveHub {
     std::chrono::milliseconds heartbeat_{15'000};
   };
 
-  // Throws HttpError 503 when max_subscribers are connected.
+  // Throws HttpError 503 when max_subscribers are connected. A new subscription starts with the
+  // latest "progress" event of the run in progress (its original id), so a client that connects
+  // in the middle of a long step sees where the run is at once; a "state" event (a run's final
+  // status) ends that run's replay.
   std::shared_ptr<Subscription> subscribe();
   void publish(const std::string& type, const nlohmann::json& data);
   void close();  // ends every subscription; later subscribe() calls get a finished one
@@ -90,6 +94,7 @@ class LiveHub {
   std::vector<std::weak_ptr<Subscription>> subs_;
   bool closed_ = false;
   std::uint64_t next_id_ = 0;
+  std::optional<Subscription::Item> last_progress_;  // replayed to new subscribers
   std::atomic<std::uint64_t> published_{0}, dropped_{0};
 };
 

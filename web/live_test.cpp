@@ -36,6 +36,22 @@ TEST(LiveHub, FullQueueDropsTheOldestAndReportsIt) {
   EXPECT_TRUE(sub->finished());
 }
 
+TEST(LiveHub, ANewSubscriberStartsWithTheLatestProgressUntilTheRunEnds) {
+  LiveHub hub;
+  auto early = hub.subscribe();
+  hub.publish("progress", {{"progress", {{"run", 1}, {"step", "s1"}}}});
+  hub.publish("samples", {{"index", 0}});
+  hub.publish("progress", {{"progress", {{"run", 1}, {"step", "s2"}}}});
+  auto late = hub.subscribe();  // connects in the middle of step s2
+  EXPECT_EQ(late->take(), "id: 3\nevent: progress\ndata: {\"progress\":{\"run\":1,\"step\":\"s2\"}}\n\n");
+  EXPECT_EQ(count_of(early->take(), "event: progress\n"), 2u) << "the early one is not sent it twice";
+  hub.publish("state", {{"run", 1}, {"status", "completed"}});
+  auto after = hub.subscribe();
+  EXPECT_EQ(after->take(), "") << "no progress of a run that has ended";
+  hub.publish("progress", {{"progress", {{"run", 2}, {"step", "s1"}}}});
+  EXPECT_NE(hub.subscribe()->take().find("\"run\":2"), std::string::npos);
+}
+
 class LiveTest : public testing::ApiServerTest {};
 
 TEST_F(LiveTest, StreamsPublishedEventsInOrder) {

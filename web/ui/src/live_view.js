@@ -245,8 +245,9 @@ export function livePanel(el, { runId = null, showError, onFinal = null, onResul
   // API again each time it opens: the first load below may have raced the connection.
   const stopState = onState((st) => {
     if (st !== 'open') return;
-    if (run) follow(run.id);
-    else if (runId !== null) follow(runId);
+    // A panel that follows any run and shows one that has ended looks for the active run again.
+    if (runId !== null) follow(runId);
+    else if (run && !finalStatus) follow(run.id);
     else findActive();
   });
   if (runId !== null) follow(runId);
