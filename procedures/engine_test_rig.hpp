@@ -28,7 +28,6 @@ class SimClockImu : public ImuRecorder {
     thread_ = std::thread([this] {
       while (!quit_) {
         std::this_thread::sleep_for(1ms);
-        std::function<void(double)> tick;
         double t = 0;
         {
           std::lock_guard lk(mu_);
@@ -43,10 +42,14 @@ class SimClockImu : public ImuRecorder {
                 ++lost_samples_;
               }
           }
-          tick = on_tick_;
           t = static_cast<double>(world_) / 200.0;
         }
-        if (tick) tick(t);  // outside the lock: the emulators call sim_time_s()
+        {
+          // Outside mu_ (the emulators call sim_time_s()), under tick_mu_: once on_tick() has
+          // returned, no call of the previous function is still running (~Rig then frees it).
+          std::lock_guard tk(tick_mu_);
+          if (on_tick_) on_tick_(t);
+        }
         cv_.notify_all();
       }
     });
@@ -82,6 +85,7 @@ class SimClockImu : public ImuRecorder {
             {"lost_samples", lost_samples_}};
   }
   std::optional<double> temperature_c() const override {
+    std::lock_guard ck(chamber_mu_);
     if (chamber_ == nullptr) return std::nullopt;
     return chamber_->advance_to(sim_time_s()).imu_temp_c;
   }
@@ -104,10 +108,16 @@ class SimClockImu : public ImuRecorder {
     lose_every_ = n;
     loss_acc_ = 0;
   }
-  void attach(sim::ChamberEmulator* c) { chamber_ = c; }
-  // Called on the clock thread with the sim time after every advance (set before recording).
+  // The chamber whose model gives temperature_c(); once attach() returns, the previous one is
+  // no longer used.
+  void attach(sim::ChamberEmulator* c) {
+    std::lock_guard ck(chamber_mu_);
+    chamber_ = c;
+  }
+  // Called on the clock thread with the sim time after every advance (set before recording);
+  // once on_tick() returns, the previous function is no longer called.
   void on_tick(std::function<void(double)> f) {
-    std::lock_guard lk(mu_);
+    std::lock_guard tk(tick_mu_);
     on_tick_ = std::move(f);
   }
 
@@ -118,7 +128,9 @@ class SimClockImu : public ImuRecorder {
   std::int64_t world_ = 0, base_ = 0, first_ = 0, frames_ = 0, crc_errors_ = 0;
   std::int64_t sync_losses_ = 0, lost_samples_ = 0, lose_every_ = 0, loss_acc_ = 0;
   bool recording_ = false, stalled_ = false;
+  mutable std::mutex chamber_mu_;  // guards chamber_ and holds it while it is used
   sim::ChamberEmulator* chamber_ = nullptr;
+  std::mutex tick_mu_;  // guards on_tick_ and holds it during each call
   std::function<void(double)> on_tick_;
   std::atomic<bool> quit_{false};
   std::thread thread_;
