@@ -201,6 +201,14 @@ struct Daemon::Impl {
   mutable std::mutex snap_mu;
   json turntable_snap, chamber_snap;
   std::unique_ptr<procedures::Engine> engine;
+  // The engine as the io threads' callbacks (BIT replies, link events) see it: set once it is
+  // made — the io threads run before — and cleared before it is destroyed (they still run then).
+  mutable std::mutex engine_mu;
+  procedures::Engine* engine_for_io = nullptr;
+  std::optional<std::int64_t> active_run() const {
+    std::lock_guard lk(engine_mu);
+    return engine_for_io ? engine_for_io->active_run() : std::nullopt;
+  }
   std::unique_ptr<web::Api> api;
   std::unique_ptr<web::Server> server;
   std::mutex events_mu;
@@ -304,6 +312,10 @@ struct Daemon::Impl {
     server.reset();  // graceful: requests in flight get their answer
     api.reset();
     stop_poller();
+    {
+      std::lock_guard lk(engine_mu);
+      engine_for_io = nullptr;
+    }
     engine.reset();  // stops an active run (its cleanup may still use the devices), waits for pipelines
     turntable.reset();
     chamber.reset();
@@ -377,8 +389,9 @@ struct Daemon::Impl {
         static_cast<double>(ws.lock_wait_max_ms) / 1000.0);
     one("fogrig_storage_errors_total", "counter", "Sample-writer errors (each failed the run recording)",
         static_cast<double>(ws.errors));
+    const auto active = active_run();
     one("fogrig_engine_active_run", "gauge", "Id of the active run (0 = none)",
-        engine && engine->active_run() ? static_cast<double>(*engine->active_run()) : 0.0);
+        active ? static_cast<double>(*active) : 0.0);
     return out;
   }
 
@@ -389,8 +402,7 @@ struct Daemon::Impl {
     j["name"] = u.opt.name;
     spdlog::log(r.passed() ? spdlog::level::info : spdlog::level::warn, "{}: {}", u.opt.name, r.describe());
     live->publish("bit", j);
-    if (!engine) return;
-    const auto run = engine->active_run();
+    const auto run = active_run();
     if (!run) return;
     try {
       std::lock_guard lk(events_mu);
@@ -410,8 +422,7 @@ struct Daemon::Impl {
                            {"kind", daq::to_string(ev.kind)},
                            {"error", ev.is_error()},
                            {"message", ev.message}});
-    if (!engine) return;
-    const auto run = engine->active_run();
+    const auto run = active_run();
     if (!run) return;
     try {
       std::lock_guard lk(events_mu);
@@ -568,6 +579,10 @@ void Daemon::start() {
   eo.rig_config["ambient_c"] = d.opt.ambient_c;
   eo.on_event = [hub = d.live](const json& j) { hub->publish(j.value("type", std::string("event")), j); };
   d.engine = std::make_unique<procedures::Engine>(std::move(eo), *d.recorder);
+  {
+    std::lock_guard lk(d.engine_mu);
+    d.engine_for_io = d.engine.get();
+  }
   if (d.opt.http_port >= 0) {
     web::ApiContext ctx;
     ctx.db_path = d.opt.db_path;
