@@ -8,6 +8,7 @@ set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 
 option(FOGRIG_WERROR "Treat warnings as errors" OFF)
 option(FOGRIG_SANITIZE "Build with ASan+UBSan" OFF)
+option(FOGRIG_TSAN "Build with ThreadSanitizer" OFF)
 option(FOGRIG_BUILD_TESTS "Build the test suites" ON)
 option(FOGRIG_BUILD_BENCH "Build the benchmarks" ON)
 

@@ -30,7 +30,8 @@ function(fogrig_add_tests)
                         GTest::gmock)
   # FOGRIG_SOURCE_DIR, FOGRIG_BINARY_DIR, FOGRIG_CLI, FOGRIGD (test/test_paths.hpp).
   target_compile_options(${T_NAME} PRIVATE -include ${PROJECT_SOURCE_DIR}/test/test_paths.hpp)
-  gtest_discover_tests(${T_NAME} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+  # Labelled with the executable's name, so a preset can pick executables (tsan: the threaded ones).
+  gtest_discover_tests(${T_NAME} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600 LABELS ${T_NAME})
 endfunction()
 
 # fogrig_add_library(<name> [DIR <dir>] DEPS <targets...>)
