@@ -84,6 +84,8 @@ struct RunFilter {
   std::optional<std::string> procedure;
   int limit = 100;                     // 1..1000
   std::optional<std::int64_t> before;  // ids < before (paging, newest first)
+  // Runs whose id, procedure, status, operator or reason contain this text (ASCII case-insensitive).
+  std::optional<std::string> text;
   // Summary rows only, for lists: params, plan and rig_config are left null and sim_config is
   // {} for a simulated run (null otherwise) — a thermal plan is ~100 KB of JSON not parsed
   // per listed run.

@@ -648,6 +648,7 @@ TEST_F(HostileHttp, SqlLookingInputIs400Or404AndLeavesTheDatabaseAlone) {
   const std::vector<Param> params = {
       {"/api/v1/runs", "status"},          {"/api/v1/runs", "limit"},
       {"/api/v1/runs", "before"},          {"/api/v1/runs", "procedure"},
+      {"/api/v1/runs", "q"},
       {"/api/v1/runs/1/events", "after"},  {"/api/v1/runs/1/events", "limit"},
       {"/api/v1/runs/1/samples", "stream"}, {"/api/v1/runs/1/samples", "channel"},
       {"/api/v1/runs/1/samples", "from"},  {"/api/v1/runs/1/samples", "to"},
@@ -657,8 +658,8 @@ TEST_F(HostileHttp, SqlLookingInputIs400Or404AndLeavesTheDatabaseAlone) {
   for (const auto& p : params) {
     for (const auto& v : evil) {
       const auto r = get(p.path + "?" + url_encode(p.key) + "=" + url_encode(v), viewer_);
-      if (p.key == "procedure") {
-        // A free-text filter: it matches no procedure name (a parameter, never SQL text).
+      if (p.key == "procedure" || p.key == "q") {
+        // Free-text filters: they match no run (a bound parameter, never SQL text).
         EXPECT_EQ(r.status, 200) << v << " -> " << r.body;
         EXPECT_TRUE(json::parse(r.body)["runs"].empty()) << v << " -> " << r.body;
         continue;

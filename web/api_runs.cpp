@@ -31,10 +31,14 @@ std::optional<storage::RunStatus> status_param(const Query& q) {
 
 void add_run_routes(Router& r, const ApiEnv& env) {
   r.add("GET", "/api/v1/runs", [env](const Request& req, const PathParams&) {
-    req.query.only_keys({"status", "procedure", "limit", "before"});
+    req.query.only_keys({"status", "procedure", "q", "limit", "before"});
     storage::RunFilter filter;
     filter.status = status_param(req.query);
     filter.procedure = req.query.get("procedure");
+    if (auto text = req.query.get("q")) {
+      if (text->size() > 200) throw BadRequest(fmt::format("q must be at most 200 characters (got {})", text->size()), "q");
+      filter.text = std::move(*text);
+    }
     filter.limit = static_cast<int>(req.query.integer("limit", 1, 1000, 100));
     filter.before = req.query.opt_integer("before", 1, kMaxId);
     filter.summary = true;
@@ -42,10 +46,17 @@ void add_run_routes(Router& r, const ApiEnv& env) {
     const auto runs = stores.runs().list_runs(filter);
     nlohmann::json list = nlohmann::json::array();
     for (const auto& run : runs) list.push_back(run_summary_json(run));
-    // A full page may have more behind it: pass next_before as `before` for the next page.
-    const bool full = static_cast<int>(runs.size()) == filter.limit;
+    // next_before (pass it as `before` for the next page) only when a run is behind this page: a
+    // full page is checked with one more row, so the last page never links to an empty one.
+    bool more = false;
+    if (static_cast<int>(runs.size()) == filter.limit) {
+      storage::RunFilter next = filter;
+      next.before = runs.back().id;
+      next.limit = 1;
+      more = !stores.runs().list_runs(next).empty();
+    }
     return Response::json(
-        {{"runs", list}, {"next_before", full ? nlohmann::json(runs.back().id) : nlohmann::json()}});
+        {{"runs", list}, {"next_before", more ? nlohmann::json(runs.back().id) : nlohmann::json()}});
   });
 
   r.add("GET", "/api/v1/runs/{id}", [env](const Request& req, const PathParams& p) {

@@ -61,9 +61,45 @@ TEST_F(ApiTest, ListRunsNewestFirstWithFiltersAndPaging) {
   const auto page = get("/api/v1/runs?limit=2").json();
   EXPECT_EQ(ids(page), (std::vector<std::int64_t>{db.run3, db.run2}));
   EXPECT_EQ(page["next_before"], db.run2);
-  EXPECT_EQ(ids(get("/api/v1/runs?limit=2&before=" + std::to_string(db.run2)).json()),
-            std::vector<std::int64_t>{db.run1});
+  const auto last = get("/api/v1/runs?limit=2&before=" + std::to_string(db.run2)).json();
+  EXPECT_EQ(ids(last), std::vector<std::int64_t>{db.run1});
+  EXPECT_TRUE(last["next_before"].is_null());
+  // A full last page does not point at an empty one.
+  EXPECT_TRUE(get("/api/v1/runs?limit=3").json()["next_before"].is_null());
+  const auto full_last = get("/api/v1/runs?limit=1&before=" + std::to_string(db.run2)).json();
+  EXPECT_EQ(ids(full_last), std::vector<std::int64_t>{db.run1});
+  EXPECT_TRUE(full_last["next_before"].is_null()) << full_last.dump();
+  EXPECT_EQ(get("/api/v1/runs?procedure=static-bias&limit=1").json()["next_before"], db.run3)
+      << "the check for more runs keeps the filter";
+  EXPECT_TRUE(get("/api/v1/runs?procedure=static-bias&status=failed&limit=1").json()["next_before"].is_null());
   EXPECT_EQ(ids(get("/api/v1/runs?status=").json()).size(), 3u);  // blank = no filter
+}
+
+TEST_F(ApiTest, ListRunsTextSearchCoversEveryRunAndPages) {
+  auto ids = [](const nlohmann::json& j) {
+    std::vector<std::int64_t> out;
+    for (const auto& r : j["runs"]) out.push_back(r["id"]);
+    return out;
+  };
+  EXPECT_EQ(ids(get("/api/v1/runs?q=ALICE").json()), std::vector<std::int64_t>{db.run1}) << "operator, any case";
+  EXPECT_EQ(ids(get("/api/v1/runs?q=table%20fault").json()), std::vector<std::int64_t>{db.run3}) << "reason";
+  EXPECT_EQ(ids(get("/api/v1/runs?q=noise").json()), std::vector<std::int64_t>{db.run2}) << "procedure";
+  EXPECT_EQ(ids(get("/api/v1/runs?q=runn").json()), std::vector<std::int64_t>{db.run2}) << "status";
+  EXPECT_EQ(ids(get("/api/v1/runs?q=" + std::to_string(db.run2)).json()).front(), db.run2) << "id";
+  EXPECT_TRUE(get("/api/v1/runs?q=%25").json()["runs"].empty()) << "a % is the text, not a wildcard";
+  EXPECT_TRUE(get("/api/v1/runs?q=nobody").json()["runs"].empty());
+  EXPECT_EQ(ids(get("/api/v1/runs?q=&limit=5").json()).size(), 3u) << "blank = no filter";
+  // Paging through the matches only, with the other filters.
+  const auto p1 = get("/api/v1/runs?q=static&limit=1").json();
+  EXPECT_EQ(ids(p1), std::vector<std::int64_t>{db.run3});
+  ASSERT_EQ(p1["next_before"], db.run3);
+  const auto p2 = get("/api/v1/runs?q=static&limit=1&before=" + std::to_string(db.run3)).json();
+  EXPECT_EQ(ids(p2), std::vector<std::int64_t>{db.run1});
+  EXPECT_TRUE(p2["next_before"].is_null());
+  EXPECT_EQ(ids(get("/api/v1/runs?q=static&status=completed").json()), std::vector<std::int64_t>{db.run1});
+  const auto r = get("/api/v1/runs?q=" + std::string(201, 'x'));
+  EXPECT_EQ(r.status, 400);
+  EXPECT_EQ(error_of(r)["field"], "q");
 }
 
 TEST_F(ApiTest, ListRunsBadInputNamesTheField) {

@@ -235,6 +235,7 @@ async function main() {
   await page.waitForSelector('#runs-table tr[data-run="2"]');
   await page.click('#older');
   await page.waitForSelector('#runs-table tr[data-run="1"]');
+  if (await page.locator('#older').count()) fail('the last page (full, one run) links to an older, empty page');
   await page.click('#newer');
   await page.waitForSelector('#runs-table tr[data-run="2"]');
   await page.click('#newer');
@@ -247,6 +248,12 @@ async function main() {
   await page.fill('#filter-text', 'browser');
   await page.click('.filters button[type=submit]');
   await page.waitForFunction(() => !document.querySelector('#runs-table tr[data-run="1"]') && document.querySelector('#runs-table tr[data-run="2"]') && document.querySelector('#runs-table tr[data-run="3"]'));
+  // The text is searched over every run (the API's q), so paging goes through the matches only.
+  await page.goto(`${url}/#/runs?q=browser&limit=1`);
+  await page.waitForSelector('#runs-table tr[data-run="3"]');
+  await page.click('#older');
+  await page.waitForSelector('#runs-table tr[data-run="2"]');
+  if (await page.locator('#older').count()) fail('the text search pages past its last match (run 1 is not a match)');
 
   // 9. The live page shows the last run's state; print media hides the controls.
   await page.click('nav a[data-nav=live]');

@@ -15,7 +15,7 @@ function runDuration(r) {
 export function runsView(root, params, { go, showError }) {
   const procedure = params.get('procedure') || '';
   const status = params.get('status') || '';
-  const q = (params.get('q') || '').trim().toLowerCase();
+  const q = (params.get('q') || '').trim();
   const before = params.get('before') || '';
   const pages = (params.get('pages') || '').split(',').filter(Boolean);  // befores of newer pages
 
@@ -64,15 +64,13 @@ export function runsView(root, params, { go, showError }) {
     const query = new URLSearchParams({ limit: String(limit) });
     if (procedure) query.set('procedure', procedure);
     if (status) query.set('status', status);
+    if (q) query.set('q', q);  // searched by the API over every run, so paging covers the matches
     if (before) query.set('before', before);
     try {
       const d = await api(`/api/v1/runs?${query}`);
-      let runs = d.runs;
-      if (q) {
-        runs = runs.filter((r) => [String(r.id), r.procedure, r.status, r.operator_name, r.reason].join(' ').toLowerCase().includes(q));
-        note.textContent = `text "${q}" filters the ${d.runs.length} runs of this page`;
-      }
-      const none = before && d.runs.length === 0 ? 'no older runs' : 'no runs';
+      const runs = d.runs;
+      note.textContent = q ? `runs whose id, procedure, status, operator or reason contain "${q}"` : '';
+      const none = before && d.runs.length === 0 ? 'no older runs' : q ? `no run contains "${q}"` : 'no runs';
       clear(body, runs.length === 0 ? h('tr', {}, h('td', { colspan: 8, class: 'muted' }, none)) : runs.map((r) => {
         const frac = r.progress && typeof r.progress.fraction === 'number' ? r.progress.fraction : null;
         return h('tr', { class: 'clickable', dataset: { run: r.id }, onclick: () => go(`#/runs/${r.id}`) },
