@@ -136,6 +136,11 @@ struct Engine::Impl {
   mutable std::mutex mu;
   std::condition_variable cv;
   std::optional<std::int64_t> active;
+  // The run whose chamber safe state failed (guarded by mu); retry_chamber_safe_state() holds
+  // safe_mu while it commands the chamber, and a run's start takes safe_mu before it becomes
+  // active, so a retry never overrides a new run's set point.
+  std::optional<std::int64_t> chamber_safe_pending;
+  std::mutex safe_mu;
   std::thread runner;
   bool pause_requested = false;
   bool paused = false;
@@ -417,6 +422,33 @@ struct Engine::Impl {
     return ok;
   }
 
+  // The chamber's part of the safe state; on failure the run is remembered, and
+  // retry_chamber_safe_state() tries again once the chamber answers.
+  bool chamber_safe(std::int64_t run, std::string* error) {
+    try {
+      opt.chamber->terminate_profile();
+      opt.chamber->set_set_point_c(opt.ambient_c);
+      std::lock_guard lk(mu);
+      chamber_safe_pending.reset();
+      return true;
+    } catch (const std::exception& e) {
+      if (error) *error = e.what();
+      std::lock_guard lk(mu);
+      chamber_safe_pending = run;
+      return false;
+    }
+  }
+  std::string chamber_safe_done() const {
+    return "profile terminated, set point " + json(opt.ambient_c).dump() + " °C";
+  }
+  // A run's chamber command: the run now owns the chamber, so an earlier run's failed safe
+  // state is not retried over it.
+  void chamber_taken_over() {
+    chamber_commanded = true;
+    std::lock_guard lk(mu);
+    chamber_safe_pending.reset();
+  }
+
   void safe_state(storage::RunStore& store, std::int64_t run) {
     json done = json::object();
     if (opt.turntable != nullptr && !axes.empty()) {
@@ -424,14 +456,13 @@ struct Engine::Impl {
       done["turntable"] = stop_table(&store, run) ? "stopped, position mode" : "not commanded: see the error event";
     }
     if (opt.chamber != nullptr && chamber_commanded) {
-      try {
-        opt.chamber->terminate_profile();
-        opt.chamber->set_set_point_c(opt.ambient_c);
-        done["chamber"] = "profile terminated, set point " + json(opt.ambient_c).dump() + " °C";
-      } catch (const std::exception& e) {
-        event(store, run, "error", std::string("safe state: chamber failed: ") + e.what(), json::object(),
-              "chamber");
-      }
+      std::string error;
+      if (chamber_safe(run, &error))
+        done["chamber"] = chamber_safe_done();
+      else
+        event(store, run, "error",
+              "safe state: chamber failed: " + error + " (retried once the chamber answers again)",
+              json::object(), "chamber");
     }
     if (!done.empty()) event(store, run, "info", "safe state", done);
   }
@@ -592,11 +623,11 @@ struct Engine::Impl {
       if (c.action == "set_point") {
         if (ch.profile_state() != rig::ChamberProfileState::idle) ch.terminate_profile();
         ch.set_set_point_c(*c.set_point_c);
-        chamber_commanded = true;
+        chamber_taken_over();
       } else if (c.action == "ramp") {
         if (ch.profile_state() != rig::ChamberProfileState::idle) ch.terminate_profile();
         ch.start_ramp(*c.target_c, *c.rate_c_per_min);
-        chamber_commanded = true;
+        chamber_taken_over();
       } else if (c.action == "terminate") {
         ch.terminate_profile();
       } else if (c.action == "profile") {
@@ -611,7 +642,7 @@ struct Engine::Impl {
           if (ch.profile_state() != rig::ChamberProfileState::idle) ch.terminate_profile();
           ch.set_set_point_c(p.set_point_c);
           if (p.ramp_to_c) ch.start_ramp(*p.ramp_to_c, *p.rate_c_per_min);
-          chamber_commanded = true;
+          chamber_taken_over();
           at += samples_of(p.duration_s);
           if (at > imu.last_index()) wait_samples(at, interruptible, false);
         }
@@ -971,12 +1002,10 @@ struct Engine::Impl {
       spdlog::error("run {}: {}", run, reason);
       stop_table(nullptr, run);
       if (opt.chamber != nullptr && chamber_commanded) {
-        try {
-          opt.chamber->terminate_profile();
-          opt.chamber->set_set_point_c(opt.ambient_c);
-        } catch (const std::exception& e2) {
-          spdlog::error("run {}: chamber safe state failed: {}", run, e2.what());
-        }
+        std::string error;
+        if (!chamber_safe(run, &error))
+          spdlog::error("run {}: chamber safe state failed: {} (retried once the chamber answers again)", run,
+                        error);
       }
       try {
         imu.stop_recording();
@@ -1164,6 +1193,7 @@ void select_plan_unit(ImuRecorder& imu, const Plan& plan) {
 
 std::int64_t Engine::start_plan(const Plan& plan, const std::string& operator_name) {
   check_devices(plan, impl_->opt);
+  std::lock_guard safe(impl_->safe_mu);  // no chamber safe-state retry while the run starts
   std::unique_lock lk(impl_->mu);
   if (impl_->active) throw StateError("run " + std::to_string(*impl_->active) + " is active; stop it first");
   if (impl_->runner.joinable()) impl_->runner.join();
@@ -1188,6 +1218,7 @@ std::int64_t Engine::start_plan(const Plan& plan, const std::string& operator_na
 }
 
 std::int64_t Engine::resume(std::int64_t run) {
+  std::lock_guard safe(impl_->safe_mu);  // no chamber safe-state retry while the run starts
   std::unique_lock lk(impl_->mu);
   if (impl_->active) throw StateError("run " + std::to_string(*impl_->active) + " is active; stop it first");
   if (impl_->runner.joinable()) impl_->runner.join();
@@ -1344,6 +1375,33 @@ void Engine::answer_prompt(std::int64_t run, const std::string& answer) {
 std::optional<std::int64_t> Engine::active_run() const {
   std::lock_guard lk(impl_->mu);
   return impl_->active;
+}
+
+std::optional<std::int64_t> Engine::chamber_safe_state_pending() const {
+  std::lock_guard lk(impl_->mu);
+  return impl_->chamber_safe_pending;
+}
+
+bool Engine::retry_chamber_safe_state() {
+  Impl& m = *impl_;
+  if (m.opt.chamber == nullptr) return false;
+  std::lock_guard sg(m.safe_mu);
+  std::int64_t run = 0;
+  {
+    std::lock_guard lk(m.mu);
+    if (!m.chamber_safe_pending || m.active) return false;
+    run = *m.chamber_safe_pending;
+  }
+  if (!m.chamber_safe(run, nullptr)) return false;  // still no answer: the next call tries again
+  spdlog::info("run {}: chamber safe state completed on a retry: {}", run, m.chamber_safe_done());
+  try {
+    storage::RunStore store(m.opt.db_path);
+    m.event(store, run, "info", "safe state (retried): chamber " + m.chamber_safe_done(),
+            {{"chamber", m.chamber_safe_done()}, {"retried", true}}, "chamber");
+  } catch (const std::exception& e) {
+    spdlog::error("run {}: could not record the retried safe state: {}", run, e.what());
+  }
+  return true;
 }
 
 json Engine::open_prompt() const {

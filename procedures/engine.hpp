@@ -143,6 +143,14 @@ class Engine {
   void answer_prompt(std::int64_t run, const std::string& answer);
 
   std::optional<std::int64_t> active_run() const;
+  // The safe state's chamber part (terminate the profile, set point to ambient) when it failed —
+  // the chamber's link was down at the end of the run: each call retries it while no run is
+  // active, until it succeeds, and records the success as an event of the run whose safe state
+  // it completes. A run that commands the chamber takes it over (nothing is retried after).
+  // fogrigd's device poller calls it every poll. Returns true when this call completed it.
+  bool retry_chamber_safe_state();
+  // The run whose chamber safe state failed and is still to be retried, if any.
+  std::optional<std::int64_t> chamber_safe_state_pending() const;
   // The open prompt of the active run ({run, step, text, choices, timeout_s, action}) or null;
   // `action` (null when none) is the control request of a manual step.
   nlohmann::json open_prompt() const;

@@ -189,6 +189,78 @@ TEST_F(EngineRigTest, DeviceErrorFailsTheStepThenSafeState) {
   EXPECT_DOUBLE_EQ(rig.chamber->set_point_c(), 22.0);
 }
 
+// The chamber's link is down when a run ends: its safe state fails (an error event) and is
+// retried — not while another run is active — until the chamber answers; the success is an
+// event of the run whose safe state it completes.
+TEST_F(EngineRigTest, AChamberSafeStateThatFailedIsRetriedOnceTheChamberAnswers) {
+  Rig rig(20);
+  Engine engine(options(rig), rig.imu);
+  const auto run1 = engine.start_plan(plan(json::array({
+      {{"id", "c"}, {"type", "chamber"}, {"action", "set_point"}, {"set_point_c", 35}},
+      {{"id", "a"}, {"type", "acquire"}, {"label", "x"}, {"samples", 10000000}},
+  })));
+  ASSERT_TRUE(wait_event(run1, "step a started"));
+  EXPECT_FALSE(engine.retry_chamber_safe_state()) << "nothing pending";
+  rig.chamber_emu->set_comm_fault(sim::ChamberCommFault::disconnect);
+  engine.control(run1, Control::stop);
+  EXPECT_EQ(engine.wait(run1), RunStatus::stopped);
+  EXPECT_TRUE(has_event(run1, "safe state: chamber failed"));
+  EXPECT_EQ(engine.chamber_safe_state_pending(), run1);
+  EXPECT_FALSE(engine.retry_chamber_safe_state()) << "the chamber still does not answer";
+  EXPECT_EQ(engine.chamber_safe_state_pending(), run1);
+  rig.chamber_emu->set_comm_fault(sim::ChamberCommFault::none);
+  // Another run (no chamber step) is active: no retry under it.
+  const auto run2 = engine.start_plan(plan(json::array({
+      {{"id", "a"}, {"type", "acquire"}, {"label", "y"}, {"samples", 10000000}},
+  })));
+  ASSERT_TRUE(wait_event(run2, "step a started"));
+  EXPECT_FALSE(engine.retry_chamber_safe_state());
+  engine.control(run2, Control::stop);
+  EXPECT_EQ(engine.wait(run2), RunStatus::stopped);
+  EXPECT_EQ(engine.chamber_safe_state_pending(), run1) << "run 2 never commanded the chamber";
+  // The chamber answers (the driver reconnects on the next requests).
+  bool done = false;
+  for (int i = 0; i < 100 && !done; ++i) {
+    done = engine.retry_chamber_safe_state();
+    if (!done) std::this_thread::sleep_for(50ms);
+  }
+  ASSERT_TRUE(done);
+  EXPECT_FALSE(engine.chamber_safe_state_pending());
+  EXPECT_TRUE(has_event(run1, "safe state (retried): chamber profile terminated, set point 22"));
+  EXPECT_FALSE(has_event(run2, "safe state (retried)"));
+  EXPECT_DOUBLE_EQ(rig.chamber->set_point_c(), 22.0);
+  EXPECT_FALSE(engine.retry_chamber_safe_state()) << "done once";
+}
+
+// A run that commands the chamber takes it over: an earlier run's failed chamber safe state is
+// not retried over it (nor after it: that run's own safe state covers the chamber).
+TEST_F(EngineRigTest, ARunThatCommandsTheChamberTakesOverAPendingSafeState) {
+  Rig rig(20);
+  Engine engine(options(rig), rig.imu);
+  const auto run1 = engine.start_plan(plan(json::array({
+      {{"id", "c"}, {"type", "chamber"}, {"action", "set_point"}, {"set_point_c", 35}},
+      {{"id", "a"}, {"type", "acquire"}, {"label", "x"}, {"samples", 10000000}},
+  })));
+  ASSERT_TRUE(wait_event(run1, "step a started"));
+  rig.chamber_emu->set_comm_fault(sim::ChamberCommFault::disconnect);
+  engine.control(run1, Control::stop);
+  EXPECT_EQ(engine.wait(run1), RunStatus::stopped);
+  ASSERT_EQ(engine.chamber_safe_state_pending(), run1);
+  rig.chamber_emu->set_comm_fault(sim::ChamberCommFault::none);
+  const auto run2 = engine.start_plan(plan(json::array({
+      {{"id", "c"}, {"type", "chamber"}, {"action", "set_point"}, {"set_point_c", 30}},
+      {{"id", "a"}, {"type", "acquire"}, {"label", "y"}, {"samples", 10000000}},
+  })));
+  ASSERT_TRUE(wait_event(run2, "step a started"));
+  EXPECT_FALSE(engine.chamber_safe_state_pending()) << "run 2 commanded the chamber";
+  EXPECT_DOUBLE_EQ(rig.chamber->set_point_c(), 30.0);
+  engine.control(run2, Control::stop);
+  EXPECT_EQ(engine.wait(run2), RunStatus::stopped);
+  EXPECT_FALSE(engine.retry_chamber_safe_state());
+  EXPECT_FALSE(has_event(run1, "safe state (retried)"));
+  EXPECT_DOUBLE_EQ(rig.chamber->set_point_c(), 22.0) << "run 2's own safe state";
+}
+
 TEST_F(EngineRigTest, TableFaultSuspenderAbortsByDefault) {
   Rig rig(20);
   Engine engine(options(rig), rig.imu);

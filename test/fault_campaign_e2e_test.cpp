@@ -451,6 +451,8 @@ TEST_F(FaultCampaign, ChamberCommLossFailsTheStepAndTheRunEndsFailed) {
   EXPECT_EQ(err.value("source", ""), "chamber") << err.dump();
   EXPECT_TRUE(has_event(evs, "safe state: chamber failed")) << messages(evs);
   expect_committed_intact(id, before);
+  const double run_set_point = sim_state()["chamber"]["set_point_c"].get<double>();
+  EXPECT_NE(run_set_point, 22.0) << "the run's set point stayed while the chamber did not answer";
   fault({{"device", "chamber"}, {"kind", "clear"}});
   EXPECT_TRUE(test::eventually(
       [&] {
@@ -459,9 +461,18 @@ TEST_F(FaultCampaign, ChamberCommLossFailsTheStepAndTheRunEndsFailed) {
       },
       20s))
       << c.get("/api/v1/rig").json()["chamber"].dump();
-  char buf[200];
-  std::snprintf(buf, sizeof buf, "failed %.1f s after the loss: %s; safe state chamber part an error event",
-                to_end_s, err.value("message", "").c_str());
+  // The chamber answers again: the daemon completes the safe state it could not (the chamber
+  // was left at the run's set point), and records it in the failed run's events.
+  json retried;
+  EXPECT_TRUE(test::eventually([&] { return has_event(events(c, id), "safe state (retried)", &retried); }, 20s))
+      << messages(events(c, id));
+  EXPECT_EQ(retried.value("source", ""), "chamber") << retried.dump();
+  EXPECT_EQ(sim_state()["chamber"]["set_point_c"].get<double>(), 22.0) << sim_state()["chamber"].dump();
+  char buf[240];
+  std::snprintf(buf, sizeof buf,
+                "failed %.1f s after the loss: %s; safe state chamber part an error event, completed once the "
+                "chamber answered (set point %.1f -> 22 °C)",
+                to_end_s, err.value("message", "").c_str(), run_set_point);
   summary("chamber comm loss", st, stored(id).gaps, buf);
 }
 

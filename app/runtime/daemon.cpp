@@ -265,7 +265,11 @@ struct Daemon::Impl {
         chamber->set_point_c();
         chamber->profile_state();
         chamber_polled_ns = now_ns();
-      } catch (const std::exception&) {
+        // The chamber answers again: a safe state that failed on it (a run that ended while its
+        // link was down) is completed now (the engine records it in that run's events).
+        if (engine) engine->retry_chamber_safe_state();
+      } catch (const std::exception& e) {
+        spdlog::debug("chamber poll: {}", e.what());
       }
       json snap = chamber->status();
       std::lock_guard lk(snap_mu);
