@@ -1382,6 +1382,29 @@ std::optional<std::int64_t> Engine::chamber_safe_state_pending() const {
   return impl_->chamber_safe_pending;
 }
 
+void Engine::safe_state_after_interruption(std::int64_t run) {
+  Impl& m = *impl_;
+  std::lock_guard safe(m.safe_mu);
+  std::unique_lock lk(m.mu);
+  if (m.active) throw StateError("run " + std::to_string(*m.active) + " is active");
+  if (m.runner.joinable()) m.runner.join();
+  lk.unlock();
+  storage::RunStore store(m.opt.db_path);
+  const auto rec = store.get_run(run);
+  if (!rec) throw StateError("run " + std::to_string(run) + " does not exist");
+  const Plan plan = Plan::from_json(rec->plan);
+  // The run-thread state the safe state reads; no run thread runs now.
+  m.axes = plan_axes(plan);
+  m.chamber_commanded = std::any_of(plan.steps.begin(), plan.steps.end(),
+                                    [](const Step& st) { return st.type == StepType::chamber; });
+  if ((m.opt.turntable == nullptr || m.axes.empty()) && (m.opt.chamber == nullptr || !m.chamber_commanded)) return;
+  m.event(store, run, "warning", "safe state after the interruption: the rig is brought to rest until the run is resumed",
+          {{"interruption", rec->reason}});
+  m.safe_state(store, run);
+  m.axes.clear();
+  m.chamber_commanded = false;
+}
+
 bool Engine::retry_chamber_safe_state() {
   Impl& m = *impl_;
   if (m.opt.chamber == nullptr) return false;

@@ -149,6 +149,13 @@ class Engine {
   // it completes. A run that commands the chamber takes it over (nothing is retried after).
   // fogrigd's device poller calls it every poll. Returns true when this call completed it.
   bool retry_chamber_safe_state();
+  // The safe state for a run the daemon found interrupted (it stopped, e.g. killed, while the run
+  // was active, so the rig is as the run left it: a table turning, a chamber at temperature):
+  // the axes its plan uses are stopped and, when it has chamber steps, the chamber is set to
+  // ambient (retried like a failed safe state), recorded as events of the run. The run stays
+  // interrupted and resumable (a resume replays the rig state). Throws StateError when a run is
+  // active or the run does not exist.
+  void safe_state_after_interruption(std::int64_t run);
   // The run whose chamber safe state failed and is still to be retried, if any.
   std::optional<std::int64_t> chamber_safe_state_pending() const;
   // The open prompt of the active run ({run, step, text, choices, timeout_s, action}) or null;

@@ -261,6 +261,38 @@ TEST_F(EngineRigTest, ARunThatCommandsTheChamberTakesOverAPendingSafeState) {
   EXPECT_DOUBLE_EQ(rig.chamber->set_point_c(), 22.0) << "run 2's own safe state";
 }
 
+// A run the daemon found interrupted left the table turning and the chamber hot: the safe state
+// after the interruption stops the plan's axes and sets the chamber to ambient, recorded in the
+// run, which stays interrupted (resumable).
+TEST_F(EngineRigTest, SafeStateAfterAnInterruptionStopsTheTableAndTheChamber) {
+  Rig rig(20);
+  const Plan p = plan(json::array({
+      {{"id", "c"}, {"type", "chamber"}, {"action", "set_point"}, {"set_point_c", 40}},
+      {{"id", "r"}, {"type", "turntable"}, {"mode", "rate"}, {"rate_dps", 10}},
+      {{"id", "a"}, {"type", "acquire"}, {"label", "x"}, {"samples", 1000}},
+  }));
+  std::int64_t run = 0;
+  {
+    storage::RunStore store(db_);
+    run = store.create_run(p.procedure, json::object(), p.to_json(), json::object(), nullptr, "test");
+    store.set_status(run, RunStatus::running);
+    ASSERT_EQ(store.mark_interrupted("the daemon stopped while the run was active"), std::vector<std::int64_t>{run});
+  }
+  // The rig as the killed run left it.
+  rig.turntable->set_mode(1, rig::TableMode::rate);
+  rig.turntable->set_rate(1, 10.0);
+  rig.chamber->set_set_point_c(40.0);
+  Engine engine(options(rig), rig.imu);
+  EXPECT_THROW(engine.safe_state_after_interruption(run + 1), StateError);
+  engine.safe_state_after_interruption(run);
+  EXPECT_EQ(rig.turntable->mode(1), rig::TableMode::position);
+  EXPECT_DOUBLE_EQ(rig.chamber->set_point_c(), 22.0);
+  EXPECT_TRUE(has_event(run, "safe state after the interruption"));
+  EXPECT_TRUE(has_event(run, "safe state"));
+  EXPECT_EQ(storage::RunStore(db_).get_run(run)->status, RunStatus::interrupted);
+  EXPECT_FALSE(engine.chamber_safe_state_pending());
+}
+
 TEST_F(EngineRigTest, TableFaultSuspenderAbortsByDefault) {
   Rig rig(20);
   Engine engine(options(rig), rig.imu);

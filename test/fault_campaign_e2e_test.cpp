@@ -476,6 +476,48 @@ TEST_F(FaultCampaign, ChamberCommLossFailsTheStepAndTheRunEndsFailed) {
   summary("chamber comm loss", st, stored(id).gaps, buf);
 }
 
+// fogrigd killed (-9) while the table turns at a constant rate: the table keeps turning with no
+// daemon. The restarted daemon marks the run interrupted and brings the rig to rest before it
+// serves (the table at rate 0 in position mode), recorded in the run; the run stays resumable.
+TEST_F(FaultCampaign, DaemonKilledDuringARateStepBringsTheTableToRestOnRestart) {
+  start_sim("10");
+  auto c = start_daemon();
+  const auto id = start_run(c, "rate-ladder", {{"rates_dps", "5"}, {"dwell_s", 600}});
+  answer_prompts_until(
+      c, id,
+      [&] {
+        const json ax = sim_state()["turntable"]["axes"][0];
+        return ax["mode"] == "rate" && std::abs(ax["rate_dps"].get<double>()) > 4.9;
+      },
+      60s);
+  ASSERT_EQ(sim_state()["turntable"]["axes"][0]["mode"], "rate") << sim_state()["turntable"].dump();
+  daemon_->signal(SIGKILL);
+  ASSERT_TRUE(daemon_->wait(10s).has_value());
+  daemon_.reset();
+  std::this_thread::sleep_for(500ms);
+  const json turning = sim_state()["turntable"]["axes"][0];
+  EXPECT_GT(std::abs(turning["rate_dps"].get<double>()), 4.9) << "no daemon: the table keeps turning";
+  const auto t0 = Clock::now();
+  auto c2 = start_daemon();
+  const double restart_s = std::chrono::duration<double>(Clock::now() - t0).count();
+  EXPECT_EQ(status_of(c2, id), "interrupted");
+  EXPECT_TRUE(test::eventually(
+      [&] {
+        const json ax = sim_state()["turntable"]["axes"][0];
+        return ax["mode"] == "position" && std::abs(ax["rate_dps"].get<double>()) < 1e-6;
+      },
+      20s))
+      << sim_state()["turntable"].dump();
+  const json evs = events(c2, id);
+  EXPECT_TRUE(has_event(evs, "safe state after the interruption")) << messages(evs);
+  json safe;
+  EXPECT_TRUE(has_event(evs, "safe state", &safe)) << messages(evs);
+  char buf[200];
+  std::snprintf(buf, sizeof buf, "table at %.1f °/s with no daemon; stopped by the restarted daemon (up in %.2f s)",
+                turning["rate_dps"].get<double>(), restart_s);
+  summary("daemon killed during a rate step", "interrupted", stored(id).gaps, buf);
+}
+
 // The database on a small tmpfs that fills during a run: the run fails with an event naming the
 // full disk, the daemon stays up and serves reads, what was committed is intact, and after
 // space is freed a new run completes.

@@ -2,6 +2,7 @@
 
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
 #include <atomic>
 #include <boost/asio/executor_work_guard.hpp>
 #include <boost/asio/io_context.hpp>
@@ -586,6 +587,17 @@ void Daemon::start() {
   {
     std::lock_guard lk(d.engine_mu);
     d.engine_for_io = d.engine.get();
+  }
+  // A run left active by a daemon that stopped (killed, a power cut) left the rig as it was: a
+  // table turning, a chamber at temperature. Bring it to rest before serving (the run stays
+  // interrupted; a resume replays the rig state).
+  if (!d.interrupted.empty() && (d.turntable || d.chamber)) {
+    const auto last = *std::max_element(d.interrupted.begin(), d.interrupted.end());
+    try {
+      d.engine->safe_state_after_interruption(last);
+    } catch (const std::exception& e) {
+      spdlog::error("run {}: the safe state after the interruption failed: {}", last, e.what());
+    }
   }
   if (d.opt.http_port >= 0) {
     web::ApiContext ctx;
