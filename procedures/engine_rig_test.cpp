@@ -304,7 +304,11 @@ TEST_F(EngineRigTest, TableFaultSuspenderAbortsByDefault) {
   rig.table->fault_axis(1, 9);
   EXPECT_EQ(engine.wait(run), RunStatus::aborted);
   const auto rec = storage::RunStore(db_).get_run(run);
-  EXPECT_NE(rec->reason.find("table fault on axis 1"), std::string::npos) << rec->reason;
+  // The probe reads the axis status, then its interlock: a fault injected between the two reads is
+  // seen as the interlock's (the same suspender and policy).
+  EXPECT_TRUE(rec->reason.find("table fault on axis 1") != std::string::npos ||
+              rec->reason.find("table interlock fault on axis 1") != std::string::npos)
+      << rec->reason;
 }
 
 // A fault in the middle of a move is the table-fault suspender's (abort by default), as during
