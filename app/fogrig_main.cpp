@@ -2,5 +2,6 @@
 #include "app/commands/registry.hpp"
 
 int main(int argc, char** argv) {
-  return fogrig::app::run_cli("fogrig", "fogrig — FOG/IMU test rig: procedures, acquisition, calibration", argc, argv);
+  return fogrig::app::run_cli("fogrig", "fogrig — FOG/IMU test rig: procedures, acquisition, calibration",
+                              argc, argv);
 }

@@ -6,9 +6,7 @@
 
 namespace fogrig::core {
 
-Site kharkiv_site() {
-  return Site{units::deg_to_rad(50.0480), units::deg_to_rad(36.2833), 150.0};
-}
+Site kharkiv_site() { return Site{units::deg_to_rad(50.0480), units::deg_to_rad(36.2833), 150.0}; }
 
 Vec3 earth_rate_L(const Site& site) {
   return Vec3(kEarthRateRadS * std::cos(site.lat_rad), 0.0, kEarthRateRadS * std::sin(site.lat_rad));

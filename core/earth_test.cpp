@@ -9,9 +9,7 @@
 namespace fogrig::core {
 namespace {
 
-TEST(Earth, RateMagnitudeIsPaperValue) {
-  EXPECT_NEAR(units::rads_to_dph(kEarthRateRadS), 15.041068, 1e-6);
-}
+TEST(Earth, RateMagnitudeIsPaperValue) { EXPECT_NEAR(units::rads_to_dph(kEarthRateRadS), 15.041068, 1e-6); }
 
 TEST(Earth, VerticalReferenceAtKharkiv) {
   // methods.md §1: ω* = ω_E sin φ = 11.5302 °/h (the paper prints 11.530190).

@@ -9,11 +9,13 @@
 namespace fogrig::core {
 
 DipoleModel paper_dipole() {
-  return DipoleModel{units::deg_to_rad(78.5), units::deg_to_rad(-69.1), units::nt_to_tesla(31000.0), 6371.2e3};
+  return DipoleModel{units::deg_to_rad(78.5), units::deg_to_rad(-69.1), units::nt_to_tesla(31000.0),
+                     6371.2e3};
 }
 
 Vec3 unit_ecef(double lat_rad, double lon_rad) {
-  return Vec3(std::cos(lat_rad) * std::cos(lon_rad), std::cos(lat_rad) * std::sin(lon_rad), std::sin(lat_rad));
+  return Vec3(std::cos(lat_rad) * std::cos(lon_rad), std::cos(lat_rad) * std::sin(lon_rad),
+              std::sin(lat_rad));
 }
 
 Mat3 R_E_L(const Site& site) {
@@ -41,7 +43,8 @@ Vec3 dipole_field_L(const DipoleModel& model, const Site& site) {
 }
 
 double geomagnetic_colatitude_rad(const DipoleModel& model, const Site& site) {
-  const double c = unit_ecef(model.pole_lat_rad, model.pole_lon_rad).dot(unit_ecef(site.lat_rad, site.lon_rad));
+  const double c =
+      unit_ecef(model.pole_lat_rad, model.pole_lon_rad).dot(unit_ecef(site.lat_rad, site.lon_rad));
   return std::acos(std::clamp(c, -1.0, 1.0));
 }
 

@@ -14,10 +14,10 @@
 namespace fogrig::core {
 
 struct DipoleModel {
-  double pole_lat_rad = 0.0;        // north geomagnetic pole, latitude (north positive)
-  double pole_lon_rad = 0.0;        // north geomagnetic pole, longitude (east positive)
-  double b0_tesla = 0.0;            // field magnitude on the magnetic equator at r = R
-  double earth_radius_m = 6371.2e3; // reference radius R of the dipole
+  double pole_lat_rad = 0.0;         // north geomagnetic pole, latitude (north positive)
+  double pole_lon_rad = 0.0;         // north geomagnetic pole, longitude (east positive)
+  double b0_tesla = 0.0;             // field magnitude on the magnetic equator at r = R
+  double earth_radius_m = 6371.2e3;  // reference radius R of the dipole
 };
 
 // The paper's dipole: pole 78.5° N, 69.1° W, B0 = 31 000 nT.

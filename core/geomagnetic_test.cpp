@@ -1,9 +1,9 @@
 #include "core/geomagnetic.hpp"
 
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <random>
-
-#include <gtest/gtest.h>
 
 #include "core/units.hpp"
 

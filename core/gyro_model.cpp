@@ -10,7 +10,8 @@ namespace fogrig::core {
 double ThermalModel::drift_dph(double temp_c, double grad_c_per_min) const {
   const double t = temp_c - reference_temp_c;
   double sum = 0.0;
-  for (const auto& term : terms) sum += term.coeff_dph * std::pow(t, term.p) * std::pow(grad_c_per_min, term.q);
+  for (const auto& term : terms)
+    sum += term.coeff_dph * std::pow(t, term.p) * std::pow(grad_c_per_min, term.q);
   return sum;
 }
 
@@ -48,16 +49,23 @@ double skew_gamma_rad() { return units::kPi / 2.0 + std::atan(1.0 / std::sqrt(2.
 Vec3 sensitive_axis(int gyro, const Misalignment& m) {
   Vec3 a;
   switch (gyro) {
-    case 1: a = Vec3(1.0, m.d13, -m.d12); break;
-    case 2: a = Vec3(-m.d23, 1.0, m.d21); break;
-    case 3: a = Vec3(m.d32, -m.d31, 1.0); break;
+    case 1:
+      a = Vec3(1.0, m.d13, -m.d12);
+      break;
+    case 2:
+      a = Vec3(-m.d23, 1.0, m.d21);
+      break;
+    case 3:
+      a = Vec3(m.d32, -m.d31, 1.0);
+      break;
     case 4: {
       const double alpha = units::kPi / 4.0 + m.d43;
       const double beta = (skew_gamma_rad() - units::kPi / 2.0) - m.d42;
       a = -Vec3(std::cos(beta) * std::cos(alpha), std::cos(beta) * std::sin(alpha), std::sin(beta));
       break;
     }
-    default: throw std::out_of_range("gyro index must be 1..4");
+    default:
+      throw std::out_of_range("gyro index must be 1..4");
   }
   return a.normalized();
 }
@@ -65,10 +73,18 @@ Vec3 sensitive_axis(int gyro, const Misalignment& m) {
 Vec3 coil_direction(int gyro, const Vec3& axis, double mag_dir_deg) {
   Vec3 ref;
   switch (gyro) {
-    case 1: ref = Vec3::UnitY(); break;
-    case 2: ref = Vec3::UnitZ(); break;
-    case 3: ref = Vec3::UnitX(); break;
-    default: ref = Vec3(1.0, -1.0, 0.0); break;
+    case 1:
+      ref = Vec3::UnitY();
+      break;
+    case 2:
+      ref = Vec3::UnitZ();
+      break;
+    case 3:
+      ref = Vec3::UnitX();
+      break;
+    default:
+      ref = Vec3(1.0, -1.0, 0.0);
+      break;
   }
   const Vec3 u0 = (ref - ref.dot(axis) * axis).normalized();
   const Vec3 v0 = axis.cross(u0);
@@ -76,9 +92,8 @@ Vec3 coil_direction(int gyro, const Vec3& axis, double mag_dir_deg) {
   return std::cos(a) * u0 + std::sin(a) * v0;
 }
 
-double gyro_output_rads(const GyroErrorModel& e, const Vec3& axis, const Vec3& coil_dir,
-                        const Vec3& omega_P, const Vec3& field_P_tesla, double temp_c,
-                        double grad_c_per_min) {
+double gyro_output_rads(const GyroErrorModel& e, const Vec3& axis, const Vec3& coil_dir, const Vec3& omega_P,
+                        const Vec3& field_P_tesla, double temp_c, double grad_c_per_min) {
   const double w = axis.dot(omega_P);
   const double sgn = (w > 0.0) - (w < 0.0);
   const double fs = units::dps_to_rads(e.full_scale_dps);

@@ -37,18 +37,18 @@ struct ThermalModel {
 };
 
 struct GyroErrorModel {
-  double bias_dph = 0.0;             // constant bias b_j
-  double sf_ppm = 0.0;               // scale-factor error k_j
-  double asym_ppm = 0.0;             // asymmetry k2_j (added for ω>0, subtracted for ω<0)
-  double nonlin_ppm = 0.0;           // quadratic non-linearity at full scale
-  double full_scale_dps = 10.0;      // range of the unit (±10 °/s for the space unit)
-  double arw_deg_rth = 0.0;          // angle random walk N
-  double bias_instability_dph = 0.0; // B (flat part of the Allan deviation / 0.6643)
-  double rrw_dph_rth = 0.0;          // rate random walk K
-  double quant_arcsec = 0.0;         // angle quantization Q
-  double mag_dph_per_ut = 0.0;       // s_j: sensitivity to the field in the coil plane along u_j
-  double mag_dir_deg = 0.0;          // direction of u_j in the coil plane (see coil_direction)
-  double mag_axial_dph_per_ut = 0.0; // s_ax,j: sensitivity to the field along a_j
+  double bias_dph = 0.0;              // constant bias b_j
+  double sf_ppm = 0.0;                // scale-factor error k_j
+  double asym_ppm = 0.0;              // asymmetry k2_j (added for ω>0, subtracted for ω<0)
+  double nonlin_ppm = 0.0;            // quadratic non-linearity at full scale
+  double full_scale_dps = 10.0;       // range of the unit (±10 °/s for the space unit)
+  double arw_deg_rth = 0.0;           // angle random walk N
+  double bias_instability_dph = 0.0;  // B (flat part of the Allan deviation / 0.6643)
+  double rrw_dph_rth = 0.0;           // rate random walk K
+  double quant_arcsec = 0.0;          // angle quantization Q
+  double mag_dph_per_ut = 0.0;        // s_j: sensitivity to the field in the coil plane along u_j
+  double mag_dir_deg = 0.0;           // direction of u_j in the coil plane (see coil_direction)
+  double mag_axial_dph_per_ut = 0.0;  // s_ax,j: sensitivity to the field along a_j
   ThermalModel thermal;
 };
 
@@ -73,8 +73,7 @@ NoiseParams noise_params(const GyroErrorModel& e);
 
 // Deterministic part of the output (rad/s) of gyro j for the body rate ω_P (rad/s), the field
 // B_P (tesla), temperature (°C) and its rate of change (°C/min). Noise is added separately.
-double gyro_output_rads(const GyroErrorModel& e, const Vec3& axis, const Vec3& coil_dir,
-                        const Vec3& omega_P, const Vec3& field_P_tesla, double temp_c,
-                        double grad_c_per_min);
+double gyro_output_rads(const GyroErrorModel& e, const Vec3& axis, const Vec3& coil_dir, const Vec3& omega_P,
+                        const Vec3& field_P_tesla, double temp_c, double grad_c_per_min);
 
 }  // namespace fogrig::core

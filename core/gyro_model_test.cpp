@@ -65,9 +65,9 @@ TEST(GyroModel, ThermalPresets) {
   const ThermalModel none = ThermalModel::preset_model("none", 0);
   EXPECT_EQ(none.drift_dph(40, 0.25), 0.0);
   const ThermalModel b1 = ThermalModel::preset_model("batch1", 0);
-  EXPECT_NE(b1.drift_dph(40, 0.0), b1.drift_dph(10, 0.0));   // temperature matters
+  EXPECT_NE(b1.drift_dph(40, 0.0), b1.drift_dph(10, 0.0));  // temperature matters
   const ThermalModel b2 = ThermalModel::preset_model("batch2", 0);
-  EXPECT_EQ(b2.drift_dph(40, 0.0), b2.drift_dph(10, 0.0));   // batch II: gradient only
+  EXPECT_EQ(b2.drift_dph(40, 0.0), b2.drift_dph(10, 0.0));  // batch II: gradient only
   EXPECT_NE(b2.drift_dph(20, 0.25), b2.drift_dph(20, -0.25));
   EXPECT_THROW(ThermalModel::preset_model("batch3", 0), std::invalid_argument);
 }

@@ -12,7 +12,8 @@ constexpr int kTermsPerDecade = 2;
 GyroNoise::GyroNoise(const NoiseParams& params, double dt_s, std::uint64_t seed)
     : params_(params), dt_s_(dt_s), rng_(seed) {
   if (params_.bias_instability_rads > 0.0)
-    for (const auto& t : flicker_terms(params_.bias_instability_rads, params_.bi_tau_min_s, params_.bi_tau_max_s)) {
+    for (const auto& t :
+         flicker_terms(params_.bias_instability_rads, params_.bi_tau_min_s, params_.bi_tau_max_s)) {
       const double phi = std::exp(-dt_s_ / t.tau_s);
       gm_.push_back({phi, t.sigma * std::sqrt(1.0 - phi * phi), t.sigma * normal_(rng_)});
     }

@@ -11,11 +11,11 @@
 namespace fogrig::core {
 
 struct NoiseParams {
-  double arw_rad_rts = 0.0;              // N, rad/√s
-  double bias_instability_rads = 0.0;    // B, rad/s (ADEV floor ≈ 0.6643·B)
-  double rrw_rad_s_rts = 0.0;            // K, rad/s/√s
-  double quant_rad = 0.0;                // Q, rad (angle quantization step is Q·√12)
-  double bi_tau_min_s = 0.2;             // range of the Gauss–Markov correlation times
+  double arw_rad_rts = 0.0;            // N, rad/√s
+  double bias_instability_rads = 0.0;  // B, rad/s (ADEV floor ≈ 0.6643·B)
+  double rrw_rad_s_rts = 0.0;          // K, rad/s/√s
+  double quant_rad = 0.0;              // Q, rad (angle quantization step is Q·√12)
+  double bi_tau_min_s = 0.2;           // range of the Gauss–Markov correlation times
   double bi_tau_max_s = 3.0e4;
 };
 

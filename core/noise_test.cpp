@@ -90,8 +90,10 @@ TEST(Noise, GaussMarkovMeanCovarianceMatchesTheDoubleIntegral) {
     return sum / (static_cast<double>(n) * n);
   };
   for (double tau : {0.5, 20.0, 600.0, 2.0e4}) {
-    EXPECT_NEAR(gauss_markov_mean_covariance(tau, 100.0, 100.0, -1.0), numeric(tau, 100.0, 100.0, 0.0), 2e-4) << tau;
-    EXPECT_NEAR(gauss_markov_mean_covariance(tau, 100.0, 50.0, 30.0), numeric(tau, 100.0, 50.0, 130.0), 2e-4) << tau;
+    EXPECT_NEAR(gauss_markov_mean_covariance(tau, 100.0, 100.0, -1.0), numeric(tau, 100.0, 100.0, 0.0), 2e-4)
+        << tau;
+    EXPECT_NEAR(gauss_markov_mean_covariance(tau, 100.0, 50.0, 30.0), numeric(tau, 100.0, 50.0, 130.0), 2e-4)
+        << tau;
   }
   EXPECT_NEAR(gauss_markov_mean_covariance(1e9, 10.0, 10.0, -1.0), 1.0, 1e-6);  // τ ≫ T: the full variance
 }

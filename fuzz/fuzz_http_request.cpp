@@ -119,7 +119,9 @@ struct Harness {
     ctx.hooks.answer_prompt = [](std::int64_t, const std::string&) {
       throw web::Conflict("no prompt is open (fuzz harness)");
     };
-    ctx.hooks.rig_status = [] { return nlohmann::json{{"imu", {{"connected", false}}}, {"simulated", true}}; };
+    ctx.hooks.rig_status = [] {
+      return nlohmann::json{{"imu", {{"connected", false}}}, {"simulated", true}};
+    };
     ctx.hooks.list_procedures = [] { return nlohmann::json::array(); };
     open_api = std::make_unique<web::Api>(ctx);
     ctx.auth.enabled = true;
@@ -185,7 +187,8 @@ void check_response(const web::Response& r, const std::string& request) {
     if (r.status >= 400) {
       if (!j.is_object() || !j.contains("error") || !j["error"].is_object()) fail("error shape", r.body);
       const auto& e = j["error"];
-      if (!e.contains("code") || !e["code"].is_string() || !e.contains("message") || !e["message"].is_string())
+      if (!e.contains("code") || !e["code"].is_string() || !e.contains("message") ||
+          !e["message"].is_string())
         fail("error shape", r.body);
       if (e.contains("field") && !e["field"].is_string()) fail("error field not a string", r.body);
       for (const auto& [k, v] : e.items())
@@ -247,11 +250,12 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
       if (content == r.body) return true;
     return false;
   };
-  if (r.status == 200 && target.rfind("/api/", 0) != 0 && target.rfind("/metrics", 0) != 0 && !is_static_file())
+  if (r.status == 200 && target.rfind("/api/", 0) != 0 && target.rfind("/metrics", 0) != 0 &&
+      !is_static_file())
     fail("a static 200 that is no file of the static directory", target + "\n-> " + r.body);
   // Tokens required: without a valid token only the health check and the static files answer.
-  const bool has_token = bytes.find(kViewerToken) != std::string::npos ||
-                         bytes.find(kOperatorToken) != std::string::npos;
+  const bool has_token =
+      bytes.find(kViewerToken) != std::string::npos || bytes.find(kOperatorToken) != std::string::npos;
   if (with_auth && !has_token && r.status < 300 && !is_static_file()) {
     const auto j = nlohmann::json::parse(r.body, nullptr, false);
     const bool health = j.is_object() && j.value("status", "") == "ok" && j.value("version", "") == "fuzz";

@@ -45,7 +45,8 @@ void check_round_trip(const Plan& p) {
   } catch (const PlanError& e) {
     fail("an accepted plan's JSON is refused", std::string(e.what()) + "\n" + first.dump());
   }
-  if (again.to_json() != first) fail("round trip changed the plan", first.dump() + "\n" + again.to_json().dump());
+  if (again.to_json() != first)
+    fail("round trip changed the plan", first.dump() + "\n" + again.to_json().dump());
   if (!same(again.duration_s(), p.duration_s())) fail("round trip changed the duration", first.dump());
   if (!std::isfinite(p.duration_s()) || p.duration_s() < 0)
     fail("an accepted plan has no finite duration", first.dump());

@@ -28,7 +28,8 @@ namespace {
 }
 
 void check_finite(const json& j) {
-  if (j.is_number_float() && !std::isfinite(j.get<double>())) fail("a resolved value is not finite", j.dump());
+  if (j.is_number_float() && !std::isfinite(j.get<double>()))
+    fail("a resolved value is not finite", j.dump());
   if (j.is_structured())
     for (const auto& v : j) check_finite(v);
 }

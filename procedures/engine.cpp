@@ -159,9 +159,9 @@ struct Engine::Impl {
   std::set<int> axes;                  // table axes the plan uses
   std::map<int, double> table_target;  // last commanded absolute position per axis
   bool chamber_commanded = false;
-  std::int64_t cross_index = -1;  // sample of the last crossing wait's crossing (−1: none)
-  std::int64_t next_check = 0;    // sample index of the next suspender check
-  std::deque<LinkSnapshot> link_window;  // readings over the last link_window_s (oldest first)
+  std::int64_t cross_index = -1;             // sample of the last crossing wait's crossing (−1: none)
+  std::int64_t next_check = 0;               // sample index of the next suspender check
+  std::deque<LinkSnapshot> link_window;      // readings over the last link_window_s (oldest first)
   std::map<std::string, double> turn_start;  // step id → table position at the start of its turn
 
   Impl(EngineOptions o, ImuRecorder& i)
@@ -280,7 +280,8 @@ struct Engine::Impl {
     const SuspenderOptions& so = opt.suspenders;
     const LinkSnapshot now{imu.last_index(), counter_of(st, "frames"), counter_of(st, "crc_errors"),
                            counter_of(st, "lost_samples")};
-    if (!link_window.empty() && (now.frames < link_window.back().frames || now.index < link_window.back().index))
+    if (!link_window.empty() &&
+        (now.frames < link_window.back().frames || now.index < link_window.back().index))
       link_window.clear();  // counters or clock restarted (a resumed run, a new link): a new window
     link_window.push_back(now);
     const std::int64_t window_n = std::max<std::int64_t>(1, samples_of(so.link_window_s));
@@ -453,7 +454,8 @@ struct Engine::Impl {
     json done = json::object();
     if (opt.turntable != nullptr && !axes.empty()) {
       // A faulted axis refuses commands: it is Off and brakes by itself (say so, not "stopped").
-      done["turntable"] = stop_table(&store, run) ? "stopped, position mode" : "not commanded: see the error event";
+      done["turntable"] =
+          stop_table(&store, run) ? "stopped, position mode" : "not commanded: see the error event";
     }
     if (opt.chamber != nullptr && chamber_commanded) {
       std::string error;
@@ -859,7 +861,8 @@ struct Engine::Impl {
     if (std::filesystem::file_size(opt.storage_reserve_path, ec) >= opt.storage_reserve_bytes && !ec) return;
     std::ofstream f(opt.storage_reserve_path, std::ios::binary | std::ios::trunc);
     const std::vector<char> block(64 * 1024, 0);
-    for (std::size_t n = 0; f && n < opt.storage_reserve_bytes; n += block.size()) f.write(block.data(), block.size());
+    for (std::size_t n = 0; f && n < opt.storage_reserve_bytes; n += block.size())
+      f.write(block.data(), block.size());
     f.close();
     if (!f) {
       std::filesystem::remove(opt.storage_reserve_path, ec);
@@ -1397,8 +1400,10 @@ void Engine::safe_state_after_interruption(std::int64_t run) {
   m.axes = plan_axes(plan);
   m.chamber_commanded = std::any_of(plan.steps.begin(), plan.steps.end(),
                                     [](const Step& st) { return st.type == StepType::chamber; });
-  if ((m.opt.turntable == nullptr || m.axes.empty()) && (m.opt.chamber == nullptr || !m.chamber_commanded)) return;
-  m.event(store, run, "warning", "safe state after the interruption: the rig is brought to rest until the run is resumed",
+  if ((m.opt.turntable == nullptr || m.axes.empty()) && (m.opt.chamber == nullptr || !m.chamber_commanded))
+    return;
+  m.event(store, run, "warning",
+          "safe state after the interruption: the rig is brought to rest until the run is resumed",
           {{"interruption", rec->reason}});
   m.safe_state(store, run);
   m.axes.clear();

@@ -276,7 +276,8 @@ TEST_F(EngineRigTest, SafeStateAfterAnInterruptionStopsTheTableAndTheChamber) {
     storage::RunStore store(db_);
     run = store.create_run(p.procedure, json::object(), p.to_json(), json::object(), nullptr, "test");
     store.set_status(run, RunStatus::running);
-    ASSERT_EQ(store.mark_interrupted("the daemon stopped while the run was active"), std::vector<std::int64_t>{run});
+    ASSERT_EQ(store.mark_interrupted("the daemon stopped while the run was active"),
+              std::vector<std::int64_t>{run});
   }
   // The rig as the killed run left it.
   rig.turntable->set_mode(1, rig::TableMode::rate);
@@ -324,7 +325,8 @@ TEST_F(EngineRigTest, TableFaultMidMoveIsTheTableSuspendersToo) {
   })));
   EXPECT_EQ(engine.wait(run), RunStatus::aborted);
   const auto rec = storage::RunStore(db_).get_run(run);
-  EXPECT_NE(rec->reason.find("aborted by suspender: table fault on axis 1 (code 5) while moving"), std::string::npos)
+  EXPECT_NE(rec->reason.find("aborted by suspender: table fault on axis 1 (code 5) while moving"),
+            std::string::npos)
       << rec->reason;
   EXPECT_TRUE(has_event(run, "step p suspended"));
   EXPECT_TRUE(has_event(run, "safe state"));

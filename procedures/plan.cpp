@@ -441,9 +441,9 @@ Plan Plan::from_json(const json& j) {
       // (the cast of a larger double is undefined).
       const double n = std::round(s.duration_s * p.rate_hz);
       if (!(n >= 1) || n > kMaxSamples)
-        throw PlanError(where + ".duration_s",
-                        "gives " + json(n).dump() + " samples at rate_hz " + json(p.rate_hz).dump() +
-                            "; must be 1.." + json(kMaxSamples).dump());
+        throw PlanError(where + ".duration_s", "gives " + json(n).dump() + " samples at rate_hz " +
+                                                   json(p.rate_hz).dump() + "; must be 1.." +
+                                                   json(kMaxSamples).dump());
       s.samples = static_cast<std::int64_t>(n);
       s.duration_s = 0;
     }

@@ -47,9 +47,11 @@ TEST(PlanJson, AcquireDurationGivesAtLeastOneAndBoundedSamples) {
   // 1e300 s × 200 Hz was cast to int64 (undefined behaviour).
   EXPECT_EQ(field_of(R"({"steps": [{"id":"a","type":"acquire","label":"x","duration_s":1e300}]})"),
             "steps[0].duration_s");
-  EXPECT_EQ(field_of(R"({"rate_hz": 1e300, "steps": [{"id":"a","type":"acquire","label":"x","duration_s":1}]})"),
-            "rate_hz");
-  const Plan p = Plan::from_json(json::parse(R"({"steps": [{"id":"a","type":"acquire","label":"x","duration_s":0.004}]})"));
+  EXPECT_EQ(
+      field_of(R"({"rate_hz": 1e300, "steps": [{"id":"a","type":"acquire","label":"x","duration_s":1}]})"),
+      "rate_hz");
+  const Plan p = Plan::from_json(
+      json::parse(R"({"steps": [{"id":"a","type":"acquire","label":"x","duration_s":0.004}]})"));
   EXPECT_EQ(p.steps[0].samples, 1);  // 0.8 samples rounds to one
   expect_round_trip(R"({"steps": [{"id":"a","type":"acquire","label":"x","duration_s":2.5}]})");
 }
@@ -59,7 +61,8 @@ TEST(PlanJson, AcquireTakesNoExpectedSeconds) {
   // stored with a run had another duration than the one that ran.
   EXPECT_EQ(field_of(R"({"steps": [{"id":"a","type":"acquire","label":"x","samples":5,"expected_s":7}]})"),
             "steps[0].expected_s");
-  expect_round_trip(R"({"steps": [{"id":"a","type":"turntable","mode":"position","position_deg":90,"expected_s":7}]})");
+  expect_round_trip(
+      R"({"steps": [{"id":"a","type":"turntable","mode":"position","position_deg":90,"expected_s":7}]})");
 }
 
 TEST(PlanJson, AxisIsCheckedBeforeNarrowing) {
@@ -69,10 +72,11 @@ TEST(PlanJson, AxisIsCheckedBeforeNarrowing) {
   EXPECT_EQ(field_of(R"({"steps": [{"id":"a","type":"acquire","label":"x","samples":0,
                         "motion":{"axis":-4294967295,"move_by_deg":10,"rate_dps":1}}]})"),
             "steps[0].motion.axis");
-  EXPECT_EQ(Plan::from_json(json::parse(R"({"steps": [{"id":"a","type":"turntable","axis":3,"mode":"stop"}]})"))
-                .steps[0]
-                .table.axis,
-            3);
+  EXPECT_EQ(
+      Plan::from_json(json::parse(R"({"steps": [{"id":"a","type":"turntable","axis":3,"mode":"stop"}]})"))
+          .steps[0]
+          .table.axis,
+      3);
 }
 
 TEST(PlanJson, ThePlannedDurationMustBeFinite) {

@@ -436,8 +436,10 @@ Result ground_calibration_on_run(std::int64_t run, const std::string& db) {
     const bool th = is_thermal_segment(rec);
     const bool bias_static =
         s.kind == "static" && (part_statics ? part == "multiposition" : bias_set.count(rec.id) > 0);
-    if (bias_static) statics.segments.push_back(s);
-    else if (s.kind == "static" && !th) other_statics.push_back(&s);
+    if (bias_static)
+      statics.segments.push_back(s);
+    else if (s.kind == "static" && !th)
+      other_statics.push_back(&s);
     if (parts) {
       if (part == "axes-m1" || part == "axes-m2") motion.segments.push_back(s);
       if (part == "rate-ladder" && s.kind == "rate") rates.segments.push_back(s);

@@ -1,21 +1,20 @@
 #include "rig/chamber_watlow.hpp"
 
+#include <fmt/format.h>
 #include <modbus/modbus.h>
 
 #include <cerrno>
 #include <cmath>
 #include <stdexcept>
 
-#include <fmt/format.h>
-
 #include "rig/rig_error.hpp"
 
 namespace fogrig::rig {
 namespace {
 
-constexpr int kPv = 100, kHeat = 103, kCool = 107, kState = 200, kSp = 300, kSpMin = 602,
-              kSpMax = 603, kResume = 1209, kPause = 1210, kTerminate = 1217, kStart = 4000,
-              kStepType = 4003, kTimeBase = 4042, kStepRate = 4043;
+constexpr int kPv = 100, kHeat = 103, kCool = 107, kState = 200, kSp = 300, kSpMin = 602, kSpMax = 603,
+              kResume = 1209, kPause = 1210, kTerminate = 1217, kStart = 4000, kStepType = 4003,
+              kTimeBase = 4042, kStepRate = 4043;
 
 // °C (or °C/min) → one implied decimal, 16-bit signed; bad input is refused before the wire.
 int to_tenths(double v, const char* what) {
@@ -31,17 +30,19 @@ modbus_t* mb(void* p) { return static_cast<modbus_t*>(p); }
 
 const char* to_string(ChamberProfileState s) {
   switch (s) {
-    case ChamberProfileState::idle: return "idle";
-    case ChamberProfileState::running: return "running";
-    case ChamberProfileState::holding: return "holding";
+    case ChamberProfileState::idle:
+      return "idle";
+    case ChamberProfileState::running:
+      return "running";
+    case ChamberProfileState::holding:
+      return "holding";
   }
   return "unknown";
 }
 
 WatlowChamber::WatlowChamber(WatlowOptions options)
     : opt_(std::move(options)), device_(fmt::format("chamber {}:{}", opt_.host, opt_.port)) {
-  if (!(opt_.response_timeout_s > 0))
-    throw std::invalid_argument("chamber: response_timeout_s must be > 0");
+  if (!(opt_.response_timeout_s > 0)) throw std::invalid_argument("chamber: response_timeout_s must be > 0");
 }
 
 WatlowChamber::~WatlowChamber() { disconnect(); }
@@ -109,8 +110,7 @@ void WatlowChamber::write_many(int reg, const int* raw, int n) {
   ++requests_;
   std::uint16_t v[8];
   for (int i = 0; i < n; ++i) v[i] = static_cast<std::uint16_t>(raw[i]);
-  if (modbus_write_registers(mb(ctx_), reg, n, v) != n)
-    fail(fmt::format("write {}..{}", reg, reg + n - 1));
+  if (modbus_write_registers(mb(ctx_), reg, n, v) != n) fail(fmt::format("write {}..{}", reg, reg + n - 1));
 }
 
 double WatlowChamber::air_temperature_c() {
@@ -144,9 +144,9 @@ void WatlowChamber::start_ramp(double target_c, double rate_c_per_min) {
   bool per_hour = false;
   if (!integral(rate_c_per_min * 10.0)) {
     if (!integral(rate_c_per_min * 600.0))
-      throw std::invalid_argument(fmt::format(
-          "chamber: ramp rate {} °C/min is neither a multiple of 0.1 °C/min nor of 0.1 °C/h",
-          rate_c_per_min));
+      throw std::invalid_argument(
+          fmt::format("chamber: ramp rate {} °C/min is neither a multiple of 0.1 °C/min nor of 0.1 °C/h",
+                      rate_c_per_min));
     per_hour = true;
   }
   const int step[2] = {to_tenths(per_hour ? rate_c_per_min * 60.0 : rate_c_per_min, "ramp rate"),

@@ -45,10 +45,10 @@ class WatlowChamber final : public Chamber {
   double cool_power_pct();
 
  private:
-  int read(int reg);                   // caller holds mutex_
-  void write(int reg, int raw);        // caller holds mutex_
+  int read(int reg);             // caller holds mutex_
+  void write(int reg, int raw);  // caller holds mutex_
   void write_many(int reg, const int* raw, int n);
-  void connect();                      // caller holds mutex_
+  void connect();  // caller holds mutex_
   void disconnect();
   [[noreturn]] void fail(const std::string& request);  // maps errno to the typed error
 

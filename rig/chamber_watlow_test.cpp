@@ -2,6 +2,8 @@
 // against Debian's mbpoll (any Modbus client must work with it).
 #include "rig/chamber_watlow.hpp"
 
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -9,9 +11,6 @@
 #include <chrono>
 #include <cstdio>
 #include <string>
-
-#include <gmock/gmock.h>
-#include <gtest/gtest.h>
 
 #include "rig/rig_error.hpp"
 #include "sim/chamber_emulator.hpp"
@@ -115,7 +114,7 @@ TEST_F(WatlowChamberTest, TimeoutIsDeviceTimeoutThenRecovers) {
   EXPECT_THROW(ch.set_point_c(), DeviceTimeout);
   emu.set_reply_delay_s(0.0);
   std::this_thread::sleep_for(std::chrono::milliseconds(600));  // let the late reply go out
-  EXPECT_DOUBLE_EQ(ch.set_point_c(), 22.0);  // fresh connection: no stale reply is taken
+  EXPECT_DOUBLE_EQ(ch.set_point_c(), 22.0);                     // fresh connection: no stale reply is taken
   EXPECT_EQ(ch.status()["link"]["timeouts"], 2);
 }
 
@@ -160,8 +159,7 @@ TEST_F(WatlowChamberTest, MbpollReadsAndWritesTheEmulator) {
   if (::access(kMbpoll, X_OK) != 0)
     GTEST_SKIP() << "mbpoll is not installed (scripts/install-deps installs it: apt-get install mbpoll)";
   // mbpoll numbers references from 1: -r 101 is PDU address 100 (use -0 for 0-based).
-  const std::string base = std::string(kMbpoll) + " -m tcp -a 1 -o 2 -p " +
-                           std::to_string(emu.port()) + " ";
+  const std::string base = std::string(kMbpoll) + " -m tcp -a 1 -o 2 -p " + std::to_string(emu.port()) + " ";
   std::string out;
   ASSERT_EQ(run(base + "-r 101 -c 1 -1 127.0.0.1", out), 0) << out;
   EXPECT_THAT(out, ::testing::HasSubstr("[101]: \t220")) << out;

@@ -1,11 +1,10 @@
 #include "rig/line_client.hpp"
 
-#include <optional>
-
-#include <utility>  // before Asio: Boost 1.74 awaitable.hpp uses std::exchange
+#include <fmt/format.h>
 
 #include <boost/asio.hpp>
-#include <fmt/format.h>
+#include <optional>
+#include <utility>  // before Asio: Boost 1.74 awaitable.hpp uses std::exchange
 
 #include "rig/rig_error.hpp"
 
@@ -106,8 +105,14 @@ std::string LineClient::request(const std::string& line, std::chrono::millisecon
   const std::string out = line + "\r\n";
   boost::system::error_code wec, rec;
   bool wdone = false, rdone = false;
-  auto on_write = [&](boost::system::error_code e, std::size_t) { wec = e; wdone = true; };
-  auto on_read = [&](boost::system::error_code e, std::size_t) { rec = e; rdone = true; };
+  auto on_write = [&](boost::system::error_code e, std::size_t) {
+    wec = e;
+    wdone = true;
+  };
+  auto on_read = [&](boost::system::error_code e, std::size_t) {
+    rec = e;
+    rdone = true;
+  };
   if (m.sock) {
     asio::async_write(*m.sock, asio::buffer(out), on_write);
     asio::async_read_until(*m.sock, m.buf, '\n', on_read);

@@ -1,10 +1,10 @@
 #include "rig/turntable_acutrol.hpp"
 
+#include <fmt/format.h>
+
 #include <algorithm>
 #include <charconv>
 #include <thread>
-
-#include <fmt/format.h>
 
 #include "rig/rig_error.hpp"
 
@@ -13,14 +13,18 @@ namespace {
 
 const char* mode_word(TableMode m) {
   switch (m) {
-    case TableMode::position: return "pos";
-    case TableMode::rate: return "rate";
-    default: return "off";
+    case TableMode::position:
+      return "pos";
+    case TableMode::rate:
+      return "rate";
+    default:
+      return "off";
   }
 }
 
 const char* limit_word(TableMode m) {
-  if (m == TableMode::off) throw std::invalid_argument("turntable limits are per mode: position or rate, not off");
+  if (m == TableMode::off)
+    throw std::invalid_argument("turntable limits are per mode: position or rate, not off");
   return mode_word(m);
 }
 
@@ -35,12 +39,15 @@ void Turntable::wait_settled(int axis, const WaitSettledOptions& o) {
     const TableAxisStatus s = status(axis);
     if (s.state == TableAxisState::settled) return;
     if (s.state == TableAxisState::fault)
-      throw DeviceError("turntable", s.fault_code, fmt::format("axis {} fault {}", axis, s.fault_code),
-                        fmt::format("axis {} faulted with code {} while waiting to settle", axis, s.fault_code));
+      throw DeviceError(
+          "turntable", s.fault_code, fmt::format("axis {} fault {}", axis, s.fault_code),
+          fmt::format("axis {} faulted with code {} while waiting to settle", axis, s.fault_code));
     if (std::chrono::steady_clock::now() >= wall_end)
-      throw DeviceTimeout("turntable", fmt::format("axis {} not settled after {} ms (wall)", axis, o.wall_timeout.count()));
+      throw DeviceTimeout(
+          "turntable", fmt::format("axis {} not settled after {} ms (wall)", axis, o.wall_timeout.count()));
     if (o.rig_time_s && o.rig_timeout_s > 0 && o.rig_time_s() - rig_start > o.rig_timeout_s)
-      throw DeviceTimeout("turntable", fmt::format("axis {} not settled after {} s of rig time", axis, o.rig_timeout_s));
+      throw DeviceTimeout("turntable",
+                          fmt::format("axis {} not settled after {} s of rig time", axis, o.rig_timeout_s));
     std::this_thread::sleep_for(o.poll_interval);
   }
 }
@@ -72,7 +79,8 @@ std::string AcutrolTurntable::command(const std::string& line) {
 
 void AcutrolTurntable::command_ok(const std::string& line) {
   const std::string r = command(line);
-  if (r != "OK") throw DeviceError(link_.device_name(), -1, r, fmt::format("'{}' -> unexpected reply '{}'", line, r));
+  if (r != "OK")
+    throw DeviceError(link_.device_name(), -1, r, fmt::format("'{}' -> unexpected reply '{}'", line, r));
 }
 
 double AcutrolTurntable::command_number(const std::string& line) {
@@ -91,7 +99,9 @@ std::string AcutrolTurntable::identify() {
   return id;
 }
 
-void AcutrolTurntable::set_mode(int axis, TableMode m) { command_ok(fmt::format(":mode {},{}", axis, mode_word(m))); }
+void AcutrolTurntable::set_mode(int axis, TableMode m) {
+  command_ok(fmt::format(":mode {},{}", axis, mode_word(m)));
+}
 
 TableMode AcutrolTurntable::mode(int axis) {
   const std::string line = fmt::format(":mode? {}", axis);
@@ -109,7 +119,9 @@ void AcutrolTurntable::set_acc_limit(TableMode m, int axis, double v) {
   command_ok(fmt::format(":lim:acc {},{},{}", limit_word(m), axis, v));
 }
 void AcutrolTurntable::move_to(int axis, double deg) { command_ok(fmt::format(":dem:pos {},{}", axis, deg)); }
-void AcutrolTurntable::set_rate(int axis, double dps) { command_ok(fmt::format(":dem:rate {},{}", axis, dps)); }
+void AcutrolTurntable::set_rate(int axis, double dps) {
+  command_ok(fmt::format(":dem:rate {},{}", axis, dps));
+}
 
 double AcutrolTurntable::position_deg(int axis) {
   const double v = command_number(fmt::format(":read:pos? {}", axis));
@@ -127,15 +139,20 @@ TableAxisStatus AcutrolTurntable::status(int axis) {
   TableAxisStatus s;
   const std::string w = r.substr(0, comma);
   bool ok = comma != std::string::npos;
-  if (w == "moving") s.state = TableAxisState::moving;
-  else if (w == "settled") s.state = TableAxisState::settled;
-  else if (w == "fault") s.state = TableAxisState::fault;
-  else ok = false;
+  if (w == "moving")
+    s.state = TableAxisState::moving;
+  else if (w == "settled")
+    s.state = TableAxisState::settled;
+  else if (w == "fault")
+    s.state = TableAxisState::fault;
+  else
+    ok = false;
   if (ok) {
     const std::string c = r.substr(comma + 1);
     ok = std::from_chars(c.data(), c.data() + c.size(), s.fault_code).ec == std::errc();
   }
-  if (!ok) throw DeviceError(link_.device_name(), -1, r, fmt::format("'{}' -> unexpected reply '{}'", line, r));
+  if (!ok)
+    throw DeviceError(link_.device_name(), -1, r, fmt::format("'{}' -> unexpected reply '{}'", line, r));
   std::lock_guard lock(mu_);
   last_status_[idx(axis)] = s;
   return s;
@@ -160,16 +177,24 @@ nlohmann::json AcutrolTurntable::status_json() const {
   const LineStats& s = link_.stats();
   nlohmann::json axes = nlohmann::json::array();
   for (std::size_t i = 0; i < 3; ++i) {
-    const char* st = last_status_[i].state == TableAxisState::moving ? "moving"
-                     : last_status_[i].state == TableAxisState::settled ? "settled" : "fault";
-    axes.push_back({{"axis", i + 1}, {"position_deg", last_pos_deg_[i]}, {"state", st}, {"fault_code", last_status_[i].fault_code}});
+    const char* st = last_status_[i].state == TableAxisState::moving    ? "moving"
+                     : last_status_[i].state == TableAxisState::settled ? "settled"
+                                                                        : "fault";
+    axes.push_back({{"axis", i + 1},
+                    {"position_deg", last_pos_deg_[i]},
+                    {"state", st},
+                    {"fault_code", last_status_[i].fault_code}});
   }
   return {{"device", "turntable"},
           {"endpoint", opt_.endpoint.describe()},
           {"id", idn_},
           {"link",
-           {{"connected", s.connected}, {"requests", s.requests}, {"timeouts", s.timeouts},
-            {"losses", s.losses}, {"opens", s.opens}, {"last_error", s.last_error}}},
+           {{"connected", s.connected},
+            {"requests", s.requests},
+            {"timeouts", s.timeouts},
+            {"losses", s.losses},
+            {"opens", s.opens},
+            {"last_error", s.last_error}}},
           {"last_device_error", last_device_error_},
           {"axes", axes}};
 }

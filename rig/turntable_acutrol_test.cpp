@@ -1,12 +1,12 @@
 // The ACUTROL driver against the turntable emulator over real TCP sockets and a real pty.
 #include "rig/turntable_acutrol.hpp"
 
+#include <gtest/gtest.h>
+
 #include <atomic>
 #include <chrono>
 #include <cmath>
 #include <thread>
-
-#include <gtest/gtest.h>
 
 #include "rig/rig_error.hpp"
 #include "sim/turntable_emulator.hpp"
@@ -20,7 +20,8 @@ using namespace std::chrono_literals;
 class TableRig {
  public:
   explicit TableRig(double speed = 20.0, sim::TurntableConfig cfg = quiet())
-      : t0_(std::chrono::steady_clock::now()), speed_(speed),
+      : t0_(std::chrono::steady_clock::now()),
+        speed_(speed),
         emu_(io_, with_port0(cfg), 42, [this] { return now(); }) {
     emu_.start();
     thread_ = std::thread([this] { io_.run(); });
@@ -31,7 +32,9 @@ class TableRig {
     io_.stop();
     thread_.join();
   }
-  double now() const { return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0_).count() * speed_; }
+  double now() const {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0_).count() * speed_;
+  }
   sim::TurntableEmulator& emu() { return emu_; }
   AcutrolOptions tcp(std::chrono::milliseconds timeout = 1000ms) const {
     AcutrolOptions o;
@@ -51,7 +54,8 @@ class TableRig {
     return c;
   }
   boost::asio::io_context io_;
-  boost::asio::executor_work_guard<boost::asio::io_context::executor_type> work_ = boost::asio::make_work_guard(io_);
+  boost::asio::executor_work_guard<boost::asio::io_context::executor_type> work_ =
+      boost::asio::make_work_guard(io_);
   std::chrono::steady_clock::time_point t0_;
   double speed_;
   sim::TurntableEmulator emu_;

@@ -1,14 +1,13 @@
 // The chamber emulator over a real loopback socket, driven by a plain libmodbus client.
 #include "sim/chamber_emulator.hpp"
 
+#include <gtest/gtest.h>
 #include <modbus/modbus.h>
 
 #include <atomic>
 #include <cerrno>
 #include <cmath>
 #include <memory>
-
-#include <gtest/gtest.h>
 
 namespace fogrig::sim {
 namespace {

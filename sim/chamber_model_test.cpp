@@ -1,8 +1,8 @@
 #include "sim/chamber_model.hpp"
 
-#include <cmath>
-
 #include <gtest/gtest.h>
+
+#include <cmath>
 
 namespace fogrig::sim {
 namespace {
@@ -69,9 +69,9 @@ void check_ramp(double from_c, double to_c) {
     if (std::abs(r * t) > std::abs(to_c - from_c)) break;
     m.advance_to(t0 + t);
     const double air = from_c + r * (t - ta * (1.0 - std::exp(-t / ta)));
-    const double imu = from_c + sh +
-                       r * (t - (ta + ti) +
-                            (ta * ta * std::exp(-t / ta) - ti * ti * std::exp(-t / ti)) / (ta - ti));
+    const double imu =
+        from_c + sh +
+        r * (t - (ta + ti) + (ta * ta * std::exp(-t / ta) - ti * ti * std::exp(-t / ti)) / (ta - ti));
     const double imu_rate = r * (1.0 + (ti * std::exp(-t / ti) - ta * std::exp(-t / ta)) / (ta - ti));
     SCOPED_TRACE(t);
     EXPECT_NEAR(m.set_point_c(), from_c + r * t, 1e-9);

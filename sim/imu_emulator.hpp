@@ -59,9 +59,9 @@ struct ImuEmulatorStats {
   std::uint64_t frames_dropped_overrun = 0;
   std::uint64_t bytes_discarded = 0;  // queued bytes thrown away when a reader went away
   std::uint64_t reader_connects = 0;
-  std::uint64_t commands = 0;        // valid commands
-  std::uint64_t command_errors = 0;  // invalid lines
-  std::uint64_t bit_replies = 0;     // BIT reply frames queued for the host
+  std::uint64_t commands = 0;            // valid commands
+  std::uint64_t command_errors = 0;      // invalid lines
+  std::uint64_t bit_replies = 0;         // BIT reply frames queued for the host
   std::uint64_t line_bits_flipped = 0;   // line noise: bits inverted on their way to the pty
   std::uint64_t line_bytes_dropped = 0;  // line noise: bytes that never reached the pty
   std::uint64_t line_frames_hit = 0;     // sample frames with at least one flipped bit or dropped byte

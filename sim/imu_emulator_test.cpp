@@ -318,9 +318,9 @@ TEST(ImuEmulator, LineNoiseFlipsBitsAtTheConfiguredRateFromTheSeed) {
     const auto deadline = Clock::now() + 30s;
     while (reader.raw.size() < kBytes && Clock::now() < deadline) reader.frames(1000, 1s);
     if (st) *st = rig.imu().stats();
-    return std::vector<std::uint8_t>(reader.raw.begin(),
-                                     reader.raw.begin() + static_cast<std::ptrdiff_t>(
-                                                              std::min(kBytes, reader.raw.size())));
+    return std::vector<std::uint8_t>(
+        reader.raw.begin(),
+        reader.raw.begin() + static_cast<std::ptrdiff_t>(std::min(kBytes, reader.raw.size())));
   };
   fogrig::sim::ImuEmulatorStats noisy_stats;
   const auto clean = raw_of(0.0, nullptr);
@@ -357,7 +357,8 @@ TEST(ImuEmulator, LineNoiseDroppedBytesCostExactlyTheHitFramesAndResync) {
   rig.start(Speed::maximum());
   Reader reader(rig.imu().device());
   ASSERT_EQ(reader.frames(500, 10s).size(), 500u);
-  const json on = rig.control({{"op", "fault"}, {"device", "imu"}, {"kind", "line_noise"}, {"drop_byte_rate", 1e-3}});
+  const json on =
+      rig.control({{"op", "fault"}, {"device", "imu"}, {"kind", "line_noise"}, {"drop_byte_rate", 1e-3}});
   EXPECT_EQ(on["drop_byte_rate"], 1e-3);
   EXPECT_EQ(on["ber"], 0.0);
   ASSERT_GT(reader.frames(20000, 30s).size(), 18000u);

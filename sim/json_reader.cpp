@@ -1,7 +1,8 @@
 #include "sim/json_reader.hpp"
 
-#include <cmath>
 #include <fmt/format.h>
+
+#include <cmath>
 
 namespace fogrig::sim::detail {
 

@@ -1,10 +1,10 @@
 #include "sim/speed.hpp"
 
+#include <fmt/format.h>
+
 #include <charconv>
 #include <cmath>
 #include <stdexcept>
-
-#include <fmt/format.h>
 
 namespace fogrig::sim {
 
@@ -15,7 +15,8 @@ Speed parse_speed(std::string_view text) {
   double v = 0.0;
   const auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), v);
   if (ec != std::errc{} || end != text.data() + text.size() || !std::isfinite(v) || !(v > 0.0) || v > 1e6) {
-    throw std::invalid_argument(fmt::format("speed '{}' is not valid: use max or a factor in (0, 1e6]", text));
+    throw std::invalid_argument(
+        fmt::format("speed '{}' is not valid: use max or a factor in (0, 1e6]", text));
   }
   return Speed{false, v};
 }

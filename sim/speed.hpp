@@ -7,8 +7,8 @@
 namespace fogrig::sim {
 
 struct Speed {
-  bool max = false;      // no pacing: as fast as the reader consumes (back-pressure, no loss)
-  double factor = 1.0;   // otherwise: simulated seconds per wall-clock second (> 0)
+  bool max = false;     // no pacing: as fast as the reader consumes (back-pressure, no loss)
+  double factor = 1.0;  // otherwise: simulated seconds per wall-clock second (> 0)
 
   static Speed real_time() { return Speed{}; }
   static Speed maximum() { return Speed{true, 0.0}; }

@@ -1,9 +1,9 @@
 // The turntable emulator on the wire: raw TCP bytes in, exact reply bytes out.
 #include "sim/turntable_emulator.hpp"
 
-#include <thread>
-
 #include <gtest/gtest.h>
+
+#include <thread>
 
 #include "sim/turntable_protocol.hpp"
 
@@ -32,7 +32,9 @@ TEST(TurntableEmulator, RawTcpLinesAndReplies) {
     char buf[512];
     got.append(buf, s.read_some(asio::buffer(buf)));
   }
-  EXPECT_EQ(got, "fogrig,ACUTROL-emulator,2-axis,1.0\r\nOff\r\nOK\r\nERR 4 position 400 deg is out of range [-360, 360]\r\n");
+  EXPECT_EQ(got,
+            "fogrig,ACUTROL-emulator,2-axis,1.0\r\nOff\r\nOK\r\nERR 4 position 400 deg is out of range "
+            "[-360, 360]\r\n");
   emu.stop();
   work.reset();
   th.join();

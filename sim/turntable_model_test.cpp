@@ -1,8 +1,8 @@
 #include "sim/turntable_model.hpp"
 
-#include <cmath>
-
 #include <gtest/gtest.h>
+
+#include <cmath>
 
 namespace fogrig::sim {
 namespace {
@@ -70,7 +70,7 @@ TEST(TurntableModel, SCurveBoundsJerkAndOvershootSettles) {
     overshoot = std::max(overshoot, -120 - m.true_position_deg(1));
   }
   EXPECT_LE(jerk, 2 * 50 / o.t_jerk_s * 1.05);  // the acceleration flips ±a: ≤ 2a / t_jerk
-  EXPECT_GT(overshoot, 1e-4);              // the follower overshoots the target...
+  EXPECT_GT(overshoot, 1e-4);                   // the follower overshoots the target...
   EXPECT_LT(overshoot, 0.5);
   EXPECT_EQ(m.status(1).state, AxisState::settled);  // ...and settles exactly
   EXPECT_NEAR(m.true_position_deg(1), -120.0, 1e-9);
@@ -109,14 +109,16 @@ TEST(TurntableModel, IdealGeometryIsRzRx) {
   m.demand_position(1, 30);
   m.demand_position(2, -45);
   m.advance_to(20);
-  const core::Mat3 want = core::rot_z(30 * 3.14159265358979323846 / 180) * core::rot_x(-45 * 3.14159265358979323846 / 180);
+  const core::Mat3 want =
+      core::rot_z(30 * 3.14159265358979323846 / 180) * core::rot_x(-45 * 3.14159265358979323846 / 180);
   EXPECT_LT((m.R_L_T() - want).norm(), 1e-12);
   m.set_mode(1, AxisMode::rate);
   m.demand_rate(1, 10);
   m.advance_to(40);
   // ω in T: rotation about L's up seen in T axes.
   const core::Vec3 w_L = m.R_L_T() * m.omega_T();
-  EXPECT_LT((w_L - core::Vec3(0, 0, 10 * 3.14159265358979323846 / 180)).norm(), 1e-9);  // rates by differencing
+  EXPECT_LT((w_L - core::Vec3(0, 0, 10 * 3.14159265358979323846 / 180)).norm(),
+            1e-9);  // rates by differencing
 }
 
 TEST(TurntableModel, GeometryErrorsHaveConfiguredMagnitudes) {

@@ -1,12 +1,12 @@
 #include "sim/turntable_protocol.hpp"
 
+#include <fmt/format.h>
+
 #include <algorithm>
 #include <cctype>
 #include <charconv>
 #include <cmath>
 #include <vector>
-
-#include <fmt/format.h>
 
 namespace fogrig::sim {
 namespace {
@@ -25,7 +25,8 @@ std::vector<std::string_view> split_args(std::string_view s) {
   std::size_t start = 0;
   for (;;) {
     const std::size_t comma = s.find(',', start);
-    out.push_back(trim(s.substr(start, comma == std::string_view::npos ? std::string_view::npos : comma - start)));
+    out.push_back(
+        trim(s.substr(start, comma == std::string_view::npos ? std::string_view::npos : comma - start)));
     if (comma == std::string_view::npos) break;
     start = comma + 1;
   }
@@ -60,17 +61,23 @@ AxisMode parse_limit_mode(std::string_view s) {
 
 const char* mode_name(AxisMode m) {
   switch (m) {
-    case AxisMode::position: return "Position";
-    case AxisMode::rate: return "Rate";
-    default: return "Off";
+    case AxisMode::position:
+      return "Position";
+    case AxisMode::rate:
+      return "Rate";
+    default:
+      return "Off";
   }
 }
 
 const char* interlock_name(InterlockState s) {
   switch (s) {
-    case InterlockState::closed: return "Closed";
-    case InterlockState::open: return "Open";
-    default: return "Fault";
+    case InterlockState::closed:
+      return "Closed";
+    case InterlockState::open:
+      return "Open";
+    default:
+      return "Fault";
   }
 }
 
@@ -79,9 +86,11 @@ std::string run(TurntableModel& m, std::string_view line) {
   line = trim(line);
   const std::size_t sp = line.find_first_of(" \t");
   std::string cmd(line.substr(0, sp));
-  std::transform(cmd.begin(), cmd.end(), cmd.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  std::transform(cmd.begin(), cmd.end(), cmd.begin(),
+                 [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
   std::string rest_l(sp == std::string_view::npos ? std::string_view{} : line.substr(sp + 1));
-  std::transform(rest_l.begin(), rest_l.end(), rest_l.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  std::transform(rest_l.begin(), rest_l.end(), rest_l.begin(),
+                 [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
   const auto a = split_args(rest_l);
 
   if (cmd == "*idn?") {
@@ -95,9 +104,12 @@ std::string run(TurntableModel& m, std::string_view line) {
   if (cmd == ":interlock:open" || cmd == ":interlock:close" || cmd == ":interlock:reset") {
     want_args(a, 1, cmd + " <axis>");
     const int ax = parse_axis(a[0]);
-    if (cmd == ":interlock:open") m.interlock_open(ax);
-    else if (cmd == ":interlock:close") m.interlock_close(ax);
-    else m.interlock_reset(ax);
+    if (cmd == ":interlock:open")
+      m.interlock_open(ax);
+    else if (cmd == ":interlock:close")
+      m.interlock_close(ax);
+    else
+      m.interlock_reset(ax);
     return "OK";
   }
   if (cmd == ":interlock?") {
@@ -108,10 +120,14 @@ std::string run(TurntableModel& m, std::string_view line) {
     want_args(a, 2, ":mode <axis>,pos|rate|off");
     const int ax = parse_axis(a[0]);
     AxisMode mode;
-    if (a[1] == "pos") mode = AxisMode::position;
-    else if (a[1] == "rate") mode = AxisMode::rate;
-    else if (a[1] == "off") mode = AxisMode::off;
-    else syntax(fmt::format("mode '{}' is not pos|rate|off", a[1]));
+    if (a[1] == "pos")
+      mode = AxisMode::position;
+    else if (a[1] == "rate")
+      mode = AxisMode::rate;
+    else if (a[1] == "off")
+      mode = AxisMode::off;
+    else
+      syntax(fmt::format("mode '{}' is not pos|rate|off", a[1]));
     m.set_mode(ax, mode);
     return "OK";
   }
@@ -123,8 +139,10 @@ std::string run(TurntableModel& m, std::string_view line) {
     want_args(a, 2, cmd + " <axis>,<value>");
     const int ax = parse_axis(a[0]);
     const double v = parse_number(a[1]);
-    if (cmd == ":dem:pos") m.demand_position(ax, v);
-    else m.demand_rate(ax, v);
+    if (cmd == ":dem:pos")
+      m.demand_position(ax, v);
+    else
+      m.demand_rate(ax, v);
     return "OK";
   }
   if (cmd == ":lim:rate" || cmd == ":lim:acc") {
@@ -132,8 +150,10 @@ std::string run(TurntableModel& m, std::string_view line) {
     const AxisMode mode = parse_limit_mode(a[0]);
     const int ax = parse_axis(a[1]);
     const double v = parse_number(a[2]);
-    if (cmd == ":lim:rate") m.set_rate_limit(mode, ax, v);
-    else m.set_acc_limit(mode, ax, v);
+    if (cmd == ":lim:rate")
+      m.set_rate_limit(mode, ax, v);
+    else
+      m.set_acc_limit(mode, ax, v);
     return "OK";
   }
   if (cmd == ":read:pos?") {
@@ -147,7 +167,9 @@ std::string run(TurntableModel& m, std::string_view line) {
   if (cmd == ":status?") {
     want_args(a, 1, ":status? <axis>");
     const AxisStatus s = m.status(parse_axis(a[0]));
-    const char* w = s.state == AxisState::moving ? "moving" : s.state == AxisState::settled ? "settled" : "fault";
+    const char* w = s.state == AxisState::moving    ? "moving"
+                    : s.state == AxisState::settled ? "settled"
+                                                    : "fault";
     return fmt::format("{},{}", w, s.code);
   }
   throw TableCommandError(TableErrc::unknown_command, fmt::format("unknown command '{}'", cmd));

@@ -18,7 +18,8 @@ namespace units = fogrig::units;
 namespace daq = fogrig::daq;
 
 SimConfig ideal_config(double lat_deg) {
-  return parse_sim_config(json{{"site", {{"lat_deg", lat_deg}}}, {"imu", {{"noise", false}, {"errors", false}}}});
+  return parse_sim_config(
+      json{{"site", {{"lat_deg", lat_deg}}}, {"imu", {{"noise", false}, {"errors", false}}}});
 }
 
 }  // namespace
@@ -89,7 +90,8 @@ TEST(World, ReproducibleFromItsSeed) {
 TEST(World, InjectedArwHasTheRightPerSampleVariance) {
   json j = {{"imu", {{"errors", false}}}};
   for (int g = 0; g < 4; ++g) {
-    j["imu"]["gyros"][g] = {{"arw_deg_rth", 0.005 * (g + 1)}, {"bias_instability_dph", 0.0}, {"rrw_dph_rth", 0.0}};
+    j["imu"]["gyros"][g] = {
+        {"arw_deg_rth", 0.005 * (g + 1)}, {"bias_instability_dph", 0.0}, {"rrw_dph_rth", 0.0}};
   }
   World world(parse_sim_config(j));
   world.set_level_azimuth(units::deg_to_rad(30.0));

@@ -174,12 +174,12 @@ std::vector<RunRecord> RunStore::list_runs(const RunFilter& filter) const {
       "id, procedure, 'null', 'null', 'null', CASE WHEN sim_config IS NULL OR sim_config = 'null' THEN "
       "'null' "
       "ELSE '{}' END, status, created_at, started_at, ended_at, operator, reason, progress";
-  auto guard = impl_->db.cached(
-      fmt::format("SELECT {} FROM runs WHERE (?1 IS NULL OR status = ?1) AND (?2 IS NULL OR procedure = ?2) "
-                  "AND (?3 IS NULL OR id < ?3) AND (?5 IS NULL OR instr(lower(id || ' ' || procedure || ' ' || "
-                  "status || ' ' || coalesce(operator, '') || ' ' || coalesce(reason, '')), lower(?5)) > 0) "
-                  "ORDER BY id DESC LIMIT ?4",
-                  filter.summary ? kSummaryColumns : kRunColumns));
+  auto guard = impl_->db.cached(fmt::format(
+      "SELECT {} FROM runs WHERE (?1 IS NULL OR status = ?1) AND (?2 IS NULL OR procedure = ?2) "
+      "AND (?3 IS NULL OR id < ?3) AND (?5 IS NULL OR instr(lower(id || ' ' || procedure || ' ' || "
+      "status || ' ' || coalesce(operator, '') || ' ' || coalesce(reason, '')), lower(?5)) > 0) "
+      "ORDER BY id DESC LIMIT ?4",
+      filter.summary ? kSummaryColumns : kRunColumns));
   Statement& st = *guard;
   if (filter.status) st.bind(1, to_string(*filter.status));
   if (filter.procedure) st.bind(2, *filter.procedure);

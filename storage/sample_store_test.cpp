@@ -395,7 +395,8 @@ TEST_F(SampleStoreTest, AnotherConnectionGetsTheWriteLockWhileSamplesStream) {
   while (!done && waits_ms.size() < 40) {
     const auto t0 = std::chrono::steady_clock::now();
     other.exec("BEGIN IMMEDIATE");
-    waits_ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+    waits_ms.push_back(
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
     other.exec("COMMIT");
     std::this_thread::sleep_for(37ms);
   }
@@ -466,8 +467,7 @@ TEST_F(SampleStoreTest, ALockLongerThanTheBufferFailsLoudlyAndTheWriterStartsOve
     other.exec("ROLLBACK");
   }
   EXPECT_EQ(w.stats().errors, 1u);
-  EXPECT_EQ(SampleReader(path).read(run, 0, 0, 1 << 30),
-            std::vector<RawSample>(a.begin(), a.begin() + 500))
+  EXPECT_EQ(SampleReader(path).read(run, 0, 0, 1 << 30), std::vector<RawSample>(a.begin(), a.begin() + 500))
       << "the committed samples are intact";
   // Start over: the stream continues after its last stored sample.
   w.open_stream(run, 0, StreamLayout{});

@@ -187,7 +187,8 @@ struct SampleWriter::Impl {
     lock_wait_since.reset();
     std::lock_guard lk(mu);
     ++stats.lock_waits;
-    stats.lock_wait_max_ms = std::max<std::uint64_t>(stats.lock_wait_max_ms, static_cast<std::uint64_t>(ms.count()));
+    stats.lock_wait_max_ms =
+        std::max<std::uint64_t>(stats.lock_wait_max_ms, static_cast<std::uint64_t>(ms.count()));
     if (ms.count() >= 1000)
       spdlog::warn("sample writer: got the write lock of {} after {} ms; nothing lost", path, ms.count());
   }
@@ -346,8 +347,8 @@ struct SampleWriter::Impl {
       {
         std::unique_lock lk(mu);
         auto has_work = [&] {
-          return stop || flush_requested > flush_done || !commands.empty() || queue.size() >= wake_threshold ||
-                 (recover && error);
+          return stop || flush_requested > flush_done || !commands.empty() ||
+                 queue.size() >= wake_threshold || (recover && error);
         };
         while (!has_work()) {
           std::optional<Clock::time_point> deadline = oldest;

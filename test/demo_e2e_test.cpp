@@ -43,7 +43,8 @@ TEST_F(DemoTest, NoiseRunRecordsEverySampleAndRecoversTheInjectedArw) {
   const std::string path = db("noise.db");
   // 900 s of rig time: the ADEV near τ = 1 s rests on ~180 000 terms, so N is good to a few %.
   auto [code, out] = test::run_command(
-      FOGRIG_CLI, {"demo", "--param", "duration_s=900", "--exit", "--port", "0", "--db", path, "--quiet"}, 300s);
+      FOGRIG_CLI, {"demo", "--param", "duration_s=900", "--exit", "--port", "0", "--db", path, "--quiet"},
+      300s);
   ASSERT_EQ(code, 0) << out;
   EXPECT_NE(out.find("run 1 (noise) completed"), std::string::npos) << out;
 
@@ -75,7 +76,8 @@ TEST_F(DemoTest, NoiseRunRecordsEverySampleAndRecoversTheInjectedArw) {
   }
 
   // The same through `fogrig analyze noise --run` (the contract on stdout) and `fogrig runs`.
-  auto [acode, aout] = test::run_command(FOGRIG_CLI, {"analyze", "noise", "--run", "1", "--db", path, "--json", "--no-store"}, 120s);
+  auto [acode, aout] = test::run_command(
+      FOGRIG_CLI, {"analyze", "noise", "--run", "1", "--db", path, "--json", "--no-store"}, 120s);
   ASSERT_EQ(acode, 0) << aout;
   const json a = json::parse(aout);
   EXPECT_EQ(a["pipeline"], "noise");
@@ -88,15 +90,16 @@ TEST_F(DemoTest, NoiseRunRecordsEverySampleAndRecoversTheInjectedArw) {
 
   // A second demo on the same database adds run 2.
   auto [code2, out2] = test::run_command(
-      FOGRIG_CLI, {"demo", "--param", "duration_s=20", "--exit", "--port", "0", "--db", path, "--quiet"}, 120s);
+      FOGRIG_CLI, {"demo", "--param", "duration_s=20", "--exit", "--port", "0", "--db", path, "--quiet"},
+      120s);
   ASSERT_EQ(code2, 0) << out2;
   EXPECT_NE(out2.find("run 2 (noise) completed"), std::string::npos) << out2;
 }
 
 TEST_F(DemoTest, ServesTheApiUntilInterrupted) {
   const std::string token_file = db("tokens.json");
-  test::ChildProcess demo(FOGRIG_CLI, {"demo", "--param", "duration_s=30", "--port", "0", "--db", db("serve.db"),
-                                       "--quiet", "--token-file", token_file});
+  test::ChildProcess demo(FOGRIG_CLI, {"demo", "--param", "duration_s=30", "--port", "0", "--db",
+                                       db("serve.db"), "--quiet", "--token-file", token_file});
   std::string url;
   const std::regex api_line(R"(^API: (http://[0-9.]+:[0-9]+)/)");
   for (int i = 0; i < 100 && url.empty(); ++i) {
@@ -134,10 +137,12 @@ TEST_F(DemoTest, ServesTheApiUntilInterrupted) {
 }
 
 TEST_F(DemoTest, BadInputIsAClearErrorNamingTheProblem) {
-  auto [code, out] = test::run_command(FOGRIG_CLI, {"demo", "--param", "duration_s=-1", "--exit", "--db", db("bad.db")}, 30s);
+  auto [code, out] = test::run_command(
+      FOGRIG_CLI, {"demo", "--param", "duration_s=-1", "--exit", "--db", db("bad.db")}, 30s);
   EXPECT_EQ(code, 2);
   EXPECT_NE(out.find("params.duration_s"), std::string::npos) << out;
-  std::tie(code, out) = test::run_command(FOGRIG_CLI, {"demo", "--procedure", "levitate", "--exit", "--db", db("bad.db")}, 30s);
+  std::tie(code, out) =
+      test::run_command(FOGRIG_CLI, {"demo", "--procedure", "levitate", "--exit", "--db", db("bad.db")}, 30s);
   EXPECT_EQ(code, 2);
   EXPECT_NE(out.find("unknown procedure 'levitate'"), std::string::npos) << out;
   const std::string cfg = (dir_ / "bad_sim.json").string();
@@ -145,7 +150,8 @@ TEST_F(DemoTest, BadInputIsAClearErrorNamingTheProblem) {
     std::ofstream f(cfg);
     f << R"({"site": {"lat_deg": 50.0, "lat_dgr": 50.0}})";
   }
-  std::tie(code, out) = test::run_command(FOGRIG_CLI, {"demo", "--sim-config", cfg, "--exit", "--db", db("bad.db")}, 30s);
+  std::tie(code, out) =
+      test::run_command(FOGRIG_CLI, {"demo", "--sim-config", cfg, "--exit", "--db", db("bad.db")}, 30s);
   EXPECT_EQ(code, 2);
   EXPECT_NE(out.find("site.lat_dgr"), std::string::npos) << out;
   EXPECT_FALSE(std::filesystem::exists(db("bad.db"))) << "nothing is created for a rejected demo";

@@ -109,8 +109,12 @@ class FaultCampaign : public ::testing::Test {
     if (r.status != 201) throw std::runtime_error("run not started: " + r.body);
     return r.json().at("id").get<std::int64_t>();
   }
-  static json run_of(web::HttpClient& c, std::int64_t id) { return c.get("/api/v1/runs/" + std::to_string(id)).json(); }
-  static std::string status_of(web::HttpClient& c, std::int64_t id) { return run_of(c, id).value("status", ""); }
+  static json run_of(web::HttpClient& c, std::int64_t id) {
+    return c.get("/api/v1/runs/" + std::to_string(id)).json();
+  }
+  static std::string status_of(web::HttpClient& c, std::int64_t id) {
+    return run_of(c, id).value("status", "");
+  }
   static bool final_status(const std::string& s) {
     return s == "completed" || s == "stopped" || s == "aborted" || s == "halted" || s == "failed";
   }
@@ -151,7 +155,8 @@ class FaultCampaign : public ::testing::Test {
     for (const auto& e : evs) out += "  " + e.value("level", "") + ": " + e.value("message", "") + "\n";
     return out;
   }
-  static bool wait_event(web::HttpClient& c, std::int64_t id, const std::string& part, std::chrono::seconds limit) {
+  static bool wait_event(web::HttpClient& c, std::int64_t id, const std::string& part,
+                         std::chrono::seconds limit) {
     return test::eventually([&] { return has_event(events(c, id), part); }, limit, 50ms);
   }
   static json imu_counters(web::HttpClient& c) { return c.get("/api/v1/rig").json()["imu"]; }
@@ -171,7 +176,8 @@ class FaultCampaign : public ::testing::Test {
     s.last = samples.back().index;
     for (std::size_t i = 1; i < samples.size(); ++i) {
       const std::int64_t step = samples[i].index - samples[i - 1].index;
-      EXPECT_EQ(static_cast<std::uint16_t>(step), static_cast<std::uint16_t>(samples[i].counter - samples[i - 1].counter))
+      EXPECT_EQ(static_cast<std::uint16_t>(step),
+                static_cast<std::uint16_t>(samples[i].counter - samples[i - 1].counter))
           << "index " << samples[i].index << ": the index step is not the unit's counter step";
       s.gaps += step - 1;
     }
@@ -224,7 +230,8 @@ TEST_F(FaultCampaign, BitErrorRate1e5RunCompletesAndEveryHitFrameIsCounted) {
   fault({{"device", "imu"}, {"kind", "clear"}});
   // A clean tail: every hit frame has been followed by a good one.
   const auto frames_after = imu_counters(c)["frames"].get<std::int64_t>();
-  ASSERT_TRUE(test::eventually([&] { return imu_counters(c)["frames"].get<std::int64_t>() > frames_after + 400; }, 20s));
+  ASSERT_TRUE(test::eventually(
+      [&] { return imu_counters(c)["frames"].get<std::int64_t>() > frames_after + 400; }, 20s));
   const json d1 = imu_counters(c);
   const json s1 = sim_state()["imu"]["line_noise"];
   const auto hit = s1["frames_hit"].get<std::int64_t>() - s0["frames_hit"].get<std::int64_t>();
@@ -269,7 +276,8 @@ TEST_F(FaultCampaign, BitErrorRate1e4PausesTheRunUntilTheLineIsCleanAgain) {
   ASSERT_TRUE(has_event(events(c, id), "suspended: link error rate", &trip));
   // Keep the noise for 20 s of rig time more: the run stays paused and the loss is measured.
   const auto f0 = imu_counters(c)["frames"].get<std::int64_t>();
-  ASSERT_TRUE(test::eventually([&] { return imu_counters(c)["frames"].get<std::int64_t>() > f0 + 4000; }, 30s));
+  ASSERT_TRUE(
+      test::eventually([&] { return imu_counters(c)["frames"].get<std::int64_t>() > f0 + 4000; }, 30s));
   EXPECT_EQ(status_of(c, id), "paused");
   fault({{"device", "imu"}, {"kind", "clear"}});
   const json d1 = imu_counters(c);
@@ -304,7 +312,8 @@ TEST_F(FaultCampaign, DroppedBytesCostTheirFramesAndTheDecoderResyncs) {
   const json d0 = imu_counters(c);
   fault({{"device", "imu"}, {"kind", "line_noise"}, {"drop_byte_rate", kDrop}});
   const auto f0 = d0["frames"].get<std::int64_t>();
-  ASSERT_TRUE(test::eventually([&] { return imu_counters(c)["frames"].get<std::int64_t>() > f0 + 20000; }, 30s));
+  ASSERT_TRUE(
+      test::eventually([&] { return imu_counters(c)["frames"].get<std::int64_t>() > f0 + 20000; }, 30s));
   fault({{"device", "imu"}, {"kind", "clear"}});
   const std::string st = wait_final(c, id, 60s);
   const json s1 = sim_state()["imu"]["line_noise"];
@@ -321,9 +330,10 @@ TEST_F(FaultCampaign, DroppedBytesCostTheirFramesAndTheDecoderResyncs) {
   EXPECT_TRUE(d1["in_sync"].get<bool>());
   expect_committed_intact(id, before);
   char buf[200];
-  std::snprintf(buf, sizeof buf, "%lld bytes dropped, %lld frames lost, resynced each time, %lld sync losses",
-                static_cast<long long>(dropped), static_cast<long long>(lost),
-                static_cast<long long>(d1["sync_losses"].get<std::int64_t>() - d0["sync_losses"].get<std::int64_t>()));
+  std::snprintf(
+      buf, sizeof buf, "%lld bytes dropped, %lld frames lost, resynced each time, %lld sync losses",
+      static_cast<long long>(dropped), static_cast<long long>(lost),
+      static_cast<long long>(d1["sync_losses"].get<std::int64_t>() - d0["sync_losses"].get<std::int64_t>()));
   summary("dropped bytes 5e-5", st, s.gaps, buf);
 }
 
@@ -353,7 +363,8 @@ TEST_F(FaultCampaign, ImuCablePullAbortsTheRunAndTheDaemonAcquiresAgainAfterRepl
     const Stored s = stored(id);
     control_->call({{"op", "cable"}, {"device", "imu"}, {"connected", true}});
     const auto f0 = imu_counters(c)["frames"].get<std::int64_t>();
-    ASSERT_TRUE(test::eventually([&] { return imu_counters(c)["frames"].get<std::int64_t>() > f0 + 200; }, 20s))
+    ASSERT_TRUE(
+        test::eventually([&] { return imu_counters(c)["frames"].get<std::int64_t>() > f0 + 200; }, 20s))
         << "the daemon acquires again after the re-plug";
     const auto id2 = start_run(c, "noise", {{"duration_s", 2}});
     const std::string st2 = wait_final(c, id2, 30s);
@@ -377,7 +388,8 @@ TEST_F(FaultCampaign, TableFaultMidMoveAbortsTheRunToTheSafeState) {
   const auto id = start_run(c, "multiposition", {{"positions", 4}, {"dwell_s", 4}, {"setups", "Z"}});
   // Answer the mount prompt, then wait for a move and fault the axis in its middle.
   answer_prompts_until(
-      c, id, [&] { return stored_count(id) > 200 && sim_state()["turntable"]["axes"][0]["state"] == "moving"; },
+      c, id,
+      [&] { return stored_count(id) > 200 && sim_state()["turntable"]["axes"][0]["state"] == "moving"; },
       60s);
   const Stored before = stored(id);
   // 0.5 s of sim time into the current move (or the next, had this one just ended).
@@ -410,7 +422,8 @@ TEST_F(FaultCampaign, TableFaultDuringAThermalRunSetsTheChamberToAmbient) {
   auto c = start_daemon();
   const auto id = start_run(c, "thermal", {{"segment_samples", 2000}});
   answer_prompts_until(
-      c, id, [&] { return sim_state()["chamber"]["set_point_c"].get<double>() != 22.0 && stored_count(id) > 200; },
+      c, id,
+      [&] { return sim_state()["chamber"]["set_point_c"].get<double>() != 22.0 && stored_count(id) > 200; },
       60s);
   const Stored before = stored(id);
   fault({{"device", "turntable"}, {"kind", "axis_fault"}, {"axis", 1}, {"code", 7}});
@@ -437,7 +450,8 @@ TEST_F(FaultCampaign, ChamberCommLossFailsTheStepAndTheRunEndsFailed) {
   auto c = start_daemon();
   const auto id = start_run(c, "thermal", {{"segment_samples", 2000}});
   answer_prompts_until(
-      c, id, [&] { return sim_state()["chamber"]["set_point_c"].get<double>() != 22.0 && stored_count(id) > 200; },
+      c, id,
+      [&] { return sim_state()["chamber"]["set_point_c"].get<double>() != 22.0 && stored_count(id) > 200; },
       60s);
   const Stored before = stored(id);
   fault({{"device", "chamber"}, {"kind", "comm_loss"}});
@@ -457,22 +471,25 @@ TEST_F(FaultCampaign, ChamberCommLossFailsTheStepAndTheRunEndsFailed) {
   EXPECT_TRUE(test::eventually(
       [&] {
         const json ch = c.get("/api/v1/rig").json()["chamber"];
-        return ch.contains("state_age_s") && ch["state_age_s"].is_number() && ch["state_age_s"].get<double>() < 1.0;
+        return ch.contains("state_age_s") && ch["state_age_s"].is_number() &&
+               ch["state_age_s"].get<double>() < 1.0;
       },
       20s))
       << c.get("/api/v1/rig").json()["chamber"].dump();
   // The chamber answers again: the daemon completes the safe state it could not (the chamber
   // was left at the run's set point), and records it in the failed run's events.
   json retried;
-  EXPECT_TRUE(test::eventually([&] { return has_event(events(c, id), "safe state (retried)", &retried); }, 20s))
+  EXPECT_TRUE(
+      test::eventually([&] { return has_event(events(c, id), "safe state (retried)", &retried); }, 20s))
       << messages(events(c, id));
   EXPECT_EQ(retried.value("source", ""), "chamber") << retried.dump();
   EXPECT_EQ(sim_state()["chamber"]["set_point_c"].get<double>(), 22.0) << sim_state()["chamber"].dump();
   char buf[240];
-  std::snprintf(buf, sizeof buf,
-                "failed %.1f s after the loss: %s; safe state chamber part an error event, completed once the "
-                "chamber answered (set point %.1f -> 22 °C)",
-                to_end_s, err.value("message", "").c_str(), run_set_point);
+  std::snprintf(
+      buf, sizeof buf,
+      "failed %.1f s after the loss: %s; safe state chamber part an error event, completed once the "
+      "chamber answered (set point %.1f -> 22 °C)",
+      to_end_s, err.value("message", "").c_str(), run_set_point);
   summary("chamber comm loss", st, stored(id).gaps, buf);
 }
 
@@ -513,7 +530,8 @@ TEST_F(FaultCampaign, DaemonKilledDuringARateStepBringsTheTableToRestOnRestart) 
   json safe;
   EXPECT_TRUE(has_event(evs, "safe state", &safe)) << messages(evs);
   char buf[200];
-  std::snprintf(buf, sizeof buf, "table at %.1f °/s with no daemon; stopped by the restarted daemon (up in %.2f s)",
+  std::snprintf(buf, sizeof buf,
+                "table at %.1f °/s with no daemon; stopped by the restarted daemon (up in %.2f s)",
                 turning["rate_dps"].get<double>(), restart_s);
   summary("daemon killed during a rate step", "interrupted", stored(id).gaps, buf);
 }
@@ -567,8 +585,9 @@ TEST_F(FaultCampaign, DiskFullFailsTheRunLoudlyAndANewRunWorksOnceSpaceIsFreed) 
   EXPECT_GE(s2.samples, 3900);
   EXPECT_TRUE(storage::RunStore(db_).integrity_ok());
   char buf[300];
-  std::snprintf(buf, sizeof buf, "failed %.1f s after the disk filled, %lld samples kept: '%s'; new run %s", to_end_s,
-                static_cast<long long>(s.samples), ev.value("message", "").substr(0, 120).c_str(), st2.c_str());
+  std::snprintf(buf, sizeof buf, "failed %.1f s after the disk filled, %lld samples kept: '%s'; new run %s",
+                to_end_s, static_cast<long long>(s.samples), ev.value("message", "").substr(0, 120).c_str(),
+                st2.c_str());
   summary("disk full", st, 0, buf);
 }
 
@@ -626,10 +645,11 @@ TEST_F(FaultCampaign, SlowSqliteLockShorterThanTheBufferLosesNothingLongerFailsL
   EXPECT_EQ(wait_final(c, id3, 60s), "completed") << messages(events(c, id3));
   EXPECT_EQ(stored(id3).gaps, 0);
   char buf[300];
-  std::snprintf(buf, sizeof buf,
-                "a %.1f s lock lost nothing (run completed); a 20 s lock failed the run (recorded after %.1f s): "
-                "'%s'",
-                survived_ms / 1000.0, to_fail_s, ev.value("message", "").substr(0, 140).c_str());
+  std::snprintf(
+      buf, sizeof buf,
+      "a %.1f s lock lost nothing (run completed); a 20 s lock failed the run (recorded after %.1f s): "
+      "'%s'",
+      survived_ms / 1000.0, to_fail_s, ev.value("message", "").substr(0, 140).c_str());
   summary("slow sqlite", st + " / " + st2, s.gaps, buf);
 }
 

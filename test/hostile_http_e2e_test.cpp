@@ -159,22 +159,18 @@ class HostileHttp : public ::testing::Test {
     ASSERT_TRUE(line) << "fogrig sim printed no endpoints line";
     const json ep = json::parse(*line);
     const auto config = (dir_ / "fogrigd.json").string();
-    std::ofstream(config) << json{{"db", db_},
-                                  {"imu", {{"device", ep["imu"]["device"]}}},
-                                  {"http",
-                                   {{"port", 0},
-                                    {"static_dir", (dir_ / "www").string()},
-                                    {"read_timeout_ms", kReadTimeoutMs}}},
-                                  {"auth",
-                                   {{"tokens", json::array({{{"name", "viewer"},
-                                                             {"role", "viewer"},
-                                                             {"sha256", web::sha256_hex(viewer_)}},
-                                                            {{"name", "operator"},
-                                                             {"role", "operator"},
-                                                             {"sha256", web::sha256_hex(operator_)}}})},
-                                    {"max_failures", kMaxFailures},
-                                    {"failure_window_s", kFailureWindowS}}}}
-                                 .dump();
+    std::ofstream(config) << json{
+        {"db", db_},
+        {"imu", {{"device", ep["imu"]["device"]}}},
+        {"http", {{"port", 0}, {"static_dir", (dir_ / "www").string()}, {"read_timeout_ms", kReadTimeoutMs}}},
+        {"auth",
+         {{"tokens",
+           json::array(
+               {{{"name", "viewer"}, {"role", "viewer"}, {"sha256", web::sha256_hex(viewer_)}},
+                {{"name", "operator"}, {"role", "operator"}, {"sha256", web::sha256_hex(operator_)}}})},
+          {"max_failures", kMaxFailures},
+          {"failure_window_s",
+           kFailureWindowS}}}}.dump();
     std::unique_ptr<test::ChildProcess> daemon;
     const std::string url = test::start_daemon(FOGRIGD, config, daemon);
     ASSERT_FALSE(url.empty()) << "fogrigd did not start";
@@ -212,12 +208,13 @@ class HostileHttp : public ::testing::Test {
   void TearDown() override {
     if (!daemon_) return;
     // Server ok: it still answers, and every response of this class leaked nothing.
-    const auto h = request("GET /api/v1/health HTTP/1.1\r\nHost: x\r\nConnection: close\r\n\r\n", "127.0.0.1",
-                           false);
+    const auto h =
+        request("GET /api/v1/health HTTP/1.1\r\nHost: x\r\nConnection: close\r\n\r\n", "127.0.0.1", false);
     EXPECT_EQ(h.status, 200) << "the daemon no longer answers after " << class_;
     std::string list;
     for (const auto& [s, n] : statuses_)  // 0: no reply, the connection was cut (slowloris)
-      list += (list.empty() ? "" : ", ") + (s == 0 ? std::string("cut") : std::to_string(s)) + ": " + std::to_string(n);
+      list += (list.empty() ? "" : ", ") + (s == 0 ? std::string("cut") : std::to_string(s)) + ": " +
+              std::to_string(n);
     std::printf("hostile http: %s: %d requests, statuses {%s}, server %s\n", class_.c_str(), requests_,
                 list.c_str(), h.status == 200 ? "ok" : "NOT ok");
   }
@@ -237,7 +234,8 @@ class HostileHttp : public ::testing::Test {
     if (count) note(r);
     return r;
   }
-  RawResponse get(const std::string& target, const std::string& token, const std::string& source = "127.0.0.1") {
+  RawResponse get(const std::string& target, const std::string& token,
+                  const std::string& source = "127.0.0.1") {
     std::string raw = "GET " + target + " HTTP/1.1\r\nHost: x\r\nConnection: close\r\n";
     if (!token.empty()) raw += "Authorization: Bearer " + token + "\r\n";
     return request(raw + "\r\n", source);
@@ -259,19 +257,22 @@ class HostileHttp : public ::testing::Test {
     for (const std::string& f : {viewer_, operator_, web::sha256_hex(viewer_), web::sha256_hex(operator_),
                                  dir_.string(), std::string(kSecret), std::string("terminate called"),
                                  std::string("what():"), std::string(".cpp:"), std::string("Traceback")})
-      EXPECT_EQ(text.find(f), std::string::npos) << class_ << ": a response leaks '" << f << "':\n" << text.substr(0, 400);
+      EXPECT_EQ(text.find(f), std::string::npos) << class_ << ": a response leaks '" << f << "':\n"
+                                                 << text.substr(0, 400);
   }
   // The rows of every table and PRAGMA integrity_check, read directly with SQLite.
   static std::pair<std::map<std::string, long long>, std::string> db_state() {
     sqlite3* db = nullptr;
     std::map<std::string, long long> rows;
     std::string integrity;
-    if (sqlite3_open_v2(db_.c_str(), &db, SQLITE_OPEN_READONLY, nullptr) != SQLITE_OK) return {rows, "cannot open"};
+    if (sqlite3_open_v2(db_.c_str(), &db, SQLITE_OPEN_READONLY, nullptr) != SQLITE_OK)
+      return {rows, "cannot open"};
     sqlite3_busy_timeout(db, 5000);
     std::vector<std::string> tables;
     sqlite3_stmt* st = nullptr;
     sqlite3_prepare_v2(db, "SELECT name FROM sqlite_master WHERE type='table'", -1, &st, nullptr);
-    while (sqlite3_step(st) == SQLITE_ROW) tables.emplace_back(reinterpret_cast<const char*>(sqlite3_column_text(st, 0)));
+    while (sqlite3_step(st) == SQLITE_ROW)
+      tables.emplace_back(reinterpret_cast<const char*>(sqlite3_column_text(st, 0)));
     sqlite3_finalize(st);
     for (const auto& t : tables) {
       sqlite3_prepare_v2(db, ("SELECT count(*) FROM \"" + t + "\"").c_str(), -1, &st, nullptr);
@@ -355,7 +356,8 @@ TEST_F(HostileHttp, SlowlorisIsCappedPerAddressAndCutAtTheReadTimeout) {
     lim.rlim_cur = std::min<rlim_t>(lim.rlim_max, kConnections + 200);
     ::setrlimit(RLIMIT_NOFILE, &lim);
   }
-  ASSERT_GE(lim.rlim_cur, static_cast<rlim_t>(kConnections + 100)) << "the test needs " << kConnections << " fds";
+  ASSERT_GE(lim.rlim_cur, static_cast<rlim_t>(kConnections + 100))
+      << "the test needs " << kConnections << " fds";
   auto daemon_fds = [] {
     std::error_code ec;
     long n = 0;
@@ -460,11 +462,12 @@ TEST_F(HostileHttp, SlowlorisIsCappedPerAddressAndCutAtTheReadTimeout) {
       ADD_FAILURE() << "a trickling connection got: " << c.got.substr(0, 200);
     }
   }
-  std::printf("[ slowloris ] %d connections from one address: %d held (closed after %.1f..%.1f s), %d refused "
-              "(503); daemon fds %ld before, %ld at peak; normal client %d answered, %d slow or failed, worst "
-              "%.0f ms\n",
-              kConnections, held, held_min_s, held_max_s, refused, fds_before, fds_peak, normal_ok.load(),
-              normal_slow.load(), worst_ms);
+  std::printf(
+      "[ slowloris ] %d connections from one address: %d held (closed after %.1f..%.1f s), %d refused "
+      "(503); daemon fds %ld before, %ld at peak; normal client %d answered, %d slow or failed, worst "
+      "%.0f ms\n",
+      kConnections, held, held_min_s, held_max_s, refused, fds_before, fds_peak, normal_ok.load(),
+      normal_slow.load(), worst_ms);
   EXPECT_EQ(other, 0);
   // At most the per-address cap held at once (a few more over the run: a cut one frees a place
   // for a connection still in the listen backlog), the rest refused at once.
@@ -573,8 +576,9 @@ TEST_F(HostileHttp, PathTraversalNeverReachesAFileOutsideTheStaticDir) {
 TEST_F(HostileHttp, WrongContentTypesOnPostAre415) {
   class_ = "wrong content types";
   const std::string body = R"({"procedure": "no-such-procedure"})";
-  for (const std::string ct : {"text/plain", "application/x-www-form-urlencoded", "multipart/form-data; boundary=x",
-                               "application/xml", "text/json", "application/jsonp", ""}) {
+  for (const std::string ct :
+       {"text/plain", "application/x-www-form-urlencoded", "multipart/form-data; boundary=x",
+        "application/xml", "text/json", "application/jsonp", ""}) {
     const auto r = post("/api/v1/runs", body, ct, operator_);
     EXPECT_EQ(r.status, 415) << "'" << ct << "' -> " << r.body;
     EXPECT_EQ(r.error().value("code", ""), "unsupported_media_type") << r.body;
@@ -639,20 +643,34 @@ TEST_F(HostileHttp, SqlLookingInputIs400Or404AndLeavesTheDatabaseAlone) {
   const auto [rows_before, integrity_before] = db_state();
   ASSERT_EQ(integrity_before, "ok");
   ASSERT_GE(rows_before.at("runs"), 1);
-  const std::vector<std::string> evil = {"1 OR 1=1", "'; DROP TABLE runs;--", "1; DELETE FROM sample_chunks",
-                                         "\" OR \"\"=\"", "1 UNION SELECT * FROM runs", "1' --", "%", "*",
-                                         "-1", "0x1", "1e3"};
+  const std::vector<std::string> evil = {"1 OR 1=1",
+                                         "'; DROP TABLE runs;--",
+                                         "1; DELETE FROM sample_chunks",
+                                         "\" OR \"\"=\"",
+                                         "1 UNION SELECT * FROM runs",
+                                         "1' --",
+                                         "%",
+                                         "*",
+                                         "-1",
+                                         "0x1",
+                                         "1e3"};
   struct Param {
     std::string path, key;
   };
   const std::vector<Param> params = {
-      {"/api/v1/runs", "status"},          {"/api/v1/runs", "limit"},
-      {"/api/v1/runs", "before"},          {"/api/v1/runs", "procedure"},
+      {"/api/v1/runs", "status"},
+      {"/api/v1/runs", "limit"},
+      {"/api/v1/runs", "before"},
+      {"/api/v1/runs", "procedure"},
       {"/api/v1/runs", "q"},
-      {"/api/v1/runs/1/events", "after"},  {"/api/v1/runs/1/events", "limit"},
-      {"/api/v1/runs/1/samples", "stream"}, {"/api/v1/runs/1/samples", "channel"},
-      {"/api/v1/runs/1/samples", "from"},  {"/api/v1/runs/1/samples", "to"},
-      {"/api/v1/runs/1/samples", "max_points"}, {"/api/v1/runs/1/samples", "unit"},
+      {"/api/v1/runs/1/events", "after"},
+      {"/api/v1/runs/1/events", "limit"},
+      {"/api/v1/runs/1/samples", "stream"},
+      {"/api/v1/runs/1/samples", "channel"},
+      {"/api/v1/runs/1/samples", "from"},
+      {"/api/v1/runs/1/samples", "to"},
+      {"/api/v1/runs/1/samples", "max_points"},
+      {"/api/v1/runs/1/samples", "unit"},
       {"/api/v1/runs", "'; DROP TABLE runs;--"},
   };
   for (const auto& p : params) {
@@ -665,14 +683,16 @@ TEST_F(HostileHttp, SqlLookingInputIs400Or404AndLeavesTheDatabaseAlone) {
         continue;
       }
       EXPECT_EQ(r.status, 400) << p.path << "?" << p.key << "=" << v << " -> " << r.body;
-      EXPECT_EQ(r.error().value("field", ""), p.key) << p.path << "?" << p.key << "=" << v << " -> " << r.body;
+      EXPECT_EQ(r.error().value("field", ""), p.key)
+          << p.path << "?" << p.key << "=" << v << " -> " << r.body;
     }
   }
   // In every path segment: the id, the sub-resource, the API version.
   for (const auto& v : evil) {
     const std::string e = url_encode(v);
-    for (const std::string& t : {"/api/v1/runs/" + e, "/api/v1/runs/" + e + "/events", "/api/v1/runs/" + e + "/samples",
-                                 "/api/v1/runs/1/" + e, "/api/" + e + "/runs", "/" + e}) {
+    for (const std::string& t :
+         {"/api/v1/runs/" + e, "/api/v1/runs/" + e + "/events", "/api/v1/runs/" + e + "/samples",
+          "/api/v1/runs/1/" + e, "/api/" + e + "/runs", "/" + e}) {
       const auto r = get(t, viewer_);
       EXPECT_TRUE(r.status == 400 || r.status == 404) << t << " -> " << r.status << " " << r.body;
       if (r.status == 400) {
@@ -695,11 +715,11 @@ TEST_F(HostileHttp, NoResponseLeaksTokensPathsOrTraces) {
   class_ = "leaks";
   // Every GET route with and without a token, a wrong one, a viewer on a POST; each response is
   // checked by note() (tokens, their hashes, the test's directory, the secret, traces).
-  for (const std::string t : {"/api/v1/health", "/api/v1/openapi.json", "/api/v1/runs", "/api/v1/runs/1",
-                              "/api/v1/runs/1/segments", "/api/v1/runs/1/events", "/api/v1/runs/1/results",
-                              "/api/v1/runs/1/streams", "/api/v1/runs/1/samples", "/api/v1/runs/1/report.json",
-                              "/api/v1/runs/1/report.html", "/api/v1/runs/1/report.csv", "/api/v1/rig",
-                              "/api/v1/procedures", "/metrics", "/api/v1/runs/999", "/nope"}) {
+  for (const std::string t :
+       {"/api/v1/health", "/api/v1/openapi.json", "/api/v1/runs", "/api/v1/runs/1", "/api/v1/runs/1/segments",
+        "/api/v1/runs/1/events", "/api/v1/runs/1/results", "/api/v1/runs/1/streams", "/api/v1/runs/1/samples",
+        "/api/v1/runs/1/report.json", "/api/v1/runs/1/report.html", "/api/v1/runs/1/report.csv",
+        "/api/v1/rig", "/api/v1/procedures", "/metrics", "/api/v1/runs/999", "/nope"}) {
     get(t, "");
     const auto r = get(t, viewer_);
     EXPECT_LT(r.status, 500) << t << " -> " << r.body;

@@ -176,16 +176,16 @@ Response Api::authorised_handle(const Request& req) const {
       type.erase(std::remove_if(type.begin(), type.end(), [](unsigned char c) { return std::isspace(c); }),
                  type.end());
       std::transform(type.begin(), type.end(), type.begin(), [](unsigned char c) { return std::tolower(c); });
-      const bool json = type == "application/json" ||
-                        (type.rfind("application/", 0) == 0 && type.size() > 5 &&
-                         type.compare(type.size() - 5, 5, "+json") == 0);
+      const bool json =
+          type == "application/json" || (type.rfind("application/", 0) == 0 && type.size() > 5 &&
+                                         type.compare(type.size() - 5, 5, "+json") == 0);
       if (!json) {
-        return error_response(415, "unsupported_media_type",
-                              it == req.headers.end()
-                                  ? std::string("a request body needs Content-Type: application/json")
-                                  : fmt::format("Content-Type must be application/json (got '{}')",
-                                                it->second.substr(0, 100)),
-                              "Content-Type");
+        return error_response(
+            415, "unsupported_media_type",
+            it == req.headers.end()
+                ? std::string("a request body needs Content-Type: application/json")
+                : fmt::format("Content-Type must be application/json (got '{}')", it->second.substr(0, 100)),
+            "Content-Type");
       }
     }
   }

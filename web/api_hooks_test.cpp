@@ -103,8 +103,8 @@ TEST_F(ApiHooksTest, ControlAndPrompt) {
 // (a browser form or a text/plain "simple request" from another site never reaches the engine).
 TEST_F(ApiHooksTest, PostWithoutJsonContentTypeIs415) {
   const std::string body = R"({"procedure": "noise"})";
-  for (const std::string ct : {"text/plain", "application/x-www-form-urlencoded", "multipart/form-data; boundary=b",
-                               "application/jsonx", "text/json"}) {
+  for (const std::string ct : {"text/plain", "application/x-www-form-urlencoded",
+                               "multipart/form-data; boundary=b", "application/jsonx", "text/json"}) {
     const auto r = client->request("POST", "/api/v1/runs", body, {{"Content-Type", ct}});
     EXPECT_EQ(r.status, 415) << ct;
     EXPECT_EQ(error_of(r)["code"], "unsupported_media_type") << ct;
@@ -116,12 +116,14 @@ TEST_F(ApiHooksTest, PostWithoutJsonContentTypeIs415) {
   EXPECT_EQ(r.status, 415) << r.body;
   EXPECT_NE(error_of(r)["message"].get<std::string>().find("application/json"), std::string::npos) << r.body;
   // A form post without a body is refused too; a bodiless POST without a type is fine.
-  r = client->request("POST", "/api/v1/runs/1/stop", {}, {{"Content-Type", "application/x-www-form-urlencoded"}});
+  r = client->request("POST", "/api/v1/runs/1/stop", {},
+                      {{"Content-Type", "application/x-www-form-urlencoded"}});
   EXPECT_EQ(r.status, 415);
   EXPECT_TRUE(calls.log.empty()) << calls.log.front();
   EXPECT_EQ(client->request("POST", "/api/v1/runs/1/stop").status, 202);
   // JSON with parameters, in any case, and +json types are JSON.
-  for (const std::string ct : {"application/json;charset=utf-8", "APPLICATION/JSON", "application/merge-patch+json"})
+  for (const std::string ct :
+       {"application/json;charset=utf-8", "APPLICATION/JSON", "application/merge-patch+json"})
     EXPECT_EQ(client->request("POST", "/api/v1/runs", body, {{"Content-Type", ct}}).status, 201) << ct;
   // A POST on a path without a POST route is still a 405, whatever its type.
   EXPECT_EQ(client->request("POST", "/api/v1/health", "x", {{"Content-Type", "text/plain"}}).status, 405);

@@ -36,7 +36,8 @@ void add_run_routes(Router& r, const ApiEnv& env) {
     filter.status = status_param(req.query);
     filter.procedure = req.query.get("procedure");
     if (auto text = req.query.get("q")) {
-      if (text->size() > 200) throw BadRequest(fmt::format("q must be at most 200 characters (got {})", text->size()), "q");
+      if (text->size() > 200)
+        throw BadRequest(fmt::format("q must be at most 200 characters (got {})", text->size()), "q");
       filter.text = std::move(*text);
     }
     filter.limit = static_cast<int>(req.query.integer("limit", 1, 1000, 100));

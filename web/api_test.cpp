@@ -71,7 +71,8 @@ TEST_F(ApiTest, ListRunsNewestFirstWithFiltersAndPaging) {
   EXPECT_TRUE(full_last["next_before"].is_null()) << full_last.dump();
   EXPECT_EQ(get("/api/v1/runs?procedure=static-bias&limit=1").json()["next_before"], db.run3)
       << "the check for more runs keeps the filter";
-  EXPECT_TRUE(get("/api/v1/runs?procedure=static-bias&status=failed&limit=1").json()["next_before"].is_null());
+  EXPECT_TRUE(
+      get("/api/v1/runs?procedure=static-bias&status=failed&limit=1").json()["next_before"].is_null());
   EXPECT_EQ(ids(get("/api/v1/runs?status=").json()).size(), 3u);  // blank = no filter
 }
 
@@ -81,7 +82,8 @@ TEST_F(ApiTest, ListRunsTextSearchCoversEveryRunAndPages) {
     for (const auto& r : j["runs"]) out.push_back(r["id"]);
     return out;
   };
-  EXPECT_EQ(ids(get("/api/v1/runs?q=ALICE").json()), std::vector<std::int64_t>{db.run1}) << "operator, any case";
+  EXPECT_EQ(ids(get("/api/v1/runs?q=ALICE").json()), std::vector<std::int64_t>{db.run1})
+      << "operator, any case";
   EXPECT_EQ(ids(get("/api/v1/runs?q=table%20fault").json()), std::vector<std::int64_t>{db.run3}) << "reason";
   EXPECT_EQ(ids(get("/api/v1/runs?q=noise").json()), std::vector<std::int64_t>{db.run2}) << "procedure";
   EXPECT_EQ(ids(get("/api/v1/runs?q=runn").json()), std::vector<std::int64_t>{db.run2}) << "status";

@@ -24,7 +24,8 @@ Request Request::from_target(std::string method, std::string target, std::string
   r.path = percent_decode(t.substr(0, q), false, "target");
   // An empty segment ("//", also as %2F%2F) would match routes as if it were absent while the
   // role check (Api::required_role) and the static files see another path: refuse it.
-  if (r.path.find("//") != std::string::npos) throw BadRequest("request target has an empty path segment (//)", "target");
+  if (r.path.find("//") != std::string::npos)
+    throw BadRequest("request target has an empty path segment (//)", "target");
   if (q != std::string::npos) r.query = Query::parse(t.substr(q + 1));
   return r;
 }

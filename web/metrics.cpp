@@ -1,10 +1,10 @@
 #include "web/metrics.hpp"
 
+#include <fmt/format.h>
+
 #include <algorithm>
 #include <array>
 #include <string_view>
-
-#include <fmt/format.h>
 
 namespace fogrig::web {
 
@@ -49,8 +49,8 @@ void HttpMetrics::observe(const std::string& method, const std::string& route, i
   // The method as a label only when it is a standard one: a client may send any token as its
   // method, and each would be a new series kept forever (memory, and /metrics repeating what
   // any client sent).
-  static constexpr std::array<std::string_view, 9> kMethods = {"GET",    "HEAD",    "POST",  "PUT",  "DELETE",
-                                                               "PATCH", "OPTIONS", "TRACE", "CONNECT"};
+  static constexpr std::array<std::string_view, 9> kMethods = {
+      "GET", "HEAD", "POST", "PUT", "DELETE", "PATCH", "OPTIONS", "TRACE", "CONNECT"};
   const bool known = std::find(kMethods.begin(), kMethods.end(), method) != kMethods.end();
   std::lock_guard lk(mu_);
   ++requests_[{known ? method : std::string("other"), route, status}];

@@ -1,9 +1,10 @@
 // GET /api/v1/runs/{id}/report.json|csv over a real socket (web/report.hpp, shared with
 // `fogrig export`).
+#include "web/report.hpp"
+
 #include <cmath>
 #include <sstream>
 
-#include "web/report.hpp"
 #include "web/svg_plot.hpp"
 #include "web/test_fixture.hpp"
 

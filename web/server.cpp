@@ -6,15 +6,14 @@
 
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
-
 #include <sys/resource.h>
 
 #include <algorithm>
 #include <boost/asio/executor_work_guard.hpp>
-#include <boost/asio/steady_timer.hpp>
-#include <boost/asio/write.hpp>
 #include <boost/asio/io_context.hpp>
+#include <boost/asio/steady_timer.hpp>
 #include <boost/asio/strand.hpp>
+#include <boost/asio/write.hpp>
 #include <future>
 #include <optional>
 #include <system_error>
@@ -106,7 +105,8 @@ class Listener : public std::enable_shared_from_this<Listener> {
   void refuse(tcp::socket& socket, const std::string& address) {
     const auto n = ++shared_->rejected;
     if (n == 1 || n % 1000 == 0)
-      spdlog::warn("web: refused a connection from {} over the connection cap ({} refused so far)", address, n);
+      spdlog::warn("web: refused a connection from {} over the connection cap ({} refused so far)", address,
+                   n);
     static const std::string body =
         R"({"error":{"code":"too_many_connections","message":"too many open connections; retry later"}})";
     static const std::string reply = fmt::format(

@@ -57,8 +57,8 @@ struct ServerStats {
   std::uint64_t connections = 0;  // accepted so far
   std::uint64_t requests = 0;     // handled so far (including error responses)
   std::size_t open_connections = 0;
-  std::uint64_t rejected = 0;        // refused (503) over a connection cap
-  std::size_t max_connections = 0;   // the total cap in effect (after the open-file limit)
+  std::uint64_t rejected = 0;       // refused (503) over a connection cap
+  std::size_t max_connections = 0;  // the total cap in effect (after the open-file limit)
 };
 
 class Server {

@@ -120,13 +120,15 @@ std::optional<ParseErrorReply> parse_error_reply(const beast::error_code& ec, co
   if (ec == http::error::end_of_stream || ec == http::error::partial_message || ec == http::error::need_more)
     return std::nullopt;  // the client left (mid-request or between requests)
   if (ec == http::error::body_limit)
-    return ParseErrorReply{413, "payload_too_large",
-                           "request body exceeds the limit of " + std::to_string(options.body_limit) + " bytes"};
+    return ParseErrorReply{
+        413, "payload_too_large",
+        "request body exceeds the limit of " + std::to_string(options.body_limit) + " bytes"};
   if (ec == http::error::header_limit)
     return ParseErrorReply{
         431, "header_too_large",
         "request header exceeds the limit of " + std::to_string(options.header_limit) + " bytes"};
-  if (is_http_parse_error(ec)) return ParseErrorReply{400, "bad_request", "malformed HTTP request: " + ec.message()};
+  if (is_http_parse_error(ec))
+    return ParseErrorReply{400, "bad_request", "malformed HTTP request: " + ec.message()};
   return std::nullopt;
 }
 

@@ -43,7 +43,8 @@ int run(const Args& a) {
   }
   std::printf("%-8s %-7s %16s %12s\n", "name", "unit", "estimate", "std_error");
   for (const auto& p : r.parameters)
-    std::printf("%-8s %-7s %16.8g %12.4g\n", p.name.c_str(), p.unit.c_str(), p.estimate, p.std_error.value_or(0.0));
+    std::printf("%-8s %-7s %16.8g %12.4g\n", p.name.c_str(), p.unit.c_str(), p.estimate,
+                p.std_error.value_or(0.0));
   for (const auto& n : r.diagnostics["notes"]) std::printf("note: %s\n", n.get<std::string>().c_str());
   std::printf("%s\n", r.verdict.c_str());
   return 0;
@@ -51,17 +52,20 @@ int run(const Args& a) {
 
 CommandAction setup(CLI::App& sub) {
   auto a = std::make_shared<Args>();
-  sub.add_option("--input", a->input, "telemetry CSV: t_s, wx_rads..wz_rads (or g1_rads..g4_rads), q0..q3, st_valid")
+  sub.add_option("--input", a->input,
+                 "telemetry CSV: t_s, wx_rads..wz_rads (or g1_rads..g4_rads), q0..q3, st_valid")
       ->required();
   sub.add_flag("--json", a->json, "print the result contract as JSON");
   sub.add_option("--settle-s", a->opt.settle_s, "observer 2 % settling time, s (default 60)");
   sub.add_option("--zeta", a->opt.zeta, "observer damping (default 0.7)");
-  sub.add_option("--rls-baseline-s", a->opt.rls_baseline_s, "tracker pair baseline for the misalignment RLS, s (default 30)");
+  sub.add_option("--rls-baseline-s", a->opt.rls_baseline_s,
+                 "tracker pair baseline for the misalignment RLS, s (default 30)");
   return [a] { return run(*a); };
 }
 
 }  // namespace
 
-FOGRIG_COMMAND("analyze/orbital", "In-orbit calibration on recorded FOG + star-tracker telemetry (methods.md §9)", setup);
+FOGRIG_COMMAND("analyze/orbital",
+               "In-orbit calibration on recorded FOG + star-tracker telemetry (methods.md §9)", setup);
 
 }  // namespace fogrig::app

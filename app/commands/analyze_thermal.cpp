@@ -37,17 +37,20 @@ int run_thermal_file(const ThermalArgs& a) {
   }
   std::cout << "thermal ANOVA of " << a.input << ": " << r.verdict << "\n";
   for (const auto& t : r.tests)
-    std::cout << "  " << t.name << " = " << t.statistic << "  dof (" << t.dof[0] << ", " << t.dof[1] << ")  5 %: "
-              << t.critical_5 << "  1 %: " << t.critical_1 << "  "
-              << (t.significant_1 ? "significant at 1 %" : t.significant_5 ? "significant at 5 %" : "not significant")
+    std::cout << "  " << t.name << " = " << t.statistic << "  dof (" << t.dof[0] << ", " << t.dof[1]
+              << ")  5 %: " << t.critical_5 << "  1 %: " << t.critical_1 << "  "
+              << (t.significant_1   ? "significant at 1 %"
+                  : t.significant_5 ? "significant at 5 %"
+                                    : "not significant")
               << "\n";
   return 0;
 }
 
 CommandAction setup(CLI::App& sub) {
   auto a = std::make_shared<ThermalArgs>();
-  auto* input = sub.add_option("--input", a->input,
-                               "CSV: temp_level_c,grad_level_c_per_min,segment,sample,error_dph (error in deg/h)");
+  auto* input =
+      sub.add_option("--input", a->input,
+                     "CSV: temp_level_c,grad_level_c_per_min,segment,sample,error_dph (error in deg/h)");
   add_run_analysis_options(sub, a->run, false);
   input->excludes(sub.get_option("--run"));
   return [a] {
@@ -59,6 +62,7 @@ CommandAction setup(CLI::App& sub) {
 
 }  // namespace
 
-FOGRIG_COMMAND("analyze/thermal", "Thermal ANOVA (paper and type II) and drift model, of a CSV or a stored run", setup);
+FOGRIG_COMMAND("analyze/thermal",
+               "Thermal ANOVA (paper and type II) and drift model, of a CSV or a stored run", setup);
 
 }  // namespace fogrig::app

@@ -7,11 +7,10 @@
 #include <cstdio>
 #include <fstream>
 #include <iostream>
+#include <nlohmann/json.hpp>
 #include <sstream>
 #include <string>
 #include <vector>
-
-#include <nlohmann/json.hpp>
 
 #include "app/commands/registry.hpp"
 #include "procedures/pipelines/orbital_scenario.hpp"
@@ -33,10 +32,14 @@ struct OrbitArgs {
 std::string esc(const std::string& s) {
   std::string o;
   for (char c : s) {
-    if (c == '<') o += "&lt;";
-    else if (c == '>') o += "&gt;";
-    else if (c == '&') o += "&amp;";
-    else o += c;
+    if (c == '<')
+      o += "&lt;";
+    else if (c == '>')
+      o += "&gt;";
+    else if (c == '&')
+      o += "&amp;";
+    else
+      o += c;
   }
   return o;
 }
@@ -66,15 +69,18 @@ std::string svg_plot(const std::string& title, const std::string& unit, const st
   static const char* colors[] = {"#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b"};
   std::ostringstream o;
   char buf[256];
-  o << "<svg xmlns='http://www.w3.org/2000/svg' width='" << W << "' height='" << H << "' font-family='sans-serif' font-size='11'>";
+  o << "<svg xmlns='http://www.w3.org/2000/svg' width='" << W << "' height='" << H
+    << "' font-family='sans-serif' font-size='11'>";
   o << "<text x='" << L << "' y='14' font-weight='bold'>" << esc(title) << " (" << esc(unit) << ")</text>";
   o << "<rect x='" << L << "' y='" << T << "' width='" << W - L - R << "' height='" << H - T - B
     << "' fill='none' stroke='#888'/>";
   for (int k = 0; k <= 4; ++k) {
     const double yv = y0 + (y1 - y0) * k / 4.0, xv = x0 + (x1 - x0) * k / 4.0;
-    std::snprintf(buf, sizeof buf, "<text x='%g' y='%g' text-anchor='end'>%.4g</text>", L - 4, py(yv) + 4, yv);
+    std::snprintf(buf, sizeof buf, "<text x='%g' y='%g' text-anchor='end'>%.4g</text>", L - 4, py(yv) + 4,
+                  yv);
     o << buf;
-    std::snprintf(buf, sizeof buf, "<text x='%g' y='%g' text-anchor='middle'>%.0f</text>", px(xv), H - B + 14, xv);
+    std::snprintf(buf, sizeof buf, "<text x='%g' y='%g' text-anchor='middle'>%.0f</text>", px(xv), H - B + 14,
+                  xv);
     o << buf;
   }
   o << "<text x='" << (W - R + L) / 2 << "' y='" << H - 4 << "' text-anchor='middle'>t, s</text>";
@@ -85,32 +91,40 @@ std::string svg_plot(const std::string& title, const std::string& unit, const st
       std::snprintf(buf, sizeof buf, "%.1f,%.1f ", px(lines[li].x[i]), py(lines[li].y[i]));
       o << buf;
     }
-    o << "'/><text x='" << W - R + 8 << "' y='" << T + 14 * (li + 1) << "' fill='" << c << "'>" << esc(lines[li].name)
-      << "</text>";
+    o << "'/><text x='" << W - R + 8 << "' y='" << T + 14 * (li + 1) << "' fill='" << c << "'>"
+      << esc(lines[li].name) << "</text>";
   }
   o << "</svg>\n";
   return o.str();
 }
 
-std::vector<double> vec(const nlohmann::json& j) { return j.is_array() ? j.get<std::vector<double>>() : std::vector<double>{}; }
+std::vector<double> vec(const nlohmann::json& j) {
+  return j.is_array() ? j.get<std::vector<double>>() : std::vector<double>{};
+}
 
 std::string html_report(const pipelines::Result& r) {
   std::ostringstream o;
   o << "<!doctype html><html><head><meta charset='utf-8'><title>fogrig orbit-sim</title>"
-       "<style>body{font-family:sans-serif;margin:2em}table{border-collapse:collapse}td,th{border:1px solid #ccc;"
+       "<style>body{font-family:sans-serif;margin:2em}table{border-collapse:collapse}td,th{border:1px solid "
+       "#ccc;"
        "padding:3px 8px;text-align:right}</style></head><body><h1>In-orbit calibration (simulation)</h1>\n<p>"
-    << esc(r.verdict) << "</p>\n<table><tr><th>name</th><th>unit</th><th>estimate</th><th>truth</th><th>error</th><th>std_error</th></tr>";
+    << esc(r.verdict)
+    << "</p>\n<table><tr><th>name</th><th>unit</th><th>estimate</th><th>truth</th><th>error</"
+       "th><th>std_error</th></tr>";
   char buf[512];
   for (const auto& p : r.parameters) {
-    std::snprintf(buf, sizeof buf, "<tr><td>%s</td><td>%s</td><td>%.8g</td><td>%.8g</td><td>%.4g</td><td>%.4g</td></tr>",
+    std::snprintf(buf, sizeof buf,
+                  "<tr><td>%s</td><td>%s</td><td>%.8g</td><td>%.8g</td><td>%.4g</td><td>%.4g</td></tr>",
                   p.name.c_str(), p.unit.c_str(), p.estimate, p.truth.value_or(0.0), p.error().value_or(0.0),
                   p.std_error.value_or(0.0));
     o << buf;
   }
-  o << "</table>\n<h2>BAIS accuracy (methods.md §10)</h2><table><tr><th>figure</th><th>unit</th><th>uncalibrated</th>"
+  o << "</table>\n<h2>BAIS accuracy (methods.md "
+       "§10)</h2><table><tr><th>figure</th><th>unit</th><th>uncalibrated</th>"
        "<th>in-orbit calibrated</th><th>paper after ground</th><th>paper after in-orbit</th></tr>";
   for (const auto& row : r.diagnostics["accuracy"]) {
-    std::snprintf(buf, sizeof buf, "<tr><td>%s</td><td>%s</td><td>%.4g</td><td>%.4g</td><td>%.4g</td><td>%.4g</td></tr>",
+    std::snprintf(buf, sizeof buf,
+                  "<tr><td>%s</td><td>%s</td><td>%.4g</td><td>%.4g</td><td>%.4g</td><td>%.4g</td></tr>",
                   esc(row["name"].get<std::string>()).c_str(), row["unit"].get<std::string>().c_str(),
                   row["uncalibrated"].get<double>(), row["in_orbit_calibrated"].get<double>(),
                   row["paper_after_ground"].get<double>(), row["paper_after_in_orbit"].get<double>());
@@ -127,7 +141,8 @@ std::string html_report(const pipelines::Result& r) {
   if (s.contains("sf")) {
     std::vector<Line> ls;
     int i = 1;
-    for (const auto& m : s["sf"]["manoeuvres"]) ls.push_back({"turn " + std::to_string(i++), vec(m["t_s"]), vec(m["k_ppm"])});
+    for (const auto& m : s["sf"]["manoeuvres"])
+      ls.push_back({"turn " + std::to_string(i++), vec(m["t_s"]), vec(m["k_ppm"])});
     o << svg_plot("Running scale-factor error along each turn axis (figure 8)", "ppm", ls);
   }
   if (s.contains("psi")) {
@@ -151,17 +166,21 @@ void print_table(const pipelines::Result& r, double runtime_s) {
   for (const auto& p : r.parameters)
     std::printf("%-8s %-7s %16.8g %16.8g %14.4g %12.4g\n", p.name.c_str(), p.unit.c_str(), p.estimate,
                 p.truth.value_or(0.0), p.error().value_or(0.0), p.std_error.value_or(0.0));
-  std::printf("\nBAIS accuracy (methods.md §10)          uncalibrated   in-orbit cal.   paper ground  paper in-orbit\n");
+  std::printf(
+      "\nBAIS accuracy (methods.md §10)          uncalibrated   in-orbit cal.   paper ground  paper "
+      "in-orbit\n");
   for (const auto& row : r.diagnostics["accuracy"])
     std::printf("%-44s %10.4g %14.4g %14.4g %14.4g  %s\n", row["name"].get<std::string>().c_str(),
                 row["uncalibrated"].get<double>(), row["in_orbit_calibrated"].get<double>(),
                 row["paper_after_ground"].get<double>(), row["paper_after_in_orbit"].get<double>(),
                 row["unit"].get<std::string>().c_str());
   const auto& t = r.diagnostics["targets"];
-  std::printf("\ntargets: drift %.3g %% of |drift| (<= 1 %%) %s; dK %.3g ppm (<= 20) %s; psi %.3g arcsec (<= 5) %s\n",
-              100.0 * t["drift_max_error_fraction_of_norm"].get<double>(), t["drift_met"].get<bool>() ? "met" : "MISSED",
-              t["dK_max_error_ppm"].get<double>(), t["dK_met"].get<bool>() ? "met" : "MISSED",
-              t["psi_max_error_arcsec"].get<double>(), t["psi_met"].get<bool>() ? "met" : "MISSED");
+  std::printf(
+      "\ntargets: drift %.3g %% of |drift| (<= 1 %%) %s; dK %.3g ppm (<= 20) %s; psi %.3g arcsec (<= 5) %s\n",
+      100.0 * t["drift_max_error_fraction_of_norm"].get<double>(),
+      t["drift_met"].get<bool>() ? "met" : "MISSED", t["dK_max_error_ppm"].get<double>(),
+      t["dK_met"].get<bool>() ? "met" : "MISSED", t["psi_max_error_arcsec"].get<double>(),
+      t["psi_met"].get<bool>() ? "met" : "MISSED");
   for (const auto& n : r.diagnostics["notes"]) std::printf("note: %s\n", n.get<std::string>().c_str());
   std::printf("%s\nrun time %.2f s\n", r.verdict.c_str(), runtime_s);
 }
@@ -213,15 +232,18 @@ int run_orbit_sim(const OrbitArgs& a) {
 
 CommandAction setup(CLI::App& sub) {
   auto a = std::make_shared<OrbitArgs>();
-  sub.add_option("--config", a->config, "scenario JSON (docs/methods/orbital.md); omitted keys = the paper's values");
+  sub.add_option("--config", a->config,
+                 "scenario JSON (docs/methods/orbital.md); omitted keys = the paper's values");
   sub.add_flag("--json", a->json, "print the result contract as JSON");
-  sub.add_option("--telemetry-out", a->telemetry_out, "also write the simulated telemetry CSV (for analyze orbital)");
+  sub.add_option("--telemetry-out", a->telemetry_out,
+                 "also write the simulated telemetry CSV (for analyze orbital)");
   sub.add_option("--html", a->html, "also write a self-contained HTML page with the convergence plots");
   return [a] { return run_orbit_sim(*a); };
 }
 
 }  // namespace
 
-FOGRIG_COMMAND("orbit-sim", "Simulate the in-orbit calibration against a star tracker (methods.md §9)", setup);
+FOGRIG_COMMAND("orbit-sim", "Simulate the in-orbit calibration against a star tracker (methods.md §9)",
+               setup);
 
 }  // namespace fogrig::app

@@ -40,7 +40,8 @@ int run_cli(const std::string& program, const std::string& description, int argc
     std::size_t start = 0;
     while (true) {
       const std::size_t slash = path.find('/', start);
-      const std::string part = path.substr(start, slash == std::string::npos ? std::string::npos : slash - start);
+      const std::string part =
+          path.substr(start, slash == std::string::npos ? std::string::npos : slash - start);
       so_far = so_far.empty() ? part : so_far + "/" + part;
       auto it = nodes.find(so_far);
       if (it == nodes.end()) {

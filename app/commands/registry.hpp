@@ -7,12 +7,11 @@
 // CommandError (printed as "fogrig <path>: <message>", exit code 2) for bad input.
 #pragma once
 
+#include <CLI/CLI.hpp>
 #include <functional>
 #include <stdexcept>
 #include <string>
 #include <vector>
-
-#include <CLI/CLI.hpp>
 
 namespace fogrig::app {
 
@@ -44,6 +43,6 @@ int run_cli(const std::string& program, const std::string& description, int argc
 
 #define FOGRIG_CONCAT_INNER(a, b) a##b
 #define FOGRIG_CONCAT(a, b) FOGRIG_CONCAT_INNER(a, b)
-#define FOGRIG_COMMAND(path, description, setup) \
+#define FOGRIG_COMMAND(path, description, setup)                          \
   static const bool FOGRIG_CONCAT(fogrig_command_registered_, __LINE__) = \
       ::fogrig::app::register_command({path, description, setup})

@@ -1,11 +1,10 @@
 #include "procedures/pipelines/bias_instability.hpp"
 
+#include <Eigen/Cholesky>
 #include <algorithm>
 #include <cmath>
 #include <limits>
 #include <stdexcept>
-
-#include <Eigen/Cholesky>
 
 #include "core/noise.hpp"
 #include "procedures/pipelines/lsq.hpp"
@@ -79,7 +78,8 @@ struct Reml {
 InstabilityEstimate estimate_bias_instability(const BlockMeans& data, const FlickerModel& model) {
   const auto n = static_cast<Eigen::Index>(data.intervals.size());
   if (data.means.size() != n || data.white_var.size() != n || data.fixed.rows() != n)
-    throw std::invalid_argument("estimate_bias_instability: sizes of intervals, means, variances and design differ");
+    throw std::invalid_argument(
+        "estimate_bias_instability: sizes of intervals, means, variances and design differ");
   // Independent fixed-effect columns only.
   Eigen::MatrixXd X(n, 0);
   for (Eigen::Index c = 0; c < data.fixed.cols(); ++c) {

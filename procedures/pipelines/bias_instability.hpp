@@ -10,9 +10,8 @@
 // from the REML Fisher information. Pure; thread-safe.
 #pragma once
 
-#include <vector>
-
 #include <Eigen/Core>
+#include <vector>
 
 namespace fogrig::pipelines {
 
@@ -32,17 +31,17 @@ Eigen::MatrixXd flicker_mean_covariance(const std::vector<TimeSpan>& intervals, 
 
 struct BlockMeans {
   std::vector<TimeSpan> intervals;
-  Eigen::VectorXd means;       // one per interval (any rate unit)
-  Eigen::VectorXd white_var;   // variance of each mean from white noise (unit²)
-  Eigen::MatrixXd fixed;       // fixed-effect design (rows = intervals): group indicators, regressors
+  Eigen::VectorXd means;      // one per interval (any rate unit)
+  Eigen::VectorXd white_var;  // variance of each mean from white noise (unit²)
+  Eigen::MatrixXd fixed;      // fixed-effect design (rows = intervals): group indicators, regressors
 };
 
 struct InstabilityEstimate {
-  double bias_instability = 0.0;     // B (unit of the means), ≥ 0
-  double std_error = 0.0;            // of B (delta method from the SE of B²; at B = 0: √SE(B²))
-  double variance_std_error = 0.0;   // of B² (REML Fisher information)
+  double bias_instability = 0.0;    // B (unit of the means), ≥ 0
+  double std_error = 0.0;           // of B (delta method from the SE of B²; at B = 0: √SE(B²))
+  double variance_std_error = 0.0;  // of B² (REML Fisher information)
   int blocks = 0;
-  int dof = 0;                       // blocks − rank of the fixed effects
+  int dof = 0;  // blocks − rank of the fixed effects
 };
 
 // Throws std::invalid_argument when sizes mismatch or no degree of freedom is left. Fixed-effect

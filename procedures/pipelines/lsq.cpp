@@ -1,11 +1,10 @@
 #include "procedures/pipelines/lsq.hpp"
 
+#include <Eigen/QR>
 #include <cmath>
 #include <limits>
 #include <stdexcept>
 #include <string>
-
-#include <Eigen/QR>
 
 namespace fogrig::pipelines {
 
@@ -14,16 +13,17 @@ LsqFit least_squares(const Eigen::MatrixXd& A, const Eigen::VectorXd& b, const E
   const auto m = A.rows(), n = A.cols();
   if (b.size() != m) throw std::invalid_argument("least_squares: A and b differ in rows");
   if (weights.size() != 0 && weights.size() != m) throw std::invalid_argument("least_squares: weights size");
-  if (m < n) throw std::invalid_argument("least_squares: fewer equations (" + std::to_string(m) + ") than unknowns (" +
-                                         std::to_string(n) + ")");
+  if (m < n)
+    throw std::invalid_argument("least_squares: fewer equations (" + std::to_string(m) + ") than unknowns (" +
+                                std::to_string(n) + ")");
   Eigen::VectorXd sw = weights.size() == 0 ? Eigen::VectorXd::Ones(m) : Eigen::VectorXd(weights.cwiseSqrt());
   const Eigen::MatrixXd Aw = sw.asDiagonal() * A;
   const Eigen::VectorXd bw = sw.asDiagonal() * b;
   Eigen::ColPivHouseholderQR<Eigen::MatrixXd> qr(Aw);
   qr.setThreshold(1e-12);
   if (qr.rank() < n)
-    throw std::invalid_argument("least_squares: design is rank deficient (rank " + std::to_string(qr.rank()) + " of " +
-                                std::to_string(n) + ")");
+    throw std::invalid_argument("least_squares: design is rank deficient (rank " + std::to_string(qr.rank()) +
+                                " of " + std::to_string(n) + ")");
   LsqFit f;
   f.x = qr.solve(bw);
   f.residuals = b - A * f.x;

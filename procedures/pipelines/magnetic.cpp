@@ -25,7 +25,8 @@ double wrap_deg(double a) {  // (−180, 180]
 }
 
 // Amplitude and phase of p·sin ψ + q·cos ψ written as S·g(ψ + φ), with φ = atan2(y, x).
-Sinusoid polar(const HarmonicFit& f, double x, double y, const Eigen::Vector2d& dx, const Eigen::Vector2d& dy) {
+Sinusoid polar(const HarmonicFit& f, double x, double y, const Eigen::Vector2d& dx,
+               const Eigen::Vector2d& dy) {
   Sinusoid s;
   s.offset_dph = f.coeffs_dph(0);
   s.offset_se_dph = std::sqrt(f.cov_dph2(0, 0));
@@ -43,14 +44,16 @@ Sinusoid polar(const HarmonicFit& f, double x, double y, const Eigen::Vector2d& 
 
 }  // namespace
 
-HarmonicFit fit_harmonic(const std::vector<double>& psi, const std::vector<double>& v, const std::vector<double>& t,
-                         int degree) {
-  if (psi.size() != v.size()) throw std::invalid_argument("fit_harmonic: azimuths and values differ in length");
-  if (degree > 0 && t.size() != psi.size()) throw std::invalid_argument("fit_harmonic: one time per point is needed");
+HarmonicFit fit_harmonic(const std::vector<double>& psi, const std::vector<double>& v,
+                         const std::vector<double>& t, int degree) {
+  if (psi.size() != v.size())
+    throw std::invalid_argument("fit_harmonic: azimuths and values differ in length");
+  if (degree > 0 && t.size() != psi.size())
+    throw std::invalid_argument("fit_harmonic: one time per point is needed");
   const auto cols = static_cast<Eigen::Index>(3 + std::max(degree, 0));
   if (static_cast<Eigen::Index>(psi.size()) < cols + 1)
-    throw std::invalid_argument("fit_harmonic: needs at least " + std::to_string(cols + 1) + " azimuths, got " +
-                                std::to_string(psi.size()));
+    throw std::invalid_argument("fit_harmonic: needs at least " + std::to_string(cols + 1) +
+                                " azimuths, got " + std::to_string(psi.size()));
   double t_lo = 0, t_hi = 1;
   if (degree > 0) {
     t_lo = *std::min_element(t.begin(), t.end());
@@ -68,7 +71,8 @@ HarmonicFit fit_harmonic(const std::vector<double>& psi, const std::vector<doubl
     for (int k = 1; k <= degree; ++k) A(r, 2 + k) = std::pow(tau, k);
     b(r) = v[i];
   }
-  if (matrix_rank(A) < cols) throw std::invalid_argument("fit_harmonic: the azimuths do not separate sin ψ and cos ψ");
+  if (matrix_rank(A) < cols)
+    throw std::invalid_argument("fit_harmonic: the azimuths do not separate sin ψ and cos ψ");
   const LsqFit f = least_squares(A, b);
   HarmonicFit h;
   h.coeffs_dph = f.x.head<3>();
@@ -106,8 +110,11 @@ void add_sinusoid(Result& r, const Sinusoid& s, const std::string& axis, const s
 }
 
 nlohmann::json fit_json(const HarmonicFit& f) {
-  return {{"c0_dph", f.coeffs_dph(0)}, {"c_sin_dph", f.coeffs_dph(1)}, {"c_cos_dph", f.coeffs_dph(2)},
-          {"residual_rms_dph", f.residual_rms_dph}, {"points", f.points}};
+  return {{"c0_dph", f.coeffs_dph(0)},
+          {"c_sin_dph", f.coeffs_dph(1)},
+          {"c_cos_dph", f.coeffs_dph(2)},
+          {"residual_rms_dph", f.residual_rms_dph},
+          {"points", f.points}};
 }
 
 }  // namespace
@@ -131,17 +138,22 @@ Result analyze_magnetic(const RunData& data, const MagneticOptions& opt) {
     tm[k].push_back(starts[si] + 0.5 * static_cast<double>(s.samples()) / data.rate_hz);
     ex[k].push_back(e_x);
     ey[k].push_back(e_y);
-    segs.push_back({{"label", s.label}, {"azimuth_deg", *c.azimuth_deg}, {"shield", *c.shield},
-                    {"error_x_dph", e_x}, {"error_y_dph", e_y}});
+    segs.push_back({{"label", s.label},
+                    {"azimuth_deg", *c.azimuth_deg},
+                    {"shield", *c.shield},
+                    {"error_x_dph", e_x},
+                    {"error_y_dph", e_y}});
   }
   for (int k = 0; k < 2; ++k)
     if (psi[k].size() < static_cast<std::size_t>(4 + std::max(opt.trend_degree, 0)))
-      throw std::invalid_argument(std::string("magnetic: needs at least 4 static Z-up segments ") +
-                                  (k ? "with" : "without") + " the shield (azimuth_deg and shield set), found " +
-                                  std::to_string(psi[k].size()));
+      throw std::invalid_argument(
+          std::string("magnetic: needs at least 4 static Z-up segments ") + (k ? "with" : "without") +
+          " the shield (azimuth_deg and shield set), found " + std::to_string(psi[k].size()));
   const int deg = opt.trend_degree;
-  const HarmonicFit fx_open = fit_harmonic(psi[0], ex[0], tm[0], deg), fx_sh = fit_harmonic(psi[1], ex[1], tm[1], deg);
-  const HarmonicFit fy_open = fit_harmonic(psi[0], ey[0], tm[0], deg), fy_sh = fit_harmonic(psi[1], ey[1], tm[1], deg);
+  const HarmonicFit fx_open = fit_harmonic(psi[0], ex[0], tm[0], deg),
+                    fx_sh = fit_harmonic(psi[1], ex[1], tm[1], deg);
+  const HarmonicFit fy_open = fit_harmonic(psi[0], ey[0], tm[0], deg),
+                    fy_sh = fit_harmonic(psi[1], ey[1], tm[1], deg);
   const HarmonicFit fx_mag = difference(fx_open, fx_sh), fy_mag = difference(fy_open, fy_sh);
 
   Result r;
@@ -174,11 +186,17 @@ Result analyze_magnetic(const RunData& data, const MagneticOptions& opt) {
     extremes.push_back({{"gyro", "y"}, {"azimuth_deg", p}, {"alpha_deg", alpha_at(p, 1)}});
   }
   // The sign of a gyro's sensitivity is unknown a priori: compare phases modulo 180°.
-  auto off180 = [](double d) { d = wrap_deg(d); return d > 90.0 ? d - 180.0 : (d <= -90.0 ? d + 180.0 : d); };
+  auto off180 = [](double d) {
+    d = wrap_deg(d);
+    return d > 90.0 ? d - 180.0 : (d <= -90.0 ? d + 180.0 : d);
+  };
   r.diagnostics = {
       {"segments", segs},
-      {"fits", {{"x_open", fit_json(fx_open)}, {"x_shielded", fit_json(fx_sh)},
-                {"y_open", fit_json(fy_open)}, {"y_shielded", fit_json(fy_sh)}}},
+      {"fits",
+       {{"x_open", fit_json(fx_open)},
+        {"x_shielded", fit_json(fx_sh)},
+        {"y_open", fit_json(fy_open)},
+        {"y_shielded", fit_json(fy_sh)}}},
       {"field_L_nt", {units::tesla_to_nt(b_L.x()), units::tesla_to_nt(b_L.y()), units::tesla_to_nt(b_L.z())}},
       {"declination_deg", decl_deg},
       {"dphi_pred_deg", pred_deg},
@@ -187,14 +205,16 @@ Result analyze_magnetic(const RunData& data, const MagneticOptions& opt) {
       {"extremes", extremes},
       {"bias_budget_dph", opt.bias_budget_dph},
       {"trend_degree", deg}};
-  const double worst = std::max(mx.amplitude_dph + std::abs(mx.offset_dph), my.amplitude_dph + std::abs(my.offset_dph));
+  const double worst =
+      std::max(mx.amplitude_dph + std::abs(mx.offset_dph), my.amplitude_dph + std::abs(my.offset_dph));
   const bool needed = worst > opt.bias_budget_dph;
   r.diagnostics["shielding_needed"] = needed;
   r.verdict = printf_string(
-      "magnetic error amplitude X %.4f ± %.4f °/h, Y %.4f ± %.4f °/h (open − shielded); phase X %.1f°, Y %.1f° vs "
+      "magnetic error amplitude X %.4f ± %.4f °/h, Y %.4f ± %.4f °/h (open − shielded); phase X %.1f°, Y "
+      "%.1f° vs "
       "%.1f° predicted from the declination %.1f°; worst case %.4f °/h %s the bias budget %.3f °/h: %s",
-      mx.amplitude_dph, mx.amplitude_se_dph, my.amplitude_dph, my.amplitude_se_dph, mx.phase_deg, my.phase_deg,
-      pred_deg, decl_deg, worst, needed ? "exceeds" : "is within", opt.bias_budget_dph,
+      mx.amplitude_dph, mx.amplitude_se_dph, my.amplitude_dph, my.amplitude_se_dph, mx.phase_deg,
+      my.phase_deg, pred_deg, decl_deg, worst, needed ? "exceeds" : "is within", opt.bias_budget_dph,
       needed ? "shield the unit (or compensate the field) for the ground calibration"
              : "shielding is not needed for the ground calibration");
   return r;

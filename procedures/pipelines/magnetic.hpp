@@ -38,8 +38,8 @@ struct Sinusoid {
 HarmonicFit fit_harmonic(const std::vector<double>& azimuth_rad, const std::vector<double>& value_dph,
                          const std::vector<double>& times_s = {}, int trend_degree = 0);
 HarmonicFit difference(const HarmonicFit& a, const HarmonicFit& b);  // a − b, covariances add
-Sinusoid sine_form(const HarmonicFit& f);    // δΩ + S sin(ψ + Δφ)  (gyro X)
-Sinusoid cosine_form(const HarmonicFit& f);  // δΩ + S cos(ψ + Δφ)  (gyro Y)
+Sinusoid sine_form(const HarmonicFit& f);                            // δΩ + S sin(ψ + Δφ)  (gyro X)
+Sinusoid cosine_form(const HarmonicFit& f);                          // δΩ + S cos(ψ + Δφ)  (gyro Y)
 
 struct MagneticOptions {
   core::DipoleModel dipole = core::paper_dipole();
@@ -64,8 +64,8 @@ Result analyze_magnetic(const RunData& data, const MagneticOptions& options = {}
 struct MagneticTruth {
   Sinusoid x, y;
 };
-MagneticTruth magnetic_truth(const std::vector<core::GyroErrorModel>& gyros, const core::Misalignment& misalignment,
-                             const core::Vec3& field_L_tesla, double shield_attenuation, int gyro_x = 1,
-                             int gyro_y = 2);
+MagneticTruth magnetic_truth(const std::vector<core::GyroErrorModel>& gyros,
+                             const core::Misalignment& misalignment, const core::Vec3& field_L_tesla,
+                             double shield_attenuation, int gyro_x = 1, int gyro_y = 2);
 
 }  // namespace fogrig::pipelines

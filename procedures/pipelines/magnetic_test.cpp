@@ -1,9 +1,9 @@
 #include "procedures/pipelines/magnetic.hpp"
 
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <random>
-
-#include <gtest/gtest.h>
 
 #include "core/units.hpp"
 #include "procedures/pipelines/synthetic.hpp"
@@ -82,7 +82,8 @@ Errors worst_errors(double bi_dph, double segment_s, bool interleaved, int repea
     const Result r = analyze_magnetic(magnetic_run(rig, segment_s, interleaved, repeats));
     const MagneticTruth t = magnetic_truth(c.gyros, c.misalignment, c.field_L_tesla, c.shield_attenuation);
     for (auto [name, tr] : {std::pair{"x", t.x}, std::pair{"y", t.y}}) {
-      const double ea = (r.find(std::string("S_") + name + "_mag")->estimate - tr.amplitude_dph) / tr.amplitude_dph;
+      const double ea =
+          (r.find(std::string("S_") + name + "_mag")->estimate - tr.amplitude_dph) / tr.amplitude_dph;
       const double ep = angle_diff_deg(r.find(std::string("dphi_") + name + "_mag")->estimate, tr.phase_deg);
       w.amp_pct = std::max(w.amp_pct, 100.0 * std::abs(ea));
       w.phase_deg = std::max(w.phase_deg, std::abs(ep));
@@ -142,8 +143,8 @@ TEST(Magnetic, NoiseFreeRecoversTheModelExactly) {
   SyntheticRig rig(magnetic_config(1, false, 10.0));
   const RunData d = magnetic_run(rig, 1.0);
   const Result r = analyze_magnetic(d);
-  const MagneticTruth t = magnetic_truth(rig.config().gyros, rig.config().misalignment, rig.config().field_L_tesla,
-                                         rig.config().shield_attenuation);
+  const MagneticTruth t = magnetic_truth(rig.config().gyros, rig.config().misalignment,
+                                         rig.config().field_L_tesla, rig.config().shield_attenuation);
   EXPECT_NEAR(r.find("S_x_mag")->estimate, t.x.amplitude_dph, 1e-9);
   EXPECT_NEAR(r.find("S_y_mag")->estimate, t.y.amplitude_dph, 1e-9);
   EXPECT_NEAR(r.find("dphi_x_mag")->estimate, t.x.phase_deg, 1e-6);
@@ -153,7 +154,8 @@ TEST(Magnetic, NoiseFreeRecoversTheModelExactly) {
   // (2e-3: the Earth rate on the misaligned axis, Ω_U·δ12 ≈ 0.0011 °/h, also lands in the offset.)
   EXPECT_NEAR(r.find("dOmega_x_open")->estimate, 0.8 + t.x.offset_dph * 30.0 / 29.0, 2e-3);
   // Sensitivity peaks with the field in the coil plane: α ≈ 90° at the extremes (paper 90 ± 3°).
-  for (const auto& e : r.diagnostics["extremes"]) EXPECT_NEAR(e["alpha_deg"].get<double>(), 90.0, 3.0) << e.dump();
+  for (const auto& e : r.diagnostics["extremes"])
+    EXPECT_NEAR(e["alpha_deg"].get<double>(), 90.0, 3.0) << e.dump();
   // Predicted phase −D = +16.0° (D ≈ 16° W); the model's axial term shifts it by atan(s_ax/(s cos θ)).
   EXPECT_NEAR(r.diagnostics["dphi_pred_deg"].get<double>(), 16.01, 0.05);
   EXPECT_NEAR(r.diagnostics["dphi_x_mag_minus_pred_deg"].get<double>(), 0.0, 5.0);
@@ -217,11 +219,15 @@ TEST(Magnetic, TargetsReachedWithAnAppliedCoilField) {
     const Result r = analyze_magnetic(magnetic_run(rig, 600.0));
     const MagneticTruth t = magnetic_truth(c.gyros, c.misalignment, c.field_L_tesla, c.shield_attenuation);
     for (auto [name, tr] : {std::pair{"x", t.x}, std::pair{"y", t.y}}) {
-      worst_amp = std::max(worst_amp, std::abs(r.find(std::string("S_") + name + "_mag")->estimate / tr.amplitude_dph - 1));
-      worst_ph = std::max(worst_ph, std::abs(angle_diff_deg(r.find(std::string("dphi_") + name + "_mag")->estimate, tr.phase_deg)));
+      worst_amp = std::max(
+          worst_amp, std::abs(r.find(std::string("S_") + name + "_mag")->estimate / tr.amplitude_dph - 1));
+      worst_ph = std::max(
+          worst_ph,
+          std::abs(angle_diff_deg(r.find(std::string("dphi_") + name + "_mag")->estimate, tr.phase_deg)));
     }
   }
-  std::printf("coil field x20, 600 s segments: worst amplitude error %.2f %%, phase %.2f deg\n", 100 * worst_amp, worst_ph);
+  std::printf("coil field x20, 600 s segments: worst amplitude error %.2f %%, phase %.2f deg\n",
+              100 * worst_amp, worst_ph);
   EXPECT_LT(worst_amp, 0.05);
   EXPECT_LT(worst_ph, 1.5);
 }

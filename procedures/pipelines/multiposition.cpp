@@ -47,7 +47,10 @@ void add_blocks(std::vector<BlockRow>& out, const std::vector<double>& v, double
     for (std::size_t i = a; i < b; ++i) sb += v[i];
     const double len = static_cast<double>(b - a);
     out.push_back({{start_s + static_cast<double>(a) / rate_hz, len / rate_hz},
-                   static_cast<double>(sb / static_cast<long double>(b - a)) - offset, var / len, group, earth_P});
+                   static_cast<double>(sb / static_cast<long double>(b - a)) - offset,
+                   var / len,
+                   group,
+                   earth_P});
   }
 }
 
@@ -84,8 +87,10 @@ Result analyze_multiposition(const RunData& data, const MultipositionOptions& op
       const double var_sample = ch.size() > 1 ? static_cast<double>(q / (n - 1)) : 0.0;
       segs.push_back({{starts[k], n / data.rate_hz}, m - a.dot(w_P), var_sample / n, w_P});
       add_blocks(blocks, ch, a.dot(w_P), starts[k], data.rate_hz, opt.block_s, 0, w_P);
-      pos.push_back({{"label", s.label}, {"setup", std::string(to_string(s.conditions.setup))},
-                     {"azimuth_deg", *s.conditions.azimuth_deg}, {"error_dph", units::rads_to_dph(segs.back().mean)}});
+      pos.push_back({{"label", s.label},
+                     {"setup", std::string(to_string(s.conditions.setup))},
+                     {"azimuth_deg", *s.conditions.azimuth_deg},
+                     {"error_dph", units::rads_to_dph(segs.back().mean)}});
     }
     if (segs.empty()) throw std::invalid_argument("multiposition: no static segments");
     double total = 0;
@@ -113,7 +118,8 @@ Result analyze_multiposition(const RunData& data, const MultipositionOptions& op
       if (!s || s->rate_rads.size() < static_cast<std::size_t>(g)) continue;
       const double dur = static_cast<double>(s->samples()) / data.rate_hz;
       const double t0 = s->start_s ? *s->start_s : (far -= dur + 1e7);
-      add_blocks(blocks, s->rate_rads[g - 1], 0.0, t0, data.rate_hz, opt.block_s, groups++, core::Vec3::Zero());
+      add_blocks(blocks, s->rate_rads[g - 1], 0.0, t0, data.rate_hz, opt.block_s, groups++,
+                 core::Vec3::Zero());
     }
     BlockMeans bm;
     const auto nb = static_cast<Eigen::Index>(blocks.size());
@@ -140,7 +146,8 @@ Result analyze_multiposition(const RunData& data, const MultipositionOptions& op
       inst = {{"bias_instability_dph", units::rads_to_dph(est.bias_instability)},
               {"bias_instability_used_dph", units::rads_to_dph(b_used)},
               {"bias_instability_se_dph", units::rads_to_dph(est.std_error)},
-              {"bias_instability_variance_se_dph2", units::rads_to_dph(units::rads_to_dph(est.variance_std_error))},
+              {"bias_instability_variance_se_dph2",
+               units::rads_to_dph(units::rads_to_dph(est.variance_std_error))},
               {"blocks", est.blocks},
               {"dof", est.dof},
               {"offset_per_B", std::sqrt(std::max(0.0, wCw))}};
@@ -148,8 +155,8 @@ Result analyze_multiposition(const RunData& data, const MultipositionOptions& op
       inst = {{"not_estimated", e.what()}};
     }
     const double se = std::max(std::hypot(se_white, se_inst), se_scatter);
-    res.parameters.push_back({"bias_g" + std::to_string(g), "deg/h", units::rads_to_dph(b), units::rads_to_dph(se),
-                              std::nullopt});
+    res.parameters.push_back(
+        {"bias_g" + std::to_string(g), "deg/h", units::rads_to_dph(b), units::rads_to_dph(se), std::nullopt});
     per["g" + std::to_string(g)] = {{"positions", pos},
                                     {"std_error_white_dph", units::rads_to_dph(se_white)},
                                     {"std_error_instability_dph", units::rads_to_dph(se_inst)},
@@ -159,11 +166,12 @@ Result analyze_multiposition(const RunData& data, const MultipositionOptions& op
                              units::rads_to_dph(b), units::rads_to_dph(se), units::rads_to_dph(se_white),
                              units::rads_to_dph(se_inst));
   }
-  res.diagnostics = {{"gyros", per},
-                     {"flicker_model", {{"tau_min_s", opt.flicker.tau_min_s}, {"tau_max_s", opt.flicker.tau_max_s}}},
-                     {"std_error",
-                      "max(sqrt(white² + instability²), scatter between positions); instability = "
-                      "bias_instability_used (sqrt(B̂² + SE(B̂²))) × offset_per_B of the flicker model"}};
+  res.diagnostics = {
+      {"gyros", per},
+      {"flicker_model", {{"tau_min_s", opt.flicker.tau_min_s}, {"tau_max_s", opt.flicker.tau_max_s}}},
+      {"std_error",
+       "max(sqrt(white² + instability²), scatter between positions); instability = "
+       "bias_instability_used (sqrt(B̂² + SE(B̂²))) × offset_per_B of the flicker model"}};
   res.verdict = verdict;
   return res;
 }

@@ -1,11 +1,11 @@
 #include "procedures/pipelines/multiposition.hpp"
 
+#include <gtest/gtest.h>
+
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <random>
-
-#include <gtest/gtest.h>
 
 #include "core/units.hpp"
 #include "procedures/pipelines/synthetic.hpp"
@@ -25,7 +25,8 @@ SyntheticConfig unit_config(std::uint64_t seed, double bias_instability_dph, dou
     g.arw_deg_rth = 0.005;
     g.bias_instability_dph = bias_instability_dph;
   }
-  for (double* d : {&c.misalignment.d12, &c.misalignment.d21, &c.misalignment.d31, &c.misalignment.d42}) *d = mis(rng);
+  for (double* d : {&c.misalignment.d12, &c.misalignment.d21, &c.misalignment.d31, &c.misalignment.d42})
+    *d = mis(rng);
   return c;
 }
 
@@ -53,9 +54,11 @@ std::vector<Outcome> campaign(int seeds, double bi_dph, int positions, double dw
     for (int g = 1; g <= 4; ++g) {
       const Parameter* p = r.find("bias_g" + std::to_string(g));
       const auto& d = r.diagnostics["gyros"]["g" + std::to_string(g)];
-      v.push_back({p->estimate - c.gyros[g - 1].bias_dph, *p->std_error, d["std_error_white_dph"].get<double>(),
-                   d["std_error_instability_dph"].get<double>(), d["std_error_scatter_dph"].get<double>(),
-                   d["instability"]["bias_instability_dph"].get<double>(), d["instability"]["offset_per_B"].get<double>()});
+      v.push_back({p->estimate - c.gyros[g - 1].bias_dph, *p->std_error,
+                   d["std_error_white_dph"].get<double>(), d["std_error_instability_dph"].get<double>(),
+                   d["std_error_scatter_dph"].get<double>(),
+                   d["instability"]["bias_instability_dph"].get<double>(),
+                   d["instability"]["offset_per_B"].get<double>()});
     }
   }
   return v;
@@ -76,9 +79,10 @@ TEST(Multiposition, BiasesAgainstEarthRate) {
     worst_z = std::max(worst_z, std::abs(o.error_dph) / o.se_dph);
   }
   const double inst = rms(v, &Outcome::se_inst_dph);
-  std::printf("multiposition B=0.005: worst bias error %.4f deg/h (|e|/SE %.1f), RMS SE %.4f (white %.4f, "
-              "instability %.4f)\n",
-              worst, worst_z, rms(v, &Outcome::se_dph), rms(v, &Outcome::se_white_dph), inst);
+  std::printf(
+      "multiposition B=0.005: worst bias error %.4f deg/h (|e|/SE %.1f), RMS SE %.4f (white %.4f, "
+      "instability %.4f)\n",
+      worst, worst_z, rms(v, &Outcome::se_dph), rms(v, &Outcome::se_white_dph), inst);
   EXPECT_LT(worst, 0.02);
   EXPECT_LT(worst_z, 4.0);
   // Small against the 0.022 °/h of the same test at B = 0.02; not 0.0045 (B × offset_per_B = 0.91 B):
@@ -99,12 +103,14 @@ TEST(Multiposition, InstabilityTermMatchesMonteCarloOverSeeds) {
     o.se_inst_dph = o.per_b * B;
     b_hat += o.b_hat_dph / static_cast<double>(v.size());
   }
-  const double model = std::hypot(rms(predicted, &Outcome::se_white_dph), rms(predicted, &Outcome::se_inst_dph));
+  const double model =
+      std::hypot(rms(predicted, &Outcome::se_white_dph), rms(predicted, &Outcome::se_inst_dph));
   const double mc = rms(v, &Outcome::error_dph);
-  std::printf("multiposition B=0.02, %zu estimates: Monte-Carlo RMS error %.4f deg/h, model %.4f (white %.4f, "
-              "instability %.4f at the true B), mean B estimate %.4f deg/h\n",
-              v.size(), mc, model, rms(predicted, &Outcome::se_white_dph), rms(predicted, &Outcome::se_inst_dph),
-              b_hat);
+  std::printf(
+      "multiposition B=0.02, %zu estimates: Monte-Carlo RMS error %.4f deg/h, model %.4f (white %.4f, "
+      "instability %.4f at the true B), mean B estimate %.4f deg/h\n",
+      v.size(), mc, model, rms(predicted, &Outcome::se_white_dph), rms(predicted, &Outcome::se_inst_dph),
+      b_hat);
   // 120 estimates (30 seeds × 4 gyros): the RMS is good to ≈ 7 % (1σ) — but the gyros of a
   // seed are independent, and the slow flicker terms differ per gyro, so allow ±25 %.
   EXPECT_NEAR(mc / model, 1.0, 0.25);
@@ -125,10 +131,11 @@ TEST(Multiposition, TotalStandardErrorCoversTheInstabilityWhereTheOldOneDidNot) 
       beyond3 += z > 3.0;
       beyond3_old += std::abs(o.error_dph) / std::max(o.se_white_dph, o.se_scatter_dph) > 3.0;
     }
-    std::printf("multiposition %d×3 × %.0f s, B=0.02, %zu estimates: |e| > 3 SE in %d (old SE: %d), worst %.2f SE; "
-                "RMS SE %.4f (white %.4f, instability %.4f), RMS error %.4f deg/h\n",
-                positions, dwell, v.size(), beyond3, beyond3_old, worst, rms(v, &Outcome::se_dph),
-                rms(v, &Outcome::se_white_dph), rms(v, &Outcome::se_inst_dph), rms(v, &Outcome::error_dph));
+    std::printf(
+        "multiposition %d×3 × %.0f s, B=0.02, %zu estimates: |e| > 3 SE in %d (old SE: %d), worst %.2f SE; "
+        "RMS SE %.4f (white %.4f, instability %.4f), RMS error %.4f deg/h\n",
+        positions, dwell, v.size(), beyond3, beyond3_old, worst, rms(v, &Outcome::se_dph),
+        rms(v, &Outcome::se_white_dph), rms(v, &Outcome::se_inst_dph), rms(v, &Outcome::error_dph));
     EXPECT_LE(beyond3, static_cast<int>(v.size()) / 40 + 1);  // ≈ 0.3 % expected; B̂ scatters
     EXPECT_LT(worst, 4.5);
     EXPECT_GT(beyond3_old, static_cast<int>(v.size()) / 8);  // the old SE misses the offset
@@ -164,9 +171,10 @@ TEST(Multiposition, ExtraStaticSegmentsInformTheInstabilityEstimate) {
       ++n;
     }
   }
-  std::printf("B estimate, 12 gyros: mean SE %.4f deg/h from the positions alone, %.4f with the noise part; mean B "
-              "%.4f (truth 0.02), worst %.1f SE\n",
-              se_alone / n, se_both / n, mean_both / n, worst_z);
+  std::printf(
+      "B estimate, 12 gyros: mean SE %.4f deg/h from the positions alone, %.4f with the noise part; mean B "
+      "%.4f (truth 0.02), worst %.1f SE\n",
+      se_alone / n, se_both / n, mean_both / n, worst_z);
   EXPECT_LT(se_both, 0.7 * se_alone);
   EXPECT_NEAR(mean_both / n, 0.02, 0.005);
   EXPECT_LT(worst_z, 3.5);

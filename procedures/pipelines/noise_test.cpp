@@ -1,9 +1,9 @@
 #include "procedures/pipelines/noise.hpp"
 
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <random>
-
-#include <gtest/gtest.h>
 
 #include "core/noise.hpp"
 #include "core/units.hpp"
@@ -13,7 +13,8 @@ namespace {
 
 using namespace fogrig::units;
 
-std::vector<double> simulate(double n_deg_rth, double b_dph, double k_dph_rth, double hours, std::uint64_t seed) {
+std::vector<double> simulate(double n_deg_rth, double b_dph, double k_dph_rth, double hours,
+                             std::uint64_t seed) {
   core::NoiseParams p;
   p.arw_rad_rts = deg_rth_to_rad_rts(n_deg_rth);
   p.bias_instability_rads = dph_to_rads(b_dph);

@@ -217,14 +217,17 @@ void estimate_drift(const Telemetry& tm, const OrbitalOptions& opt, OrbitalCalib
     }
   }
   if (weight <= 0.0)
-    throw std::invalid_argument("orbital: no settled hold to average the drift over (need a hold longer than " +
-                                std::to_string(opt.average_after_settles * opt.settle_s) + " s = average_after_settles x settle_s)");
+    throw std::invalid_argument(
+        "orbital: no settled hold to average the drift over (need a hold longer than " +
+        std::to_string(opt.average_after_settles * opt.settle_s) + " s = average_after_settles x settle_s)");
   cal.drift_rads = sum / weight;
   cal.drift_average_s = weight;
   const double sig = cal.arw_rad_rts / std::sqrt(weight);
   cal.drift_sigma = Vec3::Constant(sig);
-  cal.series["drift"] = {{"unit", "rad/s"}, {"t_s", st}, {"x", sx}, {"y", sy}, {"z", sz},
-                         {"estimate", {cal.drift_rads.x(), cal.drift_rads.y(), cal.drift_rads.z()}}};
+  cal.series["drift"] = {
+      {"unit", "rad/s"}, {"t_s", st},
+      {"x", sx},         {"y", sy},
+      {"z", sz},         {"estimate", {cal.drift_rads.x(), cal.drift_rads.y(), cal.drift_rads.z()}}};
 }
 
 }  // namespace detail

@@ -25,26 +25,26 @@
 namespace fogrig::pipelines::orbital {
 
 struct OrbitalOptions {
-  double settle_s = 60.0;                 // observer 2 % settling time → gains
-  double zeta = 0.7;                      // observer damping
-  double average_after_settles = 3.0;     // average Δω̂ from this many T_s into a hold (e^−12 left)
-  double quiet_rate_rads = 1.745e-3;      // 0.1 °/s: below it (1 s average) the craft holds
-  double min_hold_s = 10.0;               // shorter quiet gaps do not split a manoeuvre
-  double sf_window_s = 20.0;              // tracker averaging window either side of a 360° turn
-  double sf_angle_tolerance_rad = 0.26;   // |turn − 2π| below this (15°) marks a 360° manoeuvre
+  double settle_s = 60.0;                // observer 2 % settling time → gains
+  double zeta = 0.7;                     // observer damping
+  double average_after_settles = 3.0;    // average Δω̂ from this many T_s into a hold (e^−12 left)
+  double quiet_rate_rads = 1.745e-3;     // 0.1 °/s: below it (1 s average) the craft holds
+  double min_hold_s = 10.0;              // shorter quiet gaps do not split a manoeuvre
+  double sf_window_s = 20.0;             // tracker averaging window either side of a 360° turn
+  double sf_angle_tolerance_rad = 0.26;  // |turn − 2π| below this (15°) marks a 360° manoeuvre
   int sf_iterations = 3;
-  double rls_baseline_s = 30.0;           // tracker samples paired this far apart
-  double rls_min_angle_rad = 0.0873;      // pairs turning less than 5° carry no information
-  std::size_t series_points = 400;        // decimation of the diagnostic time series
+  double rls_baseline_s = 30.0;       // tracker samples paired this far apart
+  double rls_min_angle_rad = 0.0873;  // pairs turning less than 5° carry no information
+  std::size_t series_points = 400;    // decimation of the diagnostic time series
 };
 
 struct Segment {
   std::size_t begin = 0, end = 0;  // sample indices [begin, end)
   double t_begin_s = 0.0, t_end_s = 0.0;
   bool manoeuvre = false;
-  bool sf = false;                 // a 360° scale-factor manoeuvre
+  bool sf = false;  // a 360° scale-factor manoeuvre
   core::Vec3 axis = core::Vec3::Zero();
-  double angle_rad = 0.0;          // |∫ω* dt| over the segment
+  double angle_rad = 0.0;  // |∫ω* dt| over the segment
 };
 
 std::vector<Segment> segment_telemetry(const Telemetry& tm, const OrbitalOptions& opt);
@@ -53,8 +53,8 @@ struct SfManoeuvre {
   double t_start_s = 0.0, t_end_s = 0.0;
   core::Vec3 axis = core::Vec3::Zero();
   double angle_rad = 0.0;
-  double k_axis = 0.0;    // first pass: total scale-factor error along the axis
-  double sigma = 0.0;     // its predicted 1σ
+  double k_axis = 0.0;                 // first pass: total scale-factor error along the axis
+  double sigma = 0.0;                  // its predicted 1σ
   std::vector<double> run_t_s, run_k;  // running estimate during the turn (figure 8)
 };
 
@@ -63,10 +63,10 @@ struct OrbitalCalibration {
   std::vector<Segment> segments;
   double sample_dt_s = 0.0;
   double st_rate_hz = 0.0;
-  double arw_rad_rts = 0.0;          // per-axis white rate noise estimated from the holds
-  double st_sigma_rad = 0.0;         // star-tracker noise estimated from the SF windows
+  double arw_rad_rts = 0.0;   // per-axis white rate noise estimated from the holds
+  double st_sigma_rad = 0.0;  // star-tracker noise estimated from the SF windows
   core::Vec3 drift_rads = core::Vec3::Zero(), drift_sigma = core::Vec3::Zero();
-  double drift_average_s = 0.0;      // length of the settled part averaged
+  double drift_average_s = 0.0;  // length of the settled part averaged
   bool sf_done = false;
   core::Vec3 dK = core::Vec3::Zero(), dK_sigma = core::Vec3::Zero();
   std::vector<SfManoeuvre> sf_manoeuvres;

@@ -53,13 +53,33 @@ ScenarioConfig ScenarioConfig::paper_defaults() {
 ScenarioConfig ScenarioConfig::from_json(const json& j) {
   ScenarioConfig c = paper_defaults();
   check_keys(j, "",
-             {"seed", "duration_s", "drift_rad_s", "dK", "gyro_misalignment", "gyro_arw_deg_rth",
-              "gyro_bias_instability_dph", "gyro_rate_hz", "st_misalignment_arcsec", "st_noise_arcsec",
-              "st_roll_noise_factor", "st_rate_hz", "st_max_rate_dps", "st_outages_per_h", "st_outage_mean_s",
-              "st_boresight", "reference_star", "hold_s", "post_hold_s", "manoeuvre_rate_dps", "manoeuvre_acc_dps2",
-              "spacecraft", "observer", "analysis"});
+             {"seed",
+              "duration_s",
+              "drift_rad_s",
+              "dK",
+              "gyro_misalignment",
+              "gyro_arw_deg_rth",
+              "gyro_bias_instability_dph",
+              "gyro_rate_hz",
+              "st_misalignment_arcsec",
+              "st_noise_arcsec",
+              "st_roll_noise_factor",
+              "st_rate_hz",
+              "st_max_rate_dps",
+              "st_outages_per_h",
+              "st_outage_mean_s",
+              "st_boresight",
+              "reference_star",
+              "hold_s",
+              "post_hold_s",
+              "manoeuvre_rate_dps",
+              "manoeuvre_acc_dps2",
+              "spacecraft",
+              "observer",
+              "analysis"});
   if (j.contains("seed")) {
-    if (!j["seed"].is_number_integer() || j["seed"].get<long long>() < 0) bad("seed", "must be a non-negative integer");
+    if (!j["seed"].is_number_integer() || j["seed"].get<long long>() < 0)
+      bad("seed", "must be a non-negative integer");
     c.seed = j["seed"].get<std::uint64_t>();
   }
   get(j, "duration_s", c.duration_s);
@@ -68,12 +88,14 @@ ScenarioConfig ScenarioConfig::from_json(const json& j) {
   if (j.contains("gyro_misalignment")) {
     const auto& m = j["gyro_misalignment"];
     if (!m.is_array() || m.size() != 3) bad("gyro_misalignment", "must be a 3x3 array");
-    for (int r = 0; r < 3; ++r) c.fog.dPsi.row(r) = vec3(m[static_cast<std::size_t>(r)], "gyro_misalignment").transpose();
+    for (int r = 0; r < 3; ++r)
+      c.fog.dPsi.row(r) = vec3(m[static_cast<std::size_t>(r)], "gyro_misalignment").transpose();
   }
   get(j, "gyro_arw_deg_rth", c.gyro_arw_deg_rth);
   get(j, "gyro_bias_instability_dph", c.gyro_bias_instability_dph);
   get(j, "gyro_rate_hz", c.gyro_rate_hz);
-  if (j.contains("st_misalignment_arcsec")) c.st_misalignment_arcsec = vec3(j["st_misalignment_arcsec"], "st_misalignment_arcsec");
+  if (j.contains("st_misalignment_arcsec"))
+    c.st_misalignment_arcsec = vec3(j["st_misalignment_arcsec"], "st_misalignment_arcsec");
   get(j, "st_noise_arcsec", c.st_noise_arcsec);
   get(j, "st_roll_noise_factor", c.st_roll_noise_factor);
   get(j, "st_rate_hz", c.st_rate_hz);
@@ -94,7 +116,8 @@ ScenarioConfig ScenarioConfig::from_json(const json& j) {
   if (j.contains("spacecraft")) {
     const auto& s = j["spacecraft"];
     check_keys(s, "spacecraft", {"inertia_kgm2", "torque_limit_nm", "flex"});
-    if (s.contains("inertia_kgm2")) c.spacecraft.inertia_kgm2 = vec3(s["inertia_kgm2"], "spacecraft.inertia_kgm2").asDiagonal();
+    if (s.contains("inertia_kgm2"))
+      c.spacecraft.inertia_kgm2 = vec3(s["inertia_kgm2"], "spacecraft.inertia_kgm2").asDiagonal();
     get(s, "torque_limit_nm", c.spacecraft.torque_limit_nm, "spacecraft.");
     if (s.contains("flex")) {
       if (!s["flex"].is_boolean()) bad("spacecraft.flex", "must be true or false");
@@ -139,7 +162,7 @@ std::vector<Vec3> ScenarioConfig::sf_axes() const {
 
 double ScenarioConfig::schedule_s() const {
   const double t = ManoeuvreProfile::slew_duration_s(2.0 * units::kPi, units::deg_to_rad(manoeuvre_rate_dps),
-                                                      units::deg_to_rad(manoeuvre_acc_dps2));
+                                                     units::deg_to_rad(manoeuvre_acc_dps2));
   return hold_s + 6.0 * (t + post_hold_s);
 }
 
@@ -166,10 +189,12 @@ void ScenarioConfig::validate() const {
   const auto u = sf_axes();
   for (int i = 0; i < 3; ++i) A.row(i) = u[static_cast<std::size_t>(i)].cwiseAbs2().transpose();
   if (std::abs(A.determinant()) < 1e-3)
-    bad("st_boresight", "is (nearly) along a body axis: turns orthogonal to it cannot reach that axis' scale factor");
+    bad("st_boresight",
+        "is (nearly) along a body axis: turns orthogonal to it cannot reach that axis' scale factor");
   if (hold_s < analysis.average_after_settles * analysis.settle_s + 60.0)
     bad("hold_s", "must exceed 3 x observer.settle_s by at least 60 s (drift averaging)");
-  if (post_hold_s < analysis.sf_window_s + 5.0) bad("post_hold_s", "must exceed analysis.sf_window_s by at least 5 s");
+  if (post_hold_s < analysis.sf_window_s + 5.0)
+    bad("post_hold_s", "must exceed analysis.sf_window_s by at least 5 s");
   if (duration_s < schedule_s())
     bad("duration_s", "= " + std::to_string(duration_s) + " s is shorter than the schedule needs (" +
                           std::to_string(schedule_s()) + " s); raise it or shorten hold_s");

@@ -1,9 +1,8 @@
 #include "procedures/pipelines/orbital_observer.hpp"
 
+#include <Eigen/Dense>
 #include <cmath>
 #include <stdexcept>
-
-#include <Eigen/Dense>
 
 namespace fogrig::pipelines::orbital {
 
@@ -18,7 +17,8 @@ ObserverGains ObserverGains::from_settling(double settle_s, double zeta) {
   return g;
 }
 
-double predicted_drift_sigma(const ObserverGains& g, double arw_rad_rts, double st_sigma_rad, double st_rate_hz) {
+double predicted_drift_sigma(const ObserverGains& g, double arw_rad_rts, double st_sigma_rad,
+                             double st_rate_hz) {
   // State (e, b̃): ė = −b̃ − k_b (e + v) + n_g, b̃̇ = k_u (e + v); k_b = K_B/2, k_u = K_U/2.
   const double kb = 0.5 * g.K_B, ku = 0.5 * g.K_U;
   Eigen::Matrix2d A;

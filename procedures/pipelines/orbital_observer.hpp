@@ -33,7 +33,8 @@ struct ObserverGains {
 // gyro white rate noise N (rad/√s) and star-tracker noise σ (rad) at rate f (Hz), from the
 // Lyapunov equation of the linear error dynamics. The average over T_avg seconds of settled
 // estimates has 1σ ≈ N/√T_avg (the star-tracker term vanishes at low frequency).
-double predicted_drift_sigma(const ObserverGains& g, double arw_rad_rts, double st_sigma_rad, double st_rate_hz);
+double predicted_drift_sigma(const ObserverGains& g, double arw_rad_rts, double st_sigma_rad,
+                             double st_rate_hz);
 
 class DriftObserver {
  public:

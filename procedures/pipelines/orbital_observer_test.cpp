@@ -116,9 +116,10 @@ TEST(OrbitalSpacecraft, ControllerFollowsSlewWithFlexModes) {
   const SpacecraftParams p = SpacecraftParams::typical();
   const Spacecraft sc(p);
   const Vec3 u = Vec3(1.0, -1.0, 0.5).normalized();
-  const ManoeuvreProfile prof(Quat::Identity(), {{ManoeuvreSegment::Kind::hold, "hold", 10.0, Vec3::UnitX(), 0, 0, 0},
-                                                 {ManoeuvreSegment::Kind::slew, "slew", 0, u, 1.0, 0.02, 0.001},
-                                                 {ManoeuvreSegment::Kind::hold, "hold", 100.0, Vec3::UnitX(), 0, 0, 0}});
+  const ManoeuvreProfile prof(Quat::Identity(),
+                              {{ManoeuvreSegment::Kind::hold, "hold", 10.0, Vec3::UnitX(), 0, 0, 0},
+                               {ManoeuvreSegment::Kind::slew, "slew", 0, u, 1.0, 0.02, 0.001},
+                               {ManoeuvreSegment::Kind::hold, "hold", 100.0, Vec3::UnitX(), 0, 0, 0}});
   SpacecraftState s = sc.initial_state(Quat::Identity());
   const AttitudeController ctrl;
   double max_track = 0.0;

@@ -10,14 +10,19 @@ Result to_result(const OrbitalCalibration& cal, const OrbitalOptions& opt) {
   r.version = 1;
   const char* ax[3] = {"x", "y", "z"};
   for (int k = 0; k < 3; ++k)
-    r.parameters.push_back({std::string("drift_") + ax[k], "rad/s", cal.drift_rads(k), cal.drift_sigma(k), {}});
+    r.parameters.push_back(
+        {std::string("drift_") + ax[k], "rad/s", cal.drift_rads(k), cal.drift_sigma(k), {}});
   if (cal.sf_done)
     for (int k = 0; k < 3; ++k)
-      r.parameters.push_back({std::string("dK_") + ax[k], "ppm", units::to_ppm(cal.dK(k)), units::to_ppm(cal.dK_sigma(k)), {}});
+      r.parameters.push_back(
+          {std::string("dK_") + ax[k], "ppm", units::to_ppm(cal.dK(k)), units::to_ppm(cal.dK_sigma(k)), {}});
   if (cal.psi_done)
     for (int k = 0; k < 3; ++k)
-      r.parameters.push_back({std::string("psi_") + ax[k], "arcsec", units::rad_to_arcsec(cal.psi_rad(k)),
-                              units::rad_to_arcsec(cal.psi_sigma(k)), {}});
+      r.parameters.push_back({std::string("psi_") + ax[k],
+                              "arcsec",
+                              units::rad_to_arcsec(cal.psi_rad(k)),
+                              units::rad_to_arcsec(cal.psi_sigma(k)),
+                              {}});
   nlohmann::json segs = nlohmann::json::array();
   // Segment times, not indices, so they survive decimation and resampling.
   for (const auto& s : cal.segments) {
@@ -49,7 +54,8 @@ Result to_result(const OrbitalCalibration& cal, const OrbitalOptions& opt) {
               {"residual_arcsec", units::rad_to_arcsec(cal.rls_residual_rad)}};
   d["series"] = cal.series;
   d["notes"] = cal.notes;
-  std::string v = "drift from " + std::to_string(static_cast<int>(cal.drift_average_s)) + " s of settled hold";
+  std::string v =
+      "drift from " + std::to_string(static_cast<int>(cal.drift_average_s)) + " s of settled hold";
   v += cal.sf_done ? "; scale factor from " + std::to_string(cal.sf_manoeuvres.size()) + " 360° manoeuvres"
                    : "; scale factor not estimated";
   v += cal.psi_done ? "; misalignment from " + std::to_string(cal.rls_pairs) + " tracker pairs"

@@ -7,9 +7,8 @@
 // sample starting a pair): the noise falls as 1/Δt while the gyro's own errors (ARW √Δt,
 // residual drift·Δt) stay small. ψ along a pair's rotation is unobservable from that pair, so
 // the manoeuvres must turn about at least two different axes.
-#include <cmath>
-
 #include <Eigen/Dense>
+#include <cmath>
 
 #include "core/units.hpp"
 #include "procedures/pipelines/orbital_internal.hpp"
@@ -89,9 +88,14 @@ void estimate_misalignment(const Telemetry& tm, const OrbitalOptions& opt, Orbit
     y2.push_back(sy[i]);
     z2.push_back(sz[i]);
   }
-  cal.series["psi"] = {{"unit", "arcsec"}, {"t_s", t2}, {"x", x2}, {"y", y2}, {"z", z2},
-                       {"estimate_arcsec",
-                        {units::rad_to_arcsec(x.x()), units::rad_to_arcsec(x.y()), units::rad_to_arcsec(x.z())}}};
+  cal.series["psi"] = {
+      {"unit", "arcsec"},
+      {"t_s", t2},
+      {"x", x2},
+      {"y", y2},
+      {"z", z2},
+      {"estimate_arcsec",
+       {units::rad_to_arcsec(x.x()), units::rad_to_arcsec(x.y()), units::rad_to_arcsec(x.z())}}};
 }
 
 }  // namespace fogrig::pipelines::orbital::detail

@@ -43,7 +43,8 @@ Simulation simulate(const ScenarioConfig& cfg) {
   const double rest = cfg.duration_s - cfg.schedule_s();
   if (rest > 0.0) segs.push_back({ManoeuvreSegment::Kind::hold, "hold", rest, Vec3::UnitX(), 0.0, 0.0, 0.0});
   const ManoeuvreProfile profile(q0, segs);
-  for (std::size_t i = 0; i < segs.size(); ++i) sim.segment_starts_s.push_back(profile.segment_start_s(static_cast<int>(i)));
+  for (std::size_t i = 0; i < segs.size(); ++i)
+    sim.segment_starts_s.push_back(profile.segment_start_s(static_cast<int>(i)));
 
   const Spacecraft sc(cfg.spacecraft);
   SpacecraftState state = sc.initial_state(q0);
@@ -178,31 +179,45 @@ Result evaluate(const ScenarioConfig& cfg, const Simulation& sim, const OrbitalC
                                       : units::rad_to_arcsec(sim.truth.psi_rad.norm());
   json rows = json::array();
   auto row = [&](const char* name, const char* unit, double before, double after, double pg, double po) {
-    rows.push_back({{"name", name}, {"unit", unit}, {"uncalibrated", before}, {"in_orbit_calibrated", after},
-                    {"paper_after_ground", pg}, {"paper_after_in_orbit", po}});
+    rows.push_back({{"name", name},
+                    {"unit", unit},
+                    {"uncalibrated", before},
+                    {"in_orbit_calibrated", after},
+                    {"paper_after_ground", pg},
+                    {"paper_after_in_orbit", po}});
   };
   row("rate error (systematic, rms per axis)", "deg/h", rate_before, rate_after, 0.12, 0.10);
   row("attitude drift, gyro only (|error|/T)", "deg/h", attitude_drift_dph(sim, cal, false),
       attitude_drift_dph(sim, cal, true), 0.21, 0.17);
-  row("star-tracker orientation (|psi error|)", "arcsec", units::rad_to_arcsec(sim.truth.psi_rad.norm()), psi_err, 22.0,
-      22.0);
-  row("BAIS attitude (observer, rms after settling)", "arcsec", att_b.rms_arcsec, att_a.rms_arcsec, 67.0, 30.0);
+  row("star-tracker orientation (|psi error|)", "arcsec", units::rad_to_arcsec(sim.truth.psi_rad.norm()),
+      psi_err, 22.0, 22.0);
+  row("BAIS attitude (observer, rms after settling)", "arcsec", att_b.rms_arcsec, att_a.rms_arcsec, 67.0,
+      30.0);
   r.diagnostics["accuracy"] = rows;
-  r.diagnostics["series"]["attitude_error"] = {
-      {"unit", "arcsec"}, {"t_s", att_a.t_s}, {"uncalibrated", att_b.err_arcsec}, {"calibrated", att_a.err_arcsec}};
+  r.diagnostics["series"]["attitude_error"] = {{"unit", "arcsec"},
+                                               {"t_s", att_a.t_s},
+                                               {"uncalibrated", att_b.err_arcsec},
+                                               {"calibrated", att_a.err_arcsec}};
 
   // Issue-7 targets.
   double drift_rel = 0.0, dk_ppm = 0.0, psi_as = 0.0;
   for (int k = 0; k < 3; ++k) {
-    drift_rel = std::max(drift_rel, std::abs(cal.drift_rads(k) - cfg.fog.drift_rads(k)) / cfg.fog.drift_rads.norm());
+    drift_rel =
+        std::max(drift_rel, std::abs(cal.drift_rads(k) - cfg.fog.drift_rads(k)) / cfg.fog.drift_rads.norm());
     dk_ppm = std::max(dk_ppm, units::to_ppm(std::abs(cal.dK(k) - cfg.fog.dK(k))));
     psi_as = std::max(psi_as, units::rad_to_arcsec(std::abs(cal.psi_rad(k) - sim.truth.psi_rad(k))));
   }
-  const bool ok_d = drift_rel <= 0.01, ok_k = cal.sf_done && dk_ppm <= 20.0, ok_p = cal.psi_done && psi_as <= 5.0;
-  r.diagnostics["targets"] = {
-      {"drift_max_error_fraction_of_norm", drift_rel}, {"drift_limit", 0.01}, {"drift_met", ok_d},
-      {"dK_max_error_ppm", dk_ppm}, {"dK_limit_ppm", 20.0}, {"dK_met", ok_k},
-      {"psi_max_error_arcsec", psi_as}, {"psi_limit_arcsec", 5.0}, {"psi_met", ok_p}};
+  const bool ok_d = drift_rel <= 0.01, ok_k = cal.sf_done && dk_ppm <= 20.0,
+             ok_p = cal.psi_done && psi_as <= 5.0;
+  r.diagnostics["targets"] = {{"drift_max_error_fraction_of_norm", drift_rel},
+                              {"drift_limit", 0.01},
+                              {"drift_met", ok_d},
+                              {"dK_max_error_ppm", dk_ppm},
+                              {"dK_limit_ppm", 20.0},
+                              {"dK_met", ok_k},
+                              {"psi_max_error_arcsec", psi_as},
+                              {"psi_limit_arcsec", 5.0},
+                              {"psi_met", ok_p}};
   r.diagnostics["scenario"] = {{"seed", cfg.seed},
                                {"duration_s", cfg.duration_s},
                                {"samples", sim.telemetry.size()},

@@ -19,7 +19,6 @@
 #pragma once
 
 #include <cstdint>
-
 #include <nlohmann/json.hpp>
 
 #include "procedures/pipelines/orbital_calibration.hpp"
@@ -31,7 +30,7 @@ namespace fogrig::pipelines::orbital {
 struct ScenarioConfig {
   std::uint64_t seed = 42;
   double duration_s = 2400.0;
-  FogErrors fog;                      // defaults set by paper_defaults()
+  FogErrors fog;  // defaults set by paper_defaults()
   double gyro_arw_deg_rth = 0.005;
   double gyro_bias_instability_dph = 0.0;
   double gyro_rate_hz = 200.0;
@@ -43,7 +42,7 @@ struct ScenarioConfig {
   double st_outages_per_h = 2.0;
   double st_outage_mean_s = 20.0;
   Vec3 st_boresight = Vec3(1.0, 1.0, 1.0).normalized();
-  double star_ra_deg = 279.2347;   // Vega
+  double star_ra_deg = 279.2347;  // Vega
   double star_dec_deg = 38.7837;
   double hold_s = 600.0;
   double post_hold_s = 60.0;

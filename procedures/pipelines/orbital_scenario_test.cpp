@@ -29,8 +29,11 @@ void expect_targets(const Result& r, const ScenarioConfig& cfg) {
 TEST(OrbitalScenario, PaperDefaultsMeetTargets) {
   const ScenarioConfig cfg = ScenarioConfig::paper_defaults();
   const Result r = run_scenario(cfg);
-  std::cout << r.to_json()["parameters"].dump(1) << "\n" << r.diagnostics["accuracy"].dump(1) << "\n"
-            << r.diagnostics["notes"].dump() << "\n" << r.diagnostics["segments"].dump() << "\n" << r.verdict << "\n";
+  std::cout << r.to_json()["parameters"].dump(1) << "\n"
+            << r.diagnostics["accuracy"].dump(1) << "\n"
+            << r.diagnostics["notes"].dump() << "\n"
+            << r.diagnostics["segments"].dump() << "\n"
+            << r.verdict << "\n";
   expect_targets(r, cfg);
 }
 
@@ -126,11 +129,13 @@ TEST(OrbitalTelemetry, CsvErrorsNameTheProblem) {
   EXPECT_NE(msg("t_s,wx_rads,wy_rads,q0,q1,q2,q3,st_valid\n").find("'wz_rads'"), std::string::npos);
   EXPECT_NE(msg("t_s,wx_rads,wy_rads,wz_rads,q0,q1,q2,q3,st_valid\n0,1,2,x,1,0,0,0,1\n").find("line 2"),
             std::string::npos);
-  EXPECT_NE(msg("t_s,wx_rads,wy_rads,wz_rads,q0,q1,q2,q3,st_valid\n0,0,0,0,2,0,0,0,1\n0.1,0,0,0,,,,,0\n").find("not unit"),
+  EXPECT_NE(msg("t_s,wx_rads,wy_rads,wz_rads,q0,q1,q2,q3,st_valid\n0,0,0,0,2,0,0,0,1\n0.1,0,0,0,,,,,0\n")
+                .find("not unit"),
             std::string::npos);
   // The raw four-gyro form maps through the least-squares matrix.
-  std::istringstream raw("# comment\nt_s,g1_rads,g2_rads,g3_rads,g4_rads,q0,q1,q2,q3,st_valid\n"
-                         "0,0,0,0,0,1,0,0,0,1\n0.005,1,2,3,-3.4641016151377544,,,,,0\n");
+  std::istringstream raw(
+      "# comment\nt_s,g1_rads,g2_rads,g3_rads,g4_rads,q0,q1,q2,q3,st_valid\n"
+      "0,0,0,0,0,1,0,0,0,1\n0.005,1,2,3,-3.4641016151377544,,,,,0\n");
   const Telemetry tm = read_telemetry_csv(raw);
   ASSERT_EQ(tm.size(), 2u);
   EXPECT_NEAR(tm.omega_rads[1].x(), 1.0, 1e-12);

@@ -39,11 +39,11 @@ Mat43 fog_axes();
 Mat34 fog_pinv(const Mat43& axes);
 
 struct FogErrors {
-  Vec3 drift_rads = Vec3::Zero();     // Δω
-  Vec3 dK = Vec3::Zero();             // diagonal of δK_ω (unitless; ω* ∝ (1 − δK))
-  Mat3 dPsi = Mat3::Zero();           // δΨ_ω (skew misalignment of the gyro triad)
-  double arw_rad_rts = 0.0;           // per gyro
-  double bias_instability_rads = 0.0; // per gyro
+  Vec3 drift_rads = Vec3::Zero();      // Δω
+  Vec3 dK = Vec3::Zero();              // diagonal of δK_ω (unitless; ω* ∝ (1 − δK))
+  Mat3 dPsi = Mat3::Zero();            // δΨ_ω (skew misalignment of the gyro triad)
+  double arw_rad_rts = 0.0;            // per gyro
+  double bias_instability_rads = 0.0;  // per gyro
 };
 
 class FogUnit {
@@ -65,13 +65,13 @@ class FogUnit {
 
 struct StarTrackerParams {
   double rate_hz = 5.0;
-  Vec3 misalignment_rad = Vec3::Zero();         // ψ_S: q_B_S = exp(ψ_S)
-  double noise_rad = 0.0;                       // 1σ per cross-boresight axis
-  double roll_noise_factor = 1.0;               // σ about the boresight / σ across it
+  Vec3 misalignment_rad = Vec3::Zero();  // ψ_S: q_B_S = exp(ψ_S)
+  double noise_rad = 0.0;                // 1σ per cross-boresight axis
+  double roll_noise_factor = 1.0;        // σ about the boresight / σ across it
   Vec3 boresight_B = Vec3(1.0, 1.0, 1.0).normalized();
-  double max_rate_rads = 0.0349;                // 2 °/s: above it the tracker loses lock
-  double outages_per_h = 0.0;                   // mean rate of random outages
-  double outage_mean_s = 20.0;                  // mean outage length (exponential)
+  double max_rate_rads = 0.0349;  // 2 °/s: above it the tracker loses lock
+  double outages_per_h = 0.0;     // mean rate of random outages
+  double outage_mean_s = 20.0;    // mean outage length (exponential)
 };
 
 class StarTracker {

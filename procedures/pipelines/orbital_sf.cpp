@@ -1,8 +1,7 @@
 // Scale factor from 360° manoeuvres (orbital_calibration.hpp, step 3).
+#include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
-
-#include <Eigen/Dense>
 
 #include "procedures/pipelines/orbital_internal.hpp"
 
@@ -85,7 +84,8 @@ void estimate_scale_factor(const Telemetry& tm, const OrbitalOptions& opt, Orbit
         scatter_n += na + nb;
       }
       Vec3 integral = Vec3::Zero();
-      for (std::size_t i = t.a + 1; i <= t.b; ++i) integral += cal.corrected(tm.omega_rads[i]) * (tm.t_s[i] - tm.t_s[i - 1]);
+      for (std::size_t i = t.a + 1; i <= t.b; ++i)
+        integral += cal.corrected(tm.omega_rads[i]) * (tm.t_s[i] - tm.t_s[i - 1]);
       const Vec3 u = integral.normalized();
       const double theta_g = integral.dot(u);
       const Quat dG = G[t.a].conjugate() * G[t.b];

@@ -1,11 +1,10 @@
 #include "procedures/pipelines/orbital_spacecraft.hpp"
 
+#include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
 #include <numbers>
 #include <stdexcept>
-
-#include <Eigen/Dense>
 
 namespace fogrig::pipelines::orbital {
 
@@ -44,7 +43,8 @@ void SpacecraftParams::validate() const {
   }
   Eigen::SelfAdjointEigenSolver<Mat3> eh(0.5 * (hub + hub.transpose()));
   if (eh.eigenvalues().minCoeff() <= 0.0)
-    throw std::invalid_argument("spacecraft: flex coupling too large (hub inertia I - L*L^T not positive definite)");
+    throw std::invalid_argument(
+        "spacecraft: flex coupling too large (hub inertia I - L*L^T not positive definite)");
   if (!(torque_limit_nm > 0.0)) throw std::invalid_argument("spacecraft: torque_limit_nm must be > 0");
 }
 
@@ -191,7 +191,8 @@ Reference ManoeuvreProfile::at(double t_s) const {
   return r;
 }
 
-Vec3 AttitudeController::torque(const SpacecraftParams& sc, const SpacecraftState& s, const Reference& ref) const {
+Vec3 AttitudeController::torque(const SpacecraftParams& sc, const SpacecraftState& s,
+                                const Reference& ref) const {
   Quat qe = ref.q_I_R.conjugate() * s.q_I_B;
   if (qe.w() < 0.0) qe.coeffs() = -qe.coeffs();
   const Mat3 R_B_R = qe.conjugate().toRotationMatrix();

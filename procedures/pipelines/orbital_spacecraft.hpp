@@ -44,8 +44,8 @@ struct SpacecraftParams {
 
 struct SpacecraftState {
   Quat q_I_B = Quat::Identity();
-  Vec3 omega_B = Vec3::Zero();      // rad/s, body axes
-  Eigen::VectorXd x;                // modal coordinates
+  Vec3 omega_B = Vec3::Zero();  // rad/s, body axes
+  Eigen::VectorXd x;            // modal coordinates
   Eigen::VectorXd xdot;
 };
 
@@ -77,12 +77,12 @@ class Spacecraft {
 struct ManoeuvreSegment {
   enum class Kind { hold, slew };
   Kind kind = Kind::hold;
-  std::string label;                 // "hold", "sf", "slew"
-  double duration_s = 0.0;           // hold length; for a slew computed from the profile
-  Vec3 axis_B = Vec3::UnitX();       // slew axis, body (unit)
-  double angle_rad = 0.0;            // slew angle
-  double rate_rads = 0.0;            // cruise rate
-  double acc_rads2 = 0.0;            // acceleration
+  std::string label;            // "hold", "sf", "slew"
+  double duration_s = 0.0;      // hold length; for a slew computed from the profile
+  Vec3 axis_B = Vec3::UnitX();  // slew axis, body (unit)
+  double angle_rad = 0.0;       // slew angle
+  double rate_rads = 0.0;       // cruise rate
+  double acc_rads2 = 0.0;       // acceleration
 };
 
 struct Reference {
@@ -106,7 +106,7 @@ class ManoeuvreProfile {
 
  private:
   std::vector<ManoeuvreSegment> segs_;
-  std::vector<double> starts_;   // size n+1
+  std::vector<double> starts_;  // size n+1
   std::vector<Quat> q_starts_;
 };
 

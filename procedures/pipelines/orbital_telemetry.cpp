@@ -1,8 +1,8 @@
 #include "procedures/pipelines/orbital_telemetry.hpp"
 
 #include <charconv>
-#include <cstdio>
 #include <cmath>
+#include <cstdio>
 #include <istream>
 #include <map>
 #include <ostream>
@@ -89,8 +89,9 @@ Telemetry read_telemetry_csv(std::istream& in) {
   };
   const bool raw = idx.count("g1_rads") != 0;
   std::vector<std::size_t> rate_cols;
-  std::vector<std::string> rate_names = raw ? std::vector<std::string>{"g1_rads", "g2_rads", "g3_rads", "g4_rads"}
-                                            : std::vector<std::string>{"wx_rads", "wy_rads", "wz_rads"};
+  std::vector<std::string> rate_names =
+      raw ? std::vector<std::string>{"g1_rads", "g2_rads", "g3_rads", "g4_rads"}
+          : std::vector<std::string>{"wx_rads", "wy_rads", "wz_rads"};
   for (const auto& c : rate_names) rate_cols.push_back(need(c));
   const std::size_t ct = need("t_s"), cv = need("st_valid");
   const std::size_t cq[4] = {need("q0"), need("q1"), need("q2"), need("q3")};
@@ -103,7 +104,8 @@ Telemetry read_telemetry_csv(std::istream& in) {
     const auto cols = split(line);
     auto get = [&](std::size_t c, const std::string& name) -> const std::string& {
       if (c >= cols.size())
-        throw TelemetryFormatError("telemetry line " + std::to_string(lineno) + ": missing column '" + name + "'");
+        throw TelemetryFormatError("telemetry line " + std::to_string(lineno) + ": missing column '" + name +
+                                   "'");
       return cols[c];
     };
     const double t = number(get(ct, "t_s"), lineno, "t_s");
@@ -111,13 +113,13 @@ Telemetry read_telemetry_csv(std::istream& in) {
     if (raw) {
       Vec4 g;
       for (int j = 0; j < 4; ++j)
-        g(j) = number(get(rate_cols[static_cast<std::size_t>(j)], rate_names[static_cast<std::size_t>(j)]), lineno,
-                      rate_names[static_cast<std::size_t>(j)]);
+        g(j) = number(get(rate_cols[static_cast<std::size_t>(j)], rate_names[static_cast<std::size_t>(j)]),
+                      lineno, rate_names[static_cast<std::size_t>(j)]);
       w = pinv * g;
     } else {
       for (int k = 0; k < 3; ++k)
-        w(k) = number(get(rate_cols[static_cast<std::size_t>(k)], rate_names[static_cast<std::size_t>(k)]), lineno,
-                      rate_names[static_cast<std::size_t>(k)]);
+        w(k) = number(get(rate_cols[static_cast<std::size_t>(k)], rate_names[static_cast<std::size_t>(k)]),
+                      lineno, rate_names[static_cast<std::size_t>(k)]);
     }
     const double vflag = number(get(cv, "st_valid"), lineno, "st_valid");
     if (vflag != 0.0 && vflag != 1.0)
@@ -131,8 +133,8 @@ Telemetry read_telemetry_csv(std::istream& in) {
       q = core::Quat(v[0], v[1], v[2], v[3]);
       const double norm = q.norm();
       if (std::abs(norm - 1.0) > 1e-3)
-        throw TelemetryFormatError("telemetry line " + std::to_string(lineno) + ": quaternion q0..q3 is not unit (|q| = " +
-                                   std::to_string(norm) + ")");
+        throw TelemetryFormatError("telemetry line " + std::to_string(lineno) +
+                                   ": quaternion q0..q3 is not unit (|q| = " + std::to_string(norm) + ")");
       q.normalize();
     }
     tm.push(t, w, q, valid);
@@ -152,8 +154,8 @@ void write_telemetry_csv(std::ostream& out, const Telemetry& tm) {
     const auto& w = tm.omega_rads[i];
     if (tm.st_valid[i]) {
       const auto& q = tm.st_q[i];
-      std::snprintf(buf, sizeof buf, "%.6f,%.12e,%.12e,%.12e,%.15f,%.15f,%.15f,%.15f,1\n", tm.t_s[i], w.x(), w.y(),
-                    w.z(), q.w(), q.x(), q.y(), q.z());
+      std::snprintf(buf, sizeof buf, "%.6f,%.12e,%.12e,%.12e,%.15f,%.15f,%.15f,%.15f,1\n", tm.t_s[i], w.x(),
+                    w.y(), w.z(), q.w(), q.x(), q.y(), q.z());
     } else {
       std::snprintf(buf, sizeof buf, "%.6f,%.12e,%.12e,%.12e,,,,,0\n", tm.t_s[i], w.x(), w.y(), w.z());
     }

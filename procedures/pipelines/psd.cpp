@@ -6,14 +6,14 @@
 #include <numbers>
 #include <stdexcept>
 #include <string>
-
 #include <unsupported/Eigen/FFT>
 
 namespace fogrig::pipelines {
 
 Spectrum welch_psd(std::span<const double> x, double rate_hz, const WelchOptions& options) {
   if (!(rate_hz > 0.0)) throw std::invalid_argument("psd: rate_hz must be > 0");
-  if (!(options.overlap >= 0.0 && options.overlap < 1.0)) throw std::invalid_argument("psd: overlap must be in [0, 1)");
+  if (!(options.overlap >= 0.0 && options.overlap < 1.0))
+    throw std::invalid_argument("psd: overlap must be in [0, 1)");
   std::size_t len = options.segment;
   if (len == 0) {
     len = 16;
@@ -22,7 +22,8 @@ Spectrum welch_psd(std::span<const double> x, double rate_hz, const WelchOptions
   if (len < 4 || x.size() < len)
     throw std::invalid_argument("psd: " + std::to_string(x.size()) + " samples are too few for segments of " +
                                 std::to_string(len));
-  const auto step = std::max<std::size_t>(1, static_cast<std::size_t>(std::lround(static_cast<double>(len) * (1.0 - options.overlap))));
+  const auto step = std::max<std::size_t>(
+      1, static_cast<std::size_t>(std::lround(static_cast<double>(len) * (1.0 - options.overlap))));
   std::vector<double> w(len);
   double w2 = 0.0;
   for (std::size_t i = 0; i < len; ++i) {
@@ -86,7 +87,8 @@ double band_median(const Spectrum& s, double f_lo_hz, double f_hi_hz) {
   for (std::size_t k = 0; k < s.f_hz.size(); ++k)
     if (s.f_hz[k] >= f_lo_hz && s.f_hz[k] <= f_hi_hz) v.push_back(s.psd[k]);
   if (v.empty())
-    throw std::invalid_argument("psd: no bins between " + std::to_string(f_lo_hz) + " and " + std::to_string(f_hi_hz) + " Hz");
+    throw std::invalid_argument("psd: no bins between " + std::to_string(f_lo_hz) + " and " +
+                                std::to_string(f_hi_hz) + " Hz");
   const auto mid = v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2);
   std::nth_element(v.begin(), mid, v.end());
   return *mid;
@@ -101,10 +103,13 @@ double band_mean(const Spectrum& s, double f_lo_hz, double f_hi_hz) {
       ++n;
     }
   if (n == 0)
-    throw std::invalid_argument("psd: no bins between " + std::to_string(f_lo_hz) + " and " + std::to_string(f_hi_hz) + " Hz");
+    throw std::invalid_argument("psd: no bins between " + std::to_string(f_lo_hz) + " and " +
+                                std::to_string(f_hi_hz) + " Hz");
   return sum / static_cast<double>(n);
 }
 
-double noise_density_deg_rth(double white_psd_dph2_per_hz) { return std::sqrt(white_psd_dph2_per_hz / 2.0) / 60.0; }
+double noise_density_deg_rth(double white_psd_dph2_per_hz) {
+  return std::sqrt(white_psd_dph2_per_hz / 2.0) / 60.0;
+}
 
 }  // namespace fogrig::pipelines

@@ -20,7 +20,7 @@ struct WelchOptions {
 
 struct Spectrum {
   std::vector<double> f_hz;
-  std::vector<double> psd;  // unit²/Hz, one-sided
+  std::vector<double> psd;   // unit²/Hz, one-sided
   std::size_t segments = 0;  // segments averaged (0 after log_decimate)
 };
 

@@ -1,10 +1,10 @@
 #include "procedures/pipelines/psd.hpp"
 
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <numbers>
 #include <random>
-
-#include <gtest/gtest.h>
 
 namespace fogrig::pipelines {
 namespace {
@@ -32,7 +32,8 @@ TEST(Psd, WhiteNoiseLevelAndParseval) {
 TEST(Psd, SineLandsInItsBinWithItsPower) {
   const double fs = 100.0, f0 = 12.5, a = 3.0;  // f0 on a bin of the 1024-point segments
   std::vector<double> x(16384);
-  for (std::size_t i = 0; i < x.size(); ++i) x[i] = a * std::sin(2.0 * std::numbers::pi * f0 * static_cast<double>(i) / fs);
+  for (std::size_t i = 0; i < x.size(); ++i)
+    x[i] = a * std::sin(2.0 * std::numbers::pi * f0 * static_cast<double>(i) / fs);
   const Spectrum s = welch_psd(x, fs, {.segment = 1024});
   std::size_t peak = 0;
   double power = 0.0;

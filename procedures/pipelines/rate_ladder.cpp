@@ -35,9 +35,9 @@ Result analyze_rate_ladder(const RunData& data, const RateLadderOptions& opt) {
       if (std::abs(a.dot(up_axis_P(c.setup))) <= 0.5) continue;
       const double T = static_cast<double>(s.samples()) / data.rate_hz;
       const double turn = units::dps_to_rads(*c.rate_dps) * T;
-      v_in.push_back(turn_reference_angles(data.site, c.setup, units::deg_to_rad(c.azimuth_deg.value_or(0.0)),
-                                           turn, T) /
-                     T);
+      v_in.push_back(
+          turn_reference_angles(data.site, c.setup, units::deg_to_rad(c.azimuth_deg.value_or(0.0)), turn, T) /
+          T);
       w_out.push_back(mean_of(s.rate_rads[g - 1], s.label));
       used.push_back(&s);
       ups.conservativeResize(3, ups.cols() + 1);
@@ -47,8 +47,9 @@ Result analyze_rate_ladder(const RunData& data, const RateLadderOptions& opt) {
     int pos = 0, neg = 0;
     for (const auto& v : v_in) (a.dot(v) > 0 ? pos : neg)++;
     if (v_in.size() < 4 || pos == 0 || neg == 0)
-      throw std::invalid_argument("rate-ladder: gyro " + std::to_string(g) + " needs ≥ 4 rates of both signs, has " +
-                                  std::to_string(pos) + " positive and " + std::to_string(neg) + " negative");
+      throw std::invalid_argument("rate-ladder: gyro " + std::to_string(g) +
+                                  " needs ≥ 4 rates of both signs, has " + std::to_string(pos) +
+                                  " positive and " + std::to_string(neg) + " negative");
     // Along three independent rotation axes (the skew gyro in the Z, X and Y setups) the
     // sensitivity vector s = (1 + k)·a itself is fitted: no prior axis needed.
     const bool vector = matrix_rank(ups) == 3 && v_in.size() >= 6;
@@ -93,20 +94,26 @@ Result analyze_rate_ladder(const RunData& data, const RateLadderOptions& opt) {
       k = f.x(0), k_se = se(0), k2 = f.x(1), k2_se = se(1), bias = f.x(2);
     }
     double max_res = 0;
-    for (Eigen::Index i = 0; i < f.residuals.size(); ++i) max_res = std::max(max_res, std::abs(f.residuals(i)));
+    for (Eigen::Index i = 0; i < f.residuals.size(); ++i)
+      max_res = std::max(max_res, std::abs(f.residuals(i)));
     const std::string gs = "_g" + std::to_string(g);
     auto opt_se = [&](double v) { return std::isfinite(v) ? std::optional<double>(v) : std::nullopt; };
     res.parameters.push_back({"sf" + gs, "ppm", units::to_ppm(k), opt_se(units::to_ppm(k_se)), std::nullopt});
-    res.parameters.push_back({"sf_asym" + gs, "ppm", units::to_ppm(k2), opt_se(units::to_ppm(k2_se)), std::nullopt});
-    res.parameters.push_back({"sf_nonlin" + gs, "ppm", units::to_ppm(max_res / fs), std::nullopt, std::nullopt});
+    res.parameters.push_back(
+        {"sf_asym" + gs, "ppm", units::to_ppm(k2), opt_se(units::to_ppm(k2_se)), std::nullopt});
+    res.parameters.push_back(
+        {"sf_nonlin" + gs, "ppm", units::to_ppm(max_res / fs), std::nullopt, std::nullopt});
     nlohmann::json pts = nlohmann::json::array();
     for (std::size_t i = 0; i < n; ++i)
-      pts.push_back({{"label", used[i]->label}, {"rate_dps", *used[i]->conditions.rate_dps},
+      pts.push_back({{"label", used[i]->label},
+                     {"rate_dps", *used[i]->conditions.rate_dps},
                      {"input_dps", units::rads_to_dps(dir.dot(v_in[i]))},
                      {"output_dps", units::rads_to_dps(w_out[i])}});
-    nlohmann::json gj = {{"points", pts}, {"bias_dph", units::rads_to_dph(bias)},
-                         {"residual_rms_dps", units::rads_to_dps(f.rms)},
-                         {"method", vector ? "sensitivity vector (three rotation axes)" : "along the prior axis"}};
+    nlohmann::json gj = {
+        {"points", pts},
+        {"bias_dph", units::rads_to_dph(bias)},
+        {"residual_rms_dps", units::rads_to_dps(f.rms)},
+        {"method", vector ? "sensitivity vector (three rotation axes)" : "along the prior axis"}};
     if (vector) {
       gj["sensitivity_vector"] = {sens.x(), sens.y(), sens.z()};
       gj["axis"] = {dir.x(), dir.y(), dir.z()};
@@ -130,16 +137,17 @@ Result analyze_rate_ladder(const RunData& data, const RateLadderOptions& opt) {
         }
         const Eigen::Matrix2d cov = J * f.cov.topLeftCorner<3, 3>() * J.transpose();
         for (int c = 0; c < 2; ++c)
-          res.parameters.push_back({c == 0 ? "d42" : "d43", "arcsec", units::rad_to_arcsec(d(c)),
-                                    opt_se(f.dof > 0 ? units::rad_to_arcsec(std::sqrt(cov(c, c))) : std::nan("")),
-                                    std::nullopt});
+          res.parameters.push_back(
+              {c == 0 ? "d42" : "d43", "arcsec", units::rad_to_arcsec(d(c)),
+               opt_se(f.dof > 0 ? units::rad_to_arcsec(std::sqrt(cov(c, c))) : std::nan("")), std::nullopt});
       }
     }
     per["g" + std::to_string(g)] = gj;
     verdict += printf_string("gyro %d: SF error %.1f ppm, asymmetry %.1f ppm, non-linearity %.1f ppm FS; ", g,
                              units::to_ppm(k), units::to_ppm(k2), units::to_ppm(max_res / fs));
   }
-  if (res.parameters.empty()) throw std::invalid_argument("rate-ladder: no segments of kind \"rate\" with rate_dps");
+  if (res.parameters.empty())
+    throw std::invalid_argument("rate-ladder: no segments of kind \"rate\" with rate_dps");
   res.diagnostics = {{"gyros", per}, {"full_scale_dps", opt.full_scale_dps}};
   res.verdict = verdict;
   return res;

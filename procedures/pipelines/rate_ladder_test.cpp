@@ -1,9 +1,9 @@
 #include "procedures/pipelines/rate_ladder.hpp"
 
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <random>
-
-#include <gtest/gtest.h>
 
 #include "core/units.hpp"
 #include "procedures/pipelines/synthetic.hpp"
@@ -13,7 +13,8 @@ namespace {
 
 SyntheticConfig ladder_config(std::uint64_t seed, bool noise, double rate_hz) {
   std::mt19937_64 rng(seed);
-  std::uniform_real_distribution<double> bias(-1.0, 1.0), sf(-500.0, 500.0), asym(-20.0, 20.0), mis(-3e-4, 3e-4);
+  std::uniform_real_distribution<double> bias(-1.0, 1.0), sf(-500.0, 500.0), asym(-20.0, 20.0),
+      mis(-3e-4, 3e-4);
   SyntheticConfig c;
   c.seed = seed;
   c.noise = noise;
@@ -25,7 +26,8 @@ SyntheticConfig ladder_config(std::uint64_t seed, bool noise, double rate_hz) {
     g.arw_deg_rth = 0.005;
     g.bias_instability_dph = 0.02;
   }
-  for (double* d : {&c.misalignment.d12, &c.misalignment.d21, &c.misalignment.d31, &c.misalignment.d42}) *d = mis(rng);
+  for (double* d : {&c.misalignment.d12, &c.misalignment.d21, &c.misalignment.d31, &c.misalignment.d42})
+    *d = mis(rng);
   return c;
 }
 
@@ -87,7 +89,8 @@ TEST(RateLadder, SkewGyroNeedsNoPriorAxes) {
     worst_sf = std::max(worst_sf, std::abs(sf->estimate - c.gyros[3].sf_ppm));
     worst_asym = std::max(worst_asym, std::abs(asym->estimate - c.gyros[3].asym_ppm));
     worst_z = std::max(worst_z, std::abs(sf->estimate - c.gyros[3].sf_ppm) / *sf->std_error);
-    for (const auto& [name, truth] : {std::pair{"d42", c.misalignment.d42}, std::pair{"d43", c.misalignment.d43}}) {
+    for (const auto& [name, truth] :
+         {std::pair{"d42", c.misalignment.d42}, std::pair{"d43", c.misalignment.d43}}) {
       const Parameter* d = r.find(name);
       ASSERT_NE(d, nullptr) << name;
       worst_angle = std::max(worst_angle, std::abs(d->estimate - units::rad_to_arcsec(truth)));
@@ -101,9 +104,10 @@ TEST(RateLadder, SkewGyroNeedsNoPriorAxes) {
     // With the axes given the skew gyro's vector fit gives the same answer.
     EXPECT_NEAR(given.find("sf_g4")->estimate, sf->estimate, 0.01);
   }
-  std::printf("rate ladder, skew gyro with nominal axes: worst SF error %.2f ppm (%.1f SE), asymmetry %.2f ppm, "
-              "d42/d43 %.2f arcsec; gyros 1-3 differ from the axes-given fit by %.3f ppm\n",
-              worst_sf, worst_z, worst_asym, worst_angle, worst_123);
+  std::printf(
+      "rate ladder, skew gyro with nominal axes: worst SF error %.2f ppm (%.1f SE), asymmetry %.2f ppm, "
+      "d42/d43 %.2f arcsec; gyros 1-3 differ from the axes-given fit by %.3f ppm\n",
+      worst_sf, worst_z, worst_asym, worst_angle, worst_123);
   EXPECT_LT(worst_sf, 10.0);
   EXPECT_LT(worst_asym, 5.0);
   EXPECT_LT(worst_z, 4.5);

@@ -21,9 +21,12 @@ Setup parse_setup(std::string_view s) {
 
 std::string_view to_string(Setup s) {
   switch (s) {
-    case Setup::z_up: return "Z";
-    case Setup::x_up: return "X";
-    case Setup::y_up: return "Y";
+    case Setup::z_up:
+      return "Z";
+    case Setup::x_up:
+      return "X";
+    case Setup::y_up:
+      return "Y";
   }
   return "?";
 }
@@ -38,18 +41,27 @@ Mat3 R_L_P_setup(Setup setup, double psi) {
   const Vec3 h1 = horizontal(psi - std::numbers::pi / 2.0);
   Mat3 r;
   switch (setup) {
-    case Setup::z_up: r << h0, h1, up; break;
-    case Setup::x_up: r << up, h0, h1; break;
-    case Setup::y_up: r << h1, up, h0; break;
+    case Setup::z_up:
+      r << h0, h1, up;
+      break;
+    case Setup::x_up:
+      r << up, h0, h1;
+      break;
+    case Setup::y_up:
+      r << h1, up, h0;
+      break;
   }
   return r;
 }
 
 Vec3 up_axis_P(Setup setup) {
   switch (setup) {
-    case Setup::z_up: return Vec3::UnitZ();
-    case Setup::x_up: return Vec3::UnitX();
-    case Setup::y_up: return Vec3::UnitY();
+    case Setup::z_up:
+      return Vec3::UnitZ();
+    case Setup::x_up:
+      return Vec3::UnitX();
+    case Setup::y_up:
+      return Vec3::UnitY();
   }
   return Vec3::UnitZ();
 }
@@ -117,12 +129,14 @@ void validate(const RunData& data, int min_gyros) {
   for (const auto& s : data.segments) {
     const std::string where = "segment '" + s.label + "'";
     if (static_cast<int>(s.rate_rads.size()) < min_gyros)
-      throw std::invalid_argument(where + ": needs at least " + std::to_string(min_gyros) + " gyro channels, has " +
-                                  std::to_string(s.rate_rads.size()));
+      throw std::invalid_argument(where + ": needs at least " + std::to_string(min_gyros) +
+                                  " gyro channels, has " + std::to_string(s.rate_rads.size()));
     if (gyros == 0) gyros = s.rate_rads.size();
-    if (s.rate_rads.size() != gyros) throw std::invalid_argument(where + ": gyro count differs from the first segment");
+    if (s.rate_rads.size() != gyros)
+      throw std::invalid_argument(where + ": gyro count differs from the first segment");
     for (const auto& ch : s.rate_rads)
-      if (ch.size() != s.rate_rads.front().size()) throw std::invalid_argument(where + ": channels differ in length");
+      if (ch.size() != s.rate_rads.front().size())
+        throw std::invalid_argument(where + ": channels differ in length");
     if (s.samples() == 0) throw std::invalid_argument(where + ": no samples");
   }
 }

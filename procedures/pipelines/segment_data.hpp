@@ -12,12 +12,11 @@
 #pragma once
 
 #include <cstdint>
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
 #include <string_view>
 #include <vector>
-
-#include <nlohmann/json.hpp>
 
 #include "core/earth.hpp"
 #include "core/frames.hpp"
@@ -38,13 +37,13 @@ core::Vec3 up_axis_P(Setup setup);
 
 struct SegmentConditions {
   std::optional<double> azimuth_deg;           // ψ (static) or ψ0 (turn, rate)
-  Setup setup = Setup::z_up;                    // which P axis is up
-  std::optional<bool> shield;                   // magnetic shield fitted
-  std::optional<double> temp_level_c;           // thermal: temperature level T
-  std::optional<double> grad_level_c_per_min;   // thermal: gradient level G
-  std::optional<double> rate_dps;               // table rate (signed, right-handed about up)
-  std::optional<double> turn_deg;               // measured turn angle Θ_T* (signed like the rate)
-  std::optional<int> cycle;                     // thermal: temperature cycle (1 = fit, 2 = validation)
+  Setup setup = Setup::z_up;                   // which P axis is up
+  std::optional<bool> shield;                  // magnetic shield fitted
+  std::optional<double> temp_level_c;          // thermal: temperature level T
+  std::optional<double> grad_level_c_per_min;  // thermal: gradient level G
+  std::optional<double> rate_dps;              // table rate (signed, right-handed about up)
+  std::optional<double> turn_deg;              // measured turn angle Θ_T* (signed like the rate)
+  std::optional<int> cycle;                    // thermal: temperature cycle (1 = fit, 2 = validation)
 
   // From the storage conditions JSON (keys as above, "setup": "Z"|"X"|"Y", "cycle": int; unknown keys are
   // ignored). Throws std::invalid_argument naming a key of the wrong type or a bad setup.

@@ -22,16 +22,19 @@ SyntheticRig::SyntheticRig(const SyntheticConfig& config) : config_(config) {
   }
 }
 
-void SyntheticRig::sample(SegmentData& seg, const Vec3& omega_P, const Vec3& field_P, double temp_c, double grad) {
+void SyntheticRig::sample(SegmentData& seg, const Vec3& omega_P, const Vec3& field_P, double temp_c,
+                          double grad) {
   for (std::size_t j = 0; j < axes_.size(); ++j) {
-    const double w = core::gyro_output_rads(config_.gyros[j], axes_[j], coils_[j], omega_P, field_P, temp_c, grad);
+    const double w =
+        core::gyro_output_rads(config_.gyros[j], axes_[j], coils_[j], omega_P, field_P, temp_c, grad);
     seg.rate_rads[j].push_back(noise_[j].sample(w));
     if (!seg.temp_c.empty()) seg.temp_c[j].push_back(temp_c);
   }
 }
 
-SegmentData SyntheticRig::static_segment(const std::string& label, Setup setup, double azimuth_deg, double duration_s,
-                                         bool shield, double temp_c, double grad_c_per_min) {
+SegmentData SyntheticRig::static_segment(const std::string& label, Setup setup, double azimuth_deg,
+                                         double duration_s, bool shield, double temp_c,
+                                         double grad_c_per_min) {
   SegmentData seg;
   seg.label = label;
   seg.kind = "static";

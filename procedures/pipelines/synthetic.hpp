@@ -42,8 +42,9 @@ class SyntheticRig {
                              double rate_dps, double angle_deg, double temp_c = 25.0);
   // A static segment whose gyro temperature follows temp_c(t) (t from the segment start, s);
   // the gradient is its derivative. Conditions carry the given levels.
-  SegmentData thermal_segment(const std::string& label, double duration_s, const std::function<double(double)>& temp_c,
-                              double temp_level_c, double grad_level_c_per_min);
+  SegmentData thermal_segment(const std::string& label, double duration_s,
+                              const std::function<double(double)>& temp_c, double temp_level_c,
+                              double grad_level_c_per_min);
 
   const SyntheticConfig& config() const { return config_; }
   // The true sensitive axes and coil directions (P frame).
@@ -51,7 +52,8 @@ class SyntheticRig {
 
  private:
   // One sample of every gyro for attitude R_L_P, body rate ω_P and field in P.
-  void sample(SegmentData& seg, const core::Vec3& omega_P, const core::Vec3& field_P, double temp_c, double grad);
+  void sample(SegmentData& seg, const core::Vec3& omega_P, const core::Vec3& field_P, double temp_c,
+              double grad);
 
   SyntheticConfig config_;
   std::vector<core::Vec3> axes_;

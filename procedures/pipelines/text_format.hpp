@@ -11,7 +11,8 @@ namespace fogrig::pipelines {
 #if defined(__GNUC__)
 __attribute__((format(printf, 1, 2)))
 #endif
-inline std::string printf_string(const char* format, ...) {
+inline std::string
+printf_string(const char* format, ...) {
   va_list args;
   va_start(args, format);
   va_list copy;

@@ -1,13 +1,12 @@
 #include "procedures/pipelines/thermal_anova.hpp"
 
+#include <Eigen/QR>
 #include <algorithm>
+#include <boost/math/distributions/fisher_f.hpp>
 #include <cmath>
 #include <limits>
 #include <map>
 #include <stdexcept>
-
-#include <Eigen/QR>
-#include <boost/math/distributions/fisher_f.hpp>
 
 namespace fogrig::pipelines {
 
@@ -48,9 +47,16 @@ Prepared prepare(const std::vector<AnovaCell>& in) {
   Prepared p;
   p.N = static_cast<long long>(N);
   std::map<long long, int> ti, gi;
-  for (auto& [k, v] : tl) { ti[k] = static_cast<int>(p.t_levels.size()); p.t_levels.push_back(v); }
-  for (auto& [k, v] : gl) { gi[k] = static_cast<int>(p.g_levels.size()); p.g_levels.push_back(v); }
-  if (p.t_levels.size() < 2) throw std::invalid_argument("thermal ANOVA: needs at least 2 temperature levels");
+  for (auto& [k, v] : tl) {
+    ti[k] = static_cast<int>(p.t_levels.size());
+    p.t_levels.push_back(v);
+  }
+  for (auto& [k, v] : gl) {
+    gi[k] = static_cast<int>(p.g_levels.size());
+    p.g_levels.push_back(v);
+  }
+  if (p.t_levels.size() < 2)
+    throw std::invalid_argument("thermal ANOVA: needs at least 2 temperature levels");
   if (p.g_levels.size() < 2) throw std::invalid_argument("thermal ANOVA: needs at least 2 gradient levels");
   for (const auto& [key, segs] : by_level) {
     Prepared::Cell c;
@@ -150,8 +156,8 @@ PaperAnova paper_anova(const std::vector<AnovaCell>& in) {
   a.nuTG = a.nu0 - a.nue - a.nuT - a.nuG;
   if (a.nuTG < 1)
     throw std::invalid_argument("thermal ANOVA: no degrees of freedom left for the interaction (cells " +
-                                std::to_string(a.n) + " for " + std::to_string(a.u1) + "×" + std::to_string(a.u2) +
-                                " levels); add cells");
+                                std::to_string(a.n) + " for " + std::to_string(a.u1) + "×" +
+                                std::to_string(a.u2) + " levels); add cells");
   a.s0_2 = static_cast<double>(ss0 / a.nu0);
   a.se_2 = static_cast<double>(se_sum / a.n);
   a.sT_2 = static_cast<double>(a.u2 * N / a.nuT * ssT);
@@ -182,8 +188,10 @@ ModelFit fit_cells(const Prepared& p, bool t, bool g, bool tg, long double ssw) 
     const auto& c = p.cells[static_cast<std::size_t>(r)];
     int k = 0;
     A(r, k++) = 1.0;
-    if (t) for (int l = 1; l < u1; ++l) A(r, k++) = c.j == l;
-    if (g) for (int l = 1; l < u2; ++l) A(r, k++) = c.g == l;
+    if (t)
+      for (int l = 1; l < u1; ++l) A(r, k++) = c.j == l;
+    if (g)
+      for (int l = 1; l < u2; ++l) A(r, k++) = c.g == l;
     if (tg)
       for (int l = 1; l < u1; ++l)
         for (int m = 1; m < u2; ++m) A(r, k++) = (c.j == l && c.g == m);
@@ -234,8 +242,12 @@ bool thermal_factor_significant(const PaperAnova& a) {
 
 namespace {
 nlohmann::json test_json(const FTest& t) {
-  return {{"name", t.name}, {"statistic", t.statistic}, {"dof", {t.dof1, t.dof2}}, {"critical_5", t.critical_5},
-          {"critical_1", t.critical_1}, {"p_value", t.p_value}};
+  return {{"name", t.name},
+          {"statistic", t.statistic},
+          {"dof", {t.dof1, t.dof2}},
+          {"critical_5", t.critical_5},
+          {"critical_1", t.critical_1},
+          {"p_value", t.p_value}};
 }
 nlohmann::json nan_null(const std::vector<std::vector<double>>& m) {
   nlohmann::json j = nlohmann::json::array();
@@ -249,10 +261,23 @@ nlohmann::json nan_null(const std::vector<std::vector<double>>& m) {
 }  // namespace
 
 nlohmann::json to_json(const PaperAnova& a) {
-  return {{"temp_levels_c", a.temp_levels}, {"grad_levels_c_per_min", a.grad_levels}, {"u1", a.u1}, {"u2", a.u2},
-          {"cells", a.n}, {"N", a.N}, {"M", a.M}, {"row_means", a.row_means}, {"col_means", a.col_means},
-          {"cell_means", nan_null(a.cell_means)}, {"cell_segments", a.cell_segments}, {"grand_mean", a.grand_mean},
-          {"s0_2", a.s0_2}, {"se_2", a.se_2}, {"sT_2", a.sT_2}, {"sG_2", a.sG_2}, {"sTG_2", a.sTG_2},
+  return {{"temp_levels_c", a.temp_levels},
+          {"grad_levels_c_per_min", a.grad_levels},
+          {"u1", a.u1},
+          {"u2", a.u2},
+          {"cells", a.n},
+          {"N", a.N},
+          {"M", a.M},
+          {"row_means", a.row_means},
+          {"col_means", a.col_means},
+          {"cell_means", nan_null(a.cell_means)},
+          {"cell_segments", a.cell_segments},
+          {"grand_mean", a.grand_mean},
+          {"s0_2", a.s0_2},
+          {"se_2", a.se_2},
+          {"sT_2", a.sT_2},
+          {"sG_2", a.sG_2},
+          {"sTG_2", a.sTG_2},
           {"dof", {{"nu0", a.nu0}, {"nue", a.nue}, {"nuT", a.nuT}, {"nuG", a.nuG}, {"nuTG", a.nuTG}}},
           {"tests", {test_json(a.F_T), test_json(a.F_G), test_json(a.F_TG)}}};
 }
@@ -260,8 +285,13 @@ nlohmann::json to_json(const PaperAnova& a) {
 nlohmann::json to_json(const Type2Anova& a) {
   nlohmann::json terms = nlohmann::json::array();
   for (const auto& t : a.terms)
-    terms.push_back({{"term", t.name}, {"ss", t.ss}, {"df", t.df}, {"F", t.test.statistic}, {"p_value", t.test.p_value},
-                     {"critical_5", t.test.critical_5}, {"critical_1", t.test.critical_1}});
+    terms.push_back({{"term", t.name},
+                     {"ss", t.ss},
+                     {"df", t.df},
+                     {"F", t.test.statistic},
+                     {"p_value", t.test.p_value},
+                     {"critical_5", t.test.critical_5},
+                     {"critical_1", t.test.critical_1}});
   return {{"terms", terms}, {"ss_residual", a.ss_residual}, {"df_residual", a.df_residual}};
 }
 

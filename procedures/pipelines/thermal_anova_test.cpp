@@ -1,10 +1,10 @@
 #include "procedures/pipelines/thermal_anova.hpp"
 
-#include <cmath>
-#include <random>
+#include <gtest/gtest.h>
 
 #include <Eigen/QR>
-#include <gtest/gtest.h>
+#include <cmath>
+#include <random>
 
 namespace fogrig::pipelines {
 namespace {
@@ -20,7 +20,8 @@ std::vector<AnovaCell> paper_design(std::size_t N, std::uint64_t seed, double t_
       if ((T == 10.0 && G == -0.25) || (T == 40.0 && G == 0.25)) continue;
       AnovaCell c{T, G, {}};
       const int m = G == 0.0 ? 4 : 2;
-      const double mean = 0.1 + t_effect * (T - 25.0) / 15.0 + g_effect * G / 0.25 + tg_effect * (T - 25.0) * G / 3.75;
+      const double mean =
+          0.1 + t_effect * (T - 25.0) / 15.0 + g_effect * G / 0.25 + tg_effect * (T - 25.0) * G / 3.75;
       for (int k = 0; k < m; ++k) {
         std::vector<double> s(N);
         for (auto& v : s) v = mean + noise * n01(rng);
@@ -145,8 +146,9 @@ TEST(ThermalAnova, SignificanceFollowsTheInjectedEffects) {
   const PaperAnova p = paper_anova(cells);
   const Type2Anova t2 = type2_anova(cells);
   std::printf("paper: F_T %.3f F_G %.3f F_TG %.1f | type II: T %.3f (p %.3f) G %.1f T:G %.3f (p %.3f)\n",
-              p.F_T.statistic, p.F_G.statistic, p.F_TG.statistic, t2.terms[0].test.statistic, t2.terms[0].test.p_value,
-              t2.terms[1].test.statistic, t2.terms[2].test.statistic, t2.terms[2].test.p_value);
+              p.F_T.statistic, p.F_G.statistic, p.F_TG.statistic, t2.terms[0].test.statistic,
+              t2.terms[0].test.p_value, t2.terms[1].test.statistic, t2.terms[2].test.statistic,
+              t2.terms[2].test.p_value);
   EXPECT_TRUE(p.F_G.significant_5());
   EXPECT_FALSE(p.F_T.significant_5());
   EXPECT_TRUE(thermal_factor_significant(p));
@@ -189,9 +191,13 @@ double sample_rss(const std::vector<AnovaCell>& cells, bool t, bool g, bool tg, 
       double v = 0;
       for (const auto& s : c.segments) v += s[i] / static_cast<double>(c.segments.size());
       std::vector<double> row{1.0};
-      if (t) for (int l = 1; l < 4; ++l) row.push_back(j == l);
-      if (g) for (int l = 1; l < 3; ++l) row.push_back(k == l);
-      if (tg) for (int l = 1; l < 4; ++l) for (int m = 1; m < 3; ++m) row.push_back(j == l && k == m);
+      if (t)
+        for (int l = 1; l < 4; ++l) row.push_back(j == l);
+      if (g)
+        for (int l = 1; l < 3; ++l) row.push_back(k == l);
+      if (tg)
+        for (int l = 1; l < 4; ++l)
+          for (int m = 1; m < 3; ++m) row.push_back(j == l && k == m);
       rows.push_back(row);
       y.push_back(v);
     }
