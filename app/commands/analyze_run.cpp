@@ -34,7 +34,18 @@ pipelines::Result run_stored_analysis(const std::string& pipeline, const RunAnal
   }
 }
 
+std::unique_ptr<storage::DatabaseLock> lock_for_store(const RunAnalysisOptions& o) {
+  // No database: the analysis says so itself (and no lock file is left for a database that isn't).
+  if (o.no_store || !std::filesystem::exists(o.db)) return nullptr;
+  try {
+    return std::make_unique<storage::DatabaseLock>(o.db, "fogrig analyze");
+  } catch (const storage::DatabaseBusyError& e) {
+    throw CommandError(std::string(e.what()) + "; `--no-store` analyses without storing");
+  }
+}
+
 int analyze_stored_run(const std::string& pipeline, const RunAnalysisOptions& o) {
+  const auto lock = lock_for_store(o);
   return print_and_store(pipeline, o, run_stored_analysis(pipeline, o));
 }
 
@@ -106,6 +117,7 @@ FOGRIG_COMMAND("analyze/ground-calibration",
                  sub.add_option("--calibration-out", a->calibration_out,
                                 "write the calibration file (JSON) for the compensation stage here");
                  return [a] {
+                   const auto lock = lock_for_store(a->run);
                    const pipelines::Result r = run_stored_analysis("ground-calibration", a->run);
                    if (!a->calibration_out.empty()) try {
                        daq::Calibration::from_json(r.diagnostics.at("calibration")).save(a->calibration_out);

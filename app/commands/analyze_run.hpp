@@ -5,9 +5,11 @@
 
 #include <CLI/CLI.hpp>
 #include <cstdint>
+#include <memory>
 #include <string>
 
 #include "procedures/pipelines/result.hpp"
+#include "storage/database_lock.hpp"
 
 namespace fogrig::app {
 
@@ -26,5 +28,9 @@ int analyze_stored_run(const std::string& pipeline, const RunAnalysisOptions& o)
 // The two halves: run the pipeline (CommandError for bad input), then store and print it.
 pipelines::Result run_stored_analysis(const std::string& pipeline, const RunAnalysisOptions& o);
 int print_and_store(const std::string& pipeline, const RunAnalysisOptions& o, const pipelines::Result& r);
+// The database's writer lock (storage/database_lock.hpp) for a run analysis that stores its
+// result, taken before the analysis starts; null with --no-store. A database a daemon holds
+// throws CommandError naming it and the holder (and pointing at --no-store).
+std::unique_ptr<storage::DatabaseLock> lock_for_store(const RunAnalysisOptions& o);
 
 }  // namespace fogrig::app

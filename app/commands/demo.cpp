@@ -266,6 +266,7 @@ int run_demo(const DemoOptions& o) {
 
   DaemonOptions d;
   d.db_path = o.db;
+  d.program = "fogrig demo";
   d.imu_device = endpoints["imu"]["device"].get<std::string>();
   d.imu_baud = endpoints["imu"].value("baud", 921600u);
   d.imu_rate_hz = config.imu.rate_hz;

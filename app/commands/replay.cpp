@@ -16,6 +16,7 @@
 #include "daq/fog_frame.hpp"
 #include "daq/sample_csv.hpp"
 #include "daq/unit_driver.hpp"
+#include "storage/database_lock.hpp"
 #include "storage/run_store.hpp"
 #include "storage/sample_store.hpp"
 
@@ -78,6 +79,12 @@ int replay_to_csv(const ReplayOptions& o) {
 
 int replay_to_db(const ReplayOptions& o) {
   auto in = open_capture(o.input);
+  std::unique_ptr<storage::DatabaseLock> lock;
+  try {
+    lock = std::make_unique<storage::DatabaseLock>(o.db, "fogrig replay");
+  } catch (const storage::DatabaseBusyError& e) {
+    throw CommandError(e.what());
+  }
   std::int64_t run = 0;
   {
     storage::RunStore store(o.db);

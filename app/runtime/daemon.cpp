@@ -19,6 +19,7 @@
 #include "procedures/catalog.hpp"
 #include "procedures/plan.hpp"
 #include "procedures/stream_recorder.hpp"
+#include "storage/database_lock.hpp"
 #include "storage/run_store.hpp"
 #include "storage/sample_store.hpp"
 #include "web/api.hpp"
@@ -175,6 +176,9 @@ web::ApiHooks api_hooks(procedures::Engine& engine, std::function<json()> rig_st
 
 struct Daemon::Impl {
   DaemonOptions opt;
+  // One daemon per database: taken first in start(), before anything is read or changed, and
+  // released last (after the writer and the stores are gone).
+  std::unique_ptr<storage::DatabaseLock> db_lock;
   std::vector<std::int64_t> interrupted;
   boost::asio::io_context io;
   std::optional<boost::asio::executor_work_guard<boost::asio::io_context::executor_type>> work;
@@ -472,6 +476,7 @@ Daemon::Daemon(DaemonOptions options) : impl_(std::make_unique<Impl>(std::move(o
 
 void Daemon::start() {
   Impl& d = *impl_;
+  d.db_lock = std::make_unique<storage::DatabaseLock>(d.opt.db_path, d.opt.program);
   {
     storage::RunStore store(d.opt.db_path);
     d.interrupted = store.mark_interrupted("the daemon stopped while the run was active");

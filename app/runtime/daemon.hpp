@@ -40,6 +40,8 @@ struct UnitOptions {
 
 struct DaemonOptions {
   std::string db_path = "fogrig.db";
+  // Who holds the database (storage::DatabaseLock, for the message a second writer gets).
+  std::string program = "fogrigd";
   // The units; the first is the primary (the rig clock and the pipelines' stream unless a plan
   // names another with params.unit). Empty: one unit "imu" (type auto) from imu_device,
   // imu_baud, imu_rate_hz — the single-unit config "imu": {"device", "baud", "rate_hz"}.
