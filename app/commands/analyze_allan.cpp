@@ -1,7 +1,8 @@
 // fogrig analyze allan --input FILE.csv --rate-hz R [--unit dph|dps|rads]
 //                      [--taus octave|decade|all|<τ1,τ2,…>] [--json]
 // Overlapping Allan deviation with 68.3 % confidence intervals and the IEEE-952 coefficients
-// (weighted NNLS fit) of every rate column of a CSV (architecture.md, command-line contract).
+// (GLS on the AVAR estimates' full covariance, terms chosen by AIC, a standard error and a 95 %
+// upper bound for every coefficient) of every rate column of a CSV (architecture.md, command-line contract).
 #include <algorithm>
 #include <atomic>
 #include <cmath>
@@ -72,8 +73,8 @@ int run_allan(const AllanArgs& a) {
     rate_columns.push_back(c);
   }
   struct ChannelResult {
-    pipelines::AllanCurve curve;  // input unit, the --taus set
-    std::optional<pipelines::NoiseCoefficients> coefficients;
+    pipelines::AllanCurve curve;                   // input unit, the --taus set
+    std::optional<pipelines::CoefficientFit> fit;  // SI
   };
   std::vector<ChannelResult> results(rate_columns.size());
   const int cores = pipelines::allan_threads(0);
@@ -96,8 +97,7 @@ int run_allan(const AllanArgs& a) {
       p.ci_lo *= to_rads;
       p.ci_hi *= to_rads;
     }
-    if (si.points.size() >= 2)
-      r.coefficients = pipelines::to_report_units(pipelines::fit_allan_model(si).value);
+    if (si.points.size() >= 2) r.fit = pipelines::fit_allan_model(si);
   };
   {
     std::atomic<std::size_t> next{0};
@@ -121,13 +121,28 @@ int run_allan(const AllanArgs& a) {
   nlohmann::json channels = nlohmann::json::array();
   for (std::size_t k = 0; k < rate_columns.size(); ++k) {
     const pipelines::AllanCurve& curve = results[k].curve;
-    nlohmann::json coeff = nullptr;
-    if (const auto& c = results[k].coefficients) {
-      coeff = {{"Q_arcsec", finite_or_null(c->q)},
-               {"N_deg_rth", finite_or_null(c->n)},
-               {"B_dph", finite_or_null(c->b)},
-               {"K_dph_rth", finite_or_null(c->k)},
-               {"R_dph_h", finite_or_null(c->r)}};
+    nlohmann::json coeff = nullptr, coeff_se = nullptr, upper = nullptr, resolved = nullptr, model = nullptr;
+    if (const auto& f = results[k].fit) {
+      static constexpr const char* kKeys[pipelines::kNoiseTerms] = {"Q_arcsec", "N_deg_rth", "B_dph",
+                                                                    "K_dph_rth", "R_dph_h"};
+      const pipelines::NoiseCoefficients v = pipelines::to_report_units(f->value),
+                                         se = pipelines::to_report_units(f->std_error),
+                                         up = pipelines::to_report_units(f->upper_95);
+      coeff = coeff_se = upper = resolved = nlohmann::json::object();
+      for (int t = 0; t < pipelines::kNoiseTerms; ++t) {
+        coeff[kKeys[t]] = finite_or_null(v.get(t));
+        coeff_se[kKeys[t]] = finite_or_null(se.get(t));
+        upper[kKeys[t]] = finite_or_null(up.get(t));
+        resolved[kKeys[t]] = f->is_resolved(t);
+      }
+      nlohmann::json alternatives = nlohmann::json::array();
+      for (std::size_t i = 1; i < f->models.size() && alternatives.size() < 4; ++i)
+        alternatives.push_back({{"terms", pipelines::terms_label(f->models[i].terms)},
+                                {"delta_aic", f->models[i].aic - f->aic}});
+      model = {{"kept", pipelines::terms_label(f->kept)},
+               {"aic", f->aic},
+               {"chi2_per_dof", f->chi2_per_dof},
+               {"alternatives", std::move(alternatives)}};
     }
     nlohmann::json ch = {{"name", table.names[rate_columns[k]]}};
     std::vector<double> tau, adev, lo, hi;
@@ -145,6 +160,10 @@ int run_allan(const AllanArgs& a) {
     ch["ci_lo"] = lo;
     ch["ci_hi"] = hi;
     ch["coefficients"] = coeff;
+    ch["coefficients_std_error"] = coeff_se;
+    ch["upper_95"] = upper;
+    ch["resolved"] = resolved;
+    ch["model"] = model;
     channels.push_back(std::move(ch));
   }
   if (channels.empty()) throw CommandError(a.input + ": no rate columns (only t_s/time)");
@@ -162,10 +181,21 @@ int run_allan(const AllanArgs& a) {
                   ch["adev"][k].get<double>(), ch["ci_lo"][k].get<double>(), ch["ci_hi"][k].get<double>(),
                   static_cast<long long>(ch["n"][k].get<std::int64_t>()));
     if (!ch["coefficients"].is_null()) {
-      const auto& k = ch["coefficients"];
-      auto v = [&](const char* key) { return k[key].is_null() ? std::nan("") : k[key].get<double>(); };
-      std::printf("  Q %.4g arcsec  N %.4g deg/rth  B %.4g deg/h  K %.4g deg/h/rth  R %.4g deg/h/h\n\n",
-                  v("Q_arcsec"), v("N_deg_rth"), v("B_dph"), v("K_dph_rth"), v("R_dph_h"));
+      static constexpr const char* kRows[][3] = {{"Q", "Q_arcsec", "arcsec"},
+                                                 {"N", "N_deg_rth", "deg/rth"},
+                                                 {"B", "B_dph", "deg/h"},
+                                                 {"K", "K_dph_rth", "deg/h/rth"},
+                                                 {"R", "R_dph_h", "deg/h/h"}};
+      auto num = [](const nlohmann::json& j) { return j.is_number() ? j.get<double>() : std::nan(""); };
+      std::printf("  model %s (AIC)\n", ch["model"]["kept"].get<std::string>().c_str());
+      for (const auto& row : kRows) {
+        const double v = num(ch["coefficients"][row[1]]), se = num(ch["coefficients_std_error"][row[1]]);
+        if (ch["resolved"][row[1]].get<bool>())
+          std::printf("  %s %.4g ± %.2g %s\n", row[0], v, se, row[2]);
+        else
+          std::printf("  %s not resolved (< %.2g) %s\n", row[0], num(ch["upper_95"][row[1]]), row[2]);
+      }
+      std::printf("\n");
     }
   }
   return 0;

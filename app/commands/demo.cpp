@@ -151,6 +151,9 @@ void print_summary(std::ostream& out, const storage::RunRecord& run,
     if (!params.empty())
       out << fmt::format("    {:<22} {:>13} {:>11} {:>13} {:>9}  {}\n", "parameter", "estimate", "std error",
                          "injected", "error", "unit");
+    // The noise pipeline lists the coefficients its data cannot resolve, with their 95 % bounds.
+    const json diag = res.value("diagnostics", json::object());
+    const json unresolved = diag.is_object() ? diag.value("unresolved", json::object()) : json::object();
     std::size_t rows = 0;
     for (const auto& p : params) {
       if (++rows > kMaxRows) {
@@ -164,8 +167,11 @@ void print_summary(std::ostream& out, const storage::RunRecord& run,
         err = truth != 0 ? fmt::format("{:+.1f}%", 100.0 * (est - truth) / truth)
                          : fmt::format("{:+.3g}", est - truth);
       }
-      out << fmt::format("    {:<22} {:>13} {:>11} {:>13} {:>9}  {}\n", p.value("name", "?"),
-                         number_or_dash(p.value("estimate", json())),
+      const std::string name = p.value("name", "?");
+      std::string estimate = number_or_dash(p.value("estimate", json()));
+      if (unresolved.is_object() && unresolved.contains(name) && unresolved[name].is_number())
+        estimate = fmt::format("not resolved (< {:.3g})", unresolved[name].get<double>());
+      out << fmt::format("    {:<22} {:>13} {:>11} {:>13} {:>9}  {}\n", name, estimate,
                          number_or_dash(p.value("std_error", json())),
                          number_or_dash(p.value("truth", json())), err, p.value("unit", ""));
     }

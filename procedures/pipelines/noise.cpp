@@ -1,6 +1,6 @@
 #include "procedures/pipelines/noise.hpp"
 
-#include <Eigen/Dense>
+#include <bit>
 #include <cmath>
 #include <limits>
 #include <numbers>
@@ -16,23 +16,6 @@ namespace {
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 constexpr double kFlicker = 0.6643;  // √(2 ln2/π): σ floor per unit B
-constexpr int kTerms = 5;            // Q, N, B, K, R
-
-double basis(int j, double tau) {
-  switch (j) {
-    case 0:
-      return 3.0 / (tau * tau);
-    case 1:
-      return 1.0 / tau;
-    case 2:
-      return 2.0 * std::numbers::ln2 / std::numbers::pi;
-    case 3:
-      return tau / 3.0;
-    default:
-      return tau * tau / 2.0;
-  }
-}
-
 double point_edf(const AllanPoint& p) {
   if (p.edf > 0.0) return p.edf;
   return std::max(1.0, static_cast<double>(p.n) / static_cast<double>(p.m));  // CIs off: rough white-FM EDF
@@ -105,102 +88,6 @@ NoiseCoefficients read_slopes(const AllanCurve& curve) {
   return c;
 }
 
-CoefficientFit fit_allan_model(const AllanCurve& curve) {
-  std::vector<const AllanPoint*> pts;
-  for (const AllanPoint& p : curve.points)
-    if (p.adev > 0.0 && p.tau_s > 0.0) pts.push_back(&p);
-  const auto rows = static_cast<Eigen::Index>(pts.size());
-  if (rows < 2) throw std::invalid_argument("noise: need at least 2 ADEV points for the coefficient fit");
-  Eigen::MatrixXd a(rows, kTerms);
-  Eigen::VectorXd y(rows), edf(rows);
-  for (Eigen::Index i = 0; i < rows; ++i) {
-    const AllanPoint& p = *pts[static_cast<std::size_t>(i)];
-    for (int j = 0; j < kTerms; ++j) a(i, j) = basis(j, p.tau_s);
-    y(i) = p.adev * p.adev;
-    edf(i) = point_edf(p);
-  }
-  Eigen::VectorXd model = y;
-  Eigen::VectorXd best_c = Eigen::VectorXd::Zero(kTerms);
-  int best_set = 0;
-  double best_chi2 = 0.0;
-  for (int iteration = 0; iteration < 4; ++iteration) {
-    // var(σ̂²) = 2σ⁴/edf.
-    const Eigen::VectorXd sw = (edf.array() / (2.0 * model.array().square())).sqrt();
-    best_set = 0;
-    best_chi2 = std::numeric_limits<double>::infinity();
-    // Exact NNLS for 5 terms: the optimum is the least-squares solution on one support set with
-    // all its coefficients positive; try all 31 supports.
-    for (int set = 1; set < (1 << kTerms); ++set) {
-      std::vector<int> cols;
-      for (int j = 0; j < kTerms; ++j)
-        if (set & (1 << j)) cols.push_back(j);
-      const auto nc = static_cast<Eigen::Index>(cols.size());
-      if (nc > rows) continue;
-      Eigen::MatrixXd as(rows, nc);
-      Eigen::VectorXd scale(nc);
-      for (Eigen::Index c = 0; c < nc; ++c) {
-        as.col(c) = sw.cwiseProduct(a.col(cols[static_cast<std::size_t>(c)]));
-        scale(c) = as.col(c).norm();
-        as.col(c) /= scale(c);
-      }
-      const Eigen::VectorXd ys = sw.cwiseProduct(y);
-      const Eigen::VectorXd cs = as.colPivHouseholderQr().solve(ys);
-      if ((cs.array() <= 0.0).any() || !cs.allFinite()) continue;
-      const double chi2 = (as * cs - ys).squaredNorm();
-      if (chi2 < best_chi2) {
-        best_chi2 = chi2;
-        best_set = set;
-        best_c.setZero();
-        for (Eigen::Index c = 0; c < nc; ++c) best_c(cols[static_cast<std::size_t>(c)]) = cs(c) / scale(c);
-      }
-    }
-    if (best_set == 0) break;
-    const Eigen::VectorXd m = a * best_c;
-    // Weights from the model (unbiased) but never more than 4× the measured-value weight, so a
-    // term dropped in one iteration cannot give a point an unbounded weight.
-    for (Eigen::Index i = 0; i < rows; ++i) model(i) = std::max(m(i), 0.5 * y(i));
-  }
-  CoefficientFit fit;
-  fit.points = pts.size();
-  if (best_set == 0) {
-    fit.value = {kNaN, kNaN, kNaN, kNaN, kNaN};
-    fit.std_error = fit.value;
-    return fit;
-  }
-  // Covariance of the active squared coefficients.
-  std::vector<int> cols;
-  for (int j = 0; j < kTerms; ++j)
-    if (best_set & (1 << j)) cols.push_back(j);
-  const auto nc = static_cast<Eigen::Index>(cols.size());
-  // Columns weighted and scaled to unit norm before inverting (their magnitudes span ~10 decades).
-  const Eigen::VectorXd sw = (edf.array() / (2.0 * model.array().square())).sqrt();
-  Eigen::MatrixXd as(rows, nc);
-  Eigen::VectorXd scale(nc);
-  for (Eigen::Index c = 0; c < nc; ++c) {
-    as.col(c) = sw.cwiseProduct(a.col(cols[static_cast<std::size_t>(c)]));
-    scale(c) = as.col(c).norm();
-    as.col(c) /= scale(c);
-  }
-  const Eigen::MatrixXd scaled_cov = (as.transpose() * as).inverse();
-  const Eigen::MatrixXd cov =
-      scale.cwiseInverse().asDiagonal() * scaled_cov * scale.cwiseInverse().asDiagonal();
-  const double dof = static_cast<double>(rows - nc);
-  fit.chi2_per_dof = dof > 0.0 ? best_chi2 / dof : 0.0;
-  const double inflate = std::max(1.0, fit.chi2_per_dof);
-  double value[kTerms], se[kTerms];
-  for (int j = 0; j < kTerms; ++j) {
-    value[j] = std::sqrt(best_c(j));
-    se[j] = kNaN;
-  }
-  for (Eigen::Index c = 0; c < nc; ++c) {
-    const int j = cols[static_cast<std::size_t>(c)];
-    se[j] = std::sqrt(cov(c, c) * inflate) / (2.0 * value[j]);  // δ-method: d√c = dc/(2√c)
-  }
-  fit.value = {value[0], value[1], value[2], value[3], value[4]};
-  fit.std_error = {se[0], se[1], se[2], se[3], se[4]};
-  return fit;
-}
-
 NoiseCoefficients to_report_units(const NoiseCoefficients& si) {
   return {units::rad_to_arcsec(si.q), units::rad_rts_to_deg_rth(si.n), units::rads_to_dph(si.b),
           units::rad_s_rts_to_dph_rth(si.k), units::rad_s2_to_dphh(si.r)};
@@ -214,12 +101,38 @@ nlohmann::json number_or_null(double v) {
   return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr);
 }
 
+const char* const kCoefficientKeys[kNoiseTerms] = {"Q_arcsec", "N_deg_rth", "B_dph", "K_dph_rth", "R_dph_h"};
+
 nlohmann::json coefficients_json(const NoiseCoefficients& c) {
-  return {{"Q_arcsec", number_or_null(c.q)},
-          {"N_deg_rth", number_or_null(c.n)},
-          {"B_dph", number_or_null(c.b)},
-          {"K_dph_rth", number_or_null(c.k)},
-          {"R_dph_h", number_or_null(c.r)}};
+  nlohmann::json j = nlohmann::json::object();
+  for (int t = 0; t < kNoiseTerms; ++t) j[kCoefficientKeys[t]] = number_or_null(c.get(t));
+  return j;
+}
+
+nlohmann::json fit_json(const CoefficientFit& fit, const NoiseCoefficients& value,
+                        const NoiseCoefficients& se, const NoiseCoefficients& upper) {
+  nlohmann::json resolved = nlohmann::json::object();
+  for (int t = 0; t < kNoiseTerms; ++t) resolved[kCoefficientKeys[t]] = fit.is_resolved(t);
+  nlohmann::json alternatives = nlohmann::json::array();
+  for (std::size_t i = 1; i < fit.models.size() && alternatives.size() < 4; ++i)
+    alternatives.push_back({{"terms", terms_label(fit.models[i].terms)},
+                            {"delta_aic", fit.models[i].aic - fit.aic},
+                            {"chi2", fit.models[i].chi2}});
+  const auto dof = static_cast<std::int64_t>(fit.points) - std::popcount(fit.kept);
+  return {{"coefficients", coefficients_json(value)},
+          {"std_error", coefficients_json(se)},
+          {"upper_95", coefficients_json(upper)},
+          {"resolved", std::move(resolved)},
+          {"model",
+           {{"kept", terms_label(fit.kept)},
+            {"criterion", "AIC = chi2 + 2 terms (GLS, full covariance of the AVAR estimates)"},
+            {"aic", fit.aic},
+            {"chi2", fit.chi2},
+            {"dof", dof},
+            {"full_covariance", fit.full_covariance},
+            {"alternatives", std::move(alternatives)}}},
+          {"chi2_per_dof", fit.chi2_per_dof},
+          {"points", fit.points}};
 }
 
 // The overlapping ADEV of one series (≥ 64 samples) and its IEEE-952 fit, for gyros and
@@ -250,6 +163,7 @@ Result run_noise(const NoiseInput& input) {
   result.pipeline = "noise";
   result.version = 1;
   nlohmann::json gyros = nlohmann::json::object();
+  nlohmann::json unresolved = nlohmann::json::object();  // parameter → its 95 % upper bound
   std::ostringstream verdict;
   verdict.precision(3);
   double worst_n = 0.0;
@@ -259,6 +173,7 @@ Result run_noise(const NoiseInput& input) {
     const auto [curve, fit] = allan_fit(name, rate, input.rate_hz, opt);
     const NoiseCoefficients est = to_report_units(fit.value);
     const NoiseCoefficients se = to_report_units(fit.std_error);
+    const NoiseCoefficients upper = to_report_units(fit.upper_95);
     const NoiseCoefficients slopes = to_report_units(read_slopes(curve));
     const struct {
       const char* prefix;
@@ -269,6 +184,9 @@ Result run_noise(const NoiseInput& input) {
                 {"B_", "deg/h", est.b, se.b},
                 {"K_", "deg/h/rth", est.k, se.k},
                 {"R_", "deg/h/h", est.r, se.r}};
+    for (int t = 0; t < kNoiseTerms; ++t)
+      if (!fit.is_resolved(t) && std::isfinite(upper.get(t)))
+        unresolved[std::string(rows[t].prefix) + name] = upper.get(t);
     for (const auto& row : rows) {
       Parameter p;
       p.name = std::string(row.prefix) + name;
@@ -304,11 +222,7 @@ Result run_noise(const NoiseInput& input) {
     }
     gyros[name] = {{"samples", rate.size()},
                    {"allan", std::move(allan)},
-                   {"fit",
-                    {{"coefficients", coefficients_json(est)},
-                     {"std_error", coefficients_json(se)},
-                     {"chi2_per_dof", fit.chi2_per_dof},
-                     {"points", fit.points}}},
+                   {"fit", fit_json(fit, est, se, upper)},
                    {"slope_read", coefficients_json(slopes)},
                    {"psd",
                     {{"f_hz", shown.f_hz},
@@ -318,14 +232,28 @@ Result run_noise(const NoiseInput& input) {
                    {"noise_density_deg_rth", number_or_null(density)},
                    {"white_band_hz", {opt.white_band_lo_hz, opt.white_band_hi_frac * input.rate_hz}}};
     if (g > 0) verdict << "; ";
-    verdict << name << ": N " << est.n << " deg/rth (PSD " << density << "), B " << est.b << " deg/h, K "
-            << est.k << " deg/h/rth";
+    auto term = [&](int t, double v, const char* unit) {
+      if (fit.is_resolved(t))
+        verdict << v << " " << unit;
+      else
+        verdict << "not resolved (< " << upper.get(t) << " " << unit << ")";
+    };
+    verdict << name << ": N ";
+    term(1, est.n, "deg/rth");
+    verdict << " (PSD " << density << "), B ";
+    term(2, est.b, "deg/h");
+    verdict << ", K ";
+    term(3, est.k, "deg/h/rth");
+    verdict << " [" << terms_label(fit.kept) << "]";
     if (std::isfinite(est.n)) worst_n = std::max(worst_n, est.n);
   }
   result.diagnostics = {
       {"rate_hz", input.rate_hz},
-      {"estimator", "overlapping ADEV on the integrated angle; coefficients by weighted NNLS fit"},
-      {"gyros", std::move(gyros)}};
+      {"estimator",
+       "overlapping ADEV on the integrated angle; coefficients by GLS on the AVAR estimates' full "
+       "covariance, terms chosen by AIC"},
+      {"gyros", std::move(gyros)},
+      {"unresolved", std::move(unresolved)}};
   verdict << ". Worst N " << worst_n << " deg/rth vs the paper's 0.005 deg/rth.";
   if (!input.accel_names.empty()) {
     if (input.accel_names.size() != input.accels_mps2.size())

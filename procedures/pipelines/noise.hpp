@@ -8,11 +8,8 @@
 //    weights) through the longest run of points whose local log-log slope is within ±0.2 of it,
 //    read at τ = √3 s (Q, slope −1), 1 s (N, −½), 3 s (K, +½), √2 s (R, +1); B = σ_min/0.6643.
 //    NaN when no such run exists.
-//  * the fit (what the pipeline reports): weighted non-negative least squares of
-//      σ²(τ) = 3Q²/τ² + N²/τ + (2 ln2/π)·B² + K²·τ/3 + R²·τ²/2
-//    over all points, weights EDF/(2σ⁴_model) (the χ² variance of σ²), iterated twice on the
-//    model. Standard errors from the weighted normal matrix of the active terms, scaled by
-//    √max(1, χ²/dof); neighbouring ADEV points are correlated, so they are indicative only.
+//  * the fit (what the pipeline reports): noise_fit.hpp — GLS with the full covariance of the
+//    AVAR estimates, model chosen by AIC, a standard error and a 95 % upper bound per term.
 //
 // The curve may be in any rate unit U; coefficients come back in U·s (Q), U·√s (N), U (B),
 // U/√s (K), U/s (R) — in SI when the curve is in rad/s. Pure functions, thread-safe, no I/O.
@@ -23,24 +20,13 @@
 #include <vector>
 
 #include "procedures/pipelines/allan.hpp"
+#include "procedures/pipelines/noise_fit.hpp"
 #include "procedures/pipelines/psd.hpp"
 #include "procedures/pipelines/result.hpp"
 
 namespace fogrig::pipelines {
 
-struct NoiseCoefficients {
-  double q = 0.0, n = 0.0, b = 0.0, k = 0.0, r = 0.0;
-};
-
-struct CoefficientFit {
-  NoiseCoefficients value;
-  NoiseCoefficients std_error;  // NaN for a term the fit set to zero
-  double chi2_per_dof = 0.0;
-  std::size_t points = 0;
-};
-
 NoiseCoefficients read_slopes(const AllanCurve& curve);
-CoefficientFit fit_allan_model(const AllanCurve& curve);
 
 // Coefficients in the reporting units: ″, °/√h, °/h, °/h/√h, °/h/h, from SI (rad/s curve).
 NoiseCoefficients to_report_units(const NoiseCoefficients& si);

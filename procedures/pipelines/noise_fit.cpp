@@ -1,0 +1,623 @@
+#include "procedures/pipelines/noise_fit.hpp"
+
+#include <Eigen/Cholesky>
+#include <Eigen/Dense>
+#include <algorithm>
+#include <array>
+#include <bit>
+#include <cmath>
+#include <limits>
+#include <numbers>
+#include <optional>
+#include <stdexcept>
+
+namespace fogrig::pipelines {
+
+const char* noise_term_name(int j) {
+  static constexpr const char* kNames[kNoiseTerms] = {"Q", "N", "B", "K", "R"};
+  return j >= 0 && j < kNoiseTerms ? kNames[j] : "?";
+}
+
+double NoiseCoefficients::get(int j) const {
+  switch (j) {
+    case 0:
+      return q;
+    case 1:
+      return n;
+    case 2:
+      return b;
+    case 3:
+      return k;
+    default:
+      return r;
+  }
+}
+
+void NoiseCoefficients::set(int j, double v) {
+  switch (j) {
+    case 0:
+      q = v;
+      break;
+    case 1:
+      n = v;
+      break;
+    case 2:
+      b = v;
+      break;
+    case 3:
+      k = v;
+      break;
+    default:
+      r = v;
+  }
+}
+
+std::string terms_label(unsigned terms) {
+  std::string s;
+  for (int j = 0; j < kNoiseTerms; ++j)
+    if ((terms >> j) & 1u) s += (s.empty() ? "" : "+") + std::string(noise_term_name(j));
+  return s.empty() ? "none" : s;
+}
+
+// ------------------------------------------------------------------ AVAR covariance
+
+namespace {
+
+constexpr double kW[3] = {1.0, -2.0, 1.0};  // second difference x_{i} − 2x_{i+m} + x_{i+2m}
+constexpr double kInvTwoPi = 0.5 / std::numbers::pi;
+
+// Generalized covariances of the phase per unit coefficient², in samples (h in τ0), without
+// the τ0 powers: white FM −|h|/2 (×τ0), flicker FM h²ln|h|/(2π) (×τ0²), random-walk FM
+// |h|³/12 (×τ0³); white PM is δ(h) (handled on its points). Polynomials of degree ≤ 2 are
+// annihilated by second differences, so these are defined up to them.
+inline void kernels(double h, double& gn, double& gb, double& gk) {
+  const double a = std::abs(h);
+  gn = -0.5 * a;
+  gb = a > 0.0 ? a * a * std::log(a) * kInvTwoPi : 0.0;
+  gk = a * a * a / 12.0;
+}
+
+// Cross-covariance of the second differences d_m(i), d_p(i + k) per noise type (N, B, K).
+inline void cross(double k, double m, double p, double out[3]) {
+  out[0] = out[1] = out[2] = 0.0;
+  for (int a = 0; a < 3; ++a)
+    for (int b = 0; b < 3; ++b) {
+      double gn, gb, gk;
+      kernels(k + b * p - a * m, gn, gb, gk);
+      const double w = kW[a] * kW[b];
+      out[0] += w * gn;
+      out[1] += w * gb;
+      out[2] += w * gk;
+    }
+}
+
+// Number of (i, j) pairs with j − i = k, i < n_m, j < n_p (continuous in k).
+inline double pair_count(double k, double nm, double np) {
+  return std::max(0.0, std::min(nm, np - k) - std::max(0.0, -k));
+}
+
+constexpr int kGauss = 8;
+constexpr double kGx[kGauss] = {-0.9602898564975363, -0.7966664774136267, -0.5255324099163290,
+                                -0.1834346424956498, 0.1834346424956498,  0.5255324099163290,
+                                0.7966664774136267,  0.9602898564975363};
+constexpr double kGw[kGauss] = {0.1012285362903763, 0.2223810344533745, 0.3137066458778873,
+                                0.3626837833783620, 0.3626837833783620, 0.3137066458778873,
+                                0.2223810344533745, 0.1012285362903763};
+
+// Σ_k count(k)·C_j(k)·C_l(k) for the pair (m, p): s[0..9] in the order QQ QN QB QK NN NB NK BB
+// BK KK. Exact sums on small supports, Gauss–Legendre between the kernel breakpoints otherwise;
+// the flicker term's tail (it decays as k⁻²) to 128 support widths.
+void pair_sums(std::int64_t mi, std::int64_t pi, std::int64_t nmi, std::int64_t npi, double s[10]) {
+  const double m = static_cast<double>(mi), p = static_cast<double>(pi);
+  const double nm = static_cast<double>(nmi), np = static_cast<double>(npi);
+  std::fill(s, s + 10, 0.0);
+  auto add = [&](double cnt, const double c[3], bool support) {
+    if (cnt <= 0.0) return;
+    if (support) {
+      s[4] += cnt * c[0] * c[0];
+      s[5] += cnt * c[0] * c[1];
+      s[6] += cnt * c[0] * c[2];
+      s[8] += cnt * c[1] * c[2];
+      s[9] += cnt * c[2] * c[2];
+    }
+    s[7] += cnt * c[1] * c[1];
+  };
+  // White PM: the points k = a·m − b·p where the arguments vanish.
+  std::array<std::pair<std::int64_t, double>, 9> qpts{};
+  int nq = 0;
+  for (int a = 0; a < 3; ++a)
+    for (int b = 0; b < 3; ++b) {
+      const std::int64_t k = a * mi - b * pi;
+      int f = 0;
+      while (f < nq && qpts[f].first != k) ++f;
+      if (f == nq) qpts[nq++] = {k, 0.0};
+      qpts[f].second += kW[a] * kW[b];
+    }
+  for (int f = 0; f < nq; ++f) {
+    const double k = static_cast<double>(qpts[f].first), cq = qpts[f].second;
+    const double cnt = pair_count(k, nm, np);
+    if (cnt <= 0.0 || cq == 0.0) continue;
+    double c[3];
+    cross(k, m, p, c);
+    s[0] += cnt * cq * cq;
+    s[1] += cnt * cq * c[0];
+    s[2] += cnt * cq * c[1];
+    s[3] += cnt * cq * c[2];
+  }
+  const double lo_support = -2.0 * p, hi_support = 2.0 * m, width = m + p;
+  const double k_min = -nm, k_max = np;
+  const bool exact = 2 * (mi + pi) <= 512;
+  std::vector<double> bps;
+  double tail_lo = lo_support, tail_hi = hi_support;
+  if (exact) {
+    // Integer k over the support and a margin of 8, then the tail as below.
+    const auto first = static_cast<std::int64_t>(std::max(k_min + 1.0, lo_support - 8.0));
+    const auto last = static_cast<std::int64_t>(std::min(k_max - 1.0, hi_support + 8.0));
+    for (std::int64_t k = first; k <= last; ++k) {
+      const double kd = static_cast<double>(k);
+      double c[3];
+      cross(kd, m, p, c);
+      add(pair_count(kd, nm, np), c, true);
+    }
+    tail_lo = static_cast<double>(first) - 0.5;
+    tail_hi = static_cast<double>(last) + 0.5;
+  } else {
+    for (int a = 0; a < 3; ++a)
+      for (int b = 0; b < 3; ++b) bps.push_back(a * m - b * p);
+    for (double v : {0.0, np - nm}) bps.push_back(v);
+  }
+  for (double step = 1.0; step <= 128.0; step *= 2.0) {
+    bps.push_back(tail_hi + step * width);
+    bps.push_back(tail_lo - step * width);
+  }
+  bps.push_back(tail_lo);
+  bps.push_back(tail_hi);
+  bps.push_back(k_min);
+  bps.push_back(k_max);
+  for (double& v : bps) v = std::clamp(v, k_min, k_max);
+  std::sort(bps.begin(), bps.end());
+  bps.erase(std::unique(bps.begin(), bps.end()), bps.end());
+  for (std::size_t i = 0; i + 1 < bps.size(); ++i) {
+    const double u = bps[i], v = bps[i + 1];
+    if (v <= u) continue;
+    if (exact && u >= tail_lo && v <= tail_hi) continue;  // summed exactly
+    const bool support = !exact && u >= lo_support && v <= hi_support;
+    const double half = 0.5 * (v - u), mid = 0.5 * (u + v);
+    for (int g = 0; g < kGauss; ++g) {
+      const double k = mid + half * kGx[g];
+      double c[3];
+      cross(k, m, p, c);
+      add(half * kGw[g] * pair_count(k, nm, np), c, support);
+    }
+  }
+}
+
+// ∫∫ over blocks [a1, a1+l1) × [a2, a2+l2) of G(s − t) for G = white FM, flicker FM, RRW (per
+// unit coefficient², in samples) and white PM (overlap length), via the second antiderivative
+// F (F'' = G): F(b1−a2) − F(a1−a2) − F(b1−b2) + F(a1−b2).
+void block_pair(double a1, double l1, double a2, double l2, double out[4]) {
+  auto f = [](long double h, long double r[4]) {
+    const long double a = std::fabs(h);
+    r[0] = a / 2.0L;            // white PM
+    r[1] = -a * a * a / 12.0L;  // white FM
+    r[2] = a > 0.0L ? (a * a * a * a * std::log(a) / 12.0L - 7.0L * a * a * a * a / 144.0L) /
+                          (2.0L * std::numbers::pi_v<long double>)
+                    : 0.0L;             // flicker FM
+    r[3] = a * a * a * a * a / 240.0L;  // RRW
+  };
+  const long double b1 = a1 + l1, b2 = a2 + l2;
+  long double f1[4], f2[4], f3[4], f4[4];
+  f(b1 - a2, f1);
+  f(a1 - a2, f2);
+  f(b1 - b2, f3);
+  f(a1 - b2, f4);
+  for (int t = 0; t < 4; ++t) out[t] = static_cast<double>(f1[t] - f2[t] - f3[t] + f4[t]);
+}
+
+struct Block {
+  double start, len, value;
+};
+
+// The weights u(t) of Σ_i d_m(i) = Σ_t u(t)·x_t as blocks, split in a group at the record's start
+// and one at its end (the end group empty when n < 2m: the blocks overlap).
+void ramp_groups(double m, double n, std::vector<Block>& start, std::vector<Block>& end) {
+  start.clear();
+  end.clear();
+  if (n >= 2.0 * m) {
+    start = {{0.0, m, 1.0}, {m, m, -1.0}};
+    end = {{n, m, -1.0}, {n + m, m, 1.0}};
+    return;
+  }
+  // Piecewise-constant sum of 1[0,n) − 2·1[m,m+n) + 1[2m,2m+n).
+  std::vector<double> cuts = {0.0, n, m, m + n, 2.0 * m, 2.0 * m + n};
+  std::sort(cuts.begin(), cuts.end());
+  for (std::size_t i = 0; i + 1 < cuts.size(); ++i) {
+    const double a = cuts[i], b = cuts[i + 1];
+    if (b <= a) continue;
+    const double t = 0.5 * (a + b);
+    double v = 0.0;
+    if (t < n) v += 1.0;
+    if (t >= m && t < m + n) v -= 2.0;
+    if (t >= 2.0 * m && t < 2.0 * m + n) v += 1.0;
+    if (v != 0.0) start.push_back({a, b - a, v});
+  }
+}
+
+// Σ over two block groups of v·v′·∫∫G, closed form when they are near, Gauss–Legendre (G smooth
+// there) when far apart, per noise type (Q N B K).
+void group_pair(const std::vector<Block>& g1, const std::vector<Block>& g2, double out[4]) {
+  std::fill(out, out + 4, 0.0);
+  if (g1.empty() || g2.empty()) return;
+  const double lo1 = g1.front().start, hi1 = g1.back().start + g1.back().len;
+  const double lo2 = g2.front().start, hi2 = g2.back().start + g2.back().len;
+  const double gap = std::max(lo2 - hi1, lo1 - hi2);
+  const bool far = gap > 2.0 * ((hi1 - lo1) + (hi2 - lo2));
+  for (const Block& x : g1)
+    for (const Block& y : g2) {
+      double r[4] = {0, 0, 0, 0};
+      if (!far) {
+        block_pair(x.start, x.len, y.start, y.len, r);
+      } else {
+        for (int i = 0; i < kGauss; ++i)
+          for (int j = 0; j < kGauss; ++j) {
+            const double s = x.start + 0.5 * x.len * (1.0 + kGx[i]);
+            const double t = y.start + 0.5 * y.len * (1.0 + kGx[j]);
+            double gn, gb, gk;
+            kernels(s - t, gn, gb, gk);
+            const double w = 0.25 * x.len * y.len * kGw[i] * kGw[j];
+            r[1] += w * gn;
+            r[2] += w * gb;
+            r[3] += w * gk;
+          }
+      }
+      for (int t = 0; t < 4; ++t) out[t] += x.value * y.value * r[t];
+    }
+}
+
+}  // namespace
+
+AvarCovariance::AvarCovariance(std::vector<std::int64_t> m, std::vector<std::int64_t> n, double tau0_s)
+    : m_(std::move(m)), n_(std::move(n)), tau0_s_(tau0_s) {
+  const auto rows = static_cast<Eigen::Index>(m_.size());
+  for (auto& x : noise_) x = Eigen::MatrixXd::Zero(rows, rows);
+  for (auto& x : ramp_) x = Eigen::MatrixXd::Zero(rows, rows);
+  // τ0 powers of the pair sums: e_j = 0, 1, 2, 3 for Q, N, B, K.
+  static constexpr int kPair[10][2] = {{0, 0}, {0, 1}, {0, 2}, {0, 3}, {1, 1},
+                                       {1, 2}, {1, 3}, {2, 2}, {2, 3}, {3, 3}};
+  const double t0 = tau0_s_;
+  std::vector<std::vector<Block>> starts(m_.size()), ends(m_.size());
+  for (std::size_t i = 0; i < m_.size(); ++i)
+    ramp_groups(static_cast<double>(m_[i]), static_cast<double>(n_[i]), starts[i], ends[i]);
+  for (Eigen::Index i = 0; i < rows; ++i)
+    for (Eigen::Index j = i; j < rows; ++j) {
+      const auto ui = static_cast<std::size_t>(i), uj = static_cast<std::size_t>(j);
+      const double mi = static_cast<double>(m_[ui]), mj = static_cast<double>(m_[uj]);
+      const double ni = static_cast<double>(n_[ui]), nj = static_cast<double>(n_[uj]);
+      double s[10];
+      pair_sums(m_[ui], m_[uj], n_[ui], n_[uj], s);
+      // Cov(σ̂²_i, σ̂²_j) = Σ c_a c_b τ0^(e_a+e_b) S_ab / (2 m_i² m_j² τ0⁴ n_i n_j).
+      const double norm = 1.0 / (2.0 * mi * mi * mj * mj * std::pow(t0, 4) * ni * nj);
+      for (int t = 0; t < 10; ++t) {
+        const double v = s[t] * std::pow(t0, kPair[t][0] + kPair[t][1]) * norm;
+        noise_[t](i, j) = noise_[t](j, i) = v;
+      }
+      // Ramp cross term: X_i = (R/n_i) Σ_t u_i(t) x_t; Cov(X_i, X_j) = R²/(n_i n_j) Σ u_i u_j G.
+      double acc[4] = {0, 0, 0, 0};
+      for (const auto* gi : {&starts[ui], &ends[ui]})
+        for (const auto* gj : {&starts[uj], &ends[uj]}) {
+          double r[4];
+          group_pair(*gi, *gj, r);
+          for (int t = 0; t < 4; ++t) acc[t] += r[t];
+        }
+      for (int t = 0; t < 4; ++t) {
+        const double v = acc[t] * std::pow(t0, t) / (ni * nj);
+        ramp_[t](i, j) = ramp_[t](j, i) = v;
+      }
+    }
+}
+
+Eigen::MatrixXd AvarCovariance::at(const Eigen::VectorXd& c) const {
+  static constexpr int kPair[10][2] = {{0, 0}, {0, 1}, {0, 2}, {0, 3}, {1, 1},
+                                       {1, 2}, {1, 3}, {2, 2}, {2, 3}, {3, 3}};
+  const auto rows = static_cast<Eigen::Index>(m_.size());
+  Eigen::MatrixXd v = Eigen::MatrixXd::Zero(rows, rows);
+  for (int t = 0; t < 10; ++t) {
+    const int a = kPair[t][0], b = kPair[t][1];
+    const double w = (a == b ? 1.0 : 2.0) * c(a) * c(b);
+    if (w != 0.0) v += w * noise_[t];
+  }
+  // The ramp's cross term X_i = (R/n_i)·Σ d_i(k) (σ̂² = noise part + R²τ²/2 + X): Cov(X_i, X_j).
+  for (int t = 0; t < 4; ++t)
+    if (c(4) * c(t) != 0.0) v += c(4) * c(t) * ramp_[t];
+  return v;
+}
+
+// ----------------------------------------------------------------------------- the fit
+
+namespace {
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+constexpr double kZ95 = 1.6448536269514722;  // one-sided 95 %
+constexpr double kZ975 = 1.959963984540054;  // two-sided 95 %
+
+double basis(int j, double tau) {
+  switch (j) {
+    case 0:
+      return 3.0 / (tau * tau);
+    case 1:
+      return 1.0 / tau;
+    case 2:
+      return 2.0 * std::numbers::ln2 / std::numbers::pi;
+    case 3:
+      return tau / 3.0;
+    default:
+      return tau * tau / 2.0;
+  }
+}
+
+double point_edf(const AllanPoint& p) {
+  if (p.edf > 0.0) return p.edf;
+  return std::max(1.0, static_cast<double>(p.n) / static_cast<double>(std::max<std::int64_t>(p.m, 1)));
+}
+
+// y and A whitened by V = D·C·D (C a correlation matrix, Cholesky C = L·Lᵀ): L⁻¹D⁻¹.
+struct Whitened {
+  Eigen::MatrixXd a;
+  Eigen::VectorXd y;
+  double logdet = 0.0;  // log det V
+};
+
+Whitened whiten(const Eigen::MatrixXd& v, const Eigen::MatrixXd& a, const Eigen::VectorXd& y) {
+  const Eigen::VectorXd d = v.diagonal().cwiseMax(std::numeric_limits<double>::min()).cwiseSqrt();
+  const Eigen::VectorXd dinv = d.cwiseInverse();
+  Eigen::MatrixXd c = dinv.asDiagonal() * v * dinv.asDiagonal();
+  // Correlations of neighbouring octave points reach ~0.9; a tiny ridge keeps the factor
+  // defined when rounding makes C semi-definite.
+  for (double ridge = 0.0; ridge < 1.0; ridge = ridge == 0.0 ? 1e-10 : ridge * 10.0) {
+    Eigen::MatrixXd cr = c;
+    cr.diagonal().array() += ridge;
+    const Eigen::LLT<Eigen::MatrixXd> llt(cr);
+    if (llt.info() != Eigen::Success) continue;
+    Whitened w;
+    w.a = llt.matrixL().solve(dinv.asDiagonal() * a);
+    w.y = llt.matrixL().solve(dinv.asDiagonal() * y);
+    w.logdet = 2.0 * (d.array().log().sum() + llt.matrixL().toDenseMatrix().diagonal().array().log().sum());
+    return w;
+  }
+  Whitened w;  // not reached for a covariance from the model; diagonal weights then
+  w.a = dinv.asDiagonal() * a;
+  w.y = dinv.asDiagonal() * y;
+  w.logdet = 2.0 * d.array().log().sum();
+  return w;
+}
+
+struct SubsetFit {
+  bool ok = false;
+  Eigen::VectorXd c = Eigen::VectorXd::Zero(kNoiseTerms);
+  Eigen::VectorXd var = Eigen::VectorXd::Constant(kNoiseTerms, kNaN);  // of c
+  double chi2 = 0.0;
+};
+
+// Unconstrained GLS on the terms of `set` (whitened), columns scaled to unit norm (their
+// magnitudes span ~10 decades).
+SubsetFit solve_subset(const Whitened& w, unsigned set) {
+  SubsetFit f;
+  std::vector<int> cols;
+  for (int j = 0; j < kNoiseTerms; ++j)
+    if ((set >> j) & 1u) cols.push_back(j);
+  const auto nc = static_cast<Eigen::Index>(cols.size());
+  if (nc == 0 || nc > w.a.rows()) return f;
+  Eigen::MatrixXd as(w.a.rows(), nc);
+  Eigen::VectorXd scale(nc);
+  for (Eigen::Index c = 0; c < nc; ++c) {
+    as.col(c) = w.a.col(cols[static_cast<std::size_t>(c)]);
+    scale(c) = as.col(c).norm();
+    if (!(scale(c) > 0.0)) return f;
+    as.col(c) /= scale(c);
+  }
+  const Eigen::ColPivHouseholderQR<Eigen::MatrixXd> qr(as);
+  if (qr.rank() < nc) return f;
+  const Eigen::VectorXd cs = qr.solve(w.y);
+  const Eigen::MatrixXd inv = (as.transpose() * as).inverse();
+  if (!cs.allFinite() || !inv.allFinite()) return f;
+  f.chi2 = (as * cs - w.y).squaredNorm();
+  for (Eigen::Index c = 0; c < nc; ++c) {
+    const int j = cols[static_cast<std::size_t>(c)];
+    f.c(j) = cs(c) / scale(c);
+    f.var(j) = inv(c, c) / (scale(c) * scale(c));
+  }
+  f.ok = true;
+  return f;
+}
+
+bool admissible(const SubsetFit& f, unsigned set) {
+  if (!f.ok) return false;
+  for (int j = 0; j < kNoiseTerms; ++j)
+    if (((set >> j) & 1u) && !(f.c(j) > 0.0)) return false;
+  return true;
+}
+
+// Exact NNLS: the optimum is the unconstrained solution on one support with all its
+// coefficients positive; every support is tried.
+Eigen::VectorXd nnls(const Whitened& w) {
+  Eigen::VectorXd best = Eigen::VectorXd::Zero(kNoiseTerms);
+  double best_chi2 = std::numeric_limits<double>::infinity();
+  for (unsigned set = 1; set < (1u << kNoiseTerms); ++set) {
+    const SubsetFit f = solve_subset(w, set);
+    if (admissible(f, set) && f.chi2 < best_chi2) {
+      best_chi2 = f.chi2;
+      best = f.c;
+    }
+  }
+  return best;
+}
+
+}  // namespace
+
+CoefficientFit fit_allan_model(const AllanCurve& curve) {
+  std::vector<const AllanPoint*> pts;
+  for (const AllanPoint& p : curve.points)
+    if (p.adev > 0.0 && p.tau_s > 0.0) pts.push_back(&p);
+  const auto rows = static_cast<Eigen::Index>(pts.size());
+  if (rows < 2) throw std::invalid_argument("noise: need at least 2 ADEV points for the coefficient fit");
+  Eigen::MatrixXd a(rows, kNoiseTerms);
+  Eigen::VectorXd y(rows), edf(rows);
+  for (Eigen::Index i = 0; i < rows; ++i) {
+    const AllanPoint& p = *pts[static_cast<std::size_t>(i)];
+    for (int j = 0; j < kNoiseTerms; ++j) a(i, j) = basis(j, p.tau_s);
+    y(i) = p.adev * p.adev;
+    edf(i) = point_edf(p);
+  }
+  // The full covariance needs each point's m and n on one sampling interval τ0.
+  const double tau0 = curve.rate_hz > 0.0  ? 1.0 / curve.rate_hz
+                      : pts.front()->m > 0 ? pts.front()->tau_s / static_cast<double>(pts.front()->m)
+                                           : 0.0;
+  bool full = tau0 > 0.0;
+  std::vector<std::int64_t> ms, ns;
+  for (const AllanPoint* p : pts) {
+    if (p->m < 1 || p->n < 1 || std::abs(static_cast<double>(p->m) * tau0 - p->tau_s) > 1e-6 * p->tau_s)
+      full = false;
+    ms.push_back(p->m);
+    ns.push_back(p->n);
+  }
+  CoefficientFit fit;
+  fit.points = pts.size();
+  fit.full_covariance = full;
+  std::optional<AvarCovariance> model_cov;
+  if (full) model_cov.emplace(ms, ns, tau0);
+  // V on the model c; where the model falls below half the measured value (a term not yet in
+  // the model), its rows are scaled up so that no point gets an unbounded weight.
+  auto covariance = [&](const Eigen::VectorXd& c) {
+    const Eigen::VectorXd mu = a * c;
+    Eigen::VectorXd s(rows);
+    for (Eigen::Index i = 0; i < rows; ++i) s(i) = mu(i) > 0.0 ? std::max(1.0, 0.5 * y(i) / mu(i)) : 1.0;
+    Eigen::MatrixXd v;
+    if (model_cov && (c.head(4).array() > 0.0).any()) {
+      v = s.asDiagonal() * model_cov->at(c) * s.asDiagonal();
+    } else {
+      v = Eigen::MatrixXd::Zero(rows, rows);
+      for (Eigen::Index i = 0; i < rows; ++i) {
+        const double level = std::max(mu(i), 0.5 * y(i));
+        v(i, i) = 2.0 * level * level / edf(i);
+      }
+    }
+    return v;
+  };
+  // Start: EDF weights on the measured values; then V on the model, iterated.
+  Eigen::MatrixXd v = Eigen::MatrixXd::Zero(rows, rows);
+  for (Eigen::Index i = 0; i < rows; ++i) v(i, i) = 2.0 * y(i) * y(i) / edf(i);
+  Eigen::VectorXd c = nnls(whiten(v, a, y));
+  for (int iteration = 0; iteration < 8; ++iteration) {
+    v = covariance(c);
+    const Eigen::VectorXd next = nnls(whiten(v, a, y));
+    const double change = (next - c).cwiseAbs().cwiseQuotient(next.cwiseAbs().cwiseMax(1e-300)).maxCoeff();
+    c = next;
+    if (change < 1e-4) break;
+  }
+  if (!(c.array() > 0.0).any()) {
+    fit.value = {kNaN, kNaN, kNaN, kNaN, kNaN};
+    fit.std_error = fit.upper_95 = fit.value;
+    return fit;
+  }
+  v = covariance(c);
+  const Whitened w = whiten(v, a, y);
+  // Model choice. Every term subset with an all-positive GLS solution is a candidate, fitted
+  // with V on its own model (iterated): a model without a term's variance must not judge the
+  // others by it. Scored by the Gaussian quasi-likelihood −2 log L = χ² + log det V; least
+  // AIC = −2 log L + 2·terms is kept; every candidate weighted by exp(−ΔAIC/2) (Akaike weights)
+  // for the errors below.
+  struct Candidate {
+    unsigned set;
+    double weight;
+    Whitened w;
+    Eigen::VectorXd c;
+  };
+  std::vector<Candidate> cands;
+  for (unsigned set = 1; set < (1u << kNoiseTerms); ++set) {
+    // A ramp only on top of a rate random walk: over a finite record a random walk's
+    // realisation looks like a ramp, and the deterministic ramp, having no variance of its own,
+    // would otherwise win by its sharp likelihood.
+    if (((set >> 4) & 1u) && !((set >> 3) & 1u)) continue;
+    SubsetFit f = solve_subset(w, set);
+    if (!admissible(f, set)) continue;
+    Whitened own = w;
+    bool ok = true;
+    for (int it = 0; it < 3 && ok; ++it) {
+      own = whiten(covariance(f.c), a, y);
+      f = solve_subset(own, set);
+      ok = admissible(f, set);
+    }
+    if (!ok) continue;
+    const double m2ll = f.chi2 + own.logdet;
+    fit.models.push_back({set, f.chi2, m2ll + 2.0 * static_cast<double>(std::popcount(set))});
+    cands.push_back({set, 0.0, std::move(own), f.c});
+  }
+  if (cands.empty()) {
+    fit.value = {kNaN, kNaN, kNaN, kNaN, kNaN};
+    fit.std_error = fit.upper_95 = fit.value;
+    return fit;
+  }
+  std::sort(fit.models.begin(), fit.models.end(),
+            [](const ModelScore& x, const ModelScore& z) { return x.aic < z.aic; });
+  fit.kept = fit.models.front().terms;
+  fit.aic = fit.models.front().aic;
+  fit.chi2 = fit.models.front().chi2;
+  double weight_sum = 0.0;
+  for (Candidate& cd : cands) {
+    for (const ModelScore& m : fit.models)
+      if (m.terms == cd.set) cd.weight = std::exp(-0.5 * (m.aic - fit.aic));
+    if (cd.weight < 1e-4) cd.weight = 0.0;
+    weight_sum += cd.weight;
+  }
+  for (Candidate& cd : cands) cd.weight /= weight_sum;
+  const Candidate* kept = nullptr;
+  for (const Candidate& cd : cands)
+    if (cd.set == fit.kept) kept = &cd;
+  const SubsetFit best = solve_subset(kept->w, fit.kept);
+  const double dof = static_cast<double>(rows - std::popcount(fit.kept));
+  fit.chi2_per_dof = dof > 0.0 ? fit.chi2 / dof : 0.0;
+  // χ² above its expectation (a model the data reject in part) widens every error.
+  const double inflate = std::max(1.0, fit.chi2_per_dof);
+  // se(c_j) around the kept model's ĉ_j over the weighted candidates (Burnham & Anderson's
+  // unconditional error): Σ w_i √(s_ij² + (c_ij − ĉ_j)²), c_ij = 0 and s_ij from the model
+  // plus term j where candidate i lacks it — a term traded for another (B for K, K for R)
+  // shows in both errors.
+  // se_override: candidate whitenings replaced by one (the upper-side re-evaluation).
+  auto unconditional_se = [&](const Whitened* override_w, int j, double centre) {
+    double se = 0.0;
+    for (const Candidate& cd : cands) {
+      if (cd.weight == 0.0) continue;
+      const bool has = (cd.set >> j) & 1u;
+      const SubsetFit f = solve_subset(override_w ? *override_w : cd.w, has ? cd.set : cd.set | (1u << j));
+      if (!f.ok) return kNaN;
+      const double cij = has ? f.c(j) : 0.0;
+      se += cd.weight * std::sqrt(f.var(j) * inflate + (cij - centre) * (cij - centre));
+    }
+    return se;
+  };
+  for (int j = 0; j < kNoiseTerms; ++j) {
+    const double cj = fit.is_kept(j) ? best.c(j) : 0.0;
+    const double se0 = unconditional_se(nullptr, j, cj);
+    // The upper side with V evaluated where term j sits at its upper bound (V grows with c_j:
+    // a realisation that came out low must not make the bound tight), to a fixed point.
+    double se_up = se0;
+    for (int it = 0; it < 1 && std::isfinite(se_up); ++it) {
+      Eigen::VectorXd cu = kept->c;
+      cu(j) = std::max(cj, 0.0) + kZ95 * se_up;
+      const Whitened wu = whiten(covariance(cu), a, y);
+      const double next = unconditional_se(&wu, j, cj);
+      if (!std::isfinite(next)) break;
+      se_up = std::max(se0, next);
+    }
+    const double root = std::sqrt(std::max(cj, 0.0));
+    const double up = std::sqrt(root * root + kZ975 * se_up) - root;
+    const double down = root - std::sqrt(std::max(root * root - kZ975 * se0, 0.0));
+    fit.value.set(j, root);
+    fit.std_error.set(j, std::isfinite(se0) ? std::max(up, down) / kZ975 : kNaN);
+    fit.upper_95.set(j, std::sqrt(root * root + kZ95 * se_up));
+    if (fit.is_kept(j) && cj > kZ95 * se0) fit.resolved |= 1u << j;
+  }
+  return fit;
+}
+
+}  // namespace fogrig::pipelines
