@@ -13,6 +13,7 @@ option(FOGRIG_BUILD_TESTS "Build the test suites" ON)
 option(FOGRIG_BUILD_BENCH "Build the benchmarks" ON)
 
 include(cmake/options.cmake)
+include(cmake/build_speed.cmake)
 include(cmake/dependencies.cmake)
 include(cmake/testing.cmake)
 

@@ -13,3 +13,11 @@ add_executable(fogrig fogrig_main.cpp)
 target_link_libraries(fogrig PRIVATE fogrig::app_commands)
 add_executable(fogrigd fogrigd_main.cpp)
 target_link_libraries(fogrigd PRIVATE fogrig::app_commands)
+fogrig_speed_up(fogrig_app_commands app)  # precompiled Beast/Asio, json, CLI11 (cmake/build_speed.cmake)
+
+# What `fogrig demo` needs, and all scripts/demo builds: the two programs and the operator page.
+add_custom_target(fogrig_programs)
+add_dependencies(fogrig_programs fogrig fogrigd)
+if(TARGET fogrig_web_ui)
+  add_dependencies(fogrig_programs fogrig_web_ui)
+endif()
