@@ -22,6 +22,9 @@ if(FOGRIG_PCH)
                          "$<$<CXX_COMPILER_ID:Clang>:SHELL:-Xclang -fno-pch-timestamp>")
 endif()
 if(FOGRIG_UNITY)
+  # GCC warns of a class with a member of an anonymous-namespace type when the class is not in
+  # the main file: in a unity unit no source file is, so every such (correct) class would warn.
+  target_compile_options(fogrig_options INTERFACE $<$<CXX_COMPILER_ID:GNU>:-Wno-subobject-linkage>)
   set(CMAKE_UNITY_BUILD ON)
   set(CMAKE_UNITY_BUILD_BATCH_SIZE ${FOGRIG_UNITY_BATCH})
 endif()
@@ -30,6 +33,11 @@ endif()
 set(fogrig_unity_skip
   # Its target("avx2") kernels and FOGRIG_ALLAN_* macros and pragmas are for this file only.
   procedures/pipelines/allan.cpp
+  # Helpers of the same name in their anonymous namespaces (get32, frames_bytes, append, split):
+  # files other work is changing now; to be renamed there and taken back in.
+  daq/frame_decoder.cpp
+  daq/frame_decoder_test.cpp
+  daq/unit_driver_test.cpp
 )
 
 # fogrig_unity_skips(<source...>): marks the listed ones among them SKIP_UNITY_BUILD_INCLUSION
@@ -43,7 +51,8 @@ function(fogrig_unity_skips)
   endforeach()
 endfunction()
 
-# The headers a library's sources use, in groups; a test executable adds gtest/gmock.
+# The headers a library's sources use, in groups; a test executable adds gtest. Every table
+# starts with std and json: nlohmann/json brings <utility>, which Boost 1.74's Asio needs first.
 set(fogrig_pch_std <algorithm> <chrono> <cstdint> <filesystem> <functional> <map> <memory> <mutex> <optional>
     <stdexcept> <string> <thread> <vector>)
 set(fogrig_pch_json <nlohmann/json.hpp>)
@@ -85,5 +94,6 @@ function(fogrig_speed_up target table)
   list(REMOVE_DUPLICATES headers)
   if(headers)
     target_precompile_headers(${target} PRIVATE ${headers})
+    set_property(TARGET ${target} PROPERTY FOGRIG_HAS_PCH ON)  # no -include utility (options.cmake)
   endif()
 endfunction()
