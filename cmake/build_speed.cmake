@@ -9,8 +9,11 @@
 #   (the table below), per target, so the PCH is built with exactly the target's flags (the
 #   sanitizer presets included). ccache caches both the PCH and the units that use it when
 #   CCACHE_SLOPPINESS has pch_defines,time_macros (scripts/build sets it).
-# (Defaults: see the options below.) -DFOGRIG_UNITY=OFF -DFOGRIG_PCH=OFF gives one unit per file as before
-# (bench/build_time.sh measures both ways).
+# Both are OFF by default until a whole build and suite has passed with them (README "Build
+# times": core and daq built clean with unity, the rest not yet). FOGRIG_PCH looks like a loss
+# on top of unity: core's PCH took 85-184 s (wall, load 20) to generate, its one unity unit of
+# 5 files 56-58 s to compile with it; a target has only 1 to 4 units to amortise a PCH over.
+# bench/build_time.sh measures any combination (-DFOGRIG_UNITY=ON ...).
 option(FOGRIG_UNITY "Unity builds: each target's sources compiled in batches" OFF)
 set(FOGRIG_UNITY_BATCH 8 CACHE STRING "Files per unity unit (FOGRIG_UNITY)")
 option(FOGRIG_PCH "Precompiled third-party headers per target" OFF)
