@@ -27,9 +27,9 @@ ReplayResult replay_capture(std::istream& in, SampleSink& sink, std::size_t chun
 
 std::string summary_json(const DecoderStats& s) {
   return fmt::format(
-      R"({{"frames":{},"crc_errors":{},"sync_losses":{},"lost_samples":{},"status_faults":{},"bytes":{},"garbage_bytes":{},"bit_replies":{}}})",
+      R"({{"frames":{},"crc_errors":{},"sync_losses":{},"lost_samples":{},"status_faults":{},"bytes":{},"garbage_bytes":{},"bit_replies":{},"identity_replies":{}}})",
       s.frames, s.crc_errors, s.sync_losses, s.lost_samples, s.status_faults, s.bytes, s.garbage_bytes,
-      s.bit_replies);
+      s.bit_replies, s.identity_replies);
 }
 
 }  // namespace fogrig::daq

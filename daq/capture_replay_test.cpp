@@ -68,7 +68,19 @@ std::vector<Capture> captures() {
   lv.fake_sync_prob = 0.1;
   lv.fault_prob = 0.02;
   lv.bit_prob = 0.005;  // BIT replies interleaved, as after ?BIT
-  return {{"clean", clean}, {"torture", torture}, {"gaps", gaps}, {"lv_torture", lv}};
+  // The space unit answering ?BIT and ?ID (identity replies, FE81FF5D) amid torture defects.
+  SyntheticStreamOptions ident{.seed = 505, .frames = 2400, .first_counter = 65400};
+  ident.garbage_prob = 0.03;
+  ident.max_garbage = 50;
+  ident.drop_prob = 0.02;
+  ident.corrupt_payload_prob = 0.02;
+  ident.corrupt_sync_prob = 0.02;
+  ident.truncate_prob = 0.02;
+  ident.fake_sync_prob = 0.1;
+  ident.fault_prob = 0.02;
+  ident.bit_prob = 0.004;
+  ident.id_prob = 0.01;
+  return {{"clean", clean}, {"torture", torture}, {"gaps", gaps}, {"lv_torture", lv}, {"identity", ident}};
 }
 
 fs::path data_dir() { return fs::path(FOGRIG_SOURCE_DIR) / "test" / "data" / "captures"; }

@@ -3,6 +3,7 @@
 #include <cmath>
 #include <cstdio>
 #include <limits>
+#include <stdexcept>
 
 #include "core/units.hpp"
 #include "daq/crc32.hpp"
@@ -156,6 +157,74 @@ std::string BitReply::describe() const {
   s += std::string(" (") + (lv ? "launch-vehicle" : "space") + " unit, firmware " + firmware_string() +
        ", BIT #" + std::to_string(counter) + ", " + buf + " °C)";
   return s;
+}
+
+namespace {
+std::string firmware_text(std::uint32_t firmware) {
+  return std::to_string(firmware >> 24) + "." + std::to_string((firmware >> 16) & 0xFF) + "." +
+         std::to_string(firmware & 0xFFFF);
+}
+void put_text(std::uint8_t* p, std::string_view s, std::size_t length, const char* field) {
+  if (!valid_identity_text(s, length))
+    throw std::invalid_argument(std::string("identity reply: ") + field + ": \"" + std::string(s) +
+                                "\" is not at most " + std::to_string(length) +
+                                " printable ASCII characters");
+  for (std::size_t i = 0; i < length; ++i) p[i] = i < s.size() ? static_cast<std::uint8_t>(s[i]) : 0;
+}
+// The text of a NUL-padded field, or nullopt when it is not printable ASCII + NUL padding.
+std::optional<std::string> get_text(const std::uint8_t* p, std::size_t length) {
+  std::size_t n = 0;
+  while (n < length && p[n] != 0) {
+    if (p[n] < 0x20 || p[n] > 0x7E) return std::nullopt;
+    ++n;
+  }
+  for (std::size_t i = n; i < length; ++i)
+    if (p[i] != 0) return std::nullopt;
+  return std::string(reinterpret_cast<const char*>(p), n);
+}
+}  // namespace
+
+bool valid_identity_text(std::string_view s, std::size_t length) {
+  if (s.size() > length) return false;
+  for (const char c : s)
+    if (static_cast<unsigned char>(c) < 0x20 || static_cast<unsigned char>(c) > 0x7E) return false;
+  return true;
+}
+
+std::array<std::uint8_t, kIdFrameSize> encode_identity_reply(const IdentityReply& r) {
+  std::array<std::uint8_t, kIdFrameSize> b{};
+  for (int i = 0; i < 4; ++i) b[i] = kIdSync[i];
+  b[4] = static_cast<std::uint8_t>(r.unit);
+  put_text(&b[6], r.serial, kIdSerialLength, "serial");
+  put_text(&b[18], r.part_number, kIdPartNumberLength, "part_number");
+  put_text(&b[30], r.hardware_revision, kIdHardwareRevisionLength, "hardware_revision");
+  put32(&b[34], r.firmware);
+  put32(&b[40], crc32_mpeg2(std::span<const std::uint8_t>(b.data(), kIdFrameSize - 4)));
+  return b;
+}
+
+std::optional<IdentityReply> parse_identity_reply(std::span<const std::uint8_t, kIdFrameSize> b) {
+  IdentityReply r;
+  r.unit = b[4] == 1 ? UnitType::launch_vehicle : UnitType::space;
+  auto serial = get_text(&b[6], kIdSerialLength);
+  auto part = get_text(&b[18], kIdPartNumberLength);
+  auto rev = get_text(&b[30], kIdHardwareRevisionLength);
+  if (!serial || !part || !rev) return std::nullopt;
+  r.serial = std::move(*serial);
+  r.part_number = std::move(*part);
+  r.hardware_revision = std::move(*rev);
+  r.firmware = get32(&b[34]);
+  return r;
+}
+
+std::string IdentityReply::firmware_string() const { return firmware_text(firmware); }
+
+std::string IdentityReply::describe() const {
+  return "unit " + (serial.empty() ? std::string("with no serial number") : serial) + " (part " +
+         (part_number.empty() ? std::string("?") : part_number) + " rev " +
+         (hardware_revision.empty() ? std::string("?") : hardware_revision) + ", " +
+         (unit == UnitType::launch_vehicle ? "launch-vehicle" : "space") + " unit, firmware " +
+         firmware_string() + ")";
 }
 
 double accel_counts_to_mps2(std::int32_t counts) { return counts * kAccelLsbMps2; }

@@ -21,8 +21,10 @@
 
 #include <array>
 #include <cstdint>
+#include <optional>
 #include <span>
 #include <string>
+#include <string_view>
 #include <vector>
 
 namespace fogrig::daq {
@@ -132,6 +134,41 @@ struct BitReply {
 std::array<std::uint8_t, kBitFrameSize> encode_bit_reply(const BitReply& b);
 // Parses 28 bytes that start with the BIT sync (the CRC is checked by the decoder).
 BitReply parse_bit_reply(std::span<const std::uint8_t, kBitFrameSize> bytes);
+
+// The identity reply frame (docs/protocols/imu.md): the unit's answer to `?ID`, interleaved in
+// the sample stream like the BIT reply. 44 bytes: sync FE 81 FF 5D, unit type u8, reserved u8,
+// serial number 12 × ASCII, part number 12 × ASCII, hardware revision 4 × ASCII, firmware id u32
+// (as the BIT reply's), reserved u16, CRC-32/MPEG-2 over 0..39. Each text field is printable
+// ASCII (0x20..0x7E) left-aligned and NUL-padded: the first NUL ends it and every byte after it
+// must be NUL too. A frame whose text fields break that rule is not an identity reply
+// (parse_identity_reply gives nullopt; the decoder counts it in identity_rejected). An empty
+// serial number is a unit that does not know its own (no identity).
+inline constexpr std::size_t kIdFrameSize = 44;
+inline constexpr std::array<std::uint8_t, 4> kIdSync{0xFE, 0x81, 0xFF, 0x5D};
+inline constexpr std::size_t kIdSerialLength = 12;
+inline constexpr std::size_t kIdPartNumberLength = 12;
+inline constexpr std::size_t kIdHardwareRevisionLength = 4;
+
+struct IdentityReply {
+  UnitType unit = UnitType::space;
+  std::string serial;             // ≤ kIdSerialLength printable ASCII; empty: unknown
+  std::string part_number;        // ≤ kIdPartNumberLength
+  std::string hardware_revision;  // ≤ kIdHardwareRevisionLength
+  std::uint32_t firmware = 0;     // major << 24 | minor << 16 | patch (as BitReply::firmware)
+
+  bool operator==(const IdentityReply&) const = default;
+  std::string firmware_string() const;
+  // e.g. "unit FOG-0001 (part FOG-S4-200 rev A, space unit, firmware 1.2.3)".
+  std::string describe() const;
+};
+
+// Throws std::invalid_argument naming the field when a text field is too long or not printable.
+std::array<std::uint8_t, kIdFrameSize> encode_identity_reply(const IdentityReply& r);
+// Parses 44 bytes that start with the identity sync (the CRC is checked by the decoder);
+// nullopt when a text field is not printable NUL-padded ASCII (see above).
+std::optional<IdentityReply> parse_identity_reply(std::span<const std::uint8_t, kIdFrameSize> bytes);
+// True when `s` fits a text field of `length` bytes: at most `length` printable ASCII characters.
+bool valid_identity_text(std::string_view s, std::size_t length);
 
 // The per-channel status bytes of an LV frame, derived from its sensor status byte.
 std::array<std::uint8_t, kMaxFrameChannels> lv_channel_status(std::uint8_t sensor_status);

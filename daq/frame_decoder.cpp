@@ -99,6 +99,32 @@ std::size_t FrameDecoder::scan(std::span<const std::uint8_t> data, Emit& emit) {
       ++p;
       continue;
     }
+    if (prefix && rem >= 4 && d[p + 3] == kIdSync[3]) {  // an identity reply (any unit type)
+      if (rem < kIdFrameSize) break;
+      if (crc32_mpeg2(std::span<const std::uint8_t>(d + p, kIdFrameSize - 4)) ==
+          get32(d + p + kIdFrameSize - 4)) {
+        auto r = parse_identity_reply(std::span<const std::uint8_t, kIdFrameSize>(d + p, kIdFrameSize));
+        p += kIdFrameSize;  // the lock (or hunt) state is unchanged, as for a BIT reply
+        if (!r) {
+          ++stats_.identity_rejected;
+          stats_.garbage_bytes += kIdFrameSize;
+          continue;
+        }
+        ++stats_.identity_replies;
+        stats_.frame_bytes += kIdFrameSize;
+        last_identity_ = *r;
+        if (on_identity_) on_identity_(*r);
+        continue;
+      }
+      ++stats_.crc_errors;
+      if (locked_) {
+        ++stats_.sync_losses;
+        locked_ = false;
+      }
+      ++stats_.garbage_bytes;
+      ++p;
+      continue;
+    }
     const UnitDriver* drv = rem >= 4 && prefix ? driver_for(d[p + 3]) : nullptr;
     if (!prefix || (rem >= 4 && drv == nullptr)) {
       if (locked_) {

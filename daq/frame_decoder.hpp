@@ -32,6 +32,13 @@
 //                     (not in `frames`, no effect on the counter baseline) and not a sync loss:
 //                     the decoder stays locked; its 28 bytes count in frame_bytes. It goes to
 //                     the BIT callback (set_bit_callback) and is kept as last_bit().
+//  * identity_replies — identity reply frames (sync FE 81 FF 5D, CRC good, text fields valid;
+//                     the answer to `?ID`), handled exactly like a BIT reply: not a sample, no
+//                     sync loss, 44 bytes in frame_bytes; to the identity callback and
+//                     last_identity(). A damaged one (CRC) is a crc_error like any candidate.
+//  * identity_rejected — identity frames whose CRC checks but whose text fields are not
+//                     printable NUL-padded ASCII (daq/fog_frame.hpp): not handed on, their 44
+//                     bytes counted as garbage, the lock unchanged.
 #pragma once
 
 #include <array>
@@ -56,6 +63,8 @@ struct DecoderStats {
   std::uint64_t status_faults = 0;
   std::uint64_t frame_bytes = 0;
   std::uint64_t bit_replies = 0;
+  std::uint64_t identity_replies = 0;
+  std::uint64_t identity_rejected = 0;
 
   bool operator==(const DecoderStats&) const = default;
 };
@@ -68,6 +77,7 @@ class FrameDecoder {
  public:
   using FrameCallback = std::function<void(const FogFrame&)>;
   using BitCallback = std::function<void(const BitReply&)>;
+  using IdentityCallback = std::function<void(const IdentityReply&)>;
 
   FrameDecoder() = default;
   explicit FrameDecoder(DecoderOptions options) : options_(options) {}
@@ -84,6 +94,9 @@ class FrameDecoder {
   // Called for each BIT reply, on the feeding thread, in stream order with the frames.
   void set_bit_callback(BitCallback cb) { on_bit_ = std::move(cb); }
   const std::optional<BitReply>& last_bit() const { return last_bit_; }
+  // Called for each identity reply, on the feeding thread, in stream order with the frames.
+  void set_identity_callback(IdentityCallback cb) { on_identity_ = std::move(cb); }
+  const std::optional<IdentityReply>& last_identity() const { return last_identity_; }
 
   const DecoderStats& stats() const { return stats_; }
   // Bytes held back waiting for the rest of a frame (< kMaxFrameSize).
@@ -112,6 +125,8 @@ class FrameDecoder {
   UnitType unit_ = UnitType::space;
   BitCallback on_bit_;
   std::optional<BitReply> last_bit_;
+  IdentityCallback on_identity_;
+  std::optional<IdentityReply> last_identity_;
 };
 
 }  // namespace fogrig::daq

@@ -118,14 +118,18 @@ struct SerialLink::Impl {
   void on_read(const Self& self, const error_code& ec, std::size_t n) {
     if (stopped || ec == asio::error::operation_aborted) return;
     if (n > 0) {
-      const std::uint64_t frames_before = decoder.stats().frames + decoder.stats().bit_replies;
+      const auto items = [this] {
+        return decoder.stats().frames + decoder.stats().bit_replies + decoder.stats().identity_replies;
+      };
+      const std::uint64_t frames_before = items();
       decoder.feed(std::span<const std::uint8_t>(buffer.data(), n), [this](const FogFrame& f) {
         if (!stopped && on_frame) on_frame(f);
       });
-      check_sync(decoder.stats().frames + decoder.stats().bit_replies > frames_before, n);
+      check_sync(items() > frames_before, n);
       std::lock_guard lock(stats_mu);
       stats.decoder = decoder.stats();
       stats.last_bit = decoder.last_bit();
+      stats.last_identity = decoder.last_identity();
     }
     if (ec) {
       lose(self, ec == asio::error::eof ? std::string("end of file") : ec.message());
@@ -275,6 +279,12 @@ std::shared_ptr<SerialLink> SerialLink::create(asio::io_context& io, SerialLinkO
 
 void SerialLink::set_bit_callback(BitCallback cb) {
   impl_->decoder.set_bit_callback([this, cb = std::move(cb)](const BitReply& r) {
+    if (!impl_->stopped && cb) cb(r);
+  });
+}
+
+void SerialLink::set_identity_callback(IdentityCallback cb) {
+  impl_->decoder.set_identity_callback([this, cb = std::move(cb)](const IdentityReply& r) {
     if (!impl_->stopped && cb) cb(r);
   });
 }

@@ -80,6 +80,7 @@ struct LinkStats {
   std::string last_error;            // empty when none yet
   DecoderStats decoder;              // cumulative over reconnects (bit_replies: BIT reply frames received)
   std::optional<BitReply> last_bit;  // the last BIT reply received (docs/protocols/imu.md)
+  std::optional<IdentityReply> last_identity;  // the last identity reply (the answer to ?ID)
 };
 
 class SerialLink : public std::enable_shared_from_this<SerialLink> {
@@ -87,6 +88,7 @@ class SerialLink : public std::enable_shared_from_this<SerialLink> {
   using FrameCallback = std::function<void(const FogFrame&)>;
   using EventCallback = std::function<void(const LinkEvent&)>;
   using BitCallback = std::function<void(const BitReply&)>;
+  using IdentityCallback = std::function<void(const IdentityReply&)>;
 
   static std::shared_ptr<SerialLink> create(boost::asio::io_context& io, SerialLinkOptions options,
                                             FrameCallback on_frame, EventCallback on_event = {});
@@ -96,6 +98,8 @@ class SerialLink : public std::enable_shared_from_this<SerialLink> {
 
   // Called on the strand for each BIT reply frame (the answer to request_bit()). Set before start().
   void set_bit_callback(BitCallback cb);
+  // Called on the strand for each identity reply (the answer to request_identity()). Set before start().
+  void set_identity_callback(IdentityCallback cb);
   // Opens and configures the device synchronously (throws LinkError), then starts reading.
   void start();
   // Closes the port and stops reconnecting; idempotent; any thread (also from a callback).
@@ -107,6 +111,7 @@ class SerialLink : public std::enable_shared_from_this<SerialLink> {
   void set_data_rate(int hz) { send_command("=DR," + std::to_string(hz)); }
   void set_streaming(bool on) { send_command(on ? "=STREAM,1" : "=STREAM,0"); }
   void request_bit() { send_command("?BIT"); }
+  void request_identity() { send_command("?ID"); }
 
   LinkStats stats() const;
 

@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <random>
 #include <stdexcept>
+#include <string>
+#include <utility>
 
 namespace fogrig::daq {
 
@@ -23,25 +25,27 @@ class Rng {
 constexpr std::uint8_t kGyroFaults[] = {kGyroAdcSaturation, kGyroOverRange, kGyroLowOpticalPower,
                                         kGyroTempOutOfRange, kGyroStartUp};
 
+// `replies`: (start, length) of every intact BIT or identity reply, ascending.
 void add_expected(SyntheticStream& s, const std::vector<std::size_t>& good_starts,
-                  const std::vector<std::size_t>& bit_starts, std::size_t size) {
+                  const std::vector<std::pair<std::size_t, std::size_t>>& replies, std::size_t size) {
   DecoderStats& e = s.expected;
   e.bytes = s.bytes.size();
   e.frames = s.frames.size();
-  e.bit_replies = bit_starts.size();
-  e.frame_bytes = size * e.frames + kBitFrameSize * bit_starts.size();
+  e.bit_replies = s.bits.size();
+  e.identity_replies = s.ids.size();
+  e.frame_bytes = size * e.frames;
+  for (const auto& r : replies) e.frame_bytes += r.second;
   e.garbage_bytes = e.bytes - e.frame_bytes;
   std::size_t b = 0;
   for (std::size_t i = 0; i + 1 < good_starts.size(); ++i) {
     std::size_t pos = good_starts[i] + size;
-    while (b < bit_starts.size() && bit_starts[b] < pos) ++b;
-    while (b < bit_starts.size() && bit_starts[b] == pos) pos += kBitFrameSize, ++b;
+    while (b < replies.size() && replies[b].first < pos) ++b;
+    while (b < replies.size() && replies[b].first == pos) pos += replies[b].second, ++b;
     if (good_starts[i + 1] != pos) ++e.sync_losses;
   }
-  // Good items (frames of A and BIT replies), by start, with their lengths.
-  std::vector<std::pair<std::size_t, std::size_t>> items;
+  // Good items (frames of A and replies), by start, with their lengths.
+  std::vector<std::pair<std::size_t, std::size_t>> items = replies;
   for (auto g : good_starts) items.emplace_back(g, size);
-  for (auto g : bit_starts) items.emplace_back(g, kBitFrameSize);
   std::sort(items.begin(), items.end());
   std::size_t next_good = 0;
   for (std::size_t p = 0; p + 4 <= s.bytes.size(); ++p) {
@@ -50,7 +54,7 @@ void add_expected(SyntheticStream& s, const std::vector<std::size_t>& good_start
     const auto at = s.bytes.begin() + static_cast<std::ptrdiff_t>(p);
     if (!in_good &&
         (std::equal(kFogSync.begin(), kFogSync.end(), at) || std::equal(kLvSync.begin(), kLvSync.end(), at) ||
-         std::equal(kBitSync.begin(), kBitSync.end(), at)))
+         std::equal(kBitSync.begin(), kBitSync.end(), at) || std::equal(kIdSync.begin(), kIdSync.end(), at)))
       ++e.crc_errors;
   }
   for (std::size_t i = 0; i < s.frames.size(); ++i) {
@@ -95,7 +99,7 @@ SyntheticStream make_synthetic_stream(const SyntheticStreamOptions& o) {
   Rng rng(o.seed);
   SyntheticStream s;
   std::vector<std::size_t> good_starts;
-  std::vector<std::size_t> bit_starts;
+  std::vector<std::pair<std::size_t, std::size_t>> replies;
   for (int i = 0; i < o.frames; ++i) {
     const bool last = i + 1 == o.frames;  // always sent intact, so the stream ends on a frame
     const bool lv = o.unit == UnitType::launch_vehicle;
@@ -168,12 +172,24 @@ SyntheticStream make_synthetic_stream(const SyntheticStreamOptions& o) {
       r.firmware = 0x01020003;
       r.counter = static_cast<std::uint16_t>(s.bits.size() + 1);
       const auto bw = encode_bit_reply(r);
-      bit_starts.push_back(s.bytes.size());
+      replies.emplace_back(s.bytes.size(), kBitFrameSize);
       s.bits.push_back(r);
       s.bytes.insert(s.bytes.end(), bw.begin(), bw.end());
     }
+    if (!last && rng.chance(o.id_prob)) {
+      IdentityReply r;
+      r.unit = o.unit;
+      r.serial = "SN-" + std::to_string(100000 + rng.below(900000));
+      r.part_number = lv ? "FOG-LV6-800" : "FOG-S4-200";
+      r.hardware_revision = std::string(1, static_cast<char>('A' + rng.below(26)));
+      r.firmware = 0x01020003;
+      const auto iw = encode_identity_reply(r);
+      replies.emplace_back(s.bytes.size(), kIdFrameSize);
+      s.ids.push_back(r);
+      s.bytes.insert(s.bytes.end(), iw.begin(), iw.end());
+    }
   }
-  add_expected(s, good_starts, bit_starts, unit_driver(o.unit).frame_size);
+  add_expected(s, good_starts, replies, unit_driver(o.unit).frame_size);
   return s;
 }
 

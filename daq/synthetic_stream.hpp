@@ -8,8 +8,10 @@
 //   frames       = |A|,   garbage_bytes = bytes − L·|A|   (the stream ends on a good frame),
 //   sync_losses  = frames of A not directly followed by another frame of A (except the last),
 //                  BIT replies in between being transparent (a BIT reply is not a sync loss),
-//   bit_replies  = BIT replies inserted;  frame_bytes = L·|A| + 28·bit_replies,
-//   crc_errors   = occurrences of a full sync (FE 81 FF 5A, 5B or the BIT reply's 5C: an
+//   bit_replies  = BIT replies inserted;  identity_replies = identity replies inserted;
+//   frame_bytes  = L·|A| + 28·bit_replies + 44·identity_replies (replies are transparent too),
+//   crc_errors   = occurrences of a full sync (FE 81 FF 5A, 5B, the BIT reply's 5C or the
+//                  identity reply's 5D: an
 //                  auto-detecting decoder checks each) that do not start or lie inside a frame
 //                  of A (a hunting decoder checks each one and its CRC fails),
 //   lost_samples = Σ (counter − previous − 1) mod 2¹⁶ over A,  status_faults = faulty frames of A.
@@ -40,6 +42,7 @@ struct SyntheticStreamOptions {
   double fake_sync_prob = 0.0;        // a rate field holds the unit's sync
   double fault_prob = 0.0;            // a gyro or unit status fault bit set
   double bit_prob = 0.0;              // an intact BIT reply frame follows the frame (not the last)
+  double id_prob = 0.0;               // an intact identity reply follows (after a BIT reply, if any)
   // Rates drawn uniformly in ±rate_span_counts around rate_mean_counts.
   std::int32_t rate_mean_counts = 0;
   std::int32_t rate_span_counts = 1 << 20;
@@ -47,9 +50,10 @@ struct SyntheticStreamOptions {
 
 struct SyntheticStream {
   std::vector<std::uint8_t> bytes;
-  std::vector<FogFrame> frames;  // the frames a correct decoder returns, in order
-  DecoderStats expected;         // the counts a correct decoder reports after all bytes
-  std::vector<BitReply> bits;    // the BIT replies, in order
+  std::vector<FogFrame> frames;    // the frames a correct decoder returns, in order
+  DecoderStats expected;           // the counts a correct decoder reports after all bytes
+  std::vector<BitReply> bits;      // the BIT replies, in order
+  std::vector<IdentityReply> ids;  // the identity replies, in order
 };
 
 SyntheticStream make_synthetic_stream(const SyntheticStreamOptions& options);

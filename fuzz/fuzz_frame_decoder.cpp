@@ -1,8 +1,10 @@
 // libFuzzer target for the FOG FrameDecoder (every unit type of the driver table: the space
 // frame FE81FF5A and the launch-vehicle frame FE81FF5B). Properties checked on every input:
 //  * byte accounting: bytes == frame_bytes + garbage_bytes + buffered(), buffered() < 44, and
-//    frame_bytes == Σ the frame length of each returned frame's unit type + 28 per BIT reply;
-//  * every BIT reply (FE81FF5C) re-encodes to itself;
+//    frame_bytes == Σ the frame length of each returned frame's unit type + 28 per BIT reply
+//    + 44 per identity reply;
+//  * every BIT reply (FE81FF5C) and identity reply (FE81FF5D) re-encodes to itself, and an
+//    identity reply's text fields are printable ASCII within their lengths;
 //  * splitting the input at fuzzer-chosen points gives the same frames and counts as one feed;
 //  * every frame returned re-encodes to a frame that decodes to itself (CRC good);
 //  * counters never exceed what the input could produce.
@@ -32,6 +34,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   FrameDecoder whole;
   std::vector<BitReply> bits;
   whole.set_bit_callback([&bits](const BitReply& r) { bits.push_back(r); });
+  std::vector<IdentityReply> ids;
+  whole.set_identity_callback([&ids](const IdentityReply& r) { ids.push_back(r); });
   std::vector<FogFrame> a;
   whole.feed(stream, a);
   const DecoderStats& s = whole.stats();
@@ -45,7 +49,18 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     BitReply again = parse_bit_reply(w);
     check(again == r);
   }
-  std::uint64_t frame_bytes = kBitFrameSize * s.bit_replies;  // BIT replies count in frame_bytes
+  check(s.identity_replies == ids.size());
+  check(whole.last_identity().has_value() == !ids.empty());
+  for (const auto& r : ids) {
+    check(valid_identity_text(r.serial, kIdSerialLength));
+    check(valid_identity_text(r.part_number, kIdPartNumberLength));
+    check(valid_identity_text(r.hardware_revision, kIdHardwareRevisionLength));
+    const auto w = encode_identity_reply(r);
+    const auto again = parse_identity_reply(w);
+    check(again && *again == r);
+  }
+  // BIT and identity replies count in frame_bytes.
+  std::uint64_t frame_bytes = kBitFrameSize * s.bit_replies + kIdFrameSize * s.identity_replies;
   for (const auto& f : a) frame_bytes += unit_driver(f.unit).frame_size;
   check(frame_bytes == s.frame_bytes);
   check(s.status_faults <= s.frames);
