@@ -83,6 +83,27 @@ CREATE TABLE sample_chunks (
 );
 CREATE INDEX sample_chunks_by_index ON sample_chunks(run_id, stream, first_index, last_index, count, summary);
 )sql",
+    // 2 -> 3: the units under test (storage/unit_store.hpp) and which unit each run stream recorded.
+    R"sql(
+CREATE TABLE units (
+  serial TEXT PRIMARY KEY,
+  part_number TEXT NOT NULL DEFAULT '',
+  unit_type TEXT NOT NULL DEFAULT '',
+  hardware_revision TEXT NOT NULL DEFAULT '',
+  firmware TEXT NOT NULL DEFAULT '',
+  first_seen TEXT NOT NULL,
+  last_seen TEXT NOT NULL
+);
+CREATE TABLE run_units (
+  run_id INTEGER NOT NULL REFERENCES runs(id) ON DELETE CASCADE,
+  stream INTEGER NOT NULL,
+  serial TEXT NOT NULL REFERENCES units(serial),
+  unit_name TEXT NOT NULL DEFAULT '',
+  source TEXT NOT NULL DEFAULT 'reported',
+  PRIMARY KEY (run_id, stream)
+);
+CREATE INDEX run_units_by_serial ON run_units(serial, run_id);
+)sql",
 };
 
 }  // namespace

@@ -65,8 +65,8 @@ TEST(Schema, FreshDatabaseGetsCurrentVersion) {
   EXPECT_EQ(schema_version(db), 0);
   migrate(db);
   EXPECT_EQ(schema_version(db), kSchemaVersion);
-  for (const char* t :
-       {"schema_version", "runs", "segments", "events", "results", "streams", "sample_chunks"}) {
+  for (const char* t : {"schema_version", "runs", "segments", "events", "results", "streams", "sample_chunks",
+                        "units", "run_units"}) {
     EXPECT_TRUE(has_table(db, t)) << t;
   }
   migrate(db);  // idempotent
@@ -91,7 +91,7 @@ TEST(Schema, VersionOneDatabaseMigratesKeepingItsRuns) {
   EXPECT_EQ(run->procedure, "bias-static");
   EXPECT_EQ(run->status, RunStatus::completed);
   Database db(path);
-  EXPECT_EQ(schema_version(db), 2);
+  EXPECT_EQ(schema_version(db), kSchemaVersion);
   EXPECT_TRUE(has_table(db, "streams"));
   EXPECT_TRUE(has_table(db, "sample_chunks"));
   // The new tables work with the old rows.
