@@ -110,6 +110,10 @@ void ImuEmulator::restart_unit() {
   decimation_ = 1;
   block_count_ = 0;
   out_counter_ = 0;
+  bit_counter_ = 0;
+  boot_samples_ = static_cast<std::int64_t>(std::lround(kImuBootS * world_.rate_hz()));
+  world_.power_up();  // a new turn-on bias
+  power_cycles_done_.fetch_add(1);
   std::lock_guard lock(stats_mutex_);
   stats_.bytes_discarded += pending_.size() - pending_pos_;
   pending_.clear();
@@ -152,6 +156,12 @@ void ImuEmulator::handle_commands() {
         case UnitCommand::Kind::built_in_test:  // the reply goes out between two frames
           queue_bit_reply();
           break;
+        case UnitCommand::Kind::identify:  // a unit with no serial configured does not know ?ID
+          if (world_.config().imu.serial.empty())
+            ok = false;
+          else
+            queue_identity_reply();
+          break;
         case UnitCommand::Kind::invalid:
           ok = false;
           break;
@@ -180,6 +190,19 @@ void ImuEmulator::queue_bit_reply() {
   queue_item(bytes, false);
   std::lock_guard lock(stats_mutex_);
   ++stats_.bit_replies;
+}
+
+void ImuEmulator::queue_identity_reply() {
+  daq::IdentityReply r;
+  r.unit = lv_ ? daq::UnitType::launch_vehicle : daq::UnitType::space;
+  r.serial = world_.config().imu.serial;
+  r.part_number = world_.config().imu.part_number;
+  r.hardware_revision = world_.config().imu.hardware_revision;
+  r.firmware = kImuFirmwareId;
+  const auto bytes = daq::encode_identity_reply(r);  // the config checked the fields
+  queue_item(bytes, false);
+  std::lock_guard lock(stats_mutex_);
+  ++stats_.identity_replies;
 }
 
 void ImuEmulator::set_line_noise(LineNoiseConfig noise) {
@@ -246,6 +269,10 @@ void ImuEmulator::produce(std::int64_t samples, bool reader) {
   std::uint64_t no_reader = 0, overrun = 0;
   for (std::int64_t i = 0; i < samples; ++i) {
     const WorldSample s = world_.step();
+    if (boot_samples_ > 0) {  // booting after a power cycle: silent
+      --boot_samples_;
+      continue;
+    }
     if (!streaming_) continue;
     if (block_count_ == 0) {
       block_frame_ = s.frame;

@@ -22,9 +22,12 @@
 // mean of rate_hz/hz world samples (time tag of the first, temperatures of the last) and the
 // world clock still ticks at rate_hz; `?BIT` queues one BIT reply frame (daq::BitReply, sync
 // FE81FF5C; failed sensors from imu.bit_fail_sensors / set_bit_failures()) between two frames,
-// sent even with streaming off. Anything else — an unknown line, a DR that does not divide the rate — is a
-// command error: counted, and the unit status carries b0 (command-link error) until the next
-// valid command. The sample counter counts output frames (including frames dropped on the line).
+// sent even with streaming off; `?ID` likewise queues one identity reply (daq::IdentityReply,
+// FE81FF5D: imu.serial, imu.part_number, imu.hardware_revision, the firmware id) — a unit
+// configured with an empty imu.serial does not know `?ID` (a command error). Anything else — an unknown line,
+// a DR that does not divide the rate — is a command error: counted, and the unit status carries b0
+// (command-link error) until the next valid command. The sample counter counts output frames (including
+// frames dropped on the line).
 //
 // Threads: start() runs one streaming thread that alone calls World::step(); stop() (also the
 // destructor) ends it within ~50 ms. stats() and the accessors may be called from any thread.
@@ -51,6 +54,8 @@ namespace fogrig::sim {
 
 // The firmware id the emulated unit reports in its BIT reply: 1.2.3.
 inline constexpr std::uint32_t kImuFirmwareId = 0x01020003;
+// Sim time the unit is silent after a power cycle (booting).
+inline constexpr double kImuBootS = 0.5;
 
 struct ImuEmulatorStats {
   std::uint64_t frames_written = 0;  // complete frames that went into the pty
@@ -62,6 +67,7 @@ struct ImuEmulatorStats {
   std::uint64_t commands = 0;            // valid commands
   std::uint64_t command_errors = 0;      // invalid lines
   std::uint64_t bit_replies = 0;         // BIT reply frames queued for the host
+  std::uint64_t identity_replies = 0;    // identity reply frames queued for the host
   std::uint64_t line_bits_flipped = 0;   // line noise: bits inverted on their way to the pty
   std::uint64_t line_bytes_dropped = 0;  // line noise: bytes that never reached the pty
   std::uint64_t line_frames_hit = 0;     // sample frames with at least one flipped bit or dropped byte
@@ -99,8 +105,12 @@ class ImuEmulator {
   void set_cable_connected(bool connected);
   bool cable_connected() const { return cable_.load(); }
   // Power cycle: the unit restarts — output counter 0, streaming per imu.start_streaming,
-  // full output rate, no command-link error; frames queued for the host are lost.
+  // full output rate, no command-link error, BIT counter 0; frames queued for the host are
+  // lost; it is silent while it boots (kImuBootS of sim time: the world clock runs on, the
+  // frames are not sent); the world draws a new turn-on bias (World::power_up()). Any thread;
+  // done by the streaming thread within one wait (power_cycles() counts the ones done).
   void power_cycle();
+  std::uint64_t power_cycles() const { return power_cycles_done_.load(); }
 
   // The BIT result the unit reports from now on (failed-sensor word of the BIT reply: bit i =
   // sensor i + 1, daq::kBitUnitFailure = unit level). Any thread.
@@ -125,6 +135,7 @@ class ImuEmulator {
   void on_reader_change(bool connected);
   void produce(std::int64_t samples, bool reader);  // steps the world
   void queue_bit_reply();                           // between two frames
+  void queue_identity_reply();                      // likewise
   // Appends one item (a frame or a BIT reply) to the queue for the host, through the line noise.
   void queue_item(std::span<const std::uint8_t> bytes, bool frame);
   void flush_pending();
@@ -142,6 +153,7 @@ class ImuEmulator {
   std::atomic<bool> stop_{false};
   std::atomic<bool> cable_{true};
   std::atomic<bool> power_cycle_{false};
+  std::atomic<std::uint64_t> power_cycles_done_{0};
   std::atomic<std::uint16_t> bit_failed_{0};
   std::mutex sleep_mutex_;
   std::condition_variable sleep_cv_;
@@ -159,7 +171,8 @@ class ImuEmulator {
   daq::FogFrame block_frame_;
   std::uint16_t out_counter_ = 0;
   std::uint16_t bit_counter_ = 0;
-  int bit_requests_ = 0;  // ?BIT received, reply not yet queued
+  std::int64_t boot_samples_ = 0;  // world samples still to pass silently (booting)
+  int bit_requests_ = 0;           // ?BIT received, reply not yet queued
   std::vector<std::uint8_t> pending_;
   std::size_t pending_pos_ = 0;
   std::size_t frame_offset_ = 0;  // bytes of the front queued item already written

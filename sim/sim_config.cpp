@@ -104,6 +104,25 @@ void parse_accel(const json& j, const std::string& path, AccelConfig& a) {
   r.finish();
 }
 
+// An identity field of the unit (imu.serial, …): a string of min..max characters from
+// [A-Za-z0-9-._] (a serial is a path segment of the API, /api/v1/units/{serial}).
+void get_identity_text(ObjectReader& r, const std::string& key, std::string& out, std::size_t min,
+                       std::size_t max) {
+  const json* v = r.child(key);
+  if (v == nullptr) return;
+  if (!v->is_string()) fail(r.path_of(key), "must be a string, got " + detail::type_name(*v));
+  const auto text = v->get<std::string>();
+  if (text.size() < min || text.size() > max)
+    fail(r.path_of(key),
+         fmt::format("'{}' has {} characters, must have {}..{}", text, text.size(), min, max));
+  for (const char ch : text) {
+    const auto u = static_cast<unsigned char>(ch);
+    if (!std::isalnum(u) && ch != '-' && ch != '.' && ch != '_')
+      fail(r.path_of(key), fmt::format("'{}': only letters, digits and - . _ are allowed", text));
+  }
+  out = text;
+}
+
 void parse_imu(const json& j, ImuConfig& imu) {
   ObjectReader r(j, "imu");
   const bool has_unit = r.has("unit"), has_type = r.has("type");
@@ -123,6 +142,11 @@ void parse_imu(const json& j, ImuConfig& imu) {
   r.get("noise", imu.noise);
   r.get("errors", imu.errors);
   r.get("start_streaming", imu.start_streaming);
+  if (imu.launch_vehicle()) imu.part_number = "FOG-LV6-800";  // the unit's default part number
+  get_identity_text(r, "serial", imu.serial, 0, 12);
+  get_identity_text(r, "part_number", imu.part_number, 1, 12);
+  get_identity_text(r, "hardware_revision", imu.hardware_revision, 1, 4);
+  r.get("bias_turn_on_sigma_dph", imu.bias_turn_on_sigma_dph, Range{0.0, 100.0});
   if (const json* g = r.child("gyros")) {
     const std::string gp = r.path_of("gyros");
     if (!g->is_array()) fail(gp, "must be an array of 4 gyros, got " + detail::type_name(*g));
@@ -352,6 +376,10 @@ json to_json(const SimConfig& c) {
         {"noise", c.imu.noise},
         {"errors", c.imu.errors},
         {"start_streaming", c.imu.start_streaming},
+        {"serial", c.imu.serial},
+        {"part_number", c.imu.part_number},
+        {"hardware_revision", c.imu.hardware_revision},
+        {"bias_turn_on_sigma_dph", c.imu.bias_turn_on_sigma_dph},
         {"gyros", gyros},
         {"accels", accels},
         {"bit_fail_sensors", c.imu.bit_fail_sensors},

@@ -97,6 +97,14 @@ struct ImuConfig {
   std::vector<int> bit_fail_sensors;
   bool bit_unit_failure = false;
   LineNoiseConfig line_noise;  // the serial line's bit errors and dropped bytes
+  // Identity (the answer to `?ID`, daq::IdentityReply): letters, digits and `-._` only. An
+  // empty serial is a unit that does not answer `?ID` (older firmware: a command error).
+  std::string serial = "SIM-0001";         // 0..12 characters
+  std::string part_number = "FOG-S4-200";  // 1..12; default FOG-LV6-800 for the LV unit
+  std::string hardware_revision = "A";     // 1..4
+  // σ of the turn-on bias (°/h, each gyro): drawn at power-up and at every power cycle, added
+  // to bias_dph; 0 = none (the run-to-run bias repeatability of the unit).
+  double bias_turn_on_sigma_dph = 0.0;
 
   bool launch_vehicle() const { return unit == "launch-vehicle"; }
 };

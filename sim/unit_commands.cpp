@@ -30,6 +30,8 @@ UnitCommand parse_unit_command(const std::string& raw) {
   int v = 0;
   if (u == "?BIT") {
     c.kind = UnitCommand::Kind::built_in_test;
+  } else if (u == "?ID") {
+    c.kind = UnitCommand::Kind::identify;
   } else if (u.rfind("=STREAM,", 0) == 0 && parse_int(u.substr(8), v) && (v == 0 || v == 1)) {
     c.kind = UnitCommand::Kind::stream;
     c.value = v;

@@ -1,6 +1,6 @@
 // The FOG unit's configuration commands (architecture.md, "FOG unit frame"): ASCII lines from
-// the host, `=DR,<hz>` (data rate), `=STREAM,1|0`, `?BIT` (built-in test). Lines end with CR,
-// LF or CRLF; blanks around the line are ignored; keywords are case-insensitive.
+// the host, `=DR,<hz>` (data rate), `=STREAM,1|0`, `?BIT` (built-in test), `?ID` (identity). Lines end with
+// CR, LF or CRLF; blanks around the line are ignored; keywords are case-insensitive.
 //
 // UnitCommandParser is pure: feed() takes whatever bytes arrived, in any split, and returns the
 // commands of the lines it completed. A line that is not a command (or longer than
@@ -15,7 +15,7 @@
 namespace fogrig::sim {
 
 struct UnitCommand {
-  enum class Kind { data_rate, stream, built_in_test, invalid };
+  enum class Kind { data_rate, stream, built_in_test, identify, invalid };
   Kind kind = Kind::invalid;
   int value = 0;     // data_rate: Hz (> 0); stream: 1 or 0
   std::string text;  // the line as received (trimmed)

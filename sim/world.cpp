@@ -1,6 +1,7 @@
 #include "sim/world.hpp"
 
 #include <cmath>
+#include <random>
 
 #include "core/earth.hpp"
 #include "core/geomagnetic.hpp"
@@ -63,6 +64,31 @@ World::World(SimConfig config)
   state_.R_L_P = core::R_L_P_level(units::deg_to_rad(config_.turntable.zero_azimuth_deg));
   state_.temp_c = config_.chamber.ambient_c;
   state_.field_L_tesla = model_field_L(config_);
+  power_ups_ = -1;
+  power_up();
+}
+
+void World::power_up() {
+  std::lock_guard lock(mutex_);
+  ++power_ups_;
+  const double sigma = config_.imu.bias_turn_on_sigma_dph;
+  std::mt19937_64 rng(core::channel_seed(config_.seed, 200 + static_cast<std::uint64_t>(power_ups_)));
+  for (auto& b : turn_on_bias_dph_) {
+    // Box–Muller from the raw generator (no std distribution: the same draws on every platform).
+    const double u1 = (static_cast<double>(rng() >> 11) + 1.0) * 0x1.0p-53;  // (0, 1]
+    const double u2 = static_cast<double>(rng() >> 11) * 0x1.0p-53;
+    b = sigma * std::sqrt(-2.0 * std::log(u1)) * std::cos(2.0 * units::kPi * u2);
+  }
+}
+
+std::array<double, 4> World::turn_on_bias_dph() const {
+  std::lock_guard lock(mutex_);
+  return turn_on_bias_dph_;
+}
+
+int World::power_ups() const {
+  std::lock_guard lock(mutex_);
+  return power_ups_;
 }
 
 void World::set_state(const WorldState& s) {
@@ -123,7 +149,8 @@ WorldSample World::step() {
       const double temp_c = s.temp_c + config_.imu.gyros[g].temp_offset_c;
       out.true_rads[g] = axes_[g].dot(omega_P);
       out.ideal_rads[g] =
-          core::gyro_output_rads(errors_[g], axes_[g], coils_[g], omega_P, field_P, temp_c, grad_c_per_min);
+          core::gyro_output_rads(errors_[g], axes_[g], coils_[g], omega_P, field_P, temp_c, grad_c_per_min) +
+          units::dph_to_rads(turn_on_bias_dph_[g]);
       out.measured_rads[g] = noise_[g].sample(out.ideal_rads[g]);
       out.temp_c[g] = temp_c;
       out.frame.rate[g] = daq::rate_rads_to_counts(out.measured_rads[g]);

@@ -93,6 +93,14 @@ class World {
   // rotation rate, temperature by its rate) and n by one.
   WorldSample step();
 
+  // Power-up of the unit: draws each gyro's turn-on bias, N(0, imu.bias_turn_on_sigma_dph²)
+  // °/h, added to its bias_dph from the next sample (all 0 when the σ is 0). The constructor is
+  // power-up 0; each call is the next (the IMU emulator's power cycle). The draws are seeded by
+  // core::channel_seed(seed, 200 + power-up), so the same config gives the same sequence. Any thread.
+  void power_up();
+  std::array<double, 4> turn_on_bias_dph() const;
+  int power_ups() const;
+
   // The world clock: samples produced so far (t = samples()·T0). Any thread.
   std::int64_t samples() const { return samples_.load(std::memory_order_acquire); }
   double time_s() const { return static_cast<double>(samples()) * dt_s_; }
@@ -112,6 +120,8 @@ class World {
   double gravity_mps2_;
   mutable std::mutex mutex_;
   WorldState state_;
+  std::array<double, 4> turn_on_bias_dph_{};  // guarded by mutex_
+  int power_ups_ = 0;                         // guarded by mutex_
   PreSampleHook hook_;
   std::atomic<std::int64_t> samples_{0};
 };
