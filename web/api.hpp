@@ -36,6 +36,14 @@ struct ApiHooks {
   std::function<std::int64_t(const std::string& procedure, const nlohmann::json& params,
                              const std::string& operator_name)>
       start_run;
+  // The same, for a body that may carry "unit_serial" (string) and "unit_serials" ({unit name:
+  // serial}): `units` is {"unit_serial"?, "unit_serials"?} as given (the hook checks them against
+  // the units on the rig and throws BadRequest naming the field). When set it serves every
+  // POST /api/v1/runs; without it a body with either key is a 400.
+  std::function<std::int64_t(const std::string& procedure, const nlohmann::json& params,
+                             const std::string& operator_name, const nlohmann::json& units)>
+      start_run_with_units;
+  // GET /api/v1/units and /api/v1/units/{serial} are always served (from the database).
   // POST /api/v1/runs/{id}/pause|resume|stop|abort -> 202 {"id", "action"}.
   std::function<void(std::int64_t run, const std::string& action)> control_run;
   // POST /api/v1/runs/{id}/resume of a run whose stored status is `interrupted` (the daemon died

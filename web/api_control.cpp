@@ -27,16 +27,28 @@ std::string string_field(const nlohmann::json& body, const std::string& key, boo
 
 void add_control_routes(Router& r, const ApiEnv& env) {
   const ApiHooks& hooks = env.ctx->hooks;
-  if (hooks.start_run) {
+  if (hooks.start_run || hooks.start_run_with_units) {
     r.add("POST", "/api/v1/runs", [env](const Request& req, const PathParams&) {
       req.query.only_keys({});
       const auto body = json_body(req);
-      only_body_keys(body, {"procedure", "params", "operator"});
+      only_body_keys(body, {"procedure", "params", "operator", "unit_serial", "unit_serials"});
       const auto procedure = string_field(body, "procedure", true);
       const auto params = body.value("params", nlohmann::json::object());
       if (!params.is_object()) throw BadRequest("params must be an object", "params");
       const auto operator_name = string_field(body, "operator", false);
-      const auto id = env.ctx->hooks.start_run(procedure, params, operator_name);
+      nlohmann::json units = nlohmann::json::object();
+      for (const char* key : {"unit_serial", "unit_serials"})
+        if (body.contains(key)) units[key] = body[key];
+      std::int64_t id = 0;
+      if (env.ctx->hooks.start_run_with_units) {
+        id = env.ctx->hooks.start_run_with_units(procedure, params, operator_name, units);
+      } else {
+        if (!units.empty()) {
+          const std::string key = units.begin().key();
+          throw BadRequest(fmt::format("{}: this server cannot check unit serials", key), key);
+        }
+        id = env.ctx->hooks.start_run(procedure, params, operator_name);
+      }
       Response resp = Response::json({{"id", id}}, 201);
       resp.headers["Location"] = fmt::format("/api/v1/runs/{}", id);
       return resp;

@@ -21,6 +21,7 @@ storage::RunRecord require_run(storage::RunStore& runs, std::int64_t id);
 
 void add_run_routes(Router& r, const ApiEnv& env);      // api_runs.cpp
 void add_sample_routes(Router& r, const ApiEnv& env);   // api_samples.cpp
+void add_unit_routes(Router& r, const ApiEnv& env);     // api_units.cpp
 void add_control_routes(Router& r, const ApiEnv& env);  // api_control.cpp (only hooks that are set)
 // GET of files under `dir` (index.html for "/"); non-GET -> 405; /api/... -> 404 JSON.
 Handler static_files(const std::string& dir);  // static_files.cpp

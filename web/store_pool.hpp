@@ -1,4 +1,5 @@
-// Internal to web/: a pool of (RunStore, SampleReader) pairs on one database file.
+// Internal to web/: a pool of (RunStore, SampleReader) pairs on one database file (each with a
+// UnitStore opened when a request first needs one).
 //
 // RunStore owns one SQLite connection and is not thread-safe; a request leases a pair for its
 // duration, so concurrent requests never share a connection and no request waits for another.
@@ -14,6 +15,7 @@
 
 #include "storage/run_store.hpp"
 #include "storage/sample_store.hpp"
+#include "storage/unit_store.hpp"
 
 namespace fogrig::web {
 
@@ -24,6 +26,7 @@ class StorePool {
         : runs(path), samples(path, std::move(cache)) {}
     storage::RunStore runs;
     storage::SampleReader samples;
+    std::unique_ptr<storage::UnitStore> units;  // opened on first use (GET /api/v1/units)
   };
 
   class Lease {
@@ -38,6 +41,10 @@ class StorePool {
     Lease& operator=(Lease&&) = delete;
     storage::RunStore& runs() { return stores_->runs; }
     storage::SampleReader& samples() { return stores_->samples; }
+    storage::UnitStore& units() {
+      if (!stores_->units) stores_->units = std::make_unique<storage::UnitStore>(pool_->path());
+      return *stores_->units;
+    }
 
    private:
     StorePool* pool_;

@@ -1,0 +1,49 @@
+// GET /api/v1/units and /api/v1/units/{serial}: the units under test (storage::UnitStore).
+#include <fmt/format.h>
+
+#include "web/api_routes.hpp"
+
+namespace fogrig::web::detail {
+namespace {
+
+nlohmann::json unit_json(const storage::UnitRecord& u) {
+  return {{"serial", u.serial},       {"part_number", u.part_number},
+          {"unit_type", u.unit_type}, {"hardware_revision", u.hardware_revision},
+          {"firmware", u.firmware},   {"first_seen", u.first_seen},
+          {"last_seen", u.last_seen}, {"run_count", u.runs}};
+}
+
+}  // namespace
+
+void add_unit_routes(Router& r, const ApiEnv& env) {
+  r.add("GET", "/api/v1/units", [env](const Request& req, const PathParams&) {
+    req.query.only_keys({});
+    auto stores = env.stores->lease();
+    nlohmann::json list = nlohmann::json::array();
+    for (const auto& u : stores.units().list_units()) list.push_back(unit_json(u));
+    return Response::json({{"units", std::move(list)}});
+  });
+  r.add("GET", "/api/v1/units/{serial}", [env](const Request& req, const PathParams& p) {
+    req.query.only_keys({});
+    const std::string& serial = p.str("serial");
+    auto stores = env.stores->lease();
+    const auto unit = stores.units().get_unit(serial);
+    if (!unit)
+      throw NotFound(fmt::format("unit {} is not known (no run or identity reply named it)", serial),
+                     "serial");
+    nlohmann::json j = unit_json(*unit);
+    nlohmann::json runs = nlohmann::json::array();
+    for (const auto& l : stores.units().runs_of_unit(serial))
+      runs.push_back({{"run_id", l.run_id},
+                      {"stream", l.stream},
+                      {"unit_name", l.unit_name},
+                      {"source", l.source},
+                      {"procedure", l.procedure},
+                      {"status", l.status},
+                      {"created_at", l.created_at}});
+    j["runs"] = std::move(runs);
+    return Response::json(j);
+  });
+}
+
+}  // namespace fogrig::web::detail
