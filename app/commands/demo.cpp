@@ -332,7 +332,7 @@ int run_demo(const DemoOptions& o) {
                              user_plan->procedure, user_plan->duration_s(), o.speed)
               << std::flush;
   } else {
-    run = daemon.engine().start(o.procedure, params, "demo");
+    run = daemon.start_run(o.procedure, params, "demo");  // asks ?ID: the run records the unit
     std::cout << fmt::format("run {}: {} started ({:.0f} s of rig time at speed {})\n", run, o.procedure,
                              planned_s, o.speed)
               << std::flush;

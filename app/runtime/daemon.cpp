@@ -7,11 +7,13 @@
 #include <boost/asio/executor_work_guard.hpp>
 #include <boost/asio/io_context.hpp>
 #include <condition_variable>
+#include <functional>
 #include <mutex>
 #include <stdexcept>
 #include <thread>
 #include <vector>
 
+#include "app/runtime/unit_identity.hpp"
 #include "core/units.hpp"
 #include "daq/acquisition.hpp"
 #include "daq/serial_link.hpp"
@@ -190,6 +192,7 @@ struct Daemon::Impl {
   };
   std::vector<std::unique_ptr<Unit>> units;
   std::unique_ptr<procedures::MultiStreamRecorder> recorder;  // what the engine records
+  std::unique_ptr<UnitIdentities> identities;                 // ?ID replies, the units table
   std::unique_ptr<rig::AcutrolTurntable> turntable;
   std::unique_ptr<rig::WatlowChamber> chamber;
   std::thread poller;
@@ -418,6 +421,53 @@ struct Daemon::Impl {
     }
   }
 
+  // An identity reply (the daemon asks ?ID at start-up and at each run's start): stored in the
+  // units table (UnitIdentities), logged, published live, and an event of the active run.
+  void on_identity(std::size_t index, const daq::IdentityReply& r) {
+    const Unit& u = *units.at(index);
+    json j = identities->on_identity(index, r);
+    spdlog::info("{}: {}", u.opt.name, r.describe());
+    live->publish("identity", j);
+    const auto run = active_run();
+    if (!run) return;
+    try {
+      std::lock_guard lk(events_mu);
+      events_store->add_event(*run, "info", "daq", u.opt.name + " " + r.describe(), j,
+                              recorder->last_index());
+    } catch (const std::exception& e) {
+      spdlog::error("could not record the unit identity: {}", e.what());
+    }
+  }
+
+  // A run started by the API or the demo: the units' identities are asked and checked against
+  // the request's unit_serial / unit_serials first (UnitIdentities::check_run), then each stream
+  // of the new run is linked to its unit.
+  std::int64_t start_run_checked(const json& units_request, const json& params,
+                                 const std::function<std::int64_t()>& launch) {
+    const auto checked = identities->check_run(units_request, params);
+    const std::int64_t run = launch();
+    identities->link_run(run, checked);
+    for (const auto& ru : checked) {  // which unit each stream records, as an event of the run
+      const std::string& name = units.at(ru.unit)->opt.name;
+      json data = {{"name", name},
+                   {"stream", ru.stream},
+                   {"serial", ru.serial},
+                   {"source", ru.source},
+                   {"identity", identities->identity_json(ru.unit)}};
+      try {
+        std::lock_guard lk(events_mu);
+        events_store->add_event(
+            run, "info", "daq",
+            "unit " + name + " on stream " + std::to_string(ru.stream) + ": serial " + ru.serial +
+                (ru.source == "reported" ? " (its ?ID reply)" : " (given by the run request)"),
+            data);
+      } catch (const std::exception& e) {
+        spdlog::error("run {}: could not record unit {}: {}", run, name, e.what());
+      }
+    }
+    return run;
+  }
+
   void on_link_event(const Unit& u, const daq::LinkEvent& ev) {
     u.acquisition->on_link_event(ev);
     spdlog::log(ev.is_error() ? spdlog::level::warn : spdlog::level::info, "{} link {}: {} {}", u.opt.name,
@@ -457,6 +507,8 @@ struct Daemon::Impl {
     j["index_gaps"] = st.index_gaps;
     j["discontinuities"] = st.discontinuities;
     j["primary"] = &u == units.front().get();
+    for (std::size_t i = 0; i < units.size(); ++i)
+      if (units[i].get() == &u) j["identity"] = identities->identity_json(i);
     return j;
   }
 };
@@ -501,10 +553,18 @@ void Daemon::start() {
         d.io, lo, [acq = up->acquisition.get()](const daq::FogFrame& f) { acq->on_frame(f); },
         [this, up](const daq::LinkEvent& ev) { impl_->on_link_event(*up, ev); });
     u->link->set_bit_callback([this, up](const daq::BitReply& r) { impl_->on_bit(*up, r); });
+    u->link->set_identity_callback(
+        [this, i = d.units.size()](const daq::IdentityReply& r) { impl_->on_identity(i, r); });
     recs.push_back({uo.name, u->recorder.get()});
     d.units.push_back(std::move(u));
   }
   d.recorder = std::make_unique<procedures::MultiStreamRecorder>(std::move(recs), d.opt.db_path);
+  {
+    std::vector<UnitIdentities::Unit> ids;
+    for (const auto& u : d.units)
+      ids.push_back({u->opt.name, u->opt.device, [link = u->link] { link->request_identity(); }});
+    d.identities = std::make_unique<UnitIdentities>(d.opt.db_path, std::move(ids));
+  }
   Impl::Unit& primary = *d.units.front();
   d.work.emplace(d.io.get_executor());
   for (auto& u : d.units) {
@@ -537,6 +597,7 @@ void Daemon::start() {
                  u->opt.device, u->opt.baud, u->recorder->rate_hz(),
                  &u == &d.units.front() ? " (primary)" : "");
   }
+  d.identities->ask_all();  // which unit is on the table: its reply lands in the units table
   // The live view follows the primary unit (its layout is known now).
   d.live_sampler = std::make_shared<LiveSampler>(d.live, primary.recorder->layout(), 10.0);
   primary.recorder->set_live_tap([s = d.live_sampler](const core::RawSample& x) { s->on_sample(x); }, 1);
@@ -607,6 +668,11 @@ void Daemon::start() {
     ctx.auth = d.opt.auth;
     ctx.live = d.live;
     ctx.hooks.metrics = [this] { return impl_->metrics(); };
+    ctx.hooks.start_run_with_units = [this, launch = ctx.hooks.start_run](
+                                         const std::string& procedure, const json& params,
+                                         const std::string& op, const json& units) {
+      return impl_->start_run_checked(units, params, [&] { return launch(procedure, params, op); });
+    };
     if (ctx.auth.enabled)
       spdlog::info("web: bearer tokens required ({} configured{})", ctx.auth.tokens.size(),
                    ctx.auth.open_reads_on_loopback ? "; reads open on loopback" : "");
@@ -629,6 +695,11 @@ void Daemon::start() {
 Daemon::~Daemon() { impl_->shutdown(); }
 
 procedures::Engine& Daemon::engine() { return *impl_->engine; }
+
+std::int64_t Daemon::start_run(const std::string& procedure, const json& params, const std::string& op,
+                               const json& units) {
+  return impl_->start_run_checked(units, params, [&] { return impl_->engine->start(procedure, params, op); });
+}
 
 rig::Turntable* Daemon::turntable() { return impl_->turntable.get(); }
 rig::Chamber* Daemon::chamber() { return impl_->chamber.get(); }

@@ -87,6 +87,12 @@ class Daemon {
   Daemon& operator=(const Daemon&) = delete;
 
   procedures::Engine& engine();
+  // Starts a run as POST /api/v1/runs does: asks every unit ?ID, checks `units`
+  // ({"unit_serial"?, "unit_serials"?}, UnitIdentities::check_run: web::BadRequest naming the
+  // field), starts it on the engine (its PlanError / StateError) and records each stream's unit.
+  std::int64_t start_run(const std::string& procedure, const nlohmann::json& params,
+                         const std::string& operator_name,
+                         const nlohmann::json& units = nlohmann::json::object());
   // http://127.0.0.1:PORT, or empty without a server.
   std::string url() const;
   // Devices and link statistics (GET /api/v1/rig, docs/api.md): {"imu" (the primary unit),
