@@ -22,6 +22,7 @@ add_subdirectory(storage)
 add_subdirectory(sim)
 add_subdirectory(rig)
 add_subdirectory(procedures)
+add_subdirectory(acceptance)
 add_subdirectory(web)
 add_subdirectory(app)
 add_subdirectory(fuzz)  # libFuzzer targets: only with clang and -DFOGRIG_FUZZ=ON

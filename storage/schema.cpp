@@ -83,6 +83,26 @@ CREATE TABLE sample_chunks (
 );
 CREATE INDEX sample_chunks_by_index ON sample_chunks(run_id, stream, first_index, last_index, count, summary);
 )sql",
+    // 2 -> 3: acceptances of units against specification sheets (storage/acceptance_store.hpp).
+    // Self-contained: the unit is named by its serial; the runs judged are a JSON array of run ids.
+    R"sql(
+CREATE TABLE acceptances (
+  id INTEGER PRIMARY KEY AUTOINCREMENT,
+  created_at TEXT NOT NULL,
+  unit_serial TEXT NOT NULL,
+  spec_name TEXT NOT NULL,
+  spec_version TEXT NOT NULL,
+  spec_sha256 TEXT NOT NULL,
+  spec TEXT NOT NULL,
+  decision_rule TEXT NOT NULL,
+  outcome TEXT NOT NULL CHECK (outcome IN ('pass', 'fail', 'error')),
+  runs TEXT NOT NULL DEFAULT '[]',
+  record TEXT NOT NULL,
+  authorised_by TEXT NOT NULL DEFAULT ''
+);
+CREATE INDEX acceptances_by_unit ON acceptances(unit_serial, id);
+CREATE INDEX acceptances_by_outcome ON acceptances(outcome, id);
+)sql",
 };
 
 }  // namespace

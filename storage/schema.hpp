@@ -1,6 +1,6 @@
 // Versioned schema of the fogrig database (storage-internal).
 //
-// Version 1: runs, segments, events, results. Version 2: streams, sample_chunks.
+// Version 1: runs, segments, events, results. Version 2: streams, sample_chunks. Version 3: acceptances.
 // Each migration N -> N+1 runs in its own BEGIN IMMEDIATE transaction and records a row in
 // schema_version, so concurrent openers serialise and a crash mid-migration leaves version N.
 // A database newer than this build throws StorageError naming both versions.
@@ -10,7 +10,7 @@
 
 namespace fogrig::storage {
 
-inline constexpr int kSchemaVersion = 2;
+inline constexpr int kSchemaVersion = 3;
 
 // The applied version: 0 for an empty database.
 int schema_version(Database& db);

@@ -65,8 +65,8 @@ TEST(Schema, FreshDatabaseGetsCurrentVersion) {
   EXPECT_EQ(schema_version(db), 0);
   migrate(db);
   EXPECT_EQ(schema_version(db), kSchemaVersion);
-  for (const char* t :
-       {"schema_version", "runs", "segments", "events", "results", "streams", "sample_chunks"}) {
+  for (const char* t : {"schema_version", "runs", "segments", "events", "results", "streams", "sample_chunks",
+                        "acceptances"}) {
     EXPECT_TRUE(has_table(db, t)) << t;
   }
   migrate(db);  // idempotent
@@ -85,13 +85,13 @@ TEST(Schema, VersionOneDatabaseMigratesKeepingItsRuns) {
         "INSERT INTO runs(procedure, status, created_at) VALUES ('bias-static', 'completed', "
         "'2026-01-01T00:00:00.000Z')");
   }
-  RunStore store(path);  // migrates 1 -> 2 on open
+  RunStore store(path);  // migrates 1 -> current on open
   const auto run = store.get_run(1);
   ASSERT_TRUE(run);
   EXPECT_EQ(run->procedure, "bias-static");
   EXPECT_EQ(run->status, RunStatus::completed);
   Database db(path);
-  EXPECT_EQ(schema_version(db), 2);
+  EXPECT_EQ(schema_version(db), kSchemaVersion);
   EXPECT_TRUE(has_table(db, "streams"));
   EXPECT_TRUE(has_table(db, "sample_chunks"));
   // The new tables work with the old rows.
