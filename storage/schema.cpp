@@ -104,6 +104,26 @@ CREATE TABLE run_units (
 );
 CREATE INDEX run_units_by_serial ON run_units(serial, run_id);
 )sql",
+    // 3 -> 4: acceptances of units against specification sheets (storage/acceptance_store.hpp).
+    // Self-contained: the unit is named by its serial; the runs judged are a JSON array of run ids.
+    R"sql(
+CREATE TABLE acceptances (
+  id INTEGER PRIMARY KEY AUTOINCREMENT,
+  created_at TEXT NOT NULL,
+  unit_serial TEXT NOT NULL,
+  spec_name TEXT NOT NULL,
+  spec_version TEXT NOT NULL,
+  spec_sha256 TEXT NOT NULL,
+  spec TEXT NOT NULL,
+  decision_rule TEXT NOT NULL,
+  outcome TEXT NOT NULL CHECK (outcome IN ('pass', 'fail', 'error')),
+  runs TEXT NOT NULL DEFAULT '[]',
+  record TEXT NOT NULL,
+  authorised_by TEXT NOT NULL DEFAULT ''
+);
+CREATE INDEX acceptances_by_unit ON acceptances(unit_serial, id);
+CREATE INDEX acceptances_by_outcome ON acceptances(outcome, id);
+)sql",
 };
 
 }  // namespace

@@ -66,7 +66,7 @@ TEST(Schema, FreshDatabaseGetsCurrentVersion) {
   migrate(db);
   EXPECT_EQ(schema_version(db), kSchemaVersion);
   for (const char* t : {"schema_version", "runs", "segments", "events", "results", "streams", "sample_chunks",
-                        "units", "run_units"}) {
+                        "units", "run_units", "acceptances"}) {
     EXPECT_TRUE(has_table(db, t)) << t;
   }
   migrate(db);  // idempotent
@@ -85,7 +85,7 @@ TEST(Schema, VersionOneDatabaseMigratesKeepingItsRuns) {
         "INSERT INTO runs(procedure, status, created_at) VALUES ('bias-static', 'completed', "
         "'2026-01-01T00:00:00.000Z')");
   }
-  RunStore store(path);  // migrates 1 -> 2 on open
+  RunStore store(path);  // migrates 1 -> current on open
   const auto run = store.get_run(1);
   ASSERT_TRUE(run);
   EXPECT_EQ(run->procedure, "bias-static");
