@@ -7,6 +7,10 @@ target_compile_options(fogrig_options INTERFACE
   -Wall -Wextra -Wpedantic -Wshadow -Wnon-virtual-dtor -Wcast-align -Woverloaded-virtual
   -Wimplicit-fallthrough
   $<$<BOOL:${FOGRIG_WERROR}>:-Werror>)
+# Boost 1.74's asio/awaitable.hpp uses std::exchange without including <utility>, so a file that
+# includes Asio before <utility> (as the sorted include blocks of .clang-format may) fails to
+# compile: every C++ file gets <utility> first.
+target_compile_options(fogrig_options INTERFACE $<$<COMPILE_LANGUAGE:CXX>:SHELL:-include utility>)
 # Boost.Asio/Beast: no deprecated interfaces, separate-compilation not needed.
 target_compile_definitions(fogrig_options INTERFACE BOOST_ASIO_NO_DEPRECATED BOOST_BIND_GLOBAL_PLACEHOLDERS)
 if(FOGRIG_SANITIZE)
