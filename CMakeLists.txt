@@ -23,6 +23,7 @@ add_subdirectory(sim)
 add_subdirectory(rig)
 add_subdirectory(procedures)
 add_subdirectory(web)
+add_subdirectory(certificate)
 add_subdirectory(app)
 add_subdirectory(fuzz)  # libFuzzer targets: only with clang and -DFOGRIG_FUZZ=ON
 if(FOGRIG_BUILD_TESTS)
