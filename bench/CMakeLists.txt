@@ -8,3 +8,6 @@ target_link_libraries(storage_bench PRIVATE fogrig::storage)
 
 add_executable(allan_bench allan_bench.cpp)
 target_link_libraries(allan_bench PRIVATE fogrig::pipelines)
+
+add_executable(certificate_bench certificate_bench.cpp)
+target_link_libraries(certificate_bench PRIVATE fogrig::certificate)

@@ -21,6 +21,7 @@
 #include <string>
 #include <vector>
 
+#include "certificate/equipment.hpp"
 #include "procedures/engine.hpp"
 #include "rig/chamber_watlow.hpp"
 #include "rig/turntable_acutrol.hpp"
@@ -72,6 +73,10 @@ struct DaemonOptions {
   // "open_reads_on_loopback", "max_failures", "failure_window_s"}); disabled without "auth",
   // which only a loopback http.bind allows.
   web::AuthOptions auth;
+  // The rig's equipment with serial numbers and calibration due dates (config "equipment":
+  // [{"kind", "model", "serial", "calibration_due", "name"}], docs/daemon.md): what an
+  // acceptance checks for overdue calibrations and its certificate lists.
+  std::vector<certificate::Equipment> equipment;
 
   // Reads the daemon's JSON config (docs/daemon.md); throws std::invalid_argument naming the key.
   static DaemonOptions from_json(const nlohmann::json& j);

@@ -228,6 +228,15 @@ std::vector<UnitOptions> units_options(const json& v) {
   return units;
 }
 
+// "equipment": the certificate library's parser, its errors prefixed like the others.
+std::vector<certificate::Equipment> equipment_options(const json& v) {
+  try {
+    return certificate::equipment_from_json(v, "equipment");
+  } catch (const std::invalid_argument& e) {
+    throw std::invalid_argument(std::string("daemon config: ") + e.what());
+  }
+}
+
 }  // namespace
 
 std::vector<UnitOptions> DaemonOptions::unit_list() const {
@@ -306,6 +315,8 @@ DaemonOptions DaemonOptions::from_json(const json& j) {
       o.poll_interval = std::chrono::milliseconds(ms);
     } else if (key == "auth") {
       o.auth = auth_options(v);
+    } else if (key == "equipment") {
+      o.equipment = equipment_options(v);
     } else if (key == "rig") {
       if (!v.is_object()) bad(key, "must be an object");
       o.rig_config = v;
