@@ -2,9 +2,11 @@
 
 #include <fmt/format.h>
 
+// clang-format off
+#include <utility>  // before Asio: Boost 1.74 awaitable.hpp uses std::exchange
+// clang-format on
 #include <boost/asio.hpp>
 #include <optional>
-#include <utility>  // before Asio: Boost 1.74 awaitable.hpp uses std::exchange
 
 #include "rig/rig_error.hpp"
 
