@@ -13,6 +13,25 @@
 // bias per setup, since the unshielded magnetic error differs between them): k = |s| − 1
 // needs no prior axis, and the direction â gives d42, d43 (″, parameters; SEs by the delta
 // method), also the vector and axis in diagnostics (method "sensitivity vector").
+//
+// The input rate of a segment (its reference) comes from one of two sources:
+//  * the table's encoder, when the conditions carry table_angle_deg with table_angle_start_s /
+//    table_angle_end_s: the mean table rate is the measured angle over the readings' interval,
+//    and the gyro mean is taken over the samples inside that interval — the table's rate
+//    instability cancels. A measured angle that departs from rate_dps × interval by more than
+//    encoder_tolerance_ppm of it + encoder_tolerance_arcsec is a jumping reading: the pipeline
+//    refuses the run (std::invalid_argument naming the segment), nothing is estimated from it;
+//  * else rate_dps (what the table was commanded or read at the segment's start), whose error
+//    against the segment's true mean rate (the table's rate instability) is relative.
+// Uncertainty (weighted least squares, variances from the run's own data, never from a truth):
+// the variance of each segment's output mean is q_g/T (gyro noise per unit time, from 2 s block
+// means of the gyro's lower-rate half of the segments) + λ·z, one variance component per
+// reference source pooled over every gyro and segment: z = (a·up)²·ω_t² with λ = η² for rate_dps
+// (η: the table's relative rate error over a segment), z = (a·up)²/T² with λ = 2σ² for the
+// encoder (σ: the angle error of one reading). λ is found by the moment equations of the
+// weighted residuals (leverage-corrected, iterated); the covariance is then scaled per gyro by
+// max(1, χ²/dof) (what the model leaves, e.g. bias wander between segments). Diagnostics:
+// table_rate_instability_ppm (η), encoder_angle_noise_arcsec (σ), reference (segments per source).
 // Pure; thread-safe.
 #pragma once
 
@@ -27,9 +46,13 @@ struct RateLadderOptions {
   // Prior axis angles (e.g. from the axes calibration). Gyros 1–3 see them to second order
   // only (δ²); the skew gyro's fit of its sensitivity vector uses them as the starting point only.
   core::Misalignment axes;
+  // A measured table angle further from rate_dps × interval than this is a jumping reading.
+  double encoder_tolerance_ppm = 50.0;
+  double encoder_tolerance_arcsec = 10.0;
 };
 
-// Throws std::invalid_argument naming the gyro when it has fewer than 4 rates or not both signs.
+// Throws std::invalid_argument naming the gyro when it has fewer than 4 rates or not both signs,
+// and naming the segment for an encoder angle that jumps or readings outside its samples.
 Result analyze_rate_ladder(const RunData& data, const RateLadderOptions& options = {});
 
 }  // namespace fogrig::pipelines

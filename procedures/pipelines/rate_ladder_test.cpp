@@ -138,5 +138,115 @@ TEST(RateLadder, NeedsBothSigns) {
   EXPECT_THROW(analyze_rate_ladder(d), std::invalid_argument);
 }
 
+// --- the table's rate instability and the encoder ------------------------------------------
+
+// The virtual rig's table: 5 ppm rate instability (τ 1 s), 1″ encoder noise; 60 s per rate.
+SyntheticConfig table_config(std::uint64_t seed, bool readback, bool encoder) {
+  SyntheticConfig c = ladder_config(seed, true, 20.0);
+  c.table_rate_stability_ppm = 5.0;
+  c.rate_readback_at_start = readback;
+  c.table_encoder_noise_arcsec = encoder ? 1.0 : -1.0;
+  return c;
+}
+
+RunData table_run(SyntheticRig& rig, double dwell_s) {
+  RunData d;
+  d.site = rig.config().site;
+  d.rate_hz = rig.config().rate_hz;
+  for (pipelines::Setup s : {pipelines::Setup::z_up, pipelines::Setup::x_up, pipelines::Setup::y_up})
+    for (double r : {0.1, 0.5, 1.0, 2.0, 5.0, 10.0})
+      for (double sign : {1.0, -1.0})
+        d.segments.push_back(
+            rig.motion_segment("rate" + std::to_string(sign * r) + "-" + std::string(to_string(s)), "rate", s,
+                               20.0, sign * r, sign * r * dwell_s));
+  return d;
+}
+
+struct Coverage {
+  double worst_sf = 0, worst_asym = 0, worst_z = 0;
+  double instability_ppm = 0;
+};
+
+Coverage coverage(bool readback, bool encoder, const std::vector<std::uint64_t>& seeds) {
+  Coverage cv;
+  for (std::uint64_t seed : seeds) {
+    const SyntheticConfig c = table_config(seed, readback, encoder);
+    SyntheticRig rig(c);
+    RateLadderOptions opt;
+    opt.axes = c.misalignment;
+    const Result r = analyze_rate_ladder(table_run(rig, 60.0), opt);
+    for (int g = 1; g <= 4; ++g) {
+      const Parameter* sf = r.find("sf_g" + std::to_string(g));
+      const Parameter* asym = r.find("sf_asym_g" + std::to_string(g));
+      const double e_sf = std::abs(sf->estimate - c.gyros[g - 1].sf_ppm);
+      const double e_asym = std::abs(asym->estimate - c.gyros[g - 1].asym_ppm);
+      cv.worst_sf = std::max(cv.worst_sf, e_sf);
+      cv.worst_asym = std::max(cv.worst_asym, e_asym);
+      cv.worst_z = std::max({cv.worst_z, e_sf / *sf->std_error, e_asym / *asym->std_error});
+    }
+    const auto& inst = r.diagnostics["table_rate_instability_ppm"];
+    if (inst.is_number()) cv.instability_ppm = std::max(cv.instability_ppm, inst.get<double>());
+    EXPECT_EQ(r.diagnostics["reference"][encoder ? "encoder" : "rate_dps"], 36);
+  }
+  return cv;
+}
+
+// The table's rate error is in the standard errors: with the rate read at each segment's start
+// (a point sample of the instability, σ 5 ppm: as the engine records rate_dps) and with the
+// commanded rate, every SF and asymmetry error stays within 3 SE (fixed seeds: the test cannot
+// flake); with the encoder the instability cancels.
+TEST(RateLadder, TableRateInstabilityIsInTheStandardErrors) {
+  const std::vector<std::uint64_t> seeds = {11, 12, 13, 14};
+  const Coverage readback = coverage(true, false, seeds);
+  const Coverage commanded = coverage(false, false, seeds);
+  const Coverage encoder = coverage(false, true, seeds);
+  for (const auto& [what, cv] : {std::pair{"rate read at the start", readback},
+                                 std::pair{"commanded rate", commanded}, std::pair{"encoder angle", encoder}})
+    std::printf(
+        "rate ladder, table 5 ppm, 60 s per rate, %s: worst SF error %.2f ppm, asymmetry %.2f ppm, "
+        "worst |error|/SE %.2f, estimated instability %.2f ppm\n",
+        what, cv.worst_sf, cv.worst_asym, cv.worst_z, cv.instability_ppm);
+  EXPECT_LT(readback.worst_z, 3.0);
+  EXPECT_LT(commanded.worst_z, 3.0);
+  EXPECT_LT(encoder.worst_z, 3.0);
+  EXPECT_GT(readback.instability_ppm, 2.5);  // the point readings' 5 ppm, seen in the residuals
+  EXPECT_LT(readback.instability_ppm, 8.0);
+  EXPECT_LT(encoder.worst_sf, 5.0);
+  EXPECT_LT(encoder.worst_asym, 3.0);
+  EXPECT_LT(encoder.worst_sf, readback.worst_sf);
+}
+
+TEST(RateLadder, AJumpingEncoderReadingIsRefused) {
+  SyntheticRig rig(table_config(5, false, true));
+  RunData d = table_run(rig, 60.0);
+  EXPECT_NO_THROW(analyze_rate_ladder(d));
+  RunData jumped = d;
+  SegmentData& s = jumped.segments[7];
+  *s.conditions.table_angle_deg += 0.01;  // 36″: one bad reading
+  try {
+    analyze_rate_ladder(jumped);
+    FAIL() << "a jumping encoder reading must be refused";
+  } catch (const std::invalid_argument& e) {
+    const std::string m = e.what();
+    EXPECT_NE(m.find("segment '" + s.label + "'"), std::string::npos) << m;
+    EXPECT_NE(m.find("encoder reading jumped"), std::string::npos) << m;
+  }
+  RunData turn = d;  // a whole turn miscounted
+  *turn.segments[30].conditions.table_angle_deg += 360.0;
+  EXPECT_THROW(analyze_rate_ladder(turn), std::invalid_argument);
+  RunData late = d;  // readings that are not on the samples' clock
+  *late.segments[3].conditions.table_angle_start_s += 1000.0;
+  *late.segments[3].conditions.table_angle_end_s += 1000.0;
+  try {
+    analyze_rate_ladder(late);
+    FAIL();
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("not on the same clock"), std::string::npos) << e.what();
+  }
+  RunData half = d;  // an angle without its times
+  half.segments[2].conditions.table_angle_end_s.reset();
+  EXPECT_THROW(analyze_rate_ladder(half), std::invalid_argument);
+}
+
 }  // namespace
 }  // namespace fogrig::pipelines

@@ -89,6 +89,9 @@ SegmentConditions SegmentConditions::from_json(const nlohmann::json& j) {
   c.rate_dps = get_opt<double>(j, "rate_dps");
   c.turn_deg = get_opt<double>(j, "turn_deg");
   c.cycle = get_opt<int>(j, "cycle");
+  c.table_angle_deg = get_opt<double>(j, "table_angle_deg");
+  c.table_angle_start_s = get_opt<double>(j, "table_angle_start_s");
+  c.table_angle_end_s = get_opt<double>(j, "table_angle_end_s");
   return c;
 }
 
@@ -101,6 +104,9 @@ nlohmann::json SegmentConditions::to_json() const {
   if (rate_dps) j["rate_dps"] = *rate_dps;
   if (turn_deg) j["turn_deg"] = *turn_deg;
   if (cycle) j["cycle"] = *cycle;
+  if (table_angle_deg) j["table_angle_deg"] = *table_angle_deg;
+  if (table_angle_start_s) j["table_angle_start_s"] = *table_angle_start_s;
+  if (table_angle_end_s) j["table_angle_end_s"] = *table_angle_end_s;
   return j;
 }
 

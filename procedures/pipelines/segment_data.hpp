@@ -44,6 +44,12 @@ struct SegmentConditions {
   std::optional<double> rate_dps;              // table rate (signed, right-handed about up)
   std::optional<double> turn_deg;              // measured turn angle Θ_T* (signed like the rate)
   std::optional<int> cycle;                    // thermal: temperature cycle (1 = fit, 2 = validation)
+  // Rate segments: the angle the table's encoder says it turned (°, unwrapped, signed like the
+  // rate) between two position readings at rig times table_angle_start_s / table_angle_end_s
+  // (s on the run's clock, sample index / rate_hz, like SegmentData::start_s).
+  std::optional<double> table_angle_deg;
+  std::optional<double> table_angle_start_s;
+  std::optional<double> table_angle_end_s;
 
   // From the storage conditions JSON (keys as above, "setup": "Z"|"X"|"Y", "cycle": int; unknown keys are
   // ignored). Throws std::invalid_argument naming a key of the wrong type or a bad setup.

@@ -1,6 +1,7 @@
 #include "procedures/pipelines/synthetic.hpp"
 
 #include <cmath>
+#include <random>
 #include <stdexcept>
 
 #include "core/gyro_model.hpp"
@@ -11,7 +12,8 @@ namespace fogrig::pipelines {
 using core::Mat3;
 using core::Vec3;
 
-SyntheticRig::SyntheticRig(const SyntheticConfig& config) : config_(config) {
+SyntheticRig::SyntheticRig(const SyntheticConfig& config)
+    : config_(config), table_rng_(core::channel_seed(config.seed, 0x7a61)) {
   if (!(config_.rate_hz > 0.0)) throw std::invalid_argument("synthetic: rate_hz must be > 0");
   for (std::size_t j = 0; j < config_.gyros.size(); ++j) {
     const int g = static_cast<int>(j) + 1;
@@ -68,13 +70,30 @@ SegmentData SyntheticRig::motion_segment(const std::string& label, const std::st
   const Vec3 up = up_axis_P(setup);
   const Vec3 earth_L = core::earth_rate_L(config_.site);
   const double psi0 = units::deg_to_rad(psi0_deg);
+  const bool table_errors = kind == "rate";
+  const double sigma = table_errors ? config_.table_rate_stability_ppm * 1e-6 : 0.0;
+  const double phi = std::exp(-dt / config_.table_rate_tau_s);
+  std::normal_distribution<double> gauss(0.0, 1.0);
+  if (table_errors && config_.rate_readback_at_start) seg.conditions.rate_dps = rate_dps * (1.0 + table_eps_);
   for (auto& ch : seg.rate_rads) ch.reserve(n);
+  double turned = 0;  // rad, the table's true angle from the first sample
   for (std::size_t k = 0; k < n; ++k) {
+    const double w = w_t * (1.0 + (sigma > 0 ? table_eps_ : 0.0));
     // Mid-interval attitude: the Earth-rate part of the increment to O((ω_t T0)²/24).
-    const double psi = psi0 - w_t * (static_cast<double>(k) + 0.5) * dt;
+    const double psi = psi0 - (turned + 0.5 * w * dt);
     const Mat3 R_P_L = R_L_P_setup(setup, psi).transpose();
-    const Vec3 omega_P = R_P_L * earth_L + w_t * up;
+    const Vec3 omega_P = R_P_L * earth_L + w * up;
     sample(seg, omega_P, R_P_L * config_.field_L_tesla, temp_c, 0.0);
+    turned += w * dt;
+    if (sigma > 0) table_eps_ = phi * table_eps_ + sigma * std::sqrt(1 - phi * phi) * gauss(table_rng_);
+  }
+  if (table_errors && config_.table_encoder_noise_arcsec >= 0) {
+    std::normal_distribution<double> reading(0.0, config_.table_encoder_noise_arcsec / 3600.0);
+    seg.start_s = clock_s_;
+    seg.conditions.table_angle_deg = units::rad_to_deg(turned) + reading(table_rng_) - reading(table_rng_);
+    seg.conditions.table_angle_start_s = clock_s_;
+    seg.conditions.table_angle_end_s = clock_s_ + static_cast<double>(n) * dt;
+    clock_s_ += static_cast<double>(n) * dt;
   }
   return seg;
 }

@@ -8,6 +8,7 @@
 
 #include <cstdint>
 #include <functional>
+#include <random>
 #include <string>
 #include <vector>
 
@@ -27,6 +28,17 @@ struct SyntheticConfig {
   core::Vec3 field_L_tesla = core::Vec3::Zero();
   double shield_attenuation = 30.0;
   bool noise = true;
+  // The table of kind "rate" segments (turns stay exact): its rate is the demand·(1 + ε), ε a
+  // Gauss–Markov process (σ table_rate_stability_ppm, correlation table_rate_tau_s) as the
+  // virtual rig's table. rate_dps in the conditions: the demand, or with rate_readback_at_start
+  // the table's rate at the first sample (as the engine reads it). With
+  // table_encoder_noise_arcsec ≥ 0 the conditions also carry the encoder's angle over the
+  // segment (two readings of that σ, at its first and its end sample) on a clock that runs
+  // through the generated segments (start_s is set).
+  double table_rate_stability_ppm = 0.0;
+  double table_rate_tau_s = 1.0;
+  bool rate_readback_at_start = false;
+  double table_encoder_noise_arcsec = -1.0;
 };
 
 class SyntheticRig {
@@ -59,6 +71,9 @@ class SyntheticRig {
   std::vector<core::Vec3> axes_;
   std::vector<core::Vec3> coils_;
   std::vector<core::GyroNoise> noise_;
+  std::mt19937_64 table_rng_;
+  double table_eps_ = 0.0;  // the rate-stability process, carried between rate segments
+  double clock_s_ = 0.0;    // end of the last rate segment on the encoder's clock
 };
 
 }  // namespace fogrig::pipelines
