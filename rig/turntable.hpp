@@ -32,6 +32,13 @@ struct WaitSettledOptions {
   double rig_timeout_s = 0;
 };
 
+// A position reading with the controller's time of it (s, the rig's common clock: on the
+// virtual rig the IMU sample clock, t = n·T0, which the IMU frames' time tags count).
+struct TaggedPosition {
+  double position_deg = 0;  // wrapped to (−180, 180]
+  double time_s = 0;
+};
+
 class Turntable {
  public:
   virtual ~Turntable() = default;
@@ -46,6 +53,9 @@ class Turntable {
   // Rate mode: rate demand.
   virtual void set_rate(int axis, double rate_dps) = 0;
   virtual double position_deg(int axis) = 0;
+  // The position and the time the controller read it: the rate ladder's measured angle needs
+  // both ends of a segment on the IMU's clock (a reading's wall time says nothing at --speed max).
+  virtual TaggedPosition position_tagged(int axis) = 0;
   virtual double rate_dps(int axis) = 0;
   virtual TableAxisStatus status(int axis) = 0;
   virtual TableInterlock interlock(int axis) = 0;

@@ -130,6 +130,27 @@ double AcutrolTurntable::position_deg(int axis) {
   return v;
 }
 
+TaggedPosition AcutrolTurntable::position_tagged(int axis) {
+  const std::string line = fmt::format(":read:pos:tag? {}", axis);
+  const std::string r = command(line);
+  TaggedPosition p;
+  const std::size_t comma = r.find(',');
+  bool ok = comma != std::string::npos;
+  if (ok) {
+    const char* end = r.data() + comma;
+    const auto a = std::from_chars(r.data(), end, p.position_deg);
+    const auto b = std::from_chars(end + 1, r.data() + r.size(), p.time_s);
+    ok = a.ec == std::errc() && a.ptr == end && b.ec == std::errc() && b.ptr == r.data() + r.size() &&
+         comma > 0 && comma + 1 < r.size();
+  }
+  if (!ok)
+    throw DeviceError(link_.device_name(), -1, r,
+                      fmt::format("'{}' -> '{}' is not \"<position_deg>,<time_s>\"", line, r));
+  std::lock_guard lock(mu_);
+  last_pos_deg_[idx(axis)] = p.position_deg;
+  return p;
+}
+
 double AcutrolTurntable::rate_dps(int axis) { return command_number(fmt::format(":read:rate? {}", axis)); }
 
 TableAxisStatus AcutrolTurntable::status(int axis) {

@@ -31,6 +31,7 @@ class AcutrolTurntable : public Turntable {
   void move_to(int axis, double position_deg) override;
   void set_rate(int axis, double rate_dps) override;
   double position_deg(int axis) override;
+  TaggedPosition position_tagged(int axis) override;  // `:read:pos:tag? <axis>` → "<deg>,<t_s>"
   double rate_dps(int axis) override;
   TableAxisStatus status(int axis) override;
   TableInterlock interlock(int axis) override;

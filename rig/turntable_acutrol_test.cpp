@@ -107,6 +107,28 @@ TEST(AcutrolTurntable, RateModeMeasuredRate) {
   EXPECT_THROW(t.set_rate(1, 1000), DeviceError);
 }
 
+// A tagged reading carries the controller's clock: two readings in rate mode give the rate the
+// table turned between them (the model's truth), however long the replies took in wall time.
+TEST(AcutrolTurntable, TaggedPositionCarriesTheControllersClock) {
+  TableRig rig;
+  AcutrolTurntable t(rig.tcp());
+  t.set_mode(1, TableMode::rate);
+  t.set_rate(1, 7);
+  t.wait_settled(1, fast_wait());
+  const TaggedPosition a = t.position_tagged(1);
+  std::this_thread::sleep_for(150ms);
+  const TaggedPosition b = t.position_tagged(1);
+  const double after = rig.emu().truth().t_s;
+  EXPECT_GT(b.time_s, a.time_s + 1.0);  // 20× wall time
+  EXPECT_LE(b.time_s, after + 1e-9) << "the tag is the model's time of the reading";
+  double turned = b.position_deg - a.position_deg;
+  turned += 360.0 * std::round((7.0 * (b.time_s - a.time_s) - turned) / 360.0);
+  // Quantised to 0.36″ and the rate stable to 5 ppm (τ 1 s): the tagged rate is the table's.
+  EXPECT_NEAR(turned / (b.time_s - a.time_s), 7.0, 7.0 * 50e-6 + 2 * 0.36 / 3600 / (b.time_s - a.time_s));
+  EXPECT_NEAR(t.status_json()["axes"][0]["position_deg"].get<double>(), b.position_deg, 1e-12);
+  EXPECT_THROW(t.position_tagged(9), DeviceError);  // no such axis: the device's ERR 3
+}
+
 TEST(AcutrolTurntable, OpenInterlockStopsAndRefusesMotion) {
   TableRig rig;
   AcutrolTurntable t(rig.tcp());

@@ -3,6 +3,8 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
+#include <string>
 #include <thread>
 
 #include "sim/turntable_protocol.hpp"
@@ -61,6 +63,32 @@ TEST(TurntableEmulator, OwnerAdvancesTheModelAndReadsTruth) {
   EXPECT_EQ(emu.handle_line(":status? 1"), "fault,3");
   EXPECT_EQ(emu.handle_line("*stb?"), "65");
   EXPECT_EQ(emu.handle_line(":dem:rate 1,5").rfind("ERR 7 ", 0), 0u);
+}
+
+// `:read:pos:tag?` gives the reading and the model's time of it: the sim clock the command
+// advanced the model to (1 ms steps), the IMU's clock on the virtual rig.
+TEST(TurntableEmulator, TaggedPositionReadingIsOnTheSimClock) {
+  asio::io_context io;
+  double sim_t = 0;
+  TurntableConfig cfg;
+  cfg.position_noise_arcsec = 0;
+  TurntableEmulator emu(io, cfg, 1, [&] { return sim_t; });
+  EXPECT_EQ(emu.handle_line(":mode 1,rate"), "OK");
+  EXPECT_EQ(emu.handle_line(":dem:rate 1,20"), "OK");
+  sim_t = 12.0;
+  const std::string r = emu.handle_line(":read:pos:tag? 1");
+  const auto comma = r.find(',');
+  ASSERT_NE(comma, std::string::npos) << r;
+  const double deg = std::stod(r.substr(0, comma)), t = std::stod(r.substr(comma + 1));
+  EXPECT_NEAR(t, 12.0, 1e-3);
+  EXPECT_NEAR(t, emu.truth().t_s, 1e-6);
+  // Wrapped like :read:pos?, the true angle at that time (0.36″ resolution).
+  double w = std::fmod(emu.truth().position_deg[0], 360.0);
+  if (w > 180) w -= 360;
+  if (w <= -180) w += 360;
+  EXPECT_NEAR(deg, w, 0.2 / 3600);
+  EXPECT_EQ(emu.handle_line(":read:pos:tag? 3").rfind("ERR 3 ", 0), 0u);
+  EXPECT_EQ(emu.handle_line(":read:pos:tag?").rfind("ERR 2 ", 0), 0u);
 }
 
 }  // namespace

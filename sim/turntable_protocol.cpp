@@ -160,6 +160,13 @@ std::string run(TurntableModel& m, std::string_view line) {
     want_args(a, 1, ":read:pos? <axis>");
     return fmt::format("{:.7f}", m.read_position_deg(parse_axis(a[0])));
   }
+  if (cmd == ":read:pos:tag?") {
+    // The reading and the controller's clock at it (s): on the virtual rig the model's time,
+    // the rig clock the IMU's time tags count (t = n·T0).
+    want_args(a, 1, ":read:pos:tag? <axis>");
+    const double deg = m.read_position_deg(parse_axis(a[0]));
+    return fmt::format("{:.7f},{:.6f}", deg, m.time_s());
+  }
   if (cmd == ":read:rate?") {
     want_args(a, 1, ":read:rate? <axis>");
     return fmt::format("{:.7f}", m.read_rate_dps(parse_axis(a[0])));
