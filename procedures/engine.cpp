@@ -78,17 +78,15 @@ double wrap360(double d) {
 
 const char* policy_name(SuspendPolicy p) { return p == SuspendPolicy::pause ? "pause" : "abort"; }
 
-// ψ0 from the options, else the sim config, else the rig config, else 0.
+// ψ0 from the options only (the daemon's turntable.zero_azimuth_deg, the rig's survey): never
+// from the sim config (the truth) nor a default on a rig with a turntable.
 double zero_azimuth(const EngineOptions& o) {
   if (std::isfinite(o.zero_azimuth_deg)) return o.zero_azimuth_deg;
-  for (const json* c : {&o.sim_config, &o.rig_config}) {
-    if (c->is_object() && c->contains("turntable") && (*c)["turntable"].is_object()) {
-      const json& t = (*c)["turntable"];
-      if (t.contains("zero_azimuth_deg") && t["zero_azimuth_deg"].is_number())
-        return t["zero_azimuth_deg"].get<double>();
-    }
-  }
-  return 0.0;
+  if (o.turntable != nullptr)
+    throw std::invalid_argument(
+        "turntable.zero_azimuth_deg: is required with a turntable (ψ0, the surveyed azimuth of X_P at table "
+        "angle 0)");
+  return 0.0;  // no table: no azimuth is planned or measured
 }
 
 // Refuses a plan whose steps need a device this rig lacks, naming the first such step.

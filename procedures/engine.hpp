@@ -91,8 +91,9 @@ struct EngineOptions {
   rig::Turntable* turntable = nullptr;
   rig::Chamber* chamber = nullptr;
   double ambient_c = 22.0;  // the chamber's safe set point
-  // ψ0: azimuth of X_P at θ1 = 0 (measured azimuth_deg = ψ0 − θ1). When NaN it is taken from
-  // sim_config.turntable.zero_azimuth_deg, else rig_config.turntable.zero_azimuth_deg, else 0.
+  // ψ0: the surveyed azimuth of X_P at θ1 = 0 (measured azimuth_deg = ψ0 − θ1), the daemon's
+  // turntable.zero_azimuth_deg. Required with a turntable (NaN: the constructor throws
+  // std::invalid_argument naming the key); never taken from sim_config (the truth).
   double zero_azimuth_deg = std::numeric_limits<double>::quiet_NaN();
   // Turntable waits (settle) fail after this much rig time.
   double settle_timeout_s = 600.0;

@@ -105,14 +105,22 @@ core::Vec3 dipole_field(const core::Site& site, double b0_nt) {
   return core::dipole_field_L(d, site);
 }
 
+// The rig config the daemon stores: the site (the demo hands the virtual rig's site over).
+json rig_config_of(const json& sim_config) {
+  json r = json::object();
+  if (sim_config.is_object() && sim_config.contains("site")) r["site"] = sim_config["site"];
+  return r;
+}
+
 // Writes a run as the engine records one: run record, stream 0, one storage segment per
 // synthetic segment (conditions JSON), raw counts through the SampleWriter, a short unrecorded
 // gap between segments (table motion between acquire steps). Returns the run id.
 std::int64_t write_run(const std::string& db, const std::string& procedure, const pipelines::RunData& d,
-                       const json& sim_config) {
+                       const json& sim_config, const json& rig_config = nullptr) {
   storage::RunStore store(db);
   const std::int64_t run =
-      store.create_run(procedure, json::object(), json::object(), json::object(), sim_config, "test");
+      store.create_run(procedure, json::object(), json::object(),
+                       rig_config.is_null() ? rig_config_of(sim_config) : rig_config, sim_config, "test");
   store.set_status(run, storage::RunStatus::running);
   storage::StreamLayout layout;
   layout.rate_hz = d.rate_hz;
@@ -123,7 +131,13 @@ std::int64_t write_run(const std::string& db, const std::string& procedure, cons
     std::vector<core::RawSample> batch;
     for (const auto& s : d.segments) {
       index += 7;  // gap
-      const std::int64_t seg = store.begin_segment(run, 0, s.label, s.kind, index, s.conditions.to_json());
+      json conditions = s.conditions.to_json();
+      if (s.start_s && s.conditions.table_angle_start_s) {  // encoder times onto the run's clock
+        const double shift = static_cast<double>(index) / d.rate_hz - *s.start_s;
+        conditions["table_angle_start_s"] = *s.conditions.table_angle_start_s + shift;
+        conditions["table_angle_end_s"] = *s.conditions.table_angle_end_s + shift;
+      }
+      const std::int64_t seg = store.begin_segment(run, 0, s.label, s.kind, index, conditions);
       batch.clear();
       for (std::size_t k = 0; k < s.samples(); ++k, ++index) {
         core::RawSample r;
@@ -283,6 +297,38 @@ TEST_F(RunPipelines, RateLadderScaleFactorAndAsymmetryWithinTargets) {
   }
   std::printf("rate-ladder (3 setups × ±6 rates × 108 s): worst SF error %.2f ppm, asymmetry %.2f ppm\n",
               worst_sf, worst_asym);
+}
+
+// The engine's encoder path on a stored run: the table's 5 ppm rate instability in the motion,
+// the measured angle and the readings' rig times in the conditions; a reading that jumps fails
+// the pipeline with the segment named.
+TEST_F(RunPipelines, RateLadderWithTheTableEncoderOnAStoredRun) {
+  SyntheticConfig c = unit_config(fresh_seed(), 20.0);
+  c.misalignment.d42 = c.misalignment.d43 = 0;
+  c.table_rate_stability_ppm = 5.0;
+  c.table_encoder_noise_arcsec = 1.0;
+  SyntheticRig rig(c);
+  pipelines::RunData d = ladder_run(rig, 60.0);
+  const pipelines::Result r =
+      analyze_run("rate-ladder", write_run(db, "rate-ladder", d, sim_config_of(c)), db);
+  EXPECT_EQ(r.diagnostics["reference"]["encoder"], 36);
+  double worst_z = 0;
+  for (const auto& p : r.parameters)
+    if (p.truth && p.std_error) worst_z = std::max(worst_z, std::abs(*p.error()) / *p.std_error);
+  std::printf(
+      "rate-ladder, encoder reference, stored run: worst SF %.2f ppm, asymmetry %.2f ppm, |e|/SE %.2f\n",
+      worst_error(r, "sf_g"), worst_error(r, "sf_asym_g"), worst_z);
+  EXPECT_LT(worst_error(r, "sf_g"), 5.0);
+  EXPECT_LT(worst_error(r, "sf_asym_g"), 3.0);
+  EXPECT_LT(worst_z, 4.0);
+  *d.segments[5].conditions.table_angle_deg += 0.02;
+  const auto bad = write_run(db, "rate-ladder", d, sim_config_of(c));
+  try {
+    analyze_run("rate-ladder", bad, db);
+    FAIL() << "a jumping encoder reading must fail the pipeline";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find(d.segments[5].label), std::string::npos) << e.what();
+  }
 }
 
 // --- axes ------------------------------------------------------------------------------------
@@ -599,6 +645,37 @@ TEST_F(RunPipelines, GroundCalibrationFileAndTheRetestWithItApplied) {
   EXPECT_LT(bias_after, 0.05);
   EXPECT_LT(sf_after, 10.0);
   EXPECT_LT(axes_after, 10.0);
+}
+
+// No value a pipeline estimates with comes from the sim config (it fills the truth columns
+// only): the same ground run stored with its sim config and without one (a real rig's run, the
+// same rig config: the site) gives the same estimates and standard errors in every pipeline.
+TEST_F(RunPipelines, NoEstimateReadsTheSimConfig) {
+  SyntheticConfig c = unit_config(fresh_seed(), 200.0, 0.005);
+  c.site = core::Site{units::deg_to_rad(38.5), units::deg_to_rad(-9.0), 40.0};  // not the default site
+  SyntheticRig rig(c);
+  const pipelines::RunData d = ground_run(rig);
+  json sim = sim_config_of(c);
+  sim["turntable"]["zero_azimuth_deg"] = 77.0;  // a truth the pipelines must not see
+  const auto simulated = write_run(db, "ground-calibration", d, sim);
+  const auto real = write_run(db, "ground-calibration", d, json(), rig_config_of(sim));
+  for (const std::string name :
+       {"multiposition", "rate-ladder", "axes-m1", "axes-m2", "axes-joint", "ground-calibration"}) {
+    SCOPED_TRACE(name);
+    const pipelines::Result a = analyze_run(name, simulated, db), b = analyze_run(name, real, db);
+    ASSERT_EQ(a.parameters.size(), b.parameters.size());
+    bool any_truth = false;
+    for (std::size_t i = 0; i < a.parameters.size(); ++i) {
+      EXPECT_EQ(a.parameters[i].name, b.parameters[i].name);
+      EXPECT_EQ(a.parameters[i].estimate, b.parameters[i].estimate) << a.parameters[i].name;
+      EXPECT_EQ(a.parameters[i].std_error.value_or(-1.0), b.parameters[i].std_error.value_or(-1.0))
+          << a.parameters[i].name;
+      EXPECT_FALSE(b.parameters[i].truth.has_value()) << "a real rig's run has no truth";
+      any_truth = any_truth || a.parameters[i].truth.has_value();
+    }
+    EXPECT_TRUE(any_truth) << "the simulated run fills the truth columns";
+    EXPECT_EQ(a.diagnostics["site"], b.diagnostics["site"]);
+  }
 }
 
 }  // namespace

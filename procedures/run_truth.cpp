@@ -147,9 +147,7 @@ std::optional<RunTruth> run_truth(const storage::RunRecord& run) {
 core::Site run_site(const storage::RunRecord& run) {
   if (run.rig_config.is_object() && run.rig_config.contains("site"))
     return site_from(run.rig_config["site"], "site.");
-  if (run.sim_config.is_object() && run.sim_config.contains("site"))
-    return site_from(run.sim_config["site"], "site.");
-  return core::kharkiv_site();
+  return core::kharkiv_site();  // never the sim config's: that is the truth, not the rig's survey
 }
 
 }  // namespace fogrig::procedures

@@ -4,8 +4,9 @@
 // documented defaults of docs/sim-config.md where the pipelines need them; a key of the wrong
 // type throws std::invalid_argument naming it.
 //
-// Also the site of a run: `rig_config.site` (a real rig's config) first, else the sim config's
-// site, else the paper's site (Kharkiv).
+// Also the site of a run: `rig_config.site` (the rig's config: `fogrig demo` hands the daemon
+// the virtual rig's site there), else the paper's site (Kharkiv). The sim config fills the
+// truth columns only: no value a pipeline estimates with comes from it.
 #pragma once
 
 #include <nlohmann/json.hpp>

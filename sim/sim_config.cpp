@@ -5,7 +5,9 @@
 #include <cctype>
 #include <cmath>
 #include <fstream>
+#include <random>
 
+#include "core/noise.hpp"
 #include "core/units.hpp"
 #include "sim/json_reader.hpp"
 
@@ -196,6 +198,7 @@ void parse_turntable(const json& j, TurntableConfig& t) {
   ObjectReader r(j, "turntable");
   r.get("axes", t.axes, 1, 2);
   r.get("zero_azimuth_deg", t.zero_azimuth_deg, Range{-360.0, 360.0});
+  r.get("survey_error_arcsec", t.survey_error_arcsec, Range{0.0, 3600.0});
   r.get("position_noise_arcsec", t.position_noise_arcsec, Range{0.0, 3600.0});
   r.get("resolution_arcsec", t.resolution_arcsec, Range{0.0, 3600.0});
   r.get("rate_stability_ppm", t.rate_stability_ppm, Range{0.0, 1e5});
@@ -256,6 +259,13 @@ core::Misalignment SimConfig::misalignment_rad() const {
   const MisalignmentConfig& d = imu.misalignment_arcsec;
   auto a = [](double arcsec) { return units::arcsec_to_rad(arcsec); };
   return core::Misalignment{a(d.d12), a(d.d13), a(d.d21), a(d.d23), a(d.d31), a(d.d32), a(d.d42), a(d.d43)};
+}
+
+double SimConfig::surveyed_zero_azimuth_deg() const {
+  constexpr std::uint64_t kSurveyChannel = 0x5e3f;  // the survey's own draw, not the table's noise
+  std::mt19937_64 rng(core::channel_seed(seed, kSurveyChannel));
+  std::normal_distribution<double> error_arcsec(0.0, 1.0);
+  return turntable.zero_azimuth_deg + turntable.survey_error_arcsec * error_arcsec(rng) / 3600.0;
 }
 
 SimConfig parse_sim_config(const json& j) {
@@ -369,6 +379,7 @@ json to_json(const SimConfig& c) {
       {"turntable",
        {{"axes", t.axes},
         {"zero_azimuth_deg", t.zero_azimuth_deg},
+        {"survey_error_arcsec", t.survey_error_arcsec},
         {"position_noise_arcsec", t.position_noise_arcsec},
         {"resolution_arcsec", t.resolution_arcsec},
         {"rate_stability_ppm", t.rate_stability_ppm},

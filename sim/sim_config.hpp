@@ -104,6 +104,8 @@ struct ImuConfig {
 struct TurntableConfig {
   int axes = 2;
   double zero_azimuth_deg = 0.0;
+  // σ of the survey of ψ0 the virtual rig models (surveyed_zero_azimuth_deg), ″.
+  double survey_error_arcsec = 10.0;
   double position_noise_arcsec = 1.0;
   double resolution_arcsec = 0.36;
   double rate_stability_ppm = 5.0;
@@ -144,6 +146,10 @@ struct SimConfig {
   // Gyro j (1..4) as the core error model (units as in the config, see core/gyro_model.hpp).
   core::GyroErrorModel gyro_error_model(int gyro) const;
   core::Misalignment misalignment_rad() const;
+  // The ψ0 the rig's survey gives (what `fogrig demo` hands the daemon as
+  // turntable.zero_azimuth_deg): the true turntable.zero_azimuth_deg plus an error drawn from
+  // N(0, turntable.survey_error_arcsec), reproducible from `seed` (its own noise channel).
+  double surveyed_zero_azimuth_deg() const;
 };
 
 // Parses and validates a sim config (see the header comment). Throws SimConfigError.

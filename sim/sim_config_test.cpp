@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <fstream>
 
 using fogrig::sim::parse_sim_config;
@@ -200,4 +201,28 @@ TEST(SimConfig, BitFailSensorsAreCheckedBeforeNarrowing) {
   EXPECT_NE(error_of(json::parse(R"({"imu": {"bit_fail_sensors": [18446744073709551615]}})")), "");
   EXPECT_EQ(parse_sim_config(json::parse(R"({"imu": {"bit_fail_sensors": [4]}})")).imu.bit_fail_sensors,
             std::vector<int>{4});
+}
+
+// The virtual rig's survey of ψ0: truth + N(0, survey_error_arcsec), drawn from the seed — the
+// same seed gives the same survey, another seed another one, and σ = 0 the truth itself.
+TEST(SimConfig, SurveyedZeroAzimuthIsTheTruthPlusASeededError) {
+  EXPECT_DOUBLE_EQ(SimConfig::defaults().turntable.survey_error_arcsec, 10.0);
+  EXPECT_TRUE(error_of(json::parse(R"({"turntable": {"survey_error_arcsec": -1}})"))
+                  .rfind("turntable.survey_error_arcsec: -1 is out of range", 0) == 0);
+  double sum2 = 0;
+  const int n = 400;
+  for (int seed = 1; seed <= n; ++seed) {
+    const SimConfig c = parse_sim_config({{"seed", seed}, {"turntable", {{"zero_azimuth_deg", 30.0}}}});
+    const double e_arcsec = (c.surveyed_zero_azimuth_deg() - 30.0) * 3600.0;
+    EXPECT_EQ(c.surveyed_zero_azimuth_deg(), parse_sim_config(to_json(c)).surveyed_zero_azimuth_deg());
+    EXPECT_LT(std::abs(e_arcsec), 60.0);  // 6σ
+    sum2 += e_arcsec * e_arcsec;
+  }
+  const double rms = std::sqrt(sum2 / n);
+  EXPECT_NEAR(rms, 10.0, 1.0);  // σ of the draw (±3 SE of an RMS of 400)
+  const SimConfig a = parse_sim_config({{"seed", 1}}), b = parse_sim_config({{"seed", 2}});
+  EXPECT_NE(a.surveyed_zero_azimuth_deg(), b.surveyed_zero_azimuth_deg());
+  const SimConfig exact =
+      parse_sim_config({{"turntable", {{"zero_azimuth_deg", -12.5}, {"survey_error_arcsec", 0}}}});
+  EXPECT_EQ(exact.surveyed_zero_azimuth_deg(), -12.5);
 }

@@ -110,7 +110,9 @@ TEST_F(DaemonRigTest, RigEndpointShowsLiveTurntableAndChamberState) {
   const json ep = start_sim();
   ASSERT_TRUE(ep.contains("turntable") && ep.contains("chamber")) << ep.dump();
   json config = base_config(ep);
-  config["turntable"] = {{"host", ep["turntable"]["host"]}, {"port", ep["turntable"]["port"]}};
+  config["turntable"] = {{"host", ep["turntable"]["host"]},
+                         {"port", ep["turntable"]["port"]},
+                         {"zero_azimuth_deg", ep["survey"]["zero_azimuth_deg"]}};
   config["chamber"] = {{"host", ep["chamber"]["host"]}, {"port", ep["chamber"]["port"]}};
   config["ambient_c"] = 21.0;
   auto client = web::HttpClient::from_url(start_daemon(config));
@@ -196,7 +198,7 @@ TEST_F(DaemonRigTest, AbsentDevicesAreAWarningNotAFailure) {
   const json ep = start_sim();
   json config = base_config(ep);
   const unsigned short tp = dead_port(), cp = dead_port();
-  config["turntable"] = {{"host", "127.0.0.1"}, {"port", tp}, {"timeout_ms", 200}};
+  config["turntable"] = {{"host", "127.0.0.1"}, {"port", tp}, {"timeout_ms", 200}, {"zero_azimuth_deg", 0.0}};
   config["chamber"] = {{"host", "127.0.0.1"}, {"port", cp}, {"timeout_s", 0.2}};
   auto client = web::HttpClient::from_url(start_daemon(config));
   EXPECT_NE(log_.find("turntable 127.0.0.1:" + std::to_string(tp) + " does not answer"), std::string::npos)
@@ -224,6 +226,10 @@ TEST_F(DaemonRigTest, BadConfigIsAClearErrorNamingTheKey) {
       {{{"imu", imu}, {"turntable", {{"host", "127.0.0.1"}}}}, "turntable.port: is required"},
       {{{"imu", imu}, {"turntable", {{"port", 9888}, {"device", "/dev/ttyS0"}}}}, "turntable: give either"},
       {{{"imu", imu}, {"turntable", {{"port", 9888}, {"axes", 4}}}}, "turntable.axes: must be 1..3"},
+      {{{"imu", imu}, {"turntable", {{"port", 9888}}}},
+       "turntable.zero_azimuth_deg: is required with a turntable"},
+      {{{"imu", imu}, {"turntable", {{"port", 9888}, {"zero_azimuth_deg", "north"}}}},
+       "turntable.zero_azimuth_deg: must be a number"},
       {{{"imu", imu}, {"chamber", {{"host", "127.0.0.1"}, {"prot", 1502}}}}, "chamber.prot: unknown key"},
       {{{"imu", imu}, {"chamber", {{"port", "1502"}}}}, "chamber.port: must be an integer"},
       {{{"imu", imu}, {"ambient_c", "warm"}}, "ambient_c: must be a number"},

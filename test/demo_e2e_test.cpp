@@ -5,6 +5,7 @@
 #include <signal.h>
 #include <unistd.h>
 
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <regex>
@@ -155,6 +156,48 @@ TEST_F(DemoTest, BadInputIsAClearErrorNamingTheProblem) {
   EXPECT_EQ(code, 2);
   EXPECT_NE(out.find("site.lat_dgr"), std::string::npos) << out;
   EXPECT_FALSE(std::filesystem::exists(db("bad.db"))) << "nothing is created for a rejected demo";
+}
+
+// The daemon knows ψ0 from the rig's survey only: the demo hands it the truth plus an error
+// drawn with turntable.survey_error_arcsec from the seed, and the run's rig config (what the
+// pipelines use, beside the site) records that surveyed value; the sim config keeps the truth.
+TEST_F(DemoTest, TheDaemonGetsTheSurveyedZeroAzimuthNotTheTruth) {
+  const std::string cfg = (dir_ / "survey_sim.json").string();
+  {
+    std::ofstream f(cfg);
+    f << R"({"seed": 7, "site": {"lat_deg": 45.5}, "turntable": {"zero_azimuth_deg": 25, "survey_error_arcsec": 30}})";
+  }
+  const std::string path = db("survey.db");
+  auto [code, out] =
+      test::run_command(FOGRIG_CLI,
+                        {"demo", "--procedure", "multiposition", "--param", "positions=2", "--param",
+                         "dwell_s=2", "--sim-config", cfg, "--exit", "--port", "0", "--db", path, "--quiet"},
+                        300s);
+  ASSERT_EQ(code, 0) << out;
+  std::smatch m;
+  ASSERT_TRUE(std::regex_search(
+      out, m,
+      std::regex(
+          R"(surveyed ψ0 (-?[0-9.]+)° handed to the daemon \(true 25\.000000°, survey error ([-+][0-9.]+)″, σ 30″\))")))
+      << out;
+  const double surveyed = std::stod(m[1]), error_arcsec = std::stod(m[2]);
+  EXPECT_NE(error_arcsec, 0.0);
+  EXPECT_LT(std::abs(error_arcsec), 6 * 30.0);
+  EXPECT_NEAR((surveyed - 25.0) * 3600.0, error_arcsec, 0.01);
+  storage::RunStore store(path);
+  const auto run = store.get_run(1);
+  ASSERT_TRUE(run);
+  EXPECT_NEAR(run->rig_config["turntable"]["zero_azimuth_deg"].get<double>(), surveyed, 1e-6);
+  EXPECT_EQ(run->rig_config["site"]["lat_deg"], 45.5) << "the site is the rig's config too";
+  EXPECT_EQ(run->sim_config["turntable"]["zero_azimuth_deg"], 25.0) << "the truth stays the sim's";
+  // The same seed gives the same survey.
+  auto [code2, out2] = test::run_command(
+      FOGRIG_CLI,
+      {"demo", "--procedure", "multiposition", "--param", "positions=2", "--param", "dwell_s=2",
+       "--sim-config", cfg, "--exit", "--port", "0", "--db", db("survey2.db"), "--quiet"},
+      300s);
+  ASSERT_EQ(code2, 0) << out2;
+  EXPECT_NE(out2.find(m[0].str()), std::string::npos) << out2;
 }
 
 }  // namespace

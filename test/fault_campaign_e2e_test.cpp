@@ -83,13 +83,15 @@ class FaultCampaign : public ::testing::Test {
   web::HttpClient start_daemon(std::string db = "") {
     if (db.empty()) db = db_;
     db_ = db;
-    const json config = {
-        {"db", db},
-        {"imu", {{"device", ep_["imu"]["device"]}}},
-        {"http", {{"port", 0}}},
-        {"turntable", {{"host", ep_["turntable"]["host"]}, {"port", ep_["turntable"]["port"]}}},
-        {"chamber", {{"host", ep_["chamber"]["host"]}, {"port", ep_["chamber"]["port"]}}},
-        {"poll_interval_ms", 250}};
+    const json config = {{"db", db},
+                         {"imu", {{"device", ep_["imu"]["device"]}}},
+                         {"http", {{"port", 0}}},
+                         {"turntable",
+                          {{"host", ep_["turntable"]["host"]},
+                           {"port", ep_["turntable"]["port"]},
+                           {"zero_azimuth_deg", ep_["survey"]["zero_azimuth_deg"]}}},
+                         {"chamber", {{"host", ep_["chamber"]["host"]}, {"port", ep_["chamber"]["port"]}}},
+                         {"poll_interval_ms", 250}};
     const auto path = (dir_ / "fogrigd.json").string();
     std::ofstream(path) << config.dump(2);
     url_ = test::start_daemon(FOGRIGD, path, daemon_);

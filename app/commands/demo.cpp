@@ -271,7 +271,14 @@ int run_demo(const DemoOptions& o) {
   d.imu_rate_hz = config.imu.rate_hz;
   d.http_port = o.port;
   d.sim_config = rig.truth();
-  d.rig_config = {{"virtual", true}, {"endpoints", endpoints}};
+  // The rig as its survey knows it, never the truth: the site, and ψ0 with the survey error
+  // the virtual rig models (sim config turntable.survey_error_arcsec, drawn from the seed).
+  d.rig_config = {{"virtual", true},
+                  {"endpoints", endpoints},
+                  {"site",
+                   {{"lat_deg", config.site.lat_deg},
+                    {"lon_deg", config.site.lon_deg},
+                    {"height_m", config.site.height_m}}}};
   d.ambient_c = config.chamber.ambient_c;
   d.auth = tokens.auth();
   d.static_dir = static_dir;
@@ -284,6 +291,7 @@ int run_demo(const DemoOptions& o) {
     t.endpoint.port = port_of(endpoints["turntable"], "turntable");
     d.turntable = t;
     d.turntable_axes = config.turntable.axes;
+    d.zero_azimuth_deg = config.surveyed_zero_azimuth_deg();
   }
   if (endpoints.contains("chamber")) {
     rig::WatlowOptions c;
@@ -294,6 +302,12 @@ int run_demo(const DemoOptions& o) {
   Daemon daemon(d);
   std::cout << fmt::format("fogrig demo: virtual rig {} · database {} · API {}\n", endpoints.dump(), o.db,
                            daemon.url());
+  if (d.turntable)
+    std::cout << fmt::format(
+        "turntable: surveyed ψ0 {:.6f}° handed to the daemon (true {:.6f}°, survey error {:+.2f}″, σ {}″)\n",
+        d.zero_azimuth_deg, config.turntable.zero_azimuth_deg,
+        (d.zero_azimuth_deg - config.turntable.zero_azimuth_deg) * 3600.0,
+        config.turntable.survey_error_arcsec);
 
   VirtualOperatorOptions vo;
   vo.api_url = daemon.url();

@@ -3,7 +3,9 @@
 // Runs the whole virtual rig alone (sim::VirtualRig: IMU pty, turntable, chamber and control
 // endpoints on one sim clock). Its first stdout line is one JSON object with the endpoints,
 // e.g. {"chamber":{"host":"127.0.0.1","port":1502},"control":{"host":"127.0.0.1","port":9890},
-// "imu":{"baud":921600,"device":"/dev/pts/7"},"turntable":{"host":"127.0.0.1","port":9888}};
+// "imu":{"baud":921600,"device":"/dev/pts/7"},"turntable":{"host":"127.0.0.1","port":9888},
+// "survey":{"zero_azimuth_deg":…,"site":{…}}} (survey: what a daemon config takes, with the
+// modelled survey error, never the truth);
 // stdout is flushed after it and nothing else is printed there. It then runs until
 // SIGINT/SIGTERM and exits 0, with a one-line summary on stderr. A bad sim config (or speed)
 // prints the problem naming the key and exits 2; a port in use, naming the address.
@@ -57,7 +59,15 @@ int run_sim(const SimOptions& o) {
   sim::VirtualRig& rig = *rig_ptr;
   rig.start(speed);
   // The first stdout line, flushed, in one write (the rig's threads may log to stdout already).
-  const std::string endpoints = rig.endpoints().dump() + "\n";
+  // With the endpoints, what the rig's survey gives a daemon config (never the truth): ψ0 with
+  // the survey error the sim config models (turntable.survey_error_arcsec) and the site.
+  nlohmann::json line = rig.endpoints();
+  line["survey"] = {{"zero_azimuth_deg", rig.world().config().surveyed_zero_azimuth_deg()},
+                    {"site",
+                     {{"lat_deg", rig.world().config().site.lat_deg},
+                      {"lon_deg", rig.world().config().site.lon_deg},
+                      {"height_m", rig.world().config().site.height_m}}}};
+  const std::string endpoints = line.dump() + "\n";
   std::fwrite(endpoints.data(), 1, endpoints.size(), stdout);
   std::fflush(stdout);
 

@@ -6,6 +6,7 @@
 #include <atomic>
 #include <boost/asio/executor_work_guard.hpp>
 #include <boost/asio/io_context.hpp>
+#include <cmath>
 #include <condition_variable>
 #include <mutex>
 #include <stdexcept>
@@ -472,6 +473,10 @@ Daemon::Daemon(DaemonOptions options) : impl_(std::make_unique<Impl>(std::move(o
 
 void Daemon::start() {
   Impl& d = *impl_;
+  // ψ0 comes from the rig's survey only (the config), real or virtual rig alike.
+  if (d.opt.turntable && !std::isfinite(d.opt.zero_azimuth_deg))
+    throw std::invalid_argument(std::string("daemon config: turntable.zero_azimuth_deg: ") +
+                                kZeroAzimuthRequired);
   {
     storage::RunStore store(d.opt.db_path);
     d.interrupted = store.mark_interrupted("the daemon stopped while the run was active");
@@ -567,14 +572,14 @@ void Daemon::start() {
   eo.turntable = d.turntable.get();
   eo.chamber = d.chamber.get();
   eo.ambient_c = d.opt.ambient_c;
-  eo.storage_reserve_path = d.opt.db_path + ".reserve";  // room to record a disk-full failure
-  if (d.opt.sim_config.is_null()) eo.zero_azimuth_deg = d.opt.zero_azimuth_deg;  // else the sim's truth
+  eo.storage_reserve_path = d.opt.db_path + ".reserve";           // room to record a disk-full failure
+  if (d.turntable) eo.zero_azimuth_deg = d.opt.zero_azimuth_deg;  // the surveyed ψ0
   if (d.turntable) {
     json& t = eo.rig_config["turntable"];
     if (!t.is_object()) t = json::object();
     t["endpoint"] = d.opt.turntable->endpoint.describe();
     t["axes"] = d.opt.turntable_axes;
-    if (d.opt.sim_config.is_null()) t["zero_azimuth_deg"] = d.opt.zero_azimuth_deg;
+    t["zero_azimuth_deg"] = d.opt.zero_azimuth_deg;
   }
   if (d.chamber) {
     json& c = eo.rig_config["chamber"];

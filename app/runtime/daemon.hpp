@@ -15,6 +15,7 @@
 
 #include <chrono>
 #include <cstdint>
+#include <limits>
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <optional>
@@ -63,8 +64,10 @@ struct DaemonOptions {
   // Optional devices: config "turntable" {"host","port"} (TCP) or {"device","baud"} (serial),
   // "timeout_ms", "axes", "zero_azimuth_deg"; "chamber" {"host","port","unit_id","timeout_s"} (Modbus TCP).
   std::optional<rig::AcutrolOptions> turntable;
-  int turntable_axes = 2;         // axes 1..N whose state the poller reads
-  double zero_azimuth_deg = 0.0;  // ψ0: azimuth of X_P at θ1 = 0 (turntable.zero_azimuth_deg)
+  int turntable_axes = 2;  // axes 1..N whose state the poller reads
+  // ψ0: the surveyed azimuth of X_P at θ1 = 0 (turntable.zero_azimuth_deg), required with a
+  // turntable (NaN = not given: from_json and the daemon's start refuse it, naming the key).
+  double zero_azimuth_deg = std::numeric_limits<double>::quiet_NaN();
   std::optional<rig::WatlowOptions> chamber;
   double ambient_c = 22.0;                        // the chamber's safe-state set point, °C
   std::chrono::milliseconds poll_interval{1000};  // device state refresh while idle
@@ -78,6 +81,11 @@ struct DaemonOptions {
   // `units`, or the one unit of the imu_* fields when it is empty.
   std::vector<UnitOptions> unit_list() const;
 };
+
+// The message of a missing turntable.zero_azimuth_deg (daemon config and Daemon start).
+inline constexpr const char* kZeroAzimuthRequired =
+    "is required with a turntable: ψ0, the surveyed azimuth (°, from North) of the unit's X_P axis at "
+    "table angle 0 (Z up) — the rig's survey, never a default";
 
 class Daemon {
  public:

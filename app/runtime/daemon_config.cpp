@@ -2,6 +2,7 @@
 // and out-of-range values are std::invalid_argument naming the full key
 // ("daemon config: turntable.prot: unknown key", "daemon config: chamber.port: must be a number").
 #include <cctype>
+#include <cmath>
 #include <stdexcept>
 #include <vector>
 
@@ -320,6 +321,8 @@ DaemonOptions DaemonOptions::from_json(const json& j) {
     o.imu_rate_hz = o.units.front().rate_hz;
   }
   if (o.imu_device.empty()) bad("imu.device", "is required (or a \"units\" list)");
+  if (o.turntable && !std::isfinite(o.zero_azimuth_deg))
+    bad("turntable.zero_azimuth_deg", kZeroAzimuthRequired);
   if (!o.auth.enabled && o.http_port >= 0 && !web::is_loopback_address(o.http_bind))
     bad("auth", "is required when http.bind is not a loopback address (got " + o.http_bind + ")");
   return o;
