@@ -77,21 +77,29 @@ Reference reference_of(const SegmentData& s, double start_s, double rate_hz, con
   return r;
 }
 
-// Variance × duration of a mean from its 2 s block means (NaN with fewer than 4 blocks).
-double noise_q(const std::vector<double>& x, std::size_t first, std::size_t count, double rate_hz) {
+// Variance × duration of a gyro's mean over a reference's samples, from its 2 s block means
+// less the Earth rate each block sees along the prior axis a (a skew or tilted gyro's Earth-rate
+// projection turns with the table: it is signal, not noise). NaN with fewer than 4 blocks.
+double noise_q(const std::vector<double>& x, const Reference& ref, const core::Vec3& a,
+               const core::Site& site, double rate_hz) {
   const auto L = static_cast<std::size_t>(std::max(1.0, std::round(2.0 * rate_hz)));
-  const std::size_t nb = count / L;
+  const std::size_t nb = ref.count / L;
   if (nb < 4) return kNaN;
+  const Setup setup = ref.seg->conditions.setup;
+  const double Tb = static_cast<double>(L) / rate_hz;
   std::vector<double> m(nb);
   for (std::size_t b = 0; b < nb; ++b) {
     double sum = 0;
-    for (std::size_t k = 0; k < L; ++k) sum += x[first + b * L + k];
-    m[b] = sum / static_cast<double>(L);
+    for (std::size_t k = 0; k < L; ++k) sum += x[ref.first + b * L + k];
+    const double psi = ref.psi0_rad - ref.rate_rads * static_cast<double>(b) * Tb;
+    const core::Vec3 earth = turn_reference_angles(site, setup, psi, ref.rate_rads * Tb, Tb) / Tb -
+                             ref.rate_rads * up_axis_P(setup);
+    m[b] = sum / static_cast<double>(L) - a.dot(earth);
   }
   double mean = 0, ss = 0;
   for (double v : m) mean += v / static_cast<double>(nb);
   for (double v : m) ss += (v - mean) * (v - mean);
-  return ss / static_cast<double>(nb - 1) * static_cast<double>(L) / rate_hz;
+  return ss / static_cast<double>(nb - 1) * Tb;
 }
 
 struct Row {
@@ -114,11 +122,12 @@ struct Gyro {
   core::Vec3 dir, sens;
 };
 
-Eigen::VectorXd variances(const Gyro& gy, const std::array<double, 2>& lambda) {
+// lambda: [rate_dps source, encoder source, between-segment offset (z = 1: bias wander)].
+Eigen::VectorXd variances(const Gyro& gy, const std::array<double, 3>& lambda) {
   Eigen::VectorXd v(static_cast<Eigen::Index>(gy.rows.size()));
   for (std::size_t i = 0; i < gy.rows.size(); ++i)
     v(static_cast<Eigen::Index>(i)) =
-        gy.q / gy.rows[i].ref->T_s + lambda[gy.rows[i].ref->source] * gy.rows[i].z;
+        gy.q / gy.rows[i].ref->T_s + lambda[gy.rows[i].ref->source] * gy.rows[i].z + lambda[2];
   return v;
 }
 
@@ -211,7 +220,7 @@ Result analyze_rate_ladder(const RunData& data, const RateLadderOptions& opt) {
     for (std::size_t i = 0; i < gy.rows.size(); ++i) {
       const Reference& ref = *gy.rows[i].ref;
       const double q =
-          noise_q(ref.seg->rate_rads[static_cast<std::size_t>(g - 1)], ref.first, ref.count, data.rate_hz);
+          noise_q(ref.seg->rate_rads[static_cast<std::size_t>(g - 1)], ref, gy.a, data.site, data.rate_hz);
       if (!std::isfinite(q)) continue;
       qs_all.push_back(q);
       if (rates[i] <= median) qs_low.push_back(q);
@@ -227,9 +236,10 @@ Result analyze_rate_ladder(const RunData& data, const RateLadderOptions& opt) {
 
   // The reference's variance components (pooled over every gyro: one table), by the moment
   // equations Σ u²z (r² − (1 − h) q/T − (1 − h) λ z) = 0 of the weighted residuals.
-  std::array<double, 2> lambda{0.0, 0.0};
-  for (int iter = 0; iter < 6; ++iter) {
-    std::array<double, 2> num{0, 0}, den{0, 0};
+  std::array<double, 3> lambda{0.0, 0.0, 0.0};
+  for (int iter = 0; iter < 8; ++iter) {
+    Eigen::Matrix3d M = Eigen::Matrix3d::Zero();
+    Eigen::Vector3d rhs = Eigen::Vector3d::Zero();
     for (auto& gy : gyros) {
       const Eigen::VectorXd var = variances(gy, lambda);
       fit(gy, var);
@@ -238,12 +248,23 @@ Result analyze_rate_ladder(const RunData& data, const RateLadderOptions& opt) {
         const double u = 1.0 / var(r);
         const double h = u * (gy.A.row(r) * gy.f.cov * gy.A.row(r).transpose())(0, 0);
         const Row& row = gy.rows[i];
-        const int p = row.ref->source;
-        num[p] += u * u * row.z * (gy.f.residuals(r) * gy.f.residuals(r) - (1 - h) * gy.q / row.ref->T_s);
-        den[p] += u * u * row.z * row.z * (1 - h);
+        Eigen::Vector3d z = Eigen::Vector3d::Zero();
+        z(row.ref->source) = row.z;
+        z(2) = 1.0;
+        M += u * u * (1 - h) * z * z.transpose();
+        rhs += u * u * z * (gy.f.residuals(r) * gy.f.residuals(r) - (1 - h) * gy.q / row.ref->T_s);
       }
     }
-    for (int p = 0; p < 2; ++p) lambda[p] = den[p] > 0 ? std::max(0.0, num[p] / den[p]) : 0.0;
+    // Non-negative solution of M λ = rhs (projected coordinate descent; a component no row
+    // carries stays 0).
+    for (int sweep = 0; sweep < 100; ++sweep)
+      for (int j = 0; j < 3; ++j) {
+        if (!(M(j, j) > 0)) continue;
+        double g = rhs(j);
+        for (int k = 0; k < 3; ++k)
+          if (k != j) g -= M(j, k) * lambda[static_cast<std::size_t>(k)];
+        lambda[static_cast<std::size_t>(j)] = std::max(0.0, g / M(j, j));
+      }
   }
 
   Result res;
@@ -331,6 +352,7 @@ Result analyze_rate_ladder(const RunData& data, const RateLadderOptions& opt) {
       {"reference", {{"rate_dps", n_source[kCommanded]}, {"encoder", n_source[kEncoder]}}},
       {"table_rate_instability_ppm",
        n_source[kCommanded] > 0 ? nlohmann::json(1e6 * std::sqrt(lambda[kCommanded])) : nlohmann::json()},
+      {"segment_offset_dph", units::rads_to_dph(std::sqrt(lambda[2]))},
       {"encoder_angle_noise_arcsec",
        n_source[kEncoder] > 0 ? nlohmann::json(units::rad_to_arcsec(std::sqrt(lambda[kEncoder] / 2.0)))
                               : nlohmann::json()}};

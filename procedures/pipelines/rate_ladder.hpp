@@ -25,13 +25,14 @@
 //    against the segment's true mean rate (the table's rate instability) is relative.
 // Uncertainty (weighted least squares, variances from the run's own data, never from a truth):
 // the variance of each segment's output mean is q_g/T (gyro noise per unit time, from 2 s block
-// means of the gyro's lower-rate half of the segments) + λ·z, one variance component per
-// reference source pooled over every gyro and segment: z = (a·up)²·ω_t² with λ = η² for rate_dps
-// (η: the table's relative rate error over a segment), z = (a·up)²/T² with λ = 2σ² for the
-// encoder (σ: the angle error of one reading). λ is found by the moment equations of the
-// weighted residuals (leverage-corrected, iterated); the covariance is then scaled per gyro by
-// max(1, χ²/dof) (what the model leaves, e.g. bias wander between segments). Diagnostics:
-// table_rate_instability_ppm (η), encoder_angle_noise_arcsec (σ), reference (segments per source).
+// means of the gyro's lower-rate half of the segments, less the Earth rate each block sees) + β²
+// (an offset between segments: bias wander) + λ·z, one variance component per reference source,
+// all pooled over every gyro and segment: z = (a·up)²·ω_t² with λ = η² for rate_dps (η: the
+// table's relative rate error over a segment), z = (a·up)²/T² with λ = 2σ² for the encoder (σ:
+// the angle error of one reading). β², λ solve the moment equations of the weighted residuals
+// (leverage-corrected, non-negative, iterated); the covariance is then scaled per gyro by
+// max(1, χ²/dof). Diagnostics: table_rate_instability_ppm (η), encoder_angle_noise_arcsec (σ),
+// segment_offset_dph (β), reference (segments per source).
 // Pure; thread-safe.
 #pragma once
 
