@@ -391,6 +391,29 @@ TEST_F(RunPipelines, AxesMethodTwoWithinThreeArcseconds) {
   std::printf("axes-m2 (±180° flat turns, 60 s statics): worst %.2f arcsec\n", worst);
 }
 
+// A ψ0 survey error δ turns every measured azimuth by δ (the conditions' azimuth_deg): the same
+// samples analysed with δ = 10″ and 60″ move the axes of methods 1 and 2 by far less than their
+// noise (docs/methods/ground.md "ψ0": ≤ 0.02″ per 10″ expected).
+TEST_F(RunPipelines, AZeroAzimuthSurveyErrorMovesTheAxesLittle) {
+  const SyntheticConfig c = unit_config(fresh_seed(), 200.0, 0.02);
+  SyntheticRig rig(c);
+  for (const std::string name : {"axes-m1", "axes-m2"}) {
+    const pipelines::RunData d = name == "axes-m1" ? m1_run(rig, 120.0) : m2_run(rig, 60.0);
+    const pipelines::Result exact = analyze_run(name, write_run(db, name, d, sim_config_of(c)), db);
+    for (const double delta_arcsec : {10.0, 60.0}) {
+      pipelines::RunData shifted = d;
+      for (auto& seg : shifted.segments) *seg.conditions.azimuth_deg += delta_arcsec / 3600.0;
+      const pipelines::Result r = analyze_run(name, write_run(db, name, shifted, sim_config_of(c)), db);
+      double moved = 0;
+      for (const auto& p : r.parameters)
+        if (p.unit == "arcsec") moved = std::max(moved, std::abs(p.estimate - exact.find(p.name)->estimate));
+      std::printf("%s: a %.0f arcsec psi0 error moves the axes by at most %.3f arcsec (worst error %.2f)\n",
+                  name.c_str(), delta_arcsec, moved, worst_error(exact, "d"));
+      EXPECT_LT(moved, 0.01 * delta_arcsec) << name;
+    }
+  }
+}
+
 // --- magnetic --------------------------------------------------------------------------------
 
 TEST_F(RunPipelines, MagneticPhaseAndAmplitudeWithAnAppliedField) {
