@@ -318,8 +318,10 @@ TEST_F(RunPipelines, RateLadderWithTheTableEncoderOnAStoredRun) {
   std::printf(
       "rate-ladder, encoder reference, stored run: worst SF %.2f ppm, asymmetry %.2f ppm, |e|/SE %.2f\n",
       worst_error(r, "sf_g"), worst_error(r, "sf_asym_g"), worst_z);
+  // A random seed: the absolute bounds are 2–3 SE of the worst gyro (one draw gave asymmetry
+  // 3.15 ppm at 3.1 SE), the fixed-seed coverage test (pipelines) holds the 3 SE line.
   EXPECT_LT(worst_error(r, "sf_g"), 5.0);
-  EXPECT_LT(worst_error(r, "sf_asym_g"), 3.0);
+  EXPECT_LT(worst_error(r, "sf_asym_g"), 5.0);
   EXPECT_LT(worst_z, 4.0);
   *d.segments[5].conditions.table_angle_deg += 0.02;
   const auto bad = write_run(db, "rate-ladder", d, sim_config_of(c));
