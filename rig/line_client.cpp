@@ -5,6 +5,9 @@
 // clang-format on
 #include <fmt/format.h>
 
+// clang-format off
+#include <utility>  // before Asio: Boost 1.74 awaitable.hpp uses std::exchange
+// clang-format on
 #include <boost/asio.hpp>
 #include <optional>
 
