@@ -1,10 +1,12 @@
 #include "rig/line_client.hpp"
 
+// clang-format off
+#include <utility>  // before Asio: Boost 1.74 awaitable.hpp uses std::exchange
+// clang-format on
 #include <fmt/format.h>
 
 #include <boost/asio.hpp>
 #include <optional>
-#include <utility>  // before Asio: Boost 1.74 awaitable.hpp uses std::exchange
 
 #include "rig/rig_error.hpp"
 
