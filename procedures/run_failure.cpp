@@ -1,0 +1,45 @@
+#include "procedures/run_failure.hpp"
+
+#include <spdlog/spdlog.h>
+
+#include <chrono>
+#include <thread>
+
+#include "storage/run_store.hpp"
+
+namespace fogrig::procedures::detail {
+
+namespace {
+// How long a run's failure is retried into a database another connection keeps locked.
+constexpr auto kRecordFailureFor = std::chrono::seconds(60);
+}  // namespace
+
+void record_run_failure(const std::string& db_path, std::int64_t run, const std::string& reason,
+                        const StorageReserve& reserve) {
+  using Clock = std::chrono::steady_clock;
+  const auto give_up = Clock::now() + kRecordFailureFor;
+  for (;;) {
+    try {
+      storage::RunStore store(db_path);
+      store.set_status(run, storage::RunStatus::failed, reason);
+      store.add_event(run, "error", "engine", reason);
+      return;
+    } catch (const std::exception& e) {
+      const std::string what = e.what();
+      if (what.find("disk full") != std::string::npos && reserve.release()) {
+        spdlog::warn("run {}: disk full: the storage reserve {} is released to record the failure", run,
+                     reserve.path());
+        continue;
+      }
+      const bool locked = what.find("locked by another connection") != std::string::npos;
+      if (!locked || Clock::now() > give_up) {
+        spdlog::error("run {}: could not record the failure: {}", run, what);
+        return;
+      }
+      spdlog::warn("run {}: recording the failure: {}; retrying", run, what);
+      std::this_thread::sleep_for(std::chrono::milliseconds(200));
+    }
+  }
+}
+
+}  // namespace fogrig::procedures::detail

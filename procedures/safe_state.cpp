@@ -1,0 +1,76 @@
+#include "procedures/safe_state.hpp"
+
+#include <spdlog/spdlog.h>
+
+namespace fogrig::procedures::detail {
+
+using nlohmann::json;
+
+std::set<int> plan_axes(const Plan& plan) {
+  std::set<int> axes;
+  for (const auto& s : plan.steps) {
+    if (s.type == StepType::turntable) axes.insert(s.table.axis);
+    if (s.motion) axes.insert(s.motion->axis);
+    if (!s.measure.empty()) axes.insert(s.motion ? s.motion->axis : 1);
+  }
+  return axes;
+}
+
+bool SafeState::stop_table(storage::RunStore* store, std::int64_t run, RunState& st) const {
+  if (opt_.turntable == nullptr) return true;
+  rig::Turntable& t = *opt_.turntable;
+  bool ok = true;
+  for (int axis : st.axes) {
+    try {
+      if (t.mode(axis) == rig::TableMode::rate) t.set_rate(axis, 0.0);
+      t.set_mode(axis, rig::TableMode::position);
+      st.table_target.erase(axis);
+    } catch (const std::exception& e) {
+      const std::string m = "safe state: stopping turntable axis " + std::to_string(axis) + " failed: " + e.what();
+      spdlog::error("run {}: {}", run, m);
+      if (store) events_.event(*store, run, "error", m, {{"axis", axis}}, "turntable");
+      ok = false;
+    }
+  }
+  return ok;
+}
+
+bool SafeState::chamber_safe(std::int64_t run, std::string* error) const {
+  try {
+    opt_.chamber->terminate_profile();
+    opt_.chamber->set_set_point_c(opt_.ambient_c);
+    std::lock_guard lk(ctl_.mu);
+    ctl_.chamber_safe_pending.reset();
+    return true;
+  } catch (const std::exception& e) {
+    if (error) *error = e.what();
+    std::lock_guard lk(ctl_.mu);
+    ctl_.chamber_safe_pending = run;
+    return false;
+  }
+}
+
+std::string SafeState::chamber_done() const {
+  return "profile terminated, set point " + json(opt_.ambient_c).dump() + " °C";
+}
+
+void SafeState::bring_to_rest(storage::RunStore& store, std::int64_t run, RunState& st) const {
+  json done = json::object();
+  if (opt_.turntable != nullptr && !st.axes.empty()) {
+    // A faulted axis refuses commands: it is Off and brakes by itself (say so, not "stopped").
+    done["turntable"] =
+        stop_table(&store, run, st) ? "stopped, position mode" : "not commanded: see the error event";
+  }
+  if (opt_.chamber != nullptr && st.chamber_commanded) {
+    std::string error;
+    if (chamber_safe(run, &error))
+      done["chamber"] = chamber_done();
+    else
+      events_.event(store, run, "error",
+                    "safe state: chamber failed: " + error + " (retried once the chamber answers again)",
+                    json::object(), "chamber");
+  }
+  if (!done.empty()) events_.event(store, run, "info", "safe state", done);
+}
+
+}  // namespace fogrig::procedures::detail

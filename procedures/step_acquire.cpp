@@ -1,0 +1,141 @@
+#include "procedures/step_acquire.hpp"
+
+#include <spdlog/spdlog.h>
+
+#include <algorithm>
+#include <cmath>
+
+#include "rig/rig_error.hpp"
+
+namespace fogrig::procedures::detail {
+
+using nlohmann::json;
+
+double wrap180(double d) {
+  d = std::fmod(d, 360.0);
+  if (d > 180.0) d -= 360.0;
+  if (d <= -180.0) d += 360.0;
+  return d;
+}
+
+double wrap360(double d) {
+  d = std::fmod(d, 360.0);
+  if (d < 0) d += 360.0;
+  return d;
+}
+
+namespace {
+
+json measured_conditions(StepContext& ctx, const Step& s, std::optional<double> theta0) {
+  json c = s.conditions;
+  if (s.measure.empty()) return c;
+  rig::Turntable& t = *ctx.opt.turntable;
+  const int axis = s.motion ? s.motion->axis : 1;
+  for (const auto& m : s.measure) {
+    if (m == "azimuth_deg") c["azimuth_deg"] = wrap360(ctx.psi0 - (theta0 ? *theta0 : t.position_deg(axis)));
+    if (m == "rate_dps" && !s.motion) c["rate_dps"] = t.rate_dps(axis);
+  }
+  return c;
+}
+
+void acquire_static(StepContext& ctx, const Step& s, bool interruptible) {
+  ImuRecorder& imu = ctx.imu;
+  const json conditions = measured_conditions(ctx, s, std::nullopt);
+  std::int64_t first = imu.last_index() + 1;
+  if (s.from_crossing && ctx.state.cross_index >= 0 && ctx.state.cross_index < first)
+    first = ctx.state.cross_index;
+  ctx.state.cross_index = -1;
+  ctx.set_step_clock(first, s.samples);
+  const std::int64_t seg = ctx.store.begin_segment(ctx.run, 0, s.label, s.kind, first, conditions);
+  try {
+    ctx.wait_samples(first + s.samples - 1, interruptible, interruptible, true);
+  } catch (const Suspended&) {
+    // The step is redone (or the run aborted): this partial acquisition is not data.
+    ctx.store.end_segment(seg, first - 1);
+    ctx.event("warning", "segment " + s.label + " discarded (interrupted)",
+              {{"step", s.id}, {"first_sample", first}, {"last_sample", imu.last_index()}});
+    throw;
+  } catch (...) {
+    // A storage error is the cause; closing the segment may fail the same way (a locked
+    // database, a full disk): then it stays open (closed empty on resume) and the cause is
+    // what the run records.
+    try {
+      ctx.store.end_segment(seg, std::max(first - 1, std::min(imu.last_index(), first + s.samples - 1)));
+    } catch (const storage::StorageError& e) {
+      spdlog::error("run {}: closing segment {} failed: {}", ctx.run, s.label, e.what());
+    }
+    throw;
+  }
+  ctx.store.end_segment(seg, first + s.samples - 1);
+}
+
+// A turn recorded whole: the segment starts with the move command and ends `samples` after the
+// table settled; it is written once the turn is measured.
+void acquire_turn(StepContext& ctx, const Step& s, bool interruptible) {
+  ImuRecorder& imu = ctx.imu;
+  rig::Turntable& t = *ctx.opt.turntable;
+  const TableMotion& m = *s.motion;
+  const int axis = m.axis;
+  std::map<int, double>& table_target = ctx.state.table_target;
+  if (t.mode(axis) != rig::TableMode::position) t.set_mode(axis, rig::TableMode::position);
+  const double theta0 = t.position_deg(axis);
+  ctx.state.turn_start.emplace(s.id, theta0);  // kept for a retry
+  const double from = table_target.count(axis) ? table_target[axis] : theta0;
+  const double target = m.position_deg ? *m.position_deg : from + *m.move_by_deg;
+  if (std::abs(target) > 360.0)
+    throw StepFailed("turn target " + json(target).dump() + "° of axis " + std::to_string(axis) +
+                     " is outside ±360° (position the table first)");
+  const double planned = target - from;
+  t.set_rate_limit(rig::TableMode::position, axis, *m.rate_dps);
+  json conditions = measured_conditions(ctx, s, theta0);
+  const std::int64_t first = imu.last_index() + 1;
+  ctx.set_step_clock(first, s.samples + ctx.samples_of(std::abs(planned) / *m.rate_dps));
+  t.move_to(axis, target);
+  table_target[axis] = target;
+  ctx.wait_settled(axis, interruptible);
+  const std::int64_t last = imu.last_index() + s.samples;
+  if (s.samples > 0) ctx.wait_samples(last, interruptible, false);
+  const double theta1 = t.position_deg(axis);
+  const double turn = planned + wrap180(theta1 - theta0 - planned);
+  for (const auto& k : s.measure) {
+    if (k == "turn_deg") conditions["turn_deg"] = turn;
+    if (k == "rate_dps") conditions["rate_dps"] = (turn < 0 ? -1.0 : 1.0) * *m.rate_dps;
+  }
+  const std::int64_t seg = ctx.store.begin_segment(ctx.run, 0, s.label, s.kind, first, conditions);
+  ctx.store.end_segment(seg, last);
+  ctx.state.turn_start.erase(s.id);
+}
+
+}  // namespace
+
+void acquire_step(StepContext& ctx, const Step& s, bool interruptible) {
+  if (!s.motion) return acquire_static(ctx, s, interruptible);
+  try {
+    acquire_turn(ctx, s, interruptible);
+  } catch (const rig::RigError& e) {
+    throw StepFailed(e.what(), "turntable");
+  }
+}
+
+void rewind_turn(StepContext& ctx, const Step& s, std::optional<double> start_deg) {
+  if (!s.motion || ctx.opt.turntable == nullptr) return;
+  if (!start_deg) {
+    auto it = ctx.state.turn_start.find(s.id);
+    if (it == ctx.state.turn_start.end()) return;
+    start_deg = it->second;
+  }
+  try {
+    rig::Turntable& t = *ctx.opt.turntable;
+    const int axis = s.motion->axis;
+    if (t.mode(axis) != rig::TableMode::position) t.set_mode(axis, rig::TableMode::position);
+    t.move_to(axis, *start_deg);
+    ctx.state.table_target[axis] = *start_deg;
+    ctx.wait_settled(axis, true);
+    ctx.event("info", "table back at the start of the turn of step " + s.id,
+              {{"step", s.id}, {"axis", axis}, {"position_deg", *start_deg}});
+  } catch (const rig::RigError& e) {
+    throw StepFailed(e.what(), "turntable");
+  }
+}
+
+}  // namespace fogrig::procedures::detail

@@ -1,0 +1,41 @@
+#include "procedures/step_prompt.hpp"
+
+namespace fogrig::procedures::detail {
+
+using nlohmann::json;
+
+void prompt_step(StepContext& ctx, const Step& s, bool interruptible) {
+  RunControl& ctl = ctx.ctl;
+  {
+    std::lock_guard lk(ctl.mu);
+    ctl.prompt = {{"run", ctx.run},       {"step", s.id},           {"text", s.text},
+                  {"choices", s.choices}, {"timeout_s", s.timeout_s}, {"action", s.action}};
+    ctl.answer.reset();
+  }
+  ctx.set_step_clock(0, 0);
+  ctx.event("info", "operator prompt: " + s.text, {{"step", s.id}, {"choices", s.choices}, {"action", s.action}});
+  ctx.emit({{"type", "prompt"},
+            {"run", ctx.run},
+            {"step", s.id},
+            {"text", s.text},
+            {"choices", s.choices},
+            {"action", s.action}});
+  std::unique_lock lk(ctl.mu);
+  auto done = [&] { return ctl.answer.has_value() || (interruptible && ctl.end_requested != Ending::none); };
+  if (s.timeout_s > 0) {
+    if (!ctl.cv.wait_for(lk, std::chrono::duration<double>(s.timeout_s), done)) {
+      ctl.prompt = nullptr;
+      throw StepFailed("operator prompt timed out after " + json(s.timeout_s).dump() + " s");
+    }
+  } else {
+    ctl.cv.wait(lk, done);
+  }
+  const auto a = ctl.answer;
+  const Ending e = ctl.end_requested;
+  ctl.prompt = nullptr;
+  lk.unlock();
+  if (!a) throw Interrupted{e};
+  ctx.event("info", "operator answered: " + *a, {{"step", s.id}, {"answer", *a}}, "operator");
+}
+
+}  // namespace fogrig::procedures::detail
