@@ -1,0 +1,241 @@
+// `fogrig accept` and `fogrig acceptances` through the CLI binary, on a real SQLite file whose
+// runs and results are written with RunStore (the values of the virtual rig's default unit,
+// docs/sim-config.md), judged against the shipped sheet specs/space-4fog-turn-on.json.
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+#include <iterator>
+
+#include "procedures/pipelines/result.hpp"
+#include "storage/acceptance_store.hpp"
+#include "storage/run_store.hpp"
+#include "test/child_process.hpp"
+
+namespace fogrig {
+namespace {
+
+using namespace std::chrono_literals;
+using nlohmann::json;
+using pipelines::Parameter;
+using pipelines::Result;
+
+class AcceptTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = std::filesystem::temp_directory_path() /
+           ("fogrig_accept_e2e_" + std::to_string(::getpid()) + "_" +
+            ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    std::filesystem::remove_all(dir_);
+    std::filesystem::create_directories(dir_);
+    db_ = (dir_ / "accept.db").string();
+    sheet_ = (std::filesystem::path(FOGRIG_SOURCE_DIR) / "specs" / "space-4fog-turn-on.json").string();
+  }
+  void TearDown() override { std::filesystem::remove_all(dir_); }
+
+  std::int64_t run(const std::string& procedure, const std::vector<Parameter>& ps,
+                   storage::RunStatus status = storage::RunStatus::completed) {
+    storage::RunStore store(db_);
+    const auto id =
+        store.create_run(procedure, json::object(), json::object(), json::object(), nullptr, "test");
+    store.set_status(id, storage::RunStatus::running);
+    store.set_status(id, status);
+    if (status == storage::RunStatus::completed) {
+      Result r;
+      r.pipeline = procedure;
+      r.run = id;
+      r.parameters = ps;
+      store.put_result(id, procedure, 1, r.to_json());
+    }
+    return id;
+  }
+  static std::vector<Parameter> per_gyro(const std::string& prefix, const std::string& unit,
+                                         const std::vector<double>& v, double se) {
+    std::vector<Parameter> ps;
+    for (std::size_t g = 0; g < v.size(); ++g)
+      ps.push_back({prefix + "_g" + std::to_string(g + 1), unit, v[g], se, std::nullopt});
+    return ps;
+  }
+  std::int64_t multiposition(double offset = 0.0, double g4 = -0.95) {
+    return run("multiposition",
+               per_gyro("bias", "deg/h", {0.80 + offset, -0.60 + offset, 0.45 + offset, g4}, 0.02));
+  }
+  std::int64_t rate_ladder(double sf_g1 = 400.0, double se = 2.0) {
+    auto ps = per_gyro("sf", "ppm", {sf_g1, -250, 310, -380}, se);
+    for (auto& p : per_gyro("sf_asym", "ppm", {15, 10, -12, 8}, 2.0)) ps.push_back(p);
+    return run("rate-ladder", ps);
+  }
+  std::int64_t noise(storage::RunStatus status = storage::RunStatus::completed) {
+    auto ps = per_gyro("N", "deg/rth", {0.0050, 0.0052, 0.0048, 0.0051}, 0.0001);
+    for (auto& p : per_gyro("B", "deg/h", {0.020, 0.021, 0.019, 0.022}, 0.002)) ps.push_back(p);
+    return run("noise", ps, status);
+  }
+  // A default unit: three turn-ons (multi-position runs), a rate ladder and a noise run.
+  std::vector<std::int64_t> good_unit() {
+    return {multiposition(0.0), multiposition(0.01), multiposition(-0.01), rate_ladder(), noise()};
+  }
+  static std::string ids(const std::vector<std::int64_t>& v) {
+    std::string s;
+    for (auto id : v) s += (s.empty() ? "" : ",") + std::to_string(id);
+    return s;
+  }
+  std::pair<int, std::string> fogrig(const std::vector<std::string>& args) {
+    test::ChildProcess p(FOGRIG_CLI, args);
+    std::string out = p.read_all(60s);
+    const auto code = p.wait(10s);
+    return {code.value_or(-1), out};
+  }
+  std::pair<int, std::string> accept(const std::vector<std::int64_t>& runs, const std::string& sheet = "") {
+    return fogrig({"accept", "--db", db_, "--unit", "SN-0042", "--spec", sheet.empty() ? sheet_ : sheet,
+                   "--runs", ids(runs), "--json", "--authorised-by", "QA"});
+  }
+  std::int64_t stored() { return storage::AcceptanceStore(db_).count(); }
+  std::string write_sheet(const json& j) {
+    const auto p = (dir_ / "sheet.json").string();
+    std::ofstream(p) << j.dump(2);
+    return p;
+  }
+  static const json* measurement_of(const json& rec, const std::string& req, const std::string& param) {
+    for (const auto& m : rec["measurements"])
+      if (m["requirement"] == req && m["parameter"] == param) return &m;
+    return nullptr;
+  }
+
+  std::filesystem::path dir_;
+  std::string db_, sheet_;
+};
+
+TEST_F(AcceptTest, PassingUnitIsStoredAndListed) {
+  const auto runs = good_unit();
+  auto [code, out] = accept(runs);
+  ASSERT_EQ(code, 0) << out;
+  const json rec = json::parse(out);
+  EXPECT_EQ(rec["outcome"], "pass");
+  EXPECT_EQ(rec["unit"]["serial"], "SN-0042");
+  EXPECT_EQ(rec["spec"]["name"], "space-4fog-turn-on");
+  EXPECT_EQ(rec["spec"]["sha256"].get<std::string>().size(), 64u);
+  EXPECT_EQ(rec["runs"], json(runs));
+  EXPECT_EQ(rec["decision_rule"], "ilac-g8");
+  EXPECT_EQ(rec["authorised_by"], "QA");
+  // 4 bias + 4 repeatability + 4 sf + 4 asym + 4 N + 4 B.
+  EXPECT_EQ(rec["measurements"].size(), 24u);
+  const json* rep = measurement_of(rec, "bias_turn_on_repeatability", "bias_g1");
+  ASSERT_NE(rep, nullptr);
+  EXPECT_NEAR((*rep)["estimate"].get<double>(), 0.01, 1e-9);
+  EXPECT_EQ((*rep)["runs"].size(), 3u);
+  const json* bias = measurement_of(rec, "bias", "bias_g1");
+  EXPECT_EQ((*bias)["runs"], json::array({runs[2]}));  // the newest multi-position run
+  EXPECT_DOUBLE_EQ((*bias)["expanded_uncertainty"].get<double>(), 0.04);
+  EXPECT_EQ((*bias)["lower_limit"], -2.0);
+  EXPECT_EQ(stored(), 1);
+  storage::AcceptanceStore store(db_);
+  const auto row = store.get(rec["id"].get<std::int64_t>());
+  ASSERT_TRUE(row);
+  EXPECT_EQ(row->record, rec);
+  std::ifstream f(sheet_, std::ios::binary);
+  const std::string text((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+  EXPECT_EQ(row->spec_text, text);
+  auto [lc, list] = fogrig({"acceptances", "--db", db_, "--unit", "SN-0042", "--json"});
+  ASSERT_EQ(lc, 0) << list;
+  EXPECT_EQ(json::parse(list).at(0)["id"], rec["id"]);
+  auto [tc, table] = fogrig({"acceptances", "--db", db_, "--outcome", "fail"});
+  EXPECT_EQ(tc, 0);
+  EXPECT_NE(table.find("(no acceptances)"), std::string::npos) << table;
+  // The text table of accept names every requirement.
+  auto [xc, text_out] =
+      fogrig({"accept", "--db", db_, "--unit", "SN-0042", "--spec", sheet_, "--runs", ids(runs)});
+  EXPECT_EQ(xc, 0) << text_out;
+  EXPECT_NE(text_out.find("bias_turn_on_repeatability"), std::string::npos) << text_out;
+  EXPECT_NE(text_out.find(": pass"), std::string::npos) << text_out;
+}
+
+TEST_F(AcceptTest, FailingRequirementIsNamed) {
+  auto runs = good_unit();
+  runs.push_back(multiposition(0.0, -2.5));  // gyro 4 out of ±2 °/h in the newest turn-on
+  auto [code, out] = accept(runs);
+  ASSERT_EQ(code, 1) << out;
+  const json rec = json::parse(out);
+  EXPECT_EQ(rec["outcome"], "fail");
+  EXPECT_EQ((*measurement_of(rec, "bias", "bias_g4"))["verdict"], "fail");
+  EXPECT_EQ((*measurement_of(rec, "bias", "bias_g1"))["verdict"], "pass");
+  EXPECT_EQ(stored(), 1);
+}
+
+TEST_F(AcceptTest, ConditionalVerdictHasAProbabilityBetweenZeroAndOne) {
+  const std::vector<std::int64_t> runs = {multiposition(), multiposition(0.01), multiposition(-0.01),
+                                          rate_ladder(990.0, 10.0), noise()};
+  auto [code, out] = accept(runs);
+  ASSERT_EQ(code, 1) << out;  // a conditional pass does not count for this sheet
+  const json rec = json::parse(out);
+  const json& m = *measurement_of(rec, "scale_factor", "sf_g1");
+  EXPECT_EQ(m["verdict"], "conditional_pass");
+  const double p = m["probability_of_conformance"].get<double>();
+  EXPECT_GT(p, 0.0);
+  EXPECT_LT(p, 1.0);
+  EXPECT_NEAR(p, 0.8413447, 1e-6);  // Φ((1000 − 990)/10)
+  EXPECT_EQ(rec["outcome"], "fail");
+}
+
+TEST_F(AcceptTest, FailedRunGivesAnErrorOutcomeNamingIt) {
+  const std::vector<std::int64_t> runs = {multiposition(), multiposition(0.01), multiposition(-0.01),
+                                          rate_ladder(), noise(storage::RunStatus::failed)};
+  auto [code, out] = accept(runs);
+  ASSERT_EQ(code, 3) << out;
+  const json rec = json::parse(out);
+  EXPECT_EQ(rec["outcome"], "error");
+  ASSERT_FALSE(rec["errors"].empty());
+  const std::string e = rec["errors"][0];
+  EXPECT_NE(e.find("N_g1 missing"), std::string::npos) << e;
+  EXPECT_NE(e.find("is failed"), std::string::npos) << e;
+  EXPECT_EQ(stored(), 1);
+}
+
+TEST_F(AcceptTest, BadInputIsRefusedAndNothingStored) {
+  const auto runs = good_unit();
+  std::ifstream f(sheet_);
+  const json good = json::parse(f);
+  struct Case {
+    std::string what;
+    std::vector<std::int64_t> runs;
+    json sheet;  // null: the shipped one
+    std::string expect;
+  };
+  json unknown_key = good, unknown_param = good, wrong_unit = good;
+  unknown_key["requirements"][2]["tolerance"] = 5;
+  unknown_param["requirements"][2]["parameter"] = "sf_gyro*";
+  wrong_unit["requirements"][2]["unit"] = "deg/h";
+  auto no_noise = runs;
+  no_noise.pop_back();
+  auto missing = runs;
+  missing.push_back(999);
+  const std::vector<Case> cases = {
+      {"malformed sheet", runs, unknown_key, "requirements[2].tolerance: unknown key"},
+      {"unknown parameter", runs, unknown_param, "requirements[2].parameter: 'sf_gyro*' names no parameter"},
+      {"wrong unit", runs, wrong_unit, "requirements[2].unit: 'deg/h' (angular rate) cannot judge sf_g1"},
+      {"missing run", missing, nullptr, "run 999 not found"},
+      {"needed procedure without a run", no_noise, nullptr, "needs a noise run"},
+  };
+  for (const auto& c : cases) {
+    auto [code, out] = accept(c.runs, c.sheet.is_null() ? "" : write_sheet(c.sheet));
+    EXPECT_EQ(code, 2) << c.what << ": " << out;
+    EXPECT_NE(out.find(c.expect), std::string::npos) << c.what << ": " << out;
+  }
+  auto [code, out] = fogrig({"accept", "--db", db_, "--unit", "SN-1", "--spec", (dir_ / "nope.json").string(),
+                             "--runs", ids(runs)});
+  EXPECT_EQ(code, 2) << out;
+  EXPECT_NE(out.find("cannot read"), std::string::npos) << out;
+  // A run still going is refused too.
+  storage::RunStore store(db_);
+  const auto live = store.create_run("noise", json::object(), json::object(), json::object(), nullptr, "t");
+  store.set_status(live, storage::RunStatus::running);
+  auto r = runs;
+  r.back() = live;
+  auto [lc, lout] = accept(r);
+  EXPECT_EQ(lc, 2) << lout;
+  EXPECT_NE(lout.find("is running"), std::string::npos) << lout;
+  EXPECT_EQ(stored(), 0);
+}
+
+}  // namespace
+}  // namespace fogrig
