@@ -212,7 +212,8 @@ TEST(SimConfig, SurveyedZeroAzimuthIsTheTruthPlusASeededError) {
   double sum2 = 0;
   const int n = 400;
   for (int seed = 1; seed <= n; ++seed) {
-    const SimConfig c = parse_sim_config({{"seed", seed}, {"turntable", {{"zero_azimuth_deg", 30.0}}}});
+    const SimConfig c = parse_sim_config(
+        {{"seed", static_cast<unsigned>(seed)}, {"turntable", {{"zero_azimuth_deg", 30.0}}}});
     const double e_arcsec = (c.surveyed_zero_azimuth_deg() - 30.0) * 3600.0;
     EXPECT_EQ(c.surveyed_zero_azimuth_deg(), parse_sim_config(to_json(c)).surveyed_zero_azimuth_deg());
     EXPECT_LT(std::abs(e_arcsec), 60.0);  // 6σ
@@ -220,7 +221,7 @@ TEST(SimConfig, SurveyedZeroAzimuthIsTheTruthPlusASeededError) {
   }
   const double rms = std::sqrt(sum2 / n);
   EXPECT_NEAR(rms, 10.0, 1.0);  // σ of the draw (±3 SE of an RMS of 400)
-  const SimConfig a = parse_sim_config({{"seed", 1}}), b = parse_sim_config({{"seed", 2}});
+  const SimConfig a = parse_sim_config({{"seed", 1u}}), b = parse_sim_config({{"seed", 2u}});
   EXPECT_NE(a.surveyed_zero_azimuth_deg(), b.surveyed_zero_azimuth_deg());
   const SimConfig exact =
       parse_sim_config({{"turntable", {{"zero_azimuth_deg", -12.5}, {"survey_error_arcsec", 0}}}});
