@@ -241,8 +241,18 @@ json build_certificate(const CertificateContext& ctx, const json& a) {
     results.push_back(measurement(ms[i], "acceptance.measurements[" + std::to_string(i) + "]"));
   doc["results"] = std::move(results);
 
-  const json& rule = field(a, "acceptance", "decision_rule");
-  if (!rule.is_object()) bad("acceptance.decision_rule", "must be an object");
+  // The stored record (acceptance/record.hpp) names the rule and gives its coverage factor and
+  // conditional-pass policy beside it; an object {"rule", "k", …} is taken as it is.
+  json rule = field(a, "acceptance", "decision_rule");
+  if (rule.is_string()) {
+    json r = {{"rule", rule}};
+    if (a.contains("coverage_factor") && a.at("coverage_factor").is_number())
+      r["k"] = a.at("coverage_factor");
+    if (a.contains("conditional_pass_counts") && a.at("conditional_pass_counts").is_boolean())
+      r["conditional_pass_counts"] = a.at("conditional_pass_counts");
+    rule = std::move(r);
+  }
+  if (!rule.is_object()) bad("acceptance.decision_rule", "must be a rule name or an object");
   if (!rule.contains("rule") || !rule.at("rule").is_string())
     bad("acceptance.decision_rule.rule", "is required (simple, guarded or ilac-g8)");
   json rule_doc = rule;

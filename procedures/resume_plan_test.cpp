@@ -69,7 +69,7 @@ TEST(ResumePlan, RestartsAfterTheLastCompletedStepAndReplaysTheStateSettingOnes)
 
   for (std::size_t i = 8; i <= 10; ++i) evs.push_back(done(plan.steps[i].id, i));  // i, j, k
   p = plan_resume(evs, plan);
-  EXPECT_EQ(p.from, 11u);  // the cleanup step: only cleanup is left
+  EXPECT_EQ(p.from, 11u);                                           // the cleanup step: only cleanup is left
   EXPECT_EQ(p.replays, (std::vector<std::size_t>{0, 5, 6, 7, 9}));  // and the shield prompt
 }
 

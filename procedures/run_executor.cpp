@@ -244,9 +244,10 @@ Ending RunExecutor::wait_suspension(StepContext& ctx, const Suspended& x) {
     }
     if (so.max_suspension.count() > 0 && Clock::now() - wall0 > so.max_suspension) {
       result = Ending::abort;
-      ctx.event("error",
-                "suspension did not clear within " + std::to_string(so.max_suspension.count()) + " ms: aborting",
-                {{"kind", to_string(x.kind)}});
+      ctx.event(
+          "error",
+          "suspension did not clear within " + std::to_string(so.max_suspension.count()) + " ms: aborting",
+          {{"kind", to_string(x.kind)}});
       break;
     }
     imu.wait_for_index(last + 1, std::chrono::milliseconds(50));
@@ -283,7 +284,8 @@ void RunExecutor::fail_hard(std::int64_t run, const std::string& reason) {
   if (p_.opt.chamber != nullptr && state_.chamber_commanded) {
     std::string error;
     if (!p_.safe.chamber_safe(run, &error))
-      spdlog::error("run {}: chamber safe state failed: {} (retried once the chamber answers again)", run, error);
+      spdlog::error("run {}: chamber safe state failed: {} (retried once the chamber answers again)", run,
+                    error);
   }
   try {
     p_.imu.stop_recording();
@@ -293,7 +295,8 @@ void RunExecutor::fail_hard(std::int64_t run, const std::string& reason) {
   // A database still locked by another connection is waited for, so the run does not stay
   // `running` in the record.
   record_run_failure(p_.opt.db_path, run, reason, p_.reserve);
-  p_.events.emit({{"type", "event"}, {"run", run}, {"level", "error"}, {"source", "engine"}, {"message", reason}});
+  p_.events.emit(
+      {{"type", "event"}, {"run", run}, {"level", "error"}, {"source", "engine"}, {"message", reason}});
 }
 
 }  // namespace fogrig::procedures::detail

@@ -8,11 +8,10 @@ using nlohmann::json;
 
 void put_progress(json& progress, const ProgressClock& c, std::int64_t now, double wall_s) {
   const double rate = c.rate_hz;
-  const double step_done =
-      c.step_samples > 0 ? std::min<double>(static_cast<double>(now - c.step_first + 1),
-                                            static_cast<double>(c.step_samples)) /
-                               rate
-                         : 0.0;
+  const double step_done = c.step_samples > 0 ? std::min<double>(static_cast<double>(now - c.step_first + 1),
+                                                                 static_cast<double>(c.step_samples)) /
+                                                    rate
+                                              : 0.0;
   const double done = c.done_before_step_s + std::max(0.0, step_done);
   const double rig_elapsed = static_cast<double>(now - c.run_first_index + 1) / rate;
   const double speed = wall_s > 0.5 && rig_elapsed > 0 ? rig_elapsed / wall_s : 0.0;

@@ -16,11 +16,11 @@ namespace fogrig::procedures::detail {
 
 struct ProgressClock {
   double rate_hz = 200.0;
-  double plan_duration_s = 0;              // Plan::duration_s()
-  double done_before_step_s = 0;           // planned rig time of the steps done (replays excluded)
-  std::int64_t step_first = 0;             // first sample of the running step
-  std::int64_t step_samples = 0;           // its planned samples (0 = not timed: a prompt)
-  std::int64_t run_first_index = 0;        // first sample of this (resumed) run
+  double plan_duration_s = 0;        // Plan::duration_s()
+  double done_before_step_s = 0;     // planned rig time of the steps done (replays excluded)
+  std::int64_t step_first = 0;       // first sample of the running step
+  std::int64_t step_samples = 0;     // its planned samples (0 = not timed: a prompt)
+  std::int64_t run_first_index = 0;  // first sample of this (resumed) run
 };
 
 // Writes fraction, rig_elapsed_s, rig_remaining_s, speed, eta_s, step_fraction and sample at

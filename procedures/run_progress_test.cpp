@@ -36,7 +36,7 @@ TEST(RunProgress, NoSpeedInTheFirstHalfSecondAndAnUntimedStepCountsNothing) {
   c.rate_hz = 200;
   c.plan_duration_s = 10;
   c.done_before_step_s = 4;
-  c.step_samples = 0;     // a prompt
+  c.step_samples = 0;        // a prompt
   c.run_first_index = 1000;  // a resumed run: its rig time counts from its first sample
   json p = json::object();
   put_progress(p, c, 1199, 0.4);

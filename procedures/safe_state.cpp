@@ -26,7 +26,8 @@ bool SafeState::stop_table(storage::RunStore* store, std::int64_t run, RunState&
       t.set_mode(axis, rig::TableMode::position);
       st.table_target.erase(axis);
     } catch (const std::exception& e) {
-      const std::string m = "safe state: stopping turntable axis " + std::to_string(axis) + " failed: " + e.what();
+      const std::string m =
+          "safe state: stopping turntable axis " + std::to_string(axis) + " failed: " + e.what();
       spdlog::error("run {}: {}", run, m);
       if (store) events_.event(*store, run, "error", m, {{"axis", axis}}, "turntable");
       ok = false;

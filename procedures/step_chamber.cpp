@@ -71,7 +71,8 @@ void wait_temp(StepContext& ctx, const Step& s, bool interruptible) {
     }
     if (timeout_n >= 0 && now - start > timeout_n) {
       char buf[200];
-      std::snprintf(buf, sizeof buf, "wait_temp: %s temperature %.3f °C not within %.3f ± %.3f °C after %.0f s",
+      std::snprintf(buf, sizeof buf,
+                    "wait_temp: %s temperature %.3f °C not within %.3f ± %.3f °C after %.0f s",
                     c.source.c_str(), temp, *c.target_c, c.band_c, c.timeout_s);
       throw StepFailed(buf, "chamber");
     }
@@ -81,7 +82,10 @@ void wait_temp(StepContext& ctx, const Step& s, bool interruptible) {
     ctx.tick(interruptible, last_progress, last);
   }
   ctx.event("info", "temperature reached",
-            {{"step", s.id}, {"source", c.source}, {"temp_c", temp}, {"waited_s", ctx.rig_s(imu.last_index() - start)}});
+            {{"step", s.id},
+             {"source", c.source},
+             {"temp_c", temp},
+             {"waited_s", ctx.rig_s(imu.last_index() - start)}});
 }
 
 }  // namespace

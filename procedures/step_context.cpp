@@ -24,8 +24,9 @@ void StepContext::wait_samples(std::int64_t target, bool interruptible, bool wat
       last = now;
       last_progress = Clock::now();
     } else if (Clock::now() - last_progress > opt.stream_timeout) {
-      const std::string what = "IMU stream lost: no sample for " + std::to_string(opt.stream_timeout.count()) +
-                               " ms (last index " + std::to_string(now) + ")";
+      const std::string what = "IMU stream lost: no sample for " +
+                               std::to_string(opt.stream_timeout.count()) + " ms (last index " +
+                               std::to_string(now) + ")";
       if (interruptible) throw Suspended{SuspenderKind::stream, what, opt.suspenders.stream_lost};
       throw StepFailed(what);
     }

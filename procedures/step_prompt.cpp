@@ -8,12 +8,13 @@ void prompt_step(StepContext& ctx, const Step& s, bool interruptible) {
   RunControl& ctl = ctx.ctl;
   {
     std::lock_guard lk(ctl.mu);
-    ctl.prompt = {{"run", ctx.run},       {"step", s.id},           {"text", s.text},
-                  {"choices", s.choices}, {"timeout_s", s.timeout_s}, {"action", s.action}};
+    ctl.prompt = {{"run", ctx.run},           {"step", s.id},      {"text", s.text}, {"choices", s.choices},
+                  {"timeout_s", s.timeout_s}, {"action", s.action}};
     ctl.answer.reset();
   }
   ctx.set_step_clock(0, 0);
-  ctx.event("info", "operator prompt: " + s.text, {{"step", s.id}, {"choices", s.choices}, {"action", s.action}});
+  ctx.event("info", "operator prompt: " + s.text,
+            {{"step", s.id}, {"choices", s.choices}, {"action", s.action}});
   ctx.emit({{"type", "prompt"},
             {"run", ctx.run},
             {"step", s.id},

@@ -28,9 +28,9 @@ const char* to_string(SuspendPolicy p) { return p == SuspendPolicy::pause ? "pau
 
 std::optional<Suspended> table_status_trip(int axis, const rig::TableAxisStatus& st, SuspendPolicy p) {
   if (st.state != rig::TableAxisState::fault) return std::nullopt;
-  return Suspended{SuspenderKind::table,
-                   "table fault on axis " + std::to_string(axis) + " (code " + std::to_string(st.fault_code) + ")",
-                   p};
+  return Suspended{
+      SuspenderKind::table,
+      "table fault on axis " + std::to_string(axis) + " (code " + std::to_string(st.fault_code) + ")", p};
 }
 
 std::optional<Suspended> table_interlock_trip(int axis, rig::TableInterlock il, SuspendPolicy p) {
@@ -105,7 +105,8 @@ std::optional<Suspended> Suspenders::probe(SuspenderKind kind) {
       }
       return std::nullopt;
     case SuspenderKind::chamber:
-      if (opt_.chamber == nullptr || !state_.chamber_commanded || !(so.chamber_band_c > 0)) return std::nullopt;
+      if (opt_.chamber == nullptr || !state_.chamber_commanded || !(so.chamber_band_c > 0))
+        return std::nullopt;
       try {
         const double air = opt_.chamber->air_temperature_c();
         const double sp = opt_.chamber->set_point_c();

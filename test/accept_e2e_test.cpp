@@ -11,6 +11,7 @@
 #include "procedures/pipelines/result.hpp"
 #include "storage/acceptance_store.hpp"
 #include "storage/run_store.hpp"
+#include "storage/unit_store.hpp"
 #include "test/child_process.hpp"
 
 namespace fogrig {
@@ -235,6 +236,81 @@ TEST_F(AcceptTest, BadInputIsRefusedAndNothingStored) {
   EXPECT_EQ(lc, 2) << lout;
   EXPECT_NE(lout.find("is running"), std::string::npos) << lout;
   EXPECT_EQ(stored(), 0);
+}
+
+}  // namespace
+}  // namespace fogrig
+
+namespace fogrig {
+namespace {
+
+// The whole acceptance job through the CLI: the unit's runs found by its serial (the runs the
+// daemon linked to it), a wrong unit's run refused, the certificate issued in the three formats
+// with the station key, verified, and a tampered copy refused.
+TEST_F(AcceptTest, TheUnitsRunsAreFoundByItsSerialAndItsCertificateVerifies) {
+  const auto runs = good_unit();
+  const auto other = multiposition(0.0);  // another unit's run, newer than the unit's
+  {
+    storage::UnitStore units(db_);
+    units.upsert_unit(storage::make_unit_record("SN-0042", "FOG-S4-200", "space4", "A", "1.2.3"));
+    for (const auto id : runs) units.link_run_unit(id, 0, "SN-0042", "imu", "reported");
+    units.link_run_unit(other, 0, "SN-0099", "imu", "reported");
+  }
+  auto [code, out] = fogrig(
+      {"accept", "--db", db_, "--unit", "SN-0042", "--spec", sheet_, "--json", "--authorised-by", "QA"});
+  ASSERT_EQ(code, 0) << out;
+  const json rec = json::parse(out);
+  EXPECT_EQ(rec["outcome"], "pass");
+  EXPECT_EQ(rec["unit"]["part_number"], "FOG-S4-200") << "the part number the unit reported";
+  EXPECT_EQ(rec["unit"]["firmware"], "1.2.3");
+  // The newest multi-position run of this unit (not the other unit's), its rate ladder and noise.
+  EXPECT_EQ(rec["runs"], json::array({runs[2], runs[3], runs[4]})) << rec["runs"];
+  // The other unit's run named explicitly: refused, nothing stored.
+  const auto before = stored();
+  auto [wc, wout] = fogrig({"accept", "--db", db_, "--unit", "SN-0042", "--spec", sheet_, "--runs",
+                            ids({runs[0], runs[1], other, runs[3], runs[4]})});
+  EXPECT_EQ(wc, 2) << wout;
+  EXPECT_NE(wout.find("recorded unit SN-0099, not SN-0042"), std::string::npos) << wout;
+  EXPECT_EQ(stored(), before);
+
+  const std::string key = (dir_ / "station.pem").string();
+  auto [kc, kout] = fogrig({"keygen", "--out", key});
+  ASSERT_EQ(kc, 0) << kout;
+  const std::string id = std::to_string(rec["id"].get<std::int64_t>());
+  for (const std::string format : {"json", "html", "pdf"}) {
+    const std::string file = (dir_ / ("cert." + format)).string();
+    auto [cc, cout] = fogrig({"certificate", "--db", db_, "--acceptance", id, "--key", key, "--format",
+                              format, "--out", file, "--station-id", "rigA"});
+    ASSERT_EQ(cc, 0) << format << ": " << cout;
+    ASSERT_GT(std::filesystem::file_size(file), 500u) << format;
+  }
+  std::ifstream pdf((dir_ / "cert.pdf").string(), std::ios::binary);
+  std::string head(5, '\0');
+  pdf.read(head.data(), 5);
+  EXPECT_EQ(head, "%PDF-");
+  const std::string cert = (dir_ / "cert.json").string();
+  std::ifstream cj(cert);
+  const json doc = json::parse(cj);
+  EXPECT_EQ(doc["certificate_id"].get<std::string>().rfind("FRC-rigA-" + id + "-", 0), 0u)
+      << doc["certificate_id"];
+  auto [vc, vout] = fogrig({"verify", "--certificate", cert, "--db", db_});
+  EXPECT_EQ(vc, 0) << vout;
+  EXPECT_NE(vout.find("verified"), std::string::npos) << vout;
+  // One changed estimate in a copy: refused.
+  json tampered = doc;
+  auto& results = tampered["results"];
+  ASSERT_FALSE(results.empty());
+  results[0]["estimate"] = results[0]["estimate"].get<double>() + 0.001;
+  const std::string bad = (dir_ / "tampered.json").string();
+  std::ofstream(bad) << tampered.dump(2);
+  auto [tc, tout] = fogrig({"verify", "--certificate", bad});
+  EXPECT_EQ(tc, 1) << tout;
+  // A certificate of an acceptance that does not exist: a clear error.
+  auto [mc, mout] = fogrig({"certificate", "--db", db_, "--acceptance", "999", "--key", key, "--format",
+                            "pdf", "--out", (dir_ / "none.pdf").string()});
+  EXPECT_EQ(mc, 2) << mout;
+  EXPECT_NE(mout.find("no such acceptance"), std::string::npos) << mout;
+  EXPECT_FALSE(std::filesystem::exists(dir_ / "none.pdf"));
 }
 
 }  // namespace

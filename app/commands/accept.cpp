@@ -1,14 +1,16 @@
-// fogrig accept --db DB --unit SN --spec FILE --runs ID,… [--json] [--authorised-by NAME]
+// fogrig accept --db DB --unit SN --spec FILE [--runs ID,…] [--json] [--authorised-by NAME]
 //               [--part-number PN] [--firmware FW]
 // fogrig acceptances --db DB [--unit SN] [--outcome O] [--limit N] [--json]
 //
-// accept judges the stored results of the given runs against a specification sheet
+// accept judges the stored results of the given runs (default: the unit's newest completed run of
+// each procedure the sheet needs, among the runs that recorded it) against a specification sheet
 // (acceptance/), stores the acceptance (storage/acceptance_store.hpp) and prints its verdict
 // table or, with --json, the record (docs/acceptance.md "The record"). Exit code: 0 pass,
 // 1 fail, 3 error (a needed run not completed or a parameter missing: stored, naming it), 2 bad
 // input — a malformed sheet, an unknown run, a run still going, a run of a procedure the sheet
 // does not name, a procedure of the sheet with no run among --runs, a part number the sheet does
-// not cover — for which nothing is stored.
+// not cover, a run that recorded another unit, a database a daemon holds — for which nothing is
+// stored. The unit's part number and firmware come from what it reported (the units table).
 #include <fmt/format.h>
 #include <fmt/ranges.h>
 
@@ -16,6 +18,7 @@
 #include <cmath>
 #include <filesystem>
 #include <iostream>
+#include <memory>
 #include <set>
 
 #include "acceptance/assess.hpp"
@@ -23,7 +26,9 @@
 #include "acceptance/spec.hpp"
 #include "app/commands/registry.hpp"
 #include "storage/acceptance_store.hpp"
+#include "storage/database_lock.hpp"
 #include "storage/run_store.hpp"
+#include "storage/unit_store.hpp"
 
 namespace fogrig::app {
 namespace {
@@ -41,11 +46,50 @@ struct AcceptOptions {
   std::string firmware;
 };
 
-std::vector<acceptance::RunInput> load_runs(const AcceptOptions& o, const acceptance::Spec& spec) {
+// The runs to judge: --runs as given, or the unit's newest completed run of each procedure the
+// sheet needs, from the runs linked to the unit (storage/unit_store.hpp). A given run that
+// recorded other units only is refused: the wrong unit's data.
+std::vector<std::int64_t> select_runs(const AcceptOptions& o, const acceptance::Spec& spec) {
+  storage::UnitStore units(o.db);
+  if (!o.runs.empty()) {
+    for (const auto id : o.runs) {
+      const auto linked = units.units_of_run(id);
+      if (linked.empty()) continue;  // a run recorded before units were known: the operator's word
+      const bool ours =
+          std::any_of(linked.begin(), linked.end(), [&](const auto& u) { return u.serial == o.unit; });
+      if (!ours) {
+        std::vector<std::string> serials;
+        for (const auto& u : linked) serials.push_back(u.serial);
+        throw CommandError(
+            fmt::format("--runs: run {} recorded unit {}, not {}", id, fmt::join(serials, ", "), o.unit));
+      }
+    }
+    return o.runs;
+  }
+  const auto linked = units.runs_of_unit(o.unit);  // newest first
+  if (linked.empty())
+    throw CommandError(
+        fmt::format("--unit {}: no run in {} recorded this unit (give --runs ID,…)", o.unit, o.db));
+  std::vector<std::int64_t> chosen;
+  for (const auto& p : spec.procedures) {
+    const auto it = std::find_if(linked.begin(), linked.end(),
+                                 [&](const auto& r) { return r.procedure == p && r.status == "completed"; });
+    if (it == linked.end())
+      throw CommandError(
+          fmt::format("--unit {}: the sheet {} needs a completed {} run of this unit and {} has none "
+                      "(give --runs ID,…)",
+                      o.unit, spec.name, p, o.db));
+    if (std::find(chosen.begin(), chosen.end(), it->run_id) == chosen.end()) chosen.push_back(it->run_id);
+  }
+  return chosen;
+}
+
+std::vector<acceptance::RunInput> load_runs(const AcceptOptions& o, const std::vector<std::int64_t>& ids,
+                                            const acceptance::Spec& spec) {
   storage::RunStore store(o.db);
   std::vector<acceptance::RunInput> runs;
   std::set<std::int64_t> seen;
-  for (const auto id : o.runs) {
+  for (const auto id : ids) {
     if (!seen.insert(id).second) throw CommandError(fmt::format("--runs: run {} is listed twice", id));
     const auto run = store.get_run(id);
     if (!run) throw CommandError(fmt::format("--runs: run {} not found in {}", id, o.db));
@@ -116,15 +160,32 @@ int accept(const AcceptOptions& o) {
   } catch (const acceptance::SpecError& e) {
     throw CommandError("--spec " + o.spec + ": " + e.what());
   }
-  if (!o.part_number.empty() &&
-      std::find(spec.part_numbers.begin(), spec.part_numbers.end(), o.part_number) == spec.part_numbers.end())
-    throw CommandError(fmt::format("--part-number {}: the sheet {} applies to {}", o.part_number, spec.name,
-                                   fmt::join(spec.part_numbers, ", ")));
-  const auto runs = load_runs(o, spec);
-  const acceptance::Assessment a = acceptance::assess(spec, runs);
+  std::unique_ptr<storage::DatabaseLock> lock;  // a writing command: not beside a daemon
+  try {
+    lock = std::make_unique<storage::DatabaseLock>(o.db, "fogrig accept");
+  } catch (const storage::DatabaseBusyError& e) {
+    throw CommandError(e.what());
+  }
+  // The unit as the rig knows it (its ?ID replies); the command line may fill what it does not.
   acceptance::UnitIdentity unit{o.unit, std::nullopt, std::nullopt};
-  if (!o.part_number.empty()) unit.part_number = o.part_number;
+  if (const auto known = storage::UnitStore(o.db).get_unit(o.unit)) {
+    if (!known->part_number.empty()) unit.part_number = known->part_number;
+    if (!known->firmware.empty()) unit.firmware = known->firmware;
+  }
+  if (!o.part_number.empty()) {
+    if (unit.part_number && *unit.part_number != o.part_number)
+      throw CommandError(fmt::format("--part-number {}: unit {} reported part number {}", o.part_number,
+                                     o.unit, *unit.part_number));
+    unit.part_number = o.part_number;
+  }
   if (!o.firmware.empty()) unit.firmware = o.firmware;
+  if (unit.part_number && std::find(spec.part_numbers.begin(), spec.part_numbers.end(), *unit.part_number) ==
+                              spec.part_numbers.end())
+    throw CommandError(fmt::format("part number {} of unit {}: the sheet {} applies to {}", *unit.part_number,
+                                   o.unit, spec.name, fmt::join(spec.part_numbers, ", ")));
+  const auto ids = select_runs(o, spec);
+  const auto runs = load_runs(o, ids, spec);
+  const acceptance::Assessment a = acceptance::assess(spec, runs);
   storage::NewAcceptance n;
   n.unit_serial = o.unit;
   n.spec_name = spec.name;
@@ -133,8 +194,8 @@ int accept(const AcceptOptions& o) {
   n.spec_text = spec.text;
   n.decision_rule = acceptance::to_string(spec.decision_rule);
   n.outcome = acceptance::to_string(a.outcome);
-  n.runs = o.runs;
-  n.record = acceptance::make_record(spec, unit, o.runs, a, o.authorised_by);
+  n.runs = ids;
+  n.record = acceptance::make_record(spec, unit, ids, a, o.authorised_by);
   n.authorised_by = o.authorised_by;
   storage::AcceptanceStore store(o.db);
   const storage::AcceptanceRecord stored = store.add(n);
@@ -152,8 +213,10 @@ FOGRIG_COMMAND(
       sub.add_option("--db", o->db, "database file")->capture_default_str();
       sub.add_option("--unit", o->unit, "the unit's serial number")->required();
       sub.add_option("--spec", o->spec, "specification sheet (JSON; specs/ has examples)")->required();
-      sub.add_option("--runs", o->runs, "the runs to judge, comma-separated ids")
-          ->required()
+      sub.add_option(
+             "--runs", o->runs,
+             "the runs to judge, comma-separated ids (default: the unit's newest completed run of each "
+             "procedure the sheet needs)")
           ->delimiter(',')
           ->check(CLI::PositiveNumber);
       sub.add_option("--authorised-by", o->authorised_by, "who authorises this acceptance");
