@@ -11,6 +11,8 @@
 #include "procedures/pipelines/result.hpp"
 #include "storage/acceptance_store.hpp"
 #include "storage/run_store.hpp"
+#include "storage/sample_store.hpp"
+#include "storage/test_support.hpp"
 #include "storage/unit_store.hpp"
 #include "test/child_process.hpp"
 
@@ -41,6 +43,13 @@ class AcceptTest : public ::testing::Test {
     const auto id =
         store.create_run(procedure, json::object(), json::object(), json::object(), nullptr, "test");
     store.set_status(id, storage::RunStatus::running);
+    {  // a second of raw samples: what a certificate's samples digest rests on
+      storage::SampleWriter w(db_);
+      w.open_stream(id, 0, storage::StreamLayout{});
+      storage::testing::RealisticStream gen(static_cast<std::uint64_t>(id));
+      for (int i = 0; i < 200; ++i) w.push(id, 0, gen.next());
+      w.flush();
+    }
     store.set_status(id, status);
     if (status == storage::RunStatus::completed) {
       Result r;
@@ -263,8 +272,10 @@ TEST_F(AcceptTest, TheUnitsRunsAreFoundByItsSerialAndItsCertificateVerifies) {
   EXPECT_EQ(rec["outcome"], "pass");
   EXPECT_EQ(rec["unit"]["part_number"], "FOG-S4-200") << "the part number the unit reported";
   EXPECT_EQ(rec["unit"]["firmware"], "1.2.3");
-  // The newest multi-position run of this unit (not the other unit's), its rate ladder and noise.
-  EXPECT_EQ(rec["runs"], json::array({runs[2], runs[3], runs[4]})) << rec["runs"];
+  // Every completed run of this unit (not the other unit's newer one), oldest first; the bias is
+  // read from its newest multi-position run.
+  EXPECT_EQ(rec["runs"], json(runs)) << rec["runs"];
+  EXPECT_EQ((*measurement_of(rec, "bias", "bias_g1"))["runs"], json::array({runs[2]}));
   // The other unit's run named explicitly: refused, nothing stored.
   const auto before = stored();
   auto [wc, wout] = fogrig({"accept", "--db", db_, "--unit", "SN-0042", "--spec", sheet_, "--runs",
@@ -277,10 +288,14 @@ TEST_F(AcceptTest, TheUnitsRunsAreFoundByItsSerialAndItsCertificateVerifies) {
   auto [kc, kout] = fogrig({"keygen", "--out", key});
   ASSERT_EQ(kc, 0) << kout;
   const std::string id = std::to_string(rec["id"].get<std::int64_t>());
+  // The station's daemon config: its site and equipment go on the certificate.
+  const std::string station = (dir_ / "station.json").string();
+  std::ofstream(station) << R"({"rig": {"name": "Rig A", "site": {"name": "Lab 2", "lat_deg": 50.048}},
+      "equipment": [{"kind": "turntable", "model": "ACT2000", "serial": "T-1001", "calibration_due": "2099-03-31"}]})";
   for (const std::string format : {"json", "html", "pdf"}) {
     const std::string file = (dir_ / ("cert." + format)).string();
     auto [cc, cout] = fogrig({"certificate", "--db", db_, "--acceptance", id, "--key", key, "--format",
-                              format, "--out", file, "--station-id", "rigA"});
+                              format, "--out", file, "--station-id", "rigA", "--config", station});
     ASSERT_EQ(cc, 0) << format << ": " << cout;
     ASSERT_GT(std::filesystem::file_size(file), 500u) << format;
   }
@@ -291,6 +306,7 @@ TEST_F(AcceptTest, TheUnitsRunsAreFoundByItsSerialAndItsCertificateVerifies) {
   const std::string cert = (dir_ / "cert.json").string();
   std::ifstream cj(cert);
   const json doc = json::parse(cj);
+  EXPECT_NE(doc.dump().find("T-1001"), std::string::npos) << "the equipment used is listed";
   EXPECT_EQ(doc["certificate_id"].get<std::string>().rfind("FRC-rigA-" + id + "-", 0), 0u)
       << doc["certificate_id"];
   auto [vc, vout] = fogrig({"verify", "--certificate", cert, "--db", db_});

@@ -42,9 +42,13 @@ TEST_F(DbLockE2E, ASecondWriterOnAHeldDatabaseRefusesAndChangesNothing) {
     started = line->find("run 1: noise started") != std::string::npos;
   }
   ASSERT_TRUE(started);
-  const auto before = storage::RunStore(db).get_run(1);
-  ASSERT_TRUE(before);
-  ASSERT_EQ(before->status, storage::RunStatus::running);
+  // The run record goes from planned to running once the engine's run thread has begun.
+  ASSERT_TRUE(test::eventually(
+      [&] {
+        const auto r = storage::RunStore(db).get_run(1);
+        return r && r->status == storage::RunStatus::running;
+      },
+      30s));
   const auto events_before = storage::RunStore(db).events(1).size();
 
   const std::string holder = "fogrig demo (pid " + std::to_string(first.pid());

@@ -2,8 +2,8 @@
 //               [--part-number PN] [--firmware FW]
 // fogrig acceptances --db DB [--unit SN] [--outcome O] [--limit N] [--json]
 //
-// accept judges the stored results of the given runs (default: the unit's newest completed run of
-// each procedure the sheet needs, among the runs that recorded it) against a specification sheet
+// accept judges the stored results of the given runs (default: the unit's completed runs of the
+// procedures the sheet needs, among the runs that recorded it) against a specification sheet
 // (acceptance/), stores the acceptance (storage/acceptance_store.hpp) and prints its verdict
 // table or, with --json, the record (docs/acceptance.md "The record"). Exit code: 0 pass,
 // 1 fail, 3 error (a needed run not completed or a parameter missing: stored, naming it), 2 bad
@@ -70,16 +70,24 @@ std::vector<std::int64_t> select_runs(const AcceptOptions& o, const acceptance::
   if (linked.empty())
     throw CommandError(
         fmt::format("--unit {}: no run in {} recorded this unit (give --runs ID,…)", o.unit, o.db));
+  // Every completed run of the unit of a procedure the sheet needs: assess() reads each
+  // measurement from the newest of them, and a turn-on repeatability from all of them.
   std::vector<std::int64_t> chosen;
+  for (auto it = linked.rbegin(); it != linked.rend(); ++it) {
+    const bool needed =
+        std::find(spec.procedures.begin(), spec.procedures.end(), it->procedure) != spec.procedures.end();
+    if (needed && it->status == "completed" &&
+        std::find(chosen.begin(), chosen.end(), it->run_id) == chosen.end())
+      chosen.push_back(it->run_id);
+  }
   for (const auto& p : spec.procedures) {
-    const auto it = std::find_if(linked.begin(), linked.end(),
+    const bool any = std::any_of(linked.begin(), linked.end(),
                                  [&](const auto& r) { return r.procedure == p && r.status == "completed"; });
-    if (it == linked.end())
+    if (!any)
       throw CommandError(
           fmt::format("--unit {}: the sheet {} needs a completed {} run of this unit and {} has none "
                       "(give --runs ID,…)",
                       o.unit, spec.name, p, o.db));
-    if (std::find(chosen.begin(), chosen.end(), it->run_id) == chosen.end()) chosen.push_back(it->run_id);
   }
   return chosen;
 }

@@ -4,7 +4,8 @@
 // Issues the certificate of a stored acceptance (docs/certificate.md): the acceptance record
 // (storage/acceptance_store.hpp) joined with what the station knows — each run's procedure,
 // plan hash, times, temperatures and raw-samples digest from the database, the station's
-// equipment and site from its daemon config (`equipment`, `rig.site`) — signed with the station
+// equipment and site from its daemon config (`equipment`, `rig.site`; without --config the site
+// the daemon recorded with the runs) — signed with the station
 // key (`fogrig keygen`) and written as the signed JSON, or drawn as HTML or PDF. Refuses, naming
 // the cause: an unknown acceptance, a run of the record missing from the database, a key that is
 // not an Ed25519 private key, a malformed config.
@@ -73,9 +74,12 @@ void station_from_config(const std::string& path, certificate::CertificateContex
     if (rig.contains("site") && rig["site"].is_object()) {
       const json& s = rig["site"];
       if (s.contains("name") && s["name"].is_string()) ctx.site.name = s["name"].get<std::string>();
-      if (s.contains("lat_deg") && s["lat_deg"].is_number()) ctx.site.latitude_deg = s["lat_deg"].get<double>();
-      if (s.contains("lon_deg") && s["lon_deg"].is_number()) ctx.site.longitude_deg = s["lon_deg"].get<double>();
-      if (s.contains("height_m") && s["height_m"].is_number()) ctx.site.elevation_m = s["height_m"].get<double>();
+      if (s.contains("lat_deg") && s["lat_deg"].is_number())
+        ctx.site.latitude_deg = s["lat_deg"].get<double>();
+      if (s.contains("lon_deg") && s["lon_deg"].is_number())
+        ctx.site.longitude_deg = s["lon_deg"].get<double>();
+      if (s.contains("height_m") && s["height_m"].is_number())
+        ctx.site.elevation_m = s["height_m"].get<double>();
     }
   }
 }
@@ -85,7 +89,8 @@ int issue(const CertificateOptions& o) {
     throw CommandError("--format " + o.format + ": give pdf, html or json");
   if (!std::filesystem::exists(o.db)) throw CommandError("--db " + o.db + ": no database there");
   const auto stored = storage::AcceptanceStore(o.db).get(o.acceptance);
-  if (!stored) throw CommandError(fmt::format("--acceptance {}: no such acceptance in {}", o.acceptance, o.db));
+  if (!stored)
+    throw CommandError(fmt::format("--acceptance {}: no such acceptance in {}", o.acceptance, o.db));
   try {
     const auto key = certificate::StationKey::load(o.key);
     certificate::CertificateContext ctx;
@@ -97,8 +102,20 @@ int issue(const CertificateOptions& o) {
     storage::RunStore runs(o.db);
     storage::SampleReader reader(o.db);
     for (const auto id : stored->runs) {
-      if (!runs.get_run(id))
+      const auto run = runs.get_run(id);
+      if (!run)
         throw CommandError(fmt::format("acceptance {}: its run {} is not in {}", o.acceptance, id, o.db));
+      // No site from --config: the one the daemon recorded with the run (its rig.site).
+      if (ctx.site.name.empty() && !ctx.site.latitude_deg && run->rig_config.contains("site") &&
+          run->rig_config["site"].is_object()) {
+        const json& site = run->rig_config["site"];
+        if (site.contains("lat_deg") && site["lat_deg"].is_number())
+          ctx.site.latitude_deg = site["lat_deg"].get<double>();
+        if (site.contains("lon_deg") && site["lon_deg"].is_number())
+          ctx.site.longitude_deg = site["lon_deg"].get<double>();
+        if (site.contains("height_m") && site["height_m"].is_number())
+          ctx.site.elevation_m = site["height_m"].get<double>();
+      }
       const auto facts = certificate::run_facts(runs, reader, id);
       ctx.runs.push_back(facts.info);
       ctx.virtual_rig = ctx.virtual_rig || facts.virtual_rig;
