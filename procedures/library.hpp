@@ -8,6 +8,7 @@
 #pragma once
 
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -72,6 +73,7 @@ class Builder {
   bool shield_known_ = false;
   bool shield_ = false;
   double position_ = 0.0;
+  std::optional<double> rate_dps_;  // the rate the table was last commanded to (rate mode), °/s
   bool used_table_ = false;
   bool used_chamber_ = false;
   std::string part_;

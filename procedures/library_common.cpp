@@ -77,6 +77,7 @@ void Builder::table_position(double position_deg, double rate_dps, int axis) {
   add(std::move(s));
   position_ = position_deg;
   used_table_ = true;
+  rate_dps_.reset();
 }
 
 void Builder::table_rate(double rate_dps, int axis) {
@@ -90,6 +91,7 @@ void Builder::table_rate(double rate_dps, int axis) {
   s.expected_s = 1.0;
   add(std::move(s));
   used_table_ = true;
+  rate_dps_ = rate_dps;
 }
 
 void Builder::table_stop(int axis) {
@@ -102,6 +104,7 @@ void Builder::table_stop(int axis) {
   s.expected_s = 1.0;
   add(std::move(s));
   used_table_ = true;
+  rate_dps_.reset();
 }
 
 Step& Builder::static_samples(const std::string& l, std::int64_t samples, json extra,
@@ -145,6 +148,10 @@ Step& Builder::turn(const std::string& l, double to_deg, double rate_dps, json e
 }
 
 Step& Builder::rate_segment(const std::string& l, double seconds, json extra) {
+  // The commanded rate is the segment's reference: the table's rate read once at the segment's
+  // start is a single sample of its rate instability (≈ 5 ppm off on the virtual rig's table),
+  // while the commanded rate is what the table holds on average (docs/methods/ground.md §7).
+  if (rate_dps_) extra["rate_cmd_dps"] = *rate_dps_;
   Step& s = static_segment(l, seconds, std::move(extra), "rate");
   s.measure = {"azimuth_deg", "rate_dps"};
   return s;

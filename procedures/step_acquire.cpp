@@ -33,7 +33,17 @@ json measured_conditions(StepContext& ctx, const Step& s, std::optional<double> 
   const int axis = s.motion ? s.motion->axis : 1;
   for (const auto& m : s.measure) {
     if (m == "azimuth_deg") c["azimuth_deg"] = wrap360(ctx.psi0 - (theta0 ? *theta0 : t.position_deg(axis)));
-    if (m == "rate_dps" && !s.motion) c["rate_dps"] = t.rate_dps(axis);
+    if (m == "rate_dps" && !s.motion) {
+      // A rate segment of the catalogue carries the commanded rate: that is its rate, and the
+      // table's reading at the start is kept beside it (rate_read_dps) as a check.
+      const double read = t.rate_dps(axis);
+      if (c.contains("rate_cmd_dps") && c["rate_cmd_dps"].is_number()) {
+        c["rate_dps"] = c["rate_cmd_dps"];
+        c["rate_read_dps"] = read;
+      } else {
+        c["rate_dps"] = read;
+      }
+    }
   }
   return c;
 }

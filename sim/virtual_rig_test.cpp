@@ -317,7 +317,11 @@ TEST(VirtualRig, CoupledMaxSpeedThroughput) {
       rate, rate / rig.config().imu.rate_hz, rig.config().imu.rate_hz,
       36000.0 * rig.config().imu.rate_hz / rate);
   EXPECT_GT(rate, 10000.0);  // ≥ 50× real time even on a loaded 2-core machine
-  EXPECT_NEAR(rig.turntable().truth().t_s, rig.sim_time_s(), 0.01);  // the table kept up with the clock
+  // The table kept up with the clock. Stopped first: read while the rig runs at > 1000× real
+  // time, the two clocks are read a few µs apart, which is tens of ms of rig time (a CI run
+  // failed its first attempt by 25 ms).
+  rig.stop();
+  EXPECT_NEAR(rig.turntable().truth().t_s, rig.sim_time_s(), 0.01);
 }
 
 }  // namespace
