@@ -169,8 +169,13 @@ void print_summary(std::ostream& out, const storage::RunRecord& run,
       }
       const std::string name = p.value("name", "?");
       std::string estimate = number_or_dash(p.value("estimate", json()));
-      if (unresolved.is_object() && unresolved.contains(name) && unresolved[name].is_number())
-        estimate = fmt::format("not resolved (< {:.3g})", unresolved[name].get<double>());
+      if (unresolved.is_object() && unresolved.contains(name) && unresolved[name].is_number()) {
+        const double bound = unresolved[name].get<double>();
+        estimate = fmt::format("not resolved (< {:.3g})", bound);
+        // No estimate to compare: whether the injected value is under the stated bound.
+        if (p.contains("truth") && p["truth"].is_number())
+          err = p["truth"].get<double>() <= bound ? "under" : "OVER";
+      }
       out << fmt::format("    {:<22} {:>13} {:>11} {:>13} {:>9}  {}\n", name, estimate,
                          number_or_dash(p.value("std_error", json())),
                          number_or_dash(p.value("truth", json())), err, p.value("unit", ""));
