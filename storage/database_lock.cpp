@@ -6,9 +6,10 @@
 #include <unistd.h>
 
 #include <cerrno>
-#include <chrono>
 #include <cstring>
 #include <string_view>
+
+#include "storage/database.hpp"  // utc_now_iso
 
 namespace fogrig::storage {
 namespace {
@@ -25,15 +26,6 @@ std::string read_all(int fd) {
   }
   while (!text.empty() && (text.back() == '\n' || text.back() == '\0')) text.pop_back();
   return text;
-}
-
-std::string now_utc() {
-  const auto t = std::chrono::system_clock::to_time_t(std::chrono::system_clock::now());
-  std::tm tm{};
-  gmtime_r(&t, &tm);
-  char buf[32];
-  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", &tm);
-  return buf;
 }
 
 }  // namespace
@@ -65,7 +57,7 @@ DatabaseLock::DatabaseLock(const std::string& database_path, const std::string& 
         fmt::format("database {}: cannot lock {}: {}", database_path, lock_path_, std::strerror(err)));
   }
   // The holder's name, for the message another process gives; the lock is the flock, not this.
-  const std::string line = fmt::format("{} (pid {}, since {})\n", program, ::getpid(), now_utc());
+  const std::string line = fmt::format("{} (pid {}, since {})\n", program, ::getpid(), utc_now_iso());
   if (::ftruncate(fd_, 0) != 0 ||
       ::pwrite(fd_, line.data(), line.size(), 0) != static_cast<ssize_t>(line.size())) {
     // The lock is held all the same; only the holder's name is missing from others' messages.
