@@ -102,9 +102,10 @@ FleetStats fleet_stats(const FleetTarget& target) {
   const double u2_mean = u2 / dn;
   if (var <= u2_mean) {
     char note[160];
-    std::snprintf(note, sizeof note,
-                  "net_std_dev, cpk: the spread (s = %.4g) is within the measurements' uncertainty (rms u = %.4g)",
-                  sd, *s.rms_std_error);
+    std::snprintf(
+        note, sizeof note,
+        "net_std_dev, cpk: the spread (s = %.4g) is within the measurements' uncertainty (rms u = %.4g)", sd,
+        *s.rms_std_error);
     s.notes.emplace_back(note);
     return s;
   }
@@ -138,7 +139,8 @@ std::vector<FleetTarget> fleet_targets(const std::vector<StoredAcceptance>& acce
   for (const auto& a : acceptances) {
     const auto it = a.record.find("measurements");
     if (!a.record.is_object() || it == a.record.end() || !it->is_array())
-      throw std::invalid_argument("acceptance " + std::to_string(a.id) + ": its record has no measurements array");
+      throw std::invalid_argument("acceptance " + std::to_string(a.id) +
+                                  ": its record has no measurements array");
     for (const auto& m : *it) {
       if (!m.is_object()) continue;
       const auto req = m.value("requirement", std::string());
@@ -187,9 +189,12 @@ json to_json(const FleetStats& s) {
                       {"std_error", number_or_null(p.std_error)}});
   json chart = nullptr;
   if (s.chart)
-    chart = {{"centre", s.chart->centre},           {"mr_bar", s.chart->mr_bar},
-             {"lower", s.chart->lower},             {"upper", s.chart->upper},
-             {"mr_upper", s.chart->mr_upper},       {"moving_ranges", s.chart->moving_ranges},
+    chart = {{"centre", s.chart->centre},
+             {"mr_bar", s.chart->mr_bar},
+             {"lower", s.chart->lower},
+             {"upper", s.chart->upper},
+             {"mr_upper", s.chart->mr_upper},
+             {"moving_ranges", s.chart->moving_ranges},
              {"out_of_control", s.chart->out_of_control}};
   return {{"requirement", s.target.requirement},
           {"parameter", s.target.parameter},

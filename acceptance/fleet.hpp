@@ -38,9 +38,9 @@ struct FleetPoint {
 struct FleetTarget {
   std::string requirement;
   std::string parameter;
-  std::string unit;                           // the requirement's unit, as the sheet writes it
+  std::string unit;                                // the requirement's unit, as the sheet writes it
   std::optional<double> lower_limit, upper_limit;  // null = none
-  std::vector<FleetPoint> points;             // one per unit, in acceptance order
+  std::vector<FleetPoint> points;                  // one per unit, in acceptance order
 };
 
 struct FleetEstimate {
@@ -50,10 +50,10 @@ struct FleetEstimate {
 
 struct ControlChart {
   double centre = 0.0;
-  double mr_bar = 0.0;  // mean moving range
-  double lower = 0.0, upper = 0.0;  // x̄ ∓ 2.66·MR̄
-  double mr_upper = 0.0;            // 3.267·MR̄
-  std::vector<double> moving_ranges;  // |xᵢ − xᵢ₋₁|, i ≥ 1
+  double mr_bar = 0.0;                      // mean moving range
+  double lower = 0.0, upper = 0.0;          // x̄ ∓ 2.66·MR̄
+  double mr_upper = 0.0;                    // 3.267·MR̄
+  std::vector<double> moving_ranges;        // |xᵢ − xᵢ₋₁|, i ≥ 1
   std::vector<std::size_t> out_of_control;  // indices of points (X beyond limits or MR above)
 };
 
@@ -78,8 +78,8 @@ struct StoredAcceptance {
 };
 
 // The targets of a set of acceptances: for every (requirement, parameter) with a finite
-// estimate (a measurement or a turn-on repeatability), each unit's value from its newest acceptance (highest id) that
-// judged it; `requirement` (when non-empty) keeps only that requirement. Targets sorted by
+// estimate (a measurement or a turn-on repeatability), each unit's value from its newest acceptance (highest
+// id) that judged it; `requirement` (when non-empty) keeps only that requirement. Targets sorted by
 // requirement then parameter; points by created_at then id. A record without "measurements"
 // throws std::invalid_argument naming the acceptance.
 std::vector<FleetTarget> fleet_targets(const std::vector<StoredAcceptance>& acceptances,

@@ -14,8 +14,8 @@ FleetTarget target_of(const std::vector<double>& values, std::optional<double> u
                       std::optional<double> lower = -10.0, std::optional<double> upper = 10.0) {
   FleetTarget t{"scale_factor", "sf_g1", "ppm", lower, upper, {}};
   for (std::size_t i = 0; i < values.size(); ++i)
-    t.points.push_back({"SN" + std::to_string(i), static_cast<std::int64_t>(i + 1), "2026-12-20T10:00:0" + std::to_string(i) + "Z",
-                        values[i], u});
+    t.points.push_back({"SN" + std::to_string(i), static_cast<std::int64_t>(i + 1),
+                        "2026-12-20T10:00:0" + std::to_string(i) + "Z", values[i], u});
   return t;
 }
 
@@ -29,11 +29,12 @@ TEST(Fleet, FiguresOfAKnownSet) {
   EXPECT_NEAR(s.std_dev->value, sd, 1e-12);
   EXPECT_NEAR(s.std_dev->std_error, sd / std::sqrt(8.0), 1e-12);
   EXPECT_NEAR(*s.rms_std_error, 0.5, 1e-12);
-  EXPECT_NEAR(s.net_std_dev->value, 1.5, 1e-12);                               // √(2.5 − 0.25)
+  EXPECT_NEAR(s.net_std_dev->value, 1.5, 1e-12);                                   // √(2.5 − 0.25)
   EXPECT_NEAR(s.net_std_dev->std_error, 2.5 * std::sqrt(2.0 / 4.0) / 3.0, 1e-12);  // s²√(2/(n−1))/(2σ)
-  EXPECT_NEAR(s.cpk->value, 7.0 / 4.5, 1e-12);                                  // (10 − 3)/(3·1.5)
+  EXPECT_NEAR(s.cpk->value, 7.0 / 4.5, 1e-12);                                     // (10 − 3)/(3·1.5)
   const double rel = (2.5 * std::sqrt(0.5) / 3.0) / 1.5;
-  EXPECT_NEAR(s.cpk->std_error, std::sqrt(2.5 / (45.0 * 2.25) + (7.0 / 4.5) * (7.0 / 4.5) * rel * rel), 1e-12);
+  EXPECT_NEAR(s.cpk->std_error, std::sqrt(2.5 / (45.0 * 2.25) + (7.0 / 4.5) * (7.0 / 4.5) * rel * rel),
+              1e-12);
   EXPECT_DOUBLE_EQ(s.chart->mr_bar, 1.0);
   EXPECT_DOUBLE_EQ(s.chart->upper, 3.0 + 2.66);
   EXPECT_DOUBLE_EQ(s.chart->mr_upper, 3.267);
@@ -123,13 +124,14 @@ TEST(Fleet, StandardErrorsCoverTheTruthOnSimulatedFleets) {
 json record_with(const std::vector<json>& measurements) { return {{"measurements", measurements}}; }
 
 json measurement(const std::string& req, const std::string& par, double est, double u) {
-  return {{"requirement", req}, {"parameter", par}, {"estimate", est}, {"std_error", u},
+  return {{"requirement", req}, {"parameter", par},       {"estimate", est},      {"std_error", u},
           {"unit", "ppm"},      {"lower_limit", -1000.0}, {"upper_limit", 1000.0}};
 }
 
 TEST(Fleet, TargetsTakeEachUnitsNewestJudgement) {
   std::vector<StoredAcceptance> acc{
-      {"SN1", 1, "2026-12-01T00:00:00Z", record_with({measurement("sf", "sf_g1", 10, 1), measurement("bias", "bias_g1", 0.1, 0.01)})},
+      {"SN1", 1, "2026-12-01T00:00:00Z",
+       record_with({measurement("sf", "sf_g1", 10, 1), measurement("bias", "bias_g1", 0.1, 0.01)})},
       {"SN2", 2, "2026-12-02T00:00:00Z", record_with({measurement("sf", "sf_g1", 20, 1)})},
       {"SN1", 3, "2026-12-03T00:00:00Z", record_with({measurement("sf", "sf_g1", 30, 1)})},
       {"SN3", 4, "2026-12-04T00:00:00Z",
@@ -158,8 +160,8 @@ TEST(Fleet, TargetsTakeEachUnitsNewestJudgement) {
 
 TEST(Fleet, JsonHasEveryFigure) {
   const auto j = to_json(fleet_stats(target_of({1, 2, 3, 4, 5}, 0.5)));
-  for (const char* k : {"requirement", "parameter", "unit", "lower_limit", "upper_limit", "count", "mean", "std_dev",
-                        "rms_std_error", "net_std_dev", "cpk", "chart", "points", "notes"})
+  for (const char* k : {"requirement", "parameter", "unit", "lower_limit", "upper_limit", "count", "mean",
+                        "std_dev", "rms_std_error", "net_std_dev", "cpk", "chart", "points", "notes"})
     EXPECT_TRUE(j.contains(k)) << k;
   EXPECT_EQ(j["points"].size(), 5u);
   EXPECT_EQ(j["chart"]["moving_ranges"].size(), 4u);

@@ -18,7 +18,7 @@ namespace fogrig::procedures {
 
 struct SegmentData {
   storage::SegmentRecord segment;
-  std::vector<std::int64_t> index;          // sample index of each stored sample
+  std::vector<std::int64_t> index;          // sample index of each stored sample (if loaded)
   std::vector<std::vector<double>> rate;    // [channel][sample], SI (rad/s)
   std::vector<std::vector<double>> temp_c;  // [channel][sample], °C
   std::int64_t missing = 0;                 // samples of the segment's range not stored (lost)
@@ -30,10 +30,19 @@ struct RunData {
   std::vector<SegmentData> segments;
 };
 
-// Loads the run and the samples of its closed segments of stream 0 for which `want` is true.
-// Throws std::invalid_argument naming the run when it does not exist.
-RunData load_run_data(const std::string& db_path, std::int64_t run,
-                      const std::function<bool(const storage::SegmentRecord&)>& want = nullptr);
+// What load_run_data decodes: the closed segments of stream 0 for which `want` is true (all when
+// unset), and of them the rate channels always, the temperatures and the sample indices when
+// asked (a pipeline that needs neither holds only its rate columns).
+struct LoadOptions {
+  std::function<bool(const storage::SegmentRecord&)> want;
+  bool temperatures = true;
+  bool indices = true;  // needed to fill gaps in motion segments (to_pipeline_data)
+};
+
+// Loads the run and its segments' samples, decoded straight into columns
+// (storage::SampleReader::read_columns: one allocation per column, no array of whole samples).
+// Throws std::invalid_argument naming the run when it does not exist or has no samples.
+RunData load_run_data(const std::string& db_path, std::int64_t run, const LoadOptions& options = {});
 
 // The pure pipelines' input (SI, conditions parsed from the segment JSON, the run's site, start
 // times from the sample indices). Lost samples: static segments keep the stored samples only;
@@ -48,7 +57,8 @@ struct LoadStats {
   std::int64_t trimmed = 0;                                    // unsettled samples dropped at segment ends
   nlohmann::json trimmed_segments = nlohmann::json::object();  // label -> samples dropped
 };
-pipelines::RunData to_pipeline_data(const RunData& data, LoadStats* stats = nullptr);
+// Takes the columns of `data` (pass an rvalue to move them rather than copy them).
+pipelines::RunData to_pipeline_data(RunData data, LoadStats* stats = nullptr);
 
 // Runs pipeline `name` on run `run`. Throws PlanError("pipeline") for an unknown name and
 // std::invalid_argument when the run lacks the data the pipeline needs.

@@ -8,43 +8,30 @@
 
 namespace fogrig::procedures {
 
-RunData load_run_data(const std::string& db_path, std::int64_t run,
-                      const std::function<bool(const storage::SegmentRecord&)>& want) {
+RunData load_run_data(const std::string& db_path, std::int64_t run, const LoadOptions& options) {
   RunData d;
-  {
-    storage::RunStore store(db_path);
-    auto rec = store.get_run(run);
-    if (!rec) throw std::invalid_argument("run " + std::to_string(run) + " does not exist in " + db_path);
-    d.run = std::move(*rec);
-    storage::SampleReader reader(db_path);
-    const auto streams = reader.streams(run);
-    bool found = false;
-    for (const auto& s : streams)
-      if (s.stream == 0) {
-        d.layout = s.layout;
-        found = true;
-      }
-    if (!found) throw std::invalid_argument("run " + std::to_string(run) + " has no recorded samples");
-    for (const auto& seg : store.segments(run)) {
-      if (seg.stream != 0 || seg.last_sample < seg.first_sample) continue;
-      if (want && !want(seg)) continue;
-      SegmentData sd;
-      sd.segment = seg;
-      const auto samples = reader.read(run, 0, seg.first_sample, seg.last_sample);
-      const int nr = d.layout.rate_channels, nt = d.layout.temp_channels;
-      sd.rate.assign(nr, {});
-      sd.temp_c.assign(nt, {});
-      for (auto& v : sd.rate) v.reserve(samples.size());
-      for (auto& v : sd.temp_c) v.reserve(samples.size());
-      sd.index.reserve(samples.size());
-      for (const auto& s : samples) {
-        sd.index.push_back(s.index);
-        for (int c = 0; c < nr; ++c) sd.rate[c].push_back(s.rate[c] * d.layout.rate_lsb(c));
-        for (int c = 0; c < nt; ++c) sd.temp_c[c].push_back(s.temp[c] * d.layout.temp_lsb_c);
-      }
-      sd.missing = (seg.last_sample - seg.first_sample + 1) - static_cast<std::int64_t>(samples.size());
-      d.segments.push_back(std::move(sd));
-    }
+  storage::RunStore store(db_path);
+  auto rec = store.get_run(run);
+  if (!rec) throw std::invalid_argument("run " + std::to_string(run) + " does not exist in " + db_path);
+  d.run = std::move(*rec);
+  storage::SampleReader reader(db_path);
+  const auto info = reader.stream(run, 0);
+  if (!info) throw std::invalid_argument("run " + std::to_string(run) + " has no recorded samples");
+  d.layout = info->layout;
+  auto channels = storage::ChannelSelection::all(d.layout);
+  if (!options.temperatures) channels.temp.clear();
+  channels.index = options.indices;
+  for (const auto& seg : store.segments(run)) {
+    if (seg.stream != 0 || seg.last_sample < seg.first_sample) continue;
+    if (options.want && !options.want(seg)) continue;
+    auto cols = reader.read_columns(run, 0, seg.first_sample, seg.last_sample, channels);
+    SegmentData sd;
+    sd.segment = seg;
+    sd.missing = (seg.last_sample - seg.first_sample + 1) - static_cast<std::int64_t>(cols.size());
+    sd.index = std::move(cols.index);
+    sd.rate = std::move(cols.rate);
+    sd.temp_c = std::move(cols.temp);
+    d.segments.push_back(std::move(sd));
   }
   return d;
 }
@@ -93,14 +80,14 @@ std::pair<std::size_t, std::size_t> unsettled_ends(const pipelines::SegmentData&
 
 }  // namespace
 
-pipelines::RunData to_pipeline_data(const RunData& d, LoadStats* stats) {
+pipelines::RunData to_pipeline_data(RunData d, LoadStats* stats) {
   pipelines::RunData out;
   out.run = d.run.id;
   out.site = run_site(d.run);
   out.rate_hz = d.layout.rate_hz;
   std::int64_t fill = 0, trimmed = 0;
   nlohmann::json trimmed_segments = nlohmann::json::object();
-  for (const auto& sd : d.segments) {
+  for (auto& sd : d.segments) {
     pipelines::SegmentData s;
     s.label = sd.segment.label;
     s.kind = sd.segment.kind;
@@ -112,8 +99,8 @@ pipelines::RunData to_pipeline_data(const RunData& d, LoadStats* stats) {
     s.start_s = static_cast<double>(sd.segment.first_sample) / d.layout.rate_hz;
     const bool motion = s.kind == "turn" || s.kind == "rate";
     if (!motion || sd.missing == 0 || sd.index.empty()) {
-      s.rate_rads = sd.rate;
-      s.temp_c = sd.temp_c;
+      s.rate_rads = std::move(sd.rate);
+      s.temp_c = std::move(sd.temp_c);
     } else {
       // Rebuild the full index range, interpolating the gaps linearly.
       const std::int64_t first = sd.segment.first_sample, last = sd.segment.last_sample;
@@ -139,7 +126,7 @@ pipelines::RunData to_pipeline_data(const RunData& d, LoadStats* stats) {
         return full;
       };
       for (const auto& ch : sd.rate) s.rate_rads.push_back(fill_channel(ch));
-      for (const auto& ch : sd.temp_c) s.temp_c.push_back(fill_channel(ch));
+      for (const auto& ch : sd.temp_c) s.temp_c.push_back(ch.empty() ? ch : fill_channel(ch));
       fill += sd.missing;
     }
     if (s.samples() == 0) continue;  // a segment with nothing stored carries no information

@@ -41,12 +41,12 @@ struct Loaded {
 
 Loaded load(std::int64_t run, const std::string& db, const SegmentFilter& want) {
   Loaded l;
-  RunData raw = load_run_data(db, run, want);
-  l.data = to_pipeline_data(raw, &l.stats);
+  RunData raw = load_run_data(db, run, LoadOptions{want});
   for (const auto& s : raw.segments)
     if (!s.rate.empty() && !s.rate.front().empty()) l.records.push_back(s.segment);
-  l.run = std::move(raw.run);
+  l.run = raw.run;
   l.layout = raw.layout;
+  l.data = to_pipeline_data(std::move(raw), &l.stats);
   l.truth = run_truth(l.run);
   return l;
 }
@@ -209,7 +209,10 @@ void set_magnetic_truth(Result& r, const RunTruth& t) {
 // --- pipelines on runs ----------------------------------------------------------------------
 
 Result noise_on_run(std::int64_t run, const std::string& db) {
-  RunData d = load_run_data(db, run, [](const storage::SegmentRecord& s) { return s.kind == "static"; });
+  LoadOptions only_rates;
+  only_rates.want = [](const storage::SegmentRecord& s) { return s.kind == "static"; };
+  only_rates.temperatures = only_rates.indices = false;
+  RunData d = load_run_data(db, run, only_rates);
   if (d.segments.empty())
     throw std::invalid_argument(run_label(run) +
                                 " has no closed static segment to analyse (noise needs one)");
@@ -218,8 +221,19 @@ Result noise_on_run(std::int64_t run, const std::string& db) {
   std::int64_t missing = 0;
   for (int c = 0; c < d.layout.rate_channels; ++c) {
     const std::string name = d.layout.rate_channel_name(c);
+    // One segment's column is moved; several are joined, each freed once copied.
     std::vector<double> series;
-    for (const auto& seg : d.segments) series.insert(series.end(), seg.rate[c].begin(), seg.rate[c].end());
+    if (d.segments.size() == 1) {
+      series = std::move(d.segments.front().rate[c]);
+    } else {
+      std::size_t n = 0;
+      for (const auto& seg : d.segments) n += seg.rate[c].size();
+      series.reserve(n);
+      for (auto& seg : d.segments) {
+        series.insert(series.end(), seg.rate[c].begin(), seg.rate[c].end());
+        std::vector<double>().swap(seg.rate[c]);
+      }
+    }
     // The launch-vehicle unit's accelerometers (lv6 channels 4..6, m/s²) are not gyros: the
     // pipeline reports them in their own units (pipelines/noise.hpp).
     const bool accel = d.layout.unit_type == "lv6" && c >= 3;
@@ -227,13 +241,14 @@ Result noise_on_run(std::int64_t run, const std::string& db) {
     (accel ? in.accels_mps2 : in.rates_rads).push_back(std::move(series));
   }
   for (const auto& seg : d.segments) missing += seg.missing;
-  Result r = pipelines::run_noise(in);
+  const std::vector<std::string> names = in.names, accel_names = in.accel_names;
+  Result r = pipelines::run_noise(std::move(in));
   r.diagnostics["segments"] = d.segments.size();
   r.diagnostics["missing_samples"] = missing;
   if (missing > 0) r.diagnostics["note"] = "lost samples were skipped (series concatenated)";
   if (auto t = run_truth(d.run)) {
-    for (int g = 1; g <= static_cast<int>(in.names.size()) && g <= static_cast<int>(t->gyros.size()); ++g) {
-      const std::string s = "_" + in.names[g - 1];
+    for (int g = 1; g <= static_cast<int>(names.size()) && g <= static_cast<int>(t->gyros.size()); ++g) {
+      const std::string s = "_" + names[g - 1];
       const auto& e = t->gyros[g - 1];
       r.set_truth("Q" + s, e.quant_arcsec);
       r.set_truth("N" + s, e.arw_deg_rth);
@@ -244,10 +259,10 @@ Result noise_on_run(std::int64_t run, const std::string& db) {
     // The accelerometers' white-noise density of the sim config (imu.accels[i].noise_ug_rthz).
     const json& sc = d.run.sim_config;
     if (sc.contains("imu") && sc["imu"].contains("accels") && sc["imu"]["accels"].is_array())
-      for (std::size_t a = 0; a < in.accel_names.size() && a < sc["imu"]["accels"].size(); ++a)
+      for (std::size_t a = 0; a < accel_names.size() && a < sc["imu"]["accels"].size(); ++a)
         if (sc["imu"]["accels"][a].contains("noise_ug_rthz") &&
             sc["imu"]["accels"][a]["noise_ug_rthz"].is_number())
-          r.set_truth("N_" + in.accel_names[a], sc["imu"]["accels"][a]["noise_ug_rthz"].get<double>());
+          r.set_truth("N_" + accel_names[a], sc["imu"]["accels"][a]["noise_ug_rthz"].get<double>());
   }
   return r;
 }
@@ -524,7 +539,7 @@ Result ground_calibration_on_run(std::int64_t run, const std::string& db) {
         series.insert(series.end(), seg.rate_rads[c].begin(), seg.rate_rads[c].end());
       in.rates_rads.push_back(std::move(series));
     }
-    Result r = pipelines::run_noise(in);
+    Result r = pipelines::run_noise(std::move(in));
     if (l.truth)
       for (std::size_t g = 1; g <= l.truth->gyros.size(); ++g) {
         const std::string sfx = "_g" + std::to_string(g);

@@ -385,6 +385,60 @@ void decode_chunk_channel(std::span<const std::uint8_t> blob, bool temp, int cha
   for (std::size_t i = 1; i < n; ++i) value[v0 + i] = static_cast<std::int16_t>(v += res[i]);
 }
 
+std::size_t chunk_sample_count(std::span<const std::uint8_t> blob) {
+  Reader head(blob, "sample chunk header");
+  const std::uint8_t format = head.byte();
+  if (format != kChunkFormat) throw StorageError(fmt::format("sample chunk has unknown format {}", format));
+  head.byte();
+  head.byte();
+  const std::uint64_t count = head.varint();
+  if (count == 0 || count > (1u << 24))
+    throw StorageError(fmt::format("corrupt sample chunk: count {}", count));
+  return static_cast<std::size_t>(count);
+}
+
+std::size_t decode_chunk_columns(std::span<const std::uint8_t> blob, const ColumnTargets& out) {
+  ChunkHeader h;
+  const auto cols = open_chunk(blob, h);
+  for (int ch = h.rate_channels; ch < core::kMaxRateChannels; ++ch)
+    if (out.rate[static_cast<std::size_t>(ch)] != nullptr)
+      throw StorageError(fmt::format("sample chunk has no rate channel {}", ch));
+  for (int ch = h.temp_channels; ch < core::kMaxTempChannels; ++ch)
+    if (out.temp[static_cast<std::size_t>(ch)] != nullptr)
+      throw StorageError(fmt::format("sample chunk has no temperature channel {}", ch));
+  const std::size_t n = h.count;
+  Reader r(cols, "sample chunk columns");
+  thread_local std::vector<std::int64_t> res;
+  std::int64_t* index = out.index;
+  index[0] = get_column(r, n, res);
+  for (std::size_t i = 1; i < n; ++i)
+    index[i] = static_cast<std::int64_t>(static_cast<std::uint64_t>(index[i - 1]) + 1 +
+                                         static_cast<std::uint64_t>(res[i]));
+  skip_column(r, n);  // counter
+  skip_column(r, n);  // time
+  for (std::size_t ch = 0; ch < static_cast<std::size_t>(h.rate_channels); ++ch) {
+    double* dst = out.rate[ch];
+    if (dst == nullptr) {
+      skip_rate(r, n);
+      continue;
+    }
+    const double scale = out.rate_scale[ch];
+    get_rate(r, n, [&](std::size_t i, std::int64_t v) { dst[i] = static_cast<double>(v) * scale; });
+  }
+  for (std::size_t ch = 0; ch < static_cast<std::size_t>(h.temp_channels); ++ch) {
+    double* dst = out.temp[ch];
+    if (dst == nullptr) {
+      skip_column(r, n);
+      continue;
+    }
+    std::int64_t v = get_column(r, n, res);
+    dst[0] = static_cast<double>(static_cast<std::int16_t>(v)) * out.temp_scale;
+    for (std::size_t i = 1; i < n; ++i)
+      dst[i] = static_cast<double>(static_cast<std::int16_t>(v += res[i])) * out.temp_scale;
+  }
+  return n;
+}
+
 std::vector<RawSample> decode_chunk(std::span<const std::uint8_t> blob) {
   std::vector<RawSample> out;
   decode_chunk(blob, out);

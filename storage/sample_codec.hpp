@@ -13,6 +13,7 @@
 // other fields decode as zero. decode(encode(x)) == x for every input whose indices increase.
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <span>
 #include <vector>
@@ -37,6 +38,25 @@ std::vector<core::RawSample> decode_chunk(std::span<const std::uint8_t> blob);
 // StorageError on a corrupt blob or a channel the chunk does not hold.
 void decode_chunk_channel(std::span<const std::uint8_t> blob, bool temp, int channel,
                           std::vector<std::int64_t>& index, std::vector<std::int64_t>& value);
+
+// The sample count a chunk's header states (cheap: no decompression). Throws StorageError on a
+// corrupt header.
+std::size_t chunk_sample_count(std::span<const std::uint8_t> blob);
+
+// Where decode_chunk_columns writes: for each channel a destination of at least
+// chunk_sample_count() doubles (nullptr = not wanted) and the factor applied to its counts.
+struct ColumnTargets {
+  std::int64_t* index = nullptr;  // the sample indices (required)
+  std::array<double*, core::kMaxRateChannels> rate{};
+  std::array<double, core::kMaxRateChannels> rate_scale{};
+  std::array<double*, core::kMaxTempChannels> temp{};
+  double temp_scale = 1.0;
+};
+
+// Decodes the index column and the wanted channels of a chunk straight into the targets (value =
+// count × scale), skipping the rest; returns the sample count. One pass, no per-sample
+// allocation. Throws StorageError on a corrupt blob or a wanted channel the chunk does not hold.
+std::size_t decode_chunk_columns(std::span<const std::uint8_t> blob, const ColumnTargets& out);
 
 // Per-channel statistics of a chunk in raw counts; lets decimated reads skip decoding.
 struct ChannelSummary {

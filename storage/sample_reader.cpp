@@ -7,6 +7,7 @@
 #include <mutex>
 #include <utility>
 
+#include "storage/column_assembler.hpp"
 #include "storage/database.hpp"
 #include "storage/sample_codec.hpp"
 #include "storage/sample_store.hpp"
@@ -128,6 +129,13 @@ struct SampleReader::Impl {
         "SELECT id, first_index, last_index, count, summary FROM sample_chunks "
         "WHERE run_id = ?1 AND stream = ?2 AND first_index <= ?4 AND last_index >= ?3 ORDER BY first_index");
     data_of = db.prepare("SELECT data FROM sample_chunks WHERE id = ?");
+    overlapping_count = db.prepare(
+        "SELECT coalesce(sum(count), 0) FROM sample_chunks WHERE run_id = ?1 AND stream = ?2 AND "
+        "first_index <= ?4 AND last_index >= ?3");
+    overlapping_chunks = db.prepare(
+        "SELECT first_index, last_index, count, data FROM sample_chunks WHERE run_id = ?1 AND stream = ?2 "
+        "AND "
+        "first_index <= ?4 AND last_index >= ?3 ORDER BY first_index");
     first_of = db.prepare(
         "SELECT first_index FROM sample_chunks WHERE run_id = ? AND stream = ? ORDER BY first_index LIMIT 1");
     last_of = db.prepare(
@@ -181,8 +189,8 @@ struct SampleReader::Impl {
   mutable std::mutex mu;
   Database db;
   std::shared_ptr<SummaryCache> cache;
-  std::optional<Statement> layout_of, overlapping_data, overlapping_summaries, data_of, first_of, last_of,
-      summaries_after;
+  std::optional<Statement> layout_of, overlapping_data, overlapping_count, overlapping_chunks,
+      overlapping_summaries, data_of, first_of, last_of, summaries_after;
 };
 
 SampleReader::SampleReader(const std::string& db_path, std::shared_ptr<SummaryCache> cache)
@@ -261,6 +269,35 @@ std::vector<core::RawSample> SampleReader::read(std::int64_t run, int stream, st
                                      [](std::int64_t i, const core::RawSample& s) { return i < s.index; });
   out.erase(last, out.end());
   return out;
+}
+
+SampleColumns SampleReader::read_columns(std::int64_t run, int stream, std::int64_t from, std::int64_t to,
+                                         const ChannelSelection& channels, unsigned threads) const {
+  std::lock_guard lk(impl_->mu);
+  auto& m = *impl_;
+  const auto layout = m.layout(run, stream);
+  if (!layout) throw std::invalid_argument(fmt::format("run {} has no stream {}", run, stream));
+  std::int64_t total = 0;
+  if (from <= to) {
+    Statement& c = *m.overlapping_count;
+    c.bind(1, run).bind(2, stream).bind(3, from).bind(4, to);
+    if (c.step()) total = c.column_int64(0);
+    c.reset();
+  }
+  detail::ColumnAssembler out(*layout, channels, from, to, static_cast<std::size_t>(total), threads);
+  if (total == 0) return out.finish();
+  Statement& st = *m.overlapping_chunks;
+  st.bind(1, run).bind(2, stream).bind(3, from).bind(4, to);
+  try {
+    while (st.step())
+      out.add(st.column_int64(0), st.column_int64(1), static_cast<std::size_t>(st.column_int64(2)),
+              st.column_blob(3));
+  } catch (...) {
+    st.reset();
+    throw;
+  }
+  st.reset();
+  return out.finish();
 }
 
 std::vector<DecimatedPoint> SampleReader::decimate(std::int64_t run, int stream, const std::string& channel,

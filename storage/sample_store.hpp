@@ -162,6 +162,25 @@ class SummaryCache {
   std::unique_ptr<Impl> impl_;
 };
 
+// Which channels SampleReader::read_columns decodes (layout channel numbers, 0-based).
+struct ChannelSelection {
+  std::vector<int> rate;
+  std::vector<int> temp;
+  bool index = true;  // keep the sample indices (without: SampleColumns::index stays empty)
+  static ChannelSelection all(const StreamLayout& layout);
+};
+
+// Stored samples as columns in SI: counts × the stream layout's LSB (rad/s, or m/s² for an
+// accelerometer, for rates; °C for temperatures). rate/temp have one entry per channel of the
+// layout; a channel not selected is empty.
+struct SampleColumns {
+  std::size_t count = 0;            // samples read
+  std::vector<std::int64_t> index;  // their indices (when selected)
+  std::vector<std::vector<double>> rate;
+  std::vector<std::vector<double>> temp;
+  std::size_t size() const { return count; }
+};
+
 // Channel selectors for decimated reads: rate channel i by its layout name (channel_names[i])
 // or by the positional alias "g<i+1>" (so lv6 "g4" is its first accelerometer; SI: counts ×
 // rate_lsb), "t1".."t<n>" (temperature °C). Buckets are
@@ -182,6 +201,12 @@ class SampleReader {
   std::optional<StreamInfo> stream(std::int64_t run, int stream) const;
   // Stored samples of a stream with from <= index <= to, in index order.
   std::vector<core::RawSample> read(std::int64_t run, int stream, std::int64_t from, std::int64_t to) const;
+  // The same samples as columns of the selected channels only, decoded chunk by chunk straight
+  // into arrays sized once from the chunks' counts (no array of whole samples); the chunks are
+  // decoded on up to `threads` threads (0 = one per core). Throws std::invalid_argument naming
+  // the stream when the run has no such stream, or the channel when the layout lacks it.
+  SampleColumns read_columns(std::int64_t run, int stream, std::int64_t from, std::int64_t to,
+                             const ChannelSelection& channels, unsigned threads = 0) const;
   // At most max_points buckets over [from, to] of one channel; throws std::invalid_argument
   // naming the channel when it does not exist, the stream when it does not exist, or a
   // max_points < 1.

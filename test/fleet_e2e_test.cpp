@@ -35,7 +35,8 @@ class FleetTest : public ::testing::Test {
   // A completed run of `procedure` with one result, recorded by unit `serial`.
   void run(const std::string& serial, const std::string& procedure, const std::vector<Parameter>& ps) {
     storage::RunStore store(db_);
-    const auto id = store.create_run(procedure, json::object(), json::object(), json::object(), nullptr, "test");
+    const auto id =
+        store.create_run(procedure, json::object(), json::object(), json::object(), nullptr, "test");
     store.set_status(id, storage::RunStatus::running);
     store.set_status(id, storage::RunStatus::completed);
     Result r;
@@ -105,8 +106,8 @@ TEST_F(FleetTest, FiguresAreThoseOfThePartsUnitsLatestAcceptances) {
     accept("OTHER-1", path);
   }
 
-  const auto [code, out] = fogrig({"fleet", "--db", db_, "--part", "FOG-S4-200", "--requirement", "scale_factor",
-                                   "--parameter", "sf_g1", "--json"});
+  const auto [code, out] = fogrig({"fleet", "--db", db_, "--part", "FOG-S4-200", "--requirement",
+                                   "scale_factor", "--parameter", "sf_g1", "--json"});
   ASSERT_EQ(code, 0) << out;
   const auto j = json::parse(out);
   EXPECT_EQ(j["units"].size(), 5u);
@@ -145,7 +146,8 @@ TEST_F(FleetTest, BadInputNamesTheOption) {
   EXPECT_NE(out.find("--part: no unit of part FOG-NONE"), std::string::npos) << out;
   std::tie(code, out) = fogrig({"fleet", "--db", db_, "--part", "FOG-S4-200", "--requirement", "nope"});
   EXPECT_EQ(code, 2);
-  EXPECT_NE(out.find("--requirement: no acceptance of part FOG-S4-200 judged nope"), std::string::npos) << out;
+  EXPECT_NE(out.find("--requirement: no acceptance of part FOG-S4-200 judged nope"), std::string::npos)
+      << out;
 }
 
 }  // namespace

@@ -55,13 +55,14 @@ int show_fleet(const FleetOptions& o) {
   std::cout << fmt::format("part {}: {} units, {} acceptances\n", o.query.part, report["units"].size(),
                            report["acceptances"].get<std::size_t>());
   std::cout << fmt::format("{:<24} {:<12} {:<14} {:>3}  {:<22} {:<22} {:<22} {:<18} {}\n", "requirement",
-                           "parameter", "unit", "n", "mean", "std dev", "net std dev", "Cpk", "out of control");
+                           "parameter", "unit", "n", "mean", "std dev", "net std dev", "Cpk",
+                           "out of control");
   for (const auto& t : report["targets"]) {
     std::cout << fmt::format("{:<24} {:<12} {:<14} {:>3}  {:<22} {:<22} {:<22} {:<18} {}\n",
                              t["requirement"].get<std::string>(), t["parameter"].get<std::string>(),
-                             t["unit"].get<std::string>(), t["count"].get<std::size_t>(), estimate_text(t["mean"]),
-                             estimate_text(t["std_dev"]), estimate_text(t["net_std_dev"]), estimate_text(t["cpk"]),
-                             flagged_units(t));
+                             t["unit"].get<std::string>(), t["count"].get<std::size_t>(),
+                             estimate_text(t["mean"]), estimate_text(t["std_dev"]),
+                             estimate_text(t["net_std_dev"]), estimate_text(t["cpk"]), flagged_units(t));
     for (const auto& n : t["notes"]) std::cout << "    note: " << n.get<std::string>() << "\n";
   }
   if (report["targets"].empty()) std::cout << "(no acceptance of these units yet)\n";

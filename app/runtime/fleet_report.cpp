@@ -20,7 +20,8 @@ nlohmann::json fleet_report(const std::string& db_path, const FleetQuery& q) {
     storage::AcceptanceFilter f;
     f.unit_serial = u.serial;
     f.limit = 1000;
-    for (auto& a : store.list(f)) acceptances.push_back({a.unit_serial, a.id, a.created_at, std::move(a.record)});
+    for (auto& a : store.list(f))
+      acceptances.push_back({a.unit_serial, a.id, a.created_at, std::move(a.record)});
   }
   if (serials.empty()) throw std::invalid_argument("part: no unit of part " + q.part + " in the database");
   nlohmann::json targets = nlohmann::json::array();
@@ -33,10 +34,7 @@ nlohmann::json fleet_report(const std::string& db_path, const FleetQuery& q) {
                                 (q.parameter.empty() ? "" : " / " + q.parameter));
   if (targets.empty() && !q.parameter.empty())
     throw std::invalid_argument("parameter: no acceptance of part " + q.part + " judged " + q.parameter);
-  return {{"part", q.part},
-          {"units", serials},
-          {"acceptances", acceptances.size()},
-          {"targets", targets}};
+  return {{"part", q.part}, {"units", serials}, {"acceptances", acceptances.size()}, {"targets", targets}};
 }
 
 }  // namespace fogrig::app

@@ -152,7 +152,7 @@ std::pair<AllanCurve, CoefficientFit> allan_fit(const std::string& name, const s
 
 }  // namespace
 
-Result run_noise(const NoiseInput& input) {
+Result run_noise(NoiseInput input) {
   if (input.names.size() != input.rates_rads.size())
     throw std::invalid_argument("noise: " + std::to_string(input.names.size()) + " names for " +
                                 std::to_string(input.rates_rads.size()) + " rate series");
@@ -195,10 +195,11 @@ Result run_noise(const NoiseInput& input) {
       if (std::isfinite(row.error)) p.std_error = row.error;
       result.parameters.push_back(std::move(p));
     }
-    // PSD in (°/h)²/Hz.
-    std::vector<double> rate_dph(rate.size());
-    for (std::size_t i = 0; i < rate.size(); ++i) rate_dph[i] = units::rads_to_dph(rate[i]);
-    const Spectrum psd = welch_psd(rate_dph, input.rate_hz, opt.welch);
+    // PSD in (°/h)²/Hz: Welch's estimate is quadratic in the series, so it is taken of the rate
+    // in rad/s and scaled, rather than of a converted copy of the series.
+    Spectrum psd = welch_psd(rate, input.rate_hz, opt.welch);
+    const double dph_per_rads = units::rads_to_dph(1.0);
+    for (double& v : psd.psd) v *= dph_per_rads * dph_per_rads;
     double density = kNaN;
     try {
       density =
@@ -246,6 +247,7 @@ Result run_noise(const NoiseInput& input) {
     term(3, est.k, "deg/h/rth");
     verdict << " [" << terms_label(fit.kept) << "]";
     if (std::isfinite(est.n)) worst_n = std::max(worst_n, est.n);
+    std::vector<double>().swap(input.rates_rads[g]);  // analysed: its memory goes back
   }
   result.diagnostics = {
       {"rate_hz", input.rate_hz},

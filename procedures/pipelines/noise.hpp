@@ -58,7 +58,8 @@ struct NoiseInput {
 // diagnostics.gyros.<g> hold the ADEV curve (°/h), the slope-read values, the PSD ((°/h)²/Hz)
 // and the noise density (°/√h); accelerometers as NoiseInput says. Truth is set by the caller
 // (Result::set_truth). Throws std::invalid_argument when names and series disagree or a series
-// is too short.
-Result run_noise(const NoiseInput& input);
+// is too short. Taken by value: each series is released once analysed, so a caller that moves
+// its input in holds at most one series' working buffers beyond the series themselves.
+Result run_noise(NoiseInput input);
 
 }  // namespace fogrig::pipelines

@@ -1,0 +1,31 @@
+#!/usr/bin/env bash
+# Issue 20's load path: `fogrig analyze noise --run` of a 10 h noise run (7.2 M samples of 4
+# gyros) from SQLite — wall time and peak RSS against the targets (≤ 1.0 s, ≤ 300 MB) and against
+# allantools' compute alone on the same data in memory (about 3.8 s for the octave ADEV of the 4
+# channels; allantools is not a Debian package, so its figure is the one measured when the issue
+# was filed). The median of 3 runs; on a shared machine the CPU time (user + sys) is the steadier
+# figure. Usage: bench/analysis_bench.sh [build dir, default build/release] [DB with the 10 h noise
+# run as run 1; default: made with `fogrig demo` (about 50 s) in a temporary directory]
+set -euo pipefail
+cd "$(dirname "$0")/.."
+build=${1:-build/release}
+db=${2:-}
+tmp=$(mktemp -d)
+trap 'rm -rf "$tmp"' EXIT
+if [[ -z $db ]]; then
+  db=$tmp/noise10h.db
+  "$build/app/fogrig" demo --procedure noise --param duration_s=36000 --speed max --exit --port 0 --db "$db" --quiet
+fi
+for i in 1 2 3; do
+  /usr/bin/time -f "%e %U %S %M" -o "$tmp/t$i" "$build/app/fogrig" analyze noise --run 1 --db "$db" --no-store >/dev/null
+done
+python3 - "$tmp" <<'PY'
+import statistics, sys
+rows = [list(map(float, open(f"{sys.argv[1]}/t{i}").read().split())) for i in (1, 2, 3)]
+wall = statistics.median(r[0] for r in rows)
+cpu = statistics.median(r[1] + r[2] for r in rows)
+rss = statistics.median(r[3] for r in rows) / 1024
+print(f"analyze noise, 10 h run from SQLite: wall {wall:.2f} s (target 1.0 s: ratio {wall / 1.0:.2f}), "
+      f"CPU {cpu:.2f} s, peak RSS {rss:.0f} MB (target 300 MB: ratio {rss / 300:.2f}); "
+      f"allantools' compute alone ~3.8 s: {3.8 / wall:.1f}x faster (aim >= 3x)")
+PY
