@@ -28,15 +28,17 @@ constexpr std::size_t kBatchBytes = 8u << 20;
 
 void check_count(std::size_t decoded, std::size_t stated, std::int64_t first) {
   if (decoded != stated)
-    throw StorageError(
-        fmt::format("corrupt sample chunk at index {}: {} samples decoded, its row says {}", first, decoded, stated));
+    throw StorageError(fmt::format("corrupt sample chunk at index {}: {} samples decoded, its row says {}",
+                                   first, decoded, stated));
 }
 
 }  // namespace
 
 ColumnAssembler::ColumnAssembler(const StreamLayout& layout, const ChannelSelection& channels,
                                  std::int64_t from, std::int64_t to, std::size_t capacity, unsigned threads)
-    : from_(from), to_(to), threads_(threads == 0 ? std::max(1u, std::thread::hardware_concurrency()) : threads) {
+    : from_(from),
+      to_(to),
+      threads_(threads == 0 ? std::max(1u, std::thread::hardware_concurrency()) : threads) {
   out_.rate.resize(static_cast<std::size_t>(layout.rate_channels));
   out_.temp.resize(static_cast<std::size_t>(layout.temp_channels));
   capacity_ = capacity;
@@ -44,8 +46,8 @@ ColumnAssembler::ColumnAssembler(const StreamLayout& layout, const ChannelSelect
   if (keep_index_) out_.index.resize(capacity);
   for (const int c : channels.rate) {
     if (c < 0 || c >= layout.rate_channels)
-      throw std::invalid_argument(fmt::format("rate channel {}: the stream has {} (0..{})", c, layout.rate_channels,
-                                              layout.rate_channels - 1));
+      throw std::invalid_argument(fmt::format("rate channel {}: the stream has {} (0..{})", c,
+                                              layout.rate_channels, layout.rate_channels - 1));
     out_.rate[static_cast<std::size_t>(c)].resize(capacity);
     rate_scale_[static_cast<std::size_t>(c)] = layout.rate_lsb(c);
   }

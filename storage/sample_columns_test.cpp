@@ -67,14 +67,14 @@ TEST_F(SampleColumnsTest, EveryRangeMatchesTheSampleReadOnAnyThreadCount) {
   const auto everything = ChannelSelection::all(layout);
   const std::int64_t last = all.back().index;
   const std::vector<std::pair<std::int64_t, std::int64_t>> ranges{
-      {0, last},            // whole stream
-      {-100, last + 100},   // beyond both ends
-      {250, 330},           // inside one chunk
-      {199, 200},           // across one chunk boundary
-      {150, 25000},         // many chunks, the gap, edges inside chunks
-      {10000, 10554},       // inside the gap only
-      {last - 3, last + 5}, // the end
-      {5, 4},               // empty (from > to)
+      {0, last},             // whole stream
+      {-100, last + 100},    // beyond both ends
+      {250, 330},            // inside one chunk
+      {199, 200},            // across one chunk boundary
+      {150, 25000},          // many chunks, the gap, edges inside chunks
+      {10000, 10554},        // inside the gap only
+      {last - 3, last + 5},  // the end
+      {5, 4},                // empty (from > to)
   };
   for (const unsigned threads : {1u, 2u, 4u})
     for (const auto& [from, to] : ranges) expect_same(r, from, to, everything, threads);

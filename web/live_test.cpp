@@ -116,10 +116,18 @@ TEST_F(LiveTest, ASlowSubscriberNeverBlocksThePublisher) {
   SseReader slow(server->port(), "/api/v1/live");  // never reads until the end
   ASSERT_TRUE(testing::eventually([&] { return live->stats().subscribers == 1; }, 2s));
   const std::string payload(1000, 'x');
+  // What publishing costs without any waiting: building and serialising the same events. On a
+  // loaded machine (or under a sanitizer) both take longer, so the bound scales with it.
+  const auto b0 = std::chrono::steady_clock::now();
+  std::size_t bytes = 0;
+  for (int i = 0; i < 20000; ++i) bytes += nlohmann::json{{"i", i}, {"pad", payload}}.dump().size();
+  const auto baseline = std::chrono::steady_clock::now() - b0;
   const auto t0 = std::chrono::steady_clock::now();
   for (int i = 0; i < 20000; ++i) live->publish("samples", {{"i", i}, {"pad", payload}});  // ~20 MB
   const auto took = std::chrono::steady_clock::now() - t0;
-  EXPECT_LT(took, 3s) << "publishing waited for the client";
+  EXPECT_GT(bytes, 20'000'000u);
+  EXPECT_LT(took, 3s + 6 * baseline) << "publishing waited for the client (serialising alone took "
+                                     << std::chrono::duration<double>(baseline).count() << " s)";
   EXPECT_GT(live->stats().dropped, 0u) << "the socket buffers cannot hold 20 MB: the oldest were dropped";
   EXPECT_TRUE(slow.contains("event: dropped\ndata: {\"dropped\":", 10s));
   EXPECT_TRUE(slow.contains("\"i\":19999", 10s)) << "the newest event arrives";

@@ -56,37 +56,48 @@ void UnitIdentities::ask_all() {
     if (u.request_identity) u.request_identity();
 }
 
-void UnitIdentities::ask_all_and_wait(std::chrono::milliseconds timeout) {
+void UnitIdentities::ask_all_and_wait(std::chrono::milliseconds timeout,
+                                      std::chrono::milliseconds known_timeout) {
+  const auto now = std::chrono::steady_clock::now();
   std::vector<std::uint64_t> before(units_.size());
+  std::vector<std::chrono::steady_clock::time_point> deadline(units_.size());
   {
     std::lock_guard lk(mu_);
-    for (std::size_t i = 0; i < units_.size(); ++i) before[i] = state_[i].replies;
+    for (std::size_t i = 0; i < units_.size(); ++i) {
+      before[i] = state_[i].replies;
+      deadline[i] = now + (state_[i].replies > 0 ? std::max(timeout, known_timeout) : timeout);
+    }
   }
-  const auto deadline = std::chrono::steady_clock::now() + timeout;
   const auto step = std::max(std::chrono::milliseconds(1), timeout / 3);
+  // A unit is settled once it replied or its deadline passed.
+  auto settled = [&](std::size_t i, std::chrono::steady_clock::time_point t) {
+    return state_[i].replies != before[i] || t >= deadline[i];
+  };
   std::unique_lock lk(mu_);
   for (;;) {
+    const auto t = std::chrono::steady_clock::now();
     bool all = true;
+    auto until = t + step;
     for (std::size_t i = 0; i < units_.size(); ++i) {
-      if (state_[i].replies != before[i]) continue;
+      if (settled(i, t)) continue;
       all = false;
+      until = std::min(until, deadline[i]);
       lk.unlock();
       if (units_[i].request_identity) units_[i].request_identity();
       lk.lock();
     }
     if (all) return;
-    const auto until = std::min(deadline, std::chrono::steady_clock::now() + step);
     cv_.wait_until(lk, until, [&] {
       for (std::size_t i = 0; i < units_.size(); ++i)
         if (state_[i].replies == before[i]) return false;
       return true;
     });
-    if (std::chrono::steady_clock::now() >= deadline) return;
   }
 }
 
 std::vector<UnitIdentities::RunUnit> UnitIdentities::check_run(const json& request, const json& params,
-                                                               std::chrono::milliseconds timeout) {
+                                                               std::chrono::milliseconds timeout,
+                                                               std::chrono::milliseconds known_timeout) {
   // The requested serials, by unit index.
   std::vector<std::optional<std::string>> wanted(units_.size());
   std::vector<std::string> field(units_.size());
@@ -136,7 +147,7 @@ std::vector<UnitIdentities::RunUnit> UnitIdentities::check_run(const json& reque
     std::lock_guard lk(mu_);
     for (std::size_t i = 0; i < units_.size(); ++i) before[i] = state_[i].replies;
   }
-  ask_all_and_wait(timeout);
+  ask_all_and_wait(timeout, known_timeout);
   std::vector<std::optional<daq::IdentityReply>> fresh(units_.size());
   {
     std::lock_guard lk(mu_);

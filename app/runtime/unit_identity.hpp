@@ -59,14 +59,18 @@ class UnitIdentities {
 
   // Sends ?ID to every unit (no wait).
   void ask_all();
-  // Sends ?ID to every unit and waits until each replied or `timeout` passed (resending to
-  // the silent ones every timeout/3, for a reply lost on a noisy line).
-  void ask_all_and_wait(std::chrono::milliseconds timeout);
+  // Sends ?ID to every unit and waits until each replied or its timeout passed (resending to
+  // the silent ones every timeout/3, for a reply lost on a noisy line): `timeout` for a unit
+  // that never answered ?ID, `known_timeout` (at least `timeout`) for one that has — it will
+  // answer, and a slow reply (a loaded host, a busy line) must not read as "no identity".
+  void ask_all_and_wait(std::chrono::milliseconds timeout,
+                        std::chrono::milliseconds known_timeout = std::chrono::milliseconds(0));
 
   // The checks above for a run request {"unit_serial"?, "unit_serials"?} with `params` (its
   // params.unit selects stream 0). Throws web::BadRequest.
   std::vector<RunUnit> check_run(const nlohmann::json& request, const nlohmann::json& params,
-                                 std::chrono::milliseconds timeout = std::chrono::milliseconds(1500));
+                                 std::chrono::milliseconds timeout = std::chrono::milliseconds(1500),
+                                 std::chrono::milliseconds known_timeout = std::chrono::milliseconds(8000));
   // Records the units of the new run (storage errors are logged, not thrown: the run is started).
   void link_run(std::int64_t run, const std::vector<RunUnit>& units);
 
