@@ -3,7 +3,9 @@
 #include <fmt/format.h>
 
 #include <charconv>
+#include <limits>
 #include <stdexcept>
+#include <vector>
 
 #include "daq/fog_frame.hpp"
 #include "daq/unit_driver.hpp"
@@ -38,6 +40,72 @@ std::string sample_csv_row(const core::RawSample& s, UnitType unit) {
   row += ',';
   row += std::to_string(s.unit_status);
   return row;
+}
+
+// Direct-mapped memo of the decimal text of count × lsb, one table per LSB class.
+struct SampleCsvFormatter::Memo {
+  struct Entry {
+    std::int64_t key = std::numeric_limits<std::int64_t>::min();  // the count; min = empty
+    std::uint8_t len = 0;
+    char text[31];
+  };
+  static constexpr std::size_t kRateSlots = 1 << 16;
+  struct Table {
+    double lsb = 0.0;
+    std::vector<Entry> slots;
+  };
+  std::vector<Table> rates;                                // one per distinct rate LSB of the unit's channels
+  std::vector<int> table_of;                               // rate channel → its table
+  std::vector<Entry> temps = std::vector<Entry>(1 << 16);  // every int16 count has its own slot
+
+  static void put(std::string& out, Entry& e, std::int64_t count, double value) {
+    if (e.key != count) {
+      const auto r = std::to_chars(e.text, e.text + sizeof e.text, value);
+      e.len = static_cast<std::uint8_t>(r.ptr - e.text);
+      e.key = count;
+    }
+    out.append(e.text, e.len);
+  }
+};
+
+SampleCsvFormatter::SampleCsvFormatter(UnitType unit) : unit_(unit), memo_(std::make_unique<Memo>()) {
+  for (const auto& ch : unit_driver(unit).channels) {
+    int t = -1;
+    for (std::size_t k = 0; k < memo_->rates.size(); ++k)
+      if (memo_->rates[k].lsb == ch.lsb) t = static_cast<int>(k);
+    if (t < 0) {
+      t = static_cast<int>(memo_->rates.size());
+      memo_->rates.push_back({ch.lsb, std::vector<Memo::Entry>(Memo::kRateSlots)});
+    }
+    memo_->table_of.push_back(t);
+  }
+}
+SampleCsvFormatter::~SampleCsvFormatter() = default;
+
+void SampleCsvFormatter::append_row(std::string& out, const core::RawSample& s) {
+  const UnitDriver& d = unit_driver(unit_);
+  char buf[24];
+  auto put_int = [&](auto v) {
+    const auto r = std::to_chars(buf, buf + sizeof buf, v);
+    out.append(buf, r.ptr);
+  };
+  put_int(s.counter);
+  out += ',';
+  put_int(s.time_us);
+  for (std::size_t c = 0; c < d.channels.size(); ++c) {
+    out += ',';
+    Memo::Table& t = memo_->rates[static_cast<std::size_t>(memo_->table_of[c])];
+    const std::int32_t k = s.rate[c];
+    Memo::put(out, t.slots[static_cast<std::uint32_t>(k) & (Memo::kRateSlots - 1)], k, k * t.lsb);
+  }
+  for (int i = 0; i < d.temps; ++i) {
+    out += ',';
+    const std::int16_t k = s.temp[static_cast<std::size_t>(i)];
+    Memo::put(out, memo_->temps[static_cast<std::uint16_t>(k)], k, k * kTempLsbC);
+  }
+  out += ',';
+  put_int(s.unit_status);
+  out += '\n';
 }
 
 CsvSampleSink::CsvSampleSink(std::ostream& out, std::optional<UnitType> unit) : out_(out), unit_(unit) {

@@ -14,7 +14,9 @@
 // Lines end with "\n". Not thread-safe; the Acquisition calls it from one strand.
 #pragma once
 
+#include <array>
 #include <cstdint>
+#include <memory>
 #include <optional>
 #include <ostream>
 #include <string>
@@ -30,6 +32,26 @@ inline constexpr const char* kSampleCsvHeader =
 // One data row (no newline) of a space-unit sample, or of a sample of the given unit type.
 std::string sample_csv_row(const core::RawSample& s);
 std::string sample_csv_row(const core::RawSample& s, UnitType unit);
+
+// The same rows, appended to a caller's buffer with no allocation per row (`fogrig export
+// --format csv` of a 10 h segment: 7.2 M rows). The decimal of a count is the same every time, so
+// each channel class (rates of one LSB, temperatures) memoises the text of the counts it met in
+// a direct-mapped table (2.6 MB each); a miss formats with std::to_chars as above.
+// One formatter per thread.
+class SampleCsvFormatter {
+ public:
+  explicit SampleCsvFormatter(UnitType unit);
+  ~SampleCsvFormatter();
+  SampleCsvFormatter(const SampleCsvFormatter&) = delete;
+  SampleCsvFormatter& operator=(const SampleCsvFormatter&) = delete;
+  // Appends sample_csv_row(s, unit) and '\n'.
+  void append_row(std::string& out, const core::RawSample& s);
+
+ private:
+  struct Memo;
+  UnitType unit_;
+  std::unique_ptr<Memo> memo_;
+};
 
 // Writes the header and one row per sample. With a unit type the header is written on
 // construction and a frame of another type throws; with std::nullopt (auto) the header of the

@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <cstdlib>
+#include <random>
 #include <sstream>
 #include <vector>
 
@@ -69,6 +70,35 @@ TEST(SampleCsv, ShortestPrinting) {
   s.temp = {6400, -128, 0, 1};
   s.unit_status = 32768;
   EXPECT_EQ(sample_csv_row(s), "0,0,0.5,-1,0,4.76837158203125e-07,25,-0.5,0,0.00390625,32768");
+}
+
+}  // namespace
+}  // namespace fogrig::daq
+
+namespace fogrig::daq {
+namespace {
+
+// The fast formatter writes exactly sample_csv_row's text, memo collisions included (counts
+// 65536 apart share a slot).
+TEST(SampleCsvFormatter, SameTextAsTheRowFunction) {
+  std::mt19937_64 rng(3);
+  for (const UnitType unit : {UnitType::space, UnitType::launch_vehicle}) {
+    SampleCsvFormatter f(unit);
+    std::string fast, slow;
+    for (int i = 0; i < 20000; ++i) {
+      core::RawSample s;
+      s.counter = static_cast<std::uint16_t>(rng());
+      s.time_us = static_cast<std::uint32_t>(rng());
+      for (auto& r : s.rate)
+        r = static_cast<std::int32_t>(rng() % 4 == 0 ? static_cast<std::int64_t>(rng() % 400000) - 200000
+                                                     : static_cast<std::int64_t>(rng() % 8) * 65536 - 100);
+      for (auto& t : s.temp) t = static_cast<std::int16_t>(rng());
+      s.unit_status = static_cast<std::uint16_t>(rng());
+      f.append_row(fast, s);
+      slow += sample_csv_row(s, unit) + '\n';
+    }
+    EXPECT_EQ(fast, slow);
+  }
 }
 
 }  // namespace

@@ -1,5 +1,25 @@
 # Integration and end-to-end tests (real ptys, sockets, SQLite files, the CLI binaries).
 file(GLOB integration_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
+# The HDF5 export read back with h5py (test/hdf5_dump.py; Debian's python3-h5py, which
+# scripts/install-deps installs): the first python3 that imports h5py (Debian's, then PATH's).
+set(FOGRIG_H5PY_PYTHON "")
+find_program(FOGRIG_PATH_PYTHON3 python3)
+foreach(py /usr/bin/python3 ${FOGRIG_PATH_PYTHON3})
+  if(NOT FOGRIG_H5PY_PYTHON AND EXISTS ${py})
+    execute_process(COMMAND ${py} -c "import h5py" RESULT_VARIABLE h5py_rc OUTPUT_QUIET ERROR_QUIET)
+    if(h5py_rc EQUAL 0)
+      set(FOGRIG_H5PY_PYTHON ${py})
+    endif()
+  endif()
+endforeach()
+if(FOGRIG_H5PY_PYTHON)
+  set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/hdf5_export_e2e_test.cpp PROPERTIES
+    COMPILE_DEFINITIONS "FOGRIG_H5PY_PYTHON=\"${FOGRIG_H5PY_PYTHON}\"")
+else()
+  list(REMOVE_ITEM integration_sources ${CMAKE_CURRENT_SOURCE_DIR}/hdf5_export_e2e_test.cpp)
+  message(WARNING "no python3 with h5py: the HDF5 export round-trip test is not registered "
+                  "(scripts/install-deps installs Debian's python3-h5py)")
+endif()
 if(integration_sources)
   fogrig_add_tests(NAME integration_tests
     SOURCES ${integration_sources} ${CMAKE_CURRENT_SOURCE_DIR}/child_process.cpp

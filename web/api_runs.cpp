@@ -1,10 +1,11 @@
-// GET /api/v1/runs, /runs/{id}, /runs/{id}/segments|events|results|streams|report.json|report.csv.
+// GET /api/v1/runs, /runs/{id}, /runs/{id}/segments|events|results|streams|report.json|report.csv|export.h5.
 #include <fmt/format.h>
 
 #include <limits>
 #include <stdexcept>
 
 #include "web/api_routes.hpp"
+#include "web/hdf5_stream.hpp"
 #include "web/report.hpp"
 #include "web/run_json.hpp"
 
@@ -114,6 +115,23 @@ void add_run_routes(Router& r, const ApiEnv& env) {
     require_run(stores.runs(), id);
     Response resp = Response::text(results_csv(stores.runs().results(id)), "text/csv; charset=utf-8");
     resp.headers["Content-Disposition"] = fmt::format("inline; filename=\"fogrig-run-{}-results.csv\"", id);
+    return resp;
+  });
+  // The whole run as HDF5 (export/hdf5_export.hpp), written off the I/O threads and streamed.
+  r.add("GET", "/api/v1/runs/{id}/export.h5", [env](const Request& req, const PathParams& p) {
+    req.query.only_keys({});
+    const auto id = p.id("id");
+    {
+      auto stores = env.stores->lease();
+      require_run(stores.runs(), id);
+      std::int64_t samples = 0;
+      for (const auto& s : stores.samples().streams(id)) samples += s.samples;
+      if (samples == 0) throw Conflict(fmt::format("run {} has no stored samples to export", id));
+    }
+    Response resp;
+    resp.content_type = "application/x-hdf5";
+    resp.headers["Content-Disposition"] = fmt::format("attachment; filename=\"fogrig-run-{}.h5\"", id);
+    resp.stream = hdf5_export_stream(env.stores->path(), id);
     return resp;
   });
   r.add("GET", "/api/v1/runs/{id}/results", [env](const Request& req, const PathParams& p) {

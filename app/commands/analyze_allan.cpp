@@ -1,13 +1,18 @@
-// fogrig analyze allan --input FILE.csv --rate-hz R [--unit dph|dps|rads]
+// fogrig analyze allan --input FILE.csv --rate-hz R [--unit dph|dps|rads] [--columns a,b,…]
 //                      [--taus octave|decade|all|<τ1,τ2,…>] [--json]
 // Overlapping Allan deviation with 68.3 % confidence intervals and the IEEE-952 coefficients
 // (GLS on the AVAR estimates' full covariance, terms chosen by AIC, a standard error and a 95 %
 // upper bound for every coefficient) of every rate column of a CSV (architecture.md, command-line contract).
+// The columns by their names (daq/csv_columns.hpp): fogrig's own CSVs give their rates with units
+// (`g1_dps` → converted to --unit; `a1_mps2` → ADEV in m/s², no gyro coefficients), bare columns
+// are in --unit, and index, counter, time, temperature and status columns are left out. A column
+// that cannot be analysed (constant, too short) is reported by name and the others analysed.
 #include <algorithm>
 #include <atomic>
 #include <cmath>
 #include <cstdio>
 #include <exception>
+#include <fstream>
 #include <iostream>
 #include <nlohmann/json.hpp>
 #include <optional>
@@ -17,6 +22,7 @@
 
 #include "app/commands/registry.hpp"
 #include "core/units.hpp"
+#include "daq/csv_columns.hpp"
 #include "procedures/pipelines/allan.hpp"
 #include "procedures/pipelines/csv_table.hpp"
 #include "procedures/pipelines/noise.hpp"
@@ -29,8 +35,73 @@ struct AllanArgs {
   double rate_hz = 0.0;
   std::string unit = "dph";
   std::string taus = "octave";
+  std::vector<std::string> columns;  // --columns: only these (by header name)
   bool json = false;
 };
+
+// The header row of the file (the first line that is not blank or a '#' comment).
+std::vector<std::string> header_names(const std::string& path) {
+  std::ifstream f(path);
+  if (!f) throw CommandError("cannot open --input '" + path + "'");
+  std::string line;
+  while (std::getline(f, line)) {
+    const auto first = line.find_first_not_of(" \t\r");
+    if (first == std::string::npos || line[first] == '#') continue;
+    return daq::split_csv_header(line);
+  }
+  throw CommandError(path + ": no header row (expected column names, e.g. t_s,g1,g2)");
+}
+
+// A column the file holds and the command analyses: its unit and its factor to the output unit.
+struct RateColumn {
+  std::string name;
+  bool accel = false;  // m/s²: ADEV in m/s², no gyro coefficients
+  double scale = 1.0;  // column value × scale = output unit (--unit for gyros, m/s² for accelerometers)
+};
+
+// The columns to analyse and those to skip, from the header, --columns and --unit.
+std::vector<RateColumn> pick_columns(const std::string& input, const std::vector<std::string>& names,
+                                     const AllanArgs& a, double unit_rads, std::vector<std::string>& skip) {
+  std::vector<RateColumn> picked;
+  std::vector<std::string> ignored;
+  auto take = [&](const std::string& name, bool asked) {
+    const daq::CsvColumnKind k = daq::classify_csv_column(name);
+    if (k.role == daq::CsvColumnRole::ignored) {
+      if (asked)
+        throw CommandError("--columns " + name + ": not a rate column (" + k.unit + ", by its name)");
+      ignored.push_back(name);
+      return false;
+    }
+    RateColumn c{name, k.role == daq::CsvColumnRole::accel, 1.0};
+    if (k.role == daq::CsvColumnRole::gyro) c.scale = k.to_si / unit_rads;
+    picked.push_back(c);
+    return true;
+  };
+  if (a.columns.empty()) {
+    for (const auto& n : names) take(n, false);
+  } else {
+    for (const auto& want : a.columns) {
+      if (std::find(names.begin(), names.end(), want) == names.end()) {
+        std::string have;
+        for (const auto& n : names) have += (have.empty() ? "" : ", ") + n;
+        throw CommandError("--columns " + want + ": no such column in " + input + " (columns: " + have + ")");
+      }
+      take(want, true);
+    }
+  }
+  for (const auto& n : names) {
+    bool kept = false;
+    for (const auto& c : picked) kept = kept || c.name == n;
+    if (!kept) skip.push_back(n);
+  }
+  if (picked.empty()) {
+    std::string list;
+    for (const auto& n : ignored) list += (list.empty() ? "" : ", ") + n;
+    throw CommandError(input + ": no rate column (left out by their names: " + list +
+                       "; name rates like g1_dps, or give bare columns with --unit)");
+  }
+  return picked;
+}
 
 double unit_to_rads(const std::string& unit) {
   if (unit == "dph") return units::dph_to_rads(1.0);
@@ -53,24 +124,43 @@ int run_allan(const AllanArgs& a) {
   } catch (const std::invalid_argument& e) {
     throw CommandError(std::string("--") + e.what());
   }
+  const std::vector<std::string> names = header_names(a.input);
+  std::vector<std::string> skip;
+  const std::vector<RateColumn> wanted = pick_columns(a.input, names, a, to_rads, skip);
   pipelines::CsvTable table;
   try {
-    // The time column is checked but not kept: the rate is given, and 58 MB less is written.
-    table = pipelines::read_csv_file(a.input, pipelines::CsvReadOptions{0, {"t_s", "time"}});
+    // Only the analysed columns are kept (the others are checked as numbers, then dropped).
+    table = pipelines::read_csv_file(a.input, pipelines::CsvReadOptions{0, skip});
   } catch (const pipelines::CsvError& e) {
     if (e.kind() == pipelines::CsvError::Kind::cannot_open)
       throw CommandError("cannot open --input '" + a.input + "'");
     throw CommandError(a.input + ": " + e.what());
   }
   // The rate columns, each analysed on its own thread (the machine's cores shared out: with
-  // fewer channels than cores, each channel's kernel also splits over threads).
+  // fewer channels than cores, each channel's kernel also splits over threads). A column that
+  // is too short or constant is reported and left out.
   std::vector<std::size_t> rate_columns;
-  for (std::size_t c = 0; c < table.names.size(); ++c) {
-    const std::string& name = table.names[c];
-    if (table.columns[c].size() < 3)
-      throw CommandError(a.input + ": column '" + name + "' has " + std::to_string(table.columns[c].size()) +
-                         " rows (need ≥ 3)");
+  std::vector<RateColumn> kinds;
+  nlohmann::json skipped = nlohmann::json::array();
+  for (const RateColumn& want : wanted) {
+    const std::size_t c = table.find(want.name);
+    if (c == pipelines::CsvTable::npos) continue;
+    pipelines::CsvColumn& y = table.columns[c];
+    if (y.size() < 3) {
+      skipped.push_back(
+          {{"name", want.name}, {"reason", "too short: " + std::to_string(y.size()) + " rows (need ≥ 3)"}});
+      continue;
+    }
+    if (std::all_of(y.begin(), y.end(), [&](double v) { return v == y.front(); })) {
+      skipped.push_back({{"name", want.name},
+                         {"reason", "constant: every one of its " + std::to_string(y.size()) + " values is " +
+                                        nlohmann::json(y.front()).dump()}});
+      continue;
+    }
+    if (want.scale != 1.0)
+      for (double& v : y) v *= want.scale;
     rate_columns.push_back(c);
+    kinds.push_back(want);
   }
   struct ChannelResult {
     pipelines::AllanCurve curve;                   // input unit, the --taus set
@@ -97,7 +187,7 @@ int run_allan(const AllanArgs& a) {
       p.ci_lo *= to_rads;
       p.ci_hi *= to_rads;
     }
-    if (si.points.size() >= 2) r.fit = pipelines::fit_allan_model(si);
+    if (si.points.size() >= 2 && !kinds[k].accel) r.fit = pipelines::fit_allan_model(si);
   };
   {
     std::atomic<std::size_t> next{0};
@@ -144,7 +234,7 @@ int run_allan(const AllanArgs& a) {
                {"chi2_per_dof", f->chi2_per_dof},
                {"alternatives", std::move(alternatives)}};
     }
-    nlohmann::json ch = {{"name", table.names[rate_columns[k]]}};
+    nlohmann::json ch = {{"name", table.names[rate_columns[k]]}, {"unit", kinds[k].accel ? "mps2" : a.unit}};
     std::vector<double> tau, adev, lo, hi;
     std::vector<std::int64_t> n;
     for (const auto& p : curve.points) {
@@ -166,16 +256,29 @@ int run_allan(const AllanArgs& a) {
     ch["model"] = model;
     channels.push_back(std::move(ch));
   }
-  if (channels.empty()) throw CommandError(a.input + ": no rate columns (only t_s/time)");
+  if (channels.empty()) {
+    std::string why;
+    for (const auto& sk : skipped)
+      why +=
+          (why.empty() ? "" : "; ") + sk["name"].get<std::string>() + ": " + sk["reason"].get<std::string>();
+    throw CommandError(a.input + ": no column could be analysed (" + why + ")");
+  }
   if (a.json) {
-    std::cout << nlohmann::json{{"unit", a.unit}, {"rate_hz", a.rate_hz}, {"channels", channels}}.dump()
+    std::cout << nlohmann::json{{"unit", a.unit},
+                                {"rate_hz", a.rate_hz},
+                                {"channels", channels},
+                                {"skipped", skipped}}
+                     .dump()
               << "\n";
     return 0;
   }
+  for (const auto& sk : skipped)
+    std::printf("column %s not analysed: %s\n\n", sk["name"].get<std::string>().c_str(),
+                sk["reason"].get<std::string>().c_str());
   for (const auto& ch : channels) {
     std::printf("channel %s (adev in %s, 68.3 %% interval)\n%12s %14s %14s %14s %10s\n",
-                ch["name"].get<std::string>().c_str(), a.unit.c_str(), "tau_s", "adev", "ci_lo", "ci_hi",
-                "n");
+                ch["name"].get<std::string>().c_str(), ch["unit"].get<std::string>().c_str(), "tau_s", "adev",
+                "ci_lo", "ci_hi", "n");
     for (std::size_t k = 0; k < ch["tau_s"].size(); ++k)
       std::printf("%12.6g %14.6g %14.6g %14.6g %10lld\n", ch["tau_s"][k].get<double>(),
                   ch["adev"][k].get<double>(), ch["ci_lo"][k].get<double>(), ch["ci_hi"][k].get<double>(),
@@ -203,11 +306,16 @@ int run_allan(const AllanArgs& a) {
 
 CommandAction setup(CLI::App& sub) {
   auto args = std::make_shared<AllanArgs>();
-  sub.add_option("--input", args->input,
-                 "CSV with a header row, one rate column per channel (t_s/time ignored)")
+  sub.add_option(
+         "--input", args->input,
+         "CSV with a header row: rate columns by name and unit (g1_dps, a1_mps2) or bare (in --unit); "
+         "index, counter, time, temperature and status columns are left out")
       ->required();
   sub.add_option("--rate-hz", args->rate_hz, "sample rate, Hz")->required();
-  sub.add_option("--unit", args->unit, "unit of the rate columns: dph (default), dps or rads");
+  sub.add_option("--unit", args->unit,
+                 "unit of the bare rate columns and of the gyros' ADEV: dph (default), dps or rads");
+  sub.add_option("--columns", args->columns, "only these columns (header names, comma-separated)")
+      ->delimiter(',');
   sub.add_option("--taus", args->taus, "octave (default), decade, all, or a list of τ in seconds: 1,10,100");
   sub.add_flag("--json", args->json, "print JSON instead of a table");
   return [args] { return run_allan(*args); };

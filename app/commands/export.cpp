@@ -1,6 +1,8 @@
-// fogrig export --run ID [--db PATH] --format json|csv|html|bundle --out PATH [--segment LABEL |
+// fogrig export --run ID [--db PATH] --format json|csv|html|bundle|hdf5 --out PATH [--segment LABEL |
 // --segment-index N]
 //
+// hdf5:   the whole run, every sample of every stream as raw counts with their LSBs, segments,
+//         events, the run record, plan and results (export/hdf5_export.hpp, docs/export.md).
 // html:   the report of web/report.hpp (= GET /api/v1/runs/{id}/report.html): self-contained, inline SVG.
 // bundle: a new directory PATH with report.html, run.json and results.csv.
 //
@@ -13,6 +15,7 @@
 // file; --out - writes to stdout.
 #include <fmt/format.h>
 
+#include <charconv>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -21,6 +24,7 @@
 #include "app/commands/registry.hpp"
 #include "daq/sample_csv.hpp"
 #include "daq/unit_driver.hpp"
+#include "export/hdf5_export.hpp"
 #include "storage/run_store.hpp"
 #include "storage/sample_store.hpp"
 #include "web/report.hpp"
@@ -80,11 +84,23 @@ void write_csv(std::ostream& out, const storage::SampleReader& reader, const sto
       for (const auto& d : daq::unit_drivers())
         if (st.layout.unit_type == d.storage_type) unit = d.type;
   out << "index," << daq::csv_header(unit) << '\n';
-  // Read in slices so a long segment (a 10 h thermal run) never sits in memory whole.
-  constexpr std::int64_t kSlice = 200000;
+  // Read in slices so a long segment (a 10 h thermal run) never sits in memory whole; each slice
+  // formatted into one buffer (no allocation per row) and written at once.
+  constexpr std::int64_t kSlice = 65536;
+  daq::SampleCsvFormatter format(unit);
+  std::string buf;
+  buf.reserve(static_cast<std::size_t>(kSlice) * 128);
   for (std::int64_t from = seg.first_sample; from <= seg.last_sample; from += kSlice) {
     const auto samples = reader.read(run.id, seg.stream, from, std::min(seg.last_sample, from + kSlice - 1));
-    for (const auto& s : samples) out << s.index << ',' << daq::sample_csv_row(s, unit) << '\n';
+    buf.clear();
+    for (const auto& s : samples) {
+      char idx[24];
+      const auto r = std::to_chars(idx, idx + sizeof idx, s.index);
+      buf.append(idx, r.ptr);
+      buf += ',';
+      format.append_row(buf, s);
+    }
+    out.write(buf.data(), static_cast<std::streamsize>(buf.size()));
   }
 }
 
@@ -120,11 +136,36 @@ int write_bundle(const ExportOptions& o, const storage::RunStore& store, const s
   return 0;
 }
 
+// The whole run as HDF5, written beside --out and renamed into place.
+int write_hdf5(const ExportOptions& o, const storage::RunStore& store, const storage::SampleReader& reader,
+               const storage::RunRecord& run) {
+  if (o.out == "-") throw CommandError("--out -: an HDF5 file is written to a file, not stdout");
+  const std::filesystem::path target(o.out);
+  if (std::filesystem::is_directory(target)) throw CommandError("--out " + o.out + ": is a directory");
+  const std::filesystem::path tmp = target.string() + ".part";
+  exports::Hdf5ExportStats stats;
+  try {
+    stats = exports::write_run_hdf5(store, reader, run.id, tmp.string());
+  } catch (const exports::ExportError& e) {
+    std::filesystem::remove(tmp);
+    throw CommandError(e.what());
+  } catch (...) {
+    std::filesystem::remove(tmp);
+    throw;
+  }
+  std::filesystem::rename(tmp, target);
+  std::cerr << fmt::format("run {} exported as hdf5 ({} samples in {} stream{}) to {}\n", run.id,
+                           stats.samples, stats.streams, stats.streams == 1 ? "" : "s", o.out);
+  return 0;
+}
+
 int run_export(const ExportOptions& o) {
-  if (o.format != "json" && o.format != "csv" && o.format != "html" && o.format != "bundle")
+  if (o.format != "json" && o.format != "csv" && o.format != "html" && o.format != "bundle" &&
+      o.format != "hdf5")
     throw CommandError(
         "--format " + o.format +
-        ": must be json or csv (samples of a segment), html (the report) or bundle (a directory)");
+        ": must be json or csv (samples of a segment), html (the report), bundle (a directory) "
+        "or hdf5 (the whole run with every sample)");
   if (o.format != "csv" && (!o.segment.empty() || o.segment_index >= 0))
     throw CommandError("--segment/--segment-index: only with --format csv");
   if (!std::filesystem::exists(o.db)) throw CommandError("--db " + o.db + ": no database there");
@@ -143,6 +184,7 @@ int run_export(const ExportOptions& o) {
     }
   };
   if (o.format == "bundle") return write_bundle(o, store, reader, *run);
+  if (o.format == "hdf5") return write_hdf5(o, store, reader, *run);
   if (o.out == "-") {
     write(std::cout);
     std::cout.flush();
@@ -175,14 +217,16 @@ int run_export(const ExportOptions& o) {
 
 FOGRIG_COMMAND(
     "export",
-    "Write a stored run (json), the samples of one segment (csv), its report (html) or all (bundle)",
+    "Write a stored run (json), the samples of one segment (csv), its report (html), all (bundle) or "
+    "the whole run with every sample (hdf5)",
     [](CLI::App& sub) -> CommandAction {
       auto o = std::make_shared<ExportOptions>();
       sub.add_option("--run", o->run, "run id")->required()->check(CLI::PositiveNumber);
       sub.add_option("--db", o->db, "database file")->capture_default_str();
       sub.add_option(
              "--format", o->format,
-             "json (the run record), csv (samples of a segment), html (the report) or bundle (a directory)")
+             "json (the run record), csv (samples of a segment), html (the report), bundle (a directory) or "
+             "hdf5 (the whole run, every sample)")
           ->required();
       sub.add_option("--out", o->out, "output file (- = stdout)")->required();
       auto* seg = sub.add_option("--segment", o->segment, "csv: the segment's label");

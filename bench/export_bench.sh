@@ -1,0 +1,46 @@
+#!/usr/bin/env bash
+# Figures of issue 20 §2: a whole 10 h noise run exported as HDF5 (`fogrig export --format hdf5`;
+# target ≤ 3 s wall and ≤ 1/5 of the CSV's size) and its segment as CSV (`--format csv`; target
+# at least 3× faster than the 6.8 s measured before), and the CSV read back by
+# `fogrig analyze allan --input` (the round trip). Wall time and peak RSS of each (/usr/bin/time),
+# each printed with its ratio to the target. Usage:
+#   bench/export_bench.sh [build dir, default build/release] [duration_s, default 36000] [DB]
+# With DB (a database whose run 1 is such a noise run) the demo is not run again (≈ 50 s).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+source bench/common.sh
+build=${1:-build/release}
+duration=${2:-36000}
+db=${3:-}
+F=$build/app/fogrig
+if [[ -z $db ]]; then
+  db=$tmp/noise.db
+  start=$(date +%s.%N)
+  "$F" demo --procedure noise --param duration_s="$duration" --speed max --exit --port 0 --db "$db" --quiet
+  end=$(date +%s.%N)
+  python3 -c "print(f'demo noise $duration s of rig time: {$end - $start:.1f} s wall')"
+fi
+
+# Runs "$@" under /usr/bin/time; prints "<wall s> <peak RSS MB>".
+measure() {
+  /usr/bin/time -f '%e %M' -o "$tmp/time" "$@" >/dev/null 2>"$tmp/err" || { cat "$tmp/err" >&2; exit 1; }
+  awk '{printf "%s %.0f\n", $1, $2 / 1024}' "$tmp/time"
+}
+read -r h5_s h5_mb < <(measure "$F" export --run 1 --db "$db" --format hdf5 --out "$tmp/run.h5")
+read -r csv_s csv_mb < <(measure "$F" export --run 1 --db "$db" --format csv --segment-index 0 --out "$tmp/seg.csv")
+read -r allan_s allan_mb < <(measure "$F" analyze allan --input "$tmp/seg.csv" --rate-hz 200 --json)
+h5_bytes=$(stat -c %s "$tmp/run.h5")
+csv_bytes=$(stat -c %s "$tmp/seg.csv")
+db_bytes=$(stat -c %s "$db")
+python3 - "$h5_s" "$h5_mb" "$csv_s" "$csv_mb" "$allan_s" "$allan_mb" "$h5_bytes" "$csv_bytes" "$db_bytes" <<'PY'
+import sys
+h5_s, h5_mb, csv_s, csv_mb, allan_s, allan_mb = map(float, sys.argv[1:7])
+h5_b, csv_b, db_b = map(int, sys.argv[7:10])
+mb = 1e6
+print(f"hdf5 export, whole run: {h5_s:.2f} s wall, peak RSS {h5_mb:.0f} MB, {h5_b / mb:.1f} MB "
+      f"(target 3 s: ratio {h5_s / 3:.2f}; size / CSV {h5_b / csv_b:.3f}, target 0.2: ratio {h5_b / csv_b / 0.2:.2f}; "
+      f"the database {db_b / mb:.1f} MB)")
+print(f"csv export, the segment: {csv_s:.2f} s wall, peak RSS {csv_mb:.0f} MB, {csv_b / mb:.1f} MB "
+      f"(before: 6.8 s; {6.8 / csv_s:.1f}x faster, target 3x: ratio {3 / (6.8 / csv_s):.2f})")
+print(f"analyze allan --input the CSV: {allan_s:.2f} s wall, peak RSS {allan_mb:.0f} MB")
+PY
