@@ -21,26 +21,29 @@ if [[ -z $db ]]; then
   python3 -c "print(f'demo noise $duration s of rig time: {$end - $start:.1f} s wall')"
 fi
 
-# Runs "$@" under /usr/bin/time; prints "<wall s> <peak RSS MB>".
+# Runs "$@" under /usr/bin/time; prints "<wall s> <peak RSS MB> <user+sys CPU s>".
 measure() {
-  /usr/bin/time -f '%e %M' -o "$tmp/time" "$@" >/dev/null 2>"$tmp/err" || { cat "$tmp/err" >&2; exit 1; }
-  awk '{printf "%s %.0f\n", $1, $2 / 1024}' "$tmp/time"
+  /usr/bin/time -f '%e %M %U %S' -o "$tmp/time" "$@" >/dev/null 2>"$tmp/err" || { cat "$tmp/err" >&2; exit 1; }
+  awk '{printf "%s %.0f %.2f\n", $1, $2 / 1024, $3 + $4}' "$tmp/time"
 }
-read -r h5_s h5_mb < <(measure "$F" export --run 1 --db "$db" --format hdf5 --out "$tmp/run.h5")
-read -r csv_s csv_mb < <(measure "$F" export --run 1 --db "$db" --format csv --segment-index 0 --out "$tmp/seg.csv")
-read -r allan_s allan_mb < <(measure "$F" analyze allan --input "$tmp/seg.csv" --rate-hz 200 --json)
+read -r h5_s h5_mb h5_cpu < <(measure "$F" export --run 1 --db "$db" --format hdf5 --out "$tmp/run.h5")
+read -r csv_s csv_mb csv_cpu < <(measure "$F" export --run 1 --db "$db" --format csv --segment-index 0 --out "$tmp/seg.csv")
+read -r allan_s allan_mb allan_cpu < <(measure "$F" analyze allan --input "$tmp/seg.csv" --rate-hz 200 --json)
 h5_bytes=$(stat -c %s "$tmp/run.h5")
 csv_bytes=$(stat -c %s "$tmp/seg.csv")
 db_bytes=$(stat -c %s "$db")
-python3 - "$h5_s" "$h5_mb" "$csv_s" "$csv_mb" "$allan_s" "$allan_mb" "$h5_bytes" "$csv_bytes" "$db_bytes" <<'PY'
+echo "load average: $(cut -d' ' -f1-3 /proc/loadavg) (wall times on a loaded machine: compare the CPU times)"
+python3 - "$h5_s" "$h5_mb" "$csv_s" "$csv_mb" "$allan_s" "$allan_mb" "$h5_bytes" "$csv_bytes" "$db_bytes" \
+  "$h5_cpu" "$csv_cpu" "$allan_cpu" <<'PY'
 import sys
 h5_s, h5_mb, csv_s, csv_mb, allan_s, allan_mb = map(float, sys.argv[1:7])
 h5_b, csv_b, db_b = map(int, sys.argv[7:10])
+h5_cpu, csv_cpu, allan_cpu = map(float, sys.argv[10:13])
 mb = 1e6
-print(f"hdf5 export, whole run: {h5_s:.2f} s wall, peak RSS {h5_mb:.0f} MB, {h5_b / mb:.1f} MB "
+print(f"hdf5 export, whole run: {h5_s:.2f} s wall ({h5_cpu:.2f} s CPU), peak RSS {h5_mb:.0f} MB, {h5_b / mb:.1f} MB "
       f"(target 3 s: ratio {h5_s / 3:.2f}; size / CSV {h5_b / csv_b:.3f}, target 0.2: ratio {h5_b / csv_b / 0.2:.2f}; "
       f"the database {db_b / mb:.1f} MB)")
-print(f"csv export, the segment: {csv_s:.2f} s wall, peak RSS {csv_mb:.0f} MB, {csv_b / mb:.1f} MB "
+print(f"csv export, the segment: {csv_s:.2f} s wall ({csv_cpu:.2f} s CPU), peak RSS {csv_mb:.0f} MB, {csv_b / mb:.1f} MB "
       f"(before: 6.8 s; {6.8 / csv_s:.1f}x faster, target 3x: ratio {3 / (6.8 / csv_s):.2f})")
-print(f"analyze allan --input the CSV: {allan_s:.2f} s wall, peak RSS {allan_mb:.0f} MB")
+print(f"analyze allan --input the CSV: {allan_s:.2f} s wall ({allan_cpu:.2f} s CPU), peak RSS {allan_mb:.0f} MB")
 PY

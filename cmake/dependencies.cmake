@@ -15,6 +15,7 @@ pkg_check_modules(CAIRO REQUIRED IMPORTED_TARGET cairo)  # libcairo2-dev: the ce
 # libhdf5-dev: whole runs exported as HDF5 (export/), the C API (thread-safe build). By pkg-config,
 # as FindHDF5 test-compiles C and the project enables only CXX.
 pkg_check_modules(HDF5 REQUIRED IMPORTED_TARGET hdf5)
+find_package(ZLIB REQUIRED)  # zlib1g-dev: the HDF5 chunks deflated on worker threads (export/)
 if(FOGRIG_BUILD_TESTS)
   find_package(GTest REQUIRED)
 endif()

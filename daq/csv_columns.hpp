@@ -25,7 +25,8 @@ enum class CsvColumnRole { gyro, accel, bare, ignored };
 struct CsvColumnKind {
   CsvColumnRole role = CsvColumnRole::bare;
   double to_si = 0.0;  // SI per unit of the column (gyro: rad/s, accel: m/s²); 0 for bare/ignored
-  std::string unit;    // the column's unit as named ("deg/s", "deg/h", "rad/s", "m/s^2"), or what it is when ignored
+  std::string
+      unit;  // the column's unit as named ("deg/s", "deg/h", "rad/s", "m/s^2"), or what it is when ignored
 };
 
 CsvColumnKind classify_csv_column(std::string_view name);

@@ -4,7 +4,10 @@
 
 #include <algorithm>
 #include <cstddef>
+#include <memory>
 #include <nlohmann/json.hpp>
+#include <optional>
+#include <thread>
 #include <vector>
 
 #include "export/hdf5_file.hpp"
@@ -53,14 +56,15 @@ void write_segments(hid_t file, const std::vector<storage::SegmentRecord>& segs)
   for (const auto& s : segs) conditions.push_back(s.conditions.dump());
   std::vector<Row> rows;
   for (std::size_t i = 0; i < segs.size(); ++i)
-    rows.push_back({segs[i].id, segs[i].label.c_str(), segs[i].kind.c_str(), segs[i].stream, segs[i].first_sample,
-                    segs[i].last_sample, conditions[i].c_str()});
+    rows.push_back({segs[i].id, segs[i].label.c_str(), segs[i].kind.c_str(), segs[i].stream,
+                    segs[i].first_sample, segs[i].last_sample, conditions[i].c_str()});
   const hsize_t n[1] = {rows.size()};
   h5::Handle space(H5Screate_simple(1, n, nullptr), H5Sclose, "segments space");
   const h5::Handle dcpl = h5::untimed_dataset_list();
   h5::Handle d(H5Dcreate2(file, "segments", t.get(), space.get(), H5P_DEFAULT, dcpl.get(), H5P_DEFAULT),
                H5Dclose, "dataset segments");
-  if (!rows.empty()) h5::check(H5Dwrite(d.get(), t.get(), H5S_ALL, H5S_ALL, H5P_DEFAULT, rows.data()), "write segments");
+  if (!rows.empty())
+    h5::check(H5Dwrite(d.get(), t.get(), H5S_ALL, H5S_ALL, H5P_DEFAULT, rows.data()), "write segments");
 }
 
 // The events as a compound table (id, time, sample, level, source, message, data as JSON).
@@ -91,7 +95,8 @@ void write_events(hid_t file, const std::vector<storage::EventRecord>& events) {
   const h5::Handle dcpl = h5::untimed_dataset_list();
   h5::Handle d(H5Dcreate2(file, "events", t.get(), space.get(), H5P_DEFAULT, dcpl.get(), H5P_DEFAULT),
                H5Dclose, "dataset events");
-  if (!rows.empty()) h5::check(H5Dwrite(d.get(), t.get(), H5S_ALL, H5S_ALL, H5P_DEFAULT, rows.data()), "write events");
+  if (!rows.empty())
+    h5::check(H5Dwrite(d.get(), t.get(), H5S_ALL, H5S_ALL, H5P_DEFAULT, rows.data()), "write events");
 }
 
 // One stream: /streams/<n>/{index, counter, time_us, <channel>…, t<k>…, status_<channel>…, unit_status}.
@@ -109,27 +114,39 @@ std::int64_t write_stream(hid_t streams, const storage::SampleReader& reader, st
   const auto n = static_cast<std::uint64_t>(info.samples);
   const std::uint64_t chunk = std::max<std::uint64_t>(1, o.chunk_samples);
   const int level = std::clamp(o.deflate_level, 0, 9);
-  h5::Column index(g.get(), "index", H5T_STD_I64LE, n, chunk, level);
-  h5::attr_string(index.id(), "unit", "sample (the stream's index: the unwrapped counter, 0 at the run's start)");
-  h5::Column counter(g.get(), "counter", H5T_STD_U16LE, n, chunk, level);
-  h5::Column time_us(g.get(), "time_us", H5T_STD_U32LE, n, chunk, level);
+  std::vector<std::unique_ptr<h5::Column>> cols;  // before the pool: it stops first on an error
+  auto column = [&](const std::string& name, hid_t type, std::size_t size,
+                    h5::ChunkPool& pool) -> h5::Column& {
+    cols.push_back(std::make_unique<h5::Column>(g.get(), name, type, size, n, chunk, level, pool));
+    return *cols.back();
+  };
+  std::optional<h5::ChunkPool> pool_slot;
+  pool_slot.emplace(
+      o.threads > 0 ? o.threads : std::clamp(static_cast<int>(std::thread::hardware_concurrency()), 1, 4),
+      level);
+  h5::ChunkPool& pool = *pool_slot;
+  h5::Column& index = column("index", H5T_STD_I64LE, 8, pool);
+  h5::attr_string(index.id(), "unit",
+                  "sample (the stream's index: the unwrapped counter, 0 at the run's start)");
+  h5::Column& counter = column("counter", H5T_STD_U16LE, 2, pool);
+  h5::Column& time_us = column("time_us", H5T_STD_U32LE, 4, pool);
   h5::attr_string(time_us.id(), "unit", "us (the unit's time tag, wrapping at 2^32)");
-  std::vector<h5::Column> rate, status, temp;
+  std::vector<h5::Column*> rate, status, temp;
   for (int c = 0; c < L.rate_channels; ++c) {
     const std::string name = L.rate_channel_name(c);
-    rate.emplace_back(g.get(), name, H5T_STD_I32LE, n, chunk, level);
+    rate.push_back(&column(name, H5T_STD_I32LE, 4, pool));
     const bool accel = L.unit_type == "lv6" && c >= 3;
-    h5::attr_double(rate.back().id(), "lsb", L.rate_lsb(c));
-    h5::attr_string(rate.back().id(), "unit", accel ? "m/s^2" : "rad/s");
-    h5::attr_int(rate.back().id(), "channel", c);
-    status.emplace_back(g.get(), "status_" + name, H5T_STD_U8LE, n, chunk, level);
+    h5::attr_double(rate.back()->id(), "lsb", L.rate_lsb(c));
+    h5::attr_string(rate.back()->id(), "unit", accel ? "m/s^2" : "rad/s");
+    h5::attr_int(rate.back()->id(), "channel", c);
+    status.push_back(&column("status_" + name, H5T_STD_U8LE, 1, pool));
   }
   for (int c = 0; c < L.temp_channels; ++c) {
-    temp.emplace_back(g.get(), "t" + std::to_string(c + 1), H5T_STD_I16LE, n, chunk, level);
-    h5::attr_double(temp.back().id(), "lsb", L.temp_lsb_c);
-    h5::attr_string(temp.back().id(), "unit", "degC");
+    temp.push_back(&column("t" + std::to_string(c + 1), H5T_STD_I16LE, 2, pool));
+    h5::attr_double(temp.back()->id(), "lsb", L.temp_lsb_c);
+    h5::attr_string(temp.back()->id(), "unit", "degC");
   }
-  h5::Column unit_status(g.get(), "unit_status", H5T_STD_U16LE, n, chunk, level);
+  h5::Column& unit_status = column("unit_status", H5T_STD_U16LE, 2, pool);
 
   std::vector<std::int64_t> idx;
   std::vector<std::uint16_t> cnt, ust;
@@ -140,12 +157,12 @@ std::int64_t write_stream(hid_t streams, const storage::SampleReader& reader, st
   std::uint64_t at = 0;
   for (std::int64_t from = info.first_index; from <= info.last_index;
        from += static_cast<std::int64_t>(chunk)) {
-    const auto samples =
-        reader.read(run, info.stream, from, std::min(info.last_index, from + static_cast<std::int64_t>(chunk) - 1));
+    const auto samples = reader.read(run, info.stream, from,
+                                     std::min(info.last_index, from + static_cast<std::int64_t>(chunk) - 1));
     const std::size_t m = samples.size();
     if (at + m > n)
-      throw ExportError(fmt::format("run {} stream {}: more samples than the stream's count ({})", run,
-                                    info.stream, n));
+      throw ExportError(
+          fmt::format("run {} stream {}: more samples than the stream's count ({})", run, info.stream, n));
     idx.resize(m), cnt.resize(m), ust.resize(m), tus.resize(m);
     for (auto& v : r) v.resize(m);
     for (auto& v : st) v.resize(m);
@@ -156,19 +173,23 @@ std::int64_t write_stream(hid_t streams, const storage::SampleReader& reader, st
       for (std::size_t c = 0; c < r.size(); ++c) r[c][i] = s.rate[c], st[c][i] = s.status[c];
       for (std::size_t c = 0; c < tc.size(); ++c) tc[c][i] = s.temp[c];
     }
-    index.write(at, m, idx.data());
-    counter.write(at, m, cnt.data());
-    time_us.write(at, m, tus.data());
-    unit_status.write(at, m, ust.data());
+    index.append(idx.data(), m);
+    counter.append(cnt.data(), m);
+    time_us.append(tus.data(), m);
+    unit_status.append(ust.data(), m);
     for (std::size_t c = 0; c < r.size(); ++c) {
-      rate[c].write(at, m, r[c].data());
-      status[c].write(at, m, st[c].data());
+      rate[c]->append(r[c].data(), m);
+      status[c]->append(st[c].data(), m);
     }
-    for (std::size_t c = 0; c < tc.size(); ++c) temp[c].write(at, m, tc[c].data());
+    for (std::size_t c = 0; c < tc.size(); ++c) temp[c]->append(tc[c].data(), m);
     at += m;
   }
   if (at != n)
-    throw ExportError(fmt::format("run {} stream {}: read {} samples of the {} stored", run, info.stream, at, n));
+    throw ExportError(
+        fmt::format("run {} stream {}: read {} samples of the {} stored", run, info.stream, at, n));
+  for (auto& c : cols) c->finish();
+  pool.finish();
+  pool_slot.reset();
   return info.samples;
 }
 
@@ -196,8 +217,10 @@ Hdf5ExportStats write_run_hdf5(const storage::RunStore& store, const storage::Sa
       h5::string_dataset(g.get(), "plan", record->plan.dump());
       json results = json::array();
       for (const auto& r : store.results(run))
-        results.push_back(
-            {{"pipeline", r.pipeline}, {"version", r.version}, {"created_at", r.created_at}, {"result", r.result}});
+        results.push_back({{"pipeline", r.pipeline},
+                           {"version", r.version},
+                           {"created_at", r.created_at},
+                           {"result", r.result}});
       h5::string_dataset(g.get(), "results", results.dump());
     }
     write_segments(file.get(), store.segments(run));

@@ -7,6 +7,7 @@
 #include <hdf5.h>
 
 #include <cstdint>
+#include <memory>
 #include <stdexcept>
 #include <string>
 #include <utility>
@@ -74,18 +75,45 @@ void attr_int(hid_t obj, const std::string& name, std::int64_t value);
 // A scalar dataset holding one string (JSON documents too large for an attribute).
 void string_dataset(hid_t parent, const std::string& name, const std::string& value);
 
-// A 1-D dataset of n elements of `type`, chunked (chunk elements, ≤ n) with shuffle + deflate;
-// filled by write() at increasing offsets.
+// Compresses chunks on worker threads: each chunk is shuffled and deflated (zlib, the bytes
+// HDF5's shuffle + deflate filters write) and stored with H5Dwrite_chunk, so the compression of
+// a run's datasets runs on every core while the caller reads the next samples. Chunks are stored
+// in the order submitted (the same run exports to the same bytes). submit() blocks
+// while `threads` × 4 chunks are pending; finish() waits for all and rethrows the first error.
+class ChunkPool {
+ public:
+  ChunkPool(int threads, int deflate);
+  ~ChunkPool();
+  ChunkPool(const ChunkPool&) = delete;
+  ChunkPool& operator=(const ChunkPool&) = delete;
+  // raw: one whole chunk (chunk_elems × elem_size bytes, padded), written at chunk_index.
+  void submit(hid_t dataset, std::uint64_t chunk_index, std::uint64_t chunk_elems, std::size_t elem_size,
+              std::vector<unsigned char> raw);
+  void finish();
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+// A 1-D dataset of n elements of `type` (elem_size bytes), chunked (chunk elements, ≤ n) with
+// shuffle + deflate, filled in order by append(); finish() submits the last (padded) chunk.
 class Column {
  public:
-  Column(hid_t parent, const std::string& name, hid_t type, std::uint64_t n, std::uint64_t chunk, int deflate);
-  void write(std::uint64_t offset, std::uint64_t count, const void* data);
+  Column(hid_t parent, const std::string& name, hid_t type, std::size_t elem_size, std::uint64_t n,
+         std::uint64_t chunk, int deflate, ChunkPool& pool);
+  void append(const void* data, std::uint64_t count);
+  void finish();
   hid_t id() const { return set_.get(); }
 
  private:
-  hid_t type_;
+  void submit();
   std::string name_;
-  Handle set_, space_;
+  std::size_t elem_size_;
+  std::uint64_t n_, chunk_, written_ = 0, next_chunk_ = 0;
+  ChunkPool* pool_;
+  std::vector<unsigned char> buf_;
+  Handle set_;
 };
 
 }  // namespace fogrig::exports::h5

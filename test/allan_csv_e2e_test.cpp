@@ -28,7 +28,8 @@ class AllanCsvTest : public ::testing::Test {
     std::filesystem::create_directories(dir_);
     db_ = (dir_ / "noise.db").string();
     auto [code, out] = test::run_command(
-        FOGRIG_CLI, {"demo", "--param", "duration_s=120", "--exit", "--port", "0", "--db", db_, "--quiet"}, 120s);
+        FOGRIG_CLI, {"demo", "--param", "duration_s=120", "--exit", "--port", "0", "--db", db_, "--quiet"},
+        120s);
     ASSERT_EQ(code, 0) << out;
   }
   static void TearDownTestSuite() { std::filesystem::remove_all(dir_); }
@@ -50,18 +51,21 @@ std::string AllanCsvTest::db_;
 TEST_F(AllanCsvTest, AdevOfTheExportedSegmentEqualsTheAdevFromTheDatabase) {
   ASSERT_EQ(storage::RunStore(db_).segments(1).size(), 1u) << "the noise run has one static segment";
   const std::string csv = path("segment.csv");
-  auto [c1, m1] = fogrig({"export", "--run", "1", "--db", db_, "--format", "csv", "--segment-index", "0", "--out", csv});
+  auto [c1, m1] =
+      fogrig({"export", "--run", "1", "--db", db_, "--format", "csv", "--segment-index", "0", "--out", csv});
   ASSERT_EQ(c1, 0) << m1;
-  auto [c2, from_csv] = test::run_command(FOGRIG_CLI, {"analyze", "allan", "--input", csv, "--rate-hz", "200", "--json"}, 60s);
+  auto [c2, from_csv] =
+      test::run_command(FOGRIG_CLI, {"analyze", "allan", "--input", csv, "--rate-hz", "200", "--json"}, 60s);
   ASSERT_EQ(c2, 0) << from_csv;
-  auto [c3, from_db] =
-      test::run_command(FOGRIG_CLI, {"analyze", "noise", "--run", "1", "--db", db_, "--json", "--no-store"}, 60s);
+  auto [c3, from_db] = test::run_command(
+      FOGRIG_CLI, {"analyze", "noise", "--run", "1", "--db", db_, "--json", "--no-store"}, 60s);
   ASSERT_EQ(c3, 0) << from_db;
   const json file = json::parse(from_csv);
   const json gyros = json::parse(from_db)["diagnostics"]["gyros"];
   EXPECT_EQ(file["unit"], "dph");
   EXPECT_TRUE(file["skipped"].empty()) << file["skipped"];
-  ASSERT_EQ(file["channels"].size(), 4u) << "g1_dps..g4_dps; index, counter, time, temperatures, status left out";
+  ASSERT_EQ(file["channels"].size(), 4u)
+      << "g1_dps..g4_dps; index, counter, time, temperatures, status left out";
   for (int g = 0; g < 4; ++g) {
     const json& ch = file["channels"][static_cast<std::size_t>(g)];
     const std::string name = "g" + std::to_string(g + 1);
@@ -78,9 +82,10 @@ TEST_F(AllanCsvTest, AdevOfTheExportedSegmentEqualsTheAdevFromTheDatabase) {
   }
 
   // --columns picks two of them (the same curves); --unit dps gives the ADEV in °/s.
-  auto [c4, two] = test::run_command(
-      FOGRIG_CLI, {"analyze", "allan", "--input", csv, "--rate-hz", "200", "--columns", "g3_dps,g2_dps", "--unit", "dps", "--json"},
-      60s);
+  auto [c4, two] = test::run_command(FOGRIG_CLI,
+                                     {"analyze", "allan", "--input", csv, "--rate-hz", "200", "--columns",
+                                      "g3_dps,g2_dps", "--unit", "dps", "--json"},
+                                     60s);
   ASSERT_EQ(c4, 0) << two;
   const json t = json::parse(two);
   ASSERT_EQ(t["channels"].size(), 2u);
@@ -100,7 +105,8 @@ TEST_F(AllanCsvTest, AConstantOrShortColumnIsReportedAndTheOthersAnalysed) {
     std::normal_distribution<double> n(0.0, 1e-3);
     for (int i = 0; i < 4000; ++i) f << i << ',' << i * 5000 << ',' << n(rng) << ",0.25,25.5,32768\n";
   }
-  auto [code, out] = test::run_command(FOGRIG_CLI, {"analyze", "allan", "--input", csv, "--rate-hz", "200", "--json"}, 60s);
+  auto [code, out] =
+      test::run_command(FOGRIG_CLI, {"analyze", "allan", "--input", csv, "--rate-hz", "200", "--json"}, 60s);
   ASSERT_EQ(code, 0) << out;
   const json j = json::parse(out);
   ASSERT_EQ(j["channels"].size(), 1u);
@@ -132,7 +138,8 @@ TEST_F(AllanCsvTest, BadInputNamesTheProblem) {
     f << "t_s,g1_dps,status\n";
     for (int i = 0; i < 100; ++i) f << i * 0.005 << ',' << (i % 7) * 1e-3 << ",32768\n";
   }
-  auto [c2, m2] = fogrig({"analyze", "allan", "--input", csv, "--rate-hz", "200", "--columns", "g1_dps,g9_dps"});
+  auto [c2, m2] =
+      fogrig({"analyze", "allan", "--input", csv, "--rate-hz", "200", "--columns", "g1_dps,g9_dps"});
   EXPECT_EQ(c2, 2) << m2;
   EXPECT_NE(m2.find("--columns g9_dps: no such column"), std::string::npos) << m2;
   auto [c3, m3] = fogrig({"analyze", "allan", "--input", csv, "--rate-hz", "200", "--columns", "status"});

@@ -28,7 +28,8 @@ class Hdf5ExportTest : public ::testing::Test {
     std::filesystem::create_directories(dir_);
     db_ = (dir_ / "run.db").string();
     auto [code, out] = test::run_command(
-        FOGRIG_CLI, {"demo", "--param", "duration_s=30", "--exit", "--port", "0", "--db", db_, "--quiet"}, 120s);
+        FOGRIG_CLI, {"demo", "--param", "duration_s=30", "--exit", "--port", "0", "--db", db_, "--quiet"},
+        120s);
     ASSERT_EQ(code, 0) << out;
   }
   static void TearDownTestSuite() { std::filesystem::remove_all(dir_); }
@@ -41,8 +42,8 @@ class Hdf5ExportTest : public ::testing::Test {
   }
   // The file as h5py reads it.
   static json dump(const std::string& h5) {
-    auto [code, out] = test::run_command(
-        FOGRIG_H5PY_PYTHON, {std::string(FOGRIG_SOURCE_DIR) + "/test/hdf5_dump.py", h5}, 60s);
+    auto [code, out] = test::run_command(FOGRIG_H5PY_PYTHON,
+                                         {std::string(FOGRIG_SOURCE_DIR) + "/test/hdf5_dump.py", h5}, 60s);
     EXPECT_EQ(code, 0) << out;
     return json::parse(out);
   }
@@ -165,8 +166,10 @@ TEST_F(Hdf5ExportTest, BadInputNamesTheProblem) {
   EXPECT_NE(m1.find("--run 7: no such run"), std::string::npos) << m1;
   // A run with no samples: created in the store, nothing recorded.
   const std::string empty_db = path("empty.db");
-  storage::RunStore(empty_db).create_run("noise", json::object(), json::object(), json::object(), nullptr, "test");
-  auto [c2, m2] = fogrig({"export", "--run", "1", "--db", empty_db, "--format", "hdf5", "--out", path("e.h5")});
+  storage::RunStore(empty_db).create_run("noise", json::object(), json::object(), json::object(), nullptr,
+                                         "test");
+  auto [c2, m2] =
+      fogrig({"export", "--run", "1", "--db", empty_db, "--format", "hdf5", "--out", path("e.h5")});
   EXPECT_EQ(c2, 2) << m2;
   EXPECT_NE(m2.find("run 1 has no stored samples to export"), std::string::npos) << m2;
   EXPECT_FALSE(std::filesystem::exists(path("e.h5")));

@@ -17,7 +17,8 @@ TEST_F(ExportH5Test, ServesTheRunsHdf5File) {
   const auto r = get("/api/v1/runs/1/export.h5");
   ASSERT_EQ(r.status, 200) << r.body;
   EXPECT_EQ(r.header("Content-Type"), "application/x-hdf5");
-  EXPECT_NE(r.header("Content-Disposition").find("attachment; filename=\"fogrig-run-1.h5\""), std::string::npos);
+  EXPECT_NE(r.header("Content-Disposition").find("attachment; filename=\"fogrig-run-1.h5\""),
+            std::string::npos);
   ASSERT_GT(r.body.size(), 8u);
   EXPECT_EQ(r.body.substr(0, 8), std::string("\x89HDF\r\n\x1a\n", 8)) << "the HDF5 signature";
 

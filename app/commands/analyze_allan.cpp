@@ -89,6 +89,12 @@ std::vector<RateColumn> pick_columns(const std::string& input, const std::vector
       take(want, true);
     }
   }
+  // In the file's order, whatever the order of --columns.
+  auto position = [&](const RateColumn& c) {
+    return std::find(names.begin(), names.end(), c.name) - names.begin();
+  };
+  std::stable_sort(picked.begin(), picked.end(),
+                   [&](const RateColumn& x, const RateColumn& y) { return position(x) < position(y); });
   for (const auto& n : names) {
     bool kept = false;
     for (const auto& c : picked) kept = kept || c.name == n;

@@ -19,6 +19,8 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <functional>
+#include <future>
 #include <iostream>
 
 #include "app/commands/registry.hpp"
@@ -85,12 +87,11 @@ void write_csv(std::ostream& out, const storage::SampleReader& reader, const sto
         if (st.layout.unit_type == d.storage_type) unit = d.type;
   out << "index," << daq::csv_header(unit) << '\n';
   // Read in slices so a long segment (a 10 h thermal run) never sits in memory whole; each slice
-  // formatted into one buffer (no allocation per row) and written at once.
+  // formatted into one buffer (no allocation per row) on a second thread while the previous
+  // one is written (two buffers, one slice in flight).
   constexpr std::int64_t kSlice = 65536;
   daq::SampleCsvFormatter format(unit);
-  std::string buf;
-  buf.reserve(static_cast<std::size_t>(kSlice) * 128);
-  for (std::int64_t from = seg.first_sample; from <= seg.last_sample; from += kSlice) {
+  auto format_slice = [&](std::int64_t from, std::string& buf) {
     const auto samples = reader.read(run.id, seg.stream, from, std::min(seg.last_sample, from + kSlice - 1));
     buf.clear();
     for (const auto& s : samples) {
@@ -100,7 +101,22 @@ void write_csv(std::ostream& out, const storage::SampleReader& reader, const sto
       buf += ',';
       format.append_row(buf, s);
     }
-    out.write(buf.data(), static_cast<std::streamsize>(buf.size()));
+  };
+  std::string ready, next;
+  ready.reserve(static_cast<std::size_t>(kSlice) * 128);
+  next.reserve(static_cast<std::size_t>(kSlice) * 128);
+  std::int64_t from = seg.first_sample;
+  format_slice(from, ready);
+  while (true) {
+    const std::int64_t after = from + kSlice;
+    std::future<void> pending;
+    if (after <= seg.last_sample)
+      pending = std::async(std::launch::async, format_slice, after, std::ref(next));
+    out.write(ready.data(), static_cast<std::streamsize>(ready.size()));
+    if (!pending.valid()) break;
+    pending.get();
+    std::swap(ready, next);
+    from = after;
   }
 }
 
