@@ -125,8 +125,8 @@ void get_identity_text(ObjectReader& r, const std::string& key, std::string& out
   out = text;
 }
 
-void parse_imu(const json& j, ImuConfig& imu) {
-  ObjectReader r(j, "imu");
+void parse_imu(const json& j, const std::string& path, ImuConfig& imu) {
+  ObjectReader r(j, path);
   const bool has_unit = r.has("unit"), has_type = r.has("type");
   r.get("unit", imu.unit, {"space", "launch-vehicle"});
   r.get("type", imu.type, {"space4", "lv6"});
@@ -260,6 +260,67 @@ void parse_chamber(const json& j, ChamberConfig& c) {
     fail("chamber.max_c", fmt::format("{} must be above chamber.min_c ({})", c.max_c, c.min_c));
 }
 
+// A unit's entry overrides the keys of the `imu` object as given: objects key by key, and the
+// arrays `gyros` and `accels` entry by entry when both have the same length.
+json merge_unit(const json& base, const json& over) {
+  if (!base.is_object() || !over.is_object()) return over;
+  json out = base;
+  for (const auto& [k, v] : over.items()) {
+    const auto it = out.find(k);
+    if (it == out.end()) {
+      out[k] = v;
+    } else if (it->is_object() && v.is_object()) {
+      *it = merge_unit(*it, v);
+    } else if ((k == "gyros" || k == "accels") && it->is_array() && v.is_array() && it->size() == v.size()) {
+      for (std::size_t i = 0; i < v.size(); ++i) (*it)[i] = merge_unit((*it)[i], v[i]);
+    } else {
+      *it = v;
+    }
+  }
+  return out;
+}
+
+constexpr std::size_t kMaxExtraUnits = 31;
+
+void parse_units(const json& j, const json& given_imu, SimConfig& c) {
+  if (!j.is_array()) fail("units", "must be an array of unit objects, got " + detail::type_name(j));
+  if (j.size() > kMaxExtraUnits)
+    fail("units", fmt::format("{} units: at most {} besides imu", j.size(), kMaxExtraUnits));
+  c.units.clear();
+  for (std::size_t i = 0; i < j.size(); ++i) {
+    const std::string path = fmt::format("units[{}]", i);
+    const json& entry = j[i];
+    if (!entry.is_object())
+      fail(path, "must be an object (keys of imu to override), got " + detail::type_name(entry));
+    UnitConfig u;
+    u.imu = SimConfig::defaults().imu;  // the defaults, then imu's keys, then the entry's
+    u.seed = core::channel_seed(c.seed, 1000 + i + 1);
+    json over = entry;
+    if (over.contains("seed")) {
+      const json s = {{"seed", over["seed"]}};
+      ObjectReader sr(s, path);
+      sr.get("seed", u.seed);
+      over.erase("seed");
+    }
+    // A unit of its own: it does not inherit the first unit's serial.
+    if (!over.contains("serial")) over["serial"] = fmt::format("SIM-{:04d}", i + 2);
+    parse_imu(merge_unit(given_imu, over), path, u.imu);
+    if (u.imu.rate_hz != c.imu.rate_hz)
+      fail(path + ".rate_hz",
+           fmt::format("{} Hz differs from imu.rate_hz ({} Hz): the units of a fixture share "
+                       "one clock",
+                       u.imu.rate_hz, c.imu.rate_hz));
+    if (!u.imu.serial.empty()) {
+      if (u.imu.serial == c.imu.serial)
+        fail(path + ".serial", fmt::format("duplicate serial '{}' (also imu.serial)", u.imu.serial));
+      for (std::size_t k = 0; k < c.units.size(); ++k)
+        if (c.units[k].imu.serial == u.imu.serial)
+          fail(path + ".serial", fmt::format("duplicate serial '{}' (also units[{}])", u.imu.serial, k));
+    }
+    c.units.push_back(std::move(u));
+  }
+}
+
 }  // namespace
 
 SimConfig SimConfig::defaults() {
@@ -292,6 +353,18 @@ double SimConfig::surveyed_zero_azimuth_deg() const {
   return turntable.zero_azimuth_deg + turntable.survey_error_arcsec * error_arcsec(rng) / 3600.0;
 }
 
+SimConfig SimConfig::unit_config(std::size_t k) const {
+  if (k >= unit_count())
+    throw std::out_of_range(fmt::format("unit {} of a fixture with {} units", k + 1, unit_count()));
+  SimConfig c = *this;
+  c.units.clear();
+  if (k > 0) {
+    c.seed = units[k - 1].seed;
+    c.imu = units[k - 1].imu;
+  }
+  return c;
+}
+
 SimConfig parse_sim_config(const json& j) {
   SimConfig c = SimConfig::defaults();
   ObjectReader r(j, "");
@@ -312,11 +385,10 @@ SimConfig parse_sim_config(const json& j) {
     mr.get("shield_attenuation", c.magnetic.shield_attenuation, Range{1.0, 1e6});
     mr.finish();
   }
-  if (const json* i = r.child("imu")) {
-    parse_imu(*i, c.imu);
-  } else {
-    parse_imu(json::object(), c.imu);
-  }
+  const json* given_imu = r.child("imu");
+  parse_imu(given_imu != nullptr ? *given_imu : json::object(), "imu", c.imu);
+  if (const json* u = r.child("units"))
+    parse_units(*u, given_imu != nullptr ? *given_imu : json::object(), c);
   if (const json* t = r.child("turntable")) parse_turntable(*t, c.turntable);
   if (const json* ch = r.child("chamber")) parse_chamber(*ch, c.chamber);
   if (const json* ct = r.child("control")) {
@@ -338,94 +410,6 @@ SimConfig load_sim_config_file(const std::string& file) {
     throw SimConfigError("", "sim config file '" + file + "' is not valid JSON: " + e.what());
   }
   return parse_sim_config(j);
-}
-
-json to_json(const SimConfig& c) {
-  json gyros = json::array();
-  for (const GyroConfig& g : c.imu.gyros) {
-    const core::GyroErrorModel& e = g.error;
-    json coeffs = json::object();
-    for (const auto& t : e.thermal.terms) coeffs[fmt::format("c{}{}", t.p, t.q)] = t.coeff_dph;
-    gyros.push_back({{"bias_dph", e.bias_dph},
-                     {"sf_ppm", e.sf_ppm},
-                     {"asym_ppm", e.asym_ppm},
-                     {"nonlin_ppm", e.nonlin_ppm},
-                     {"arw_deg_rth", e.arw_deg_rth},
-                     {"bias_instability_dph", e.bias_instability_dph},
-                     {"rrw_dph_rth", e.rrw_dph_rth},
-                     {"quant_arcsec", e.quant_arcsec},
-                     {"mag_dph_per_ut", e.mag_dph_per_ut},
-                     {"mag_dir_deg", e.mag_dir_deg},
-                     {"mag_axial_dph_per_ut", e.mag_axial_dph_per_ut},
-                     {"temp_offset_c", g.temp_offset_c},
-                     {"thermal",
-                      {{"preset", e.thermal.preset},
-                       {"reference_temp_c", e.thermal.reference_temp_c},
-                       {"coefficients", coeffs}}}});
-  }
-  json accels = json::array();
-  for (const auto& a : c.imu.accels)
-    accels.push_back({{"bias_ug", a.bias_ug}, {"noise_ug_rthz", a.noise_ug_rthz}});
-  const MisalignmentConfig& d = c.imu.misalignment_arcsec;
-  const TurntableConfig& t = c.turntable;
-  return json{
-      {"seed", c.seed},
-      {"site", {{"lat_deg", c.site.lat_deg}, {"lon_deg", c.site.lon_deg}, {"height_m", c.site.height_m}}},
-      {"magnetic",
-       {{"model", c.magnetic.model},
-        {"pole_lat_deg", c.magnetic.pole_lat_deg},
-        {"pole_lon_deg", c.magnetic.pole_lon_deg},
-        {"b0_nt", c.magnetic.b0_nt},
-        {"shield_attenuation", c.magnetic.shield_attenuation}}},
-      {"imu",
-       {{"unit", c.imu.unit},
-        {"type", c.imu.type},
-        {"rate_hz", c.imu.rate_hz},
-        {"baud", c.imu.baud},
-        {"range_dps", c.imu.range_dps},
-        {"noise", c.imu.noise},
-        {"errors", c.imu.errors},
-        {"start_streaming", c.imu.start_streaming},
-        {"serial", c.imu.serial},
-        {"part_number", c.imu.part_number},
-        {"hardware_revision", c.imu.hardware_revision},
-        {"bias_turn_on_sigma_dph", c.imu.bias_turn_on_sigma_dph},
-        {"gyros", gyros},
-        {"accels", accels},
-        {"bit_fail_sensors", c.imu.bit_fail_sensors},
-        {"bit_unit_failure", c.imu.bit_unit_failure},
-        {"line_noise", {{"ber", c.imu.line_noise.ber}, {"drop_byte_rate", c.imu.line_noise.drop_byte_rate}}},
-        {"misalignment_arcsec",
-         {{"d12", d.d12},
-          {"d13", d.d13},
-          {"d21", d.d21},
-          {"d23", d.d23},
-          {"d31", d.d31},
-          {"d32", d.d32},
-          {"d42", d.d42},
-          {"d43", d.d43}}}}},
-      {"turntable",
-       {{"axes", t.axes},
-        {"zero_azimuth_deg", t.zero_azimuth_deg},
-        {"survey_error_arcsec", t.survey_error_arcsec},
-        {"position_noise_arcsec", t.position_noise_arcsec},
-        {"resolution_arcsec", t.resolution_arcsec},
-        {"rate_stability_ppm", t.rate_stability_ppm},
-        {"wobble_arcsec", t.wobble_arcsec},
-        {"axis_nonorthogonality_arcsec", t.axis_nonorthogonality_arcsec},
-        {"level_error_arcsec", t.level_error_arcsec},
-        {"max_rate_dps", t.max_rate_dps},
-        {"max_acc_dps2", t.max_acc_dps2},
-        {"port", t.port}}},
-      {"chamber",
-       {{"air_time_constant_s", c.chamber.air_time_constant_s},
-        {"imu_time_constant_s", c.chamber.imu_time_constant_s},
-        {"ambient_c", c.chamber.ambient_c},
-        {"min_c", c.chamber.min_c},
-        {"max_c", c.chamber.max_c},
-        {"port", c.chamber.port}}},
-      {"control", {{"port", c.control.port}}},
-  };
 }
 
 }  // namespace fogrig::sim

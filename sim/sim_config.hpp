@@ -109,6 +109,13 @@ struct ImuConfig {
   bool launch_vehicle() const { return unit == "launch-vehicle"; }
 };
 
+// One more unit mounted on the fixture (sim config `units[i]`, docs/sim-config.md "Several units"):
+// its own identity, errors, noise and seed; the motion, temperature and field are the fixture's.
+struct UnitConfig {
+  std::uint64_t seed = 0;  // its random streams (default core::channel_seed(seed, 1000 + i + 1))
+  ImuConfig imu;           // `imu` with the entry's keys overriding
+};
+
 struct TurntableConfig {
   int axes = 2;
   double zero_azimuth_deg = 0.0;
@@ -146,6 +153,9 @@ struct SimConfig {
   TurntableConfig turntable;
   ChamberConfig chamber;
   ControlConfig control;
+  // The other units of a batch on the same fixture; the first unit is `imu` (with `seed`). Every
+  // unit has imu.rate_hz (one clock) and a serial of its own.
+  std::vector<UnitConfig> units;
 
   // The default config: every key at its documented default.
   static SimConfig defaults();
@@ -158,6 +168,12 @@ struct SimConfig {
   // turntable.zero_azimuth_deg): the true turntable.zero_azimuth_deg plus an error drawn from
   // N(0, turntable.survey_error_arcsec), reproducible from `seed` (its own noise channel).
   double surveyed_zero_azimuth_deg() const;
+
+  // Units on the fixture: 1 + units.size().
+  std::size_t unit_count() const { return 1 + units.size(); }
+  // Unit k of the batch (0 = imu) as a one-unit config: its imu and seed, everything else (site,
+  // field, table, chamber, ports) this config's, no units. k out of range throws std::out_of_range.
+  SimConfig unit_config(std::size_t k) const;
 };
 
 // Parses and validates a sim config (see the header comment). Throws SimConfigError.

@@ -227,3 +227,72 @@ TEST(SimConfig, SurveyedZeroAzimuthIsTheTruthPlusASeededError) {
       parse_sim_config({{"turntable", {{"zero_azimuth_deg", -12.5}, {"survey_error_arcsec", 0}}}});
   EXPECT_EQ(exact.surveyed_zero_azimuth_deg(), -12.5);
 }
+
+TEST(SimConfig, UnitsOverrideImuKeysAndGetTheirOwnSerialAndSeed) {
+  const json j = json::parse(R"({"seed": 7,
+    "imu": {"serial": "SN-1", "bias_turn_on_sigma_dph": 0.5,
+            "gyros": [{"bias_dph": 0.1}, {}, {}, {}]},
+    "units": [{"serial": "SN-2", "gyros": [{}, {}, {"sf_ppm": 2500}, {}]},
+              {"part_number": "FOG-X", "noise": false, "seed": 99},
+              {}]})");
+  const SimConfig c = parse_sim_config(j);
+  ASSERT_EQ(c.unit_count(), 4u);
+  EXPECT_EQ(c.units[0].imu.serial, "SN-2");
+  // Entry by entry: gyro 1 keeps imu's override, gyro 3 takes the unit's, the rest the defaults.
+  EXPECT_DOUBLE_EQ(c.units[0].imu.gyros[0].error.bias_dph, 0.1);
+  EXPECT_DOUBLE_EQ(c.units[0].imu.gyros[2].error.sf_ppm, 2500.0);
+  EXPECT_DOUBLE_EQ(c.units[0].imu.gyros[1].error.sf_ppm, c.imu.gyros[1].error.sf_ppm);
+  EXPECT_DOUBLE_EQ(c.units[0].imu.bias_turn_on_sigma_dph, 0.5);  // inherited
+  EXPECT_DOUBLE_EQ(c.imu.gyros[2].error.sf_ppm, 310.0);          // the first unit untouched
+  EXPECT_EQ(c.units[1].imu.part_number, "FOG-X");
+  EXPECT_EQ(c.units[1].imu.serial, "SIM-0003");  // not the first unit's
+  EXPECT_EQ(c.units[1].imu.gyros[0].error.arw_deg_rth, 0.0);
+  EXPECT_EQ(c.units[1].seed, 99u);
+  EXPECT_EQ(c.units[2].imu.serial, "SIM-0004");
+  // Derived seeds: distinct per unit, from the top-level seed.
+  EXPECT_NE(c.units[0].seed, c.seed);
+  EXPECT_NE(c.units[0].seed, c.units[2].seed);
+  EXPECT_EQ(parse_sim_config(j).units[2].seed, c.units[2].seed);
+  // unit_config(k): a one-unit config of that unit, on the same fixture.
+  const SimConfig u1 = c.unit_config(1);
+  EXPECT_EQ(u1.imu.serial, "SN-2");
+  EXPECT_EQ(u1.seed, c.units[0].seed);
+  EXPECT_TRUE(u1.units.empty());
+  EXPECT_EQ(c.unit_config(0).imu.serial, "SN-1");
+  EXPECT_EQ(c.unit_config(0).seed, 7u);
+  EXPECT_THROW(c.unit_config(4), std::out_of_range);
+}
+
+TEST(SimConfig, UnitsResolveInToJsonAndRoundTrip) {
+  const json j = json::parse(R"({"units": [{"serial": "B-2", "gyros": [{}, {"bias_dph": 1.5}, {}, {}]}]})");
+  const SimConfig c = parse_sim_config(j);
+  const json resolved = to_json(c);
+  ASSERT_EQ(resolved["units"].size(), 1u);
+  const json& u = resolved["units"][0];
+  EXPECT_EQ(u["serial"], "B-2");
+  EXPECT_TRUE(u.contains("seed"));
+  EXPECT_DOUBLE_EQ(u["gyros"][1]["bias_dph"].get<double>(), 1.5);
+  EXPECT_FALSE(u["gyros"][0]["thermal"]["coefficients"].empty());  // every key resolved
+  EXPECT_EQ(to_json(parse_sim_config(resolved)), resolved);
+  EXPECT_TRUE(to_json(SimConfig::defaults())["units"].empty());
+}
+
+TEST(SimConfig, UnitErrorsNameTheirPath) {
+  EXPECT_EQ(error_of(json::parse(R"({"units": [{}, {"gyros": [{}, {}, {"bias_dpx": 1}, {}]}]})")),
+            "units[1].gyros[2].bias_dpx: unknown key");
+  EXPECT_EQ(error_of(json::parse(R"({"units": [{"colour": "red"}]})")), "units[0].colour: unknown key");
+  EXPECT_EQ(error_of(json::parse(R"({"units": {"serial": "X"}})")),
+            "units: must be an array of unit objects, got an object");
+  EXPECT_EQ(error_of(json::parse(R"({"units": [3]})")),
+            "units[0]: must be an object (keys of imu to override), got a number");
+  EXPECT_EQ(error_of(json::parse(R"({"units": [{"serial": "SIM-0001"}]})")),
+            "units[0].serial: duplicate serial 'SIM-0001' (also imu.serial)");
+  EXPECT_EQ(error_of(json::parse(R"({"units": [{"serial": "A"}, {"serial": "A"}]})")),
+            "units[1].serial: duplicate serial 'A' (also units[0])");
+  EXPECT_EQ(error_of(json::parse(R"({"units": [{"rate_hz": 100}]})")),
+            "units[0].rate_hz: 100 Hz differs from imu.rate_hz (200 Hz): the units of a fixture share one "
+            "clock");
+  EXPECT_EQ(error_of(json::parse(R"({"units": [{"seed": -1}]})")).rfind("units[0].seed: ", 0), 0u);
+  EXPECT_EQ(error_of(json::parse(R"({"units": [{"gyros": [{}, {}]}]})")),
+            "units[0].gyros: must have 4 entries (gyros 1..4), got 2");
+}
