@@ -307,7 +307,8 @@ void ImuEmulator::produce(std::int64_t samples, bool reader) {
     block_count_ = 0;
     if (!reader) {
       ++no_reader;
-    } else if (!speed_.max && pending_.size() - pending_pos_ + frame_size_ > options_.max_pending_bytes) {
+    } else if ((!speed_.max || drop_when_full_) &&
+               pending_.size() - pending_pos_ + frame_size_ > options_.max_pending_bytes) {
       ++overrun;
     } else if (lv_) {
       queue_item(daq::encode_lv_frame(f), true);
@@ -356,6 +357,10 @@ void ImuEmulator::flush_pending() {
 }
 
 void ImuEmulator::run() {
+  if (options_.clock != nullptr && options_.follower >= 0) {
+    run_follower();
+    return;
+  }
   const double period_s = world_.sample_period_s();
   Clock::time_point t_start = Clock::now();
   std::int64_t n_start = world_.samples();
@@ -386,8 +391,16 @@ void ImuEmulator::run() {
         wait(reader && pending_pos_ < pending_.size() ? (POLLOUT | POLLIN) : 0, kIdleWaitS);
         continue;
       }
-      if (pending_pos_ == pending_.size())
-        produce(std::int64_t{options_.max_batch_frames} * decimation_, true);
+      if (pending_pos_ == pending_.size()) {
+        std::int64_t batch = std::int64_t{options_.max_batch_frames} * decimation_;
+        // Several units: not beyond what the slowest follower's reader allows (unit_clock.hpp).
+        if (options_.clock != nullptr) batch = std::min(batch, options_.clock->limit() - world_.samples());
+        if (batch <= 0) {
+          wait(POLLIN, 0.001);
+          continue;
+        }
+        produce(batch, true);
+      }
       flush_pending();
       if (pending_pos_ < pending_.size()) wait(POLLOUT | POLLIN, kMaxWaitS);
       continue;

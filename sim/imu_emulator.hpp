@@ -47,6 +47,7 @@
 #include "daq/fog_frame.hpp"
 #include "sim/pty.hpp"
 #include "sim/speed.hpp"
+#include "sim/unit_clock.hpp"
 #include "sim/unit_commands.hpp"
 #include "sim/world.hpp"
 
@@ -80,6 +81,11 @@ struct ImuEmulatorOptions {
   std::string record_path;                    // "" = none; else every byte written is appended
   std::size_t max_pending_bytes = 64 * 1024;  // paced mode: the queue beyond the pty buffer
   int max_batch_frames = 64;                  // max speed: frames generated per write
+  // Several units on one fixture (sim/unit_clock.hpp): the leader (follower < 0) makes no sample
+  // beyond clock->limit() at max speed; follower k (≥ 0) emits the samples the leader published,
+  // never ahead of it, and holds it while its reader takes its frames. nullptr: one unit alone.
+  UnitClock* clock = nullptr;
+  int follower = -1;
 };
 
 class ImuEmulator {
@@ -126,9 +132,13 @@ class ImuEmulator {
   ImuEmulatorStats stats() const;
   // The shared sim clock: world samples so far (t = samples·T0).
   std::int64_t samples() const { return world_.samples(); }
+  // This unit's config (its world's: imu is this unit).
+  const SimConfig& config() const { return world_.config(); }
 
  private:
   void run();
+  void run_follower();                           // imu_follower.cpp
+  void skip(std::int64_t samples, bool reader);  // samples the unit never made: frames dropped
   void handle_commands();
   void discard_commands();  // the cable is pulled: what the host sends is lost
   void restart_unit();      // power cycle (streaming thread)
@@ -172,6 +182,7 @@ class ImuEmulator {
   std::uint16_t out_counter_ = 0;
   std::uint16_t bit_counter_ = 0;
   std::int64_t boot_samples_ = 0;  // world samples still to pass silently (booting)
+  bool drop_when_full_ = false;    // a follower that does not hold the clock: drop, never wait
   int bit_requests_ = 0;           // ?BIT received, reply not yet queued
   std::vector<std::uint8_t> pending_;
   std::size_t pending_pos_ = 0;

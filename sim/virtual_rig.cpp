@@ -1,6 +1,7 @@
 #include "sim/virtual_rig.hpp"
 
 #include <fmt/format.h>
+#include <fmt/ranges.h>
 
 #include <cmath>
 #include <set>
@@ -188,20 +189,46 @@ VirtualRig::VirtualRig(SimConfig config, VirtualRigOptions options)
   WorldState s = world_.state();
   pre_sample(0.0, s);
   world_.set_state(s);
-  world_.set_pre_sample_hook([this](std::int64_t, double t_s, WorldState& st) { pre_sample(t_s, st); });
+  const std::size_t followers = c.units.size();
+  if (followers > 0) clock_ = std::make_unique<UnitClock>(followers);
+  world_.set_pre_sample_hook([this](std::int64_t n, double t_s, WorldState& st) {
+    pre_sample(t_s, st);
+    if (clock_) clock_->publish(n, st);  // the other units' sample n sees this state
+  });
 
   ImuEmulatorOptions imu;
   imu.record_path = std::move(options.record_path);
+  imu.clock = clock_.get();
   imu_ = std::make_unique<ImuEmulator>(world_, std::move(imu));
+  for (std::size_t k = 1; k <= followers; ++k) {
+    auto w = std::make_unique<World>(c.unit_config(k));
+    w->set_state(s);
+    w->set_pre_sample_hook(
+        [clock = clock_.get()](std::int64_t n, double, WorldState& st) { st = clock->state(n); });
+    ImuEmulatorOptions fo;
+    fo.clock = clock_.get();
+    fo.follower = static_cast<int>(k - 1);
+    followers_.push_back(std::make_unique<ImuEmulator>(*w, std::move(fo)));
+    follower_worlds_.push_back(std::move(w));
+  }
 }
 
 VirtualRig::~VirtualRig() { stop(); }
 
-void VirtualRig::start(Speed speed) { imu_->start(speed); }
+void VirtualRig::start(Speed speed) {
+  for (auto& f : followers_) f->start(speed);
+  imu_->start(speed);
+}
+
+void VirtualRig::set_speed(Speed speed) {
+  imu_->set_speed(speed);
+  for (auto& f : followers_) f->set_speed(speed);
+}
 
 void VirtualRig::stop() {
   if (stopped_.exchange(true)) return;
   if (imu_) imu_->stop();  // the clock stops: no more pre-sample calls
+  for (auto& f : followers_) f->stop();
   if (control_) control_->stop();
   if (turntable_) turntable_->stop();
   io_->stop();
@@ -220,7 +247,17 @@ void VirtualRig::pre_sample(double t_s, WorldState& s) {
 }
 
 json VirtualRig::endpoints() const {
+  json units = json::array();
+  for (std::size_t k = 0; k < unit_count(); ++k) {
+    const ImuConfig& u = unit(k).config().imu;
+    units.push_back({{"device", unit(k).device()},
+                     {"baud", unit(k).baud()},
+                     {"serial", u.serial},
+                     {"type", u.type},
+                     {"rate_hz", u.rate_hz}});
+  }
   return json{{"imu", {{"device", imu_->device()}, {"baud", imu_->baud()}}},
+              {"units", units},
               {"turntable", {{"host", kHost}, {"port", turntable_->port()}}},
               {"turntable_serial", {{"device", turntable_serial_}, {"baud", kTurntableSerialBaud}}},
               {"chamber", {{"host", kHost}, {"port", chamber_->port()}}},
@@ -277,12 +314,14 @@ json VirtualRig::op_shield(const json& r) {
 }
 
 json VirtualRig::op_cable(const json& r) {
-  only_keys(r, "cable", {"device", "connected"});
+  only_keys(r, "cable", {"device", "connected", "unit_index", "unit_serial"});
   const Device d = need_device(r, "cable");
   const bool connected = need_bool(r, "cable", "connected");
+  if (d != Device::imu && (r.contains("unit_index") || r.contains("unit_serial")))
+    throw ControlError("cable: unit_index, unit_serial: only with device \"imu\"");
   switch (d) {
     case Device::imu:
-      imu_->set_cable_connected(connected);
+      for (const std::size_t k : target_units(r, "cable")) unit(k).set_cable_connected(connected);
       break;
     case Device::turntable:
       turntable_->set_cable_connected(connected);
@@ -300,11 +339,13 @@ json VirtualRig::op_cable(const json& r) {
 }
 
 json VirtualRig::op_power_cycle(const json& r) {
-  only_keys(r, "power_cycle", {"device"});
+  only_keys(r, "power_cycle", {"device", "unit_index", "unit_serial"});
   const Device d = need_device(r, "power_cycle");
+  if (d != Device::imu && (r.contains("unit_index") || r.contains("unit_serial")))
+    throw ControlError("power_cycle: unit_index, unit_serial: only with device \"imu\"");
   switch (d) {
     case Device::imu:
-      imu_->power_cycle();
+      for (const std::size_t k : target_units(r, "power_cycle")) unit(k).power_cycle();
       break;
     case Device::turntable:
       turntable_->power_cycle();
@@ -404,10 +445,12 @@ json VirtualRig::op_fault(const json& r) {
     }
   } else {
     // The IMU's built-in test result (docs/protocols/imu.md): what its next BIT replies report.
-    const bool lv = world_.config().imu.launch_vehicle();
+    const std::vector<std::size_t> targets = target_units(r, what);
+    const SimConfig& uc = unit(targets.front()).config();
+    const bool lv = uc.imu.launch_vehicle();
     const int sensors = lv ? 6 : 4;
     if (kind == "bit_failure") {
-      only_keys(r, what, {"device", "kind", "sensors", "unit"});
+      only_keys(r, what, {"device", "kind", "sensors", "unit", "unit_index", "unit_serial"});
       std::uint16_t failed = 0;
       json list = json::array();
       if (r.contains("sensors")) {
@@ -416,7 +459,7 @@ json VirtualRig::op_fault(const json& r) {
         for (const auto& v : r.at("sensors")) {
           if (!v.is_number_integer() || v.get<int>() < 1 || v.get<int>() > sensors)
             throw ControlError(fmt::format("{}: sensors: {} is not a sensor of the {} unit (1..{})", what,
-                                           v.dump(), world_.config().imu.unit, sensors));
+                                           v.dump(), uc.imu.unit, sensors));
           failed = static_cast<std::uint16_t>(failed | (1u << (v.get<int>() - 1)));
           list.push_back(v);
         }
@@ -425,24 +468,26 @@ json VirtualRig::op_fault(const json& r) {
       if (unit) failed = static_cast<std::uint16_t>(failed | daq::kBitUnitFailure);
       if (failed == 0)
         throw ControlError(fmt::format("{}: give sensors (1..{}) or unit: true", what, sensors));
-      imu_->set_bit_failures(failed);
+      for (const std::size_t k : targets) this->unit(k).set_bit_failures(failed);
       reply["sensors"] = list;
       reply["unit"] = unit;
     } else if (kind == "line_noise") {
       // Bit errors and dropped bytes on the serial line (the bytes the unit writes).
-      only_keys(r, what, {"device", "kind", "ber", "drop_byte_rate"});
+      only_keys(r, what, {"device", "kind", "ber", "drop_byte_rate", "unit_index", "unit_serial"});
       if (!r.contains("ber") && !r.contains("drop_byte_rate"))
         throw ControlError(fmt::format("{}: give ber and/or drop_byte_rate (0..0.5)", what));
       LineNoiseConfig noise;
       noise.ber = number_or(r, what, "ber", 0.0, 0.0, 0.5);
       noise.drop_byte_rate = number_or(r, what, "drop_byte_rate", 0.0, 0.0, 0.5);
-      imu_->set_line_noise(noise);
+      for (const std::size_t k : targets) unit(k).set_line_noise(noise);
       reply["ber"] = noise.ber;
       reply["drop_byte_rate"] = noise.drop_byte_rate;
     } else if (kind == "clear") {
-      only_keys(r, what, {"device", "kind"});
-      imu_->set_bit_failures(0);
-      imu_->set_line_noise({});
+      only_keys(r, what, {"device", "kind", "unit_index", "unit_serial"});
+      for (const std::size_t k : targets) {
+        unit(k).set_bit_failures(0);
+        unit(k).set_line_noise({});
+      }
     } else {
       throw ControlError(
           fmt::format("fault: kind: \"{}\" is not an imu fault (bit_failure, line_noise, clear)", kind));
@@ -490,41 +535,80 @@ json VirtualRig::state() const {
   chamber["reply_delay_s"] = chamber_->reply_delay_s();
   chamber["requests"] = chamber_->requests_served();
 
-  const ImuEmulatorStats st = imu_->stats();
-  const LineNoiseConfig noise = imu_->line_noise();
   const FixtureSetup setup = this->setup();
   const double theta1 = truth.position_deg[0];
+  json units = json::array();
+  for (std::size_t k = 0; k < unit_count(); ++k) units.push_back(unit_state(k));
   return {{"sim_time_s", world_.time_s()},
           {"samples", world_.samples()},
           {"setup", to_string(setup)},
           {"shield", ws.shielded},
           {"azimuth_deg", fixture_azimuth_deg(theta1, c.turntable.zero_azimuth_deg)},
-          {"imu",
-           {{"device", imu_->device()},
-            {"serial", c.imu.serial},
-            {"part_number", c.imu.part_number},
-            {"hardware_revision", c.imu.hardware_revision},
-            {"power_cycles", imu_->power_cycles()},
-            {"turn_on_bias_dph", world_.turn_on_bias_dph()},
-            {"temp_c", ws.temp_c},
-            {"temp_rate_c_per_min", ws.temp_rate_c_per_s * 60.0},
-            {"streaming", st.streaming},
-            {"output_rate_hz", st.output_rate_hz},
-            {"reader_connected", st.reader_connected},
-            {"frames_written", st.frames_written},
-            {"frames_dropped", st.frames_dropped_no_reader + st.frames_dropped_overrun},
-            {"line_noise",
-             {{"ber", noise.ber},
-              {"drop_byte_rate", noise.drop_byte_rate},
-              {"bits_flipped", st.line_bits_flipped},
-              {"bytes_dropped", st.line_bytes_dropped},
-              {"frames_hit", st.line_frames_hit}}}}},
+          {"imu", units[0]},
+          {"units", units},
           {"turntable", {{"axes", axes}, {"reply_delay_s", turntable_->reply_delay()}}},
           {"chamber", chamber},
           {"cables",
            {{"imu", imu_->cable_connected()},
             {"turntable", turntable_->cable_connected()},
             {"chamber", chamber_cable}}}};
+}
+
+json VirtualRig::unit_state(std::size_t k) const {
+  const ImuEmulator& u = unit(k);
+  const World& w = unit_world(k);
+  const ImuConfig& imu = u.config().imu;
+  const WorldState ws = w.state();
+  const ImuEmulatorStats st = u.stats();
+  const LineNoiseConfig noise = u.line_noise();
+  return {{"unit_index", k + 1},
+          {"device", u.device()},
+          {"serial", imu.serial},
+          {"part_number", imu.part_number},
+          {"hardware_revision", imu.hardware_revision},
+          {"samples", w.samples()},
+          {"power_cycles", u.power_cycles()},
+          {"turn_on_bias_dph", w.turn_on_bias_dph()},
+          {"temp_c", ws.temp_c},
+          {"temp_rate_c_per_min", ws.temp_rate_c_per_s * 60.0},
+          {"streaming", st.streaming},
+          {"output_rate_hz", st.output_rate_hz},
+          {"reader_connected", st.reader_connected},
+          {"cable", u.cable_connected()},
+          {"frames_written", st.frames_written},
+          {"frames_dropped", st.frames_dropped_no_reader + st.frames_dropped_overrun},
+          {"line_noise",
+           {{"ber", noise.ber},
+            {"drop_byte_rate", noise.drop_byte_rate},
+            {"bits_flipped", st.line_bits_flipped},
+            {"bytes_dropped", st.line_bytes_dropped},
+            {"frames_hit", st.line_frames_hit}}}};
+}
+
+std::vector<std::size_t> VirtualRig::target_units(const json& r, const std::string& what) const {
+  const bool by_index = r.contains("unit_index"), by_serial = r.contains("unit_serial");
+  if (by_index && by_serial)
+    throw ControlError(fmt::format("{}: give unit_index or unit_serial, not both", what));
+  if (by_index) {
+    const int i = need_int(r, what, "unit_index");
+    if (i < 1 || static_cast<std::size_t>(i) > unit_count())
+      throw ControlError(
+          fmt::format("{}: unit_index: {} is not a unit on the fixture (1..{})", what, i, unit_count()));
+    return {static_cast<std::size_t>(i - 1)};
+  }
+  if (by_serial) {
+    const std::string serial = need_string(r, what, "unit_serial");
+    std::vector<std::string> known;
+    for (std::size_t k = 0; k < unit_count(); ++k) {
+      if (!serial.empty() && unit(k).config().imu.serial == serial) return {k};
+      known.push_back(unit(k).config().imu.serial);
+    }
+    throw ControlError(fmt::format("{}: unit_serial: no unit '{}' on the fixture (units: {})", what, serial,
+                                   fmt::join(known, ", ")));
+  }
+  std::vector<std::size_t> all(unit_count());
+  for (std::size_t k = 0; k < all.size(); ++k) all[k] = k;
+  return all;
 }
 
 }  // namespace fogrig::sim

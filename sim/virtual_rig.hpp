@@ -13,7 +13,14 @@
 // at --speed max a 10 h thermal test takes as long as the reader needs for its samples. (At max
 // speed with nobody reading the IMU the clock stands still — and so do table and chamber.)
 //
-// Lifetime: construction opens the pty, binds every port (config ports; 0 or
+// Several units (sim config `units`, docs/sim-config.md "Several units"): every unit has its own
+// World (errors, noise, seed), ImuEmulator and pty, on one clock (sim/unit_clock.hpp): the first
+// unit's World is the sim clock and steps the table and chamber; the others emit the sample of
+// the same index with the same attitude, rate, temperature and field. imu()/world() are the
+// first unit; unit(k) any. Control ops on the IMU take an optional "unit" (1-based index or
+// serial; omitted: every unit).
+//
+// Lifetime: construction opens the ptys, binds every port (config ports; 0 or
 // VirtualRigOptions::free_ports = a free one) and serves the turntable, chamber and control
 // endpoints at once, at sim time 0 — endpoints() is valid and connectable right after it.
 // start(speed) starts the IMU stream, i.e. the clock. stop() (also the destructor) ends it all.
@@ -28,6 +35,7 @@
 #include <nlohmann/json.hpp>
 #include <string>
 #include <thread>
+#include <vector>
 
 #include "sim/chamber_emulator.hpp"
 #include "sim/control_server.hpp"
@@ -36,6 +44,7 @@
 #include "sim/sim_config.hpp"
 #include "sim/speed.hpp"
 #include "sim/turntable_emulator.hpp"
+#include "sim/unit_clock.hpp"
 #include "sim/world.hpp"
 
 namespace fogrig::sim {
@@ -59,13 +68,15 @@ class VirtualRig {
   void start(Speed speed);
   void stop();
   // The IMU's pace — the sim clock's — from now on (see ImuEmulator::set_speed).
-  void set_speed(Speed speed) { imu_->set_speed(speed); }
+  void set_speed(Speed speed);
 
   // {"imu": {"device": "/dev/pts/N", "baud": 921600},
   //  "turntable": {"host": "127.0.0.1", "port": P},
   //  "turntable_serial": {"device": "/dev/pts/M", "baud": 115200},  (the same controller on a pty)
   //  "chamber": {"host": "127.0.0.1", "port": P},
-  //  "control": {"host": "127.0.0.1", "port": P}} — the first stdout line of `fogrig sim`.
+  //  "control": {"host": "127.0.0.1", "port": P},
+  //  "units": [{"device", "baud", "serial", "type", "rate_hz"}, …]} (every unit, the first = "imu")
+  //  — the first stdout line of `fogrig sim`.
   nlohmann::json endpoints() const;
 
   // A control request executed in process, exactly as the control endpoint does it (without the
@@ -85,6 +96,11 @@ class VirtualRig {
   const World& world() const { return world_; }
   ImuEmulator& imu() { return *imu_; }
   const ImuEmulator& imu() const { return *imu_; }
+  // Units on the fixture (1 + sim config units); unit 0 is imu().
+  std::size_t unit_count() const { return 1 + followers_.size(); }
+  ImuEmulator& unit(std::size_t k) { return k == 0 ? *imu_ : *followers_.at(k - 1); }
+  const ImuEmulator& unit(std::size_t k) const { return k == 0 ? *imu_ : *followers_.at(k - 1); }
+  const World& unit_world(std::size_t k) const { return k == 0 ? world_ : *follower_worlds_.at(k - 1); }
   TurntableEmulator& turntable() { return *turntable_; }
   ChamberEmulator& chamber() { return *chamber_; }
   ControlServer& control_server() { return *control_; }
@@ -102,13 +118,20 @@ class VirtualRig {
   nlohmann::json op_power_cycle(const nlohmann::json& r);
   nlohmann::json op_interlock(const nlohmann::json& r);
   nlohmann::json op_fault(const nlohmann::json& r);
+  nlohmann::json op_imu_fault(const nlohmann::json& r, const std::string& kind, const std::string& what);
+  // The units an IMU op names ("unit": 1-based index or serial), or all of them.
+  std::vector<std::size_t> target_units(const nlohmann::json& r, const std::string& what) const;
+  nlohmann::json unit_state(std::size_t k) const;
 
   World world_;
   std::array<core::Mat3, 3> faces_;
   std::atomic<int> setup_{0};
   std::unique_ptr<boost::asio::io_context> io_;
   std::thread io_thread_;
+  std::unique_ptr<UnitClock> clock_;  // with several units
+  std::vector<std::unique_ptr<World>> follower_worlds_;
   std::unique_ptr<ImuEmulator> imu_;
+  std::vector<std::unique_ptr<ImuEmulator>> followers_;
   std::unique_ptr<TurntableEmulator> turntable_;
   std::string turntable_serial_;  // slave path of the turntable's serial pty
   std::unique_ptr<ChamberEmulator> chamber_;

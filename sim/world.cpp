@@ -183,6 +183,11 @@ WorldSample World::step() {
   return out;
 }
 
+void World::skip_samples(std::int64_t k) {
+  std::lock_guard lock(mutex_);
+  samples_.store(samples_.load(std::memory_order_relaxed) + k, std::memory_order_release);
+}
+
 void World::to_lv_frame(WorldSample& s) {
   daq::FogFrame& f = s.frame;
   f.unit = daq::UnitType::launch_vehicle;

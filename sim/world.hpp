@@ -92,6 +92,9 @@ class World {
   // Computes sample n at the current state, then advances the state by T0 (attitude by the
   // rotation rate, temperature by its rate) and n by one.
   WorldSample step();
+  // Advances the clock by k samples without computing them (a unit that missed them: its noise
+  // generators do not advance). Called by the stepping thread only.
+  void skip_samples(std::int64_t k);
 
   // Power-up of the unit: draws each gyro's turn-on bias, N(0, imu.bias_turn_on_sigma_dph²)
   // °/h, added to its bias_dph from the next sample (all 0 when the σ is 0). The constructor is
