@@ -29,8 +29,8 @@ namespace fogrig::sim {
 
 class UnitClock {
  public:
-  static constexpr std::int64_t kWindow = 2048;   // samples a held follower may lag the leader
-  static constexpr std::int64_t kHistory = 8192;  // samples of state kept for the followers
+  static constexpr std::int64_t kWindow = 128;    // samples a held follower may lag the leader
+  static constexpr std::int64_t kHistory = 4096;  // samples of state kept for the followers
   static constexpr double kStallS = 1.0;          // a reader idle this long no longer holds the world
   static constexpr std::int64_t kNoHold = std::numeric_limits<std::int64_t>::max();
 

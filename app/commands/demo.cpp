@@ -14,6 +14,7 @@
 #include <iostream>
 #include <thread>
 
+#include "app/commands/demo_acceptance.hpp"
 #include "app/commands/registry.hpp"
 #include "app/runtime/daemon.hpp"
 #include "app/runtime/signals.hpp"
@@ -226,7 +227,10 @@ int run_demo(const DemoOptions& o) {
   json params;
   double planned_s = 0;  // the expanded plan's rig time (a built-in procedure)
   std::optional<procedures::Plan> user_plan;
-  if (!o.plan.empty()) {
+  std::optional<DemoAcceptance> acceptance;  // --procedure acceptance: a mode, not a procedure
+  if (o.procedure == "acceptance" && o.plan.empty() && o.resume == 0) {
+    acceptance = DemoAcceptance::prepare(o.params, config);
+  } else if (!o.plan.empty()) {
     if (o.resume != 0) throw CommandError("--plan and --resume: give one of them");
     if (!o.params.empty()) throw CommandError("--param: not with --plan (the plan is explicit)");
     try {
@@ -281,6 +285,19 @@ int run_demo(const DemoOptions& o) {
   d.imu_device = endpoints["imu"]["device"].get<std::string>();
   d.imu_baud = endpoints["imu"].value("baud", 921600u);
   d.imu_rate_hz = config.imu.rate_hz;
+  if (rig.unit_count() > 1) {  // a batch on the fixture: the daemon records every unit in each run
+    for (std::size_t k = 0; k < rig.unit_count(); ++k) {
+      const json& u = endpoints["units"][k];
+      UnitOptions unit;
+      const std::string serial = u.value("serial", std::string());
+      unit.name = serial.empty() ? fmt::format("u{}", k + 1) : serial;
+      unit.device = u["device"].get<std::string>();
+      unit.baud = u.value("baud", 921600u);
+      unit.type = u.value("type", std::string("auto"));
+      unit.rate_hz = u.value("rate_hz", 0.0);
+      d.units.push_back(unit);
+    }
+  }
   d.http_port = o.port;
   d.sim_config = rig.truth();
   // The rig as its survey knows it, never the truth: the site, and ψ0 with the survey error
@@ -335,6 +352,16 @@ int run_demo(const DemoOptions& o) {
   VirtualOperator virtual_operator(daemon.engine(), vo);
   Pacer pacer(rig, daemon.engine(), speed);
 
+  if (acceptance) {
+    if (!vo.perform) throw CommandError("--procedure acceptance: the virtual rig has no control endpoint");
+    const int rc = acceptance->run(daemon, vo.perform, o.db, signals, std::cout);
+    if (!o.exit_after && !signals.triggered()) {
+      if (!daemon.url().empty()) std::cout << fmt::format("API: {}/api/v1/units\n", daemon.url());
+      std::cout << "serving; Ctrl-C to stop\n" << std::flush;
+      signals.wait();
+    }
+    return rc;
+  }
   const auto t0 = std::chrono::steady_clock::now();
   std::int64_t run = 0;
   if (o.resume != 0) {
@@ -418,7 +445,10 @@ FOGRIG_COMMAND(
     "demo", "Run a procedure on the virtual rig with the daemon, print a summary, serve the API",
     [](CLI::App& sub) -> CommandAction {
       auto o = std::make_shared<DemoOptions>();
-      sub.add_option("--procedure", o->procedure, "procedure to run")->capture_default_str();
+      sub.add_option("--procedure", o->procedure,
+                     "procedure to run, or 'acceptance' (--param spec=FILE: the sheet's procedures, then "
+                     "each unit's acceptance; docs/acceptance.md)")
+          ->capture_default_str();
       sub.add_option("--param", o->params, "procedure parameter name=value (repeatable)");
       sub.add_option("--speed", o->speed, "max, or a factor of real time (1 = real time)")
           ->capture_default_str();
