@@ -142,8 +142,8 @@ TEST(MultiUnit, AUnitNobodyReadsDoesNotStallTheWorld) {
   const int stuck = ::open(rig.unit(3).device().c_str(), O_RDWR | O_NOCTTY | O_NONBLOCK);
   ASSERT_GE(stuck, 0);
   rig.start(Speed::maximum());
-  ASSERT_TRUE(eventually([&] { return rig.samples_emitted() > 20 * UnitClock::kWindow; }, 30s))
-      << rig.samples_emitted();
+  // Beyond what the stuck unit's pty and queue (64 KiB) hold, after its UnitClock::kStallS.
+  ASSERT_TRUE(eventually([&] { return rig.samples_emitted() > 20000; }, 30s)) << rig.samples_emitted();
   const json s = rig.state();
   EXPECT_GT(s["units"][2]["frames_dropped"].get<std::int64_t>(), 0);  // no reader
   EXPECT_GT(s["units"][3]["frames_dropped"].get<std::int64_t>(), 0);  // a reader that reads nothing
