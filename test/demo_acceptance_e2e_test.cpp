@@ -1,0 +1,176 @@
+// End to end through the CLI: `fogrig demo --procedure acceptance` with a batch of four units on
+// one virtual fixture (sim config `units`): every run records all four serials, each unit gets
+// its own acceptance from its own runs — the unit with a gyro's scale factor beyond the sheet's
+// limit fails naming that requirement, the others pass — certificates in three formats, and the
+// API lists the four units. A small sheet (test/data/batch-acceptance-sheet.json) and short
+// procedures keep it to seconds.
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+#include <regex>
+#include <set>
+
+#include "storage/acceptance_store.hpp"
+#include "storage/sample_store.hpp"
+#include "storage/unit_store.hpp"
+#include "test/child_process.hpp"
+#include "web/client.hpp"
+
+namespace fogrig {
+namespace {
+
+using nlohmann::json;
+using namespace std::chrono_literals;
+
+class DemoAcceptanceTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = std::filesystem::temp_directory_path() /
+           ("fogrig_demo_acceptance_e2e_" + std::to_string(::getpid()) + "_" +
+            ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    std::filesystem::remove_all(dir_);
+    std::filesystem::create_directories(dir_ / "certs");
+    db_ = (dir_ / "batch.db").string();
+    sim_config_ = (dir_ / "batch.json").string();
+    // SIM-0003's gyro 2 has a scale-factor error of 3000 ppm; the sheet allows ±1000.
+    std::ofstream(sim_config_) << R"({"units": [{"serial": "SIM-0002"},
+        {"serial": "SIM-0003", "gyros": [{}, {"sf_ppm": 3000}, {}, {}]}, {"serial": "SIM-0004"}]})";
+  }
+  void TearDown() override { std::filesystem::remove_all(dir_); }
+
+  std::vector<std::string> demo_args(std::vector<std::string> extra) const {
+    std::vector<std::string> a = {"demo",
+                                  "--procedure",
+                                  "acceptance",
+                                  "--param",
+                                  "spec=" + sheet_,
+                                  "--param",
+                                  "multiposition.positions=4",
+                                  "--param",
+                                  "multiposition.dwell_s=20",
+                                  "--param",
+                                  "rate-ladder.rates_dps=2,10",
+                                  "--param",
+                                  "rate-ladder.dwell_s=10",
+                                  "--sim-config",
+                                  sim_config_,
+                                  "--db",
+                                  db_,
+                                  "--port",
+                                  "0",
+                                  "--quiet"};
+    a.insert(a.end(), extra.begin(), extra.end());
+    return a;
+  }
+
+  std::filesystem::path dir_;
+  std::string db_, sim_config_;
+  std::string sheet_ =
+      (std::filesystem::path(FOGRIG_SOURCE_DIR) / "test" / "data" / "batch-acceptance-sheet.json").string();
+};
+
+TEST_F(DemoAcceptanceTest, ABatchOfFourUnitsGivesFourAcceptances) {
+  const std::string key = (dir_ / "station.pem").string();
+  auto [kc, kout] = test::run_command(FOGRIG_CLI, {"keygen", "--out", key}, 30s);
+  ASSERT_EQ(kc, 0) << kout;
+
+  test::ChildProcess demo(
+      FOGRIG_CLI, demo_args({"--param", "key=" + key, "--param", "out=" + (dir_ / "certs").string()}));
+  std::string out, url;
+  const std::regex api(R"(API (http://127\.0\.0\.1:[0-9]+))");
+  const auto deadline = std::chrono::steady_clock::now() + 180s;
+  while (std::chrono::steady_clock::now() < deadline) {
+    const auto line = demo.read_line(1s);
+    if (!line) continue;
+    out += *line + "\n";
+    std::smatch m;
+    if (url.empty() && std::regex_search(*line, m, api)) url = m[1];
+    if (line->find("serving; Ctrl-C to stop") != std::string::npos) break;
+  }
+  ASSERT_NE(out.find("serving; Ctrl-C to stop"), std::string::npos) << out;
+  ASSERT_FALSE(url.empty()) << out;
+
+  // GET /api/v1/units: the four units the runs recorded.
+  auto client = web::HttpClient::from_url(url);
+  const json units = client.get("/api/v1/units").json();
+  std::set<std::string> listed;
+  for (const auto& u : units["units"]) listed.insert(u["serial"].get<std::string>());
+  EXPECT_EQ(listed, (std::set<std::string>{"SIM-0001", "SIM-0002", "SIM-0003", "SIM-0004"})) << units.dump();
+  demo.signal(SIGINT);
+  const auto code = demo.wait(30s);
+  ASSERT_TRUE(code.has_value());
+  EXPECT_EQ(*code, 1) << "a unit failed: exit code 1\n" << out;
+  EXPECT_NE(out.find("acceptance: SIM-0001 pass (acceptance 1), SIM-0002 pass (acceptance 2), SIM-0003 fail "
+                     "(acceptance 3), SIM-0004 pass (acceptance 4)"),
+            std::string::npos)
+      << out;
+
+  // Every run recorded the four units, one stream each; the unit under test is stream 0.
+  storage::UnitStore unit_store(db_);
+  storage::SampleReader reader(db_);
+  for (std::int64_t run = 1; run <= 12; ++run) {  // 4 units × (2 multi-position turn-ons + 1 rate ladder)
+    std::set<std::string> serials;
+    for (const auto& u : unit_store.units_of_run(run)) serials.insert(u.serial);
+    EXPECT_EQ(serials.size(), 4u) << "run " << run;
+    EXPECT_EQ(reader.streams(run).size(), 4u) << "run " << run;
+  }
+
+  // Four acceptances, each judged from its own unit's runs.
+  storage::AcceptanceStore acceptances(db_);
+  const auto all = acceptances.list({});
+  ASSERT_EQ(all.size(), 4u);
+  for (const auto& a : all) {
+    const std::string serial = a.unit_serial;
+    EXPECT_EQ(a.outcome, serial == "SIM-0003" ? "fail" : "pass") << serial;
+    ASSERT_EQ(a.runs.size(), 3u) << serial;
+    for (const auto run : a.runs) {
+      bool stream0 = false;
+      for (const auto& u : unit_store.units_of_run(run))
+        stream0 = stream0 || (u.serial == serial && u.stream == 0);
+      EXPECT_TRUE(stream0) << serial << " is stream 0 of its run " << run;
+    }
+    std::set<std::string> failed;
+    for (const auto& m : a.record["measurements"])
+      if (m["verdict"] != "pass")
+        failed.insert(m["requirement"].get<std::string>() + "/" + m["parameter"].get<std::string>());
+    if (serial == "SIM-0003")
+      EXPECT_EQ(failed, (std::set<std::string>{"scale_factor/sf_g2"})) << a.record.dump();
+    else
+      EXPECT_TRUE(failed.empty()) << a.record.dump();
+    for (const char* ext : {"json", "html", "pdf"}) {
+      const auto cert = dir_ / "certs" / (serial + "-acceptance-" + std::to_string(a.id) + "." + ext);
+      EXPECT_TRUE(std::filesystem::is_regular_file(cert)) << cert;
+      EXPECT_GT(std::filesystem::file_size(cert), 500u) << cert;
+    }
+  }
+  auto [vc, vout] = test::run_command(
+      FOGRIG_CLI,
+      {"verify", "--certificate", (dir_ / "certs" / "SIM-0003-acceptance-3.json").string(), "--db", db_},
+      60s);
+  EXPECT_EQ(vc, 0) << vout;
+}
+
+TEST_F(DemoAcceptanceTest, BadParamsAreRefusedBeforeTheRigStarts) {
+  auto [c1, o1] = test::run_command(
+      FOGRIG_CLI, {"demo", "--procedure", "acceptance", "--param", "spec=/nonexistent/sheet.json", "--exit"},
+      30s);
+  EXPECT_EQ(c1, 2) << o1;
+  EXPECT_NE(o1.find("--param spec=/nonexistent/sheet.json"), std::string::npos) << o1;
+  auto [c2, o2] = test::run_command(FOGRIG_CLI, demo_args({"--param", "serial=SIM-0009", "--exit"}), 30s);
+  EXPECT_EQ(c2, 2) << o2;
+  EXPECT_NE(
+      o2.find("--param serial=SIM-0009: no such unit on the table (units: SIM-0001, SIM-0002, SIM-0003, "
+              "SIM-0004)"),
+      std::string::npos)
+      << o2;
+  auto [c3, o3] = test::run_command(FOGRIG_CLI, demo_args({"--param", "noise.duration_s=60", "--exit"}), 30s);
+  EXPECT_EQ(c3, 2) << o3;
+  EXPECT_NE(o3.find("noise is not a procedure of the sheet batch-test"), std::string::npos) << o3;
+  EXPECT_FALSE(std::filesystem::exists(db_)) << "nothing ran";
+}
+
+}  // namespace
+}  // namespace fogrig
