@@ -12,6 +12,7 @@ find_package(PkgConfig REQUIRED)
 pkg_check_modules(ZSTD REQUIRED IMPORTED_TARGET libzstd)
 pkg_check_modules(MODBUS REQUIRED IMPORTED_TARGET libmodbus)
 pkg_check_modules(CAIRO REQUIRED IMPORTED_TARGET cairo)  # libcairo2-dev: the certificate's PDF
+pkg_check_modules(FFTW3 REQUIRED IMPORTED_TARGET fftw3)  # libfftw3-dev: the Welch PSD's real FFTs (pipelines)
 # libhdf5-dev: whole runs exported as HDF5 (export/), the C API (thread-safe build). By pkg-config,
 # as FindHDF5 test-compiles C and the project enables only CXX.
 pkg_check_modules(HDF5 REQUIRED IMPORTED_TARGET hdf5)

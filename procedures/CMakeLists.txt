@@ -1,6 +1,6 @@
 # Pure calibration math first: no I/O, depends on core only.
 fogrig_add_library(pipelines DIR ${CMAKE_CURRENT_SOURCE_DIR}/pipelines
-  DEPS fogrig::core Eigen3::Eigen nlohmann_json::nlohmann_json Boost::boost)
+  DEPS fogrig::core Eigen3::Eigen nlohmann_json::nlohmann_json Boost::boost PkgConfig::FFTW3)
 fogrig_add_library(procedures
   DEPS fogrig::core fogrig::daq fogrig::rig fogrig::storage fogrig::pipelines Boost::boost Threads::Threads
        nlohmann_json::nlohmann_json fmt::fmt spdlog::spdlog

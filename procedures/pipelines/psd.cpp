@@ -1,12 +1,14 @@
 #include "procedures/pipelines/psd.hpp"
 
+#include <fftw3.h>
+
 #include <algorithm>
 #include <cmath>
-#include <complex>
+#include <memory>
+#include <mutex>
 #include <numbers>
 #include <stdexcept>
 #include <string>
-#include <unsupported/Eigen/FFT>
 
 namespace fogrig::pipelines {
 
@@ -30,20 +32,35 @@ Spectrum welch_psd(std::span<const double> x, double rate_hz, const WelchOptions
     w[i] = 0.5 * (1.0 - std::cos(2.0 * std::numbers::pi * static_cast<double>(i) / static_cast<double>(len)));
     w2 += w[i] * w[i];
   }
-  Eigen::FFT<double> fft;
-  fft.SetFlag(Eigen::FFT<double>::HalfSpectrum);
-  std::vector<double> seg(len);
-  std::vector<std::complex<double>> spec;
+  // FFTW's real-to-complex transform of one segment, planned once per call (FFTW_ESTIMATE: no
+  // trial runs) on buffers of its own; planning is not thread-safe in FFTW, executing is.
   const std::size_t nbins = len / 2 + 1;
+  const std::unique_ptr<double, decltype(&fftw_free)> seg(fftw_alloc_real(len), &fftw_free);
+  const std::unique_ptr<fftw_complex, decltype(&fftw_free)> spec(fftw_alloc_complex(nbins), &fftw_free);
+  if (!seg || !spec) throw std::bad_alloc();
+  static std::mutex planner;
+  fftw_plan plan = nullptr;
+  {
+    std::lock_guard lk(planner);
+    plan = fftw_plan_dft_r2c_1d(static_cast<int>(len), seg.get(), spec.get(), FFTW_ESTIMATE);
+  }
+  if (plan == nullptr)
+    throw std::runtime_error("psd: FFTW could not plan a transform of " + std::to_string(len));
+  const std::unique_ptr<std::remove_pointer_t<fftw_plan>, void (*)(fftw_plan)> owned(plan, [](fftw_plan p) {
+    std::lock_guard lk(planner);
+    fftw_destroy_plan(p);
+  });
   Spectrum out;
   out.psd.assign(nbins, 0.0);
+  double* const sp = seg.get();
   for (std::size_t start = 0; start + len <= x.size(); start += step) {
     double mean = 0.0;
     for (std::size_t i = 0; i < len; ++i) mean += x[start + i];
     mean /= static_cast<double>(len);
-    for (std::size_t i = 0; i < len; ++i) seg[i] = (x[start + i] - mean) * w[i];
-    fft.fwd(spec, seg);
-    for (std::size_t k = 0; k < nbins; ++k) out.psd[k] += std::norm(spec[k]);
+    for (std::size_t i = 0; i < len; ++i) sp[i] = (x[start + i] - mean) * w[i];
+    fftw_execute(plan);
+    for (std::size_t k = 0; k < nbins; ++k)
+      out.psd[k] += spec.get()[k][0] * spec.get()[k][0] + spec.get()[k][1] * spec.get()[k][1];
     ++out.segments;
   }
   const double scale = 1.0 / (rate_hz * w2 * static_cast<double>(out.segments));
