@@ -26,6 +26,7 @@ add_subdirectory(procedures)
 add_subdirectory(acceptance)
 add_subdirectory(web)
 add_subdirectory(certificate)
+add_subdirectory(service)
 add_subdirectory(app)
 add_subdirectory(fuzz)  # libFuzzer targets: only with clang and -DFOGRIG_FUZZ=ON
 if(FOGRIG_BUILD_TESTS)

@@ -8,6 +8,7 @@
 
 #include "app/runtime/daemon.hpp"
 #include "app/runtime/signals.hpp"
+#include "service/acceptance_service.hpp"
 #include "web/ui/static_dir.hpp"
 
 int main(int argc, char** argv) {
@@ -25,6 +26,9 @@ int main(int argc, char** argv) {
     // value, even "", wins).
     if (!config.contains("http") || !config["http"].contains("static_dir"))
       options.static_dir = fogrig::web::operator_page_dir();
+    // No acceptance.specs_dir: the sheets this build ships (specs/), found the same way.
+    if (!config.contains("acceptance") || !config["acceptance"].contains("specs_dir"))
+      options.specs_dir = fogrig::service::shipped_specs_dir();
     fogrig::app::SignalWatcher signals;
     fogrig::app::Daemon daemon(options);
     // The machine-read first line, in one write: the daemon's threads already log to stdout, and

@@ -71,6 +71,7 @@ Api::Api(ApiContext ctx)
   detail::add_run_routes(router_, env);
   detail::add_sample_routes(router_, env);
   detail::add_unit_routes(router_, env);
+  detail::add_acceptance_routes(router_, env);
   detail::add_control_routes(router_, env);
   if (!ctx_.static_dir.empty()) router_.set_fallback(detail::static_files(ctx_.static_dir));
   warmer_ = std::jthread([pool = stores_.get()](const std::stop_token& stop) {

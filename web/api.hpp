@@ -31,6 +31,22 @@
 
 namespace fogrig::web {
 
+// The body of POST /api/v1/acceptances as the route checked it (docs/api.md "Acceptances").
+struct AcceptanceSubmission {
+  std::string unit_serial;         // non-empty
+  std::string spec;                // a sheet name of the station; empty when spec_sheet is given
+  nlohmann::json spec_sheet;       // an inline sheet (object), or null
+  std::vector<std::int64_t> runs;  // empty = the unit's runs
+  std::string authorised_by;       // may be empty
+};
+
+// A certificate as served: its id (the file name), its media type and its bytes.
+struct CertificateFile {
+  std::string certificate_id;
+  std::string content_type;
+  std::string body;
+};
+
 struct ApiHooks {
   // POST /api/v1/runs {"procedure": name, "params": {...}, "operator": name?} -> 201 {"id"}.
   std::function<std::int64_t(const std::string& procedure, const nlohmann::json& params,
@@ -43,7 +59,14 @@ struct ApiHooks {
   std::function<std::int64_t(const std::string& procedure, const nlohmann::json& params,
                              const std::string& operator_name, const nlohmann::json& units)>
       start_run_with_units;
-  // GET /api/v1/units and /api/v1/units/{serial} are always served (from the database).
+  // GET /api/v1/units and /api/v1/units/{serial} are always served (from the database), and so
+  // are GET /api/v1/acceptances and /api/v1/acceptances/{id}.
+  // POST /api/v1/acceptances -> 201 with the returned acceptance record (judged and stored by
+  // the hook; BadRequest naming the field, nothing stored, for bad input).
+  std::function<nlohmann::json(const AcceptanceSubmission& submission)> accept;
+  // GET /api/v1/acceptances/{id}/certificate.json|.html|.pdf: the signed certificate issued now
+  // in that format ("json", "html", "pdf"); NotFound naming "id" for an unknown acceptance.
+  std::function<CertificateFile(std::int64_t acceptance, const std::string& format)> certificate;
   // POST /api/v1/runs/{id}/pause|resume|stop|abort -> 202 {"id", "action"}.
   std::function<void(std::int64_t run, const std::string& action)> control_run;
   // POST /api/v1/runs/{id}/resume of a run whose stored status is `interrupted` (the daemon died

@@ -35,6 +35,13 @@ ApiHooks recording_hooks(Calls& calls) {
   };
   h.rig_status = [] { return nlohmann::json{{"imu", {{"connected", true}}}}; };
   h.list_procedures = [] { return nlohmann::json::array({{{"name", "noise"}}}); };
+  h.accept = [&calls](const AcceptanceSubmission& s) {
+    calls.add("accept " + s.unit_serial);
+    return nlohmann::json{{"id", 1}, {"outcome", "pass"}};
+  };
+  h.certificate = [](std::int64_t id, const std::string& format) {
+    return CertificateFile{"FRC-t-" + std::to_string(id), "application/" + format, "{}"};
+  };
   return h;
 }
 

@@ -1,4 +1,5 @@
-// GET /api/v1/units and /api/v1/units/{serial}: the units under test (storage::UnitStore).
+// GET /api/v1/units and /api/v1/units/{serial}: the units under test (storage::UnitStore), each
+// with its acceptances (storage::AcceptanceStore, api_acceptances.cpp).
 #include <fmt/format.h>
 
 #include "web/api_routes.hpp"
@@ -42,6 +43,10 @@ void add_unit_routes(Router& r, const ApiEnv& env) {
                       {"status", l.status},
                       {"created_at", l.created_at}});
     j["runs"] = std::move(runs);
+    // Its acceptances (newest first) and each requirement's history (oldest first).
+    nlohmann::json acc = unit_acceptances_json(stores.acceptances(), serial);
+    j["acceptances"] = std::move(acc["acceptances"]);
+    j["requirements"] = std::move(acc["requirements"]);
     return Response::json(j);
   });
 }

@@ -1,5 +1,5 @@
 // Internal to web/: a pool of (RunStore, SampleReader) pairs on one database file (each with a
-// UnitStore opened when a request first needs one).
+// UnitStore and an AcceptanceStore opened when a request first needs one).
 //
 // RunStore owns one SQLite connection and is not thread-safe; a request leases a pair for its
 // duration, so concurrent requests never share a connection and no request waits for another.
@@ -13,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include "storage/acceptance_store.hpp"
 #include "storage/run_store.hpp"
 #include "storage/sample_store.hpp"
 #include "storage/unit_store.hpp"
@@ -26,7 +27,8 @@ class StorePool {
         : runs(path), samples(path, std::move(cache)) {}
     storage::RunStore runs;
     storage::SampleReader samples;
-    std::unique_ptr<storage::UnitStore> units;  // opened on first use (GET /api/v1/units)
+    std::unique_ptr<storage::UnitStore> units;              // opened on first use (GET /api/v1/units)
+    std::unique_ptr<storage::AcceptanceStore> acceptances;  // likewise (GET /api/v1/acceptances)
   };
 
   class Lease {
@@ -44,6 +46,11 @@ class StorePool {
     storage::UnitStore& units() {
       if (!stores_->units) stores_->units = std::make_unique<storage::UnitStore>(pool_->path());
       return *stores_->units;
+    }
+    storage::AcceptanceStore& acceptances() {
+      if (!stores_->acceptances)
+        stores_->acceptances = std::make_unique<storage::AcceptanceStore>(pool_->path());
+      return *stores_->acceptances;
     }
 
    private:

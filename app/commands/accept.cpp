@@ -1,5 +1,5 @@
 // fogrig accept --db DB --unit SN --spec FILE [--runs ID,…] [--json] [--authorised-by NAME]
-//               [--part-number PN] [--firmware FW]
+//               [--part-number PN] [--firmware FW] [--config DAEMON.json]
 // fogrig acceptances --db DB [--unit SN] [--outcome O] [--limit N] [--json]
 //
 // accept judges the stored results of the given runs (default: the unit's completed runs of the
@@ -9,26 +9,23 @@
 // 1 fail, 3 error (a needed run not completed or a parameter missing: stored, naming it), 2 bad
 // input — a malformed sheet, an unknown run, a run still going, a run of a procedure the sheet
 // does not name, a procedure of the sheet with no run among --runs, a part number the sheet does
-// not cover, a run that recorded another unit, a database a daemon holds — for which nothing is
-// stored. The unit's part number and firmware come from what it reported (the units table).
+// not cover, a run that recorded another unit, an item of the --config equipment past its
+// calibration due date, a database a daemon holds — for which nothing is stored. The unit's part
+// number and firmware come from what it reported (the units table). The work is
+// service/acceptance_service.hpp's (the daemon's POST /api/v1/acceptances runs the same).
 #include <fmt/format.h>
 #include <fmt/ranges.h>
 
-#include <algorithm>
-#include <cmath>
 #include <filesystem>
+#include <fstream>
 #include <iostream>
 #include <memory>
-#include <set>
 
-#include "acceptance/assess.hpp"
-#include "acceptance/record.hpp"
-#include "acceptance/spec.hpp"
 #include "app/commands/registry.hpp"
+#include "certificate/equipment.hpp"
+#include "service/acceptance_service.hpp"
 #include "storage/acceptance_store.hpp"
 #include "storage/database_lock.hpp"
-#include "storage/run_store.hpp"
-#include "storage/unit_store.hpp"
 
 namespace fogrig::app {
 namespace {
@@ -44,89 +41,8 @@ struct AcceptOptions {
   std::string authorised_by;
   std::string part_number;
   std::string firmware;
+  std::string config;
 };
-
-// The runs to judge: --runs as given, or the unit's newest completed run of each procedure the
-// sheet needs, from the runs linked to the unit (storage/unit_store.hpp). A given run that
-// recorded other units only is refused: the wrong unit's data.
-std::vector<std::int64_t> select_runs(const AcceptOptions& o, const acceptance::Spec& spec) {
-  storage::UnitStore units(o.db);
-  if (!o.runs.empty()) {
-    for (const auto id : o.runs) {
-      const auto linked = units.units_of_run(id);
-      if (linked.empty()) continue;  // a run recorded before units were known: the operator's word
-      const bool ours =
-          std::any_of(linked.begin(), linked.end(), [&](const auto& u) { return u.serial == o.unit; });
-      if (!ours) {
-        std::vector<std::string> serials;
-        for (const auto& u : linked) serials.push_back(u.serial);
-        throw CommandError(
-            fmt::format("--runs: run {} recorded unit {}, not {}", id, fmt::join(serials, ", "), o.unit));
-      }
-    }
-    return o.runs;
-  }
-  const auto linked = units.runs_of_unit(o.unit);  // newest first
-  if (linked.empty())
-    throw CommandError(
-        fmt::format("--unit {}: no run in {} recorded this unit (give --runs ID,…)", o.unit, o.db));
-  // Every completed run of the unit of a procedure the sheet needs: assess() reads each
-  // measurement from the newest of them, and a turn-on repeatability from all of them.
-  std::vector<std::int64_t> chosen;
-  for (auto it = linked.rbegin(); it != linked.rend(); ++it) {
-    const bool needed =
-        std::find(spec.procedures.begin(), spec.procedures.end(), it->procedure) != spec.procedures.end();
-    if (needed && it->status == "completed" &&
-        std::find(chosen.begin(), chosen.end(), it->run_id) == chosen.end())
-      chosen.push_back(it->run_id);
-  }
-  for (const auto& p : spec.procedures) {
-    const bool any = std::any_of(linked.begin(), linked.end(),
-                                 [&](const auto& r) { return r.procedure == p && r.status == "completed"; });
-    if (!any)
-      throw CommandError(
-          fmt::format("--unit {}: the sheet {} needs a completed {} run of this unit and {} has none "
-                      "(give --runs ID,…)",
-                      o.unit, spec.name, p, o.db));
-  }
-  return chosen;
-}
-
-std::vector<acceptance::RunInput> load_runs(const AcceptOptions& o, const std::vector<std::int64_t>& ids,
-                                            const acceptance::Spec& spec) {
-  storage::RunStore store(o.db);
-  std::vector<acceptance::RunInput> runs;
-  std::set<std::int64_t> seen;
-  for (const auto id : ids) {
-    if (!seen.insert(id).second) throw CommandError(fmt::format("--runs: run {} is listed twice", id));
-    const auto run = store.get_run(id);
-    if (!run) throw CommandError(fmt::format("--runs: run {} not found in {}", id, o.db));
-    if (!storage::is_final(run->status))
-      throw CommandError(fmt::format("--runs: run {} is {}: judge it once it has ended", id,
-                                     storage::to_string(run->status)));
-    if (std::find(spec.procedures.begin(), spec.procedures.end(), run->procedure) == spec.procedures.end())
-      throw CommandError(fmt::format("--runs: run {} is a {} run; the sheet {} needs {}", id, run->procedure,
-                                     spec.name, fmt::join(spec.procedures, ", ")));
-    acceptance::RunInput in;
-    in.id = id;
-    in.procedure = run->procedure;
-    in.status = std::string(storage::to_string(run->status));
-    for (const auto& r : store.results(id)) {
-      try {
-        in.results.push_back(pipelines::Result::from_json(r.result));
-      } catch (const std::invalid_argument& e) {
-        throw CommandError(fmt::format("run {}: stored {} result: {}", id, r.pipeline, e.what()));
-      }
-    }
-    runs.push_back(std::move(in));
-  }
-  for (const auto& p : spec.procedures) {
-    const bool any = std::any_of(runs.begin(), runs.end(), [&](const auto& r) { return r.procedure == p; });
-    if (!any)
-      throw CommandError(fmt::format("--runs: the sheet {} needs a {} run and none was given", spec.name, p));
-  }
-  return runs;
-}
 
 std::string num(const json& v) {
   if (v.is_null()) return "-";
@@ -159,59 +75,64 @@ void print_table(const json& rec) {
   }
 }
 
+// The station's equipment from its daemon config (docs/daemon.md "Rig equipment").
+std::vector<certificate::Equipment> config_equipment(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw CommandError("--config " + path + ": cannot open");
+  json cfg;
+  try {
+    cfg = json::parse(in);
+  } catch (const json::parse_error& e) {
+    throw CommandError("--config " + path + ": not valid JSON: " + e.what());
+  }
+  if (!cfg.is_object()) throw CommandError("--config " + path + ": must be a JSON object");
+  if (!cfg.contains("equipment")) return {};
+  try {
+    return certificate::equipment_from_json(cfg["equipment"]);
+  } catch (const std::invalid_argument& e) {
+    throw CommandError("--config " + path + ": " + e.what());
+  }
+}
+
+// The service's field as this command's option.
+std::string option_of(const AcceptOptions& o, const service::AcceptanceInputError& e) {
+  const std::string& f = e.field();
+  if (f == "unit_serial") return "--unit " + o.unit;
+  if (f == "runs") return "--runs";
+  if (f == "spec") return "--spec " + o.spec;
+  if (f == "part_number") return "--part-number " + o.part_number;
+  if (f == "equipment") return "--config " + o.config + ": equipment";
+  return f;
+}
+
 int accept(const AcceptOptions& o) {
   if (!std::filesystem::exists(o.db)) throw CommandError("no database at " + o.db + " (give --db PATH)");
   if (o.unit.empty()) throw CommandError("--unit: the unit's serial number must not be empty");
-  acceptance::Spec spec;
-  try {
-    spec = acceptance::load_spec(o.spec);
-  } catch (const acceptance::SpecError& e) {
-    throw CommandError("--spec " + o.spec + ": " + e.what());
-  }
+  service::AcceptanceRequest q;
+  q.db_path = o.db;
+  q.unit_serial = o.unit;
+  q.runs = o.runs;
+  q.authorised_by = o.authorised_by;
+  if (!o.part_number.empty()) q.part_number = o.part_number;
+  if (!o.firmware.empty()) q.firmware = o.firmware;
+  if (!o.config.empty()) q.equipment = config_equipment(o.config);
   std::unique_ptr<storage::DatabaseLock> lock;  // a writing command: not beside a daemon
   try {
+    q.spec = service::load_sheet_file(o.spec);
     lock = std::make_unique<storage::DatabaseLock>(o.db, "fogrig accept");
+    const auto result = service::run_acceptance(q);
+    if (o.json)
+      std::cout << result.stored.record.dump() << "\n";
+    else
+      print_table(result.stored.record);
+    return result.outcome == acceptance::Outcome::pass   ? 0
+           : result.outcome == acceptance::Outcome::fail ? 1
+                                                         : 3;
+  } catch (const service::AcceptanceInputError& e) {
+    throw CommandError(option_of(o, e) + ": " + e.what());
   } catch (const storage::DatabaseBusyError& e) {
     throw CommandError(e.what());
   }
-  // The unit as the rig knows it (its ?ID replies); the command line may fill what it does not.
-  acceptance::UnitIdentity unit{o.unit, std::nullopt, std::nullopt};
-  if (const auto known = storage::UnitStore(o.db).get_unit(o.unit)) {
-    if (!known->part_number.empty()) unit.part_number = known->part_number;
-    if (!known->firmware.empty()) unit.firmware = known->firmware;
-  }
-  if (!o.part_number.empty()) {
-    if (unit.part_number && *unit.part_number != o.part_number)
-      throw CommandError(fmt::format("--part-number {}: unit {} reported part number {}", o.part_number,
-                                     o.unit, *unit.part_number));
-    unit.part_number = o.part_number;
-  }
-  if (!o.firmware.empty()) unit.firmware = o.firmware;
-  if (unit.part_number && std::find(spec.part_numbers.begin(), spec.part_numbers.end(), *unit.part_number) ==
-                              spec.part_numbers.end())
-    throw CommandError(fmt::format("part number {} of unit {}: the sheet {} applies to {}", *unit.part_number,
-                                   o.unit, spec.name, fmt::join(spec.part_numbers, ", ")));
-  const auto ids = select_runs(o, spec);
-  const auto runs = load_runs(o, ids, spec);
-  const acceptance::Assessment a = acceptance::assess(spec, runs);
-  storage::NewAcceptance n;
-  n.unit_serial = o.unit;
-  n.spec_name = spec.name;
-  n.spec_version = spec.version;
-  n.spec_sha256 = spec.sha256;
-  n.spec_text = spec.text;
-  n.decision_rule = acceptance::to_string(spec.decision_rule);
-  n.outcome = acceptance::to_string(a.outcome);
-  n.runs = ids;
-  n.record = acceptance::make_record(spec, unit, ids, a, o.authorised_by);
-  n.authorised_by = o.authorised_by;
-  storage::AcceptanceStore store(o.db);
-  const storage::AcceptanceRecord stored = store.add(n);
-  if (o.json)
-    std::cout << stored.record.dump() << "\n";
-  else
-    print_table(stored.record);
-  return a.outcome == acceptance::Outcome::pass ? 0 : a.outcome == acceptance::Outcome::fail ? 1 : 3;
 }
 
 FOGRIG_COMMAND(
@@ -230,6 +151,9 @@ FOGRIG_COMMAND(
       sub.add_option("--authorised-by", o->authorised_by, "who authorises this acceptance");
       sub.add_option("--part-number", o->part_number, "the unit's part number (checked against the sheet)");
       sub.add_option("--firmware", o->firmware, "the unit's firmware version");
+      sub.add_option("--config", o->config,
+                     "the station's daemon config: its equipment (an item past its calibration due date "
+                     "refuses the acceptance; the items are recorded)");
       sub.add_flag("--json", o->json, "print the acceptance record as JSON");
       return [o] { return accept(*o); };
     });

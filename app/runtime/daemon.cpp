@@ -14,6 +14,7 @@
 #include <thread>
 #include <vector>
 
+#include "app/runtime/acceptance_hooks.hpp"
 #include "app/runtime/unit_identity.hpp"
 #include "core/units.hpp"
 #include "daq/acquisition.hpp"
@@ -678,6 +679,7 @@ void Daemon::start() {
     ctx.auth = d.opt.auth;
     ctx.live = d.live;
     ctx.hooks.metrics = [this] { return impl_->metrics(); };
+    add_acceptance_hooks(ctx.hooks, d.opt);  // POST /api/v1/acceptances, the certificates
     ctx.hooks.start_run_with_units = [this, launch = ctx.hooks.start_run](
                                          const std::string& procedure, const json& params,
                                          const std::string& op, const json& units) {

@@ -82,6 +82,16 @@ struct DaemonOptions {
   // [{"kind", "model", "serial", "calibration_due", "name"}], docs/daemon.md): what an
   // acceptance checks for overdue calibrations and its certificate lists.
   std::vector<certificate::Equipment> equipment;
+  // The station that issues certificates (config "station": {"id", "name", "key"}): its id goes
+  // into each certificate id, its name (default rig.name, else the id) on the certificate, and
+  // `key` is the Ed25519 private key (`fogrig keygen`) the daemon signs with. No key: the
+  // certificate routes are absent. A key that cannot be read fails the start, naming station.key.
+  std::string station_id = "fogrig";
+  std::string station_name;
+  std::string station_key;
+  // The sheets POST /api/v1/acceptances names by "spec" (config acceptance.specs_dir; fogrigd
+  // defaults to the shipped specs/ of its build, as it does the operator page): <dir>/<name>.json.
+  std::string specs_dir;
 
   // Reads the daemon's JSON config (docs/daemon.md); throws std::invalid_argument naming the key.
   static DaemonOptions from_json(const nlohmann::json& j);

@@ -1,6 +1,7 @@
 // DaemonOptions::from_json: the daemon's JSON config (docs/daemon.md). Unknown keys, wrong types
 // and out-of-range values are std::invalid_argument naming the full key
 // ("daemon config: turntable.prot: unknown key", "daemon config: chamber.port: must be a number").
+#include <algorithm>
 #include <cctype>
 #include <cmath>
 #include <stdexcept>
@@ -321,6 +322,34 @@ DaemonOptions DaemonOptions::from_json(const json& j) {
     } else if (key == "rig") {
       if (!v.is_object()) bad(key, "must be an object");
       o.rig_config = v;
+    } else if (key == "station") {
+      require_object(v, key);
+      for (const auto& [k, x] : v.items()) {
+        const std::string sk = "station." + k;
+        if (k == "id") {
+          o.station_id = get_string(x, sk);
+          const bool ok = !o.station_id.empty() && o.station_id.size() <= 64 &&
+                          std::all_of(o.station_id.begin(), o.station_id.end(), [](unsigned char c) {
+                            return std::isalnum(c) || c == '_' || c == '-' || c == '.';
+                          });
+          if (!ok) bad(sk, "must be 1..64 of A-Z a-z 0-9 _ - . (it is part of each certificate id)");
+        } else if (k == "name") {
+          o.station_name = get_string(x, sk);
+        } else if (k == "key") {
+          o.station_key = get_string(x, sk);
+          if (o.station_key.empty()) bad(sk, "must not be empty (omit it: no certificates over HTTP)");
+        } else {
+          bad(sk, "unknown key");
+        }
+      }
+    } else if (key == "acceptance") {
+      require_object(v, key);
+      for (const auto& [k, x] : v.items()) {
+        if (k == "specs_dir")
+          o.specs_dir = get_string(x, "acceptance." + k);
+        else
+          bad("acceptance." + k, "unknown key");
+      }
     } else {
       bad(key, "unknown key");
     }

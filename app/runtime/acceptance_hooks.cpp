@@ -1,0 +1,55 @@
+#include "app/runtime/acceptance_hooks.hpp"
+
+#include <memory>
+
+#include "certificate/signature.hpp"
+#include "service/acceptance_service.hpp"
+#include "service/certificate_service.hpp"
+#include "web/errors.hpp"
+
+namespace fogrig::app {
+
+using nlohmann::json;
+
+void add_acceptance_hooks(web::ApiHooks& hooks, const DaemonOptions& o) {
+  hooks.accept = [db = o.db_path, specs = o.specs_dir, equipment = o.equipment](const web::AcceptanceSubmission& s) {
+    try {
+      service::AcceptanceRequest q;
+      q.db_path = db;
+      q.unit_serial = s.unit_serial;
+      q.spec = s.spec_sheet.is_null() ? service::load_sheet_by_name(specs, s.spec)
+                                      : service::parse_sheet_json(s.spec_sheet);
+      q.runs = s.runs;
+      q.authorised_by = s.authorised_by;
+      q.equipment = equipment;
+      return service::run_acceptance(q).stored.record;
+    } catch (const service::AcceptanceInputError& e) {
+      throw web::BadRequest(e.field() + ": " + e.what(), e.field());
+    }
+  };
+  if (o.station_key.empty()) return;
+  std::shared_ptr<const certificate::StationKey> key;
+  try {
+    key = std::make_shared<const certificate::StationKey>(certificate::StationKey::load(o.station_key));
+  } catch (const certificate::CertificateError& e) {
+    throw std::invalid_argument(std::string("daemon config: station.key: ") + e.what());
+  }
+  service::Station station;
+  station.id = o.station_id;
+  station.name = o.station_name;
+  service::station_from_config(json{{"rig", o.rig_config}}, station);
+  station.equipment = o.equipment;
+  hooks.certificate = [db = o.db_path, key, station](std::int64_t id, const std::string& format) {
+    const auto f = service::certificate_format(format);
+    if (!f) throw web::BadRequest("format must be json, html or pdf", "format");
+    try {
+      const json doc = service::issue_certificate(db, id, *key, station);
+      return web::CertificateFile{doc.value("certificate_id", std::string()), service::content_type(*f),
+                                  service::render_certificate(doc, *f)};
+    } catch (const service::UnknownAcceptanceError& e) {
+      throw web::NotFound(e.what(), "id");
+    }
+  };
+}
+
+}  // namespace fogrig::app

@@ -1,0 +1,240 @@
+#include "service/acceptance_service.hpp"
+
+#include <fmt/format.h>
+#include <fmt/ranges.h>
+
+#include <algorithm>
+#include <chrono>
+#include <ctime>
+#include <filesystem>
+#include <set>
+
+#include "acceptance/record.hpp"
+#include "storage/run_store.hpp"
+#include "storage/unit_store.hpp"
+
+#ifndef FOGRIG_SPECS_DIR
+#error "FOGRIG_SPECS_DIR must be defined by service/CMakeLists.txt"
+#endif
+
+namespace fogrig::service {
+namespace {
+
+using nlohmann::json;
+
+[[noreturn]] void bad(const std::string& field, const std::string& message) {
+  throw AcceptanceInputError(field, message);
+}
+
+bool sheet_needs(const acceptance::Spec& spec, const std::string& procedure) {
+  return std::find(spec.procedures.begin(), spec.procedures.end(), procedure) != spec.procedures.end();
+}
+
+// The given runs, each checked against the units linked to it; or the unit's completed runs of
+// the sheet's procedures, oldest first (assess() reads each measurement from the newest).
+std::vector<std::int64_t> select_runs(const AcceptanceRequest& q, storage::UnitStore& units) {
+  const acceptance::Spec& spec = q.spec;
+  if (!q.runs.empty()) {
+    for (const auto id : q.runs) {
+      const auto linked = units.units_of_run(id);
+      if (linked.empty()) continue;  // a run recorded before units were known: the operator's word
+      const bool ours = std::any_of(linked.begin(), linked.end(),
+                                    [&](const auto& u) { return u.serial == q.unit_serial; });
+      if (!ours) {
+        std::vector<std::string> serials;
+        for (const auto& u : linked) serials.push_back(u.serial);
+        bad("runs", fmt::format("run {} recorded unit {}, not {}", id, fmt::join(serials, ", "), q.unit_serial));
+      }
+    }
+    return q.runs;
+  }
+  const auto linked = units.runs_of_unit(q.unit_serial);  // newest first
+  if (linked.empty())
+    bad("unit_serial", fmt::format("no run in {} recorded this unit (name the runs)", q.db_path));
+  std::vector<std::int64_t> chosen;
+  for (auto it = linked.rbegin(); it != linked.rend(); ++it)
+    if (sheet_needs(spec, it->procedure) && it->status == "completed" &&
+        std::find(chosen.begin(), chosen.end(), it->run_id) == chosen.end())
+      chosen.push_back(it->run_id);
+  for (const auto& p : spec.procedures) {
+    const bool any = std::any_of(linked.begin(), linked.end(),
+                                 [&](const auto& r) { return r.procedure == p && r.status == "completed"; });
+    if (!any)
+      bad("unit_serial", fmt::format("the sheet {} needs a completed {} run of this unit and {} has none "
+                                     "(name the runs)",
+                                     spec.name, p, q.db_path));
+  }
+  return chosen;
+}
+
+std::vector<acceptance::RunInput> load_runs(const AcceptanceRequest& q, const std::vector<std::int64_t>& ids) {
+  const acceptance::Spec& spec = q.spec;
+  storage::RunStore store(q.db_path);
+  std::vector<acceptance::RunInput> runs;
+  std::set<std::int64_t> seen;
+  for (const auto id : ids) {
+    if (!seen.insert(id).second) bad("runs", fmt::format("run {} is listed twice", id));
+    const auto run = store.get_run(id);
+    if (!run) bad("runs", fmt::format("run {} not found in {}", id, q.db_path));
+    if (!storage::is_final(run->status))
+      bad("runs", fmt::format("run {} is {}: judge it once it has ended", id, storage::to_string(run->status)));
+    if (!sheet_needs(spec, run->procedure))
+      bad("runs", fmt::format("run {} is a {} run; the sheet {} needs {}", id, run->procedure, spec.name,
+                              fmt::join(spec.procedures, ", ")));
+    acceptance::RunInput in;
+    in.id = id;
+    in.procedure = run->procedure;
+    in.status = std::string(storage::to_string(run->status));
+    for (const auto& r : store.results(id)) {
+      try {
+        in.results.push_back(pipelines::Result::from_json(r.result));
+      } catch (const std::invalid_argument& e) {
+        bad("runs", fmt::format("run {}: stored {} result: {}", id, r.pipeline, e.what()));
+      }
+    }
+    runs.push_back(std::move(in));
+  }
+  for (const auto& p : spec.procedures) {
+    const bool any = std::any_of(runs.begin(), runs.end(), [&](const auto& r) { return r.procedure == p; });
+    if (!any) bad("runs", fmt::format("the sheet {} needs a {} run and none was given", spec.name, p));
+  }
+  return runs;
+}
+
+// The unit as the rig knows it (its ?ID replies, the units table), completed by the request.
+acceptance::UnitIdentity unit_identity(const AcceptanceRequest& q, storage::UnitStore& units) {
+  acceptance::UnitIdentity unit{q.unit_serial, std::nullopt, std::nullopt};
+  if (const auto known = units.get_unit(q.unit_serial)) {
+    if (!known->part_number.empty()) unit.part_number = known->part_number;
+    if (!known->firmware.empty()) unit.firmware = known->firmware;
+  }
+  if (q.part_number && !q.part_number->empty()) {
+    if (unit.part_number && *unit.part_number != *q.part_number)
+      bad("part_number",
+          fmt::format("unit {} reported part number {}, not {}", q.unit_serial, *unit.part_number, *q.part_number));
+    unit.part_number = q.part_number;
+  }
+  if (q.firmware && !q.firmware->empty()) unit.firmware = q.firmware;
+  const auto& pns = q.spec.part_numbers;
+  if (unit.part_number && std::find(pns.begin(), pns.end(), *unit.part_number) == pns.end())
+    bad("spec", fmt::format("part number {} of unit {}: the sheet {} applies to {}", *unit.part_number,
+                            q.unit_serial, q.spec.name, fmt::join(pns, ", ")));
+  return unit;
+}
+
+// A SpecError's message without its "spec: " prefix.
+std::string without_prefix(const acceptance::SpecError& e) {
+  const std::string w = e.what();
+  return w.rfind("spec: ", 0) == 0 ? w.substr(6) : w;
+}
+
+bool is_sheet_name(const std::string& name) {
+  if (name.empty() || name.size() > 128 || name.front() == '.') return false;
+  return std::all_of(name.begin(), name.end(), [](char c) {
+    return (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') || c == '_' || c == '-' ||
+           c == '.';
+  });
+}
+
+}  // namespace
+
+OverdueEquipmentError::OverdueEquipmentError(std::vector<certificate::Equipment> items, const std::string& date)
+    : AcceptanceInputError("equipment", fmt::format("calibration overdue on {}: {}; recalibrate it (or "
+                                                    "correct the station's equipment list) before accepting",
+                                                    date, certificate::describe_equipment(items))),
+      items_(std::move(items)) {}
+
+std::string utc_today() {
+  const auto t = std::chrono::system_clock::to_time_t(std::chrono::system_clock::now());
+  std::tm tm{};
+  gmtime_r(&t, &tm);
+  char buf[16];
+  std::strftime(buf, sizeof buf, "%Y-%m-%d", &tm);
+  return buf;
+}
+
+AcceptanceResult run_acceptance(const AcceptanceRequest& q) {
+  if (q.unit_serial.empty()) bad("unit_serial", "the unit's serial number must not be empty");
+  if (!std::filesystem::exists(q.db_path)) bad("db", "no database at " + q.db_path);
+  const std::string date = q.date.empty() ? utc_today() : q.date;
+  if (!certificate::is_iso_date(date)) bad("date", "must be a date YYYY-MM-DD (got '" + date + "')");
+  // Every listed item is needed: one overdue refuses before anything is read or written.
+  if (auto overdue = certificate::overdue_equipment(q.equipment, date); !overdue.empty())
+    throw OverdueEquipmentError(std::move(overdue), date);
+  storage::UnitStore units(q.db_path);
+  const acceptance::UnitIdentity unit = unit_identity(q, units);
+  const auto ids = select_runs(q, units);
+  const auto runs = load_runs(q, ids);
+  const acceptance::Assessment a = acceptance::assess(q.spec, runs);
+  storage::NewAcceptance n;
+  n.unit_serial = q.unit_serial;
+  n.spec_name = q.spec.name;
+  n.spec_version = q.spec.version;
+  n.spec_sha256 = q.spec.sha256;
+  n.spec_text = q.spec.text;
+  n.decision_rule = acceptance::to_string(q.spec.decision_rule);
+  n.outcome = acceptance::to_string(a.outcome);
+  n.runs = ids;
+  n.record = acceptance::make_record(q.spec, unit, ids, a, q.authorised_by);
+  json equipment = json::array();
+  for (const auto& e : q.equipment) equipment.push_back(e.to_json());
+  n.record["equipment"] = std::move(equipment);
+  n.authorised_by = q.authorised_by;
+  storage::AcceptanceStore store(q.db_path);
+  return {store.add(n), a.outcome};
+}
+
+acceptance::Spec load_sheet_file(const std::string& path) {
+  try {
+    return acceptance::load_spec(path);
+  } catch (const acceptance::SpecError& e) {
+    bad("spec", e.what());
+  }
+}
+
+acceptance::Spec load_sheet_by_name(const std::string& specs_dir, const std::string& name) {
+  if (!is_sheet_name(name))
+    bad("spec", fmt::format("'{}' is not a sheet name (1..128 of A-Z a-z 0-9 _ - ., not starting with .)", name));
+  if (specs_dir.empty()) bad("spec", "this station has no specs directory (acceptance.specs_dir)");
+  const auto path = std::filesystem::path(specs_dir) / (name + ".json");
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(path, ec)) {
+    const auto names = sheet_names(specs_dir);
+    bad("spec", fmt::format("no sheet '{}' in {} (it has: {})", name, specs_dir,
+                            names.empty() ? std::string("none") : fmt::format("{}", fmt::join(names, ", "))));
+  }
+  try {
+    return acceptance::load_spec(path.string());
+  } catch (const acceptance::SpecError& e) {
+    bad("spec", fmt::format("sheet {}: {}", name, without_prefix(e)));
+  }
+}
+
+acceptance::Spec parse_sheet_json(const json& sheet) {
+  if (!sheet.is_object()) bad("spec_sheet", "must be a JSON object (a specification sheet)");
+  try {
+    return acceptance::parse_spec(sheet.dump(2));
+  } catch (const acceptance::SpecError& e) {
+    // "spec: <path>: <message>" -> field spec_sheet.<path>, message <message>.
+    std::string message = without_prefix(e);
+    if (!e.path().empty() && message.rfind(e.path() + ": ", 0) == 0) message = message.substr(e.path().size() + 2);
+    bad(e.path().empty() ? std::string("spec_sheet") : "spec_sheet." + e.path(), message);
+  }
+}
+
+std::vector<std::string> sheet_names(const std::string& specs_dir) {
+  std::vector<std::string> names;
+  std::error_code ec;
+  for (const auto& entry : std::filesystem::directory_iterator(specs_dir, ec))
+    if (entry.is_regular_file() && entry.path().extension() == ".json")
+      names.push_back(entry.path().stem().string());
+  std::sort(names.begin(), names.end());
+  return names;
+}
+
+std::string shipped_specs_dir() {
+  std::error_code ec;
+  return std::filesystem::is_directory(FOGRIG_SPECS_DIR, ec) ? std::string(FOGRIG_SPECS_DIR) : std::string();
+}
+
+}  // namespace fogrig::service

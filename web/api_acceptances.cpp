@@ -1,0 +1,161 @@
+// The acceptances (storage::AcceptanceStore, docs/api.md "Acceptances"): GET the list and one
+// record from the database; POST (judge and store) and the certificates through ApiHooks (the
+// daemon's acceptance and certificate services), present only when their hook is set.
+#include <fmt/format.h>
+
+#include <limits>
+#include <map>
+
+#include "web/api_routes.hpp"
+
+namespace fogrig::web::detail {
+namespace {
+
+using nlohmann::json;
+
+json summary_json(const storage::AcceptanceRecord& a) {
+  return {{"id", a.id},
+          {"created_at", a.created_at},
+          {"unit_serial", a.unit_serial},
+          {"spec", {{"name", a.spec_name}, {"version", a.spec_version}, {"sha256", a.spec_sha256}}},
+          {"decision_rule", a.decision_rule},
+          {"outcome", a.outcome},
+          {"runs", a.runs},
+          {"authorised_by", a.authorised_by}};
+}
+
+storage::AcceptanceRecord require_acceptance(storage::AcceptanceStore& store, std::int64_t id) {
+  auto a = store.get(id);
+  if (!a) throw NotFound(fmt::format("acceptance {} does not exist", id), "id");
+  return std::move(*a);
+}
+
+AcceptanceSubmission submission(const json& body) {
+  for (const auto& [key, value] : body.items())
+    if (key != "unit_serial" && key != "spec" && key != "spec_sheet" && key != "runs" && key != "authorised_by")
+      throw BadRequest(fmt::format("unknown body field {}", key), key);
+  AcceptanceSubmission s;
+  if (!body.contains("unit_serial")) throw BadRequest("unit_serial is required", "unit_serial");
+  if (!body["unit_serial"].is_string() || body["unit_serial"].get<std::string>().empty())
+    throw BadRequest("unit_serial must be a non-empty string (the unit's serial number)", "unit_serial");
+  s.unit_serial = body["unit_serial"].get<std::string>();
+  const bool named = body.contains("spec"), inline_sheet = body.contains("spec_sheet");
+  if (named == inline_sheet)
+    throw BadRequest("give either spec (a sheet name of the station) or spec_sheet (the sheet itself)", "spec");
+  if (named) {
+    if (!body["spec"].is_string()) throw BadRequest("spec must be a string (a sheet name)", "spec");
+    s.spec = body["spec"].get<std::string>();
+  } else {
+    if (!body["spec_sheet"].is_object())
+      throw BadRequest("spec_sheet must be an object (a specification sheet)", "spec_sheet");
+    s.spec_sheet = body["spec_sheet"];
+  }
+  if (body.contains("runs")) {
+    const json& runs = body["runs"];
+    if (!runs.is_array()) throw BadRequest("runs must be an array of run ids", "runs");
+    for (std::size_t i = 0; i < runs.size(); ++i) {
+      if (!runs[i].is_number_integer() || runs[i].get<std::int64_t>() < 1)
+        throw BadRequest(fmt::format("runs[{}] must be a positive run id", i), "runs");
+      s.runs.push_back(runs[i].get<std::int64_t>());
+    }
+  }
+  if (body.contains("authorised_by")) {
+    if (!body["authorised_by"].is_string()) throw BadRequest("authorised_by must be a string", "authorised_by");
+    s.authorised_by = body["authorised_by"].get<std::string>();
+  }
+  return s;
+}
+
+json num_or_null(const json& m, const char* key) { return m.contains(key) ? m[key] : json(nullptr); }
+
+}  // namespace
+
+json unit_acceptances_json(storage::AcceptanceStore& store, const std::string& serial) {
+  storage::AcceptanceFilter f;
+  f.unit_serial = serial;
+  f.limit = 1000;
+  const auto rows = store.list(f);  // newest first
+  json list = json::array();
+  for (const auto& a : rows)
+    list.push_back({{"id", a.id},
+                    {"created_at", a.created_at},
+                    {"spec", {{"name", a.spec_name}, {"version", a.spec_version}}},
+                    {"outcome", a.outcome}});
+  // Each (requirement, parameter) over the acceptances, oldest first: the trend to plot.
+  json requirements = json::array();
+  std::map<std::pair<std::string, std::string>, std::size_t> index;
+  for (auto it = rows.rbegin(); it != rows.rend(); ++it) {
+    if (!it->record.contains("measurements") || !it->record["measurements"].is_array()) continue;
+    for (const auto& m : it->record["measurements"]) {
+      const auto key = std::make_pair(m.value("requirement", std::string()), m.value("parameter", std::string()));
+      auto found = index.find(key);
+      if (found == index.end()) {
+        found = index.emplace(key, requirements.size()).first;
+        requirements.push_back({{"requirement", key.first},
+                                {"parameter", key.second},
+                                {"unit", m.value("unit", std::string())},
+                                {"history", json::array()}});
+      }
+      requirements[found->second]["history"].push_back(
+          {{"acceptance_id", it->id},
+           {"created_at", it->created_at},
+           {"spec", it->spec_name},
+           {"estimate", num_or_null(m, "estimate")},
+           {"std_error", num_or_null(m, "std_error")},
+           {"expanded_uncertainty", num_or_null(m, "expanded_uncertainty")},
+           {"unit", m.value("unit", std::string())},
+           {"lower_limit", num_or_null(m, "lower_limit")},
+           {"upper_limit", num_or_null(m, "upper_limit")},
+           {"verdict", m.value("verdict", std::string())}});
+    }
+  }
+  return {{"acceptances", std::move(list)}, {"requirements", std::move(requirements)}};
+}
+
+void add_acceptance_routes(Router& r, const ApiEnv& env) {
+  r.add("GET", "/api/v1/acceptances", [env](const Request& req, const PathParams&) {
+    req.query.only_keys({"unit", "outcome", "limit"});
+    storage::AcceptanceFilter f;
+    if (auto unit = req.query.get("unit"); unit && !unit->empty()) f.unit_serial = *unit;
+    if (req.query.has("outcome")) f.outcome = req.query.choice("outcome", {"pass", "fail", "error"}, "");
+    f.limit = static_cast<int>(req.query.integer("limit", 1, 1000, 100));
+    auto stores = env.stores->lease();
+    json list = json::array();
+    for (const auto& a : stores.acceptances().list(f)) list.push_back(summary_json(a));
+    return Response::json({{"acceptances", std::move(list)}});
+  });
+  r.add("GET", "/api/v1/acceptances/{id}", [env](const Request& req, const PathParams& p) {
+    req.query.only_keys({});
+    auto stores = env.stores->lease();
+    return Response::json(require_acceptance(stores.acceptances(), p.id("id")).record);
+  });
+  if (env.ctx->hooks.accept) {
+    r.add("POST", "/api/v1/acceptances", [env](const Request& req, const PathParams&) {
+      req.query.only_keys({});
+      const json record = env.ctx->hooks.accept(submission(json_body(req)));
+      Response resp = Response::json(record, 201);
+      if (record.contains("id")) resp.headers["Location"] = fmt::format("/api/v1/acceptances/{}", record["id"].dump());
+      return resp;
+    });
+  }
+  if (env.ctx->hooks.certificate) {
+    for (const char* format : {"json", "html", "pdf"}) {
+      r.add("GET", fmt::format("/api/v1/acceptances/{{id}}/certificate.{}", format),
+            [env, f = std::string(format)](const Request& req, const PathParams& p) {
+              req.query.only_keys({});
+              const std::int64_t id = p.id("id");
+              {  // an unknown acceptance is a 404 before anything is signed
+                auto stores = env.stores->lease();
+                require_acceptance(stores.acceptances(), id);
+              }
+              CertificateFile file = env.ctx->hooks.certificate(id, f);
+              Response resp = Response::text(std::move(file.body), file.content_type);
+              resp.headers["Content-Disposition"] =
+                  fmt::format("{}; filename=\"{}.{}\"", f == "json" ? "attachment" : "inline", file.certificate_id, f);
+              return resp;
+            });
+    }
+  }
+}
+
+}  // namespace fogrig::web::detail
