@@ -38,12 +38,13 @@ std::vector<std::int64_t> select_runs(const AcceptanceRequest& q, storage::UnitS
     for (const auto id : q.runs) {
       const auto linked = units.units_of_run(id);
       if (linked.empty()) continue;  // a run recorded before units were known: the operator's word
-      const bool ours = std::any_of(linked.begin(), linked.end(),
-                                    [&](const auto& u) { return u.serial == q.unit_serial; });
+      const bool ours =
+          std::any_of(linked.begin(), linked.end(), [&](const auto& u) { return u.serial == q.unit_serial; });
       if (!ours) {
         std::vector<std::string> serials;
         for (const auto& u : linked) serials.push_back(u.serial);
-        bad("runs", fmt::format("run {} recorded unit {}, not {}", id, fmt::join(serials, ", "), q.unit_serial));
+        bad("runs",
+            fmt::format("run {} recorded unit {}, not {}", id, fmt::join(serials, ", "), q.unit_serial));
       }
     }
     return q.runs;
@@ -67,7 +68,8 @@ std::vector<std::int64_t> select_runs(const AcceptanceRequest& q, storage::UnitS
   return chosen;
 }
 
-std::vector<acceptance::RunInput> load_runs(const AcceptanceRequest& q, const std::vector<std::int64_t>& ids) {
+std::vector<acceptance::RunInput> load_runs(const AcceptanceRequest& q,
+                                            const std::vector<std::int64_t>& ids) {
   const acceptance::Spec& spec = q.spec;
   storage::RunStore store(q.db_path);
   std::vector<acceptance::RunInput> runs;
@@ -77,7 +79,8 @@ std::vector<acceptance::RunInput> load_runs(const AcceptanceRequest& q, const st
     const auto run = store.get_run(id);
     if (!run) bad("runs", fmt::format("run {} not found in {}", id, q.db_path));
     if (!storage::is_final(run->status))
-      bad("runs", fmt::format("run {} is {}: judge it once it has ended", id, storage::to_string(run->status)));
+      bad("runs",
+          fmt::format("run {} is {}: judge it once it has ended", id, storage::to_string(run->status)));
     if (!sheet_needs(spec, run->procedure))
       bad("runs", fmt::format("run {} is a {} run; the sheet {} needs {}", id, run->procedure, spec.name,
                               fmt::join(spec.procedures, ", ")));
@@ -110,8 +113,8 @@ acceptance::UnitIdentity unit_identity(const AcceptanceRequest& q, storage::Unit
   }
   if (q.part_number && !q.part_number->empty()) {
     if (unit.part_number && *unit.part_number != *q.part_number)
-      bad("part_number",
-          fmt::format("unit {} reported part number {}, not {}", q.unit_serial, *unit.part_number, *q.part_number));
+      bad("part_number", fmt::format("unit {} reported part number {}, not {}", q.unit_serial,
+                                     *unit.part_number, *q.part_number));
     unit.part_number = q.part_number;
   }
   if (q.firmware && !q.firmware->empty()) unit.firmware = q.firmware;
@@ -131,14 +134,15 @@ std::string without_prefix(const acceptance::SpecError& e) {
 bool is_sheet_name(const std::string& name) {
   if (name.empty() || name.size() > 128 || name.front() == '.') return false;
   return std::all_of(name.begin(), name.end(), [](char c) {
-    return (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') || c == '_' || c == '-' ||
-           c == '.';
+    return (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') || c == '_' ||
+           c == '-' || c == '.';
   });
 }
 
 }  // namespace
 
-OverdueEquipmentError::OverdueEquipmentError(std::vector<certificate::Equipment> items, const std::string& date)
+OverdueEquipmentError::OverdueEquipmentError(std::vector<certificate::Equipment> items,
+                                             const std::string& date)
     : AcceptanceInputError("equipment", fmt::format("calibration overdue on {}: {}; recalibrate it (or "
                                                     "correct the station's equipment list) before accepting",
                                                     date, certificate::describe_equipment(items))),
@@ -194,7 +198,8 @@ acceptance::Spec load_sheet_file(const std::string& path) {
 
 acceptance::Spec load_sheet_by_name(const std::string& specs_dir, const std::string& name) {
   if (!is_sheet_name(name))
-    bad("spec", fmt::format("'{}' is not a sheet name (1..128 of A-Z a-z 0-9 _ - ., not starting with .)", name));
+    bad("spec",
+        fmt::format("'{}' is not a sheet name (1..128 of A-Z a-z 0-9 _ - ., not starting with .)", name));
   if (specs_dir.empty()) bad("spec", "this station has no specs directory (acceptance.specs_dir)");
   const auto path = std::filesystem::path(specs_dir) / (name + ".json");
   std::error_code ec;
@@ -217,7 +222,8 @@ acceptance::Spec parse_sheet_json(const json& sheet) {
   } catch (const acceptance::SpecError& e) {
     // "spec: <path>: <message>" -> field spec_sheet.<path>, message <message>.
     std::string message = without_prefix(e);
-    if (!e.path().empty() && message.rfind(e.path() + ": ", 0) == 0) message = message.substr(e.path().size() + 2);
+    if (!e.path().empty() && message.rfind(e.path() + ": ", 0) == 0)
+      message = message.substr(e.path().size() + 2);
     bad(e.path().empty() ? std::string("spec_sheet") : "spec_sheet." + e.path(), message);
   }
 }

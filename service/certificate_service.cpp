@@ -86,8 +86,9 @@ std::string utc_now() {
   return buf;
 }
 
-json issue_certificate(const std::string& db_path, std::int64_t acceptance_id, const certificate::StationKey& key,
-                       const Station& station, const std::string& issued_at) {
+json issue_certificate(const std::string& db_path, std::int64_t acceptance_id,
+                       const certificate::StationKey& key, const Station& station,
+                       const std::string& issued_at) {
   const auto stored = storage::AcceptanceStore(db_path).get(acceptance_id);
   if (!stored) throw UnknownAcceptanceError(acceptance_id);
   certificate::CertificateContext ctx;
@@ -95,7 +96,8 @@ json issue_certificate(const std::string& db_path, std::int64_t acceptance_id, c
   ctx.station_name = station.name.empty() ? station.id : station.name;
   ctx.site = station.site;
   ctx.equipment = station.equipment;
-  if (const auto it = stored->record.find("equipment"); it != stored->record.end() && it->is_array() && !it->empty())
+  if (const auto it = stored->record.find("equipment");
+      it != stored->record.end() && it->is_array() && !it->empty())
     ctx.equipment = certificate::equipment_from_json(*it, "acceptance.equipment");
   ctx.software_version = certificate::software_version();
   ctx.issued_at = issued_at.empty() ? utc_now() : issued_at;

@@ -331,3 +331,41 @@ TEST_F(AcceptTest, TheUnitsRunsAreFoundByItsSerialAndItsCertificateVerifies) {
 
 }  // namespace
 }  // namespace fogrig
+
+namespace fogrig {
+namespace {
+
+// `fogrig accept --config`: the station's equipment. An item past its calibration due date
+// refuses the acceptance (exit 2, naming it, nothing stored); items in date are recorded.
+TEST_F(AcceptTest, OverdueEquipmentInTheConfigRefusesAndItemsInDateAreRecorded) {
+  const auto runs = good_unit();
+  const std::string station = (dir_ / "station.json").string();
+  std::ofstream(station) << R"({"equipment": [
+      {"kind": "turntable", "model": "ACT2000", "serial": "T-1001", "calibration_due": "2099-03-31"},
+      {"kind": "chamber", "model": "F4T", "serial": "C-77", "calibration_due": "2021-06-30"}]})";
+  auto [code, out] = fogrig({"accept", "--db", db_, "--unit", "SN-0042", "--spec", sheet_, "--runs",
+                             ids(runs), "--config", station});
+  EXPECT_EQ(code, 2) << out;
+  EXPECT_NE(out.find("chamber F4T s/n C-77 (calibration due 2021-06-30)"), std::string::npos) << out;
+  EXPECT_EQ(out.find("T-1001"), std::string::npos) << "only the overdue item is named: " << out;
+  EXPECT_EQ(stored(), 0);
+  std::ofstream(station) << R"({"equipment": [
+      {"kind": "turntable", "model": "ACT2000", "serial": "T-1001", "calibration_due": "2099-03-31"}]})";
+  auto [ok, rec_out] = fogrig({"accept", "--db", db_, "--unit", "SN-0042", "--spec", sheet_, "--runs",
+                               ids(runs), "--config", station, "--json"});
+  ASSERT_EQ(ok, 0) << rec_out;
+  const json rec = json::parse(rec_out);
+  ASSERT_EQ(rec["equipment"].size(), 1u) << rec_out;
+  EXPECT_EQ(rec["equipment"][0]["serial"], "T-1001");
+  // A malformed equipment list is refused naming the item.
+  std::ofstream(station)
+      << R"({"equipment": [{"kind": "turntable", "serial": "T-1", "calibration_due": "31/12/2026"}]})";
+  auto [bc, bout] = fogrig({"accept", "--db", db_, "--unit", "SN-0042", "--spec", sheet_, "--runs", ids(runs),
+                            "--config", station});
+  EXPECT_EQ(bc, 2) << bout;
+  EXPECT_NE(bout.find("equipment[0].calibration_due"), std::string::npos) << bout;
+  EXPECT_EQ(stored(), 1);
+}
+
+}  // namespace
+}  // namespace fogrig

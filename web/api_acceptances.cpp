@@ -32,7 +32,8 @@ storage::AcceptanceRecord require_acceptance(storage::AcceptanceStore& store, st
 
 AcceptanceSubmission submission(const json& body) {
   for (const auto& [key, value] : body.items())
-    if (key != "unit_serial" && key != "spec" && key != "spec_sheet" && key != "runs" && key != "authorised_by")
+    if (key != "unit_serial" && key != "spec" && key != "spec_sheet" && key != "runs" &&
+        key != "authorised_by")
       throw BadRequest(fmt::format("unknown body field {}", key), key);
   AcceptanceSubmission s;
   if (!body.contains("unit_serial")) throw BadRequest("unit_serial is required", "unit_serial");
@@ -41,7 +42,8 @@ AcceptanceSubmission submission(const json& body) {
   s.unit_serial = body["unit_serial"].get<std::string>();
   const bool named = body.contains("spec"), inline_sheet = body.contains("spec_sheet");
   if (named == inline_sheet)
-    throw BadRequest("give either spec (a sheet name of the station) or spec_sheet (the sheet itself)", "spec");
+    throw BadRequest("give either spec (a sheet name of the station) or spec_sheet (the sheet itself)",
+                     "spec");
   if (named) {
     if (!body["spec"].is_string()) throw BadRequest("spec must be a string (a sheet name)", "spec");
     s.spec = body["spec"].get<std::string>();
@@ -60,7 +62,8 @@ AcceptanceSubmission submission(const json& body) {
     }
   }
   if (body.contains("authorised_by")) {
-    if (!body["authorised_by"].is_string()) throw BadRequest("authorised_by must be a string", "authorised_by");
+    if (!body["authorised_by"].is_string())
+      throw BadRequest("authorised_by must be a string", "authorised_by");
     s.authorised_by = body["authorised_by"].get<std::string>();
   }
   return s;
@@ -87,7 +90,8 @@ json unit_acceptances_json(storage::AcceptanceStore& store, const std::string& s
   for (auto it = rows.rbegin(); it != rows.rend(); ++it) {
     if (!it->record.contains("measurements") || !it->record["measurements"].is_array()) continue;
     for (const auto& m : it->record["measurements"]) {
-      const auto key = std::make_pair(m.value("requirement", std::string()), m.value("parameter", std::string()));
+      const auto key =
+          std::make_pair(m.value("requirement", std::string()), m.value("parameter", std::string()));
       auto found = index.find(key);
       if (found == index.end()) {
         found = index.emplace(key, requirements.size()).first;
@@ -134,7 +138,8 @@ void add_acceptance_routes(Router& r, const ApiEnv& env) {
       req.query.only_keys({});
       const json record = env.ctx->hooks.accept(submission(json_body(req)));
       Response resp = Response::json(record, 201);
-      if (record.contains("id")) resp.headers["Location"] = fmt::format("/api/v1/acceptances/{}", record["id"].dump());
+      if (record.contains("id"))
+        resp.headers["Location"] = fmt::format("/api/v1/acceptances/{}", record["id"].dump());
       return resp;
     });
   }
@@ -150,8 +155,8 @@ void add_acceptance_routes(Router& r, const ApiEnv& env) {
               }
               CertificateFile file = env.ctx->hooks.certificate(id, f);
               Response resp = Response::text(std::move(file.body), file.content_type);
-              resp.headers["Content-Disposition"] =
-                  fmt::format("{}; filename=\"{}.{}\"", f == "json" ? "attachment" : "inline", file.certificate_id, f);
+              resp.headers["Content-Disposition"] = fmt::format(
+                  "{}; filename=\"{}.{}\"", f == "json" ? "attachment" : "inline", file.certificate_id, f);
               return resp;
             });
     }

@@ -27,16 +27,15 @@ std::int64_t store_acceptance(const std::string& db, const std::string& serial, 
   n.runs = {1};
   n.record = {{"unit", {{"serial", serial}}},
               {"outcome", outcome},
-              {"measurements",
-               json::array({{{"requirement", "bias"},
-                             {"parameter", "bias_g1"},
-                             {"estimate", estimate},
-                             {"std_error", 0.02},
-                             {"expanded_uncertainty", 0.04},
-                             {"unit", "deg/h"},
-                             {"lower_limit", -2.0},
-                             {"upper_limit", 2.0},
-                             {"verdict", outcome == "pass" ? "pass" : "fail"}}})}};
+              {"measurements", json::array({{{"requirement", "bias"},
+                                             {"parameter", "bias_g1"},
+                                             {"estimate", estimate},
+                                             {"std_error", 0.02},
+                                             {"expanded_uncertainty", 0.04},
+                                             {"unit", "deg/h"},
+                                             {"lower_limit", -2.0},
+                                             {"upper_limit", 2.0},
+                                             {"verdict", outcome == "pass" ? "pass" : "fail"}}})}};
   n.authorised_by = "QA";
   return storage::AcceptanceStore(db).add(n).id;
 }
@@ -72,11 +71,11 @@ TEST_F(ApiAcceptancesTest, ListNewestFirstWithFiltersAndOneRecord) {
   EXPECT_EQ(one.json()["id"], a2);
   EXPECT_EQ(one.json()["measurements"][0]["estimate"], 0.1);
 
-  for (const auto& [target, field] : std::vector<std::pair<std::string, std::string>>{
-           {"/api/v1/acceptances?outcome=maybe", "outcome"},
-           {"/api/v1/acceptances?limit=0", "limit"},
-           {"/api/v1/acceptances?limit=abc", "limit"},
-           {"/api/v1/acceptances?colour=red", "colour"}}) {
+  for (const auto& [target, field] :
+       std::vector<std::pair<std::string, std::string>>{{"/api/v1/acceptances?outcome=maybe", "outcome"},
+                                                        {"/api/v1/acceptances?limit=0", "limit"},
+                                                        {"/api/v1/acceptances?limit=abc", "limit"},
+                                                        {"/api/v1/acceptances?colour=red", "colour"}}) {
     const auto r = get(target);
     EXPECT_EQ(r.status, 400) << target;
     EXPECT_EQ(error_of(r)["field"], field) << target << ": " << r.body;
@@ -105,10 +104,9 @@ TEST_F(ApiAcceptancesTest, PostChecksTheBodyBeforeTheHook) {
     return json{{"id", 42}, {"outcome", "pass"}};
   };
   start(std::move(h));
-  const auto ok = client->post("/api/v1/acceptances", {{"unit_serial", "SN-1"},
-                                                       {"spec", "space-4fog-turn-on"},
-                                                       {"runs", {3, 4}},
-                                                       {"authorised_by", "QA"}});
+  const auto ok = client->post(
+      "/api/v1/acceptances",
+      {{"unit_serial", "SN-1"}, {"spec", "space-4fog-turn-on"}, {"runs", {3, 4}}, {"authorised_by", "QA"}});
   ASSERT_EQ(ok.status, 201) << ok.body;
   EXPECT_EQ(ok.header("Location"), "/api/v1/acceptances/42");
   EXPECT_EQ(ok.json()["id"], 42);
@@ -127,19 +125,19 @@ TEST_F(ApiAcceptancesTest, PostChecksTheBodyBeforeTheHook) {
     json body;
     const char* field;
   };
-  for (const auto& c : std::vector<Case>{{{{"spec", "x"}}, "unit_serial"},
-                                         {{{"unit_serial", ""}, {"spec", "x"}}, "unit_serial"},
-                                         {{{"unit_serial", 7}, {"spec", "x"}}, "unit_serial"},
-                                         {{{"unit_serial", "SN-1"}}, "spec"},
-                                         {{{"unit_serial", "SN-1"}, {"spec", "x"}, {"spec_sheet", json::object()}},
-                                          "spec"},
-                                         {{{"unit_serial", "SN-1"}, {"spec", 3}}, "spec"},
-                                         {{{"unit_serial", "SN-1"}, {"spec_sheet", "x"}}, "spec_sheet"},
-                                         {{{"unit_serial", "SN-1"}, {"spec", "x"}, {"runs", 3}}, "runs"},
-                                         {{{"unit_serial", "SN-1"}, {"spec", "x"}, {"runs", {1, -2}}}, "runs"},
-                                         {{{"unit_serial", "SN-1"}, {"spec", "x"}, {"runs", {"a"}}}, "runs"},
-                                         {{{"unit_serial", "SN-1"}, {"spec", "x"}, {"authorised_by", 1}}, "authorised_by"},
-                                         {{{"unit_serial", "SN-1"}, {"spec", "x"}, {"colour", 1}}, "colour"}}) {
+  for (const auto& c :
+       std::vector<Case>{{{{"spec", "x"}}, "unit_serial"},
+                         {{{"unit_serial", ""}, {"spec", "x"}}, "unit_serial"},
+                         {{{"unit_serial", 7}, {"spec", "x"}}, "unit_serial"},
+                         {{{"unit_serial", "SN-1"}}, "spec"},
+                         {{{"unit_serial", "SN-1"}, {"spec", "x"}, {"spec_sheet", json::object()}}, "spec"},
+                         {{{"unit_serial", "SN-1"}, {"spec", 3}}, "spec"},
+                         {{{"unit_serial", "SN-1"}, {"spec_sheet", "x"}}, "spec_sheet"},
+                         {{{"unit_serial", "SN-1"}, {"spec", "x"}, {"runs", 3}}, "runs"},
+                         {{{"unit_serial", "SN-1"}, {"spec", "x"}, {"runs", {1, -2}}}, "runs"},
+                         {{{"unit_serial", "SN-1"}, {"spec", "x"}, {"runs", {"a"}}}, "runs"},
+                         {{{"unit_serial", "SN-1"}, {"spec", "x"}, {"authorised_by", 1}}, "authorised_by"},
+                         {{{"unit_serial", "SN-1"}, {"spec", "x"}, {"colour", 1}}, "colour"}}) {
     const auto r = client->post("/api/v1/acceptances", c.body);
     EXPECT_EQ(r.status, 400) << c.body.dump();
     EXPECT_EQ(error_of(r)["field"], c.field) << c.body.dump() << ": " << r.body;
@@ -169,8 +167,8 @@ TEST_F(ApiAcceptancesTest, CertificatesHaveTheirTypeAndFileName) {
     const auto r = get(base + f);
     ASSERT_EQ(r.status, 200) << f << ": " << r.body;
     EXPECT_EQ(r.body, "body of " + f);
-    EXPECT_NE(r.header("Content-Disposition").find("filename=\"FRC-rigA-" + std::to_string(a2) +
-                                                   "-20261220T150000Z." + f + "\""),
+    EXPECT_NE(r.header("Content-Disposition")
+                  .find("filename=\"FRC-rigA-" + std::to_string(a2) + "-20261220T150000Z." + f + "\""),
               std::string::npos)
         << r.header("Content-Disposition");
   }

@@ -12,7 +12,8 @@ namespace fogrig::app {
 using nlohmann::json;
 
 void add_acceptance_hooks(web::ApiHooks& hooks, const DaemonOptions& o) {
-  hooks.accept = [db = o.db_path, specs = o.specs_dir, equipment = o.equipment](const web::AcceptanceSubmission& s) {
+  hooks.accept = [db = o.db_path, specs = o.specs_dir,
+                  equipment = o.equipment](const web::AcceptanceSubmission& s) {
     try {
       service::AcceptanceRequest q;
       q.db_path = db;
@@ -48,6 +49,9 @@ void add_acceptance_hooks(web::ApiHooks& hooks, const DaemonOptions& o) {
                                   service::render_certificate(doc, *f)};
     } catch (const service::UnknownAcceptanceError& e) {
       throw web::NotFound(e.what(), "id");
+    } catch (const certificate::CertificateError& e) {
+      // The record cannot be certified as it stands (e.g. nobody authorised it, a run is gone).
+      throw web::Conflict(e.what());
     }
   };
 }
