@@ -58,7 +58,8 @@ class AcceptanceServiceTest : public ::testing::Test {
   std::vector<std::int64_t> good_unit(bool link = true) {
     std::vector<std::int64_t> ids;
     for (double off : {0.0, 0.01, -0.01})
-      ids.push_back(run("multiposition", per_gyro("bias", "deg/h", {0.80 + off, -0.60 + off, 0.45 + off, -0.95}, 0.02)));
+      ids.push_back(run("multiposition",
+                        per_gyro("bias", "deg/h", {0.80 + off, -0.60 + off, 0.45 + off, -0.95}, 0.02)));
     auto sf = per_gyro("sf", "ppm", {400, -250, 310, -380}, 2.0);
     for (auto& p : per_gyro("sf_asym", "ppm", {15, 10, -12, 8}, 2.0)) sf.push_back(p);
     ids.push_back(run("rate-ladder", sf));
@@ -81,7 +82,8 @@ class AcceptanceServiceTest : public ::testing::Test {
     q.date = "2026-12-20";
     return q;
   }
-  static certificate::Equipment item(const std::string& kind, const std::string& serial, const std::string& due) {
+  static certificate::Equipment item(const std::string& kind, const std::string& serial,
+                                     const std::string& due) {
     return {kind, "model " + serial, serial, due, ""};
   }
   std::int64_t stored() { return storage::AcceptanceStore(db_).count(); }

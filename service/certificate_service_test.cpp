@@ -31,7 +31,8 @@ class CertificateServiceTest : public ::testing::Test {
     std::filesystem::create_directories(dir_);
     db_ = (dir_ / "c.db").string();
     storage::RunStore store(db_);
-    run_ = store.create_run("noise", json::object(), json::object(), {{"site", {{"lat_deg", 43.6}, {"lon_deg", 1.44}}}}, nullptr, "t");
+    run_ = store.create_run("noise", json::object(), json::object(),
+                            {{"site", {{"lat_deg", 43.6}, {"lon_deg", 1.44}}}}, nullptr, "t");
     store.set_status(run_, storage::RunStatus::running);
     {
       storage::SampleWriter w(db_);
@@ -44,7 +45,8 @@ class CertificateServiceTest : public ::testing::Test {
     pipelines::Result r;
     r.pipeline = "noise";
     r.run = run_;
-    for (int g = 1; g <= 4; ++g) r.parameters.push_back({"N_g" + std::to_string(g), "deg/rth", 0.005, 0.0001, {}});
+    for (int g = 1; g <= 4; ++g)
+      r.parameters.push_back({"N_g" + std::to_string(g), "deg/rth", 0.005, 0.0001, {}});
     store.put_result(run_, "noise", 1, r.to_json());
   }
   void TearDown() override { std::filesystem::remove_all(dir_); }
@@ -53,12 +55,13 @@ class CertificateServiceTest : public ::testing::Test {
     AcceptanceRequest q;
     q.db_path = db_;
     q.unit_serial = "SN-7";
-    q.spec = parse_sheet_json({{"name", "noise-only"},
-                               {"version", "1"},
-                               {"part_numbers", {"FOG-S4-200"}},
-                               {"procedures", {"noise"}},
-                               {"decision_rule", "simple"},
-                               {"requirements", {{{"id", "arw"}, {"parameter", "N_g*"}, {"unit", "deg/rth"}, {"max", 0.01}}}}});
+    q.spec = parse_sheet_json(
+        {{"name", "noise-only"},
+         {"version", "1"},
+         {"part_numbers", {"FOG-S4-200"}},
+         {"procedures", {"noise"}},
+         {"decision_rule", "simple"},
+         {"requirements", {{{"id", "arw"}, {"parameter", "N_g*"}, {"unit", "deg/rth"}, {"max", 0.01}}}}});
     q.runs = {run_};
     q.authorised_by = "QA";
     q.equipment = equipment;
@@ -87,7 +90,8 @@ TEST_F(CertificateServiceTest, IssuedCertificateVerifiesAndListsTheRecordedEquip
   const auto v = certificate::verify_certificate(doc, &reader, key.public_key());
   EXPECT_TRUE(v.ok) << v.message;
   // Another key does not verify it.
-  EXPECT_FALSE(certificate::verify_certificate(doc, &reader, certificate::StationKey::generate().public_key()).ok);
+  EXPECT_FALSE(
+      certificate::verify_certificate(doc, &reader, certificate::StationKey::generate().public_key()).ok);
   EXPECT_EQ(render_certificate(doc, CertificateFormat::json), doc.dump(2) + "\n");
   EXPECT_EQ(render_certificate(doc, CertificateFormat::pdf).substr(0, 5), "%PDF-");
   EXPECT_NE(render_certificate(doc, CertificateFormat::html).find(doc["certificate_id"].get<std::string>()),
@@ -98,9 +102,10 @@ TEST_F(CertificateServiceTest, ARecordWithoutEquipmentGetsTheStationsAndAnUnknow
   const auto id = accept({});
   const auto key = certificate::StationKey::generate();
   Station station;
-  station_from_config(json::parse(R"({"rig": {"name": "Rig B", "site": {"name": "Lab 2", "lat_deg": 50.0, "lon_deg": 8.6}},
+  station_from_config(
+      json::parse(R"({"rig": {"name": "Rig B", "site": {"name": "Lab 2", "lat_deg": 50.0, "lon_deg": 8.6}},
       "equipment": [{"kind": "chamber", "model": "F4T", "serial": "C-77", "calibration_due": "2027-01-15"}]})"),
-                      station);
+      station);
   EXPECT_EQ(station.name, "Rig B");
   EXPECT_EQ(station.site.name, "Lab 2");
   const json doc = issue_certificate(db_, id, key, station);
@@ -108,7 +113,8 @@ TEST_F(CertificateServiceTest, ARecordWithoutEquipmentGetsTheStationsAndAnUnknow
   EXPECT_EQ(doc["equipment"][0]["serial"], "C-77");
   EXPECT_THROW(issue_certificate(db_, id + 100, key, station), UnknownAcceptanceError);
   Station bad;
-  EXPECT_THROW(station_from_config(json::parse(R"({"equipment": [{"kind": "x"}]})"), bad), std::invalid_argument);
+  EXPECT_THROW(station_from_config(json::parse(R"({"equipment": [{"kind": "x"}]})"), bad),
+               std::invalid_argument);
   EXPECT_EQ(certificate_format("pdf"), CertificateFormat::pdf);
   EXPECT_FALSE(certificate_format("txt"));
   EXPECT_EQ(content_type(CertificateFormat::html), "text/html; charset=utf-8");

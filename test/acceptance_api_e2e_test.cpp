@@ -4,7 +4,7 @@
 // certificate in the three formats with its station key (station.key) — the PDF read back with
 // pdftotext, the JSON verified by `fogrig verify` against the station's public key and the
 // database. Then a daemon whose equipment is overdue refuses the acceptance naming the item and
-// stores nothing, and without a key it serves no certificate.
+// stores nothing, without a key it serves no certificate, and with a bad key it does not start.
 #include <gtest/gtest.h>
 #include <signal.h>
 #include <unistd.h>
@@ -61,7 +61,8 @@ class AcceptanceApiE2E : public ::testing::Test {
 };
 
 TEST_F(AcceptanceApiE2E, PostGetAndTheDaemonsSignedCertificateInThreeFormats) {
-  sim_ = std::make_unique<test::ChildProcess>(FOGRIG_CLI, std::vector<std::string>{"sim", "--free-ports", "--speed", "1"});
+  sim_ = std::make_unique<test::ChildProcess>(
+      FOGRIG_CLI, std::vector<std::string>{"sim", "--free-ports", "--speed", "1"});
   const auto line = sim_->read_line(30s);
   ASSERT_TRUE(line) << "fogrig sim printed no endpoints line";
   const json sim = json::parse(*line);
@@ -69,33 +70,35 @@ TEST_F(AcceptanceApiE2E, PostGetAndTheDaemonsSignedCertificateInThreeFormats) {
   auto [kc, kout] = fogrig({"keygen", "--out", key});
   ASSERT_EQ(kc, 0) << kout;
   // A sheet of one quick procedure, with limits a healthy unit meets after a few seconds.
-  std::ofstream((dir_ / "specs" / "noise-quick.json").string()) << json{
-      {"name", "noise-quick"},
-      {"version", "1.0"},
-      {"part_numbers", {"FOG-S4-200"}},
-      {"procedures", {"noise"}},
-      {"decision_rule", "simple"},
-      {"requirements", {{{"id", "angle_random_walk"}, {"parameter", "N_g*"}, {"unit", "deg/rth"}, {"max", 1.0}}}}}
-                                                                   .dump(2);
-  json config = {{"db", db_},
-                 {"imu", {{"device", sim["imu"]["device"]}, {"baud", sim["imu"]["baud"]}}},
-                 {"http", {{"port", 0}}},
-                 {"rig", {{"name", "Rig A"}, {"site", {{"name", "Lab 2"}, {"lat_deg", 43.6}, {"lon_deg", 1.44}}}}},
-                 {"station", {{"id", "rigA"}, {"key", key}}},
-                 {"acceptance", {{"specs_dir", (dir_ / "specs").string()}}},
-                 {"equipment",
-                  {{{"kind", "reference"}, {"model", "FOG-R"}, {"serial", "R-9"}, {"calibration_due", "2099-12-31"}}}}};
+  std::ofstream((dir_ / "specs" / "noise-quick.json").string())
+      << json{{"name", "noise-quick"},
+              {"version", "1.0"},
+              {"part_numbers", {"FOG-S4-200"}},
+              {"procedures", {"noise"}},
+              {"decision_rule", "simple"},
+              {"requirements",
+               {{{"id", "angle_random_walk"}, {"parameter", "N_g*"}, {"unit", "deg/rth"}, {"max", 1.0}}}}}
+             .dump(2);
+  json config = {
+      {"db", db_},
+      {"imu", {{"device", sim["imu"]["device"]}, {"baud", sim["imu"]["baud"]}}},
+      {"http", {{"port", 0}}},
+      {"rig", {{"name", "Rig A"}, {"site", {{"name", "Lab 2"}, {"lat_deg", 43.6}, {"lon_deg", 1.44}}}}},
+      {"station", {{"id", "rigA"}, {"key", key}}},
+      {"acceptance", {{"specs_dir", (dir_ / "specs").string()}}},
+      {"equipment",
+       {{{"kind", "reference"}, {"model", "FOG-R"}, {"serial", "R-9"}, {"calibration_due", "2099-12-31"}}}}};
   auto c = web::HttpClient::from_url(start_daemon(config));
 
   auto r = c.post("/api/v1/runs", {{"procedure", "noise"}, {"params", {{"duration_s", 3}}}});
   ASSERT_EQ(r.status, 201) << r.body;
   const auto run = r.json()["id"].get<std::int64_t>();
   ASSERT_TRUE(test::eventually(
-      [&] { return c.get("/api/v1/runs/" + std::to_string(run)).json().value("status", "") == "completed"; }, 60s,
-      50ms));
+      [&] { return c.get("/api/v1/runs/" + std::to_string(run)).json().value("status", "") == "completed"; },
+      60s, 50ms));
   ASSERT_TRUE(test::eventually(
-      [&] { return !c.get("/api/v1/runs/" + std::to_string(run) + "/results").json()["results"].empty(); }, 30s,
-      50ms));
+      [&] { return !c.get("/api/v1/runs/" + std::to_string(run) + "/results").json()["results"].empty(); },
+      30s, 50ms));
   const json units = c.get("/api/v1/units").json()["units"];
   ASSERT_EQ(units.size(), 1u) << units.dump();
   const std::string serial = units[0]["serial"];
@@ -112,7 +115,8 @@ TEST_F(AcceptanceApiE2E, PostGetAndTheDaemonsSignedCertificateInThreeFormats) {
   }
   EXPECT_EQ(c.get("/api/v1/acceptances").json()["acceptances"].size(), 0u);
 
-  r = c.post("/api/v1/acceptances", {{"unit_serial", serial}, {"spec", "noise-quick"}, {"authorised_by", "QA"}});
+  r = c.post("/api/v1/acceptances",
+             {{"unit_serial", serial}, {"spec", "noise-quick"}, {"authorised_by", "QA"}});
   ASSERT_EQ(r.status, 201) << r.body;
   const json rec = r.json();
   EXPECT_EQ(rec["outcome"], "pass") << rec.dump(1);
@@ -132,7 +136,9 @@ TEST_F(AcceptanceApiE2E, PostGetAndTheDaemonsSignedCertificateInThreeFormats) {
   for (const std::string f : {"json", "html", "pdf"}) {
     const auto cr = c.get("/api/v1/acceptances/" + id + "/certificate." + f);
     ASSERT_EQ(cr.status, 200) << f << ": " << cr.body.substr(0, 300);
-    const std::string want = f == "pdf" ? "application/pdf" : f == "html" ? "text/html; charset=utf-8" : "application/json";
+    const std::string want = f == "pdf"    ? "application/pdf"
+                             : f == "html" ? "text/html; charset=utf-8"
+                                           : "application/json";
     EXPECT_EQ(cr.header("Content-Type"), want);
     const std::string cd = cr.header("Content-Disposition");
     EXPECT_NE(cd.find("filename=\"FRC-rigA-" + id + "-"), std::string::npos) << cd;
@@ -169,6 +175,16 @@ TEST_F(AcceptanceApiE2E, PostGetAndTheDaemonsSignedCertificateInThreeFormats) {
   EXPECT_EQ(storage::AcceptanceStore(db_).count(), 1);
   EXPECT_EQ(c.get("/api/v1/acceptances/" + id + "/certificate.json").status, 404) << "no key, no certificate";
   EXPECT_EQ(c.get("/api/v1/acceptances/" + id).status, 200);
+
+  // A station key that is not one stops the start (exit 2).
+  stop_daemon();
+  std::ofstream((dir_ / "bad.pem").string()) << "not a key\n";
+  config["station"] = {{"key", (dir_ / "bad.pem").string()}};
+  const auto path = (dir_ / "fogrigd.json").string();
+  std::ofstream(path) << config.dump(2);
+  EXPECT_TRUE(test::start_daemon(FOGRIGD, path, daemon_).empty());
+  EXPECT_EQ(daemon_->wait(20s), 2);
+  daemon_.reset();
 }
 
 }  // namespace
