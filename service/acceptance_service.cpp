@@ -42,6 +42,7 @@ std::vector<std::int64_t> select_runs(const AcceptanceRequest& q, storage::UnitS
           std::any_of(linked.begin(), linked.end(), [&](const auto& u) { return u.serial == q.unit_serial; });
       if (!ours) {
         std::vector<std::string> serials;
+        serials.reserve(linked.size());
         for (const auto& u : linked) serials.push_back(u.serial);
         bad("runs",
             fmt::format("run {} recorded unit {}, not {}", id, fmt::join(serials, ", "), q.unit_serial));
@@ -170,20 +171,21 @@ AcceptanceResult run_acceptance(const AcceptanceRequest& q) {
   const auto ids = select_runs(q, units);
   const auto runs = load_runs(q, ids);
   const acceptance::Assessment a = acceptance::assess(q.spec, runs);
-  storage::NewAcceptance n;
-  n.unit_serial = q.unit_serial;
-  n.spec_name = q.spec.name;
-  n.spec_version = q.spec.version;
-  n.spec_sha256 = q.spec.sha256;
-  n.spec_text = q.spec.text;
-  n.decision_rule = acceptance::to_string(q.spec.decision_rule);
-  n.outcome = acceptance::to_string(a.outcome);
-  n.runs = ids;
-  n.record = acceptance::make_record(q.spec, unit, ids, a, q.authorised_by);
+  json record = acceptance::make_record(q.spec, unit, ids, a, q.authorised_by);
   json equipment = json::array();
   for (const auto& e : q.equipment) equipment.push_back(e.to_json());
-  n.record["equipment"] = std::move(equipment);
-  n.authorised_by = q.authorised_by;
+  record["equipment"] = std::move(equipment);
+  // Aggregate-initialised: every field is named here, none left to a default.
+  const storage::NewAcceptance n{q.unit_serial,
+                                 q.spec.name,
+                                 q.spec.version,
+                                 q.spec.sha256,
+                                 q.spec.text,
+                                 acceptance::to_string(q.spec.decision_rule),
+                                 acceptance::to_string(a.outcome),
+                                 ids,
+                                 std::move(record),
+                                 q.authorised_by};
   storage::AcceptanceStore store(q.db_path);
   return {store.add(n), a.outcome};
 }

@@ -35,38 +35,41 @@ AcceptanceSubmission submission(const json& body) {
     if (key != "unit_serial" && key != "spec" && key != "spec_sheet" && key != "runs" &&
         key != "authorised_by")
       throw BadRequest(fmt::format("unknown body field {}", key), key);
-  AcceptanceSubmission s;
   if (!body.contains("unit_serial")) throw BadRequest("unit_serial is required", "unit_serial");
   if (!body["unit_serial"].is_string() || body["unit_serial"].get<std::string>().empty())
     throw BadRequest("unit_serial must be a non-empty string (the unit's serial number)", "unit_serial");
-  s.unit_serial = body["unit_serial"].get<std::string>();
   const bool named = body.contains("spec"), inline_sheet = body.contains("spec_sheet");
   if (named == inline_sheet)
     throw BadRequest("give either spec (a sheet name of the station) or spec_sheet (the sheet itself)",
                      "spec");
+  std::string spec;
+  json sheet;
   if (named) {
     if (!body["spec"].is_string()) throw BadRequest("spec must be a string (a sheet name)", "spec");
-    s.spec = body["spec"].get<std::string>();
+    spec = body["spec"].get<std::string>();
   } else {
     if (!body["spec_sheet"].is_object())
       throw BadRequest("spec_sheet must be an object (a specification sheet)", "spec_sheet");
-    s.spec_sheet = body["spec_sheet"];
+    sheet = body["spec_sheet"];
   }
+  std::vector<std::int64_t> ids;
   if (body.contains("runs")) {
     const json& runs = body["runs"];
     if (!runs.is_array()) throw BadRequest("runs must be an array of run ids", "runs");
     for (std::size_t i = 0; i < runs.size(); ++i) {
       if (!runs[i].is_number_integer() || runs[i].get<std::int64_t>() < 1)
         throw BadRequest(fmt::format("runs[{}] must be a positive run id", i), "runs");
-      s.runs.push_back(runs[i].get<std::int64_t>());
+      ids.push_back(runs[i].get<std::int64_t>());
     }
   }
+  std::string authorised_by;
   if (body.contains("authorised_by")) {
     if (!body["authorised_by"].is_string())
       throw BadRequest("authorised_by must be a string", "authorised_by");
-    s.authorised_by = body["authorised_by"].get<std::string>();
+    authorised_by = body["authorised_by"].get<std::string>();
   }
-  return s;
+  return {body["unit_serial"].get<std::string>(), std::move(spec), std::move(sheet), std::move(ids),
+          std::move(authorised_by)};
 }
 
 json num_or_null(const json& m, const char* key) { return m.contains(key) ? m[key] : json(nullptr); }

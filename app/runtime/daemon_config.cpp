@@ -133,7 +133,7 @@ web::AuthOptions auth_options(const json& v) {
         web::TokenEntry t;
         bool have_role = false, have_hash = false;
         for (const auto& [tkk, tv] : x[i].items()) {
-          const std::string fk = tk + "." + tkk;
+          const std::string fk = std::string(tk).append(".").append(tkk);
           if (tkk == "name") {
             t.name = get_string(tv, fk);
           } else if (tkk == "role") {
@@ -195,7 +195,7 @@ std::vector<UnitOptions> units_options(const json& v) {
     UnitOptions u;
     bool have_name = false;
     for (const auto& [k, x] : v[i].items()) {
-      const std::string key = uk + "." + k;
+      const std::string key = std::string(uk).append(".").append(k);
       if (k == "name") {
         u.name = get_string(x, key);
         if (!valid_unit_name(u.name)) bad(key, "must be 1..64 of A-Z a-z 0-9 _ - . (got '" + u.name + "')");
