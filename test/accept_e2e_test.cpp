@@ -102,7 +102,7 @@ class AcceptTest : public ::testing::Test {
   }
   std::int64_t stored() { return storage::AcceptanceStore(db_).count(); }
   std::string write_sheet(const json& j) {
-    const auto p = (dir_ / "sheet.json").string();
+    auto p = (dir_ / "sheet.json").string();
     std::ofstream(p) << j.dump(2);
     return p;
   }

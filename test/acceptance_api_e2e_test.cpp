@@ -47,7 +47,7 @@ class AcceptanceApiE2E : public ::testing::Test {
   std::string start_daemon(const json& config) {
     const auto path = (dir_ / "fogrigd.json").string();
     std::ofstream(path) << config.dump(2);
-    const std::string url = test::start_daemon(FOGRIGD, path, daemon_);
+    std::string url = test::start_daemon(FOGRIGD, path, daemon_);
     if (url.empty()) throw std::runtime_error("fogrigd did not start");
     return url;
   }
@@ -134,7 +134,7 @@ TEST_F(AcceptanceApiE2E, PostGetAndTheDaemonsSignedCertificateInThreeFormats) {
 
   std::string cert_id;
   for (const std::string f : {"json", "html", "pdf"}) {
-    const auto cr = c.get("/api/v1/acceptances/" + id + "/certificate." + f);
+    const auto cr = c.get(std::string("/api/v1/acceptances/").append(id).append("/certificate.").append(f));
     ASSERT_EQ(cr.status, 200) << f << ": " << cr.body.substr(0, 300);
     const std::string want = f == "pdf"    ? "application/pdf"
                              : f == "html" ? "text/html; charset=utf-8"

@@ -16,27 +16,19 @@ using testing::error_of;
 // A stored acceptance of `serial` with one measurement of bias_g1.
 std::int64_t store_acceptance(const std::string& db, const std::string& serial, const std::string& outcome,
                               double estimate) {
-  storage::NewAcceptance n;
-  n.unit_serial = serial;
-  n.spec_name = "sheet";
-  n.spec_version = "1.0";
-  n.spec_sha256 = std::string(64, 'a');
-  n.spec_text = "{}";
-  n.decision_rule = "simple";
-  n.outcome = outcome;
-  n.runs = {1};
-  n.record = {{"unit", {{"serial", serial}}},
-              {"outcome", outcome},
-              {"measurements", json::array({{{"requirement", "bias"},
-                                             {"parameter", "bias_g1"},
-                                             {"estimate", estimate},
-                                             {"std_error", 0.02},
-                                             {"expanded_uncertainty", 0.04},
-                                             {"unit", "deg/h"},
-                                             {"lower_limit", -2.0},
-                                             {"upper_limit", 2.0},
-                                             {"verdict", outcome == "pass" ? "pass" : "fail"}}})}};
-  n.authorised_by = "QA";
+  json record = {{"unit", {{"serial", serial}}},
+                 {"outcome", outcome},
+                 {"measurements", json::array({{{"requirement", "bias"},
+                                                {"parameter", "bias_g1"},
+                                                {"estimate", estimate},
+                                                {"std_error", 0.02},
+                                                {"expanded_uncertainty", 0.04},
+                                                {"unit", "deg/h"},
+                                                {"lower_limit", -2.0},
+                                                {"upper_limit", 2.0},
+                                                {"verdict", outcome == "pass" ? "pass" : "fail"}}})}};
+  const storage::NewAcceptance n{serial,   "sheet", "1.0", std::string(64, 'a'), "{}",
+                                 "simple", outcome, {1},   std::move(record),    "QA"};
   return storage::AcceptanceStore(db).add(n).id;
 }
 

@@ -163,7 +163,7 @@ TEST_F(ApiHooksTest, OpenApiDocumentMatchesTheRoutes) {
       if (!verbs.count(verb)) continue;
       std::string m = verb;
       for (auto& ch : m) ch = static_cast<char>(std::toupper(static_cast<unsigned char>(ch)));
-      documented.insert(m + " " + path);
+      documented.insert(std::string(m).append(" ").append(path));
       EXPECT_TRUE(op.contains("responses")) << m << " " << path;
     }
   }

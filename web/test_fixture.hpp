@@ -86,7 +86,7 @@ struct SampleDb {
 
 class ApiServerTest : public ::testing::Test {
  protected:
-  void start(ApiHooks hooks = {}, ServerOptions options = {}) {
+  void start(ApiHooks hooks = {}, const ServerOptions& options = {}) {
     ApiContext ctx;
     ctx.db_path = db_path;
     ctx.hooks = std::move(hooks);
