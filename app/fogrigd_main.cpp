@@ -11,6 +11,9 @@
 #include "service/acceptance_service.hpp"
 #include "web/ui/static_dir.hpp"
 
+// Only CLI11's option setup is outside the try below, and it throws only on a programming error
+// (a duplicate option), for which terminating is right.
+// NOLINTNEXTLINE(bugprone-exception-escape)
 int main(int argc, char** argv) {
   CLI::App app{"fogrigd — the fogrig daemon: procedures, acquisition, storage and the HTTP API", "fogrigd"};
   std::string config_path;

@@ -11,8 +11,8 @@
 namespace fogrig::web::detail {
 
 struct ApiEnv {
-  const ApiContext* ctx;
-  StorePool* stores;
+  const ApiContext* ctx = nullptr;
+  StorePool* stores = nullptr;
   std::chrono::steady_clock::time_point started;
 };
 
