@@ -68,6 +68,12 @@ struct ApiHooks {
   // in that format ("json", "html", "pdf"); NotFound naming "id" for an unknown acceptance.
   std::function<CertificateFile(std::int64_t acceptance, const std::string& format)> certificate;
   // POST /api/v1/runs/{id}/pause|resume|stop|abort -> 202 {"id", "action"}.
+  // GET /api/v1/fleet?part=&requirement=&parameter= -> the fleet report of a part number
+  // (docs/acceptance.md "Fleet"); requirement and parameter are "" when not given. The route
+  // checks that part is there; the hook throws BadRequest naming the field for nothing to show.
+  std::function<nlohmann::json(const std::string& part, const std::string& requirement,
+                               const std::string& parameter)>
+      fleet;
   std::function<void(std::int64_t run, const std::string& action)> control_run;
   // POST /api/v1/runs/{id}/resume of a run whose stored status is `interrupted` (the daemon died
   // while it was active): continues it from its last completed step -> 202 {"id", "action":

@@ -146,6 +146,15 @@ void add_acceptance_routes(Router& r, const ApiEnv& env) {
       return resp;
     });
   }
+  if (env.ctx->hooks.fleet) {
+    r.add("GET", "/api/v1/fleet", [env](const Request& req, const PathParams&) {
+      req.query.only_keys({"part", "requirement", "parameter"});
+      const auto part = req.query.get("part");
+      if (!part || part->empty()) throw BadRequest("part: required (the units' part number)", "part");
+      return Response::json(env.ctx->hooks.fleet(*part, req.query.get_or("requirement", ""),
+                                                 req.query.get_or("parameter", "")));
+    });
+  }
   if (env.ctx->hooks.certificate) {
     for (const char* format : {"json", "html", "pdf"}) {
       r.add("GET", fmt::format("/api/v1/acceptances/{{id}}/certificate.{}", format),

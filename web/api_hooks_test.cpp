@@ -39,6 +39,11 @@ ApiHooks recording_hooks(Calls& calls) {
     calls.add("accept " + s.unit_serial);
     return nlohmann::json{{"id", 1}, {"outcome", "pass"}};
   };
+  h.fleet = [&calls](const std::string& part, const std::string& requirement, const std::string& parameter) {
+    if (part == "NONE") throw BadRequest("part: no unit of part NONE in the database", "part");
+    calls.add("fleet " + part + " " + requirement + " " + parameter);
+    return nlohmann::json{{"part", part}, {"targets", nlohmann::json::array()}};
+  };
   h.certificate = [](std::int64_t id, const std::string& format) {
     return CertificateFile{"FRC-t-" + std::to_string(id), "application/" + format, "{}"};
   };
@@ -53,6 +58,22 @@ class ApiHooksTest : public testing::ApiServerTest {
   }
   Calls calls;
 };
+
+TEST_F(ApiHooksTest, FleetPassesTheQueryAndNamesAMissingPart) {
+  auto r = client->get("/api/v1/fleet?part=FOG-S4-200&requirement=scale_factor&parameter=sf_g2");
+  EXPECT_EQ(r.status, 200) << r.body;
+  EXPECT_EQ(nlohmann::json::parse(r.body)["part"], "FOG-S4-200");
+  ASSERT_FALSE(calls.log.empty());
+  EXPECT_EQ(calls.log.back(), "fleet FOG-S4-200 scale_factor sf_g2");
+  r = client->get("/api/v1/fleet");
+  EXPECT_EQ(r.status, 400);
+  EXPECT_EQ(nlohmann::json::parse(r.body)["error"]["field"], "part");
+  r = client->get("/api/v1/fleet?part=NONE");
+  EXPECT_EQ(r.status, 400);
+  EXPECT_EQ(nlohmann::json::parse(r.body)["error"]["field"], "part");
+  r = client->get("/api/v1/fleet?part=X&color=red");
+  EXPECT_EQ(r.status, 400) << "an unknown query key is named";
+}
 
 TEST_F(ApiHooksTest, StartRun) {
   const auto r = client->post("/api/v1/runs",

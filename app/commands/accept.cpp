@@ -21,6 +21,7 @@
 #include <iostream>
 #include <memory>
 
+#include "app/commands/acceptance_steps.hpp"
 #include "app/commands/registry.hpp"
 #include "certificate/equipment.hpp"
 #include "service/acceptance_service.hpp"
@@ -43,37 +44,6 @@ struct AcceptOptions {
   std::string firmware;
   std::string config;
 };
-
-std::string num(const json& v) {
-  if (v.is_null()) return "-";
-  return fmt::format("{:.6g}", v.get<double>());
-}
-
-void print_table(const json& rec) {
-  std::cout << fmt::format("acceptance {} of unit {} against {} {} ({}, k = {}): {}\n",
-                           rec["id"].get<std::int64_t>(), rec["unit"]["serial"].get<std::string>(),
-                           rec["spec"]["name"].get<std::string>(), rec["spec"]["version"].get<std::string>(),
-                           rec["decision_rule"].get<std::string>(), rec["coverage_factor"].get<double>(),
-                           rec["outcome"].get<std::string>());
-  std::cout << fmt::format("  {:<28} {:<14} {:>12} {:>11} {:>11} {:>11} {:>11}  {:<14} {:<17} {}\n",
-                           "requirement", "parameter", "estimate", "std error", "U", "lower", "upper", "unit",
-                           "verdict", "P");
-  for (const auto& m : rec["measurements"])
-    std::cout << fmt::format("  {:<28} {:<14} {:>12} {:>11} {:>11} {:>11} {:>11}  {:<14} {:<17} {}\n",
-                             m["requirement"].get<std::string>(), m["parameter"].get<std::string>(),
-                             num(m["estimate"]), num(m["std_error"]), num(m["expanded_uncertainty"]),
-                             num(m["lower_limit"]), num(m["upper_limit"]), m["unit"].get<std::string>(),
-                             m["verdict"].get<std::string>(),
-                             m["probability_of_conformance"].is_null()
-                                 ? std::string("-")
-                                 : fmt::format("{:.4f}", m["probability_of_conformance"].get<double>()));
-  for (const auto& e : rec["errors"]) std::cout << "  error: " << e.get<std::string>() << "\n";
-  if (!rec["not_assessed"].empty()) {
-    std::cout << "  not assessed (stop_on_first_fail):";
-    for (const auto& id : rec["not_assessed"]) std::cout << " " << id.get<std::string>();
-    std::cout << "\n";
-  }
-}
 
 // The station's equipment from its daemon config (docs/daemon.md "Rig equipment").
 std::vector<certificate::Equipment> config_equipment(const std::string& path) {
@@ -124,7 +94,7 @@ int accept(const AcceptOptions& o) {
     if (o.json)
       std::cout << result.stored.record.dump() << "\n";
     else
-      print_table(result.stored.record);
+      print_acceptance_table(std::cout, result.stored.record);
     return result.outcome == acceptance::Outcome::pass   ? 0
            : result.outcome == acceptance::Outcome::fail ? 1
                                                          : 3;

@@ -1,12 +1,10 @@
-// The steps of an acceptance as `fogrig demo --procedure acceptance` runs them for each unit on
-// the table: judge given runs against a sheet and store the acceptance, print its verdict table,
-// issue its certificate. The same steps as `fogrig accept` (app/commands/accept.cpp) and
-// `fogrig certificate` (app/commands/certificate.cpp), as functions — to be folded with them into
-// one acceptance service (app/runtime/acceptance_service).
+// What the acceptance commands share (`fogrig accept`, `fogrig demo --procedure acceptance`):
+// judging a unit's runs and storing the acceptance through the acceptance service
+// (service/acceptance_service.hpp), printing an acceptance's verdict table, and writing its
+// certificate through the certificate service (service/certificate_service.hpp).
 //
-// Errors: CommandError naming the run, the unit or the file (a run not found or still going, a
-// stored result that does not parse, a part number the sheet does not cover, a key that is not a
-// station key, a file that cannot be written). Not thread-safe beyond what the stores are.
+// Errors: CommandError with the service's message naming the field, the run, the unit or the
+// file. The caller holds the database lock (storage/database_lock.hpp).
 #pragma once
 
 #include <cstdint>
@@ -37,8 +35,8 @@ StoredAcceptance judge_and_store(const std::string& db, const acceptance::Spec& 
 void print_acceptance_table(std::ostream& out, const nlohmann::json& record);
 
 // Issues the signed certificate of stored acceptance `acceptance` in `format` (pdf | html |
-// json) to `out_path` with the station key at `key_path`; the site from the runs' rig config.
-// Returns the certificate id.
+// json) to `out_path` with the station key at `key_path`; the site the daemon recorded with the
+// runs. Returns the certificate id.
 std::string issue_certificate(const std::string& db, std::int64_t acceptance, const std::string& key_path,
                               const std::string& format, const std::string& out_path,
                               const std::string& station_id = "fogrig");

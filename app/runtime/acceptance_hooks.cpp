@@ -2,6 +2,7 @@
 
 #include <memory>
 
+#include "app/runtime/fleet_report.hpp"
 #include "certificate/signature.hpp"
 #include "service/acceptance_service.hpp"
 #include "service/certificate_service.hpp"
@@ -12,6 +13,16 @@ namespace fogrig::app {
 using nlohmann::json;
 
 void add_acceptance_hooks(web::ApiHooks& hooks, const DaemonOptions& o) {
+  hooks.fleet = [db = o.db_path](const std::string& part, const std::string& requirement,
+                                 const std::string& parameter) {
+    try {
+      return fleet_report(db, FleetQuery{part, requirement, parameter});
+    } catch (const std::invalid_argument& e) {  // "part: …", "requirement: …", "parameter: …"
+      const std::string what = e.what();
+      const auto colon = what.find(':');
+      throw web::BadRequest(what, colon == std::string::npos ? std::string("part") : what.substr(0, colon));
+    }
+  };
   hooks.accept = [db = o.db_path, specs = o.specs_dir,
                   equipment = o.equipment](const web::AcceptanceSubmission& s) {
     try {

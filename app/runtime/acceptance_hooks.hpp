@@ -10,9 +10,9 @@
 
 namespace fogrig::app {
 
-// Sets hooks.accept always and hooks.certificate when options.station_key is given (the key is
-// read now: a key that is not an Ed25519 private key throws std::invalid_argument naming
-// station.key).
+// Sets hooks.accept and hooks.fleet (app/runtime/fleet_report.hpp) always and hooks.certificate when
+// options.station_key is given (the key is read now: a key that is not an Ed25519 private key throws
+// std::invalid_argument naming station.key).
 void add_acceptance_hooks(web::ApiHooks& hooks, const DaemonOptions& options);
 
 }  // namespace fogrig::app
