@@ -47,16 +47,17 @@ target_link_libraries(fuzz_plan_json PRIVATE fogrig::options fogrig::core nlohma
 target_compile_options(fuzz_plan_json PRIVATE ${fogrig_fuzz_flags})
 target_link_options(fuzz_plan_json PRIVATE -fsanitize=fuzzer,address,undefined)
 
-# The sim config (sim/sim_config.cpp, json_reader.cpp).
+# The sim config (sim/sim_config.cpp, sim_config_json.cpp, json_reader.cpp).
 add_executable(fuzz_sim_config fuzz_sim_config.cpp
   ${PROJECT_SOURCE_DIR}/sim/sim_config.cpp
+  ${PROJECT_SOURCE_DIR}/sim/sim_config_json.cpp
   ${PROJECT_SOURCE_DIR}/sim/json_reader.cpp)
 target_link_libraries(fuzz_sim_config PRIVATE fogrig::options fogrig::core nlohmann_json::nlohmann_json fmt::fmt)
 target_compile_options(fuzz_sim_config PRIVATE ${fogrig_fuzz_flags})
 target_link_options(fuzz_sim_config PRIVATE -fsanitize=fuzzer,address,undefined)
 
 # HTTP request handling: the whole web layer as an instrumented static library (its own copy of
-# the embedded OpenAPI document), on the regular storage library.
+# the embedded OpenAPI document), on the regular storage and export libraries.
 file(GLOB fuzz_web_sources CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/web/*.cpp)
 list(FILTER fuzz_web_sources EXCLUDE REGEX "_test\\.cpp$")
 set(fuzz_openapi_cpp ${CMAKE_CURRENT_BINARY_DIR}/openapi_embedded.cpp)
@@ -65,7 +66,7 @@ add_custom_command(OUTPUT ${fuzz_openapi_cpp}
           -DSYMBOL=fogrig::web::detail::kOpenApiJson -P ${PROJECT_SOURCE_DIR}/web/embed_text.cmake
   DEPENDS ${PROJECT_SOURCE_DIR}/docs/api/openapi.json ${PROJECT_SOURCE_DIR}/web/embed_text.cmake)
 add_library(fuzz_web_instrumented STATIC ${fuzz_web_sources} ${fuzz_openapi_cpp})
-target_link_libraries(fuzz_web_instrumented PUBLIC fogrig::options fogrig::storage OpenSSL::Crypto Boost::boost
+target_link_libraries(fuzz_web_instrumented PUBLIC fogrig::options fogrig::storage fogrig::export OpenSSL::Crypto Boost::boost
   Threads::Threads nlohmann_json::nlohmann_json fmt::fmt spdlog::spdlog)
 target_compile_definitions(fuzz_web_instrumented PRIVATE FOGRIG_VERSION="${PROJECT_VERSION}")
 target_compile_options(fuzz_web_instrumented PRIVATE ${fogrig_fuzz_lib_flags})
