@@ -1,4 +1,4 @@
-// Allan-deviation benchmark (methods.md §8): overlapping ADEV at octave τ on 10 h of 200 Hz
+// Allan-deviation benchmark (docs/methods/noise.md): overlapping ADEV at octave τ on 10 h of 200 Hz
 // data (7.2 M samples), against allantools' oadev (~0.9 s for the same job, numpy), and the
 // whole `fogrig analyze allan` job (CSV of 7.2 M rows × 5 columns → 4 channels of ADEV with CIs
 // and coefficients; and the same for one rate column) against the same 0.9 s. Aims: ADEV ≤ 90 ms

@@ -1,4 +1,4 @@
-// Earth rate at a site, in the local level frame L = North–West–Up (methods.md §1).
+// Earth rate at a site, in the local level frame L = North–West–Up (docs/methods/conventions.md).
 #pragma once
 
 #include "core/frames.hpp"

@@ -12,7 +12,7 @@ namespace {
 TEST(Earth, RateMagnitudeIsPaperValue) { EXPECT_NEAR(units::rads_to_dph(kEarthRateRadS), 15.041068, 1e-6); }
 
 TEST(Earth, VerticalReferenceAtKharkiv) {
-  // methods.md §1: ω* = ω_E sin φ = 11.5302 °/h (the paper prints 11.530190).
+  // docs/methods/conventions.md: ω* = ω_E sin φ = 11.5302 °/h (the paper prints 11.530190).
   const Vec3 w = earth_rate_L(kharkiv_site());
   // 11.53022 at φ = 50.0480°; the paper's 11.530190 differs in the 5th decimal (its ω_E or φ rounding).
   EXPECT_NEAR(units::rads_to_dph(w.z()), 11.5302, 5e-5);

@@ -26,7 +26,7 @@ Vec3 quat_log(const Quat& q);
 Quat integrate_body_rate(const Quat& q, const Vec3& omega_P, double dt_s);
 
 // Attitude of a level unit, Z_P up, X_P at azimuth ψ (clockwise from North towards East,
-// methods.md §1). Then Y_P points to azimuth ψ − 90°.
+// docs/methods/conventions.md). Then Y_P points to azimuth ψ − 90°.
 Mat3 R_L_P_level(double azimuth_rad);
 
 // Elementary rotations about the coordinate axes by angle a (right hand, rad): R * v rotates v.

@@ -1,4 +1,4 @@
-// Earth magnetic field: the tilted dipole of methods.md §3 (the paper's model).
+// Earth magnetic field: the tilted dipole of docs/methods/ground.md §3 (the paper's model).
 //
 // B = B0·(R/r)³·(3 (m̂·r̂) r̂ − m̂), with m̂ the unit dipole moment, which points to the SOUTH
 // geomagnetic pole (so the field points north on the magnetic equator and down near the north
@@ -43,7 +43,7 @@ double declination_rad(const Vec3& field_L);
 // Inclination I (rad, positive when the field points down).
 double inclination_rad(const Vec3& field_L);
 
-// The orbital-elements form of the dipole (the paper's formula, methods.md §3), in the orbital
+// The orbital-elements form of the dipole (the paper's formula, docs/methods/ground.md §3), in the orbital
 // frame O: X along-track (direction of motion of a circular orbit), Y orbit normal (r × v), Z
 // radial outward — at a site seen as a polar orbit through it (i = 90°, u = φ, node at the
 // site's longitude) O is North–West–Up. With sin ξ, cos ξ = p̂·n̂ (ξ: inclination of the orbit to
@@ -64,7 +64,7 @@ Vec3 dipole_field_orbital(const DipoleModel& model, const OrbitPoint& orbit);
 Vec3 orbit_position_E(const OrbitPoint& orbit);
 Mat3 R_E_O(const OrbitPoint& orbit);
 
-// Field in P for a level unit (Z_P up) with X_P at azimuth ψ (methods.md §1).
+// Field in P for a level unit (Z_P up) with X_P at azimuth ψ (docs/methods/conventions.md).
 Vec3 field_P_level(const Vec3& field_L, double azimuth_rad);
 
 }  // namespace fogrig::core

@@ -16,7 +16,7 @@ using units::rad_to_deg;
 using units::tesla_to_nt;
 
 TEST(Geomagnetic, PaperSiteFiguresFromTheVectorDipole) {
-  // methods.md §3: the vector dipole gives ≈ B_N 20 760, B_W 5 960, B_U −44 470 nT at Kharkiv.
+  // docs/methods/ground.md §3: the vector dipole gives ≈ B_N 20 760, B_W 5 960, B_U −44 470 nT at Kharkiv.
   const Vec3 b = dipole_field_L(paper_dipole(), kharkiv_site());
   EXPECT_NEAR(tesla_to_nt(b.x()), 20760.0, 15.0);
   EXPECT_NEAR(tesla_to_nt(b.y()), 5960.0, 15.0);
@@ -65,7 +65,7 @@ TEST(Geomagnetic, DipoleLimits) {
 }
 
 TEST(Geomagnetic, HorizontalAndVerticalFromColatitude) {
-  // H = B0 sin θm, Z = −2 B0 cos θm (methods.md §3), for random sites.
+  // H = B0 sin θm, Z = −2 B0 cos θm (docs/methods/ground.md §3), for random sites.
   std::mt19937_64 rng(7);
   std::uniform_real_distribution<double> lat(-1.5, 1.5), lon(-3.1, 3.1);
   const DipoleModel m = paper_dipole();

@@ -1,4 +1,4 @@
-// The gyro error model of methods.md §2 — what the simulator injects and the pipelines
+// The gyro error model of docs/methods/conventions.md — what the simulator injects and the pipelines
 // estimate. Values here carry the units of the sim config (°/h, ppm, ″); the functions
 // convert to SI.
 //
@@ -52,7 +52,7 @@ struct GyroErrorModel {
   ThermalModel thermal;
 };
 
-// The eight small misalignment angles of methods.md §6 (rad).
+// The eight small misalignment angles of docs/methods/ground.md §6 (rad).
 struct Misalignment {
   double d12 = 0, d13 = 0, d21 = 0, d23 = 0, d31 = 0, d32 = 0, d42 = 0, d43 = 0;
 };
@@ -60,7 +60,7 @@ struct Misalignment {
 // γ of the skew gyro, 125°15′52″ (exact: π/2 + atan(1/√2)).
 double skew_gamma_rad();
 
-// Sensitive axis a_j of gyro j (1..4) in P with the misalignment of methods.md §6
+// Sensitive axis a_j of gyro j (1..4) in P with the misalignment of docs/methods/ground.md §6
 // (the linearised form, normalised to unit length).
 Vec3 sensitive_axis(int gyro, const Misalignment& m);
 

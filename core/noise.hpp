@@ -1,4 +1,4 @@
-// Seeded gyro noise generator (methods.md §2): white rate noise (ARW), bias instability as a
+// Seeded gyro noise generator (docs/methods/conventions.md): white rate noise (ARW), bias instability as a
 // sum of first-order Gauss–Markov terms (flicker approximation, two terms per decade of
 // correlation time), rate random walk and angle quantization. Reproducible from its seed.
 // Not thread-safe: one generator per gyro channel, used by one thread.

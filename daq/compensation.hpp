@@ -13,7 +13,8 @@
 // `thermal` is null or absent when the thermal test found no significant factor; its
 // polynomial Σ c_pq (T − T_ref)^p G^q has no c00 (the constant is the bias, referred to T_ref).
 //
-// Model inverted per gyro j (methods.md §2): ω̃_j = (1 + k_j + k2_j·sgn)(a_j·ω) + b_j + b_T,j(T, G):
+// Model inverted per gyro j (docs/methods/conventions.md): ω̃_j = (1 + k_j + k2_j·sgn)(a_j·ω) + b_j + b_T,j(T,
+// G):
 //   m_j = (ω̃_j − b_j − b_T,j(T, G)) / (1 + k_j + k2_j·sgn(ω̃_j − b_j − b_T,j)),
 //   ω_P = (AᵀA)⁻¹Aᵀ m (least squares over the 4 axes),
 // and the compensated gyro outputs are the projections of ω_P on the NOMINAL axes (what an ideal

@@ -116,7 +116,8 @@ ProcedureSpec multiposition() {
   s.name = "multiposition";
   s.title = "Multi-position static test (bias)";
   s.description =
-      "Static segments at equally spaced azimuths in each setup (methods.md §7); the Earth rate is the "
+      "Static segments at equally spaced azimuths in each setup (docs/methods/ground.md §7); the Earth rate "
+      "is the "
       "reference of the bias estimate.";
   s.params = {integer("positions", "azimuths per setup, equally spaced over 360°", 8, 2, 72),
               number("dwell_s", "s", "static acquisition per position", 300.0, 1.0, 36000.0),
@@ -135,7 +136,7 @@ ProcedureSpec rate_ladder() {
   s.title = "Rate ladder (scale factor)";
   s.description =
       "± table rates over the range with each gyro axis in turn along the rotation axis (setups Z, X, Y), "
-      "one constant-rate segment per rate (methods.md §7).";
+      "one constant-rate segment per rate (docs/methods/ground.md §7).";
   s.params = {text("rates_dps", "magnitudes of the ladder, °/s, comma separated (each run + and −)",
                    "0.1,0.5,1,2,5,10"),
               number("dwell_s", "s", "acquisition per rate", 60.0, 1.0, 36000.0),
@@ -160,7 +161,8 @@ ProcedureSpec axes_m1() {
   s.description =
       "Per setup (Z, X, Y up): static drift segment, then the calibration turn by turn_deg at rate_dps "
       "recorded "
-      "whole (methods.md §6 method 1); with both_directions also the turn back and a second static.";
+      "whole (docs/methods/ground.md §6 method 1); with both_directions also the turn back and a second "
+      "static.";
   s.params = {
       number("static_s", "s", "static drift acquisition per setup", 300.0, 1.0, 36000.0),
       number("turn_deg", "deg", "calibration turn angle (from −turn/2 to +turn/2)", 360.0, 10.0, 720.0),
@@ -181,7 +183,7 @@ ProcedureSpec axes_m2() {
   s.title = "Sensitive axes, method 2 (180° flat turns)";
   s.description =
       "Per setup (Z, X, Y up): the first horizontal axis to North, static, a 180° flat turn recorded whole, "
-      "static (methods.md §6 method 2); with back_turn also the turn back and a static.";
+      "static (docs/methods/ground.md §6 method 2); with back_turn also the turn back and a static.";
   s.params = {number("static_s", "s", "static acquisition before and after each turn", 120.0, 1.0, 36000.0),
               number("rate_dps", "deg/s", "table rate of the flat turns", 10.0, 0.1, 100.0),
               boolean("back_turn", "also turn back by 180°", true)};
@@ -200,7 +202,7 @@ ProcedureSpec magnetic() {
   s.description =
       "Z up, level: static segments at 25 azimuths 15° apart (a full turn and the closing point), without "
       "and "
-      "then with the magnetic shield (methods.md §4).";
+      "then with the magnetic shield (docs/methods/ground.md §4).";
   s.params = {integer("positions", "azimuths per shield state", 25, 4, 145),
               number("step_deg", "deg", "azimuth step", 15.0, 1.0, 90.0),
               number("start_azimuth_deg", "deg", "first azimuth ψ_start", 0.0, -360.0, 360.0),

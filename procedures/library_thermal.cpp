@@ -1,4 +1,4 @@
-// The thermal procedure (methods.md §5): the cyclogram that yields the 10 cells of the
+// The thermal procedure (docs/methods/ground.md §5): the cyclogram that yields the 10 cells of the
 // two-factor design, 4 hold segments (G = 0) per temperature level and 2 ramp segments per
 // gradient cell, each `segment_samples` long (240 000 = 20 min at 200 Hz), in two cycles
 // (cycle 1 = model fit, cycle 2 = validation).
@@ -222,7 +222,8 @@ ProcedureSpec thermal() {
   s.name = "thermal";
   s.title = "Thermal sensitivity (two-factor cyclogram)";
   s.description =
-      "The cyclogram of methods.md §5: levels 10/20/30/40 °C × gradients −0.25/0/+0.25 °C/min, 10 cells, 4 "
+      "The cyclogram of docs/methods/ground.md §5: levels 10/20/30/40 °C × gradients −0.25/0/+0.25 °C/min, "
+      "10 cells, 4 "
       "hold "
       "segments and 2 ramp segments per cell, each segment_samples long, in two cycles; the IMU temperature "
       "(its stream) drives every wait. The chamber parameters shape the set-point profile.";

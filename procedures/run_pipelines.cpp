@@ -619,8 +619,8 @@ Result ground_calibration_on_run(std::int64_t run, const std::string& db) {
   out.diagnostics["axes_source"] = axes_source;
   note_common(out, l);
 
-  // Before / after (methods.md §10) on a simulated run: "before" is the injected error an
-  // uncalibrated unit shows, "after" the error left once the estimate is applied.
+  // Before / after (docs/methods/orbital.md, accuracy figures) on a simulated run: "before" is the injected
+  // error an uncalibrated unit shows, "after" the error left once the estimate is applied.
   if (l.truth) {
     auto row = [&](const std::string& what, const std::string& unit, const std::string& prefix,
                    double paper_before, double paper_after) {

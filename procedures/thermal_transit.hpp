@@ -1,5 +1,5 @@
 // Time-optimal moves of the IMU temperature in a climatic chamber, for the thermal cyclogram
-// (methods.md §5; the chamber model of sim/chamber_model.hpp and docs/sim-config.md).
+// (docs/methods/ground.md §5; the chamber model of sim/chamber_model.hpp and docs/sim-config.md).
 //
 // The plant: the chamber air follows its set point with a first-order lag whose slope is
 // limited by the heating and cooling power, and the IMU follows the air (plus its self-heating)

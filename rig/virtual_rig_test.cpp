@@ -101,7 +101,7 @@ WaitSettledOptions fast_wait() {
   return w;
 }
 
-// The contract's setup attitudes (contracts.md, methods.md §1) at azimuth ψ, level: the axis at
+// The contract's setup attitudes (contracts.md, docs/methods/conventions.md) at azimuth ψ, level: the axis at
 // ψ reads Ω_N cos ψ, the axis at ψ − 90° reads Ω_N sin ψ, the up axis Ω_U; gyro 4 (skew)
 // −(ω_X + ω_Y + ω_Z)/√3.
 std::array<double, 4> earth_projection(FixtureSetup setup, double lat_deg, double psi_deg) {

@@ -20,7 +20,7 @@
 
 namespace fogrig::sim {
 
-// What the world reads per sim instant (thermal drift of methods.md §2).
+// What the world reads per sim instant (thermal drift of docs/methods/conventions.md).
 struct ChamberThermalState {
   double t_s = 0;                    // the model's time
   double air_c = 0;                  // chamber air

@@ -68,7 +68,7 @@ class ChamberModel {
   double air_c() const { return air_c_; }
   double set_point_c() const { return sp_c_; }
   double imu_temp_c() const { return imu_c_; }
-  // dT_imu/dt at time_s() (°C/s) — the Ṫ of the thermal drift (methods.md §2).
+  // dT_imu/dt at time_s() (°C/s) — the Ṫ of the thermal drift (docs/methods/conventions.md).
   double imu_temp_rate_c_per_s() const;
   double air_rate_c_per_s() const;
   double heat_power_pct() const;  // 0…100

@@ -7,8 +7,8 @@
 // R_T_P(setup, ψ0) such that, on a perfect table at θ1 (θ2 = 0),
 //   R_L_P = R_L_T · R_T_P  =  the setup attitude at ψ = ψ0 − θ1:
 //   "Z" up: X_P at ψ, Y_P at ψ − 90°;  "X" up: Y_P at ψ, Z_P at ψ − 90°;
-//   "Y" up: Z_P at ψ, X_P at ψ − 90°   (methods.md §6, pipelines::R_L_P_setup).
-// Azimuths clockwise from North towards East (methods.md §1); angles in rad unless suffixed.
+//   "Y" up: Z_P at ψ, X_P at ψ − 90°   (docs/methods/ground.md §6, pipelines::R_L_P_setup).
+// Azimuths clockwise from North towards East (docs/methods/conventions.md); angles in rad unless suffixed.
 #pragma once
 
 #include <optional>

@@ -48,7 +48,7 @@ TEST(Fixture, SetupAttitudesAreTheContractsAxes) {
     EXPECT_NEAR(r.determinant(), 1.0, 1e-14) << to_string(s);  // right-handed
     EXPECT_TRUE((r * up_axis_P(s)).isApprox(up, 1e-15)) << to_string(s);
   }
-  // Z up is the level attitude of core (methods.md §1).
+  // Z up is the level attitude of core (docs/methods/conventions.md).
   EXPECT_TRUE(z.isApprox(core::R_L_P_level(psi), 1e-15));
 }
 

@@ -3,7 +3,7 @@
 // Sample n covers [t_n, t_n + T0) with t_n = n·T0, T0 = 1/imu.rate_hz. The world holds the
 // physical state the devices share — the IMU attitude R_L_P, its rotation rate relative to L,
 // its temperature and temperature rate, the magnetic field and the shield — and, per sample,
-// computes every gyro's output with the error model of methods.md §2 (core::gyro_output_rads)
+// computes every gyro's output with the error model of docs/methods/conventions.md (core::gyro_output_rads)
 // plus seeded noise (core::GyroNoise, one generator per gyro seeded by
 // core::channel_seed(seed, gyro 1..4)). A world is reproducible from its config and the calls
 // made on it.
@@ -77,7 +77,7 @@ class World {
   // after the setter returns.
   void set_state(const WorldState& s);
   void set_attitude(const core::Mat3& R_L_P);
-  void set_level_azimuth(double azimuth_rad);  // level, Z_P up, X_P at ψ (methods.md §1)
+  void set_level_azimuth(double azimuth_rad);  // level, Z_P up, X_P at ψ (docs/methods/conventions.md)
   void set_rotation_rate(const core::Vec3& omega_rel_P);
   void set_temperature(double temp_c, double temp_rate_c_per_s);
   void set_shielded(bool shielded);

@@ -24,7 +24,7 @@ SimConfig ideal_config(double lat_deg) {
 
 }  // namespace
 
-// methods.md §1: with no errors and no noise a level unit at azimuth ψ reads ω_X = Ω_N cos ψ,
+// docs/methods/conventions.md: with no errors and no noise a level unit at azimuth ψ reads ω_X = Ω_N cos ψ,
 // ω_Y = Ω_N sin ψ, ω_Z = Ω_U, and the skew gyro −(ω_X + ω_Y + ω_Z)/√3 — to the LSB.
 TEST(World, IdealGyrosReadTheEarthRateProjectionToTheLsb) {
   for (double lat_deg : {0.0, 30.0, 50.0480, -45.0, 89.0}) {
@@ -45,7 +45,8 @@ TEST(World, IdealGyrosReadTheEarthRateProjectionToTheLsb) {
       EXPECT_TRUE(s.frame.healthy());
     }
   }
-  // The reference value of methods.md §1: a vertical gyro at the paper's site reads 11.5302 °/h.
+  // The reference value of docs/methods/conventions.md: a vertical gyro at the paper's site reads 11.5302
+  // °/h.
   World kharkiv(ideal_config(50.0480));
   const auto s = kharkiv.step();
   const double half_lsb_dph = 0.5 * daq::kRateLsbDps * 3600.0;  // 0.00086 °/h
@@ -138,7 +139,7 @@ TEST(World, ConstantErrorsShowAsTheyAreInjected) {
   EXPECT_NEAR(daq::rate_counts_to_rads(sh.frame.rate[1]) - sh.true_rads[1], open / 30.0, 2 * lsb);
 }
 
-// A positive (right-hand about up) rotation makes ψ(t) = ψ0 − ω_t·t (methods.md §1).
+// A positive (right-hand about up) rotation makes ψ(t) = ψ0 − ω_t·t (docs/methods/conventions.md).
 TEST(World, RotationAboutUpTurnsTheAzimuthBackwards) {
   World world(ideal_config(50.0480));
   world.set_level_azimuth(units::deg_to_rad(100.0));

@@ -66,6 +66,7 @@ CommandAction setup(CLI::App& sub) {
 }  // namespace
 
 FOGRIG_COMMAND("analyze/orbital",
-               "In-orbit calibration on recorded FOG + star-tracker telemetry (methods.md §9)", setup);
+               "In-orbit calibration on recorded FOG + star-tracker telemetry (docs/methods/orbital.md)",
+               setup);
 
 }  // namespace fogrig::app

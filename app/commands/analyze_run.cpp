@@ -88,20 +88,22 @@ CommandAction stored_run_command(CLI::App& sub, const std::string& pipeline) {
 FOGRIG_COMMAND("analyze/noise", "Allan deviation, PSD and noise coefficients of a stored run",
                [](CLI::App& sub) { return stored_run_command(sub, "noise"); });
 FOGRIG_COMMAND("analyze/multiposition",
-               "Gyro biases from the static positions of a stored run (methods.md §7)",
+               "Gyro biases from the static positions of a stored run (docs/methods/ground.md §7)",
                [](CLI::App& sub) { return stored_run_command(sub, "multiposition"); });
 FOGRIG_COMMAND("analyze/rate-ladder",
-               "Scale factor, asymmetry and non-linearity from a rate ladder (methods.md §7)",
+               "Scale factor, asymmetry and non-linearity from a rate ladder (docs/methods/ground.md §7)",
                [](CLI::App& sub) { return stored_run_command(sub, "rate-ladder"); });
-FOGRIG_COMMAND("analyze/axes-m1", "Sensitive-axis angles by method 1, direct measurements (methods.md §6)",
+FOGRIG_COMMAND("analyze/axes-m1",
+               "Sensitive-axis angles by method 1, direct measurements (docs/methods/ground.md §6)",
                [](CLI::App& sub) { return stored_run_command(sub, "axes-m1"); });
 FOGRIG_COMMAND("analyze/axes-m2",
-               "Sensitive-axis angles by method 2, the strapdown algorithm (methods.md §6)",
+               "Sensitive-axis angles by method 2, the strapdown algorithm (docs/methods/ground.md §6)",
                [](CLI::App& sub) { return stored_run_command(sub, "axes-m2"); });
 FOGRIG_COMMAND("analyze/axes-joint",
                "Joint drift, scale-factor and misalignment estimate from turns and statics",
                [](CLI::App& sub) { return stored_run_command(sub, "axes-joint"); });
-FOGRIG_COMMAND("analyze/magnetic", "Magnetic sensitivity, open vs shielded, per azimuth (methods.md §4)",
+FOGRIG_COMMAND("analyze/magnetic",
+               "Magnetic sensitivity, open vs shielded, per azimuth (docs/methods/ground.md §4)",
                [](CLI::App& sub) { return stored_run_command(sub, "magnetic"); });
 
 struct GroundArgs {

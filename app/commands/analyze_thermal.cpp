@@ -1,5 +1,5 @@
 // fogrig analyze thermal (--input FILE.csv | --run ID [--db PATH]) [--json]
-// The thermal pipeline (methods.md §5). --input reads a CSV with the columns
+// The thermal pipeline (docs/methods/ground.md §5). --input reads a CSV with the columns
 // temp_level_c,grad_level_c_per_min,segment,sample,error_dph (one row per sample, error in °/h)
 // and runs the paper's two-factor ANOVA and the type-II ANOVA (tests F_T F_G F_TG); --run runs
 // the whole pipeline on a stored run (per gyro, with the drift model).

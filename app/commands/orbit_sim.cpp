@@ -1,7 +1,8 @@
 // fogrig orbit-sim [--config FILE] [--json] [--telemetry-out FILE.csv] [--html FILE]
-// Simulates the in-orbit calibration of methods.md §9 (defaults: the paper's values), runs the
+// Simulates the in-orbit calibration of docs/methods/orbital.md (defaults: the paper's values), runs the
 // calibration on the simulated telemetry and prints the result contract (pipeline "orbital")
-// with truth and error, the convergence series and the BAIS accuracy table (methods.md §10).
+// with truth and error, the convergence series and the BAIS accuracy table (docs/methods/orbital.md, accuracy
+// figures).
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -119,8 +120,8 @@ std::string html_report(const pipelines::Result& r) {
                   p.std_error.value_or(0.0));
     o << buf;
   }
-  o << "</table>\n<h2>BAIS accuracy (methods.md "
-       "§10)</h2><table><tr><th>figure</th><th>unit</th><th>uncalibrated</th>"
+  o << "</table>\n<h2>BAIS accuracy (docs/methods/orbital.md, "
+       "accuracy figures)</h2><table><tr><th>figure</th><th>unit</th><th>uncalibrated</th>"
        "<th>in-orbit calibrated</th><th>paper after ground</th><th>paper after in-orbit</th></tr>";
   for (const auto& row : r.diagnostics["accuracy"]) {
     std::snprintf(buf, sizeof buf,
@@ -167,7 +168,8 @@ void print_table(const pipelines::Result& r, double runtime_s) {
     std::printf("%-8s %-7s %16.8g %16.8g %14.4g %12.4g\n", p.name.c_str(), p.unit.c_str(), p.estimate,
                 p.truth.value_or(0.0), p.error().value_or(0.0), p.std_error.value_or(0.0));
   std::printf(
-      "\nBAIS accuracy (methods.md §10)          uncalibrated   in-orbit cal.   paper ground  paper "
+      "\nBAIS accuracy (docs/methods/orbital.md, accuracy figures)          uncalibrated   in-orbit cal.   "
+      "paper ground  paper "
       "in-orbit\n");
   for (const auto& row : r.diagnostics["accuracy"])
     std::printf("%-44s %10.4g %14.4g %14.4g %14.4g  %s\n", row["name"].get<std::string>().c_str(),
@@ -243,7 +245,7 @@ CommandAction setup(CLI::App& sub) {
 
 }  // namespace
 
-FOGRIG_COMMAND("orbit-sim", "Simulate the in-orbit calibration against a star tracker (methods.md §9)",
-               setup);
+FOGRIG_COMMAND("orbit-sim",
+               "Simulate the in-orbit calibration against a star tracker (docs/methods/orbital.md)", setup);
 
 }  // namespace fogrig::app

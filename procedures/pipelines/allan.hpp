@@ -1,4 +1,4 @@
-// Overlapping Allan deviation (methods.md §8) — the allantools `oadev` / Stable32 "Overlapping
+// Overlapping Allan deviation (docs/methods/noise.md) — the allantools `oadev` / Stable32 "Overlapping
 // Allan" estimator on the integrated angle (phase), with equivalent degrees of freedom and
 // χ² confidence intervals.
 //

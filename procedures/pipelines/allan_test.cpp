@@ -13,15 +13,15 @@
 namespace fogrig::pipelines {
 namespace {
 
-// The shared reference set sits beside the clone: <repo>/../shared/reference/allan/.
+// Stable32 results on a public OCXO data set, kept with the tests (test/data/allan-reference/README.md).
 std::string reference_path(const std::string& file) {
-  return std::string(FOGRIG_SOURCE_DIR) + "/../shared/reference/allan/" + file;
+  return std::string(FOGRIG_SOURCE_DIR) + "/test/data/allan-reference/" + file;
 }
 
 std::vector<double> read_ocxo_fractional_frequency() {
   const std::string path = reference_path("ocxo_frequency.txt");
   std::ifstream in(path);
-  if (!in) ADD_FAILURE() << "missing reference data " << path << " (shared/ must sit beside the repository)";
+  if (!in) ADD_FAILURE() << "missing reference data " << path << " (test/data/allan-reference/)";
   std::vector<double> y;
   std::string line;
   while (std::getline(in, line)) {

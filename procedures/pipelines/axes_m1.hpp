@@ -1,4 +1,4 @@
-// Sensitive-axis orientation, method 1 of methods.md §6 (direct measurements), and the joint
+// Sensitive-axis orientation, method 1 of docs/methods/ground.md §6 (direct measurements), and the joint
 // drift + scale-factor + misalignment estimate that goes beyond it.
 //
 // Inputs: turn segments (kind "turn": setup, azimuth_deg = ψ0, turn_deg = measured Θ_T*,
@@ -35,7 +35,7 @@ namespace fogrig::pipelines {
 Result analyze_axes_m1(const RunData& data);
 Result analyze_axes_joint(const RunData& data);
 
-// Reference angles (rad) about the P axes over a turn from ψ0 by Θ_T in time T (methods.md §6).
+// Reference angles (rad) about the P axes over a turn from ψ0 by Θ_T in time T (docs/methods/ground.md §6).
 core::Vec3 turn_reference_angles(const core::Site& site, Setup setup, double psi0_rad, double turn_rad,
                                  double T_s);
 

@@ -83,7 +83,7 @@ TEST(AxesM1, ReferenceAnglesMatchNumericalIntegration) {
 }
 
 TEST(AxesM1, RecoversRandomAnglesWithoutNoise) {
-  // methods.md §6: random ±60″ angles come back to ≈ 0.2″ without noise (biases ±1 °/h, scale
+  // docs/methods/ground.md §6: random ±60″ angles come back to ≈ 0.2″ without noise (biases ±1 °/h, scale
   // factors ±500 ppm, asymmetry ±20 ppm injected too).
   for (std::uint64_t seed = 1; seed <= 5; ++seed) {
     const SyntheticConfig c = axes_config(seed, false);

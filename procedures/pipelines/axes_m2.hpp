@@ -1,4 +1,4 @@
-// Sensitive-axis orientation, method 2 of methods.md §6: through the strapdown (SINS) algorithm.
+// Sensitive-axis orientation, method 2 of docs/methods/ground.md §6: through the strapdown (SINS) algorithm.
 //
 // Inputs: turn segments (kind "turn": setup, azimuth_deg = ψ0 at the first sample, turn_deg =
 // measured turn angle Θ_T*, signed like the table rate; the segment may include still parts

@@ -109,7 +109,7 @@ TEST(AxesM2, RecoversRandomAnglesWithoutNoise) {
 }
 
 TEST(AxesM2, MeetsThreeArcsecondsWithRealisticNoise) {
-  // methods.md §6 / issue 6: ≤ 3″ (paper ~5″). N = 0.005 °/√h, B = 0.02 °/h, biases ±1 °/h,
+  // docs/methods/ground.md §6 / issue 6: ≤ 3″ (paper ~5″). N = 0.005 °/√h, B = 0.02 °/h, biases ±1 °/h,
   // SF ±500 ppm; 60 s static segments, ±180° flat turns at 10 °/s in the three setups.
   std::mt19937_64 seeds(std::random_device{}());
   double worst = 0, worst_z = 0;

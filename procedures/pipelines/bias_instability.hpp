@@ -1,4 +1,4 @@
-// What bias instability does to a mean, and its estimate from static data (methods.md §7–§8).
+// What bias instability does to a mean, and its estimate from static data (docs/methods/ground.md §7–§8).
 // The model is the virtual rig's flicker approximation (core::flicker_terms: Gauss–Markov terms,
 // two per decade of correlation time between tau_min_s and tau_max_s, equal variances ∝ B²).
 // Static data are cut into blocks (means over ≲ block_s of one segment); under the model the

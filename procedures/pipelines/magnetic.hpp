@@ -1,4 +1,4 @@
-// Magnetic sensitivity pipeline (methods.md §4): static segments of a level unit (Z_P up) at
+// Magnetic sensitivity pipeline (docs/methods/ground.md §4): static segments of a level unit (Z_P up) at
 // azimuths ψ_i, without and with the magnetic shield; per gyro X and Y the fits
 //   f_x(ψ) = δΩ_x + S_x sin(ψ + Δφ_x),  f_y(ψ) = δΩ_y + S_y cos(ψ + Δφ_y)
 // by linear least squares on (1, sin ψ, cos ψ); the magnetic component (open − shielded); the

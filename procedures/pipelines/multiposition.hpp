@@ -1,4 +1,4 @@
-// Biases by the multi-position static test (methods.md §7): each static segment (kind
+// Biases by the multi-position static test (docs/methods/ground.md §7): each static segment (kind
 // "static", with setup and azimuth_deg) gives, per gyro, e = mean(ω̃_j) − a_j·Ω_P (the Earth
 // rate is the reference); the bias bias_gN (°/h) is their duration-weighted mean.
 //

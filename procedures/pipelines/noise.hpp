@@ -1,5 +1,5 @@
 // IEEE Std 952 noise coefficients from an Allan-deviation curve, and the `noise` pipeline
-// (methods.md §8): per gyro the overlapping ADEV with confidence intervals, the coefficients
+// (docs/methods/noise.md): per gyro the overlapping ADEV with confidence intervals, the coefficients
 // Q (quantization), N (angle random walk), B (bias instability), K (rate random walk),
 // R (rate ramp), a Welch PSD and the noise density.
 //

@@ -1,4 +1,4 @@
-// In-orbit calibration of the FOG unit against a star tracker (methods.md §9), on telemetry
+// In-orbit calibration of the FOG unit against a star tracker (docs/methods/orbital.md), on telemetry
 // alone (simulated or recorded): drift by the extended-state Luenberger observer, scale factor
 // from 360° manoeuvres, IMU-to-star-tracker misalignment by recursive least squares.
 //

@@ -1,4 +1,4 @@
-// Luenberger observer with extended state for the FOG drift (methods.md §9):
+// Luenberger observer with extended state for the FOG drift (docs/methods/orbital.md):
 //
 //     Λ̂̇ = ½ Λ̂ ∘ (ω* + K_B·vect(ΔΛ) − Δω̂),   Δω̂̇ = −K_U·vect(ΔΛ),   ΔΛ = Λ̂⁻¹ ∘ Λ*
 //

@@ -1,4 +1,4 @@
-// The in-orbit calibration scenario of `fogrig orbit-sim` (methods.md §9–10): simulate the
+// The in-orbit calibration scenario of `fogrig orbit-sim` (docs/methods/orbital.md): simulate the
 // spacecraft with its FOG unit and star tracker through the calibration manoeuvres, run the
 // calibration on the telemetry alone, and compare with the injected truth.
 //
@@ -78,7 +78,8 @@ struct Simulation {
 Simulation simulate(const ScenarioConfig& cfg);
 
 // Truth added to the contract parameters, the BAIS accuracy table (before/after in-orbit
-// calibration beside methods.md §10), attitude-error series and the issue-7 target check.
+// calibration beside docs/methods/orbital.md, accuracy figures), attitude-error series and the issue-7 target
+// check.
 Result evaluate(const ScenarioConfig& cfg, const Simulation& sim, const OrbitalCalibration& cal);
 
 // simulate → calibrate_orbital → evaluate.

@@ -1,4 +1,4 @@
-// Sensor models of the in-orbit calibration (methods.md §9): the 4-FOG redundant unit and a
+// Sensor models of the in-orbit calibration (docs/methods/orbital.md): the 4-FOG redundant unit and a
 // star tracker (АИС). Seeded: a simulation is reproducible from its seed. One object per
 // thread.
 //
@@ -33,7 +33,7 @@ using Mat43 = Eigen::Matrix<double, 4, 3>;
 using Mat34 = Eigen::Matrix<double, 3, 4>;
 using Vec4 = Eigen::Vector4d;
 
-// Nominal sensitive axes (rows): X, Y, Z and the skew gyro −(1,1,1)/√3 (methods.md §2).
+// Nominal sensitive axes (rows): X, Y, Z and the skew gyro −(1,1,1)/√3 (docs/methods/conventions.md).
 Mat43 fog_axes();
 // Least-squares map from the four gyro readings to body rates: (AᵀA)⁻¹Aᵀ.
 Mat34 fog_pinv(const Mat43& axes);

@@ -1,4 +1,4 @@
-// Spacecraft model for the in-orbit calibration simulation (methods.md §9): attitude
+// Spacecraft model for the in-orbit calibration simulation (docs/methods/orbital.md): attitude
 // kinematics, rigid-body dynamics with flexible appendages, a PD attitude controller with
 // reaction-wheel-like torque limits, and manoeuvre profiles.
 //

@@ -1,4 +1,4 @@
-// Power spectral density by Welch's method (methods.md §8): Hann window (periodic), 50 %
+// Power spectral density by Welch's method (docs/methods/noise.md): Hann window (periodic), 50 %
 // overlap by default, each segment's mean removed, one-sided (bins 1…L/2−1 doubled), in
 // unit²/Hz of the input — (°/h)²/Hz when the input is in °/h. Plus log-spaced decimation for
 // output and the white-noise (angle random walk) level read from a band.

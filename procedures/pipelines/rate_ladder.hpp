@@ -1,4 +1,4 @@
-// Scale factor by the rate test (methods.md §7), IEEE-952 style: per gyro, the segment means of
+// Scale factor by the rate test (docs/methods/ground.md §7), IEEE-952 style: per gyro, the segment means of
 // the output at a ladder of ± table rates against the input rate (table rate along the gyro's
 // nominal axis plus the Earth-rate projection averaged over the segment), by least squares
 //   ω̄_out = b + (1 + k)·ω_in + k2·|ω_in|,

@@ -3,7 +3,7 @@
 // per-gyro rate samples, plus the site. The lead's run loader fills these from storage; tests
 // fill them from pipelines/synthetic.hpp. Value types, no I/O.
 //
-// Attitude of a setup (methods.md §6, cyclic roles, all right-handed; ψ = azimuth_deg):
+// Attitude of a setup (docs/methods/ground.md §6, cyclic roles, all right-handed; ψ = azimuth_deg):
 //   "Z" up: X_P at azimuth ψ, Y_P at ψ − 90°;   "X" up: Y_P at ψ, Z_P at ψ − 90°;
 //   "Y" up: Z_P at ψ, X_P at ψ − 90°.
 // A positive table rate (right-handed about up, counter-clockwise from above) makes

@@ -1,4 +1,4 @@
-// Synthetic segment data from the core sensor model (methods.md §2), for accuracy tests and
+// Synthetic segment data from the core sensor model (docs/methods/conventions.md), for accuracy tests and
 // benches: a level unit on an ideal turntable at a site, gyros with the errors of
 // core::GyroErrorModel, misaligned axes, a uniform magnetic field (optionally shielded) and a
 // prescribed temperature. Noise comes from one core::GyroNoise per gyro that persists across

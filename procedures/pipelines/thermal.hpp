@@ -1,4 +1,4 @@
-// The thermal pipeline (methods.md §5): per gyro, the paper's two-factor ANOVA (tests F_T,
+// The thermal pipeline (docs/methods/ground.md §5): per gyro, the paper's two-factor ANOVA (tests F_T,
 // F_G, F_TG, suffixed _g1.. on a run) and the unbalanced type-II ANOVA (diagnostics), the
 // decision rule, and — when a thermal factor is significant — the cubic drift model fitted on
 // cycle 1 and validated on cycle 2. Pure; thread-safe; bad input throws std::invalid_argument

@@ -1,11 +1,11 @@
-// Two-factor analysis of variance of the thermal test (methods.md §5).
+// Two-factor analysis of variance of the thermal test (docs/methods/ground.md §5).
 //
 // Factors: temperature level T (rows j) and gradient level G (columns g); a cell (j, g) holds
 // m_v ≥ 1 segments of N samples Y = ω̃ − ω* each (any unit; the thermal pipeline uses °/h).
 // The cell sample is the sample-wise mean of its segments. All cells must have the same N; when
 // segments differ in length every segment is cut to the shortest (reported as N).
 //
-// paper_anova(): the paper's statistics EXACTLY as methods.md §5 writes them (row, column,
+// paper_anova(): the paper's statistics EXACTLY as docs/methods/ground.md §5 writes them (row, column,
 // cell and grand means over the cells present; s0², sε², sT², sG², sTG²; F_T = sT²/sTG²,
 // F_G = sG²/sTG², F_TG = sTG²/sε²), critical values from the F quantile (Boost.Math).
 // type2_anova(): the unbalanced two-way ANOVA with type-II sums of squares of the linear

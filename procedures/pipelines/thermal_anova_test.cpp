@@ -9,7 +9,7 @@
 namespace fogrig::pipelines {
 namespace {
 
-// The paper's design (methods.md §5): 10 of 12 cells, 4 segments at G = 0, 2 on ramps.
+// The paper's design (docs/methods/ground.md §5): 10 of 12 cells, 4 segments at G = 0, 2 on ramps.
 std::vector<AnovaCell> paper_design(std::size_t N, std::uint64_t seed, double t_effect, double g_effect,
                                     double tg_effect, double noise = 0.05) {
   std::mt19937_64 rng(seed);
@@ -102,7 +102,7 @@ Reference reference_anova(const std::vector<AnovaCell>& cells) {
 }
 
 TEST(ThermalAnova, CriticalValuesFromTheFQuantile) {
-  // methods.md §5: the paper's 6.59/6.94 (5 %) and 16.69/18.00 (1 %) for (3,4) and (2,4); for
+  // docs/methods/ground.md §5: the paper's 6.59/6.94 (5 %) and 16.69/18.00 (1 %) for (3,4) and (2,4); for
   // (4, ∞) the exact 5 % value is 2.37 (the paper's 2.32 is a misprint) and 1 % 3.32.
   EXPECT_NEAR(f_critical(0.05, 3, 4), 6.591, 5e-4);
   EXPECT_NEAR(f_critical(0.05, 2, 4), 6.944, 5e-4);

@@ -1,4 +1,4 @@
-// The thermal drift model of methods.md §5: a polynomial with constant coefficients in the gyro
+// The thermal drift model of docs/methods/ground.md §5: a polynomial with constant coefficients in the gyro
 // temperature T and its rate of change G = dT/dt,
 //   b_T(T, G) = Σ_{p+q≤degree} c_pq (T − T_ref)^p G^q        (°/h; T in °C, G in °C/min),
 // fitted by least squares on averaged samples (10 s means) of one thermal cycle, with
