@@ -31,7 +31,7 @@ json estimate_json(const std::optional<FleetEstimate>& e) {
   return {{"value", e->value}, {"std_error", e->std_error}};
 }
 
-json number_or_null(const std::optional<double>& v) { return v ? json(*v) : json(nullptr); }
+json json_or_null(const std::optional<double>& v) { return v ? json(*v) : json(nullptr); }
 
 ControlChart individuals_chart(const std::vector<FleetPoint>& points, double centre) {
   ControlChart c;
@@ -186,7 +186,7 @@ json to_json(const FleetStats& s) {
                       {"acceptance_id", p.acceptance_id},
                       {"created_at", p.created_at},
                       {"estimate", p.estimate},
-                      {"std_error", number_or_null(p.std_error)}});
+                      {"std_error", json_or_null(p.std_error)}});
   json chart = nullptr;
   if (s.chart)
     chart = {{"centre", s.chart->centre},
@@ -199,12 +199,12 @@ json to_json(const FleetStats& s) {
   return {{"requirement", s.target.requirement},
           {"parameter", s.target.parameter},
           {"unit", s.target.unit},
-          {"lower_limit", number_or_null(s.target.lower_limit)},
-          {"upper_limit", number_or_null(s.target.upper_limit)},
+          {"lower_limit", json_or_null(s.target.lower_limit)},
+          {"upper_limit", json_or_null(s.target.upper_limit)},
           {"count", s.count},
           {"mean", estimate_json(s.mean)},
           {"std_dev", estimate_json(s.std_dev)},
-          {"rms_std_error", number_or_null(s.rms_std_error)},
+          {"rms_std_error", json_or_null(s.rms_std_error)},
           {"net_std_dev", estimate_json(s.net_std_dev)},
           {"cpk", estimate_json(s.cpk)},
           {"chart", chart},

@@ -9,8 +9,8 @@
 #include <sstream>
 
 #include "acceptance/catalog.hpp"
-#include "acceptance/sha256.hpp"
 #include "acceptance/units.hpp"
+#include "core/sha256.hpp"
 
 namespace fogrig::acceptance {
 
@@ -264,7 +264,7 @@ Spec parse_spec(std::string_view text) {
     if (!ids.insert(r.id).second) throw SpecError(path + ".id", "'" + r.id + "' is used twice");
     s.requirements.push_back(std::move(r));
   }
-  s.sha256 = sha256_hex(text);
+  s.sha256 = core::sha256_hex(text);
   s.text = std::string(text);
   s.sheet = std::move(j);
   return s;

@@ -5,7 +5,7 @@
 #include <filesystem>
 #include <string>
 
-#include "acceptance/sha256.hpp"
+#include "core/sha256.hpp"
 
 namespace fogrig::acceptance {
 namespace {
@@ -145,10 +145,8 @@ TEST(Spec, ErrorsNameTheField) {
 }
 
 TEST(Spec, HashesTheExactBytes) {
-  EXPECT_EQ(sha256_hex("abc"), "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad");
-  EXPECT_EQ(sha256_hex(""), "e3b0c44298fc1c149afbf4c8996fb92427ae41e4649b934ca495991b7852b855");
   const std::string a = minimal().dump(), b = minimal().dump(2);
-  EXPECT_EQ(parse_spec(a).sha256, sha256_hex(a));
+  EXPECT_EQ(parse_spec(a).sha256, core::sha256_hex(a));
   EXPECT_NE(parse_spec(a).sha256, parse_spec(b).sha256);  // same content, other bytes
 }
 

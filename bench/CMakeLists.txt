@@ -4,10 +4,10 @@ add_executable(daq_bench daq_bench.cpp)
 target_link_libraries(daq_bench PRIVATE fogrig::daq)
 
 add_executable(storage_bench storage_bench.cpp)
-target_link_libraries(storage_bench PRIVATE fogrig::storage)
+target_link_libraries(storage_bench PRIVATE fogrig::storage fogrig::storage_testing)
 
 add_executable(allan_bench allan_bench.cpp)
 target_link_libraries(allan_bench PRIVATE fogrig::pipelines)
 
 add_executable(certificate_bench certificate_bench.cpp)
-target_link_libraries(certificate_bench PRIVATE fogrig::certificate)
+target_link_libraries(certificate_bench PRIVATE fogrig::certificate fogrig::certificate_testing)

@@ -10,7 +10,7 @@
 #include "certificate/html.hpp"
 #include "certificate/pdf.hpp"
 #include "certificate/signature.hpp"
-#include "certificate/test_support.hpp"
+#include "certificate/testing/support.hpp"
 #include "certificate/verify.hpp"
 
 namespace {

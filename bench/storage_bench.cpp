@@ -17,7 +17,7 @@
 #include "storage/database.hpp"
 #include "storage/sample_store.hpp"
 #include "storage/schema.hpp"
-#include "storage/test_support.hpp"
+#include "storage/testing/support.hpp"
 
 namespace fs = std::filesystem;
 using namespace fogrig;

@@ -1,6 +1,9 @@
 # The acceptance certificate: the document, its Ed25519 signature, HTML and PDF (cairo).
 fogrig_add_library(certificate DEPS fogrig::core fogrig::storage OpenSSL::Crypto PkgConfig::CAIRO
-  nlohmann_json::nlohmann_json fmt::fmt)
+  nlohmann_json::nlohmann_json fmt::fmt
+  TEST_DEPS fogrig::certificate_testing fogrig::storage_testing)
+# Test support (certificate/testing/, linked only by tests and benches): records and a station.
+fogrig_add_library(certificate_testing DIR ${CMAKE_CURRENT_SOURCE_DIR}/testing DEPS fogrig::certificate)
 # The software version on the certificate: the project version and, when the checkout is a git
 # work tree at configure time, `git describe --always --dirty`.
 find_package(Git QUIET)

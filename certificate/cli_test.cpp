@@ -8,8 +8,8 @@
 #include "certificate/document.hpp"
 #include "certificate/run_info.hpp"
 #include "certificate/signature.hpp"
-#include "certificate/test_support.hpp"
-#include "storage/test_support.hpp"
+#include "certificate/testing/support.hpp"
+#include "storage/testing/support.hpp"
 
 namespace fogrig::certificate {
 namespace {

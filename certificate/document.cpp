@@ -13,28 +13,28 @@ using nlohmann::json;
 
 namespace {
 
-[[noreturn]] void bad(const std::string& key, const std::string& what) {
+[[noreturn]] void reject_field(const std::string& key, const std::string& what) {
   throw CertificateError(key + ": " + what);
 }
 
 const json& field(const json& obj, const std::string& parent, const char* name) {
-  if (!obj.contains(name)) bad(parent + "." + name, "is required");
+  if (!obj.contains(name)) reject_field(parent + "." + name, "is required");
   return obj.at(name);
 }
 
 std::string text(const json& obj, const std::string& parent, const char* name, bool required = true) {
   if (!obj.contains(name) || obj.at(name).is_null()) {
-    if (required) bad(parent + "." + name, "is required");
+    if (required) reject_field(parent + "." + name, "is required");
     return "";
   }
-  if (!obj.at(name).is_string()) bad(parent + "." + name, "must be a string");
+  if (!obj.at(name).is_string()) reject_field(parent + "." + name, "must be a string");
   return obj.at(name).get<std::string>();
 }
 
 // A number or null (one-sided limits, unknown uncertainties); non-finite values become null.
 json nullable_number(const json& obj, const std::string& parent, const char* name) {
   if (!obj.contains(name) || obj.at(name).is_null()) return nullptr;
-  if (!obj.at(name).is_number()) bad(parent + "." + name, "must be a number or null");
+  if (!obj.at(name).is_number()) reject_field(parent + "." + name, "must be a number or null");
   const double v = obj.at(name).get<double>();
   if (!std::isfinite(v)) return nullptr;
   return obj.at(name);
@@ -49,7 +49,7 @@ bool is_verdict(const std::string& v) {
 }
 
 json measurement(const json& m, const std::string& key) {
-  if (!m.is_object()) bad(key, "must be an object");
+  if (!m.is_object()) reject_field(key, "must be an object");
   json out;
   out["requirement"] = text(m, key, "requirement");
   out["parameter"] = text(m, key, "parameter");
@@ -63,10 +63,12 @@ json measurement(const json& m, const std::string& key) {
   out["probability_of_conformance"] = nullable_number(m, key, "probability_of_conformance");
   const std::string verdict = text(m, key, "verdict");
   if (!is_verdict(verdict))
-    bad(key + ".verdict",
+    reject_field(
+        key + ".verdict",
         "must be one of pass, conditional_pass, conditional_fail, fail, error (got '" + verdict + "')");
   out["verdict"] = verdict;
-  if (est.is_null() && verdict != "error") bad(key + ".estimate", "is required unless the verdict is error");
+  if (est.is_null() && verdict != "error")
+    reject_field(key + ".estimate", "is required unless the verdict is error");
   return out;
 }
 
@@ -98,16 +100,18 @@ std::string traceability(bool virtual_rig) {
 
 std::string certificate_id(const std::string& station_id, std::int64_t acceptance_id,
                            const std::string& issued_at) {
-  if (station_id.empty() || station_id.size() > 64) bad("context.station_id", "must be 1..64 characters");
+  if (station_id.empty() || station_id.size() > 64)
+    reject_field("context.station_id", "must be 1..64 characters");
   for (const char c : station_id)
     if (!std::isalnum(static_cast<unsigned char>(c)) && c != '_' && c != '-' && c != '.')
-      bad("context.station_id", "must be A-Z a-z 0-9 _ - . (got '" + station_id + "')");
-  if (acceptance_id < 1) bad("acceptance.id", "must be a positive integer");
+      reject_field("context.station_id", "must be A-Z a-z 0-9 _ - . (got '" + station_id + "')");
+  if (acceptance_id < 1) reject_field("acceptance.id", "must be a positive integer");
   // YYYY-MM-DDTHH:MM:SS…Z
   const auto& t = issued_at;
   const bool shape = t.size() >= 20 && t[4] == '-' && t[7] == '-' && t[10] == 'T' && t[13] == ':' &&
                      t[16] == ':' && t.back() == 'Z' && is_iso_date(t.substr(0, 10));
-  if (!shape) bad("context.issued_at", "must be ISO 8601 UTC YYYY-MM-DDTHH:MM:SSZ (got '" + issued_at + "')");
+  if (!shape)
+    reject_field("context.issued_at", "must be ISO 8601 UTC YYYY-MM-DDTHH:MM:SSZ (got '" + issued_at + "')");
   std::string compact;
   for (std::size_t i = 0; i < 19; ++i)
     if (std::isdigit(static_cast<unsigned char>(t[i])))
@@ -115,7 +119,7 @@ std::string certificate_id(const std::string& station_id, std::int64_t acceptanc
     else if (t[i] == 'T')
       compact.push_back('T');
   if (compact.size() != 15)
-    bad("context.issued_at", "must be ISO 8601 UTC YYYY-MM-DDTHH:MM:SSZ (got '" + issued_at + "')");
+    reject_field("context.issued_at", "must be ISO 8601 UTC YYYY-MM-DDTHH:MM:SSZ (got '" + issued_at + "')");
   return fmt::format("FRC-{}-{}-{}Z", station_id, acceptance_id, compact);
 }
 
@@ -155,9 +159,10 @@ std::string decision_rule_explanation(const json& rule) {
 }
 
 json build_certificate(const CertificateContext& ctx, const json& a) {
-  if (!a.is_object()) bad("acceptance", "must be a JSON object");
+  if (!a.is_object()) reject_field("acceptance", "must be a JSON object");
   const json& id = field(a, "acceptance", "id");
-  if (!id.is_number_integer() && !id.is_number_unsigned()) bad("acceptance.id", "must be an integer");
+  if (!id.is_number_integer() && !id.is_number_unsigned())
+    reject_field("acceptance.id", "must be an integer");
   const std::int64_t acceptance_id = id.get<std::int64_t>();
 
   json doc;
@@ -170,33 +175,34 @@ json build_certificate(const CertificateContext& ctx, const json& a) {
   doc["virtual_rig"] = ctx.virtual_rig;
   if (ctx.virtual_rig) doc["virtual_rig_notice"] = kVirtualRigNotice;
 
-  if (ctx.station_name.empty()) bad("context.station_name", "is required");
+  if (ctx.station_name.empty()) reject_field("context.station_name", "is required");
   doc["station"] = {{"id", ctx.station_id}, {"name", ctx.station_name}, {"site", site_json(ctx.site)}};
   if (ctx.site.name.empty() && (!ctx.site.latitude_deg || !ctx.site.longitude_deg))
-    bad("context.site", "needs a name or latitude_deg and longitude_deg");
+    reject_field("context.site", "needs a name or latitude_deg and longitude_deg");
 
   json eq = json::array();
   for (const auto& e : ctx.equipment) eq.push_back(e.to_json());
   doc["equipment"] = std::move(eq);
 
   const json& unit = field(a, "acceptance", "unit");
-  if (!unit.is_object()) bad("acceptance.unit", "must be an object");
+  if (!unit.is_object()) reject_field("acceptance.unit", "must be an object");
   doc["unit"] = {{"serial", text(unit, "acceptance.unit", "serial")},
                  {"part_number", text(unit, "acceptance.unit", "part_number", false)},
                  {"firmware", text(unit, "acceptance.unit", "firmware", false)}};
 
   const json& spec = field(a, "acceptance", "spec");
-  if (!spec.is_object()) bad("acceptance.spec", "must be an object");
+  if (!spec.is_object()) reject_field("acceptance.spec", "must be an object");
   const json& version = field(spec, "acceptance.spec", "version");
   if (!version.is_string() && !version.is_number())
-    bad("acceptance.spec.version", "must be a string or a number");
+    reject_field("acceptance.spec.version", "must be a string or a number");
   const json spec_doc = {{"name", text(spec, "acceptance.spec", "name")},
                          {"version", version},
                          {"sha256", text(spec, "acceptance.spec", "sha256")}};
 
   std::string authorised =
       ctx.authorised_by.empty() ? text(a, "acceptance", "authorised_by", false) : ctx.authorised_by;
-  if (authorised.empty()) bad("acceptance.authorised_by", "is required (nobody authorised the acceptance)");
+  if (authorised.empty())
+    reject_field("acceptance.authorised_by", "is required (nobody authorised the acceptance)");
 
   const std::string outcome = text(a, "acceptance", "outcome");
   doc["acceptance"] = {{"id", acceptance_id},
@@ -207,18 +213,20 @@ json build_certificate(const CertificateContext& ctx, const json& a) {
 
   // Method and conditions: every run of the record, with what the station recorded of it.
   const json& runs = field(a, "acceptance", "runs");
-  if (!runs.is_array() || runs.empty()) bad("acceptance.runs", "must be a non-empty array of run ids");
+  if (!runs.is_array() || runs.empty())
+    reject_field("acceptance.runs", "must be a non-empty array of run ids");
   json runs_doc = json::array();
   for (std::size_t i = 0; i < runs.size(); ++i) {
     const std::string rk = "acceptance.runs[" + std::to_string(i) + "]";
-    if (!runs[i].is_number_integer() && !runs[i].is_number_unsigned()) bad(rk, "must be a run id");
+    if (!runs[i].is_number_integer() && !runs[i].is_number_unsigned()) reject_field(rk, "must be a run id");
     const std::int64_t run = runs[i].get<std::int64_t>();
     const RunInfo* info = nullptr;
     for (const auto& r : ctx.runs)
       if (r.id == run) info = &r;
-    if (!info) bad("context.runs", "has no information on run " + std::to_string(run) + " of the acceptance");
+    if (!info)
+      reject_field("context.runs", "has no information on run " + std::to_string(run) + " of the acceptance");
     if (info->samples_sha256.size() != 64)
-      bad("context.runs[" + std::to_string(run) + "].samples_sha256", "must be 64 hex digits");
+      reject_field("context.runs[" + std::to_string(run) + "].samples_sha256", "must be 64 hex digits");
     json conditions = info->conditions.is_object() ? info->conditions : json::object();
     conditions["unit_temp_min_c"] = optional_number(info->unit_temp_min_c);
     conditions["unit_temp_max_c"] = optional_number(info->unit_temp_max_c);
@@ -235,7 +243,7 @@ json build_certificate(const CertificateContext& ctx, const json& a) {
       {"software_version", ctx.software_version}, {"spec", spec_doc}, {"runs", std::move(runs_doc)}};
 
   const json& ms = field(a, "acceptance", "measurements");
-  if (!ms.is_array()) bad("acceptance.measurements", "must be an array");
+  if (!ms.is_array()) reject_field("acceptance.measurements", "must be an array");
   json results = json::array();
   for (std::size_t i = 0; i < ms.size(); ++i)
     results.push_back(measurement(ms[i], "acceptance.measurements[" + std::to_string(i) + "]"));
@@ -252,9 +260,9 @@ json build_certificate(const CertificateContext& ctx, const json& a) {
       r["conditional_pass_counts"] = a.at("conditional_pass_counts");
     rule = std::move(r);
   }
-  if (!rule.is_object()) bad("acceptance.decision_rule", "must be a rule name or an object");
+  if (!rule.is_object()) reject_field("acceptance.decision_rule", "must be a rule name or an object");
   if (!rule.contains("rule") || !rule.at("rule").is_string())
-    bad("acceptance.decision_rule.rule", "is required (simple, guarded or ilac-g8)");
+    reject_field("acceptance.decision_rule.rule", "is required (simple, guarded or ilac-g8)");
   json rule_doc = rule;
   rule_doc["explanation"] = decision_rule_explanation(rule);
   doc["decision_rule"] = std::move(rule_doc);

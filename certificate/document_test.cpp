@@ -3,14 +3,14 @@
 #include <gtest/gtest.h>
 
 #include "certificate/signature.hpp"
-#include "certificate/test_support.hpp"
+#include "certificate/testing/support.hpp"
 
 namespace fogrig::certificate {
 namespace {
 
 using nlohmann::json;
 
-std::string error_of(const CertificateContext& ctx, const json& a) {
+std::string document_error_of(const CertificateContext& ctx, const json& a) {
   try {
     build_certificate(ctx, a);
   } catch (const CertificateError& e) {
@@ -56,38 +56,42 @@ TEST(Document, ErrorsNameTheField) {
   const auto ctx = testing::context();
   auto a = testing::acceptance_record();
   a["measurements"][3]["verdict"] = "ok";
-  EXPECT_EQ(error_of(ctx, a).rfind("acceptance.measurements[3].verdict: must be one of", 0), 0u)
-      << error_of(ctx, a);
+  EXPECT_EQ(document_error_of(ctx, a).rfind("acceptance.measurements[3].verdict: must be one of", 0), 0u)
+      << document_error_of(ctx, a);
   a = testing::acceptance_record();
   a["measurements"][0]["estimate"] = "0.1";
-  EXPECT_EQ(error_of(ctx, a), "acceptance.measurements[0].estimate: must be a number or null");
+  EXPECT_EQ(document_error_of(ctx, a), "acceptance.measurements[0].estimate: must be a number or null");
   a = testing::acceptance_record();
   a["measurements"][0]["estimate"] = nullptr;
-  EXPECT_EQ(error_of(ctx, a), "acceptance.measurements[0].estimate: is required unless the verdict is error");
+  EXPECT_EQ(document_error_of(ctx, a),
+            "acceptance.measurements[0].estimate: is required unless the verdict is error");
   a = testing::acceptance_record();
   a["measurements"][4]["estimate"] = nullptr;  // verdict error: no estimate is fine
-  EXPECT_EQ(error_of(ctx, a), "no error");
+  EXPECT_EQ(document_error_of(ctx, a), "no error");
   a = testing::acceptance_record();
   a.erase("unit");
-  EXPECT_EQ(error_of(ctx, a), "acceptance.unit: is required");
+  EXPECT_EQ(document_error_of(ctx, a), "acceptance.unit: is required");
   a = testing::acceptance_record();
   a["runs"] = json::array({7, 9});
-  EXPECT_EQ(error_of(ctx, a), "context.runs: has no information on run 9 of the acceptance");
+  EXPECT_EQ(document_error_of(ctx, a), "context.runs: has no information on run 9 of the acceptance");
   a = testing::acceptance_record();
   a.erase("authorised_by");
-  EXPECT_EQ(error_of(ctx, a), "acceptance.authorised_by: is required (nobody authorised the acceptance)");
+  EXPECT_EQ(document_error_of(ctx, a),
+            "acceptance.authorised_by: is required (nobody authorised the acceptance)");
   a = testing::acceptance_record();
   a["decision_rule"] = {{"k", 2}};
-  EXPECT_EQ(error_of(ctx, a), "acceptance.decision_rule.rule: is required (simple, guarded or ilac-g8)");
+  EXPECT_EQ(document_error_of(ctx, a),
+            "acceptance.decision_rule.rule: is required (simple, guarded or ilac-g8)");
   auto bad_ctx = ctx;
   bad_ctx.station_id = "rig A";
-  EXPECT_EQ(error_of(bad_ctx, testing::acceptance_record()),
+  EXPECT_EQ(document_error_of(bad_ctx, testing::acceptance_record()),
             "context.station_id: must be A-Z a-z 0-9 _ - . (got 'rig A')");
   bad_ctx = ctx;
   bad_ctx.issued_at = "2026-12-20 15:30";
-  EXPECT_EQ(error_of(bad_ctx, testing::acceptance_record()).rfind("context.issued_at: must be ISO 8601", 0),
+  EXPECT_EQ(document_error_of(bad_ctx, testing::acceptance_record())
+                .rfind("context.issued_at: must be ISO 8601", 0),
             0u);
-  EXPECT_EQ(error_of(ctx, json::array()), "acceptance: must be a JSON object");
+  EXPECT_EQ(document_error_of(ctx, json::array()), "acceptance: must be a JSON object");
 }
 
 TEST(Document, DecisionRuleExplanations) {

@@ -22,23 +22,25 @@ using pdf_detail::kPageWidth;
 
 namespace {
 
-const json& sub(const json& j, const char* k) {
+const json& pdf_sub(const json& j, const char* k) {
   static const json kNull;
   return j.is_object() && j.contains(k) ? j.at(k) : kNull;
 }
 
-std::string str(const json& j, const char* k) {
-  const json& v = sub(j, k);
+std::string pdf_str(const json& j, const char* k) {
+  const json& v = pdf_sub(j, k);
   if (v.is_string()) return v.get<std::string>().empty() ? "\u2014" : v.get<std::string>();
   if (v.is_null()) return "\u2014";
   return v.dump();
 }
 
-json array_of(const json& j, const char* k) { return sub(j, k).is_array() ? sub(j, k) : json::array(); }
+json array_of(const json& j, const char* k) {
+  return pdf_sub(j, k).is_array() ? pdf_sub(j, k) : json::array();
+}
 
 void running_header(Canvas& cv, const json& c, int page, int total) {
   cairo_t* cr = cv.cr();
-  const std::string id = str(c, "certificate_id");
+  const std::string id = pdf_str(c, "certificate_id");
   cv.set_font(Font::bold, 9);
   cairo_set_source_rgb(cr, 0, 0, 0);
   cv.text_at(kMargin, 30, "Certificate " + id);
@@ -50,13 +52,13 @@ void running_header(Canvas& cv, const json& c, int page, int total) {
   cairo_move_to(cr, kMargin, 35);
   cairo_line_to(cr, kMargin + kContentWidth, 35);
   cairo_stroke(cr);
-  if (sub(c, "virtual_rig") == true) {
+  if (pdf_sub(c, "virtual_rig") == true) {
     cairo_set_source_rgb(cr, 0.78, 0, 0);
     cairo_rectangle(cr, kMargin, 39, kContentWidth, 15);
     cairo_fill(cr);
     cv.set_font(Font::bold, 9);
     cairo_set_source_rgb(cr, 1, 1, 1);
-    const std::string n = str(c, "virtual_rig_notice");
+    const std::string n = pdf_str(c, "virtual_rig_notice");
     cv.text_at(kMargin + (kContentWidth - cv.text_width(n)) / 2, 50, n);
   }
   // Footer.
@@ -66,8 +68,8 @@ void running_header(Canvas& cv, const json& c, int page, int total) {
   cairo_stroke(cr);
   cv.set_font(Font::regular, 7);
   cv.text_at(kMargin, kPageHeight - kMargin + 12,
-             str(c, "title") + " \u2014 " + str(sub(c, "station"), "name") + " \u2014 " +
-                 str(sub(c, "method"), "software_version"));
+             pdf_str(c, "title") + " \u2014 " + pdf_str(pdf_sub(c, "station"), "name") + " \u2014 " +
+                 pdf_str(pdf_sub(c, "method"), "software_version"));
 }
 
 // A plot: one lane per result, the estimate with its ±U bar, its limits as red ticks.
@@ -111,14 +113,14 @@ void plot(Canvas& cv, const json& results, const PlotGroup& g) {
     cairo_set_source_rgb(cr, 0.8, 0, 0);
     cairo_set_line_width(cr, 1.6);
     for (const char* k : {"lower_limit", "upper_limit"})
-      if (sub(m, k).is_number()) {
+      if (pdf_sub(m, k).is_number()) {
         cairo_move_to(cr, x(m.at(k).get<double>()), y - 7);
         cairo_line_to(cr, x(m.at(k).get<double>()), y + 7);
         cairo_stroke(cr);
       }
     const double est = m.at("estimate").get<double>();
     cairo_set_source_rgb(cr, 0, 0.2, 0.4);
-    if (sub(m, "expanded_uncertainty").is_number()) {
+    if (pdf_sub(m, "expanded_uncertainty").is_number()) {
       const double u = m.at("expanded_uncertainty").get<double>();
       cairo_set_line_width(cr, 1.2);
       cairo_move_to(cr, x(est - u), y);
@@ -139,9 +141,9 @@ void draw(Canvas& cv, const json& c) {
   cv.new_page();
   cv.set_font(Font::bold, 16);
   cairo_set_source_rgb(cv.cr(), 0, 0, 0);
-  cv.text_at(kMargin, cv.y() + 16, str(c, "title"));
+  cv.text_at(kMargin, cv.y() + 16, pdf_str(c, "title"));
   cv.advance(26);
-  const json& acc = sub(c, "acceptance");
+  const json& acc = pdf_sub(c, "acceptance");
   const Column k{"", 110, false, Font::bold}, v{"", kContentWidth - 110};
   auto kv = [&](const std::vector<std::vector<std::string>>& rows) {
     std::vector<Column> cols{k, v};
@@ -149,58 +151,61 @@ void draw(Canvas& cv, const json& c) {
     cols[1].title = "Value";
     cv.table(cols, rows, 8);
   };
-  kv({{"Certificate id", str(c, "certificate_id")},
-      {"Issued", str(c, "issued_at")},
-      {"Outcome", verdict_label(str(acc, "outcome"))},
-      {"Acceptance", str(acc, "id") + " (recorded " + str(acc, "created_at") + ")"}});
+  kv({{"Certificate id", pdf_str(c, "certificate_id")},
+      {"Issued", pdf_str(c, "issued_at")},
+      {"Outcome", verdict_label(pdf_str(acc, "outcome"))},
+      {"Acceptance", pdf_str(acc, "id") + " (recorded " + pdf_str(acc, "created_at") + ")"}});
 
-  const json& st = sub(c, "station");
+  const json& st = pdf_sub(c, "station");
   cv.heading("Station");
-  kv({{"Station", str(st, "name") + " (" + str(st, "id") + ")"}, {"Site", site_text(sub(st, "site"))}});
+  kv({{"Station", pdf_str(st, "name") + " (" + pdf_str(st, "id") + ")"},
+      {"Site", site_text(pdf_sub(st, "site"))}});
   cv.heading("Rig equipment");
   std::vector<std::vector<std::string>> eq;
   for (const auto& q : array_of(c, "equipment"))
-    eq.push_back({str(q, "kind") + (q.contains("name") ? " (" + str(q, "name") + ")" : ""), str(q, "model"),
-                  str(q, "serial"), str(q, "calibration_due")});
+    eq.push_back({pdf_str(q, "kind") + (q.contains("name") ? " (" + pdf_str(q, "name") + ")" : ""),
+                  pdf_str(q, "model"), pdf_str(q, "serial"), pdf_str(q, "calibration_due")});
   cv.table({{"Kind", 100}, {"Model", 200}, {"Serial", 110}, {"Calibration due", kContentWidth - 410}}, eq, 8);
 
-  const json& unit = sub(c, "unit");
+  const json& unit = pdf_sub(c, "unit");
   cv.heading("Unit under test");
-  kv({{"Serial number", str(unit, "serial")},
-      {"Part number", str(unit, "part_number")},
-      {"Firmware", str(unit, "firmware")}});
+  kv({{"Serial number", pdf_str(unit, "serial")},
+      {"Part number", pdf_str(unit, "part_number")},
+      {"Firmware", pdf_str(unit, "firmware")}});
 
-  const json& method = sub(c, "method");
-  const json& spec = sub(method, "spec");
+  const json& method = pdf_sub(c, "method");
+  const json& spec = pdf_sub(method, "spec");
   const json runs = array_of(method, "runs");
   cv.heading("Method");
-  kv({{"Specification", str(spec, "name") + " version " + str(spec, "version")},
-      {"Specification SHA-256", str(spec, "sha256")},
-      {"Software", str(method, "software_version")}});
+  kv({{"Specification", pdf_str(spec, "name") + " version " + pdf_str(spec, "version")},
+      {"Specification SHA-256", pdf_str(spec, "sha256")},
+      {"Software", pdf_str(method, "software_version")}});
   std::vector<std::vector<std::string>> rr;
   for (const auto& r : runs)
-    rr.push_back({str(r, "id"), str(r, "procedure"), str(r, "started_at"), str(r, "ended_at")});
+    rr.push_back(
+        {pdf_str(r, "id"), pdf_str(r, "procedure"), pdf_str(r, "started_at"), pdf_str(r, "ended_at")});
   cv.table({{"Run", 40}, {"Procedure", 151}, {"Started", 160}, {"Ended", kContentWidth - 351}}, rr, 8);
 
   cv.heading("Conditions");
   std::vector<std::vector<std::string>> cr;
   for (const auto& r : runs)
-    cr.push_back({str(r, "id"), site_text(sub(st, "site")), conditions_text(sub(r, "conditions"))});
+    cr.push_back(
+        {pdf_str(r, "id"), site_text(pdf_sub(st, "site")), conditions_text(pdf_sub(r, "conditions"))});
   cv.table({{"Run", 40}, {"Site", 170}, {"Conditions", kContentWidth - 210}}, cr, 8);
 
-  const json& rule = sub(c, "decision_rule");
+  const json& rule = pdf_sub(c, "decision_rule");
   const json results = array_of(c, "results");
   cv.heading("Results");
   std::vector<std::vector<std::string>> res;
   for (const auto& m : results) {
     const auto f = format_result(m);
-    res.push_back({str(m, "requirement"), str(m, "parameter"), f.estimate, f.uncertainty, str(m, "unit"),
-                   f.lower, f.upper, f.probability, f.verdict});
+    res.push_back({pdf_str(m, "requirement"), pdf_str(m, "parameter"), f.estimate, f.uncertainty,
+                   pdf_str(m, "unit"), f.lower, f.upper, f.probability, f.verdict});
   }
   cv.table({{"Requirement", 62},
             {"Parameter", 80},
             {"Estimate", 56, true},
-            {"U (k = " + str(rule, "k") + ")", 46, true},
+            {"U (k = " + pdf_str(rule, "k") + ")", 46, true},
             {"Unit", 42},
             {"Lower limit", 50, true},
             {"Upper limit", 50, true},
@@ -216,27 +221,28 @@ void draw(Canvas& cv, const json& c) {
   }
 
   cv.heading("Decision rule");
-  cv.paragraph(str(rule, "explanation"));
+  cv.paragraph(pdf_str(rule, "explanation"));
   cv.heading("Traceability");
-  cv.paragraph(str(c, "traceability"));
+  cv.paragraph(pdf_str(c, "traceability"));
   cv.heading("Raw data");
   std::vector<std::vector<std::string>> hashes;
   for (const auto& r : runs) {
-    hashes.push_back({str(r, "id"), "samples (" + str(r, "samples") + ")", str(r, "samples_sha256")});
-    hashes.push_back({str(r, "id"), "plan", str(r, "plan_sha256")});
+    hashes.push_back(
+        {pdf_str(r, "id"), "samples (" + pdf_str(r, "samples") + ")", pdf_str(r, "samples_sha256")});
+    hashes.push_back({pdf_str(r, "id"), "plan", pdf_str(r, "plan_sha256")});
   }
   cv.table({{"Run", 40}, {"SHA-256 of", 101}, {"SHA-256", kContentWidth - 141, false, Font::mono}}, hashes,
            7.5);
 
-  const json& sig = sub(c, "signature");
+  const json& sig = pdf_sub(c, "signature");
   cv.heading("Authorisation");
   std::vector<Column> cols{{"Item", 110, false, Font::bold},
                            {"Value", kContentWidth - 110, false, Font::mono}};
   cv.table(cols,
-           {{"Authorised by", str(c, "authorised_by")},
-            {"Signature", str(sig, "algorithm") + " (station key, over the canonical JSON document)"},
-            {"Station public key", str(sig, "public_key")},
-            {"Signature value", str(sig, "value")}},
+           {{"Authorised by", pdf_str(c, "authorised_by")},
+            {"Signature", pdf_str(sig, "algorithm") + " (station key, over the canonical JSON document)"},
+            {"Station public key", pdf_str(sig, "public_key")},
+            {"Signature value", pdf_str(sig, "value")}},
            7.5);
   cv.finish();
 }
@@ -250,12 +256,12 @@ cairo_status_t append(void* closure, const unsigned char* data, unsigned int len
 int render_pass(const json& c, std::string* out, int total) {
   std::unique_ptr<cairo_surface_t, decltype(&cairo_surface_destroy)> surface(
       cairo_pdf_surface_create_for_stream(append, out, kPageWidth, kPageHeight), &cairo_surface_destroy);
-  const std::string id = str(c, "certificate_id");
+  const std::string id = pdf_str(c, "certificate_id");
   cairo_pdf_surface_set_metadata(surface.get(), CAIRO_PDF_METADATA_TITLE, ("Certificate " + id).c_str());
   cairo_pdf_surface_set_metadata(surface.get(), CAIRO_PDF_METADATA_CREATOR,
-                                 str(sub(c, "method"), "software_version").c_str());
+                                 pdf_str(pdf_sub(c, "method"), "software_version").c_str());
   std::unique_ptr<cairo_t, decltype(&cairo_destroy)> cr(cairo_create(surface.get()), &cairo_destroy);
-  const double body_top = sub(c, "virtual_rig") == true ? 64 : 46;
+  const double body_top = pdf_sub(c, "virtual_rig") == true ? 64 : 46;
   Canvas cv(
       cr.get(), [&](Canvas& cnv, int page, int n) { running_header(cnv, c, page, n); }, body_top, total);
   draw(cv, c);

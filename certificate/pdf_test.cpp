@@ -9,7 +9,7 @@
 #include "certificate/document.hpp"
 #include "certificate/format.hpp"
 #include "certificate/signature.hpp"
-#include "certificate/test_support.hpp"
+#include "certificate/testing/support.hpp"
 
 namespace fogrig::certificate {
 namespace {

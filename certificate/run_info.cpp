@@ -5,6 +5,7 @@
 #include <stdexcept>
 
 #include "certificate/signature.hpp"
+#include "core/sha256.hpp"
 #include "storage/sample_digest.hpp"
 
 namespace fogrig::certificate {
@@ -19,7 +20,7 @@ RunFacts run_facts(const storage::RunStore& runs, const storage::SampleReader& r
   RunInfo& info = out.info;
   info.id = run;
   info.procedure = rec->procedure;
-  info.plan_sha256 = sha256_hex(rec->plan.dump());
+  info.plan_sha256 = core::sha256_hex(rec->plan.dump());
   info.started_at = rec->started_at;
   info.ended_at = rec->ended_at;
 

@@ -8,6 +8,8 @@
 #include <fstream>
 #include <sstream>
 
+#include "core/sha256.hpp"
+
 namespace fogrig::certificate {
 
 using nlohmann::json;
@@ -237,12 +239,13 @@ SignatureCheck verify_signature(const json& doc, const std::optional<PublicKey>&
                            std::to_string(sig.size()) + ")");
   SignatureCheck out;
   std::copy(key_bytes.begin(), key_bytes.end(), out.public_key.begin());
-  out.public_key_sha256 = sha256_hex(key_bytes);
+  out.public_key_sha256 = core::sha256_hex(key_bytes);
   const std::string fp = out.public_key_sha256.substr(0, 16);
   if (expected && *expected != out.public_key) {
     out.message =
         "signature made with another key (fingerprint " + fp + ") than the station's (" +
-        sha256_hex({reinterpret_cast<const char*>(expected->data()), expected->size()}).substr(0, 16) + ")";
+        core::sha256_hex({reinterpret_cast<const char*>(expected->data()), expected->size()}).substr(0, 16) +
+        ")";
     return out;
   }
   out.valid = ed25519_verify(out.public_key, canonical_bytes(doc), sig);
@@ -251,20 +254,6 @@ SignatureCheck verify_signature(const json& doc, const std::optional<PublicKey>&
                 : "signature invalid: the certificate was altered after signing, or signed by another key "
                   "(Ed25519, key fingerprint " +
                       fp + ")";
-  return out;
-}
-
-std::string sha256_hex(std::string_view bytes) {
-  unsigned char md[EVP_MAX_MD_SIZE];
-  unsigned int len = 0;
-  if (EVP_Digest(bytes.data(), bytes.size(), md, &len, EVP_sha256(), nullptr) != 1)
-    throw CertificateError("SHA-256 failed: " + openssl_error());
-  static constexpr char kHex[] = "0123456789abcdef";
-  std::string out;
-  for (unsigned int i = 0; i < len; ++i) {
-    out.push_back(kHex[md[i] >> 4]);
-    out.push_back(kHex[md[i] & 0xF]);
-  }
   return out;
 }
 

@@ -93,7 +93,4 @@ struct SignatureCheck {
 // CertificateError naming the field.
 SignatureCheck verify_signature(const nlohmann::json& doc, const std::optional<PublicKey>& expected = {});
 
-// Lowercase hex SHA-256.
-std::string sha256_hex(std::string_view bytes);
-
 }  // namespace fogrig::certificate

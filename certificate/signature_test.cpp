@@ -6,7 +6,7 @@
 #include <functional>
 
 #include "certificate/document.hpp"
-#include "certificate/test_support.hpp"
+#include "certificate/testing/support.hpp"
 #include "certificate/verify.hpp"
 
 namespace fogrig::certificate {

@@ -4,9 +4,10 @@
 
 #include "certificate/document.hpp"
 #include "certificate/run_info.hpp"
-#include "certificate/test_support.hpp"
+#include "certificate/testing/support.hpp"
+#include "core/sha256.hpp"
 #include "storage/sample_digest.hpp"
-#include "storage/test_support.hpp"
+#include "storage/testing/support.hpp"
 
 namespace fogrig::certificate {
 namespace {
@@ -15,7 +16,7 @@ using nlohmann::json;
 
 // A database with run 1 (bias-static, 1200 samples on stream 0) recorded on the virtual rig;
 // `bump` changes one count of sample 600.
-std::string make_db(const storage::testing::TempDir& dir, const std::string& name, bool bump = false) {
+std::string make_signed_db(const storage::testing::TempDir& dir, const std::string& name, bool bump = false) {
   const std::string path = dir.file(name);
   storage::RunStore runs(path);
   const auto run = runs.create_run("bias-static", {}, {{"steps", json::array()}}, {{"ambient_c", 21.5}},
@@ -49,7 +50,7 @@ json certificate_for(const std::string& db, const StationKey& key) {
 
 TEST(Verify, RunFactsFromTheDatabase) {
   storage::testing::TempDir dir;
-  const auto db = make_db(dir, "a.db");
+  const auto db = make_signed_db(dir, "a.db");
   storage::RunStore runs(db);
   storage::SampleReader reader(db);
   const auto facts = run_facts(runs, reader, 1);
@@ -57,7 +58,7 @@ TEST(Verify, RunFactsFromTheDatabase) {
   EXPECT_EQ(facts.info.procedure, "bias-static");
   EXPECT_EQ(facts.info.samples, 1200);
   EXPECT_EQ(facts.info.samples_sha256, storage::run_samples_digest(reader, 1).sha256);
-  EXPECT_EQ(facts.info.plan_sha256, sha256_hex(R"({"steps":[]})"));
+  EXPECT_EQ(facts.info.plan_sha256, core::sha256_hex(R"({"steps":[]})"));
   ASSERT_TRUE(facts.info.unit_temp_min_c);
   EXPECT_NEAR(*facts.info.unit_temp_min_c, 25.0, 0.05);
   EXPECT_EQ(facts.info.conditions["ambient_c"], 21.5);
@@ -68,7 +69,7 @@ TEST(Verify, RunFactsFromTheDatabase) {
 
 TEST(Verify, SignatureAndSamplesOfTheDatabase) {
   storage::testing::TempDir dir;
-  const auto db = make_db(dir, "a.db");
+  const auto db = make_signed_db(dir, "a.db");
   const auto key = StationKey::generate();
   const json cert = certificate_for(db, key);
 
@@ -83,7 +84,7 @@ TEST(Verify, SignatureAndSamplesOfTheDatabase) {
   EXPECT_NE(with_db.message.find("samples of 1 run(s) unchanged"), std::string::npos) << with_db.message;
 
   // The same run recorded with one count changed: the digest of run 1 differs.
-  const auto changed_db = make_db(dir, "b.db", true);
+  const auto changed_db = make_signed_db(dir, "b.db", true);
   storage::SampleReader changed(changed_db);
   const auto diff = verify_certificate(cert, &changed);
   EXPECT_FALSE(diff.ok);

@@ -9,12 +9,15 @@
 #   (the table below), per target, so the PCH is built with exactly the target's flags (the
 #   sanitizer presets included). ccache caches both the PCH and the units that use it when
 #   CCACHE_SLOPPINESS has pch_defines,time_macros (scripts/build sets it).
-# Both are OFF by default until a whole build and suite has passed with them (README "Build
-# times": core and daq built clean with unity, the rest not yet). FOGRIG_PCH looks like a loss
-# on top of unity: core's PCH took 85-184 s (wall, load 20) to generate, its one unity unit of
-# 5 files 56-58 s to compile with it; a target has only 1 to 4 units to amortise a PCH over.
+# FOGRIG_UNITY is ON (every preset but debug, whose edit-compile loop wants one unit per file,
+# and fuzz); a name that two files of one target define in their anonymous namespaces is a
+# compile error in a unity unit, so such helpers carry file-specific names. ccache caches unity
+# units across clones like single files (CCACHE_BASEDIR; checked: a second clone hits).
+# FOGRIG_PCH stays OFF: on top of unity it is a loss. Core's PCH took 85-184 s (wall, load 20) to
+# generate, its one unity unit of 5 files 56-58 s to compile with it; a target has only 1 to 4
+# units to amortise a PCH over.
 # bench/build_time.sh measures any combination (-DFOGRIG_UNITY=ON ...).
-option(FOGRIG_UNITY "Unity builds: each target's sources compiled in batches" OFF)
+option(FOGRIG_UNITY "Unity builds: each target's sources compiled in batches" ON)
 set(FOGRIG_UNITY_BATCH 8 CACHE STRING "Files per unity unit (FOGRIG_UNITY)")
 option(FOGRIG_PCH "Precompiled third-party headers per target" OFF)
 
@@ -36,11 +39,6 @@ endif()
 set(fogrig_unity_skip
   # Its target("avx2") kernels and FOGRIG_ALLAN_* macros and pragmas are for this file only.
   procedures/pipelines/allan.cpp
-  # Helpers of the same name in their anonymous namespaces (get32, frames_bytes, append, split):
-  # files other work is changing now; to be renamed there and taken back in.
-  daq/frame_decoder.cpp
-  daq/frame_decoder_test.cpp
-  daq/unit_driver_test.cpp
 )
 
 # fogrig_unity_skips(<source...>): marks the listed ones among them SKIP_UNITY_BUILD_INCLUSION

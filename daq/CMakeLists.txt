@@ -1,1 +1,4 @@
-fogrig_add_library(daq DEPS fogrig::core Boost::boost Threads::Threads fmt::fmt spdlog::spdlog)
+fogrig_add_library(daq DEPS fogrig::core Boost::boost Threads::Threads fmt::fmt spdlog::spdlog
+  TEST_DEPS fogrig::daq_testing)
+# Test support (daq/testing/, linked only by tests): a real pty pair whose master plays the unit.
+fogrig_add_library(daq_testing DIR ${CMAKE_CURRENT_SOURCE_DIR}/testing DEPS fogrig::daq)

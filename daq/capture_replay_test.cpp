@@ -22,7 +22,7 @@
 #include "daq/sample_csv.hpp"
 #include "daq/serial_link.hpp"
 #include "daq/synthetic_stream.hpp"
-#include "daq/testing_pty.hpp"
+#include "daq/testing/pty.hpp"
 
 namespace fogrig::daq {
 namespace {

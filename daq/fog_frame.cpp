@@ -22,7 +22,7 @@ void put32(std::uint8_t* p, std::uint32_t v) {
   p[3] = static_cast<std::uint8_t>(v);
 }
 std::uint16_t get16(const std::uint8_t* p) { return static_cast<std::uint16_t>((p[0] << 8) | p[1]); }
-std::uint32_t get32(const std::uint8_t* p) {
+std::uint32_t frame_get32(const std::uint8_t* p) {
   return (std::uint32_t{p[0]} << 24) | (std::uint32_t{p[1]} << 16) | (std::uint32_t{p[2]} << 8) | p[3];
 }
 }  // namespace
@@ -57,8 +57,8 @@ std::array<std::uint8_t, kFogFrameSize> encode_fog_frame(const FogFrame& f) {
 FogFrame parse_fog_frame(std::span<const std::uint8_t, kFogFrameSize> b) {
   FogFrame f;
   f.counter = get16(&b[4]);
-  f.time_us = get32(&b[6]);
-  for (int g = 0; g < kFogGyros; ++g) f.rate[g] = static_cast<std::int32_t>(get32(&b[10 + 4 * g]));
+  f.time_us = frame_get32(&b[6]);
+  for (int g = 0; g < kFogGyros; ++g) f.rate[g] = static_cast<std::int32_t>(frame_get32(&b[10 + 4 * g]));
   for (int g = 0; g < kFogGyros; ++g) f.temp[g] = static_cast<std::int16_t>(get16(&b[26 + 2 * g]));
   for (int g = 0; g < kFogGyros; ++g) f.gyro_status[g] = b[34 + g];
   f.unit_status = get16(&b[38]);
@@ -93,8 +93,9 @@ FogFrame parse_lv_frame(std::span<const std::uint8_t, kLvFrameSize> b) {
   FogFrame f;
   f.unit = UnitType::launch_vehicle;
   f.counter = get16(&b[4]);
-  f.time_us = get32(&b[6]);
-  for (int c = 0; c < kLvGyros + kLvAccels; ++c) f.rate[c] = static_cast<std::int32_t>(get32(&b[10 + 4 * c]));
+  f.time_us = frame_get32(&b[6]);
+  for (int c = 0; c < kLvGyros + kLvAccels; ++c)
+    f.rate[c] = static_cast<std::int32_t>(frame_get32(&b[10 + 4 * c]));
   f.temp[0] = static_cast<std::int16_t>(get16(&b[34]));
   f.unit_status = static_cast<std::uint16_t>((b[37] << 8) | b[36]);
   f.gyro_status = lv_channel_status(b[36]);
@@ -129,7 +130,7 @@ BitReply parse_bit_reply(std::span<const std::uint8_t, kBitFrameSize> b) {
   r.failed = get16(&b[6]);
   if (b[5] != 0 && r.failed == 0) r.failed = kBitUnitFailure;  // "fail" with no sensor named
   for (int t = 0; t < 4; ++t) r.temp[t] = static_cast<std::int16_t>(get16(&b[8 + 2 * t]));
-  r.firmware = get32(&b[16]);
+  r.firmware = frame_get32(&b[16]);
   r.counter = get16(&b[20]);
   return r;
 }
@@ -213,7 +214,7 @@ std::optional<IdentityReply> parse_identity_reply(std::span<const std::uint8_t, 
   r.serial = std::move(*serial);
   r.part_number = std::move(*part);
   r.hardware_revision = std::move(*rev);
-  r.firmware = get32(&b[34]);
+  r.firmware = frame_get32(&b[34]);
   return r;
 }
 

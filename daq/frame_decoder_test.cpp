@@ -11,7 +11,7 @@ namespace {
 
 using Bytes = std::vector<std::uint8_t>;
 
-void append(Bytes& b, const FogFrame& f) {
+void append_frame(Bytes& b, const FogFrame& f) {
   const auto w = encode_fog_frame(f);
   b.insert(b.end(), w.begin(), w.end());
 }
@@ -19,7 +19,8 @@ void append(Bytes& b, const FogFrame& f) {
 Bytes frames_bytes(std::uint16_t first, int n) {
   Bytes b;
   for (int i = 0; i < n; ++i)
-    append(b, make_healthy_frame(static_cast<std::uint16_t>(first + i), 5000u * static_cast<unsigned>(i), i));
+    append_frame(
+        b, make_healthy_frame(static_cast<std::uint16_t>(first + i), 5000u * static_cast<unsigned>(i), i));
   return b;
 }
 
@@ -46,7 +47,7 @@ TEST(FrameDecoder, RoundTripsEveryField) {
   f.gyro_status = {0x80, 0x81, 0xC0, 0x00};
   f.unit_status = 0xE001;
   Bytes b;
-  append(b, f);
+  append_frame(b, f);
   const auto r = decode_all(b);
   ASSERT_EQ(r.frames.size(), 1u);
   EXPECT_EQ(r.frames[0], f);
@@ -120,7 +121,7 @@ TEST(FrameDecoder, FakeSyncInsideGoodFrameIsIgnoredWhileLocked) {
   Bytes b = frames_bytes(0, 1);
   FogFrame f = make_healthy_frame(1, 0);
   f.rate[1] = static_cast<std::int32_t>(0xFE81FF5Au);
-  append(b, f);
+  append_frame(b, f);
   const auto tail = frames_bytes(2, 1);
   b.insert(b.end(), tail.begin(), tail.end());
   const auto r = decode_all(b);
@@ -134,7 +135,7 @@ TEST(FrameDecoder, FakeSyncInsideCorruptedFrameIsCheckedAndRejected) {
   Bytes b = frames_bytes(0, 1);
   FogFrame f = make_healthy_frame(1, 0);
   f.rate[2] = static_cast<std::int32_t>(0xFE81FF5Au);
-  append(b, f);
+  append_frame(b, f);
   b[44 + 30] ^= 0xFF;  // damage frame 1 after the fake sync
   const auto tail = frames_bytes(2, 2);
   b.insert(b.end(), tail.begin(), tail.end());
@@ -163,7 +164,7 @@ TEST(FrameDecoder, FrameStartingInsideRejectedCandidateIsFound) {
 
 TEST(FrameDecoder, GapsCountLostSamples) {
   Bytes b;
-  for (std::uint16_t c : {10, 11, 15, 16, 20}) append(b, make_healthy_frame(c, 0));
+  for (std::uint16_t c : {10, 11, 15, 16, 20}) append_frame(b, make_healthy_frame(c, 0));
   const auto r = decode_all(b);
   EXPECT_EQ(r.stats.lost_samples, 3u + 3u);
   EXPECT_EQ(r.stats.sync_losses, 0u);
@@ -171,13 +172,13 @@ TEST(FrameDecoder, GapsCountLostSamples) {
 
 TEST(FrameDecoder, CounterWrapsAt65535) {
   Bytes b;
-  for (std::uint16_t c : {65533, 65534, 65535, 0, 1}) append(b, make_healthy_frame(c, 0));
+  for (std::uint16_t c : {65533, 65534, 65535, 0, 1}) append_frame(b, make_healthy_frame(c, 0));
   EXPECT_EQ(decode_all(b).stats.lost_samples, 0u);
   Bytes gap;
-  for (std::uint16_t c : {65534, 1}) append(gap, make_healthy_frame(c, 0));
+  for (std::uint16_t c : {65534, 1}) append_frame(gap, make_healthy_frame(c, 0));
   EXPECT_EQ(decode_all(gap).stats.lost_samples, 2u);  // 65535 and 0
   Bytes repeat;
-  for (std::uint16_t c : {7, 7}) append(repeat, make_healthy_frame(c, 0));
+  for (std::uint16_t c : {7, 7}) append_frame(repeat, make_healthy_frame(c, 0));
   EXPECT_EQ(decode_all(repeat).stats.lost_samples, 65535u);
 }
 
@@ -190,7 +191,7 @@ TEST(FrameDecoder, StatusFaultsCounted) {
   low_power.gyro_status[0] |= kGyroLowOpticalPower;
   FogFrame boot = make_healthy_frame(3, 0);
   boot.unit_status |= kUnitBoot;
-  for (const auto& f : {ok, invalid, low_power, boot}) append(b, f);
+  for (const auto& f : {ok, invalid, low_power, boot}) append_frame(b, f);
   const auto r = decode_all(b);
   EXPECT_EQ(r.frames.size(), 4u);
   EXPECT_EQ(r.stats.status_faults, 3u);

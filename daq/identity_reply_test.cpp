@@ -23,7 +23,7 @@ IdentityReply sample_identity() {
   return r;
 }
 
-void append(Bytes& b, std::span<const std::uint8_t> w) { b.insert(b.end(), w.begin(), w.end()); }
+void append_bytes(Bytes& b, std::span<const std::uint8_t> w) { b.insert(b.end(), w.begin(), w.end()); }
 
 // Re-computes the CRC of a 44-byte identity frame after an edit.
 void fix_crc(Bytes& b, std::size_t at) {
@@ -94,9 +94,9 @@ TEST(IdentityReply, ParseRejectsNonPrintableBytesAndTextAfterTheNul) {
 
 TEST(IdentityReply, DecoderHandsItOnLikeABitReplyWithoutLosingLockOrSamples) {
   Bytes b;
-  append(b, encode_fog_frame(make_healthy_frame(10, 0)));
-  append(b, encode_identity_reply(sample_identity()));
-  append(b, encode_fog_frame(make_healthy_frame(11, 5000)));
+  append_bytes(b, encode_fog_frame(make_healthy_frame(10, 0)));
+  append_bytes(b, encode_identity_reply(sample_identity()));
+  append_bytes(b, encode_fog_frame(make_healthy_frame(11, 5000)));
   FrameDecoder d;
   std::vector<IdentityReply> got;
   d.set_identity_callback([&](const IdentityReply& r) { got.push_back(r); });
@@ -118,8 +118,8 @@ TEST(IdentityReply, DecoderHandsItOnLikeABitReplyWithoutLosingLockOrSamples) {
 
 TEST(IdentityReply, AcceptedByADecoderConfiguredForOneUnitType) {
   Bytes b;
-  append(b, encode_lv_frame(make_healthy_lv_frame(1, 0)));
-  append(b, encode_identity_reply(sample_identity()));
+  append_bytes(b, encode_lv_frame(make_healthy_lv_frame(1, 0)));
+  append_bytes(b, encode_identity_reply(sample_identity()));
   FrameDecoder d(DecoderOptions{.unit = UnitType::launch_vehicle});
   std::vector<FogFrame> frames;
   d.feed(b, frames);
@@ -129,16 +129,16 @@ TEST(IdentityReply, AcceptedByADecoderConfiguredForOneUnitType) {
 
 TEST(IdentityReply, DamagedOneIsACrcErrorAndAMalformedOneIsRejectedAsGarbage) {
   Bytes b;
-  append(b, encode_fog_frame(make_healthy_frame(1, 0)));
+  append_bytes(b, encode_fog_frame(make_healthy_frame(1, 0)));
   const std::size_t damaged_at = b.size();
-  append(b, encode_identity_reply(sample_identity()));
+  append_bytes(b, encode_identity_reply(sample_identity()));
   b[damaged_at + 10] ^= 0x20;  // payload byte: the CRC fails
-  append(b, encode_fog_frame(make_healthy_frame(2, 5000)));
+  append_bytes(b, encode_fog_frame(make_healthy_frame(2, 5000)));
   const std::size_t malformed_at = b.size();
-  append(b, encode_identity_reply(sample_identity()));
+  append_bytes(b, encode_identity_reply(sample_identity()));
   b[malformed_at + 7] = 0x01;  // non-printable, CRC fixed: a well-formed frame with a bad field
   fix_crc(b, malformed_at);
-  append(b, encode_fog_frame(make_healthy_frame(3, 10000)));
+  append_bytes(b, encode_fog_frame(make_healthy_frame(3, 10000)));
   FrameDecoder d;
   int calls = 0;
   d.set_identity_callback([&](const IdentityReply&) { ++calls; });

@@ -13,7 +13,7 @@
 namespace fogrig::daq {
 namespace {
 
-std::vector<std::string> split(const std::string& line) {
+std::vector<std::string> split_fields(const std::string& line) {
   std::vector<std::string> out;
   std::stringstream ss(line);
   std::string cell;
@@ -50,7 +50,7 @@ TEST(SampleCsv, ValuesRoundTripExactlyToCounts) {
   std::getline(is, line);
   for (std::size_t i = 0; i < rates.size(); ++i) {
     ASSERT_TRUE(std::getline(is, line));
-    const auto c = split(line);
+    const auto c = split_fields(line);
     ASSERT_EQ(c.size(), 11u) << line;
     EXPECT_EQ(std::stoul(c[0]), (65530 + i) % 65536);
     EXPECT_EQ(std::stoul(c[1]), 4294967295u - i);

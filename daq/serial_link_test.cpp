@@ -13,7 +13,7 @@
 
 #include "daq/acquisition.hpp"
 #include "daq/synthetic_stream.hpp"
-#include "daq/testing_pty.hpp"
+#include "daq/testing/pty.hpp"
 
 namespace fogrig::daq {
 namespace {
@@ -129,7 +129,7 @@ TEST(SerialLink, StartOnMissingDeviceNamesIt) {
   }
 }
 
-std::vector<std::uint8_t> frames_bytes(std::uint16_t first, int n) {
+std::vector<std::uint8_t> link_frames_bytes(std::uint16_t first, int n) {
   std::vector<std::uint8_t> b;
   for (int i = 0; i < n; ++i) {
     const auto c = static_cast<std::uint16_t>(first + i);
@@ -172,7 +172,7 @@ TEST(SerialLink, ReconnectsWhenSymlinkedDeviceReturns) {
         acq.on_link_event(e);
       });
   link->start();
-  ASSERT_TRUE(pty_a->write_all(frames_bytes(0, 100)));
+  ASSERT_TRUE(pty_a->write_all(link_frames_bytes(0, 100)));
   const auto part = encode_fog_frame(make_healthy_frame(100, 500000));
   ASSERT_TRUE(pty_a->write_all(std::span(part).first(20)));  // the cable is pulled mid-frame
   ASSERT_TRUE(acq.wait_for_samples(100, 5s));
@@ -190,7 +190,7 @@ TEST(SerialLink, ReconnectsWhenSymlinkedDeviceReturns) {
   std::filesystem::create_symlink(pty_b->slave_path(), tmp);
   std::filesystem::rename(tmp, link_path);
   ASSERT_TRUE(eventually([&] { return rec.count(LinkEventKind::reconnected) == 1; }));
-  ASSERT_TRUE(pty_b->write_all(frames_bytes(150, 100)));  // the unit kept running: 50 samples missed
+  ASSERT_TRUE(pty_b->write_all(link_frames_bytes(150, 100)));  // the unit kept running: 50 samples missed
   ASSERT_TRUE(acq.wait_for_samples(200, 5s));
   ASSERT_TRUE(eventually([&] { return link->stats().decoder.frames == 200; }));  // stats follow the callbacks
   link->stop();
@@ -290,7 +290,7 @@ std::vector<std::uint8_t> uart_resample(std::span<const std::uint8_t> tx, double
 
 TEST(SerialLink, WrongBaudRateIsReportedNotDecodedSilently) {
   // The model first: at the right baud the resampler returns the bytes unchanged.
-  const auto good = frames_bytes(100, 200);
+  const auto good = link_frames_bytes(100, 200);
   ASSERT_EQ(uart_resample(good, 921600, 921600), good);
   for (const double unit_baud : {115200.0, 460800.0}) {
     PtyPair pty;
@@ -299,7 +299,7 @@ TEST(SerialLink, WrongBaudRateIsReportedNotDecodedSilently) {
     auto link = make_link(io, rec, {.device = pty.slave_path(), .baud = 921600});
     link->start();
     // The unit talks at unit_baud, the link listens at 921600.
-    const auto wrong = uart_resample(frames_bytes(0, 400), unit_baud, 921600);
+    const auto wrong = uart_resample(link_frames_bytes(0, 400), unit_baud, 921600);
     ASSERT_GT(wrong.size(), 2048u);
     dribble(pty, wrong);
     ASSERT_TRUE(eventually([&] { return rec.count(LinkEventKind::no_sync) == 1; })) << unit_baud;
@@ -320,7 +320,7 @@ TEST(SerialLink, WrongBaudRateIsReportedNotDecodedSilently) {
     }
     // More garbage does not repeat the report; the unit set to the right baud recovers it.
     dribble(pty, wrong);
-    dribble(pty, frames_bytes(500, 50));
+    dribble(pty, link_frames_bytes(500, 50));
     ASSERT_TRUE(eventually([&] { return rec.count(LinkEventKind::sync_recovered) == 1; })) << unit_baud;
     EXPECT_EQ(rec.count(LinkEventKind::no_sync), 1) << unit_baud;
     ASSERT_TRUE(eventually([&] { return rec.frame_count() == 50u; })) << rec.frame_count();

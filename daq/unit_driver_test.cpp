@@ -21,12 +21,12 @@ namespace {
 
 using Bytes = std::vector<std::uint8_t>;
 
-void append(Bytes& b, const FogFrame& f) {
+void append_unit_frame(Bytes& b, const FogFrame& f) {
   const auto w = encode_frame(f);
   b.insert(b.end(), w.begin(), w.end());
 }
 
-std::vector<std::string> split(const std::string& line) {
+std::vector<std::string> split_csv_line(const std::string& line) {
   std::vector<std::string> out;
   std::stringstream ss(line);
   std::string cell;
@@ -101,9 +101,10 @@ TEST(UnitDriver, LvFrameLayoutAndRoundTrip) {
 
 TEST(UnitDriver, AutoDetectsEitherTypeAndRebaselinesOnAChange) {
   Bytes b;
-  for (int i = 0; i < 5; ++i) append(b, make_healthy_frame(static_cast<std::uint16_t>(10 + i), 5000u * i));
+  for (int i = 0; i < 5; ++i)
+    append_unit_frame(b, make_healthy_frame(static_cast<std::uint16_t>(10 + i), 5000u * i));
   for (int i = 0; i < 7; ++i)
-    append(b, make_healthy_lv_frame(static_cast<std::uint16_t>(900 + i), 1250u * i));
+    append_unit_frame(b, make_healthy_lv_frame(static_cast<std::uint16_t>(900 + i), 1250u * i));
   FrameDecoder d;
   std::vector<FogFrame> out;
   for (std::size_t p = 0; p < b.size(); p += 5)
@@ -117,9 +118,11 @@ TEST(UnitDriver, AutoDetectsEitherTypeAndRebaselinesOnAChange) {
 
 TEST(UnitDriver, ConfiguredTypeTreatsTheOtherSyncAsGarbage) {
   Bytes b;
-  for (int i = 0; i < 4; ++i) append(b, make_healthy_lv_frame(static_cast<std::uint16_t>(i), 1250u * i));
-  append(b, make_healthy_frame(4, 5000));
-  for (int i = 5; i < 8; ++i) append(b, make_healthy_lv_frame(static_cast<std::uint16_t>(i), 1250u * i));
+  for (int i = 0; i < 4; ++i)
+    append_unit_frame(b, make_healthy_lv_frame(static_cast<std::uint16_t>(i), 1250u * i));
+  append_unit_frame(b, make_healthy_frame(4, 5000));
+  for (int i = 5; i < 8; ++i)
+    append_unit_frame(b, make_healthy_lv_frame(static_cast<std::uint16_t>(i), 1250u * i));
   FrameDecoder d(DecoderOptions{.unit = UnitType::launch_vehicle});
   std::vector<FogFrame> out;
   d.feed(b, out);
@@ -184,7 +187,7 @@ TEST(UnitDriver, LvCsvRoundTripsExactlyToCounts) {
   EXPECT_EQ(line, "counter,time_us,g1_dps,g2_dps,g3_dps,a1_mps2,a2_mps2,a3_mps2,t1_c,status");
   for (std::size_t i = 0; i < values.size(); ++i) {
     ASSERT_TRUE(std::getline(is, line));
-    const auto c = split(line);
+    const auto c = split_csv_line(line);
     ASSERT_EQ(c.size(), 10u) << line;
     EXPECT_EQ(std::stoul(c[0]), (65530 + i) % 65536);
     EXPECT_EQ(std::stoul(c[1]), 4294967295u - i);
@@ -274,15 +277,15 @@ TEST(BitReply, RoundTripsAndDescribesItself) {
 
 TEST(BitReply, IsNeitherASampleNorASyncLoss) {
   Bytes b;
-  append(b, make_healthy_frame(1, 0));
+  append_unit_frame(b, make_healthy_frame(1, 0));
   const BitReply r{.unit = UnitType::space, .failed = 0, .firmware = 0x01020003, .counter = 1};
   const auto bw = encode_bit_reply(r);
   b.insert(b.end(), bw.begin(), bw.end());
-  append(b, make_healthy_frame(2, 5000));
+  append_unit_frame(b, make_healthy_frame(2, 5000));
   auto damaged = bw;
   damaged[10] ^= 0x40;
   b.insert(b.end(), damaged.begin(), damaged.end());  // a damaged BIT reply: CRC error + sync loss
-  append(b, make_healthy_frame(3, 10000));
+  append_unit_frame(b, make_healthy_frame(3, 10000));
   for (std::size_t chunk : {std::size_t{1}, std::size_t{7}, b.size()}) {
     FrameDecoder d(DecoderOptions{.unit = UnitType::space});
     std::vector<BitReply> bits;

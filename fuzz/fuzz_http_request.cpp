@@ -32,6 +32,7 @@
 #include <set>
 #include <string>
 
+#include "core/sha256.hpp"
 #include "storage/run_store.hpp"
 #include "storage/sample_store.hpp"
 #include "web/api.hpp"
@@ -126,11 +127,12 @@ struct Harness {
     open_api = std::make_unique<web::Api>(ctx);
     ctx.auth.enabled = true;
     ctx.auth.max_failures = 1 << 30;
-    ctx.auth.tokens = {{"viewer", web::Role::viewer, web::sha256(kViewerToken)},
-                       {"operator", web::Role::operator_, web::sha256(kOperatorToken)}};
+    ctx.auth.tokens = {{"viewer", web::Role::viewer, core::sha256(kViewerToken)},
+                       {"operator", web::Role::operator_, core::sha256(kOperatorToken)}};
     auth_api = std::make_unique<web::Api>(ctx);
-    forbidden = {kViewerToken, kOperatorToken, web::sha256_hex(kViewerToken), web::sha256_hex(kOperatorToken),
-                 dir.string(), kSecret};
+    forbidden = {
+        kViewerToken, kOperatorToken, core::sha256_hex(kViewerToken), core::sha256_hex(kOperatorToken),
+        dir.string(), kSecret};
   }
   ~Harness() {
     open_api.reset();

@@ -5,4 +5,8 @@ fogrig_add_library(procedures
   DEPS fogrig::core fogrig::daq fogrig::rig fogrig::storage fogrig::pipelines Boost::boost Threads::Threads
        nlohmann_json::nlohmann_json fmt::fmt spdlog::spdlog
   # The engine's tests drive the real turntable and chamber emulators over TCP (tests only).
-  TEST_DEPS fogrig::sim)
+  TEST_DEPS fogrig::sim fogrig::procedures_testing fogrig::storage_testing)
+# Test support (procedures/testing/, linked only by tests): the engine on the real turntable and
+# chamber drivers against their emulators.
+fogrig_add_library(procedures_testing DIR ${CMAKE_CURRENT_SOURCE_DIR}/testing
+  DEPS fogrig::procedures fogrig::rig fogrig::sim)

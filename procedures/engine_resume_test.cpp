@@ -11,8 +11,8 @@
 #include <thread>
 
 #include "procedures/engine.hpp"
-#include "procedures/engine_test_rig.hpp"
 #include "procedures/stream_recorder.hpp"
+#include "procedures/testing/engine_rig.hpp"
 #include "storage/sample_store.hpp"
 
 namespace fogrig::procedures {

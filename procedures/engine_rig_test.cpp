@@ -4,6 +4,8 @@
 // clock-only recorder whose sample counter is also the emulators' sim clock (the rig clock),
 // advancing `per_ms` samples per wall millisecond; its temperature is the chamber model's IMU
 // temperature at that instant.
+#include "procedures/testing/engine_rig.hpp"
+
 #include <gtest/gtest.h>
 
 #include <atomic>
@@ -13,7 +15,6 @@
 #include <thread>
 
 #include "procedures/engine.hpp"
-#include "procedures/engine_test_rig.hpp"
 
 namespace fogrig::procedures {
 namespace {

@@ -14,7 +14,7 @@
 #include <thread>
 
 #include "procedures/engine.hpp"
-#include "procedures/engine_test_rig.hpp"
+#include "procedures/testing/engine_rig.hpp"
 
 namespace fogrig::procedures {
 namespace {

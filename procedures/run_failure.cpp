@@ -16,8 +16,7 @@ constexpr auto kRecordFailureFor = std::chrono::seconds(60);
 
 void record_run_failure(const std::string& db_path, std::int64_t run, const std::string& reason,
                         const StorageReserve& reserve) {
-  using Clock = std::chrono::steady_clock;
-  const auto give_up = Clock::now() + kRecordFailureFor;
+  const auto give_up = std::chrono::steady_clock::now() + kRecordFailureFor;
   for (;;) {
     try {
       storage::RunStore store(db_path);
@@ -32,7 +31,7 @@ void record_run_failure(const std::string& db_path, std::int64_t run, const std:
         continue;
       }
       const bool locked = what.find("locked by another connection") != std::string::npos;
-      if (!locked || Clock::now() > give_up) {
+      if (!locked || std::chrono::steady_clock::now() > give_up) {
         spdlog::error("run {}: could not record the failure: {}", run, what);
         return;
       }

@@ -24,7 +24,7 @@
 #include "procedures/run_truth.hpp"
 #include "storage/run_store.hpp"
 #include "storage/sample_store.hpp"
-#include "storage/test_support.hpp"
+#include "storage/testing/support.hpp"
 
 namespace fogrig::procedures {
 namespace {

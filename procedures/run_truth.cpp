@@ -12,7 +12,7 @@ using nlohmann::json;
 namespace {
 
 // The value at `key` of object `j` (path for messages), or `fallback` when absent.
-double num(const json& j, const char* key, const std::string& path, double fallback) {
+double truth_number(const json& j, const char* key, const std::string& path, double fallback) {
   if (!j.is_object() || !j.contains(key) || j.at(key).is_null()) return fallback;
   if (!j.at(key).is_number()) throw std::invalid_argument("sim config: " + path + key + " is not a number");
   return j.at(key).get<double>();
@@ -26,15 +26,15 @@ const json& child(const json& j, const char* key) {
 
 core::Site site_from(const json& s, const std::string& path) {
   const core::Site k = core::kharkiv_site();
-  return core::Site{units::deg_to_rad(num(s, "lat_deg", path, units::rad_to_deg(k.lat_rad))),
-                    units::deg_to_rad(num(s, "lon_deg", path, units::rad_to_deg(k.lon_rad))),
-                    num(s, "height_m", path, k.height_m)};
+  return core::Site{units::deg_to_rad(truth_number(s, "lat_deg", path, units::rad_to_deg(k.lat_rad))),
+                    units::deg_to_rad(truth_number(s, "lon_deg", path, units::rad_to_deg(k.lon_rad))),
+                    truth_number(s, "height_m", path, k.height_m)};
 }
 
 core::ThermalModel thermal_from(const json& t, const std::string& path, int index) {
   core::ThermalModel m;
   if (!t.is_object()) return m;
-  m.reference_temp_c = num(t, "reference_temp_c", path, 25.0);
+  m.reference_temp_c = truth_number(t, "reference_temp_c", path, 25.0);
   std::string preset =
       t.contains("preset") && t["preset"].is_string() ? t["preset"].get<std::string>() : "none";
   const json& c = child(t, "coefficients");
@@ -102,13 +102,13 @@ RunTruth parse_run_truth(const json& sc) {
   const json& mag = child(sc, "magnetic");
   t.magnetic_field = !(mag.contains("model") && mag["model"] == "none");
   t.dipole = core::paper_dipole();
-  t.dipole.pole_lat_rad = units::deg_to_rad(num(mag, "pole_lat_deg", "magnetic.", 78.5));
-  t.dipole.pole_lon_rad = units::deg_to_rad(num(mag, "pole_lon_deg", "magnetic.", -69.1));
-  t.dipole.b0_tesla = units::nt_to_tesla(num(mag, "b0_nt", "magnetic.", 31000.0));
-  t.shield_attenuation = num(mag, "shield_attenuation", "magnetic.", 30.0);
+  t.dipole.pole_lat_rad = units::deg_to_rad(truth_number(mag, "pole_lat_deg", "magnetic.", 78.5));
+  t.dipole.pole_lon_rad = units::deg_to_rad(truth_number(mag, "pole_lon_deg", "magnetic.", -69.1));
+  t.dipole.b0_tesla = units::nt_to_tesla(truth_number(mag, "b0_nt", "magnetic.", 31000.0));
+  t.shield_attenuation = truth_number(mag, "shield_attenuation", "magnetic.", 30.0);
   const json& imu = child(sc, "imu");
-  t.rate_hz = num(imu, "rate_hz", "imu.", 200.0);
-  const double range = num(imu, "range_dps", "imu.", 10.0);
+  t.rate_hz = truth_number(imu, "rate_hz", "imu.", 200.0);
+  const double range = truth_number(imu, "range_dps", "imu.", 10.0);
   const json& gyros = child(imu, "gyros");
   if (!gyros.is_array() && !gyros.empty())
     throw std::invalid_argument("sim config: imu.gyros is not an array");
@@ -116,26 +116,28 @@ RunTruth parse_run_truth(const json& sc) {
     const json& g = gyros[i];
     const std::string p = "imu.gyros[" + std::to_string(i) + "].";
     core::GyroErrorModel e;
-    e.bias_dph = num(g, "bias_dph", p, 0.0);
-    e.sf_ppm = num(g, "sf_ppm", p, 0.0);
-    e.asym_ppm = num(g, "asym_ppm", p, 0.0);
-    e.nonlin_ppm = num(g, "nonlin_ppm", p, 0.0);
+    e.bias_dph = truth_number(g, "bias_dph", p, 0.0);
+    e.sf_ppm = truth_number(g, "sf_ppm", p, 0.0);
+    e.asym_ppm = truth_number(g, "asym_ppm", p, 0.0);
+    e.nonlin_ppm = truth_number(g, "nonlin_ppm", p, 0.0);
     e.full_scale_dps = range;
-    e.arw_deg_rth = num(g, "arw_deg_rth", p, 0.0);
-    e.bias_instability_dph = num(g, "bias_instability_dph", p, 0.0);
-    e.rrw_dph_rth = num(g, "rrw_dph_rth", p, 0.0);
-    e.quant_arcsec = num(g, "quant_arcsec", p, 0.0);
-    e.mag_dph_per_ut = num(g, "mag_dph_per_ut", p, 0.0);
-    e.mag_dir_deg = num(g, "mag_dir_deg", p, 0.0);
-    e.mag_axial_dph_per_ut = num(g, "mag_axial_dph_per_ut", p, 0.0);
+    e.arw_deg_rth = truth_number(g, "arw_deg_rth", p, 0.0);
+    e.bias_instability_dph = truth_number(g, "bias_instability_dph", p, 0.0);
+    e.rrw_dph_rth = truth_number(g, "rrw_dph_rth", p, 0.0);
+    e.quant_arcsec = truth_number(g, "quant_arcsec", p, 0.0);
+    e.mag_dph_per_ut = truth_number(g, "mag_dph_per_ut", p, 0.0);
+    e.mag_dir_deg = truth_number(g, "mag_dir_deg", p, 0.0);
+    e.mag_axial_dph_per_ut = truth_number(g, "mag_axial_dph_per_ut", p, 0.0);
     e.thermal = thermal_from(child(g, "thermal"), p + "thermal.", static_cast<int>(i));
     t.gyros.push_back(e);
   }
   const json& m = child(imu, "misalignment_arcsec");
-  auto a = [&](const char* k) { return units::arcsec_to_rad(num(m, k, "imu.misalignment_arcsec.", 0.0)); };
+  auto a = [&](const char* k) {
+    return units::arcsec_to_rad(truth_number(m, k, "imu.misalignment_arcsec.", 0.0));
+  };
   t.misalignment =
       core::Misalignment{a("d12"), a("d13"), a("d21"), a("d23"), a("d31"), a("d32"), a("d42"), a("d43")};
-  t.zero_azimuth_deg = num(child(sc, "turntable"), "zero_azimuth_deg", "turntable.", 0.0);
+  t.zero_azimuth_deg = truth_number(child(sc, "turntable"), "zero_azimuth_deg", "turntable.", 0.0);
   return t;
 }
 

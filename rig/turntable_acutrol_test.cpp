@@ -62,7 +62,7 @@ class TableRig {
   std::thread thread_;
 };
 
-WaitSettledOptions fast_wait() {
+WaitSettledOptions quick_settle() {
   WaitSettledOptions w;
   w.poll_interval = 5ms;
   w.wall_timeout = 10s;
@@ -79,12 +79,12 @@ TEST(AcutrolTurntable, IdentifyLimitsAndPositionMoveSettles) {
   EXPECT_EQ(t.mode(1), TableMode::position);
   t.move_to(1, 90);
   EXPECT_EQ(t.status(1).state, TableAxisState::moving);
-  t.wait_settled(1, fast_wait());
+  t.wait_settled(1, quick_settle());
   // Settled (3.6″ band, 0.5 s dwell) and quantised to 0.36″: within 1.8″.
   EXPECT_NEAR(t.position_deg(1), 90.0, 5e-4);
   const double truth = rig.emu().truth().position_deg[0];
   EXPECT_NEAR(truth, 90.0, 1e-3);
-  t.move_and_settle(2, -30, fast_wait());
+  t.move_and_settle(2, -30, quick_settle());
   EXPECT_NEAR(t.position_deg(2), -30.0, 5e-4);
   const auto j = t.status_json();
   EXPECT_EQ(j["link"]["connected"], true);
@@ -96,7 +96,7 @@ TEST(AcutrolTurntable, RateModeMeasuredRate) {
   AcutrolTurntable t(rig.tcp());
   t.set_mode(1, TableMode::rate);
   t.set_rate(1, 15);
-  t.wait_settled(1, fast_wait());
+  t.wait_settled(1, quick_settle());
   EXPECT_NEAR(t.rate_dps(1), 15.0, 15 * 50e-6);
   // Measured over sim time from the true angle: the mean rate is within a few ppm.
   const auto a = rig.emu().advance_to(rig.now());
@@ -114,7 +114,7 @@ TEST(AcutrolTurntable, TaggedPositionCarriesTheControllersClock) {
   AcutrolTurntable t(rig.tcp());
   t.set_mode(1, TableMode::rate);
   t.set_rate(1, 7);
-  t.wait_settled(1, fast_wait());
+  t.wait_settled(1, quick_settle());
   const TaggedPosition a = t.position_tagged(1);
   std::this_thread::sleep_for(150ms);
   const TaggedPosition b = t.position_tagged(1);
@@ -134,12 +134,12 @@ TEST(AcutrolTurntable, OpenInterlockStopsAndRefusesMotion) {
   AcutrolTurntable t(rig.tcp());
   t.set_mode(1, TableMode::rate);
   t.set_rate(1, 20);
-  t.wait_settled(1, fast_wait());
+  t.wait_settled(1, quick_settle());
   rig.emu().trip_interlock(1);
   EXPECT_EQ(t.interlock(1), TableInterlock::open);
   EXPECT_EQ(t.status_byte() & 0x40, 0x40);
   EXPECT_EQ(t.mode(1), TableMode::off);
-  t.wait_settled(1, fast_wait());  // braked to rest
+  t.wait_settled(1, quick_settle());  // braked to rest
   EXPECT_NEAR(t.rate_dps(1), 0.0, 1e-4);
   try {
     t.set_mode(1, TableMode::position);
@@ -160,7 +160,7 @@ TEST(AcutrolTurntable, FaultMidMoveIsATypedError) {
   rig.emu().arm_fault(1, 17, 1.0);
   t.move_to(1, 180);
   try {
-    t.wait_settled(1, fast_wait());
+    t.wait_settled(1, quick_settle());
     FAIL() << "no fault";
   } catch (const DeviceError& e) {
     EXPECT_EQ(e.code(), 17);
@@ -180,7 +180,7 @@ TEST(AcutrolTurntable, MalformedCommandsGetErrAndChangeNothing) {
   TableRig rig;
   AcutrolTurntable t(rig.tcp());
   t.set_mode(1, TableMode::position);
-  t.move_and_settle(1, 45, fast_wait());
+  t.move_and_settle(1, 45, quick_settle());
   struct Case {
     const char* line;
     int code;
@@ -230,7 +230,7 @@ TEST(AcutrolTurntable, OverAPty) {
   AcutrolTurntable t(o);
   EXPECT_EQ(t.identify(), "fogrig,ACUTROL-emulator,2-axis,1.0");
   t.set_mode(2, TableMode::position);
-  t.move_and_settle(2, 12.5, fast_wait());
+  t.move_and_settle(2, 12.5, quick_settle());
   EXPECT_NEAR(t.position_deg(2), 12.5, 5e-4);
   EXPECT_THROW(t.command(":mode? 5"), DeviceError);
 }
@@ -241,7 +241,7 @@ TEST(AcutrolTurntable, WaitSettledRigClockTimeout) {
   t.set_mode(1, TableMode::position);
   t.set_rate_limit(TableMode::position, 1, 1);
   t.move_to(1, 100);
-  WaitSettledOptions w = fast_wait();
+  WaitSettledOptions w = quick_settle();
   w.rig_time_s = [&] { return rig.now(); };
   w.rig_timeout_s = 0.2;
   const auto start = std::chrono::steady_clock::now();

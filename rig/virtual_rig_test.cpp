@@ -19,7 +19,7 @@
 #include "rig/rig_error.hpp"
 #include "rig/turntable_acutrol.hpp"
 #include "sim/control_client.hpp"
-#include "sim/testing_imu_reader.hpp"
+#include "sim/testing/imu_reader.hpp"
 
 namespace fogrig::rig {
 namespace {

@@ -3,7 +3,8 @@
 # with the station, signed, rendered). One implementation for `fogrig accept` / `fogrig
 # certificate`, the daemon's HTTP routes and the demo; the web layer reaches it through hooks.
 fogrig_add_library(service DEPS fogrig::acceptance fogrig::certificate fogrig::storage
-  nlohmann_json::nlohmann_json fmt::fmt)
+  nlohmann_json::nlohmann_json fmt::fmt
+  TEST_DEPS fogrig::storage_testing)
 # The shipped sheets (specs/), the daemon's default acceptance.specs_dir.
 set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/acceptance_service.cpp PROPERTIES
   COMPILE_DEFINITIONS "FOGRIG_SPECS_DIR=\"${PROJECT_SOURCE_DIR}/specs\"")

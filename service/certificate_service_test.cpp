@@ -14,7 +14,7 @@
 #include "service/acceptance_service.hpp"
 #include "storage/run_store.hpp"
 #include "storage/sample_store.hpp"
-#include "storage/test_support.hpp"
+#include "storage/testing/support.hpp"
 
 namespace fogrig::service {
 namespace {

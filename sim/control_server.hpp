@@ -29,7 +29,7 @@ class ControlError : public std::invalid_argument {
   using std::invalid_argument::invalid_argument;
 };
 
-inline constexpr std::size_t kControlMaxLine = 64 * 1024;
+inline constexpr std::size_t kControlMaxLine = std::size_t{64} * 1024;
 
 class ControlServer {
  public:

@@ -22,7 +22,7 @@ namespace {
 using namespace std::chrono_literals;
 using nlohmann::json;
 
-std::string error_of(const json& j) {
+std::string identity_error_of(const json& j) {
   try {
     parse_sim_config(j);
   } catch (const SimConfigError& e) {
@@ -32,9 +32,9 @@ std::string error_of(const json& j) {
 }
 
 // A host on the pty: raw slave, the real decoder, identity and BIT replies collected.
-class Host {
+class IdentityHost {
  public:
-  explicit Host(const std::string& device) {
+  explicit IdentityHost(const std::string& device) {
     fd_ = ::open(device.c_str(), O_RDWR | O_NOCTTY);
     if (fd_ < 0) throw std::runtime_error("open " + device);
     termios t{};
@@ -47,7 +47,7 @@ class Host {
     });
     dec_.set_bit_callback([this](const daq::BitReply& r) { bits.push_back(r); });
   }
-  ~Host() { ::close(fd_); }
+  ~IdentityHost() { ::close(fd_); }
   void send(const std::string& line) {
     ASSERT_EQ(::write(fd_, line.data(), line.size()), static_cast<ssize_t>(line.size()));
   }
@@ -93,14 +93,16 @@ TEST(Identity, ConfigDefaultsValidationAndRoundTrip) {
   EXPECT_EQ(back.imu.hardware_revision, "C2");
   EXPECT_EQ(back.imu.bias_turn_on_sigma_dph, 0.3);
   EXPECT_EQ(parse_sim_config({{"imu", {{"serial", ""}}}}).imu.serial, "");  // a unit with no ?ID
-  EXPECT_EQ(error_of({{"imu", {{"serial", "SN-0000000001"}}}}).rfind("imu.serial: ", 0), 0u);  // 13
-  EXPECT_EQ(error_of({{"imu", {{"serial", "SN 1"}}}}).rfind("imu.serial: ", 0), 0u);
-  EXPECT_EQ(error_of({{"imu", {{"serial", "a/b"}}}}).rfind("imu.serial: ", 0), 0u);
-  EXPECT_EQ(error_of({{"imu", {{"serial", 7}}}}).rfind("imu.serial: must be a string", 0), 0u);
-  EXPECT_EQ(error_of({{"imu", {{"part_number", ""}}}}).rfind("imu.part_number: ", 0), 0u);
-  EXPECT_EQ(error_of({{"imu", {{"hardware_revision", "REV-A"}}}}).rfind("imu.hardware_revision: ", 0), 0u);
-  EXPECT_EQ(error_of({{"imu", {{"bias_turn_on_sigma_dph", -1}}}}).rfind("imu.bias_turn_on_sigma_dph: ", 0),
-            0u);
+  EXPECT_EQ(identity_error_of({{"imu", {{"serial", "SN-0000000001"}}}}).rfind("imu.serial: ", 0), 0u);  // 13
+  EXPECT_EQ(identity_error_of({{"imu", {{"serial", "SN 1"}}}}).rfind("imu.serial: ", 0), 0u);
+  EXPECT_EQ(identity_error_of({{"imu", {{"serial", "a/b"}}}}).rfind("imu.serial: ", 0), 0u);
+  EXPECT_EQ(identity_error_of({{"imu", {{"serial", 7}}}}).rfind("imu.serial: must be a string", 0), 0u);
+  EXPECT_EQ(identity_error_of({{"imu", {{"part_number", ""}}}}).rfind("imu.part_number: ", 0), 0u);
+  EXPECT_EQ(
+      identity_error_of({{"imu", {{"hardware_revision", "REV-A"}}}}).rfind("imu.hardware_revision: ", 0), 0u);
+  EXPECT_EQ(
+      identity_error_of({{"imu", {{"bias_turn_on_sigma_dph", -1}}}}).rfind("imu.bias_turn_on_sigma_dph: ", 0),
+      0u);
 }
 
 // ?ID: one identity reply between two frames with the configured identity; the stream is not
@@ -112,7 +114,7 @@ TEST(Identity, EmulatorAnswersIdBetweenFramesWithTheConfiguredIdentity) {
   o.free_ports = true;
   VirtualRig rig(c, o);
   rig.start(Speed::maximum());
-  Host host(rig.imu().device());
+  IdentityHost host(rig.imu().device());
   ASSERT_TRUE(host.read_until([&] { return host.frames.size() >= 100; }));
   host.send("?ID\r\n");
   ASSERT_TRUE(host.read_until(
@@ -138,7 +140,7 @@ TEST(Identity, UnitWithoutSerialDoesNotAnswer) {
   o.free_ports = true;
   VirtualRig rig(parse_sim_config({{"imu", {{"serial", ""}}}}), o);
   rig.start(Speed::maximum());
-  Host host(rig.imu().device());
+  IdentityHost host(rig.imu().device());
   ASSERT_TRUE(host.read_until([&] { return host.frames.size() >= 100; }));
   host.send("?ID\r\n");
   ASSERT_TRUE(host.read_until([&] { return rig.imu().stats().command_errors >= 1; }));
@@ -163,7 +165,7 @@ TEST(Identity, PowerCycleDrawsANewTurnOnBias) {
   for (double b : before_dph) EXPECT_LT(std::abs(b), 5 * 2.0);
   EXPECT_NE(before_dph[0], 0.0);
   rig.start(Speed::maximum());
-  Host host(rig.imu().device());
+  IdentityHost host(rig.imu().device());
   ASSERT_TRUE(host.read_until([&] { return host.frames.size() >= 200; }));
   host.send("?BIT\r\n");
   ASSERT_TRUE(host.read_until([&] { return host.bits.size() >= 1; }));

@@ -78,9 +78,9 @@ struct ImuEmulatorStats {
 };
 
 struct ImuEmulatorOptions {
-  std::string record_path;                    // "" = none; else every byte written is appended
-  std::size_t max_pending_bytes = 64 * 1024;  // paced mode: the queue beyond the pty buffer
-  int max_batch_frames = 64;                  // max speed: frames generated per write
+  std::string record_path;                                 // "" = none; else every byte written is appended
+  std::size_t max_pending_bytes = std::size_t{64} * 1024;  // paced mode: the queue beyond the pty buffer
+  int max_batch_frames = 64;                               // max speed: frames generated per write
   // Several units on one fixture (sim/unit_clock.hpp): the leader (follower < 0) makes no sample
   // beyond clock->limit() at max speed; follower k (≥ 0) emits the samples the leader published,
   // never ahead of it, and holds it while its reader takes its frames. nullptr: one unit alone.

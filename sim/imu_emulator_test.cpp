@@ -19,6 +19,7 @@
 
 #include "core/units.hpp"
 #include "daq/frame_decoder.hpp"
+#include "sim/testing/rig_helpers.hpp"
 #include "sim/virtual_rig.hpp"
 
 namespace {
@@ -31,12 +32,7 @@ using nlohmann::json;
 namespace daq = fogrig::daq;
 namespace units = fogrig::units;
 using Clock = std::chrono::steady_clock;
-fogrig::sim::VirtualRigOptions free_ports(std::string record_path = "") {
-  fogrig::sim::VirtualRigOptions o;
-  o.record_path = std::move(record_path);
-  o.free_ports = true;  // the turntable, chamber and control endpoints on free ports
-  return o;
-}
+using fogrig::sim::testing::free_ports;
 const fogrig::sim::VirtualRigOptions kFreePorts = free_ports();
 
 // The host side: the slave opened like a serial port, raw.

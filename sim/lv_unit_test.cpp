@@ -25,7 +25,7 @@ namespace {
 using namespace std::chrono_literals;
 using nlohmann::json;
 
-std::string error_of(const json& j) {
+std::string lv_error_of(const json& j) {
   try {
     parse_sim_config(j);
   } catch (const SimConfigError& e) {
@@ -49,14 +49,14 @@ TEST(LvUnit, ConfigSelectsTheUnitAndNamesBadKeys) {
   // The resolved config parses back to itself.
   EXPECT_EQ(to_json(parse_sim_config(to_json(lv))), to_json(lv));
 
-  EXPECT_EQ(error_of({{"imu", {{"unit", "rocket"}}}}).rfind("imu.unit:", 0), 0u)
-      << error_of({{"imu", {{"unit", "rocket"}}}});
-  EXPECT_EQ(error_of({{"imu", {{"unit", "space"}, {"type", "lv6"}}}}).rfind("imu.type:", 0), 0u);
-  EXPECT_EQ(error_of({{"imu", {{"accels", json::array({json::object(), json::object()})}}}})
+  EXPECT_EQ(lv_error_of({{"imu", {{"unit", "rocket"}}}}).rfind("imu.unit:", 0), 0u)
+      << lv_error_of({{"imu", {{"unit", "rocket"}}}});
+  EXPECT_EQ(lv_error_of({{"imu", {{"unit", "space"}, {"type", "lv6"}}}}).rfind("imu.type:", 0), 0u);
+  EXPECT_EQ(lv_error_of({{"imu", {{"accels", json::array({json::object(), json::object()})}}}})
                 .rfind("imu.accels:", 0),
             0u);
   EXPECT_EQ(
-      error_of({{"imu", {{"accels", json::array({json::object(), {{"bias_mg", 1}}, json::object()})}}}}),
+      lv_error_of({{"imu", {{"accels", json::array({json::object(), {{"bias_mg", 1}}, json::object()})}}}}),
       "imu.accels[1].bias_mg: unknown key");
   const SimConfig quiet =
       parse_sim_config({{"imu", {{"unit", "launch-vehicle"}, {"noise", false}, {"errors", false}}}});
@@ -142,9 +142,9 @@ TEST(LvUnit, EmulatorStreamsLvFramesOverThePty) {
 }
 
 // A host on the pty: raw slave, the real decoder, BIT replies collected.
-class Host {
+class BitHost {
  public:
-  explicit Host(const std::string& device, daq::DecoderOptions o = {}) : dec_(o) {
+  explicit BitHost(const std::string& device, daq::DecoderOptions o = {}) : dec_(o) {
     fd_ = ::open(device.c_str(), O_RDWR | O_NOCTTY);
     if (fd_ < 0) throw std::runtime_error("open " + device);
     termios t{};
@@ -156,7 +156,7 @@ class Host {
       bit_after_frame.push_back(frames.size());
     });
   }
-  ~Host() { ::close(fd_); }
+  ~BitHost() { ::close(fd_); }
   void send(const std::string& line) {
     ASSERT_EQ(::write(fd_, line.data(), line.size()), static_cast<ssize_t>(line.size()));
   }
@@ -192,7 +192,7 @@ TEST(Bit, EmulatorRepliesBetweenFramesWithTheInjectedFailure) {
   o.free_ports = true;
   VirtualRig rig(c, o);
   rig.start(Speed::maximum());
-  Host host(rig.imu().device());
+  BitHost host(rig.imu().device());
   ASSERT_TRUE(host.read_until([&] { return host.frames.size() >= 100; }));
   host.send("?BIT\r\n");
   ASSERT_TRUE(host.read_until(
@@ -228,7 +228,7 @@ TEST(Bit, LvUnitRepliesEvenWithStreamingOff) {
   o.free_ports = true;
   VirtualRig rig(c, o);
   rig.start(Speed::maximum());
-  Host host(rig.imu().device());
+  BitHost host(rig.imu().device());
   std::this_thread::sleep_for(100ms);
   host.send("?BIT\r\n");
   ASSERT_TRUE(host.read_until([&] { return !host.bits.empty(); }));
@@ -237,7 +237,7 @@ TEST(Bit, LvUnitRepliesEvenWithStreamingOff) {
   EXPECT_EQ(host.bits[0].describe().substr(0, 13), "BIT FAIL: a3 ");
   EXPECT_TRUE(host.frames.empty());
   EXPECT_EQ(parse_sim_config(to_json(c)).imu.bit_fail_sensors, std::vector<int>{6});
-  EXPECT_EQ(error_of({{"imu", {{"bit_fail_sensors", {5}}}}}).rfind("imu.bit_fail_sensors[0]:", 0), 0u);
+  EXPECT_EQ(lv_error_of({{"imu", {{"bit_fail_sensors", {5}}}}}).rfind("imu.bit_fail_sensors[0]:", 0), 0u);
   rig.stop();
 }
 

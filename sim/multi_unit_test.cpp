@@ -14,7 +14,8 @@
 
 #include "core/units.hpp"
 #include "daq/frame_decoder.hpp"
-#include "sim/testing_imu_reader.hpp"
+#include "sim/testing/imu_reader.hpp"
+#include "sim/testing/rig_helpers.hpp"
 #include "sim/virtual_rig.hpp"
 
 namespace fogrig::sim {
@@ -23,11 +24,8 @@ namespace {
 using namespace std::chrono_literals;
 using nlohmann::json;
 
-VirtualRigOptions free_ports() {
-  VirtualRigOptions o;
-  o.free_ports = true;
-  return o;
-}
+using testing::eventually;
+using testing::free_ports;
 
 // Four units: the first and two more error- and noise-free, one with a 100 °/h bias on gyro 1.
 SimConfig batch_config() {
@@ -39,16 +37,6 @@ SimConfig batch_config() {
               {"serial": "B-3", "errors": true, "gyros": [{"bias_dph": 100}, {}, {}, {}],
                "part_number": "FOG-S4-201"},
               {"serial": "B-4"}]})"));
-}
-
-template <class F>
-bool eventually(F f, std::chrono::milliseconds timeout = 10s) {
-  const auto end = std::chrono::steady_clock::now() + timeout;
-  while (std::chrono::steady_clock::now() < end) {
-    if (f()) return true;
-    std::this_thread::sleep_for(5ms);
-  }
-  return f();
 }
 
 // The identity reply of the unit on `device` to one ?ID.

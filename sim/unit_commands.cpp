@@ -7,7 +7,7 @@
 namespace fogrig::sim {
 
 namespace {
-std::string trim(const std::string& s) {
+std::string trim_blanks(const std::string& s) {
   const auto b = s.find_first_not_of(" \t");
   if (b == std::string::npos) return {};
   return s.substr(b, s.find_last_not_of(" \t") - b + 1);
@@ -25,7 +25,7 @@ bool parse_int(const std::string& s, int& out) {
 
 UnitCommand parse_unit_command(const std::string& raw) {
   UnitCommand c;
-  c.text = trim(raw);
+  c.text = trim_blanks(raw);
   const std::string u = upper(c.text);
   int v = 0;
   if (u == "?BIT") {
@@ -47,8 +47,8 @@ std::vector<UnitCommand> UnitCommandParser::feed(std::span<const std::uint8_t> b
   for (const std::uint8_t b : bytes) {
     if (b == '\r' || b == '\n') {
       if (overflow_) {
-        out.push_back(UnitCommand{UnitCommand::Kind::invalid, 0, trim(line_) + "..."});
-      } else if (!trim(line_).empty()) {
+        out.push_back(UnitCommand{UnitCommand::Kind::invalid, 0, trim_blanks(line_) + "..."});
+      } else if (!trim_blanks(line_).empty()) {
         out.push_back(parse_unit_command(line_));
       }
       line_.clear();

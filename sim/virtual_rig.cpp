@@ -19,7 +19,7 @@ constexpr int kTurntableSerialBaud = 115200;  // reported; a pty has no real bau
 
 // --- state words ---------------------------------------------------------------------------
 
-const char* mode_name(AxisMode m) {
+const char* status_mode_name(AxisMode m) {
   switch (m) {
     case AxisMode::position:
       return "position";
@@ -29,7 +29,7 @@ const char* mode_name(AxisMode m) {
       return "off";
   }
 }
-const char* interlock_name(InterlockState s) {
+const char* status_interlock_name(InterlockState s) {
   switch (s) {
     case InterlockState::closed:
       return "closed";
@@ -205,8 +205,8 @@ json VirtualRig::state() const {
       axes.push_back({{"axis", a},
                       {"position_deg", m.true_position_deg(a)},
                       {"rate_dps", m.true_rate_dps(a)},
-                      {"mode", mode_name(m.mode(a))},
-                      {"interlock", interlock_name(m.interlock(a))},
+                      {"mode", status_mode_name(m.mode(a))},
+                      {"interlock", status_interlock_name(m.interlock(a))},
                       {"state", axis_state_name(st.state)},
                       {"fault_code", st.code}});
     }

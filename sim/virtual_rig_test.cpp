@@ -17,7 +17,8 @@
 #include "core/earth.hpp"
 #include "core/units.hpp"
 #include "sim/control_client.hpp"
-#include "sim/testing_imu_reader.hpp"
+#include "sim/testing/imu_reader.hpp"
+#include "sim/testing/rig_helpers.hpp"
 
 namespace fogrig::sim {
 namespace {
@@ -25,11 +26,8 @@ namespace {
 using namespace std::chrono_literals;
 using nlohmann::json;
 
-VirtualRigOptions free_ports() {
-  VirtualRigOptions o;
-  o.free_ports = true;
-  return o;
-}
+using testing::eventually;
+using testing::free_ports;
 
 SimConfig quiet_config(json extra = json::object()) {
   json j = {{"imu", {{"noise", false}, {"errors", false}}}};
@@ -51,16 +49,6 @@ bool listening(int port) {
   const bool ok = ::connect(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) == 0;
   ::close(fd);
   return ok;
-}
-
-template <class F>
-bool eventually(F f, std::chrono::milliseconds timeout = 5s) {
-  const auto end = std::chrono::steady_clock::now() + timeout;
-  while (std::chrono::steady_clock::now() < end) {
-    if (f()) return true;
-    std::this_thread::sleep_for(2ms);
-  }
-  return f();
 }
 
 TEST(VirtualRig, EndpointsAreValidAndServedRightAfterConstruction) {

@@ -4,7 +4,7 @@
 
 #include "storage/database.hpp"
 #include "storage/run_store.hpp"
-#include "storage/test_support.hpp"
+#include "storage/testing/support.hpp"
 
 namespace fogrig::storage {
 namespace {

@@ -10,7 +10,7 @@
 #include <thread>
 
 #include "storage/sample_store.hpp"
-#include "storage/test_support.hpp"
+#include "storage/testing/support.hpp"
 
 namespace fogrig::storage {
 namespace {

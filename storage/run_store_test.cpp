@@ -6,7 +6,7 @@
 #include <regex>
 #include <thread>
 
-#include "storage/test_support.hpp"
+#include "storage/testing/support.hpp"
 
 namespace fogrig::storage {
 namespace {

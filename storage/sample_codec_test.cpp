@@ -6,7 +6,7 @@
 #include <random>
 
 #include "storage/run_store.hpp"
-#include "storage/test_support.hpp"
+#include "storage/testing/support.hpp"
 
 namespace fogrig::storage {
 namespace {

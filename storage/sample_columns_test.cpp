@@ -7,7 +7,7 @@
 
 #include "storage/run_store.hpp"
 #include "storage/sample_store.hpp"
-#include "storage/test_support.hpp"
+#include "storage/testing/support.hpp"
 
 namespace fogrig::storage {
 namespace {

@@ -1,11 +1,11 @@
 #include "storage/sample_digest.hpp"
 
-#include <openssl/evp.h>
-
 #include <algorithm>
 #include <limits>
 #include <memory>
 #include <stdexcept>
+
+#include "core/sha256.hpp"
 
 namespace fogrig::storage {
 namespace {
@@ -19,34 +19,6 @@ void put_le(std::string& out, T value) {
     if constexpr (sizeof(T) > 1) u = static_cast<U>(u >> 8);
   }
 }
-
-class Sha256 {
- public:
-  Sha256() : ctx_(EVP_MD_CTX_new(), &EVP_MD_CTX_free) {
-    if (!ctx_ || EVP_DigestInit_ex(ctx_.get(), EVP_sha256(), nullptr) != 1)
-      throw std::runtime_error("sample digest: OpenSSL SHA-256 init failed");
-  }
-  void update(const std::string& bytes) {
-    if (EVP_DigestUpdate(ctx_.get(), bytes.data(), bytes.size()) != 1)
-      throw std::runtime_error("sample digest: OpenSSL SHA-256 update failed");
-  }
-  std::string hex() {
-    unsigned char md[EVP_MAX_MD_SIZE];
-    unsigned int len = 0;
-    if (EVP_DigestFinal_ex(ctx_.get(), md, &len) != 1)
-      throw std::runtime_error("sample digest: OpenSSL SHA-256 final failed");
-    static constexpr char kHex[] = "0123456789abcdef";
-    std::string out;
-    for (unsigned int i = 0; i < len; ++i) {
-      out.push_back(kHex[md[i] >> 4]);
-      out.push_back(kHex[md[i] & 0xF]);
-    }
-    return out;
-  }
-
- private:
-  std::unique_ptr<EVP_MD_CTX, decltype(&EVP_MD_CTX_free)> ctx_;
-};
 
 }  // namespace
 
@@ -64,7 +36,7 @@ RunSamplesDigest run_samples_digest(const SampleReader& reader, std::int64_t run
   auto streams = reader.streams(run);
   std::sort(streams.begin(), streams.end(), [](const auto& a, const auto& b) { return a.stream < b.stream; });
   RunSamplesDigest out;
-  Sha256 sha;
+  core::Sha256 sha;
   sha.update("fogrig-samples-v1\n");
   std::string buf;
   constexpr std::int64_t kSlice = 100000;

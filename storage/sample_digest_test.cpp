@@ -2,7 +2,7 @@
 
 #include <gtest/gtest.h>
 
-#include "storage/test_support.hpp"
+#include "storage/testing/support.hpp"
 
 namespace fogrig::storage {
 namespace {

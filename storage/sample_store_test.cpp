@@ -8,7 +8,7 @@
 #include <thread>
 
 #include "storage/database.hpp"
-#include "storage/test_support.hpp"
+#include "storage/testing/support.hpp"
 
 namespace fogrig::storage {
 namespace {

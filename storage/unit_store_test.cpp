@@ -4,7 +4,7 @@
 
 #include <thread>
 
-#include "storage/test_support.hpp"
+#include "storage/testing/support.hpp"
 
 namespace fogrig::storage {
 namespace {

@@ -12,7 +12,7 @@
 #include "storage/acceptance_store.hpp"
 #include "storage/run_store.hpp"
 #include "storage/sample_store.hpp"
-#include "storage/test_support.hpp"
+#include "storage/testing/support.hpp"
 #include "storage/unit_store.hpp"
 #include "test/child_process.hpp"
 

@@ -16,6 +16,7 @@
 #include <random>
 #include <thread>
 
+#include "core/sha256.hpp"
 #include "sim/control_client.hpp"
 #include "storage/run_store.hpp"
 #include "storage/sample_store.hpp"
@@ -53,7 +54,7 @@ TEST(CrashCampaign, KilledDaemonLosesAtMostTheCommitIntervalAndTheRunResumes) {
                                 {"auth",
                                  {{"tokens", json::array({{{"name", "campaign"},
                                                            {"role", "operator"},
-                                                           {"sha256", web::sha256_hex(token)}}})}}}}
+                                                           {"sha256", core::sha256_hex(token)}}})}}}}
                                .dump();
   auto stored = [&](std::int64_t run) {
     storage::SampleReader r(db);

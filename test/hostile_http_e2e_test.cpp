@@ -26,6 +26,7 @@
 #include <optional>
 #include <thread>
 
+#include "core/sha256.hpp"
 #include "test/child_process.hpp"
 #include "web/auth.hpp"
 #include "web/client.hpp"
@@ -166,8 +167,8 @@ class HostileHttp : public ::testing::Test {
         {"auth",
          {{"tokens",
            json::array(
-               {{{"name", "viewer"}, {"role", "viewer"}, {"sha256", web::sha256_hex(viewer_)}},
-                {{"name", "operator"}, {"role", "operator"}, {"sha256", web::sha256_hex(operator_)}}})},
+               {{{"name", "viewer"}, {"role", "viewer"}, {"sha256", core::sha256_hex(viewer_)}},
+                {{"name", "operator"}, {"role", "operator"}, {"sha256", core::sha256_hex(operator_)}}})},
           {"max_failures", kMaxFailures},
           {"failure_window_s",
            kFailureWindowS}}}}.dump();
@@ -254,7 +255,7 @@ class HostileHttp : public ::testing::Test {
     expect_no_leak(r.head + "\r\n\r\n" + r.body);
   }
   void expect_no_leak(const std::string& text) {
-    for (const std::string& f : {viewer_, operator_, web::sha256_hex(viewer_), web::sha256_hex(operator_),
+    for (const std::string& f : {viewer_, operator_, core::sha256_hex(viewer_), core::sha256_hex(operator_),
                                  dir_.string(), std::string(kSecret), std::string("terminate called"),
                                  std::string("what():"), std::string(".cpp:"), std::string("Traceback")})
       EXPECT_EQ(text.find(f), std::string::npos) << class_ << ": a response leaks '" << f << "':\n"

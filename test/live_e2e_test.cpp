@@ -12,7 +12,7 @@
 #include <regex>
 
 #include "test/child_process.hpp"
-#include "web/sse_test_reader.hpp"
+#include "web/testing/sse_reader.hpp"
 
 namespace fogrig {
 namespace {

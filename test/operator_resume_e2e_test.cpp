@@ -10,6 +10,7 @@
 #include <map>
 #include <thread>
 
+#include "core/sha256.hpp"
 #include "storage/run_store.hpp"
 #include "storage/sample_store.hpp"
 #include "test/child_process.hpp"
@@ -226,7 +227,7 @@ TEST_F(OperatorResumeTest, DaemonResumesAnInterruptedRunOverHttp) {
        {"http", {{"port", 0}}},
        {"auth",
         {{"tokens",
-          json::array({{{"name", "test"}, {"role", "operator"}, {"sha256", web::sha256_hex(kToken)}}})}}}});
+          json::array({{{"name", "test"}, {"role", "operator"}, {"sha256", core::sha256_hex(kToken)}}})}}}});
   std::unique_ptr<test::ChildProcess> daemon;
   std::string url = test::start_daemon(FOGRIGD, config, daemon);
   ASSERT_FALSE(url.empty());

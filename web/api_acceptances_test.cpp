@@ -5,7 +5,7 @@
 
 #include "storage/acceptance_store.hpp"
 #include "storage/unit_store.hpp"
-#include "web/test_fixture.hpp"
+#include "web/testing/api_fixture.hpp"
 
 namespace fogrig::web {
 namespace {

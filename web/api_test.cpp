@@ -5,7 +5,7 @@
 #include <set>
 #include <thread>
 
-#include "web/test_fixture.hpp"
+#include "web/testing/api_fixture.hpp"
 
 namespace fogrig::web {
 namespace {

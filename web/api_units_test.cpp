@@ -1,6 +1,6 @@
 // GET /api/v1/units, /api/v1/units/{serial}, and the unit serials of POST /api/v1/runs.
 #include "storage/unit_store.hpp"
-#include "web/test_fixture.hpp"
+#include "web/testing/api_fixture.hpp"
 
 namespace fogrig::web {
 namespace {

@@ -2,7 +2,6 @@
 
 #include <fmt/format.h>
 #include <openssl/crypto.h>
-#include <openssl/evp.h>
 
 #include <algorithm>
 #include <cctype>
@@ -31,28 +30,7 @@ Role role_from_string(const std::string& s) {
   throw std::invalid_argument("role must be viewer, operator or admin (got '" + s + "')");
 }
 
-Sha256Digest sha256(std::string_view data) {
-  std::unique_ptr<EVP_MD_CTX, decltype(&EVP_MD_CTX_free)> ctx(EVP_MD_CTX_new(), &EVP_MD_CTX_free);
-  Sha256Digest out{};
-  unsigned int len = 0;
-  if (!ctx || EVP_DigestInit_ex(ctx.get(), EVP_sha256(), nullptr) != 1 ||
-      EVP_DigestUpdate(ctx.get(), data.data(), data.size()) != 1 ||
-      EVP_DigestFinal_ex(ctx.get(), out.data(), &len) != 1 || len != out.size()) {
-    throw std::runtime_error("OpenSSL SHA-256 failed");
-  }
-  return out;
-}
-
 namespace {
-std::string to_hex(const unsigned char* p, std::size_t n) {
-  static constexpr char kHex[] = "0123456789abcdef";
-  std::string s(2 * n, '0');
-  for (std::size_t i = 0; i < n; ++i) {
-    s[2 * i] = kHex[p[i] >> 4];
-    s[2 * i + 1] = kHex[p[i] & 15];
-  }
-  return s;
-}
 int hex_value(char c) {
   if (c >= '0' && c <= '9') return c - '0';
   if (c >= 'a' && c <= 'f') return c - 'a' + 10;
@@ -60,11 +38,6 @@ int hex_value(char c) {
   return -1;
 }
 }  // namespace
-
-std::string sha256_hex(std::string_view data) {
-  const auto d = sha256(data);
-  return to_hex(d.data(), d.size());
-}
 
 Sha256Digest digest_from_hex(const std::string& hex) {
   Sha256Digest d{};
@@ -84,7 +57,7 @@ std::string random_token() {
     const auto v = static_cast<std::uint32_t>(rd());
     for (std::size_t k = 0; k < 4; ++k) bytes[i + k] = static_cast<unsigned char>(v >> (8 * k));
   }
-  return to_hex(bytes.data(), bytes.size());
+  return core::to_hex(bytes.data(), bytes.size());
 }
 
 bool is_loopback_address(const std::string& a) {
@@ -156,7 +129,7 @@ AuthDecision Authenticator::check(const std::string& authorization, const std::s
     count_failure(client, now);
     return {AuthDecision::unauthorized, "the Authorization header must be 'Bearer TOKEN'", {}, {}};
   }
-  const Sha256Digest d = sha256(token);
+  const Sha256Digest d = core::sha256(token);
   const TokenEntry* match = nullptr;
   for (const auto& t : opt_.tokens) {  // every entry, whatever matched before
     const bool equal = CRYPTO_memcmp(d.data(), t.sha256.data(), d.size()) == 0;

@@ -24,6 +24,8 @@
 #include <string_view>
 #include <vector>
 
+#include "core/sha256.hpp"
+
 namespace fogrig::web {
 
 enum class Role { viewer = 1, operator_ = 2, admin = 3 };
@@ -32,11 +34,8 @@ const char* to_string(Role r);
 // "viewer" | "operator" | "admin"; throws std::invalid_argument otherwise.
 Role role_from_string(const std::string& s);
 
-using Sha256Digest = std::array<unsigned char, 32>;
+using core::Sha256Digest;  // core/sha256.hpp: tokens are stored as their SHA-256
 
-// SHA-256 through OpenSSL's EVP interface; throws std::runtime_error if OpenSSL fails.
-Sha256Digest sha256(std::string_view data);
-std::string sha256_hex(std::string_view data);  // 64 lowercase hex digits
 // Parses 64 hex digits (either case); throws std::invalid_argument otherwise.
 Sha256Digest digest_from_hex(const std::string& hex);
 // A fresh token: 32 bytes (256 bit) from std::random_device (/dev/urandom on Linux) as 64 hex

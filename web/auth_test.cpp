@@ -3,7 +3,8 @@
 #include <set>
 #include <thread>
 
-#include "web/test_fixture.hpp"
+#include "core/sha256.hpp"
+#include "web/testing/api_fixture.hpp"
 
 namespace fogrig::web {
 namespace {
@@ -11,10 +12,10 @@ namespace {
 using testing::error_of;
 
 TEST(AuthCrypto, Sha256KnownVectorsAndHex) {
-  EXPECT_EQ(sha256_hex("abc"), "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad");
-  EXPECT_EQ(sha256_hex(""), "e3b0c44298fc1c149afbf4c8996fb92427ae41e4649b934ca495991b7852b855");
+  EXPECT_EQ(core::sha256_hex("abc"), "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad");
+  EXPECT_EQ(core::sha256_hex(""), "e3b0c44298fc1c149afbf4c8996fb92427ae41e4649b934ca495991b7852b855");
   EXPECT_EQ(digest_from_hex("BA7816BF8F01CFEA414140DE5DAE2223B00361A396177A9CB410FF61F20015AD"),
-            sha256("abc"));
+            core::sha256("abc"));
   EXPECT_THROW(digest_from_hex("abc"), std::invalid_argument);
   EXPECT_THROW(digest_from_hex(std::string(63, '0') + "g"), std::invalid_argument);
   EXPECT_EQ(role_from_string("operator"), Role::operator_);
@@ -43,9 +44,9 @@ class AuthTest : public testing::ApiServerTest {
  protected:
   void SetUp() override {
     auth.enabled = true;
-    auth.tokens = {{"vera", Role::viewer, sha256(kViewer)},
-                   {"otto", Role::operator_, sha256(kOperator)},
-                   {"ada", Role::admin, sha256(kAdmin)}};
+    auth.tokens = {{"vera", Role::viewer, core::sha256(kViewer)},
+                   {"otto", Role::operator_, core::sha256(kOperator)},
+                   {"ada", Role::admin, core::sha256(kAdmin)}};
     auth.max_failures = 3;
     auth.failure_window = std::chrono::seconds(30);
   }

@@ -5,7 +5,7 @@
 #include <iterator>
 
 #include "export/hdf5_export.hpp"
-#include "web/test_fixture.hpp"
+#include "web/testing/api_fixture.hpp"
 
 namespace fogrig::web {
 namespace {

@@ -2,8 +2,9 @@
 #include <atomic>
 #include <thread>
 
-#include "web/sse_test_reader.hpp"
-#include "web/test_fixture.hpp"
+#include "core/sha256.hpp"
+#include "web/testing/api_fixture.hpp"
+#include "web/testing/sse_reader.hpp"
 
 namespace fogrig::web {
 namespace {
@@ -136,7 +137,7 @@ TEST_F(LiveTest, ASlowSubscriberNeverBlocksThePublisher) {
 TEST_F(LiveTest, SubscriberLimitAndAuth) {
   live = std::make_shared<LiveHub>(LiveHubOptions{.max_subscribers = 1});
   auth.enabled = true;
-  auth.tokens = {{"v", Role::viewer, sha256("tok")}};
+  auth.tokens = {{"v", Role::viewer, core::sha256("tok")}};
   start();
   SseReader none(server->port(), "/api/v1/live");
   ASSERT_TRUE(none.contains("\r\n\r\n", 5s));

@@ -5,7 +5,8 @@
 #include <regex>
 #include <sstream>
 
-#include "web/test_fixture.hpp"
+#include "core/sha256.hpp"
+#include "web/testing/api_fixture.hpp"
 
 namespace fogrig::web {
 namespace {
@@ -85,7 +86,7 @@ TEST_F(MetricsTest, PrometheusTextWithRunsRequestsAndLatency) {
 
 TEST_F(MetricsTest, NeedsAViewerTokenWithAuth) {
   auth.enabled = true;
-  auth.tokens = {{"v", Role::viewer, sha256("tok")}};
+  auth.tokens = {{"v", Role::viewer, core::sha256("tok")}};
   start();
   EXPECT_EQ(get("/metrics").status, 401);
   client->set_bearer_token("tok");

@@ -6,7 +6,7 @@
 #include <sstream>
 
 #include "web/svg_plot.hpp"
-#include "web/test_fixture.hpp"
+#include "web/testing/api_fixture.hpp"
 
 namespace fogrig::web {
 namespace {

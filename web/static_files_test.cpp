@@ -2,7 +2,7 @@
 #include <filesystem>
 #include <fstream>
 
-#include "web/test_fixture.hpp"
+#include "web/testing/api_fixture.hpp"
 
 namespace fogrig::web {
 namespace {

@@ -310,7 +310,7 @@ int run_allan(const AllanArgs& a) {
   return 0;
 }
 
-CommandAction setup(CLI::App& sub) {
+CommandAction setup_analyze_allan(CLI::App& sub) {
   auto args = std::make_shared<AllanArgs>();
   sub.add_option(
          "--input", args->input,
@@ -330,6 +330,6 @@ CommandAction setup(CLI::App& sub) {
 }  // namespace
 
 FOGRIG_COMMAND("analyze/allan", "Overlapping Allan deviation and IEEE-952 noise coefficients of a rate CSV",
-               setup);
+               setup_analyze_allan);
 
 }  // namespace fogrig::app

@@ -50,7 +50,7 @@ int run(const Args& a) {
   return 0;
 }
 
-CommandAction setup(CLI::App& sub) {
+CommandAction setup_analyze_orbital(CLI::App& sub) {
   auto a = std::make_shared<Args>();
   sub.add_option("--input", a->input,
                  "telemetry CSV: t_s, wx_rads..wz_rads (or g1_rads..g4_rads), q0..q3, st_valid")
@@ -67,6 +67,6 @@ CommandAction setup(CLI::App& sub) {
 
 FOGRIG_COMMAND("analyze/orbital",
                "In-orbit calibration on recorded FOG + star-tracker telemetry (docs/methods/orbital.md)",
-               setup);
+               setup_analyze_orbital);
 
 }  // namespace fogrig::app

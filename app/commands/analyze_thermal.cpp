@@ -46,7 +46,7 @@ int run_thermal_file(const ThermalArgs& a) {
   return 0;
 }
 
-CommandAction setup(CLI::App& sub) {
+CommandAction setup_analyze_thermal(CLI::App& sub) {
   auto a = std::make_shared<ThermalArgs>();
   auto* input =
       sub.add_option("--input", a->input,
@@ -63,6 +63,7 @@ CommandAction setup(CLI::App& sub) {
 }  // namespace
 
 FOGRIG_COMMAND("analyze/thermal",
-               "Thermal ANOVA (paper and type II) and drift model, of a CSV or a stored run", setup);
+               "Thermal ANOVA (paper and type II) and drift model, of a CSV or a stored run",
+               setup_analyze_thermal);
 
 }  // namespace fogrig::app

@@ -19,6 +19,7 @@
 #include "app/runtime/daemon.hpp"
 #include "app/runtime/signals.hpp"
 #include "app/runtime/virtual_operator.hpp"
+#include "core/sha256.hpp"
 #include "procedures/catalog.hpp"
 #include "procedures/plan.hpp"
 #include "sim/control_client.hpp"
@@ -98,8 +99,8 @@ struct DemoTokens {
   web::AuthOptions auth() const {
     web::AuthOptions a;
     a.enabled = true;
-    a.tokens.push_back({"demo viewer", web::Role::viewer, web::sha256(viewer)});
-    a.tokens.push_back({"demo operator", web::Role::operator_, web::sha256(op)});
+    a.tokens.push_back({"demo viewer", web::Role::viewer, core::sha256(viewer)});
+    a.tokens.push_back({"demo operator", web::Role::operator_, core::sha256(op)});
     return a;
   }
 

@@ -17,6 +17,7 @@
 
 #include "app/commands/registry.hpp"
 #include "certificate/signature.hpp"
+#include "core/sha256.hpp"
 
 namespace fogrig::app {
 namespace {
@@ -61,13 +62,13 @@ int keygen(const std::string& out, bool force) {
   write_key_file(out, key.private_pem(), 0600, force);
   write_key_file(pub, key.public_pem(), 0644, force);
   const auto raw = key.public_key();
-  const std::string fp = certificate::sha256_hex({reinterpret_cast<const char*>(raw.data()), raw.size()});
+  const std::string fp = core::sha256_hex({reinterpret_cast<const char*>(raw.data()), raw.size()});
   std::cout << fmt::format("station key written: {} (private, mode 0600) and {} (public)\n", out, pub)
             << fmt::format("public key fingerprint (SHA-256 of the raw key): {}\n", fp);
   return 0;
 }
 
-CommandAction setup(CLI::App& sub) {
+CommandAction setup_keygen(CLI::App& sub) {
   struct Opts {
     std::string out;
     bool force = false;
@@ -79,7 +80,7 @@ CommandAction setup(CLI::App& sub) {
   return [o] { return keygen(o->out, o->force); };
 }
 
-FOGRIG_COMMAND("keygen", "Make the station's Ed25519 key that signs acceptance certificates", setup);
+FOGRIG_COMMAND("keygen", "Make the station's Ed25519 key that signs acceptance certificates", setup_keygen);
 
 }  // namespace
 }  // namespace fogrig::app

@@ -232,7 +232,7 @@ int run_orbit_sim(const OrbitArgs& a) {
   return 0;
 }
 
-CommandAction setup(CLI::App& sub) {
+CommandAction setup_orbit_sim(CLI::App& sub) {
   auto a = std::make_shared<OrbitArgs>();
   sub.add_option("--config", a->config,
                  "scenario JSON (docs/methods/orbital.md); omitted keys = the paper's values");
@@ -246,6 +246,7 @@ CommandAction setup(CLI::App& sub) {
 }  // namespace
 
 FOGRIG_COMMAND("orbit-sim",
-               "Simulate the in-orbit calibration against a star tracker (docs/methods/orbital.md)", setup);
+               "Simulate the in-orbit calibration against a star tracker (docs/methods/orbital.md)",
+               setup_orbit_sim);
 
 }  // namespace fogrig::app

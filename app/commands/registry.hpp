@@ -43,6 +43,6 @@ int run_cli(const std::string& program, const std::string& description, int argc
 
 #define FOGRIG_CONCAT_INNER(a, b) a##b
 #define FOGRIG_CONCAT(a, b) FOGRIG_CONCAT_INNER(a, b)
-#define FOGRIG_COMMAND(path, description, setup)                          \
-  static const bool FOGRIG_CONCAT(fogrig_command_registered_, __LINE__) = \
+#define FOGRIG_COMMAND(path, description, setup)                             \
+  static const bool FOGRIG_CONCAT(fogrig_command_registered_, __COUNTER__) = \
       ::fogrig::app::register_command({path, description, setup})

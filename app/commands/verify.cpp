@@ -56,7 +56,7 @@ int verify(const VerifyOptions& o) {
   }
 }
 
-CommandAction setup(CLI::App& sub) {
+CommandAction setup_verify(CLI::App& sub) {
   auto o = std::make_shared<VerifyOptions>();
   sub.add_option("--certificate", o->certificate, "the certificate's JSON file")->required();
   sub.add_option("--db", o->db, "the station's database: recompute each run's samples digest");
@@ -65,7 +65,8 @@ CommandAction setup(CLI::App& sub) {
   return [o] { return verify(*o); };
 }
 
-FOGRIG_COMMAND("verify", "Check an acceptance certificate's signature and, with --db, its samples", setup);
+FOGRIG_COMMAND("verify", "Check an acceptance certificate's signature and, with --db, its samples",
+               setup_verify);
 
 }  // namespace
 }  // namespace fogrig::app
