@@ -64,6 +64,10 @@ struct ApiHooks {
   // POST /api/v1/acceptances -> 201 with the returned acceptance record (judged and stored by
   // the hook; BadRequest naming the field, nothing stored, for bad input).
   std::function<nlohmann::json(const AcceptanceSubmission& submission)> accept;
+  // GET /api/v1/specs -> {"specs": returned array}: the sheets POST /api/v1/acceptances can name
+  // by "spec", sorted by name, each {name, sheet_name, version, description, part_numbers,
+  // procedures, decision_rule, requirements} — or {name, error} for a file that does not load.
+  std::function<nlohmann::json()> list_specs;
   // GET /api/v1/acceptances/{id}/certificate.json|.html|.pdf: the signed certificate issued now
   // in that format ("json", "html", "pdf"); NotFound naming "id" for an unknown acceptance.
   std::function<CertificateFile(std::int64_t acceptance, const std::string& format)> certificate;

@@ -1,6 +1,7 @@
 // The acceptances (storage::AcceptanceStore, docs/api.md "Acceptances"): GET the list and one
-// record from the database; POST (judge and store) and the certificates through ApiHooks (the
-// daemon's acceptance and certificate services), present only when their hook is set.
+// record from the database; POST (judge and store), the station's sheets (GET /api/v1/specs),
+// the fleet and the certificates through ApiHooks (the daemon's acceptance and certificate
+// services), present only when their hook is set.
 #include <fmt/format.h>
 
 #include <limits>
@@ -144,6 +145,12 @@ void add_acceptance_routes(Router& r, const ApiEnv& env) {
       if (record.contains("id"))
         resp.headers["Location"] = fmt::format("/api/v1/acceptances/{}", record["id"].dump());
       return resp;
+    });
+  }
+  if (env.ctx->hooks.list_specs) {
+    r.add("GET", "/api/v1/specs", [env](const Request& req, const PathParams&) {
+      req.query.only_keys({});
+      return Response::json({{"specs", env.ctx->hooks.list_specs()}});
     });
   }
   if (env.ctx->hooks.fleet) {

@@ -175,6 +175,41 @@ TEST_F(ApiAcceptancesTest, CertificatesHaveTheirTypeAndFileName) {
   EXPECT_EQ(get("/api/v1/acceptances/1/certificate.txt").status, 404);
 }
 
+// GET /api/v1/specs: the station's sheets from its hook (the daemon lists acceptance.specs_dir,
+// app/runtime/acceptance_hooks.cpp; end to end in test/browser/acceptance_pages.mjs), viewer role.
+TEST_F(ApiAcceptancesTest, SpecsAreListedFromTheHookForAViewer) {
+  auth.enabled = true;
+  auth.tokens = {{"vera", Role::viewer, sha256("view-token-0123456789abcdef")}};
+  int calls = 0;
+  ApiHooks h;
+  h.list_specs = [&calls] {
+    ++calls;
+    return json::array({{{"name", "noise-quick"}, {"part_numbers", {"FOG-S4-200"}}, {"requirements", 4}},
+                        {{"name", "broken"}, {"error", "spec: sheet broken: name: required"}}});
+  };
+  start(std::move(h));
+  EXPECT_EQ(get("/api/v1/specs").status, 401) << "a read needs a token";
+  client->set_bearer_token("view-token-0123456789abcdef");
+  const auto r = get("/api/v1/specs");
+  ASSERT_EQ(r.status, 200) << r.body;
+  const auto specs = r.json()["specs"];
+  ASSERT_EQ(specs.size(), 2u) << r.body;
+  EXPECT_EQ(specs[0]["name"], "noise-quick");
+  EXPECT_EQ(specs[0]["part_numbers"][0], "FOG-S4-200");
+  EXPECT_EQ(specs[1]["error"], "spec: sheet broken: name: required");
+  const auto bad = get("/api/v1/specs?part=FOG");
+  EXPECT_EQ(bad.status, 400);
+  EXPECT_EQ(error_of(bad)["field"], "part");
+  EXPECT_EQ(calls, 1) << "a bad query never reaches the hook";
+  EXPECT_EQ(client->post("/api/v1/specs", json::object()).status, 403) << "a viewer's POST";
+}
+
+TEST_F(ApiAcceptancesTest, WithoutTheHookThereIsNoSpecsRoute) {
+  start();
+  const auto r = get("/api/v1/specs");
+  EXPECT_EQ(r.status, 404) << r.body;
+}
+
 TEST_F(ApiAcceptancesTest, AUnitShowsItsAcceptancesAndEachRequirementsHistory) {
   storage::UnitStore(db_path).upsert_unit(storage::make_unit_record("SN-1", "FOG", "space4", "A", "1"));
   start();

@@ -39,6 +39,7 @@ ApiHooks recording_hooks(Calls& calls) {
     calls.add("accept " + s.unit_serial);
     return nlohmann::json{{"id", 1}, {"outcome", "pass"}};
   };
+  h.list_specs = [] { return nlohmann::json::array({{{"name", "noise-quick"}}}); };
   h.fleet = [&calls](const std::string& part, const std::string& requirement, const std::string& parameter) {
     if (part == "NONE") throw BadRequest("part: no unit of part NONE in the database", "part");
     calls.add("fleet " + part + " " + requirement + " " + parameter);

@@ -22,7 +22,8 @@ storage::RunRecord require_run(storage::RunStore& runs, std::int64_t id);
 void add_run_routes(Router& r, const ApiEnv& env);     // api_runs.cpp
 void add_sample_routes(Router& r, const ApiEnv& env);  // api_samples.cpp
 void add_unit_routes(Router& r, const ApiEnv& env);    // api_units.cpp
-// GET /api/v1/acceptances[/{id}] always; POST and the certificates only with their hooks.
+// GET /api/v1/acceptances[/{id}] always; POST, /specs, /fleet and the certificates only with
+// their hooks.
 void add_acceptance_routes(Router& r, const ApiEnv& env);  // api_acceptances.cpp
 // A unit's acceptances and the history of each requirement, for GET /api/v1/units/{serial}.
 nlohmann::json unit_acceptances_json(storage::AcceptanceStore& store, const std::string& serial);

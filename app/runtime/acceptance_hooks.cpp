@@ -39,6 +39,26 @@ void add_acceptance_hooks(web::ApiHooks& hooks, const DaemonOptions& o) {
       throw web::BadRequest(e.field() + ": " + e.what(), e.field());
     }
   };
+  hooks.list_specs = [specs = o.specs_dir] {
+    json list = json::array();
+    if (specs.empty()) return list;  // no acceptance.specs_dir: nothing to name
+    for (const auto& name : service::sheet_names(specs)) {
+      try {
+        const auto sheet = service::load_sheet_by_name(specs, name);
+        list.push_back({{"name", name},
+                        {"sheet_name", sheet.name},
+                        {"version", sheet.version},
+                        {"description", sheet.description},
+                        {"part_numbers", sheet.part_numbers},
+                        {"procedures", sheet.procedures},
+                        {"decision_rule", acceptance::to_string(sheet.decision_rule)},
+                        {"requirements", sheet.requirements.size()}});
+      } catch (const service::AcceptanceInputError& e) {
+        list.push_back({{"name", name}, {"error", e.what()}});  // listed, so the station sees it
+      }
+    }
+    return list;
+  };
   if (o.station_key.empty()) return;
   std::shared_ptr<const certificate::StationKey> key;
   try {
