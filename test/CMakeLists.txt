@@ -38,6 +38,15 @@ if(TARGET fogrig_web_ui)
               --node-modules ${FOGRIG_WEB_NODE_MODULES} --chromium ${FOGRIG_CHROMIUM}
               --out ${CMAKE_CURRENT_BINARY_DIR}/browser)
     set_tests_properties(browser.operator_page PROPERTIES LABELS browser TIMEOUT 120)
+    # The acceptance pages (units, a unit's trends, acceptances, fleet) against fogrigd on
+    # `fogrig sim` with three units, a station key and a specs directory.
+    add_test(NAME browser.acceptance_pages
+      COMMAND ${FOGRIG_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/browser/acceptance_pages.mjs
+              --fogrig $<TARGET_FILE:fogrig> --fogrigd $<TARGET_FILE:fogrigd>
+              --static-dir ${CMAKE_BINARY_DIR}/web/static
+              --node-modules ${FOGRIG_WEB_NODE_MODULES} --chromium ${FOGRIG_CHROMIUM}
+              --out ${CMAKE_CURRENT_BINARY_DIR}/browser)
+    set_tests_properties(browser.acceptance_pages PROPERTIES LABELS browser TIMEOUT 120)
   else()
     message(WARNING "chromium not found: the browser test of the operator page is not registered "
                     "(scripts/install-deps installs Debian's chromium)")

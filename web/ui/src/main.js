@@ -1,12 +1,17 @@
-// The operator page: a hash router over four views (runs, a run, live, start), the API token
-// (kept in sessionStorage, sent as Authorization: Bearer) and the daemon's health.
+// The operator page: a hash router over its views (runs, a run, live, start; units, a unit,
+// acceptances, an acceptance, fleet), the API token (kept in sessionStorage, sent as
+// Authorization: Bearer) and the daemon's health.
+import { acceptancesView, acceptanceView } from './acceptances.js';
 import { api, setToken, token } from './api.js';
+import { fleetView } from './fleet.js';
 import { liveView } from './live_view.js';
 import { onState, reconnect } from './live.js';
 import { destroyPlots } from './plots.js';
 import { runView } from './run.js';
 import { runsView } from './runs.js';
 import { startView } from './start.js';
+import { unitView } from './unit.js';
+import { unitsView } from './units.js';
 
 const view = document.getElementById('view');
 const banner = document.getElementById('banner');
@@ -36,6 +41,11 @@ function route() {
   if (parts[0] === 'runs' && parts[1]) cleanup = runView(view, Number(parts[1]), ctx);
   else if (parts[0] === 'live') cleanup = liveView(view, ctx);
   else if (parts[0] === 'start') cleanup = startView(view, ctx);
+  else if (parts[0] === 'units' && parts[1]) cleanup = unitView(view, decodeURIComponent(parts[1]), ctx);
+  else if (parts[0] === 'units') cleanup = unitsView(view, params, ctx);
+  else if (parts[0] === 'acceptances' && parts[1]) cleanup = acceptanceView(view, Number(parts[1]), ctx);
+  else if (parts[0] === 'acceptances') cleanup = acceptancesView(view, params, ctx);
+  else if (parts[0] === 'fleet') cleanup = fleetView(view, params, ctx);
   else cleanup = runsView(view, params, ctx);
   window.scrollTo(0, 0);
 }

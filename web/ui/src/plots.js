@@ -23,7 +23,7 @@ const plots = new Set();
 function fitAll(print) {
   for (const p of plots) {
     const box = p.root.parentElement;
-    const width = print ? (box.closest('.grid2') ? 340 : 700) : widthOf(box);
+    const width = print ? (box.closest('.grid2, .grid3') ? 340 : 700) : widthOf(box);
     p.setSize({ width, height: p.height });
   }
 }
@@ -141,6 +141,164 @@ export function allanPlot(el, { title, allan, fit, color = COLORS[0], height = 2
     axes: [{ label: 'τ [s]' }, { label: 'σ(τ) [°/h]', size: 70 }],
     series,
     bands,
+  };
+  return make(el, opts, data);
+}
+
+// The y range of a plot that must show every value of `values` (nulls skipped), with a margin.
+function rangeOf(values) {
+  const v = values.filter((x) => typeof x === 'number' && Number.isFinite(x));
+  if (!v.length) return [-1, 1];
+  let lo = Math.min(...v), hi = Math.max(...v);
+  const pad = hi > lo ? 0.08 * (hi - lo) : Math.abs(hi) * 0.1 || 1;
+  return [lo - pad, hi + pad];
+}
+
+// Draws a vertical bar lo[i]..hi[i] with caps at each x of series `idx` (the ± U of a point).
+function errorBars(idx, lo, hi, color) {
+  return {
+    hooks: {
+      draw: [
+        (u) => {
+          const ctx = u.ctx;
+          ctx.save();
+          ctx.strokeStyle = color;
+          ctx.lineWidth = 1.5 * devicePixelRatio;
+          const cap = 4 * devicePixelRatio;
+          u.data[0].forEach((x, i) => {
+            if (typeof lo[i] !== 'number' || typeof hi[i] !== 'number' || u.data[idx][i] === null) return;
+            const px = u.valToPos(x, 'x', true), y0 = u.valToPos(lo[i], 'y', true), y1 = u.valToPos(hi[i], 'y', true);
+            ctx.beginPath();
+            ctx.moveTo(px, y0);
+            ctx.lineTo(px, y1);
+            ctx.moveTo(px - cap, y0);
+            ctx.lineTo(px + cap, y0);
+            ctx.moveTo(px - cap, y1);
+            ctx.lineTo(px + cap, y1);
+            ctx.stroke();
+          });
+          ctx.restore();
+        },
+      ],
+    },
+  };
+}
+
+const noLine = () => null;
+const flat = (n, v) => Array.from({ length: n }, () => (typeof v === 'number' ? v : null));
+
+// A requirement's trend over a unit's acceptances: the estimate of each (x = 1..N, labelled
+// with the acceptance id) with its ± U bar, the limits as horizontal lines.
+// history: [{acceptance_id, estimate, expanded_uncertainty, lower_limit, upper_limit}].
+export function trendPlot(el, { title, unit, history, height = 200 }) {
+  const n = history.length;
+  const x = history.map((_, i) => i + 1);
+  const est = history.map((p) => (typeof p.estimate === 'number' ? p.estimate : null));
+  const uOf = (p) => (typeof p.expanded_uncertainty === 'number' ? p.expanded_uncertainty : null);
+  const lo = history.map((p, i) => (est[i] === null || uOf(p) === null ? null : est[i] - uOf(p)));
+  const hi = history.map((p, i) => (est[i] === null || uOf(p) === null ? null : est[i] + uOf(p)));
+  const last = history[n - 1] || {};
+  const lower = flat(n, last.lower_limit), upper = flat(n, last.upper_limit);
+  const ids = history.map((p) => p.acceptance_id);
+  const yr = rangeOf([...est, ...lo, ...hi, last.lower_limit, last.upper_limit]);
+  const opts = {
+    title,
+    height,
+    scales: { x: { time: false, range: [0.5, n + 0.5] }, y: { range: () => yr } },
+    axes: [
+      { label: 'acceptance', values: (u, ticks) => ticks.map((t) => (Number.isInteger(t) && ids[t - 1] !== undefined ? `#${ids[t - 1]}` : '')), incrs: [1] },
+      { label: unit, size: 70 },
+    ],
+    series: [
+      { label: 'acceptance', value: (u, v) => (v === null || ids[v - 1] === undefined ? '–' : `#${ids[v - 1]}`) },
+      { label: 'estimate', stroke: COLORS[0], paths: noLine, points: { show: true, size: 7, fill: COLORS[0] } },
+      { label: 'lower limit', stroke: COLORS[1], width: 1.25, dash: [6, 4], points: { show: false } },
+      { label: 'upper limit', stroke: COLORS[1], width: 1.25, dash: [6, 4], points: { show: false } },
+    ],
+    legend: { show: false },  // small multiples: the title and the section say what is drawn
+    plugins: [errorBars(1, lo, hi, COLORS[0])],
+  };
+  // The limit lines span the whole plot: extend them to the x range's edges.
+  const data = [[0.5, ...x, n + 0.5], [null, ...est, null], [lower[0], ...lower, lower[0]], [upper[0], ...upper, upper[0]]];
+  return make(el, opts, data);
+}
+
+// An individuals control chart (fleet): the units' values in acceptance order, the centre line
+// and the control limits x̄ ± 2.66·MR̄, and the requirement's limits; out-of-control points red.
+// points: [{serial, estimate}], chart: {centre, lower, upper, out_of_control}.
+export function individualsPlot(el, { title, unit, points, chart, lowerLimit, upperLimit, height = 240 }) {
+  const n = points.length;
+  const x = points.map((_, i) => i + 1);
+  const est = points.map((p) => p.estimate);
+  const ooc = new Set((chart && chart.out_of_control) || []);
+  const series = [
+    { label: 'unit', value: (u, v) => (v === null || !points[v - 1] ? '–' : points[v - 1].serial) },
+    { label: 'value', stroke: COLORS[0], width: 1.25, points: { show: true, size: 7, fill: COLORS[0] } },
+  ];
+  const data = [x, est];
+  const add = (label, v, color, dash) => {
+    if (typeof v !== 'number') return;
+    series.push({ label, stroke: color, width: 1.25, dash, points: { show: false } });
+    data.push(flat(n, v));
+  };
+  if (chart) {
+    add('centre', chart.centre, '#333', undefined);
+    add('LCL', chart.lower, COLORS[2], [4, 3]);
+    add('UCL', chart.upper, COLORS[2], [4, 3]);
+  }
+  add('lower limit', lowerLimit, COLORS[1], [8, 4]);
+  add('upper limit', upperLimit, COLORS[1], [8, 4]);
+  const yr = rangeOf(data.slice(1).flat());
+  const opts = {
+    title,
+    height,
+    scales: { x: { time: false, range: [0.5, n + 0.5] }, y: { range: () => yr } },
+    axes: [
+      { label: 'unit (acceptance order)', values: (u, ticks) => ticks.map((t) => (Number.isInteger(t) && points[t - 1] ? points[t - 1].serial : '')), incrs: [1] },
+      { label: unit, size: 70 },
+    ],
+    series,
+    plugins: [{
+      hooks: {
+        draw: [(u) => {
+          const ctx = u.ctx;
+          ctx.save();
+          ctx.fillStyle = COLORS[1];
+          for (const i of ooc) {
+            if (typeof est[i] !== 'number') continue;
+            ctx.beginPath();
+            ctx.arc(u.valToPos(x[i], 'x', true), u.valToPos(est[i], 'y', true), 5 * devicePixelRatio, 0, 2 * Math.PI);
+            ctx.fill();
+          }
+          ctx.restore();
+        }],
+      },
+    }],
+  };
+  return make(el, opts, data);
+}
+
+// The moving ranges |xᵢ − xᵢ₋₁| of an individuals chart with their limit 3.267·MR̄.
+export function movingRangePlot(el, { title, unit, points, chart, height = 160 }) {
+  const mr = (chart && chart.moving_ranges) || [];
+  const n = points.length;
+  const x = points.map((_, i) => i + 1);
+  const data = [x, [null, ...mr], flat(n, chart && chart.mr_bar), flat(n, chart && chart.mr_upper)];
+  const yr = rangeOf([0, ...data.slice(1).flat()]);
+  const opts = {
+    title,
+    height,
+    scales: { x: { time: false, range: [0.5, n + 0.5] }, y: { range: () => [0, yr[1]] } },
+    axes: [
+      { label: 'unit (acceptance order)', values: (u, ticks) => ticks.map((t) => (Number.isInteger(t) && points[t - 1] ? points[t - 1].serial : '')), incrs: [1] },
+      { label: unit, size: 70 },
+    ],
+    series: [
+      { label: 'unit', value: (u, v) => (v === null || !points[v - 1] ? '–' : points[v - 1].serial) },
+      { label: 'moving range', stroke: COLORS[3], width: 1.25, points: { show: true, size: 6, fill: COLORS[3] } },
+      { label: 'MR̄', stroke: '#333', width: 1.25, points: { show: false } },
+      { label: 'UCL', stroke: COLORS[2], width: 1.25, dash: [4, 3], points: { show: false } },
+    ],
   };
   return make(el, opts, data);
 }
