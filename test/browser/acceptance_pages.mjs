@@ -189,11 +189,11 @@ async function main() {
   // 2. A unit's page: identity, its run, its acceptance with certificate links, one trend plot
   // per requirement target (N_g1..N_g4), each with the acceptance's one point.
   await page.click(`#units-table tr[data-serial="${SERIALS[0]}"] td:first-child a`);
-  await page.waitForFunction(() => document.querySelectorAll('#trends .plot canvas').length >= 4);
+  await page.waitForFunction(() => document.querySelectorAll('#trends .plot[data-bars] canvas').length >= 4);
   if (!(await text('#unit-identity')).includes(PART)) fail('the unit page does not show the part number');
   if ((await page.locator('#unit-runs tbody tr').count()) < 1) fail('the unit page lists no run');
-  const trendPoints = await page.evaluate(() => [...document.querySelectorAll('#trends .plot')].map((p) => `${p.dataset.parameter}:${p.dataset.points}`));
-  if (trendPoints.join() !== 'N_g1:1,N_g2:1,N_g3:1,N_g4:1') fail(`trend plots: ${trendPoints}`);
+  const trendPoints = await page.evaluate(() => [...document.querySelectorAll('#trends .plot')].map((p) => `${p.dataset.parameter}:${p.dataset.points}:${p.dataset.bars}`));
+  if (trendPoints.join() !== 'N_g1:1:1,N_g2:1:1,N_g3:1:1,N_g4:1:1') fail(`trend plots (parameter:points:±U bars): ${trendPoints}`);
   await page.waitForSelector('#unit-acceptances a[data-cert="pdf"]');
   // The certificate opens in a new tab, fetched with the token: the signed HTML names the unit.
   const [cert] = await Promise.all([context.waitForEvent('page'), page.click('#unit-acceptances a[data-cert="html"]')]);
@@ -257,9 +257,9 @@ async function main() {
 
   // 6. The unit's trends now have two points each.
   await page.goto(`${url}/#/units/${SERIALS[0]}`);
-  await page.waitForFunction(() => document.querySelectorAll('#trends .plot canvas').length >= 4);
-  const points2 = await page.evaluate(() => [...document.querySelectorAll('#trends .plot')].map((p) => p.dataset.points));
-  if (points2.join() !== '2,2,2,2') fail(`trend points after the second acceptance: ${points2}`);
+  await page.waitForFunction(() => document.querySelectorAll('#trends .plot[data-bars] canvas').length >= 4);
+  const points2 = await page.evaluate(() => [...document.querySelectorAll('#trends .plot')].map((p) => `${p.dataset.points}:${p.dataset.bars}`));
+  if (points2.join() !== '2:2,2:2,2:2,2:2') fail(`trend points:bars after the second acceptance: ${points2}`);
   await page.locator('#trends').screenshot({ path: path.join(out, 'a-06-trends.png') });
 
   // 7. The fleet of the part: a Cpk with its standard error for N_g1 (three units: two at the

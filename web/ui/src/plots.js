@@ -154,8 +154,9 @@ function rangeOf(values) {
   return [lo - pad, hi + pad];
 }
 
-// Draws a vertical bar lo[i]..hi[i] with caps at each x of series `idx` (the ± U of a point).
-function errorBars(idx, lo, hi, color) {
+// Draws a vertical bar lo[i]..hi[i] with caps at each x of series `idx` (the ± U of a point);
+// lo and hi are indexed like the plot's data.
+function errorBars(idx, lo, hi, color, el) {
   return {
     hooks: {
       draw: [
@@ -163,8 +164,10 @@ function errorBars(idx, lo, hi, color) {
           const ctx = u.ctx;
           ctx.save();
           ctx.strokeStyle = color;
+          ctx.setLineDash([]);  // the limit series leave theirs set
           ctx.lineWidth = 1.5 * devicePixelRatio;
           const cap = 4 * devicePixelRatio;
+          let drawn = 0;
           u.data[0].forEach((x, i) => {
             if (typeof lo[i] !== 'number' || typeof hi[i] !== 'number' || u.data[idx][i] === null) return;
             const px = u.valToPos(x, 'x', true), y0 = u.valToPos(lo[i], 'y', true), y1 = u.valToPos(hi[i], 'y', true);
@@ -176,8 +179,10 @@ function errorBars(idx, lo, hi, color) {
             ctx.moveTo(px - cap, y1);
             ctx.lineTo(px + cap, y1);
             ctx.stroke();
+            drawn++;
           });
           ctx.restore();
+          el.dataset.bars = String(drawn);  // what was drawn, for the browser test
         },
       ],
     },
@@ -216,7 +221,7 @@ export function trendPlot(el, { title, unit, history, height = 200 }) {
       { label: 'upper limit', stroke: COLORS[1], width: 1.25, dash: [6, 4], points: { show: false } },
     ],
     legend: { show: false },  // small multiples: the title and the section say what is drawn
-    plugins: [errorBars(1, lo, hi, COLORS[0])],
+    plugins: [errorBars(1, [null, ...lo, null], [null, ...hi, null], COLORS[0], el)],
   };
   // The limit lines span the whole plot: extend them to the x range's edges.
   const data = [[0.5, ...x, n + 0.5], [null, ...est, null], [lower[0], ...lower, lower[0]], [upper[0], ...upper, upper[0]]];
