@@ -11,6 +11,7 @@
 
 #include "acceptance/record.hpp"
 #include "storage/run_store.hpp"
+#include "storage/sample_store.hpp"
 #include "storage/unit_store.hpp"
 
 #ifndef FOGRIG_SPECS_DIR
@@ -30,41 +31,95 @@ bool sheet_needs(const acceptance::Spec& spec, const std::string& procedure) {
   return std::find(spec.procedures.begin(), spec.procedures.end(), procedure) != spec.procedures.end();
 }
 
-// The given runs, each checked against the units linked to it; or the unit's completed runs of
-// the sheet's procedures, oldest first (assess() reads each measurement from the newest).
+// The stream whose samples the pipelines judge: load_run_data reads a run's stream 0 only
+// (procedures/run_analysis.hpp), the unit the run request made the run's unit (plan parameter
+// `unit`); the other units on the fixture are recorded beside it (streams 1..) and judged by no
+// result of that run.
+constexpr int kJudgedStream = 0;
+
+std::string run_list(const std::vector<std::int64_t>& ids) {
+  return fmt::format("{} {}", ids.size() == 1 ? "run" : "runs", fmt::join(ids, ", "));
+}
+
+// The daemon writes which unit a stream holds twice at a run's start: the run_units link (by
+// serial and unit name) and the stored stream's layout (by unit name). A judged-stream link
+// whose name the stored samples contradict is refused (naming `field`), not guessed between.
+void check_judged_link(const storage::RunUnitRecord& link, const storage::SampleReader& samples,
+                       const std::string& field) {
+  if (link.unit_name.empty()) return;
+  const auto stored = samples.stream(link.run_id, kJudgedStream);
+  if (!stored || stored->layout.unit_name.empty() || stored->layout.unit_name == link.unit_name) return;
+  bad(field, fmt::format("run {}: the units table links stream {} to unit {} (named {}), but the samples "
+                         "stored on that stream were recorded by the unit named {}: the record contradicts "
+                         "itself, so it is not judged",
+                         link.run_id, kJudgedStream, link.serial, link.unit_name, stored->layout.unit_name));
+}
+
+// The given runs, each checked to hold the unit on its judged stream; or the unit's completed
+// runs of the sheet's procedures where it was on the judged stream, oldest first (assess() reads
+// each measurement from the newest). A run where the unit was only recorded beside another unit
+// holds that other unit's results: it never counts for this one.
 std::vector<std::int64_t> select_runs(const AcceptanceRequest& q, storage::UnitStore& units) {
   const acceptance::Spec& spec = q.spec;
+  const storage::SampleReader samples(q.db_path);
   if (!q.runs.empty()) {
     for (const auto id : q.runs) {
       const auto linked = units.units_of_run(id);
       if (linked.empty()) continue;  // a run recorded before units were known: the operator's word
-      const bool ours =
-          std::any_of(linked.begin(), linked.end(), [&](const auto& u) { return u.serial == q.unit_serial; });
-      if (!ours) {
+      auto on = [&](auto pred) { return std::find_if(linked.begin(), linked.end(), pred); };
+      const auto judged = on([](const auto& u) { return u.stream == kJudgedStream; });
+      const auto ours = on([&](const auto& u) { return u.serial == q.unit_serial; });
+      if (judged != linked.end() && judged->serial == q.unit_serial) {
+        check_judged_link(*judged, samples, "runs");
+        continue;
+      }
+      if (ours == linked.end()) {
         std::vector<std::string> serials;
         serials.reserve(linked.size());
         for (const auto& u : linked) serials.push_back(u.serial);
         bad("runs",
             fmt::format("run {} recorded unit {}, not {}", id, fmt::join(serials, ", "), q.unit_serial));
       }
+      bad("runs", fmt::format("run {} recorded unit {} on stream {}, not on stream {} (the stream the "
+                              "pipelines judge): {}; name runs where {} was the run's unit",
+                              id, q.unit_serial, ours->stream, kJudgedStream,
+                              judged == linked.end()
+                                  ? fmt::format("no unit is linked to its stream {}", kJudgedStream)
+                                  : "its results are unit " + judged->serial + "'s",
+                              q.unit_serial));
     }
     return q.runs;
   }
   const auto linked = units.runs_of_unit(q.unit_serial);  // newest first
   if (linked.empty())
     bad("unit_serial", fmt::format("no run in {} recorded this unit (name the runs)", q.db_path));
+  auto judged_here = [](const storage::RunUnitRecord& r) { return r.stream == kJudgedStream; };
   std::vector<std::int64_t> chosen;
   for (auto it = linked.rbegin(); it != linked.rend(); ++it)
-    if (sheet_needs(spec, it->procedure) && it->status == "completed" &&
-        std::find(chosen.begin(), chosen.end(), it->run_id) == chosen.end())
+    if (judged_here(*it) && sheet_needs(spec, it->procedure) && it->status == "completed" &&
+        std::find(chosen.begin(), chosen.end(), it->run_id) == chosen.end()) {
+      check_judged_link(*it, samples, "unit_serial");
       chosen.push_back(it->run_id);
+    }
   for (const auto& p : spec.procedures) {
-    const bool any = std::any_of(linked.begin(), linked.end(),
-                                 [&](const auto& r) { return r.procedure == p && r.status == "completed"; });
-    if (!any)
+    const bool any = std::any_of(linked.begin(), linked.end(), [&](const auto& r) {
+      return judged_here(r) && r.procedure == p && r.status == "completed";
+    });
+    if (any) continue;
+    std::vector<std::int64_t> beside;  // completed runs of p that recorded it beside another unit
+    for (const auto& r : linked)
+      if (!judged_here(r) && r.procedure == p && r.status == "completed") beside.push_back(r.run_id);
+    if (beside.empty())
       bad("unit_serial", fmt::format("the sheet {} needs a completed {} run of this unit and {} has none "
                                      "(name the runs)",
                                      spec.name, p, q.db_path));
+    bad("unit_serial",
+        fmt::format("the sheet {} needs a completed {} run of this unit and {} has none where it was the "
+                    "run's unit (stream {}, the stream the pipelines judge): {} recorded it beside another "
+                    "unit and {} that unit's results; run {} with this unit as the run's unit (plan "
+                    "parameter unit)",
+                    spec.name, p, q.db_path, kJudgedStream, run_list(beside),
+                    beside.size() == 1 ? "holds" : "hold", p));
   }
   return chosen;
 }

@@ -53,7 +53,10 @@ struct AcceptanceRequest {
   std::string unit_serial;  // non-empty
   acceptance::Spec spec;    // parsed (load_sheet_file, load_sheet_by_name, parse_sheet_json)
   // The runs to judge; empty: the unit's completed runs of the sheet's procedures among the runs
-  // linked to its serial (storage/unit_store.hpp).
+  // that recorded it on stream 0, the stream the pipelines analyse (storage/unit_store.hpp: a
+  // run on a fixture of several units records them all, but its results are its stream 0's).
+  // Given runs must each hold the unit on stream 0 (else refused, field "runs", naming the
+  // stream it was on and the unit the run judges); a run linked to no unit is taken as given.
   std::vector<std::int64_t> runs;
   std::string authorised_by;
   // What the caller knows of the unit beyond what it reported (units table); a part number that

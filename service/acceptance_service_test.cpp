@@ -3,14 +3,17 @@
 // shipped sheet specs/space-4fog-turn-on.json; every refusal stores nothing.
 #include "service/acceptance_service.hpp"
 
+#include <fmt/format.h>
 #include <gtest/gtest.h>
 #include <unistd.h>
 
 #include <filesystem>
 #include <fstream>
+#include <tuple>
 
 #include "procedures/pipelines/result.hpp"
 #include "storage/run_store.hpp"
+#include "storage/sample_store.hpp"
 #include "storage/unit_store.hpp"
 
 namespace fogrig::service {
@@ -54,18 +57,53 @@ class AcceptanceServiceTest : public ::testing::Test {
       ps.push_back({prefix + "_g" + std::to_string(g + 1), unit, v[g], se, std::nullopt});
     return ps;
   }
-  // Three turn-ons, a rate ladder and a noise run of a default unit, linked to SN-0042.
-  std::vector<std::int64_t> good_unit(bool link = true) {
+  // Three turn-ons, a rate ladder and a noise run (unless `noise` is false) of a unit whose gyro 1
+  // has bias `bias_g1` (°/h, at the first turn-on) and scale factor `sf_g1` (ppm), unlinked.
+  std::vector<std::int64_t> sheet_runs(double bias_g1 = 0.80, double sf_g1 = 400, bool noise = true) {
     std::vector<std::int64_t> ids;
     for (double off : {0.0, 0.01, -0.01})
       ids.push_back(run("multiposition",
-                        per_gyro("bias", "deg/h", {0.80 + off, -0.60 + off, 0.45 + off, -0.95}, 0.02)));
-    auto sf = per_gyro("sf", "ppm", {400, -250, 310, -380}, 2.0);
+                        per_gyro("bias", "deg/h", {bias_g1 + off, -0.60 + off, 0.45 + off, -0.95}, 0.02)));
+    auto sf = per_gyro("sf", "ppm", {sf_g1, -250, 310, -380}, 2.0);
     for (auto& p : per_gyro("sf_asym", "ppm", {15, 10, -12, 8}, 2.0)) sf.push_back(p);
     ids.push_back(run("rate-ladder", sf));
+    if (!noise) return ids;
     auto n = per_gyro("N", "deg/rth", {0.0050, 0.0052, 0.0048, 0.0051}, 0.0001);
     for (auto& p : per_gyro("B", "deg/h", {0.020, 0.021, 0.019, 0.022}, 0.002)) n.push_back(p);
     ids.push_back(run("noise", n));
+    return ids;
+  }
+  // Links each run as the daemon does on a fixture of two units named "left" and "right": the
+  // run's unit `serial` (named `name`) on stream 0, the other unit `beside` on stream 1; and
+  // declares both streams in the sample store with the unit names the daemon stores in their
+  // layouts (`stored_names` = {stream 0's, stream 1's}; by default the linked names).
+  void on_fixture(const std::vector<std::int64_t>& ids, const std::string& serial, const std::string& beside,
+                  const std::string& name, std::vector<std::string> stored_names = {}) {
+    const std::string other = name == "left" ? "right" : "left";
+    if (stored_names.empty()) stored_names = {name, other};
+    storage::UnitStore units(db_);
+    storage::SampleWriter samples(db_);
+    for (const auto id : ids) {
+      units.link_run_unit(id, 0, serial, name, "reported");
+      units.link_run_unit(id, 1, beside, other, "reported");
+      for (int stream = 0; stream < 2; ++stream) {
+        storage::StreamLayout layout;
+        layout.unit_name = stored_names[static_cast<std::size_t>(stream)];
+        samples.open_stream(id, stream, layout);
+      }
+    }
+    samples.flush();
+  }
+  static double estimate_of(const json& record, const std::string& parameter) {
+    for (const auto& m : record["measurements"])
+      if (m["parameter"] == parameter && m["requirement"] != "bias_turn_on_repeatability")
+        return m["estimate"].get<double>();
+    ADD_FAILURE() << "no measurement of " << parameter;
+    return 0.0;
+  }
+  // Three turn-ons, a rate ladder and a noise run of a default unit, linked to SN-0042.
+  std::vector<std::int64_t> good_unit(bool link = true) {
+    const auto ids = sheet_runs();
     if (link) {
       storage::UnitStore units(db_);
       units.upsert_unit(storage::make_unit_record("SN-0042", "FOG-S4-200", "space4", "A", "1.2.3"));
@@ -188,6 +226,88 @@ TEST_F(AcceptanceServiceTest, BadInputIsRefusedNamingTheFieldAndNothingIsStored)
     const auto [field, message] = refusal(c.q);
     EXPECT_EQ(field, c.field) << c.what << ": " << message;
     EXPECT_NE(message.find(c.expect), std::string::npos) << c.what << ": " << message;
+  }
+  EXPECT_EQ(stored(), 0);
+}
+
+// Two units on one fixture: every run records both, each unit is the run's unit (stream 0, the
+// stream the pipelines judge) of its own runs. B's runs are the newer, so judging A by "the newest
+// run linked to its serial" would read B's results (identical estimates for both units).
+TEST_F(AcceptanceServiceTest, UnitsOnOneFixtureAreEachJudgedOnTheRunsWhereTheyAreStreamZero) {
+  const auto a_runs = sheet_runs(0.80, 400);
+  on_fixture(a_runs, "SN-A", "SN-B", "left");
+  const auto b_runs = sheet_runs(-1.20, 700);
+  on_fixture(b_runs, "SN-B", "SN-A", "right");
+  for (const auto& [serial, runs, bias_g1, sf_g1] :
+       {std::tuple{"SN-A", a_runs, 0.80 - 0.01, 400.0}, std::tuple{"SN-B", b_runs, -1.20 - 0.01, 700.0}}) {
+    auto q = request();
+    q.unit_serial = serial;
+    const auto r = run_acceptance(q);
+    EXPECT_EQ(r.stored.runs, runs) << serial << ": only the runs where it was stream 0";
+    EXPECT_EQ(r.outcome, acceptance::Outcome::pass) << serial;
+    EXPECT_DOUBLE_EQ(estimate_of(r.stored.record, "sf_g1"), sf_g1) << serial;
+    EXPECT_NEAR(estimate_of(r.stored.record, "bias_g1"), bias_g1, 1e-12) << serial << ": its newest turn-on";
+  }
+  EXPECT_EQ(stored(), 2);
+}
+
+TEST_F(AcceptanceServiceTest, ARunWhereTheUnitWasBesideAnotherIsRefusedNamingTheRunAndTheStream) {
+  const auto a_runs = sheet_runs(0.80, 400);
+  on_fixture(a_runs, "SN-A", "SN-B", "left");
+  const auto b_runs = sheet_runs(-1.20, 700, /*noise=*/false);  // B has no noise run of its own
+  on_fixture(b_runs, "SN-B", "SN-A", "right");
+
+  // Named explicitly: B's rate ladder for A (A was on its stream 1).
+  auto q = request();
+  q.unit_serial = "SN-A";
+  q.runs = {a_runs[0], a_runs[1], a_runs[2], b_runs[3], a_runs[4]};
+  auto [field, message] = refusal(q);
+  EXPECT_EQ(field, "runs") << message;
+  EXPECT_EQ(message, fmt::format("run {} recorded unit SN-A on stream 1, not on stream 0 (the stream the "
+                                 "pipelines judge): its results are unit SN-B's; name runs where SN-A was "
+                                 "the run's unit",
+                                 b_runs[3]));
+  // Automatically: B's only noise run is A's, where B was beside it.
+  auto qb = request();
+  qb.unit_serial = "SN-B";
+  std::tie(field, message) = refusal(qb);
+  EXPECT_EQ(field, "unit_serial") << message;
+  EXPECT_NE(message.find(fmt::format("needs a completed noise run of this unit and {} has none where it was "
+                                     "the run's unit (stream 0, the stream the pipelines judge): run {} "
+                                     "recorded it beside another unit",
+                                     db_, a_runs[4])),
+            std::string::npos)
+      << message;
+  EXPECT_EQ(stored(), 0);
+  // B's own runs named explicitly, and A's noise run: the same refusal as for A above.
+  qb.runs = b_runs;
+  qb.runs.push_back(a_runs[4]);
+  std::tie(field, message) = refusal(qb);
+  EXPECT_EQ(field, "runs");
+  EXPECT_NE(message.find(fmt::format("run {} recorded unit SN-B on stream 1", a_runs[4])), std::string::npos)
+      << message;
+  EXPECT_EQ(stored(), 0);
+}
+
+// The link says stream 0 is unit "left" (SN-A), the stored samples of stream 0 say "right": the
+// record contradicts itself and is not judged either way.
+TEST_F(AcceptanceServiceTest, ALinkTheStoredStreamContradictsIsRefused) {
+  const auto ids = sheet_runs();
+  on_fixture(ids, "SN-A", "SN-B", "left", {"left", "right"});
+  const std::int64_t swapped = run("noise", per_gyro("N", "deg/rth", {0.005, 0.005, 0.005, 0.005}, 0.0001));
+  on_fixture({swapped}, "SN-A", "SN-B", "left", {"right", "left"});
+  auto q = request();
+  q.unit_serial = "SN-A";
+  for (const bool named : {false, true}) {
+    if (named) q.runs = {ids[0], ids[1], ids[2], ids[3], swapped};
+    const auto [field, message] = refusal(q);
+    EXPECT_EQ(field, named ? "runs" : "unit_serial") << message;
+    EXPECT_NE(
+        message.find(fmt::format("run {}: the units table links stream 0 to unit SN-A (named left), but "
+                                 "the samples stored on that stream were recorded by the unit named right",
+                                 swapped)),
+        std::string::npos)
+        << message;
   }
   EXPECT_EQ(stored(), 0);
 }
