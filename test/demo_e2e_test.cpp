@@ -133,6 +133,20 @@ TEST_F(DemoTest, ServesTheApiUntilInterrupted) {
   ASSERT_EQ(samples.status, 200) << samples.body;
   auto missing = client.get("/api/v1/runs/99");
   EXPECT_EQ(missing.status, 404);
+  // The demo serves the shipped sheets by name (the operator page's "start an acceptance"): an
+  // unknown name lists them; the turn-on sheet loads and is judged against the unit's runs, of
+  // which there is only the noise run (so nothing is stored).
+  client.set_bearer_token(tokens["operator"].get<std::string>());
+  auto unknown = client.post("/api/v1/acceptances", {{"unit_serial", "SIM-0001"}, {"spec", "no-such-sheet"}});
+  ASSERT_EQ(unknown.status, 400) << unknown.body;
+  EXPECT_EQ(unknown.json()["error"]["field"], "spec") << unknown.body;
+  EXPECT_NE(unknown.body.find("space-4fog-turn-on"), std::string::npos) << unknown.body;
+  auto judged =
+      client.post("/api/v1/acceptances", {{"unit_serial", "SIM-0001"}, {"spec", "space-4fog-turn-on"}});
+  ASSERT_EQ(judged.status, 400) << judged.body;
+  EXPECT_EQ(judged.json()["error"]["field"], "unit_serial") << judged.body;
+  EXPECT_NE(judged.body.find("needs a completed multiposition run of this unit"), std::string::npos)
+      << judged.body;
   demo.signal(SIGINT);
   EXPECT_EQ(demo.wait(20s), std::optional<int>(0));
 }

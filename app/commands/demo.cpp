@@ -21,6 +21,7 @@
 #include "app/runtime/virtual_operator.hpp"
 #include "procedures/catalog.hpp"
 #include "procedures/plan.hpp"
+#include "service/acceptance_service.hpp"
 #include "sim/control_client.hpp"
 #include "sim/virtual_rig.hpp"
 #include "storage/run_store.hpp"
@@ -311,6 +312,9 @@ int run_demo(const DemoOptions& o) {
   d.ambient_c = config.chamber.ambient_c;
   d.auth = tokens.auth();
   d.static_dir = static_dir;
+  // The sheets this build ships, as fogrigd serves them by default: POST /api/v1/acceptances
+  // (the operator page's "start an acceptance") names one by "spec".
+  d.specs_dir = service::shipped_specs_dir();
   // Without --token-file nobody holds a token: reads (the web page, curl) are then open on
   // loopback, and control stays with the operator token only the virtual operator has.
   d.auth.open_reads_on_loopback = o.token_file.empty();
