@@ -24,6 +24,7 @@ add_subdirectory(export)
 add_subdirectory(sim)
 add_subdirectory(rig)
 add_subdirectory(procedures)
+add_subdirectory(sim/orbital)  # the orbit-sim scenario: links the pipelines
 add_subdirectory(acceptance)
 add_subdirectory(web)
 add_subdirectory(certificate)

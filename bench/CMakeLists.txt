@@ -7,7 +7,7 @@ add_executable(storage_bench storage_bench.cpp)
 target_link_libraries(storage_bench PRIVATE fogrig::storage)
 
 add_executable(allan_bench allan_bench.cpp)
-target_link_libraries(allan_bench PRIVATE fogrig::pipelines)
+target_link_libraries(allan_bench PRIVATE fogrig::pipelines fogrig::daq)
 
 add_executable(certificate_bench certificate_bench.cpp)
 target_link_libraries(certificate_bench PRIVATE fogrig::certificate)

@@ -19,8 +19,8 @@
 #include <string>
 #include <vector>
 
+#include "daq/csv_table.hpp"
 #include "procedures/pipelines/allan.hpp"
-#include "procedures/pipelines/csv_table.hpp"
 
 namespace {
 
@@ -76,6 +76,8 @@ void append_number(std::string& buf, double v, int decimals) {
 
 int main(int argc, char** argv) {
   using namespace fogrig::pipelines;
+  using fogrig::daq::CsvReadOptions;
+  using fogrig::daq::read_csv_file;
   const std::size_t n = 7200000;  // 10 h at 200 Hz
   std::mt19937_64 rng(1);
   std::normal_distribution<double> g(0.0, 1.0);
@@ -89,17 +91,19 @@ int main(int argc, char** argv) {
   }
   // One thread (its CPU time: what the kernel costs), then every core (wall time: what a user
   // waits; numpy's oadev uses one core).
+  // The library starts no threads: the cores come as an executor (core/parallel.hpp).
+  fogrig::core::ThreadExecutor cores;
   AllanOptions fast;
   fast.confidence_intervals = false;
-  fast.threads = 1;
   std::size_t points = 0;
   const Timing t_adev1 = median_of(9, [&] { points = overlapping_adev(ch[0], 200.0, fast).points.size(); });
-  fast.threads = 0;
+  fast.executor = &cores;
   const Timing t_adev = median_of(9, [&] { overlapping_adev(ch[0], 200.0, fast); });
   AllanOptions ci1;
-  ci1.threads = 1;
   const Timing t_ci1 = median_of(5, [&] { overlapping_adev(ch[0], 200.0, ci1); });
-  const Timing t_ci = median_of(5, [&] { overlapping_adev(ch[0], 200.0, AllanOptions{}); });
+  AllanOptions ci;
+  ci.executor = &cores;
+  const Timing t_ci = median_of(5, [&] { overlapping_adev(ch[0], 200.0, ci); });
   constexpr double kLimit = 0.09;
   std::printf(
       "oadev octave, %zu samples, %zu taus, 1 thread: %.1f ms CPU (%.1f ms wall)  (allantools ~%.0f ms: "
@@ -109,13 +113,13 @@ int main(int argc, char** argv) {
       t_adev1.cpu / kLimit, t_adev1.cpu <= kLimit ? "met" : "MISSED");
   std::printf(
       "oadev octave, %d threads: %.1f ms wall (%.1f ms CPU)  (%.1fx allantools; %.2f of the limit: %s)\n",
-      allan_threads(0), 1e3 * t_adev.wall, 1e3 * t_adev.cpu, kAllantoolsS / t_adev.wall, t_adev.wall / kLimit,
-      t_adev.wall <= kLimit ? "met" : "MISSED");
+      cores.concurrency(), 1e3 * t_adev.wall, 1e3 * t_adev.cpu, kAllantoolsS / t_adev.wall,
+      t_adev.wall / kLimit, t_adev.wall <= kLimit ? "met" : "MISSED");
   std::printf(
       "oadev octave with noise ID, Greenhall EDF and chi2 CIs: 1 thread %.1f ms CPU (%.1f ms wall); %d "
       "threads "
       "%.1f ms wall (%.1f ms CPU)\n",
-      1e3 * t_ci1.cpu, 1e3 * t_ci1.wall, allan_threads(0), 1e3 * t_ci.wall, 1e3 * t_ci.cpu);
+      1e3 * t_ci1.cpu, 1e3 * t_ci1.wall, cores.concurrency(), 1e3 * t_ci.wall, 1e3 * t_ci.cpu);
 
   // The CLI job on two CSVs of 7.2 M rows: one rate column (the like-for-like job: allantools'
   // 0.9 s is one channel's oadev, without reading any file) and four (a whole IMU).
@@ -147,7 +151,7 @@ int main(int argc, char** argv) {
     const Timing t_read = median_of(5, [&] { read_csv_file(path, CsvReadOptions{0, {"t_s"}}); });
     std::printf(
         "CSV read as the CLI reads it (t_s checked, not kept; %d threads): %.2f s wall (%.2f s CPU)\n",
-        allan_threads(0), t_read.wall, t_read.cpu);
+        cores.concurrency(), t_read.wall, t_read.cpu);
     if (argc > 1) {
       const std::string cmd = std::string(argv[1]) + " analyze allan --input " + path +
                               " --rate-hz 200 --unit dph --json > /dev/null";

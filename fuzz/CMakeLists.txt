@@ -28,8 +28,8 @@ target_link_libraries(fuzz_frame_decoder PRIVATE fogrig::options)
 target_compile_options(fuzz_frame_decoder PRIVATE ${fogrig_fuzz_flags})
 target_link_options(fuzz_frame_decoder PRIVATE -fsanitize=fuzzer,address,undefined)
 
-# The CSV readers (procedures/pipelines/csv_table.cpp), the same way.
-add_executable(fuzz_csv_reader fuzz_csv_reader.cpp ${PROJECT_SOURCE_DIR}/procedures/pipelines/csv_table.cpp)
+# The CSV readers (daq/csv_table.cpp), the same way.
+add_executable(fuzz_csv_reader fuzz_csv_reader.cpp ${PROJECT_SOURCE_DIR}/daq/csv_table.cpp)
 target_link_libraries(fuzz_csv_reader PRIVATE fogrig::options)
 target_compile_options(fuzz_csv_reader PRIVATE ${fogrig_fuzz_flags})
 target_link_options(fuzz_csv_reader PRIVATE -fsanitize=fuzzer,address,undefined)

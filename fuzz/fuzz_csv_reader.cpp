@@ -1,5 +1,5 @@
 // libFuzzer target for the numeric CSV readers of `fogrig analyze … --input FILE.csv`
-// (procedures/pipelines/csv_table.hpp). Differential, on every input:
+// (daq/csv_table.hpp). Differential, on every input:
 //  * the stream reader (read_csv_table: 4 MiB blocks, the row fast paths) and the file reader
 //    (read_csv_file: memory-mapped, lines counted, rows written in place, gaps closed) give the
 //    same table — or both throw CsvError with the same message, line and column;
@@ -17,9 +17,9 @@
 #include <sstream>
 #include <string>
 
-#include "procedures/pipelines/csv_table.hpp"
+#include "daq/csv_table.hpp"
 
-using namespace fogrig::pipelines;
+using namespace fogrig::daq;
 
 namespace {
 void check(bool ok) {

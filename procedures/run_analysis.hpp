@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "core/parallel.hpp"
 #include "procedures/pipelines/result.hpp"
 #include "procedures/pipelines/segment_data.hpp"
 #include "storage/run_store.hpp"
@@ -60,9 +61,12 @@ struct LoadStats {
 // Takes the columns of `data` (pass an rvalue to move them rather than copy them).
 pipelines::RunData to_pipeline_data(RunData data, LoadStats* stats = nullptr);
 
-// Runs pipeline `name` on run `run`. Throws PlanError("pipeline") for an unknown name and
-// std::invalid_argument when the run lacks the data the pipeline needs.
-pipelines::Result analyze_run(const std::string& name, std::int64_t run, const std::string& db_path);
+// Runs pipeline `name` on run `run`. The pipelines' long loops (the ADEV) run as tasks on
+// `executor` when given (not owned: the CLI passes the machine's cores), else on the calling
+// thread (the engine, whose worker pool already runs the pipelines). Throws PlanError("pipeline")
+// for an unknown name and std::invalid_argument when the run lacks the data the pipeline needs.
+pipelines::Result analyze_run(const std::string& name, std::int64_t run, const std::string& db_path,
+                              core::Executor* executor = nullptr);
 
 // Procedure names (contract): noise, multiposition, rate-ladder, axes-m1, axes-m2, magnetic,
 // thermal, ground-calibration; also axes-joint (the joint drift + SF + misalignment estimate).

@@ -24,7 +24,8 @@ namespace fogrig::procedures {
 namespace {
 using nlohmann::json;
 using pipelines::Result;
-using RunPipeline = std::function<Result(std::int64_t run, const std::string& db_path)>;
+using RunPipeline =
+    std::function<Result(std::int64_t run, const std::string& db_path, core::Executor* executor)>;
 using SegmentFilter = std::function<bool(const storage::SegmentRecord&)>;
 
 std::string run_label(std::int64_t run) { return "run " + std::to_string(run); }
@@ -208,7 +209,7 @@ void set_magnetic_truth(Result& r, const RunTruth& t) {
 
 // --- pipelines on runs ----------------------------------------------------------------------
 
-Result noise_on_run(std::int64_t run, const std::string& db) {
+Result noise_on_run(std::int64_t run, const std::string& db, core::Executor* executor) {
   LoadOptions only_rates;
   only_rates.want = [](const storage::SegmentRecord& s) { return s.kind == "static"; };
   only_rates.temperatures = only_rates.indices = false;
@@ -218,6 +219,7 @@ Result noise_on_run(std::int64_t run, const std::string& db) {
                                 " has no closed static segment to analyse (noise needs one)");
   pipelines::NoiseInput in;
   in.rate_hz = d.layout.rate_hz;
+  in.options.executor = executor;
   std::int64_t missing = 0;
   for (int c = 0; c < d.layout.rate_channels; ++c) {
     const std::string name = d.layout.rate_channel_name(c);
@@ -418,7 +420,7 @@ core::Misalignment misalignment_from(const Result* m1, const Result* m2, json& s
   return m;
 }
 
-Result ground_calibration_on_run(std::int64_t run, const std::string& db) {
+Result ground_calibration_on_run(std::int64_t run, const std::string& db, core::Executor* executor) {
   Loaded l = load(run, db, nullptr);
   if (l.data.segments.empty())
     throw std::invalid_argument("ground-calibration: " + run_label(run) + " has no closed segments");
@@ -532,6 +534,7 @@ Result ground_calibration_on_run(std::int64_t run, const std::string& db) {
     if (noise.segments.empty()) throw std::invalid_argument("no noise segment (part \"noise\")");
     pipelines::NoiseInput in;
     in.rate_hz = noise.rate_hz;
+    in.options.executor = executor;
     for (std::size_t c = 0; c < noise.segments.front().rate_rads.size(); ++c) {
       in.names.push_back("g" + std::to_string(c + 1));
       std::vector<double> series;
@@ -657,15 +660,19 @@ Result ground_calibration_on_run(std::int64_t run, const std::string& db) {
 }
 
 const std::map<std::string, RunPipeline>& table() {
+  // The pipelines without a long parallel loop run on the calling thread.
+  auto serial = [](Result (*f)(std::int64_t, const std::string&)) -> RunPipeline {
+    return [f](std::int64_t run, const std::string& db, core::Executor*) { return f(run, db); };
+  };
   static const std::map<std::string, RunPipeline> t = {
       {"noise", noise_on_run},
-      {"multiposition", multiposition_on_run},
-      {"rate-ladder", rate_ladder_on_run},
-      {"axes-m1", axes_m1_on_run},
-      {"axes-m2", axes_m2_on_run},
-      {"axes-joint", axes_joint_on_run},
-      {"magnetic", magnetic_on_run},
-      {"thermal", thermal_on_run},
+      {"multiposition", serial(multiposition_on_run)},
+      {"rate-ladder", serial(rate_ladder_on_run)},
+      {"axes-m1", serial(axes_m1_on_run)},
+      {"axes-m2", serial(axes_m2_on_run)},
+      {"axes-joint", serial(axes_joint_on_run)},
+      {"magnetic", serial(magnetic_on_run)},
+      {"thermal", serial(thermal_on_run)},
       {"ground-calibration", ground_calibration_on_run},
   };
   return t;
@@ -678,14 +685,15 @@ std::vector<std::string> run_pipeline_names() {
   return v;
 }
 
-pipelines::Result analyze_run(const std::string& name, std::int64_t run, const std::string& db_path) {
+pipelines::Result analyze_run(const std::string& name, std::int64_t run, const std::string& db_path,
+                              core::Executor* executor) {
   auto it = table().find(name);
   if (it == table().end()) {
     std::string list;
     for (const auto& [k, f] : table()) list += (list.empty() ? "" : ", ") + k;
     throw PlanError("pipeline", "unknown pipeline '" + name + "' (available: " + list + ")");
   }
-  pipelines::Result r = it->second(run, db_path);
+  pipelines::Result r = it->second(run, db_path, executor);
   r.run = run;
   return r;
 }

@@ -17,7 +17,7 @@
 #include "core/units.hpp"
 #include "daq/compensation.hpp"
 #include "daq/fog_frame.hpp"
-#include "procedures/pipelines/synthetic.hpp"
+#include "procedures/pipelines/testing/synthetic.hpp"
 #include "procedures/pipelines/thermal.hpp"
 #include "procedures/plan.hpp"
 #include "procedures/run_analysis.hpp"

@@ -23,8 +23,8 @@
 #include "app/commands/registry.hpp"
 #include "core/units.hpp"
 #include "daq/csv_columns.hpp"
+#include "daq/csv_table.hpp"
 #include "procedures/pipelines/allan.hpp"
-#include "procedures/pipelines/csv_table.hpp"
 #include "procedures/pipelines/noise.hpp"
 
 namespace fogrig::app {
@@ -133,12 +133,12 @@ int run_allan(const AllanArgs& a) {
   const std::vector<std::string> names = header_names(a.input);
   std::vector<std::string> skip;
   const std::vector<RateColumn> wanted = pick_columns(a.input, names, a, to_rads, skip);
-  pipelines::CsvTable table;
+  daq::CsvTable table;
   try {
     // Only the analysed columns are kept (the others are checked as numbers, then dropped).
-    table = pipelines::read_csv_file(a.input, pipelines::CsvReadOptions{0, skip});
-  } catch (const pipelines::CsvError& e) {
-    if (e.kind() == pipelines::CsvError::Kind::cannot_open)
+    table = daq::read_csv_file(a.input, daq::CsvReadOptions{0, skip});
+  } catch (const daq::CsvError& e) {
+    if (e.kind() == daq::CsvError::Kind::cannot_open)
       throw CommandError("cannot open --input '" + a.input + "'");
     throw CommandError(a.input + ": " + e.what());
   }
@@ -150,8 +150,8 @@ int run_allan(const AllanArgs& a) {
   nlohmann::json skipped = nlohmann::json::array();
   for (const RateColumn& want : wanted) {
     const std::size_t c = table.find(want.name);
-    if (c == pipelines::CsvTable::npos) continue;
-    pipelines::CsvColumn& y = table.columns[c];
+    if (c == daq::CsvTable::npos) continue;
+    daq::CsvColumn& y = table.columns[c];
     if (y.size() < 3) {
       skipped.push_back(
           {{"name", want.name}, {"reason", "too short: " + std::to_string(y.size()) + " rows (need ≥ 3)"}});
@@ -173,18 +173,19 @@ int run_allan(const AllanArgs& a) {
     std::optional<pipelines::CoefficientFit> fit;  // SI
   };
   std::vector<ChannelResult> results(rate_columns.size());
-  const int cores = pipelines::allan_threads(0);
+  const int cores = core::hardware_threads();
   const std::size_t workers = std::min<std::size_t>(rate_columns.size(), static_cast<std::size_t>(cores));
+  core::ThreadExecutor per_channel(workers == 0 ? 1 : std::max(1, cores / static_cast<int>(workers)));
   pipelines::AllanOptions channel_opt = opt;
-  channel_opt.threads = workers == 0 ? 1 : std::max(1, cores / static_cast<int>(workers));
+  channel_opt.executor = &per_channel;
   auto analyse = [&](std::size_t k) {
-    const pipelines::CsvColumn& y = table.columns[rate_columns[k]];
+    const daq::CsvColumn& y = table.columns[rate_columns[k]];
     ChannelResult& r = results[k];
     r.curve = pipelines::overlapping_adev(y, a.rate_hz, channel_opt);
     // Coefficients always from the octave curve (a sparse or dense --taus list must not change
     // them), scaled to rad/s: every term is linear in the rate unit.
     pipelines::AllanOptions octave;
-    octave.threads = channel_opt.threads;
+    octave.executor = &per_channel;
     pipelines::AllanCurve si = opt.taus.kind == pipelines::TauSpec::Kind::octave
                                    ? r.curve
                                    : pipelines::overlapping_adev(y, a.rate_hz, octave);

@@ -6,6 +6,7 @@
 #include <iostream>
 
 #include "app/commands/registry.hpp"
+#include "core/parallel.hpp"
 #include "daq/compensation.hpp"
 #include "procedures/plan.hpp"
 #include "procedures/run_analysis.hpp"
@@ -26,7 +27,9 @@ void add_run_analysis_options(CLI::App& sub, RunAnalysisOptions& o, bool run_req
 pipelines::Result run_stored_analysis(const std::string& pipeline, const RunAnalysisOptions& o) {
   if (!std::filesystem::exists(o.db)) throw CommandError("no database at " + o.db + " (give --db PATH)");
   try {
-    return procedures::analyze_run(pipeline, o.run, o.db);
+    // The command owns the machine: the pipelines' long loops get every core.
+    core::ThreadExecutor cores;
+    return procedures::analyze_run(pipeline, o.run, o.db, &cores);
   } catch (const procedures::PlanError& e) {
     throw CommandError(e.what());
   } catch (const std::invalid_argument& e) {

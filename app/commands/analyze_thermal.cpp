@@ -8,7 +8,7 @@
 
 #include "app/commands/analyze_run.hpp"
 #include "app/commands/registry.hpp"
-#include "procedures/pipelines/csv_table.hpp"
+#include "daq/csv_table.hpp"
 #include "procedures/pipelines/thermal.hpp"
 
 namespace fogrig::app {
@@ -24,9 +24,12 @@ int run_thermal_file(const ThermalArgs& a) {
   if (!in) throw CommandError("cannot open --input '" + a.input + "'");
   pipelines::Result r;
   try {
-    const pipelines::CsvTable table = pipelines::read_csv_table(in);
-    r = pipelines::analyze_thermal_cells(pipelines::thermal_cells_from_csv(table));
-  } catch (const pipelines::CsvError& e) {
+    const daq::CsvTable table = daq::read_csv_table(in);
+    std::vector<pipelines::NamedColumn> columns;
+    for (std::size_t k = 0; k < table.names.size(); ++k)
+      columns.push_back({table.names[k], table.columns[k]});
+    r = pipelines::analyze_thermal_cells(pipelines::thermal_cells_from_columns(columns));
+  } catch (const daq::CsvError& e) {
     throw CommandError(a.input + ": " + e.what());
   } catch (const std::invalid_argument& e) {
     throw CommandError(a.input + ": " + e.what());

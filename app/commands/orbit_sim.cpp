@@ -14,12 +14,12 @@
 #include <vector>
 
 #include "app/commands/registry.hpp"
-#include "procedures/pipelines/orbital_scenario.hpp"
+#include "sim/orbital/orbital_scenario.hpp"
 
 namespace fogrig::app {
 namespace {
 
-namespace orb = pipelines::orbital;
+namespace orb = sim::orbital;  // the scenario, and through it the calibration's names
 
 struct OrbitArgs {
   std::string config;

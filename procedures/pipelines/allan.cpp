@@ -1,22 +1,15 @@
 #include "procedures/pipelines/allan.hpp"
 
 #include <algorithm>
-#include <atomic>
 #include <boost/math/distributions/chi_squared.hpp>
 #include <charconv>
 #include <cmath>
 #include <cstdint>
 #include <cstring>
-#include <exception>
 #include <limits>
-#include <memory>
-#include <mutex>
 #include <stdexcept>
-#include <thread>
 
-#if defined(__linux__)
-#include <sys/mman.h>
-#endif
+#include "core/huge_buffer.hpp"
 
 namespace fogrig::pipelines {
 
@@ -87,95 +80,25 @@ std::vector<std::int64_t> averaging_factors(const TauSpec& spec, std::size_t n_r
 
 namespace {
 
-// Calls f(0) … f(count − 1) on up to `threads` threads (the caller's among them), each index
-// once, in no particular order; the first exception is rethrown after all have finished.
-template <class F>
-void parallel_for(std::size_t count, int threads, F&& f) {
-  const std::size_t nt = std::min<std::size_t>(count, static_cast<std::size_t>(std::max(threads, 1)));
-  if (nt <= 1) {
-    for (std::size_t i = 0; i < count; ++i) f(i);
-    return;
-  }
-  std::atomic<std::size_t> next{0};
-  std::exception_ptr error;
-  std::mutex error_mutex;
-  auto loop = [&] {
-    try {
-      for (std::size_t i; (i = next.fetch_add(1)) < count;) f(i);
-    } catch (...) {
-      const std::lock_guard lock(error_mutex);
-      if (!error) error = std::current_exception();
-    }
-  };
-  std::vector<std::thread> pool;
-  pool.reserve(nt - 1);
-  for (std::size_t t = 1; t < nt; ++t) pool.emplace_back(loop);
-  loop();
-  for (auto& t : pool) t.join();
-  if (error) std::rethrow_exception(error);
-}
-
-// The phase array: 7.2 M samples are 58 MB, a fresh mapping each call. With 4 KiB pages its
-// first touch costs ~50 ms of page faults on the development VM; asking for transparent huge
-// pages (madvise mode, the Debian default) cuts that to ~12 ms. Falls back to operator new.
-class PhaseBuffer {
- public:
-  explicit PhaseBuffer(std::size_t count) : count_(count) {
-#if defined(__linux__)
-    constexpr std::size_t kHuge = 2u << 20;
-    const std::size_t bytes = count * sizeof(double);
-    if (bytes >= 4 * kHuge) {
-      map_bytes_ = bytes + kHuge;
-      void* m = ::mmap(nullptr, map_bytes_, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
-      if (m != MAP_FAILED) {
-        map_ = m;
-        const auto a =
-            (reinterpret_cast<std::uintptr_t>(m) + kHuge - 1) & ~static_cast<std::uintptr_t>(kHuge - 1);
-        ::madvise(reinterpret_cast<void*>(a), (bytes / kHuge) * kHuge, MADV_HUGEPAGE);
-        data_ = reinterpret_cast<double*>(a);
-        return;
-      }
-    }
-#endif
-    owned_.reset(new double[count]);  // uninitialised: the caller fills it
-    data_ = owned_.get();
-  }
-  ~PhaseBuffer() {
-#if defined(__linux__)
-    if (map_ != nullptr) ::munmap(map_, map_bytes_);
-#endif
-  }
-  PhaseBuffer(const PhaseBuffer&) = delete;
-  PhaseBuffer& operator=(const PhaseBuffer&) = delete;
-  double* data() { return data_; }
-  std::span<const double> span() const { return {data_, count_}; }
-
- private:
-  std::size_t count_;
-  double* data_ = nullptr;
-  void* map_ = nullptr;
-  std::size_t map_bytes_ = 0;
-  std::unique_ptr<double[]> owned_;
-};
-
-// Threads pay off only on long series (a thread start costs ~20 µs).
-int threads_for(std::size_t work, int requested) { return work < (1u << 20) ? 1 : allan_threads(requested); }
+// Threads pay off only on long series (a thread start costs ~20 µs): shorter work runs on the
+// calling thread whatever executor was given.
+bool worth_splitting(std::size_t work) { return work >= (1u << 20); }
 
 // Writes the n + 1 phase points into out (no zero-fill pass: the caller's buffer may be raw).
 // Blocked sums: a short double chain inside each block of 1024, everything across blocks in
 // long double — ~1e-16 relative over 7 M samples at a fraction of the cost of a long double loop.
-// Both passes run over fixed blocks, on `threads` threads: the result does not depend on it.
-void build_phase(std::span<const double> rate, double rate_hz, double* out, int threads) {
+// Both passes run over fixed blocks, as tasks on the executor: the result does not depend on it.
+void build_phase(std::span<const double> rate, double rate_hz, double* out, core::Executor* executor) {
   if (!(rate_hz > 0.0)) throw std::invalid_argument("allan: rate_hz must be > 0");
   constexpr std::size_t kBlock = 1024;
   constexpr std::size_t kBlocksPerTask = 128;
   const std::size_t n = rate.size();
   const std::size_t blocks = (n + kBlock - 1) / kBlock;
   const std::size_t tasks = (blocks + kBlocksPerTask - 1) / kBlocksPerTask;
-  const int nt = threads_for(n, threads);
+  const bool split = worth_splitting(n);
   // Pass 1: the raw sum of every block (4 chains of doubles).
   std::vector<double> block_sum(blocks);
-  parallel_for(tasks, nt, [&](std::size_t t) {
+  core::for_each_task(executor, tasks, split, [&](std::size_t t) {
     for (std::size_t blk = t * kBlocksPerTask; blk < std::min(blocks, (t + 1) * kBlocksPerTask); ++blk) {
       const std::size_t b = blk * kBlock, e = std::min(n, b + kBlock);
       double acc[4] = {0, 0, 0, 0};
@@ -202,7 +125,7 @@ void build_phase(std::span<const double> rate, double rate_hz, double* out, int 
   }
   // Pass 2: the phase inside each block from its base.
   out[0] = 0.0;
-  parallel_for(tasks, nt, [&](std::size_t t) {
+  core::for_each_task(executor, tasks, split, [&](std::size_t t) {
     for (std::size_t blk = t * kBlocksPerTask; blk < std::min(blocks, (t + 1) * kBlocksPerTask); ++blk) {
       const std::size_t b = blk * kBlock, e = std::min(n, b + kBlock);
       const double start = base[blk];
@@ -218,7 +141,7 @@ void build_phase(std::span<const double> rate, double rate_hz, double* out, int 
 
 std::vector<double> phase_from_rate(std::span<const double> rate, double rate_hz) {
   std::vector<double> x(rate.size() + 1);
-  build_phase(rate, rate_hz, x.data(), 1);
+  build_phase(rate, rate_hz, x.data(), nullptr);
   return x;
 }
 
@@ -408,14 +331,8 @@ long double second_difference_sum(std::span<const double> phase, std::int64_t m)
   return total;
 }
 
-int allan_threads(int requested) {
-  if (requested > 0) return requested;
-  const unsigned hw = std::thread::hardware_concurrency();
-  return static_cast<int>(std::clamp(hw, 1u, 8u));
-}
-
 std::vector<long double> second_difference_sums(std::span<const double> phase,
-                                                std::span<const std::int64_t> ms, int threads) {
+                                                std::span<const std::int64_t> ms, core::Executor* executor) {
   const auto n_phase = static_cast<std::int64_t>(phase.size());
   for (std::int64_t m : ms)
     if (m < 1 || n_phase < 2 * m + 1)
@@ -489,7 +406,7 @@ std::vector<long double> second_difference_sums(std::span<const double> phase,
       }
     }
   };
-  parallel_for(chunks, threads_for(n_max * kn, threads), work);
+  core::for_each_task(executor, chunks, worth_splitting(n_max * kn), work);
   for (std::size_t c = 0; c < chunks; ++c)
     for (std::size_t j = 0; j < kn; ++j) out[order[j]] += partial[c * kn + j];
   return out;
@@ -765,8 +682,8 @@ AllanCurve overlapping_adev(std::span<const double> rate, double rate_hz, const 
   AllanCurve curve;
   curve.rate_hz = rate_hz;
   curve.n_samples = rate.size();
-  PhaseBuffer phase(rate.size() + 1);
-  build_phase(rate, rate_hz, phase.data(), options.threads);
+  core::HugeBuffer phase(rate.size() + 1);
+  build_phase(rate, rate_hz, phase.data(), options.executor);
   const std::span<const double> x = phase.span();
   const auto n_phase = static_cast<std::int64_t>(x.size());
   const double tau0 = 1.0 / rate_hz;
@@ -774,14 +691,15 @@ AllanCurve overlapping_adev(std::span<const double> rate, double rate_hz, const 
   bool have_alpha = !options.identify_noise;
   std::vector<std::int64_t> ms = averaging_factors(options.taus, rate.size(), rate_hz);
   curve.points.reserve(ms.size());
-  const std::vector<long double> sums = second_difference_sums(x, ms, options.threads);
+  const std::vector<long double> sums = second_difference_sums(x, ms, options.executor);
   // The lag-1 noise identification of every τ is independent of the others (the sequential pass
   // below only caps it): computed up front, in parallel.
   std::vector<int> lag1_alpha(ms.size(), 0);
   std::vector<char> lag1_ok(ms.size(), 0);
   if (options.confidence_intervals && options.identify_noise)
-    parallel_for(ms.size(), n_phase < (1 << 16) ? 1 : allan_threads(options.threads),
-                 [&](std::size_t k) { lag1_ok[k] = identify_alpha_lag1(x, ms[k], lag1_alpha[k]) ? 1 : 0; });
+    core::for_each_task(options.executor, ms.size(), n_phase >= (1 << 16), [&](std::size_t k) {
+      lag1_ok[k] = identify_alpha_lag1(x, ms[k], lag1_alpha[k]) ? 1 : 0;
+    });
   for (std::size_t k = 0; k < ms.size(); ++k) {
     const std::int64_t m = ms[k];
     AllanPoint p;

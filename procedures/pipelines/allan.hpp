@@ -9,7 +9,10 @@
 //     σ²(τ) = Σ_{i=0}^{n−1} (x_{i+2m} − 2x_{i+m} + x_i)² / (2 m² τ0² n),   n = N_x − 2m,
 // with N_x = N_y + 1 phase points (n is allantools' and Stable32's "#" column).
 //
-// Pure functions, no I/O, no shared state: safe to call from any thread. Bad arguments
+// Pure functions, no I/O, no shared state: safe to call from any thread. They start no threads:
+// the long loops run as fixed tasks on the caller's `core::Executor` when one is given
+// (AllanOptions::executor), else on the calling thread; the result is bit-identical either way.
+// Bad arguments
 // (rate_hz ≤ 0, too few samples, an unknown τ-set name) throw std::invalid_argument naming
 // the problem.
 #pragma once
@@ -19,6 +22,8 @@
 #include <string>
 #include <string_view>
 #include <vector>
+
+#include "core/parallel.hpp"
 
 namespace fogrig::pipelines {
 
@@ -57,9 +62,10 @@ struct AllanOptions {
   // when identify_noise is false, `assume_alpha` (one of +2…−2) is used at every τ.
   bool identify_noise = true;
   int assume_alpha = 0;
-  // Threads for the second-difference sums and the per-τ noise identification: 0 = one per
-  // core (at most 8), 1 = the calling thread only. The result does not depend on it.
-  int threads = 0;
+  // Where the second-difference sums, the phase and the per-τ noise identification run: the
+  // caller's executor (not owned; series of ≥ 2^20 samples split into tasks on it), or the
+  // calling thread only (nullptr, the default). The result does not depend on it.
+  core::Executor* executor = nullptr;
 };
 
 struct AllanPoint {
@@ -91,12 +97,11 @@ std::vector<double> phase_from_rate(std::span<const double> rate, double rate_hz
 // accumulation. Requires N_x ≥ 2m + 1.
 long double second_difference_sum(std::span<const double> phase, std::int64_t m);
 // The same for several m at once, in cache-friendly block-major passes shared by up to 24 m,
-// on `threads` threads (0 = one per core, at most 8); same order as ms. The result does not
-// depend on the thread count (fixed chunks, added in order).
+// as fixed chunks on `executor` (nullptr: the calling thread); same order as ms. The result does
+// not depend on the executor (fixed chunks, added in order).
 std::vector<long double> second_difference_sums(std::span<const double> phase,
-                                                std::span<const std::int64_t> ms, int threads = 0);
-// `requested` if > 0, else the number of cores (1…8).
-int allan_threads(int requested);
+                                                std::span<const std::int64_t> ms,
+                                                core::Executor* executor = nullptr);
 
 // Noise exponent α ∈ [−2, 2] at averaging factor m by the lag-1 autocorrelation of the phase
 // decimated by m (quadratic detrend, up to two differences), as Stable32 / allantools

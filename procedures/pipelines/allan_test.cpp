@@ -169,7 +169,7 @@ TEST(Allan, SweptSumsEqualThePlainPerTauKernel) {
     sets.push_back(mixed);
     for (const auto& ms : sets) {
       if (ms.empty()) continue;
-      const std::vector<long double> one = second_difference_sums(x, ms, 1);
+      const std::vector<long double> one = second_difference_sums(x, ms);
       ASSERT_EQ(one.size(), ms.size());
       for (std::size_t k = 0; k < ms.size(); ++k) {
         const long double plain = second_difference_sum(x, ms[k]);
@@ -185,11 +185,13 @@ TEST(Allan, SweptSumsEqualThePlainPerTauKernel) {
           EXPECT_NEAR(static_cast<double>(one[k] / brute), 1.0, 1e-12) << "N_x " << n_phase << " m " << ms[k];
         }
       }
-      for (int threads : {2, 3})
-        EXPECT_EQ(second_difference_sums(x, ms, threads), one) << "N_x " << n_phase << " threads " << threads;
+      for (int threads : {2, 3}) {
+        core::ThreadExecutor ex(threads);
+        EXPECT_EQ(second_difference_sums(x, ms, &ex), one) << "N_x " << n_phase << " threads " << threads;
+      }
     }
   }
-  EXPECT_THROW(second_difference_sums(std::vector<double>(5, 0.0), std::vector<std::int64_t>{1, 3}, 1),
+  EXPECT_THROW(second_difference_sums(std::vector<double>(5, 0.0), std::vector<std::int64_t>{1, 3}),
                std::invalid_argument);
 }
 
@@ -212,11 +214,11 @@ TEST(Allan, PhaseAndCurveDoNotDependOnTheThreadCount) {
   }
   EXPECT_EQ(x[0], 0.0);
   EXPECT_LT(static_cast<double>(worst), 1e-9) << "phase error (°/h·s; one step is ~0.02)";
-  AllanOptions opt;
-  opt.threads = 1;
+  AllanOptions opt;  // no executor: the calling thread
   const AllanCurve one = overlapping_adev(y, 200.0, opt);
-  for (int threads : {2, 4}) {
-    opt.threads = threads;
+  for (int threads : {1, 2, 4}) {
+    core::ThreadExecutor ex(threads);
+    opt.executor = &ex;
     const AllanCurve many = overlapping_adev(y, 200.0, opt);
     ASSERT_EQ(many.points.size(), one.points.size());
     for (std::size_t k = 0; k < one.points.size(); ++k) {
@@ -227,7 +229,7 @@ TEST(Allan, PhaseAndCurveDoNotDependOnTheThreadCount) {
   }
   // And the curve from the phase the test can see agrees with the driver's own buffer.
   const std::vector<std::int64_t> ms = averaging_factors(TauSpec{}, y.size(), 200.0);
-  const std::vector<long double> sums = second_difference_sums(x, ms, 1);
+  const std::vector<long double> sums = second_difference_sums(x, ms);
   for (std::size_t k = 0; k < ms.size(); ++k) {
     const double tau = static_cast<double>(ms[k]) / 200.0;
     const double n = static_cast<double>(x.size()) - 2.0 * static_cast<double>(ms[k]);

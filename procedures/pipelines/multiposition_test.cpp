@@ -8,7 +8,7 @@
 #include <random>
 
 #include "core/units.hpp"
-#include "procedures/pipelines/synthetic.hpp"
+#include "procedures/pipelines/testing/synthetic.hpp"
 
 namespace fogrig::pipelines {
 namespace {

@@ -145,6 +145,7 @@ std::pair<AllanCurve, CoefficientFit> allan_fit(const std::string& name, const s
   AllanOptions aopt;
   aopt.taus = opt.taus;
   aopt.edf = opt.edf;
+  aopt.executor = opt.executor;
   AllanCurve curve = overlapping_adev(series, rate_hz, aopt);
   CoefficientFit fit = fit_allan_model(curve);
   return {std::move(curve), std::move(fit)};

@@ -38,6 +38,9 @@ struct NoiseOptions {
   int psd_points_per_decade = 20;   // log-spaced decimation of the PSD for output
   double white_band_lo_hz = 1.0;    // band of the white-noise level (mean of the Welch bins);
   double white_band_hi_frac = 0.4;  // upper edge as a fraction of rate_hz
+  // Where the ADEV's long loops run (allan.hpp, AllanOptions::executor): the caller's executor,
+  // not owned, or the calling thread (nullptr). The result does not depend on it.
+  core::Executor* executor = nullptr;
 };
 
 struct NoiseInput {

@@ -8,7 +8,7 @@
 #include <ostream>
 #include <string>
 
-#include "procedures/pipelines/orbital_sensors.hpp"
+#include "procedures/pipelines/orbital_fog_axes.hpp"
 
 namespace fogrig::pipelines::orbital {
 

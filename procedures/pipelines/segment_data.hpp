@@ -1,7 +1,7 @@
 // Inputs of the ground-calibration pipelines, shaped like what a stored run provides: a list of
 // segments, each with a label, its conditions (the `segments.conditions` JSON of storage) and
 // per-gyro rate samples, plus the site. The lead's run loader fills these from storage; tests
-// fill them from pipelines/synthetic.hpp. Value types, no I/O.
+// fill them from pipelines/testing/synthetic.hpp. Value types, no I/O.
 //
 // Attitude of a setup (docs/methods/ground.md §6, cyclic roles, all right-handed; ψ = azimuth_deg):
 //   "Z" up: X_P at azimuth ψ, Y_P at ψ − 90°;   "X" up: Y_P at ψ, Z_P at ψ − 90°;

@@ -138,12 +138,19 @@ Result analyze_thermal(const RunData& data, const ThermalOptions& opt) {
   return r;
 }
 
-std::vector<AnovaCell> thermal_cells_from_csv(const CsvTable& t) {
-  auto col = [&](const char* name) -> const CsvColumn& {
-    const std::size_t k = t.find(name);
-    if (k == CsvTable::npos)
-      throw std::invalid_argument(std::string("thermal CSV: missing column '") + name + "'");
-    return t.columns[k];
+std::vector<AnovaCell> thermal_cells_from_columns(std::span<const NamedColumn> columns) {
+  std::size_t rows = 0;
+  auto col = [&](const char* name) -> std::span<const double> {
+    for (const NamedColumn& c : columns)
+      if (c.name == name) {
+        if (rows != 0 && c.values.size() != rows)
+          throw std::invalid_argument(std::string("thermal CSV: column '") + name + "' has " +
+                                      std::to_string(c.values.size()) + " rows, the others " +
+                                      std::to_string(rows));
+        rows = c.values.size();
+        return c.values;
+      }
+    throw std::invalid_argument(std::string("thermal CSV: missing column '") + name + "'");
   };
   const auto& tl = col("temp_level_c");
   const auto& gl = col("grad_level_c_per_min");
@@ -155,7 +162,7 @@ std::vector<AnovaCell> thermal_cells_from_csv(const CsvTable& t) {
     std::vector<std::pair<double, double>> samples;  // (sample, error)
   };
   std::map<double, Seg> segs;
-  for (std::size_t i = 0; i < t.rows(); ++i) {
+  for (std::size_t i = 0; i < rows; ++i) {
     auto [it, fresh] = segs.try_emplace(seg[i], Seg{tl[i], gl[i], {}});
     if (!fresh && (it->second.t != tl[i] || it->second.g != gl[i]))
       throw std::invalid_argument("thermal CSV: segment " + printf_string("%g", seg[i]) +

@@ -5,9 +5,10 @@
 // naming the problem.
 #pragma once
 
+#include <span>
+#include <string_view>
 #include <vector>
 
-#include "procedures/pipelines/csv_table.hpp"
 #include "procedures/pipelines/result.hpp"
 #include "procedures/pipelines/segment_data.hpp"
 #include "procedures/pipelines/thermal_anova.hpp"
@@ -30,10 +31,17 @@ Result analyze_thermal_cells(const std::vector<AnovaCell>& cells, const std::str
 // marked) for the fit, cycle 2 for the validation.
 Result analyze_thermal(const RunData& data, const ThermalOptions& options = {});
 
-// CSV form (fogrig analyze thermal --input): columns temp_level_c, grad_level_c_per_min,
-// segment, sample, error_dph, one row per sample; segment is a numeric id; rows of a segment
-// are ordered by sample. Throws std::invalid_argument naming a missing column or a segment
-// whose levels change.
-std::vector<AnovaCell> thermal_cells_from_csv(const CsvTable& table);
+// One named column of a table (a CSV's, read by daq/csv_table.hpp): its header and its values.
+struct NamedColumn {
+  std::string_view name;
+  std::span<const double> values;
+};
+
+// Table form (fogrig analyze thermal --input FILE.csv): columns temp_level_c,
+// grad_level_c_per_min, segment, sample, error_dph (others ignored), all of one length, one row
+// per sample; segment is a numeric id; rows of a segment are ordered by sample. Throws
+// std::invalid_argument naming a missing column, columns of different lengths or a segment whose
+// levels change.
+std::vector<AnovaCell> thermal_cells_from_columns(std::span<const NamedColumn> columns);
 
 }  // namespace fogrig::pipelines

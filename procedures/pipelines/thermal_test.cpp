@@ -8,7 +8,7 @@
 #include <tuple>
 
 #include "core/units.hpp"
-#include "procedures/pipelines/synthetic.hpp"
+#include "procedures/pipelines/testing/synthetic.hpp"
 #include "procedures/pipelines/thermal_model.hpp"
 
 namespace fogrig::pipelines {
@@ -56,10 +56,10 @@ double cycle_temp(double t) {
   return 25.0 + 11.0 * std::sin(w * t) + 4.0 * std::sin(2.7 * w * t + 0.6);
 }
 
-TEST(Thermal, CsvFormMatchesTheCellAnova) {
-  // A small file in the CSV contract: temp_level_c,grad_level_c_per_min,segment,sample,error_dph.
-  std::ostringstream csv;
-  csv << "temp_level_c,grad_level_c_per_min,segment,sample,error_dph\n";
+TEST(Thermal, TableFormMatchesTheCellAnova) {
+  // A table in the CSV contract: temp_level_c,grad_level_c_per_min,segment,sample,error_dph,
+  // one row per sample, the segments' rows interleaved (the reader groups them by segment id).
+  std::vector<double> tl, gl, sg, sm, er;
   std::vector<AnovaCell> cells;
   int seg = 0;
   std::uint64_t state = 12345;
@@ -72,32 +72,56 @@ TEST(Thermal, CsvFormMatchesTheCellAnova) {
       AnovaCell c{T, G, {}};
       for (int k = 0; k < 2; ++k, ++seg) {
         std::vector<double> y;
-        for (int i = 0; i < 200; ++i) {
-          y.push_back(0.01 * T + 0.2 * G + 0.1 * rnd());
-          csv << T << "," << G << "," << seg << "," << i << "," << y.back() << "\n";
-        }
+        for (int i = 0; i < 200; ++i) y.push_back(0.01 * T + 0.2 * G + 0.1 * rnd());
         c.segments.push_back(y);
       }
       cells.push_back(c);
     }
-  std::istringstream in(csv.str());
-  const auto parsed = thermal_cells_from_csv(read_csv_table(in));
+  for (int i = 0; i < 200; ++i)
+    for (std::size_t c = 0; c < cells.size(); ++c)
+      for (std::size_t k = 0; k < 2; ++k) {
+        tl.push_back(cells[c].temp_level_c);
+        gl.push_back(cells[c].grad_level_c_per_min);
+        sg.push_back(static_cast<double>(2 * c + k));
+        sm.push_back(i);
+        er.push_back(cells[c].segments[k][static_cast<std::size_t>(i)]);
+      }
+  const std::vector<double> extra(tl.size(), 7.0);
+  const NamedColumn table[] = {{"error_dph", er}, {"segment", sg},      {"note", extra},
+                               {"sample", sm},    {"temp_level_c", tl}, {"grad_level_c_per_min", gl}};
+  const auto parsed = thermal_cells_from_columns(table);
   ASSERT_EQ(parsed.size(), 9u);
-  const Result from_csv = analyze_thermal_cells(parsed);
+  for (std::size_t c = 0; c < cells.size(); ++c) {
+    EXPECT_EQ(parsed[c].temp_level_c, cells[c].temp_level_c);
+    EXPECT_EQ(parsed[c].grad_level_c_per_min, cells[c].grad_level_c_per_min);
+    EXPECT_EQ(parsed[c].segments, cells[c].segments);
+  }
+  const Result from_table = analyze_thermal_cells(parsed);
   const PaperAnova direct = paper_anova(cells);
-  ASSERT_EQ(from_csv.tests.size(), 3u);
-  EXPECT_EQ(from_csv.tests[0].name, "F_T");
-  EXPECT_EQ(from_csv.tests[2].name, "F_TG");
-  // The CSV carries values at 6 significant digits: agreement to that precision.
-  EXPECT_NEAR(from_csv.tests[0].statistic / direct.F_T.statistic, 1.0, 1e-4);
-  EXPECT_NEAR(from_csv.tests[1].statistic / direct.F_G.statistic, 1.0, 1e-4);
-  EXPECT_NEAR(from_csv.tests[2].statistic / direct.F_TG.statistic, 1.0, 1e-3);
+  ASSERT_EQ(from_table.tests.size(), 3u);
+  EXPECT_EQ(from_table.tests[0].name, "F_T");
+  EXPECT_EQ(from_table.tests[2].name, "F_TG");
+  EXPECT_NEAR(from_table.tests[0].statistic / direct.F_T.statistic, 1.0, 1e-9);
+  EXPECT_NEAR(from_table.tests[1].statistic / direct.F_G.statistic, 1.0, 1e-9);
+  EXPECT_NEAR(from_table.tests[2].statistic / direct.F_TG.statistic, 1.0, 1e-9);
 
-  std::istringstream bad("temp_level_c,segment,sample,error_dph\n10,1,0,0.1\n");
-  EXPECT_THROW(thermal_cells_from_csv(read_csv_table(bad)), std::invalid_argument);
-  std::istringstream moving(
-      "temp_level_c,grad_level_c_per_min,segment,sample,error_dph\n10,0,1,0,0.1\n20,0,1,1,0.1\n");
-  EXPECT_THROW(thermal_cells_from_csv(read_csv_table(moving)), std::invalid_argument);
+  const std::vector<double> one = {10}, zero = {0}, id = {1}, err = {0.1};
+  const NamedColumn missing[] = {
+      {"temp_level_c", one}, {"segment", id}, {"sample", zero}, {"error_dph", err}};
+  EXPECT_THROW(thermal_cells_from_columns(missing), std::invalid_argument);
+  const std::vector<double> two = {10, 20}, still = {0, 0}, same = {1, 1}, steps = {0, 1}, errs = {0.1, 0.1};
+  const NamedColumn moving[] = {{"temp_level_c", two},
+                                {"grad_level_c_per_min", still},
+                                {"segment", same},
+                                {"sample", steps},
+                                {"error_dph", errs}};
+  EXPECT_THROW(thermal_cells_from_columns(moving), std::invalid_argument);
+  const NamedColumn ragged[] = {{"temp_level_c", two},
+                                {"grad_level_c_per_min", still},
+                                {"segment", same},
+                                {"sample", steps},
+                                {"error_dph", err}};
+  EXPECT_THROW(thermal_cells_from_columns(ragged), std::invalid_argument);
 }
 
 TEST(Thermal, RunAnovaFindsTheBatch1GradientEffect) {

@@ -1,4 +1,4 @@
-#include "procedures/pipelines/synthetic.hpp"
+#include "procedures/pipelines/testing/synthetic.hpp"
 
 #include <cmath>
 #include <random>

@@ -1,4 +1,4 @@
-#include "procedures/pipelines/orbital_spacecraft.hpp"
+#include "sim/orbital/orbital_spacecraft.hpp"
 
 #include <Eigen/Dense>
 #include <algorithm>
@@ -6,7 +6,7 @@
 #include <numbers>
 #include <stdexcept>
 
-namespace fogrig::pipelines::orbital {
+namespace fogrig::sim::orbital {
 
 namespace {
 constexpr double kTwoPi = 2.0 * std::numbers::pi;
@@ -206,4 +206,4 @@ Vec3 AttitudeController::torque(const SpacecraftParams& sc, const SpacecraftStat
   return m;
 }
 
-}  // namespace fogrig::pipelines::orbital
+}  // namespace fogrig::sim::orbital

@@ -1,4 +1,4 @@
-#include "procedures/pipelines/csv_table.hpp"
+#include "daq/csv_table.hpp"
 
 #include <gtest/gtest.h>
 #include <unistd.h>
@@ -10,7 +10,7 @@
 #include <random>
 #include <sstream>
 
-namespace fogrig::pipelines {
+namespace fogrig::daq {
 namespace {
 
 CsvTable parse(const std::string& text) {
@@ -280,4 +280,4 @@ TEST(CsvFile, ErrorKindsTellOpenFailuresFromBadContent) {
 }
 
 }  // namespace
-}  // namespace fogrig::pipelines
+}  // namespace fogrig::daq

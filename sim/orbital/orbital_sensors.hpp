@@ -23,20 +23,13 @@
 
 #include "core/frames.hpp"
 #include "core/noise.hpp"
+#include "procedures/pipelines/orbital_fog_axes.hpp"
 
-namespace fogrig::pipelines::orbital {
+namespace fogrig::sim::orbital {
 
-using core::Mat3;
-using core::Quat;
-using core::Vec3;
-using Mat43 = Eigen::Matrix<double, 4, 3>;
-using Mat34 = Eigen::Matrix<double, 3, 4>;
-using Vec4 = Eigen::Vector4d;
-
-// Nominal sensitive axes (rows): X, Y, Z and the skew gyro −(1,1,1)/√3 (docs/methods/conventions.md).
-Mat43 fog_axes();
-// Least-squares map from the four gyro readings to body rates: (AᵀA)⁻¹Aᵀ.
-Mat34 fog_pinv(const Mat43& axes);
+// The simulator works in the calibration's types (Vec3, Mat43, Telemetry, …): the names of the
+// pure in-orbit calibration (procedures/pipelines/orbital_*.hpp) are used here unqualified.
+using namespace fogrig::pipelines::orbital;  // NOLINT(google-build-using-namespace)
 
 struct FogErrors {
   Vec3 drift_rads = Vec3::Zero();      // Δω
@@ -93,4 +86,4 @@ class StarTracker {
   double last_t_s_ = 0.0;
 };
 
-}  // namespace fogrig::pipelines::orbital
+}  // namespace fogrig::sim::orbital

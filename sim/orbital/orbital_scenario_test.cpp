@@ -1,6 +1,6 @@
 // Accuracy of the in-orbit calibration against injected truth (issue 7 targets):
 // drift within 1 % of |Δω|, dK within 20 ppm, misalignment within 5″.
-#include "procedures/pipelines/orbital_scenario.hpp"
+#include "sim/orbital/orbital_scenario.hpp"
 
 #include <gtest/gtest.h>
 
@@ -10,7 +10,7 @@
 
 #include "core/units.hpp"
 
-namespace fogrig::pipelines::orbital {
+namespace fogrig::sim::orbital {
 namespace {
 
 void expect_targets(const Result& r, const ScenarioConfig& cfg) {
@@ -38,9 +38,9 @@ TEST(OrbitalScenario, PaperDefaultsMeetTargets) {
 }
 
 }  // namespace
-}  // namespace fogrig::pipelines::orbital
+}  // namespace fogrig::sim::orbital
 
-namespace fogrig::pipelines::orbital {
+namespace fogrig::sim::orbital {
 namespace {
 
 // Noise-free sensors: what is left is the method's own bias (second-order terms, the
@@ -143,4 +143,4 @@ TEST(OrbitalTelemetry, CsvErrorsNameTheProblem) {
 }
 
 }  // namespace
-}  // namespace fogrig::pipelines::orbital
+}  // namespace fogrig::sim::orbital

@@ -1,24 +1,9 @@
-#include "procedures/pipelines/orbital_sensors.hpp"
+#include "sim/orbital/orbital_sensors.hpp"
 
 #include <cmath>
 #include <stdexcept>
 
-namespace fogrig::pipelines::orbital {
-
-Mat43 fog_axes() {
-  Mat43 a;
-  const double s = -1.0 / std::sqrt(3.0);
-  a << 1, 0, 0,  //
-      0, 1, 0,   //
-      0, 0, 1,   //
-      s, s, s;
-  return a;
-}
-
-Mat34 fog_pinv(const Mat43& axes) {
-  const Mat3 ata = axes.transpose() * axes;
-  return ata.inverse() * axes.transpose();
-}
+namespace fogrig::sim::orbital {
 
 namespace {
 core::GyroNoise make_noise(const FogErrors& e, double dt_s, std::uint64_t seed, int ch) {
@@ -77,4 +62,4 @@ std::optional<Quat> StarTracker::measure(double t_s, const Quat& q_I_B, const Ve
   return (q_I_B * q_B_S_ * core::quat_exp(xi)).normalized();
 }
 
-}  // namespace fogrig::pipelines::orbital
+}  // namespace fogrig::sim::orbital

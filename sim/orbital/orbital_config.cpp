@@ -4,9 +4,9 @@
 #include <stdexcept>
 
 #include "core/units.hpp"
-#include "procedures/pipelines/orbital_scenario.hpp"
+#include "sim/orbital/orbital_scenario.hpp"
 
-namespace fogrig::pipelines::orbital {
+namespace fogrig::sim::orbital {
 
 using nlohmann::json;
 
@@ -206,4 +206,4 @@ void ScenarioConfig::validate() const {
   spacecraft.validate();
 }
 
-}  // namespace fogrig::pipelines::orbital
+}  // namespace fogrig::sim::orbital

@@ -20,7 +20,7 @@
 #include <utility>
 #include <vector>
 
-namespace fogrig::pipelines {
+namespace fogrig::daq {
 
 class CsvError : public std::runtime_error {
  public:
@@ -90,4 +90,4 @@ inline CsvTable read_csv_file(const std::string& path, int threads = 0) {
   return read_csv_file(path, CsvReadOptions{threads, {}});
 }
 
-}  // namespace fogrig::pipelines
+}  // namespace fogrig::daq

@@ -17,7 +17,7 @@
 
 #include "core/frames.hpp"
 
-namespace fogrig::pipelines::orbital {
+namespace fogrig::sim::orbital {
 
 using core::Mat3;
 using core::Quat;
@@ -120,4 +120,4 @@ struct AttitudeController {
   Vec3 torque(const SpacecraftParams& sc, const SpacecraftState& s, const Reference& ref) const;
 };
 
-}  // namespace fogrig::pipelines::orbital
+}  // namespace fogrig::sim::orbital

@@ -22,10 +22,12 @@
 #include <nlohmann/json.hpp>
 
 #include "procedures/pipelines/orbital_calibration.hpp"
-#include "procedures/pipelines/orbital_sensors.hpp"
-#include "procedures/pipelines/orbital_spacecraft.hpp"
+#include "sim/orbital/orbital_sensors.hpp"
+#include "sim/orbital/orbital_spacecraft.hpp"
 
-namespace fogrig::pipelines::orbital {
+namespace fogrig::sim::orbital {
+
+using pipelines::Result;
 
 struct ScenarioConfig {
   std::uint64_t seed = 42;
@@ -85,4 +87,4 @@ Result evaluate(const ScenarioConfig& cfg, const Simulation& sim, const OrbitalC
 // simulate → calibrate_orbital → evaluate.
 Result run_scenario(const ScenarioConfig& cfg);
 
-}  // namespace fogrig::pipelines::orbital
+}  // namespace fogrig::sim::orbital

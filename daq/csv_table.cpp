@@ -1,4 +1,4 @@
-#include "procedures/pipelines/csv_table.hpp"
+#include "daq/csv_table.hpp"
 
 #include <fcntl.h>
 #include <sys/mman.h>
@@ -19,7 +19,7 @@
 #include <emmintrin.h>
 #endif
 
-namespace fogrig::pipelines {
+namespace fogrig::daq {
 
 std::size_t CsvTable::find(const std::string& name) const {
   for (std::size_t k = 0; k < names.size(); ++k)
@@ -568,4 +568,4 @@ CsvTable read_csv_table(std::istream& in) {
   return t;
 }
 
-}  // namespace fogrig::pipelines
+}  // namespace fogrig::daq

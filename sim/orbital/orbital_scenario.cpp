@@ -1,4 +1,4 @@
-#include "procedures/pipelines/orbital_scenario.hpp"
+#include "sim/orbital/orbital_scenario.hpp"
 
 #include <cmath>
 
@@ -6,7 +6,7 @@
 #include "core/units.hpp"
 #include "procedures/pipelines/orbital_internal.hpp"
 
-namespace fogrig::pipelines::orbital {
+namespace fogrig::sim::orbital {
 
 using nlohmann::json;
 
@@ -236,4 +236,4 @@ Result run_scenario(const ScenarioConfig& cfg) {
   return evaluate(cfg, sim, cal);
 }
 
-}  // namespace fogrig::pipelines::orbital
+}  // namespace fogrig::sim::orbital
