@@ -17,7 +17,8 @@ HugeBuffer::HugeBuffer(std::size_t count) : count_(count) {
     void* m = ::mmap(nullptr, map_bytes_, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
     if (m != MAP_FAILED) {
       map_ = m;
-      const auto a = (reinterpret_cast<std::uintptr_t>(m) + kHuge - 1) & ~static_cast<std::uintptr_t>(kHuge - 1);
+      const auto a =
+          (reinterpret_cast<std::uintptr_t>(m) + kHuge - 1) & ~static_cast<std::uintptr_t>(kHuge - 1);
       ::madvise(reinterpret_cast<void*>(a), (bytes / kHuge) * kHuge, MADV_HUGEPAGE);
       data_ = reinterpret_cast<double*>(a);
       return;

@@ -6,9 +6,9 @@
 // per core, the engine (which already runs pipelines on its worker pool) passes none.
 //
 // Threads: for_each blocks the calling thread until every task has finished; ThreadExecutor
-// keeps no state between calls, so several threads may call it at once (each call its own). Errors: the first exception a task throws is rethrown by
-// for_each once every running task has finished (a thread whose task threw takes no more tasks;
-// tasks not started by then may be skipped).
+// keeps no state between calls, so several threads may call it at once (each call its own).
+// Errors: the first exception a task throws is rethrown by for_each once every running task has
+// finished (a thread whose task threw takes no more tasks; tasks not started then may be skipped).
 #pragma once
 
 #include <cstddef>

@@ -17,7 +17,10 @@
 
 namespace fogrig::procedures {
 
-struct SegmentData {
+// A run as stored (its records and the decoded SI columns), before to_pipeline_data turns it into
+// the pipelines' input (pipelines::RunData / pipelines::SegmentData: conditions parsed, gaps
+// filled, unsettled ends trimmed).
+struct StoredSegment {
   storage::SegmentRecord segment;
   std::vector<std::int64_t> index;          // sample index of each stored sample (if loaded)
   std::vector<std::vector<double>> rate;    // [channel][sample], SI (rad/s)
@@ -25,10 +28,10 @@ struct SegmentData {
   std::int64_t missing = 0;                 // samples of the segment's range not stored (lost)
 };
 
-struct RunData {
+struct StoredRun {
   storage::RunRecord run;
   storage::StreamLayout layout;
-  std::vector<SegmentData> segments;
+  std::vector<StoredSegment> segments;
 };
 
 // What load_run_data decodes: the closed segments of stream 0 for which `want` is true (all when
@@ -43,7 +46,7 @@ struct LoadOptions {
 // Loads the run and its segments' samples, decoded straight into columns
 // (storage::SampleReader::read_columns: one allocation per column, no array of whole samples).
 // Throws std::invalid_argument naming the run when it does not exist or has no samples.
-RunData load_run_data(const std::string& db_path, std::int64_t run, const LoadOptions& options = {});
+StoredRun load_run_data(const std::string& db_path, std::int64_t run, const LoadOptions& options = {});
 
 // The pure pipelines' input (SI, conditions parsed from the segment JSON, the run's site, start
 // times from the sample indices). Lost samples: static segments keep the stored samples only;
@@ -59,7 +62,7 @@ struct LoadStats {
   nlohmann::json trimmed_segments = nlohmann::json::object();  // label -> samples dropped
 };
 // Takes the columns of `data` (pass an rvalue to move them rather than copy them).
-pipelines::RunData to_pipeline_data(RunData data, LoadStats* stats = nullptr);
+pipelines::RunData to_pipeline_data(StoredRun data, LoadStats* stats = nullptr);
 
 // Runs pipeline `name` on run `run`. The pipelines' long loops (the ADEV) run as tasks on
 // `executor` when given (not owned: the CLI passes the machine's cores), else on the calling

@@ -8,8 +8,8 @@
 
 namespace fogrig::procedures {
 
-RunData load_run_data(const std::string& db_path, std::int64_t run, const LoadOptions& options) {
-  RunData d;
+StoredRun load_run_data(const std::string& db_path, std::int64_t run, const LoadOptions& options) {
+  StoredRun d;
   storage::RunStore store(db_path);
   auto rec = store.get_run(run);
   if (!rec) throw std::invalid_argument("run " + std::to_string(run) + " does not exist in " + db_path);
@@ -25,7 +25,7 @@ RunData load_run_data(const std::string& db_path, std::int64_t run, const LoadOp
     if (seg.stream != 0 || seg.last_sample < seg.first_sample) continue;
     if (options.want && !options.want(seg)) continue;
     auto cols = reader.read_columns(run, 0, seg.first_sample, seg.last_sample, channels);
-    SegmentData sd;
+    StoredSegment sd;
     sd.segment = seg;
     sd.missing = (seg.last_sample - seg.first_sample + 1) - static_cast<std::int64_t>(cols.size());
     sd.index = std::move(cols.index);
@@ -80,7 +80,7 @@ std::pair<std::size_t, std::size_t> unsettled_ends(const pipelines::SegmentData&
 
 }  // namespace
 
-pipelines::RunData to_pipeline_data(RunData d, LoadStats* stats) {
+pipelines::RunData to_pipeline_data(StoredRun d, LoadStats* stats) {
   pipelines::RunData out;
   out.run = d.run.id;
   out.site = run_site(d.run);

@@ -10,6 +10,7 @@
 #include "daq/compensation.hpp"
 #include "procedures/pipelines/axes_m1.hpp"
 #include "procedures/pipelines/axes_m2.hpp"
+#include "procedures/pipelines/ground_calibration.hpp"
 #include "procedures/pipelines/magnetic.hpp"
 #include "procedures/pipelines/multiposition.hpp"
 #include "procedures/pipelines/noise.hpp"
@@ -35,16 +36,13 @@ struct Loaded {
   storage::RunRecord run;
   storage::StreamLayout layout;
   pipelines::RunData data;
-  std::vector<storage::SegmentRecord> records;  // of data.segments, same order
   std::optional<RunTruth> truth;
   LoadStats stats;
 };
 
 Loaded load(std::int64_t run, const std::string& db, const SegmentFilter& want) {
   Loaded l;
-  RunData raw = load_run_data(db, run, LoadOptions{want});
-  for (const auto& s : raw.segments)
-    if (!s.rate.empty() && !s.rate.front().empty()) l.records.push_back(s.segment);
+  StoredRun raw = load_run_data(db, run, LoadOptions{want});
   l.run = raw.run;
   l.layout = raw.layout;
   l.data = to_pipeline_data(std::move(raw), &l.stats);
@@ -54,8 +52,7 @@ Loaded load(std::int64_t run, const std::string& db, const SegmentFilter& want) 
 
 bool has(const json& c, const char* key) { return c.is_object() && c.contains(key) && !c[key].is_null(); }
 bool is_thermal_segment(const storage::SegmentRecord& s) {
-  return has(s.conditions, "temp_level_c") || has(s.conditions, "grad_level_c_per_min") ||
-         has(s.conditions, "cycle");
+  return pipelines::is_thermal_conditions(s.conditions);
 }
 
 void note_common(Result& r, const Loaded& l) {
@@ -80,28 +77,13 @@ core::Vec3 field_P(const RunTruth& t, const pipelines::SegmentData& s) {
   return b;
 }
 
-// Mean gyro temperature (°C) and its slope (°C/min) over a segment; 25 °C, 0 without a series.
-std::pair<double, double> temp_and_gradient(const pipelines::SegmentData& s, int g, double rate_hz) {
-  if (s.temp_c.size() < static_cast<std::size_t>(g) || s.temp_c[g - 1].empty()) return {25.0, 0.0};
-  const auto& v = s.temp_c[g - 1];
-  const double n = static_cast<double>(v.size());
-  long double sx = 0, sy = 0, sxx = 0, sxy = 0;
-  for (std::size_t i = 0; i < v.size(); ++i) {
-    const long double x = static_cast<long double>(i) / rate_hz;
-    sx += x, sy += v[i], sxx += x * x, sxy += x * v[i];
-  }
-  const long double den = n * sxx - sx * sx;
-  const double slope = den > 0 ? static_cast<double>((n * sxy - sx * sy) / den) : 0.0;
-  return {static_cast<double>(sy / n), slope * 60.0};
-}
-
 // The static error of gyro g averaged over the segments (duration-weighted): bias + thermal
 // drift at each segment's temperature and gradient + magnetic error of the field there.
 double static_error_truth(const RunTruth& t, const std::vector<const pipelines::SegmentData*>& segs, int g,
                           double rate_hz) {
   double sum = 0, total = 0;
   for (const auto* s : segs) {
-    const auto [temp, grad] = temp_and_gradient(*s, g, rate_hz);
+    const auto [temp, grad] = pipelines::segment_temperature(*s, g, rate_hz);
     const double w = static_cast<double>(s->samples());
     sum += w * t.static_error_dph(g, field_P(t, *s), temp, grad);
     total += w;
@@ -213,7 +195,7 @@ Result noise_on_run(std::int64_t run, const std::string& db, core::Executor* exe
   LoadOptions only_rates;
   only_rates.want = [](const storage::SegmentRecord& s) { return s.kind == "static"; };
   only_rates.temperatures = only_rates.indices = false;
-  RunData d = load_run_data(db, run, only_rates);
+  StoredRun d = load_run_data(db, run, only_rates);
   if (d.segments.empty())
     throw std::invalid_argument(run_label(run) +
                                 " has no closed static segment to analyse (noise needs one)");
@@ -383,280 +365,150 @@ Result thermal_on_run(std::int64_t run, const std::string& db) {
 }
 
 // --- ground calibration ---------------------------------------------------------------------
+// The I/O edge of pipelines::run_ground_calibration (procedures/pipelines/ground_calibration.hpp).
 
-// Thermal model of gyro g from the thermal result's c_pq_gN parameters, without c_00.
-std::optional<core::ThermalModel> fitted_thermal(const Result& th, int g, double ref_c) {
-  const std::string sfx = "_g" + std::to_string(g);
-  core::ThermalModel m;
-  m.preset = "custom";
-  m.reference_temp_c = ref_c;
-  bool any = false;
-  for (const auto& p : th.parameters) {
-    if (p.name.size() != 4 + sfx.size() || p.name.rfind("c_", 0) != 0 || p.name.substr(4) != sfx) continue;
-    any = true;
-    const int pp = p.name[2] - '0', qq = p.name[3] - '0';
-    if (pp == 0 && qq == 0) continue;
-    m.terms.push_back({pp, qq, p.estimate});
-  }
-  if (!any) return std::nullopt;
-  return m;
-}
-
-core::Misalignment misalignment_from(const Result* m1, const Result* m2, json& source) {
-  core::Misalignment m;
-  double* slot[8] = {&m.d12, &m.d13, &m.d21, &m.d23, &m.d31, &m.d32, &m.d42, &m.d43};
-  const char* names[8] = {"d12", "d13", "d21", "d23", "d31", "d32", "d42", "d43"};
-  for (int k = 0; k < 8; ++k) {
-    const pipelines::Parameter* p = m2 ? m2->find(names[k]) : nullptr;
-    std::string from = "axes-m2";
-    if (!p && m1) p = m1->find(names[k]), from = "axes-m1";
-    if (!p) {
-      source[names[k]] = "nominal (not determined)";
-      continue;
-    }
-    *slot[k] = units::arcsec_to_rad(p->estimate);
-    source[names[k]] = from;
-  }
-  return m;
-}
-
-Result ground_calibration_on_run(std::int64_t run, const std::string& db, core::Executor* executor) {
-  Loaded l = load(run, db, nullptr);
-  if (l.data.segments.empty())
-    throw std::invalid_argument("ground-calibration: " + run_label(run) + " has no closed segments");
-  pipelines::validate(l.data, 4);
-  const auto bias_ids = bias_static_ids(l.records);
-  const std::set<std::int64_t> bias_set(bias_ids.begin(), bias_ids.end());
-  // Sub-datasets by role: by the "part" condition where the plan marks the parts (the library's
-  // ground-calibration does), else by kind and conditions.
-  auto part_of = [](const storage::SegmentRecord& r) {
-    return has(r.conditions, "part") && r.conditions["part"].is_string()
-               ? r.conditions["part"].get<std::string>()
-               : std::string();
-  };
-  bool parts = false;
-  for (const auto& rec : l.records) parts = parts || !part_of(rec).empty();
-  pipelines::RunData statics, motion, rates, thermal, mag, noise;
-  for (auto* d : {&statics, &motion, &rates, &thermal, &mag, &noise}) {
-    d->run = l.data.run;
-    d->site = l.data.site;
-    d->rate_hz = l.data.rate_hz;
-  }
-  std::vector<const pipelines::SegmentData*> other_statics;  // for the bias-instability estimate
-  bool part_statics = false;
-  for (const auto& rec : l.records)
-    part_statics = part_statics || (part_of(rec) == "multiposition" && rec.kind == "static");
-  for (std::size_t k = 0; k < l.data.segments.size(); ++k) {
-    const auto& s = l.data.segments[k];
-    const auto& rec = l.records[k];
-    const std::string part = part_of(rec);
-    const bool th = is_thermal_segment(rec);
-    const bool bias_static =
-        s.kind == "static" && (part_statics ? part == "multiposition" : bias_set.count(rec.id) > 0);
-    if (bias_static)
-      statics.segments.push_back(s);
-    else if (s.kind == "static" && !th)
-      other_statics.push_back(&s);
-    if (parts) {
-      if (part == "axes-m1" || part == "axes-m2") motion.segments.push_back(s);
-      if (part == "rate-ladder" && s.kind == "rate") rates.segments.push_back(s);
-      if (part == "thermal") thermal.segments.push_back(s);
-      if (part == "magnetic" && s.kind == "static") mag.segments.push_back(s);
-      if (part == "noise" && s.kind == "static") noise.segments.push_back(s);
-    } else {
-      if (bias_static || s.kind == "turn") motion.segments.push_back(s);
-      if (s.kind == "rate" && !th) rates.segments.push_back(s);
-      if (th) thermal.segments.push_back(s);
-      if (s.kind == "static" && !th && s.conditions.shield) mag.segments.push_back(s);
-    }
-  }
-  json sub = json::object(), skipped = json::object();
-  auto attempt = [&](const std::string& name, const std::function<Result()>& f) -> std::optional<Result> {
-    try {
-      Result r = f();
-      r.run = run;
-      sub[name] = r.to_json();
-      return r;
-    } catch (const std::invalid_argument& e) {
-      skipped[name] = e.what();
-      return std::nullopt;
-    }
-  };
-  auto mp = attempt("multiposition", [&] {
-    if (statics.segments.empty()) throw std::invalid_argument("no static segments");
-    pipelines::MultipositionOptions o;
-    o.instability_segments = other_statics;  // the noise, magnetic and axes statics (own means)
-    Result r = pipelines::analyze_multiposition(statics, o);
-    set_bias_truth(r, l.truth, statics);
-    return r;
-  });
-  if (!mp)
-    throw std::invalid_argument("ground-calibration: " + run_label(run) +
-                                ": the biases need static segments (" +
-                                skipped["multiposition"].get<std::string>() + ")");
-  auto m1 = attempt("axes-m1", [&] {
-    Result r = pipelines::analyze_axes_m1(motion);
-    if (l.truth) set_axes_truth(r, *l.truth);
-    return r;
-  });
-  auto m2 = attempt("axes-m2", [&] {
-    pipelines::AxesM2Options o;
-    if (m1) {
-      json ignore = json::object();
-      o.prior = misalignment_from(&*m1, nullptr, ignore);
-    }
-    Result r = pipelines::analyze_axes_m2(motion, o);
-    if (l.truth) set_axes_truth(r, *l.truth);
-    return r;
-  });
-  json axes_source = json::object();
-  const core::Misalignment axes = misalignment_from(m1 ? &*m1 : nullptr, m2 ? &*m2 : nullptr, axes_source);
-  auto rl = attempt("rate-ladder", [&] {
-    pipelines::RateLadderOptions o;
-    o.axes = axes;
-    Result r = pipelines::analyze_rate_ladder(rates, o);
-    if (l.truth) set_sf_truth(r, *l.truth);
-    return r;
-  });
-  pipelines::ThermalOptions topt;
-  auto th = attempt("thermal", [&] {
-    if (thermal.segments.empty()) throw std::invalid_argument("no thermal segments");
-    Result r = pipelines::analyze_thermal(thermal, topt);
-    set_thermal_truth(r, l.truth, thermal, topt.reference_temp_c);
-    return r;
-  });
-  auto mg = attempt("magnetic", [&] {
-    Result r = pipelines::analyze_magnetic(mag);
-    if (l.truth) set_magnetic_truth(r, *l.truth);
-    return r;
-  });
-  auto nz = attempt("noise", [&] {
-    if (noise.segments.empty()) throw std::invalid_argument("no noise segment (part \"noise\")");
-    pipelines::NoiseInput in;
-    in.rate_hz = noise.rate_hz;
-    in.options.executor = executor;
-    for (std::size_t c = 0; c < noise.segments.front().rate_rads.size(); ++c) {
-      in.names.push_back("g" + std::to_string(c + 1));
-      std::vector<double> series;
-      for (const auto& seg : noise.segments)
-        series.insert(series.end(), seg.rate_rads[c].begin(), seg.rate_rads[c].end());
-      in.rates_rads.push_back(std::move(series));
-    }
-    Result r = pipelines::run_noise(std::move(in));
-    if (l.truth)
-      for (std::size_t g = 1; g <= l.truth->gyros.size(); ++g) {
-        const std::string sfx = "_g" + std::to_string(g);
-        r.set_truth("N" + sfx, l.truth->gyros[g - 1].arw_deg_rth);
-        r.set_truth("B" + sfx, l.truth->gyros[g - 1].bias_instability_dph);
-        r.set_truth("K" + sfx, l.truth->gyros[g - 1].rrw_dph_rth);
+// The run's closed segments of stream 0 that hold stored samples, as the plan sees them, and
+// the gyros' temperature range over them — both from the chunk summaries (cached in memory:
+// one read, then a binary search per segment; only a segment's two edge chunks are decoded).
+struct StoredSegments {
+  std::vector<pipelines::GroundSegment> segments;
+  std::optional<std::pair<double, double>> temp_range_c;
+};
+StoredSegments stored_segments(const storage::RunStore& store, const storage::SampleReader& reader,
+                               std::int64_t run, const storage::StreamLayout& layout) {
+  StoredSegments out;
+  double tmin = 1e9, tmax = -1e9;
+  for (const auto& seg : store.segments(run)) {
+    if (seg.stream != 0 || seg.last_sample < seg.first_sample) continue;
+    bool stored = false;  // a bucket of the segment's range is not empty
+    for (int t = 0; t < layout.temp_channels; ++t)
+      for (const auto& p :
+           reader.decimate(run, 0, "t" + std::to_string(t + 1), seg.first_sample, seg.last_sample, 1)) {
+        stored = true;
+        tmin = std::min(tmin, p.min), tmax = std::max(tmax, p.max);
       }
-    return r;
-  });
+    if (layout.temp_channels == 0)
+      stored = !reader.decimate(run, 0, "g1", seg.first_sample, seg.last_sample, 1).empty();
+    if (stored) out.segments.push_back({seg.id, seg.label, seg.kind, seg.conditions});
+  }
+  if (tmin <= tmax) out.temp_range_c = std::make_pair(tmin, tmax);
+  return out;
+}
 
-  Result out;
-  out.pipeline = "ground-calibration";
-  out.version = 1;
-  auto take = [&](const std::optional<Result>& r, const std::function<bool(const std::string&)>& pick) {
-    if (!r) return;
-    for (const auto& p : r->parameters)
-      if (pick(p.name) && !out.find(p.name)) out.parameters.push_back(p);
-  };
-  take(mp, [](const std::string& n) { return n.rfind("bias_g", 0) == 0; });
-  take(rl, [](const std::string& n) { return n.rfind("sf", 0) == 0; });
-  take(m2, [](const std::string&) { return true; });
-  take(m1, [](const std::string&) { return true; });
-  take(th, [](const std::string&) { return true; });
-  take(mg, [](const std::string& n) { return n.size() > 4 && n.substr(n.size() - 4) == "_mag"; });
-  take(nz, [](const std::string& n) { return n.rfind("N_g", 0) == 0 || n.rfind("B_g", 0) == 0; });
-  for (auto& t : th ? th->tests : std::vector<pipelines::HypothesisTest>{}) out.tests.push_back(t);
+// One part's segments with only the channels it needs, in the pipelines' shape. A segment in
+// two parts (a magnetic static is also an "other static") enters the load statistics once.
+pipelines::RunData load_part(const std::string& db, std::int64_t run, const pipelines::GroundPartPlan& part,
+                             LoadStats& stats, std::set<std::int64_t>& counted) {
+  const std::set<std::int64_t> ids(part.segments.begin(), part.segments.end());
+  LoadOptions o;
+  o.want = [&ids](const storage::SegmentRecord& s) { return ids.count(s.id) > 0; };
+  o.temperatures = part.temperatures;
+  o.indices = part.indices;
+  StoredRun raw = load_run_data(db, run, o);
+  pipelines::RunData out;
+  for (auto& seg : raw.segments) {
+    const std::int64_t id = seg.segment.id;
+    StoredRun one{raw.run, raw.layout, {}};
+    one.segments.push_back(std::move(seg));
+    LoadStats st;
+    pipelines::RunData d = to_pipeline_data(std::move(one), &st);
+    if (counted.insert(id).second) {
+      stats.filled += st.filled;
+      stats.trimmed += st.trimmed;
+      for (auto& [label, n] : st.trimmed_segments.items()) stats.trimmed_segments[label] = n;
+    }
+    for (auto& s : d.segments) out.segments.push_back(std::move(s));
+  }
+  return out;
+}
 
-  // The calibration file.
+// The truth of a simulated run on each sub-result.
+void add_ground_truth(const std::optional<RunTruth>& truth, const std::string& name, Result& r,
+                      const pipelines::RunData& data) {
+  if (name == "multiposition") set_bias_truth(r, truth, data);
+  if (name == "thermal") set_thermal_truth(r, truth, data, pipelines::ThermalOptions{}.reference_temp_c);
+  if (!truth) return;
+  if (name == "axes-m1" || name == "axes-m2") set_axes_truth(r, *truth);
+  if (name == "rate-ladder") set_sf_truth(r, *truth);
+  if (name == "magnetic") set_magnetic_truth(r, *truth);
+  if (name == "noise")
+    for (std::size_t g = 1; g <= truth->gyros.size(); ++g) {
+      const std::string sfx = "_g" + std::to_string(g);
+      r.set_truth("N" + sfx, truth->gyros[g - 1].arw_deg_rth);
+      r.set_truth("B" + sfx, truth->gyros[g - 1].bias_instability_dph);
+      r.set_truth("K" + sfx, truth->gyros[g - 1].rrw_dph_rth);
+    }
+}
+
+// The calibration file (daq/compensation.hpp) of the pipeline's values.
+daq::Calibration calibration_file(const pipelines::GroundCalibrationFile& v, std::int64_t run,
+                                  const storage::RunRecord& rec) {
   daq::Calibration cal;
   cal.run = run;
-  cal.created_at = l.run.ended_at.empty() ? l.run.created_at : l.run.ended_at;
-  cal.rate_hz = l.data.rate_hz;
-  cal.misalignment = axes;
+  cal.created_at = rec.ended_at.empty() ? rec.created_at : rec.ended_at;
+  cal.rate_hz = v.rate_hz;
+  cal.misalignment = v.misalignment;
   cal.axes.resize(4, 3);
-  double tmin = 1e9, tmax = -1e9;
-  for (const auto& s : l.data.segments)
-    for (const auto& ch : s.temp_c)
-      for (double v : ch) tmin = std::min(tmin, v), tmax = std::max(tmax, v);
   for (int g = 1; g <= 4; ++g) {
-    daq::GyroCalibration gc;
-    gc.name = l.layout.rate_channel_name(g - 1);
-    const std::string s = "_g" + std::to_string(g);
-    gc.bias_dph = mp->find("bias" + s) ? mp->find("bias" + s)->estimate : 0.0;
-    if (rl && rl->find("sf" + s)) gc.sf_ppm = rl->find("sf" + s)->estimate;
-    if (rl && rl->find("sf_asym" + s)) gc.asym_ppm = rl->find("sf_asym" + s)->estimate;
-    if (th) gc.thermal = fitted_thermal(*th, g, topt.reference_temp_c);
-    if (gc.thermal) {
-      // Refer the bias to T_ref: remove the model's drift at the static segments' temperature.
-      std::vector<const pipelines::SegmentData*> ss;
-      for (const auto& seg : statics.segments) ss.push_back(&seg);
-      double sum = 0, total = 0;
-      for (const auto* seg : ss) {
-        const auto [temp, grad] = temp_and_gradient(*seg, g, l.data.rate_hz);
-        sum += static_cast<double>(seg->samples()) * gc.thermal->drift_dph(temp, grad);
-        total += static_cast<double>(seg->samples());
-      }
-      if (total > 0) gc.bias_dph -= sum / total;
-    }
-    cal.gyros.push_back(gc);
-    cal.axes.row(g - 1) = core::sensitive_axis(g, axes).transpose();
+    const pipelines::GroundGyroCalibration& e = v.gyros[g - 1];
+    cal.gyros.push_back({e.name, e.bias_dph, e.sf_ppm, e.asym_ppm, e.thermal});
+    cal.axes.row(g - 1) = core::sensitive_axis(g, cal.misalignment).transpose();
   }
-  if (tmin <= tmax) cal.validity.temp_min_c = tmin, cal.validity.temp_max_c = tmax;
-  double gmin = -0.05, gmax = 0.05, rmax = 0;
-  for (const auto& s : thermal.segments)
-    if (s.conditions.grad_level_c_per_min)
-      gmin = std::min(gmin, *s.conditions.grad_level_c_per_min),
-      gmax = std::max(gmax, *s.conditions.grad_level_c_per_min);
-  for (const auto& s : l.data.segments)
-    if (s.conditions.rate_dps) rmax = std::max(rmax, std::abs(*s.conditions.rate_dps));
-  cal.validity.grad_min_c_per_min = gmin;
-  cal.validity.grad_max_c_per_min = gmax;
-  cal.validity.max_rate_dps = rmax > 0 ? rmax : 10.0;
+  if (v.temp_range_c)
+    cal.validity.temp_min_c = v.temp_range_c->first, cal.validity.temp_max_c = v.temp_range_c->second;
+  cal.validity.grad_min_c_per_min = v.grad_min_c_per_min;
+  cal.validity.grad_max_c_per_min = v.grad_max_c_per_min;
+  cal.validity.max_rate_dps = v.max_rate_dps;
+  return cal;
+}
 
-  out.diagnostics["calibration"] = cal.to_json();
-  out.diagnostics["pipelines"] = sub;
-  out.diagnostics["skipped"] = skipped;
-  out.diagnostics["axes_source"] = axes_source;
-  note_common(out, l);
+// The metadata first, the parts planned from it, then each part loaded only while its
+// pipelines run.
+Result ground_calibration_on_run(std::int64_t run, const std::string& db, core::Executor* executor) {
+  storage::RunStore store(db);
+  const auto rec = store.get_run(run);
+  if (!rec) throw std::invalid_argument(run_label(run) + " does not exist in " + db);
+  const storage::SampleReader reader(db, std::make_shared<storage::SummaryCache>());
+  const auto info = reader.stream(run, 0);
+  if (!info) throw std::invalid_argument(run_label(run) + " has no recorded samples");
+  const StoredSegments stored = stored_segments(store, reader, run, info->layout);
+  if (stored.segments.empty())
+    throw std::invalid_argument("ground-calibration: " + run_label(run) + " has no closed segments");
+  const pipelines::GroundPlan plan = pipelines::plan_ground_calibration(stored.segments);
 
-  // Before / after (docs/methods/orbital.md, accuracy figures) on a simulated run: "before" is the injected
-  // error an uncalibrated unit shows, "after" the error left once the estimate is applied.
-  if (l.truth) {
-    auto row = [&](const std::string& what, const std::string& unit, const std::string& prefix,
-                   double paper_before, double paper_after) {
-      double before = 0, after = 0;
-      int n = 0;
-      for (const auto& p : out.parameters) {
-        if (!p.truth || p.name.rfind(prefix, 0) != 0 || p.unit != unit) continue;
-        if (prefix == "d" && p.name.size() != 3) continue;
-        before = std::max(before, std::abs(*p.truth));
-        after = std::max(after, std::abs(*p.error()));
-        ++n;
-      }
-      if (n == 0) return json();
-      return json{{"quantity", what},          {"unit", unit},       {"parameters", n},
-                  {"before_max", before},      {"after_max", after}, {"paper_before", paper_before},
-                  {"paper_after", paper_after}};
-    };
-    json table = json::array();
-    for (json r :
-         {row("bias", "deg/h", "bias_g", 0.3, 0.05), row("scale factor", "ppm", "sf_g", 1000.0, 20.0),
-          row("asymmetry", "ppm", "sf_asym", std::nan(""), std::nan("")),
-          row("axis orientation", "arcsec", "d", 306.0, 20.0)})
-      if (!r.is_null()) table.push_back(r);
-    out.diagnostics["accuracy_summary"] = table;
+  pipelines::GroundCalibrationInput in;
+  in.run = run;
+  in.site = run_site(*rec);
+  in.rate_hz = info->layout.rate_hz;
+  for (int c = 0; c < info->layout.rate_channels; ++c)
+    in.gyro_names.push_back(info->layout.rate_channel_name(c));
+  in.temp_range_c = stored.temp_range_c;
+  const std::optional<RunTruth> truth = run_truth(*rec);
+  in.simulated = truth.has_value();
+  in.executor = executor;
+  LoadStats stats;
+  std::set<std::int64_t> counted;
+  pipelines::GroundCalibration gc = pipelines::run_ground_calibration(
+      in, plan,
+      [&](pipelines::GroundPart, const pipelines::GroundPartPlan& part) {
+        return load_part(db, run, part, stats, counted);
+      },
+      [&](const std::string& name, Result& r, const pipelines::RunData& data) {
+        add_ground_truth(truth, name, r, data);
+      });
+
+  Result& out = gc.result;
+  out.diagnostics["calibration"] = calibration_file(gc.calibration, run, *rec).to_json();
+  out.diagnostics["segments_used"] = stored.segments.size();
+  if (stats.filled > 0) out.diagnostics["interpolated_samples"] = stats.filled;
+  if (stats.trimmed > 0) {
+    out.diagnostics["unsettled_samples_trimmed"] = stats.trimmed;
+    out.diagnostics["unsettled_segments"] = stats.trimmed_segments;
   }
-  std::string verdict = "calibration file from";
-  for (auto& [k, v] : sub.items()) verdict += " " + k;
-  if (!skipped.empty()) {
-    verdict += "; skipped:";
-    for (auto& [k, v] : skipped.items()) verdict += " " + k;
-  }
-  out.verdict = verdict;
-  return out;
+  out.diagnostics["site"] = {{"lat_deg", units::rad_to_deg(in.site.lat_rad)},
+                             {"lon_deg", units::rad_to_deg(in.site.lon_rad)}};
+  out.diagnostics["simulated"] = in.simulated;
+  return std::move(gc.result);
 }
 
 const std::map<std::string, RunPipeline>& table() {
