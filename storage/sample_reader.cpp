@@ -115,27 +115,31 @@ std::size_t SummaryCache::chunks() const {
   return impl_->total;
 }
 
+// The chunks overlapping [?3, ?4] of run ?1, stream ?2 start at or after the last chunk that
+// starts at or before ?3 (chunks do not overlap and come in index order): a lower bound on
+// first_index, so the index seek starts there instead of at the stream's first chunk (a read
+// of a segment late in an 18 h run scanned ~50 000 index entries before).
+const std::string kOverlapping =
+    "run_id = ?1 AND stream = ?2 AND first_index <= ?4 AND last_index >= ?3 AND first_index >= "
+    "coalesce((SELECT max(first_index) FROM sample_chunks WHERE run_id = ?1 AND stream = ?2 AND first_index "
+    "<= ?3), "
+    "?3)";
+
 struct SampleReader::Impl {
   Impl(const std::string& path, std::shared_ptr<SummaryCache> c) : db(path), cache(std::move(c)) {
     migrate(db);
     // Reads map the file instead of copying pages through read(); 1 GiB of address space.
     db.exec("PRAGMA mmap_size=1073741824; PRAGMA cache_size=-32768");
     layout_of = db.prepare("SELECT layout FROM streams WHERE run_id = ? AND stream = ?");
-    overlapping_data = db.prepare(
-        "SELECT data FROM sample_chunks WHERE run_id = ?1 AND stream = ?2 AND first_index <= ?4 AND "
-        "last_index >= ?3 "
-        "ORDER BY first_index");
-    overlapping_summaries = db.prepare(
-        "SELECT id, first_index, last_index, count, summary FROM sample_chunks "
-        "WHERE run_id = ?1 AND stream = ?2 AND first_index <= ?4 AND last_index >= ?3 ORDER BY first_index");
+    overlapping_data =
+        db.prepare("SELECT data FROM sample_chunks WHERE " + kOverlapping + " ORDER BY first_index");
+    overlapping_summaries =
+        db.prepare("SELECT id, first_index, last_index, count, summary FROM sample_chunks WHERE " +
+                   kOverlapping + " ORDER BY first_index");
     data_of = db.prepare("SELECT data FROM sample_chunks WHERE id = ?");
-    overlapping_count = db.prepare(
-        "SELECT coalesce(sum(count), 0) FROM sample_chunks WHERE run_id = ?1 AND stream = ?2 AND "
-        "first_index <= ?4 AND last_index >= ?3");
-    overlapping_chunks = db.prepare(
-        "SELECT first_index, last_index, count, data FROM sample_chunks WHERE run_id = ?1 AND stream = ?2 "
-        "AND "
-        "first_index <= ?4 AND last_index >= ?3 ORDER BY first_index");
+    overlapping_count = db.prepare("SELECT coalesce(sum(count), 0) FROM sample_chunks WHERE " + kOverlapping);
+    overlapping_chunks = db.prepare("SELECT first_index, last_index, count, data FROM sample_chunks WHERE " +
+                                    kOverlapping + " ORDER BY first_index");
     first_of = db.prepare(
         "SELECT first_index FROM sample_chunks WHERE run_id = ? AND stream = ? ORDER BY first_index LIMIT 1");
     last_of = db.prepare(
