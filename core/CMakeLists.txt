@@ -1,1 +1,1 @@
-fogrig_add_library(core DEPS Eigen3::Eigen nlohmann_json::nlohmann_json)
+fogrig_add_library(core DEPS Eigen3::Eigen nlohmann_json::nlohmann_json fmt::fmt)
