@@ -47,11 +47,12 @@ target_link_libraries(fuzz_plan_json PRIVATE fogrig::options fogrig::core nlohma
 target_compile_options(fuzz_plan_json PRIVATE ${fogrig_fuzz_flags})
 target_link_options(fuzz_plan_json PRIVATE -fsanitize=fuzzer,address,undefined)
 
-# The sim config (sim/sim_config.cpp, sim_config_json.cpp, json_reader.cpp).
+# The sim config (sim/sim_config.cpp, sim_config_json.cpp, and core/json_reader.cpp, gyro_model_json.cpp).
 add_executable(fuzz_sim_config fuzz_sim_config.cpp
   ${PROJECT_SOURCE_DIR}/sim/sim_config.cpp
   ${PROJECT_SOURCE_DIR}/sim/sim_config_json.cpp
-  ${PROJECT_SOURCE_DIR}/sim/json_reader.cpp)
+  ${PROJECT_SOURCE_DIR}/core/json_reader.cpp
+  ${PROJECT_SOURCE_DIR}/core/gyro_model_json.cpp)
 target_link_libraries(fuzz_sim_config PRIVATE fogrig::options fogrig::core nlohmann_json::nlohmann_json fmt::fmt)
 target_compile_options(fuzz_sim_config PRIVATE ${fogrig_fuzz_flags})
 target_link_options(fuzz_sim_config PRIVATE -fsanitize=fuzzer,address,undefined)

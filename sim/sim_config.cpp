@@ -7,15 +7,18 @@
 #include <fstream>
 #include <random>
 
+#include "core/gyro_model_json.hpp"
+#include "core/json_reader.hpp"
 #include "core/noise.hpp"
 #include "core/units.hpp"
-#include "sim/json_reader.hpp"
 
 namespace fogrig::sim {
 
-using detail::fail;
-using detail::ObjectReader;
-using detail::Range;
+using core::IntRange;
+using core::json_fail;
+using core::json_type_name;
+using core::ObjectReader;
+using core::Range;
 using nlohmann::json;
 
 namespace {
@@ -47,55 +50,10 @@ GyroConfig default_gyro(int index) {
   return g;
 }
 
-core::ThermalModel parse_thermal(const json& j, const std::string& path, int index,
-                                 core::ThermalModel current) {
-  ObjectReader r(j, path);
-  std::string preset = r.has("coefficients") ? "custom" : current.preset;
-  r.get("preset", preset, {"none", "batch1", "batch2", "custom"});
-  core::ThermalModel m;
-  if (const json* c = r.child("coefficients")) {
-    ObjectReader cr(*c, r.path_of("coefficients"));
-    for (auto it = c->begin(); it != c->end(); ++it) {
-      const std::string& k = it.key();
-      const bool shape = k.size() == 3 && k[0] == 'c' && std::isdigit(k[1]) && std::isdigit(k[2]);
-      if (!shape || (k[1] - '0') + (k[2] - '0') > 3) {
-        fail(cr.path_of(k), "unknown key (coefficients are c<p><q> with p + q <= 3, e.g. c10, c01, c11)");
-      }
-      double v = 0.0;
-      cr.get(k, v, Range{-1e3, 1e3});
-      m.terms.push_back({k[1] - '0', k[2] - '0', v});
-    }
-    m.preset = preset;
-  } else if (preset == "custom") {
-    fail(r.path_of("preset"), "'custom' needs \"coefficients\"");
-  } else if (r.has("preset")) {
-    m = core::ThermalModel::preset_model(preset, index);
-  } else {
-    m = current;
-  }
-  m.reference_temp_c = current.reference_temp_c;
-  r.get("reference_temp_c", m.reference_temp_c, Range{-100.0, 200.0});
-  r.finish();
-  return m;
-}
-
 void parse_gyro(const json& j, const std::string& path, int index, GyroConfig& g) {
   ObjectReader r(j, path);
-  core::GyroErrorModel& e = g.error;
-  r.get("bias_dph", e.bias_dph, Range{-3600.0, 3600.0});
-  r.get("sf_ppm", e.sf_ppm, Range{-1e5, 1e5});
-  r.get("asym_ppm", e.asym_ppm, Range{-1e5, 1e5});
-  r.get("nonlin_ppm", e.nonlin_ppm, Range{-1e5, 1e5});
-  r.get("arw_deg_rth", e.arw_deg_rth, Range{0.0, 10.0});
-  r.get("bias_instability_dph", e.bias_instability_dph, Range{0.0, 100.0});
-  r.get("rrw_dph_rth", e.rrw_dph_rth, Range{0.0, 100.0});
-  r.get("quant_arcsec", e.quant_arcsec, Range{0.0, 100.0});
-  r.get("mag_dph_per_ut", e.mag_dph_per_ut, Range{-10.0, 10.0});
-  r.get("mag_dir_deg", e.mag_dir_deg, Range{-360.0, 360.0});
-  r.get("mag_axial_dph_per_ut", e.mag_axial_dph_per_ut, Range{-10.0, 10.0});
   r.get("temp_offset_c", g.temp_offset_c, Range{-20.0, 20.0});
-  if (const json* t = r.child("thermal"))
-    e.thermal = parse_thermal(*t, r.path_of("thermal"), index, e.thermal);
+  core::read_gyro_error_model(r, g.error, index);  // the model's keys (core/gyro_model_json.hpp)
   r.finish();
 }
 
@@ -112,34 +70,30 @@ void get_identity_text(ObjectReader& r, const std::string& key, std::string& out
                        std::size_t max) {
   const json* v = r.child(key);
   if (v == nullptr) return;
-  if (!v->is_string()) fail(r.path_of(key), "must be a string, got " + detail::type_name(*v));
-  const auto text = v->get<std::string>();
+  const auto text = core::read_string(*v, r.path_of(key));
   if (text.size() < min || text.size() > max)
-    fail(r.path_of(key),
-         fmt::format("'{}' has {} characters, must have {}..{}", text, text.size(), min, max));
+    r.fail(key, fmt::format("'{}' has {} characters, must have {}..{}", text, text.size(), min, max));
   for (const char ch : text) {
     const auto u = static_cast<unsigned char>(ch);
     if (!std::isalnum(u) && ch != '-' && ch != '.' && ch != '_')
-      fail(r.path_of(key), fmt::format("'{}': only letters, digits and - . _ are allowed", text));
+      r.fail(key, fmt::format("'{}': only letters, digits and - . _ are allowed", text));
   }
   out = text;
 }
 
 void parse_imu(const json& j, const std::string& path, ImuConfig& imu) {
   ObjectReader r(j, path);
-  const bool has_unit = r.has("unit"), has_type = r.has("type");
-  r.get("unit", imu.unit, {"space", "launch-vehicle"});
-  r.get("type", imu.type, {"space4", "lv6"});
+  const bool has_unit = r.get("unit", imu.unit, {"space", "launch-vehicle"});
+  const bool has_type = r.get("type", imu.type, {"space4", "lv6"});
   if (has_unit && has_type && (imu.type == "lv6") != (imu.unit == "launch-vehicle")) {
-    fail(r.path_of("type"),
-         fmt::format("\"{}\" does not match imu.unit \"{}\" (space: space4, launch-vehicle: lv6)", imu.type,
-                     imu.unit));
+    r.fail("type", fmt::format("\"{}\" does not match imu.unit \"{}\" (space: space4, launch-vehicle: lv6)",
+                               imu.type, imu.unit));
   }
   if (!has_unit && has_type) imu.unit = imu.type == "lv6" ? "launch-vehicle" : "space";
   imu.type = imu.launch_vehicle() ? "lv6" : "space4";
   if (imu.launch_vehicle()) imu.rate_hz = 800.0;  // the unit's nominal rate unless rate_hz is given
   r.get("rate_hz", imu.rate_hz, Range{0.0, 10000.0, true});
-  r.get("baud", imu.baud, 1, 100000000);
+  r.get("baud", imu.baud, IntRange{1, 100000000});
   r.get("range_dps", imu.range_dps, Range{0.0, 1000.0, true});
   r.get("noise", imu.noise);
   r.get("errors", imu.errors);
@@ -149,18 +103,17 @@ void parse_imu(const json& j, const std::string& path, ImuConfig& imu) {
   get_identity_text(r, "part_number", imu.part_number, 1, 12);
   get_identity_text(r, "hardware_revision", imu.hardware_revision, 1, 4);
   r.get("bias_turn_on_sigma_dph", imu.bias_turn_on_sigma_dph, Range{0.0, 100.0});
-  if (const json* g = r.child("gyros")) {
+  if (const json* g = r.array("gyros", "an array of 4 gyros")) {
     const std::string gp = r.path_of("gyros");
-    if (!g->is_array()) fail(gp, "must be an array of 4 gyros, got " + detail::type_name(*g));
-    if (g->size() != 4) fail(gp, fmt::format("must have 4 entries (gyros 1..4), got {}", g->size()));
-    for (int i = 0; i < 4; ++i) parse_gyro((*g)[i], fmt::format("{}[{}]", gp, i), i, imu.gyros[i]);
+    if (g->size() != 4) json_fail(gp, fmt::format("must have 4 entries (gyros 1..4), got {}", g->size()));
+    for (int i = 0; i < 4; ++i) parse_gyro((*g)[i], core::index_path(gp, i), i, imu.gyros[i]);
   }
-  if (const json* a = r.child("accels")) {
+  if (const json* a = r.array("accels", "an array of 3 accelerometers")) {
     const std::string ap = r.path_of("accels");
-    if (!a->is_array()) fail(ap, "must be an array of 3 accelerometers, got " + detail::type_name(*a));
-    if (a->size() != 3) fail(ap, fmt::format("must have 3 entries (accelerometers 1..3), got {}", a->size()));
+    if (a->size() != 3)
+      json_fail(ap, fmt::format("must have 3 entries (accelerometers 1..3), got {}", a->size()));
     for (int i = 0; i < 3; ++i)
-      parse_accel((*a)[i], fmt::format("{}[{}]", ap, i), imu.accels[static_cast<std::size_t>(i)]);
+      parse_accel((*a)[i], core::index_path(ap, i), imu.accels[static_cast<std::size_t>(i)]);
   }
   r.get("bit_unit_failure", imu.bit_unit_failure);
   if (const json* n = r.child("line_noise")) {
@@ -169,20 +122,19 @@ void parse_imu(const json& j, const std::string& path, ImuConfig& imu) {
     nr.get("drop_byte_rate", imu.line_noise.drop_byte_rate, Range{0.0, 0.5});
     nr.finish();
   }
-  if (const json* b = r.child("bit_fail_sensors")) {
+  if (const json* b = r.array("bit_fail_sensors", "an array of sensor numbers")) {
     const std::string bp = r.path_of("bit_fail_sensors");
-    if (!b->is_array()) fail(bp, "must be an array of sensor numbers, got " + detail::type_name(*b));
     imu.bit_fail_sensors.clear();
     const int sensors = imu.launch_vehicle() ? 6 : 4;
     for (std::size_t i = 0; i < b->size(); ++i) {
       const json& v = (*b)[i];
-      const std::string ip = fmt::format("{}[{}]", bp, i);
-      if (!v.is_number_integer()) fail(ip, "must be an integer, got " + detail::type_name(v));
+      const std::string ip = core::index_path(bp, i);
+      if (!v.is_number_integer()) json_fail(ip, "must be an integer, got " + json_type_name(v));
       // As int64: get<int>() would truncate 4294967297 to sensor 1.
       const std::int64_t k = v.get<std::int64_t>();
       if (k < 1 || k > sensors)
-        fail(ip, fmt::format("{} is not a sensor of the {} unit (1..{}{})", k, imu.unit, sensors,
-                             sensors == 6 ? ": gyros 1..3, accelerometers 4..6" : ""));
+        json_fail(ip, fmt::format("{} is not a sensor of the {} unit (1..{}{})", k, imu.unit, sensors,
+                                  sensors == 6 ? ": gyros 1..3, accelerometers 4..6" : ""));
       imu.bit_fail_sensors.push_back(static_cast<int>(k));
     }
   }
@@ -220,7 +172,7 @@ void parse_imu(const json& j, const std::string& path, ImuConfig& imu) {
 
 void parse_turntable(const json& j, TurntableConfig& t) {
   ObjectReader r(j, "turntable");
-  r.get("axes", t.axes, 1, 2);
+  r.get("axes", t.axes, IntRange{1, 2});
   r.get("zero_azimuth_deg", t.zero_azimuth_deg, Range{-360.0, 360.0});
   r.get("survey_error_arcsec", t.survey_error_arcsec, Range{0.0, 3600.0});
   r.get("position_noise_arcsec", t.position_noise_arcsec, Range{0.0, 3600.0});
@@ -231,19 +183,13 @@ void parse_turntable(const json& j, TurntableConfig& t) {
   if (const json* l = r.child("level_error_arcsec")) {
     const std::string lp = r.path_of("level_error_arcsec");
     if (!l->is_array() || l->size() != 2)
-      fail(lp, "must be an array of 2 numbers (″ about two horizontal axes)");
-    for (int i = 0; i < 2; ++i) {
-      const json& v = (*l)[i];
-      const std::string ip = fmt::format("{}[{}]", lp, i);
-      if (!v.is_number()) fail(ip, "must be a number, got " + detail::type_name(v));
-      if (std::abs(v.get<double>()) > 3600.0)
-        fail(ip, fmt::format("{} is out of range [-3600, 3600]", v.get<double>()));
-      t.level_error_arcsec[i] = v.get<double>();
-    }
+      json_fail(lp, "must be an array of 2 numbers (″ about two horizontal axes)");
+    for (std::size_t i = 0; i < 2; ++i)
+      t.level_error_arcsec[i] = core::read_number((*l)[i], core::index_path(lp, i), Range{-3600.0, 3600.0});
   }
   r.get("max_rate_dps", t.max_rate_dps, Range{0.0, 2000.0, true});
   r.get("max_acc_dps2", t.max_acc_dps2, Range{0.0, 1e5, true});
-  r.get("port", t.port, 0, 65535);
+  r.get("port", t.port, IntRange{0, 65535});
   r.finish();
 }
 
@@ -254,10 +200,10 @@ void parse_chamber(const json& j, ChamberConfig& c) {
   r.get("ambient_c", c.ambient_c, Range{-100.0, 200.0});
   r.get("min_c", c.min_c, Range{-100.0, 200.0});
   r.get("max_c", c.max_c, Range{-100.0, 200.0});
-  r.get("port", c.port, 0, 65535);
+  r.get("port", c.port, IntRange{0, 65535});
   r.finish();
   if (!(c.min_c < c.max_c))
-    fail("chamber.max_c", fmt::format("{} must be above chamber.min_c ({})", c.max_c, c.min_c));
+    json_fail("chamber.max_c", fmt::format("{} must be above chamber.min_c ({})", c.max_c, c.min_c));
 }
 
 // A unit's entry overrides the keys of the `imu` object as given: objects key by key, and the
@@ -283,15 +229,15 @@ json merge_unit(const json& base, const json& over) {
 constexpr std::size_t kMaxExtraUnits = 31;
 
 void parse_units(const json& j, const json& given_imu, SimConfig& c) {
-  if (!j.is_array()) fail("units", "must be an array of unit objects, got " + detail::type_name(j));
+  if (!j.is_array()) json_fail("units", "must be an array of unit objects, got " + json_type_name(j));
   if (j.size() > kMaxExtraUnits)
-    fail("units", fmt::format("{} units: at most {} besides imu", j.size(), kMaxExtraUnits));
+    json_fail("units", fmt::format("{} units: at most {} besides imu", j.size(), kMaxExtraUnits));
   c.units.clear();
   for (std::size_t i = 0; i < j.size(); ++i) {
     const std::string path = fmt::format("units[{}]", i);
     const json& entry = j[i];
     if (!entry.is_object())
-      fail(path, "must be an object (keys of imu to override), got " + detail::type_name(entry));
+      json_fail(path, "must be an object (keys of imu to override), got " + json_type_name(entry));
     UnitConfig u;
     u.imu = SimConfig::defaults().imu;  // the defaults, then imu's keys, then the entry's
     u.seed = core::channel_seed(c.seed, 1000 + i + 1);
@@ -306,16 +252,16 @@ void parse_units(const json& j, const json& given_imu, SimConfig& c) {
     if (!over.contains("serial")) over["serial"] = fmt::format("SIM-{:04d}", i + 2);
     parse_imu(merge_unit(given_imu, over), path, u.imu);
     if (u.imu.rate_hz != c.imu.rate_hz)
-      fail(path + ".rate_hz",
-           fmt::format("{} Hz differs from imu.rate_hz ({} Hz): the units of a fixture share "
-                       "one clock",
-                       u.imu.rate_hz, c.imu.rate_hz));
+      json_fail(path + ".rate_hz",
+                fmt::format("{} Hz differs from imu.rate_hz ({} Hz): the units of a fixture share "
+                            "one clock",
+                            u.imu.rate_hz, c.imu.rate_hz));
     if (!u.imu.serial.empty()) {
       if (u.imu.serial == c.imu.serial)
-        fail(path + ".serial", fmt::format("duplicate serial '{}' (also imu.serial)", u.imu.serial));
+        json_fail(path + ".serial", fmt::format("duplicate serial '{}' (also imu.serial)", u.imu.serial));
       for (std::size_t k = 0; k < c.units.size(); ++k)
         if (c.units[k].imu.serial == u.imu.serial)
-          fail(path + ".serial", fmt::format("duplicate serial '{}' (also units[{}])", u.imu.serial, k));
+          json_fail(path + ".serial", fmt::format("duplicate serial '{}' (also units[{}])", u.imu.serial, k));
     }
     c.units.push_back(std::move(u));
   }
@@ -365,7 +311,9 @@ SimConfig SimConfig::unit_config(std::size_t k) const {
   return c;
 }
 
-SimConfig parse_sim_config(const json& j) {
+namespace {
+
+SimConfig read_sim_config(const json& j) {
   SimConfig c = SimConfig::defaults();
   ObjectReader r(j, "");
   r.get("seed", c.seed);
@@ -393,11 +341,22 @@ SimConfig parse_sim_config(const json& j) {
   if (const json* ch = r.child("chamber")) parse_chamber(*ch, c.chamber);
   if (const json* ct = r.child("control")) {
     ObjectReader cr(*ct, "control");
-    cr.get("port", c.control.port, 0, 65535);
+    cr.get("port", c.control.port, IntRange{0, 65535});
     cr.finish();
   }
   r.finish();
   return c;
+}
+
+}  // namespace
+
+// The one place the reader's errors become the sim config's (same path, same words).
+SimConfig parse_sim_config(const json& j) {
+  try {
+    return read_sim_config(j);
+  } catch (const core::JsonFieldError& e) {
+    throw SimConfigError(e.path(), e.problem());
+  }
 }
 
 SimConfig load_sim_config_file(const std::string& file) {

@@ -1,6 +1,5 @@
 // to_json() of sim_config.hpp: the resolved config, every key (docs/sim-config.md).
-#include <fmt/format.h>
-
+#include "core/gyro_model_json.hpp"
 #include "sim/sim_config.hpp"
 
 namespace fogrig::sim {
@@ -12,25 +11,9 @@ namespace {
 json imu_json(const ImuConfig& imu) {
   json gyros = json::array();
   for (const GyroConfig& g : imu.gyros) {
-    const core::GyroErrorModel& e = g.error;
-    json coeffs = json::object();
-    for (const auto& t : e.thermal.terms) coeffs[fmt::format("c{}{}", t.p, t.q)] = t.coeff_dph;
-    gyros.push_back({{"bias_dph", e.bias_dph},
-                     {"sf_ppm", e.sf_ppm},
-                     {"asym_ppm", e.asym_ppm},
-                     {"nonlin_ppm", e.nonlin_ppm},
-                     {"arw_deg_rth", e.arw_deg_rth},
-                     {"bias_instability_dph", e.bias_instability_dph},
-                     {"rrw_dph_rth", e.rrw_dph_rth},
-                     {"quant_arcsec", e.quant_arcsec},
-                     {"mag_dph_per_ut", e.mag_dph_per_ut},
-                     {"mag_dir_deg", e.mag_dir_deg},
-                     {"mag_axial_dph_per_ut", e.mag_axial_dph_per_ut},
-                     {"temp_offset_c", g.temp_offset_c},
-                     {"thermal",
-                      {{"preset", e.thermal.preset},
-                       {"reference_temp_c", e.thermal.reference_temp_c},
-                       {"coefficients", coeffs}}}});
+    json gyro = core::to_json(g.error);  // the model's keys (core/gyro_model_json.hpp)
+    gyro["temp_offset_c"] = g.temp_offset_c;
+    gyros.push_back(std::move(gyro));
   }
   json accels = json::array();
   for (const auto& a : imu.accels)
