@@ -3,8 +3,10 @@
 #include <fmt/format.h>
 #include <fmt/ranges.h>
 
+#include <climits>
 #include <cmath>
 
+#include "core/json_reader.hpp"
 #include "sim/virtual_rig.hpp"
 
 namespace fogrig::sim {
@@ -19,14 +21,34 @@ constexpr double kMountMaxRateDps = 0.01;
 
 // --- request fields ------------------------------------------------------------------------
 
+// The one place core's reader errors become ControlError: "<what>: <key>: <problem>", a wrong
+// type showing the value given ("mount: setup: must be a string, got 3").
+ControlError control_error(const std::string& what, const core::JsonFieldError& e) {
+  const std::string problem = e.kind() == core::JsonFieldError::Kind::wrong_type
+                                  ? fmt::format("must be {}, got {}", e.expected(), e.value().dump())
+                                  : e.problem();
+  return ControlError(fmt::format("{}: {}: {}", what, e.path(), problem));
+}
+
+// Runs a reading of the request, its errors as ControlError.
+template <class F>
+auto reading(const std::string& what, F&& read) {
+  try {
+    return read();
+  } catch (const core::JsonFieldError& e) {
+    throw control_error(what, e);
+  }
+}
+
 // The request's keys must be among `allowed` (plus "op").
 void only_keys(const json& r, const std::string& what, std::initializer_list<const char*> allowed) {
-  for (const auto& [k, v] : r.items()) {
-    if (k == "op") continue;
-    bool ok = false;
-    for (const char* a : allowed) ok = ok || k == a;
-    if (!ok) throw ControlError(fmt::format("{}: {}: unknown key", what, k));
-  }
+  reading(what, [&] {
+    core::ObjectReader rd(r, "");
+    rd.skip("op");
+    for (const char* a : allowed) rd.skip(a);
+    rd.finish();
+    return 0;
+  });
 }
 
 const json& need(const json& r, const std::string& what, const char* key) {
@@ -37,35 +59,26 @@ const json& need(const json& r, const std::string& what, const char* key) {
 
 std::string need_string(const json& r, const std::string& what, const char* key) {
   const json& v = need(r, what, key);
-  if (!v.is_string())
-    throw ControlError(fmt::format("{}: {}: must be a string, got {}", what, key, v.dump()));
-  return v.get<std::string>();
+  return reading(what, [&] { return core::read_string(v, key); });
 }
 
 bool need_bool(const json& r, const std::string& what, const char* key) {
   const json& v = need(r, what, key);
-  if (!v.is_boolean())
-    throw ControlError(fmt::format("{}: {}: must be true or false, got {}", what, key, v.dump()));
-  return v.get<bool>();
+  return reading(what, [&] { return core::read_bool(v, key); });
 }
 
 int need_int(const json& r, const std::string& what, const char* key) {
   const json& v = need(r, what, key);
-  if (!v.is_number_integer())
-    throw ControlError(fmt::format("{}: {}: must be an integer, got {}", what, key, v.dump()));
-  return v.get<int>();
+  return reading(what, [&] {
+    return static_cast<int>(core::read_integer(v, key, core::IntRange{INT_MIN, INT_MAX}));
+  });
 }
 
 double number_or(const json& r, const std::string& what, const char* key, double fallback, double lo,
                  double hi) {
   const auto it = r.find(key);
   if (it == r.end()) return fallback;
-  if (!it->is_number())
-    throw ControlError(fmt::format("{}: {}: must be a number, got {}", what, key, it->dump()));
-  const double v = it->get<double>();
-  if (!(v >= lo && v <= hi))
-    throw ControlError(fmt::format("{}: {}: {} is out of range [{}, {}]", what, key, v, lo, hi));
-  return v;
+  return reading(what, [&] { return core::read_number(*it, key, core::Range{lo, hi}); });
 }
 
 enum class Device { imu, turntable, chamber };
