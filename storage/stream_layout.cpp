@@ -3,6 +3,8 @@
 #include <cmath>
 #include <numbers>
 
+#include "core/json_reader.hpp"
+#include "core/unit_type.hpp"
 #include "storage/sample_store.hpp"
 
 namespace fogrig::storage {
@@ -24,32 +26,22 @@ nlohmann::json StreamLayout::to_json() const {
 }
 
 StreamLayout StreamLayout::from_json(const nlohmann::json& j) {
-  if (!j.is_object()) throw std::invalid_argument("stream layout must be a JSON object");
   StreamLayout l;
-  for (const auto& [key, value] : j.items()) {
-    try {
-      if (key == "unit_type")
-        l.unit_type = value.get<std::string>();
-      else if (key == "rate_hz")
-        l.rate_hz = value.get<double>();
-      else if (key == "rate_channels")
-        l.rate_channels = value.get<int>();
-      else if (key == "temp_channels")
-        l.temp_channels = value.get<int>();
-      else if (key == "channel_names")
-        l.channel_names = value.get<std::vector<std::string>>();
-      else if (key == "channel_lsb")
-        l.channel_lsb = value.get<std::vector<double>>();
-      else if (key == "temp_lsb_c")
-        l.temp_lsb_c = value.get<double>();
-      else if (key == "unit_name")
-        l.unit_name = value.get<std::string>();
-      else
-        throw std::invalid_argument(fmt::format("stream layout: unknown key '{}'", key));
-    } catch (const nlohmann::json::exception& e) {
-      throw std::invalid_argument(
-          fmt::format("stream layout: key '{}' has the wrong type: {}", key, e.what()));
-    }
+  try {
+    core::ObjectReader r(j, "");
+    core::UnitType type = core::UnitType::space;
+    if (r.get("unit_type", type, core::kUnitTypeStorageNames)) l.unit_type = core::storage_name(type);
+    r.get("rate_hz", l.rate_hz);
+    r.get("rate_channels", l.rate_channels, core::IntRange{});
+    r.get("temp_channels", l.temp_channels, core::IntRange{});
+    r.get("channel_names", l.channel_names);
+    r.get("channel_lsb", l.channel_lsb);
+    r.get("temp_lsb_c", l.temp_lsb_c);
+    r.get("unit_name", l.unit_name);
+    r.finish();
+  } catch (const core::JsonFieldError& e) {
+    // The one place the reader's errors become ours ("stream layout: rate_hz: must be a number, …").
+    throw std::invalid_argument("stream layout: " + std::string(e.what()));
   }
   l.validate();
   return l;
