@@ -11,6 +11,7 @@
 #include "acceptance/catalog.hpp"
 #include "acceptance/sha256.hpp"
 #include "acceptance/units.hpp"
+#include "core/json_reader.hpp"
 
 namespace fogrig::acceptance {
 
@@ -49,93 +50,75 @@ namespace {
 
 using nlohmann::json;
 
-std::string type_name(const json& v) {
-  if (v.is_null()) return "null";
-  if (v.is_boolean()) return "a boolean";
-  if (v.is_number()) return "a number";
-  if (v.is_string()) return "a string";
-  if (v.is_array()) return "an array";
-  return "an object";
+using core::ObjectReader;
+
+std::string list(const std::vector<std::string>& v) {
+  std::string s;
+  for (const auto& x : v) s += (s.empty() ? "" : ", ") + x;
+  return s;
 }
 
-// A strict reader of one JSON object: every key must be read; finish() rejects the others.
-class Reader {
- public:
-  Reader(const json& j, std::string path) : j_(j), path_(std::move(path)) {
-    if (!j_.is_object()) throw SpecError(where(), "must be an object, got " + type_name(j_));
-  }
-  std::string at(const std::string& key) const { return path_.empty() ? key : path_ + "." + key; }
-  bool has(const std::string& key) {
-    seen_.insert(key);
-    return j_.contains(key);
-  }
-  const json& get(const std::string& key) {
-    if (!has(key)) throw SpecError(at(key), "is required");
-    return j_.at(key);
-  }
-  std::string string(const std::string& key, bool required, const std::string& def = "") {
-    if (!required && !has(key)) return def;
-    const json& v = get(key);
-    if (!v.is_string()) throw SpecError(at(key), "must be a string, got " + type_name(v));
-    return v.get<std::string>();
-  }
-  std::string nonempty(const std::string& key) {
-    std::string s = string(key, true);
-    if (s.empty()) throw SpecError(at(key), "must not be empty");
-    return s;
-  }
-  std::optional<double> number(const std::string& key) {
-    if (!has(key)) return std::nullopt;
-    const json& v = j_.at(key);
-    if (!v.is_number()) throw SpecError(at(key), "must be a number, got " + type_name(v));
-    const double d = v.get<double>();
-    if (!std::isfinite(d)) throw SpecError(at(key), "must be finite");
-    return d;
-  }
-  std::optional<bool> boolean(const std::string& key) {
-    if (!has(key)) return std::nullopt;
-    const json& v = j_.at(key);
-    if (!v.is_boolean()) throw SpecError(at(key), "must be true or false, got " + type_name(v));
-    return v.get<bool>();
-  }
-  std::vector<std::string> strings(const std::string& key) {
-    const json& v = get(key);
-    if (!v.is_array()) throw SpecError(at(key), "must be an array of strings, got " + type_name(v));
-    if (v.empty()) throw SpecError(at(key), "must not be empty");
-    std::vector<std::string> out;
-    for (std::size_t i = 0; i < v.size(); ++i) {
-      const std::string p = at(key) + "[" + std::to_string(i) + "]";
-      if (!v[i].is_string()) throw SpecError(p, "must be a string, got " + type_name(v[i]));
-      if (v[i].get<std::string>().empty()) throw SpecError(p, "must not be empty");
-      if (std::find(out.begin(), out.end(), v[i].get<std::string>()) != out.end())
-        throw SpecError(p, "'" + v[i].get<std::string>() + "' is listed twice");
-      out.push_back(v[i].get<std::string>());
-    }
-    return out;
-  }
-  std::string one_of(const std::string& key, const std::vector<std::string>& allowed,
-                     const std::string& def) {
-    const std::string s = string(key, def.empty(), def);
-    if (std::find(allowed.begin(), allowed.end(), s) == allowed.end())
-      throw SpecError(at(key), "'" + s + "' is not one of " + list(allowed));
-    return s;
-  }
-  void finish() const {
-    for (const auto& [k, v] : j_.items())
-      if (!seen_.count(k)) throw SpecError(at(k), "unknown key");
-  }
-  std::string where() const { return path_.empty() ? "(sheet)" : path_; }
-  static std::string list(const std::vector<std::string>& v) {
-    std::string s;
-    for (const auto& x : v) s += (s.empty() ? "" : ", ") + x;
-    return s;
-  }
+// A string key: required ("is required") or `def` when absent.
+std::string string_key(ObjectReader& r, const std::string& key, bool required, const std::string& def = "") {
+  std::string s = def;
+  if (!r.get(key, s) && required) r.required(key);
+  return s;
+}
 
- private:
-  const json& j_;
-  std::string path_;
-  std::set<std::string> seen_;
-};
+std::string nonempty(ObjectReader& r, const std::string& key) {
+  r.required(key);
+  std::string s;
+  r.get_nonempty(key, s);
+  return s;
+}
+
+std::optional<double> finite(ObjectReader& r, const std::string& key) {
+  const auto d = r.optional<double>(key);
+  if (d && !std::isfinite(*d)) r.fail(key, "must be finite");
+  return d;
+}
+
+// A required, non-empty array of distinct non-empty strings.
+std::vector<std::string> strings(ObjectReader& r, const std::string& key) {
+  r.required(key);
+  std::vector<std::string> v;
+  r.get(key, v);
+  if (v.empty()) r.fail(key, "must not be empty");
+  for (std::size_t i = 0; i < v.size(); ++i) {
+    const std::string p = core::index_path(r.path_of(key), i);
+    if (v[i].empty()) core::json_fail(p, "must not be empty");
+    if (std::find(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(i), v[i]) !=
+        v.begin() + static_cast<std::ptrdiff_t>(i))
+      core::json_fail(p, "'" + v[i] + "' is listed twice");
+  }
+  return v;
+}
+
+// One of the names of `table` (required when def is empty).
+template <class E, std::size_t N>
+E one_of(ObjectReader& r, const std::string& key, const core::EnumName<E> (&table)[N], std::optional<E> def) {
+  if (!def) r.required(key);
+  E v = def.value_or(table[0].value);
+  r.get(key, v, table);
+  return v;
+}
+
+constexpr core::EnumName<RequirementKind> kKinds[] = {
+    {"measurement", RequirementKind::measurement},
+    {"turn_on_repeatability", RequirementKind::turn_on_repeatability}};
+constexpr core::EnumName<DecisionRule> kRules[] = {
+    {"simple", DecisionRule::simple}, {"guarded", DecisionRule::guarded}, {"ilac-g8", DecisionRule::ilac_g8}};
+constexpr core::EnumName<Policy> kPolicies[] = {{"measure_all", Policy::measure_all},
+                                                {"stop_on_first_fail", Policy::stop_on_first_fail}};
+
+// The one place the reader's errors become SpecError: the document is "(sheet)", and a name
+// that is not allowed reads "'x' is not one of a, b".
+SpecError spec_error(const core::JsonFieldError& e) {
+  const std::string path = e.path().empty() ? "(sheet)" : e.path();
+  if (e.kind() == core::JsonFieldError::Kind::not_allowed)
+    return SpecError(path, "'" + e.value().get<std::string>() + "' is not one of " + list(e.allowed()));
+  return SpecError(path, e.problem());
+}
 
 void expand(Requirement& r, const Spec& s, const std::vector<CatalogEntry>& catalog,
             const std::string& path) {
@@ -158,8 +141,7 @@ void expand(Requirement& r, const Spec& s, const std::vector<CatalogEntry>& cata
     it->pipelines.push_back(e.pipeline);
   }
   if (r.targets.empty())
-    throw SpecError(path + ".parameter", "'" + r.parameter + "' names no parameter of " +
-                                             Reader::list(scope) +
+    throw SpecError(path + ".parameter", "'" + r.parameter + "' names no parameter of " + list(scope) +
                                              " (unknown parameter; docs/acceptance.md lists them)");
   // Search order: the sheet's procedure order, not the catalogue's.
   for (auto& t : r.targets)
@@ -170,40 +152,36 @@ void expand(Requirement& r, const Spec& s, const std::vector<CatalogEntry>& cata
 
 Requirement parse_requirement(const json& j, const std::string& path, const Spec& s,
                               const std::vector<CatalogEntry>& catalog) {
-  Reader rd(j, path);
+  ObjectReader rd(j, path);
   Requirement r;
-  r.id = rd.nonempty("id");
+  r.id = nonempty(rd, "id");
   for (char c : r.id)
     if (!(std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '-' || c == '.'))
-      throw SpecError(rd.at("id"), "'" + r.id + "': use letters, digits, '_', '-' and '.' only");
-  r.description = rd.string("description", false);
-  r.kind = rd.one_of("kind", {"measurement", "turn_on_repeatability"}, "measurement") == "measurement"
-               ? RequirementKind::measurement
-               : RequirementKind::turn_on_repeatability;
-  r.parameter = rd.nonempty("parameter");
+      rd.fail("id", "'" + r.id + "': use letters, digits, '_', '-' and '.' only");
+  r.description = string_key(rd, "description", false);
+  r.kind = one_of(rd, "kind", kKinds, std::optional(RequirementKind::measurement));
+  r.parameter = nonempty(rd, "parameter");
   if (rd.has("procedure")) {
-    r.procedure = rd.string("procedure", true);
+    r.procedure = string_key(rd, "procedure", true);
     if (std::find(s.procedures.begin(), s.procedures.end(), *r.procedure) == s.procedures.end())
-      throw SpecError(rd.at("procedure"), "'" + *r.procedure + "' is not one of the sheet's procedures (" +
-                                              Reader::list(s.procedures) + ")");
+      rd.fail("procedure",
+              "'" + *r.procedure + "' is not one of the sheet's procedures (" + list(s.procedures) + ")");
   }
-  r.unit = rd.nonempty("unit");
-  if (!find_unit(r.unit))
-    throw SpecError(rd.at("unit"), "unknown unit '" + r.unit + "' (docs/acceptance.md lists them)");
-  r.min = rd.number("min");
-  r.max = rd.number("max");
-  r.max_abs = rd.number("max_abs");
-  if (!r.min && !r.max && !r.max_abs) throw SpecError(path, "needs a limit: min, max or max_abs");
-  if (r.max_abs && (r.min || r.max)) throw SpecError(rd.at("max_abs"), "cannot be combined with min or max");
-  if (r.max_abs && *r.max_abs < 0) throw SpecError(rd.at("max_abs"), "must be ≥ 0");
-  if (r.min && r.max && *r.min > *r.max) throw SpecError(rd.at("min"), "is greater than max");
-  if (rd.has("min_runs")) {
-    const json& v = j.at("min_runs");
+  r.unit = nonempty(rd, "unit");
+  if (!find_unit(r.unit)) rd.fail("unit", "unknown unit '" + r.unit + "' (docs/acceptance.md lists them)");
+  r.min = finite(rd, "min");
+  r.max = finite(rd, "max");
+  r.max_abs = finite(rd, "max_abs");
+  if (!r.min && !r.max && !r.max_abs) core::json_fail(path, "needs a limit: min, max or max_abs");
+  if (r.max_abs && (r.min || r.max)) rd.fail("max_abs", "cannot be combined with min or max");
+  if (r.max_abs && *r.max_abs < 0) rd.fail("max_abs", "must be ≥ 0");
+  if (r.min && r.max && *r.min > *r.max) rd.fail("min", "is greater than max");
+  if (const json* v = rd.child("min_runs")) {
     if (r.kind != RequirementKind::turn_on_repeatability)
-      throw SpecError(rd.at("min_runs"), "applies to kind turn_on_repeatability only");
-    if (!v.is_number_integer() || v.get<std::int64_t>() < 2 || v.get<std::int64_t>() > 1000)
-      throw SpecError(rd.at("min_runs"), "must be an integer in 2..1000");
-    r.min_runs = v.get<int>();
+      rd.fail("min_runs", "applies to kind turn_on_repeatability only");
+    if (!v->is_number_integer() || v->get<std::int64_t>() < 2 || v->get<std::int64_t>() > 1000)
+      rd.fail("min_runs", "must be an integer in 2..1000");
+    r.min_runs = v->get<int>();
   }
   rd.finish();
   expand(r, s, catalog, path);
@@ -220,49 +198,46 @@ Spec parse_spec(std::string_view text) {
     throw SpecError("(sheet)", std::string("not valid JSON: ") + e.what());
   }
   Spec s;
-  Reader rd(j, "");
-  s.name = rd.nonempty("name");
-  s.version = rd.nonempty("version");
-  s.description = rd.string("description", false);
-  s.part_numbers = rd.strings("part_numbers");
-  s.procedures = rd.strings("procedures");
-  const auto known = catalog_pipelines();
-  for (std::size_t i = 0; i < s.procedures.size(); ++i)
-    if (std::find(known.begin(), known.end(), s.procedures[i]) == known.end())
-      throw SpecError("procedures[" + std::to_string(i) + "]",
-                      "unknown procedure '" + s.procedures[i] + "' (known: " + Reader::list(known) + ")");
-  const std::string rule = rd.one_of("decision_rule", {"simple", "guarded", "ilac-g8"}, "");
-  s.decision_rule = rule == "simple"    ? DecisionRule::simple
-                    : rule == "guarded" ? DecisionRule::guarded
-                                        : DecisionRule::ilac_g8;
-  if (auto k = rd.number("coverage_factor")) {
-    if (!(*k > 0.0 && *k <= 10.0)) throw SpecError("coverage_factor", "must be in (0, 10]");
-    s.coverage_factor = *k;
-  }
-  s.conditional_pass_counts = rd.boolean("conditional_pass_counts").value_or(false);
-  if (s.conditional_pass_counts && s.decision_rule != DecisionRule::ilac_g8)
-    throw SpecError("conditional_pass_counts",
-                    "applies to decision_rule ilac-g8 only (the others are binary)");
-  s.policy = rd.one_of("policy", {"measure_all", "stop_on_first_fail"}, "measure_all") == "measure_all"
-                 ? Policy::measure_all
-                 : Policy::stop_on_first_fail;
-  if (rd.has("gyros")) {
-    const json& g = j.at("gyros");
-    if (!g.is_number_integer() || g.get<std::int64_t>() < 1 || g.get<std::int64_t>() > 4)
-      throw SpecError("gyros", "must be an integer in 1..4");
-    s.gyros = g.get<int>();
-  }
-  const json& reqs = rd.get("requirements");
-  if (!reqs.is_array()) throw SpecError("requirements", "must be an array, got " + type_name(reqs));
-  if (reqs.empty()) throw SpecError("requirements", "must not be empty");
-  rd.finish();
-  const auto catalog = parameter_catalog(s.gyros);
-  std::set<std::string> ids;
-  for (std::size_t i = 0; i < reqs.size(); ++i) {
-    const std::string path = "requirements[" + std::to_string(i) + "]";
-    Requirement r = parse_requirement(reqs[i], path, s, catalog);
-    if (!ids.insert(r.id).second) throw SpecError(path + ".id", "'" + r.id + "' is used twice");
-    s.requirements.push_back(std::move(r));
+  try {
+    ObjectReader rd(j, "");
+    s.name = nonempty(rd, "name");
+    s.version = nonempty(rd, "version");
+    s.description = string_key(rd, "description", false);
+    s.part_numbers = strings(rd, "part_numbers");
+    s.procedures = strings(rd, "procedures");
+    const auto known = catalog_pipelines();
+    for (std::size_t i = 0; i < s.procedures.size(); ++i)
+      if (std::find(known.begin(), known.end(), s.procedures[i]) == known.end())
+        core::json_fail(core::index_path("procedures", i),
+                        "unknown procedure '" + s.procedures[i] + "' (known: " + list(known) + ")");
+    s.decision_rule = one_of(rd, "decision_rule", kRules, std::optional<DecisionRule>());
+    if (auto k = finite(rd, "coverage_factor")) {
+      if (!(*k > 0.0 && *k <= 10.0)) rd.fail("coverage_factor", "must be in (0, 10]");
+      s.coverage_factor = *k;
+    }
+    rd.get("conditional_pass_counts", s.conditional_pass_counts);
+    if (s.conditional_pass_counts && s.decision_rule != DecisionRule::ilac_g8)
+      rd.fail("conditional_pass_counts", "applies to decision_rule ilac-g8 only (the others are binary)");
+    s.policy = one_of(rd, "policy", kPolicies, std::optional(Policy::measure_all));
+    if (const json* g = rd.child("gyros")) {
+      if (!g->is_number_integer() || g->get<std::int64_t>() < 1 || g->get<std::int64_t>() > 4)
+        rd.fail("gyros", "must be an integer in 1..4");
+      s.gyros = g->get<int>();
+    }
+    rd.required("requirements");
+    const json& reqs = *rd.array("requirements");
+    if (reqs.empty()) rd.fail("requirements", "must not be empty");
+    rd.finish();
+    const auto catalog = parameter_catalog(s.gyros);
+    std::set<std::string> ids;
+    for (std::size_t i = 0; i < reqs.size(); ++i) {
+      const std::string path = core::index_path("requirements", i);
+      Requirement r = parse_requirement(reqs[i], path, s, catalog);
+      if (!ids.insert(r.id).second) core::json_fail(path + ".id", "'" + r.id + "' is used twice");
+      s.requirements.push_back(std::move(r));
+    }
+  } catch (const core::JsonFieldError& e) {
+    throw spec_error(e);
   }
   s.sha256 = sha256_hex(text);
   s.text = std::string(text);
