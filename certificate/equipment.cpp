@@ -2,6 +2,8 @@
 
 #include <stdexcept>
 
+#include "core/json_reader.hpp"
+
 namespace fogrig::certificate {
 
 using nlohmann::json;
@@ -10,11 +12,6 @@ namespace {
 
 [[noreturn]] void bad(const std::string& key, const std::string& what) {
   throw std::invalid_argument(key + ": " + what);
-}
-
-std::string string_field(const json& x, const std::string& key) {
-  if (!x.is_string()) bad(key, "must be a string");
-  return x.get<std::string>();
 }
 
 int digits(std::string_view s, std::size_t from, std::size_t n) {
@@ -43,29 +40,22 @@ json Equipment::to_json() const {
   return j;
 }
 
-std::vector<Equipment> equipment_from_json(const json& j, const std::string& key) {
+namespace {
+
+std::vector<Equipment> read_equipment(const json& j, const std::string& key) {
   if (!j.is_array())
     bad(key, "must be an array of {\"kind\", \"model\", \"serial\", \"calibration_due\", \"name\"}");
   std::vector<Equipment> out;
   for (std::size_t i = 0; i < j.size(); ++i) {
-    const std::string ik = key + "[" + std::to_string(i) + "]";
-    if (!j[i].is_object()) bad(ik, "must be an object");
+    const std::string ik = core::index_path(key, i);
+    core::ObjectReader r(j[i], ik);
     Equipment e;
-    for (const auto& [k, x] : j[i].items()) {
-      const std::string fk = ik + "." + k;
-      if (k == "kind")
-        e.kind = string_field(x, fk);
-      else if (k == "model")
-        e.model = string_field(x, fk);
-      else if (k == "serial")
-        e.serial = string_field(x, fk);
-      else if (k == "calibration_due")
-        e.calibration_due = string_field(x, fk);
-      else if (k == "name")
-        e.name = string_field(x, fk);
-      else
-        bad(fk, "unknown key");
-    }
+    r.get("kind", e.kind);
+    r.get("model", e.model);
+    r.get("serial", e.serial);
+    r.get("calibration_due", e.calibration_due);
+    r.get("name", e.name);
+    r.finish();
     if (e.kind.empty()) bad(ik + ".kind", "is required (turntable, chamber, reference, …)");
     if (e.serial.empty()) bad(ik + ".serial", "is required");
     if (e.calibration_due.empty()) bad(ik + ".calibration_due", "is required (YYYY-MM-DD)");
@@ -78,6 +68,19 @@ std::vector<Equipment> equipment_from_json(const json& j, const std::string& key
     out.push_back(std::move(e));
   }
   return out;
+}
+
+}  // namespace
+
+std::vector<Equipment> equipment_from_json(const json& j, const std::string& key) {
+  try {
+    return read_equipment(j, key);
+  } catch (const core::JsonFieldError& e) {
+    // The one place the reader's errors become ours: a wrong type is "must be a string".
+    using Kind = core::JsonFieldError::Kind;
+    const bool type = e.kind() == Kind::wrong_type || e.kind() == Kind::not_object;
+    bad(e.path(), type ? "must be " + e.expected() : e.problem());
+  }
 }
 
 std::vector<Equipment> overdue_equipment(std::span<const Equipment> items, std::string_view date) {
