@@ -8,6 +8,8 @@
 #include <stdexcept>
 #include <tuple>
 
+#include "core/gyro_model_json.hpp"
+#include "core/json_reader.hpp"
 #include "core/units.hpp"
 #include "daq/fog_frame.hpp"
 
@@ -17,24 +19,123 @@ using nlohmann::json;
 
 namespace {
 
-double number(const json& j, const std::string& key, const std::string& path) {
-  if (!j.contains(key)) throw std::invalid_argument("calibration: " + path + key + " is missing");
-  if (!j.at(key).is_number()) throw std::invalid_argument("calibration: " + path + key + " is not a number");
-  return j.at(key).get<double>();
+using core::ObjectReader;
+using core::Range;
+using Kind = core::JsonFieldError::Kind;
+
+// The one place the reader's errors become the calibration's, in its words
+// ("calibration: gyros[1].sf_ppm is missing", "… is not a number").
+std::invalid_argument calibration_error(const core::JsonFieldError& e) {
+  switch (e.kind()) {
+    case Kind::missing:
+      return std::invalid_argument("calibration: " + e.path() + " is missing");
+    case Kind::not_object:
+      if (e.path().empty()) return std::invalid_argument("calibration: not a JSON object");
+      [[fallthrough]];
+    case Kind::wrong_type:
+      return std::invalid_argument("calibration: " + e.path() + " is not " + e.expected());
+    case Kind::invalid:
+      return std::invalid_argument("calibration: " + e.path() + " " + e.problem());
+    default:
+      return std::invalid_argument("calibration: " + std::string(e.what()));
+  }
 }
 
-double number_or(const json& j, const std::string& key, const std::string& path, double fallback) {
-  return j.contains(key) ? number(j, key, path) : fallback;
+double required_number(ObjectReader& r, const std::string& key) {
+  double v = 0.0;
+  r.required(key);
+  r.get(key, v);
+  return v;
 }
 
-std::pair<double, double> range(const json& j, const std::string& key, const std::string& path, double lo,
-                                double hi) {
-  if (!j.contains(key)) return {lo, hi};
-  const json& r = j.at(key);
-  if (!r.is_array() || r.size() != 2 || !r[0].is_number() || !r[1].is_number() ||
-      r[0].get<double>() > r[1].get<double>())
-    throw std::invalid_argument("calibration: " + path + key + " must be [min, max]");
-  return {r[0].get<double>(), r[1].get<double>()};
+// A [min, max] pair; absent: {lo, hi}.
+std::pair<double, double> range(ObjectReader& r, const std::string& key, double lo, double hi) {
+  const json* v = r.child(key);
+  if (v == nullptr) return {lo, hi};
+  if (!v->is_array() || v->size() != 2 || !(*v)[0].is_number() || !(*v)[1].is_number() ||
+      (*v)[0].get<double>() > (*v)[1].get<double>())
+    r.fail(key, "must be [min, max]");
+  return {(*v)[0].get<double>(), (*v)[1].get<double>()};
+}
+
+GyroCalibration read_gyro(const json& g, const std::string& path, std::size_t i) {
+  ObjectReader r(g, path);
+  GyroCalibration gc;
+  gc.name = "g" + std::to_string(i + 1);
+  r.get("name", gc.name);
+  gc.bias_dph = required_number(r, "bias_dph");
+  gc.sf_ppm = required_number(r, "sf_ppm");
+  r.get("asym_ppm", gc.asym_ppm);
+  const json* t = r.child("thermal");
+  if (t != nullptr && !t->is_null()) {
+    ObjectReader tr(*t, r.path_of("thermal"));
+    core::ThermalModel m;
+    m.preset = "custom";
+    m.reference_temp_c = required_number(tr, "reference_temp_c");
+    const json& c = tr.required("coefficients");
+    if (!c.is_object()) tr.fail("coefficients", "must be an object");
+    m.terms = core::read_thermal_coefficients(c, tr.path_of("coefficients"), Range{}, 18);
+    tr.finish();
+    gc.thermal = m;
+  }
+  r.finish();
+  return gc;
+}
+
+Calibration read_calibration(const json& j) {
+  ObjectReader r(j, "");
+  std::string format;
+  r.get("format", format);
+  if (format != "fogrig-calibration") r.fail("format", "must be \"fogrig-calibration\"");
+  if (required_number(r, "version") != 1.0) r.fail("version", "must be 1");
+  Calibration c;
+  r.get("unit_type", c.unit_type);
+  if (const json* run = r.child("run"); run != nullptr && !run->is_null()) {
+    double v = 0.0;
+    r.get("run", v);
+    c.run = static_cast<std::int64_t>(v);
+  }
+  r.get("created_at", c.created_at);
+  r.get("rate_hz", c.rate_hz);
+  const json* gs = r.child("gyros");
+  if (gs == nullptr || !gs->is_array() || gs->empty()) r.fail("gyros", "must be a non-empty array");
+  for (std::size_t i = 0; i < gs->size(); ++i)
+    c.gyros.push_back(read_gyro((*gs)[i], core::index_path("gyros", i), i));
+  const auto n = static_cast<Eigen::Index>(c.gyros.size());
+  const json* axes = r.child("axes");
+  if (axes == nullptr || !axes->is_array() || static_cast<Eigen::Index>(axes->size()) != n)
+    r.fail("axes", "must have one row per gyro");
+  c.axes.resize(n, 3);
+  for (Eigen::Index row = 0; row < n; ++row) {
+    const json& v = (*axes)[static_cast<std::size_t>(row)];
+    const std::string p = core::index_path("axes", static_cast<std::size_t>(row));
+    if (!v.is_array() || v.size() != 3) core::json_fail(p, "must be [x, y, z]");
+    for (int k = 0; k < 3; ++k) {
+      if (!v[static_cast<std::size_t>(k)].is_number()) core::json_fail(p, "has a non-number");
+      c.axes(row, k) = v[static_cast<std::size_t>(k)].get<double>();
+    }
+    if (std::abs(c.axes.row(row).norm() - 1.0) > 1e-3) core::json_fail(p, "is not a unit vector");
+  }
+  if (const json* m = r.child("misalignment_arcsec")) {
+    ObjectReader mr(*m, "misalignment_arcsec");
+    double d[8] = {};
+    const char* names[8] = {"d12", "d13", "d21", "d23", "d31", "d32", "d42", "d43"};
+    for (int k = 0; k < 8; ++k) mr.get(names[k], d[k]);
+    mr.finish();
+    auto a = [](double arcsec) { return units::arcsec_to_rad(arcsec); };
+    c.misalignment =
+        core::Misalignment{a(d[0]), a(d[1]), a(d[2]), a(d[3]), a(d[4]), a(d[5]), a(d[6]), a(d[7])};
+  }
+  if (const json* v = r.child("validity")) {
+    ObjectReader vr(*v, "validity");
+    std::tie(c.validity.temp_min_c, c.validity.temp_max_c) = range(vr, "temp_c", -40.0, 85.0);
+    std::tie(c.validity.grad_min_c_per_min, c.validity.grad_max_c_per_min) =
+        range(vr, "grad_c_per_min", -1.0, 1.0);
+    vr.get("rate_dps", c.validity.max_rate_dps);
+    vr.finish();
+  }
+  r.finish();
+  return c;
 }
 
 Eigen::MatrixXd nominal_axes(std::size_t n) {
@@ -51,12 +152,9 @@ json Calibration::to_json() const {
   json g = json::array();
   for (const auto& c : gyros) {
     json th = nullptr;
-    if (c.thermal) {
-      json co = json::object();
-      for (const auto& t : c.thermal->terms)
-        co["c" + std::to_string(t.p) + std::to_string(t.q)] = t.coeff_dph;
-      th = {{"reference_temp_c", c.thermal->reference_temp_c}, {"coefficients", co}};
-    }
+    if (c.thermal)
+      th = {{"reference_temp_c", c.thermal->reference_temp_c},
+            {"coefficients", core::thermal_coefficients_json(c.thermal->terms)}};
     g.push_back({{"name", c.name},
                  {"bias_dph", c.bias_dph},
                  {"sf_ppm", c.sf_ppm},
@@ -92,90 +190,11 @@ json Calibration::to_json() const {
 }
 
 Calibration Calibration::from_json(const json& j) {
-  if (!j.is_object()) throw std::invalid_argument("calibration: not a JSON object");
-  if (j.value("format", std::string()) != "fogrig-calibration")
-    throw std::invalid_argument("calibration: format must be \"fogrig-calibration\"");
-  if (number(j, "version", "") != 1.0) throw std::invalid_argument("calibration: version must be 1");
-  Calibration c;
-  if (j.contains("unit_type")) {
-    if (!j["unit_type"].is_string()) throw std::invalid_argument("calibration: unit_type is not a string");
-    c.unit_type = j["unit_type"].get<std::string>();
+  try {
+    return read_calibration(j);
+  } catch (const core::JsonFieldError& e) {
+    throw calibration_error(e);
   }
-  if (j.contains("run") && !j["run"].is_null()) c.run = static_cast<std::int64_t>(number(j, "run", ""));
-  if (j.contains("created_at") && j["created_at"].is_string())
-    c.created_at = j["created_at"].get<std::string>();
-  c.rate_hz = number_or(j, "rate_hz", "", 200.0);
-  if (!j.contains("gyros") || !j["gyros"].is_array() || j["gyros"].empty())
-    throw std::invalid_argument("calibration: gyros must be a non-empty array");
-  const json& gs = j["gyros"];
-  for (std::size_t i = 0; i < gs.size(); ++i) {
-    const std::string p = "gyros[" + std::to_string(i) + "].";
-    const json& g = gs[i];
-    if (!g.is_object())
-      throw std::invalid_argument("calibration: " + p.substr(0, p.size() - 1) + " is not an object");
-    GyroCalibration gc;
-    gc.name = g.contains("name") && g["name"].is_string() ? g["name"].get<std::string>()
-                                                          : "g" + std::to_string(i + 1);
-    gc.bias_dph = number(g, "bias_dph", p);
-    gc.sf_ppm = number(g, "sf_ppm", p);
-    gc.asym_ppm = number_or(g, "asym_ppm", p, 0.0);
-    if (g.contains("thermal") && !g["thermal"].is_null()) {
-      const json& t = g["thermal"];
-      const std::string tp = p + "thermal.";
-      if (!t.is_object())
-        throw std::invalid_argument("calibration: " + tp.substr(0, tp.size() - 1) + " is not an object");
-      core::ThermalModel m;
-      m.preset = "custom";
-      m.reference_temp_c = number(t, "reference_temp_c", tp);
-      if (!t.contains("coefficients") || !t["coefficients"].is_object())
-        throw std::invalid_argument("calibration: " + tp + "coefficients must be an object");
-      for (auto it = t["coefficients"].begin(); it != t["coefficients"].end(); ++it) {
-        const std::string& k = it.key();
-        if (k.size() != 3 || k[0] != 'c' || !std::isdigit(static_cast<unsigned char>(k[1])) ||
-            !std::isdigit(static_cast<unsigned char>(k[2])))
-          throw std::invalid_argument("calibration: " + tp + "coefficients." + k + " is not a c<p><q> key");
-        if (!it->is_number())
-          throw std::invalid_argument("calibration: " + tp + "coefficients." + k + " is not a number");
-        m.terms.push_back({k[1] - '0', k[2] - '0', it->get<double>()});
-      }
-      gc.thermal = m;
-    }
-    c.gyros.push_back(gc);
-  }
-  const auto n = static_cast<Eigen::Index>(c.gyros.size());
-  if (!j.contains("axes") || !j["axes"].is_array() || static_cast<Eigen::Index>(j["axes"].size()) != n)
-    throw std::invalid_argument("calibration: axes must have one row per gyro");
-  c.axes.resize(n, 3);
-  for (Eigen::Index r = 0; r < n; ++r) {
-    const json& row = j["axes"][static_cast<std::size_t>(r)];
-    if (!row.is_array() || row.size() != 3)
-      throw std::invalid_argument("calibration: axes[" + std::to_string(r) + "] must be [x, y, z]");
-    for (int k = 0; k < 3; ++k) {
-      if (!row[static_cast<std::size_t>(k)].is_number())
-        throw std::invalid_argument("calibration: axes[" + std::to_string(r) + "] has a non-number");
-      c.axes(r, k) = row[static_cast<std::size_t>(k)].get<double>();
-    }
-    const double norm = c.axes.row(r).norm();
-    if (std::abs(norm - 1.0) > 1e-3)
-      throw std::invalid_argument("calibration: axes[" + std::to_string(r) + "] is not a unit vector");
-  }
-  if (j.contains("misalignment_arcsec") && j["misalignment_arcsec"].is_object()) {
-    const json& m = j["misalignment_arcsec"];
-    auto a = [&](const char* k) {
-      return units::arcsec_to_rad(number_or(m, k, "misalignment_arcsec.", 0.0));
-    };
-    c.misalignment =
-        core::Misalignment{a("d12"), a("d13"), a("d21"), a("d23"), a("d31"), a("d32"), a("d42"), a("d43")};
-  }
-  if (j.contains("validity")) {
-    const json& v = j["validity"];
-    if (!v.is_object()) throw std::invalid_argument("calibration: validity is not an object");
-    std::tie(c.validity.temp_min_c, c.validity.temp_max_c) = range(v, "temp_c", "validity.", -40.0, 85.0);
-    std::tie(c.validity.grad_min_c_per_min, c.validity.grad_max_c_per_min) =
-        range(v, "grad_c_per_min", "validity.", -1.0, 1.0);
-    c.validity.max_rate_dps = number_or(v, "rate_dps", "validity.", 10.0);
-  }
-  return c;
 }
 
 Calibration Calibration::load(const std::string& path) {
