@@ -7,6 +7,7 @@
 #include <map>
 
 #include "web/api_routes.hpp"
+#include "web/body_reader.hpp"
 
 namespace fogrig::web::detail {
 namespace {
@@ -31,45 +32,37 @@ storage::AcceptanceRecord require_acceptance(storage::AcceptanceStore& store, st
 }
 
 AcceptanceSubmission submission(const json& body) {
-  for (const auto& [key, value] : body.items())
-    if (key != "unit_serial" && key != "spec" && key != "spec_sheet" && key != "runs" &&
-        key != "authorised_by")
-      throw BadRequest(fmt::format("unknown body field {}", key), key);
-  if (!body.contains("unit_serial")) throw BadRequest("unit_serial is required", "unit_serial");
-  if (!body["unit_serial"].is_string() || body["unit_serial"].get<std::string>().empty())
-    throw BadRequest("unit_serial must be a non-empty string (the unit's serial number)", "unit_serial");
-  const bool named = body.contains("spec"), inline_sheet = body.contains("spec_sheet");
-  if (named == inline_sheet)
-    throw BadRequest("give either spec (a sheet name of the station) or spec_sheet (the sheet itself)",
-                     "spec");
-  std::string spec;
-  json sheet;
-  if (named) {
-    if (!body["spec"].is_string()) throw BadRequest("spec must be a string (a sheet name)", "spec");
-    spec = body["spec"].get<std::string>();
-  } else {
-    if (!body["spec_sheet"].is_object())
-      throw BadRequest("spec_sheet must be an object (a specification sheet)", "spec_sheet");
-    sheet = body["spec_sheet"];
-  }
-  std::vector<std::int64_t> ids;
-  if (body.contains("runs")) {
-    const json& runs = body["runs"];
-    if (!runs.is_array()) throw BadRequest("runs must be an array of run ids", "runs");
-    for (std::size_t i = 0; i < runs.size(); ++i) {
-      if (!runs[i].is_number_integer() || runs[i].get<std::int64_t>() < 1)
-        throw BadRequest(fmt::format("runs[{}] must be a positive run id", i), "runs");
-      ids.push_back(runs[i].get<std::int64_t>());
+  return read_body(body, [](core::ObjectReader& rd) {
+    rd.only_keys({"unit_serial", "spec", "spec_sheet", "runs", "authorised_by"});
+    AcceptanceSubmission a;
+    const json& serial = rd.required("unit_serial");
+    if (!serial.is_string() || serial.get<std::string>().empty())
+      rd.fail("unit_serial", "must be a non-empty string (the unit's serial number)");
+    a.unit_serial = serial.get<std::string>();
+    const json* spec = rd.child("spec");
+    const json* sheet = rd.child("spec_sheet");
+    if ((spec != nullptr) == (sheet != nullptr))
+      throw BadRequest("give either spec (a sheet name of the station) or spec_sheet (the sheet itself)",
+                       "spec");
+    if (spec != nullptr) {
+      if (!spec->is_string()) rd.fail("spec", "must be a string (a sheet name)");
+      a.spec = spec->get<std::string>();
+    } else {
+      if (!sheet->is_object()) rd.fail("spec_sheet", "must be an object (a specification sheet)");
+      a.spec_sheet = *sheet;
     }
-  }
-  std::string authorised_by;
-  if (body.contains("authorised_by")) {
-    if (!body["authorised_by"].is_string())
-      throw BadRequest("authorised_by must be a string", "authorised_by");
-    authorised_by = body["authorised_by"].get<std::string>();
-  }
-  return {body["unit_serial"].get<std::string>(), std::move(spec), std::move(sheet), std::move(ids),
-          std::move(authorised_by)};
+    if (const json* runs = rd.child("runs")) {
+      if (!runs->is_array()) rd.fail("runs", "must be an array of run ids");
+      for (std::size_t i = 0; i < runs->size(); ++i) {
+        const json& id = (*runs)[i];
+        if (!id.is_number_integer() || id.get<std::int64_t>() < 1)
+          throw BadRequest(fmt::format("runs[{}] must be a positive run id", i), "runs");
+        a.runs.push_back(id.get<std::int64_t>());
+      }
+    }
+    rd.get("authorised_by", a.authorised_by);
+    return a;
+  });
 }
 
 json num_or_null(const json& m, const char* key) { return m.contains(key) ? m[key] : json(nullptr); }

@@ -2,25 +2,50 @@
 #include <fmt/format.h>
 
 #include "web/api_routes.hpp"
+#include "web/body_reader.hpp"
 
 namespace fogrig::web::detail {
-namespace {
 
-void only_body_keys(const nlohmann::json& body, std::initializer_list<std::string_view> allowed) {
-  for (const auto& [key, value] : body.items()) {
-    bool known = false;
-    for (auto a : allowed) known = known || a == key;
-    if (!known) throw BadRequest(fmt::format("unknown body field {}", key), key);
+BadRequest body_error(const core::JsonFieldError& e) {
+  using Kind = core::JsonFieldError::Kind;
+  const std::string& key = e.path();
+  switch (e.kind()) {
+    case Kind::unknown_key:
+      return BadRequest(fmt::format("unknown body field {}", key), key);
+    case Kind::missing:
+      return BadRequest(fmt::format("{} is required", key), key);
+    case Kind::wrong_type:
+    case Kind::not_object:
+      return BadRequest(fmt::format("{} must be {}", key, e.expected()), key);
+    default:
+      return BadRequest(fmt::format("{} {}", key, e.problem()), key);
   }
 }
 
-std::string string_field(const nlohmann::json& body, const std::string& key, bool required) {
-  if (!body.contains(key)) {
-    if (required) throw BadRequest(fmt::format("{} is required", key), key);
-    return {};
-  }
-  if (!body[key].is_string()) throw BadRequest(fmt::format("{} must be a string", key), key);
-  return body[key].get<std::string>();
+namespace {
+
+struct RunRequest {
+  std::string procedure;
+  nlohmann::json params = nlohmann::json::object();
+  std::string operator_name;
+  nlohmann::json units = nlohmann::json::object();  // {"unit_serial"?, "unit_serials"?} as given
+};
+
+RunRequest run_request(const nlohmann::json& body) {
+  return read_body(body, [&](core::ObjectReader& rd) {
+    rd.only_keys({"procedure", "params", "operator", "unit_serial", "unit_serials"});
+    RunRequest q;
+    rd.required("procedure");
+    rd.get("procedure", q.procedure);
+    if (const auto* p = rd.child("params")) {
+      if (!p->is_object()) rd.fail("params", "must be an object");
+      q.params = *p;
+    }
+    rd.get("operator", q.operator_name);
+    for (const char* key : {"unit_serial", "unit_serials"})
+      if (const auto* u = rd.child(key)) q.units[key] = *u;
+    return q;
+  });
 }
 
 }  // namespace
@@ -30,15 +55,7 @@ void add_control_routes(Router& r, const ApiEnv& env) {
   if (hooks.start_run || hooks.start_run_with_units) {
     r.add("POST", "/api/v1/runs", [env](const Request& req, const PathParams&) {
       req.query.only_keys({});
-      const auto body = json_body(req);
-      only_body_keys(body, {"procedure", "params", "operator", "unit_serial", "unit_serials"});
-      const auto procedure = string_field(body, "procedure", true);
-      const auto params = body.value("params", nlohmann::json::object());
-      if (!params.is_object()) throw BadRequest("params must be an object", "params");
-      const auto operator_name = string_field(body, "operator", false);
-      nlohmann::json units = nlohmann::json::object();
-      for (const char* key : {"unit_serial", "unit_serials"})
-        if (body.contains(key)) units[key] = body[key];
+      const auto [procedure, params, operator_name, units] = run_request(json_body(req));
       std::int64_t id = 0;
       if (env.ctx->hooks.start_run_with_units) {
         id = env.ctx->hooks.start_run_with_units(procedure, params, operator_name, units);
@@ -80,9 +97,13 @@ void add_control_routes(Router& r, const ApiEnv& env) {
     r.add("POST", "/api/v1/runs/{id}/prompt", [env](const Request& req, const PathParams& p) {
       req.query.only_keys({});
       const auto id = p.id("id");
-      const auto body = json_body(req);
-      only_body_keys(body, {"answer"});
-      const auto answer = string_field(body, "answer", true);
+      const auto answer = read_body(json_body(req), [](core::ObjectReader& rd) {
+        rd.only_keys({"answer"});
+        rd.required("answer");
+        std::string a;
+        rd.get("answer", a);
+        return a;
+      });
       {
         auto stores = env.stores->lease();
         require_run(stores.runs(), id);
