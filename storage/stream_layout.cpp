@@ -4,7 +4,6 @@
 #include <numbers>
 
 #include "core/json_reader.hpp"
-#include "core/unit_type.hpp"
 #include "storage/sample_store.hpp"
 
 namespace fogrig::storage {
@@ -29,8 +28,7 @@ StreamLayout StreamLayout::from_json(const nlohmann::json& j) {
   StreamLayout l;
   try {
     core::ObjectReader r(j, "");
-    core::UnitType type = core::UnitType::space;
-    if (r.get("unit_type", type, core::kUnitTypeStorageNames)) l.unit_type = core::storage_name(type);
+    r.get("unit_type", l.unit_type, {"space4", "lv6"});
     r.get("rate_hz", l.rate_hz);
     r.get("rate_channels", l.rate_channels, core::IntRange{});
     r.get("temp_channels", l.temp_channels, core::IntRange{});
