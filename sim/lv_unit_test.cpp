@@ -36,16 +36,17 @@ std::string error_of(const json& j) {
 
 TEST(LvUnit, ConfigSelectsTheUnitAndNamesBadKeys) {
   const SimConfig space = parse_sim_config(json::object());
-  EXPECT_EQ(space.imu.unit, "space");
-  EXPECT_EQ(space.imu.type, "space4");
+  EXPECT_EQ(space.imu.unit, daq::UnitType::space);
+  EXPECT_EQ(to_json(space)["imu"]["unit"], "space");
+  EXPECT_EQ(to_json(space)["imu"]["type"], "space4");
   EXPECT_EQ(space.imu.rate_hz, 200.0);
   const SimConfig lv = parse_sim_config({{"imu", {{"unit", "launch-vehicle"}}}});
   EXPECT_TRUE(lv.imu.launch_vehicle());
-  EXPECT_EQ(lv.imu.type, "lv6");
+  EXPECT_EQ(to_json(lv)["imu"]["type"], "lv6");
   EXPECT_EQ(lv.imu.rate_hz, 800.0);  // the unit's nominal rate
   EXPECT_EQ(lv.imu.accels[0].bias_ug, 50.0);
   EXPECT_EQ(parse_sim_config({{"imu", {{"unit", "launch-vehicle"}, {"rate_hz", 400}}}}).imu.rate_hz, 400.0);
-  EXPECT_EQ(parse_sim_config({{"imu", {{"type", "lv6"}}}}).imu.unit, "launch-vehicle");
+  EXPECT_EQ(parse_sim_config({{"imu", {{"type", "lv6"}}}}).imu.unit, daq::UnitType::launch_vehicle);
   // The resolved config parses back to itself.
   EXPECT_EQ(to_json(parse_sim_config(to_json(lv))), to_json(lv));
 

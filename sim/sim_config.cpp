@@ -83,14 +83,14 @@ void get_identity_text(ObjectReader& r, const std::string& key, std::string& out
 
 void parse_imu(const json& j, const std::string& path, ImuConfig& imu) {
   ObjectReader r(j, path);
-  const bool has_unit = r.get("unit", imu.unit, {"space", "launch-vehicle"});
-  const bool has_type = r.get("type", imu.type, {"space4", "lv6"});
-  if (has_unit && has_type && (imu.type == "lv6") != (imu.unit == "launch-vehicle")) {
+  daq::UnitType unit = imu.unit, type = imu.unit;
+  const bool has_unit = r.get("unit", unit, kImuUnitNames);
+  const bool has_type = r.get("type", type, kImuTypeNames);
+  if (has_unit && has_type && unit != type) {
     r.fail("type", fmt::format("\"{}\" does not match imu.unit \"{}\" (space: space4, launch-vehicle: lv6)",
-                               imu.type, imu.unit));
+                               core::name_of(type, kImuTypeNames), core::name_of(unit, kImuUnitNames)));
   }
-  if (!has_unit && has_type) imu.unit = imu.type == "lv6" ? "launch-vehicle" : "space";
-  imu.type = imu.launch_vehicle() ? "lv6" : "space4";
+  imu.unit = has_unit ? unit : type;
   if (imu.launch_vehicle()) imu.rate_hz = 800.0;  // the unit's nominal rate unless rate_hz is given
   r.get("rate_hz", imu.rate_hz, Range{0.0, 10000.0, true});
   r.get("baud", imu.baud, IntRange{1, 100000000});
@@ -133,7 +133,8 @@ void parse_imu(const json& j, const std::string& path, ImuConfig& imu) {
       // As int64: get<int>() would truncate 4294967297 to sensor 1.
       const std::int64_t k = v.get<std::int64_t>();
       if (k < 1 || k > sensors)
-        json_fail(ip, fmt::format("{} is not a sensor of the {} unit (1..{}{})", k, imu.unit, sensors,
+        json_fail(ip, fmt::format("{} is not a sensor of the {} unit (1..{}{})", k,
+                                  core::name_of(imu.unit, kImuUnitNames), sensors,
                                   sensors == 6 ? ": gyros 1..3, accelerometers 4..6" : ""));
       imu.bit_fail_sensors.push_back(static_cast<int>(k));
     }

@@ -20,7 +20,9 @@
 #include <vector>
 
 #include "core/earth.hpp"
+#include "core/enum_names.hpp"
 #include "core/gyro_model.hpp"
+#include "daq/fog_frame.hpp"
 
 namespace fogrig::sim {
 
@@ -34,6 +36,12 @@ class SimConfigError : public std::invalid_argument {
  private:
   std::string path_;
 };
+
+// The names of the unit type in the sim config (contracts: the strings never change).
+inline constexpr core::EnumName<daq::UnitType> kImuUnitNames[] = {
+    {"space", daq::UnitType::space}, {"launch-vehicle", daq::UnitType::launch_vehicle}};
+inline constexpr core::EnumName<daq::UnitType> kImuTypeNames[] = {{"space4", daq::UnitType::space},
+                                                                  {"lv6", daq::UnitType::launch_vehicle}};
 
 struct SiteConfig {
   double lat_deg = 50.0480;  // geodetic latitude, north positive
@@ -77,11 +85,12 @@ struct LineNoiseConfig {
 };
 
 struct ImuConfig {
-  // The unit under test (daq/unit_driver.hpp): "space" (4 FOG, 200 Hz, FE81FF5A) or
-  // "launch-vehicle" (3 FOG + 3 accelerometers, 800 Hz, FE81FF5B). `type` is the same choice in
-  // the storage's names ("space4" | "lv6"); either key selects it, both must agree.
-  std::string unit = "space";
-  std::string type = "space4";
+  // The unit under test (daq/unit_driver.hpp): space (4 FOG, 200 Hz, FE81FF5A) or
+  // launch_vehicle (3 FOG + 3 accelerometers, 800 Hz, FE81FF5B). In JSON the key "unit" names it
+  // (kImuUnitNames: "space" | "launch-vehicle") and "type" is the same choice in the storage's
+  // names (kImuTypeNames: "space4" | "lv6"); either key selects it, both must agree, and
+  // to_json writes both.
+  daq::UnitType unit = daq::UnitType::space;
   double rate_hz = 200.0;   // default 800 for the launch-vehicle unit
   int baud = 921600;        // reported in the endpoints; a pty has no real baud rate
   double range_dps = 10.0;  // full scale; |rate| beyond it sets the over-range status bit
@@ -106,7 +115,7 @@ struct ImuConfig {
   // to bias_dph; 0 = none (the run-to-run bias repeatability of the unit).
   double bias_turn_on_sigma_dph = 0.0;
 
-  bool launch_vehicle() const { return unit == "launch-vehicle"; }
+  bool launch_vehicle() const { return unit == daq::UnitType::launch_vehicle; }
 };
 
 // One more unit mounted on the fixture (sim config `units[i]`, docs/sim-config.md "Several units"):

@@ -20,8 +20,8 @@ json imu_json(const ImuConfig& imu) {
     accels.push_back({{"bias_ug", a.bias_ug}, {"noise_ug_rthz", a.noise_ug_rthz}});
   const MisalignmentConfig& d = imu.misalignment_arcsec;
   return json{
-      {"unit", imu.unit},
-      {"type", imu.type},
+      {"unit", core::name_of(imu.unit, kImuUnitNames)},
+      {"type", core::name_of(imu.unit, kImuTypeNames)},
       {"rate_hz", imu.rate_hz},
       {"baud", imu.baud},
       {"range_dps", imu.range_dps},

@@ -176,7 +176,7 @@ json VirtualRig::endpoints() const {
     units.push_back({{"device", unit(k).device()},
                      {"baud", unit(k).baud()},
                      {"serial", u.serial},
-                     {"type", u.type},
+                     {"type", core::name_of(u.unit, kImuTypeNames)},
                      {"rate_hz", u.rate_hz}});
   }
   return json{{"imu", {{"device", imu_->device()}, {"baud", imu_->baud()}}},

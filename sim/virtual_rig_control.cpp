@@ -296,7 +296,7 @@ json VirtualRig::op_fault(const json& r) {
         for (const auto& v : r.at("sensors")) {
           if (!v.is_number_integer() || v.get<int>() < 1 || v.get<int>() > sensors)
             throw ControlError(fmt::format("{}: sensors: {} is not a sensor of the {} unit (1..{})", what,
-                                           v.dump(), uc.imu.unit, sensors));
+                                           v.dump(), core::name_of(uc.imu.unit, kImuUnitNames), sensors));
           failed = static_cast<std::uint16_t>(failed | (1u << (v.get<int>() - 1)));
           list.push_back(v);
         }
