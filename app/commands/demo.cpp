@@ -293,7 +293,9 @@ int run_demo(const DemoOptions& o) {
       unit.name = serial.empty() ? fmt::format("u{}", k + 1) : serial;
       unit.device = u["device"].get<std::string>();
       unit.baud = u.value("baud", 921600u);
-      unit.type = u.value("type", std::string("auto"));
+      const std::string type = u.value("type", std::string());  // the sim's storage name
+      if (type == "space4") unit.type = daq::UnitType::space;
+      if (type == "lv6") unit.type = daq::UnitType::launch_vehicle;
       unit.rate_hz = u.value("rate_hz", 0.0);
       d.units.push_back(unit);
     }

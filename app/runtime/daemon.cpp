@@ -40,10 +40,15 @@ namespace {
 // The stored layout of a unit: its declared type's (for auto, the space unit's until the first
 // frame tells), at its rate (0: the type's nominal rate), named by the unit.
 storage::StreamLayout unit_layout(const UnitOptions& u) {
-  const daq::UnitType type = u.type == "lv6" ? daq::UnitType::launch_vehicle : daq::UnitType::space;
+  const daq::UnitType type = u.type.value_or(daq::UnitType::space);
   auto l = storage::StreamLayout::from_json(daq::stream_layout_json(type, u.rate_hz));
   l.unit_name = u.name;
   return l;
+}
+
+// A unit's configured type as in the config: "space4" | "lv6" | "auto".
+const char* type_name(const UnitOptions& u) {
+  return u.type ? daq::unit_driver(*u.type).storage_type : "auto";
 }
 
 // The unit's last built-in-test reply (docs/protocols/imu.md), for GET /api/v1/rig and events.
@@ -505,7 +510,7 @@ struct Daemon::Impl {
     const auto seen = u.recorder->unit_seen();
     j["name"] = u.opt.name;
     j["configured"] = true;
-    j["type"] = u.opt.type;
+    j["type"] = type_name(u.opt);
     j["unit_type"] = layout.unit_type;  // the stream layout it records (auto: the type on the line)
     j["unit_seen"] = seen ? json(daq::unit_driver(*seen).storage_type) : json(nullptr);
     j["rate_hz"] = layout.rate_hz;
@@ -550,7 +555,7 @@ void Daemon::start() {
     Impl::Unit* up = u.get();
     u->recorder = std::make_unique<procedures::StreamRecorder>(
         *d.writer, unit_layout(uo), [up] { return link_stats_json(up->link->stats()); });
-    if (uo.type == "auto") u->recorder->follow_unit_type(uo.rate_hz);
+    if (!uo.type) u->recorder->follow_unit_type(uo.rate_hz);
     // rate 0: the acquisition takes the nominal rate of the frame's type
     u->acquisition = std::make_unique<daq::Acquisition>(*u->recorder, daq::AcquisitionOptions{uo.rate_hz});
     daq::SerialLinkOptions lo;
@@ -558,8 +563,7 @@ void Daemon::start() {
     lo.baud = uo.baud;
     lo.reconnect_timeout =
         std::chrono::milliseconds(0);  // the daemon keeps trying; runs fail by their own timeout
-    if (uo.type == "space4") lo.decoder.unit = daq::UnitType::space;  // another type on the line: no_sync
-    if (uo.type == "lv6") lo.decoder.unit = daq::UnitType::launch_vehicle;
+    lo.decoder.unit = uo.type;         // a declared type: another type on the line is no_sync; auto: any
     u->link = daq::SerialLink::create(
         d.io, lo, [acq = up->acquisition.get()](const daq::FogFrame& f) { acq->on_frame(f); },
         [this, up](const daq::LinkEvent& ev) { impl_->on_link_event(*up, ev); });
@@ -582,8 +586,7 @@ void Daemon::start() {
     u->link->start();  // throws LinkError naming the device
     // =DR first when the rate is known (a declared type or an explicit rate); an auto unit at its
     // nominal rate gets it once its first frame tells the type.
-    if (u->opt.type != "auto" || u->opt.rate_hz > 0)
-      u->link->set_data_rate(static_cast<int>(u->recorder->rate_hz()));
+    if (u->opt.type || u->opt.rate_hz > 0) u->link->set_data_rate(static_cast<int>(u->recorder->rate_hz()));
     u->link->set_streaming(true);
   }
   for (int i = 0; i < std::max(1, d.opt.io_threads); ++i)
@@ -591,7 +594,7 @@ void Daemon::start() {
   // The type of every unit: its first frame (auto), waited for at most detect_timeout together.
   const auto detect_until = std::chrono::steady_clock::now() + std::chrono::milliseconds(3000);
   for (auto& u : d.units) {
-    if (u->opt.type != "auto") continue;
+    if (u->opt.type) continue;
     while (!u->recorder->unit_seen() && std::chrono::steady_clock::now() < detect_until)
       std::this_thread::sleep_for(std::chrono::milliseconds(5));
     if (const auto seen = u->recorder->unit_seen()) {
@@ -630,7 +633,7 @@ void Daemon::start() {
       us.push_back({{"name", u->opt.name},
                     {"device", u->opt.device},
                     {"baud", u->opt.baud},
-                    {"type", u->opt.type},
+                    {"type", type_name(u->opt)},
                     {"unit_type", u->recorder->layout().unit_type},
                     {"rate_hz", u->recorder->rate_hz()}});
     eo.rig_config["units"] = std::move(us);

@@ -23,6 +23,7 @@
 #include <vector>
 
 #include "certificate/equipment.hpp"
+#include "daq/fog_frame.hpp"
 #include "procedures/engine.hpp"
 #include "rig/chamber_watlow.hpp"
 #include "rig/turntable_acutrol.hpp"
@@ -36,8 +37,10 @@ struct UnitOptions {
   std::string name = "imu";  // [A-Za-z0-9_.-]+, unique: stream unit_name, metrics label, plan params.unit
   std::string device;
   unsigned baud = 921600;
-  std::string type = "auto";  // space4 | lv6 | auto (the type the first frame carries)
-  double rate_hz = 0.0;       // sent as =DR; 0 = the type's nominal rate (200 space, 800 lv6)
+  // The declared type (config "type": "space4" | "lv6"), or nullopt for "auto": the type the
+  // first frame carries.
+  std::optional<daq::UnitType> type;
+  double rate_hz = 0.0;  // sent as =DR; 0 = the type's nominal rate (200 space, 800 lv6)
 };
 
 struct DaemonOptions {

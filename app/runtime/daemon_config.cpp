@@ -144,6 +144,10 @@ web::AuthOptions auth_options(const json& v) {
   return o;
 }
 
+// A unit's "type": a declared type, or "auto" (nullopt: the type the first frame carries).
+constexpr core::EnumName<std::optional<daq::UnitType>> kUnitTypes[] = {
+    {"space4", daq::UnitType::space}, {"lv6", daq::UnitType::launch_vehicle}, {"auto", std::nullopt}};
+
 std::vector<UnitOptions> units_options(const json& v) {
   if (!v.is_array() || v.empty())
     core::json_fail("units",
@@ -157,8 +161,10 @@ std::vector<UnitOptions> units_options(const json& v) {
     if (!valid_name(u.name)) r.fail("name", "must be 1..64 of A-Z a-z 0-9 _ - . (got '" + u.name + "')");
     if (!r.get_nonempty("device", u.device)) core::json_fail(uk + ".device", "is required");
     if (const auto b = baud_key(r, "baud")) u.baud = *b;
-    if (r.get("type", u.type) && u.type != "space4" && u.type != "lv6" && u.type != "auto")
-      r.fail("type", "must be space4, lv6 or auto (got '" + u.type + "')");
+    std::string type;
+    if (r.get("type", type) && !core::value_of(type, kUnitTypes))
+      r.fail("type", "must be space4, lv6 or auto (got '" + type + "')");
+    if (!type.empty()) u.type = *core::value_of(type, kUnitTypes);
     if (const auto rate = number_key(
             r, "rate_hz", [](double x) { return x > 0 && x <= 10000; }, "must be > 0 and ≤ 10000"))
       u.rate_hz = *rate;
@@ -265,7 +271,7 @@ std::vector<UnitOptions> DaemonOptions::unit_list() const {
   u.name = "imu";
   u.device = imu_device;
   u.baud = imu_baud;
-  u.type = "auto";
+  u.type = std::nullopt;  // auto
   u.rate_hz = imu_rate_hz;
   return {u};
 }
