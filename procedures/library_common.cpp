@@ -69,7 +69,7 @@ void Builder::table_position(double position_deg, double rate_dps, int axis) {
   s.type = StepType::turntable;
   s.title = "Table axis " + std::to_string(axis) + " to " + json(position_deg).dump() + "°";
   s.table.axis = axis;
-  s.table.mode = "position";
+  s.table.mode = MotionMode::position;
   s.table.position_deg = position_deg;
   s.table.rate_dps = rate_dps;
   s.table.wait_settled = true;
@@ -85,7 +85,7 @@ void Builder::table_rate(double rate_dps, int axis) {
   s.type = StepType::turntable;
   s.title = "Table axis " + std::to_string(axis) + " at " + json(rate_dps).dump() + " °/s";
   s.table.axis = axis;
-  s.table.mode = "rate";
+  s.table.mode = MotionMode::rate;
   s.table.rate_dps = rate_dps;
   s.table.wait_settled = true;
   s.expected_s = 1.0;
@@ -99,7 +99,7 @@ void Builder::table_stop(int axis) {
   s.type = StepType::turntable;
   s.title = "Stop table axis " + std::to_string(axis);
   s.table.axis = axis;
-  s.table.mode = "stop";
+  s.table.mode = MotionMode::stop;
   s.table.wait_settled = true;
   s.expected_s = 1.0;
   add(std::move(s));
@@ -169,7 +169,7 @@ void Builder::chamber_set(double c, double expected_s) {
   Step s;
   s.type = StepType::chamber;
   s.title = "Chamber set point " + json(c).dump() + " °C";
-  s.chamber.action = "set_point";
+  s.chamber.action = ChamberAction::set_point;
   s.chamber.set_point_c = c;
   s.expected_s = expected_s;
   add(std::move(s));
@@ -180,7 +180,7 @@ void Builder::chamber_ramp(double target_c, double rate_c_per_min, double expect
   Step s;
   s.type = StepType::chamber;
   s.title = "Chamber ramp to " + json(target_c).dump() + " °C at " + json(rate_c_per_min).dump() + " °C/min";
-  s.chamber.action = "ramp";
+  s.chamber.action = ChamberAction::ramp;
   s.chamber.target_c = target_c;
   s.chamber.rate_c_per_min = rate_c_per_min;
   s.expected_s = expected_s;
@@ -192,7 +192,7 @@ void Builder::chamber_profile(std::vector<ChamberPhase> phases, const std::strin
   Step s;
   s.type = StepType::chamber;
   s.title = title;
-  s.chamber.action = "profile";
+  s.chamber.action = ChamberAction::profile;
   s.chamber.phases = std::move(phases);
   add(std::move(s));
   used_chamber_ = true;
@@ -205,12 +205,12 @@ void Builder::wait_temp(double target_c, double band_c, double stable_s, double 
   char buf[96];
   std::snprintf(buf, sizeof buf, "Wait for the IMU at %.2f ± %.2f °C", target_c, band_c);
   s.title = title.empty() ? std::string(buf) : title;
-  s.chamber.action = "wait_temp";
+  s.chamber.action = ChamberAction::wait_temp;
   s.chamber.target_c = target_c;
   s.chamber.band_c = band_c;
   s.chamber.stable_s = stable_s;
   s.chamber.timeout_s = timeout_s;
-  s.chamber.source = "imu";
+  s.chamber.source = TempSource::imu;
   s.expected_s = expected_s;
   add(std::move(s));
   used_chamber_ = true;
@@ -221,11 +221,11 @@ void Builder::wait_cross(double target_c, bool up, double timeout_s, double expe
   Step s;
   s.type = StepType::chamber;
   s.title = title;
-  s.chamber.action = "wait_temp";
+  s.chamber.action = ChamberAction::wait_temp;
   s.chamber.target_c = target_c;
-  s.chamber.cross = up ? "up" : "down";
+  s.chamber.cross = up ? Crossing::up : Crossing::down;
   s.chamber.timeout_s = timeout_s;
-  s.chamber.source = "imu";
+  s.chamber.source = TempSource::imu;
   s.expected_s = expected_s;
   add(std::move(s));
   used_chamber_ = true;
@@ -241,7 +241,7 @@ void Builder::cleanup() {
     Step t;
     t.type = StepType::chamber;
     t.title = "Chamber profile off";
-    t.chamber.action = "terminate";
+    t.chamber.action = ChamberAction::terminate;
     add(std::move(t));
     chamber_set(rig_.ambient_c);
   }

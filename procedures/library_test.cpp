@@ -32,6 +32,33 @@ RigInfo rig_info() {
   return r;
 }
 
+// The plan JSON is a contract (stored with every run, served by the API): every built-in
+// procedure's plan comes back from its own JSON byte for byte, with the steps' modes,
+// actions, sources and crossings written as the strings they were before they became enums.
+TEST(Library, EveryPlanRoundTripsByteIdentical) {
+  const auto& cat = Catalog::builtin();
+  std::set<std::string> modes, actions, sources, crosses;
+  for (const ProcedureSpec* spec : cat.all()) {
+    const Plan p = cat.expand(spec->name, json::object(), rig_info());
+    const std::string text = p.to_json().dump();
+    const Plan again = Plan::from_json(json::parse(text));
+    EXPECT_EQ(again.to_json().dump(), text) << spec->name;
+    const json written = json::parse(text);
+    for (const auto& s : written["steps"]) {
+      if (s.contains("mode")) modes.insert(s["mode"].get<std::string>());
+      if (s.contains("action") && s["action"].is_string()) actions.insert(s["action"].get<std::string>());
+      if (s.contains("source")) sources.insert(s["source"].get<std::string>());
+      if (s.contains("cross")) crosses.insert(s["cross"].get<std::string>());
+    }
+  }
+  // The library uses most of them (plan_test.cpp checks every value of every enum).
+  EXPECT_EQ(modes, (std::set<std::string>{"position", "rate", "stop"}));
+  EXPECT_TRUE(actions.count("set_point") && actions.count("wait_temp") && actions.count("terminate") &&
+              actions.count("profile"));
+  EXPECT_EQ(sources, (std::set<std::string>{"imu"}));
+  EXPECT_EQ(crosses, (std::set<std::string>{"up", "down"}));
+}
+
 std::vector<const Step*> acquisitions(const Plan& p) {
   std::vector<const Step*> v;
   for (const auto& s : p.steps)

@@ -8,33 +8,61 @@ namespace fogrig::procedures {
 
 using nlohmann::json;
 
-std::string to_string(StepGroup g) {
-  switch (g) {
-    case StepGroup::setup:
-      return "setup";
-    case StepGroup::main:
-      return "main";
-    case StepGroup::cleanup:
-      return "cleanup";
-  }
-  return "main";
+namespace {
+
+// One table per enum: the plan's strings (a contract: stored plans, the API) and the values.
+template <typename E>
+struct Name {
+  E value;
+  std::string_view name;
+};
+
+constexpr Name<StepGroup> kGroups[] = {
+    {StepGroup::setup, "setup"}, {StepGroup::main, "main"}, {StepGroup::cleanup, "cleanup"}};
+constexpr Name<StepType> kTypes[] = {{StepType::acquire, "acquire"},
+                                     {StepType::wait, "wait"},
+                                     {StepType::prompt, "prompt"},
+                                     {StepType::turntable, "turntable"},
+                                     {StepType::chamber, "chamber"}};
+constexpr Name<MotionMode> kModes[] = {
+    {MotionMode::position, "position"}, {MotionMode::rate, "rate"}, {MotionMode::stop, "stop"}};
+constexpr Name<ChamberAction> kActions[] = {{ChamberAction::set_point, "set_point"},
+                                            {ChamberAction::ramp, "ramp"},
+                                            {ChamberAction::wait_temp, "wait_temp"},
+                                            {ChamberAction::terminate, "terminate"},
+                                            {ChamberAction::profile, "profile"}};
+constexpr Name<TempSource> kSources[] = {{TempSource::imu, "imu"}, {TempSource::air, "air"}};
+constexpr Name<Crossing> kCrossings[] = {
+    {Crossing::none, ""}, {Crossing::up, "up"}, {Crossing::down, "down"}};
+
+template <typename E, std::size_t N>
+std::string name_of(const Name<E> (&table)[N], E v) {
+  for (const auto& n : table)
+    if (n.value == v) return std::string(n.name);
+  return std::string(table[0].name);  // unreachable for a value of the enum
 }
 
-std::string to_string(StepType t) {
-  switch (t) {
-    case StepType::acquire:
-      return "acquire";
-    case StepType::wait:
-      return "wait";
-    case StepType::prompt:
-      return "prompt";
-    case StepType::turntable:
-      return "turntable";
-    case StepType::chamber:
-      return "chamber";
-  }
-  return "acquire";
+template <typename E, std::size_t N>
+std::optional<E> value_of(const Name<E> (&table)[N], std::string_view s) {
+  for (const auto& n : table)
+    if (n.name == s) return n.value;
+  return std::nullopt;
 }
+
+}  // namespace
+
+std::string to_string(StepGroup g) { return name_of(kGroups, g); }
+std::string to_string(StepType t) { return name_of(kTypes, t); }
+std::string to_string(MotionMode m) { return name_of(kModes, m); }
+std::string to_string(ChamberAction a) { return name_of(kActions, a); }
+std::string to_string(TempSource s) { return name_of(kSources, s); }
+std::string to_string(Crossing c) { return name_of(kCrossings, c); }
+std::optional<StepGroup> parse_step_group(std::string_view s) { return value_of(kGroups, s); }
+std::optional<StepType> parse_step_type(std::string_view s) { return value_of(kTypes, s); }
+std::optional<MotionMode> parse_motion_mode(std::string_view s) { return value_of(kModes, s); }
+std::optional<ChamberAction> parse_chamber_action(std::string_view s) { return value_of(kActions, s); }
+std::optional<TempSource> parse_temp_source(std::string_view s) { return value_of(kSources, s); }
+std::optional<Crossing> parse_crossing(std::string_view s) { return value_of(kCrossings, s); }
 
 namespace {
 void put(json& j, const char* key, const std::optional<double>& v) {
@@ -51,11 +79,11 @@ json TableMotion::to_json() const {
 }
 
 json ChamberCommand::to_json() const {
-  json j{{"action", action}};
+  json j{{"action", to_string(action)}};
   put(j, "set_point_c", set_point_c);
   put(j, "target_c", target_c);
   put(j, "rate_c_per_min", rate_c_per_min);
-  if (action == "profile") {
+  if (action == ChamberAction::profile) {
     json ph = json::array();
     for (const auto& p : phases) {
       json x{{"set_point_c", p.set_point_c}, {"duration_s", p.duration_s}};
@@ -65,11 +93,11 @@ json ChamberCommand::to_json() const {
     }
     j["phases"] = std::move(ph);
   }
-  if (action == "wait_temp") {
-    if (!cross.empty()) j["cross"] = cross;
+  if (action == ChamberAction::wait_temp) {
+    if (cross != Crossing::none) j["cross"] = to_string(cross);
     j["band_c"] = band_c;
     j["stable_s"] = stable_s;
-    j["source"] = source;
+    j["source"] = to_string(source);
     j["timeout_s"] = timeout_s;
   }
   return j;
@@ -98,7 +126,7 @@ json Step::to_json() const {
       break;
     case StepType::turntable: {
       j["axis"] = table.axis;
-      j["mode"] = table.mode;
+      j["mode"] = to_string(table.mode);
       put(j, "position_deg", table.position_deg);
       put(j, "rate_dps", table.rate_dps);
       j["wait_settled"] = table.wait_settled;
@@ -126,7 +154,7 @@ double Step::planned_duration_s(double rate_hz) const {
     case StepType::wait:
       return duration_s;
     case StepType::chamber:
-      if (chamber.action == "profile") {
+      if (chamber.action == ChamberAction::profile) {
         double t = 0;
         for (const auto& p : chamber.phases) t += p.duration_s;
         return std::max(t, expected_s);
@@ -219,195 +247,222 @@ class Reader {
   std::string where_;
 };
 
-Step parse_step(const json& j, const std::string& where) {
-  Reader r(j, where);
-  Step s;
-  s.id = r.str("id");
-  const std::string group = r.str("group", "main");
-  if (group == "setup")
-    s.group = StepGroup::setup;
-  else if (group == "main")
-    s.group = StepGroup::main;
-  else if (group == "cleanup")
-    s.group = StepGroup::cleanup;
-  else
-    throw PlanError(r.path("group"), "must be setup, main or cleanup (got '" + group + "')");
-  const std::string type = r.str("type");
-  s.title = r.str("title", "");
-  if (type == "acquire") {
-    // No expected_s (docs/procedures.md: turntable and chamber steps only): an acquire step's
-    // duration is its samples and motion, and to_json() never wrote an estimate back (a plan
-    // that had one changed its duration in the round trip).
-    r.only({"id", "group", "type", "title", "samples", "duration_s", "label", "kind", "conditions", "motion",
-            "measure", "from_crossing"});
-    s.from_crossing = r.boolean("from_crossing", false);
-    s.type = StepType::acquire;
-    s.label = r.str("label");
-    s.kind = r.str("kind", "static");
-    if (r.has("conditions")) {
-      if (!r.at("conditions").is_object()) throw PlanError(r.path("conditions"), "must be an object");
-      s.conditions = r.at("conditions");
+void parse_acquire(const Reader& r, Step& s) {
+  // No expected_s (docs/procedures.md: turntable and chamber steps only): an acquire step's
+  // duration is its samples and motion, and to_json() never wrote an estimate back (a plan
+  // that had one changed its duration in the round trip).
+  r.only({"id", "group", "type", "title", "samples", "duration_s", "label", "kind", "conditions", "motion",
+          "measure", "from_crossing"});
+  s.from_crossing = r.boolean("from_crossing", false);
+  s.type = StepType::acquire;
+  s.label = r.str("label");
+  s.kind = r.str("kind", "static");
+  if (r.has("conditions")) {
+    if (!r.at("conditions").is_object()) throw PlanError(r.path("conditions"), "must be an object");
+    s.conditions = r.at("conditions");
+  }
+  if (r.has("motion")) {
+    Reader m(r.at("motion"), r.path("motion"));
+    m.only({"axis", "position_deg", "move_by_deg", "rate_dps"});
+    TableMotion t;
+    t.axis = m.axis("axis");
+    t.position_deg = m.opt_num("position_deg");
+    t.move_by_deg = m.opt_num("move_by_deg");
+    t.rate_dps = m.opt_num("rate_dps");
+    if (t.position_deg.has_value() == t.move_by_deg.has_value())
+      throw PlanError(m.path("move_by_deg"), "a motion needs exactly one of move_by_deg and position_deg");
+    if (t.position_deg && std::abs(*t.position_deg) > 360)
+      throw PlanError(m.path("position_deg"), "must be within ±360°");
+    if (t.move_by_deg && (*t.move_by_deg == 0 || std::abs(*t.move_by_deg) > 720))
+      throw PlanError(m.path("move_by_deg"), "must be non-zero and within ±720°");
+    if (!t.rate_dps || !(*t.rate_dps > 0))
+      throw PlanError(m.path("rate_dps"), "the move rate must be > 0 °/s");
+    s.motion = t;
+  }
+  if (r.has("measure")) {
+    const json& m = r.at("measure");
+    if (!m.is_array())
+      throw PlanError(r.path("measure"), "must be an array of azimuth_deg, turn_deg, rate_dps");
+    for (const auto& x : m) {
+      const std::string name = x.is_string() ? x.get<std::string>() : "";
+      if (name != "azimuth_deg" && name != "turn_deg" && name != "rate_dps")
+        throw PlanError(r.path("measure"),
+                        "unknown measured condition " + x.dump() + " (azimuth_deg, turn_deg, rate_dps)");
+      if (name == "turn_deg" && !s.motion) throw PlanError(r.path("measure"), "turn_deg needs a motion");
+      s.measure.push_back(name);
     }
-    if (r.has("motion")) {
-      Reader m(r.at("motion"), r.path("motion"));
-      m.only({"axis", "position_deg", "move_by_deg", "rate_dps"});
-      TableMotion t;
-      t.axis = m.axis("axis");
-      t.position_deg = m.opt_num("position_deg");
-      t.move_by_deg = m.opt_num("move_by_deg");
-      t.rate_dps = m.opt_num("rate_dps");
-      if (t.position_deg.has_value() == t.move_by_deg.has_value())
-        throw PlanError(m.path("move_by_deg"), "a motion needs exactly one of move_by_deg and position_deg");
-      if (t.position_deg && std::abs(*t.position_deg) > 360)
-        throw PlanError(m.path("position_deg"), "must be within ±360°");
-      if (t.move_by_deg && (*t.move_by_deg == 0 || std::abs(*t.move_by_deg) > 720))
-        throw PlanError(m.path("move_by_deg"), "must be non-zero and within ±720°");
-      if (!t.rate_dps || !(*t.rate_dps > 0))
-        throw PlanError(m.path("rate_dps"), "the move rate must be > 0 °/s");
-      s.motion = t;
-    }
-    if (r.has("measure")) {
-      const json& m = r.at("measure");
-      if (!m.is_array())
-        throw PlanError(r.path("measure"), "must be an array of azimuth_deg, turn_deg, rate_dps");
-      for (const auto& x : m) {
-        const std::string name = x.is_string() ? x.get<std::string>() : "";
-        if (name != "azimuth_deg" && name != "turn_deg" && name != "rate_dps")
-          throw PlanError(r.path("measure"),
-                          "unknown measured condition " + x.dump() + " (azimuth_deg, turn_deg, rate_dps)");
-        if (name == "turn_deg" && !s.motion) throw PlanError(r.path("measure"), "turn_deg needs a motion");
-        s.measure.push_back(name);
-      }
-    }
-    if (r.has("samples")) {
-      const json& v = r.at("samples");
-      const std::int64_t min = s.motion ? 0 : 1;
-      if (!v.is_number_integer() || v.get<std::int64_t>() < min)
-        throw PlanError(r.path("samples"), s.motion ? "must be an integer ≥ 0" : "must be an integer ≥ 1");
-      s.samples = v.get<std::int64_t>();
-    } else if (r.has("duration_s")) {
-      s.duration_s = r.num("duration_s");
-      if (!(s.duration_s > 0)) throw PlanError(r.path("duration_s"), "must be > 0 s");
-    } else if (!s.motion) {
-      throw PlanError(r.path("samples"), "an acquire step needs samples or duration_s");
-    }
-  } else if (type == "wait") {
-    r.only({"id", "group", "type", "title", "duration_s"});
-    s.type = StepType::wait;
+  }
+  if (r.has("samples")) {
+    const json& v = r.at("samples");
+    const std::int64_t min = s.motion ? 0 : 1;
+    if (!v.is_number_integer() || v.get<std::int64_t>() < min)
+      throw PlanError(r.path("samples"), s.motion ? "must be an integer ≥ 0" : "must be an integer ≥ 1");
+    s.samples = v.get<std::int64_t>();
+  } else if (r.has("duration_s")) {
     s.duration_s = r.num("duration_s");
-    if (!(s.duration_s >= 0)) throw PlanError(r.path("duration_s"), "must be ≥ 0 s");
-  } else if (type == "prompt") {
-    r.only({"id", "group", "type", "title", "text", "choices", "timeout_s", "action"});
-    s.type = StepType::prompt;
-    s.text = r.str("text");
-    if (r.has("choices")) {
-      const json& c = r.at("choices");
-      if (!c.is_array() || c.empty())
-        throw PlanError(r.path("choices"), "must be a non-empty array of strings");
-      for (const auto& x : c) {
-        if (!x.is_string()) throw PlanError(r.path("choices"), "must be a non-empty array of strings");
-        s.choices.push_back(x.get<std::string>());
-      }
-    } else {
-      s.choices = {"done"};
+    if (!(s.duration_s > 0)) throw PlanError(r.path("duration_s"), "must be > 0 s");
+  } else if (!s.motion) {
+    throw PlanError(r.path("samples"), "an acquire step needs samples or duration_s");
+  }
+}
+
+void parse_prompt(const Reader& r, Step& s) {
+  r.only({"id", "group", "type", "title", "text", "choices", "timeout_s", "action"});
+  s.type = StepType::prompt;
+  s.text = r.str("text");
+  if (r.has("choices")) {
+    const json& c = r.at("choices");
+    if (!c.is_array() || c.empty())
+      throw PlanError(r.path("choices"), "must be a non-empty array of strings");
+    for (const auto& x : c) {
+      if (!x.is_string()) throw PlanError(r.path("choices"), "must be a non-empty array of strings");
+      s.choices.push_back(x.get<std::string>());
     }
-    s.timeout_s = r.num("timeout_s", 0.0);
-    if (s.timeout_s < 0) throw PlanError(r.path("timeout_s"), "must be ≥ 0 s");
-    if (r.has("action")) {
-      const json& a = r.at("action");
-      if (!a.is_object() || !a.contains("op") || !a["op"].is_string())
-        throw PlanError(r.path("action"), "must be a control request object with a string \"op\"");
-      s.action = a;
-    }
-  } else if (type == "turntable") {
-    r.only({"id", "group", "type", "title", "axis", "mode", "position_deg", "rate_dps", "wait_settled",
-            "expected_s"});
-    s.type = StepType::turntable;
-    s.table.axis = r.axis("axis");
-    s.table.mode = r.str("mode");
-    s.table.position_deg = r.opt_num("position_deg");
-    s.table.rate_dps = r.opt_num("rate_dps");
-    s.table.wait_settled = r.boolean("wait_settled", true);
-    s.expected_s = r.num("expected_s", 0.0);
-    if (s.table.mode == "position") {
+  } else {
+    s.choices = {"done"};
+  }
+  s.timeout_s = r.num("timeout_s", 0.0);
+  if (s.timeout_s < 0) throw PlanError(r.path("timeout_s"), "must be ≥ 0 s");
+  if (r.has("action")) {
+    const json& a = r.at("action");
+    if (!a.is_object() || !a.contains("op") || !a["op"].is_string())
+      throw PlanError(r.path("action"), "must be a control request object with a string \"op\"");
+    s.action = a;
+  }
+}
+
+void parse_turntable(const Reader& r, Step& s) {
+  r.only({"id", "group", "type", "title", "axis", "mode", "position_deg", "rate_dps", "wait_settled",
+          "expected_s"});
+  s.type = StepType::turntable;
+  s.table.axis = r.axis("axis");
+  const std::string mode = r.str("mode");
+  const auto m = parse_motion_mode(mode);
+  s.table.position_deg = r.opt_num("position_deg");
+  s.table.rate_dps = r.opt_num("rate_dps");
+  s.table.wait_settled = r.boolean("wait_settled", true);
+  s.expected_s = r.num("expected_s", 0.0);
+  if (!m) throw PlanError(r.path("mode"), "must be position, rate or stop (got '" + mode + "')");
+  s.table.mode = *m;
+  switch (s.table.mode) {
+    case MotionMode::position:
       if (!s.table.position_deg) throw PlanError(r.path("position_deg"), "is required in position mode");
       if (std::abs(*s.table.position_deg) > 360)
         throw PlanError(r.path("position_deg"), "must be within ±360°");
       if (s.table.rate_dps && !(*s.table.rate_dps > 0))
         throw PlanError(r.path("rate_dps"), "the move rate limit must be > 0 °/s");
-    } else if (s.table.mode == "rate") {
+      break;
+    case MotionMode::rate:
       if (!s.table.rate_dps) throw PlanError(r.path("rate_dps"), "is required in rate mode");
       if (s.table.position_deg) throw PlanError(r.path("position_deg"), "does not apply in rate mode");
-    } else if (s.table.mode == "stop") {
+      break;
+    case MotionMode::stop:
       if (s.table.position_deg || s.table.rate_dps)
         throw PlanError(r.path(s.table.position_deg ? "position_deg" : "rate_dps"), "does not apply to stop");
-    } else {
-      throw PlanError(r.path("mode"), "must be position, rate or stop (got '" + s.table.mode + "')");
+      break;
+  }
+}
+
+void parse_chamber(const Reader& r, Step& s) {
+  s.type = StepType::chamber;
+  ChamberCommand& c = s.chamber;
+  const std::string action = r.str("action");
+  s.expected_s = r.num("expected_s", 0.0);
+  const auto a = parse_chamber_action(action);
+  if (!a)
+    throw PlanError(r.path("action"),
+                    "must be set_point, ramp, wait_temp, terminate or profile (got '" + action + "')");
+  c.action = *a;
+  if (c.action == ChamberAction::set_point) {
+    r.only({"id", "group", "type", "title", "action", "set_point_c", "expected_s"});
+    c.set_point_c = r.opt_num("set_point_c");
+    if (!c.set_point_c) throw PlanError(r.path("set_point_c"), "is required");
+  } else if (c.action == ChamberAction::ramp) {
+    r.only({"id", "group", "type", "title", "action", "target_c", "rate_c_per_min", "expected_s"});
+    c.target_c = r.opt_num("target_c");
+    if (!c.target_c) throw PlanError(r.path("target_c"), "is required");
+    c.rate_c_per_min = r.opt_num("rate_c_per_min");
+    if (!c.rate_c_per_min || !(*c.rate_c_per_min > 0))
+      throw PlanError(r.path("rate_c_per_min"), "must be > 0 °C/min");
+  } else if (c.action == ChamberAction::wait_temp) {
+    r.only({"id", "group", "type", "title", "action", "target_c", "band_c", "stable_s", "source", "timeout_s",
+            "cross", "expected_s"});
+    c.target_c = r.opt_num("target_c");
+    if (!c.target_c) throw PlanError(r.path("target_c"), "is required");
+    c.band_c = r.num("band_c", 0.5);
+    if (!(c.band_c > 0)) throw PlanError(r.path("band_c"), "must be > 0 °C");
+    c.stable_s = r.num("stable_s", 0.0);
+    if (!(c.stable_s >= 0)) throw PlanError(r.path("stable_s"), "must be ≥ 0 s");
+    const std::string cross = r.str("cross", "");
+    const auto x = parse_crossing(cross);
+    if (!x) throw PlanError(r.path("cross"), "must be up or down (got '" + cross + "')");
+    c.cross = *x;
+    const auto source = parse_temp_source(r.str("source", "imu"));
+    if (!source) throw PlanError(r.path("source"), "must be imu or air");
+    c.source = *source;
+    c.timeout_s = r.num("timeout_s", 0.0);
+    if (!(c.timeout_s >= 0)) throw PlanError(r.path("timeout_s"), "must be ≥ 0 s");
+  } else if (c.action == ChamberAction::terminate) {
+    r.only({"id", "group", "type", "title", "action", "expected_s"});
+  } else {  // profile
+    r.only({"id", "group", "type", "title", "action", "phases", "expected_s"});
+    const json& ph = r.at("phases");
+    if (!ph.is_array() || ph.empty()) throw PlanError(r.path("phases"), "must be a non-empty array");
+    for (std::size_t k = 0; k < ph.size(); ++k) {
+      Reader q(ph[k], r.path("phases") + "[" + std::to_string(k) + "]");
+      q.only({"set_point_c", "duration_s", "ramp_to_c", "rate_c_per_min"});
+      ChamberPhase p;
+      const auto sp = q.opt_num("set_point_c");
+      if (!sp) throw PlanError(q.path("set_point_c"), "is required");
+      p.set_point_c = *sp;
+      p.duration_s = q.num("duration_s");
+      if (!(p.duration_s >= 0) || !std::isfinite(p.duration_s))
+        throw PlanError(q.path("duration_s"), "must be ≥ 0 s");
+      p.ramp_to_c = q.opt_num("ramp_to_c");
+      p.rate_c_per_min = q.opt_num("rate_c_per_min");
+      if (p.ramp_to_c.has_value() != p.rate_c_per_min.has_value())
+        throw PlanError(q.path(p.ramp_to_c ? "rate_c_per_min" : "ramp_to_c"),
+                        "a ramp needs both ramp_to_c and rate_c_per_min");
+      if (p.rate_c_per_min && !(*p.rate_c_per_min > 0))
+        throw PlanError(q.path("rate_c_per_min"), "must be > 0 °C/min");
+      c.phases.push_back(p);
     }
-  } else if (type == "chamber") {
-    s.type = StepType::chamber;
-    ChamberCommand& c = s.chamber;
-    c.action = r.str("action");
-    s.expected_s = r.num("expected_s", 0.0);
-    if (c.action == "set_point") {
-      r.only({"id", "group", "type", "title", "action", "set_point_c", "expected_s"});
-      c.set_point_c = r.opt_num("set_point_c");
-      if (!c.set_point_c) throw PlanError(r.path("set_point_c"), "is required");
-    } else if (c.action == "ramp") {
-      r.only({"id", "group", "type", "title", "action", "target_c", "rate_c_per_min", "expected_s"});
-      c.target_c = r.opt_num("target_c");
-      if (!c.target_c) throw PlanError(r.path("target_c"), "is required");
-      c.rate_c_per_min = r.opt_num("rate_c_per_min");
-      if (!c.rate_c_per_min || !(*c.rate_c_per_min > 0))
-        throw PlanError(r.path("rate_c_per_min"), "must be > 0 °C/min");
-    } else if (c.action == "wait_temp") {
-      r.only({"id", "group", "type", "title", "action", "target_c", "band_c", "stable_s", "source",
-              "timeout_s", "cross", "expected_s"});
-      c.target_c = r.opt_num("target_c");
-      if (!c.target_c) throw PlanError(r.path("target_c"), "is required");
-      c.band_c = r.num("band_c", 0.5);
-      if (!(c.band_c > 0)) throw PlanError(r.path("band_c"), "must be > 0 °C");
-      c.stable_s = r.num("stable_s", 0.0);
-      if (!(c.stable_s >= 0)) throw PlanError(r.path("stable_s"), "must be ≥ 0 s");
-      c.cross = r.str("cross", "");
-      if (!c.cross.empty() && c.cross != "up" && c.cross != "down")
-        throw PlanError(r.path("cross"), "must be up or down (got '" + c.cross + "')");
-      c.source = r.str("source", "imu");
-      if (c.source != "imu" && c.source != "air") throw PlanError(r.path("source"), "must be imu or air");
-      c.timeout_s = r.num("timeout_s", 0.0);
-      if (!(c.timeout_s >= 0)) throw PlanError(r.path("timeout_s"), "must be ≥ 0 s");
-    } else if (c.action == "terminate") {
-      r.only({"id", "group", "type", "title", "action", "expected_s"});
-    } else if (c.action == "profile") {
-      r.only({"id", "group", "type", "title", "action", "phases", "expected_s"});
-      const json& ph = r.at("phases");
-      if (!ph.is_array() || ph.empty()) throw PlanError(r.path("phases"), "must be a non-empty array");
-      for (std::size_t k = 0; k < ph.size(); ++k) {
-        Reader q(ph[k], r.path("phases") + "[" + std::to_string(k) + "]");
-        q.only({"set_point_c", "duration_s", "ramp_to_c", "rate_c_per_min"});
-        ChamberPhase p;
-        const auto sp = q.opt_num("set_point_c");
-        if (!sp) throw PlanError(q.path("set_point_c"), "is required");
-        p.set_point_c = *sp;
-        p.duration_s = q.num("duration_s");
-        if (!(p.duration_s >= 0) || !std::isfinite(p.duration_s))
-          throw PlanError(q.path("duration_s"), "must be ≥ 0 s");
-        p.ramp_to_c = q.opt_num("ramp_to_c");
-        p.rate_c_per_min = q.opt_num("rate_c_per_min");
-        if (p.ramp_to_c.has_value() != p.rate_c_per_min.has_value())
-          throw PlanError(q.path(p.ramp_to_c ? "rate_c_per_min" : "ramp_to_c"),
-                          "a ramp needs both ramp_to_c and rate_c_per_min");
-        if (p.rate_c_per_min && !(*p.rate_c_per_min > 0))
-          throw PlanError(q.path("rate_c_per_min"), "must be > 0 °C/min");
-        c.phases.push_back(p);
-      }
-    } else {
-      throw PlanError(r.path("action"),
-                      "must be set_point, ramp, wait_temp, terminate or profile (got '" + c.action + "')");
-    }
-  } else {
+  }
+}
+
+Step parse_step(const json& j, const std::string& where) {
+  Reader r(j, where);
+  Step s;
+  s.id = r.str("id");
+  const std::string group = r.str("group", "main");
+  const auto g = parse_step_group(group);
+  if (!g) throw PlanError(r.path("group"), "must be setup, main or cleanup (got '" + group + "')");
+  s.group = *g;
+  const std::string type = r.str("type");
+  s.title = r.str("title", "");
+  const auto t = parse_step_type(type);
+  if (!t)
     throw PlanError(r.path("type"),
                     "unknown step type '" + type + "' (acquire, wait, prompt, turntable, chamber)");
+  s.type = *t;
+  switch (s.type) {
+    case StepType::acquire:
+      parse_acquire(r, s);
+      break;
+    case StepType::wait:
+      r.only({"id", "group", "type", "title", "duration_s"});
+      s.duration_s = r.num("duration_s");
+      if (!(s.duration_s >= 0)) throw PlanError(r.path("duration_s"), "must be ≥ 0 s");
+      break;
+    case StepType::prompt:
+      parse_prompt(r, s);
+      break;
+    case StepType::turntable:
+      parse_turntable(r, s);
+      break;
+    case StepType::chamber:
+      parse_chamber(r, s);
+      break;
   }
   if (!(s.expected_s >= 0)) throw PlanError(r.path("expected_s"), "must be ≥ 0 s");
   return s;

@@ -11,6 +11,7 @@
 #include <optional>
 #include <stdexcept>
 #include <string>
+#include <string_view>
 #include <vector>
 
 namespace fogrig::procedures {
@@ -28,15 +29,22 @@ class PlanError : public std::invalid_argument {
 
 enum class StepGroup { setup, main, cleanup };
 enum class StepType { acquire, wait, prompt, turntable, chamber };
+// The plan's strings of these enums ("mode": "position", "action": "wait_temp", …) are a
+// contract (stored plans, the API): to_string() and the parse_*() functions map them through
+// one table per enum; a parse_*() gives nullopt for a string that is not one of them.
+enum class MotionMode { position, rate, stop };                               // a turntable step's mode
+enum class ChamberAction { set_point, ramp, wait_temp, terminate, profile };  // a chamber step's action
+enum class TempSource { imu, air };      // wait_temp: the unit's temperature or the chamber's air
+enum class Crossing { none, up, down };  // wait_temp: within the band, or crossed rising / falling
 
 // The table motion of a `turntable` step, or carried by an `acquire` step (docs/procedures.md).
 struct TableMotion {
-  int axis = 1;                        // 1..3
-  std::string mode = "position";       // turntable step: position | rate | stop
-  std::optional<double> position_deg;  // position: absolute table angle θ (|θ| ≤ 360)
-  std::optional<double> move_by_deg;   // acquire only: relative turn from the present position
-  std::optional<double> rate_dps;      // rate demand (signed), or the position-move rate limit (> 0)
-  bool wait_settled = true;            // turntable step: wait until settled (position and rate)
+  int axis = 1;                            // 1..3
+  MotionMode mode = MotionMode::position;  // turntable step
+  std::optional<double> position_deg;      // position: absolute table angle θ (|θ| ≤ 360)
+  std::optional<double> move_by_deg;       // acquire only: relative turn from the present position
+  std::optional<double> rate_dps;          // rate demand (signed), or the position-move rate limit (> 0)
+  bool wait_settled = true;                // turntable step: wait until settled (position and rate)
 
   nlohmann::json to_json() const;
 };
@@ -52,16 +60,17 @@ struct ChamberPhase {
 };
 
 struct ChamberCommand {
-  std::string action;                    // set_point | ramp | wait_temp | terminate | profile
+  ChamberAction action = ChamberAction::set_point;
   std::optional<double> set_point_c;     // set_point
   std::optional<double> target_c;        // ramp: the ramp's end; wait_temp: the temperature waited for
   std::optional<double> rate_c_per_min;  // ramp (> 0)
   double band_c = 0.5;                   // wait_temp: |T − target_c| ≤ band_c …
   double stable_s = 0.0;                 // … continuously for stable_s of rig time
-  std::string source = "imu";            // wait_temp: "imu" (the unit's temperature) | "air"
-  // wait_temp: "" = within the band; "up" / "down" = the temperature has crossed target_c
-  // rising / falling (≥ / ≤ target_c; band and stable_s do not apply).
-  std::string cross;
+  TempSource source = TempSource::imu;   // wait_temp: the unit's temperature or the chamber's air
+  // wait_temp: none = within the band; up / down = the temperature has crossed target_c
+  // rising / falling (≥ / ≤ target_c; band and stable_s do not apply). JSON: "cross": "up" |
+  // "down", absent for none.
+  Crossing cross = Crossing::none;
   double timeout_s = 0.0;  // wait_temp: rig time; 0 = none
   // profile: phases run back to back inside one step, each timed from the step's first sample
   // on the IMU clock (no step overhead between them: the time-optimal chamber moves of the
@@ -77,9 +86,11 @@ struct Step {
   StepType type = StepType::acquire;
   std::string title;  // what a person reads in the run record
   // acquire
-  std::int64_t samples = 0;     // samples to record (with a motion: after the table settled, ≥ 0)
-  std::string label;            // segment label
-  std::string kind = "static";  // static | turn | rate | ramp | hold
+  std::int64_t samples = 0;  // samples to record (with a motion: after the table settled, ≥ 0)
+  std::string label;         // segment label
+  // The segment's kind, stored with it as given: static | turn | rate | ramp | hold (the
+  // pipelines select segments by it; the engine only records it).
+  std::string kind = "static";
   nlohmann::json conditions = nlohmann::json::object();
   // wait
   double duration_s = 0.0;  // rig time
@@ -139,5 +150,15 @@ struct Plan {
 
 std::string to_string(StepGroup g);
 std::string to_string(StepType t);
+std::optional<StepGroup> parse_step_group(std::string_view s);
+std::optional<StepType> parse_step_type(std::string_view s);
+std::string to_string(MotionMode m);
+std::string to_string(ChamberAction a);
+std::string to_string(TempSource s);
+std::string to_string(Crossing c);  // "" for none
+std::optional<MotionMode> parse_motion_mode(std::string_view s);
+std::optional<ChamberAction> parse_chamber_action(std::string_view s);
+std::optional<TempSource> parse_temp_source(std::string_view s);
+std::optional<Crossing> parse_crossing(std::string_view s);  // "" | "up" | "down"
 
 }  // namespace fogrig::procedures

@@ -93,5 +93,79 @@ TEST(PlanJson, AnEmptyUnknownKeyIsNamed) {
   EXPECT_EQ(field_of(R"({"steps": [{"id":"a","type":"wait","duration_s":1,"":1}]})"), "steps[0].\"\"");
 }
 
+// Every value of the steps' enums, in the plan's strings: a plan written out in full (every
+// default present) comes back from from_json() and to_json() byte for byte, so the strings
+// stored with runs and served by the API are the ones the enums map to.
+TEST(PlanJson, EveryModeActionSourceAndCrossingKeepsItsString) {
+  const json full =
+      json::parse(R"({"procedure":"custom","version":1,"params":{},"rate_hz":200.0,"pipelines":[],
+    "steps":[
+     {"id":"t1","group":"setup","type":"turntable","title":"","axis":1,"mode":"position","position_deg":90.0,
+      "rate_dps":10.0,"wait_settled":true,"expected_s":9.0},
+     {"id":"t2","group":"main","type":"turntable","title":"","axis":2,"mode":"rate","rate_dps":-5.0,
+      "wait_settled":false},
+     {"id":"t3","group":"main","type":"turntable","title":"","axis":1,"mode":"stop","wait_settled":true},
+     {"id":"c1","group":"main","type":"chamber","title":"","action":"set_point","set_point_c":25.0},
+     {"id":"c2","group":"main","type":"chamber","title":"","action":"ramp","target_c":40.0,
+      "rate_c_per_min":1.5,"expected_s":600.0},
+     {"id":"c3","group":"main","type":"chamber","title":"","action":"wait_temp","target_c":40.0,"band_c":0.5,
+      "stable_s":60.0,"source":"air","timeout_s":0.0},
+     {"id":"c4","group":"main","type":"chamber","title":"","action":"wait_temp","target_c":40.0,"cross":"up",
+      "band_c":0.5,"stable_s":0.0,"source":"imu","timeout_s":3600.0},
+     {"id":"c5","group":"main","type":"chamber","title":"","action":"wait_temp","target_c":20.0,
+      "cross":"down","band_c":0.5,"stable_s":0.0,"source":"imu","timeout_s":3600.0},
+     {"id":"c6","group":"main","type":"chamber","title":"","action":"profile","phases":[
+       {"set_point_c":60.0,"duration_s":120.0},
+       {"set_point_c":50.0,"duration_s":60.0,"ramp_to_c":45.0,"rate_c_per_min":1.0}]},
+     {"id":"c7","group":"cleanup","type":"chamber","title":"","action":"terminate"}]})");
+  const Plan p = Plan::from_json(full);
+  EXPECT_EQ(p.to_json().dump(), full.dump());
+  EXPECT_EQ(p.steps[1].table.mode, MotionMode::rate);
+  EXPECT_EQ(p.steps[5].chamber.source, TempSource::air);
+  EXPECT_EQ(p.steps[5].chamber.cross, Crossing::none);
+  EXPECT_EQ(p.steps[6].chamber.cross, Crossing::up);
+  EXPECT_EQ(p.steps[7].chamber.cross, Crossing::down);
+  EXPECT_EQ(p.steps[8].chamber.action, ChamberAction::profile);
+  EXPECT_EQ(p.steps[9].chamber.action, ChamberAction::terminate);
+}
+
+TEST(PlanJson, EachEnumMapsThroughOneTable) {
+  for (auto m : {MotionMode::position, MotionMode::rate, MotionMode::stop})
+    EXPECT_EQ(parse_motion_mode(to_string(m)), m);
+  for (auto a : {ChamberAction::set_point, ChamberAction::ramp, ChamberAction::wait_temp,
+                 ChamberAction::terminate, ChamberAction::profile})
+    EXPECT_EQ(parse_chamber_action(to_string(a)), a);
+  for (auto s : {TempSource::imu, TempSource::air}) EXPECT_EQ(parse_temp_source(to_string(s)), s);
+  for (auto c : {Crossing::none, Crossing::up, Crossing::down}) EXPECT_EQ(parse_crossing(to_string(c)), c);
+  EXPECT_EQ(to_string(Crossing::none), "");
+  EXPECT_EQ(parse_motion_mode("Position"), std::nullopt);
+  EXPECT_EQ(parse_chamber_action("wait"), std::nullopt);
+  EXPECT_EQ(parse_temp_source(""), std::nullopt);
+  EXPECT_EQ(parse_crossing("sideways"), std::nullopt);
+}
+
+TEST(PlanJson, BadEnumStringsNameTheField) {
+  auto one = [](const std::string& step) {
+    try {
+      Plan::from_json(json::parse(R"({"steps":[)" + step + "]}"));
+    } catch (const PlanError& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  EXPECT_EQ(one(R"({"id":"a","type":"turntable","mode":"spin"})"),
+            "steps[0].mode: must be position, rate or stop (got 'spin')");
+  EXPECT_EQ(one(R"({"id":"a","type":"chamber","action":"heat"})"),
+            "steps[0].action: must be set_point, ramp, wait_temp, terminate or profile (got 'heat')");
+  EXPECT_EQ(one(R"({"id":"a","type":"chamber","action":"wait_temp","target_c":1,"cross":"sideways"})"),
+            "steps[0].cross: must be up or down (got 'sideways')");
+  EXPECT_EQ(one(R"({"id":"a","type":"chamber","action":"wait_temp","target_c":1,"source":"oven"})"),
+            "steps[0].source: must be imu or air");
+  EXPECT_EQ(one(R"({"id":"a","type":"wait","duration_s":1,"group":"middle"})"),
+            "steps[0].group: must be setup, main or cleanup (got 'middle')");
+  EXPECT_EQ(one(R"({"id":"a","type":"sleep"})"),
+            "steps[0].type: unknown step type 'sleep' (acquire, wait, prompt, turntable, chamber)");
+}
+
 }  // namespace
 }  // namespace fogrig::procedures

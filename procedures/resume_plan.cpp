@@ -36,7 +36,7 @@ ResumePoint ResumeScanner::plan(const Plan& plan) const {
     }
     if (s.type == StepType::turntable) last_table[s.table.axis] = i;
     if (s.type == StepType::chamber) {
-      if (s.chamber.action == "wait_temp") {
+      if (s.chamber.action == ChamberAction::wait_temp) {
         last_wait = i;
       } else {  // set_point, ramp, terminate, profile
         last_chamber = i;

@@ -50,15 +50,15 @@ void wait_temp(StepContext& ctx, const Step& s, bool interruptible) {
     if (now >= next_read) {
       // Read the temperature at most every 0.1 s of rig time.
       next_read = now + std::max<std::int64_t>(1, ctx.samples_of(0.1));
-      if (c.source == "imu") {
+      if (c.source == TempSource::imu) {
         const auto t = imu.temperature_c();
         if (!t) throw StepFailed("wait_temp: the IMU stream carries no temperature (use source \"air\")");
         temp = *t;
       } else {
         temp = ch.air_temperature_c();
       }
-      if (!c.cross.empty()) {
-        if (c.cross == "up" ? temp >= *c.target_c : temp <= *c.target_c) {
+      if (c.cross != Crossing::none) {
+        if (c.cross == Crossing::up ? temp >= *c.target_c : temp <= *c.target_c) {
           ctx.state.cross_index = now;  // the sample whose temperature crossed (an acquire may start there)
           break;
         }
@@ -73,7 +73,7 @@ void wait_temp(StepContext& ctx, const Step& s, bool interruptible) {
       char buf[200];
       std::snprintf(buf, sizeof buf,
                     "wait_temp: %s temperature %.3f °C not within %.3f ± %.3f °C after %.0f s",
-                    c.source.c_str(), temp, *c.target_c, c.band_c, c.timeout_s);
+                    to_string(c.source).c_str(), temp, *c.target_c, c.band_c, c.timeout_s);
       throw StepFailed(buf, "chamber");
     }
     // Hours of waiting for a temperature are watched like a wait step (table, link; the chamber
@@ -83,7 +83,7 @@ void wait_temp(StepContext& ctx, const Step& s, bool interruptible) {
   }
   ctx.event("info", "temperature reached",
             {{"step", s.id},
-             {"source", c.source},
+             {"source", to_string(c.source)},
              {"temp_c", temp},
              {"waited_s", ctx.rig_s(imu.last_index() - start)}});
 }
@@ -94,20 +94,26 @@ void chamber_step(StepContext& ctx, const Step& s, bool interruptible) {
   rig::Chamber& ch = *ctx.opt.chamber;
   const ChamberCommand& c = s.chamber;
   try {
-    if (c.action == "set_point") {
-      if (ch.profile_state() != rig::ChamberProfileState::idle) ch.terminate_profile();
-      ch.set_set_point_c(*c.set_point_c);
-      ctx.chamber_taken_over();
-    } else if (c.action == "ramp") {
-      if (ch.profile_state() != rig::ChamberProfileState::idle) ch.terminate_profile();
-      ch.start_ramp(*c.target_c, *c.rate_c_per_min);
-      ctx.chamber_taken_over();
-    } else if (c.action == "terminate") {
-      ch.terminate_profile();
-    } else if (c.action == "profile") {
-      run_profile(ctx, c, interruptible);
-    } else {  // wait_temp
-      wait_temp(ctx, s, interruptible);
+    switch (c.action) {
+      case ChamberAction::set_point:
+        if (ch.profile_state() != rig::ChamberProfileState::idle) ch.terminate_profile();
+        ch.set_set_point_c(*c.set_point_c);
+        ctx.chamber_taken_over();
+        break;
+      case ChamberAction::ramp:
+        if (ch.profile_state() != rig::ChamberProfileState::idle) ch.terminate_profile();
+        ch.start_ramp(*c.target_c, *c.rate_c_per_min);
+        ctx.chamber_taken_over();
+        break;
+      case ChamberAction::terminate:
+        ch.terminate_profile();
+        break;
+      case ChamberAction::profile:
+        run_profile(ctx, c, interruptible);
+        break;
+      case ChamberAction::wait_temp:
+        wait_temp(ctx, s, interruptible);
+        break;
     }
   } catch (const rig::RigError& e) {
     throw StepFailed(e.what(), "chamber");

@@ -86,15 +86,15 @@ Executed execute(const Plan& plan, const sim::ChamberModelParams& mp, double rat
       run_for(s.duration_s);
     } else if (s.type == StepType::chamber) {
       const ChamberCommand& c = s.chamber;
-      if (c.action == "set_point") {
+      if (c.action == ChamberAction::set_point) {
         m.terminate();
         m.set_set_point(*c.set_point_c);
-      } else if (c.action == "ramp") {
+      } else if (c.action == ChamberAction::ramp) {
         m.terminate();
         m.set_ramp_rate(*c.rate_c_per_min);
         m.set_ramp_target(*c.target_c);
         m.start();
-      } else if (c.action == "profile") {
+      } else if (c.action == ChamberAction::profile) {
         for (const auto& ph : c.phases) {
           m.terminate();
           m.set_set_point(ph.set_point_c);
@@ -105,12 +105,12 @@ Executed execute(const Plan& plan, const sim::ChamberModelParams& mp, double rat
           }
           run_for(ph.duration_s);
         }
-      } else if (c.action == "wait_temp") {
+      } else if (c.action == ChamberAction::wait_temp) {
         double in_band = 0;
         for (double waited = 0;; waited += 1.0) {
           const double T = m.imu_temp_c();
-          if (!c.cross.empty()) {
-            if (c.cross == "up" ? T >= *c.target_c : T <= *c.target_c) break;
+          if (c.cross != Crossing::none) {
+            if (c.cross == Crossing::up ? T >= *c.target_c : T <= *c.target_c) break;
           } else if (std::abs(T - *c.target_c) <= c.band_c) {
             if ((in_band += 1.0) > c.stable_s) break;
           } else {
