@@ -24,20 +24,21 @@ void record_run_failure(const std::string& db_path, std::int64_t run, const std:
       store.set_status(run, storage::RunStatus::failed, reason);
       store.add_event(run, "error", "engine", reason);
       return;
-    } catch (const std::exception& e) {
-      const std::string what = e.what();
-      if (what.find("disk full") != std::string::npos && reserve.release()) {
+    } catch (const storage::StorageError& e) {
+      if (e.kind() == storage::StorageErrorKind::disk_full && reserve.release()) {
         spdlog::warn("run {}: disk full: the storage reserve {} is released to record the failure", run,
                      reserve.path());
         continue;
       }
-      const bool locked = what.find("locked by another connection") != std::string::npos;
-      if (!locked || Clock::now() > give_up) {
-        spdlog::error("run {}: could not record the failure: {}", run, what);
+      if (e.kind() != storage::StorageErrorKind::busy || Clock::now() > give_up) {
+        spdlog::error("run {}: could not record the failure: {}", run, e.what());
         return;
       }
-      spdlog::warn("run {}: recording the failure: {}; retrying", run, what);
+      spdlog::warn("run {}: recording the failure: {}; retrying", run, e.what());
       std::this_thread::sleep_for(std::chrono::milliseconds(200));
+    } catch (const std::exception& e) {
+      spdlog::error("run {}: could not record the failure: {}", run, e.what());
+      return;
     }
   }
 }

@@ -20,8 +20,8 @@ nlohmann::json parse(const std::string& text, const char* column) {
   try {
     return nlohmann::json::parse(text);
   } catch (const nlohmann::json::exception& e) {
-    throw StorageError(
-        fmt::format("stored JSON of column 'acceptances.{}' is invalid: {}", column, e.what()));
+    throw StorageError(fmt::format("stored JSON of column 'acceptances.{}' is invalid: {}", column, e.what()),
+                       StorageErrorKind::corrupt);
   }
 }
 

@@ -29,7 +29,8 @@ constexpr std::size_t kBatchBytes = 8u << 20;
 void check_count(std::size_t decoded, std::size_t stated, std::int64_t first) {
   if (decoded != stated)
     throw StorageError(fmt::format("corrupt sample chunk at index {}: {} samples decoded, its row says {}",
-                                   first, decoded, stated));
+                                   first, decoded, stated),
+                       StorageErrorKind::corrupt);
 }
 
 }  // namespace
@@ -84,7 +85,8 @@ void ColumnAssembler::decode_edge(std::size_t count, std::span<const std::uint8_
   // Decode into the output's free tail (capacity counts this chunk whole), then move the
   // samples in range to pos_.
   if (pos_ + count > capacity_)
-    throw StorageError("sample chunks: more samples than their rows' counts announced");
+    throw StorageError("sample chunks: more samples than their rows' counts announced",
+                       StorageErrorKind::corrupt);
   const ColumnTargets t = targets_at(pos_, count);
   const std::size_t n = decode_chunk_columns(blob, t);
   check_count(n, count, n > 0 ? t.index[0] : 0);
@@ -108,7 +110,8 @@ void ColumnAssembler::add(std::int64_t first, std::int64_t last, std::size_t cou
     return;
   }
   if (pos_ + count > capacity_)
-    throw StorageError("sample chunks: more samples than their rows' counts announced");
+    throw StorageError("sample chunks: more samples than their rows' counts announced",
+                       StorageErrorKind::corrupt);
   batch_.push_back({pos_, count, batch_bytes_.size(), blob.size()});
   batch_bytes_.insert(batch_bytes_.end(), blob.begin(), blob.end());
   pos_ += count;

@@ -15,6 +15,28 @@ std::string_view shorten(std::string_view sql) {
   return sql.size() <= kMax ? sql : sql.substr(0, kMax);
 }
 
+// The kind of a failure from its (extended) SQLite result code.
+StorageErrorKind kind_of(int rc) {
+  switch (rc & 0xff) {
+    case SQLITE_FULL:
+      return StorageErrorKind::disk_full;
+    case SQLITE_BUSY:
+      return StorageErrorKind::busy;
+    case SQLITE_CORRUPT:
+    case SQLITE_NOTADB:
+      return StorageErrorKind::corrupt;
+    case SQLITE_IOERR:
+    case SQLITE_CANTOPEN:
+    case SQLITE_READONLY:
+    case SQLITE_PERM:
+      return StorageErrorKind::io;
+    case SQLITE_CONSTRAINT:
+      return StorageErrorKind::constraint;
+    default:
+      return StorageErrorKind::other;
+  }
+}
+
 }  // namespace
 
 Database::Database(const std::string& path, DatabaseOptions options) : path_(path) {
@@ -24,7 +46,7 @@ Database::Database(const std::string& path, DatabaseOptions options) : path_(pat
     std::string msg = db_ ? sqlite3_errmsg(db_) : sqlite3_errstr(rc);
     sqlite3_close(db_);
     db_ = nullptr;
-    throw StorageError(fmt::format("sqlite open '{}': {}", path, msg));
+    throw StorageError(fmt::format("sqlite open '{}': {}", path, msg), kind_of(rc));
   }
   sqlite3_extended_result_codes(db_, 1);
   try {
@@ -73,11 +95,12 @@ void Database::fail(std::string_view what, std::string_view sql, int rc) const {
   const char* msg = db_ ? sqlite3_errmsg(db_) : sqlite3_errstr(rc);
   // SQLITE_FULL ("database or disk is full"): say it first, it is what the operator must fix.
   // SQLITE_BUSY past the busy timeout: another connection holds the lock.
-  const char* prefix = (rc & 0xff) == SQLITE_FULL   ? "disk full: "
-                       : (rc & 0xff) == SQLITE_BUSY ? "database locked by another connection: "
-                                                    : "";
+  const StorageErrorKind kind = kind_of(rc);
+  const char* prefix = kind == StorageErrorKind::disk_full ? "disk full: "
+                       : kind == StorageErrorKind::busy    ? "database locked by another connection: "
+                                                           : "";
   throw StorageError(
-      fmt::format("{}sqlite {} '{}' on {}: {} (code {})", prefix, what, shorten(sql), path_, msg, rc));
+      fmt::format("{}sqlite {} '{}' on {}: {} (code {})", prefix, what, shorten(sql), path_, msg, rc), kind);
 }
 
 void Database::exec(std::string_view sql) {

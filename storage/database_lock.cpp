@@ -37,7 +37,8 @@ DatabaseLock::DatabaseLock(const std::string& database_path, const std::string& 
   fd_ = ::open(lock_path_.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
   if (fd_ < 0) {
     throw StorageError(fmt::format("database {}: cannot create its lock file {}: {}", database_path,
-                                   lock_path_, std::strerror(errno)));
+                                   lock_path_, std::strerror(errno)),
+                       StorageErrorKind::io);
   }
   if (::flock(fd_, LOCK_EX | LOCK_NB) != 0) {
     const int err = errno;
@@ -54,7 +55,8 @@ DatabaseLock::DatabaseLock(const std::string& database_path, const std::string& 
           database_path, holder, program));
     }
     throw StorageError(
-        fmt::format("database {}: cannot lock {}: {}", database_path, lock_path_, std::strerror(err)));
+        fmt::format("database {}: cannot lock {}: {}", database_path, lock_path_, std::strerror(err)),
+        StorageErrorKind::io);
   }
   // The holder's name, for the message another process gives; the lock is the flock, not this.
   const std::string line = fmt::format("{} (pid {}, since {})\n", program, ::getpid(), utc_now_iso());

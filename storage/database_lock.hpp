@@ -20,9 +20,10 @@
 namespace fogrig::storage {
 
 // Thrown when another process holds the database; what() names the database and the holder.
+// Its kind() is busy.
 class DatabaseBusyError : public StorageError {
  public:
-  using StorageError::StorageError;
+  explicit DatabaseBusyError(const std::string& what) : StorageError(what, StorageErrorKind::busy) {}
 };
 
 class DatabaseLock {

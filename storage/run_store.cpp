@@ -18,7 +18,8 @@ nlohmann::json parse_json(const std::string& text, std::string_view column) {
   try {
     return nlohmann::json::parse(text);
   } catch (const nlohmann::json::exception& e) {
-    throw StorageError(fmt::format("stored JSON of column '{}' is invalid: {}", column, e.what()));
+    throw StorageError(fmt::format("stored JSON of column '{}' is invalid: {}", column, e.what()),
+                       StorageErrorKind::corrupt);
   }
 }
 
@@ -77,14 +78,15 @@ struct RunStore::Impl {
   RunStatus status_of(std::int64_t run) {
     auto st = db.prepare("SELECT status FROM runs WHERE id = ?");
     st.bind(1, run);
-    if (!st.step()) throw StorageError(fmt::format("run {} not found", run));
+    if (!st.step()) throw StorageError(fmt::format("run {} not found", run), StorageErrorKind::not_found);
     return run_status_from_string(st.column_text(0));
   }
 
   void update_json(std::int64_t run, const char* column, const nlohmann::json& value) {
     auto st = db.prepare(fmt::format("UPDATE runs SET {} = ? WHERE id = ?", column));
     st.bind(1, value.dump()).bind(2, run).run();
-    if (db.changes() == 0) throw StorageError(fmt::format("run {} not found", run));
+    if (db.changes() == 0)
+      throw StorageError(fmt::format("run {} not found", run), StorageErrorKind::not_found);
   }
 };
 
@@ -222,7 +224,8 @@ void RunStore::end_segment(std::int64_t segment, std::int64_t last_sample) {
   std::lock_guard lock(impl_->mu);
   auto st = impl_->db.prepare("UPDATE segments SET last_sample = ? WHERE id = ?");
   st.bind(1, last_sample).bind(2, segment).run();
-  if (impl_->db.changes() == 0) throw StorageError(fmt::format("segment {} not found", segment));
+  if (impl_->db.changes() == 0)
+    throw StorageError(fmt::format("segment {} not found", segment), StorageErrorKind::not_found);
 }
 
 std::vector<SegmentRecord> RunStore::segments(std::int64_t run) const {

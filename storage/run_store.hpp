@@ -5,7 +5,7 @@
 // may be shared between threads; several may be open on the same file (the sample writer has
 // its own connection). Every call commits before it returns, so what a
 // call wrote survives a crash. Errors throw storage::StorageError (never swallowed: a storage
-// error fails the run loudly).
+// error fails the run loudly; its kind() says why: storage/storage_error.hpp).
 #pragma once
 
 #include <cstdint>
@@ -17,12 +17,9 @@
 #include <string_view>
 #include <vector>
 
-namespace fogrig::storage {
+#include "storage/storage_error.hpp"
 
-class StorageError : public std::runtime_error {
- public:
-  using std::runtime_error::runtime_error;
-};
+namespace fogrig::storage {
 
 enum class RunStatus { planned, running, paused, completed, stopped, aborted, halted, failed, interrupted };
 

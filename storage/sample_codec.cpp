@@ -58,6 +58,9 @@ void put_varint(std::vector<std::uint8_t>& out, std::uint64_t v) {
 }
 void put_signed(std::vector<std::uint8_t>& out, std::int64_t v) { put_varint(out, zigzag(v)); }
 
+// A blob that does not decode: a StorageError of kind corrupt.
+StorageError corrupt(const std::string& what) { return StorageError(what, StorageErrorKind::corrupt); }
+
 int varint_size(std::uint64_t v) { return (std::bit_width(v | 1) + 6) / 7; }
 
 class Reader {
@@ -66,25 +69,22 @@ class Reader {
   std::uint64_t varint() {
     std::uint64_t v = 0;
     for (int shift = 0; shift < 64; shift += 7) {
-      if (pos_ >= data_.size())
-        throw StorageError(fmt::format("corrupt {}: truncated at byte {}", what_, pos_));
+      if (pos_ >= data_.size()) throw corrupt(fmt::format("corrupt {}: truncated at byte {}", what_, pos_));
       const std::uint8_t b = data_[pos_++];
       v |= static_cast<std::uint64_t>(b & 0x7F) << shift;
       if (!(b & 0x80)) return v;
     }
-    throw StorageError(fmt::format("corrupt {}: varint too long at byte {}", what_, pos_));
+    throw corrupt(fmt::format("corrupt {}: varint too long at byte {}", what_, pos_));
   }
   std::int64_t signed_varint() { return unzigzag(varint()); }
   void skip_varints(std::size_t n) {
     while (n > 0) {
-      if (pos_ >= data_.size())
-        throw StorageError(fmt::format("corrupt {}: truncated at byte {}", what_, pos_));
+      if (pos_ >= data_.size()) throw corrupt(fmt::format("corrupt {}: truncated at byte {}", what_, pos_));
       if (!(data_[pos_++] & 0x80)) --n;
     }
   }
   std::uint8_t byte() {
-    if (pos_ >= data_.size())
-      throw StorageError(fmt::format("corrupt {}: truncated at byte {}", what_, pos_));
+    if (pos_ >= data_.size()) throw corrupt(fmt::format("corrupt {}: truncated at byte {}", what_, pos_));
     return data_[pos_++];
   }
   std::size_t pos() const { return pos_; }
@@ -175,7 +175,7 @@ std::int64_t get_column(Reader& r, std::size_t n, std::vector<std::int64_t>& res
   } else if (mode == kResiduals) {
     for (std::size_t i = 1; i < n; ++i) res[i] = r.signed_varint();
   } else {
-    throw StorageError(fmt::format("corrupt sample chunk: column mode {}", mode));
+    throw corrupt(fmt::format("corrupt sample chunk: column mode {}", mode));
   }
   return first;
 }
@@ -196,7 +196,7 @@ template <class Store>
 void get_rate(Reader& r, std::size_t n, Store store) {
   const std::int64_t first = r.signed_varint();
   const std::uint8_t mode = r.byte();
-  if (mode > kConstant) throw StorageError(fmt::format("corrupt sample chunk: rate mode {}", mode));
+  if (mode > kConstant) throw corrupt(fmt::format("corrupt sample chunk: rate mode {}", mode));
   std::int64_t prev = first;
   store(0, first);
   for (std::size_t i = 1; i < n; ++i) {
@@ -276,27 +276,26 @@ struct ChunkHeader {
 std::span<const std::uint8_t> open_chunk(std::span<const std::uint8_t> blob, ChunkHeader& h) {
   Reader head(blob, "sample chunk header");
   const std::uint8_t format = head.byte();
-  if (format != kChunkFormat) throw StorageError(fmt::format("sample chunk has unknown format {}", format));
+  if (format != kChunkFormat) throw corrupt(fmt::format("sample chunk has unknown format {}", format));
   h.rate_channels = head.byte();
   h.temp_channels = head.byte();
   if (h.rate_channels > core::kMaxRateChannels || h.temp_channels > core::kMaxTempChannels) {
-    throw StorageError(fmt::format("corrupt sample chunk: {} rate / {} temperature channels", h.rate_channels,
-                                   h.temp_channels));
+    throw corrupt(fmt::format("corrupt sample chunk: {} rate / {} temperature channels", h.rate_channels,
+                              h.temp_channels));
   }
   const std::uint64_t count = head.varint();
-  if (count == 0 || count > (1u << 24))
-    throw StorageError(fmt::format("corrupt sample chunk: count {}", count));
+  if (count == 0 || count > (1u << 24)) throw corrupt(fmt::format("corrupt sample chunk: count {}", count));
   h.count = static_cast<std::size_t>(count);
   const auto frame = blob.subspan(head.pos());
   const unsigned long long raw_size = ZSTD_getFrameContentSize(frame.data(), frame.size());
   if (raw_size == ZSTD_CONTENTSIZE_ERROR || raw_size == ZSTD_CONTENTSIZE_UNKNOWN || raw_size > (1ull << 31)) {
-    throw StorageError("corrupt sample chunk: bad zstd frame");
+    throw corrupt("corrupt sample chunk: bad zstd frame");
   }
   thread_local std::vector<std::uint8_t> cols;
   cols.resize(static_cast<std::size_t>(raw_size));
   const std::size_t n = ZSTD_decompressDCtx(dctx(), cols.data(), cols.size(), frame.data(), frame.size());
   if (ZSTD_isError(n) || n != raw_size) {
-    throw StorageError(
+    throw corrupt(
         fmt::format("corrupt sample chunk: zstd {}", ZSTD_isError(n) ? ZSTD_getErrorName(n) : "size"));
   }
   return cols;
@@ -348,7 +347,7 @@ void decode_chunk(std::span<const std::uint8_t> blob, std::vector<RawSample>& ou
   std::int64_t v = get_column(r, cnt, res);
   s[0].unit_status = static_cast<std::uint16_t>(v);
   for (std::size_t i = 1; i < cnt; ++i) s[i].unit_status = static_cast<std::uint16_t>(v += res[i]);
-  if (!r.done()) throw StorageError("corrupt sample chunk: trailing bytes");
+  if (!r.done()) throw corrupt("corrupt sample chunk: trailing bytes");
 }
 
 void decode_chunk_channel(std::span<const std::uint8_t> blob, bool temp, int channel,
@@ -388,12 +387,11 @@ void decode_chunk_channel(std::span<const std::uint8_t> blob, bool temp, int cha
 std::size_t chunk_sample_count(std::span<const std::uint8_t> blob) {
   Reader head(blob, "sample chunk header");
   const std::uint8_t format = head.byte();
-  if (format != kChunkFormat) throw StorageError(fmt::format("sample chunk has unknown format {}", format));
+  if (format != kChunkFormat) throw corrupt(fmt::format("sample chunk has unknown format {}", format));
   head.byte();
   head.byte();
   const std::uint64_t count = head.varint();
-  if (count == 0 || count > (1u << 24))
-    throw StorageError(fmt::format("corrupt sample chunk: count {}", count));
+  if (count == 0 || count > (1u << 24)) throw corrupt(fmt::format("corrupt sample chunk: count {}", count));
   return static_cast<std::size_t>(count);
 }
 
@@ -488,7 +486,7 @@ ChunkSummary decode_summary(std::span<const std::uint8_t> blob) {
   const int nr = r.byte();
   const int nt = r.byte();
   if (nr > core::kMaxRateChannels || nt > core::kMaxTempChannels)
-    throw StorageError("corrupt chunk summary: channels");
+    throw corrupt("corrupt chunk summary: channels");
   s.rate.resize(static_cast<std::size_t>(nr));
   s.temp.resize(static_cast<std::size_t>(nt));
   for (auto* v : {&s.rate, &s.temp}) {
@@ -498,7 +496,7 @@ ChunkSummary decode_summary(std::span<const std::uint8_t> blob) {
       c.sum = r.signed_varint();
     }
   }
-  if (!r.done()) throw StorageError("corrupt chunk summary: trailing bytes");
+  if (!r.done()) throw corrupt("corrupt chunk summary: trailing bytes");
   return s;
 }
 

@@ -392,7 +392,8 @@ struct SampleWriter::Impl {
           }
           auto e = as_storage_error(std::current_exception());
           if (!lock_gave_up.empty()) {  // SQLITE_BUSY from our busy handler: say why
-            e = std::make_exception_ptr(StorageError(lock_gave_up + " (" + what_of(e) + ")"));
+            e = std::make_exception_ptr(
+                StorageError(lock_gave_up + " (" + what_of(e) + ")", StorageErrorKind::busy));
             lock_gave_up.clear();
           }
           lock_wait_since.reset();

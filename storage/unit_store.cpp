@@ -119,7 +119,7 @@ void UnitStore::link_run_unit(std::int64_t run, int stream, const std::string& s
   Transaction tx(db);
   auto exists = db.prepare("SELECT 1 FROM runs WHERE id = ?");
   exists.bind(1, run);
-  if (!exists.step()) throw StorageError(fmt::format("run {} not found", run));
+  if (!exists.step()) throw StorageError(fmt::format("run {} not found", run), StorageErrorKind::not_found);
   if (!impl_->get(serial)) impl_->upsert(make_unit_record(serial));
   db.prepare(
         "INSERT INTO run_units(run_id, stream, serial, unit_name, source) VALUES (?, ?, ?, ?, ?) "
