@@ -51,7 +51,6 @@ class TickingImu : public ImuRecorder {
     return cv_.wait_for(lk, timeout, [&] { return index_ >= index; });
   }
   double rate_hz() const override { return 200.0; }
-  json stats() const override { return json::object(); }
   void stall(bool s) {
     std::lock_guard lk(mu_);
     stalled_ = s;

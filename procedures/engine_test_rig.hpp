@@ -77,12 +77,14 @@ class SimClockImu : public ImuRecorder {
     return cv_.wait_for(lk, timeout, [&] { return recording_ && world_ - base_ + first_ >= index; });
   }
   double rate_hz() const override { return 200.0; }
-  json stats() const override {
+  std::optional<daq::LinkCounters> link_counters() const override {
     std::lock_guard lk(mu_);
-    return {{"frames", frames_},
-            {"crc_errors", crc_errors_},
-            {"sync_losses", sync_losses_},
-            {"lost_samples", lost_samples_}};
+    daq::LinkCounters c;
+    c.frames = static_cast<std::uint64_t>(frames_);
+    c.crc_errors = static_cast<std::uint64_t>(crc_errors_);
+    c.sync_losses = static_cast<std::uint64_t>(sync_losses_);
+    c.lost_samples = static_cast<std::uint64_t>(lost_samples_);
+    return c;
   }
   std::optional<double> temperature_c() const override {
     std::lock_guard ck(chamber_mu_);

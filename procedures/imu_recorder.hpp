@@ -11,6 +11,8 @@
 #include <string>
 #include <vector>
 
+#include "daq/link_counters.hpp"
+
 namespace fogrig::procedures {
 
 class ImuRecorder {
@@ -29,10 +31,9 @@ class ImuRecorder {
   // sample at all — the stream is lost — or the recorder was stopped.
   virtual bool wait_for_index(std::int64_t index, std::chrono::milliseconds stall_timeout) = 0;
   virtual double rate_hz() const = 0;
-  // Link and decoder statistics for the run record and /api/v1/rig. The engine's link-error
-  // suspender reads the counters "frames", "crc_errors", "sync_losses" and "lost_samples"
-  // when present.
-  virtual nlohmann::json stats() const = 0;
+  // The link's counters (the engine's link-error suspender watches frames, crc_errors and
+  // lost_samples), or none for a stream without a link (the suspender is off then).
+  virtual std::optional<daq::LinkCounters> link_counters() const { return std::nullopt; }
   // The unit's temperature (mean of its temperature channels in the last sample received,
   // °C), or none when the stream carries no temperature or no sample came yet. The chamber's
   // wait_temp steps with source "imu" wait on it.

@@ -10,8 +10,8 @@
 namespace fogrig::procedures {
 
 StreamRecorder::StreamRecorder(storage::SampleWriter& writer, storage::StreamLayout layout,
-                               std::function<nlohmann::json()> stats_source)
-    : writer_(writer), layout_(std::move(layout)), stats_source_(std::move(stats_source)) {}
+                               std::function<daq::LinkCounters()> link_counters)
+    : writer_(writer), layout_(std::move(layout)), link_counters_(std::move(link_counters)) {}
 
 void StreamRecorder::on_sample(const core::RawSample& sample) {
   std::int64_t run = 0;
@@ -147,16 +147,9 @@ bool StreamRecorder::wait_for_index(std::int64_t index, std::chrono::millisecond
   return last_ >= index;
 }
 
-nlohmann::json StreamRecorder::stats() const {
-  nlohmann::json j = stats_source_ ? stats_source_() : nlohmann::json::object();
-  std::lock_guard lk(mu_);
-  j["samples_seen"] = seen_;
-  j["recording"] = recording_;
-  if (recording_) {
-    j["run"] = run_;
-    j["last_index"] = last_;
-  }
-  return j;
+std::optional<daq::LinkCounters> StreamRecorder::link_counters() const {
+  if (!link_counters_) return std::nullopt;
+  return link_counters_();
 }
 
 std::optional<double> StreamRecorder::temperature_c() const {
@@ -270,28 +263,9 @@ double MultiStreamRecorder::rate_hz() const {
   return units_[selected_].recorder->rate_hz();
 }
 
-nlohmann::json MultiStreamRecorder::stats() const {
-  std::size_t sel;
-  std::vector<int> streams;
-  {
-    std::lock_guard lk(mu_);
-    sel = selected_;
-    streams = streams_;
-  }
-  nlohmann::json j = units_[sel].recorder->stats();
-  if (units_.size() == 1) return j;
-  j["unit"] = units_[sel].name;
-  nlohmann::json all = nlohmann::json::array();
-  for (std::size_t i = 0; i < units_.size(); ++i) {
-    nlohmann::json u = i == sel ? j : units_[i].recorder->stats();
-    u.erase("units");
-    u.erase("unit");
-    u["name"] = units_[i].name;
-    u["stream"] = streams[i];
-    all.push_back(std::move(u));
-  }
-  j["units"] = std::move(all);
-  return j;
+std::optional<daq::LinkCounters> MultiStreamRecorder::link_counters() const {
+  std::lock_guard lk(mu_);
+  return units_[selected_].recorder->link_counters();
 }
 
 std::optional<double> MultiStreamRecorder::temperature_c() const {

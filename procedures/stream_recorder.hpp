@@ -35,9 +35,9 @@ namespace fogrig::procedures {
 
 class StreamRecorder : public ImuRecorder, public daq::SampleSink {
  public:
-  // `stats_source` gives the link/decoder statistics (may be empty).
+  // `link_counters` gives the unit's link counters (may be empty: no link).
   StreamRecorder(storage::SampleWriter& writer, storage::StreamLayout layout,
-                 std::function<nlohmann::json()> stats_source = {});
+                 std::function<daq::LinkCounters()> link_counters = {});
 
   // daq::SampleSink: one sample of the unit, index = the acquisition's unwrapped counter.
   void on_sample(const core::RawSample& sample) override;
@@ -59,7 +59,7 @@ class StreamRecorder : public ImuRecorder, public daq::SampleSink {
   std::int64_t last_index() const override;
   bool wait_for_index(std::int64_t index, std::chrono::milliseconds stall_timeout) override;
   double rate_hz() const override;
-  nlohmann::json stats() const override;
+  std::optional<daq::LinkCounters> link_counters() const override;
   std::optional<double> temperature_c() const override;
 
   std::uint64_t samples_seen() const;
@@ -67,7 +67,7 @@ class StreamRecorder : public ImuRecorder, public daq::SampleSink {
  private:
   storage::SampleWriter& writer_;
   storage::StreamLayout layout_;  // guarded by mu_
-  std::function<nlohmann::json()> stats_source_;
+  std::function<daq::LinkCounters()> link_counters_;
   mutable std::mutex mu_;
   std::condition_variable cv_;
   bool recording_ = false;
@@ -110,9 +110,8 @@ class MultiStreamRecorder : public ImuRecorder {
   std::int64_t last_index() const override;
   bool wait_for_index(std::int64_t index, std::chrono::milliseconds stall_timeout) override;
   double rate_hz() const override;
-  // The selected unit's statistics; with several units also "unit" (its name) and "units":
-  // [{"name", "stream", …statistics}] of every unit.
-  nlohmann::json stats() const override;
+  // The selected unit's.
+  std::optional<daq::LinkCounters> link_counters() const override;
   std::optional<double> temperature_c() const override;
 
  private:

@@ -8,8 +8,6 @@
 
 namespace fogrig::procedures::detail {
 
-using nlohmann::json;
-
 const char* to_string(SuspenderKind k) {
   switch (k) {
     case SuspenderKind::stream:
@@ -49,14 +47,9 @@ std::optional<Suspended> chamber_band_trip(double air_c, double set_point_c, dou
   return Suspended{SuspenderKind::chamber, buf, p};
 }
 
-namespace {
-std::int64_t counter_of(const json& st, const char* key) {
-  return st.contains(key) && st[key].is_number() ? st[key].get<std::int64_t>() : 0;
-}
-}  // namespace
-
-LinkSnapshot link_snapshot(const json& st, std::int64_t index) {
-  return {index, counter_of(st, "frames"), counter_of(st, "crc_errors"), counter_of(st, "lost_samples")};
+LinkSnapshot link_snapshot(const daq::LinkCounters& c, std::int64_t index) {
+  return {index, static_cast<std::int64_t>(c.frames), static_cast<std::int64_t>(c.crc_errors),
+          static_cast<std::int64_t>(c.lost_samples)};
 }
 
 std::optional<Suspended> LinkErrorWindow::add(const LinkSnapshot& now, const SuspenderOptions& so,
@@ -116,9 +109,9 @@ std::optional<Suspended> Suspenders::probe(SuspenderKind kind) {
       }
     case SuspenderKind::link: {
       if (!(so.link_error_rate > 0)) return std::nullopt;
-      const json st = imu_.stats();
-      if (!st.contains("frames") || !st["frames"].is_number()) return std::nullopt;
-      return link_.add(link_snapshot(st, imu_.last_index()), so, imu_.rate_hz());
+      const auto counters = imu_.link_counters();
+      if (!counters) return std::nullopt;
+      return link_.add(link_snapshot(*counters, imu_.last_index()), so, imu_.rate_hz());
     }
     case SuspenderKind::stream:
       return std::nullopt;

@@ -13,6 +13,7 @@
 #include <optional>
 #include <string>
 
+#include "daq/link_counters.hpp"
 #include "procedures/engine.hpp"
 #include "procedures/run_control.hpp"
 #include "rig/turntable.hpp"
@@ -44,8 +45,8 @@ struct LinkSnapshot {
   std::int64_t index;  // rig clock (sample index) of the reading
   std::int64_t frames, crc_errors, lost_samples;
 };
-// The counters of ImuRecorder::stats() (absent: 0) at sample `index`.
-LinkSnapshot link_snapshot(const nlohmann::json& stats, std::int64_t index);
+// The counters the window watches, read at sample `index`.
+LinkSnapshot link_snapshot(const daq::LinkCounters& counters, std::int64_t index);
 
 // The link-error suspender's window: the fraction of the unit's frames lost over the last
 // link_window_s of rig time (SuspenderOptions::link_errors for the rule).

@@ -44,12 +44,17 @@ TEST(Suspenders, KindAndPolicyNamesAreTheEventTexts) {
   EXPECT_STREQ(to_string(SuspendPolicy::abort), "abort");
 }
 
-TEST(Suspenders, LinkSnapshotReadsTheCountersItFinds) {
-  const LinkSnapshot s = link_snapshot({{"frames", 100}, {"crc_errors", 3}, {"sync_losses", 9}}, 42);
+TEST(Suspenders, LinkSnapshotReadsTheCountersItWatches) {
+  daq::LinkCounters c;
+  c.frames = 100;
+  c.crc_errors = 3;
+  c.sync_losses = 9;
+  c.lost_samples = 2;
+  const LinkSnapshot s = link_snapshot(c, 42);
   EXPECT_EQ(s.index, 42);
   EXPECT_EQ(s.frames, 100);
   EXPECT_EQ(s.crc_errors, 3);
-  EXPECT_EQ(s.lost_samples, 0);  // absent
+  EXPECT_EQ(s.lost_samples, 2);
 }
 
 // 200 Hz, link_window_s 10 s = 2000 samples, link_error_rate 1 %.

@@ -18,6 +18,7 @@
 #include "app/runtime/unit_identity.hpp"
 #include "core/units.hpp"
 #include "daq/acquisition.hpp"
+#include "daq/link_counters.hpp"
 #include "daq/serial_link.hpp"
 #include "daq/unit_driver.hpp"
 #include "procedures/catalog.hpp"
@@ -44,41 +45,6 @@ storage::StreamLayout unit_layout(const UnitOptions& u) {
   auto l = storage::StreamLayout::from_json(daq::stream_layout_json(type, u.rate_hz));
   l.unit_name = u.name;
   return l;
-}
-
-// The unit's last built-in-test reply (docs/protocols/imu.md), for GET /api/v1/rig and events.
-json bit_json(const daq::BitReply& r) {
-  json failed = json::array();
-  const bool lv = r.unit == daq::UnitType::launch_vehicle;
-  for (int i = 0; i < (lv ? 6 : 4); ++i)
-    if ((r.failed >> i) & 1u)
-      failed.push_back(lv && i >= 3 ? "a" + std::to_string(i - 2) : "g" + std::to_string(i + 1));
-  if (r.failed & daq::kBitUnitFailure) failed.push_back("unit");
-  return {{"passed", r.passed()},     {"unit", daq::to_string(r.unit)},
-          {"failed", failed},         {"firmware", r.firmware_string()},
-          {"bit_counter", r.counter}, {"temp_c", r.temp[0] * daq::kTempLsbC},
-          {"message", r.describe()}};
-}
-
-json link_stats_json(const daq::LinkStats& s) {
-  return {{"device", s.device},
-          {"baud", s.baud},
-          {"connected", s.connected},
-          {"reconnects", s.reconnects},
-          {"losses", s.losses},
-          {"in_sync", s.in_sync},
-          {"bytes_since_frame", s.bytes_since_frame},
-          {"no_sync_episodes", s.no_sync_episodes},
-          {"last_error", s.last_error},
-          {"frames", s.decoder.frames},
-          {"bytes", s.decoder.bytes},
-          {"garbage_bytes", s.decoder.garbage_bytes},
-          {"sync_losses", s.decoder.sync_losses},
-          {"crc_errors", s.decoder.crc_errors},
-          {"lost_samples", s.decoder.lost_samples},
-          {"status_faults", s.decoder.status_faults},
-          {"bit_replies", s.decoder.bit_replies},
-          {"bit", s.last_bit ? bit_json(*s.last_bit) : json(nullptr)}};
 }
 }  // namespace
 
@@ -412,7 +378,7 @@ struct Daemon::Impl {
   // A BIT reply (the daemon asks with ?BIT at start-up): logged, published live, and recorded
   // as an event of the active run when there is one (GET /api/v1/rig shows the last one).
   void on_bit(const Unit& u, const daq::BitReply& r) {
-    json j = bit_json(r);
+    json j = daq::to_json(r);
     j["name"] = u.opt.name;
     spdlog::log(r.passed() ? spdlog::level::info : spdlog::level::warn, "{}: {}", u.opt.name, r.describe());
     live->publish("bit", j);
@@ -500,7 +466,7 @@ struct Daemon::Impl {
   // A unit's link state and counters (GET /api/v1/rig "units"[i]; "imu" is the primary's).
   json unit_status(const Unit& u) const {
     const auto st = u.acquisition->status();
-    json j = link_stats_json(u.link->stats());
+    json j = daq::to_json(u.link->stats());
     const auto layout = u.recorder->layout();
     const auto seen = u.recorder->unit_seen();
     j["name"] = u.opt.name;
@@ -549,7 +515,7 @@ void Daemon::start() {
     u->opt = uo;
     Impl::Unit* up = u.get();
     u->recorder = std::make_unique<procedures::StreamRecorder>(
-        *d.writer, unit_layout(uo), [up] { return link_stats_json(up->link->stats()); });
+        *d.writer, unit_layout(uo), [up] { return daq::LinkCounters::of(up->link->stats().decoder); });
     if (uo.type == "auto") u->recorder->follow_unit_type(uo.rate_hz);
     // rate 0: the acquisition takes the nominal rate of the frame's type
     u->acquisition = std::make_unique<daq::Acquisition>(*u->recorder, daq::AcquisitionOptions{uo.rate_hz});
