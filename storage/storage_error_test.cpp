@@ -9,7 +9,7 @@
 #include "storage/database_lock.hpp"
 #include "storage/run_store.hpp"
 #include "storage/sample_codec.hpp"
-#include "storage/test_support.hpp"
+#include "storage/testing/support.hpp"
 
 namespace fogrig::storage {
 namespace {

@@ -14,7 +14,7 @@ namespace {
 using units::arcsec_to_rad;
 using units::rad_to_arcsec;
 
-double truth_arcsec(const core::Misalignment& m, const std::string& name) {
+double truth_arcsec_of(const core::Misalignment& m, const std::string& name) {
   if (name == "d12") return rad_to_arcsec(m.d12);
   if (name == "d13") return rad_to_arcsec(m.d13);
   if (name == "d21") return rad_to_arcsec(m.d21);
@@ -100,7 +100,7 @@ TEST(AxesM2, RecoversRandomAnglesWithoutNoise) {
       const Result r = analyze_axes_m2(m2_run(rig, 20.0));
       ASSERT_EQ(r.parameters.size(), 6u);
       for (const auto& p : r.parameters)
-        EXPECT_NEAR(p.estimate, truth_arcsec(c.misalignment, p.name), sf ? 0.15 : 0.01)
+        EXPECT_NEAR(p.estimate, truth_arcsec_of(c.misalignment, p.name), sf ? 0.15 : 0.01)
             << p.name << " seed " << seed << " sf " << sf;
       EXPECT_TRUE(r.diagnostics["attitude_error_dropped"].get<bool>());
       EXPECT_LT(r.diagnostics["tilt_rms_after_arcsec"].get<double>(), 0.3);
@@ -118,7 +118,7 @@ TEST(AxesM2, MeetsThreeArcsecondsWithRealisticNoise) {
     SyntheticRig rig(m2_config(seed, true));
     const Result r = analyze_axes_m2(m2_run(rig, 60.0));
     for (const auto& p : r.parameters) {
-      const double e = p.estimate - truth_arcsec(rig.config().misalignment, p.name);
+      const double e = p.estimate - truth_arcsec_of(rig.config().misalignment, p.name);
       EXPECT_LT(std::abs(e), 3.0) << p.name << " seed " << seed;
       worst = std::max(worst, std::abs(e));
       worst_z = std::max(worst_z, std::abs(e) / *p.std_error);
@@ -136,7 +136,7 @@ TEST(AxesM2, OneSetupGivesItsTwoAngles) {
   EXPECT_EQ(r.parameters[1].name, "d21");
   EXPECT_EQ(r.diagnostics["undetermined"].size(), 4u);
   for (const auto& p : r.parameters)
-    EXPECT_NEAR(p.estimate, truth_arcsec(rig.config().misalignment, p.name), 0.05);
+    EXPECT_NEAR(p.estimate, truth_arcsec_of(rig.config().misalignment, p.name), 0.05);
 }
 
 TEST(AxesM2, PriorIsAddedTo) {
@@ -147,7 +147,7 @@ TEST(AxesM2, PriorIsAddedTo) {
   o.prior.d12 += arcsec_to_rad(20.0);
   const Result r = analyze_axes_m2(m2_run(rig, 10.0), o);
   for (const auto& p : r.parameters)
-    EXPECT_NEAR(p.estimate, truth_arcsec(c.misalignment, p.name), 0.05) << p.name;
+    EXPECT_NEAR(p.estimate, truth_arcsec_of(c.misalignment, p.name), 0.05) << p.name;
 }
 
 TEST(AxesM2, BadInputIsNamed) {

@@ -16,7 +16,7 @@ namespace {
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 constexpr double kFlicker = 0.6643;  // √(2 ln2/π): σ floor per unit B
-double point_edf(const AllanPoint& p) {
+double slope_point_edf(const AllanPoint& p) {
   if (p.edf > 0.0) return p.edf;
   return std::max(1.0, static_cast<double>(p.n) / static_cast<double>(p.m));  // CIs off: rough white-FM EDF
 }
@@ -29,7 +29,8 @@ constexpr double kMinSlopeEdf = 4.0;
 std::vector<AllanPoint> thin_to_octaves(const AllanCurve& c) {
   std::vector<AllanPoint> out;
   for (const AllanPoint& p : c.points)
-    if (p.adev > 0.0 && point_edf(p) >= kMinSlopeEdf && (out.empty() || p.tau_s >= 1.9 * out.back().tau_s))
+    if (p.adev > 0.0 && slope_point_edf(p) >= kMinSlopeEdf &&
+        (out.empty() || p.tau_s >= 1.9 * out.back().tau_s))
       out.push_back(p);
   return out;
 }
@@ -53,7 +54,7 @@ double read_line(const std::vector<AllanPoint>& pts, double slope, double tau_re
     std::size_t last = k + 1;
     while (last + 1 < pts.size() && seg_ok(last)) ++last;
     double weight = 0.0;
-    for (std::size_t i = k; i <= last; ++i) weight += point_edf(pts[i]);
+    for (std::size_t i = k; i <= last; ++i) weight += slope_point_edf(pts[i]);
     const std::size_t len = last - k, best_len = best_last - best_first;
     if (best_weight < 0.0 || len > best_len || (len == best_len && weight > best_weight)) {
       best_first = k;
@@ -65,7 +66,7 @@ double read_line(const std::vector<AllanPoint>& pts, double slope, double tau_re
   if (best_weight < 0.0) return kNaN;
   double sw = 0.0, sc = 0.0;
   for (std::size_t i = best_first; i <= best_last; ++i) {
-    const double w = point_edf(pts[i]);
+    const double w = slope_point_edf(pts[i]);
     sw += w;
     sc += w * (std::log(pts[i].adev) - slope * std::log(pts[i].tau_s));
   }
@@ -83,7 +84,7 @@ NoiseCoefficients read_slopes(const AllanCurve& curve) {
   c.r = read_line(pts, 1.0, std::sqrt(2.0));   // σ = Rτ/√2   → σ(√2) = R
   double smin = kNaN;
   for (const AllanPoint& p : curve.points)
-    if (p.adev > 0.0 && point_edf(p) >= kMinSlopeEdf && !(p.adev >= smin)) smin = p.adev;
+    if (p.adev > 0.0 && slope_point_edf(p) >= kMinSlopeEdf && !(p.adev >= smin)) smin = p.adev;
   c.b = smin / kFlicker;
   return c;
 }

@@ -336,7 +336,7 @@ Eigen::MatrixXd AvarCovariance::at(const Eigen::VectorXd& c) const {
 
 namespace {
 
-constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+constexpr double kFitNaN = std::numeric_limits<double>::quiet_NaN();
 constexpr double kZ95 = 1.6448536269514722;  // one-sided 95 %
 constexpr double kZ975 = 1.959963984540054;  // two-sided 95 %
 
@@ -394,7 +394,7 @@ Whitened whiten(const Eigen::MatrixXd& v, const Eigen::MatrixXd& a, const Eigen:
 struct SubsetFit {
   bool ok = false;
   Eigen::VectorXd c = Eigen::VectorXd::Zero(kNoiseTerms);
-  Eigen::VectorXd var = Eigen::VectorXd::Constant(kNoiseTerms, kNaN);  // of c
+  Eigen::VectorXd var = Eigen::VectorXd::Constant(kNoiseTerms, kFitNaN);  // of c
   double chi2 = 0.0;
 };
 
@@ -515,7 +515,7 @@ CoefficientFit fit_allan_model(const AllanCurve& curve) {
     if (change < 1e-4) break;
   }
   if (!(c.array() > 0.0).any()) {
-    fit.value = {kNaN, kNaN, kNaN, kNaN, kNaN};
+    fit.value = {kFitNaN, kFitNaN, kFitNaN, kFitNaN, kFitNaN};
     fit.std_error = fit.upper_95 = fit.value;
     return fit;
   }
@@ -553,7 +553,7 @@ CoefficientFit fit_allan_model(const AllanCurve& curve) {
     cands.push_back({set, 0.0, std::move(own), f.c});
   }
   if (cands.empty()) {
-    fit.value = {kNaN, kNaN, kNaN, kNaN, kNaN};
+    fit.value = {kFitNaN, kFitNaN, kFitNaN, kFitNaN, kFitNaN};
     fit.std_error = fit.upper_95 = fit.value;
     return fit;
   }
@@ -589,7 +589,7 @@ CoefficientFit fit_allan_model(const AllanCurve& curve) {
       if (cd.weight == 0.0) continue;
       const bool has = (cd.set >> j) & 1u;
       const SubsetFit f = solve_subset(override_w ? *override_w : cd.w, has ? cd.set : cd.set | (1u << j));
-      if (!f.ok) return kNaN;
+      if (!f.ok) return kFitNaN;
       const double cij = has ? f.c(j) : 0.0;
       se += cd.weight * std::sqrt(f.var(j) * inflate + (cij - centre) * (cij - centre));
     }
@@ -613,7 +613,7 @@ CoefficientFit fit_allan_model(const AllanCurve& curve) {
     const double up = std::sqrt(root * root + kZ975 * se_up) - root;
     const double down = root - std::sqrt(std::max(root * root - kZ975 * se0, 0.0));
     fit.value.set(j, root);
-    fit.std_error.set(j, std::isfinite(se0) ? std::max(up, down) / kZ975 : kNaN);
+    fit.std_error.set(j, std::isfinite(se0) ? std::max(up, down) / kZ975 : kFitNaN);
     fit.upper_95.set(j, std::sqrt(root * root + kZ95 * se_up));
     if (fit.is_kept(j) && cj > kZ95 * se0) fit.resolved |= 1u << j;
   }

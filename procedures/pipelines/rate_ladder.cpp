@@ -17,7 +17,7 @@ namespace fogrig::pipelines {
 namespace {
 
 enum Source { kCommanded = 0, kEncoder = 1 };
-constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+constexpr double kLadderNaN = std::numeric_limits<double>::quiet_NaN();
 
 // What a segment gives the ladder: the samples the gyro mean is taken over and the table's mean
 // rate about up over them.
@@ -84,7 +84,7 @@ double noise_q(const std::vector<double>& x, const Reference& ref, const core::V
                const core::Site& site, double rate_hz) {
   const auto L = static_cast<std::size_t>(std::max(1.0, std::round(2.0 * rate_hz)));
   const std::size_t nb = ref.count / L;
-  if (nb < 4) return kNaN;
+  if (nb < 4) return kLadderNaN;
   const Setup setup = ref.seg->conditions.setup;
   const double Tb = static_cast<double>(L) / rate_hz;
   std::vector<double> m(nb);
@@ -115,7 +115,7 @@ struct Gyro {
   std::vector<Row> rows;
   bool vector = false;
   std::vector<Setup> setups;
-  double q = kNaN;  // noise variance × time of a mean
+  double q = kLadderNaN;  // noise variance × time of a mean
   // The fit.
   LsqFit f;
   Eigen::MatrixXd A;
@@ -278,8 +278,8 @@ Result analyze_rate_ladder(const RunData& data, const RateLadderOptions& opt) {
   for (auto& gy : gyros) {
     fit(gy, variances(gy, lambda));
     const LsqFit& f = gy.f;
-    const double chi2_dof = f.dof > 0 ? f.rss / f.dof : kNaN;
-    const double scale = f.dof > 0 ? std::max(1.0, chi2_dof) : kNaN;
+    const double chi2_dof = f.dof > 0 ? f.rss / f.dof : kLadderNaN;
+    const double scale = f.dof > 0 ? std::max(1.0, chi2_dof) : kLadderNaN;
     const Eigen::MatrixXd cov = f.cov * scale;
     const Eigen::VectorXd se = cov.diagonal().cwiseSqrt();
     double k = 0, k_se = 0, k2 = 0, k2_se = 0, bias = 0;

@@ -12,12 +12,12 @@ namespace fogrig::pipelines {
 
 namespace {
 
-constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+constexpr double kAnovaNaN = std::numeric_limits<double>::quiet_NaN();
 
 // Levels are compared after rounding to 1e-9 so 0.25 from JSON and from CSV match.
 long long level_key(double v) { return std::llround(v * 1e9); }
 
-struct Prepared {
+struct AnovaInput {
   std::vector<double> t_levels, g_levels;
   struct Cell {
     int j = 0, g = 0, segments = 0;
@@ -28,7 +28,7 @@ struct Prepared {
   long long N = 0;
 };
 
-Prepared prepare(const std::vector<AnovaCell>& in) {
+AnovaInput prepare_anova(const std::vector<AnovaCell>& in) {
   std::map<std::pair<long long, long long>, std::vector<const std::vector<double>*>> by_level;
   std::map<long long, double> tl, gl;
   std::size_t N = std::numeric_limits<std::size_t>::max();
@@ -44,7 +44,7 @@ Prepared prepare(const std::vector<AnovaCell>& in) {
   }
   if (by_level.empty()) throw std::invalid_argument("thermal ANOVA: no cells with segments");
   if (N < 2) throw std::invalid_argument("thermal ANOVA: every segment needs at least 2 samples");
-  Prepared p;
+  AnovaInput p;
   p.N = static_cast<long long>(N);
   std::map<long long, int> ti, gi;
   for (auto& [k, v] : tl) {
@@ -59,7 +59,7 @@ Prepared prepare(const std::vector<AnovaCell>& in) {
     throw std::invalid_argument("thermal ANOVA: needs at least 2 temperature levels");
   if (p.g_levels.size() < 2) throw std::invalid_argument("thermal ANOVA: needs at least 2 gradient levels");
   for (const auto& [key, segs] : by_level) {
-    Prepared::Cell c;
+    AnovaInput::Cell c;
     c.j = ti[key.first];
     c.g = gi[key.second];
     c.segments = static_cast<int>(segs.size());
@@ -85,7 +85,7 @@ FTest make_test(const std::string& name, double stat, double d1, double d2) {
   t.dof2 = d2;
   t.critical_5 = f_critical(0.05, d1, d2);
   t.critical_1 = f_critical(0.01, d1, d2);
-  t.p_value = std::isfinite(stat) ? f_p_value(stat, d1, d2) : kNaN;
+  t.p_value = std::isfinite(stat) ? f_p_value(stat, d1, d2) : kAnovaNaN;
   return t;
 }
 
@@ -109,7 +109,7 @@ HypothesisTest FTest::to_test(const std::string& suffix) const {
 }
 
 PaperAnova paper_anova(const std::vector<AnovaCell>& in) {
-  const Prepared p = prepare(in);
+  const AnovaInput p = prepare_anova(in);
   PaperAnova a;
   a.temp_levels = p.t_levels;
   a.grad_levels = p.g_levels;
@@ -119,7 +119,7 @@ PaperAnova paper_anova(const std::vector<AnovaCell>& in) {
   a.N = p.N;
   a.M = a.n * a.N;
   const auto N = static_cast<long double>(p.N);
-  a.cell_means.assign(a.u1, std::vector<double>(a.u2, kNaN));
+  a.cell_means.assign(a.u1, std::vector<double>(a.u2, kAnovaNaN));
   a.cell_segments.assign(a.u1, std::vector<int>(a.u2, 0));
   std::vector<long double> row_sum(a.u1, 0), col_sum(a.u2, 0);
   std::vector<int> row_cells(a.u1, 0), col_cells(a.u2, 0);
@@ -178,7 +178,7 @@ struct ModelFit {
 
 // Cell-level least squares: every predictor is constant within a cell, so the sample-level
 // RSS is the within-cell SS plus N·Σ_c (ȳ_c − ŷ_c)².
-ModelFit fit_cells(const Prepared& p, bool t, bool g, bool tg, long double ssw) {
+ModelFit fit_cells(const AnovaInput& p, bool t, bool g, bool tg, long double ssw) {
   const int u1 = static_cast<int>(p.t_levels.size()), u2 = static_cast<int>(p.g_levels.size());
   const int cols = 1 + (t ? u1 - 1 : 0) + (g ? u2 - 1 : 0) + (tg ? (u1 - 1) * (u2 - 1) : 0);
   const auto n = static_cast<Eigen::Index>(p.cells.size());
@@ -209,7 +209,7 @@ ModelFit fit_cells(const Prepared& p, bool t, bool g, bool tg, long double ssw) 
 }  // namespace
 
 Type2Anova type2_anova(const std::vector<AnovaCell>& in) {
-  const Prepared p = prepare(in);
+  const AnovaInput p = prepare_anova(in);
   long double ssw = 0;
   for (const auto& c : p.cells) ssw += c.ssw;
   const ModelFit full = fit_cells(p, true, true, true, ssw);
@@ -227,7 +227,7 @@ Type2Anova type2_anova(const std::vector<AnovaCell>& in) {
     t.name = name;
     t.ss = static_cast<double>(reduced.rss - bigger.rss);
     t.df = bigger.rank - reduced.rank;
-    t.test = make_test(name, t.df > 0 ? t.ss / t.df / mse : kNaN, std::max(t.df, 1.0), a.df_residual);
+    t.test = make_test(name, t.df > 0 ? t.ss / t.df / mse : kAnovaNaN, std::max(t.df, 1.0), a.df_residual);
     return t;
   };
   a.terms.push_back(term("T", g_only, tg_main));
