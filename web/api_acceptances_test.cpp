@@ -179,7 +179,7 @@ TEST_F(ApiAcceptancesTest, CertificatesHaveTheirTypeAndFileName) {
 // app/runtime/acceptance_hooks.cpp; end to end in test/browser/acceptance_pages.mjs), viewer role.
 TEST_F(ApiAcceptancesTest, SpecsAreListedFromTheHookForAViewer) {
   auth.enabled = true;
-  auth.tokens = {{"vera", Role::viewer, sha256("view-token-0123456789abcdef")}};
+  auth.tokens = {{"vera", Role::viewer, core::sha256("view-token-0123456789abcdef")}};
   int calls = 0;
   ApiHooks h;
   h.list_specs = [&calls] {
