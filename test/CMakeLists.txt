@@ -48,6 +48,14 @@ if(TARGET fogrig_web_ui)
               --node-modules ${FOGRIG_WEB_NODE_MODULES} --chromium ${FOGRIG_CHROMIUM}
               --out ${CMAKE_CURRENT_BINARY_DIR}/browser)
     set_tests_properties(browser.acceptance_pages PROPERTIES LABELS browser TIMEOUT 120)
+    # The start form asking for the serial of a unit that gives no identity.
+    add_test(NAME browser.unit_serial
+      COMMAND ${FOGRIG_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/browser/unit_serial.mjs
+              --fogrig $<TARGET_FILE:fogrig> --fogrigd $<TARGET_FILE:fogrigd>
+              --static-dir ${CMAKE_BINARY_DIR}/web/static
+              --node-modules ${FOGRIG_WEB_NODE_MODULES} --chromium ${FOGRIG_CHROMIUM}
+              --out ${CMAKE_CURRENT_BINARY_DIR}/browser)
+    set_tests_properties(browser.unit_serial PROPERTIES LABELS browser TIMEOUT 120)
   else()
     message(WARNING "chromium not found: the browser test of the operator page is not registered "
                     "(scripts/install-deps installs Debian's chromium)")

@@ -1,8 +1,9 @@
 // End to end through the CLI: `fogrig demo --procedure acceptance` with a batch of four units on
 // one virtual fixture (sim config `units`): every run records all four serials, each unit gets
 // its own acceptance from its own runs — the unit with a gyro's scale factor beyond the sheet's
-// limit fails naming that requirement, the others pass — certificates in three formats, and the
-// API lists the four units. A small sheet (test/data/batch-acceptance-sheet.json) and short
+// limit fails naming that requirement, the unit with one at the limit gets a conditional verdict
+// with a probability of conformance between 0 and 1, the others pass — certificates in three
+// formats, and the API lists the four units. A small sheet (test/data/batch-acceptance-sheet.json) and short
 // procedures keep it to seconds.
 #include <gtest/gtest.h>
 #include <signal.h>
@@ -35,9 +36,11 @@ class DemoAcceptanceTest : public ::testing::Test {
     std::filesystem::create_directories(dir_ / "certs");
     db_ = (dir_ / "batch.db").string();
     sim_config_ = (dir_ / "batch.json").string();
-    // SIM-0003's gyro 2 has a scale-factor error of 3000 ppm; the sheet allows ±1000.
+    // SIM-0003's gyro 2 has a scale-factor error of 3000 ppm, SIM-0004's exactly 1000 ppm: the
+    // sheet allows ±1000.
     std::ofstream(sim_config_) << R"({"units": [{"serial": "SIM-0002"},
-        {"serial": "SIM-0003", "gyros": [{}, {"sf_ppm": 3000}, {}, {}]}, {"serial": "SIM-0004"}]})";
+        {"serial": "SIM-0003", "gyros": [{}, {"sf_ppm": 3000}, {}, {}]},
+        {"serial": "SIM-0004", "gyros": [{}, {"sf_ppm": 1000}, {}, {}]}]})";
   }
   void TearDown() override { std::filesystem::remove_all(dir_); }
 
@@ -103,9 +106,10 @@ TEST_F(DemoAcceptanceTest, ABatchOfFourUnitsGivesFourAcceptances) {
   const auto code = demo.wait(30s);
   ASSERT_TRUE(code.has_value());
   EXPECT_EQ(*code, 1) << "a unit failed: exit code 1\n" << out;
-  EXPECT_NE(out.find("acceptance: SIM-0001 pass (acceptance 1), SIM-0002 pass (acceptance 2), SIM-0003 fail "
-                     "(acceptance 3), SIM-0004 pass (acceptance 4)"),
-            std::string::npos)
+  // SIM-0004's outcome follows its conditional verdict (a conditional pass counts for this sheet).
+  EXPECT_TRUE(std::regex_search(out, std::regex("acceptance: SIM-0001 pass \\(acceptance 1\\), SIM-0002 pass "
+                                                "\\(acceptance 2\\), SIM-0003 fail \\(acceptance 3\\), "
+                                                "SIM-0004 (pass|fail) \\(acceptance 4\\)")))
       << out;
 
   // Every run recorded the four units, one stream each; the unit under test is stream 0.
@@ -124,7 +128,9 @@ TEST_F(DemoAcceptanceTest, ABatchOfFourUnitsGivesFourAcceptances) {
   ASSERT_EQ(all.size(), 4u);
   for (const auto& a : all) {
     const std::string serial = a.unit_serial;
-    EXPECT_EQ(a.outcome, serial == "SIM-0003" ? "fail" : "pass") << serial;
+    if (serial != "SIM-0004") {
+      EXPECT_EQ(a.outcome, serial == "SIM-0003" ? "fail" : "pass") << serial;
+    }
     ASSERT_EQ(a.runs.size(), 3u) << serial;
     for (const auto run : a.runs) {
       bool stream0 = false;
@@ -132,14 +138,24 @@ TEST_F(DemoAcceptanceTest, ABatchOfFourUnitsGivesFourAcceptances) {
         stream0 = stream0 || (u.serial == serial && u.stream == 0);
       EXPECT_TRUE(stream0) << serial << " is stream 0 of its run " << run;
     }
-    std::set<std::string> failed;
-    for (const auto& m : a.record["measurements"])
-      if (m["verdict"] != "pass")
-        failed.insert(m["requirement"].get<std::string>() + "/" + m["parameter"].get<std::string>());
-    if (serial == "SIM-0003")
-      EXPECT_EQ(failed, (std::set<std::string>{"scale_factor/sf_g2"})) << a.record.dump();
+    std::set<std::string> not_passed;
+    for (const auto& m : a.record["measurements"]) {
+      if (m["verdict"] == "pass") continue;
+      not_passed.insert(m["requirement"].get<std::string>() + "/" + m["parameter"].get<std::string>());
+      if (serial != "SIM-0004") continue;
+      // At the limit: inside or outside it by less than U, so a conditional verdict, and the
+      // probability of conformance strictly between 0 and 1; the outcome follows it.
+      const std::string v = m["verdict"];
+      EXPECT_TRUE(v == "conditional_pass" || v == "conditional_fail") << m.dump();
+      const double p = m["probability_of_conformance"];
+      EXPECT_GT(p, 0.0) << m.dump();
+      EXPECT_LT(p, 1.0) << m.dump();
+      EXPECT_EQ(a.outcome, v == "conditional_pass" ? "pass" : "fail") << a.record.dump();
+    }
+    if (serial == "SIM-0003" || serial == "SIM-0004")
+      EXPECT_EQ(not_passed, (std::set<std::string>{"scale_factor/sf_g2"})) << a.record.dump();
     else
-      EXPECT_TRUE(failed.empty()) << a.record.dump();
+      EXPECT_TRUE(not_passed.empty()) << a.record.dump();
     for (const char* ext : {"json", "html", "pdf"}) {
       const auto cert = dir_ / "certs" / (serial + "-acceptance-" + std::to_string(a.id) + "." + ext);
       EXPECT_TRUE(std::filesystem::is_regular_file(cert)) << cert;

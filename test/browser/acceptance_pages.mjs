@@ -275,7 +275,9 @@ async function main() {
   if ((await text('#fleet-table tr[data-parameter="N_g1"] td[data-stat=n]')) !== '3') fail(`the fleet row does not count 3 units: ${row}`);
   const xPoints = await page.evaluate(() => document.querySelector('#fleet-charts .plot[data-plot=individuals]').dataset.points);
   if (xPoints !== '3') fail(`the individuals chart has ${xPoints} points`);
-  if ((await page.locator('#fleet-charts canvas').count()) < 2) fail('no I and MR charts');
+  if ((await page.locator('#fleet-charts canvas').count()) < 3) fail('no histogram, I and MR charts');
+  const hist = await page.evaluate(() => ({ ...document.querySelector('#fleet-charts .plot[data-plot=histogram]').dataset }));
+  if (hist.count !== '3' || !(Number(hist.bins) >= 3)) fail(`the histogram counts ${hist.count} units in ${hist.bins} bins`);
   await shot('a-07-fleet.png');
 
   if (errors.length) fail(`console errors:\n${errors.join('\n')}`);

@@ -1,9 +1,10 @@
 // The fleet of a part number (GET /api/v1/fleet): per requirement target the count, mean,
 // standard deviation, the deviation net of the measurement uncertainty and Cpk, each with its
-// standard error, and the individuals chart (I-MR) with its control limits and the sheet's.
+// standard error, a histogram of the units' values with the sheet's limits, and the individuals
+// chart (I-MR) with its control limits and the sheet's.
 import { api } from './api.js';
 import { clear, h, num } from './dom.js';
-import { individualsPlot, movingRangePlot } from './plots.js';
+import { histogramPlot, individualsPlot, movingRangePlot } from './plots.js';
 
 const MAX_CHARTS = 12;  // beyond, pick a requirement or parameter to see its charts
 
@@ -76,18 +77,20 @@ export function fleetView(root, params, { go, showError }) {
           h('td', { class: 'num cpk', dataset: { stat: 'cpk' } }, est(t.cpk, 3)), h('td', { class: 'small muted' }, (t.notes || []).join('; '))))))));
       const plotted = d.targets.filter((t) => t.points.length >= 2);
       charts.hidden = false;
-      clear(charts, h('h2', {}, 'Individuals charts (I-MR): centre, control limits x̄ ± 2.66·MR̄ (green), the sheet\'s limits (red dashed); out-of-control points red'));
+      clear(charts, h('h2', {}, 'Histograms (the sheet\'s limits red dashed, the mean dark) and individuals charts (I-MR): centre, control limits x̄ ± 2.66·MR̄ (green), the sheet\'s limits (red dashed); out-of-control points red'));
       if (plotted.length > MAX_CHARTS) {
         charts.append(h('p', { class: 'muted' }, `${plotted.length} targets: pick a requirement or parameter to see their charts`));
       } else if (!plotted.length) {
         charts.append(h('p', { class: 'muted' }, 'a chart needs two units or more'));
       }
       for (const t of plotted.length > MAX_CHARTS ? [] : plotted) {
-        const grid = h('div', { class: 'grid2 imr', dataset: { requirement: t.requirement, parameter: t.parameter } });
+        const grid = h('div', { class: 'grid3 imr', dataset: { requirement: t.requirement, parameter: t.parameter } });
         charts.append(h('h3', {}, `${t.requirement} · ${t.parameter} [${t.unit}]`), grid);
+        const hbox = h('div', { class: 'plot', dataset: { plot: 'histogram' } });
         const xbox = h('div', { class: 'plot', dataset: { plot: 'individuals', points: t.points.length } });
         const mbox = h('div', { class: 'plot', dataset: { plot: 'moving-range' } });
-        grid.append(xbox, mbox);
+        grid.append(hbox, xbox, mbox);
+        histogramPlot(hbox, { title: `${t.parameter}: histogram`, unit: t.unit, points: t.points, mean: t.mean && t.mean.value, lowerLimit: t.lower_limit, upperLimit: t.upper_limit });
         individualsPlot(xbox, { title: `${t.parameter}: individuals`, unit: t.unit, points: t.points, chart: t.chart, lowerLimit: t.lower_limit, upperLimit: t.upper_limit });
         movingRangePlot(mbox, { title: `${t.parameter}: moving range`, unit: t.unit, points: t.points, chart: t.chart });
       }

@@ -307,3 +307,67 @@ export function movingRangePlot(el, { title, unit, points, chart, height = 160 }
   };
   return make(el, opts, data);
 }
+
+// The bins of a histogram of `values`: ⌈√n⌉ bins (3 to 20) of equal width over the values
+// (pure, for the fleet's histogram). Returns {centres, counts, width}.
+export function histogramBins(values) {
+  const v = values.filter((x) => typeof x === 'number' && Number.isFinite(x));
+  const nb = Math.min(20, Math.max(3, Math.ceil(Math.sqrt(v.length))));
+  let lo = v.length ? Math.min(...v) : -1, hi = v.length ? Math.max(...v) : 1;
+  if (!(hi > lo)) {
+    const d = Math.abs(lo) * 0.05 || 1;
+    lo -= d;
+    hi += d;
+  }
+  const width = (hi - lo) / nb;
+  const centres = Array.from({ length: nb }, (_, i) => lo + (i + 0.5) * width);
+  const counts = new Array(nb).fill(0);
+  for (const x of v) counts[Math.min(nb - 1, Math.floor((x - lo) / width))]++;
+  return { centres, counts, width };
+}
+
+// A histogram of the units' values (fleet), with the requirement's limits as red dashed
+// vertical lines and the mean as a dark one; the x range takes in the limits.
+// points: [{serial, estimate}].
+export function histogramPlot(el, { title, unit, points, mean, lowerLimit, upperLimit, height = 240 }) {
+  const { centres, counts, width } = histogramBins(points.map((p) => p.estimate));
+  const edges = [centres[0] - width / 2, centres[centres.length - 1] + width / 2];
+  const xr = rangeOf([...edges, lowerLimit, upperLimit]);
+  el.dataset.bins = String(centres.length);
+  el.dataset.count = String(counts.reduce((a, b) => a + b, 0));
+  const vline = (ctx, u, v, color, dash) => {
+    if (typeof v !== 'number') return;
+    const px = u.valToPos(v, 'x', true);
+    ctx.strokeStyle = color;
+    ctx.setLineDash(dash.map((d) => d * devicePixelRatio));
+    ctx.beginPath();
+    ctx.moveTo(px, u.bbox.top);
+    ctx.lineTo(px, u.bbox.top + u.bbox.height);
+    ctx.stroke();
+  };
+  const opts = {
+    title,
+    height,
+    scales: { x: { time: false, range: () => xr }, y: { range: () => [0, Math.max(...counts) + 1] } },
+    axes: [{ label: unit }, { label: 'units', size: 50, incrs: [1, 2, 5, 10, 20, 50] }],
+    series: [
+      { label: unit, value: (u, v) => (v === null ? '–' : `${v.toPrecision(4)} ± ${(width / 2).toPrecision(2)}`) },
+      { label: 'units', stroke: COLORS[0], fill: `${COLORS[0]}66`, paths: uPlot.paths.bars({ size: [0.92, Infinity], align: 0 }), points: { show: false } },
+    ],
+    legend: { show: false },
+    plugins: [{
+      hooks: {
+        draw: [(u) => {
+          const ctx = u.ctx;
+          ctx.save();
+          ctx.lineWidth = 1.5 * devicePixelRatio;
+          vline(ctx, u, lowerLimit, COLORS[1], [8, 4]);
+          vline(ctx, u, upperLimit, COLORS[1], [8, 4]);
+          vline(ctx, u, mean, '#333', []);
+          ctx.restore();
+        }],
+      },
+    }],
+  };
+  return make(el, opts, [centres, counts]);
+}

@@ -1,5 +1,8 @@
 // Start a procedure: the catalogue of GET /api/v1/procedures, a form from each parameter
-// schema, POST /api/v1/runs. A 400 marks the field the daemon named.
+// schema, POST /api/v1/runs. A 400 marks the field the daemon named. A unit that gives no
+// identity needs its serial in the request: the daemon's 400 names `unit_serial` (the run's
+// unit) or `unit_serials.<name>` (another unit on the fixture), and the form then asks for it
+// beside the message (docs/operator-page.md).
 import { api } from './api.js';
 import { clear, h } from './dom.js';
 
@@ -34,6 +37,17 @@ export function startView(root, { go, showError, params }) {
   const description = h('p', { class: 'muted' });
   const operator = h('input', { id: 'operator', name: 'operator', type: 'text', placeholder: 'your name (optional)', value: sessionStorage.getItem(OPERATOR_KEY) || '' });
   const message = h('p', { class: 'error', id: 'start-error', hidden: true });
+  const serial = h('input', { id: 'unit-serial', name: 'unit_serial', type: 'text', placeholder: 'as on its label; only if the unit gives no identity' });
+  const serials = h('tbody', { id: 'unit-serials' });  // one row per other unit the daemon asked for
+  const serialOf = new Map();  // unit name -> its input
+  function askSerialOf(name) {
+    if (!serialOf.has(name)) {
+      const el = h('input', { id: `unit-serial-${name}`, name: `unit_serials.${name}`, type: 'text', placeholder: `serial of unit ${name}` });
+      serialOf.set(name, el);
+      serials.append(h('tr', { dataset: { unit: name } }, h('th', {}, h('label', { for: el.id }, `Serial of unit ${name}`)), h('td', {}, el)));
+    }
+    return serialOf.get(name);
+  }
   const submit = h('button', { type: 'submit', class: 'primary', id: 'start-submit' }, 'Start');
   let catalogue = [];
   let inputs = new Map();
@@ -56,14 +70,15 @@ export function startView(root, { go, showError, params }) {
 
   function markField(field) {
     for (const { el } of inputs.values()) el.classList.remove('invalid');
-    select.classList.remove('invalid');
+    for (const el of [select, serial, ...serialOf.values()]) el.classList.remove('invalid');
     if (!field) return;
     const name = field.replace(/^params\./, '');
     const hit = inputs.get(name);
-    if (hit) {
-      hit.el.classList.add('invalid');
-      hit.el.focus();
-    } else if (field === 'procedure') select.classList.add('invalid');
+    const other = field.match(/^unit_serials\.(.+)$/);
+    const el = hit ? hit.el : field === 'unit_serial' ? serial : other ? askSerialOf(other[1]) : field === 'procedure' ? select : null;
+    if (!el) return;
+    el.classList.add('invalid');
+    if (el !== select) el.focus();
   }
 
   const form = h('form', { id: 'start-form', novalidate: true, onsubmit: async (e) => {
@@ -76,6 +91,12 @@ export function startView(root, { go, showError, params }) {
       if (v !== undefined) body.params[name] = v;
     }
     if (operator.value.trim()) body.operator = operator.value.trim();
+    if (serial.value.trim()) body.unit_serial = serial.value.trim();
+    for (const [name, el] of serialOf) {
+      if (!el.value.trim()) continue;
+      body.unit_serials = body.unit_serials || {};
+      body.unit_serials[name] = el.value.trim();
+    }
     sessionStorage.setItem(OPERATOR_KEY, operator.value.trim());
     submit.disabled = true;
     try {
@@ -93,6 +114,8 @@ export function startView(root, { go, showError, params }) {
   } },
   h('p', {}, h('label', {}, 'Procedure ', select)), description, fields,
   h('p', {}, h('label', {}, 'Operator ', operator)),
+  h('p', {}, h('label', {}, 'Unit serial ', serial)),
+  h('table', { class: 'kv form' }, serials),
   h('p', {}, submit, h('span', { class: 'muted small' }, ' needs the operator token (POST /api/v1/runs)')), message);
 
   clear(root, h('h1', {}, 'Start a procedure'), h('section', { class: 'card' }, form));
