@@ -11,8 +11,9 @@
 #   CCACHE_SLOPPINESS has pch_defines,time_macros (scripts/build sets it).
 # FOGRIG_UNITY is ON (every preset but debug, whose edit-compile loop wants one unit per file,
 # and fuzz); a name that two files of one target define in their anonymous namespaces is a
-# compile error in a unity unit, so such helpers carry file-specific names. ccache caches unity
-# units across clones like single files (CCACHE_BASEDIR; checked: a second clone hits).
+# compile error in a unity unit, so such helpers carry file-specific names. ccache reuses unity
+# units across clones (CCACHE_BASEDIR; checked: a second clone hits), but in its preprocessor
+# mode: CMake 3.25 writes a unit's includes as absolute paths, so the direct mode misses.
 # FOGRIG_PCH stays OFF: on top of unity it is a loss. Core's PCH took 85-184 s (wall, load 20) to
 # generate, its one unity unit of 5 files 56-58 s to compile with it; a target has only 1 to 4
 # units to amortise a PCH over.

@@ -155,6 +155,15 @@ TEST(ImuEmulator, MaxSpeedStreamsConsecutiveCrcCheckedFramesWithTheInjectedTruth
               world.config().chamber.ambient_c + 3.0 + world.config().imu.gyros[0].temp_offset_c, 1.0 / 256);
 }
 
+// `--speed max` must reach 100× real time (20 000 frames/s) in the release build; under a
+// sanitizer's instrumentation (TSan measured 19 000–19 700 frames/s on 2 cores) only the
+// stream's correctness is this test's, with a floor of 10× real time.
+#if defined(__SANITIZE_THREAD__) || defined(__SANITIZE_ADDRESS__)
+constexpr double kMinMaxSpeedFramesPerS = 2000.0;
+#else
+constexpr double kMinMaxSpeedFramesPerS = 20000.0;
+#endif
+
 TEST(ImuEmulator, MaxSpeedThroughput) {
   VirtualRig rig(parse_sim_config(json::object()), kFreePorts);  // full default noise model
   rig.start(Speed::maximum());
@@ -169,7 +178,8 @@ TEST(ImuEmulator, MaxSpeedThroughput) {
   ASSERT_EQ(frames.size(), 40000u);
   expect_consecutive(frames);
   EXPECT_EQ(reader.stats().lost_samples, 0u);
-  EXPECT_GT(rate, 20000.0);  // ≥ 100× real time, or `--speed max` is not worth its name
+  EXPECT_GT(rate,
+            kMinMaxSpeedFramesPerS);  // release: ≥ 100× real time, or `--speed max` is not worth its name
 }
 
 TEST(ImuEmulator, RealTimeAndFactorTenPacing) {
