@@ -15,21 +15,13 @@
 // after which its trends have two points), an acceptance's page, and the fleet (Cpk ± its
 // standard error, I-MR charts). Screenshots go to --out (a-01-units.png …). Any console error
 // or page exception fails it, except the failed-resource line of the one 400 it provokes.
-import { spawn, spawnSync } from 'node:child_process';
+import { spawnSync } from 'node:child_process';
 import { createHash, randomBytes } from 'node:crypto';
 import { mkdirSync, mkdtempSync, rmSync, writeFileSync } from 'node:fs';
 import { createRequire } from 'node:module';
 import os from 'node:os';
 import path from 'node:path';
-import readline from 'node:readline';
-
-function arg(name, fallback) {
-  const i = process.argv.indexOf(name);
-  if (i >= 0 && i + 1 < process.argv.length) return process.argv[i + 1];
-  if (fallback !== undefined) return fallback;
-  console.error(`acceptance_pages.mjs: ${name} is required`);
-  process.exit(2);
-}
+import { arg, startChild, stopChildren } from './harness.mjs';
 
 const fogrig = arg('--fogrig');
 const fogrigd = arg('--fogrigd');
@@ -43,31 +35,10 @@ mkdirSync(out, { recursive: true });
 const tmp = mkdtempSync(path.join(os.tmpdir(), 'fogrig-browser-acc-'));
 const started = Date.now();
 const log = (msg) => console.log(`[${((Date.now() - started) / 1000).toFixed(1)} s] ${msg}`);
-const children = [];
 let browser = null;
 const fail = (msg) => {
   throw new Error(msg);
 };
-
-// A child whose first line matching `re` resolves the promise (with the match).
-function startChild(bin, args, re, what) {
-  const child = spawn(bin, args, { stdio: ['ignore', 'pipe', 'pipe'] });
-  children.push(child);
-  const output = [];
-  child.stderr.on('data', (d) => output.push(d.toString()));
-  return new Promise((resolve, reject) => {
-    const timer = setTimeout(() => reject(new Error(`${what} printed nothing usable in 30 s:\n${output.join('')}`)), 30000);
-    child.on('exit', (code) => reject(new Error(`${what} exited (${code}):\n${output.join('')}`)));
-    readline.createInterface({ input: child.stdout }).on('line', (line) => {
-      output.push(line + '\n');
-      const m = line.match(re);
-      if (m) {
-        clearTimeout(timer);
-        resolve(m);
-      }
-    });
-  });
-}
 
 const SERIALS = ['SIM-0001', 'SIM-0002', 'SIM-0003'];
 const PART = 'FOG-S4-200';
@@ -292,20 +263,7 @@ try {
   code = 1;
 } finally {
   if (browser) await browser.close().catch(() => {});
-  for (const child of children.reverse()) {
-    if (child.exitCode !== null) continue;
-    child.kill('SIGTERM');
-    await new Promise((r) => {
-      const t = setTimeout(() => {
-        child.kill('SIGKILL');
-        r();
-      }, 10000);
-      child.on('exit', () => {
-        clearTimeout(t);
-        r();
-      });
-    });
-  }
+  await stopChildren();
   rmSync(tmp, { recursive: true, force: true });
 }
 log(`done in ${((Date.now() - started) / 1000).toFixed(1)} s`);

@@ -9,21 +9,12 @@
 // `unit_serial`: the message is shown and the form's unit-serial field is marked. With the
 // serial typed in, the run starts, and the API then knows the unit by that serial, linked to
 // the run with source `request`. Any other console error or page exception fails it.
-import { spawn } from 'node:child_process';
 import { createHash, randomBytes } from 'node:crypto';
 import { mkdirSync, mkdtempSync, rmSync, writeFileSync } from 'node:fs';
 import { createRequire } from 'node:module';
 import os from 'node:os';
 import path from 'node:path';
-import readline from 'node:readline';
-
-function arg(name, fallback) {
-  const i = process.argv.indexOf(name);
-  if (i >= 0 && i + 1 < process.argv.length) return process.argv[i + 1];
-  if (fallback !== undefined) return fallback;
-  console.error(`unit_serial.mjs: ${name} is required`);
-  process.exit(2);
-}
+import { arg, startChild, stopChildren } from './harness.mjs';
 
 const fogrig = arg('--fogrig');
 const fogrigd = arg('--fogrigd');
@@ -37,31 +28,10 @@ mkdirSync(out, { recursive: true });
 const tmp = mkdtempSync(path.join(os.tmpdir(), 'fogrig-browser-serial-'));
 const started = Date.now();
 const log = (msg) => console.log(`[${((Date.now() - started) / 1000).toFixed(1)} s] ${msg}`);
-const children = [];
 let browser = null;
 const fail = (msg) => {
   throw new Error(msg);
 };
-
-// A child whose first stdout line matching `re` resolves the promise (with the match).
-function startChild(bin, args, re, what) {
-  const child = spawn(bin, args, { stdio: ['ignore', 'pipe', 'pipe'] });
-  children.push(child);
-  const output = [];
-  child.stderr.on('data', (d) => output.push(d.toString()));
-  return new Promise((resolve, reject) => {
-    const timer = setTimeout(() => reject(new Error(`${what} printed nothing usable in 30 s:\n${output.join('')}`)), 30000);
-    child.on('exit', (code) => reject(new Error(`${what} exited (${code}):\n${output.join('')}`)));
-    readline.createInterface({ input: child.stdout }).on('line', (line) => {
-      output.push(line + '\n');
-      const m = line.match(re);
-      if (m) {
-        clearTimeout(timer);
-        resolve(m);
-      }
-    });
-  });
-}
 
 const SERIAL = 'SN-0077';
 
@@ -145,20 +115,7 @@ try {
   code = 1;
 } finally {
   if (browser) await browser.close().catch(() => {});
-  for (const child of children.reverse()) {
-    if (child.exitCode !== null) continue;
-    child.kill('SIGTERM');
-    await new Promise((r) => {
-      const t = setTimeout(() => {
-        child.kill('SIGKILL');
-        r();
-      }, 10000);
-      child.on('exit', () => {
-        clearTimeout(t);
-        r();
-      });
-    });
-  }
+  await stopChildren();
   rmSync(tmp, { recursive: true, force: true });
 }
 log(`done in ${((Date.now() - started) / 1000).toFixed(1)} s`);
