@@ -37,3 +37,10 @@ endif()
 if(FOGRIG_BUILD_BENCH)
   add_subdirectory(bench)
 endif()
+
+fogrig_unity_all()  # the unity units (cmake/build_speed.cmake), once every target has its sources
+if(FOGRIG_UNITY AND FOGRIG_BUILD_TESTS)
+  add_test(NAME build.unity_units COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${PROJECT_SOURCE_DIR}
+           -DBINARY_DIR=${PROJECT_BINARY_DIR} -P ${PROJECT_SOURCE_DIR}/cmake/check_unity_units.cmake)
+  set_tests_properties(build.unity_units PROPERTIES LABELS build)
+endif()

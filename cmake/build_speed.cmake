@@ -11,9 +11,13 @@
 #   CCACHE_SLOPPINESS has pch_defines,time_macros (scripts/build sets it).
 # FOGRIG_UNITY is ON (every preset but debug, whose edit-compile loop wants one unit per file,
 # and fuzz); a name that two files of one target define in their anonymous namespaces is a
-# compile error in a unity unit, so such helpers carry file-specific names. ccache reuses unity
-# units across clones (CCACHE_BASEDIR; checked: a second clone hits), but in its preprocessor
-# mode: CMake 3.25 writes a unit's includes as absolute paths, so the direct mode misses.
+# compile error in a unity unit, so such helpers carry file-specific names.
+# The units are ours, not CMake's (fogrig_unity_all below): CMake 3.25 writes a unit's includes
+# as absolute paths, so a unit's text differs between two clones and ccache's direct mode (which
+# hashes the text) missed in every new clone, leaving only its slower preprocessor mode. Ours
+# include the sources by their path from the checkout ("core/units.cpp", found through the
+# checkout's include directory), so a unit's text and, with CCACHE_BASEDIR, its command line are
+# the same in every clone: a fresh clone's build hits in direct mode.
 # FOGRIG_PCH stays OFF: on top of unity it is a loss. Core's PCH took 85-184 s (wall, load 20) to
 # generate, its one unity unit of 5 files 56-58 s to compile with it; a target has only 1 to 4
 # units to amortise a PCH over.
@@ -32,8 +36,6 @@ if(FOGRIG_UNITY)
   # GCC warns of a class with a member of an anonymous-namespace type when the class is not in
   # the main file: in a unity unit no source file is, so every such (correct) class would warn.
   target_compile_options(fogrig_options INTERFACE $<$<CXX_COMPILER_ID:GNU>:-Wno-subobject-linkage>)
-  set(CMAKE_UNITY_BUILD ON)
-  set(CMAKE_UNITY_BUILD_BATCH_SIZE ${FOGRIG_UNITY_BATCH})
 endif()
 
 # Files kept out of the unity units (paths from the checkout), each with its reason.
@@ -98,4 +100,88 @@ function(fogrig_speed_up target table)
     target_precompile_headers(${target} PRIVATE ${headers})
     set_property(TARGET ${target} PROPERTY FOGRIG_HAS_PCH ON)  # no -include utility (options.cmake)
   endif()
+endfunction()
+
+# fogrig_unity_all(): with FOGRIG_UNITY, replaces the C++ sources of every target defined under
+# the checkout by unity units of FOGRIG_UNITY_BATCH files each (in the targets' source order),
+# written to the build tree as `<target>_unity_<n>.cpp`, each a list of `#include "<path from the
+# checkout>"`. A unit is rewritten only when its text changes, so reconfiguring rebuilds nothing;
+# ninja's depfiles make a unit recompile when any of its sources changes. Left out of the units,
+# as CMake leaves them: the files of fogrig_unity_skip, generated files (in the build tree) and
+# files with their own COMPILE_DEFINITIONS or COMPILE_OPTIONS. Called once, at the end of the
+# top-level CMakeLists.txt, when every target has its sources.
+function(fogrig_unity_all)
+  if(NOT FOGRIG_UNITY)
+    return()
+  endif()
+  set(dirs ${PROJECT_SOURCE_DIR})
+  set(targets "")
+  while(dirs)
+    list(POP_FRONT dirs dir)
+    get_property(sub DIRECTORY ${dir} PROPERTY SUBDIRECTORIES)
+    get_property(dir_targets DIRECTORY ${dir} PROPERTY BUILDSYSTEM_TARGETS)
+    list(APPEND dirs ${sub})
+    list(APPEND targets ${dir_targets})
+  endwhile()
+  foreach(target IN LISTS targets)
+    get_target_property(type ${target} TYPE)
+    if(NOT type MATCHES "^(STATIC_LIBRARY|SHARED_LIBRARY|OBJECT_LIBRARY|EXECUTABLE)$")
+      continue()
+    endif()
+    get_target_property(sources ${target} SOURCES)
+    get_target_property(source_dir ${target} SOURCE_DIR)
+    get_target_property(binary_dir ${target} BINARY_DIR)
+    set(kept "")
+    set(batch "")
+    set(units "")
+    foreach(src IN LISTS sources)
+      set(alone ON)
+      if(src MATCHES "\\.cpp$" AND NOT src MATCHES "^\\$<")
+        cmake_path(ABSOLUTE_PATH src BASE_DIRECTORY ${source_dir} NORMALIZE OUTPUT_VARIABLE abs)
+        cmake_path(IS_PREFIX PROJECT_SOURCE_DIR ${abs} NORMALIZE in_tree)
+        cmake_path(IS_PREFIX PROJECT_BINARY_DIR ${abs} NORMALIZE generated)
+        file(RELATIVE_PATH rel ${PROJECT_SOURCE_DIR} ${abs})
+        get_source_file_property(defs ${abs} TARGET_DIRECTORY ${target} COMPILE_DEFINITIONS)
+        get_source_file_property(opts ${abs} TARGET_DIRECTORY ${target} COMPILE_OPTIONS)
+        if(in_tree AND NOT generated AND NOT rel IN_LIST fogrig_unity_skip AND NOT defs AND NOT opts)
+          set(alone OFF)
+          list(APPEND batch ${rel})
+        endif()
+      endif()
+      if(alone)
+        list(APPEND kept ${src})
+      endif()
+      list(LENGTH batch n)
+      if(n EQUAL FOGRIG_UNITY_BATCH)
+        fogrig_unity_write(${target} ${binary_dir} units ${batch})
+        set(batch "")
+      endif()
+    endforeach()
+    if(batch)
+      fogrig_unity_write(${target} ${binary_dir} units ${batch})
+    endif()
+    if(units)
+      set_property(TARGET ${target} PROPERTY SOURCES ${kept} ${units})
+    endif()
+  endforeach()
+endfunction()
+
+# fogrig_unity_write(<target> <binary dir> <list var> <paths from the checkout...>): writes the
+# next unity unit of <target> and appends its path to <list var> in the caller.
+function(fogrig_unity_write target binary_dir units_var)
+  list(LENGTH ${units_var} index)
+  set(text "// Unity unit of ${target}, written by cmake/build_speed.cmake (fogrig_unity_all).\n")
+  foreach(rel IN LISTS ARGN)
+    string(APPEND text "#include \"${rel}\"\n")
+  endforeach()
+  set(path ${binary_dir}/${target}_unity_${index}.cpp)
+  set(old "")
+  if(EXISTS ${path})
+    file(READ ${path} old)
+  endif()
+  if(NOT old STREQUAL text)
+    file(WRITE ${path} "${text}")
+  endif()
+  list(APPEND ${units_var} ${path})
+  set(${units_var} ${${units_var}} PARENT_SCOPE)
 endfunction()

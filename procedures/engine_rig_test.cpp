@@ -219,9 +219,11 @@ TEST_F(EngineRigTest, AChamberSafeStateThatFailedIsRetriedOnceTheChamberAnswers)
   engine.control(run2, Control::stop);
   EXPECT_EQ(engine.wait(run2), RunStatus::stopped);
   EXPECT_EQ(engine.chamber_safe_state_pending(), run1) << "run 2 never commanded the chamber";
-  // The chamber answers (the driver reconnects on the next requests).
+  // The chamber answers (the driver reconnects on the next requests; a deadline, not a count of
+  // tries: under a sanitizer on a loaded machine each try can take its full request timeout).
   bool done = false;
-  for (int i = 0; i < 100 && !done; ++i) {
+  for (const auto until = std::chrono::steady_clock::now() + 30s;
+       !done && std::chrono::steady_clock::now() < until;) {
     done = engine.retry_chamber_safe_state();
     if (!done) std::this_thread::sleep_for(50ms);
   }

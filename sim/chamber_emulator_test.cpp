@@ -169,7 +169,10 @@ TEST_F(ChamberEmulatorTest, FaultsNoReplyAndDisconnect) {
 }
 
 TEST_F(ChamberEmulatorTest, ServesSeveralClients) {
-  Client a(emu.port()), b(emu.port());
+  // A generous reply timeout: under a sanitizer on a loaded machine the emulator's thread can
+  // take longer than the default second to answer a client that just connected.
+  Client a(emu.port(), 5.0), b(emu.port(), 5.0);
+  ASSERT_TRUE(a.connected && b.connected);
   ASSERT_EQ(a.write(300, 250), 0);
   EXPECT_EQ(b.read(300), 250);
   EXPECT_EQ(a.read(300), 250);

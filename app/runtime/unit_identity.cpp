@@ -25,14 +25,8 @@ UnitIdentities::UnitIdentities(const std::string& db_path, std::vector<Unit> uni
     : units_(std::move(units)), store_(db_path), state_(units_.size()) {}
 
 json UnitIdentities::on_identity(std::size_t index, const daq::IdentityReply& reply) {
-  {
-    std::lock_guard lk(mu_);
-    state_.at(index).last = reply;
-    ++state_.at(index).replies;
-  }
-  cv_.notify_all();
-  json j = identity_reply_json(reply);
-  j["name"] = units_.at(index).name;
+  // Stored before it is shown: whoever sees the reply (GET /api/v1/rig, check_run waiting for
+  // it, then run_units referencing the unit) finds the unit in the units table.
   if (!reply.serial.empty()) {
     try {
       store_.upsert_unit(storage::make_unit_record(reply.serial, reply.part_number,
@@ -42,6 +36,14 @@ json UnitIdentities::on_identity(std::size_t index, const daq::IdentityReply& re
       spdlog::error("{}: could not store the unit's identity: {}", units_.at(index).name, e.what());
     }
   }
+  {
+    std::lock_guard lk(mu_);
+    state_.at(index).last = reply;
+    ++state_.at(index).replies;
+  }
+  cv_.notify_all();
+  json j = identity_reply_json(reply);
+  j["name"] = units_.at(index).name;
   return j;
 }
 
