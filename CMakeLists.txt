@@ -20,6 +20,7 @@ include(cmake/testing.cmake)
 add_subdirectory(core)
 add_subdirectory(daq)
 add_subdirectory(storage)
+add_subdirectory(lab)  # the lab store: push a rig database into PostgreSQL
 add_subdirectory(export)
 add_subdirectory(sim)
 add_subdirectory(rig)

@@ -11,3 +11,6 @@ target_link_libraries(allan_bench PRIVATE fogrig::pipelines fogrig::daq)
 
 add_executable(certificate_bench certificate_bench.cpp)
 target_link_libraries(certificate_bench PRIVATE fogrig::certificate fogrig::certificate_testing)
+
+add_executable(lab_push_bench lab_push_bench.cpp)
+target_link_libraries(lab_push_bench PRIVATE fogrig::lab fogrig::lab_testing fogrig::storage_testing)

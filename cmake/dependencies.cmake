@@ -16,6 +16,7 @@ pkg_check_modules(FFTW3 REQUIRED IMPORTED_TARGET fftw3)  # libfftw3-dev: the Wel
 # libhdf5-dev: whole runs exported as HDF5 (export/), the C API (thread-safe build). By pkg-config,
 # as FindHDF5 test-compiles C and the project enables only CXX.
 pkg_check_modules(HDF5 REQUIRED IMPORTED_TARGET hdf5)
+pkg_check_modules(LIBPQ REQUIRED IMPORTED_TARGET libpq)  # libpq-dev: the lab store's PostgreSQL client (lab/)
 find_package(ZLIB REQUIRED)  # zlib1g-dev: the HDF5 chunks deflated on worker threads (export/)
 if(FOGRIG_BUILD_TESTS)
   find_package(GTest REQUIRED)

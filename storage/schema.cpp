@@ -124,6 +124,19 @@ CREATE TABLE acceptances (
 CREATE INDEX acceptances_by_unit ON acceptances(unit_serial, id);
 CREATE INDEX acceptances_by_outcome ON acceptances(outcome, id);
 )sql",
+    // 4 -> 5: the upload position of each table into a lab store (lab/push.hpp, docs/lab.md),
+    // per lab store (its lab_id) and rig id. Self-contained: names no other table.
+    R"sql(
+CREATE TABLE lab_uploads (
+  lab_id TEXT NOT NULL,
+  rig_id TEXT NOT NULL,
+  table_name TEXT NOT NULL,
+  last_rowid INTEGER NOT NULL DEFAULT 0,
+  mark TEXT NOT NULL DEFAULT '',
+  updated_at TEXT NOT NULL,
+  PRIMARY KEY (lab_id, rig_id, table_name)
+);
+)sql",
 };
 
 }  // namespace

@@ -1,0 +1,34 @@
+// The lab store's PostgreSQL schema, versioned as the rig's SQLite one (storage/schema.hpp).
+//
+// Version 1: lab_info (the lab's random id), runs, segments, events, results, streams,
+// sample_chunks (partitioned by the run's creation month), units, run_units, acceptances — each
+// keyed by (rig_id, the rig's own key). Each migration runs in one transaction under an advisory
+// lock, so concurrent pushers serialise, and records a row in lab_schema_version. A lab store
+// newer than this build throws LabError(schema) naming both versions. Not thread-safe per
+// connection (a PgConnection is one thread's).
+#pragma once
+
+#include <string>
+
+#include "lab/pg.hpp"
+
+namespace fogrig::lab {
+
+inline constexpr int kLabSchemaVersion = 1;
+
+// The applied version: 0 for an empty database.
+int lab_schema_version(PgConnection& pg);
+
+// Migrates to kLabSchemaVersion; throws LabError(schema) when the store is newer.
+void migrate_lab(PgConnection& pg);
+
+// The lab's id (a UUID made at its creation): the rig keys its upload position by it, so a
+// database pushed to two lab stores keeps one position for each.
+std::string lab_id(PgConnection& pg);
+
+// The sample_chunks partition holding runs created in `month` ("2026-12"); created (with its
+// bytea columns' storage EXTERNAL: the chunks are zstd already) when missing. Inside the
+// caller's transaction.
+std::string ensure_chunk_partition(PgConnection& pg, const std::string& month);
+
+}  // namespace fogrig::lab

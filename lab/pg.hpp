@@ -1,0 +1,72 @@
+// A small RAII wrapper over one libpq connection (lab-internal), and the lab's typed error.
+//
+// PgConnection owns a PGconn (closed by its destructor); PgResult owns a PGresult (PQclear).
+// Every failure throws LabError with a kind the caller branches on — connection (cannot
+// connect, or the connection dropped: retry later), schema (the lab's schema is newer than this
+// build, or damaged), server (the server refused a statement) — and a message naming what was
+// being done (the table, the row) and libpq's message. One connection per thread.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <stdexcept>
+#include <string>
+#include <string_view>
+#include <vector>
+
+struct pg_conn;
+struct pg_result;
+
+namespace fogrig::lab {
+
+enum class LabErrorKind { connection, schema, server };
+
+std::string_view to_string(LabErrorKind k);
+
+class LabError : public std::runtime_error {
+ public:
+  LabError(const std::string& what, LabErrorKind kind) : std::runtime_error(what), kind_(kind) {}
+  LabErrorKind kind() const { return kind_; }
+
+ private:
+  LabErrorKind kind_;
+};
+
+struct PgResultFree {
+  void operator()(pg_result* r) const;
+};
+using PgResult = std::unique_ptr<pg_result, PgResultFree>;
+
+// Text of a result cell (row, col), "" for NULL.
+std::string cell(const PgResult& r, int row, int col);
+int rows(const PgResult& r);
+// Rows an INSERT/UPDATE/DELETE affected (PQcmdTuples).
+std::int64_t affected_rows(const PgResult& r);
+
+class PgConnection {
+ public:
+  // Connects with a libpq connection string or URL (postgresql://...). Throws LabError(connection)
+  // naming the server's message. A connect_timeout of 10 s applies unless the string sets one.
+  explicit PgConnection(const std::string& conninfo);
+  ~PgConnection();
+  PgConnection(const PgConnection&) = delete;
+  PgConnection& operator=(const PgConnection&) = delete;
+
+  // Runs SQL (one or more statements); `what` names the operation for the error message.
+  PgResult exec(std::string_view sql, std::string_view what);
+  // One statement with text parameters $1..$n.
+  PgResult exec_params(std::string_view sql, const std::vector<std::string>& params, std::string_view what);
+
+  // COPY ... FROM STDIN: begin_copy, put_copy (any number of times), end_copy.
+  void begin_copy(std::string_view copy_sql, std::string_view what);
+  void put_copy(std::string_view data, std::string_view what);
+  void end_copy(std::string_view what);
+
+  pg_conn* handle() const { return conn_; }
+
+ private:
+  [[noreturn]] void fail(std::string_view what, pg_result* r = nullptr) const;
+  pg_conn* conn_ = nullptr;
+};
+
+}  // namespace fogrig::lab

@@ -1,0 +1,477 @@
+#include "lab/push.hpp"
+
+#include <fmt/format.h>
+
+#include <nlohmann/json.hpp>
+#include <set>
+#include <span>
+#include <stdexcept>
+#include <vector>
+
+#include "lab/lab_schema.hpp"
+#include "lab/pg.hpp"
+#include "storage/database.hpp"
+#include "storage/run_store.hpp"
+#include "storage/schema.hpp"
+
+namespace fogrig::lab {
+namespace {
+
+enum class Kind { integer, text, blob };
+
+struct Column {
+  const char* name;  // in the lab's table
+  Kind kind;
+  const char* expr;  // in the rig's SELECT (nullptr: the same name)
+};
+
+struct TableSpec {
+  const char* name;
+  std::vector<Column> cols;
+  std::vector<const char*> keys;  // natural key, after rig_id
+  bool mutable_rows;              // DO UPDATE (changed rows) rather than DO NOTHING
+};
+
+// The tables in push order (a run before its rows). Chunks are special-cased in select_sql.
+std::vector<TableSpec> table_specs(bool results_have_stream) {
+  using K = Kind;
+  std::vector<TableSpec> t;
+  t.push_back({"runs",
+               {{"id", K::integer, nullptr},
+                {"procedure", K::text, nullptr},
+                {"params", K::text, nullptr},
+                {"plan", K::text, nullptr},
+                {"rig_config", K::text, nullptr},
+                {"sim_config", K::text, nullptr},
+                {"status", K::text, nullptr},
+                {"created_at", K::text, nullptr},
+                {"started_at", K::text, nullptr},
+                {"ended_at", K::text, nullptr},
+                {"operator", K::text, nullptr},
+                {"reason", K::text, nullptr},
+                {"progress", K::text, nullptr}},
+               {"id"},
+               true});
+  t.push_back({"segments",
+               {{"id", K::integer, nullptr},
+                {"run_id", K::integer, nullptr},
+                {"stream", K::integer, nullptr},
+                {"label", K::text, nullptr},
+                {"kind", K::text, nullptr},
+                {"first_sample", K::integer, nullptr},
+                {"last_sample", K::integer, nullptr},
+                {"conditions", K::text, nullptr}},
+               {"id"},
+               true});
+  t.push_back(
+      {"streams",
+       {{"run_id", K::integer, nullptr}, {"stream", K::integer, nullptr}, {"layout", K::text, nullptr}},
+       {"run_id", "stream"},
+       true});
+  t.push_back({"units",
+               {{"serial", K::text, nullptr},
+                {"part_number", K::text, nullptr},
+                {"unit_type", K::text, nullptr},
+                {"hardware_revision", K::text, nullptr},
+                {"firmware", K::text, nullptr},
+                {"first_seen", K::text, nullptr},
+                {"last_seen", K::text, nullptr}},
+               {"serial"},
+               true});
+  t.push_back({"run_units",
+               {{"run_id", K::integer, nullptr},
+                {"stream", K::integer, nullptr},
+                {"serial", K::text, nullptr},
+                {"unit_name", K::text, nullptr},
+                {"source", K::text, nullptr}},
+               {"run_id", "stream"},
+               true});
+  t.push_back({"events",
+               {{"id", K::integer, nullptr},
+                {"run_id", K::integer, nullptr},
+                {"time", K::text, nullptr},
+                {"sample", K::integer, nullptr},
+                {"level", K::text, nullptr},
+                {"source", K::text, nullptr},
+                {"message", K::text, nullptr},
+                {"data", K::text, nullptr}},
+               {"id"},
+               false});
+  t.push_back({"results",
+               {{"id", K::integer, nullptr},
+                {"run_id", K::integer, nullptr},
+                {"pipeline", K::text, nullptr},
+                {"version", K::integer, nullptr},
+                {"result", K::text, nullptr},
+                {"created_at", K::text, nullptr},
+                {"stream", K::integer, results_have_stream ? nullptr : "0"}},
+               {"id"},
+               false});
+  t.push_back({"acceptances",
+               {{"id", K::integer, nullptr},
+                {"created_at", K::text, nullptr},
+                {"unit_serial", K::text, nullptr},
+                {"spec_name", K::text, nullptr},
+                {"spec_version", K::text, nullptr},
+                {"spec_sha256", K::text, nullptr},
+                {"spec", K::text, nullptr},
+                {"decision_rule", K::text, nullptr},
+                {"outcome", K::text, nullptr},
+                {"runs", K::text, nullptr},
+                {"record", K::text, nullptr},
+                {"authorised_by", K::text, nullptr}},
+               {"id"},
+               false});
+  t.push_back({"sample_chunks",
+               {{"run_id", K::integer, "c.run_id"},
+                {"stream", K::integer, "c.stream"},
+                {"first_index", K::integer, "c.first_index"},
+                {"last_index", K::integer, "c.last_index"},
+                {"count", K::integer, "c.count"},
+                {"encoding", K::integer, "c.encoding"},
+                {"summary", K::blob, "c.summary"},
+                {"data", K::blob, "c.data"},
+                {"run_month", K::text, "substr(r.created_at, 1, 7) || '-01'"},
+                {"rig_chunk_id", K::integer, "c.id"}},
+               {"run_id", "stream", "first_index", "run_month"},
+               true});
+  return t;
+}
+
+// Position of one table: the highest rowid sent, and a mark (runs: the runs re-sent while not
+// final, {"<run id>": first chunk rowid to re-send}; units: the highest last_seen sent).
+struct Position {
+  std::int64_t last_rowid = 0;
+  std::string mark;
+};
+
+void check_rig_id(const std::string& id) {
+  bool ok = !id.empty() && id.size() <= 64;
+  for (const char ch : id)
+    ok = ok && ((ch >= 'a' && ch <= 'z') || (ch >= 'A' && ch <= 'Z') || (ch >= '0' && ch <= '9') ||
+                ch == '.' || ch == '_' || ch == '-');
+  if (!ok) throw std::invalid_argument(fmt::format("rig id '{}': 1 to 64 of A-Z a-z 0-9 . _ -", id));
+}
+
+// COPY text format: backslash, tab, newline and carriage return escaped; bytea as \\x<hex>.
+void append_text(std::string& out, std::string_view s) {
+  for (const char ch : s) {
+    switch (ch) {
+      case '\\':
+        out += "\\\\";
+        break;
+      case '\t':
+        out += "\\t";
+        break;
+      case '\n':
+        out += "\\n";
+        break;
+      case '\r':
+        out += "\\r";
+        break;
+      default:
+        out += ch;
+    }
+  }
+}
+
+void append_hex(std::string& out, std::span<const std::uint8_t> b) {
+  static constexpr char kHex[] = "0123456789abcdef";
+  out += "\\\\x";
+  const std::size_t at = out.size();
+  out.resize(at + 2 * b.size());
+  char* p = out.data() + at;
+  for (const std::uint8_t v : b) {
+    *p++ = kHex[v >> 4];
+    *p++ = kHex[v & 15];
+  }
+}
+
+std::string id_list(const std::set<std::int64_t>& ids) {
+  std::string s;
+  for (const auto id : ids) s += (s.empty() ? "" : ",") + std::to_string(id);
+  return s.empty() ? "NULL" : s;
+}
+
+// Rolls a transaction back unless released (SQLite read snapshot or PostgreSQL transaction).
+template <class F>
+struct Undo {
+  F f;
+  bool armed = true;
+  ~Undo() {
+    if (armed) try {
+        f();
+      } catch (...) {
+      }
+  }
+};
+template <class F>
+Undo(F) -> Undo<F>;
+
+}  // namespace
+
+void PushStats::add(const PushStats& o) {
+  for (const auto& [name, c] : o.tables) {
+    tables[name].sent += c.sent;
+    tables[name].written += c.written;
+  }
+  chunk_bytes_sent += o.chunk_bytes_sent;
+  batches += o.batches;
+  more = o.more;
+}
+
+struct LabPusher::Impl {
+  PushOptions opt;
+  storage::Database db;
+  PgConnection pg;
+  std::string lab;
+  std::vector<TableSpec> specs;
+
+  Impl(const std::string& db_path, const std::string& conninfo, PushOptions o)
+      : opt(std::move(o)), db(db_path, storage::DatabaseOptions{5000, false}), pg(conninfo) {
+    check_rig_id(opt.rig_id);
+    storage::migrate(db);
+    // A commit the lab acknowledged must survive a crash of the lab's server, or the position
+    // would move past rows the lab then loses: on for this session whatever the server's default.
+    pg.exec("SET synchronous_commit TO on", "setting synchronous_commit");
+    migrate_lab(pg);
+    lab = fogrig::lab::lab_id(pg);
+    // results.stream exists from a later rig schema on: read it only when there.
+    const auto has_stream =
+        db.query_int("SELECT count(*) FROM pragma_table_info('results') WHERE name = 'stream'");
+    specs = table_specs(has_stream > 0);
+  }
+
+  std::map<std::string, Position> positions() {
+    std::map<std::string, Position> p;
+    auto st =
+        db.prepare("SELECT table_name, last_rowid, mark FROM lab_uploads WHERE lab_id = ? AND rig_id = ?");
+    st.bind(1, lab).bind(2, opt.rig_id);
+    while (st.step()) p[st.column_text(0)] = {st.column_int64(1), st.column_text(2)};
+    return p;
+  }
+
+  std::string select_sql(const TableSpec& t, const Position& pos, const std::set<std::int64_t>& resend,
+                         const nlohmann::json& open_chunks) const {
+    std::string cols;
+    const bool chunks = std::string_view(t.name) == "sample_chunks";
+    for (const auto& c : t.cols) cols += fmt::format(", {}", c.expr ? c.expr : c.name);
+    if (chunks) {
+      // New chunks, then the chunks of runs still growing from their first open chunk on.
+      std::string again;
+      for (const auto& [run, from] : open_chunks.items())
+        again += fmt::format(" OR (c.run_id = {} AND c.rowid >= {} AND c.rowid <= {})", std::stoll(run),
+                             from.get<std::int64_t>(), pos.last_rowid);
+      return fmt::format(
+          "SELECT c.rowid{} FROM sample_chunks c JOIN runs r ON r.id = c.run_id WHERE c.rowid > {}{} "
+          "ORDER BY c.rowid",
+          cols, pos.last_rowid, again);
+    }
+    const std::string name = t.name;
+    std::string where = fmt::format("rowid > {}", pos.last_rowid);
+    if (name == "runs") where += fmt::format(" OR id IN ({})", id_list(resend));
+    if (name == "segments" || name == "streams" || name == "run_units")
+      where += fmt::format(" OR run_id IN ({})", id_list(resend));
+    if (name == "units" && !pos.mark.empty()) where += " OR last_seen >= ?1";
+    std::string sql = fmt::format("SELECT rowid{} FROM {} WHERE {} ORDER BY rowid", cols, name, where);
+    if (name == "events") sql += fmt::format(" LIMIT {}", opt.max_rows);
+    return sql;
+  }
+
+  // Streams one table's selected rows into a staging table and upserts them; returns the counts
+  // and updates the table's new position.
+  TableCounts send_table(const TableSpec& t, const std::string& sql, const std::string& units_mark,
+                         Position& next, std::int64_t& chunk_bytes, bool& more,
+                         std::set<std::string>& months) {
+    const bool chunks = std::string_view(t.name) == "sample_chunks";
+    auto st = db.prepare(sql);
+    if (std::string_view(t.name) == "units" && sql.find("?1") != std::string::npos) st.bind(1, units_mark);
+    TableCounts n;
+    std::string buf;
+    bool copying = false;
+    const std::string what = fmt::format("sending {}", t.name);
+    std::string collist = "rig_id";
+    for (const auto& c : t.cols) collist += fmt::format(", {}", c.name);
+    while (st.step()) {
+      const std::int64_t rowid = st.column_int64(0);
+      if (chunks && rowid > next.last_rowid && chunk_bytes >= opt.max_chunk_bytes) {
+        more = true;  // the budget is spent: the rest goes in the next batch
+        break;
+      }
+      if (!copying) {
+        pg.exec(
+            fmt::format(
+                "CREATE TEMP TABLE stage_{0} (LIKE {0} INCLUDING DEFAULTS INCLUDING STORAGE) ON COMMIT DROP",
+                t.name),
+            fmt::format("staging {}", t.name));
+        pg.begin_copy(fmt::format("COPY stage_{} ({}) FROM STDIN", t.name, collist), what);
+        copying = true;
+      }
+      append_text(buf, opt.rig_id);
+      for (std::size_t i = 0; i < t.cols.size(); ++i) {
+        const int col = static_cast<int>(i) + 1;
+        buf += '\t';
+        if (st.is_null(col)) {
+          buf += "\\N";
+        } else if (t.cols[i].kind == Kind::blob) {
+          const auto b = st.column_blob(col);
+          append_hex(buf, b);
+          chunk_bytes += static_cast<std::int64_t>(b.size());
+        } else {
+          append_text(buf, st.column_text(col));
+        }
+      }
+      buf += '\n';
+      if (chunks) months.insert(st.column_text(9).substr(0, 7));
+      if (std::string_view(t.name) == "units") {
+        const auto seen = st.column_text(7);
+        if (seen > next.mark) next.mark = seen;
+      }
+      if (rowid > next.last_rowid) next.last_rowid = rowid;
+      ++n.sent;
+      if (buf.size() >= (1u << 20)) {
+        pg.put_copy(buf, what);
+        buf.clear();
+      }
+    }
+    if (std::string_view(t.name) == "events" && n.sent >= opt.max_rows) more = true;
+    if (!copying) return n;
+    pg.put_copy(buf, what);
+    pg.end_copy(what);
+    for (const auto& m : months) ensure_chunk_partition(pg, m);
+    std::string keys = "rig_id", sets, lhs, rhs;
+    for (const auto* k : t.keys) keys += fmt::format(", {}", k);
+    for (const auto& c : t.cols) {
+      bool key = false;
+      for (const auto* k : t.keys) key = key || std::string_view(k) == c.name;
+      if (key || std::string_view(c.name) == "rig_chunk_id") continue;
+      sets += fmt::format("{}{} = EXCLUDED.{}", sets.empty() ? "" : ", ", c.name, c.name);
+      lhs += fmt::format("{}{}.{}", lhs.empty() ? "" : ", ", t.name, c.name);
+      rhs += fmt::format("{}EXCLUDED.{}", rhs.empty() ? "" : ", ", c.name);
+    }
+    const std::string conflict =
+        t.mutable_rows ? fmt::format("DO UPDATE SET {} WHERE ({}) IS DISTINCT FROM ({})", sets, lhs, rhs)
+                       : std::string("DO NOTHING");
+    const auto r =
+        pg.exec(fmt::format("INSERT INTO {0} ({1}) SELECT {1} FROM stage_{0} ON CONFLICT ({2}) {3}", t.name,
+                            collist, keys, conflict),
+                fmt::format("writing {} of rig {}", t.name, opt.rig_id));
+    n.written = affected_rows(r);
+    return n;
+  }
+
+  PushStats push_batch() {
+    PushStats stats;
+    stats.batches = 1;
+    auto pos = positions();
+    // The runs re-sent while they grow: not final when last sent.
+    std::set<std::int64_t> resend;
+    nlohmann::json open_chunks = nlohmann::json::object();
+    if (!pos["runs"].mark.empty()) {
+      try {
+        open_chunks = nlohmann::json::parse(pos["runs"].mark);
+      } catch (const nlohmann::json::exception&) {
+        throw storage::StorageError(
+            fmt::format("{}: lab_uploads mark of runs is not JSON: {}", db.path(), pos["runs"].mark),
+            storage::StorageErrorKind::corrupt);
+      }
+      for (const auto& [run, from] : open_chunks.items()) resend.insert(std::stoll(run));
+    }
+
+    db.exec("BEGIN");  // one read snapshot for the whole batch
+    Undo end_read{[this] { db.exec("ROLLBACK"); }};
+    pg.exec("BEGIN", "starting the upload transaction");
+    Undo pg_rollback{[this] { pg.exec("ROLLBACK", "rolling back the upload"); }};
+
+    std::map<std::string, Position> next = pos;
+    std::set<std::string> months;
+    for (const auto& t : specs) {
+      const std::string sql = select_sql(t, pos[t.name], resend, open_chunks);
+      bool more = false;
+      stats.tables[t.name] =
+          send_table(t, sql, pos["units"].mark, next[t.name], stats.chunk_bytes_sent, more, months);
+      stats.more = stats.more || more;
+    }
+    // Runs not final in this snapshot are re-sent next time, with their chunks from each
+    // stream's last (possibly still growing) chunk on.
+    nlohmann::json open = nlohmann::json::object();
+    {
+      auto st = db.prepare(fmt::format("SELECT id, status FROM runs WHERE id > {} OR id IN ({})",
+                                       pos["runs"].last_rowid, id_list(resend)));
+      auto first_open = db.prepare(
+          "SELECT min(m) FROM (SELECT max(rowid) AS m FROM sample_chunks WHERE run_id = ? GROUP BY stream)");
+      const std::int64_t after_all = db.query_int("SELECT coalesce(max(rowid), 0) + 1 FROM sample_chunks");
+      while (st.step()) {
+        bool final = false;
+        try {
+          final = storage::is_final(storage::run_status_from_string(st.column_text(1)));
+        } catch (const std::invalid_argument&) {
+        }
+        if (final) continue;
+        const std::int64_t run = st.column_int64(0);
+        first_open.reset();
+        first_open.bind(1, run);
+        std::int64_t from = after_all;
+        if (first_open.step() && !first_open.is_null(0)) from = first_open.column_int64(0);
+        open[std::to_string(run)] = from;
+      }
+    }
+    next["runs"].mark = open.empty() ? "" : open.dump();
+
+    pg.exec("COMMIT", "committing the upload");
+    pg_rollback.armed = false;
+    db.exec("COMMIT");
+    end_read.armed = false;
+
+    // Only now the position: a crash before this line re-sends rows the lab already holds.
+    storage::Transaction tx(db);
+    auto up = db.prepare(
+        "INSERT INTO lab_uploads(lab_id, rig_id, table_name, last_rowid, mark, updated_at) VALUES (?, ?, ?, "
+        "?, ?, ?) "
+        "ON CONFLICT(lab_id, rig_id, table_name) DO UPDATE SET last_rowid = excluded.last_rowid, "
+        "mark = excluded.mark, updated_at = excluded.updated_at");
+    const auto now = storage::utc_now_iso();
+    for (const auto& [name, p] : next) {
+      up.bind(1, lab).bind(2, opt.rig_id).bind(3, name).bind(4, p.last_rowid).bind(5, p.mark).bind(6, now);
+      up.run();
+    }
+    tx.commit();
+    return stats;
+  }
+
+  Backlog backlog() {
+    auto pos = positions();
+    Backlog b;
+    for (const auto& t : specs) {
+      const std::string name = t.name;
+      b.rows +=
+          db.query_int(fmt::format("SELECT count(*) FROM {} WHERE rowid > {}", name, pos[name].last_rowid));
+      if (name == "sample_chunks")
+        b.chunk_bytes = db.query_int(fmt::format(
+            "SELECT coalesce(sum(length(summary) + length(data)), 0) FROM sample_chunks WHERE rowid > {}",
+            pos[name].last_rowid));
+    }
+    return b;
+  }
+};
+
+LabPusher::LabPusher(const std::string& db_path, const std::string& conninfo, PushOptions options)
+    : impl_(std::make_unique<Impl>(db_path, conninfo, std::move(options))) {}
+
+LabPusher::~LabPusher() = default;
+
+PushStats LabPusher::push_batch() { return impl_->push_batch(); }
+
+PushStats LabPusher::push_all() {
+  PushStats total;
+  do {
+    total.add(impl_->push_batch());
+  } while (total.more);
+  return total;
+}
+
+Backlog LabPusher::backlog() { return impl_->backlog(); }
+
+const std::string& LabPusher::lab_id() const { return impl_->lab; }
+
+}  // namespace fogrig::lab
