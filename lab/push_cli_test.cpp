@@ -74,5 +74,27 @@ TEST(LabPushCli, PushesOnceReportsAndFailsCleanly) {
   EXPECT_NE(newer.out.find("schema version 7, newer than this build"), std::string::npos) << newer.out;
 }
 
+// A real run of the virtual rig (`fogrig demo`: the daemon, the engine, the sample writer),
+// pushed by the CLI and read back from the lab byte for byte.
+TEST(LabPushCli, AVirtualRigRunArrivesByteForByte) {
+  if (!lab_testing::postgres_bin_dir())
+    GTEST_SKIP() << "no PostgreSQL binaries under /usr/lib/postgresql (scripts/install-deps installs them)";
+  lab_testing::PgServer server;
+  storage::testing::TempDir tmp;
+  const auto db = tmp.file("demo.db");
+  const auto demo = run("demo --param duration_s=60 --speed max --exit --quiet --port 0 --db '" + db + "'");
+  ASSERT_EQ(demo.code, 0) << demo.out;
+  const auto push =
+      run("lab push --json --db '" + db + "' --postgres '" + server.url() + "' --rig-id virtual-1");
+  ASSERT_EQ(push.code, 0) << push.out;
+  const auto j = nlohmann::json::parse(push.out);
+  EXPECT_EQ(j.at("tables").at("runs").at("written"), 1);
+  EXPECT_GT(j.at("tables").at("sample_chunks").at("written"), 50);  // 60 s at 200 Hz, 200 per chunk
+  EXPECT_GT(j.at("tables").at("events").at("written"), 0);
+  EXPECT_EQ(j.at("backlog_rows"), 0);
+  PgConnection pg(server.conninfo());
+  lab_test::expect_lab_equals_rig(pg, db, "virtual-1");
+}
+
 }  // namespace
 }  // namespace fogrig::lab
