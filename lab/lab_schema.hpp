@@ -27,8 +27,9 @@ void migrate_lab(PgConnection& pg);
 std::string lab_id(PgConnection& pg);
 
 // The sample_chunks partition holding runs created in `month` ("2026-12"); created (with its
-// bytea columns' storage EXTERNAL: the chunks are zstd already) when missing. Inside the
-// caller's transaction.
+// bytea columns' storage EXTERNAL: the chunks are zstd already) when missing, under the
+// schema's advisory lock. Inside the caller's transaction, which must not hold a lock on
+// sample_chunks yet (the creation takes an exclusive one: a deadlock with another pusher).
 std::string ensure_chunk_partition(PgConnection& pg, const std::string& month);
 
 }  // namespace fogrig::lab

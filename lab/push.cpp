@@ -281,8 +281,7 @@ struct LabPusher::Impl {
   // Streams one table's selected rows into a staging table and upserts them; returns the counts
   // and updates the table's new position.
   TableCounts send_table(const TableSpec& t, const std::string& sql, const std::string& units_mark,
-                         Position& next, std::int64_t& chunk_bytes, bool& more,
-                         std::set<std::string>& months) {
+                         Position& next, std::int64_t& chunk_bytes, bool& more) {
     const bool chunks = std::string_view(t.name) == "sample_chunks";
     auto st = db.prepare(sql);
     if (std::string_view(t.name) == "units" && sql.find("?1") != std::string::npos) st.bind(1, units_mark);
@@ -322,7 +321,6 @@ struct LabPusher::Impl {
         }
       }
       buf += '\n';
-      if (chunks) months.insert(st.column_text(9).substr(0, 7));
       if (std::string_view(t.name) == "units") {
         const auto seen = st.column_text(7);
         if (seen > next.mark) next.mark = seen;
@@ -338,7 +336,6 @@ struct LabPusher::Impl {
     if (!copying) return n;
     pg.put_copy(buf, what);
     pg.end_copy(what);
-    for (const auto& m : months) ensure_chunk_partition(pg, m);
     std::string keys = "rig_id", sets, lhs, rhs;
     for (const auto* k : t.keys) keys += fmt::format(", {}", k);
     for (const auto& c : t.cols) {
@@ -380,16 +377,31 @@ struct LabPusher::Impl {
 
     db.exec("BEGIN");  // one read snapshot for the whole batch
     Undo end_read{[this] { db.exec("ROLLBACK"); }};
+    // The chunk partitions this batch needs, each created (if missing) in its own short
+    // transaction first: creating one inside the batch's transaction, which already holds a lock
+    // on sample_chunks from its staging table, deadlocks with another rig doing the same.
+    {
+      auto st =
+          db.prepare(fmt::format("SELECT DISTINCT substr(created_at, 1, 7) FROM runs WHERE id IN "
+                                 "(SELECT DISTINCT run_id FROM sample_chunks WHERE rowid > {}) OR id IN ({})",
+                                 pos["sample_chunks"].last_rowid, id_list(resend)));
+      while (st.step()) {
+        pg.exec("BEGIN", "creating a chunk partition");
+        Undo undo{[this] { pg.exec("ROLLBACK", "rolling back a chunk partition"); }};
+        ensure_chunk_partition(pg, st.column_text(0));
+        pg.exec("COMMIT", "creating a chunk partition");
+        undo.armed = false;
+      }
+    }
     pg.exec("BEGIN", "starting the upload transaction");
     Undo pg_rollback{[this] { pg.exec("ROLLBACK", "rolling back the upload"); }};
 
     std::map<std::string, Position> next = pos;
-    std::set<std::string> months;
     for (const auto& t : specs) {
       const std::string sql = select_sql(t, pos[t.name], resend, open_chunks);
       bool more = false;
       stats.tables[t.name] =
-          send_table(t, sql, pos["units"].mark, next[t.name], stats.chunk_bytes_sent, more, months);
+          send_table(t, sql, pos["units"].mark, next[t.name], stats.chunk_bytes_sent, more);
       stats.more = stats.more || more;
     }
     // Runs not final in this snapshot are re-sent next time, with their chunks from each

@@ -152,6 +152,63 @@ TEST_F(LabPush, ARunInProgressIsSentAsItGrowsAndAgainWhenItEnds) {
   }
 }
 
+// Two rigs pushing at once into a new lab: both migrate it (one waits for the other's
+// advisory lock), both need the same month's chunk partition; each arrives whole.
+TEST_F(LabPush, TwoRigsPushingAtOnceIntoANewLab) {
+  const auto a = tmp.file("a.db"), b = tmp.file("b.db");
+  {
+    RigBuilder ra(a);
+    ra.add_run(3000, false, 1);
+    RigBuilder rb(b);
+    rb.add_run(3000, false, 2);
+  }
+  std::string err_a, err_b;
+  const auto push = [&](const std::string& path, const std::string& id, std::string& err) {
+    try {
+      PushOptions o = rig(id);
+      o.max_chunk_bytes = 8192;
+      LabPusher(path, server->conninfo(), o).push_all();
+    } catch (const std::exception& e) {
+      err = e.what();
+    }
+  };
+  std::thread ta(push, a, "rig-a", std::ref(err_a)), tb(push, b, "rig-b", std::ref(err_b));
+  ta.join();
+  tb.join();
+  EXPECT_EQ(err_a, "");
+  EXPECT_EQ(err_b, "");
+  PgConnection pg(server->conninfo());
+  lab_test::expect_lab_equals_rig(pg, a, "rig-a");
+  lab_test::expect_lab_equals_rig(pg, b, "rig-b");
+  EXPECT_EQ(lab_count("SELECT count(*) FROM lab_schema_version"), kLabSchemaVersion);
+}
+
+// A crash after the lab's commit and before the position is written (docs/lab.md, step 7):
+// the next push sends the batch again, the lab writes nothing and holds every row once.
+TEST_F(LabPush, APositionLostAfterTheLabsCommitResendsAndTheLabAbsorbsIt) {
+  const auto db = tmp.file("rig.db");
+  {
+    RigBuilder b(db);
+    b.add_acceptance(b.add_run(900, false, 1));
+    b.add_run(300, true, 2);  // one still running
+  }
+  {
+    LabPusher p(db, server->conninfo(), rig("rig-a"));
+    p.push_all();
+  }
+  {
+    storage::Database d(db);
+    d.exec("DELETE FROM lab_uploads");  // as if the position's transaction never committed
+  }
+  LabPusher p(db, server->conninfo(), rig("rig-a"));
+  const auto s = p.push_all();
+  EXPECT_EQ(s.tables.at("runs").sent, 2);
+  EXPECT_GT(s.tables.at("sample_chunks").sent, 0);
+  for (const auto& [name, c] : s.tables) EXPECT_EQ(c.written, 0) << name;
+  PgConnection pg(server->conninfo());
+  lab_test::expect_lab_equals_rig(pg, db, "rig-a");
+}
+
 TEST_F(LabPush, TwoRigsShareOneLab) {
   const auto a = tmp.file("a.db"), b = tmp.file("b.db");
   {
@@ -248,6 +305,12 @@ TEST_F(LabPush, AServerKilledMidPushLosesNothingAndDuplicatesNothing) {
   ASSERT_TRUE(failed) << "the push did not fail with a connection error (it ran " << batches
                       << " batches): " << error;
   server->start();
+  {
+    storage::Database d(db);
+    EXPECT_LT(lab_count("SELECT count(*) FROM sample_chunks"),
+              d.query_int("SELECT count(*) FROM sample_chunks"))
+        << "the kill came after the push had sent everything";
+  }
   {
     LabPusher p(db, server->conninfo(), rig("rig-a"));
     p.push_all();
