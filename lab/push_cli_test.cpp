@@ -11,6 +11,7 @@
 #include "lab/pg.hpp"
 #include "lab/testing/pg_server.hpp"
 #include "lab/testing/rig_tables.hpp"
+#include "storage/database_lock.hpp"
 
 namespace fogrig::lab {
 namespace {
@@ -67,6 +68,13 @@ TEST(LabPushCli, PushesOnceReportsAndFailsCleanly) {
   EXPECT_EQ(j.at("chunk_bytes_sent"), 0);
   EXPECT_EQ(j.at("backlog_rows"), 0);
   for (const auto& [name, t] : j.at("tables").items()) EXPECT_EQ(t.at("written"), 0) << name;
+  // Beside a process holding the database (a daemon): refused, naming the holder.
+  {
+    storage::DatabaseLock held(db, "fogrigd");
+    const auto busy = run("lab push --db '" + db + "' --postgres '" + url + "' --rig-id rig-a");
+    EXPECT_EQ(busy.code, 2) << busy.out;
+    EXPECT_NE(busy.out.find("fogrigd"), std::string::npos) << busy.out;
+  }
   // A newer lab schema: refused, named.
   pg.exec("INSERT INTO lab_schema_version(version) VALUES (7)", "newer");
   const auto newer = run("lab push --db '" + db + "' --postgres '" + url + "' --rig-id rig-a");
