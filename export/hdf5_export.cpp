@@ -218,6 +218,7 @@ Hdf5ExportStats write_run_hdf5(const storage::RunStore& store, const storage::Sa
       json results = json::array();
       for (const auto& r : store.results(run))
         results.push_back({{"pipeline", r.pipeline},
+                           {"stream", r.stream},
                            {"version", r.version},
                            {"created_at", r.created_at},
                            {"result", r.result}});

@@ -3,12 +3,15 @@
 // safe-state calls made between runs.
 #include "procedures/engine.hpp"
 
+#include <fmt/format.h>
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
+#include <atomic>
 #include <boost/asio/post.hpp>
 #include <boost/asio/thread_pool.hpp>
 #include <cmath>
+#include <memory>
 #include <mutex>
 #include <thread>
 
@@ -160,36 +163,60 @@ struct Engine::Impl {
       boost::asio::post(pool, [this, run, pipelines = plan.pipelines] { analyse_run(run, pipelines); });
   }
 
+  // Every pipeline once per stream that recorded samples (each unit on the fixture), one task per
+  // stream on the pool; the run's pipelines are done (pending) once the last stream's are.
   void analyse_run(std::int64_t run, const std::vector<std::string>& pipelines) {
+    std::vector<int> streams;
+    try {
+      streams = recorded_streams(opt.db_path, run);
+    } catch (const std::exception& e) {
+      spdlog::error("run {}: pipelines: {}", run, e.what());
+    }
+    if (streams.empty()) streams.push_back(0);  // the pipelines then say what is missing
+    auto left = std::make_shared<std::atomic<std::size_t>>(streams.size());
+    const bool several = streams.size() > 1;
+    for (const int stream : streams)
+      boost::asio::post(pool, [this, run, pipelines, stream, several, left] {
+        analyse_stream(run, stream, several, pipelines);
+        if (left->fetch_sub(1) == 1) {
+          {
+            std::lock_guard lk(ctl.mu);
+            ctl.pending[run] = true;
+          }
+          ctl.cv.notify_all();
+        }
+      });
+  }
+
+  void analyse_stream(std::int64_t run, int stream, bool several, const std::vector<std::string>& pipelines) {
     try {
       storage::RunStore store(opt.db_path);
+      const std::string unit = several ? stream_unit_serial(opt.db_path, run, stream) : std::string();
+      const std::string of = several
+                                 ? fmt::format(" (stream {}{})", stream, unit.empty() ? "" : ", unit " + unit)
+                                 : std::string();
       for (const auto& name : pipelines) {
         try {
           const auto t0 = Clock::now();
-          pipelines::Result r = analyze_run(name, run, opt.db_path);
-          store.put_result(run, name, r.version, r.to_json());
+          pipelines::Result r = analyze_run(name, run, opt.db_path, nullptr, stream);
+          store.put_result(run, name, r.version, r.to_json(), stream);
           const double s = std::chrono::duration<double>(Clock::now() - t0).count();
-          store.add_event(run, "info", "pipeline", "pipeline " + name + " done in " + fmt_seconds(s),
-                          {{"pipeline", name}, {"verdict", r.verdict}});
-          events.emit({{"type", "result"}, {"run", run}, {"pipeline", name}});
+          store.add_event(run, "info", "pipeline", "pipeline " + name + of + " done in " + fmt_seconds(s),
+                          {{"pipeline", name}, {"stream", stream}, {"verdict", r.verdict}});
+          events.emit({{"type", "result"}, {"run", run}, {"pipeline", name}, {"stream", stream}});
         } catch (const std::exception& e) {
-          store.add_event(run, "error", "pipeline", "pipeline " + name + " failed: " + e.what(),
-                          {{"pipeline", name}});
+          store.add_event(run, "error", "pipeline", "pipeline " + name + of + " failed: " + e.what(),
+                          {{"pipeline", name}, {"stream", stream}});
           events.emit({{"type", "event"},
                        {"run", run},
                        {"level", "error"},
                        {"source", "pipeline"},
-                       {"message", "pipeline " + name + " failed: " + e.what()}});
+                       {"message", "pipeline " + name + of + " failed: " + e.what()}});
         }
       }
     } catch (const std::exception& e) {
-      spdlog::error("run {}: pipelines: {}", run, e.what());
+      spdlog::error("run {} stream {}: pipelines: {}", run, stream, e.what());
     }
-    {
-      std::lock_guard lk(ctl.mu);
-      ctl.pending[run] = true;
-    }
-    ctl.cv.notify_all();
   }
 
   // Under ctl.mu: throws StateError when a run is active; joins the thread of the last one.

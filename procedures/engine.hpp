@@ -17,7 +17,8 @@
 // A run found `running` at daemon start is `interrupted`; resume() continues it.
 // Several units (ImuRecorder::units()): params.unit names the unit a run uses as its stream 0,
 // rig clock and data rate (default: the primary, the first configured); the other units are
-// recorded beside it (streams 1..). The pipelines read stream 0, so they analyse that unit.
+// recorded beside it (streams 1..). The pipelines run once per stream that recorded samples, so
+// they judge every unit (each result stored with its stream).
 #pragma once
 
 #include <chrono>

@@ -34,10 +34,19 @@ struct StoredRun {
   std::vector<StoredSegment> segments;
 };
 
-// What load_run_data decodes: the closed segments of stream 0 for which `want` is true (all when
-// unset), and of them the rate channels always, the temperatures and the sample indices when
-// asked (a pipeline that needs neither holds only its rate columns).
+// What load_run_data decodes: the closed segments of stream `stream` (the run's unit on it; 0 for a
+// run of one unit) for which `want` is true (all when unset), and of them the rate channels always, the
+// temperatures and the sample indices when asked (a pipeline that needs neither holds only its rate columns).
+// The engine records a run's segments on stream 0, its rig clock; every stream of the run counts
+// its sample indices from the same start of recording, so stream 0's segment ranges index the
+// other streams too (on the virtual rig the units share one clock and stay within 128 samples of
+// each other, docs/sim-config.md "Several units"; a segment's settled ends and the trimming of
+// unsettled ones absorb that). The stream whose segment records stream `stream` uses: its own
+// when it has any, else stream 0's.
+int segments_stream(const std::vector<storage::SegmentRecord>& segments, int stream);
+
 struct LoadOptions {
+  int stream = 0;
   std::function<bool(const storage::SegmentRecord&)> want;
   bool temperatures = true;
   bool indices = true;  // needed to fill gaps in motion segments (to_pipeline_data)
@@ -45,7 +54,8 @@ struct LoadOptions {
 
 // Loads the run and its segments' samples, decoded straight into columns
 // (storage::SampleReader::read_columns: one allocation per column, no array of whole samples).
-// Throws std::invalid_argument naming the run when it does not exist or has no samples.
+// Throws std::invalid_argument naming the run when it does not exist or has no samples (on the
+// stream asked).
 StoredRun load_run_data(const std::string& db_path, std::int64_t run, const LoadOptions& options = {});
 
 // The pure pipelines' input (SI, conditions parsed from the segment JSON, the run's site, start
@@ -64,12 +74,21 @@ struct LoadStats {
 // Takes the columns of `data` (pass an rvalue to move them rather than copy them).
 pipelines::RunData to_pipeline_data(StoredRun data, LoadStats* stats = nullptr);
 
-// Runs pipeline `name` on run `run`. The pipelines' long loops (the ADEV) run as tasks on
-// `executor` when given (not owned: the CLI passes the machine's cores), else on the calling
-// thread (the engine, whose worker pool already runs the pipelines). Throws PlanError("pipeline")
-// for an unknown name and std::invalid_argument when the run lacks the data the pipeline needs.
+// Runs pipeline `name` on stream `stream` of run `run` (its segments and samples; the truth of a
+// simulated run is that stream's unit's, procedures/run_truth.hpp); the result names the stream
+// and, when the run links one (run_units) or the layout names it, the unit's serial. The pipelines' long
+// loops (the ADEV) run as tasks on `executor` when given (not owned: the CLI passes the machine's cores),
+// else on the calling thread (the engine, whose worker pool already runs the pipelines). Throws
+// PlanError("pipeline") for an unknown name and std::invalid_argument when the run lacks the data the
+// pipeline needs.
 pipelines::Result analyze_run(const std::string& name, std::int64_t run, const std::string& db_path,
-                              core::Executor* executor = nullptr);
+                              core::Executor* executor = nullptr, int stream = 0);
+
+// The streams of the run that recorded samples, ascending (the engine runs each pipeline on each).
+std::vector<int> recorded_streams(const std::string& db_path, std::int64_t run);
+// The serial of the unit on stream `stream` of the run: its run_units link, else the stream
+// layout's unit name, else "".
+std::string stream_unit_serial(const std::string& db_path, std::int64_t run, int stream);
 
 // Procedure names (contract): noise, multiposition, rate-ladder, axes-m1, axes-m2, magnetic,
 // thermal, ground-calibration; also axes-joint (the joint drift + SF + misalignment estimate).

@@ -8,6 +8,12 @@
 
 namespace fogrig::procedures {
 
+int segments_stream(const std::vector<storage::SegmentRecord>& segments, int stream) {
+  for (const auto& s : segments)
+    if (s.stream == stream) return stream;
+  return 0;
+}
+
 StoredRun load_run_data(const std::string& db_path, std::int64_t run, const LoadOptions& options) {
   StoredRun d;
   storage::RunStore store(db_path);
@@ -15,16 +21,21 @@ StoredRun load_run_data(const std::string& db_path, std::int64_t run, const Load
   if (!rec) throw std::invalid_argument("run " + std::to_string(run) + " does not exist in " + db_path);
   d.run = std::move(*rec);
   storage::SampleReader reader(db_path);
-  const auto info = reader.stream(run, 0);
-  if (!info) throw std::invalid_argument("run " + std::to_string(run) + " has no recorded samples");
+  const int stream = options.stream;
+  const auto info = reader.stream(run, stream);
+  if (!info)
+    throw std::invalid_argument("run " + std::to_string(run) + " has no recorded samples" +
+                                (stream == 0 ? std::string() : " on stream " + std::to_string(stream)));
   d.layout = info->layout;
   auto channels = storage::ChannelSelection::all(d.layout);
   if (!options.temperatures) channels.temp.clear();
   channels.index = options.indices;
-  for (const auto& seg : store.segments(run)) {
-    if (seg.stream != 0 || seg.last_sample < seg.first_sample) continue;
+  const auto segments = store.segments(run);
+  const int seg_stream = segments_stream(segments, stream);
+  for (const auto& seg : segments) {
+    if (seg.stream != seg_stream || seg.last_sample < seg.first_sample) continue;
     if (options.want && !options.want(seg)) continue;
-    auto cols = reader.read_columns(run, 0, seg.first_sample, seg.last_sample, channels);
+    auto cols = reader.read_columns(run, stream, seg.first_sample, seg.last_sample, channels);
     StoredSegment sd;
     sd.segment = seg;
     sd.missing = (seg.last_sample - seg.first_sample + 1) - static_cast<std::int64_t>(cols.size());

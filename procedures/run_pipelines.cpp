@@ -19,6 +19,7 @@
 #include "procedures/plan.hpp"
 #include "procedures/run_analysis.hpp"
 #include "procedures/run_truth.hpp"
+#include "storage/unit_store.hpp"
 
 namespace fogrig::procedures {
 
@@ -26,7 +27,7 @@ namespace {
 using nlohmann::json;
 using pipelines::Result;
 using RunPipeline =
-    std::function<Result(std::int64_t run, const std::string& db_path, core::Executor* executor)>;
+    std::function<Result(std::int64_t run, int stream, const std::string& db_path, core::Executor* executor)>;
 using SegmentFilter = std::function<bool(const storage::SegmentRecord&)>;
 
 std::string run_label(std::int64_t run) { return "run " + std::to_string(run); }
@@ -40,13 +41,22 @@ struct Loaded {
   LoadStats stats;
 };
 
-Loaded load(std::int64_t run, const std::string& db, const SegmentFilter& want) {
+// The truth of stream `stream` of a stored run (its unit's, procedures/run_truth.hpp).
+std::optional<RunTruth> stream_truth(const storage::RunRecord& rec, int stream, const std::string& db) {
+  if (!rec.sim_config.is_object() || rec.sim_config.empty()) return std::nullopt;
+  return run_truth(rec, stream, stream_unit_serial(db, rec.id, stream));
+}
+
+Loaded load(std::int64_t run, int stream, const std::string& db, const SegmentFilter& want) {
   Loaded l;
-  StoredRun raw = load_run_data(db, run, LoadOptions{want});
+  LoadOptions o;
+  o.stream = stream;
+  o.want = want;
+  StoredRun raw = load_run_data(db, run, o);
   l.run = raw.run;
   l.layout = raw.layout;
   l.data = to_pipeline_data(std::move(raw), &l.stats);
-  l.truth = run_truth(l.run);
+  l.truth = stream_truth(l.run, stream, db);
   return l;
 }
 
@@ -191,10 +201,11 @@ void set_magnetic_truth(Result& r, const RunTruth& t) {
 
 // --- pipelines on runs ----------------------------------------------------------------------
 
-Result noise_on_run(std::int64_t run, const std::string& db, core::Executor* executor) {
+Result noise_on_run(std::int64_t run, int stream, const std::string& db, core::Executor* executor) {
   LoadOptions only_rates;
   only_rates.want = [](const storage::SegmentRecord& s) { return s.kind == "static"; };
   only_rates.temperatures = only_rates.indices = false;
+  only_rates.stream = stream;
   StoredRun d = load_run_data(db, run, only_rates);
   if (d.segments.empty())
     throw std::invalid_argument(run_label(run) +
@@ -230,7 +241,7 @@ Result noise_on_run(std::int64_t run, const std::string& db, core::Executor* exe
   r.diagnostics["segments"] = d.segments.size();
   r.diagnostics["missing_samples"] = missing;
   if (missing > 0) r.diagnostics["note"] = "lost samples were skipped (series concatenated)";
-  if (auto t = run_truth(d.run)) {
+  if (auto t = stream_truth(d.run, stream, db)) {
     for (int g = 1; g <= static_cast<int>(names.size()) && g <= static_cast<int>(t->gyros.size()); ++g) {
       const std::string s = "_" + names[g - 1];
       const auto& e = t->gyros[g - 1];
@@ -283,8 +294,8 @@ void require(const Loaded& l, std::int64_t run, const std::string& pipeline, con
                               "\" (" + why + ")");
 }
 
-Result multiposition_on_run(std::int64_t run, const std::string& db) {
-  Loaded l = load(run, db, static_for_bias(run, db));
+Result multiposition_on_run(std::int64_t run, int stream, const std::string& db) {
+  Loaded l = load(run, stream, db, static_for_bias(run, db));
   require(l, run, "multiposition", "static", "static positions with setup and azimuth_deg");
   Result r = pipelines::analyze_multiposition(l.data);
   note_common(r, l);
@@ -298,8 +309,8 @@ SegmentFilter kinds(std::set<std::string> k, bool with_thermal = false) {
   };
 }
 
-Result rate_ladder_on_run(std::int64_t run, const std::string& db) {
-  Loaded l = load(run, db, kinds({"rate"}));
+Result rate_ladder_on_run(std::int64_t run, int stream, const std::string& db) {
+  Loaded l = load(run, stream, db, kinds({"rate"}));
   require(l, run, "rate-ladder", "rate", "constant-rate segments with setup, rate_dps and azimuth_deg");
   Result r = pipelines::analyze_rate_ladder(l.data);
   note_common(r, l);
@@ -312,9 +323,9 @@ Result rate_ladder_on_run(std::int64_t run, const std::string& db) {
   return r;
 }
 
-Result axes_on_run(std::int64_t run, const std::string& db, const std::string& name,
+Result axes_on_run(std::int64_t run, int stream, const std::string& db, const std::string& name,
                    const std::function<Result(const pipelines::RunData&)>& f) {
-  Loaded l = load(run, db, kinds({"static", "turn"}));
+  Loaded l = load(run, stream, db, kinds({"static", "turn"}));
   require(l, run, name, "turn", "table turns with setup, azimuth_deg and turn_deg");
   require(l, run, name, "static", "static segments for the drift estimates");
   Result r = f(l.data);
@@ -328,21 +339,21 @@ Result axes_on_run(std::int64_t run, const std::string& db, const std::string& n
   return r;
 }
 
-Result axes_m1_on_run(std::int64_t run, const std::string& db) {
-  return axes_on_run(run, db, "axes-m1",
+Result axes_m1_on_run(std::int64_t run, int stream, const std::string& db) {
+  return axes_on_run(run, stream, db, "axes-m1",
                      [](const pipelines::RunData& d) { return pipelines::analyze_axes_m1(d); });
 }
-Result axes_m2_on_run(std::int64_t run, const std::string& db) {
-  return axes_on_run(run, db, "axes-m2",
+Result axes_m2_on_run(std::int64_t run, int stream, const std::string& db) {
+  return axes_on_run(run, stream, db, "axes-m2",
                      [](const pipelines::RunData& d) { return pipelines::analyze_axes_m2(d); });
 }
-Result axes_joint_on_run(std::int64_t run, const std::string& db) {
-  return axes_on_run(run, db, "axes-joint",
+Result axes_joint_on_run(std::int64_t run, int stream, const std::string& db) {
+  return axes_on_run(run, stream, db, "axes-joint",
                      [](const pipelines::RunData& d) { return pipelines::analyze_axes_joint(d); });
 }
 
-Result magnetic_on_run(std::int64_t run, const std::string& db) {
-  Loaded l = load(run, db, [](const storage::SegmentRecord& s) {
+Result magnetic_on_run(std::int64_t run, int stream, const std::string& db) {
+  Loaded l = load(run, stream, db, [](const storage::SegmentRecord& s) {
     return s.kind == "static" && has(s.conditions, "shield") && !is_thermal_segment(s);
   });
   require(l, run, "magnetic", "static", "static Z-up segments at azimuths with shield set");
@@ -352,8 +363,8 @@ Result magnetic_on_run(std::int64_t run, const std::string& db) {
   return r;
 }
 
-Result thermal_on_run(std::int64_t run, const std::string& db) {
-  Loaded l = load(run, db, [](const storage::SegmentRecord& s) { return is_thermal_segment(s); });
+Result thermal_on_run(std::int64_t run, int stream, const std::string& db) {
+  Loaded l = load(run, stream, db, [](const storage::SegmentRecord& s) { return is_thermal_segment(s); });
   if (l.data.segments.empty())
     throw std::invalid_argument("thermal: " + run_label(run) +
                                 " has no closed segments with temp_level_c and grad_level_c_per_min");
@@ -367,7 +378,8 @@ Result thermal_on_run(std::int64_t run, const std::string& db) {
 // --- ground calibration ---------------------------------------------------------------------
 // The I/O edge of pipelines::run_ground_calibration (procedures/pipelines/ground_calibration.hpp).
 
-// The run's closed segments of stream 0 that hold stored samples, as the plan sees them, and
+// The run's closed segments (of stream `stream`, segments_stream) that hold stored samples on
+// that stream, as the plan sees them, and
 // the gyros' temperature range over them — both from the chunk summaries (cached in memory:
 // one read, then a binary search per segment; only a segment's two edge chunks are decoded).
 struct StoredSegments {
@@ -375,20 +387,22 @@ struct StoredSegments {
   std::optional<std::pair<double, double>> temp_range_c;
 };
 StoredSegments stored_segments(const storage::RunStore& store, const storage::SampleReader& reader,
-                               std::int64_t run, const storage::StreamLayout& layout) {
+                               std::int64_t run, int stream, const storage::StreamLayout& layout) {
   StoredSegments out;
   double tmin = 1e9, tmax = -1e9;
-  for (const auto& seg : store.segments(run)) {
-    if (seg.stream != 0 || seg.last_sample < seg.first_sample) continue;
+  const auto segments = store.segments(run);
+  const int seg_stream = segments_stream(segments, stream);
+  for (const auto& seg : segments) {
+    if (seg.stream != seg_stream || seg.last_sample < seg.first_sample) continue;
     bool stored = false;  // a bucket of the segment's range is not empty
     for (int t = 0; t < layout.temp_channels; ++t)
       for (const auto& p :
-           reader.decimate(run, 0, "t" + std::to_string(t + 1), seg.first_sample, seg.last_sample, 1)) {
+           reader.decimate(run, stream, "t" + std::to_string(t + 1), seg.first_sample, seg.last_sample, 1)) {
         stored = true;
         tmin = std::min(tmin, p.min), tmax = std::max(tmax, p.max);
       }
     if (layout.temp_channels == 0)
-      stored = !reader.decimate(run, 0, "g1", seg.first_sample, seg.last_sample, 1).empty();
+      stored = !reader.decimate(run, stream, "g1", seg.first_sample, seg.last_sample, 1).empty();
     if (stored) out.segments.push_back({seg.id, seg.label, seg.kind, seg.conditions});
   }
   if (tmin <= tmax) out.temp_range_c = std::make_pair(tmin, tmax);
@@ -397,10 +411,12 @@ StoredSegments stored_segments(const storage::RunStore& store, const storage::Sa
 
 // One part's segments with only the channels it needs, in the pipelines' shape. A segment in
 // two parts (a magnetic static is also an "other static") enters the load statistics once.
-pipelines::RunData load_part(const std::string& db, std::int64_t run, const pipelines::GroundPartPlan& part,
-                             LoadStats& stats, std::set<std::int64_t>& counted) {
+pipelines::RunData load_part(const std::string& db, std::int64_t run, int stream,
+                             const pipelines::GroundPartPlan& part, LoadStats& stats,
+                             std::set<std::int64_t>& counted) {
   const std::set<std::int64_t> ids(part.segments.begin(), part.segments.end());
   LoadOptions o;
+  o.stream = stream;
   o.want = [&ids](const storage::SegmentRecord& s) { return ids.count(s.id) > 0; };
   o.temperatures = part.temperatures;
   o.indices = part.indices;
@@ -464,14 +480,17 @@ daq::Calibration calibration_file(const pipelines::GroundCalibrationFile& v, std
 
 // The metadata first, the parts planned from it, then each part loaded only while its
 // pipelines run.
-Result ground_calibration_on_run(std::int64_t run, const std::string& db, core::Executor* executor) {
+Result ground_calibration_on_run(std::int64_t run, int stream, const std::string& db,
+                                 core::Executor* executor) {
   storage::RunStore store(db);
   const auto rec = store.get_run(run);
   if (!rec) throw std::invalid_argument(run_label(run) + " does not exist in " + db);
   const storage::SampleReader reader(db, std::make_shared<storage::SummaryCache>());
-  const auto info = reader.stream(run, 0);
-  if (!info) throw std::invalid_argument(run_label(run) + " has no recorded samples");
-  const StoredSegments stored = stored_segments(store, reader, run, info->layout);
+  const auto info = reader.stream(run, stream);
+  if (!info)
+    throw std::invalid_argument(run_label(run) + " has no recorded samples" +
+                                (stream == 0 ? std::string() : " on stream " + std::to_string(stream)));
+  const StoredSegments stored = stored_segments(store, reader, run, stream, info->layout);
   if (stored.segments.empty())
     throw std::invalid_argument("ground-calibration: " + run_label(run) + " has no closed segments");
   const pipelines::GroundPlan plan = pipelines::plan_ground_calibration(stored.segments);
@@ -483,7 +502,7 @@ Result ground_calibration_on_run(std::int64_t run, const std::string& db, core::
   for (int c = 0; c < info->layout.rate_channels; ++c)
     in.gyro_names.push_back(info->layout.rate_channel_name(c));
   in.temp_range_c = stored.temp_range_c;
-  const std::optional<RunTruth> truth = run_truth(*rec);
+  const std::optional<RunTruth> truth = stream_truth(*rec, stream, db);
   in.simulated = truth.has_value();
   in.executor = executor;
   LoadStats stats;
@@ -491,7 +510,7 @@ Result ground_calibration_on_run(std::int64_t run, const std::string& db, core::
   pipelines::GroundCalibration gc = pipelines::run_ground_calibration(
       in, plan,
       [&](pipelines::GroundPart, const pipelines::GroundPartPlan& part) {
-        return load_part(db, run, part, stats, counted);
+        return load_part(db, run, stream, part, stats, counted);
       },
       [&](const std::string& name, Result& r, const pipelines::RunData& data) {
         add_ground_truth(truth, name, r, data);
@@ -513,8 +532,10 @@ Result ground_calibration_on_run(std::int64_t run, const std::string& db, core::
 
 const std::map<std::string, RunPipeline>& table() {
   // The pipelines without a long parallel loop run on the calling thread.
-  auto serial = [](Result (*f)(std::int64_t, const std::string&)) -> RunPipeline {
-    return [f](std::int64_t run, const std::string& db, core::Executor*) { return f(run, db); };
+  auto serial = [](Result (*f)(std::int64_t, int, const std::string&)) -> RunPipeline {
+    return [f](std::int64_t run, int stream, const std::string& db, core::Executor*) {
+      return f(run, stream, db);
+    };
   };
   static const std::map<std::string, RunPipeline> t = {
       {"noise", noise_on_run},
@@ -538,16 +559,36 @@ std::vector<std::string> run_pipeline_names() {
 }
 
 pipelines::Result analyze_run(const std::string& name, std::int64_t run, const std::string& db_path,
-                              core::Executor* executor) {
+                              core::Executor* executor, int stream) {
   auto it = table().find(name);
   if (it == table().end()) {
     std::string list;
     for (const auto& [k, f] : table()) list += (list.empty() ? "" : ", ") + k;
     throw PlanError("pipeline", "unknown pipeline '" + name + "' (available: " + list + ")");
   }
-  pipelines::Result r = it->second(run, db_path, executor);
+  if (stream < 0) throw std::invalid_argument("stream must be >= 0 (got " + std::to_string(stream) + ")");
+  pipelines::Result r = it->second(run, stream, db_path, executor);
   r.run = run;
+  r.stream = stream;
+  r.unit_serial = stream_unit_serial(db_path, run, stream);
   return r;
+}
+
+std::vector<int> recorded_streams(const std::string& db_path, std::int64_t run) {
+  const storage::SampleReader reader(db_path);
+  std::vector<int> out;
+  for (const auto& s : reader.streams(run))
+    if (s.samples > 0) out.push_back(s.stream);
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
+std::string stream_unit_serial(const std::string& db_path, std::int64_t run, int stream) {
+  for (const auto& u : storage::UnitStore(db_path).units_of_run(run))
+    if (u.stream == stream && !u.serial.empty()) return u.serial;
+  const storage::SampleReader reader(db_path);
+  if (const auto info = reader.stream(run, stream)) return info->layout.unit_name;
+  return "";
 }
 
 }  // namespace fogrig::procedures

@@ -25,6 +25,7 @@
 #include "storage/run_store.hpp"
 #include "storage/sample_store.hpp"
 #include "storage/testing/support.hpp"
+#include "storage/unit_store.hpp"
 
 namespace fogrig::procedures {
 namespace {
@@ -115,50 +116,63 @@ json rig_config_of(const json& sim_config) {
 // Writes a run as the engine records one: run record, stream 0, one storage segment per
 // synthetic segment (conditions JSON), raw counts through the SampleWriter, a short unrecorded
 // gap between segments (table motion between acquire steps). Returns the run id.
-std::int64_t write_run(const std::string& db, const std::string& procedure, const pipelines::RunData& d,
-                       const json& sim_config, const json& rig_config = nullptr) {
+// With several RunData, stream k holds units[k]'s (every unit on the same sample indices; the
+// segments recorded on stream 0, as the engine does).
+std::int64_t write_streams(const std::string& db, const std::string& procedure,
+                           const std::vector<const pipelines::RunData*>& units, const json& sim_config,
+                           const json& rig_config = nullptr) {
   storage::RunStore store(db);
   const std::int64_t run =
       store.create_run(procedure, json::object(), json::object(),
                        rig_config.is_null() ? rig_config_of(sim_config) : rig_config, sim_config, "test");
   store.set_status(run, storage::RunStatus::running);
-  storage::StreamLayout layout;
-  layout.rate_hz = d.rate_hz;
-  {
-    storage::SampleWriter writer(db);
-    writer.open_stream(run, 0, layout);
-    std::int64_t index = 0;
-    std::vector<core::RawSample> batch;
-    for (const auto& s : d.segments) {
-      index += 7;  // gap
-      json conditions = s.conditions.to_json();
-      if (s.start_s && s.conditions.table_angle_start_s) {  // encoder times onto the run's clock
-        const double shift = static_cast<double>(index) / d.rate_hz - *s.start_s;
-        conditions["table_angle_start_s"] = *s.conditions.table_angle_start_s + shift;
-        conditions["table_angle_end_s"] = *s.conditions.table_angle_end_s + shift;
-      }
-      const std::int64_t seg = store.begin_segment(run, 0, s.label, s.kind, index, conditions);
-      batch.clear();
-      for (std::size_t k = 0; k < s.samples(); ++k, ++index) {
-        core::RawSample r;
-        r.index = index;
-        r.counter = static_cast<std::uint16_t>(index & 0xFFFF);
-        r.time_us = static_cast<std::uint32_t>(static_cast<double>(index) * 1e6 / d.rate_hz);
-        for (std::size_t j = 0; j < 4; ++j) {
-          r.rate[j] = daq::rate_rads_to_counts(s.rate_rads[j][k]);
-          r.temp[j] = daq::temp_c_to_counts(s.temp_c.size() > j ? s.temp_c[j][k] : 25.0);
-          r.status[j] = daq::kGyroValid;
+  for (int stream = 0; stream < static_cast<int>(units.size()); ++stream) {
+    const pipelines::RunData& d = *units[static_cast<std::size_t>(stream)];
+    storage::StreamLayout layout;
+    layout.rate_hz = d.rate_hz;
+    {
+      storage::SampleWriter writer(db);
+      writer.open_stream(run, stream, layout);
+      std::int64_t index = 0;
+      std::vector<core::RawSample> batch;
+      for (const auto& s : d.segments) {
+        index += 7;  // gap
+        json conditions = s.conditions.to_json();
+        if (s.start_s && s.conditions.table_angle_start_s) {  // encoder times onto the run's clock
+          const double shift = static_cast<double>(index) / d.rate_hz - *s.start_s;
+          conditions["table_angle_start_s"] = *s.conditions.table_angle_start_s + shift;
+          conditions["table_angle_end_s"] = *s.conditions.table_angle_end_s + shift;
         }
-        r.unit_status = daq::kUnitAllValid;
-        batch.push_back(r);
+        // The engine records the segments on stream 0 only (its rig clock); the others share them.
+        const std::int64_t seg =
+            stream == 0 ? store.begin_segment(run, 0, s.label, s.kind, index, conditions) : std::int64_t{-1};
+        batch.clear();
+        for (std::size_t k = 0; k < s.samples(); ++k, ++index) {
+          core::RawSample r;
+          r.index = index;
+          r.counter = static_cast<std::uint16_t>(index & 0xFFFF);
+          r.time_us = static_cast<std::uint32_t>(static_cast<double>(index) * 1e6 / d.rate_hz);
+          for (std::size_t j = 0; j < 4; ++j) {
+            r.rate[j] = daq::rate_rads_to_counts(s.rate_rads[j][k]);
+            r.temp[j] = daq::temp_c_to_counts(s.temp_c.size() > j ? s.temp_c[j][k] : 25.0);
+            r.status[j] = daq::kGyroValid;
+          }
+          r.unit_status = daq::kUnitAllValid;
+          batch.push_back(r);
+        }
+        writer.push(run, stream, batch);
+        writer.flush();
+        if (seg >= 0) store.end_segment(seg, index - 1);
       }
-      writer.push(run, 0, batch);
-      writer.flush();
-      store.end_segment(seg, index - 1);
     }
   }
   store.set_status(run, storage::RunStatus::completed);
   return run;
+}
+
+std::int64_t write_run(const std::string& db, const std::string& procedure, const pipelines::RunData& d,
+                       const json& sim_config, const json& rig_config = nullptr) {
+  return write_streams(db, procedure, {&d}, sim_config, rig_config);
 }
 
 SyntheticConfig unit_config(std::uint64_t seed, double rate_hz, double bi_dph = 0.005) {
@@ -236,6 +250,61 @@ TEST_F(RunPipelines, MultipositionBiasWithinTwoHundredthsOfADegreePerHour) {
     worst = std::max(worst, w);
   }
   std::printf("multiposition (12 × 600 s): worst bias error %.4f deg/h\n", worst);
+}
+
+// Two units on one fixture, one stream each: each stream's result is that unit's, its truth
+// that unit's entry of the sim config — found by the serial the run links to the stream (here
+// the second unit, B, was the run's unit: stream 0), not by the stream's number.
+TEST_F(RunPipelines, EachStreamOfARunIsJudgedFromItsOwnSamplesAndTruth) {
+  const std::uint64_t seed = fresh_seed();
+  SyntheticConfig ca = unit_config(seed, 20.0), cb = unit_config(seed + 1, 20.0);
+  for (auto* c : {&ca, &cb}) c->field_L_tesla = dipole_field(c->site, 31000.0);
+  for (std::size_t g = 0; g < 4; ++g)  // the units' biases 0.6 °/h apart
+    ca.gyros[g].bias_dph = 0.3 + 0.1 * static_cast<double>(g),
+    cb.gyros[g].bias_dph = -0.3 - 0.1 * static_cast<double>(g);
+  SyntheticRig rig_a(ca), rig_b(cb);
+  const auto da = multiposition_run(rig_a, 600.0), db_data = multiposition_run(rig_b, 600.0);
+  json sc = sim_config_of(ca);
+  sc["imu"]["serial"] = "A";
+  json b = sim_config_of(cb)["imu"];
+  b["serial"] = "B";
+  sc["units"] = json::array({b});
+  const auto run = write_streams(db, "multiposition", {&db_data, &da}, sc);  // B on stream 0, A on 1
+  {
+    storage::UnitStore units(db);
+    units.link_run_unit(run, 0, "B", "b", "reported");
+    units.link_run_unit(run, 1, "A", "a", "reported");
+  }
+  const pipelines::Result r0 = analyze_run("multiposition", run, db);
+  const pipelines::Result r1 = analyze_run("multiposition", run, db, nullptr, 1);
+  EXPECT_EQ(r0.stream, 0);
+  EXPECT_EQ(r1.stream, 1);
+  EXPECT_EQ(r0.unit_serial, "B");
+  EXPECT_EQ(r1.unit_serial, "A");
+  EXPECT_EQ(r1.to_json()["stream"], 1);
+  EXPECT_EQ(pipelines::Result::from_json(r1.to_json()).unit_serial, "A");
+  for (int g = 1; g <= 4; ++g) {
+    const std::string name = "bias_g" + std::to_string(g);
+    ASSERT_NE(r0.find(name), nullptr);
+    ASSERT_NE(r1.find(name), nullptr);
+    // Different units, different estimates, each near its own unit's truth.
+    EXPECT_GT(std::abs(r0.find(name)->estimate - r1.find(name)->estimate), 0.5) << name << " seed " << seed;
+    EXPECT_NEAR(*r0.find(name)->truth, cb.gyros[g - 1].bias_dph, 0.01) << name;
+    EXPECT_NEAR(*r1.find(name)->truth, ca.gyros[g - 1].bias_dph, 0.01) << name;
+  }
+  EXPECT_LT(worst_error(r0, "bias_g"), 0.02) << "seed " << seed << "\n" << r0.to_json().dump(1);
+  EXPECT_LT(worst_error(r1, "bias_g"), 0.02) << "seed " << seed << "\n" << r1.to_json().dump(1);
+  // Per-stream loading: only that stream's segments.
+  LoadOptions o;
+  o.stream = 1;
+  const StoredRun s1 = load_run_data(db, run, o);
+  ASSERT_EQ(s1.segments.size(), da.segments.size()) << "stream 0's segments index stream 1";
+  LoadOptions o0;
+  const StoredRun s0 = load_run_data(db, run, o0);
+  ASSERT_EQ(s0.segments.size(), s1.segments.size());
+  EXPECT_NE(s0.segments[0].rate[0], s1.segments[0].rate[0]) << "each stream's own samples";
+  EXPECT_EQ(recorded_streams(db, run), (std::vector<int>{0, 1}));
+  EXPECT_THROW(analyze_run("multiposition", run, db, nullptr, 2), std::invalid_argument);
 }
 
 TEST_F(RunPipelines, StaticSegmentsThatStillSeeTheTableMovingAreTrimmed) {

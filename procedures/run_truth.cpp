@@ -141,9 +141,59 @@ RunTruth parse_run_truth(const json& sc) {
   return t;
 }
 
-std::optional<RunTruth> run_truth(const storage::RunRecord& run) {
+namespace {
+// `base` with `over`'s keys: objects key by key, arrays of objects entry by entry.
+json overridden(json base, const json& over) {
+  if (!base.is_object() || !over.is_object()) return over;
+  for (const auto& [k, v] : over.items()) {
+    if (base.contains(k) && base[k].is_array() && v.is_array()) {
+      json& b = base[k];
+      for (std::size_t i = 0; i < v.size(); ++i) {
+        if (i < b.size())
+          b[i] = overridden(b[i], v[i]);
+        else
+          b.push_back(v[i]);
+      }
+    } else if (base.contains(k) && base[k].is_object() && v.is_object()) {
+      base[k] = overridden(base[k], v);
+    } else {
+      base[k] = v;
+    }
+  }
+  return base;
+}
+}  // namespace
+
+json unit_sim_config(const json& sc, int stream, const std::string& serial) {
+  if (!sc.is_object()) throw std::invalid_argument("sim config: not a JSON object");
+  const json& imu = child(sc, "imu");
+  const json& units = child(sc, "units");
+  const std::size_t extra = units.is_array() ? units.size() : 0;
+  auto serial_of = [](const json& u) {
+    return u.is_object() && u.contains("serial") && u["serial"].is_string() ? u["serial"].get<std::string>()
+                                                                            : std::string();
+  };
+  std::optional<std::size_t> place;  // 0 = imu, k = units[k-1]
+  if (!serial.empty()) {
+    if (serial_of(imu) == serial) place = 0;
+    for (std::size_t i = 0; !place && i < extra; ++i)
+      if (serial_of(units[i]) == serial) place = i + 1;
+  }
+  if (!place) {
+    if (stream < 0 || static_cast<std::size_t>(stream) > extra)
+      throw std::invalid_argument("sim config: stream " + std::to_string(stream) +
+                                  " has no unit (the fixture has " + std::to_string(extra + 1) + ")");
+    place = static_cast<std::size_t>(stream);
+  }
+  if (*place == 0) return sc;
+  json out = sc;
+  out["imu"] = overridden(imu.is_object() ? imu : json::object(), units[*place - 1]);
+  return out;
+}
+
+std::optional<RunTruth> run_truth(const storage::RunRecord& run, int stream, const std::string& serial) {
   if (!run.sim_config.is_object() || run.sim_config.empty()) return std::nullopt;
-  return parse_run_truth(run.sim_config);
+  return parse_run_truth(unit_sim_config(run.sim_config, stream, serial));
 }
 
 core::Site run_site(const storage::RunRecord& run) {

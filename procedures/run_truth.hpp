@@ -40,9 +40,19 @@ struct RunTruth {
   double angle_arcsec(const std::string& name) const;
 };
 
-// nullopt for a run without a sim config (a real rig).
-std::optional<RunTruth> run_truth(const storage::RunRecord& run);
+// nullopt for a run without a sim config (a real rig). The truth of the run's stream `stream`
+// is that of the sim unit that recorded it: the unit of the sim config (`imu`, the first, or an
+// entry of `units`) whose serial is `serial` (the run_units link or the stream layout's unit
+// name); without a serial, or none matching, the unit at the stream's place on the fixture
+// (stream 0 = `imu`, stream k = `units[k-1]`). A stream beyond the fixture's units throws
+// std::invalid_argument naming it.
+std::optional<RunTruth> run_truth(const storage::RunRecord& run, int stream = 0,
+                                  const std::string& serial = "");
 RunTruth parse_run_truth(const nlohmann::json& sim_config);
+// The sim config as if the unit of `stream` (see run_truth) were its `imu`: the entry's keys
+// override `imu`'s (objects key by key, `gyros` / `accels` entry by entry, as the sim resolves
+// them, docs/sim-config.md "Several units").
+nlohmann::json unit_sim_config(const nlohmann::json& sim_config, int stream, const std::string& serial = "");
 
 core::Site run_site(const storage::RunRecord& run);
 

@@ -31,48 +31,43 @@ bool sheet_needs(const acceptance::Spec& spec, const std::string& procedure) {
   return std::find(spec.procedures.begin(), spec.procedures.end(), procedure) != spec.procedures.end();
 }
 
-// The stream whose samples the pipelines judge: load_run_data reads a run's stream 0 only
-// (procedures/run_analysis.hpp), the unit the run request made the run's unit (plan parameter
-// `unit`); the other units on the fixture are recorded beside it (streams 1..) and judged by no
-// result of that run.
-constexpr int kJudgedStream = 0;
-
-std::string run_list(const std::vector<std::int64_t>& ids) {
-  return fmt::format("{} {}", ids.size() == 1 ? "run" : "runs", fmt::join(ids, ", "));
-}
+// A run judged for the unit: the results of the run's stream that recorded it (the engine runs
+// every pipeline once per recorded stream, procedures/run_analysis.hpp).
+struct JudgedRun {
+  std::int64_t id = 0;
+  int stream = 0;
+};
 
 // The daemon writes which unit a stream holds twice at a run's start: the run_units link (by
-// serial and unit name) and the stored stream's layout (by unit name). A judged-stream link
-// whose name the stored samples contradict is refused (naming `field`), not guessed between.
-void check_judged_link(const storage::RunUnitRecord& link, const storage::SampleReader& samples,
-                       const std::string& field) {
+// serial and unit name) and the stored stream's layout (by unit name). A link whose name the
+// stored samples contradict is refused (naming `field`), not guessed between.
+void check_link(const storage::RunUnitRecord& link, const storage::SampleReader& samples,
+                const std::string& field) {
   if (link.unit_name.empty()) return;
-  const auto stored = samples.stream(link.run_id, kJudgedStream);
+  const auto stored = samples.stream(link.run_id, link.stream);
   if (!stored || stored->layout.unit_name.empty() || stored->layout.unit_name == link.unit_name) return;
   bad(field, fmt::format("run {}: the units table links stream {} to unit {} (named {}), but the samples "
                          "stored on that stream were recorded by the unit named {}: the record contradicts "
                          "itself, so it is not judged",
-                         link.run_id, kJudgedStream, link.serial, link.unit_name, stored->layout.unit_name));
+                         link.run_id, link.stream, link.serial, link.unit_name, stored->layout.unit_name));
 }
 
-// The given runs, each checked to hold the unit on its judged stream; or the unit's completed
-// runs of the sheet's procedures where it was on the judged stream, oldest first (assess() reads
-// each measurement from the newest). A run where the unit was only recorded beside another unit
-// holds that other unit's results: it never counts for this one.
-std::vector<std::int64_t> select_runs(const AcceptanceRequest& q, storage::UnitStore& units) {
+// The given runs, each checked to hold the unit on one of its streams; or the unit's completed
+// runs of the sheet's procedures, on whichever stream recorded it, oldest first (assess() reads
+// each measurement from the newest). Each run is judged by the results of the unit's stream.
+std::vector<JudgedRun> select_runs(const AcceptanceRequest& q, storage::UnitStore& units) {
   const acceptance::Spec& spec = q.spec;
   const storage::SampleReader samples(q.db_path);
+  std::vector<JudgedRun> chosen;
   if (!q.runs.empty()) {
     for (const auto id : q.runs) {
       const auto linked = units.units_of_run(id);
-      if (linked.empty()) continue;  // a run recorded before units were known: the operator's word
-      auto on = [&](auto pred) { return std::find_if(linked.begin(), linked.end(), pred); };
-      const auto judged = on([](const auto& u) { return u.stream == kJudgedStream; });
-      const auto ours = on([&](const auto& u) { return u.serial == q.unit_serial; });
-      if (judged != linked.end() && judged->serial == q.unit_serial) {
-        check_judged_link(*judged, samples, "runs");
+      if (linked.empty()) {  // a run recorded before units were known: the operator's word, stream 0
+        chosen.push_back({id, 0});
         continue;
       }
+      const auto ours = std::find_if(linked.begin(), linked.end(),
+                                     [&](const auto& u) { return u.serial == q.unit_serial; });
       if (ours == linked.end()) {
         std::vector<std::string> serials;
         serials.reserve(linked.size());
@@ -80,57 +75,38 @@ std::vector<std::int64_t> select_runs(const AcceptanceRequest& q, storage::UnitS
         bad("runs",
             fmt::format("run {} recorded unit {}, not {}", id, fmt::join(serials, ", "), q.unit_serial));
       }
-      bad("runs", fmt::format("run {} recorded unit {} on stream {}, not on stream {} (the stream the "
-                              "pipelines judge): {}; name runs where {} was the run's unit",
-                              id, q.unit_serial, ours->stream, kJudgedStream,
-                              judged == linked.end()
-                                  ? fmt::format("no unit is linked to its stream {}", kJudgedStream)
-                                  : "its results are unit " + judged->serial + "'s",
-                              q.unit_serial));
+      check_link(*ours, samples, "runs");
+      chosen.push_back({id, ours->stream});
     }
-    return q.runs;
+    return chosen;
   }
   const auto linked = units.runs_of_unit(q.unit_serial);  // newest first
   if (linked.empty())
     bad("unit_serial", fmt::format("no run in {} recorded this unit (name the runs)", q.db_path));
-  auto judged_here = [](const storage::RunUnitRecord& r) { return r.stream == kJudgedStream; };
-  std::vector<std::int64_t> chosen;
   for (auto it = linked.rbegin(); it != linked.rend(); ++it)
-    if (judged_here(*it) && sheet_needs(spec, it->procedure) && it->status == "completed" &&
-        std::find(chosen.begin(), chosen.end(), it->run_id) == chosen.end()) {
-      check_judged_link(*it, samples, "unit_serial");
-      chosen.push_back(it->run_id);
+    if (sheet_needs(spec, it->procedure) && it->status == "completed" &&
+        std::none_of(chosen.begin(), chosen.end(), [&](const auto& c) { return c.id == it->run_id; })) {
+      check_link(*it, samples, "unit_serial");
+      chosen.push_back({it->run_id, it->stream});
     }
   for (const auto& p : spec.procedures) {
-    const bool any = std::any_of(linked.begin(), linked.end(), [&](const auto& r) {
-      return judged_here(r) && r.procedure == p && r.status == "completed";
-    });
-    if (any) continue;
-    std::vector<std::int64_t> beside;  // completed runs of p that recorded it beside another unit
-    for (const auto& r : linked)
-      if (!judged_here(r) && r.procedure == p && r.status == "completed") beside.push_back(r.run_id);
-    if (beside.empty())
+    const bool any = std::any_of(linked.begin(), linked.end(),
+                                 [&](const auto& r) { return r.procedure == p && r.status == "completed"; });
+    if (!any)
       bad("unit_serial", fmt::format("the sheet {} needs a completed {} run of this unit and {} has none "
                                      "(name the runs)",
                                      spec.name, p, q.db_path));
-    bad("unit_serial",
-        fmt::format("the sheet {} needs a completed {} run of this unit and {} has none where it was the "
-                    "run's unit (stream {}, the stream the pipelines judge): {} recorded it beside another "
-                    "unit and {} that unit's results; run {} with this unit as the run's unit (plan "
-                    "parameter unit)",
-                    spec.name, p, q.db_path, kJudgedStream, run_list(beside),
-                    beside.size() == 1 ? "holds" : "hold", p));
   }
   return chosen;
 }
 
 std::vector<acceptance::RunInput> load_runs(const AcceptanceRequest& q,
-                                            const std::vector<std::int64_t>& ids) {
+                                            const std::vector<JudgedRun>& judged) {
   const acceptance::Spec& spec = q.spec;
   storage::RunStore store(q.db_path);
   std::vector<acceptance::RunInput> runs;
   std::set<std::int64_t> seen;
-  for (const auto id : ids) {
+  for (const auto& [id, stream] : judged) {
     if (!seen.insert(id).second) bad("runs", fmt::format("run {} is listed twice", id));
     const auto run = store.get_run(id);
     if (!run) bad("runs", fmt::format("run {} not found in {}", id, q.db_path));
@@ -144,11 +120,12 @@ std::vector<acceptance::RunInput> load_runs(const AcceptanceRequest& q,
     in.id = id;
     in.procedure = run->procedure;
     in.status = std::string(storage::to_string(run->status));
-    for (const auto& r : store.results(id)) {
+    for (const auto& r : store.results(id, stream)) {
       try {
         in.results.push_back(pipelines::Result::from_json(r.result));
       } catch (const std::invalid_argument& e) {
-        bad("runs", fmt::format("run {}: stored {} result: {}", id, r.pipeline, e.what()));
+        bad("runs",
+            fmt::format("run {}: stored {} result (stream {}): {}", id, r.pipeline, stream, e.what()));
       }
     }
     runs.push_back(std::move(in));
@@ -223,10 +200,17 @@ AcceptanceResult run_acceptance(const AcceptanceRequest& q) {
     throw OverdueEquipmentError(std::move(overdue), date);
   storage::UnitStore units(q.db_path);
   const acceptance::UnitIdentity unit = unit_identity(q, units);
-  const auto ids = select_runs(q, units);
-  const auto runs = load_runs(q, ids);
+  const auto judged = select_runs(q, units);
+  const auto runs = load_runs(q, judged);
+  std::vector<std::int64_t> ids;
+  json run_streams = json::array();  // which stream (unit) of each run the acceptance judged
+  for (const auto& j : judged) {
+    ids.push_back(j.id);
+    run_streams.push_back({{"run", j.id}, {"stream", j.stream}});
+  }
   const acceptance::Assessment a = acceptance::assess(q.spec, runs);
   json record = acceptance::make_record(q.spec, unit, ids, a, q.authorised_by);
+  record["run_streams"] = std::move(run_streams);
   json equipment = json::array();
   for (const auto& e : q.equipment) equipment.push_back(e.to_json());
   record["equipment"] = std::move(equipment);

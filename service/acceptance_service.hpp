@@ -53,10 +53,11 @@ struct AcceptanceRequest {
   std::string unit_serial;  // non-empty
   acceptance::Spec spec;    // parsed (load_sheet_file, load_sheet_by_name, parse_sheet_json)
   // The runs to judge; empty: the unit's completed runs of the sheet's procedures among the runs
-  // that recorded it on stream 0, the stream the pipelines analyse (storage/unit_store.hpp: a
-  // run on a fixture of several units records them all, but its results are its stream 0's).
-  // Given runs must each hold the unit on stream 0 (else refused, field "runs", naming the
-  // stream it was on and the unit the run judges); a run linked to no unit is taken as given.
+  // that recorded it, on any stream (a run on a fixture of several units records them all, and
+  // its pipelines judge each stream: storage/unit_store.hpp, procedures/run_analysis.hpp). Each
+  // run is judged by the results of the unit's stream. A given run where the unit is on no
+  // stream is refused (field "runs", naming the units it recorded); a run linked to no unit is
+  // taken as given and judged by its stream 0. The record's "run_streams" lists the streams.
   std::vector<std::int64_t> runs;
   std::string authorised_by;
   // What the caller knows of the unit beyond what it reported (units table); a part number that

@@ -230,63 +230,57 @@ TEST_F(AcceptanceServiceTest, BadInputIsRefusedNamingTheFieldAndNothingIsStored)
   EXPECT_EQ(stored(), 0);
 }
 
-// Two units on one fixture: every run records both, each unit is the run's unit (stream 0, the
-// stream the pipelines judge) of its own runs. B's runs are the newer, so judging A by "the newest
-// run linked to its serial" would read B's results (identical estimates for both units).
-TEST_F(AcceptanceServiceTest, UnitsOnOneFixtureAreEachJudgedOnTheRunsWhereTheyAreStreamZero) {
-  const auto a_runs = sheet_runs(0.80, 400);
-  on_fixture(a_runs, "SN-A", "SN-B", "left");
-  const auto b_runs = sheet_runs(-1.20, 700);
-  on_fixture(b_runs, "SN-B", "SN-A", "right");
-  for (const auto& [serial, runs, bias_g1, sf_g1] :
-       {std::tuple{"SN-A", a_runs, 0.80 - 0.01, 400.0}, std::tuple{"SN-B", b_runs, -1.20 - 0.01, 700.0}}) {
+// Two units on one fixture: every run records both, and its pipelines judged each stream (A's
+// results on stream 0, B's on stream 1). Each unit is judged from the SAME runs, on its stream.
+TEST_F(AcceptanceServiceTest, UnitsOnOneFixtureAreEachJudgedFromTheirStreamOfTheSameRuns) {
+  const auto ids = sheet_runs(0.80, 400);
+  on_fixture(ids, "SN-A", "SN-B", "left");
+  // B's results on stream 1 of the same runs: another gyro-1 bias and scale factor.
+  const auto b_twin = sheet_runs(-1.20, 700);
+  {
+    storage::RunStore store(db_);
+    for (std::size_t i = 0; i < ids.size(); ++i)
+      for (const auto& r : store.results(b_twin[i]))
+        store.put_result(ids[i], r.pipeline, r.version, r.result, 1);
+  }
+  for (const auto& [serial, stream, bias_g1, sf_g1] :
+       {std::tuple{"SN-A", 0, 0.80 - 0.01, 400.0}, std::tuple{"SN-B", 1, -1.20 - 0.01, 700.0}}) {
     auto q = request();
     q.unit_serial = serial;
     const auto r = run_acceptance(q);
-    EXPECT_EQ(r.stored.runs, runs) << serial << ": only the runs where it was stream 0";
+    EXPECT_EQ(r.stored.runs, ids) << serial << ": the runs that recorded it, on any stream";
     EXPECT_EQ(r.outcome, acceptance::Outcome::pass) << serial;
     EXPECT_DOUBLE_EQ(estimate_of(r.stored.record, "sf_g1"), sf_g1) << serial;
     EXPECT_NEAR(estimate_of(r.stored.record, "bias_g1"), bias_g1, 1e-12) << serial << ": its newest turn-on";
+    ASSERT_EQ(r.stored.record["run_streams"].size(), ids.size());
+    for (const auto& rs : r.stored.record["run_streams"]) EXPECT_EQ(rs["stream"], stream) << serial;
+    // Named explicitly: the same runs, the same stream.
+    q.runs = ids;
+    const auto named = run_acceptance(q);
+    EXPECT_DOUBLE_EQ(estimate_of(named.stored.record, "sf_g1"), sf_g1) << serial;
   }
-  EXPECT_EQ(stored(), 2);
+  EXPECT_EQ(stored(), 4);
 }
 
-TEST_F(AcceptanceServiceTest, ARunWhereTheUnitWasBesideAnotherIsRefusedNamingTheRunAndTheStream) {
+TEST_F(AcceptanceServiceTest, ANamedRunWithoutTheUnitIsRefusedNamingTheUnitsItRecorded) {
   const auto a_runs = sheet_runs(0.80, 400);
   on_fixture(a_runs, "SN-A", "SN-B", "left");
-  const auto b_runs = sheet_runs(-1.20, 700, /*noise=*/false);  // B has no noise run of its own
-  on_fixture(b_runs, "SN-B", "SN-A", "right");
-
-  // Named explicitly: B's rate ladder for A (A was on its stream 1).
+  const auto c_runs = sheet_runs(0.80, 400);
+  on_fixture(c_runs, "SN-C", "SN-D", "left");
   auto q = request();
   q.unit_serial = "SN-A";
-  q.runs = {a_runs[0], a_runs[1], a_runs[2], b_runs[3], a_runs[4]};
+  q.runs = {a_runs[0], a_runs[1], a_runs[2], c_runs[3], a_runs[4]};
   auto [field, message] = refusal(q);
   EXPECT_EQ(field, "runs") << message;
-  EXPECT_EQ(message, fmt::format("run {} recorded unit SN-A on stream 1, not on stream 0 (the stream the "
-                                 "pipelines judge): its results are unit SN-B's; name runs where SN-A was "
-                                 "the run's unit",
-                                 b_runs[3]));
-  // Automatically: B's only noise run is A's, where B was beside it.
+  EXPECT_EQ(message, fmt::format("run {} recorded unit SN-C, SN-D, not SN-A", c_runs[3]));
+  // B, on stream 1 of A's runs, has its stream's results judged (none stored there: error).
   auto qb = request();
   qb.unit_serial = "SN-B";
-  std::tie(field, message) = refusal(qb);
-  EXPECT_EQ(field, "unit_serial") << message;
-  EXPECT_NE(message.find(fmt::format("needs a completed noise run of this unit and {} has none where it was "
-                                     "the run's unit (stream 0, the stream the pipelines judge): run {} "
-                                     "recorded it beside another unit",
-                                     db_, a_runs[4])),
-            std::string::npos)
-      << message;
-  EXPECT_EQ(stored(), 0);
-  // B's own runs named explicitly, and A's noise run: the same refusal as for A above.
-  qb.runs = b_runs;
-  qb.runs.push_back(a_runs[4]);
-  std::tie(field, message) = refusal(qb);
-  EXPECT_EQ(field, "runs");
-  EXPECT_NE(message.find(fmt::format("run {} recorded unit SN-B on stream 1", a_runs[4])), std::string::npos)
-      << message;
-  EXPECT_EQ(stored(), 0);
+  qb.runs = a_runs;
+  const auto b = run_acceptance(qb);
+  EXPECT_EQ(b.outcome, acceptance::Outcome::error) << b.stored.record.dump();
+  EXPECT_EQ(b.stored.record["run_streams"][0]["stream"], 1);
+  EXPECT_EQ(stored(), 1);
 }
 
 // The link says stream 0 is unit "left" (SN-A), the stored samples of stream 0 say "right": the

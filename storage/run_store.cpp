@@ -287,30 +287,35 @@ std::vector<EventRecord> RunStore::events(std::int64_t run, std::int64_t after_i
 }
 
 std::int64_t RunStore::put_result(std::int64_t run, const std::string& pipeline, int version,
-                                  const nlohmann::json& result) {
+                                  const nlohmann::json& result, int stream) {
+  if (stream < 0)
+    throw std::invalid_argument("result stream must be >= 0 (got " + std::to_string(stream) + ")");
   std::lock_guard lock(impl_->mu);
   auto st = impl_->db.prepare(
-      "INSERT INTO results(run_id, pipeline, version, result, created_at) VALUES (?, ?, ?, ?, ?)");
-  st.bind(1, run).bind(2, pipeline).bind(3, version).bind(4, result.dump()).bind(5, utc_now_iso()).run();
+      "INSERT INTO results(run_id, stream, pipeline, version, result, created_at) VALUES (?, ?, ?, ?, ?, ?)");
+  st.bind(1, run).bind(2, stream).bind(3, pipeline).bind(4, version).bind(5, result.dump());
+  st.bind(6, utc_now_iso()).run();
   return impl_->db.last_insert_rowid();
 }
 
-std::vector<ResultRecord> RunStore::results(std::int64_t run) const {
+std::vector<ResultRecord> RunStore::results(std::int64_t run, std::optional<int> stream) const {
   std::lock_guard lock(impl_->mu);
   auto guard = impl_->db.cached(
-      "SELECT id, run_id, pipeline, version, result, created_at FROM results WHERE id IN "
-      "(SELECT max(id) FROM results WHERE run_id = ? GROUP BY pipeline) ORDER BY pipeline");
+      "SELECT id, run_id, stream, pipeline, version, result, created_at FROM results WHERE id IN "
+      "(SELECT max(id) FROM results WHERE run_id = ?1 AND (?2 < 0 OR stream = ?2) GROUP BY stream, pipeline) "
+      "ORDER BY stream, pipeline");
   Statement& st = *guard;
-  st.bind(1, run);
+  st.bind(1, run).bind(2, stream ? *stream : -1);
   std::vector<ResultRecord> out;
   while (st.step()) {
     ResultRecord r;
     r.id = st.column_int64(0);
     r.run_id = st.column_int64(1);
-    r.pipeline = st.column_text(2);
-    r.version = st.column_int(3);
-    r.result = parse_json(st.column_text(4), "results.result");
-    r.created_at = st.column_text(5);
+    r.stream = st.column_int(2);
+    r.pipeline = st.column_text(3);
+    r.version = st.column_int(4);
+    r.result = parse_json(st.column_text(5), "results.result");
+    r.created_at = st.column_text(6);
     out.push_back(std::move(r));
   }
   return out;

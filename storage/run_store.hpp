@@ -70,6 +70,7 @@ struct EventRecord {
 struct ResultRecord {
   std::int64_t id = 0;
   std::int64_t run_id = 0;
+  int stream = 0;  // the run's stream (unit) the result judges (storage/unit_store.hpp run_units)
   std::string pipeline;
   int version = 1;
   nlohmann::json result;
@@ -127,10 +128,12 @@ class RunStore {
   // Events with id > after_id, oldest first, at most `limit`.
   std::vector<EventRecord> events(std::int64_t run, std::int64_t after_id = 0, int limit = 10000) const;
 
+  // `stream`: the run's stream whose samples the result judges (0 for a run of one unit).
   std::int64_t put_result(std::int64_t run, const std::string& pipeline, int version,
-                          const nlohmann::json& result);
-  // The latest result of each pipeline of the run.
-  std::vector<ResultRecord> results(std::int64_t run) const;
+                          const nlohmann::json& result, int stream = 0);
+  // The latest result of each pipeline of each stream of the run, by stream then pipeline; with
+  // `stream`, that stream's only.
+  std::vector<ResultRecord> results(std::int64_t run, std::optional<int> stream = std::nullopt) const;
 
   // PRAGMA integrity_check == "ok".
   bool integrity_ok() const;

@@ -229,6 +229,28 @@ TEST_F(RunStoreTest, ResultsLatestPerPipeline) {
   EXPECT_FALSE(res[1].created_at.empty());
 }
 
+TEST_F(RunStoreTest, ResultsCarryTheirStream) {
+  const auto id = make();
+  store.put_result(id, "noise", 1, {{"v", 0}});
+  store.put_result(id, "noise", 1, {{"v", 1}}, 1);
+  store.put_result(id, "bias", 1, {{"v", 2}}, 1);
+  store.put_result(id, "noise", 1, {{"v", 3}}, 1);  // stream 1's newer noise
+  const auto all = store.results(id);
+  ASSERT_EQ(all.size(), 3u);
+  EXPECT_EQ(all[0].stream, 0);
+  EXPECT_EQ(all[0].result["v"], 0);
+  EXPECT_EQ(all[1].stream, 1);
+  EXPECT_EQ(all[1].pipeline, "bias");
+  EXPECT_EQ(all[2].stream, 1);
+  EXPECT_EQ(all[2].result["v"], 3);
+  const auto one = store.results(id, 1);
+  ASSERT_EQ(one.size(), 2u);
+  EXPECT_EQ(one[1].result["v"], 3);
+  ASSERT_EQ(store.results(id, 0).size(), 1u);
+  EXPECT_TRUE(store.results(id, 2).empty());
+  EXPECT_THROW(store.put_result(id, "noise", 1, {}, -1), std::invalid_argument);
+}
+
 TEST_F(RunStoreTest, OneStoreIsSafeToShareBetweenThreads) {
   const auto id = make();
   std::vector<std::thread> threads;

@@ -124,6 +124,12 @@ CREATE TABLE acceptances (
 CREATE INDEX acceptances_by_unit ON acceptances(unit_serial, id);
 CREATE INDEX acceptances_by_outcome ON acceptances(outcome, id);
 )sql",
+    // The stream (unit) of the run a result judges: the pipelines run once per recorded stream.
+    // Rows from before are stream 0's. Self-contained: one column and its index.
+    R"sql(
+ALTER TABLE results ADD COLUMN stream INTEGER NOT NULL DEFAULT 0;
+CREATE INDEX results_by_run_stream ON results(run_id, stream, pipeline, id);
+)sql",
 };
 
 }  // namespace

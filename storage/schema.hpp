@@ -11,7 +11,7 @@
 
 namespace fogrig::storage {
 
-inline constexpr int kSchemaVersion = 4;
+inline constexpr int kSchemaVersion = 5;
 
 // The applied version: 0 for an empty database.
 int schema_version(Database& db);

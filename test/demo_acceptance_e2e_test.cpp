@@ -1,10 +1,10 @@
 // End to end through the CLI: `fogrig demo --procedure acceptance` with a batch of four units on
-// one virtual fixture (sim config `units`): every run records all four serials, each unit gets
-// its own acceptance from its own runs — the unit with a gyro's scale factor beyond the sheet's
-// limit fails naming that requirement, the unit with one at the limit gets a conditional verdict
-// with a probability of conformance between 0 and 1, the others pass — certificates in three
-// formats, and the API lists the four units. A small sheet (test/data/batch-acceptance-sheet.json) and short
-// procedures keep it to seconds.
+// one virtual fixture (sim config `units`): the sheet's procedures run once, every run records
+// all four serials, each unit gets its own acceptance from its stream of those runs — the unit with a gyro's
+// scale factor beyond the sheet's limit fails naming that requirement, the unit with one at the limit gets a
+// conditional verdict with a probability of conformance between 0 and 1, the others pass — certificates in
+// three formats, and the API lists the four units. A small sheet (test/data/batch-acceptance-sheet.json) and
+// short procedures keep it to seconds.
 #include <gtest/gtest.h>
 #include <signal.h>
 #include <unistd.h>
@@ -15,6 +15,7 @@
 #include <set>
 
 #include "storage/acceptance_store.hpp"
+#include "storage/run_store.hpp"
 #include "storage/sample_store.hpp"
 #include "storage/unit_store.hpp"
 #include "test/child_process.hpp"
@@ -112,17 +113,23 @@ TEST_F(DemoAcceptanceTest, ABatchOfFourUnitsGivesFourAcceptances) {
                                                 "SIM-0004 (pass|fail) \\(acceptance 4\\)")))
       << out;
 
-  // Every run recorded the four units, one stream each; the unit under test is stream 0.
+  // The procedures ran once for the batch: 3 runs (2 multi-position turn-ons + 1 rate ladder),
+  // each recording the four units, one stream each, and each stream judged by its own results.
   storage::UnitStore unit_store(db_);
   storage::SampleReader reader(db_);
-  for (std::int64_t run = 1; run <= 12; ++run) {  // 4 units × (2 multi-position turn-ons + 1 rate ladder)
+  storage::RunStore run_store(db_);
+  EXPECT_EQ(run_store.list_runs({}).size(), 3u);
+  for (std::int64_t run = 1; run <= 3; ++run) {
     std::set<std::string> serials;
     for (const auto& u : unit_store.units_of_run(run)) serials.insert(u.serial);
     EXPECT_EQ(serials.size(), 4u) << "run " << run;
     EXPECT_EQ(reader.streams(run).size(), 4u) << "run " << run;
+    std::set<int> judged;
+    for (const auto& r : run_store.results(run)) judged.insert(r.stream);
+    EXPECT_EQ(judged, (std::set<int>{0, 1, 2, 3})) << "run " << run;
   }
 
-  // Four acceptances, each judged from its own unit's runs.
+  // Four acceptances, each judged from its own unit's stream of the runs.
   storage::AcceptanceStore acceptances(db_);
   const auto all = acceptances.list({});
   ASSERT_EQ(all.size(), 4u);
@@ -132,11 +139,11 @@ TEST_F(DemoAcceptanceTest, ABatchOfFourUnitsGivesFourAcceptances) {
       EXPECT_EQ(a.outcome, serial == "SIM-0003" ? "fail" : "pass") << serial;
     }
     ASSERT_EQ(a.runs.size(), 3u) << serial;
-    for (const auto run : a.runs) {
-      bool stream0 = false;
-      for (const auto& u : unit_store.units_of_run(run))
-        stream0 = stream0 || (u.serial == serial && u.stream == 0);
-      EXPECT_TRUE(stream0) << serial << " is stream 0 of its run " << run;
+    for (const auto& rs : a.record["run_streams"]) {
+      bool on_it = false;
+      for (const auto& u : unit_store.units_of_run(rs["run"].get<std::int64_t>()))
+        on_it = on_it || (u.serial == serial && u.stream == rs["stream"].get<int>());
+      EXPECT_TRUE(on_it) << serial << " is the judged stream of its run " << rs.dump();
     }
     std::set<std::string> not_passed;
     for (const auto& m : a.record["measurements"]) {
@@ -167,6 +174,30 @@ TEST_F(DemoAcceptanceTest, ABatchOfFourUnitsGivesFourAcceptances) {
       {"verify", "--certificate", (dir_ / "certs" / "SIM-0003-acceptance-3.json").string(), "--db", db_},
       60s);
   EXPECT_EQ(vc, 0) << vout;
+}
+
+// One set of runs judges the whole batch: the four acceptances name the same runs, each on the
+// stream that recorded its unit, and each unit's results carry its serial.
+TEST_F(DemoAcceptanceTest, TheFourAcceptancesNameTheSameRuns) {
+  auto [code, out] = test::run_command(FOGRIG_CLI, demo_args({"--exit"}), 300s);
+  EXPECT_EQ(code, 1) << "a unit failed: exit code 1\n" << out;
+  storage::AcceptanceStore acceptances(db_);
+  const auto all = acceptances.list({});
+  ASSERT_EQ(all.size(), 4u) << out;
+  std::set<int> streams;
+  for (const auto& a : all) {
+    EXPECT_EQ(a.runs, all.front().runs) << a.unit_serial << " is judged from the same runs";
+    const auto& rs = a.record["run_streams"];
+    ASSERT_EQ(rs.size(), a.runs.size()) << a.record.dump();
+    const int stream = rs[0]["stream"].get<int>();
+    for (const auto& r : rs) EXPECT_EQ(r["stream"], stream) << a.unit_serial << ": one stream in every run";
+    streams.insert(stream);
+    storage::RunStore store(db_);
+    for (const auto& r : store.results(a.runs.front(), stream))
+      EXPECT_EQ(r.result["unit_serial"], a.unit_serial) << r.pipeline << " of stream " << stream;
+  }
+  EXPECT_EQ(streams, (std::set<int>{0, 1, 2, 3})) << "each unit its own stream";
+  EXPECT_EQ(storage::RunStore(db_).list_runs({}).size(), all.front().runs.size()) << "no other run";
 }
 
 TEST_F(DemoAcceptanceTest, BadParamsAreRefusedBeforeTheRigStarts) {

@@ -109,11 +109,15 @@ void add_run_routes(Router& r, const ApiEnv& env) {
     return Response::text(run_report_html(stores.runs(), stores.samples(), run), "text/html; charset=utf-8");
   });
   r.add("GET", "/api/v1/runs/{id}/report.csv", [env](const Request& req, const PathParams& p) {
-    req.query.only_keys({});
+    req.query.only_keys({"stream"});
     const auto id = p.id("id");
+    const auto stream = req.query.opt_integer("stream", 0, 1000);
     auto stores = env.stores->lease();
     require_run(stores.runs(), id);
-    Response resp = Response::text(results_csv(stores.runs().results(id)), "text/csv; charset=utf-8");
+    Response resp =
+        Response::text(results_csv(stores.runs().results(
+                           id, stream ? std::optional<int>(static_cast<int>(*stream)) : std::nullopt)),
+                       "text/csv; charset=utf-8");
     resp.headers["Content-Disposition"] = fmt::format("inline; filename=\"fogrig-run-{}-results.csv\"", id);
     return resp;
   });
@@ -135,12 +139,15 @@ void add_run_routes(Router& r, const ApiEnv& env) {
     return resp;
   });
   r.add("GET", "/api/v1/runs/{id}/results", [env](const Request& req, const PathParams& p) {
-    req.query.only_keys({});
+    req.query.only_keys({"stream"});
     const auto id = p.id("id");
+    const auto stream = req.query.opt_integer("stream", 0, 1000);
     auto stores = env.stores->lease();
     require_run(stores.runs(), id);
     nlohmann::json list = nlohmann::json::array();
-    for (const auto& res : stores.runs().results(id)) list.push_back(result_json(res));
+    for (const auto& res :
+         stores.runs().results(id, stream ? std::optional<int>(static_cast<int>(*stream)) : std::nullopt))
+      list.push_back(result_json(res));
     return Response::json({{"run", id}, {"results", list}});
   });
 

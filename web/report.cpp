@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <map>
 
 #include "core/units.hpp"
 #include "web/run_json.hpp"
@@ -63,14 +64,14 @@ std::string csv_text(const json& v) {
 }  // namespace
 
 std::string results_csv(const std::vector<storage::ResultRecord>& results) {
-  std::string out = "pipeline,verdict,parameter,estimate,std_error,unit,truth,error\n";
+  std::string out = "pipeline,verdict,parameter,estimate,std_error,unit,truth,error,stream\n";
   for (const auto& r : results) {
     const json& res = r.result;
     const std::string pipeline = csv_field(r.pipeline);
     const std::string verdict = res.is_object() ? csv_text(res.value("verdict", json())) : std::string{};
     const json params = res.is_object() ? res.value("parameters", json::array()) : json::array();
     if (!params.is_array() || params.empty()) {
-      out += fmt::format("{},{},,,,,,\n", pipeline, verdict);
+      out += fmt::format("{},{},,,,,,,{}\n", pipeline, verdict, r.stream);
       continue;
     }
     for (const auto& p : params) {
@@ -79,9 +80,9 @@ std::string results_csv(const std::vector<storage::ResultRecord>& results) {
       const std::string error = est.is_number() && truth.is_number()
                                     ? fmt::format("{:.10g}", est.get<double>() - truth.get<double>())
                                     : std::string{};
-      out += fmt::format("{},{},{},{},{},{},{},{}\n", pipeline, verdict, csv_text(p.value("name", json())),
+      out += fmt::format("{},{},{},{},{},{},{},{},{}\n", pipeline, verdict, csv_text(p.value("name", json())),
                          csv_number(est), csv_number(p.value("std_error", json())),
-                         csv_text(p.value("unit", json())), csv_number(truth), error);
+                         csv_text(p.value("unit", json())), csv_number(truth), error, r.stream);
     }
   }
   return out;
@@ -291,10 +292,26 @@ std::string run_report_html(const storage::RunStore& store, const storage::Sampl
   }
   out += "<h2>Data</h2>\n";
   stream_plots(out, reader, run.id);
-  allan_plots(out, results);
-  out += "<h2>Results</h2>\n";
-  if (results.empty()) out += "<p>No pipeline results.</p>\n";
-  results_tables(out, results);
+  // One section per unit when the pipelines judged several streams (a batch on one fixture).
+  std::map<int, std::vector<storage::ResultRecord>> by_stream;
+  for (const auto& r : results) by_stream[r.stream].push_back(r);
+  if (by_stream.size() <= 1) {
+    allan_plots(out, results);
+    out += "<h2>Results</h2>\n";
+    if (results.empty()) out += "<p>No pipeline results.</p>\n";
+    results_tables(out, results);
+  } else {
+    for (const auto& [stream, group] : by_stream) {
+      std::string serial;
+      for (const auto& r : group)
+        if (r.result.is_object() && r.result.contains("unit_serial") && r.result["unit_serial"].is_string())
+          serial = r.result["unit_serial"].get<std::string>();
+      out += fmt::format("<h2 class=\"unit\">Results: unit {} (stream {})</h2>\n",
+                         html_escape(serial.empty() ? "unnamed" : serial), stream);
+      allan_plots(out, group);
+      results_tables(out, group);
+    }
+  }
   std::string notes;
   for (std::int64_t after = 0;;) {
     const auto page = store.events(run.id, after, 10000);

@@ -54,13 +54,13 @@ TEST_F(ReportTest, CsvIsTheResultsTable) {
   std::vector<std::string> lines;
   for (std::string l; std::getline(in, l);) lines.push_back(l);
   ASSERT_EQ(lines.size(), 5u) << r.body;  // header, bias, allan (no parameters), 2 noise rows
-  EXPECT_EQ(lines[0], "pipeline,verdict,parameter,estimate,std_error,unit,truth,error");
-  EXPECT_NE(r.body.find("allan,pass,,,,,,\n"), std::string::npos) << r.body;
-  EXPECT_NE(r.body.find("noise,pass,N_g1,0.0021,1e-05,deg/sqrt(h),0.002,0.0001\n"), std::string::npos)
+  EXPECT_EQ(lines[0], "pipeline,verdict,parameter,estimate,std_error,unit,truth,error,stream");
+  EXPECT_NE(r.body.find("allan,pass,,,,,,,0\n"), std::string::npos) << r.body;
+  EXPECT_NE(r.body.find("noise,pass,N_g1,0.0021,1e-05,deg/sqrt(h),0.002,0.0001,0\n"), std::string::npos)
       << r.body;
-  EXPECT_NE(r.body.find("noise,pass,\"B, \"\"g2\"\"\",0.5,,deg/h,,\n"), std::string::npos) << r.body;
+  EXPECT_NE(r.body.find("noise,pass,\"B, \"\"g2\"\"\",0.5,,deg/h,,,0\n"), std::string::npos) << r.body;
   EXPECT_EQ(get("/api/v1/runs/2/report.csv").body,
-            "pipeline,verdict,parameter,estimate,std_error,unit,truth,error\n");
+            "pipeline,verdict,parameter,estimate,std_error,unit,truth,error,stream\n");
 }
 
 TEST_F(ReportTest, HtmlIsSelfContainedWithPlotsAndTables) {
@@ -103,6 +103,46 @@ TEST_F(ReportTest, HtmlIsSelfContainedWithPlotsAndTables) {
   EXPECT_NE(h.find("class=\"pass\""), std::string::npos);
   EXPECT_EQ(get("/api/v1/runs/3/report.html").status, 200) << "a run without data";
   EXPECT_EQ(get("/api/v1/runs/99/report.html").status, 404);
+}
+
+// A run whose pipelines judged two units (streams 0 and 1): the lists name each result's
+// stream, `?stream=K` picks one unit's, and the report has one section per unit.
+TEST_F(ReportTest, ResultsOfSeveralStreamsAreListedPerUnit) {
+  {
+    storage::RunStore store(db_path);
+    for (int stream : {0, 1})
+      store.put_result(db.run1, "noise", 1,
+                       {{"pipeline", "noise"},
+                        {"stream", stream},
+                        {"unit_serial", stream == 0 ? "SN-L" : "SN-R"},
+                        {"verdict", "pass"},
+                        {"parameters", {{{"name", "N_g1"}, {"estimate", stream == 0 ? 0.0021 : 0.0042}}}}},
+                       stream);
+  }
+  start();
+  const auto all = get("/api/v1/runs/1/results").json();
+  ASSERT_EQ(all["results"].size(), 4u)
+      << all.dump();  // bias, allan (fixture) and noise on stream 0; noise on 1
+  std::vector<int> streams;
+  for (const auto& r : all["results"]) streams.push_back(r["stream"].get<int>());
+  EXPECT_EQ(streams, (std::vector<int>{0, 0, 0, 1}));
+  const auto one = get("/api/v1/runs/1/results?stream=1").json();
+  ASSERT_EQ(one["results"].size(), 1u) << one.dump();
+  EXPECT_EQ(one["results"][0]["result"]["unit_serial"], "SN-R");
+  EXPECT_EQ(get("/api/v1/runs/1/results?stream=-1").status, 400);
+  EXPECT_EQ(get("/api/v1/runs/1/results?stream=x").status, 400);
+  const auto csv = get("/api/v1/runs/1/report.csv?stream=1").body;
+  EXPECT_EQ(csv,
+            "pipeline,verdict,parameter,estimate,std_error,unit,truth,error,stream\nnoise,pass,N_g1,0.0042,,,"
+            ",,1\n");
+  const auto h = get("/api/v1/runs/1/report.html").body;
+  const auto left = h.find("Results: unit SN-L (stream 0)"), right = h.find("Results: unit SN-R (stream 1)");
+  ASSERT_NE(left, std::string::npos) << h;
+  ASSERT_NE(right, std::string::npos) << h;
+  EXPECT_LT(left, right);
+  EXPECT_NE(h.find("<td>N_g1</td><td class=\"n\">0.0042</td>", right), std::string::npos)
+      << "R's in its section";
+  EXPECT_EQ(get("/api/v1/runs/1/report.json").json()["results"][3]["stream"], 1);
 }
 
 TEST(Report, AllanModelOfTheFitCoefficients) {

@@ -50,7 +50,7 @@ nlohmann::json event_json(const storage::EventRecord& e) {
 }
 
 nlohmann::json result_json(const storage::ResultRecord& r) {
-  return {{"id", r.id},           {"run_id", r.run_id}, {"pipeline", r.pipeline},
+  return {{"id", r.id},           {"run_id", r.run_id}, {"stream", r.stream},        {"pipeline", r.pipeline},
           {"version", r.version}, {"result", r.result}, {"created_at", r.created_at}};
 }
 

@@ -19,6 +19,9 @@ static const bool analyze_group = register_group("analyze", "Run a calibration p
 void add_run_analysis_options(CLI::App& sub, RunAnalysisOptions& o, bool run_required) {
   auto* run = sub.add_option("--run", o.run, "run id")->check(CLI::PositiveNumber);
   if (run_required) run->required();
+  sub.add_option("--stream", o.stream, "the run's stream (unit on the fixture) to judge")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
   sub.add_option("--db", o.db, "database file")->capture_default_str();
   sub.add_flag("--json", o.json, "print the result contract as JSON");
   sub.add_flag("--no-store", o.no_store, "do not store the result with the run");
@@ -29,7 +32,7 @@ pipelines::Result run_stored_analysis(const std::string& pipeline, const RunAnal
   try {
     // The command owns the machine: the pipelines' long loops get every core.
     core::ThreadExecutor cores;
-    return procedures::analyze_run(pipeline, o.run, o.db, &cores);
+    return procedures::analyze_run(pipeline, o.run, o.db, &cores, o.stream);
   } catch (const procedures::PlanError& e) {
     throw CommandError(e.what());
   } catch (const std::invalid_argument& e) {
@@ -55,13 +58,18 @@ int analyze_stored_run(const std::string& pipeline, const RunAnalysisOptions& o)
 int print_and_store(const std::string& pipeline, const RunAnalysisOptions& o, const pipelines::Result& r) {
   if (!o.no_store) {
     storage::RunStore store(o.db);
-    store.put_result(o.run, pipeline, r.version, r.to_json());
+    store.put_result(o.run, pipeline, r.version, r.to_json(), r.stream);
   }
   if (o.json) {
     std::cout << r.to_json().dump() << "\n";
     return 0;
   }
-  std::cout << fmt::format("{} on run {}: {}\n", pipeline, o.run, r.verdict);
+  std::cout << fmt::format("{} on run {}{}: {}\n", pipeline, o.run,
+                           r.stream == 0 && r.unit_serial.empty()
+                               ? std::string()
+                               : fmt::format(" stream {}{}", r.stream,
+                                             r.unit_serial.empty() ? "" : " (unit " + r.unit_serial + ")"),
+                           r.verdict);
   std::cout << fmt::format("  {:<16} {:>14} {:>12} {:>14} {:>12}  {}\n", "parameter", "estimate", "std error",
                            "truth", "error", "unit");
   for (const auto& p : r.parameters) {

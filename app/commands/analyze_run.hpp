@@ -1,4 +1,4 @@
-// The `--run ID [--db PATH]` form shared by the `fogrig analyze NAME` commands: runs the
+// The `--run ID [--stream K] [--db PATH]` form shared by the `fogrig analyze NAME` commands: runs the
 // pipeline on a stored run (procedures::analyze_run), prints the result contract as JSON
 // (--json) or a readable table, and stores it with the run unless --no-store is given.
 #pragma once
@@ -15,12 +15,13 @@ namespace fogrig::app {
 
 struct RunAnalysisOptions {
   std::int64_t run = 0;
+  int stream = 0;  // the run's stream (unit on the fixture) to judge
   std::string db = "fogrig.db";
   bool json = false;
   bool no_store = false;
 };
 
-// Adds --run, --db, --json and --no-store to `sub`. `run_required` makes --run mandatory.
+// Adds --run, --stream, --db, --json and --no-store to `sub`. `run_required` makes --run mandatory.
 void add_run_analysis_options(CLI::App& sub, RunAnalysisOptions& o, bool run_required);
 
 // Runs and prints; returns the exit code. Throws CommandError for bad input.

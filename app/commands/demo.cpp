@@ -147,7 +147,13 @@ void print_summary(std::ostream& out, const storage::RunRecord& run,
   constexpr std::size_t kMaxRows = 48;  // the rest: fogrig export / GET /api/v1/runs/{id}/results
   for (const auto& r : results) {
     const json& res = r.result;
-    out << fmt::format("  pipeline {}: {}\n", r.pipeline,
+    const bool several = results.front().stream != results.back().stream;  // by stream: several units
+    out << fmt::format("  pipeline {}{}: {}\n", r.pipeline,
+                       several ? fmt::format(" (stream {}{})", r.stream,
+                                             res.contains("unit_serial") && res["unit_serial"].is_string()
+                                                 ? ", unit " + res["unit_serial"].get<std::string>()
+                                                 : std::string())
+                               : std::string(),
                        res.value("verdict", res.contains("error") ? "error" : ""));
     if (res.contains("error")) out << "    error: " << res["error"].dump() << "\n";
     const json params = res.value("parameters", json::array());

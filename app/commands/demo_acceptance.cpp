@@ -8,6 +8,7 @@
 #include <filesystem>
 #include <map>
 #include <thread>
+#include <vector>
 
 #include "app/commands/acceptance_steps.hpp"
 #include "app/commands/registry.hpp"
@@ -150,59 +151,60 @@ DemoAcceptance DemoAcceptance::prepare(const std::vector<std::string>& params, c
 
 int DemoAcceptance::run(Daemon& daemon, const std::function<json(const json&)>& perform,
                         const std::string& db, SignalWatcher& signals, std::ostream& out) const {
+  // One set of runs for the whole table: every run records every unit (one stream each) and its
+  // pipelines judge each stream, so each unit is judged from its stream of the same runs.
   double planned_s = 0;
   int runs_planned = 0;
   for (const auto& s : steps) {
-    planned_s += s.rig_s * s.turn_ons * static_cast<double>(serials.size());
-    runs_planned += s.turn_ons * static_cast<int>(serials.size());
+    planned_s += s.rig_s * s.turn_ons;
+    runs_planned += s.turn_ons;
   }
   out << fmt::format("acceptance: sheet {} {} ({}) for unit(s) {}: {} runs, {:.0f} s of rig time\n",
                      spec.name, spec.version, spec_path, fmt::join(serials, ", "), runs_planned, planned_s)
       << std::flush;
   const auto t0 = std::chrono::steady_clock::now();
-  std::map<std::string, std::vector<std::int64_t>> ids;  // each unit's runs: it is their stream 0
+  std::vector<std::int64_t> ids;  // the runs every judged unit is judged from
   bool all_completed = true;
-  for (const auto& serial : serials) {
-    for (const auto& s : steps) {
-      json params = s.params;
-      if (batch) params["unit"] = serial;  // the daemon's name of the unit (fogrig demo names them so)
-      for (int k = 0; k < s.turn_ons; ++k) {
-        if (k > 0) {  // the next turn-on
-          power_cycle_unit(perform, serial);
-          out << fmt::format("  unit {}: power cycle, turn-on {} of {}\n", serial, k + 1, s.turn_ons)
-              << std::flush;
-        }
-        const auto run_t0 = std::chrono::steady_clock::now();
-        const std::int64_t id = daemon.start_run(s.procedure, params, "demo");
-        ids[serial].push_back(id);
-        std::thread watch([&] {
-          while (daemon.engine().active_run() == id) {
-            if (signals.wait_for(std::chrono::milliseconds(200))) {
-              try {
-                daemon.engine().control(id, procedures::Control::stop);
-              } catch (const procedures::StateError&) {
-              }
-              return;
-            }
-          }
-        });
-        const storage::RunStatus status = daemon.engine().wait(id);
-        watch.join();
-        const double run_wall =
-            std::chrono::duration<double>(std::chrono::steady_clock::now() - run_t0).count();
-        std::vector<std::string> recorded;
-        for (const auto& u : storage::UnitStore(db).units_of_run(id))
-          recorded.push_back(fmt::format("{}{}", u.serial, u.stream == 0 ? " (stream 0)" : ""));
-        out << fmt::format("  run {} ({} of unit {}{}) {}: {:.0f} s of rig time in {:.1f} s; recorded {}\n",
-                           id, s.procedure, serial,
-                           s.turn_ons > 1 ? fmt::format(", turn-on {}", k + 1) : std::string(),
-                           storage::to_string(status), s.rig_s, run_wall, fmt::join(recorded, ", "))
+  for (const auto& s : steps) {
+    json params = s.params;
+    // One unit judged of a batch: it is the run's unit (stream 0); the others are recorded beside it.
+    if (batch && serials.size() == 1) params["unit"] = serials.front();
+    for (int k = 0; k < s.turn_ons; ++k) {
+      if (k > 0) {  // the next turn-on of every judged unit
+        for (const auto& serial : serials) power_cycle_unit(perform, serial);
+        out << fmt::format("  power cycle of {}, turn-on {} of {}\n", fmt::join(serials, ", "), k + 1,
+                           s.turn_ons)
             << std::flush;
-        if (status != storage::RunStatus::completed) all_completed = false;
-        if (signals.triggered()) {
-          out << "interrupted: no acceptance\n";
-          return 3;
+      }
+      const auto run_t0 = std::chrono::steady_clock::now();
+      const std::int64_t id = daemon.start_run(s.procedure, params, "demo");
+      ids.push_back(id);
+      std::thread watch([&] {
+        while (daemon.engine().active_run() == id) {
+          if (signals.wait_for(std::chrono::milliseconds(200))) {
+            try {
+              daemon.engine().control(id, procedures::Control::stop);
+            } catch (const procedures::StateError&) {
+            }
+            return;
+          }
         }
+      });
+      const storage::RunStatus status = daemon.engine().wait(id);
+      watch.join();
+      const double run_wall =
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - run_t0).count();
+      std::vector<std::string> recorded;
+      for (const auto& u : storage::UnitStore(db).units_of_run(id))
+        recorded.push_back(fmt::format("{} (stream {})", u.serial, u.stream));
+      out << fmt::format("  run {} ({}{}) {}: {:.0f} s of rig time in {:.1f} s; recorded {}\n", id,
+                         s.procedure, s.turn_ons > 1 ? fmt::format(", turn-on {}", k + 1) : std::string(),
+                         storage::to_string(status), s.rig_s, run_wall, fmt::join(recorded, ", "))
+          << std::flush;
+      if (status != storage::RunStatus::completed) all_completed = false;
+      if (signals.triggered()) {
+        out << "interrupted: no acceptance\n";
+        return 3;
       }
     }
   }
@@ -215,7 +217,7 @@ int DemoAcceptance::run(Daemon& daemon, const std::function<json(const json&)>& 
   std::vector<std::string> summary;
   for (const auto& serial : serials) {
     try {
-      const StoredAcceptance a = judge_and_store(db, spec, serial, ids[serial], authorised_by);
+      const StoredAcceptance a = judge_and_store(db, spec, serial, ids, authorised_by);
       print_acceptance_table(out, a.record);
       any_fail = any_fail || a.outcome == acceptance::Outcome::fail;
       any_error = any_error || a.outcome == acceptance::Outcome::error;

@@ -1,11 +1,12 @@
 // `fogrig demo --procedure acceptance --param spec=FILE [--param serial=SN] [--param key=KEY.pem]
 // [--param out=DIR] [--param authorised_by=NAME] [--param PROC.NAME=VALUE ...]`: not a catalogue
-// procedure but a mode of the demo (docs/acceptance.md "On the virtual rig"). For every unit on
-// the table (or only `serial`) it runs each procedure the sheet needs on the virtual rig with
-// that unit as the run's unit (stream 0, the stream the pipelines read; the other units are
-// recorded beside it) — as many times as the sheet's turn-on repeatability asks, power-cycling
-// the unit between them — then judges each unit against the sheet from its runs, stores each acceptance,
-// prints each verdict table, and with `key` writes each unit's certificate as JSON, HTML and PDF
+// procedure but a mode of the demo (docs/acceptance.md "On the virtual rig"). It runs each
+// procedure the sheet needs ONCE on the virtual rig for the whole table — as many times as the
+// sheet's turn-on repeatability asks, power-cycling the units between them — every run recording
+// every unit on its own stream and its pipelines judging each stream; then it judges every unit
+// on the table (or only `serial`, then the runs' unit, stream 0) against the sheet from its
+// stream of those runs, stores each acceptance, prints each verdict table, and with `key` writes
+// each unit's certificate as JSON, HTML and PDF
 // into `out` (default "."). `PROC.NAME=VALUE` sets a parameter of one of the sheet's procedures
 // (e.g. `noise.duration_s=36000`); otherwise the procedures run with their defaults.
 //
@@ -36,7 +37,7 @@ struct DemoAcceptance {
   std::string key;                   // "" = no certificates
   std::string out_dir = ".";
   std::string authorised_by = "fogrig demo";
-  bool batch = false;  // several units on the table: each run names its unit (params.unit)
+  bool batch = false;  // several units on the table (one `serial` judged: the runs name it, params.unit)
   struct Step {
     std::string procedure;
     nlohmann::json params;  // validated against the catalogue

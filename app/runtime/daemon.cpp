@@ -586,6 +586,9 @@ void Daemon::start() {
 
   procedures::EngineOptions eo;
   eo.db_path = d.opt.db_path;
+  // Several units: the pipelines judge each unit's stream, one stream per core at a time.
+  eo.pipeline_threads = static_cast<int>(
+      std::min<std::size_t>(d.units.size(), std::max(1u, std::thread::hardware_concurrency())));
   eo.rig.imu_rate_hz = primary.recorder->rate_hz();
   eo.rig_config = d.opt.rig_config;
   eo.rig_config["imu"] = {{"device", primary.opt.device},

@@ -30,6 +30,8 @@ json Result::to_json() const {
   j["pipeline"] = pipeline;
   j["version"] = version;
   j["run"] = run ? json(*run) : json(nullptr);
+  j["stream"] = stream;
+  j["unit_serial"] = unit_serial.empty() ? json(nullptr) : json(unit_serial);
   json ps = json::array();
   for (const auto& p : parameters) {
     json o{{"name", p.name}, {"unit", p.unit}, {"estimate", p.estimate}};
@@ -71,6 +73,10 @@ Result Result::from_json(const json& j) {
     r.pipeline = field(j, "pipeline", "").get<std::string>();
     r.version = field(j, "version", "").get<int>();
     if (j.contains("run") && !j["run"].is_null()) r.run = j["run"].get<std::int64_t>();
+    if (j.contains("stream") && !j["stream"].is_null()) r.stream = j["stream"].get<int>();
+    if (r.stream < 0) throw std::invalid_argument("result: field 'stream' must be >= 0");
+    if (j.contains("unit_serial") && !j["unit_serial"].is_null())
+      r.unit_serial = j["unit_serial"].get<std::string>();
     for (const auto& p : field(j, "parameters", "")) {
       Parameter q;
       q.name = field(p, "name", "parameters[].").get<std::string>();

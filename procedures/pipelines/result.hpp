@@ -40,6 +40,8 @@ struct Result {
   std::string pipeline;
   int version = 1;
   std::optional<std::int64_t> run;
+  int stream = 0;           // the run's stream (unit) judged; absent in older JSON = 0
+  std::string unit_serial;  // that stream's unit, "" when unknown (JSON null)
   std::vector<Parameter> parameters;
   std::vector<HypothesisTest> tests;
   nlohmann::json diagnostics = nlohmann::json::object();

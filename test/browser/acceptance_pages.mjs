@@ -89,7 +89,8 @@ async function setUp() {
     const { id } = await call('POST', '/api/v1/runs', { procedure: 'noise', params: { duration_s: 20, unit: u.name }, operator: 'setup' });
     for (let i = 0; ; i++) {
       const [run, res] = await Promise.all([call('GET', `/api/v1/runs/${id}`), call('GET', `/api/v1/runs/${id}/results`)]);
-      if (run.status === 'completed' && res.results.length) break;
+      // The pipelines judge every unit's stream: done once each stream has its result.
+      if (run.status === 'completed' && res.results.length >= units.length) break;
       if (!['planned', 'running'].includes(run.status) && run.status !== 'completed') fail(`run ${id} is ${run.status}: ${run.reason}`);
       if (i > 300) fail(`run ${id} did not complete in 30 s`);
       await new Promise((r) => setTimeout(r, 100));
@@ -97,8 +98,8 @@ async function setUp() {
     runOf.push(id);
   }
   const outcomes = [], values = [];
-  // Each run records every unit of the fixture (its streams); the pipelines judge stream 0, the
-  // run's own unit: so each acceptance names its unit's run.
+  // Each run records every unit of the fixture (its streams) and the pipelines judge each; each
+  // acceptance names the run whose unit (stream 0) it is, and is judged from that stream.
   for (const [i, serial] of SERIALS.entries()) {
     const rec = await call('POST', '/api/v1/acceptances', { unit_serial: serial, spec: 'noise-quick', runs: [runOf[i]], authorised_by: 'setup QA' });
     outcomes.push(rec.outcome);

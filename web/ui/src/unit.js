@@ -67,7 +67,7 @@ export function unitView(root, serial, { showError }) {
         section(`Acceptances (${u.acceptances.length})`, acceptancesTable(u.acceptances, summaries, certs),
           u.acceptances.length && !certs ? h('p', { class: 'muted small', id: 'no-certificates' }, 'this daemon issues no certificates (no station key)') : null),
         plots,
-        section(`Runs (${u.runs.length}): every run that recorded the unit; stream 0 is the unit the run measured`, runsTable(u.runs)));
+        section(`Runs (${u.runs.length}): every run that recorded the unit, each on its stream (stream 0: the run's rig clock); the pipelines judge every stream`, runsTable(u.runs)));
       trends(plots, u.requirements);
       showError(null);
     } catch (e) {
