@@ -101,13 +101,12 @@ class TwoUnitImu : public ImuRecorder {
 };
 
 TEST(EngineStreams, EveryStreamThatRecordedGetsEachPipelinesResult) {
-  const auto dir = std::filesystem::temp_directory_path() / ("fogrig_engine_streams_" + std::to_string(::getpid()));
+  const auto dir =
+      std::filesystem::temp_directory_path() / ("fogrig_engine_streams_" + std::to_string(::getpid()));
   std::filesystem::remove_all(dir);
   std::filesystem::create_directories(dir);
   const std::string db = (dir / "runs.db").string();
-  {
-    storage::RunStore init(db);
-  }
+  { storage::RunStore init(db); }
   const double sigma0 = 1e-5, sigma1 = 4e-5;  // rad/s per sample: stream 1 four times noisier
   TwoUnitImu imu(db, sigma0, sigma1);
   EngineOptions o;
