@@ -84,8 +84,16 @@ TEST(Schema, VersionOneDatabaseMigratesKeepingItsRuns) {
     db.exec(
         "INSERT INTO runs(procedure, status, created_at) VALUES ('bias-static', 'completed', "
         "'2026-01-01T00:00:00.000Z')");
+    db.exec(
+        "INSERT INTO results(run_id, pipeline, version, result, created_at) VALUES (1, 'bias', 1, '{}', "
+        "'2026-01-01T00:00:00.000Z')");
   }
   RunStore store(path);  // migrates 1 -> current on open
+  // A result stored before results had a stream is stream 0's.
+  const auto old_results = store.results(1);
+  ASSERT_EQ(old_results.size(), 1u);
+  EXPECT_EQ(old_results[0].stream, 0);
+  EXPECT_EQ(store.results(1, 0).size(), 1u);
   const auto run = store.get_run(1);
   ASSERT_TRUE(run);
   EXPECT_EQ(run->procedure, "bias-static");
