@@ -137,6 +137,12 @@ CREATE TABLE lab_uploads (
   PRIMARY KEY (lab_id, rig_id, table_name)
 );
 )sql",
+    // 5 -> 6: the stream (unit) of the run a result judges: the pipelines run once per recorded stream.
+    // Rows from before are stream 0's. Self-contained: one column and its index.
+    R"sql(
+ALTER TABLE results ADD COLUMN stream INTEGER NOT NULL DEFAULT 0;
+CREATE INDEX results_by_run_stream ON results(run_id, stream, pipeline, id);
+)sql",
 };
 
 }  // namespace

@@ -2,16 +2,17 @@
 //
 // Version 1: runs, segments, events, results. Version 2: streams, sample_chunks. Version 3:
 // units, run_units (storage/unit_store.hpp). Version 4: acceptances (storage/acceptance_store.hpp). Version
-// 5: lab_uploads (lab/push.hpp). Each migration N -> N+1 runs in its own BEGIN IMMEDIATE transaction and
-// records a row in schema_version, so concurrent openers serialise and a crash mid-migration leaves version
-// N. A database newer than this build throws StorageError naming both versions.
+// 5: lab_uploads (lab/push.hpp). Version 6: results.stream (the unit a result judges). Each migration N ->
+// N+1 runs in its own BEGIN IMMEDIATE transaction and records a row in schema_version, so concurrent openers
+// serialise and a crash mid-migration leaves version N. A database newer than this build throws StorageError
+// naming both versions.
 #pragma once
 
 #include "storage/database.hpp"
 
 namespace fogrig::storage {
 
-inline constexpr int kSchemaVersion = 5;
+inline constexpr int kSchemaVersion = 6;
 
 // The applied version: 0 for an empty database.
 int schema_version(Database& db);
