@@ -14,10 +14,6 @@
 #include "storage/sample_store.hpp"
 #include "storage/unit_store.hpp"
 
-#ifndef FOGRIG_SPECS_DIR
-#error "FOGRIG_SPECS_DIR must be defined by service/CMakeLists.txt"
-#endif
-
 namespace fogrig::service {
 namespace {
 
@@ -277,11 +273,6 @@ std::vector<std::string> sheet_names(const std::string& specs_dir) {
       names.push_back(entry.path().stem().string());
   std::sort(names.begin(), names.end());
   return names;
-}
-
-std::string shipped_specs_dir() {
-  std::error_code ec;
-  return std::filesystem::is_directory(FOGRIG_SPECS_DIR, ec) ? std::string(FOGRIG_SPECS_DIR) : std::string();
 }
 
 }  // namespace fogrig::service

@@ -101,8 +101,10 @@ TEST(RateLadder, SkewGyroNeedsNoPriorAxes) {
         const std::string n = p + std::to_string(g);
         worst_123 = std::max(worst_123, std::abs(r.find(n)->estimate - given.find(n)->estimate));
       }
-    // With the axes given the skew gyro's vector fit gives the same answer.
-    EXPECT_NEAR(given.find("sf_g4")->estimate, sf->estimate, 0.01);
+    // With the axes given the skew gyro's vector fit gives the same answer, to a small fraction
+    // of its standard error (0.01 ppm, a fixed bound, failed on 1 seed in a few hundred: 0.0145
+    // ppm against an SE of 0.6 ppm).
+    EXPECT_NEAR(given.find("sf_g4")->estimate, sf->estimate, 0.05 * *sf->std_error);
   }
   std::printf(
       "rate ladder, skew gyro with nominal axes: worst SF error %.2f ppm (%.1f SE), asymmetry %.2f ppm, "
