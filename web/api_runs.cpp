@@ -1,4 +1,5 @@
-// GET /api/v1/runs, /runs/{id}, /runs/{id}/segments|events|results|streams|report.json|report.csv|export.h5.
+// GET /api/v1/runs, /runs/{id}, /runs/{id}/segments|events|results|streams|report.json|report.csv|export.h5|
+// calibration.json.
 #include <fmt/format.h>
 
 #include <limits>
@@ -149,6 +150,28 @@ void add_run_routes(Router& r, const ApiEnv& env) {
          stores.runs().results(id, stream ? std::optional<int>(static_cast<int>(*stream)) : std::nullopt))
       list.push_back(result_json(res));
     return Response::json({{"run", id}, {"results", list}});
+  });
+
+  // The calibration file (daq/compensation.hpp) that the run's ground-calibration result made for
+  // one stream's unit: what `fogrig analyze ground-calibration --calibration-out` writes.
+  r.add("GET", "/api/v1/runs/{id}/calibration.json", [env](const Request& req, const PathParams& p) {
+    req.query.only_keys({"stream"});
+    const auto id = p.id("id");
+    const int stream = static_cast<int>(req.query.opt_integer("stream", 0, 1000).value_or(0));
+    auto stores = env.stores->lease();
+    require_run(stores.runs(), id);
+    for (const auto& res : stores.runs().results(id, stream)) {
+      const auto* file = calibration_file_of(res);
+      if (!file) continue;
+      Response resp = Response::json(*file);
+      resp.headers["Content-Disposition"] =
+          fmt::format("attachment; filename=\"fogrig-run-{}-stream-{}-calibration.json\"", id, stream);
+      return resp;
+    }
+    throw NotFound(
+        fmt::format("run {} has no ground-calibration result with a calibration file for stream {}", id,
+                    stream),
+        "stream");
   });
 
   r.add("GET", "/api/v1/runs/{id}/streams", [env](const Request& req, const PathParams& p) {

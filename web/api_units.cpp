@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 
 #include "web/api_routes.hpp"
+#include "web/run_json.hpp"
 
 namespace fogrig::web::detail {
 namespace {
@@ -43,6 +44,19 @@ void add_unit_routes(Router& r, const ApiEnv& env) {
                       {"status", l.status},
                       {"created_at", l.created_at}});
     j["runs"] = std::move(runs);
+    // The calibration files its ground calibrations made (newest first), each from the result
+    // of the unit's stream of that run.
+    nlohmann::json files = nlohmann::json::array();
+    for (const auto& l : stores.units().runs_of_unit(serial))
+      for (const auto& res : stores.runs().results(l.run_id, l.stream))
+        if (calibration_file_of(res))
+          files.push_back(
+              {{"run_id", l.run_id},
+               {"stream", l.stream},
+               {"result_id", res.id},
+               {"created_at", res.created_at},
+               {"href", fmt::format("/api/v1/runs/{}/calibration.json?stream={}", l.run_id, l.stream)}});
+    j["calibration_files"] = std::move(files);
     // Its acceptances (newest first) and each requirement's history (oldest first).
     nlohmann::json acc = unit_acceptances_json(stores.acceptances(), serial);
     j["acceptances"] = std::move(acc["acceptances"]);

@@ -1,4 +1,5 @@
 // GET /api/v1/units, /api/v1/units/{serial}, and the unit serials of POST /api/v1/runs.
+#include "storage/run_store.hpp"
 #include "storage/unit_store.hpp"
 #include "web/testing/api_fixture.hpp"
 
@@ -49,6 +50,43 @@ TEST_F(ApiUnitsTest, ListAndOneUnitWithItsRuns) {
   EXPECT_EQ(missing.status, 404);
   EXPECT_EQ(error_of(missing)["field"], "serial");
   EXPECT_EQ(error_of(get("/api/v1/units?limit=3"))["field"], "limit");
+}
+
+// A unit's calibration files: the ground-calibration results of its stream of each of its runs,
+// each served as the file itself.
+TEST_F(ApiUnitsTest, CalibrationFilesOfAUnitAreListedAndServed) {
+  {
+    storage::RunStore store(db_path);
+    const nlohmann::json right = {
+        {"format", "fogrig-calibration"}, {"unit", "right"}, {"bias_dph", {0.1, 0.2}}};
+    const nlohmann::json left = {{"format", "fogrig-calibration"}, {"unit", "left"}};
+    store.put_result(db.run3, "ground-calibration", 1, {{"diagnostics", {{"calibration", right}}}}, 1);
+    store.put_result(db.run3, "ground-calibration", 1, {{"diagnostics", {{"calibration", left}}}}, 0);
+    store.put_result(db.run1, "noise", 1, {{"diagnostics", {{"calibration", left}}}},
+                     0);  // not a calibration
+  }
+  start();
+  const auto u = get("/api/v1/units/SIM-0001").json();
+  ASSERT_EQ(u["calibration_files"].size(), 1u) << u.dump(1);
+  EXPECT_EQ(u["calibration_files"][0]["run_id"], db.run3);
+  EXPECT_EQ(u["calibration_files"][0]["stream"], 1);
+  const std::string href = u["calibration_files"][0]["href"];
+  EXPECT_EQ(href, "/api/v1/runs/" + std::to_string(db.run3) + "/calibration.json?stream=1");
+  const auto file = get(href);
+  ASSERT_EQ(file.status, 200) << file.body;
+  EXPECT_EQ(file.json()["unit"], "right");
+  EXPECT_EQ(file.json()["bias_dph"][1], 0.2);
+  const auto b = get("/api/v1/runs/" + std::to_string(db.run3) + "/calibration.json");  // stream 0
+  ASSERT_EQ(b.status, 200) << b.body;
+  EXPECT_EQ(b.json()["unit"], "left");
+  EXPECT_EQ(get("/api/v1/units/SN-B").json()["calibration_files"].size(), 1u);
+
+  const auto none = get("/api/v1/runs/" + std::to_string(db.run1) + "/calibration.json");
+  EXPECT_EQ(none.status, 404) << none.body;
+  EXPECT_EQ(error_of(none)["field"], "stream");
+  EXPECT_EQ(error_of(get("/api/v1/runs/" + std::to_string(db.run3) + "/calibration.json?stream=x"))["field"],
+            "stream");
+  EXPECT_EQ(get("/api/v1/runs/999/calibration.json").status, 404);
 }
 
 TEST_F(ApiUnitsTest, RunStartPassesTheSerialsToTheUnitsHook) {

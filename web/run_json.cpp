@@ -54,6 +54,14 @@ nlohmann::json result_json(const storage::ResultRecord& r) {
           {"version", r.version}, {"result", r.result}, {"created_at", r.created_at}};
 }
 
+const nlohmann::json* calibration_file_of(const storage::ResultRecord& r) {
+  if (r.pipeline != "ground-calibration" || !r.result.is_object()) return nullptr;
+  const auto d = r.result.find("diagnostics");
+  if (d == r.result.end() || !d->is_object()) return nullptr;
+  const auto c = d->find("calibration");
+  return c != d->end() && c->is_object() ? &*c : nullptr;
+}
+
 nlohmann::json stream_json(const storage::StreamInfo& s) {
   return {{"stream", s.stream},
           {"layout", s.layout.to_json()},

@@ -16,5 +16,8 @@ nlohmann::json segment_json(const storage::SegmentRecord& s);
 nlohmann::json event_json(const storage::EventRecord& e);
 nlohmann::json result_json(const storage::ResultRecord& r);
 nlohmann::json stream_json(const storage::StreamInfo& s);
+// The calibration file a ground-calibration result carries (its diagnostics.calibration), or
+// nullptr for any other result.
+const nlohmann::json* calibration_file_of(const storage::ResultRecord& r);
 
 }  // namespace fogrig::web

@@ -164,6 +164,8 @@ async function main() {
   await page.waitForFunction(() => document.querySelectorAll('#trends .plot[data-bars] canvas').length >= 4);
   if (!(await text('#unit-identity')).includes(PART)) fail('the unit page does not show the part number');
   if ((await page.locator('#unit-runs tbody tr').count()) < 1) fail('the unit page lists no run');
+  // Noise runs only: no ground calibration, so no calibration file (said, not an empty table).
+  if (!(await page.locator('#unit-calibrations').innerText()).includes('no ground calibration')) fail('the unit page lists calibration files it has not got');
   const trendPoints = await page.evaluate(() => [...document.querySelectorAll('#trends .plot')].map((p) => `${p.dataset.parameter}:${p.dataset.points}:${p.dataset.bars}`));
   if (trendPoints.join() !== 'N_g1:1:1,N_g2:1:1,N_g3:1:1,N_g4:1:1') fail(`trend plots (parameter:points:±U bars): ${trendPoints}`);
   await page.waitForSelector('#unit-acceptances a[data-cert="pdf"]');

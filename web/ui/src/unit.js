@@ -1,7 +1,8 @@
 // A unit under test: its identity, the runs that recorded it (links to the run page), its
-// acceptances (outcome, sheet, date, certificate links when the daemon issues them) and, per
-// requirement, the trend of the estimate over its acceptances with ± U and the limits.
-import { api } from './api.js';
+// acceptances (outcome, sheet, date, certificate links when the daemon issues them), per
+// requirement the trend of the estimate over its acceptances with ± U and the limits, and the
+// calibration files its ground calibrations made (download links).
+import { api, openDocument } from './api.js';
 import { clear, h, statusBadge, time } from './dom.js';
 import { trendPlot } from './plots.js';
 import { certificateLinks, certificatesServed, outcomeBadge } from './verdicts.js';
@@ -25,6 +26,18 @@ function runsTable(runs) {
       h('td', { class: 'num' }, h('a', { href: `#/runs/${r.run_id}` }, String(r.run_id))), h('td', {}, r.procedure),
       h('td', {}, statusBadge(r.status)), h('td', {}, time(r.created_at)), h('td', { class: 'num' }, String(r.stream)),
       h('td', {}, r.unit_name || ''), h('td', {}, r.source === 'request' ? 'the run request' : 'the unit'))))));
+}
+
+function calibrationsTable(files) {
+  if (!files.length) return h('p', { class: 'muted', id: 'unit-calibrations' }, 'no ground calibration of this unit made a calibration file');
+  return h('table', { id: 'unit-calibrations' },
+    h('thead', {}, h('tr', {}, ['run', 'stream', 'made', 'file'].map((c) => h('th', {}, c)))),
+    h('tbody', {}, files.map((f) => h('tr', {},
+      h('td', { class: 'num' }, h('a', { href: `#/runs/${f.run_id}` }, String(f.run_id))), h('td', { class: 'num' }, String(f.stream)),
+      h('td', {}, time(f.created_at)), h('td', {}, h('a', { href: f.href, dataset: { calibration: f.run_id }, onclick: (e) => {
+        e.preventDefault();  // fetched with the token, saved under a name that says whose it is
+        openDocument(f.href, `run-${f.run_id}-stream-${f.stream}-calibration.json`).catch((err) => alert(err.describe ? err.describe() : String(err)));
+      } }, 'calibration.json'))))));
 }
 
 function acceptancesTable(list, summaries, certs) {
@@ -67,6 +80,7 @@ export function unitView(root, serial, { showError }) {
         section(`Acceptances (${u.acceptances.length})`, acceptancesTable(u.acceptances, summaries, certs),
           u.acceptances.length && !certs ? h('p', { class: 'muted small', id: 'no-certificates' }, 'this daemon issues no certificates (no station key)') : null),
         plots,
+        section(`Calibration files (${(u.calibration_files || []).length})`, calibrationsTable(u.calibration_files || [])),
         section(`Runs (${u.runs.length}): every run that recorded the unit, each on its stream (stream 0: the run's rig clock); the pipelines judge every stream`, runsTable(u.runs)));
       trends(plots, u.requirements);
       showError(null);
