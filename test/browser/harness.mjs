@@ -1,4 +1,4 @@
-// Shared by the browser tests that drive a real fogrigd (acceptance_pages.mjs, unit_serial.mjs):
+// Shared by the browser tests (operator_page.mjs, acceptance_pages.mjs, unit_serial.mjs):
 // command-line arguments, child processes that announce themselves on stdout, and their end.
 import { spawn } from 'node:child_process';
 import path from 'node:path';
@@ -37,11 +37,11 @@ export function startChild(bin, args, re, what) {
   });
 }
 
-// SIGTERM to every child still running, SIGKILL after 10 s.
-export async function stopChildren() {
+// `signal` (SIGTERM unless given) to every child still running, SIGKILL after 10 s.
+export async function stopChildren(signal = 'SIGTERM') {
   for (const child of children.reverse()) {
     if (child.exitCode !== null) continue;
-    child.kill('SIGTERM');
+    child.kill(signal);
     await new Promise((r) => {
       const t = setTimeout(() => {
         child.kill('SIGKILL');

@@ -11,20 +11,11 @@
 // no virtual operator answers it), and waits for the run to complete. Screenshots go to --out.
 // Any console error or page exception fails the test, except the failed-resource lines of the
 // three requests it makes fail on purpose.
-import { spawn } from 'node:child_process';
 import { mkdirSync, mkdtempSync, readFileSync, rmSync } from 'node:fs';
 import { createRequire } from 'node:module';
 import os from 'node:os';
 import path from 'node:path';
-import readline from 'node:readline';
-
-function arg(name, fallback) {
-  const i = process.argv.indexOf(name);
-  if (i >= 0 && i + 1 < process.argv.length) return process.argv[i + 1];
-  if (fallback !== undefined) return fallback;
-  console.error(`operator_page.mjs: ${name} is required`);
-  process.exit(2);
-}
+import { arg, startChild, stopChildren } from './harness.mjs';
 
 const fogrig = arg('--fogrig');
 const staticDir = arg('--static-dir');
@@ -37,7 +28,6 @@ mkdirSync(out, { recursive: true });
 const tmp = mkdtempSync(path.join(os.tmpdir(), 'fogrig-browser-'));
 const started = Date.now();
 const log = (msg) => console.log(`[${((Date.now() - started) / 1000).toFixed(1)} s] ${msg}`);
-let demo = null;
 let browser = null;
 
 function fail(msg) {
@@ -45,24 +35,11 @@ function fail(msg) {
 }
 
 // Starts the demo and resolves with the page URL once it serves (after its own noise run).
-function startDemo() {
+async function startDemo() {
   const tokenFile = path.join(tmp, 'tokens.json');
-  demo = spawn(fogrig, ['demo', '--port', '0', '--token-file', tokenFile, '--speed', 'max', '--db', path.join(tmp, 'demo.db'),
-    '--param', 'duration_s=120', '--manual-prompts', '--quiet', '--static-dir', staticDir], { stdio: ['ignore', 'pipe', 'pipe'] });
-  const output = [];
-  demo.stderr.on('data', (d) => output.push(d.toString()));
-  return new Promise((resolve, reject) => {
-    const timer = setTimeout(() => reject(new Error(`the demo printed no operator page URL in 30 s:\n${output.join('')}`)), 30000);
-    demo.on('exit', (code) => reject(new Error(`the demo exited (${code}) before serving:\n${output.join('')}`)));
-    readline.createInterface({ input: demo.stdout }).on('line', (line) => {
-      output.push(line + '\n');
-      const m = line.match(/^operator page: (http:\/\/[0-9.:]+)\//);
-      if (m) {
-        clearTimeout(timer);
-        resolve({ url: m[1], tokens: JSON.parse(readFileSync(tokenFile, 'utf8')) });
-      }
-    });
-  });
+  const [, url] = await startChild(fogrig, ['demo', '--port', '0', '--token-file', tokenFile, '--speed', 'max', '--db', path.join(tmp, 'demo.db'),
+    '--param', 'duration_s=120', '--manual-prompts', '--quiet', '--static-dir', staticDir], /^operator page: (http:\/\/[0-9.:]+)\//, 'the demo');
+  return { url, tokens: JSON.parse(readFileSync(tokenFile, 'utf8')) };
 }
 
 async function main() {
@@ -277,19 +254,7 @@ try {
   code = 1;
 } finally {
   if (browser) await browser.close().catch(() => {});
-  if (demo && demo.exitCode === null) {
-    demo.kill('SIGINT');
-    await new Promise((r) => {
-      const t = setTimeout(() => {
-        demo.kill('SIGKILL');
-        r();
-      }, 10000);
-      demo.on('exit', () => {
-        clearTimeout(t);
-        r();
-      });
-    });
-  }
+  await stopChildren('SIGINT');  // the demo ends as on Ctrl-C
   rmSync(tmp, { recursive: true, force: true });
 }
 log(`done in ${((Date.now() - started) / 1000).toFixed(1)} s`);
