@@ -4,7 +4,7 @@ fogrig_add_library(web DEPS fogrig::storage fogrig::export OpenSSL::Crypto Boost
   TEST_DEPS fogrig::web_testing)
 # Test support (web/testing/, linked only by tests): a server on a real socket over a temp
 # database, and a reader of the live stream.
-fogrig_add_library(web_testing DIR ${CMAKE_CURRENT_SOURCE_DIR}/testing DEPS fogrig::web GTest::gtest)
+fogrig_add_library(web_testing DIR ${CMAKE_CURRENT_SOURCE_DIR}/testing DEPS fogrig::web fogrig::storage_testing GTest::gtest)
 
 # The OpenAPI document (docs/api/openapi.json) is compiled in, so the daemon serves the
 # document of the code it runs wherever it is installed. Regenerated when the file changes.

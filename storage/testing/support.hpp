@@ -14,11 +14,12 @@
 
 namespace fogrig::storage::testing {
 
-// A fresh directory under the system temp dir, removed with its contents on destruction.
+// A fresh directory under the system temp dir (`<prefix>-XXXXXX`), removed with its contents on
+// destruction. The one temp-dir class of the tests (web/testing uses it too).
 class TempDir {
  public:
-  TempDir() {
-    std::string tmpl = (std::filesystem::temp_directory_path() / "fogrig-storage-XXXXXX").string();
+  explicit TempDir(const std::string& prefix = "fogrig-test") {
+    std::string tmpl = (std::filesystem::temp_directory_path() / (prefix + "-XXXXXX")).string();
     if (!mkdtemp(tmpl.data())) throw std::runtime_error("mkdtemp failed");
     path_ = tmpl;
   }
@@ -28,6 +29,7 @@ class TempDir {
   }
   TempDir(const TempDir&) = delete;
   TempDir& operator=(const TempDir&) = delete;
+  const std::filesystem::path& path() const { return path_; }
   std::string file(const std::string& name) const { return (path_ / name).string(); }
 
  private:

@@ -13,31 +13,14 @@
 
 #include "storage/run_store.hpp"
 #include "storage/sample_store.hpp"
+#include "storage/testing/support.hpp"
 #include "web/api.hpp"
 #include "web/client.hpp"
 #include "web/server.hpp"
 
 namespace fogrig::web::testing {
 
-class TempDir {
- public:
-  TempDir() {
-    std::string tmpl = (std::filesystem::temp_directory_path() / "fogrig-web-XXXXXX").string();
-    if (!mkdtemp(tmpl.data())) throw std::runtime_error("mkdtemp failed");
-    path_ = tmpl;
-  }
-  ~TempDir() {
-    std::error_code ec;
-    std::filesystem::remove_all(path_, ec);
-  }
-  TempDir(const TempDir&) = delete;
-  TempDir& operator=(const TempDir&) = delete;
-  const std::filesystem::path& path() const { return path_; }
-  std::string file(const std::string& name) const { return (path_ / name).string(); }
-
- private:
-  std::filesystem::path path_;
-};
+using storage::testing::TempDir;
 
 // Known content: run 1 "static-bias" completed (simulated) with 2 segments (one open), 3 events,
 // 2 results and stream 0 of kSamples samples: g1 constant kG1Counts, g2 = index (a ramp),
