@@ -2,6 +2,7 @@
 
 #include <fmt/format.h>
 #include <libpq-fe.h>
+#include <sys/socket.h>
 
 #include <cstdlib>
 
@@ -53,9 +54,13 @@ std::string trimmed(const char* s) {
 }  // namespace
 
 PgConnection::PgConnection(const std::string& conninfo) {
-  // connect_timeout unless given: a lab store that does not answer fails the push, not hangs it.
-  const char* keys[] = {"connect_timeout", "dbname", nullptr};
-  const char* values[] = {"10", conninfo.c_str(), nullptr};
+  // Defaults the string can override: connect_timeout (a lab store that does not answer fails
+  // the push, not hangs it), TCP keepalives (a dead peer is noticed after ~25 s idle) and
+  // tcp_user_timeout (data unacknowledged for 30 s drops the connection). Unix sockets ignore
+  // the TCP ones.
+  const char* keys[] = {"connect_timeout",  "keepalives",       "keepalives_idle", "keepalives_interval",
+                        "keepalives_count", "tcp_user_timeout", "dbname",          nullptr};
+  const char* values[] = {"10", "1", "10", "5", "3", "30000", conninfo.c_str(), nullptr};
   conn_ = PQconnectdbParams(keys, values, /*expand_dbname=*/1);
   if (!conn_) throw LabError("lab store: out of memory creating a connection", LabErrorKind::connection);
   if (PQstatus(conn_) != CONNECTION_OK) {
@@ -67,6 +72,12 @@ PgConnection::PgConnection(const std::string& conninfo) {
   PQsetNoticeProcessor(
       conn_, [](void*, const char*) {},
       nullptr);  // NOTICEs (e.g. "relation exists, skipping") are not errors
+}
+
+void PgConnection::interrupt() {
+  if (!conn_) return;
+  const int fd = PQsocket(conn_);
+  if (fd >= 0) ::shutdown(fd, SHUT_RDWR);
 }
 
 PgConnection::~PgConnection() {

@@ -46,7 +46,8 @@ std::int64_t affected_rows(const PgResult& r);
 class PgConnection {
  public:
   // Connects with a libpq connection string or URL (postgresql://...). Throws LabError(connection)
-  // naming the server's message. A connect_timeout of 10 s applies unless the string sets one.
+  // naming the server's message. Unless the string sets them: connect_timeout 10 s, TCP keepalives
+  // (idle 10 s, interval 5 s, count 3) and tcp_user_timeout 30 s.
   explicit PgConnection(const std::string& conninfo);
   ~PgConnection();
   PgConnection(const PgConnection&) = delete;
@@ -63,6 +64,10 @@ class PgConnection {
   void end_copy(std::string_view what);
 
   pg_conn* handle() const { return conn_; }
+
+  // Thread-safe while the connection exists: shuts its socket down, so a call blocked on the
+  // server in another thread fails at once (LabError connection) and the connection is dead.
+  void interrupt();
 
  private:
   [[noreturn]] void fail(std::string_view what, pg_result* r = nullptr) const;

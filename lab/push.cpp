@@ -25,14 +25,6 @@ struct Position {
   std::string mark;
 };
 
-void check_rig_id(const std::string& id) {
-  bool ok = !id.empty() && id.size() <= 64;
-  for (const char ch : id)
-    ok = ok && ((ch >= 'a' && ch <= 'z') || (ch >= 'A' && ch <= 'Z') || (ch >= '0' && ch <= '9') ||
-                ch == '.' || ch == '_' || ch == '-');
-  if (!ok) throw std::invalid_argument(fmt::format("rig id '{}': 1 to 64 of A-Z a-z 0-9 . _ -", id));
-}
-
 std::string id_list(const std::set<std::int64_t>& ids) {
   std::string s;
   for (const auto id : ids) s += (s.empty() ? "" : ",") + std::to_string(id);
@@ -54,7 +46,44 @@ struct Undo {
 template <class F>
 Undo(F) -> Undo<F>;
 
+// The rows past the position of (lab, rig) in every uploaded table.
+Backlog backlog_in(storage::Database& db, const std::string& lab, const std::string& rig_id) {
+  std::map<std::string, std::int64_t> pos;
+  auto st = db.prepare("SELECT table_name, last_rowid FROM lab_uploads WHERE lab_id = ? AND rig_id = ?");
+  st.bind(1, lab).bind(2, rig_id);
+  while (st.step()) pos[st.column_text(0)] = st.column_int64(1);
+  Backlog b;
+  for (const auto& t : table_specs(false)) {
+    const std::string name = t.name;
+    b.rows += db.query_int(fmt::format("SELECT count(*) FROM {} WHERE rowid > {}", name, pos[name]));
+    if (name == "sample_chunks")
+      b.chunk_bytes = db.query_int(fmt::format(
+          "SELECT coalesce(sum(length(summary) + length(data)), 0) FROM sample_chunks WHERE rowid > {}",
+          pos[name]));
+  }
+  return b;
+}
+
 }  // namespace
+
+void check_rig_id(const std::string& id) {
+  bool ok = !id.empty() && id.size() <= 64;
+  for (const char ch : id)
+    ok = ok && ((ch >= 'a' && ch <= 'z') || (ch >= 'A' && ch <= 'Z') || (ch >= '0' && ch <= '9') ||
+                ch == '.' || ch == '_' || ch == '-');
+  if (!ok) throw std::invalid_argument(fmt::format("rig id '{}': 1 to 64 of A-Z a-z 0-9 . _ -", id));
+}
+
+Backlog rig_backlog(const std::string& db_path, const std::string& lab_id, const std::string& rig_id) {
+  storage::Database db(db_path, storage::DatabaseOptions{5000, false});  // migrated by its writer
+  std::string lab = lab_id;
+  if (lab.empty()) {
+    auto st = db.prepare("SELECT lab_id FROM lab_uploads WHERE rig_id = ? ORDER BY updated_at DESC LIMIT 1");
+    st.bind(1, rig_id);
+    if (st.step()) lab = st.column_text(0);
+  }
+  return backlog_in(db, lab, rig_id);
+}
 
 void PushStats::add(const PushStats& o) {
   for (const auto& [name, c] : o.tables) {
@@ -80,6 +109,9 @@ struct LabPusher::Impl {
     // A commit the lab acknowledged must survive a crash of the lab's server, or the position
     // would move past rows the lab then loses: on for this session whatever the server's default.
     pg.exec("SET synchronous_commit TO on", "setting synchronous_commit");
+    if (opt.statement_timeout_ms > 0)
+      pg.exec(fmt::format("SET statement_timeout TO {}", opt.statement_timeout_ms),
+              "setting statement_timeout");
     migrate_lab(pg);
     lab = fogrig::lab::lab_id(pg);
     // results.stream exists from a later rig schema on: read it only when there.
@@ -297,20 +329,7 @@ struct LabPusher::Impl {
     return stats;
   }
 
-  Backlog backlog() {
-    auto pos = positions();
-    Backlog b;
-    for (const auto& t : specs) {
-      const std::string name = t.name;
-      b.rows +=
-          db.query_int(fmt::format("SELECT count(*) FROM {} WHERE rowid > {}", name, pos[name].last_rowid));
-      if (name == "sample_chunks")
-        b.chunk_bytes = db.query_int(fmt::format(
-            "SELECT coalesce(sum(length(summary) + length(data)), 0) FROM sample_chunks WHERE rowid > {}",
-            pos[name].last_rowid));
-    }
-    return b;
-  }
+  Backlog backlog() { return backlog_in(db, lab, opt.rig_id); }
 };
 
 LabPusher::LabPusher(const std::string& db_path, const std::string& conninfo, PushOptions options)
@@ -331,5 +350,7 @@ PushStats LabPusher::push_all() {
 Backlog LabPusher::backlog() { return impl_->backlog(); }
 
 const std::string& LabPusher::lab_id() const { return impl_->lab; }
+
+void LabPusher::interrupt() { impl_->pg.interrupt(); }
 
 }  // namespace fogrig::lab

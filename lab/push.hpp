@@ -24,6 +24,7 @@ struct PushOptions {
   std::string rig_id;                                     // [A-Za-z0-9._-]{1,64}
   std::int64_t max_chunk_bytes = std::int64_t{64} << 20;  // per batch (soft: one chunk more)
   std::int64_t max_rows = 50'000;                         // events per batch
+  int statement_timeout_ms = 0;  // > 0: the session's statement_timeout (a stuck statement fails)
 };
 
 struct TableCounts {
@@ -44,6 +45,14 @@ struct Backlog {
   std::int64_t chunk_bytes = 0;  // of those chunks
 };
 
+// Throws std::invalid_argument unless id is 1..64 of A-Z a-z 0-9 . _ - (a rig id).
+void check_rig_id(const std::string& id);
+
+// The backlog of `rig_id` towards the lab store `lab_id`, read from the rig database alone (no
+// lab connection: what an uploader shows while the lab is unreachable). An empty lab_id takes
+// the lab this rig id last uploaded to (none: everything is backlog). Throws StorageError.
+Backlog rig_backlog(const std::string& db_path, const std::string& lab_id, const std::string& rig_id);
+
 class LabPusher {
  public:
   // Throws std::invalid_argument for a bad rig id, LabError when the lab store cannot be reached
@@ -58,6 +67,10 @@ class LabPusher {
   PushStats push_all();
   Backlog backlog();
   const std::string& lab_id() const;
+  // Thread-safe (the only call another thread may make, while this object exists): breaks the
+  // lab connection, so a push_batch() in flight throws LabError(connection) at once. The object
+  // is useless after it: destroy it and make a new one.
+  void interrupt();
 
  private:
   struct Impl;

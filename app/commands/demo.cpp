@@ -48,7 +48,24 @@ struct DemoOptions {
   std::string token_file;       // where the fresh viewer/operator tokens are written; empty = nowhere
   std::string static_dir;       // the operator page's files; empty = the page this build made
   bool manual_prompts = false;  // the virtual operator performs prompt actions, a person answers
+  std::string lab_postgres;     // the lab store (libpq conninfo or URL); empty = no uploader
+  std::string rig_id;           // this demo's rig id in the lab store
 };
+
+// --exit with --lab-postgres: the run's final state is in the lab store before the demo exits
+// (at most 60 s; the uploader's last error otherwise).
+void flush_lab(Daemon& daemon) {
+  lab::LabUploader* up = daemon.lab_uploader();
+  if (!up) return;
+  if (up->flush(std::chrono::seconds(60))) {
+    const auto st = up->status();
+    std::cout << fmt::format("lab: uploaded as rig {} ({} rows, {} chunk bytes sent)\n", st.rig_id,
+                             st.rows_sent, st.chunk_bytes_sent);
+  } else {
+    std::cout << fmt::format("lab: not everything is in the lab store yet: {}\n",
+                             up->status().last_error.empty() ? "timed out" : up->status().last_error);
+  }
+}
 
 // The rig's pace: --speed while a run acquires; real time while no run is active or the active
 // run waits for a person (at a prompt, or paused by the operator) — live data without burning
@@ -220,6 +237,8 @@ unsigned short port_of(const json& ep, const char* device) {
 }
 
 int run_demo(const DemoOptions& o) {
+  if (o.lab_postgres.empty() != o.rig_id.empty())
+    throw CommandError("--lab-postgres and --rig-id: give both (the lab store, and this rig's id in it)");
   sim::SimConfig config = sim::SimConfig::defaults();
   json given;
   if (!o.sim_config.empty()) {
@@ -309,6 +328,12 @@ int run_demo(const DemoOptions& o) {
     }
   }
   d.http_port = o.port;
+  if (!o.lab_postgres.empty()) {
+    lab::UploaderOptions lo;
+    lo.conninfo = o.lab_postgres;
+    lo.push.rig_id = o.rig_id;
+    d.lab = lo;
+  }
   d.sim_config = rig.truth();
   // The rig as its survey knows it, never the truth: the site, and ψ0 with the survey error
   // the virtual rig models (sim config turntable.survey_error_arcsec, drawn from the seed).
@@ -368,6 +393,7 @@ int run_demo(const DemoOptions& o) {
   if (acceptance) {
     if (!vo.perform) throw CommandError("--procedure acceptance: the virtual rig has no control endpoint");
     const int rc = acceptance->run(daemon, vo.perform, o.db, signals, std::cout);
+    if (o.exit_after) flush_lab(daemon);
     if (!o.exit_after && !signals.triggered()) {
       if (!daemon.url().empty()) std::cout << fmt::format("API: {}/api/v1/units\n", daemon.url());
       std::cout << "serving; Ctrl-C to stop\n" << std::flush;
@@ -447,6 +473,7 @@ int run_demo(const DemoOptions& o) {
       std::cout << fmt::format("operator page: {}/ (files from {})\n", daemon.url(), static_dir);
   }
   std::cout << std::flush;
+  if (o.exit_after) flush_lab(daemon);
   if (!o.exit_after && !signals.triggered()) {
     std::cout << "serving; Ctrl-C to stop\n" << std::flush;
     signals.wait();
@@ -482,6 +509,10 @@ FOGRIG_COMMAND(
       sub.add_flag("--manual-prompts", o->manual_prompts,
                    "the virtual operator performs prompt actions on the rig but leaves the answers to a "
                    "person (the operator page)");
+      sub.add_option("--lab-postgres", o->lab_postgres,
+                     "upload the runs to this lab store (libpq connection string or postgresql:// URL; "
+                     "docs/lab.md), with --rig-id");
+      sub.add_option("--rig-id", o->rig_id, "this rig's id in the lab store (A-Z a-z 0-9 . _ -, ≤ 64)");
       sub.add_flag("--exit", o->exit_after, "exit after the summary instead of serving");
       sub.add_flag("--quiet", o->quiet, "no progress lines");
       return [o] { return run_demo(*o); };

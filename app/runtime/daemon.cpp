@@ -196,6 +196,7 @@ struct Daemon::Impl {
   std::unique_ptr<storage::RunStore> events_store;                        // link events into the active run
   std::shared_ptr<web::LiveHub> live = std::make_shared<web::LiveHub>();  // GET /api/v1/live
   std::shared_ptr<LiveSampler> live_sampler;
+  std::unique_ptr<lab::LabUploader> uploader;  // config "lab": its own thread and connections
 
   explicit Impl(DaemonOptions o) : opt(std::move(o)) {}
 
@@ -296,6 +297,7 @@ struct Daemon::Impl {
     live->close();   // live clients get their closing event
     server.reset();  // graceful: requests in flight get their answer
     api.reset();
+    uploader.reset();  // interrupts a batch in flight (lab/uploader.hpp)
     stop_poller();
     {
       std::lock_guard lk(engine_mu);
@@ -374,6 +376,20 @@ struct Daemon::Impl {
         static_cast<double>(ws.lock_wait_max_ms) / 1000.0);
     one("fogrig_storage_errors_total", "counter", "Sample-writer errors (each failed the run recording)",
         static_cast<double>(ws.errors));
+    if (uploader) {
+      const auto ls = uploader->status();
+      one("fogrig_lab_backlog_rows", "gauge", "Rows not yet uploaded to the lab store (all tables)",
+          ls.backlog ? static_cast<double>(ls.backlog->rows) : 0.0);
+      one("fogrig_lab_backlog_bytes", "gauge", "Sample-chunk bytes not yet uploaded to the lab store",
+          ls.backlog ? static_cast<double>(ls.backlog->chunk_bytes) : 0.0);
+      one("fogrig_lab_upload_errors_total", "counter", "Failed upload attempts to the lab store",
+          static_cast<double>(ls.errors_total));
+      one("fogrig_lab_last_upload_timestamp_seconds", "gauge",
+          "Unix time of the last batch the lab store committed (0 = none yet)",
+          ls.last_upload ? std::chrono::duration<double>(ls.last_upload->time_since_epoch()).count() : 0.0);
+      one("fogrig_lab_connected", "gauge", "1 while the uploader holds a lab-store connection",
+          ls.connected ? 1.0 : 0.0);
+    }
     const auto active = active_run();
     one("fogrig_engine_active_run", "gauge", "Id of the active run (0 = none)",
         active ? static_cast<double>(*active) : 0.0);
@@ -672,6 +688,13 @@ void Daemon::start() {
     so.max_connections_per_address = d.opt.http_max_connections_per_address;
     d.server = std::make_unique<web::Server>(d.api->handler(), so);
   }
+  if (d.opt.lab) {
+    lab::UploaderOptions lo = *d.opt.lab;
+    lo.db_path = d.opt.db_path;
+    spdlog::info("lab: uploading to the lab store as rig {} every {} s", lo.push.rig_id,
+                 static_cast<double>(lo.interval.count()) / 1000.0);
+    d.uploader = std::make_unique<lab::LabUploader>(std::move(lo));
+  }
   if (d.turntable || d.chamber)
     d.poller = std::thread([&d] { d.poll_devices(); });  // last: nothing throws after
 }
@@ -685,6 +708,7 @@ std::int64_t Daemon::start_run(const std::string& procedure, const json& params,
   return impl_->start_run_checked(units, params, [&] { return impl_->engine->start(procedure, params, op); });
 }
 
+lab::LabUploader* Daemon::lab_uploader() { return impl_->uploader.get(); }
 rig::Turntable* Daemon::turntable() { return impl_->turntable.get(); }
 rig::Chamber* Daemon::chamber() { return impl_->chamber.get(); }
 
@@ -732,6 +756,7 @@ json Daemon::rig_status() const {
             {"lock_wait_max_ms", ws.lock_wait_max_ms},
             {"errors", ws.errors},
             {"recoveries", ws.recoveries}}},
+          {"lab", d.uploader ? d.uploader->status().to_json() : json{{"enabled", false}}},
           {"simulated", !d.opt.sim_config.is_null()}};
 }
 

@@ -24,6 +24,7 @@
 
 #include "certificate/equipment.hpp"
 #include "daq/fog_frame.hpp"
+#include "lab/uploader.hpp"
 #include "procedures/engine.hpp"
 #include "rig/chamber_watlow.hpp"
 #include "rig/turntable_acutrol.hpp"
@@ -95,6 +96,10 @@ struct DaemonOptions {
   // The sheets POST /api/v1/acceptances names by "spec" (config acceptance.specs_dir; fogrigd
   // defaults to the shipped specs/ of its build, as it does the operator page): <dir>/<name>.json.
   std::string specs_dir;
+  // The background uploader to the lab store (config "lab": {"postgres", "rig_id",
+  // "interval_s", "max_chunk_bytes"}, docs/daemon.md; lab/uploader.hpp). Absent: no uploader.
+  // Its db_path is the daemon's.
+  std::optional<lab::UploaderOptions> lab;
 
   // Reads the daemon's JSON config (docs/daemon.md); throws std::invalid_argument naming the key.
   static DaemonOptions from_json(const nlohmann::json& j);
@@ -128,6 +133,8 @@ class Daemon {
   // "storage", "simulated"}; each device has "configured" (false: nothing else).
   // Never blocks on a device (last known values).
   nlohmann::json rig_status() const;
+  // The lab uploader, or null without config "lab".
+  lab::LabUploader* lab_uploader();
   // The drivers, or null when not configured.
   rig::Turntable* turntable();
   rig::Chamber* chamber();

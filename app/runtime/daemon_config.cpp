@@ -144,6 +144,23 @@ web::AuthOptions auth_options(const json& v) {
   return o;
 }
 
+lab::UploaderOptions lab_options(const json& v) {
+  ObjectReader r(v, "lab");
+  lab::UploaderOptions o;
+  if (!r.get_nonempty("postgres", o.conninfo))
+    core::json_fail("lab.postgres", "is required (a libpq connection string or postgresql:// URL)");
+  if (!r.get("rig_id", o.push.rig_id)) core::json_fail("lab.rig_id", "is required");
+  if (!valid_name(o.push.rig_id))
+    r.fail("rig_id", "must be 1..64 of A-Z a-z 0-9 _ - . (got '" + o.push.rig_id + "')");
+  if (const auto s = number_key(
+          r, "interval_s", [](double x) { return x > 0 && x <= 3600; }, "must be > 0 and ≤ 3600"))
+    o.interval = std::chrono::milliseconds(static_cast<std::int64_t>(*s * 1000.0 + 0.5));
+  if (const auto n = int_key(r, "max_chunk_bytes", 65536, 1LL << 30, "must be 65536..1073741824 (got {})"))
+    o.push.max_chunk_bytes = *n;
+  r.finish();
+  return o;
+}
+
 // A unit's "type": a declared type, or "auto" (nullopt: the type the first frame carries).
 constexpr core::EnumName<std::optional<daq::UnitType>> kUnitTypes[] = {
     {"space4", daq::UnitType::space}, {"lv6", daq::UnitType::launch_vehicle}, {"auto", std::nullopt}};
@@ -239,6 +256,7 @@ DaemonOptions read_config(const json& j) {
     ar.get("specs_dir", o.specs_dir);
     ar.finish();
   }
+  if (const json* l = r.child("lab")) o.lab = lab_options(*l);
   if (const json* e = r.child("equipment")) {
     // The certificate library's parser; its errors are prefixed like the others.
     try {

@@ -83,6 +83,24 @@ async function health() {
   }
 }
 
+// The rig's lab uploader (GET /api/v1/rig "lab"): one line, shown only when it is configured.
+async function labLine() {
+  const el = document.getElementById('lab');
+  try {
+    const lab = (await api('/api/v1/rig')).lab;
+    if (!lab || !lab.enabled) { el.hidden = true; return; }
+    const ago = lab.last_upload ? `${Math.round((Date.now() - Date.parse(lab.last_upload)) / 1000)} s ago` : 'never';
+    const backlog = lab.backlog ? `${lab.backlog.rows} rows, ${(lab.backlog.chunk_bytes / 1e6).toFixed(1)} MB` : '?';
+    const failing = lab.consecutive_failures > 0;
+    el.textContent = `lab ${lab.rig_id}: ${failing ? 'failing' : lab.connected ? 'connected' : 'connecting'} · uploaded ${ago} · backlog ${backlog}`;
+    el.title = lab.last_error ? `last error (${lab.last_error.time}): ${lab.last_error.message}` : 'no upload error';
+    el.classList.toggle('error', failing);
+    el.hidden = false;
+  } catch (e) {
+    el.hidden = true;
+  }
+}
+
 onState((s) => {
   const el = document.getElementById('health');
   el.dataset.live = s;
@@ -92,4 +110,6 @@ window.addEventListener('hashchange', route);
 tokenState();
 health();
 setInterval(health, 10000);
+labLine();
+setInterval(labLine, 5000);
 route();
