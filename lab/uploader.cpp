@@ -19,8 +19,8 @@ nlohmann::json iso(const std::optional<Clock::time_point>& t) {
   const std::time_t secs = static_cast<std::time_t>(ms / 1000);
   std::tm tm{};
   gmtime_r(&secs, &tm);
-  return fmt::format("{:04}-{:02}-{:02}T{:02}:{:02}:{:02}.{:03}Z", tm.tm_year + 1900, tm.tm_mon + 1, tm.tm_mday,
-                     tm.tm_hour, tm.tm_min, tm.tm_sec, static_cast<int>(ms % 1000));
+  return fmt::format("{:04}-{:02}-{:02}T{:02}:{:02}:{:02}.{:03}Z", tm.tm_year + 1900, tm.tm_mon + 1,
+                     tm.tm_mday, tm.tm_hour, tm.tm_min, tm.tm_sec, static_cast<int>(ms % 1000));
 }
 
 }  // namespace
@@ -40,8 +40,9 @@ nlohmann::json UploaderStatus::to_json() const {
   j["lab_id"] = lab_id.empty() ? nlohmann::json(nullptr) : nlohmann::json(lab_id);
   j["connected"] = connected;
   j["last_upload"] = iso(last_upload);
-  j["last_error"] = last_error.empty() ? nlohmann::json(nullptr)
-                                       : nlohmann::json{{"message", last_error}, {"time", iso(last_error_at)}};
+  j["last_error"] = last_error.empty()
+                        ? nlohmann::json(nullptr)
+                        : nlohmann::json{{"message", last_error}, {"time", iso(last_error_at)}};
   j["backlog"] = backlog ? nlohmann::json{{"rows", backlog->rows}, {"chunk_bytes", backlog->chunk_bytes}}
                          : nlohmann::json(nullptr);
   j["pushed"] = {{"rows_sent", rows_sent},

@@ -88,10 +88,10 @@ class LabUploader {
   std::condition_variable cv_;
   UploaderStatus status_;
   bool stopping_ = false;
-  bool poked_ = false;                // flush(): start a round now
-  std::int64_t rounds_started_ = 0;   // rounds of batches begun
-  std::int64_t last_clean_round_ = 0; // the last round that ended with nothing left
-  LabPusher* pusher_ = nullptr;  // the thread's pusher while it exists
+  bool poked_ = false;                 // flush(): start a round now
+  std::int64_t rounds_started_ = 0;    // rounds of batches begun
+  std::int64_t last_clean_round_ = 0;  // the last round that ended with nothing left
+  LabPusher* pusher_ = nullptr;        // the thread's pusher while it exists
   std::thread thread_;
 };
 

@@ -135,14 +135,18 @@ TEST(LabUploaderDemo, AnOutageDuringARunLeavesAcquisitionAloneAndTheBacklogDrain
 
   server.start();
   const auto t0 = Clock::now();
-  ASSERT_TRUE(eventually([&] {
-    const json x = lab();
-    return x.is_object() && x["consecutive_failures"].get<int>() == 0 && x["backlog"]["rows"] == 0;
-  }, 30s)) << rig;
+  ASSERT_TRUE(eventually(
+      [&] {
+        const json x = lab();
+        return x.is_object() && x["consecutive_failures"].get<int>() == 0 && x["backlog"]["rows"] == 0;
+      },
+      30s))
+      << rig;
   const double drain_s = std::chrono::duration<double>(Clock::now() - t0).count();
   std::cout << "[ figures ] backlog at restart " << backlog_rows << " rows, " << backlog_bytes
-            << " chunk bytes; drained in " << drain_s << " s (after the uploader's backoff); writer lock waits "
-            << lock_waits_during << " during the outage, " << rig["storage"]["lock_waits"] << " after, max "
+            << " chunk bytes; drained in " << drain_s
+            << " s (after the uploader's backoff); writer lock waits " << lock_waits_during
+            << " during the outage, " << rig["storage"]["lock_waits"] << " after, max "
             << rig["storage"]["lock_wait_max_ms"] << " ms\n";
 
   EXPECT_EQ(demo.wait(), 0) << demo.out();
@@ -150,10 +154,11 @@ TEST(LabUploaderDemo, AnOutageDuringARunLeavesAcquisitionAloneAndTheBacklogDrain
   // No gap: each stream's chunks follow one another.
   {
     storage::Database d(db);
-    EXPECT_EQ(d.query_int("SELECT count(*) FROM (SELECT first_index, lag(last_index) OVER (PARTITION BY run_id, "
-                          "stream ORDER BY first_index) AS prev FROM sample_chunks) WHERE prev IS NOT NULL AND "
-                          "first_index != prev + 1"),
-              0);
+    EXPECT_EQ(
+        d.query_int("SELECT count(*) FROM (SELECT first_index, lag(last_index) OVER (PARTITION BY run_id, "
+                    "stream ORDER BY first_index) AS prev FROM sample_chunks) WHERE prev IS NOT NULL AND "
+                    "first_index != prev + 1"),
+        0);
     EXPECT_GT(d.query_int("SELECT count(*) FROM sample_chunks"), 10);
     EXPECT_EQ(d.query_int("SELECT count(*) FROM runs WHERE status = 'completed'"), 1);
   }
@@ -170,7 +175,8 @@ TEST(LabUploaderDemo, ABadLabConfigIsAnErrorNamingTheKey) {
       {{{"rig_id", "rig-a"}}, "lab.postgres: is required"},
       {{{"postgres", "host=x"}, {"rig_id", "rig a"}}, "lab.rig_id: must be 1..64 of"},
       {{{"postgres", "host=x"}, {"rig_id", "rig-a"}, {"interval_s", 0}}, "lab.interval_s: must be > 0"},
-      {{{"postgres", "host=x"}, {"rig_id", "rig-a"}, {"max_chunk_bytes", 10}}, "lab.max_chunk_bytes: must be"},
+      {{{"postgres", "host=x"}, {"rig_id", "rig-a"}, {"max_chunk_bytes", 10}},
+       "lab.max_chunk_bytes: must be"},
       {{{"postgres", "host=x"}, {"rig_id", "rig-a"}, {"intervall_s", 5}}, "lab.intervall_s: unknown key"},
   };
   for (const auto& [lab, message] : cases) {

@@ -175,7 +175,8 @@ TEST_F(LabUploaderPg, StopIsPromptWhileABatchIsBlockedInTheLabStore) {
   // The uploader's next round starts and waits on the lock (a backend waiting on a lock).
   ASSERT_TRUE(eventually(
       [&] {
-        return cell(holder.exec("SELECT count(*) FROM pg_stat_activity WHERE wait_event_type = 'Lock'", "waiting"),
+        return cell(holder.exec("SELECT count(*) FROM pg_stat_activity WHERE wait_event_type = 'Lock'",
+                                "waiting"),
                     0, 0) != "0";
       },
       10s));

@@ -88,7 +88,7 @@ async function main() {
   };
 
   // 1. No token: the reads are refused, the page says why and what to do.
-  expectFailures = 3;  // /runs, /procedures (filter list) and possibly /live
+  expectFailures = 4;  // /runs, /procedures (filter list), /rig (the lab line) and possibly /live
   await page.goto(`${url}/`);
   await page.waitForSelector('#banner:not([hidden])');
   const banner = await page.textContent('#banner');

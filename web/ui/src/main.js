@@ -62,12 +62,16 @@ document.getElementById('token-form').addEventListener('submit', (e) => {
   tokenState();
   reconnect();
   route();
+  labRefused = false;
+  labLine();
 });
 document.getElementById('token-clear').addEventListener('click', () => {
   setToken('');
   tokenState();
   reconnect();
   route();
+  labRefused = false;
+  labLine();
 });
 
 async function health() {
@@ -84,8 +88,11 @@ async function health() {
 }
 
 // The rig's lab uploader (GET /api/v1/rig "lab"): one line, shown only when it is configured.
+// Refused (401/403): not asked again until the token changes.
+let labRefused = false;
 async function labLine() {
   const el = document.getElementById('lab');
+  if (labRefused) return;
   try {
     const lab = (await api('/api/v1/rig')).lab;
     if (!lab || !lab.enabled) { el.hidden = true; return; }
@@ -98,6 +105,7 @@ async function labLine() {
     el.hidden = false;
   } catch (e) {
     el.hidden = true;
+    labRefused = e.status === 401 || e.status === 403;
   }
 }
 
