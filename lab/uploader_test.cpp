@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 
 #include <chrono>
+#include <iostream>
 #include <memory>
 #include <thread>
 
@@ -140,13 +141,19 @@ TEST_F(LabUploaderPg, UploadsEverythingThenRidesOutAnOutageAndDrainsTheBacklog) 
   const auto during = st.backlog->rows;
   {
     RigBuilder b(db);
-    b.add_run(600, false, 3);
+    b.add_run(40'000, false, 3);  // ~200 s at 200 Hz on two streams: a backlog worth timing
   }
   ASSERT_TRUE(eventually([&] { return up.status().backlog->rows > during; })) << "the backlog grows";
 
   // Back: the backlog drains to 0 and the lab holds everything once, byte for byte.
+  const auto backlog = *up.status().backlog;
   server->start();
+  const auto t0 = std::chrono::steady_clock::now();
   ASSERT_TRUE(up.flush(30s)) << up.status().last_error;
+  const double drain_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  std::cout << "[ figures ] backlog " << backlog.rows << " rows, " << backlog.chunk_bytes
+            << " chunk bytes drained in " << drain_s << " s after the restart (incl. ≤ 0.4 s backoff): "
+            << static_cast<double>(backlog.chunk_bytes) / 1e6 / drain_s << " MB/s\n";
   st = up.status();
   EXPECT_TRUE(st.connected);
   EXPECT_EQ(st.backlog->rows, 0);
