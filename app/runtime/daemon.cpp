@@ -386,7 +386,11 @@ struct Daemon::Impl {
           static_cast<double>(ls.errors_total));
       one("fogrig_lab_last_upload_timestamp_seconds", "gauge",
           "Unix time of the last batch the lab store committed (0 = none yet)",
-          ls.last_upload ? std::chrono::duration<double>(ls.last_upload->time_since_epoch()).count() : 0.0);
+          // whole seconds: exact in the exposition (web::prometheus_family prints 9 digits otherwise)
+          ls.last_upload ? static_cast<double>(std::chrono::duration_cast<std::chrono::seconds>(
+                                                   ls.last_upload->time_since_epoch())
+                                                   .count())
+                         : 0.0);
       one("fogrig_lab_connected", "gauge", "1 while the uploader holds a lab-store connection",
           ls.connected ? 1.0 : 0.0);
     }
