@@ -143,6 +143,33 @@ CREATE TABLE lab_uploads (
 ALTER TABLE results ADD COLUMN stream INTEGER NOT NULL DEFAULT 0;
 CREATE INDEX results_by_run_stream ON results(run_id, stream, pipeline, id);
 )sql",
+    // 6 -> 7: bearer tokens managed at run time and the audit trail of changing requests
+    // (storage/token_store.hpp). Self-contained: names no other table. A token is kept as the
+    // SHA-256 of its secret only; audit rows are only ever inserted.
+    R"sql(
+CREATE TABLE tokens (
+  name TEXT PRIMARY KEY,
+  role TEXT NOT NULL CHECK (role IN ('viewer', 'operator', 'admin')),
+  sha256 TEXT NOT NULL UNIQUE,
+  created_at TEXT NOT NULL,
+  expires_at TEXT NOT NULL DEFAULT '',
+  revoked_at TEXT NOT NULL DEFAULT '',
+  created_by TEXT NOT NULL DEFAULT ''
+);
+CREATE TABLE audit (
+  id INTEGER PRIMARY KEY AUTOINCREMENT,
+  time TEXT NOT NULL,
+  token TEXT NOT NULL DEFAULT '',
+  role TEXT NOT NULL DEFAULT '',
+  client TEXT NOT NULL DEFAULT '',
+  method TEXT NOT NULL,
+  path TEXT NOT NULL,
+  summary TEXT NOT NULL DEFAULT '',
+  status INTEGER NOT NULL,
+  outcome TEXT NOT NULL DEFAULT ''
+);
+CREATE INDEX audit_by_token ON audit(token, id);
+)sql",
 };
 
 }  // namespace

@@ -12,7 +12,7 @@
 
 namespace fogrig::storage {
 
-inline constexpr int kSchemaVersion = 6;
+inline constexpr int kSchemaVersion = 7;
 
 // The applied version: 0 for an empty database.
 int schema_version(Database& db);

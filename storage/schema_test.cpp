@@ -66,7 +66,7 @@ TEST(Schema, FreshDatabaseGetsCurrentVersion) {
   migrate(db);
   EXPECT_EQ(schema_version(db), kSchemaVersion);
   for (const char* t : {"schema_version", "runs", "segments", "events", "results", "streams", "sample_chunks",
-                        "units", "run_units", "acceptances", "lab_uploads"}) {
+                        "units", "run_units", "acceptances", "lab_uploads", "tokens", "audit"}) {
     EXPECT_TRUE(has_table(db, t)) << t;
   }
   migrate(db);  // idempotent
