@@ -276,6 +276,9 @@ class HostileHttp : public ::testing::Test {
       tables.emplace_back(reinterpret_cast<const char*>(sqlite3_column_text(st, 0)));
     sqlite3_finalize(st);
     for (const auto& t : tables) {
+      // The audit trail grows with every POST, refused ones too (docs/api.md "Tokens, who am I,
+      // audit"), and with it AUTOINCREMENT's sqlite_sequence: that is the point, not a change.
+      if (t == "audit" || t == "sqlite_sequence") continue;
       sqlite3_prepare_v2(db, ("SELECT count(*) FROM \"" + t + "\"").c_str(), -1, &st, nullptr);
       if (sqlite3_step(st) == SQLITE_ROW) rows[t] = sqlite3_column_int64(st, 0);
       sqlite3_finalize(st);

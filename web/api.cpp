@@ -6,6 +6,7 @@
 #include <cctype>
 #include <filesystem>
 
+#include "storage/token_store.hpp"
 #include "web/api_routes.hpp"
 #include "web/store_pool.hpp"
 
@@ -36,12 +37,14 @@ Api::Api(ApiContext ctx)
     : ctx_(std::move(ctx)),
       started_(std::chrono::steady_clock::now()),
       stores_(std::make_unique<StorePool>(ctx_.db_path, ctx_.max_idle_stores)),
-      auth_(std::make_unique<Authenticator>(ctx_.auth)),
+      tokens_(std::make_unique<storage::TokenStore>(ctx_.db_path)),
+      audit_(std::make_unique<storage::AuditStore>(ctx_.db_path)),
+      auth_(std::make_unique<Authenticator>(ctx_.auth, tokens_.get())),
       http_metrics_(std::make_unique<HttpMetrics>()) {
   if (ctx_.version.empty()) ctx_.version = FOGRIG_VERSION;
   { auto first = stores_->lease(); }  // open (and migrate) now: a bad path fails here, not per request
 
-  const detail::ApiEnv env{&ctx_, stores_.get(), started_};
+  const detail::ApiEnv env{&ctx_, stores_.get(), tokens_.get(), audit_.get(), started_};
   router_.add("GET", "/api/v1/health", [env](const Request& req, const PathParams&) {
     req.query.only_keys({});
     const auto up = std::chrono::duration<double>(std::chrono::steady_clock::now() - env.started).count();
@@ -73,6 +76,7 @@ Api::Api(ApiContext ctx)
   detail::add_unit_routes(router_, env);
   detail::add_acceptance_routes(router_, env);
   detail::add_control_routes(router_, env);
+  detail::add_token_routes(router_, env);
   if (!ctx_.static_dir.empty()) router_.set_fallback(detail::static_files(ctx_.static_dir));
   warmer_ = std::jthread([pool = stores_.get()](const std::stop_token& stop) {
     try {
@@ -96,6 +100,11 @@ Api::~Api() = default;
 std::optional<Role> Api::required_role(const Request& req) {
   const bool api = req.path.rfind("/api/", 0) == 0 || req.path == "/metrics";
   if (!api || req.path == "/api/v1/health") return std::nullopt;
+  const auto under = [&](std::string_view prefix) {
+    return req.path.rfind(prefix, 0) == 0 &&
+           (req.path.size() == prefix.size() || req.path[prefix.size()] == '/');
+  };
+  if (under("/api/v1/tokens") || under("/api/v1/audit")) return Role::admin;
   const bool read = req.method == "GET" || req.method == "HEAD";
   return read ? Role::viewer : Role::operator_;
 }
@@ -131,18 +140,32 @@ std::string Api::metrics_text() const {
 
 Response Api::handle(const Request& req) const {
   const auto t0 = std::chrono::steady_clock::now();
-  Response resp = authorised_handle(req);
+  AuthDecision d;
+  Response resp;
+  if (auto refused = authorise(req, d)) {
+    resp = std::move(*refused);
+  } else if (d.who.empty()) {
+    resp = dispatch(req);
+  } else {
+    Request named = req;  // the handlers see who the token names (run operator, whoami, audit)
+    named.auth_name = d.who;
+    named.auth_role = d.role ? to_string(*d.role) : "";
+    named.auth_source = d.source;
+    resp = dispatch(named);
+  }
+  if (detail::is_mutating(req.method) && req.path.rfind("/api/", 0) == 0)
+    detail::record_audit(*audit_, req, d, resp);
   const auto route = router_.route_of(req);
   http_metrics_->observe(req.method, route.empty() ? "other" : route, resp.status,
                          std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
   return resp;
 }
 
-Response Api::authorised_handle(const Request& req) const {
+std::optional<Response> Api::authorise(const Request& req, AuthDecision& d) const {
   if (auth_->enabled()) {
     if (const auto role = required_role(req)) {
       const bool read = req.method == "GET" || req.method == "HEAD";
-      const auto d = auth_->check(req.header("Authorization"), req.remote_address, *role, read);
+      d = auth_->check(req.header("Authorization"), req.remote_address, *role, read);
       switch (d.kind) {
         case AuthDecision::allowed:
           break;
@@ -167,6 +190,10 @@ Response Api::authorised_handle(const Request& req) const {
       }
     }
   }
+  return std::nullopt;
+}
+
+Response Api::dispatch(const Request& req) const {
   // A POST that a route takes must carry JSON (docs/api.md "Conventions"): a body needs
   // Content-Type: application/json, and any other declared type is refused even without a body.
   // Besides clear errors this keeps browsers' cross-site "simple requests" (forms, text/plain)

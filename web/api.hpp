@@ -29,6 +29,11 @@
 #include "web/metrics.hpp"
 #include "web/router.hpp"
 
+namespace fogrig::storage {
+class TokenStore;
+class AuditStore;
+}  // namespace fogrig::storage
+
 namespace fogrig::web {
 
 // The body of POST /api/v1/acceptances as the route checked it (docs/api.md "Acceptances").
@@ -103,8 +108,10 @@ struct ApiContext {
   std::size_t max_idle_stores = 4;  // idle store pairs kept open in the pool
   ApiHooks hooks;
   // Bearer tokens (web/auth.hpp, docs/api.md "Authorisation"); disabled by default. When
-  // enabled: GET /api/v1/health and the static files are open; other GET/HEAD requests need
-  // viewer, every other method operator.
+  // enabled: GET /api/v1/health and the static files are open; /api/v1/tokens and
+  // /api/v1/audit need admin; other GET/HEAD requests need viewer, every other method operator.
+  // The configured tokens are the seed; the database's `tokens` table (managed through
+  // /api/v1/tokens and `fogrig token`) is consulted on every request as well.
   AuthOptions auth;
   // GET /api/v1/live (server-sent events) streams what is published here; null = no route.
   std::shared_ptr<LiveHub> live;
@@ -135,11 +142,15 @@ class Api {
   static const std::string& openapi_document();
 
  private:
-  Response authorised_handle(const Request& req) const;
+  // The bearer check: a refusal (401/403/429), or nullopt with `d` naming who is allowed.
+  std::optional<Response> authorise(const Request& req, AuthDecision& d) const;
+  Response dispatch(const Request& req) const;
 
   ApiContext ctx_;
   std::chrono::steady_clock::time_point started_;
   std::unique_ptr<StorePool> stores_;
+  std::unique_ptr<storage::TokenStore> tokens_;  // managed tokens (web/auth.hpp)
+  std::unique_ptr<storage::AuditStore> audit_;   // every changing request (docs/api.md "Audit")
   std::unique_ptr<Authenticator> auth_;
   std::unique_ptr<HttpMetrics> http_metrics_;
   Router router_;

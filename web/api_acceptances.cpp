@@ -133,7 +133,9 @@ void add_acceptance_routes(Router& r, const ApiEnv& env) {
   if (env.ctx->hooks.accept) {
     r.add("POST", "/api/v1/acceptances", [env](const Request& req, const PathParams&) {
       req.query.only_keys({});
-      const json record = env.ctx->hooks.accept(submission(json_body(req)));
+      AcceptanceSubmission sub = submission(json_body(req));
+      if (sub.authorised_by.empty()) sub.authorised_by = req.auth_name;  // the token that authorised it
+      const json record = env.ctx->hooks.accept(sub);
       Response resp = Response::json(record, 201);
       if (record.contains("id"))
         resp.headers["Location"] = fmt::format("/api/v1/acceptances/{}", record["id"].dump());

@@ -1,5 +1,6 @@
 // Routes backed by ApiHooks; each exists only when its hook is set.
 #include <fmt/format.h>
+#include <spdlog/spdlog.h>
 
 #include "web/api_routes.hpp"
 #include "web/body_reader.hpp"
@@ -48,6 +49,20 @@ RunRequest run_request(const nlohmann::json& body) {
   });
 }
 
+// The run's event naming the token that asked for `action` (source "api"), so the run's own
+// record says who paused, stopped or answered it. Only with a token: without auth nobody is named.
+void note_token(const ApiEnv& env, const Request& req, std::int64_t run, const std::string& action) {
+  if (req.auth_name.empty()) return;
+  try {
+    auto stores = env.stores->lease();
+    stores.runs().add_event(run, "info", "api",
+                            fmt::format("{} requested by token {}", action, req.auth_name),
+                            {{"action", action}, {"token", req.auth_name}, {"role", req.auth_role}});
+  } catch (const std::exception& e) {
+    spdlog::warn("web: could not record who asked for {} of run {}: {}", action, run, e.what());
+  }
+}
+
 }  // namespace
 
 void add_control_routes(Router& r, const ApiEnv& env) {
@@ -55,7 +70,8 @@ void add_control_routes(Router& r, const ApiEnv& env) {
   if (hooks.start_run || hooks.start_run_with_units) {
     r.add("POST", "/api/v1/runs", [env](const Request& req, const PathParams&) {
       req.query.only_keys({});
-      const auto [procedure, params, operator_name, units] = run_request(json_body(req));
+      auto [procedure, params, operator_name, units] = run_request(json_body(req));
+      if (operator_name.empty()) operator_name = req.auth_name;  // the token that started it
       std::int64_t id = 0;
       if (env.ctx->hooks.start_run_with_units) {
         id = env.ctx->hooks.start_run_with_units(procedure, params, operator_name, units);
@@ -86,9 +102,11 @@ void add_control_routes(Router& r, const ApiEnv& env) {
                 if (!env.ctx->hooks.resume_interrupted)
                   throw Conflict(fmt::format("run {} is interrupted and this daemon cannot resume runs", id));
                 env.ctx->hooks.resume_interrupted(id);
+                note_token(env, req, id, a);
                 return Response::json({{"id", id}, {"action", a}, {"resumed", true}}, 202);
               }
               env.ctx->hooks.control_run(id, a);
+              note_token(env, req, id, a);
               return Response::json({{"id", id}, {"action", a}}, 202);
             });
     }
@@ -109,6 +127,7 @@ void add_control_routes(Router& r, const ApiEnv& env) {
         require_run(stores.runs(), id);
       }
       env.ctx->hooks.answer_prompt(id, answer);
+      note_token(env, req, id, "prompt");
       return Response::json({{"id", id}, {"answer", answer}}, 202);
     });
   }

@@ -221,6 +221,8 @@ TEST(ApiWithoutHooks, ServesOnlyTheReadSurface) {
   ctx.db_path = dir.file("empty.db");
   Api api(ctx);
   for (const auto& route : api.routes()) {
+    // Token management needs no hook: it is the database's (api_tokens.cpp).
+    if (route.pattern.rfind("/api/v1/tokens", 0) == 0) continue;
     EXPECT_EQ(route.method, "GET") << route.pattern;
     EXPECT_NE(route.pattern, "/api/v1/rig");
   }

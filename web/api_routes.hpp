@@ -4,6 +4,7 @@
 #include <chrono>
 #include <string>
 
+#include "storage/token_store.hpp"
 #include "web/api.hpp"
 #include "web/router.hpp"
 #include "web/store_pool.hpp"
@@ -13,6 +14,8 @@ namespace fogrig::web::detail {
 struct ApiEnv {
   const ApiContext* ctx = nullptr;
   StorePool* stores = nullptr;
+  storage::TokenStore* tokens = nullptr;  // the database's managed tokens
+  storage::AuditStore* audit = nullptr;   // the audit trail
   std::chrono::steady_clock::time_point started;
 };
 
@@ -27,6 +30,14 @@ void add_unit_routes(Router& r, const ApiEnv& env);    // api_units.cpp
 void add_acceptance_routes(Router& r, const ApiEnv& env);  // api_acceptances.cpp
 // A unit's acceptances and the history of each requirement, for GET /api/v1/units/{serial}.
 nlohmann::json unit_acceptances_json(storage::AcceptanceStore& store, const std::string& serial);
+// GET /api/v1/whoami, GET|POST /api/v1/tokens, DELETE /api/v1/tokens/{name}, GET /api/v1/audit.
+void add_token_routes(Router& r, const ApiEnv& env);  // api_tokens.cpp
+// Appends one audit entry for a request that changes something (never throws: a failure is
+// logged). `d` is the bearer check's decision (empty when auth is off).
+void record_audit(storage::AuditStore& audit, const Request& req, const AuthDecision& d,
+                  const Response& resp);
+// True for a method that may change something (anything but GET, HEAD and OPTIONS).
+bool is_mutating(const std::string& method);
 void add_control_routes(Router& r, const ApiEnv& env);  // api_control.cpp (only hooks that are set)
 // GET of files under `dir` (index.html for "/"); non-GET -> 405; /api/... -> 404 JSON.
 Handler static_files(const std::string& dir);  // static_files.cpp

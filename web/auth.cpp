@@ -2,12 +2,16 @@
 
 #include <fmt/format.h>
 #include <openssl/crypto.h>
+#include <openssl/rand.h>
 
 #include <algorithm>
 #include <cctype>
 #include <memory>
 #include <random>
 #include <stdexcept>
+
+#include "storage/database.hpp"  // utc_now_iso
+#include "storage/token_store.hpp"
 
 namespace fogrig::web {
 
@@ -60,11 +64,33 @@ std::string random_token() {
   return core::to_hex(bytes.data(), bytes.size());
 }
 
+std::string new_token_secret() {
+  std::array<unsigned char, 32> bytes{};
+  if (RAND_bytes(bytes.data(), static_cast<int>(bytes.size())) != 1)
+    throw std::runtime_error("token: OpenSSL's random generator failed");
+  static constexpr char kAlphabet[] = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789-_";
+  std::string out;
+  std::uint32_t acc = 0;
+  int bits = 0;
+  for (const unsigned char b : bytes) {
+    acc = (acc << 8) | b;
+    bits += 8;
+    while (bits >= 6) {
+      bits -= 6;
+      out.push_back(kAlphabet[(acc >> bits) & 0x3F]);
+    }
+  }
+  if (bits > 0) out.push_back(kAlphabet[(acc << (6 - bits)) & 0x3F]);
+  OPENSSL_cleanse(bytes.data(), bytes.size());
+  return out;
+}
+
 bool is_loopback_address(const std::string& a) {
   return a.rfind("127.", 0) == 0 || a == "::1" || a.rfind("::ffff:127.", 0) == 0;
 }
 
-Authenticator::Authenticator(AuthOptions options) : opt_(std::move(options)) {
+Authenticator::Authenticator(AuthOptions options, const storage::TokenStore* db_tokens)
+    : opt_(std::move(options)), db_tokens_(db_tokens) {
   if (opt_.max_failures < 1) throw std::invalid_argument("max_failures must be >= 1");
 }
 
@@ -101,18 +127,29 @@ AuthDecision Authenticator::check(const std::string& authorization, const std::s
                                   bool read) {
   if (!opt_.enabled) return {};
   const auto now = std::chrono::steady_clock::now();
-  std::lock_guard lk(mu_);
-  if (const auto wait = blocked(client, now)) {
-    return {AuthDecision::rate_limited,
-            fmt::format("too many invalid tokens from {}; retry in {} s", client, wait->count()),
-            {},
-            *wait};
+  {
+    std::lock_guard lk(mu_);
+    if (const auto wait = blocked(client, now)) {
+      return {AuthDecision::rate_limited,
+              fmt::format("too many invalid tokens from {}; retry in {} s", client, wait->count()),
+              {},
+              {},
+              {},
+              *wait};
+    }
   }
+  const auto fail = [&](std::string message) {
+    std::lock_guard lk(mu_);
+    count_failure(client, now);
+    return AuthDecision{AuthDecision::unauthorized, std::move(message), {}, {}, {}, {}};
+  };
   if (authorization.empty()) {
     if (read && required == Role::viewer && opt_.open_reads_on_loopback && is_loopback_address(client))
       return {};
     return {AuthDecision::unauthorized,
             "this request needs a bearer token (Authorization: Bearer TOKEN)",
+            {},
+            {},
             {},
             {}};
   }
@@ -125,28 +162,42 @@ AuthDecision Authenticator::check(const std::string& authorization, const std::s
     while (!token.empty() && token.front() == ' ') token.erase(token.begin());
     while (!token.empty() && token.back() == ' ') token.pop_back();
   }
-  if (token.empty()) {
-    count_failure(client, now);
-    return {AuthDecision::unauthorized, "the Authorization header must be 'Bearer TOKEN'", {}, {}};
-  }
+  if (token.empty()) return fail("the Authorization header must be 'Bearer TOKEN'");
   const Sha256Digest d = core::sha256(token);
-  const TokenEntry* match = nullptr;
+  std::string name;
+  Role role = Role::viewer;
+  std::string source;
   for (const auto& t : opt_.tokens) {  // every entry, whatever matched before
     const bool equal = CRYPTO_memcmp(d.data(), t.sha256.data(), d.size()) == 0;
-    if (equal && !match) match = &t;
+    if (equal && source.empty()) {
+      name = t.name;
+      role = t.role;
+      source = "config";
+    }
   }
-  if (!match) {
-    count_failure(client, now);
-    return {AuthDecision::unauthorized, "the bearer token is not valid", {}, {}};
+  if (source.empty() && db_tokens_) {
+    // Looked up by its digest: the index compares digests, never the secret.
+    const auto stored = db_tokens_->find_by_sha256(core::to_hex(d.data(), d.size()));
+    if (stored) {
+      const std::string state = storage::token_state(*stored, storage::utc_now_iso());
+      if (state == "revoked") return fail("the bearer token has been revoked");
+      if (state == "expired") return fail("the bearer token has expired");
+      name = stored->name;
+      role = role_from_string(stored->role);
+      source = "database";
+    }
   }
-  if (static_cast<int>(match->role) < static_cast<int>(required)) {
+  if (source.empty()) return fail("the bearer token is not valid");
+  if (static_cast<int>(role) < static_cast<int>(required)) {
     return {AuthDecision::forbidden,
             fmt::format("this request needs the {} role; the token of {} has the {} role",
-                        to_string(required), match->name, to_string(match->role)),
-            match->name,
+                        to_string(required), name, to_string(role)),
+            name,
+            role,
+            source,
             {}};
   }
-  return {AuthDecision::allowed, {}, match->name, {}};
+  return {AuthDecision::allowed, {}, name, role, source, {}};
 }
 
 std::uint64_t Authenticator::failures() const {

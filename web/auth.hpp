@@ -6,6 +6,12 @@
 // in constant time (CRYPTO_memcmp, no early exit), so the time of a failed check does not depend
 // on how much of a digest matched or which entry it was.
 //
+// Tokens managed at run time (storage::TokenStore, the `tokens` table of the run database) are
+// consulted on every check after the configured ones, by the SHA-256 of the presented token (one
+// indexed SELECT; no cache), so an added token works, and a revoked or expired one fails, from
+// the next request on. Configured tokens are the seed: they cannot be revoked at run time. A
+// revoked or expired token is 401 with a message that names neither the token nor its holder.
+//
 // Failed checks (a token was presented and matched no digest) are counted per client address;
 // after `max_failures` within `failure_window` that address gets 429 with Retry-After for every
 // request that needs a role until the window has passed since its first failure (health stays
@@ -26,6 +32,10 @@
 
 #include "core/sha256.hpp"
 
+namespace fogrig::storage {
+class TokenStore;
+}
+
 namespace fogrig::web {
 
 enum class Role { viewer = 1, operator_ = 2, admin = 3 };
@@ -41,6 +51,9 @@ Sha256Digest digest_from_hex(const std::string& hex);
 // A fresh token: 32 bytes (256 bit) from std::random_device (/dev/urandom on Linux) as 64 hex
 // digits.
 std::string random_token();
+// A fresh secret for a managed token: 32 bytes from OpenSSL's RAND_bytes as unpadded base64url
+// (43 characters). Throws std::runtime_error when the generator fails.
+std::string new_token_secret();
 
 struct TokenEntry {
   std::string name;  // who holds it (logged, never the token)
@@ -61,6 +74,8 @@ struct AuthDecision {
   enum Kind { allowed, unauthorized, forbidden, rate_limited } kind = allowed;
   std::string message;
   std::string who;                      // the token's name when one matched
+  std::optional<Role> role;             // its role when one matched
+  std::string source;                   // "config" | "database" when one matched
   std::chrono::seconds retry_after{0};  // rate_limited only
 };
 
@@ -69,7 +84,8 @@ bool is_loopback_address(const std::string& address);
 
 class Authenticator {
  public:
-  explicit Authenticator(AuthOptions options);
+  // `db_tokens` (may be null: configured tokens only) must outlive the Authenticator.
+  explicit Authenticator(AuthOptions options, const storage::TokenStore* db_tokens = nullptr);
   bool enabled() const { return opt_.enabled; }
 
   // `authorization` is the request's Authorization header ("" when absent), `client` the
@@ -88,6 +104,7 @@ class Authenticator {
   void count_failure(const std::string& client, std::chrono::steady_clock::time_point now);
 
   AuthOptions opt_;
+  const storage::TokenStore* db_tokens_ = nullptr;
   mutable std::mutex mu_;
   std::map<std::string, Client> clients_;
   std::uint64_t failures_ = 0;

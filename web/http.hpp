@@ -36,6 +36,12 @@ struct Request {
   Headers headers;
   std::string body;
   std::string remote_address;  // the peer's IP address (set by the server; "" in handler tests)
+  // Who the bearer token names, set by web::Api after its check: the token's name, role
+  // ("viewer" | "operator" | "admin") and source ("config" | "database"); "" when no token
+  // matched (auth off, an open read).
+  std::string auth_name;
+  std::string auth_role;
+  std::string auth_source;
 
   // Builds path and query from a raw target; throws BadRequest (field "target") when the
   // target is not an origin-form path or has a bad percent escape.

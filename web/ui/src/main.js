@@ -50,8 +50,17 @@ function route() {
   window.scrollTo(0, 0);
 }
 
-function tokenState() {
-  document.getElementById('token-state').textContent = token() ? 'token set (this tab)' : 'no token';
+// Who the token names (GET /api/v1/whoami): "signed in as otto (operator)".
+async function tokenState() {
+  const el = document.getElementById('token-state');
+  el.textContent = token() ? 'token set (this tab)' : 'no token';
+  try {
+    const w = await api('/api/v1/whoami');
+    if (w.name) el.textContent = `signed in as ${w.name} (${w.role})`;
+    else if (!w.auth_enabled) el.textContent = 'no tokens on this daemon';
+  } catch (e) {
+    if (token()) el.textContent = e.status === 401 ? 'token refused' : 'token set (this tab)';
+  }
 }
 
 document.getElementById('token-form').addEventListener('submit', (e) => {
