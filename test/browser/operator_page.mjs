@@ -3,7 +3,8 @@
 //
 //   node operator_page.mjs --fogrig PATH --static-dir DIR --node-modules DIR --out DIR [--chromium PATH]
 //
-// It opens the page without a token (a readable 401), enters the viewer token, sees the runs
+// It opens the page without a token (a readable 401), enters the viewer token (the header then
+// says "signed in as demo viewer (viewer)"), sees the runs
 // list, opens the demo's noise run and waits for its uPlot canvases (rates, temperatures, Allan
 // deviation) and results; tries to start a procedure as a viewer (403), enters the operator
 // token, sends a bad parameter (400 naming params.dwell_s, the field marked), starts
@@ -101,6 +102,8 @@ async function main() {
   await page.fill('#token', tokens.viewer);
   await page.click('#token-form button[type=submit]');
   await page.waitForSelector('#runs-table tr[data-run="1"]');
+  // The header names who the token signs in (GET /api/v1/whoami).
+  await page.waitForSelector('#token-state:text("signed in as demo viewer (viewer)")');
   const row = await page.textContent('#runs-table tr[data-run="1"]');
   if (!/noise/.test(row) || !/completed/.test(row)) fail(`run 1 row reads: ${row}`);
   await page.selectOption('#filter-status', 'failed');
@@ -140,6 +143,7 @@ async function main() {
   // 5. The operator token; a bad parameter is a 400 naming the field, which is marked.
   await page.fill('#token', tokens.operator);
   await page.click('#token-form button[type=submit]');
+  await page.waitForSelector('#token-state:text("signed in as demo operator (operator)")');
   await page.waitForSelector('#procedure option[value=multiposition]', { state: 'attached' });
   await page.selectOption('#procedure', 'multiposition');
   await page.fill('#param-positions', '4');
