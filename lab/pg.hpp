@@ -7,6 +7,7 @@
 // being done (the table, the row) and libpq's message. One connection per thread.
 #pragma once
 
+#include <atomic>
 #include <cstdint>
 #include <memory>
 #include <stdexcept>
@@ -43,12 +44,24 @@ int rows(const PgResult& r);
 // Rows an INSERT/UPDATE/DELETE affected (PQcmdTuples).
 std::int64_t affected_rows(const PgResult& r);
 
+// Client-side limits of one connection. TCP keepalives and tcp_user_timeout cannot see a server
+// that is alive but does not answer (a stopped process: its kernel still acknowledges), and
+// statement_timeout runs in the server: io_timeout_ms is the client's own bound on every wait.
+struct PgTimeouts {
+  int connect_timeout_s = 10;   // the connection attempt, unless the conninfo sets connect_timeout
+  int io_timeout_ms = 150'000;  // no progress from the server for this long: LabError(connection)
+  // Non-null: polled at least every 100 ms while waiting (connecting included); once true the
+  // wait ends with LabError(connection) "interrupted". Must outlive the connection.
+  const std::atomic<bool>* cancel = nullptr;
+};
+
 class PgConnection {
  public:
   // Connects with a libpq connection string or URL (postgresql://...). Throws LabError(connection)
-  // naming the server's message. Unless the string sets them: connect_timeout 10 s, TCP keepalives
-  // (idle 10 s, interval 5 s, count 3) and tcp_user_timeout 30 s.
-  explicit PgConnection(const std::string& conninfo);
+  // naming the server's message. Unless the string sets them: connect_timeout (timeouts), TCP
+  // keepalives (idle 10 s, interval 5 s, count 3) and tcp_user_timeout 30 s. Every call waits on
+  // the server through poll() bounded by timeouts.io_timeout_ms and timeouts.cancel.
+  explicit PgConnection(const std::string& conninfo, PgTimeouts timeouts = {});
   ~PgConnection();
   PgConnection(const PgConnection&) = delete;
   PgConnection& operator=(const PgConnection&) = delete;
@@ -71,6 +84,14 @@ class PgConnection {
 
  private:
   [[noreturn]] void fail(std::string_view what, pg_result* r = nullptr) const;
+  [[noreturn]] void fail_wait(std::string_view what, bool cancelled) const;
+  // Waits until the socket is readable (or writable too when `write`); throws at the timeout.
+  void wait_socket(bool write, std::string_view what) const;
+  void flush(std::string_view what);
+  // Every result of the query sent: the first error, else the last one.
+  pg_result* collect(std::string_view what);
+  pg_result* next_result(std::string_view what);
+  PgTimeouts timeouts_;
   pg_conn* conn_ = nullptr;
 };
 

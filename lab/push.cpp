@@ -103,7 +103,7 @@ struct LabPusher::Impl {
   std::vector<TableSpec> specs;
 
   Impl(const std::string& db_path, const std::string& conninfo, PushOptions o)
-      : opt(std::move(o)), db(db_path, storage::DatabaseOptions{5000, false}), pg(conninfo) {
+      : opt(std::move(o)), db(db_path, storage::DatabaseOptions{5000, false}), pg(conninfo, opt.timeouts) {
     check_rig_id(opt.rig_id);
     storage::migrate(db);
     // A commit the lab acknowledged must survive a crash of the lab's server, or the position

@@ -18,6 +18,8 @@
 #include <memory>
 #include <string>
 
+#include "lab/pg.hpp"
+
 namespace fogrig::lab {
 
 struct PushOptions {
@@ -25,6 +27,7 @@ struct PushOptions {
   std::int64_t max_chunk_bytes = std::int64_t{64} << 20;  // per batch (soft: one chunk more)
   std::int64_t max_rows = 50'000;                         // events per batch
   int statement_timeout_ms = 0;  // > 0: the session's statement_timeout (a stuck statement fails)
+  PgTimeouts timeouts;           // the lab connection's client-side limits (lab/pg.hpp)
 };
 
 struct TableCounts {

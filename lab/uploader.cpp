@@ -58,6 +58,7 @@ nlohmann::json UploaderStatus::to_json() const {
 LabUploader::LabUploader(UploaderOptions options) : opt_(std::move(options)) {
   check_rig_id(opt_.push.rig_id);
   if (opt_.push.statement_timeout_ms <= 0) opt_.push.statement_timeout_ms = 120'000;
+  opt_.push.timeouts.cancel = &cancel_;
   status_.enabled = true;
   status_.rig_id = opt_.push.rig_id;
   thread_ = std::thread([this] { run(); });
@@ -69,6 +70,7 @@ void LabUploader::stop() {
   {
     std::lock_guard lk(mu_);
     stopping_ = true;
+    cancel_ = true;
     if (pusher_) pusher_->interrupt();  // a batch in flight fails at once
   }
   cv_.notify_all();

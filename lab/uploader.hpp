@@ -9,12 +9,15 @@
 // lab_uploads rows, in one short transaction per batch.
 //
 // stop() (and the destructor) returns within the wake-up of the thread: a batch in flight is
-// interrupted by shutting its lab socket down; only a connection attempt in progress can hold
-// it, bounded by connect_timeout (10 s unless the conninfo sets one).
+// interrupted by shutting its lab socket down, and every wait on the lab store (a connection
+// attempt included) polls the stop flag every 100 ms. A server that hangs (it accepts but never
+// answers) fails the attempt after push.timeouts: connect_timeout_s while connecting,
+// io_timeout_ms once connected (lab/pg.hpp); the error is shown and retried with backoff.
 //
 // status() is thread-safe: a snapshot copied under a mutex.
 #pragma once
 
+#include <atomic>
 #include <chrono>
 #include <condition_variable>
 #include <cstdint>
@@ -32,7 +35,8 @@ namespace fogrig::lab {
 struct UploaderOptions {
   std::string db_path;
   std::string conninfo;  // libpq connection string or URL
-  PushOptions push;      // rig_id, max_chunk_bytes; statement_timeout_ms (0: the uploader's 120 s)
+  PushOptions push;      // rig_id, max_chunk_bytes; statement_timeout_ms (0: the uploader's 120 s),
+                         // timeouts (its cancel is the uploader's own stop flag)
   std::chrono::milliseconds interval{5000};  // between rounds once nothing is left
   std::chrono::milliseconds backoff_min{1000};
   std::chrono::milliseconds backoff_max{60000};
@@ -88,6 +92,7 @@ class LabUploader {
   std::condition_variable cv_;
   UploaderStatus status_;
   bool stopping_ = false;
+  std::atomic<bool> cancel_{false};    // stopping_, for the lab connection's waits (PgTimeouts::cancel)
   bool poked_ = false;                 // flush(): start a round now
   std::int64_t rounds_started_ = 0;    // rounds of batches begun
   std::int64_t last_clean_round_ = 0;  // the last round that ended with nothing left

@@ -97,7 +97,8 @@ struct DaemonOptions {
   // defaults to the shipped specs/ of its build, as it does the operator page): <dir>/<name>.json.
   std::string specs_dir;
   // The background uploader to the lab store (config "lab": {"postgres", "rig_id",
-  // "interval_s", "max_chunk_bytes"}, docs/daemon.md; lab/uploader.hpp). Absent: no uploader.
+  // "interval_s", "max_chunk_bytes", "connect_timeout_s", "statement_timeout_s", "io_timeout_s"},
+  // docs/daemon.md; lab/uploader.hpp). Absent: no uploader.
   // Its db_path is the daemon's.
   std::optional<lab::UploaderOptions> lab;
 

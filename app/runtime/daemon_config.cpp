@@ -157,6 +157,14 @@ lab::UploaderOptions lab_options(const json& v) {
     o.interval = std::chrono::milliseconds(static_cast<std::int64_t>(*s * 1000.0 + 0.5));
   if (const auto n = int_key(r, "max_chunk_bytes", 65536, 1LL << 30, "must be 65536..1073741824 (got {})"))
     o.push.max_chunk_bytes = *n;
+  if (const auto n = int_key(r, "connect_timeout_s", 1, 600, "must be 1..600 (got {})"))
+    o.push.timeouts.connect_timeout_s = static_cast<int>(*n);
+  if (const auto s = number_key(
+          r, "statement_timeout_s", [](double x) { return x >= 0.1 && x <= 86400; }, "must be 0.1..86400"))
+    o.push.statement_timeout_ms = static_cast<int>(*s * 1000.0 + 0.5);
+  if (const auto s = number_key(
+          r, "io_timeout_s", [](double x) { return x >= 0.1 && x <= 86400; }, "must be 0.1..86400"))
+    o.push.timeouts.io_timeout_ms = static_cast<int>(*s * 1000.0 + 0.5);
   r.finish();
   return o;
 }
