@@ -137,8 +137,13 @@ void PgConnection::fail(std::string_view what, pg_result* r) const {
   const std::string code = state ? state : "";
   const bool lost = PQstatus(conn_) != CONNECTION_OK || code.empty() || code.rfind("08", 0) == 0 ||
                     code == "57P01" || code == "57P02" || code == "57P03";
+  // The causes an operator acts on, named whatever the server's language.
+  std::string cause;
+  if (code == "25006") cause = " (the lab store is read-only)";
+  if (code == "53100") cause = " (the lab store's disk is full)";
+  if (code == "42501") cause = " (the lab store refuses this user: privileges)";
   if (r) PQclear(r);
-  throw LabError(fmt::format("lab store: {}: {}", what, msg),
+  throw LabError(fmt::format("lab store: {}: {}{}", what, msg, cause),
                  lost ? LabErrorKind::connection : LabErrorKind::server);
 }
 
