@@ -117,8 +117,8 @@ TEST(LabCampaign, AServerThatHangsTimesOutNeverHoldsStopAndDrainsOnContinue) {
   EXPECT_FALSE(st.connected);
   EXPECT_NE(st.last_error.find("no answer from the server for 1000 ms (io_timeout"), std::string::npos)
       << st.last_error;
-  ASSERT_TRUE(eventually([&] { return b.status().last_error.find("connect_timeout") != std::string::npos; },
-                         15s))
+  ASSERT_TRUE(
+      eventually([&] { return b.status().last_error.find("connect_timeout") != std::string::npos; }, 15s))
       << b.status().last_error;
   st = b.status();
   EXPECT_NE(st.last_error.find("cannot connect to the lab store: no answer within 2 s"), std::string::npos)
@@ -189,8 +189,7 @@ TEST(LabCampaign, AReadOnlyLabStorePausesUploadsWithTheCauseNamedThenDrains) {
       "ALTER DATABASE lab SET default_transaction_read_only = on;"
       "SELECT pg_terminate_backend(pid) FROM pg_stat_activity WHERE datname = 'lab';");
   rig_keeps_writing(db, 2);
-  ASSERT_TRUE(
-      eventually([&] { return up.status().last_error.find("read-only") != std::string::npos; }, 15s))
+  ASSERT_TRUE(eventually([&] { return up.status().last_error.find("read-only") != std::string::npos; }, 15s))
       << up.status().last_error;
   const auto st = up.status();
   EXPECT_NE(st.last_error.find("(the lab store is read-only)"), std::string::npos) << st.last_error;
@@ -232,7 +231,8 @@ TEST(LabCampaign, AFullLabStorePausesUploadsWithTheCauseNamedThenDrains) {
   server.give_to_server(fs.dir);
   server.psql("CREATE TABLESPACE small LOCATION '" + fs.dir + "'");
   server.psql("CREATE DATABASE lab");
-  server.psql("ALTER DATABASE lab SET default_tablespace = small; ALTER DATABASE lab SET temp_tablespaces = small");
+  server.psql(
+      "ALTER DATABASE lab SET default_tablespace = small; ALTER DATABASE lab SET temp_tablespaces = small");
   const auto db = tmp.file("rig.db");
   {
     RigBuilder b(db);
@@ -275,14 +275,16 @@ TEST(LabCampaign, TlsVerifyFullUploadsAndAWrongRootCaIsRefused) {
       "cd '{}' && openssl req -newkey ec -pkeyopt ec_paramgen_curve:prime256v1 -nodes -keyout server.key "
       "-out server.csr -subj /CN=localhost >>openssl.log 2>&1 && printf "
       "'subjectAltName=DNS:localhost,IP:127.0.0.1' >san.ext && openssl x509 -req -in server.csr -CA ca.crt "
-      "-CAkey ca.key -CAcreateserial -days 2 -extfile san.ext -out server.crt >>openssl.log 2>&1 && chmod 600 "
+      "-CAkey ca.key -CAcreateserial -days 2 -extfile san.ext -out server.crt >>openssl.log 2>&1 && chmod "
+      "600 "
       "server.key && chmod 755 .",
       certs);
   ASSERT_EQ(std::system(server_cmd.c_str()), 0) << server_cmd;
   lab_testing::PgServerOptions so;
   so.tcp = true;
   so.start = false;
-  so.settings = fmt::format("-c ssl=on -c ssl_cert_file='{0}/server.crt' -c ssl_key_file='{0}/server.key'", certs);
+  so.settings =
+      fmt::format("-c ssl=on -c ssl_cert_file='{0}/server.crt' -c ssl_key_file='{0}/server.key'", certs);
   lab_testing::PgServer server(so);
   server.give_to_server(certs + "/server.key");
   server.give_to_server(certs + "/server.crt");
