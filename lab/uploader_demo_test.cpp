@@ -178,6 +178,12 @@ TEST(LabUploaderDemo, ABadLabConfigIsAnErrorNamingTheKey) {
       {{{"postgres", "host=x"}, {"rig_id", "rig-a"}, {"max_chunk_bytes", 10}},
        "lab.max_chunk_bytes: must be"},
       {{{"postgres", "host=x"}, {"rig_id", "rig-a"}, {"intervall_s", 5}}, "lab.intervall_s: unknown key"},
+      {{{"postgres", "host=x"}, {"rig_id", "rig-a"}, {"io_timeout_s", 0}},
+       "lab.io_timeout_s: must be 0.1..86400"},
+      {{{"postgres", "host=x"}, {"rig_id", "rig-a"}, {"connect_timeout_s", 0}},
+       "lab.connect_timeout_s: must be 1..600"},
+      {{{"postgres", "host=x"}, {"rig_id", "rig-a"}, {"statement_timeout_s", -1}},
+       "lab.statement_timeout_s: must be 0.1..86400"},
   };
   for (const auto& [lab, message] : cases) {
     const auto config = tmp.file("fogrigd.json");

@@ -24,7 +24,7 @@ if(integration_sources)
   fogrig_add_tests(NAME integration_tests
     SOURCES ${integration_sources} ${CMAKE_CURRENT_SOURCE_DIR}/child_process.cpp
     LIBS fogrig::web fogrig::procedures fogrig::storage fogrig::sim fogrig::daq fogrig::storage_testing
-         fogrig::web_testing)
+         fogrig::web_testing fogrig::lab_testing)
   add_dependencies(integration_tests fogrig fogrigd)
 endif()
 
