@@ -40,18 +40,19 @@ struct LabRig {
     const auto line = sim->read_line(30s);
     ASSERT_TRUE(line);
     const json ep = json::parse(*line);
-    std::ofstream(config) << json{{"db", db},
-                                  {"imu", {{"device", ep["imu"]["device"]}}},
-                                  {"http", {{"port", 0}}},
-                                  {"lab",
-                                   {{"postgres", server.conninfo()},
-                                    {"rig_id", "rig-k"},
-                                    {"interval_s", 0.2},
-                                    {"max_chunk_bytes", 65536},
-                                    {"connect_timeout_s", 2},
-                                    {"io_timeout_s", 1},
-                                    {"statement_timeout_s", 0.8}}}}
-                                 .dump();
+    std::ofstream(config) << json{
+        {"db", db},
+        {"imu", {{"device", ep["imu"]["device"]}}},
+        {"http", {{"port", 0}}},
+        {"lab",
+         {{"postgres", server.conninfo()},
+          {"rig_id", "rig-k"},
+          {"interval_s", 0.2},
+          {"max_chunk_bytes", 65536},
+          {"connect_timeout_s", 2},
+          {"io_timeout_s", 1},
+          {"statement_timeout_s",
+           0.8}}}}.dump();
   }
   void start_daemon() {
     url = test::start_daemon(FOGRIGD, config, daemon);
