@@ -25,6 +25,12 @@ namespace {
 using nlohmann::json;
 using namespace std::chrono_literals;
 using Clock = std::chrono::steady_clock;
+// The daemon's whole shutdown (the run interrupted, the writer flushed) under a sanitizer build.
+#if defined(__SANITIZE_THREAD__) || defined(__SANITIZE_ADDRESS__)
+constexpr double kSanitizerSlowdown = 3.0;
+#else
+constexpr double kSanitizerSlowdown = 1.0;
+#endif
 
 struct LabRig {
   lab_testing::PgServer server;
@@ -165,7 +171,7 @@ TEST(LabDaemon, AFrozenLabStoreNeverHoldsAcquisitionOrTheDaemonsStop) {
   EXPECT_EQ(rig.daemon->wait(20s), std::optional<int>(0));
   const double stop_s = std::chrono::duration<double>(Clock::now() - t0).count();
   std::cout << "[ figures ] fogrigd stopped in " << stop_s << " s with the lab store frozen\n";
-  EXPECT_LT(stop_s, 1.0);
+  EXPECT_LT(stop_s, 1.0 * kSanitizerSlowdown);
   // No gap in what was recorded.
   {
     storage::Database d(rig.db);
