@@ -1,9 +1,9 @@
 // The uploader's failure campaigns on a real throwaway PostgreSQL cluster (docs/lab.md, "What
 // happens when"): a server that hangs (SIGSTOP, while connected and while connecting), nothing
-// listening (connection refused), a read-only lab store, a full one (a tablespace on a small
-// tmpfs) and TLS (verify-full against a CA made here with openssl; a wrong CA refused). During
-// each outage the rig database keeps taking new runs (its writer never waits on the uploader),
-// and after it every row and chunk of the rig is in the lab exactly once, byte for byte.
+// listening (connection refused), a read-only lab store, revoked privileges, a full one (a tablespace on a
+// small tmpfs) and TLS (verify-full against a CA made here with openssl; a wrong CA refused). During each
+// outage the rig database keeps taking new runs (its writer never waits on the uploader), and after it every
+// row and chunk of the rig is in the lab exactly once, byte for byte.
 #include <fmt/format.h>
 #include <gtest/gtest.h>
 #include <stdlib.h>
@@ -200,6 +200,36 @@ TEST(LabCampaign, AReadOnlyLabStorePausesUploadsWithTheCauseNamedThenDrains) {
   PgConnection pg(server.conninfo("lab"));
   lab_test::expect_lab_equals_rig(pg, db, "rig-ro");
   EXPECT_EQ(cell(pg.exec("SELECT count(*) FROM runs", "count"), 0, 0), "3");
+}
+
+TEST(LabCampaign, RevokedPrivilegesPauseUploadsWithTheCauseNamedThenDrain) {
+  SKIP_WITHOUT_POSTGRES();
+  lab_testing::PgServer server;
+  // The uploader as an ordinary role owning the lab database (it makes the schema), then its
+  // INSERT privilege revoked by the administrator.
+  server.psql("CREATE ROLE rig LOGIN; CREATE DATABASE lab OWNER rig");
+  storage::testing::TempDir tmp;
+  const auto db = tmp.file("rig.db");
+  {
+    RigBuilder b(db);
+    b.add_run(600, false, 1);
+  }
+  const std::string as_rig = fmt::format("host={} port={} user=rig dbname=lab", server.dir(), server.port());
+  LabUploader up(uploader_options(db, as_rig, "rig-p"));
+  ASSERT_TRUE(up.flush(20s)) << up.status().last_error;
+  server.psql("REVOKE INSERT ON ALL TABLES IN SCHEMA public FROM rig", "lab");
+  rig_keeps_writing(db, 2);
+  ASSERT_TRUE(
+      eventually([&] { return up.status().last_error.find("permission denied") != std::string::npos; }, 15s))
+      << up.status().last_error;
+  const auto st = up.status();
+  EXPECT_NE(st.last_error.find("(the lab store refuses this user: privileges)"), std::string::npos)
+      << st.last_error;
+  EXPECT_GT(st.backlog->rows, 0);
+  server.psql("GRANT INSERT ON ALL TABLES IN SCHEMA public TO rig", "lab");
+  ASSERT_TRUE(up.flush(30s)) << up.status().last_error;
+  PgConnection pg(server.conninfo("lab"));
+  lab_test::expect_lab_equals_rig(pg, db, "rig-p");
 }
 
 // A tmpfs mounted for the test, unmounted (lazily, after the server that used it) at the end.
