@@ -107,6 +107,10 @@ PgConnection::PgConnection(const std::string& conninfo, PgTimeouts timeouts) : t
     }
     if (timeouts_.cancel) slice = slice < 0 ? kCancelPollMs : std::min(slice, kCancelPollMs);
     pollfd p{PQsocket(conn_), static_cast<short>(st == PGRES_POLLING_READING ? POLLIN : POLLOUT), 0};
+    if (p.fd < 0) {  // no socket (between hosts of a list): let libpq go on
+      st = PQconnectPoll(conn_);
+      continue;
+    }
     const int n = ::poll(&p, 1, slice);
     if (n < 0 && errno != EINTR) give_up(fmt::format("poll: {}", std::strerror(errno)));
     if (n > 0) st = PQconnectPoll(conn_);

@@ -76,6 +76,7 @@ class PgConnection {
   void put_copy(std::string_view data, std::string_view what);
   void end_copy(std::string_view what);
 
+  // The connection is non-blocking: use the calls above, not PQexec on the handle.
   pg_conn* handle() const { return conn_; }
 
   // Thread-safe while the connection exists: shuts its socket down, so a call blocked on the
