@@ -253,7 +253,12 @@ void PgConnection::put_copy(std::string_view data, std::string_view what) {
   if (data.empty()) return;
   for (;;) {
     const int r = PQputCopyData(conn_, data.data(), static_cast<int>(data.size()));
-    if (r == 1) return;
+    if (r == 1) {
+      // Send it now, waiting for room as the blocking mode would: libpq's output buffer left to
+      // grow moves its unsent rest after every partial send (a 10 h back-fill took 2.7× longer).
+      flush(what);
+      return;
+    }
     if (r < 0) fail(what);
     wait_socket(true, what);  // the send buffer is full: wait for the server to take it
     if (!PQconsumeInput(conn_) || PQflush(conn_) < 0) fail(what);
