@@ -20,6 +20,17 @@ const char* fogrigd() { return \"$<TARGET_FILE:fogrigd>\"; }
   target_link_libraries(fogrig_test_paths PRIVATE fogrig::options)
 endif()
 
+# The test executables that open pseudo-terminals or start the virtual rig (fogrig sim, fogrig
+# demo, fogrigd on an emulated IMU) link test/private_ptys.cpp: each test process gets ptys of its
+# own (a private devpts instance), so these tests run in parallel like the others (that file
+# says why it matters, and what happens where it is not permitted). test/CMakeLists.txt runs the
+# browser and load tests through test/private_ptys.sh for the same reason.
+set(FOGRIG_PTY_TEST_EXECUTABLES daq_tests sim_tests rig_tests procedures_tests lab_tests integration_tests)
+if(FOGRIG_BUILD_TESTS)
+  add_library(fogrig_private_ptys OBJECT ${PROJECT_SOURCE_DIR}/test/private_ptys.cpp)
+  target_link_libraries(fogrig_private_ptys PRIVATE fogrig::options GTest::gtest)
+endif()
+
 function(fogrig_add_tests)
   if(NOT FOGRIG_BUILD_TESTS)
     return()
@@ -29,6 +40,9 @@ function(fogrig_add_tests)
   fogrig_unity_skips(${T_SOURCES})
   target_link_libraries(${T_NAME} PRIVATE ${T_LIBS} fogrig_test_paths fogrig::options GTest::gtest GTest::gtest_main
                         GTest::gmock)
+  if(T_NAME IN_LIST FOGRIG_PTY_TEST_EXECUTABLES)
+    target_link_libraries(${T_NAME} PRIVATE fogrig_private_ptys)
+  endif()
   # FOGRIG_SOURCE_DIR, FOGRIG_BINARY_DIR, FOGRIG_CLI, FOGRIGD (test/test_paths.hpp): in the PCH
   # when there is one (cmake/build_speed.cmake), else force-included.
   string(REGEX REPLACE "_tests$" "" table ${T_NAME})

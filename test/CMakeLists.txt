@@ -34,7 +34,7 @@ if(TARGET fogrig_web_ui)
   find_program(FOGRIG_CHROMIUM NAMES chromium chromium-browser)
   if(FOGRIG_CHROMIUM)
     add_test(NAME browser.operator_page
-      COMMAND ${FOGRIG_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/browser/operator_page.mjs
+      COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/private_ptys.sh ${FOGRIG_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/browser/operator_page.mjs
               --fogrig $<TARGET_FILE:fogrig> --static-dir ${CMAKE_BINARY_DIR}/web/static
               --node-modules ${FOGRIG_WEB_NODE_MODULES} --chromium ${FOGRIG_CHROMIUM}
               --out ${CMAKE_CURRENT_BINARY_DIR}/browser)
@@ -42,7 +42,7 @@ if(TARGET fogrig_web_ui)
     # The acceptance pages (units, a unit's trends, acceptances, fleet) against fogrigd on
     # `fogrig sim` with three units, a station key and a specs directory.
     add_test(NAME browser.acceptance_pages
-      COMMAND ${FOGRIG_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/browser/acceptance_pages.mjs
+      COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/private_ptys.sh ${FOGRIG_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/browser/acceptance_pages.mjs
               --fogrig $<TARGET_FILE:fogrig> --fogrigd $<TARGET_FILE:fogrigd>
               --static-dir ${CMAKE_BINARY_DIR}/web/static
               --node-modules ${FOGRIG_WEB_NODE_MODULES} --chromium ${FOGRIG_CHROMIUM}
@@ -50,7 +50,7 @@ if(TARGET fogrig_web_ui)
     set_tests_properties(browser.acceptance_pages PROPERTIES LABELS browser TIMEOUT 120)
     # The start form asking for the serial of a unit that gives no identity.
     add_test(NAME browser.unit_serial
-      COMMAND ${FOGRIG_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/browser/unit_serial.mjs
+      COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/private_ptys.sh ${FOGRIG_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/browser/unit_serial.mjs
               --fogrig $<TARGET_FILE:fogrig> --fogrigd $<TARGET_FILE:fogrigd>
               --static-dir ${CMAKE_BINARY_DIR}/web/static
               --node-modules ${FOGRIG_WEB_NODE_MODULES} --chromium ${FOGRIG_CHROMIUM}
@@ -68,7 +68,7 @@ endif()
 find_program(FOGRIG_WRK wrk)
 if(FOGRIG_WRK)
   add_test(NAME load.four_units
-    COMMAND ${PROJECT_SOURCE_DIR}/bench/load_bench.sh ${CMAKE_BINARY_DIR} ci 4)
+    COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/private_ptys.sh ${PROJECT_SOURCE_DIR}/bench/load_bench.sh ${CMAKE_BINARY_DIR} ci 4)
   set_tests_properties(load.four_units PROPERTIES LABELS load TIMEOUT 600)
 else()
   message(WARNING "wrk not found: the load test is not registered (scripts/install-deps installs it)")
