@@ -287,7 +287,14 @@ TEST(VirtualRig, TheTablesGeometryErrorsReachTheGyros) {
 }
 
 // The coupled rig at --speed max with the default (full) error and noise models and the table
-// turning: how many samples per wall second the one clock makes (printed for the record).
+// turning: how many samples per wall second the one clock makes (printed for the record). The
+// floor is the release build's (>= 50x real time even on a loaded 2-core machine); under a
+// sanitizer's instrumentation (TSan measured 7 900 samples/s beside another test) only 10x.
+#if defined(__SANITIZE_THREAD__) || defined(__SANITIZE_ADDRESS__)
+constexpr double kMinCoupledSamplesPerS = 2000.0;
+#else
+constexpr double kMinCoupledSamplesPerS = 10000.0;
+#endif
 TEST(VirtualRig, CoupledMaxSpeedThroughput) {
   VirtualRig rig(parse_sim_config(json::object()), free_ports());
   ASSERT_EQ(rig.turntable().handle_line(":mode 1,rate"), "OK");
@@ -304,7 +311,7 @@ TEST(VirtualRig, CoupledMaxSpeedThroughput) {
       "[ coupled rig ] %.0f samples/s wall at --speed max (%.0fx real time at %.0f Hz; 10 h = %.0f s)\n",
       rate, rate / rig.config().imu.rate_hz, rig.config().imu.rate_hz,
       36000.0 * rig.config().imu.rate_hz / rate);
-  EXPECT_GT(rate, 10000.0);  // ≥ 50× real time even on a loaded 2-core machine
+  EXPECT_GT(rate, kMinCoupledSamplesPerS);
   // The table kept up with the clock. Stopped first: read while the rig runs at > 1000× real
   // time, the two clocks are read a few µs apart, which is tens of ms of rig time (a CI run
   // failed its first attempt by 25 ms).

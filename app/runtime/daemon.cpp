@@ -563,7 +563,8 @@ void Daemon::start() {
   {
     std::vector<UnitIdentities::Unit> ids;
     for (const auto& u : d.units)
-      ids.push_back({u->opt.name, u->opt.device, [link = u->link] { link->request_identity(); }});
+      ids.push_back({u->opt.name, u->opt.device, [link = u->link] { link->request_identity(); },
+                     [link = u->link] { return link->stats().decoder.frames; }});
     d.identities = std::make_unique<UnitIdentities>(d.opt.db_path, std::move(ids));
   }
   Impl::Unit& primary = *d.units.front();

@@ -63,11 +63,14 @@ void UnitIdentities::ask_all_and_wait(std::chrono::milliseconds timeout,
   const auto now = std::chrono::steady_clock::now();
   std::vector<std::uint64_t> before(units_.size());
   std::vector<std::chrono::steady_clock::time_point> deadline(units_.size());
+  std::vector<bool> streaming(units_.size(), true);  // read outside mu_: the link has locks of its own
+  for (std::size_t i = 0; i < units_.size(); ++i)
+    if (units_[i].frames_received) streaming[i] = units_[i].frames_received() > 0;
   {
     std::lock_guard lk(mu_);
     for (std::size_t i = 0; i < units_.size(); ++i) {
       before[i] = state_[i].replies;
-      deadline[i] = now + (state_[i].replies > 0 ? std::max(timeout, known_timeout) : timeout);
+      deadline[i] = now + (state_[i].replies > 0 || !streaming[i] ? std::max(timeout, known_timeout) : timeout);
     }
   }
   const auto step = std::max(std::chrono::milliseconds(1), timeout / 3);

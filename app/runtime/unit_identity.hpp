@@ -40,6 +40,8 @@ class UnitIdentities {
     std::string name;                        // config units[].name
     std::string device;                      // for messages
     std::function<void()> request_identity;  // sends ?ID on the unit's link
+    // Valid frames received from the unit so far (its link's decoder); unset = unknown.
+    std::function<std::uint64_t()> frames_received;
   };
   struct RunUnit {
     std::size_t unit = 0;  // index in the config order
@@ -61,8 +63,10 @@ class UnitIdentities {
   void ask_all();
   // Sends ?ID to every unit and waits until each replied or its timeout passed (resending to
   // the silent ones every timeout/3, for a reply lost on a noisy line): `timeout` for a unit
-  // that never answered ?ID, `known_timeout` (at least `timeout`) for one that has — it will
-  // answer, and a slow reply (a loaded host, a busy line) must not read as "no identity".
+  // that streams frames but never answered ?ID, `known_timeout` (at least `timeout`) for one
+  // that has answered — it will answer, and a slow reply (a loaded host, a busy line) must not
+  // read as "no identity" — and for one that has sent no frame yet (its link is still opening:
+  // its silence says nothing about its identity).
   void ask_all_and_wait(std::chrono::milliseconds timeout,
                         std::chrono::milliseconds known_timeout = std::chrono::milliseconds(0));
 
