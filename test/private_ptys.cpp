@@ -72,6 +72,7 @@ class PrivatePtys : public ::testing::Environment {
 };
 
 // NOLINTNEXTLINE(cert-err58-cpp): registration before main is how gtest environments are added.
-[[maybe_unused]] ::testing::Environment* const kPrivatePtys = ::testing::AddGlobalTestEnvironment(new PrivatePtys);
+[[maybe_unused]] ::testing::Environment* const kPrivatePtys =
+    ::testing::AddGlobalTestEnvironment(new PrivatePtys);
 
 }  // namespace

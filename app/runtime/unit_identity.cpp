@@ -70,7 +70,8 @@ void UnitIdentities::ask_all_and_wait(std::chrono::milliseconds timeout,
     std::lock_guard lk(mu_);
     for (std::size_t i = 0; i < units_.size(); ++i) {
       before[i] = state_[i].replies;
-      deadline[i] = now + (state_[i].replies > 0 || !streaming[i] ? std::max(timeout, known_timeout) : timeout);
+      deadline[i] =
+          now + (state_[i].replies > 0 || !streaming[i] ? std::max(timeout, known_timeout) : timeout);
     }
   }
   const auto step = std::max(std::chrono::milliseconds(1), timeout / 3);
