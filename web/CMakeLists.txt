@@ -1,6 +1,6 @@
 # web reaches the procedure engine only through the std::function hooks of ApiContext (filled
 # in by app/), so it does not link fogrig::procedures: its tests build without the engine.
-fogrig_add_library(web DEPS fogrig::storage fogrig::export OpenSSL::Crypto Boost::boost Threads::Threads nlohmann_json::nlohmann_json fmt::fmt spdlog::spdlog
+fogrig_add_library(web DEPS fogrig::storage fogrig::export OpenSSL::SSL OpenSSL::Crypto Boost::boost Threads::Threads nlohmann_json::nlohmann_json fmt::fmt spdlog::spdlog
   TEST_DEPS fogrig::web_testing)
 # Test support (web/testing/, linked only by tests): a server on a real socket over a temp
 # database, and a reader of the live stream.

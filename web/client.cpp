@@ -4,11 +4,15 @@
 #pragma GCC diagnostic ignored "-Wnull-dereference"
 
 #include <fmt/format.h>
+#include <openssl/err.h>
+#include <openssl/ssl.h>
+#include <openssl/x509v3.h>
 
 #include <array>
 #include <boost/asio/connect.hpp>
 #include <boost/asio/io_context.hpp>
 #include <boost/asio/ip/tcp.hpp>
+#include <boost/asio/ssl.hpp>
 #include <boost/beast/core.hpp>
 #include <boost/beast/http.hpp>
 #include <optional>
@@ -32,15 +36,67 @@ std::string ClientResponse::header(const std::string& name) const {
   return it == headers.end() ? std::string{} : it->second;
 }
 
+namespace {
+
+std::string ssl_error_text() {
+  const unsigned long code = ERR_get_error();
+  ERR_clear_error();
+  const char* reason = code != 0 ? ERR_reason_error_string(code) : nullptr;
+  return reason != nullptr ? reason : "unknown OpenSSL error";
+}
+
+std::unique_ptr<net::ssl::context> client_context(const ClientTlsOptions& o) {
+  auto ctx = std::make_unique<net::ssl::context>(net::ssl::context::tls_client);
+  SSL_CTX* h = ctx->native_handle();
+  SSL_CTX_set_min_proto_version(h, TLS1_2_VERSION);
+  ERR_clear_error();
+  if (o.ca_file.empty()) {
+    SSL_CTX_set_default_verify_paths(h);
+  } else if (SSL_CTX_load_verify_locations(h, o.ca_file.c_str(), nullptr) != 1) {
+    throw ClientError(fmt::format("CA file {}: cannot load: {}", o.ca_file, ssl_error_text()));
+  }
+  if (!o.cert_file.empty()) {
+    if (SSL_CTX_use_certificate_chain_file(h, o.cert_file.c_str()) != 1)
+      throw ClientError(fmt::format("client certificate {}: cannot load: {}", o.cert_file, ssl_error_text()));
+    const std::string& key = o.key_file.empty() ? o.cert_file : o.key_file;
+    if (SSL_CTX_use_PrivateKey_file(h, key.c_str(), SSL_FILETYPE_PEM) != 1 ||
+        SSL_CTX_check_private_key(h) != 1)
+      throw ClientError(fmt::format("client key {}: cannot load: {}", key, ssl_error_text()));
+  }
+  SSL_CTX_set_verify(h, SSL_VERIFY_PEER, nullptr);
+  return ctx;
+}
+
+}  // namespace
+
 struct HttpClient::Impl {
   std::string host;
   std::uint16_t port;
   std::chrono::milliseconds timeout;
   net::io_context ioc;
-  std::optional<tcp::socket> socket;
+  std::unique_ptr<net::ssl::context> tls_ctx;  // null: plain HTTP
+  std::optional<tcp::socket> socket;           // plain
+  std::optional<net::ssl::stream<tcp::socket>> tls;
   beast::flat_buffer buffer;
   int connects = 0;
   std::string bearer;
+
+  bool is_open() const { return tls ? tls->next_layer().is_open() : socket && socket->is_open(); }
+  bool connected() const { return socket.has_value() || tls.has_value(); }
+  tcp::socket& lowest() { return tls ? tls->next_layer() : *socket; }
+  void drop() {
+    tls.reset();
+    socket.reset();
+  }
+  // Calls f with the stream (the TLS stream or the socket).
+  template <class F>
+  void with_stream(F&& f) {
+    if (tls) {
+      f(*tls);
+    } else {
+      f(*socket);
+    }
+  }
 
   // Runs the io_context until `done` or the timeout; on timeout closes the socket.
   void run(const bool& done, const char* what) {
@@ -48,42 +104,76 @@ struct HttpClient::Impl {
     ioc.run_for(timeout);
     if (!done) {
       beast::error_code ignored;
-      if (socket) socket->close(ignored);
+      if (connected()) lowest().close(ignored);
       ioc.restart();
       ioc.run();  // let the cancelled operation complete
-      socket.reset();
+      drop();
       throw ClientError(fmt::format("{} {}:{}: timed out after {} ms", what, host, port, timeout.count()));
     }
   }
 
   void connect() {
-    if (socket && socket->is_open()) return;
+    if (is_open()) return;
+    drop();
     buffer.clear();
     tcp::resolver resolver(ioc);
     beast::error_code ec;
     const auto endpoints = resolver.resolve(host, std::to_string(port), ec);
     if (ec) throw ClientError(fmt::format("cannot resolve {}: {}", host, ec.message()));
-    socket.emplace(ioc);
+    if (tls_ctx) {
+      tls.emplace(ioc, *tls_ctx);
+    } else {
+      socket.emplace(ioc);
+    }
     bool done = false;
-    net::async_connect(*socket, endpoints, [&](beast::error_code e, const tcp::endpoint&) {
+    net::async_connect(lowest(), endpoints, [&](beast::error_code e, const tcp::endpoint&) {
       ec = e;
       done = true;
     });
     run(done, "connect to");
     if (ec) {
-      socket.reset();
+      drop();
       throw ClientError(fmt::format("cannot connect to {}:{}: {}", host, port, ec.message()));
     }
+    if (tls) handshake();
     ++connects;
+  }
+
+  void handshake() {
+    SSL* ssl = tls->native_handle();
+    beast::error_code ec;
+    net::ip::make_address(host, ec);  // ec set: a host name, not an IP address
+    X509_VERIFY_PARAM* param = SSL_get0_param(ssl);
+    if (!ec) {
+      X509_VERIFY_PARAM_set1_ip_asc(param, host.c_str());
+    } else {
+      X509_VERIFY_PARAM_set1_host(param, host.c_str(), 0);
+      SSL_set_tlsext_host_name(ssl, host.c_str());
+    }
+    bool done = false;
+    tls->async_handshake(net::ssl::stream_base::client, [&](beast::error_code e) {
+      ec = e;
+      done = true;
+    });
+    run(done, "TLS handshake with");
+    if (ec) {
+      std::string why = ec.message();
+      const long verify = SSL_get_verify_result(ssl);
+      if (verify != X509_V_OK) why += std::string(" (") + X509_verify_cert_error_string(verify) + ")";
+      drop();
+      throw ClientError(fmt::format("TLS handshake with {}:{} failed: {}", host, port, why));
+    }
   }
 
   template <class Message>
   void write(Message& msg) {
     bool done = false;
     beast::error_code ec;
-    http::async_write(*socket, msg, [&](beast::error_code e, std::size_t) {
-      ec = e;
-      done = true;
+    with_stream([&](auto& s) {
+      http::async_write(s, msg, [&](beast::error_code e, std::size_t) {
+        ec = e;
+        done = true;
+      });
     });
     run(done, "send to");
     if (ec) throw ClientError(fmt::format("send to {}:{} failed: {}", host, port, ec.message()));
@@ -92,27 +182,31 @@ struct HttpClient::Impl {
   void write_raw(std::string_view bytes) {
     bool done = false;
     beast::error_code ec;
-    net::async_write(*socket, net::buffer(bytes.data(), bytes.size()), [&](beast::error_code e, std::size_t) {
-      ec = e;
-      done = true;
+    with_stream([&](auto& s) {
+      net::async_write(s, net::buffer(bytes.data(), bytes.size()), [&](beast::error_code e, std::size_t) {
+        ec = e;
+        done = true;
+      });
     });
     run(done, "send to");
     if (ec) throw ClientError(fmt::format("send to {}:{} failed: {}", host, port, ec.message()));
   }
 
   ClientResponse read() {
-    if (!socket) throw ClientError("not connected");
+    if (!connected()) throw ClientError("not connected");
     http::response_parser<http::string_body> parser;
     parser.body_limit(256u << 20);
     bool done = false;
     beast::error_code ec;
-    http::async_read(*socket, buffer, parser, [&](beast::error_code e, std::size_t) {
-      ec = e;
-      done = true;
+    with_stream([&](auto& s) {
+      http::async_read(s, buffer, parser, [&](beast::error_code e, std::size_t) {
+        ec = e;
+        done = true;
+      });
     });
     run(done, "receive from");
     if (ec) {
-      socket.reset();
+      drop();
       throw ClientError(fmt::format("receive from {}:{} failed: {}", host, port, ec.message()));
     }
     auto res = parser.release();
@@ -121,25 +215,29 @@ struct HttpClient::Impl {
     for (const auto& f : res) out.headers[std::string(f.name_string())] = std::string(f.value());
     out.body = std::move(res.body());
     out.keep_alive = res.keep_alive();
-    if (!out.keep_alive) socket.reset();
+    if (!out.keep_alive) drop();
     return out;
   }
 };
 
-HttpClient::HttpClient(std::string host, std::uint16_t port, std::chrono::milliseconds timeout)
+HttpClient::HttpClient(std::string host, std::uint16_t port, std::chrono::milliseconds timeout,
+                       std::optional<ClientTlsOptions> tls)
     : impl_(std::make_unique<Impl>()) {
   impl_->host = std::move(host);
   impl_->port = port;
   impl_->timeout = timeout;
+  if (tls) impl_->tls_ctx = client_context(*tls);
 }
 
-HttpClient HttpClient::from_url(const std::string& url, std::chrono::milliseconds timeout) {
-  constexpr std::string_view scheme = "http://";
-  if (url.rfind(scheme, 0) != 0) throw ClientError("server URL must start with http://: " + url);
-  std::string rest = url.substr(scheme.size());
+HttpClient HttpClient::from_url(const std::string& url, std::chrono::milliseconds timeout,
+                                const ClientTlsOptions& tls) {
+  const bool https = url.rfind("https://", 0) == 0;
+  if (!https && url.rfind("http://", 0) != 0)
+    throw ClientError("server URL must start with http:// or https://: " + url);
+  std::string rest = url.substr(https ? 8 : 7);
   rest = rest.substr(0, rest.find('/'));
   std::string host = rest;
-  std::string port = "80";
+  std::string port = https ? "443" : "80";
   const auto colon = rest.rfind(':');
   if (colon != std::string::npos && rest.find(']', colon) == std::string::npos) {
     host = rest.substr(0, colon);
@@ -152,8 +250,9 @@ HttpClient HttpClient::from_url(const std::string& url, std::chrono::millisecond
   } catch (const std::exception&) {
     p = -1;
   }
-  if (host.empty() || p < 1 || p > 65535) throw ClientError("server URL needs http://host:port: " + url);
-  return HttpClient(host, static_cast<std::uint16_t>(p), timeout);
+  if (host.empty() || p < 1 || p > 65535) throw ClientError("server URL needs http(s)://host:port: " + url);
+  return HttpClient(host, static_cast<std::uint16_t>(p), timeout,
+                    https ? std::optional<ClientTlsOptions>(tls) : std::nullopt);
 }
 
 HttpClient::~HttpClient() = default;
@@ -167,7 +266,7 @@ ClientResponse HttpClient::request(const std::string& method, const std::string&
   // A kept-alive connection the server has since closed fails on first use: retry a GET once
   // on a fresh connection (never a POST, which might then run twice).
   for (int attempt = 0;; ++attempt) {
-    const bool reused = impl_->socket && impl_->socket->is_open();
+    const bool reused = impl_->is_open();
     impl_->connect();
     http::request<http::string_body> req{http::string_to_verb(method), target, 11};
     if (req.method() == http::verb::unknown) req.method_string(method);
@@ -182,7 +281,7 @@ ClientResponse HttpClient::request(const std::string& method, const std::string&
       impl_->write(req);
       return impl_->read();
     } catch (const ClientError&) {
-      impl_->socket.reset();
+      impl_->drop();
       if (!reused || attempt > 0 || method != "GET") throw;
     }
   }
@@ -196,7 +295,7 @@ void HttpClient::send_raw(std::string_view bytes) {
 ClientResponse HttpClient::read_response() { return impl_->read(); }
 
 bool HttpClient::wait_closed(std::chrono::milliseconds wait) {
-  if (!impl_->socket) return true;
+  if (!impl_->connected()) return true;
   const auto saved = impl_->timeout;
   impl_->timeout = wait;
   bool closed = false;
@@ -205,9 +304,11 @@ bool HttpClient::wait_closed(std::chrono::milliseconds wait) {
     for (;;) {
       bool done = false;
       beast::error_code ec;
-      impl_->socket->async_read_some(net::buffer(scratch), [&](beast::error_code e, std::size_t) {
-        ec = e;
-        done = true;
+      impl_->with_stream([&](auto& s) {
+        s.async_read_some(net::buffer(scratch), [&](beast::error_code e, std::size_t) {
+          ec = e;
+          done = true;
+        });
       });
       impl_->run(done, "wait for close of");
       if (ec) {
@@ -219,11 +320,11 @@ bool HttpClient::wait_closed(std::chrono::milliseconds wait) {
     closed = false;  // timed out: still open
   }
   impl_->timeout = saved;
-  impl_->socket.reset();
+  impl_->drop();
   return closed;
 }
 
-void HttpClient::close() { impl_->socket.reset(); }
+void HttpClient::close() { impl_->drop(); }
 
 int HttpClient::connects() const { return impl_->connects; }
 

@@ -1,8 +1,14 @@
-// A small blocking HTTP/1.1 client for fogrig's own API (CLI `--server URL`, tests).
+// A small blocking HTTP/1.1 client for fogrig's own API (the virtual operator, tests), over
+// plain HTTP or TLS.
 //
 //   web::HttpClient c = web::HttpClient::from_url("http://127.0.0.1:8080");
 //   auto r = c.get("/api/v1/runs?limit=5");   // r.status, r.json()
+//   auto s = web::HttpClient::from_url("https://127.0.0.1:8443", 10s, {"ca.pem"});
 //
+// TLS: the server's certificate must chain to ca_file (the system's CAs when it is empty) and
+// name the host (an IP address is checked against the certificate's IP entries); a failed
+// check is a ClientError "TLS handshake with HOST:PORT failed: certificate verify failed …".
+// cert_file/key_file: a client certificate for a server that requires one (mutual TLS).
 // One connection, kept alive across requests and reopened when the server closed it (counted
 // by connects()). Every operation has the client's timeout; errors throw ClientError naming
 // what failed (connect, send, receive, timeout). Not thread-safe: one client per thread.
@@ -14,6 +20,7 @@
 #include <cstdint>
 #include <memory>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <stdexcept>
 #include <string>
 #include <string_view>
@@ -37,13 +44,23 @@ struct ClientResponse {
   std::string header(const std::string& name) const;
 };
 
+struct ClientTlsOptions {
+  std::string ca_file;    // PEM CA(s) the server's certificate must chain to; "" = the system's
+  std::string cert_file;  // PEM client certificate (mutual TLS); "" = none
+  std::string key_file;   // its private key
+};
+
 class HttpClient {
  public:
+  // `tls` set: the connection is TLS (throws ClientError when a file cannot be loaded).
   HttpClient(std::string host, std::uint16_t port,
-             std::chrono::milliseconds timeout = std::chrono::seconds(10));
-  // "http://host:port" (a path after it is ignored); throws ClientError on another form.
+             std::chrono::milliseconds timeout = std::chrono::seconds(10),
+             std::optional<ClientTlsOptions> tls = std::nullopt);
+  // "http://host:port" or "https://host:port" (TLS with `tls`; a path after it is ignored);
+  // throws ClientError on another form.
   static HttpClient from_url(const std::string& url,
-                             std::chrono::milliseconds timeout = std::chrono::seconds(10));
+                             std::chrono::milliseconds timeout = std::chrono::seconds(10),
+                             const ClientTlsOptions& tls = {});
   ~HttpClient();
   HttpClient(HttpClient&&) noexcept;
   HttpClient& operator=(HttpClient&&) noexcept;

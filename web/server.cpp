@@ -92,7 +92,14 @@ class Listener : public std::enable_shared_from_this<Listener> {
     if (!shared_->stopping) {
       std::string address = peer_address(socket);
       if (shared_->admit(address)) {
-        std::make_shared<Session>(std::move(socket), shared_, std::move(address))->run();
+        if (shared_->tls) {
+          std::make_shared<Session<TlsStream>>(std::move(socket), shared_->tls->current(), shared_,
+                                               std::move(address))
+              ->run();
+        } else {
+          std::make_shared<Session<PlainStream>>(std::move(socket), nullptr, shared_, std::move(address))
+              ->run();
+        }
       } else {
         refuse(socket, address);
       }
@@ -147,6 +154,7 @@ struct Server::Impl {
     shared->handler = std::move(handler);
     shared->options = std::move(options);
     const auto& o = shared->options;
+    if (o.tls) shared->tls = std::make_shared<TlsContextHolder>(*o.tls);  // throws TlsError
     beast::error_code ec;
     const auto addr = net::ip::make_address(o.bind_address, ec);
     if (ec) throw std::system_error(ec, "web server: bad bind address '" + o.bind_address + "'");
@@ -154,7 +162,10 @@ struct Server::Impl {
     shared->max_connections = connection_cap(o.max_connections);
     listener = std::make_shared<detail::Listener>(*ioc, tcp::endpoint{addr, o.port}, shared);
     listener->run();
-    spdlog::info("web: listening on {}", url_for(address, listener->port()));
+    spdlog::info("web: listening on {}", url_for(address, listener->port(), shared->tls != nullptr));
+    if (shared->tls)
+      spdlog::info("web: TLS certificate {}{}", describe_certificate(*shared->tls->current()),
+                   o.tls->client_ca_file.empty() ? "" : "; client certificates required (mutual TLS)");
   }
 
   // The total cap within the open-file limit: raises the soft RLIMIT_NOFILE towards the hard
@@ -178,9 +189,9 @@ struct Server::Impl {
     return std::max<std::size_t>(cap, 1);
   }
 
-  static std::string url_for(const std::string& address, std::uint16_t port) {
+  static std::string url_for(const std::string& address, std::uint16_t port, bool tls) {
     const bool v6 = address.find(':') != std::string::npos;
-    return fmt::format("http://{}{}{}:{}", v6 ? "[" : "", address, v6 ? "]" : "", port);
+    return fmt::format("{}://{}{}{}:{}", tls ? "https" : "http", v6 ? "[" : "", address, v6 ? "]" : "", port);
   }
 
   void stop();
@@ -215,7 +226,13 @@ Server::~Server() {
 }
 
 std::uint16_t Server::port() const { return impl_->listener->port(); }
-std::string Server::url() const { return Impl::url_for(impl_->address, port()); }
+std::string Server::url() const { return Impl::url_for(impl_->address, port(), tls()); }
+bool Server::tls() const { return impl_->shared->tls != nullptr; }
+
+std::string Server::reload_tls() {
+  if (!impl_->shared->tls) return {};
+  return impl_->shared->tls->reload();
+}
 
 ServerStats Server::stats() const {
   return {impl_->shared->connections.load(), impl_->shared->requests.load(), impl_->shared->open_sessions(),

@@ -21,16 +21,23 @@
 // them). The total cap is also kept below the process's open-file limit (RLIMIT_NOFILE, whose
 // soft limit the server raises towards the hard limit when it needs more). When accept() fails
 // (e.g. EMFILE) the listener retries after 50 ms instead of spinning.
-// Errors: the constructors throw std::system_error naming the address when it cannot bind.
+// TLS: with options.tls every connection is TLS (web/tls.hpp: the policy, the errors). The
+// handshake must complete within read_timeout, every limit above holds over TLS, and a client
+// speaking plain HTTP (or an old TLS version) is closed after the failed handshake.
+// reload_tls() swaps the certificate for new connections; open ones keep theirs.
+// Errors: the constructors throw std::system_error naming the address when it cannot bind,
+// TlsError (web/tls.hpp) for a bad certificate, key or CA file.
 #pragma once
 
 #include <chrono>
 #include <cstddef>
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <string>
 
 #include "web/router.hpp"
+#include "web/tls.hpp"
 
 namespace boost::asio {
 class io_context;
@@ -51,6 +58,7 @@ struct ServerOptions {
   std::size_t max_connections_per_address = 128;    // open at once from one peer address
   std::chrono::milliseconds shutdown_grace{5'000};  // then slow connections are cut
   std::string server_name = "fogrig";
+  std::optional<TlsOptions> tls;  // nullopt: plain HTTP
 };
 
 struct ServerStats {
@@ -70,7 +78,13 @@ class Server {
   Server& operator=(const Server&) = delete;
 
   std::uint16_t port() const;  // the bound port
-  std::string url() const;     // "http://127.0.0.1:PORT"
+  std::string url() const;     // "http://127.0.0.1:PORT" ("https://…" with TLS)
+  bool tls() const;
+
+  // Re-reads the TLS certificate and key (a no-op without TLS); returns the new certificate's
+  // description (web/tls.hpp describe_certificate). Throws TlsError and keeps the old
+  // certificate when a file is bad. Thread-safe.
+  std::string reload_tls();
 
   // Graceful shutdown: stops accepting, closes idle connections, lets requests in flight get
   // their response (sent with Connection: close), cuts what is left after shutdown_grace, and

@@ -10,6 +10,7 @@
 #include <boost/asio/dispatch.hpp>
 #include <boost/asio/post.hpp>
 #include <boost/asio/write.hpp>
+#include <type_traits>
 
 namespace fogrig::web::detail {
 
@@ -17,56 +18,6 @@ namespace beast = boost::beast;
 namespace http = boost::beast::http;
 namespace net = boost::asio;
 using tcp = net::ip::tcp;
-
-// --- ServerShared ---------------------------------------------------------------------------
-
-std::uint64_t ServerShared::add(std::weak_ptr<Session> s) {
-  std::lock_guard lock(mutex);
-  const auto id = ++next_session;
-  sessions.emplace(id, std::move(s));
-  return id;
-}
-
-void ServerShared::remove(std::uint64_t id) {
-  {
-    std::lock_guard lock(mutex);
-    sessions.erase(id);
-  }
-  changed.notify_all();
-}
-
-std::size_t ServerShared::open_sessions() {
-  std::lock_guard lock(mutex);
-  return sessions.size();
-}
-
-bool ServerShared::admit(const std::string& address) {
-  std::lock_guard lock(mutex);
-  auto& n = per_address[address];
-  if (admitted >= max_connections || n >= options.max_connections_per_address) {
-    if (n == 0) per_address.erase(address);
-    return false;
-  }
-  ++n;
-  ++admitted;
-  return true;
-}
-
-void ServerShared::release(const std::string& address) {
-  std::lock_guard lock(mutex);
-  --admitted;
-  const auto it = per_address.find(address);
-  if (it != per_address.end() && --it->second == 0) per_address.erase(it);
-}
-
-std::vector<std::shared_ptr<Session>> ServerShared::live_sessions() {
-  std::lock_guard lock(mutex);
-  std::vector<std::shared_ptr<Session>> out;
-  for (auto& [id, weak] : sessions) {
-    if (auto s = weak.lock()) out.push_back(std::move(s));
-  }
-  return out;
-}
 
 // --- Session --------------------------------------------------------------------------------
 
@@ -93,74 +44,69 @@ class HandlerScope {
   ServerShared& s_;
 };
 
-bool is_http_parse_error(const beast::error_code& ec) {
-  return ec.category() == make_error_code(http::error::bad_target).category();
+}  // namespace
+
+namespace {
+
+// Guaranteed copy elision: the stream is built in place (an ssl_stream needs its context).
+template <class Stream>
+Stream make_stream(tcp::socket&& socket, net::ssl::context* ctx) {
+  if constexpr (std::is_same_v<Stream, TlsStream>) {
+    return Stream(std::move(socket), *ctx);
+  } else {
+    return Stream(std::move(socket));
+  }
 }
 
 }  // namespace
 
-web::Response respond(const Handler& handler, http::request<http::string_body>&& req,
-                      const std::string& remote_address) {
-  try {
-    Request r = Request::from_target(std::string(req.method_string()), std::string(req.target()),
-                                     std::move(req.body()));
-    for (const auto& field : req) r.headers[std::string(field.name_string())] = std::string(field.value());
-    r.remote_address = remote_address;
-    return handler(r);
-  } catch (const HttpError& e) {
-    return error_response(e);
-  } catch (const std::exception& e) {
-    spdlog::error("web: handler failed on {} {}: {}", std::string(req.method_string()),
-                  std::string(req.target()), e.what());
-    return error_response(500, "internal", e.what());
-  }
-}
+template <class Stream>
+Session<Stream>::Session(tcp::socket&& socket, std::shared_ptr<net::ssl::context> ctx,
+                         std::shared_ptr<ServerShared> shared, std::string remote_address)
+    : ctx_(std::move(ctx)),
+      stream_(make_stream<Stream>(std::move(socket), ctx_.get())),
+      shared_(std::move(shared)),
+      remote_address_(std::move(remote_address)) {}
 
-std::optional<ParseErrorReply> parse_error_reply(const beast::error_code& ec, const ServerOptions& options) {
-  if (ec == http::error::end_of_stream || ec == http::error::partial_message || ec == http::error::need_more)
-    return std::nullopt;  // the client left (mid-request or between requests)
-  if (ec == http::error::body_limit)
-    return ParseErrorReply{
-        413, "payload_too_large",
-        "request body exceeds the limit of " + std::to_string(options.body_limit) + " bytes"};
-  if (ec == http::error::header_limit)
-    return ParseErrorReply{
-        431, "header_too_large",
-        "request header exceeds the limit of " + std::to_string(options.header_limit) + " bytes"};
-  if (is_http_parse_error(ec))
-    return ParseErrorReply{400, "bad_request", "malformed HTTP request: " + ec.message()};
-  return std::nullopt;
-}
-
-std::string peer_address(const tcp::socket& socket) {
-  beast::error_code ec;
-  const auto peer = socket.remote_endpoint(ec);
-  if (ec) return {};
-  const auto a = peer.address();
-  return a.is_v6() && a.to_v6().is_v4_mapped()
-             ? net::ip::make_address_v4(net::ip::v4_mapped, a.to_v6()).to_string()
-             : a.to_string();
-}
-
-Session::Session(tcp::socket&& socket, std::shared_ptr<ServerShared> shared, std::string remote_address)
-    : stream_(std::move(socket)), shared_(std::move(shared)), remote_address_(std::move(remote_address)) {}
-
-Session::~Session() {
+template <class Stream>
+Session<Stream>::~Session() {
   shared_->release(remote_address_);
   if (registered_) shared_->remove(id_);
 }
 
-void Session::run() {
+template <class Stream>
+void Session<Stream>::run() {
   id_ = shared_->add(weak_from_this());
   registered_ = true;
   ++shared_->connections;
   net::dispatch(stream_.get_executor(), [self = shared_from_this()] {
     if (self->shared_->stopping) return self->close_now();
-    self->do_read();
+    if constexpr (kTls) {
+      // A handshake that never completes is cut like a request that never does.
+      self->lowest().expires_after(self->shared_->options.read_timeout);
+      self->stream_.async_handshake(net::ssl::stream_base::server,
+                                    beast::bind_front_handler(&Session<Stream>::on_handshake, self));
+    } else {
+      self->do_read();
+    }
   });
 }
 
-void Session::begin_shutdown() {
+template <class Stream>
+void Session<Stream>::on_handshake(beast::error_code ec) {
+  if (closed_) return;
+  if (ec) {
+    // Plain HTTP on the TLS port, a stalled or refused handshake (protocol version, no client
+    // certificate): the connection just closes.
+    spdlog::debug("web: connection {} from {}: TLS handshake failed: {}", id_, remote_address_, ec.message());
+    return close_now();
+  }
+  if (shared_->stopping || stopping_) return close_now();
+  do_read();
+}
+
+template <class Stream>
+void Session<Stream>::begin_shutdown() {
   net::post(stream_.get_executor(), [self = shared_from_this()] {
     self->stopping_ = true;
     if (self->stream_source_) return self->stream_pump();  // writes the closing event, then closes
@@ -168,17 +114,20 @@ void Session::begin_shutdown() {
   });
 }
 
-void Session::force_close() {
+template <class Stream>
+void Session<Stream>::force_close() {
   net::post(stream_.get_executor(), [self = shared_from_this()] { self->close_now(); });
 }
 
 // Idle: nothing to answer, and no byte of a next request received.
-bool Session::idle() const {
+template <class Stream>
+bool Session<Stream>::idle() const {
   const bool partial = reading_ && parser_ && parser_->got_some();
   return queue_.empty() && !partial && buffer_.size() == 0;
 }
 
-void Session::do_read() {
+template <class Stream>
+void Session<Stream>::do_read() {
   if (closed_ || reading_) return;
   parser_.emplace();
   parser_->body_limit(shared_->options.body_limit);
@@ -186,13 +135,14 @@ void Session::do_read() {
   // The whole request (and the keep-alive idle time before it) must fit in read_timeout:
   // a client trickling a request byte by byte is cut off. (tcp_stream applies an expiry only
   // to the direction not already pending, so this leaves a write in progress alone.)
-  stream_.expires_after(shared_->options.read_timeout);
+  lowest().expires_after(shared_->options.read_timeout);
   reading_ = true;
   http::async_read(stream_, buffer_, *parser_,
-                   beast::bind_front_handler(&Session::on_read, shared_from_this()));
+                   beast::bind_front_handler(&Session<Stream>::on_read, shared_from_this()));
 }
 
-void Session::on_read(beast::error_code ec, std::size_t /*bytes*/) {
+template <class Stream>
+void Session<Stream>::on_read(beast::error_code ec, std::size_t /*bytes*/) {
   reading_ = false;
   if (closed_) return;
   if (ec == http::error::end_of_stream || ec == http::error::partial_message) {
@@ -214,7 +164,8 @@ void Session::on_read(beast::error_code ec, std::size_t /*bytes*/) {
   handle_request();
 }
 
-void Session::handle_request() {
+template <class Stream>
+void Session<Stream>::handle_request() {
   auto req = parser_->release();
   web::Response resp;
   const unsigned version = req.version();
@@ -242,14 +193,16 @@ void Session::handle_request() {
 
 // Pipelining: read the next request while earlier responses are written, until the queue is
 // full (resumed from on_write) or the connection is to close.
-void Session::maybe_read() {
+template <class Stream>
+void Session<Stream>::maybe_read() {
   if (!reading_ && !closed_ && !stopping_ && !no_more_reads_ &&
       queue_.size() < shared_->options.queue_limit) {
     do_read();
   }
 }
 
-void Session::reply_error(int status, const char* code, const std::string& message) {
+template <class Stream>
+void Session<Stream>::reply_error(int status, const char* code, const std::string& message) {
   const web::Response resp = error_response(status, code, message);
   Response res{static_cast<http::status>(status), 11};
   res.set(http::field::server, shared_->options.server_name);
@@ -263,19 +216,22 @@ void Session::reply_error(int status, const char* code, const std::string& messa
   queue_response(std::move(res));
 }
 
-void Session::queue_response(Response res) {
+template <class Stream>
+void Session<Stream>::queue_response(Response res) {
   queue_.push_back(std::move(res));
   if (queue_.size() == 1) do_write();
 }
 
-void Session::do_write() {
-  stream_.expires_after(shared_->options.write_timeout);
+template <class Stream>
+void Session<Stream>::do_write() {
+  lowest().expires_after(shared_->options.write_timeout);
   const bool close = queue_.front().need_eof();
   http::async_write(stream_, queue_.front(),
-                    beast::bind_front_handler(&Session::on_write, shared_from_this(), close));
+                    beast::bind_front_handler(&Session<Stream>::on_write, shared_from_this(), close));
 }
 
-void Session::on_write(bool close, beast::error_code ec, std::size_t /*bytes*/) {
+template <class Stream>
+void Session<Stream>::on_write(bool close, beast::error_code ec, std::size_t /*bytes*/) {
   if (closed_) return;
   if (ec) {
     spdlog::debug("web: connection {} write: {}", id_, ec.message());
@@ -293,16 +249,25 @@ void Session::on_write(bool close, beast::error_code ec, std::size_t /*bytes*/) 
 
 // Half-close so the client sees the end of the response; after an error reply also drain
 // (briefly) what the client is still sending, so its unread bytes do not turn our close into
-// a reset that could destroy the response before the client reads it.
-void Session::close_gracefully() {
-  beast::error_code ec;
-  stream_.socket().shutdown(tcp::socket::shutdown_send, ec);
-  if (!linger_ || ec) return close_now();
-  stream_.expires_after(std::chrono::seconds(2));
-  drain(0);
+// a reset that could destroy the response before the client reads it. Over TLS the end is
+// the close_notify alert, and the wait for the client's (OpenSSL discards data that arrives
+// meanwhile) is the drain.
+template <class Stream>
+void Session<Stream>::close_gracefully() {
+  if constexpr (kTls) {
+    lowest().expires_after(std::chrono::seconds(linger_ ? 2 : 1));
+    stream_.async_shutdown([self = shared_from_this()](beast::error_code) { self->close_now(); });
+  } else {
+    beast::error_code ec;
+    lowest().socket().shutdown(tcp::socket::shutdown_send, ec);
+    if (!linger_ || ec) return close_now();
+    lowest().expires_after(std::chrono::seconds(2));
+    drain(0);
+  }
 }
 
-void Session::drain(std::size_t drained) {
+template <class Stream>
+void Session<Stream>::drain(std::size_t drained) {
   if (closed_) return;
   if (drained > 4 * shared_->options.body_limit + (1 << 20)) return close_now();
   stream_.async_read_some(net::buffer(drain_buffer_),
@@ -315,7 +280,8 @@ void Session::drain(std::size_t drained) {
 // --- streamed responses ---------------------------------------------------------------------
 // The head goes out with Connection: close and no length (the body ends when the connection
 // does). No further request is read; a read on the raw socket only notices the client leaving.
-void Session::start_stream(const web::Response& resp, unsigned version) {
+template <class Stream>
+void Session<Stream>::start_stream(const web::Response& resp, unsigned version) {
   no_more_reads_ = true;
   stream_source_ = resp.stream;
   std::string head =
@@ -326,11 +292,16 @@ void Session::start_stream(const web::Response& resp, unsigned version) {
   head += "Cache-Control: no-cache\r\nConnection: close\r\n\r\n";
   stream_out_ = std::move(head);
   heartbeat_timer_.emplace(stream_.get_executor());
-  stream_.socket().async_read_some(net::buffer(drain_buffer_),
-                                   [self = shared_from_this()](beast::error_code, std::size_t) {
-                                     self->close_now();  // the client left (or sent something: not allowed)
-                                   });
-  std::weak_ptr<Session> weak = weak_from_this();
+  auto client_left = [self = shared_from_this()](beast::error_code, std::size_t) {
+    self->close_now();  // the client left (or sent something: not allowed)
+  };
+  if constexpr (kTls) {
+    lowest().expires_never();  // the writes set their own expiry; this read waits for the client
+    stream_.async_read_some(net::buffer(drain_buffer_), std::move(client_left));
+  } else {
+    lowest().socket().async_read_some(net::buffer(drain_buffer_), std::move(client_left));
+  }
+  std::weak_ptr<Session<Stream>> weak = weak_from_this();
   stream_source_->start([weak, ex = stream_.get_executor()] {
     net::post(ex, [weak] {
       if (auto self = weak.lock()) self->stream_pump();
@@ -340,7 +311,8 @@ void Session::start_stream(const web::Response& resp, unsigned version) {
   stream_write(std::move(stream_out_), false);
 }
 
-void Session::stream_pump() {
+template <class Stream>
+void Session<Stream>::stream_pump() {
   if (closed_ || stream_writing_ || stream_closing_) return;
   std::string text = stream_source_->take();
   if (stopping_ || shared_->stopping || stream_source_->finished()) {
@@ -354,9 +326,10 @@ void Session::stream_pump() {
   stream_write(std::move(text), false);
 }
 
-void Session::stream_write(std::string text, bool last) {
+template <class Stream>
+void Session<Stream>::stream_write(std::string text, bool last) {
   stream_out_ = std::move(text);
-  stream_.expires_after(shared_->options.write_timeout);
+  lowest().expires_after(shared_->options.write_timeout);
   net::async_write(stream_, net::buffer(stream_out_),
                    [self = shared_from_this(), last](beast::error_code ec, std::size_t) {
                      self->stream_writing_ = false;
@@ -371,7 +344,8 @@ void Session::stream_write(std::string text, bool last) {
                    });
 }
 
-void Session::arm_heartbeat() {
+template <class Stream>
+void Session<Stream>::arm_heartbeat() {
   heartbeat_timer_->expires_after(stream_source_->heartbeat_interval());
   heartbeat_timer_->async_wait([self = shared_from_this()](beast::error_code ec) {
     if (ec || self->closed_ || self->stream_writing_ || self->stream_closing_) return;
@@ -380,13 +354,17 @@ void Session::arm_heartbeat() {
   });
 }
 
-void Session::close_now() {
+template <class Stream>
+void Session<Stream>::close_now() {
   if (closed_) return;
   closed_ = true;
   if (heartbeat_timer_) heartbeat_timer_->cancel();
   beast::error_code ec;
-  stream_.socket().shutdown(tcp::socket::shutdown_both, ec);
-  stream_.close();
+  lowest().socket().shutdown(tcp::socket::shutdown_both, ec);
+  lowest().close();
 }
+
+template class Session<PlainStream>;
+template class Session<TlsStream>;
 
 }  // namespace fogrig::web::detail

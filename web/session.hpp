@@ -1,4 +1,6 @@
-// Internal to web/: one HTTP connection (Beast advanced-server "session" layer).
+// Internal to web/: one HTTP connection (Beast advanced-server "session" layer), over plain TCP
+// or TLS: Session<PlainStream> and Session<TlsStream> are one code path (session.cpp), the TLS
+// one adds the handshake (cut at read_timeout like a request) and the TLS close.
 // Not a public header: it pulls in Boost.Beast. See web/server.hpp for the contract.
 #pragma once
 
@@ -8,6 +10,7 @@
 #include <boost/asio/steady_timer.hpp>
 #include <boost/beast/core.hpp>
 #include <boost/beast/http.hpp>
+#include <boost/beast/ssl.hpp>
 #include <condition_variable>
 #include <cstdint>
 #include <deque>
@@ -15,13 +18,24 @@
 #include <memory>
 #include <mutex>
 #include <optional>
+#include <type_traits>
 #include <vector>
 
 #include "web/server.hpp"
+#include "web/tls.hpp"
 
 namespace fogrig::web::detail {
 
-class Session;
+// What the server needs of a session of either stream type.
+class SessionBase {
+ public:
+  virtual ~SessionBase() = default;
+  virtual void begin_shutdown() = 0;  // thread-safe: close when idle, else after the response in flight
+  virtual void force_close() = 0;     // thread-safe: close now
+};
+
+using PlainStream = boost::beast::tcp_stream;
+using TlsStream = boost::beast::ssl_stream<boost::beast::tcp_stream>;
 
 // The request as the handler layer sees it (web/http.hpp), from a parsed Beast request: the
 // target split and percent-decoded, every header, the peer's address; then the handler's
@@ -54,11 +68,12 @@ struct ServerShared {
   std::atomic<std::uint64_t> connections{0};
   std::atomic<std::uint64_t> requests{0};
   std::atomic<std::uint64_t> rejected{0};
-  std::size_t max_connections = 0;  // in effect: options.max_connections within RLIMIT_NOFILE
+  std::size_t max_connections = 0;        // in effect: options.max_connections within RLIMIT_NOFILE
+  std::shared_ptr<TlsContextHolder> tls;  // null: plain HTTP
 
   std::mutex mutex;
   std::condition_variable changed;  // a session ended or a handler returned
-  std::map<std::uint64_t, std::weak_ptr<Session>> sessions;
+  std::map<std::uint64_t, std::weak_ptr<SessionBase>> sessions;
   std::uint64_t next_session = 0;
   int handlers_running = 0;
   std::size_t admitted = 0;                        // connections counted against the caps
@@ -68,25 +83,32 @@ struct ServerShared {
   bool admit(const std::string& address);
   void release(const std::string& address);
 
-  std::uint64_t add(std::weak_ptr<Session> s);
+  std::uint64_t add(std::weak_ptr<SessionBase> s);
   void remove(std::uint64_t id);
   std::size_t open_sessions();
-  std::vector<std::shared_ptr<Session>> live_sessions();
+  std::vector<std::shared_ptr<SessionBase>> live_sessions();
 };
 
-class Session : public std::enable_shared_from_this<Session> {
+template <class Stream>
+class Session : public SessionBase, public std::enable_shared_from_this<Session<Stream>> {
  public:
   using Response = boost::beast::http::response<boost::beast::http::string_body>;
+  static constexpr bool kTls = std::is_same_v<Stream, TlsStream>;
 
-  // `remote_address` has been admitted (ServerShared::admit); the session releases it.
-  Session(boost::asio::ip::tcp::socket&& socket, std::shared_ptr<ServerShared> shared,
-          std::string remote_address);
-  ~Session();
-  void run();             // registers with `shared` and starts reading
-  void begin_shutdown();  // thread-safe: close when idle, else after the response in flight
-  void force_close();     // thread-safe: close now
+  // `remote_address` has been admitted (ServerShared::admit); the session releases it. A TLS
+  // session keeps `ctx` (the server's context when it was accepted) for its whole life.
+  Session(boost::asio::ip::tcp::socket&& socket, std::shared_ptr<boost::asio::ssl::context> ctx,
+          std::shared_ptr<ServerShared> shared, std::string remote_address);
+  ~Session() override;
+  void run();  // registers with `shared`, then (TLS) the handshake, then reading
+  void begin_shutdown() override;
+  void force_close() override;
 
  private:
+  using std::enable_shared_from_this<Session<Stream>>::shared_from_this;
+  using std::enable_shared_from_this<Session<Stream>>::weak_from_this;
+  boost::beast::tcp_stream& lowest() { return boost::beast::get_lowest_layer(stream_); }
+  void on_handshake(boost::beast::error_code ec);
   void do_read();
   void on_read(boost::beast::error_code ec, std::size_t bytes);
   void handle_request();
@@ -105,7 +127,8 @@ class Session : public std::enable_shared_from_this<Session> {
   void stream_write(std::string text, bool last);
   void arm_heartbeat();
 
-  boost::beast::tcp_stream stream_;
+  std::shared_ptr<boost::asio::ssl::context> ctx_;  // null for a plain session
+  Stream stream_;
   boost::beast::flat_buffer buffer_;
   std::optional<boost::beast::http::request_parser<boost::beast::http::string_body>> parser_;
   std::deque<Response> queue_;
