@@ -41,6 +41,7 @@ int main(int argc, char** argv) {
         "\n";
     std::fwrite(ready.data(), 1, ready.size(), stdout);
     std::fflush(stdout);
+    signals.on_hangup([&daemon] { daemon.reload_tls(); });  // SIGHUP: a renewed certificate
     signals.wait();
     spdlog::info("fogrigd: shutting down");
     return 0;
@@ -48,6 +49,9 @@ int main(int argc, char** argv) {
     std::cerr << "fogrigd: " << config_path << " is not valid JSON: " << e.what() << "\n";
     return 2;
   } catch (const std::invalid_argument& e) {
+    std::cerr << "fogrigd: " << e.what() << "\n";
+    return 2;
+  } catch (const fogrig::web::TlsError& e) {  // a bad http.tls file, named
     std::cerr << "fogrigd: " << e.what() << "\n";
     return 2;
   } catch (const std::exception& e) {

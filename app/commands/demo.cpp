@@ -12,6 +12,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <optional>
 #include <thread>
 
 #include "app/commands/demo_acceptance.hpp"
@@ -50,6 +51,9 @@ struct DemoOptions {
   bool manual_prompts = false;  // the virtual operator performs prompt actions, a person answers
   std::string lab_postgres;     // the lab store (libpq conninfo or URL); empty = no uploader
   std::string rig_id;           // this demo's rig id in the lab store
+  std::string tls_cert;         // TLS on the API (with tls_key); empty = plain HTTP on loopback
+  std::string tls_key;
+  std::string tls_client_ca;  // mutual TLS: clients need a certificate of this CA
 };
 
 // --exit with --lab-postgres: the run's final state is in the lab store before the demo exits
@@ -328,6 +332,19 @@ int run_demo(const DemoOptions& o) {
     }
   }
   d.http_port = o.port;
+  if (!o.tls_cert.empty() || !o.tls_key.empty()) {
+    if (o.tls_cert.empty() || o.tls_key.empty()) throw CommandError("--tls-cert and --tls-key go together");
+    web::TlsOptions tls;
+    tls.cert_file = o.tls_cert;
+    tls.key_file = o.tls_key;
+    tls.client_ca_file = o.tls_client_ca;
+    tls.cert_name = "--tls-cert";
+    tls.key_name = "--tls-key";
+    tls.client_ca_name = "--tls-client-ca";
+    d.http_tls = tls;
+  } else if (!o.tls_client_ca.empty()) {
+    throw CommandError("--tls-client-ca needs --tls-cert and --tls-key");
+  }
   if (!o.lab_postgres.empty()) {
     lab::UploaderOptions lo;
     lo.conninfo = o.lab_postgres;
@@ -366,7 +383,14 @@ int run_demo(const DemoOptions& o) {
     c.port = port_of(endpoints["chamber"], "chamber");
     d.chamber = c;
   }
-  Daemon daemon(d);
+  std::optional<Daemon> daemon_holder;
+  try {
+    daemon_holder.emplace(d);
+  } catch (const web::TlsError& e) {
+    throw CommandError(e.what());
+  }
+  Daemon& daemon = *daemon_holder;
+  signals.on_hangup([&daemon] { daemon.reload_tls(); });  // SIGHUP: a renewed certificate
   std::cout << fmt::format("fogrig demo: virtual rig {} · database {} · API {}\n", endpoints.dump(), o.db,
                            daemon.url());
   if (d.turntable)
@@ -377,7 +401,10 @@ int run_demo(const DemoOptions& o) {
         config.turntable.survey_error_arcsec);
 
   VirtualOperatorOptions vo;
-  vo.api_url = daemon.url();
+  // Over TLS the virtual operator trusts the demo's own certificate; with mutual TLS it has no
+  // client certificate and answers the engine directly.
+  vo.api_url = o.tls_client_ca.empty() ? daemon.url() : std::string();
+  vo.api_tls.ca_file = o.tls_cert;
   vo.api_token = tokens.op;
   vo.db_path = o.db;
   vo.answer_prompts = !o.manual_prompts;
@@ -513,6 +540,13 @@ FOGRIG_COMMAND(
                      "upload the runs to this lab store (libpq connection string or postgresql:// URL; "
                      "docs/lab.md), with --rig-id");
       sub.add_option("--rig-id", o->rig_id, "this rig's id in the lab store (A-Z a-z 0-9 . _ -, ≤ 64)");
+      sub.add_option("--tls-cert", o->tls_cert, "serve the API over TLS with this certificate (PEM)")
+          ->check(CLI::ExistingFile);
+      sub.add_option("--tls-key", o->tls_key, "the certificate's private key (PEM)")
+          ->check(CLI::ExistingFile);
+      sub.add_option("--tls-client-ca", o->tls_client_ca,
+                     "mutual TLS: require client certificates signed by this CA (PEM)")
+          ->check(CLI::ExistingFile);
       sub.add_flag("--exit", o->exit_after, "exit after the summary instead of serving");
       sub.add_flag("--quiet", o->quiet, "no progress lines");
       return [o] { return run_demo(*o); };

@@ -690,6 +690,12 @@ void Daemon::start() {
     so.body_limit = d.opt.http_body_limit;
     so.max_connections = d.opt.http_max_connections;
     so.max_connections_per_address = d.opt.http_max_connections_per_address;
+    so.tls = d.opt.http_tls;
+    if (!so.tls && !web::is_loopback_address(so.bind_address))
+      spdlog::warn(
+          "web: plain HTTP on {} (http.allow_plain_http): tokens and data cross the network in clear "
+          "text unless a proxy in front terminates TLS",
+          so.bind_address);
     d.server = std::make_unique<web::Server>(d.api->handler(), so);
   }
   if (d.opt.lab) {
@@ -717,6 +723,20 @@ rig::Turntable* Daemon::turntable() { return impl_->turntable.get(); }
 rig::Chamber* Daemon::chamber() { return impl_->chamber.get(); }
 
 std::string Daemon::url() const { return impl_->server ? impl_->server->url() : std::string{}; }
+
+bool Daemon::reload_tls() {
+  if (!impl_->server || !impl_->server->tls()) {
+    spdlog::info("web: SIGHUP: no TLS to reload");
+    return false;
+  }
+  try {
+    spdlog::info("web: TLS certificate reloaded: {}", impl_->server->reload_tls());
+    return true;
+  } catch (const web::TlsError& e) {
+    spdlog::error("web: TLS reload failed, keeping the current certificate: {}", e.what());
+    return false;
+  }
+}
 
 json Daemon::rig_status() const {
   const Impl& d = *impl_;

@@ -29,6 +29,7 @@
 #include "rig/chamber_watlow.hpp"
 #include "rig/turntable_acutrol.hpp"
 #include "web/auth.hpp"
+#include "web/tls.hpp"
 
 namespace fogrig::app {
 
@@ -64,6 +65,12 @@ struct DaemonOptions {
   std::size_t http_body_limit = 1 << 20;
   std::size_t http_max_connections = 1024;
   std::size_t http_max_connections_per_address = 128;
+  // TLS on the listener (config http.tls {"cert_file", "key_file", "client_ca_file"?},
+  // web/tls.hpp; the error messages name those keys). A non-loopback http.bind without TLS is
+  // refused unless http_allow_plain_http (config http.allow_plain_http: a proxy in front
+  // terminates TLS), which is then a warning at every start.
+  std::optional<web::TlsOptions> http_tls;
+  bool http_allow_plain_http = false;
   int io_threads = 1;
   nlohmann::json rig_config = nlohmann::json::object();
   nlohmann::json sim_config;  // the truth of a simulated rig, stored with each run
@@ -126,8 +133,12 @@ class Daemon {
   std::int64_t start_run(const std::string& procedure, const nlohmann::json& params,
                          const std::string& operator_name,
                          const nlohmann::json& units = nlohmann::json::object());
-  // http://127.0.0.1:PORT, or empty without a server.
+  // http://127.0.0.1:PORT (https:// with TLS), or empty without a server.
   std::string url() const;
+  // Re-reads the TLS certificate and key (SIGHUP) for new connections; the rig, the runs and
+  // open connections go on. Logs the outcome; false when the files are bad (the old
+  // certificate stays) or there is no TLS. Thread-safe.
+  bool reload_tls();
   // Devices and link statistics (GET /api/v1/rig, docs/api.md): {"imu" (the primary unit),
   // "units" (every unit: name, type, link state and counters), "turntable", "chamber",
   // "storage", "simulated"}; each device has "configured" (false: nothing else).

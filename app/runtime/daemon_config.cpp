@@ -144,6 +144,21 @@ web::AuthOptions auth_options(const json& v) {
   return o;
 }
 
+web::TlsOptions tls_options(const json& v) {
+  ObjectReader r(v, "http.tls");
+  web::TlsOptions t;
+  t.cert_name = "http.tls.cert_file";
+  t.key_name = "http.tls.key_file";
+  t.client_ca_name = "http.tls.client_ca_file";
+  if (!r.get_nonempty("cert_file", t.cert_file))
+    core::json_fail("http.tls.cert_file", "is required (the server certificate, PEM)");
+  if (!r.get_nonempty("key_file", t.key_file))
+    core::json_fail("http.tls.key_file", "is required (the certificate's private key, PEM)");
+  r.get_nonempty("client_ca_file", t.client_ca_file);
+  r.finish();
+  return t;
+}
+
 lab::UploaderOptions lab_options(const json& v) {
   ObjectReader r(v, "lab");
   lab::UploaderOptions o;
@@ -226,6 +241,8 @@ DaemonOptions read_config(const json& j) {
       o.http_max_connections = static_cast<std::size_t>(*n);
     if (const auto n = int_key(hr, "max_connections_per_address", 1, 100000, "must be 1..100000"))
       o.http_max_connections_per_address = static_cast<std::size_t>(*n);
+    if (const json* t = hr.child("tls")) o.http_tls = tls_options(*t);
+    hr.get("allow_plain_http", o.http_allow_plain_http);
     hr.finish();
   }
   if (const json* t = r.child("turntable"))
@@ -276,6 +293,12 @@ DaemonOptions read_config(const json& j) {
   if (o.imu_device.empty()) core::json_fail("imu.device", "is required (or a \"units\" list)");
   if (o.turntable && !std::isfinite(o.zero_azimuth_deg))
     core::json_fail("turntable.zero_azimuth_deg", kZeroAzimuthRequired);
+  if (o.http_port >= 0 && !o.http_tls && !o.http_allow_plain_http && !web::is_loopback_address(o.http_bind))
+    core::json_fail("http.bind",
+                    "is not a loopback address (" + o.http_bind +
+                        ") and there is no TLS: bearer tokens would cross the network in clear text. Set "
+                        "http.tls {\"cert_file\", \"key_file\"} (docs/daemon.md, TLS), or "
+                        "\"http.allow_plain_http\": true if a proxy in front of the daemon terminates TLS");
   if (!o.auth.enabled && o.http_port >= 0 && !web::is_loopback_address(o.http_bind))
     core::json_fail("auth", "is required when http.bind is not a loopback address (got " + o.http_bind + ")");
   return o;

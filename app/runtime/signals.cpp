@@ -11,15 +11,33 @@ SignalWatcher::SignalWatcher() {
   sigemptyset(&set_);
   sigaddset(&set_, SIGINT);
   sigaddset(&set_, SIGTERM);
+  sigaddset(&set_, SIGHUP);
   pthread_sigmask(SIG_BLOCK, &set_, &old_);
 }
 
-SignalWatcher::~SignalWatcher() { pthread_sigmask(SIG_SETMASK, &old_, nullptr); }
+SignalWatcher::~SignalWatcher() {
+  // A SIGHUP still pending must not end the process (its default action) once unblocked.
+  timespec zero{};
+  sigset_t hup;
+  sigemptyset(&hup);
+  sigaddset(&hup, SIGHUP);
+  while (sigtimedwait(&hup, nullptr, &zero) == SIGHUP) {
+  }
+  pthread_sigmask(SIG_SETMASK, &old_, nullptr);
+}
+
+void SignalWatcher::handle(int sig) {
+  if (sig == SIGHUP) {
+    if (hangup_) hangup_();
+    return;
+  }
+  triggered_ = true;
+}
 
 void SignalWatcher::wait() {
   while (!triggered_) {
     int sig = 0;
-    if (sigwait(&set_, &sig) == 0) triggered_ = true;
+    if (sigwait(&set_, &sig) == 0) handle(sig);
   }
 }
 
@@ -28,7 +46,8 @@ bool SignalWatcher::wait_for(std::chrono::milliseconds timeout) {
   timespec ts{};
   ts.tv_sec = static_cast<time_t>(timeout.count() / 1000);
   ts.tv_nsec = static_cast<long>((timeout.count() % 1000) * 1000000);
-  if (sigtimedwait(&set_, nullptr, &ts) > 0) triggered_ = true;
+  const int sig = sigtimedwait(&set_, nullptr, &ts);
+  if (sig > 0) handle(sig);
   return triggered_;
 }
 

@@ -69,7 +69,7 @@ void VirtualOperator::handle(const json& prompt) {
   storage::RunStore store(opt_.db_path);
   std::optional<web::HttpClient> http;
   if (!opt_.api_url.empty()) {
-    http.emplace(web::HttpClient::from_url(opt_.api_url));
+    http.emplace(web::HttpClient::from_url(opt_.api_url, std::chrono::seconds(10), opt_.api_tls));
     http->set_bearer_token(opt_.api_token);
   }
 

@@ -23,13 +23,15 @@
 #include <thread>
 
 #include "procedures/engine.hpp"
+#include "web/client.hpp"
 
 namespace fogrig::app {
 
 struct VirtualOperatorOptions {
-  std::string api_url;    // http://127.0.0.1:PORT of the daemon; empty = answer the engine directly
-  std::string api_token;  // bearer token (operator role) for the API; "" = the API has no auth
-  std::string db_path;    // the run database (events)
+  std::string api_url;  // http(s)://127.0.0.1:PORT of the daemon; empty = answer the engine directly
+  web::ClientTlsOptions api_tls;  // for an https:// api_url: the CA (or the certificate) to trust
+  std::string api_token;          // bearer token (operator role) for the API; "" = the API has no auth
+  std::string db_path;            // the run database (events)
   // Performs a control request and returns its reply; throws std::runtime_error on failure.
   // Empty = no control endpoint (every action fails).
   std::function<nlohmann::json(const nlohmann::json& request)> perform;
