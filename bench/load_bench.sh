@@ -13,8 +13,12 @@
 # non-2xx reply. The daemon, the simulators and wrk share the machine's cores.
 #
 # Usage: bench/load_bench.sh [build dir, default build/release] [seconds per endpoint, 15] [units, 4]
+#                            [transport: plain (default) | tls | both]
 # Prints one line per endpoint (req/s, p50/p99) and a verdict line; exit 1 on any loss or non-2xx.
 # Seconds "ci" (the suite's test `load.four_units`): 5 s per endpoint, 60 s with FOGRIG_LONG=1.
+# tls: the same campaign with fogrigd on http.tls (a P-256 certificate made with openssl for
+# 127.0.0.1; wrk over https, curl with --cacert). both: plain, then tls, then the req/s of each
+# endpoint side by side.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 build=${1:-build/release}
@@ -24,6 +28,18 @@ if [[ $seconds == ci ]]; then
   [[ -n ${FOGRIG_LONG:-} ]] && seconds=60
 fi
 n=${3:-4}
+transport=${4:-plain}
+if [[ $transport == both ]]; then
+  "$0" "$build" "$seconds" "$n" plain | tee /tmp/fogrig-load-plain.$$ || exit 1
+  "$0" "$build" "$seconds" "$n" tls | tee /tmp/fogrig-load-tls.$$ || exit 1
+  echo "req/s, plain HTTP vs TLS:"
+  rps() { awk '/ req\/s / {for (i = 1; i <= NF; i++) if ($(i + 1) == "req/s") print $1, $i}' "$1"; }
+  paste -d' ' <(rps /tmp/fogrig-load-plain.$$) <(rps /tmp/fogrig-load-tls.$$) |
+    awk '{printf "%-8s plain %8d req/s   tls %8d req/s   (%.0f%%)\n", $1, $2, $4, 100 * $4 / $2}'
+  rm -f /tmp/fogrig-load-plain.$$ /tmp/fogrig-load-tls.$$
+  exit 0
+fi
+[[ $transport == plain || $transport == tls ]] || { echo "transport must be plain, tls or both" >&2; exit 2; }
 command -v wrk >/dev/null || { apt-get update -qq && apt-get install -y -qq wrk >/dev/null; }
 source bench/common.sh  # $tmp, $pids (cleaned up at exit), first_json_line
 field() { python3 -c 'import json,sys; d=json.loads(sys.argv[1]); print(eval(sys.argv[2]))' "$1" "$2"; }
@@ -45,8 +61,16 @@ units+="]"
 viewer=$(python3 -c 'import secrets; print(secrets.token_hex(32))')
 operator=$(python3 -c 'import secrets; print(secrets.token_hex(32))')
 sha() { python3 -c 'import hashlib,sys; print(hashlib.sha256(sys.argv[1].encode()).hexdigest())' "$1"; }
+http='{"port": 0}'
+curl() { command curl "$@"; }
+if [[ $transport == tls ]]; then
+  openssl req -x509 -newkey ec -pkeyopt ec_paramgen_curve:prime256v1 -nodes -days 2 -subj /CN=localhost \
+    -addext subjectAltName=IP:127.0.0.1,DNS:localhost -keyout "$tmp/key.pem" -out "$tmp/cert.pem" 2>/dev/null
+  http="{\"port\": 0, \"tls\": {\"cert_file\": \"$tmp/cert.pem\", \"key_file\": \"$tmp/key.pem\"}}"
+  curl() { command curl --cacert "$tmp/cert.pem" "$@"; }
+fi
 cat >"$tmp/fogrigd.json" <<JSON
-{"db": "$tmp/load.db", "units": $units, "http": {"port": 0},
+{"db": "$tmp/load.db", "units": $units, "http": $http,
  "auth": {"tokens": [{"name": "wrk", "role": "viewer", "sha256": "$(sha "$viewer")"},
                      {"name": "bench", "role": "operator", "sha256": "$(sha "$operator")"}]}}
 JSON
@@ -104,7 +128,7 @@ done
 rig=$(curl -sf -H "$view" "$url/api/v1/rig")
 streams=$(curl -sf -H "$view" "$url/api/v1/runs/1/streams")
 
-echo "fogrigd acquiring $n units of 200 Hz in real time; wrk ${seconds} s per endpoint; load $load"
+echo "fogrigd acquiring $n units of 200 Hz in real time over $transport; wrk ${seconds} s per endpoint; load $load"
 printf '%s\n' "${report[@]}"
 python3 - "$n" "$st" "$bad_total" "$live_events" "$rig" "$streams" <<'PY'
 import json, sys
