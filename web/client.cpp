@@ -64,6 +64,9 @@ std::unique_ptr<net::ssl::context> client_context(const ClientTlsOptions& o) {
       throw ClientError(fmt::format("client key {}: cannot load: {}", key, ssl_error_text()));
   }
   SSL_CTX_set_verify(h, SSL_VERIFY_PEER, nullptr);
+  // As curl does: a certificate in ca_file is a trust anchor even when it is not a root (a
+  // server's own certificate, an intermediate).
+  X509_VERIFY_PARAM_set_flags(SSL_CTX_get0_param(h), X509_V_FLAG_PARTIAL_CHAIN);
   return ctx;
 }
 

@@ -82,6 +82,10 @@ void Session<Stream>::run() {
   net::dispatch(stream_.get_executor(), [self = shared_from_this()] {
     if (self->shared_->stopping) return self->close_now();
     if constexpr (kTls) {
+      // A TLS response goes out as several records (16 KiB each): without TCP_NODELAY the
+      // last one would wait for the client's delayed ACK (40 ms) behind Nagle's algorithm.
+      beast::error_code ignored;
+      self->lowest().socket().set_option(tcp::no_delay(true), ignored);
       // A handshake that never completes is cut like a request that never does.
       self->lowest().expires_after(self->shared_->options.read_timeout);
       self->stream_.async_handshake(net::ssl::stream_base::server,

@@ -52,9 +52,10 @@ void warn_validity(SSL_CTX* h, const TlsOptions& o) {
   const X509* cert = SSL_CTX_get0_certificate(h);
   if (cert == nullptr) return;
   if (X509_cmp_current_time(X509_get0_notAfter(cert)) < 0)
-    spdlog::warn("web: the TLS certificate {} ({}) expired on {}: clients will refuse it; renew it and "
-                 "send SIGHUP",
-                 o.cert_file, o.cert_name, asn1_time_text(X509_get0_notAfter(cert)));
+    spdlog::warn(
+        "web: the TLS certificate {} ({}) expired on {}: clients will refuse it; renew it and "
+        "send SIGHUP",
+        o.cert_file, o.cert_name, asn1_time_text(X509_get0_notAfter(cert)));
   else if (X509_cmp_current_time(X509_get0_notBefore(cert)) > 0)
     spdlog::warn("web: the TLS certificate {} ({}) is not valid before {}", o.cert_file, o.cert_name,
                  asn1_time_text(X509_get0_notBefore(cert)));
@@ -74,7 +75,8 @@ std::shared_ptr<ssl::context> make_server_context(const TlsOptions& o) {
   if (SSL_CTX_set_cipher_list(h, kTls12Ciphers) != 1)
     throw TlsError("TLS: cannot set the cipher list: " + openssl_error());
   if (SSL_CTX_use_certificate_chain_file(h, o.cert_file.c_str()) != 1)
-    throw TlsError(fmt::format("{}: {} is not a PEM certificate: {}", o.cert_name, o.cert_file, openssl_error()));
+    throw TlsError(
+        fmt::format("{}: {} is not a PEM certificate: {}", o.cert_name, o.cert_file, openssl_error()));
   if (SSL_CTX_use_PrivateKey_file(h, o.key_file.c_str(), SSL_FILETYPE_PEM) != 1) {
     const std::string why = openssl_error();
     if (why.find("values mismatch") != std::string::npos || why.find("mismatch") != std::string::npos)

@@ -51,8 +51,8 @@ TEST(Tls, HandshakeAndRequestsWithTheClientVerifyingTheCa) {
   }
   EXPECT_EQ(c.connects(), 1);  // keep-alive holds over TLS
   // "localhost" is in the certificate too (a DNS name, checked with SNI).
-  auto by_name = HttpClient::from_url("https://localhost:" + std::to_string(server.port()), 5s,
-                                      trust(certs().ca));
+  auto by_name =
+      HttpClient::from_url("https://localhost:" + std::to_string(server.port()), 5s, trust(certs().ca));
   EXPECT_EQ(by_name.get("/n").status, 200);
 }
 
@@ -108,8 +108,8 @@ TEST(Tls, MutualTlsRefusesAClientWithoutACertificateAndAcceptsOneWith) {
   Server server(path_echo, tls_options(tls));
   auto anonymous = HttpClient::from_url(server.url(), 5s, trust(certs().ca));
   EXPECT_THROW(anonymous.get("/x"), ClientError);
-  auto with_cert = HttpClient::from_url(
-      server.url(), 5s, ClientTlsOptions{certs().ca, certs().client, certs().client_key});
+  auto with_cert = HttpClient::from_url(server.url(), 5s,
+                                        ClientTlsOptions{certs().ca, certs().client, certs().client_key});
   EXPECT_EQ(with_cert.get("/x").status, 200);
   // curl the same way.
   const std::string base = "curl -sS --max-time 5 --cacert " + certs().ca + " ";
@@ -122,8 +122,8 @@ TEST(Tls, MutualTlsRefusesAClientWithoutACertificateAndAcceptsOneWith) {
 
 TEST(Tls, CurlWithCacertSucceeds) {
   Server server(path_echo, tls_options(certs().server_tls()));
-  const auto r = run_command("curl -sS --max-time 5 --cacert " + certs().ca + " " + server.url() +
-                             "/api/v1/health");
+  const auto r =
+      run_command("curl -sS --max-time 5 --cacert " + certs().ca + " " + server.url() + "/api/v1/health");
   EXPECT_EQ(r.rc, 0) << r.output;
   EXPECT_NE(r.output.find("/api/v1/health"), std::string::npos) << r.output;
   // Without the CA curl refuses the certificate.

@@ -58,19 +58,19 @@ class TestCertificates {
     client_key = file("client.key");
     expired = file("expired.pem");
     expired_key = file("expired.key");
-    std::ofstream(file("openssl.cnf")) << "[req]\ndistinguished_name = dn\nprompt = no\n[dn]\nCN = x\n"
-                                       << "[v3_ca]\nbasicConstraints = critical,CA:TRUE\n"
-                                       << "keyUsage = critical,keyCertSign,cRLSign\n"
-                                       << "subjectKeyIdentifier = hash\n"
-                                       << "[server]\nbasicConstraints = CA:FALSE\n"
-                                       << "keyUsage = critical,digitalSignature\nextendedKeyUsage = serverAuth\n"
-                                       << "subjectAltName = IP:127.0.0.1,DNS:localhost\n"
-                                       << "[client]\nbasicConstraints = CA:FALSE\n"
-                                       << "keyUsage = critical,digitalSignature\nextendedKeyUsage = clientAuth\n"
-                                       << "[ca]\ndefault_ca = test_ca\n[test_ca]\ndatabase = " << d
-                                       << "/index.txt\nnew_certs_dir = " << d << "\nserial = " << d
-                                       << "/serial\ndefault_md = sha256\npolicy = any\nunique_subject = no\n"
-                                       << "[any]\ncommonName = supplied\n";
+    std::ofstream(file("openssl.cnf"))
+        << "[req]\ndistinguished_name = dn\nprompt = no\n[dn]\nCN = x\n"
+        << "[v3_ca]\nbasicConstraints = critical,CA:TRUE\n"
+        << "keyUsage = critical,keyCertSign,cRLSign\n"
+        << "subjectKeyIdentifier = hash\n"
+        << "[server]\nbasicConstraints = CA:FALSE\n"
+        << "keyUsage = critical,digitalSignature\nextendedKeyUsage = serverAuth\n"
+        << "subjectAltName = IP:127.0.0.1,DNS:localhost\n"
+        << "[client]\nbasicConstraints = CA:FALSE\n"
+        << "keyUsage = critical,digitalSignature\nextendedKeyUsage = clientAuth\n"
+        << "[ca]\ndefault_ca = test_ca\n[test_ca]\ndatabase = " << d << "/index.txt\nnew_certs_dir = " << d
+        << "\nserial = " << d << "/serial\ndefault_md = sha256\npolicy = any\nunique_subject = no\n"
+        << "[any]\ncommonName = supplied\n";
     std::ofstream(file("index.txt"));
     std::ofstream(file("serial")) << "2001\n";
     const std::string cnf = " -config " + file("openssl.cnf");
