@@ -99,6 +99,11 @@ TEST(Tls, AStalledHandshakeIsCutAtTheReadTimeout) {
   HttpClient half("127.0.0.1", server.port(), 5s);
   half.send_raw(std::string("\x16\x03\x01\x02\x00\x01\x00\x01\xfc\x03\x03", 11));
   EXPECT_TRUE(half.wait_closed(4s));
+  // Both sessions are gone (shortly after the client saw the close: the cancelled handshake
+  // completes on the server's io thread).
+  const auto limit = std::chrono::steady_clock::now() + 2s;
+  while (server.stats().open_connections != 0 && std::chrono::steady_clock::now() < limit)
+    std::this_thread::sleep_for(10ms);
   EXPECT_EQ(server.stats().open_connections, 0u);
 }
 
