@@ -1,11 +1,12 @@
 // TLS end to end (issue 21, part 1): fogrigd with http.tls from a config file, driven over
 // https by HttpClient (verifying the test CA), curl and openssl s_client; a run started, its
 // live stream read and the run stopped over TLS; SIGHUP swaps the certificate while the run
-// goes on; the hostile-HTTP classes that concern the transport repeated over TLS (slowloris,
-// oversized headers, stalled handshakes, plain HTTP on the TLS port); the start-up refusals
-// (a non-loopback bind without TLS, a missing certificate file, a key of another certificate);
-// `fogrig demo --tls-cert`.
-// Certificates are made at test time (web/testing/tls_certs.hpp).
+// goes on, and a shutdown closes an open live stream cleanly; the hostile-HTTP classes that
+// concern the transport repeated over TLS (slowloris, oversized headers, stalled handshakes,
+// plain HTTP on the TLS port) with HttpClient's raw writes, which go through TLS; the start-up
+// refusals (a non-loopback bind without TLS, a missing certificate file, a key of another
+// certificate); `fogrig demo --tls-cert`. Certificates are made at test time
+// (web/testing/tls_certs.hpp).
 #include <gtest/gtest.h>
 #include <signal.h>
 #include <unistd.h>
@@ -47,8 +48,8 @@ class TlsE2E : public ::testing::Test {
     dir_ = fs::temp_directory_path() / ("fogrig_tls_e2e_" + std::to_string(::getpid()));
     fs::remove_all(dir_);
     fs::create_directories(dir_);
-    sim_ = std::make_unique<test::ChildProcess>(FOGRIG_CLI,
-                                                std::vector<std::string>{"sim", "--free-ports", "--speed", "1"});
+    sim_ = std::make_unique<test::ChildProcess>(
+        FOGRIG_CLI, std::vector<std::string>{"sim", "--free-ports", "--speed", "1"});
     const auto line = sim_->read_line(30s);
     ASSERT_TRUE(line) << "fogrig sim printed no endpoints line";
     imu_ = json::parse(*line)["imu"]["device"].get<std::string>();
@@ -58,7 +59,8 @@ class TlsE2E : public ::testing::Test {
   std::string write_config(const json& http, bool with_auth = true) {
     json c{{"db", (dir_ / "rig.db").string()}, {"imu", {{"device", imu_}}}, {"http", http}};
     if (with_auth)
-      c["auth"] = {{"tokens", {{{"name", "otto"}, {"role", "operator"}, {"sha256", core::sha256_hex(token_)}}}}};
+      c["auth"] = {
+          {"tokens", {{{"name", "otto"}, {"role", "operator"}, {"sha256", core::sha256_hex(token_)}}}}};
     const auto path = (dir_ / "fogrigd.json").string();
     std::ofstream(path) << c.dump();
     return path;
@@ -76,8 +78,8 @@ TEST_F(TlsE2E, ARunOverHttpsTheLiveStreamAndACertificateReloadWhileItRuns) {
   const std::string key = (dir_ / "live.key").string();
   fs::copy_file(certs_.server, cert);
   fs::copy_file(certs_.server_key, key);
-  const auto config =
-      write_config({{"port", 0}, {"read_timeout_ms", kReadTimeoutMs}, {"tls", {{"cert_file", cert}, {"key_file", key}}}});
+  const auto config = write_config(
+      {{"port", 0}, {"read_timeout_ms", kReadTimeoutMs}, {"tls", {{"cert_file", cert}, {"key_file", key}}}});
   std::unique_ptr<test::ChildProcess> daemon;
   const std::string url = test::start_daemon(FOGRIGD, config, daemon);
   ASSERT_EQ(url.rfind("https://127.0.0.1:", 0), 0u) << url;
@@ -89,10 +91,12 @@ TEST_F(TlsE2E, ARunOverHttpsTheLiveStreamAndACertificateReloadWhileItRuns) {
   ASSERT_EQ(r.status, 201) << r.body;
   const auto run = r.json()["id"].get<std::int64_t>();
   const std::string run_path = "/api/v1/runs/" + std::to_string(run);
-  ASSERT_TRUE(test::eventually([&] { return c.get(run_path).json().value("status", "") == "running"; }, 30s, 100ms));
+  ASSERT_TRUE(
+      test::eventually([&] { return c.get(run_path).json().value("status", "") == "running"; }, 30s, 100ms));
 
   // curl, and the live stream (server-sent events) over TLS.
-  const std::string curl = "curl -sS --max-time 4 --cacert " + certs_.ca + " -H 'Authorization: Bearer " + token_ + "' ";
+  const std::string curl =
+      "curl -sS --max-time 4 --cacert " + certs_.ca + " -H 'Authorization: Bearer " + token_ + "' ";
   const auto health = web::testing::run_command(curl + url + "/api/v1/health");
   EXPECT_EQ(health.rc, 0) << health.output;
   EXPECT_NE(health.output.find("\"status\":\"ok\""), std::string::npos) << health.output;
@@ -154,8 +158,8 @@ TEST_F(TlsE2E, ARunOverHttpsTheLiveStreamAndACertificateReloadWhileItRuns) {
     EXPECT_TRUE(plain.wait_closed(3s));
   }
   // TLS 1.1 refused, 1.2 accepted.
-  const std::string s_client =
-      "openssl s_client -connect 127.0.0.1:" + std::to_string(port) + " -CAfile " + certs_.ca + " </dev/null ";
+  const std::string s_client = "openssl s_client -connect 127.0.0.1:" + std::to_string(port) + " -CAfile " +
+                               certs_.ca + " </dev/null ";
   EXPECT_NE(web::testing::run_command(s_client + "-tls1_1 -cipher 'DEFAULT:@SECLEVEL=0'").rc, 0);
   EXPECT_EQ(web::testing::run_command(s_client + "-tls1_2").rc, 0);
 
@@ -166,9 +170,19 @@ TEST_F(TlsE2E, ARunOverHttpsTheLiveStreamAndACertificateReloadWhileItRuns) {
   EXPECT_EQ(c.get(run_path).json()["status"], "running");
   r = c.post(run_path + "/stop", json::object());
   EXPECT_EQ(r.status, 202) << r.body;
-  EXPECT_TRUE(test::eventually([&] { return c.get(run_path).json().value("status", "") == "stopped"; }, 30s, 100ms));
+  EXPECT_TRUE(
+      test::eventually([&] { return c.get(run_path).json().value("status", "") == "stopped"; }, 30s, 100ms));
+  // Shutdown with a live stream open over TLS: the client gets the closing event and a clean
+  // TLS close (curl exits 0, not 56 "recv failure").
+  test::ChildProcess follower("/usr/bin/curl", {"-sSN", "--max-time", "20", "--cacert", certs_.ca, "-H",
+                                                "Authorization: Bearer " + token_, url + "/api/v1/live"});
+  ASSERT_TRUE(follower.read_line(10s).has_value()) << "the live stream sent nothing";
   daemon->signal(SIGTERM);
   EXPECT_EQ(daemon->wait(20s), 0);
+  const std::string rest = follower.read_all(10s);
+  EXPECT_NE(rest.find("event: shutdown"), std::string::npos)
+      << rest.substr(rest.size() > 300 ? rest.size() - 300 : 0);
+  EXPECT_EQ(follower.wait(10s), 0);
 }
 
 TEST_F(TlsE2E, StartUpRefusalsNameTheFix) {
@@ -184,7 +198,8 @@ TEST_F(TlsE2E, StartUpRefusalsNameTheFix) {
   }
   {  // A missing certificate file, named with its config key.
     const auto missing = (dir_ / "missing.pem").string();
-    const auto config = write_config({{"port", 0}, {"tls", {{"cert_file", missing}, {"key_file", certs_.server_key}}}});
+    const auto config =
+        write_config({{"port", 0}, {"tls", {{"cert_file", missing}, {"key_file", certs_.server_key}}}});
     test::ChildProcess d(FOGRIGD, {"--config", config});
     const std::string out = d.read_all(30s);
     EXPECT_EQ(d.wait(10s), 2) << out;
@@ -218,9 +233,9 @@ TEST_F(TlsE2E, StartUpRefusalsNameTheFix) {
 
 TEST_F(TlsE2E, TheDemoServesTheApiAndTheOperatorPageOverTls) {
   sim_.reset();  // the demo has its own virtual rig
-  test::ChildProcess demo(FOGRIG_CLI, {"demo", "--param", "duration_s=30", "--port", "0", "--db",
-                                       (dir_ / "demo.db").string(), "--quiet", "--tls-cert", certs_.server,
-                                       "--tls-key", certs_.server_key});
+  test::ChildProcess demo(
+      FOGRIG_CLI, {"demo", "--param", "duration_s=30", "--port", "0", "--db", (dir_ / "demo.db").string(),
+                   "--quiet", "--tls-cert", certs_.server, "--tls-key", certs_.server_key});
   std::string url;
   const std::regex api_line(R"((https://127\.0\.0\.1:[0-9]+))");
   for (int i = 0; i < 100 && url.empty(); ++i) {
