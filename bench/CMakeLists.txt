@@ -1,7 +1,7 @@
 # Benchmarks: each prints its figure and the ratio to its stated limit or peer.
 
 add_executable(daq_bench daq_bench.cpp)
-target_link_libraries(daq_bench PRIVATE fogrig::daq)
+target_link_libraries(daq_bench PRIVATE fogrig::daq fogrig::daq_testing)
 
 add_executable(storage_bench storage_bench.cpp)
 target_link_libraries(storage_bench PRIVATE fogrig::storage fogrig::storage_testing)

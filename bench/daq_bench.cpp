@@ -22,9 +22,11 @@
 
 #include "daq/crc32.hpp"
 #include "daq/frame_decoder.hpp"
-#include "daq/synthetic_stream.hpp"
+#include "daq/testing/synthetic_stream.hpp"
 
 using namespace fogrig::daq;
+using fogrig::daq::testing::make_synthetic_stream;
+using fogrig::daq::testing::SyntheticStreamOptions;
 using Clock = std::chrono::steady_clock;
 
 namespace {

@@ -6,10 +6,12 @@
 #include <thread>
 #include <vector>
 
-#include "daq/synthetic_stream.hpp"
+#include "daq/testing/synthetic_stream.hpp"
 
 namespace fogrig::daq {
 namespace {
+
+using testing::make_healthy_frame;
 
 using namespace std::chrono_literals;
 

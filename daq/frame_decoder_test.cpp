@@ -4,10 +4,14 @@
 
 #include <vector>
 
-#include "daq/synthetic_stream.hpp"
+#include "daq/testing/synthetic_stream.hpp"
 
 namespace fogrig::daq {
 namespace {
+
+using testing::make_healthy_frame;
+using testing::make_synthetic_stream;
+using testing::SyntheticStreamOptions;
 
 using Bytes = std::vector<std::uint8_t>;
 

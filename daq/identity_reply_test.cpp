@@ -6,10 +6,15 @@
 
 #include "daq/crc32.hpp"
 #include "daq/frame_decoder.hpp"
-#include "daq/synthetic_stream.hpp"
+#include "daq/testing/synthetic_stream.hpp"
 
 namespace fogrig::daq {
 namespace {
+
+using testing::make_healthy_frame;
+using testing::make_healthy_lv_frame;
+using testing::make_synthetic_stream;
+using testing::SyntheticStreamOptions;
 
 using Bytes = std::vector<std::uint8_t>;
 

@@ -8,7 +8,7 @@
 #include <sstream>
 #include <vector>
 
-#include "daq/synthetic_stream.hpp"
+#include "daq/fog_frame.hpp"
 
 namespace fogrig::daq {
 namespace {

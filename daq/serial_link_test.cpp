@@ -12,15 +12,18 @@
 #include <vector>
 
 #include "daq/acquisition.hpp"
-#include "daq/synthetic_stream.hpp"
 #include "daq/testing/pty.hpp"
+#include "daq/testing/synthetic_stream.hpp"
 
 namespace fogrig::daq {
 namespace {
 
 using namespace std::chrono_literals;
 using testing::eventually;
+using testing::make_healthy_frame;
+using testing::make_synthetic_stream;
 using testing::PtyPair;
+using testing::SyntheticStreamOptions;
 
 // Runs an io_context on two threads for the test's lifetime.
 class IoThreads {

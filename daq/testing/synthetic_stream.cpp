@@ -1,4 +1,4 @@
-#include "daq/synthetic_stream.hpp"
+#include "daq/testing/synthetic_stream.hpp"
 
 #include <algorithm>
 #include <random>
@@ -6,7 +6,7 @@
 #include <string>
 #include <utility>
 
-namespace fogrig::daq {
+namespace fogrig::daq::testing {
 
 namespace {
 
@@ -193,4 +193,4 @@ SyntheticStream make_synthetic_stream(const SyntheticStreamOptions& o) {
   return s;
 }
 
-}  // namespace fogrig::daq
+}  // namespace fogrig::daq::testing

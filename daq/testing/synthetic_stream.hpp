@@ -1,6 +1,6 @@
-// Synthetic FOG byte streams with known defects, for decoder tests, replay captures, the fuzz
-// corpus and the bench. Deterministic for a given seed on every platform (mt19937_64 with no
-// std distributions).
+// Test support (tests and benches only, target fogrig::daq_testing): synthetic FOG byte streams
+// with known defects, for decoder tests, replay captures, the fuzz corpus and the bench.
+// Deterministic for a given seed on every platform (mt19937_64 with no std distributions).
 //
 // The expected DecoderStats are derived from the finished byte stream by definition, not by
 // simulating the decoder: with A the set of intended good frames (all others are damaged) and
@@ -23,7 +23,7 @@
 #include "daq/fog_frame.hpp"
 #include "daq/frame_decoder.hpp"
 
-namespace fogrig::daq {
+namespace fogrig::daq::testing {
 
 struct SyntheticStreamOptions {
   UnitType unit = UnitType::space;
@@ -63,4 +63,4 @@ FogFrame make_healthy_frame(std::uint16_t counter, std::uint32_t time_us, std::i
 // The same for the launch-vehicle unit (3 gyros at rate_counts + g, accelerometers at 1 g on a3).
 FogFrame make_healthy_lv_frame(std::uint16_t counter, std::uint32_t time_us, std::int32_t rate_counts = 0);
 
-}  // namespace fogrig::daq
+}  // namespace fogrig::daq::testing
