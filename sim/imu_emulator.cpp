@@ -18,7 +18,10 @@ constexpr std::int64_t kMaxCatchUp = 4000;  // samples produced per loop turn wh
 }  // namespace
 
 ImuEmulator::ImuEmulator(World& world, ImuEmulatorOptions options)
-    : world_(world), options_(std::move(options)) {
+    : world_(world),
+      options_(std::move(options)),
+      // Its own stream, apart from the gyros' (channel_seed(seed, j), small j) and the accelerometers'.
+      line_(world_.config().seed * 0x9E3779B97F4A7C15ull + 0x6C696E65ull) {  // "line"
   lv_ = world_.config().imu.launch_vehicle();
   std::uint16_t failed = world_.config().imu.bit_unit_failure ? daq::kBitUnitFailure : 0;
   for (int k : world_.config().imu.bit_fail_sensors)
@@ -33,8 +36,6 @@ ImuEmulator::ImuEmulator(World& world, ImuEmulatorOptions options)
   }
   stats_.streaming = streaming_;
   stats_.output_rate_hz = world_.rate_hz();
-  // Its own stream, apart from the gyros' (channel_seed(seed, j), small j) and the accelerometers'.
-  noise_rng_.seed(world_.config().seed * 0x9E3779B97F4A7C15ull + 0x6C696E65ull);  // "line"
   noise_requested_ = world_.config().imu.line_noise;
   noise_changed_ = true;
 }
@@ -80,17 +81,37 @@ void ImuEmulator::wait(int events, double timeout_s) {
 void ImuEmulator::on_reader_change(bool connected) {
   std::lock_guard lock(stats_mutex_);
   stats_.reader_connected = connected;
-  if (connected) {
+  if (connected)
     ++stats_.reader_connects;
-    return;
-  }
-  // The reader left: what it did not read is stale for the next one.
-  stats_.bytes_discarded += pending_.size() - pending_pos_;
-  pending_.clear();
-  pending_pos_ = 0;
-  frame_offset_ = 0;
-  item_sizes_.clear();
+  else
+    discard_queued();  // the reader left: what it did not read is stale for the next one
+}
+
+void ImuEmulator::discard_queued() {
+  stats_.bytes_discarded += line_.discard();
   pty_.discard_unread();
+}
+
+ImuEmulator::Turn ImuEmulator::begin_turn(bool reader) {
+  Turn turn;
+  if (speed_changed_.exchange(false)) {
+    std::lock_guard lk(speed_mutex_);
+    speed_ = requested_speed_;
+    turn.speed_changed = true;
+  }
+  turn.reader = pty_.has_reader() && cable_.load();
+  turn.reader_changed = turn.reader != reader;
+  if (turn.reader_changed) on_reader_change(turn.reader);
+  if (power_cycle_.exchange(false)) restart_unit();
+  if (turn.reader)
+    handle_commands();
+  else if (!cable_.load())
+    discard_commands();
+  if (record_ != nullptr && Clock::now() - last_record_flush_ > std::chrono::milliseconds(250)) {
+    std::fflush(record_);
+    last_record_flush_ = Clock::now();
+  }
+  return turn;
 }
 
 void ImuEmulator::set_cable_connected(bool connected) {
@@ -115,12 +136,7 @@ void ImuEmulator::restart_unit() {
   world_.power_up();  // a new turn-on bias
   power_cycles_done_.fetch_add(1);
   std::lock_guard lock(stats_mutex_);
-  stats_.bytes_discarded += pending_.size() - pending_pos_;
-  pending_.clear();
-  pending_pos_ = 0;
-  frame_offset_ = 0;
-  item_sizes_.clear();
-  pty_.discard_unread();
+  discard_queued();
   stats_.streaming = streaming_;
   stats_.output_rate_hz = world_.rate_hz();
 }
@@ -218,51 +234,17 @@ LineNoiseConfig ImuEmulator::line_noise() const {
   return noise_requested_;
 }
 
-namespace {
-// Trials until the next success of a Bernoulli(p) sequence (0 = the next trial), −1 for p = 0.
-std::int64_t next_event(std::mt19937_64& rng, double p) {
-  if (p <= 0.0) return -1;
-  return std::geometric_distribution<std::int64_t>(p)(rng);
-}
-}  // namespace
-
 void ImuEmulator::queue_item(std::span<const std::uint8_t> bytes, bool frame) {
   if (noise_changed_.exchange(false)) {
     std::lock_guard lock(noise_mutex_);
-    noise_ = noise_requested_;
-    bits_to_flip_ = next_event(noise_rng_, noise_.ber);
-    bytes_to_drop_ = next_event(noise_rng_, noise_.drop_byte_rate);
+    line_.set_noise(noise_requested_);
   }
-  const std::size_t before = pending_.size();
-  if (!noise_.active()) {
-    pending_.insert(pending_.end(), bytes.begin(), bytes.end());
-    item_sizes_.push_back({static_cast<std::uint16_t>(bytes.size()), frame});
-    return;
-  }
-  std::uint64_t flipped = 0, dropped = 0;
-  for (std::uint8_t b : bytes) {
-    while (bits_to_flip_ >= 0 && bits_to_flip_ < 8) {  // a flip inside this byte
-      b = static_cast<std::uint8_t>(b ^ (1u << bits_to_flip_));
-      ++flipped;
-      const std::int64_t gap = next_event(noise_rng_, noise_.ber);
-      bits_to_flip_ += gap + 1;
-    }
-    if (bits_to_flip_ >= 0) bits_to_flip_ -= 8;
-    if (bytes_to_drop_ == 0) {
-      ++dropped;
-      bytes_to_drop_ = next_event(noise_rng_, noise_.drop_byte_rate);
-      continue;
-    }
-    if (bytes_to_drop_ > 0) --bytes_to_drop_;
-    pending_.push_back(b);
-  }
-  item_sizes_.push_back({static_cast<std::uint16_t>(pending_.size() - before), frame});
-  if (flipped + dropped > 0) {
-    std::lock_guard lock(stats_mutex_);
-    stats_.line_bits_flipped += flipped;
-    stats_.line_bytes_dropped += dropped;
-    if (frame) ++stats_.line_frames_hit;
-  }
+  const LineHits hits = line_.push(bytes, frame);
+  if (!hits.any()) return;
+  std::lock_guard lock(stats_mutex_);
+  stats_.line_bits_flipped += hits.bits_flipped;
+  stats_.line_bytes_dropped += hits.bytes_dropped;
+  if (frame) ++stats_.line_frames_hit;
 }
 
 void ImuEmulator::produce(std::int64_t samples, bool reader) {
@@ -308,7 +290,7 @@ void ImuEmulator::produce(std::int64_t samples, bool reader) {
     if (!reader) {
       ++no_reader;
     } else if ((!speed_.max || drop_when_full_) &&
-               pending_.size() - pending_pos_ + frame_size_ > options_.max_pending_bytes) {
+               line_.queued_bytes() + frame_size_ > options_.max_pending_bytes) {
       ++overrun;
     } else if (lv_) {
       queue_item(daq::encode_lv_frame(f), true);
@@ -324,39 +306,15 @@ void ImuEmulator::produce(std::int64_t samples, bool reader) {
 }
 
 void ImuEmulator::flush_pending() {
-  std::uint64_t written = 0;
-  while (pending_pos_ < pending_.size()) {
-    const auto n = pty_.write_some(
-        std::span<const std::uint8_t>(pending_.data() + pending_pos_, pending_.size() - pending_pos_));
-    if (n <= 0) break;  // full (or the reader just left: noticed on the next turn)
-    if (record_ != nullptr)
-      std::fwrite(pending_.data() + pending_pos_, 1, static_cast<std::size_t>(n), record_);
-    pending_pos_ += static_cast<std::size_t>(n);
-    written += static_cast<std::uint64_t>(n);
-  }
-  if (pending_pos_ == pending_.size()) {
-    pending_.clear();
-    pending_pos_ = 0;
-  } else if (pending_pos_ > (1u << 16)) {
-    pending_.erase(pending_.begin(), pending_.begin() + static_cast<std::ptrdiff_t>(pending_pos_));
-    pending_pos_ = 0;
-  }
-  if (written > 0) {
-    // Complete items written: sample frames count, BIT replies (28 bytes) do not.
-    std::uint64_t frames = 0;
-    frame_offset_ += written;
-    while (!item_sizes_.empty() && frame_offset_ >= item_sizes_.front().size) {
-      frame_offset_ -= item_sizes_.front().size;
-      if (item_sizes_.front().frame) ++frames;
-      item_sizes_.pop_front();
-    }
-    std::lock_guard lock(stats_mutex_);
-    stats_.bytes_written += written;
-    stats_.frames_written += frames;
-  }
+  const LineWritten written = line_.write_to(pty_, record_);
+  if (written.bytes == 0) return;
+  std::lock_guard lock(stats_mutex_);
+  stats_.bytes_written += written.bytes;
+  stats_.frames_written += written.frames;
 }
 
 void ImuEmulator::run() {
+  last_record_flush_ = Clock::now();
   if (options_.clock != nullptr && options_.follower >= 0) {
     run_follower();
     return;
@@ -365,33 +323,20 @@ void ImuEmulator::run() {
   Clock::time_point t_start = Clock::now();
   std::int64_t n_start = world_.samples();
   bool reader = false;
-  auto last_record_flush = t_start;
   while (!stop_) {
-    if (speed_changed_.exchange(false)) {
-      std::lock_guard lk(speed_mutex_);
-      speed_ = requested_speed_;
-      t_start = Clock::now();  // pacing restarts from the current sample
+    const Turn turn = begin_turn(reader);
+    reader = turn.reader;
+    if (turn.speed_changed) {  // pacing restarts from the current sample
+      t_start = Clock::now();
       n_start = world_.samples();
-    }
-    const bool now_reader = pty_.has_reader() && cable_.load();
-    if (now_reader != reader) on_reader_change(now_reader);
-    reader = now_reader;
-    if (power_cycle_.exchange(false)) restart_unit();
-    if (reader)
-      handle_commands();
-    else if (!cable_.load())
-      discard_commands();
-    if (record_ != nullptr && Clock::now() - last_record_flush > std::chrono::milliseconds(250)) {
-      std::fflush(record_);
-      last_record_flush = Clock::now();
     }
     if (speed_.max) {
       if (!reader || !streaming_) {
-        if (reader && pending_pos_ < pending_.size()) flush_pending();  // a BIT reply with streaming off
-        wait(reader && pending_pos_ < pending_.size() ? (POLLOUT | POLLIN) : 0, kIdleWaitS);
+        if (reader && !line_.empty()) flush_pending();  // a BIT reply with streaming off
+        wait(reader && !line_.empty() ? (POLLOUT | POLLIN) : 0, kIdleWaitS);
         continue;
       }
-      if (pending_pos_ == pending_.size()) {
+      if (line_.empty()) {
         std::int64_t batch = std::int64_t{options_.max_batch_frames} * decimation_;
         // Several units: not beyond what the slowest follower's reader allows (unit_clock.hpp).
         if (options_.clock != nullptr) batch = std::min(batch, options_.clock->limit() - world_.samples());
@@ -402,7 +347,7 @@ void ImuEmulator::run() {
         produce(batch, true);
       }
       flush_pending();
-      if (pending_pos_ < pending_.size()) wait(POLLOUT | POLLIN, kMaxWaitS);
+      if (!line_.empty()) wait(POLLOUT | POLLIN, kMaxWaitS);
       continue;
     }
     // Paced: produce what is due by now, then sleep until the next sample is due.
@@ -412,7 +357,7 @@ void ImuEmulator::run() {
     flush_pending();
     const double next_due_s = static_cast<double>(world_.samples() - n_start + 1) * period_s / speed_.factor;
     const double sleep_s = next_due_s - std::chrono::duration<double>(Clock::now() - t_start).count();
-    const int events = reader ? (POLLIN | (pending_pos_ < pending_.size() ? POLLOUT : 0)) : 0;
+    const int events = reader ? (POLLIN | (!line_.empty() ? POLLOUT : 0)) : 0;
     wait(events, sleep_s);
   }
   if (record_ != nullptr) std::fflush(record_);

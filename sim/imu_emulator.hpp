@@ -34,17 +34,17 @@
 #pragma once
 
 #include <atomic>
+#include <chrono>
 #include <condition_variable>
 #include <cstdint>
 #include <cstdio>
-#include <deque>
 #include <mutex>
-#include <random>
 #include <string>
 #include <thread>
 #include <vector>
 
 #include "daq/fog_frame.hpp"
+#include "sim/line_queue.hpp"
 #include "sim/pty.hpp"
 #include "sim/speed.hpp"
 #include "sim/unit_clock.hpp"
@@ -137,18 +137,28 @@ class ImuEmulator {
 
  private:
   void run();
-  void run_follower();                           // imu_follower.cpp
+  void run_follower();  // imu_follower.cpp
+  // The start of each turn of either loop: a requested speed taken, the reader's coming and
+  // going, a power cycle, the host's commands (lost with the cable pulled), the record flushed.
+  struct Turn {
+    bool reader = false;  // a reader on the slave and the cable in
+    bool reader_changed = false;
+    bool speed_changed = false;
+  };
+  Turn begin_turn(bool reader);
   void skip(std::int64_t samples, bool reader);  // samples the unit never made: frames dropped
   void handle_commands();
   void discard_commands();  // the cable is pulled: what the host sends is lost
   void restart_unit();      // power cycle (streaming thread)
   void on_reader_change(bool connected);
+  // What the host has not read is lost: the line's queue and the pty's (stats_mutex_ held).
+  void discard_queued();
   void produce(std::int64_t samples, bool reader);  // steps the world
   void queue_bit_reply();                           // between two frames
   void queue_identity_reply();                      // likewise
-  // Appends one item (a frame or a BIT reply) to the queue for the host, through the line noise.
+  // Appends one item (a frame or a reply) to the line's queue for the host, through the noise.
   void queue_item(std::span<const std::uint8_t> bytes, bool frame);
-  void flush_pending();
+  void flush_pending();                     // writes what the pty takes
   void wait(int events, double timeout_s);  // poll the master (or sleep when no reader)
 
   World& world_;
@@ -184,23 +194,13 @@ class ImuEmulator {
   std::int64_t boot_samples_ = 0;  // world samples still to pass silently (booting)
   bool drop_when_full_ = false;    // a follower that does not hold the clock: drop, never wait
   int bit_requests_ = 0;           // ?BIT received, reply not yet queued
-  std::vector<std::uint8_t> pending_;
-  std::size_t pending_pos_ = 0;
-  std::size_t frame_offset_ = 0;  // bytes of the front queued item already written
-  struct QueuedItem {
-    std::uint16_t size;  // bytes in pending_ (after the line noise dropped some)
-    bool frame;          // a sample frame (counted in frames_written); false: a BIT reply
-  };
-  std::deque<QueuedItem> item_sizes_;  // the items in pending_, in order
+  std::chrono::steady_clock::time_point last_record_flush_;
+  LineQueue line_;  // the bytes queued for the host, through the line noise
 
-  // Line noise (streaming thread; the requested settings under noise_mutex_).
+  // The line noise requested (any thread, under noise_mutex_); line_ takes it on its next item.
   mutable std::mutex noise_mutex_;
   LineNoiseConfig noise_requested_;
   std::atomic<bool> noise_changed_{false};
-  LineNoiseConfig noise_;
-  std::mt19937_64 noise_rng_;
-  std::int64_t bits_to_flip_ = -1;   // bits until the next flipped one (−1: none)
-  std::int64_t bytes_to_drop_ = -1;  // bytes until the next dropped one (−1: none)
 
   mutable std::mutex stats_mutex_;
   ImuEmulatorStats stats_;

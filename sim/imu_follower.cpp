@@ -35,27 +35,12 @@ void ImuEmulator::run_follower() {
   bool reader = false;
   bool stalled = false;  // its reader took nothing for UnitClock::kStallS: it no longer holds the clock
   auto last_progress = Clock::now();
-  auto last_record_flush = last_progress;
   while (!stop_) {
-    if (speed_changed_.exchange(false)) {
-      std::lock_guard lk(speed_mutex_);
-      speed_ = requested_speed_;
-    }
-    const bool now_reader = pty_.has_reader() && cable_.load();
-    if (now_reader != reader) {
-      on_reader_change(now_reader);
+    const Turn turn = begin_turn(reader);
+    reader = turn.reader;
+    if (turn.reader_changed) {
       stalled = false;
       last_progress = Clock::now();
-    }
-    reader = now_reader;
-    if (power_cycle_.exchange(false)) restart_unit();
-    if (reader)
-      handle_commands();
-    else if (!cable_.load())
-      discard_commands();
-    if (record_ != nullptr && Clock::now() - last_record_flush > std::chrono::milliseconds(250)) {
-      std::fflush(record_);
-      last_record_flush = Clock::now();
     }
     // Fallen behind the kept history (nobody held the leader for us): those samples are gone.
     if (const std::int64_t oldest = clock.oldest(); world_.samples() < oldest)
@@ -63,16 +48,16 @@ void ImuEmulator::run_follower() {
     const std::int64_t available = clock.published() - world_.samples();
     const bool holds = speed_.max && reader && streaming_ && boot_samples_ == 0 && !stalled;
     if (holds) {  // back-pressure: a batch when the line has taken the last one
-      if (pending_pos_ == pending_.size() && available > 0)
+      if (line_.empty() && available > 0)
         produce(std::min(available, std::int64_t{options_.max_batch_frames} * decimation_), true);
     } else if (available > 0) {  // the line is live: what it cannot take is dropped
       drop_when_full_ = true;
       produce(std::min(available, kFollowCatchUp), reader);
       drop_when_full_ = false;
     }
-    const std::size_t before = pending_.size() - pending_pos_;
+    const std::size_t before = line_.queued_bytes();
     if (reader) flush_pending();
-    const std::size_t after = pending_.size() - pending_pos_;
+    const std::size_t after = line_.queued_bytes();
     const auto now = Clock::now();
     if (after == 0 || after < before) {
       last_progress = now;
@@ -82,7 +67,7 @@ void ImuEmulator::run_follower() {
     }
     clock.hold(me, holds && !stalled ? world_.samples() : UnitClock::kNoHold);
     const bool behind = clock.published() > world_.samples();
-    if (reader && pending_pos_ < pending_.size())
+    if (reader && !line_.empty())
       wait(POLLOUT | POLLIN, holds ? 0.05 : kLeaderWaitS);
     else if (!behind)
       wait(reader ? POLLIN : 0, speed_.max ? kLeaderWaitS : 0.005);
