@@ -51,8 +51,8 @@ class LineQueue {
 
  private:
   std::vector<std::uint8_t> bytes_;
-  std::size_t pos_ = 0;           // bytes_ before this are written
-  std::size_t item_offset_ = 0;   // bytes of the front item already written
+  std::size_t pos_ = 0;          // bytes_ before this are written
+  std::size_t item_offset_ = 0;  // bytes of the front item already written
   struct Item {
     std::uint16_t size;  // bytes in bytes_ (after the noise dropped some)
     bool frame;          // a sample frame; false: a BIT or identity reply

@@ -25,7 +25,8 @@ Bytes counting_bytes(std::size_t n, std::uint8_t first) {
 // The pty's slave opened like a host's serial port (non-blocking).
 class LineReader {
  public:
-  explicit LineReader(const Pty& pty) : fd_(::open(pty.slave_path().c_str(), O_RDWR | O_NOCTTY | O_NONBLOCK)) {}
+  explicit LineReader(const Pty& pty)
+      : fd_(::open(pty.slave_path().c_str(), O_RDWR | O_NOCTTY | O_NONBLOCK)) {}
   ~LineReader() {
     if (fd_ >= 0) ::close(fd_);
   }
@@ -46,7 +47,8 @@ class LineReader {
 TEST(LineQueue, CleanLineWritesItemsAsQueuedAndCountsWholeFrames) {
   Pty pty;
   LineQueue line(1);
-  const Bytes frame_a = counting_bytes(44, 0), reply = counting_bytes(28, 100), frame_b = counting_bytes(44, 200);
+  const Bytes frame_a = counting_bytes(44, 0), reply = counting_bytes(28, 100),
+              frame_b = counting_bytes(44, 200);
   EXPECT_FALSE(line.push(frame_a, true).any());
   EXPECT_FALSE(line.push(reply, false).any());
   EXPECT_FALSE(line.push(frame_b, true).any());
