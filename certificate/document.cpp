@@ -210,6 +210,11 @@ json build_certificate(const CertificateContext& ctx, const json& a) {
                        {"outcome", outcome},
                        {"spec", spec_doc}};
   doc["authorised_by"] = authorised;
+  // The bearer token that posted the acceptance (the API's record of who was signed in), when the
+  // record has one: authorised_by is free text, the token is what authenticated the request.
+  if (const auto t = a.find("authorised_token");
+      t != a.end() && t->is_string() && !t->get<std::string>().empty())
+    doc["authorised_token"] = *t;
 
   // Method and conditions: every run of the record, with what the station recorded of it.
   const json& runs = field(a, "acceptance", "runs");

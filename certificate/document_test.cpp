@@ -50,6 +50,12 @@ TEST(Document, CarriesWhatTheCertificateMustSay) {
   EXPECT_FALSE(r.contains("virtual_rig_notice"));
   EXPECT_NE(r["traceability"].get<std::string>().find("traceable to the SI"), std::string::npos);
   EXPECT_EQ(r["authorised_by"], "bob (quality)");
+  EXPECT_FALSE(r.contains("authorised_token")) << "a record posted without a token";
+
+  // The token that posted the acceptance (the API's "authorised_token" of the record).
+  json posted = testing::acceptance_record();
+  posted["authorised_token"] = "olga";
+  EXPECT_EQ(build_certificate(real, posted)["authorised_token"], "olga");
 }
 
 TEST(Document, ErrorsNameTheField) {

@@ -217,7 +217,10 @@ std::string render_html(const json& c) {
   h += "</table>\n";
   const json& sig = sub(c, "signature");
   h += "<h2>Authorisation</h2><table><tr><th>Authorised by</th><td>" + e(str(c, "authorised_by")) +
-       "</td></tr><tr><th>Signature</th><td>" + e(str(sig, "algorithm")) +
+       "</td></tr>";
+  if (c.contains("authorised_token"))
+    h += "<tr><th>Signed in with token</th><td>" + e(str(c, "authorised_token")) + "</td></tr>";
+  h += "<tr><th>Signature</th><td>" + e(str(sig, "algorithm")) +
        "</td></tr><tr><th>Station public key</th><td class=\"mono\">" + e(str(sig, "public_key")) +
        "</td></tr><tr><th>Signature value</th><td class=\"mono\">" + e(str(sig, "value")) +
        "</td></tr></table>\n";

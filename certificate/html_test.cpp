@@ -53,6 +53,12 @@ TEST(Html, HoldsEveryRequiredElement) {
   EXPECT_NE(h.find(std::string(64, 'b')), std::string::npos);  // samples SHA-256
   EXPECT_NE(h.find(std::string(64, 'c')), std::string::npos);  // plan SHA-256
   EXPECT_NE(h.find(doc["signature"]["public_key"].get<std::string>()), std::string::npos);
+  EXPECT_EQ(h.find("Signed in with token"), std::string::npos) << "a record posted without a token";
+  json posted = testing::acceptance_record(6);
+  posted["authorised_token"] = "olga";
+  EXPECT_NE(render_html(sign_document(build_certificate(testing::context(), posted), key))
+                .find("<tr><th>Signed in with token</th><td>olga</td></tr>"),
+            std::string::npos);
   // Every result with its values, unit, limits and verdict.
   for (const auto& m : doc["results"]) {
     const auto f = format_result(m);

@@ -238,12 +238,14 @@ void draw(Canvas& cv, const json& c) {
   cv.heading("Authorisation");
   std::vector<Column> cols{{"Item", 110, false, Font::bold},
                            {"Value", kContentWidth - 110, false, Font::mono}};
-  cv.table(cols,
-           {{"Authorised by", pdf_str(c, "authorised_by")},
-            {"Signature", pdf_str(sig, "algorithm") + " (station key, over the canonical JSON document)"},
-            {"Station public key", pdf_str(sig, "public_key")},
-            {"Signature value", pdf_str(sig, "value")}},
-           7.5);
+  std::vector<std::vector<std::string>> rows{{"Authorised by", pdf_str(c, "authorised_by")}};
+  if (c.contains("authorised_token"))
+    rows.push_back({"Signed in with token", pdf_str(c, "authorised_token")});
+  rows.push_back(
+      {"Signature", pdf_str(sig, "algorithm") + " (station key, over the canonical JSON document)"});
+  rows.push_back({"Station public key", pdf_str(sig, "public_key")});
+  rows.push_back({"Signature value", pdf_str(sig, "value")});
+  cv.table(cols, rows, 7.5);
   cv.finish();
 }
 

@@ -189,13 +189,15 @@ void LabUploader::run() {
       }
       if (stopping) break;  // the interrupted batch: not an error of the lab
       in_round = false;
+      // The backlog first: a reader who sees the error sees the backlog it left (a test read the
+      // error beside the backlog of the last success, under TSan).
+      refresh_backlog(nullptr);
       record_failure(e.what());
       const int n = status().consecutive_failures;
       if (!was_failing || n % 10 == 0)
         spdlog::warn("lab uploader: {} (failure {}, retrying in {} ms)", e.what(), n,
                      backoff_delay(n, opt_.backoff_min, opt_.backoff_max).count());
       was_failing = true;
-      refresh_backlog(nullptr);
       if (!wait(backoff_delay(n, opt_.backoff_min, opt_.backoff_max))) break;
     }
   }

@@ -207,6 +207,7 @@ AcceptanceResult run_acceptance(const AcceptanceRequest& q) {
   const acceptance::Assessment a = acceptance::assess(q.spec, runs);
   json record = acceptance::make_record(q.spec, unit, ids, a, q.authorised_by);
   record["run_streams"] = std::move(run_streams);
+  if (!q.authorised_token.empty()) record["authorised_token"] = q.authorised_token;
   json equipment = json::array();
   for (const auto& e : q.equipment) equipment.push_back(e.to_json());
   record["equipment"] = std::move(equipment);

@@ -60,6 +60,9 @@ struct AcceptanceRequest {
   // taken as given and judged by its stream 0. The record's "run_streams" lists the streams.
   std::vector<std::int64_t> runs;
   std::string authorised_by;
+  // The bearer token the request came with (its name; empty without auth): the record's and the
+  // certificate's "authorised_token", beside the free-text authorised_by.
+  std::string authorised_token;
   // What the caller knows of the unit beyond what it reported (units table); a part number that
   // disagrees with the reported one is refused (field "part_number").
   std::optional<std::string> part_number;

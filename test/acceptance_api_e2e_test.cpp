@@ -12,8 +12,10 @@
 #include <filesystem>
 #include <fstream>
 
+#include "core/sha256.hpp"
 #include "storage/acceptance_store.hpp"
 #include "test/child_process.hpp"
+#include "web/auth.hpp"
 #include "web/client.hpp"
 
 namespace fogrig {
@@ -61,6 +63,7 @@ class AcceptanceApiE2E : public ::testing::Test {
 };
 
 TEST_F(AcceptanceApiE2E, PostGetAndTheDaemonsSignedCertificateInThreeFormats) {
+  const std::string token = web::random_token();
   sim_ = std::make_unique<test::ChildProcess>(
       FOGRIG_CLI, std::vector<std::string>{"sim", "--free-ports", "--speed", "1"});
   const auto line = sim_->read_line(30s);
@@ -87,8 +90,12 @@ TEST_F(AcceptanceApiE2E, PostGetAndTheDaemonsSignedCertificateInThreeFormats) {
       {"station", {{"id", "rigA"}, {"key", key}}},
       {"acceptance", {{"specs_dir", (dir_ / "specs").string()}}},
       {"equipment",
-       {{{"kind", "reference"}, {"model", "FOG-R"}, {"serial", "R-9"}, {"calibration_due", "2099-12-31"}}}}};
+       {{{"kind", "reference"}, {"model", "FOG-R"}, {"serial", "R-9"}, {"calibration_due", "2099-12-31"}}}},
+      // The operator's token: the acceptance and its certificate name it (authorised_token).
+      {"auth",
+       {{"tokens", {{{"name", "qa-station"}, {"role", "operator"}, {"sha256", core::sha256_hex(token)}}}}}}};
   auto c = web::HttpClient::from_url(start_daemon(config));
+  c.set_bearer_token(token);
 
   auto r = c.post("/api/v1/runs", {{"procedure", "noise"}, {"params", {{"duration_s", 3}}}});
   ASSERT_EQ(r.status, 201) << r.body;
@@ -122,6 +129,8 @@ TEST_F(AcceptanceApiE2E, PostGetAndTheDaemonsSignedCertificateInThreeFormats) {
   EXPECT_EQ(rec["outcome"], "pass") << rec.dump(1);
   EXPECT_EQ(rec["runs"], json::array({run}));
   EXPECT_EQ(rec["spec"]["name"], "noise-quick");
+  EXPECT_EQ(rec["authorised_by"], "QA");
+  EXPECT_EQ(rec["authorised_token"], "qa-station") << "the token that posted it, whatever authorised_by says";
   ASSERT_EQ(rec["equipment"].size(), 1u);
   const std::string id = std::to_string(rec["id"].get<std::int64_t>());
   EXPECT_EQ(r.header("Location"), "/api/v1/acceptances/" + id);
@@ -146,6 +155,7 @@ TEST_F(AcceptanceApiE2E, PostGetAndTheDaemonsSignedCertificateInThreeFormats) {
     std::ofstream((dir_ / ("cert." + f)).string(), std::ios::binary) << cr.body;
     if (f == "json") {
       cert_id = json::parse(cr.body)["certificate_id"];
+      EXPECT_EQ(json::parse(cr.body)["authorised_token"], "qa-station");
       EXPECT_NE(cr.body.find("R-9"), std::string::npos) << "the equipment used is listed";
     }
   }
@@ -154,6 +164,8 @@ TEST_F(AcceptanceApiE2E, PostGetAndTheDaemonsSignedCertificateInThreeFormats) {
   ASSERT_EQ(tc, 0) << text;
   EXPECT_NE(text.find(serial), std::string::npos) << text;
   EXPECT_NE(text.find("N_g1"), std::string::npos) << text;
+  EXPECT_NE(text.find("Signed in with token"), std::string::npos) << text;
+  EXPECT_NE(text.find("qa-station"), std::string::npos) << text;
   // The daemon's certificate verifies with the station's public key and the database.
   const std::string pub = (dir_ / "station.pub.pem").string();  // keygen wrote it beside the key
   ASSERT_TRUE(std::filesystem::exists(pub));
@@ -168,6 +180,7 @@ TEST_F(AcceptanceApiE2E, PostGetAndTheDaemonsSignedCertificateInThreeFormats) {
   config["equipment"][0]["calibration_due"] = "2020-01-31";
   config.erase("station");
   c = web::HttpClient::from_url(start_daemon(config));
+  c.set_bearer_token(token);
   r = c.post("/api/v1/acceptances", {{"unit_serial", serial}, {"spec", "noise-quick"}});
   EXPECT_EQ(r.status, 400) << r.body;
   EXPECT_EQ(r.json()["error"].value("field", ""), "equipment") << r.body;

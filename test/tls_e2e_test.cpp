@@ -59,8 +59,9 @@ class TlsE2E : public ::testing::Test {
   std::string write_config(const json& http, bool with_auth = true) {
     json c{{"db", (dir_ / "rig.db").string()}, {"imu", {{"device", imu_}}}, {"http", http}};
     if (with_auth)
-      c["auth"] = {
-          {"tokens", {{{"name", "otto"}, {"role", "operator"}, {"sha256", core::sha256_hex(token_)}}}}};
+      c["auth"] = {{"tokens",
+                    {{{"name", "otto"}, {"role", "operator"}, {"sha256", core::sha256_hex(token_)}},
+                     {{"name", "ada"}, {"role", "admin"}, {"sha256", core::sha256_hex(admin_token_)}}}}};
     const auto path = (dir_ / "fogrigd.json").string();
     std::ofstream(path) << c.dump();
     return path;
@@ -70,6 +71,7 @@ class TlsE2E : public ::testing::Test {
   fs::path dir_;
   std::string imu_;
   std::string token_ = web::random_token();
+  std::string admin_token_ = web::random_token();
   std::unique_ptr<test::ChildProcess> sim_;
 };
 
@@ -172,6 +174,29 @@ TEST_F(TlsE2E, ARunOverHttpsTheLiveStreamAndACertificateReloadWhileItRuns) {
   EXPECT_EQ(r.status, 202) << r.body;
   EXPECT_TRUE(
       test::eventually([&] { return c.get(run_path).json().value("status", "") == "stopped"; }, 30s, 100ms));
+  // A control request with a token the daemon does not know: refused.
+  auto intruder = web::HttpClient::from_url(url, 10s, trust(certs_.ca));
+  intruder.set_bearer_token(web::random_token());
+  EXPECT_EQ(intruder.post(run_path + "/pause", json::object()).status, 401);
+  // The audit trail holds every control request of the campaign, newest first, with the token
+  // that made it ("" for the unknown one).
+  auto admin = web::HttpClient::from_url(url, 10s, trust(certs_.ca));
+  admin.set_bearer_token(admin_token_);
+  const auto audit = admin.get("/api/v1/audit");
+  ASSERT_EQ(audit.status, 200) << audit.body;
+  const json entries = audit.json()["entries"];
+  ASSERT_EQ(entries.size(), 3u) << audit.body;
+  EXPECT_EQ(entries[0]["path"], run_path + "/pause");
+  EXPECT_EQ(entries[0]["token"], "");
+  EXPECT_EQ(entries[0]["status"], 401);
+  EXPECT_EQ(entries[1]["path"], run_path + "/stop");
+  EXPECT_EQ(entries[1]["token"], "otto");
+  EXPECT_EQ(entries[1]["role"], "operator");
+  EXPECT_EQ(entries[1]["status"], 202);
+  EXPECT_EQ(entries[2]["path"], "/api/v1/runs");
+  EXPECT_EQ(entries[2]["token"], "otto");
+  EXPECT_EQ(entries[2]["status"], 201);
+  EXPECT_EQ(entries[2]["client"], "127.0.0.1");
   // Shutdown with a live stream open over TLS: the client gets the closing event and a clean
   // TLS close (curl exits 0, not 56 "recv failure").
   test::ChildProcess follower("/usr/bin/curl", {"-sSN", "--max-time", "20", "--cacert", certs_.ca, "-H",

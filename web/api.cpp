@@ -39,6 +39,9 @@ Api::Api(ApiContext ctx)
       stores_(std::make_unique<StorePool>(ctx_.db_path, ctx_.max_idle_stores)),
       tokens_(std::make_unique<storage::TokenStore>(ctx_.db_path)),
       audit_(std::make_unique<storage::AuditStore>(ctx_.db_path)),
+      audit_cap_(std::make_unique<AuditCap>(
+          AuditCap::Options{ctx_.audit_refusals_per_window,
+                            std::max(ctx_.auth.failure_window, std::chrono::seconds(1)), 4096})),
       auth_(std::make_unique<Authenticator>(ctx_.auth, tokens_.get())),
       http_metrics_(std::make_unique<HttpMetrics>()) {
   if (ctx_.version.empty()) ctx_.version = FOGRIG_VERSION;
@@ -95,7 +98,10 @@ Api::Api(ApiContext ctx)
   });
 }
 
-Api::~Api() = default;
+Api::~Api() {
+  // The refusals still counted in open windows: their summaries, so none goes unaccounted.
+  for (const auto& s : audit_cap_->take_all()) detail::record_suppressed(*audit_, s, audit_cap_->options());
+}
 
 std::optional<Role> Api::required_role(const Request& req) {
   const bool api = req.path.rfind("/api/", 0) == 0 || req.path == "/metrics";
@@ -142,8 +148,10 @@ Response Api::handle(const Request& req) const {
   const auto t0 = std::chrono::steady_clock::now();
   AuthDecision d;
   Response resp;
+  bool refused_by_auth = false;
   if (auto refused = authorise(req, d)) {
     resp = std::move(*refused);
+    refused_by_auth = true;
   } else if (d.who.empty()) {
     resp = dispatch(req);
   } else {
@@ -153,8 +161,16 @@ Response Api::handle(const Request& req) const {
     named.auth_source = d.source;
     resp = dispatch(named);
   }
-  if (detail::is_mutating(req.method) && req.path.rfind("/api/", 0) == 0)
-    detail::record_audit(*audit_, req, d, resp);
+  // The summaries of refusal windows that have ended go in first (cheap when none is pending).
+  const auto now = AuditCap::Clock::now();
+  for (const auto& s : audit_cap_->take_ended(now))
+    detail::record_suppressed(*audit_, s, audit_cap_->options());
+  if (detail::is_mutating(req.method) && req.path.rfind("/api/", 0) == 0) {
+    std::vector<AuditCap::Suppressed> ended;
+    if (!refused_by_auth || audit_cap_->admit(req.remote_address, now, ended))
+      detail::record_audit(*audit_, req, d, resp);
+    for (const auto& s : ended) detail::record_suppressed(*audit_, s, audit_cap_->options());
+  }
   const auto route = router_.route_of(req);
   http_metrics_->observe(req.method, route.empty() ? "other" : route, resp.status,
                          std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());

@@ -43,6 +43,7 @@ struct AcceptanceSubmission {
   nlohmann::json spec_sheet;       // an inline sheet (object), or null
   std::vector<std::int64_t> runs;  // empty = the unit's runs
   std::string authorised_by;       // may be empty
+  std::string authorised_token;    // the name of the bearer token that posted it (empty: no auth)
 };
 
 // A certificate as served: its id (the file name), its media type and its bytes.
@@ -113,11 +114,16 @@ struct ApiContext {
   // The configured tokens are the seed; the database's `tokens` table (managed through
   // /api/v1/tokens and `fogrig token`) is consulted on every request as well.
   AuthOptions auth;
+  // The audit trail records at most this many refused changing requests (401, 403, 429) per
+  // client address in auth.failure_window; the rest are counted in one summary entry per address
+  // and window (web/audit_cap.hpp, docs/api.md "Tokens, who am I, audit").
+  std::size_t audit_refusals_per_window = 20;
   // GET /api/v1/live (server-sent events) streams what is published here; null = no route.
   std::shared_ptr<LiveHub> live;
 };
 
 class StorePool;
+class AuditCap;
 
 class Api {
  public:
@@ -151,6 +157,7 @@ class Api {
   std::unique_ptr<StorePool> stores_;
   std::unique_ptr<storage::TokenStore> tokens_;  // managed tokens (web/auth.hpp)
   std::unique_ptr<storage::AuditStore> audit_;   // every changing request (docs/api.md "Audit")
+  std::unique_ptr<AuditCap> audit_cap_;          // bounds what a flood of refusals writes there
   std::unique_ptr<Authenticator> auth_;
   std::unique_ptr<HttpMetrics> http_metrics_;
   Router router_;

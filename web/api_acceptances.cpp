@@ -135,6 +135,7 @@ void add_acceptance_routes(Router& r, const ApiEnv& env) {
       req.query.only_keys({});
       AcceptanceSubmission sub = submission(json_body(req));
       if (sub.authorised_by.empty()) sub.authorised_by = req.auth_name;  // the token that authorised it
+      sub.authorised_token = req.auth_name;  // recorded whatever name the body gives
       const json record = env.ctx->hooks.accept(sub);
       Response resp = Response::json(record, 201);
       if (record.contains("id"))

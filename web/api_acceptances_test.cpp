@@ -175,6 +175,31 @@ TEST_F(ApiAcceptancesTest, CertificatesHaveTheirTypeAndFileName) {
   EXPECT_EQ(get("/api/v1/acceptances/1/certificate.txt").status, 404);
 }
 
+// With tokens on, the hook learns which token posted the acceptance, whatever authorised_by says:
+// the record and the certificate name it (service::run_acceptance, certificate/document.cpp).
+TEST_F(ApiAcceptancesTest, ThePostingTokenIsGivenBesideTheAuthorisedBy) {
+  auth.enabled = true;
+  auth.tokens = {{"olga", Role::operator_, core::sha256("oper-token-0123456789abcdef")}};
+  std::mutex mu;
+  std::vector<AcceptanceSubmission> seen;
+  ApiHooks h;
+  h.accept = [&](const AcceptanceSubmission& s) {
+    std::lock_guard lock(mu);
+    seen.push_back(s);
+    return json{{"id", 1}, {"outcome", "pass"}};
+  };
+  start(std::move(h));
+  client->set_bearer_token("oper-token-0123456789abcdef");
+  const json body = {{"unit_serial", "SN-1"}, {"spec", "s"}, {"authorised_by", "QA (J. Smith)"}};
+  ASSERT_EQ(client->post("/api/v1/acceptances", body).status, 201);
+  ASSERT_EQ(client->post("/api/v1/acceptances", {{"unit_serial", "SN-1"}, {"spec", "s"}}).status, 201);
+  ASSERT_EQ(seen.size(), 2u);
+  EXPECT_EQ(seen[0].authorised_by, "QA (J. Smith)");
+  EXPECT_EQ(seen[0].authorised_token, "olga");
+  EXPECT_EQ(seen[1].authorised_by, "olga") << "no authorised_by: the token's name";
+  EXPECT_EQ(seen[1].authorised_token, "olga");
+}
+
 // GET /api/v1/specs: the station's sheets from its hook (the daemon lists acceptance.specs_dir,
 // app/runtime/acceptance_hooks.cpp; end to end in test/browser/acceptance_pages.mjs), viewer role.
 TEST_F(ApiAcceptancesTest, SpecsAreListedFromTheHookForAViewer) {

@@ -6,6 +6,7 @@
 
 #include "storage/token_store.hpp"
 #include "web/api.hpp"
+#include "web/audit_cap.hpp"
 #include "web/router.hpp"
 #include "web/store_pool.hpp"
 
@@ -36,6 +37,9 @@ void add_token_routes(Router& r, const ApiEnv& env);  // api_tokens.cpp
 // logged). `d` is the bearer check's decision (empty when auth is off).
 void record_audit(storage::AuditStore& audit, const Request& req, const AuthDecision& d,
                   const Response& resp);
+// Appends the summary entry of refusals the audit cap counted instead of recording (web/audit_cap.hpp;
+// never throws).
+void record_suppressed(storage::AuditStore& audit, const AuditCap::Suppressed& s, const AuditCap::Options& o);
 // True for a method that may change something (anything but GET, HEAD and OPTIONS).
 bool is_mutating(const std::string& method);
 void add_control_routes(Router& r, const ApiEnv& env);  // api_control.cpp (only hooks that are set)

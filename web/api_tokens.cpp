@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <cctype>
+#include <ctime>
 
 #include "core/sha256.hpp"
 #include "storage/database.hpp"  // utc_now_iso
@@ -101,6 +102,37 @@ void record_audit(storage::AuditStore& audit, const Request& req, const AuthDeci
     audit.append(std::move(e));
   } catch (const std::exception& ex) {
     spdlog::error("web: could not append the audit entry of {} {}: {}", req.method, req.path, ex.what());
+  }
+}
+
+namespace {
+std::string iso_utc_ms(AuditCap::Clock::time_point t) {
+  const auto ms = std::chrono::duration_cast<std::chrono::milliseconds>(t.time_since_epoch()).count();
+  const std::time_t s = static_cast<std::time_t>(ms / 1000);
+  std::tm tm{};
+  ::gmtime_r(&s, &tm);
+  return fmt::format("{:04}-{:02}-{:02}T{:02}:{:02}:{:02}.{:03}Z", tm.tm_year + 1900, tm.tm_mon + 1,
+                     tm.tm_mday, tm.tm_hour, tm.tm_min, tm.tm_sec, static_cast<int>(ms % 1000));
+}
+}  // namespace
+
+void record_suppressed(storage::AuditStore& audit, const AuditCap::Suppressed& s,
+                       const AuditCap::Options& o) {
+  try {
+    storage::AuditEntry e;
+    e.client = s.client;
+    e.method = "*";
+    e.path = "*";
+    e.summary = fmt::format(
+        "{} refused requests (401/403/429) not recorded one by one: the audit records at most {} "
+        "refusals per address in {} s",
+        s.count, o.per_window, o.window.count());
+    e.status = 429;
+    e.outcome = fmt::format("suppressed {} from {} to {}", s.count, iso_utc_ms(s.first), iso_utc_ms(s.last));
+    audit.append(std::move(e));
+  } catch (const std::exception& ex) {
+    spdlog::error("web: could not append the audit summary of {} refusals from {}: {}", s.count, s.client,
+                  ex.what());
   }
 }
 

@@ -214,6 +214,49 @@ TEST_F(TokenApiTest, AuditRecordsEveryChangingRequestAndNoRead) {
   EXPECT_EQ(as(kSeedViewer, "GET", "/api/v1/audit").status, 403);
 }
 
+// A flood of refused POSTs from one address: the first few are recorded one by one, the rest
+// counted into one summary entry when the window has passed (web/audit_cap.hpp), so the trail
+// stays bounded and still accounts for every refusal; an allowed request is always recorded.
+TEST_F(TokenApiTest, AFloodOfRefusalsIsCappedAndCountedInTheAudit) {
+  auth.max_failures = 5;  // then 429s
+  auth.failure_window = std::chrono::seconds(1);
+  audit_refusals_per_window = 4;
+  start(control_hooks(&operator_seen));
+  std::map<int, int> statuses;
+  for (int i = 0; i < 60; ++i)
+    ++statuses[as("wrong-token-" + std::to_string(i), "POST", "/api/v1/runs/1/stop").status];
+  EXPECT_EQ(statuses[401], 5);
+  EXPECT_EQ(statuses[429], 55);
+  {
+    storage::AuditStore store(db_path);  // the address is blocked for a second: read the table itself
+    EXPECT_EQ(store.list({"", "", 1000}).size(), 4u) << "the first 4 refusals; the other 56 counted";
+  }
+  std::this_thread::sleep_for(std::chrono::milliseconds(1100));  // the block and the window end
+  EXPECT_EQ(as(kSeedAdmin, "POST", "/api/v1/runs", R"({"procedure": "static-bias"})").status, 201);
+  const auto r = as(kSeedAdmin, "GET", "/api/v1/audit?limit=1000");
+  ASSERT_EQ(r.status, 200) << r.body;
+  const auto entries = r.json()["entries"];
+  ASSERT_EQ(entries.size(), 6u) << "4 refusals, their summary, the start: " << r.body;
+  int recorded_refusals = 0;
+  std::uint64_t suppressed = 0;
+  for (const auto& e : entries) {
+    if (e["outcome"].get<std::string>().rfind("suppressed ", 0) == 0) {
+      EXPECT_EQ(e["client"], "127.0.0.1");
+      EXPECT_EQ(e["status"], 429);
+      EXPECT_NE(e["summary"].get<std::string>().find("at most 4 refusals per address in 1 s"),
+                std::string::npos)
+          << e.dump();
+      suppressed += std::stoull(e["outcome"].get<std::string>().substr(11));
+    } else if (e["token"] == "") {
+      ++recorded_refusals;
+    }
+  }
+  EXPECT_EQ(recorded_refusals, 4);
+  EXPECT_EQ(suppressed, 56u) << "every refusal is accounted for: 4 recorded + 56 counted = 60";
+  EXPECT_EQ(entries[0]["token"], "root") << "the allowed start, after the summary";
+  EXPECT_EQ(entries[0]["status"], 201);
+}
+
 TEST_F(TokenApiTest, WhoamiWithoutAuth) {
   auth = {};
   start();

@@ -33,6 +33,7 @@ void add_acceptance_hooks(web::ApiHooks& hooks, const DaemonOptions& o) {
                                       : service::parse_sheet_json(s.spec_sheet);
       q.runs = s.runs;
       q.authorised_by = s.authorised_by;
+      q.authorised_token = s.authorised_token;
       q.equipment = equipment;
       return service::run_acceptance(q).stored.record;
     } catch (const service::AcceptanceInputError& e) {

@@ -664,6 +664,15 @@ void Daemon::start() {
       spdlog::error("run {}: the safe state after the interruption failed: {}", last, e.what());
     }
   }
+  // The uploader before the HTTP server: GET /api/v1/rig reads it (d.uploader) from the server's
+  // threads as soon as the server accepts.
+  if (d.opt.lab) {
+    lab::UploaderOptions lo = *d.opt.lab;
+    lo.db_path = d.opt.db_path;
+    spdlog::info("lab: uploading to the lab store as rig {} every {} s", lo.push.rig_id,
+                 static_cast<double>(lo.interval.count()) / 1000.0);
+    d.uploader = std::make_unique<lab::LabUploader>(std::move(lo));
+  }
   if (d.opt.http_port >= 0) {
     web::ApiContext ctx;
     ctx.db_path = d.opt.db_path;
@@ -698,13 +707,6 @@ void Daemon::start() {
           "text unless a proxy in front terminates TLS",
           so.bind_address);
     d.server = std::make_unique<web::Server>(d.api->handler(), so);
-  }
-  if (d.opt.lab) {
-    lab::UploaderOptions lo = *d.opt.lab;
-    lo.db_path = d.opt.db_path;
-    spdlog::info("lab: uploading to the lab store as rig {} every {} s", lo.push.rig_id,
-                 static_cast<double>(lo.interval.count()) / 1000.0);
-    d.uploader = std::make_unique<lab::LabUploader>(std::move(lo));
   }
   if (d.turntable || d.chamber)
     d.poller = std::thread([&d] { d.poll_devices(); });  // last: nothing throws after

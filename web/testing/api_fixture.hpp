@@ -74,6 +74,7 @@ class ApiServerTest : public ::testing::Test {
     ctx.db_path = db_path;
     ctx.hooks = std::move(hooks);
     ctx.auth = auth;
+    ctx.audit_refusals_per_window = audit_refusals_per_window;
     ctx.live = live;
     api = std::make_unique<Api>(std::move(ctx));
     server = std::make_unique<Server>(api->handler(), options);
@@ -87,8 +88,9 @@ class ApiServerTest : public ::testing::Test {
   TempDir dir;
   std::string db_path = dir.file("runs.db");
   SampleDb db{db_path};
-  AuthOptions auth;               // set before start() to require tokens
-  std::shared_ptr<LiveHub> live;  // set before start() for GET /api/v1/live
+  AuthOptions auth;                            // set before start() to require tokens
+  std::size_t audit_refusals_per_window = 20;  // ApiContext's, set before start()
+  std::shared_ptr<LiveHub> live;               // set before start() for GET /api/v1/live
   std::unique_ptr<Api> api;
   std::unique_ptr<Server> server;
   std::unique_ptr<HttpClient> client;
