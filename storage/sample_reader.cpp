@@ -9,51 +9,12 @@
 
 #include "storage/column_assembler.hpp"
 #include "storage/database.hpp"
+#include "storage/decimation.hpp"
 #include "storage/sample_codec.hpp"
 #include "storage/sample_store.hpp"
 #include "storage/schema.hpp"
 
 namespace fogrig::storage {
-namespace {
-
-struct ChannelRef {
-  bool temp = false;
-  int index = 0;
-  double scale = 1.0;  // SI (or °C) per count
-};
-
-ChannelRef resolve_channel(const StreamLayout& l, const std::string& name) {
-  for (int i = 0; i < l.rate_channels; ++i) {
-    if (name == l.rate_channel_name(i) || name == fmt::format("g{}", i + 1)) return {false, i, l.rate_lsb(i)};
-  }
-  for (int i = 0; i < l.temp_channels; ++i) {
-    if (name == fmt::format("t{}", i + 1)) return {true, i, l.temp_lsb_c};
-  }
-  throw std::invalid_argument(
-      fmt::format("channel '{}' does not exist (stream has {} rate and {} temperature channels)", name,
-                  l.rate_channels, l.temp_channels));
-}
-
-struct Bucket {
-  std::int64_t min = std::numeric_limits<std::int64_t>::max();
-  std::int64_t max = std::numeric_limits<std::int64_t>::min();
-  std::int64_t sum = 0;
-  std::int64_t count = 0;
-  void add(std::int64_t v) {
-    min = std::min(min, v);
-    max = std::max(max, v);
-    sum += v;
-    ++count;
-  }
-  void add(const ChannelSummary& s, std::int64_t n) {
-    min = std::min(min, s.min);
-    max = std::max(max, s.max);
-    sum += s.sum;
-    count += n;
-  }
-};
-
-}  // namespace
 
 struct SummaryCache::Impl {
   struct Chunk {
@@ -311,7 +272,7 @@ std::vector<DecimatedPoint> SampleReader::decimate(std::int64_t run, int stream,
   auto& m = *impl_;
   const auto layout = m.layout(run, stream);
   if (!layout) throw std::invalid_argument(fmt::format("run {} has no stream {}", run, stream));
-  const ChannelRef ch = resolve_channel(*layout, channel);
+  const DecimationChannel ch = decimation_channel(*layout, channel);
   // With a cache: its summaries of the stream, up to date, held for the walk below.
   std::shared_ptr<SummaryCache::Impl::Stream> cached;
   std::unique_lock<std::mutex> cached_lock;
@@ -334,37 +295,21 @@ std::vector<DecimatedPoint> SampleReader::decimate(std::int64_t run, int stream,
   to = std::min(to, *last);
   if (from > to) return {};
 
-  const auto span = static_cast<std::uint64_t>(to - from) + 1;
-  const auto width = static_cast<std::int64_t>((span + static_cast<std::uint64_t>(max_points) - 1) /
-                                               static_cast<std::uint64_t>(max_points));
-  const auto nbuckets = static_cast<std::size_t>((span + static_cast<std::uint64_t>(width) - 1) /
-                                                 static_cast<std::uint64_t>(width));
-  std::vector<Bucket> buckets(nbuckets);
-  auto bucket_of = [&](std::int64_t i) { return static_cast<std::size_t>((i - from) / width); };
-
-  std::vector<std::int64_t> idx, val;
+  Decimator dec(ch, from, to, max_points);
   // One overlapping chunk: inside one bucket its summary is enough; across a bucket edge or the
   // range's ends its samples of this channel are decoded.
   auto visit = [&](std::int64_t id, std::int64_t c_first, std::int64_t c_last, std::int64_t count,
                    std::span<const std::uint8_t> summary) {
-    if (c_first >= from && c_last <= to && bucket_of(c_first) == bucket_of(c_last)) {
-      buckets[bucket_of(c_first)].add(decode_summary_channel(summary, ch.temp, ch.index), count);
-      return;
-    }
+    if (dec.add_summary(c_first, c_last, count, summary)) return;
     Statement& data = *m.data_of;
     data.bind(1, id);
-    idx.clear();
-    val.clear();
     try {
-      if (data.step()) decode_chunk_channel(data.column_blob(0), ch.temp, ch.index, idx, val);
+      if (data.step()) dec.add_data(data.column_blob(0));
     } catch (...) {
       data.reset();
       throw;
     }
     data.reset();
-    for (std::size_t i = 0; i < idx.size(); ++i) {
-      if (idx[i] >= from && idx[i] <= to) buckets[bucket_of(idx[i])].add(val[i]);
-    }
   };
   if (cached) {
     const auto& chunks = cached->chunks;
@@ -387,24 +332,7 @@ std::vector<DecimatedPoint> SampleReader::decimate(std::int64_t run, int stream,
     }
     st.reset();
   }
-
-  std::vector<DecimatedPoint> out;
-  out.reserve(nbuckets);
-  for (std::size_t k = 0; k < nbuckets; ++k) {
-    const Bucket& b = buckets[k];
-    if (b.count == 0) continue;
-    DecimatedPoint p;
-    p.from = from + static_cast<std::int64_t>(k) * width;
-    p.to = std::min(to, p.from + width - 1);
-    const double lo = static_cast<double>(b.min) * ch.scale;
-    const double hi = static_cast<double>(b.max) * ch.scale;
-    p.min = std::min(lo, hi);
-    p.max = std::max(lo, hi);
-    p.mean = static_cast<double>(b.sum) / static_cast<double>(b.count) * ch.scale;
-    p.count = b.count;
-    out.push_back(p);
-  }
-  return out;
+  return dec.finish();
 }
 
 }  // namespace fogrig::storage
