@@ -28,6 +28,7 @@ add_subdirectory(procedures)
 add_subdirectory(sim/orbital)  # the orbit-sim scenario: links the pipelines
 add_subdirectory(acceptance)
 add_subdirectory(web)
+add_subdirectory(lab_api)  # the read API over the lab store (fogrig lab serve)
 add_subdirectory(certificate)
 add_subdirectory(service)
 add_subdirectory(app)

@@ -9,7 +9,7 @@ add_library(fogrig_app_commands OBJECT ${command_sources})
 add_library(fogrig::app_commands ALIAS fogrig_app_commands)
 target_link_libraries(fogrig_app_commands PUBLIC fogrig::options fogrig::web fogrig::procedures fogrig::sim
   fogrig::storage fogrig::daq fogrig::rig fogrig::pipelines fogrig::orbital_sim fogrig::certificate fogrig::acceptance fogrig::export
-  fogrig::service fogrig::lab CLI11::CLI11)
+  fogrig::service fogrig::lab fogrig::lab_api CLI11::CLI11)
 add_executable(fogrig fogrig_main.cpp)
 target_link_libraries(fogrig PRIVATE fogrig::app_commands)
 add_executable(fogrigd fogrigd_main.cpp)

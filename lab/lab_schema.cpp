@@ -71,6 +71,13 @@ CREATE TABLE acceptances (
   PRIMARY KEY (rig_id, id));
 CREATE INDEX acceptances_by_unit ON acceptances(unit_serial, rig_id, id);
 )sql",
+    // 1 -> 2: each rig's last upload (written by every push batch), and the index of the run list
+    // across rigs (newest first: created_at, then rig and id).
+    R"sql(
+CREATE TABLE rigs (rig_id text PRIMARY KEY, last_upload timestamptz NOT NULL);
+INSERT INTO rigs(rig_id, last_upload) SELECT DISTINCT rig_id, now() FROM runs;
+CREATE INDEX runs_by_created_rig ON runs(created_at, rig_id, id);
+)sql",
 };
 
 int version_in(PgConnection& pg) {

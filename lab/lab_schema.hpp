@@ -14,7 +14,7 @@
 
 namespace fogrig::lab {
 
-inline constexpr int kLabSchemaVersion = 1;
+inline constexpr int kLabSchemaVersion = 2;
 
 // The applied version: 0 for an empty database.
 int lab_schema_version(PgConnection& pg);

@@ -308,6 +308,10 @@ struct LabPusher::Impl {
     }
     next["runs"].mark = open.empty() ? "" : open.dump();
 
+    pg.exec_params(
+        "INSERT INTO rigs(rig_id, last_upload) VALUES ($1, now()) ON CONFLICT (rig_id) DO UPDATE SET "
+        "last_upload = excluded.last_upload",
+        {opt.rig_id}, "recording the rig's upload");
     pg.exec("COMMIT", "committing the upload");
     pg_rollback.armed = false;
     db.exec("COMMIT");

@@ -10,8 +10,9 @@
 
 #include "core/units.hpp"
 #include "web/api_routes.hpp"
+#include "web/samples_json.hpp"
 
-namespace fogrig::web::detail {
+namespace fogrig::web {
 namespace {
 
 enum class Quantity { angular_rate, acceleration, temperature };
@@ -61,57 +62,70 @@ std::pair<std::string, double> output_unit(Quantity q, const Query& query) {
 
 }  // namespace
 
+SamplesQuery parse_samples_query(const Query& q) {
+  q.only_keys({"stream", "channel", "from", "to", "max_points", "unit"});
+  SamplesQuery sq;
+  sq.stream = static_cast<int>(q.integer("stream", 0, 1000, 0));
+  sq.max_points = static_cast<int>(q.integer("max_points", 1, 10000, 1000));
+  constexpr auto kMax = std::numeric_limits<std::int64_t>::max();
+  sq.from = q.opt_integer("from", 0, kMax);
+  sq.to = q.opt_integer("to", 0, kMax);
+  if (sq.from && sq.to && *sq.from > *sq.to) {
+    throw BadRequest(fmt::format("from ({}) must not be greater than to ({})", *sq.from, *sq.to), "from");
+  }
+  return sq;
+}
+
+nlohmann::json samples_json(std::int64_t run, const Query& q, const SamplesQuery& sq,
+                            const storage::StreamInfo& info, const DecimateFn& decimate) {
+  const Channel channel = resolve_channel(info.layout, q.get_or("channel", "g1"));
+  const auto [unit, scale] = output_unit(channel.quantity, q);
+  const auto from = sq.from.value_or(info.first_index);
+  const auto to = sq.to.value_or(info.last_index);
+  nlohmann::json f = nlohmann::json::array(), t = nlohmann::json::array(), mn = nlohmann::json::array(),
+                 mx = nlohmann::json::array(), mean = nlohmann::json::array(),
+                 count = nlohmann::json::array();
+  if (info.samples > 0 && from <= to) {
+    for (const auto& b : decimate(channel.name, from, to, sq.max_points)) {
+      f.push_back(b.from);
+      t.push_back(b.to);
+      mn.push_back(b.min * scale);
+      mx.push_back(b.max * scale);
+      mean.push_back(b.mean * scale);
+      count.push_back(b.count);
+    }
+  }
+  return {{"run", run},
+          {"stream", sq.stream},
+          {"channel", channel.name},
+          {"unit", unit},
+          {"rate_hz", info.layout.rate_hz},
+          {"first_index", info.first_index},
+          {"last_index", info.last_index},
+          {"from", f},
+          {"to", t},
+          {"min", mn},
+          {"max", mx},
+          {"mean", mean},
+          {"count", count}};
+}
+
+namespace detail {
+
 void add_sample_routes(Router& r, const ApiEnv& env) {
   r.add("GET", "/api/v1/runs/{id}/samples", [env](const Request& req, const PathParams& p) {
-    const auto& q = req.query;
-    q.only_keys({"stream", "channel", "from", "to", "max_points", "unit"});
+    const auto sq = parse_samples_query(req.query);
     const auto id = p.id("id");
-    const auto stream = static_cast<int>(q.integer("stream", 0, 1000, 0));
-    const auto max_points = static_cast<int>(q.integer("max_points", 1, 10000, 1000));
-    constexpr auto kMax = std::numeric_limits<std::int64_t>::max();
-    const auto from_param = q.opt_integer("from", 0, kMax);
-    const auto to_param = q.opt_integer("to", 0, kMax);
-    if (from_param && to_param && *from_param > *to_param) {
-      throw BadRequest(fmt::format("from ({}) must not be greater than to ({})", *from_param, *to_param),
-                       "from");
-    }
-
     auto stores = env.stores->lease();
     require_run(stores.runs(), id);
-    const std::optional<storage::StreamInfo> info = stores.samples().stream(id, stream);
-    if (!info) throw NotFound(fmt::format("run {} has no stream {}", id, stream), "stream");
-    const Channel channel = resolve_channel(info->layout, q.get_or("channel", "g1"));
-    const auto [unit, scale] = output_unit(channel.quantity, q);
-
-    const auto from = from_param.value_or(info->first_index);
-    const auto to = to_param.value_or(info->last_index);
-    nlohmann::json f = nlohmann::json::array(), t = nlohmann::json::array(), mn = nlohmann::json::array(),
-                   mx = nlohmann::json::array(), mean = nlohmann::json::array(),
-                   count = nlohmann::json::array();
-    if (info->samples > 0 && from <= to) {
-      for (const auto& b : stores.samples().decimate(id, stream, channel.name, from, to, max_points)) {
-        f.push_back(b.from);
-        t.push_back(b.to);
-        mn.push_back(b.min * scale);
-        mx.push_back(b.max * scale);
-        mean.push_back(b.mean * scale);
-        count.push_back(b.count);
-      }
-    }
-    return Response::json({{"run", id},
-                           {"stream", stream},
-                           {"channel", channel.name},
-                           {"unit", unit},
-                           {"rate_hz", info->layout.rate_hz},
-                           {"first_index", info->first_index},
-                           {"last_index", info->last_index},
-                           {"from", f},
-                           {"to", t},
-                           {"min", mn},
-                           {"max", mx},
-                           {"mean", mean},
-                           {"count", count}});
+    const std::optional<storage::StreamInfo> info = stores.samples().stream(id, sq.stream);
+    if (!info) throw NotFound(fmt::format("run {} has no stream {}", id, sq.stream), "stream");
+    return Response::json(samples_json(
+        id, req.query, sq, *info, [&](const std::string& channel, std::int64_t from, std::int64_t to, int n) {
+          return stores.samples().decimate(id, sq.stream, channel, from, to, n);
+        }));
   });
 }
 
-}  // namespace fogrig::web::detail
+}  // namespace detail
+}  // namespace fogrig::web

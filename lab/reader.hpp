@@ -1,0 +1,88 @@
+// Reads the lab store (PostgreSQL) back into the rig's own record types (docs/lab.md "One API over
+// the lab"), so the web layer's serialisers give the JSON a rig gives, byte for byte.
+//
+// Every row is the rig's, keyed by (rig_id, id); the text columns hold the rig's exact JSON text
+// and are parsed as storage::RunStore parses them. Sample chunks are the rig's bytes: a decimated
+// read walks their summaries with storage::Decimator (storage/decimation.hpp), the same code the
+// rig's SampleReader runs, and decodes only the chunks that straddle a bucket edge.
+//
+// One LabReader owns one connection and serialises its calls (a mutex): share it between threads
+// or keep one per thread. Errors: LabError (lab/pg.hpp) for the connection, the server or a
+// schema newer than this build (checked at open: the reader never migrates);
+// storage::StorageError (corrupt) for stored JSON or a chunk that does not parse;
+// std::invalid_argument naming the field for a bad argument (limit, channel, max_points).
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "lab/pg.hpp"
+#include "storage/run_store.hpp"
+#include "storage/sample_store.hpp"
+
+namespace fogrig::lab {
+
+struct LabRunRecord {
+  std::string rig_id;
+  storage::RunRecord run;
+};
+
+struct LabRunFilter {
+  std::optional<std::string> rig;
+  std::optional<storage::RunStatus> status;
+  std::optional<std::string> procedure;
+  int limit = 100;  // 1..1000
+  // Paging, newest first. With `rig`: ids < before_id (the rig's own cursor). Across rigs the
+  // order is (created_at, rig_id, id) descending and the cursor is the last row's triple.
+  std::optional<std::int64_t> before_id;
+  struct Cursor {
+    std::string created_at, rig_id;
+    std::int64_t id = 0;
+  };
+  std::optional<Cursor> before;
+};
+
+struct RigInfo {
+  std::string rig_id;
+  std::int64_t runs = 0;
+  std::string last_upload;  // ISO 8601 UTC of the rig's last push batch ("" when unknown)
+};
+
+class LabReader {
+ public:
+  // Connects; throws LabError (connection) or LabError (schema) for a store that is not a lab
+  // store or whose schema is newer than this build.
+  explicit LabReader(const std::string& conninfo, PgTimeouts timeouts = {});
+  ~LabReader();
+  LabReader(const LabReader&) = delete;
+  LabReader& operator=(const LabReader&) = delete;
+
+  // Every rig with a run or an upload, by id.
+  std::vector<RigInfo> rigs() const;
+  bool has_rig(const std::string& rig) const;
+  // Summary rows (as storage::RunFilter::summary): params, plan, rig_config null, sim_config {}
+  // for a simulated run. Throws std::invalid_argument for a limit outside 1..1000.
+  std::vector<LabRunRecord> list_runs(const LabRunFilter& filter) const;
+  std::optional<storage::RunRecord> get_run(const std::string& rig, std::int64_t id) const;
+  std::vector<storage::SegmentRecord> segments(const std::string& rig, std::int64_t run) const;
+  std::vector<storage::EventRecord> events(const std::string& rig, std::int64_t run, std::int64_t after_id,
+                                           int limit) const;
+  // The latest result of each (stream, pipeline), by stream then pipeline (as the rig's).
+  std::vector<storage::ResultRecord> results(const std::string& rig, std::int64_t run,
+                                             std::optional<int> stream) const;
+  std::vector<storage::StreamInfo> streams(const std::string& rig, std::int64_t run) const;
+  std::optional<storage::StreamInfo> stream(const std::string& rig, std::int64_t run, int stream) const;
+  // As storage::SampleReader::decimate over the lab's chunks.
+  std::vector<storage::DecimatedPoint> decimate(const std::string& rig, std::int64_t run, int stream,
+                                                const std::string& channel, std::int64_t from, std::int64_t to,
+                                                int max_points) const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace fogrig::lab

@@ -1,0 +1,403 @@
+#include "lab_api/serve_api.hpp"
+
+#include <fmt/format.h>
+#include <spdlog/spdlog.h>
+
+#include <chrono>
+#include <condition_variable>
+#include <fstream>
+#include <limits>
+#include <mutex>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <stdexcept>
+
+#include "lab/lab_schema.hpp"
+#include "lab/push.hpp"
+#include "lab/reader.hpp"
+#include "web/run_json.hpp"
+#include "web/samples_json.hpp"
+
+namespace fogrig::lab_api {
+namespace {
+
+using nlohmann::json;
+using web::BadRequest;
+using web::NotFound;
+using web::PathParams;
+using web::Request;
+using web::Response;
+
+constexpr auto kMaxId = std::numeric_limits<std::int64_t>::max();
+
+struct Unavailable : web::HttpError {  // 503: the lab store cannot be reached now
+  explicit Unavailable(const std::string& message) : web::HttpError(503, "lab_unavailable", message) {}
+};
+
+// A few reader connections, opened on demand; a lease returns its reader unless it broke.
+class ReaderPool {
+ public:
+  ReaderPool(std::string conninfo, std::size_t max) : conninfo_(std::move(conninfo)), max_(max ? max : 1) {}
+
+  template <class F>
+  auto with(F&& f) {
+    std::unique_ptr<lab::LabReader> r = take();
+    try {
+      auto out = f(static_cast<const lab::LabReader&>(*r));
+      give(std::move(r));
+      return out;
+    } catch (const lab::LabError& e) {
+      if (e.kind() != lab::LabErrorKind::connection) give(std::move(r));  // else: dropped
+      throw Unavailable(fmt::format("lab store: {}", e.what()));
+    } catch (...) {
+      give(std::move(r));
+      throw;
+    }
+  }
+
+ private:
+  std::unique_ptr<lab::LabReader> take() {
+    {
+      std::unique_lock lk(mu_);
+      cv_.wait(lk, [&] { return !idle_.empty() || open_ < max_; });
+      if (!idle_.empty()) {
+        auto r = std::move(idle_.back());
+        idle_.pop_back();
+        return r;
+      }
+      ++open_;
+    }
+    try {
+      return std::make_unique<lab::LabReader>(conninfo_);
+    } catch (const lab::LabError& e) {
+      {
+        std::lock_guard lk(mu_);
+        --open_;
+      }
+      cv_.notify_one();
+      throw Unavailable(fmt::format("lab store: {}", e.what()));
+    }
+  }
+  void give(std::unique_ptr<lab::LabReader> r) {
+    {
+      std::lock_guard lk(mu_);
+      if (r)
+        idle_.push_back(std::move(r));
+      else
+        --open_;
+    }
+    cv_.notify_one();
+  }
+
+  std::string conninfo_;
+  std::size_t max_;
+  std::mutex mu_;
+  std::condition_variable cv_;
+  std::vector<std::unique_ptr<lab::LabReader>> idle_;
+  std::size_t open_ = 0;
+};
+
+std::string rig_param(const PathParams& p) {
+  const auto& rig = p.str("rig");
+  try {
+    lab::check_rig_id(rig);
+  } catch (const std::invalid_argument&) {
+    throw BadRequest(fmt::format("rig '{}' is not a rig id (1..64 of A-Z a-z 0-9 . _ -)", rig.substr(0, 80)),
+                     "rig");
+  }
+  return rig;
+}
+
+// The run of rig, or NotFound naming "rig" (no such rig) or "id" (the rig has no such run).
+storage::RunRecord require_run(const lab::LabReader& r, const std::string& rig, std::int64_t id) {
+  auto run = r.get_run(rig, id);
+  if (run) return std::move(*run);
+  if (!r.has_rig(rig)) throw NotFound(fmt::format("rig '{}' is not in the lab store", rig), "rig");
+  throw NotFound(fmt::format("run {} of rig '{}' does not exist", id, rig), "id");
+}
+
+std::optional<storage::RunStatus> status_param(const web::Query& q) {
+  const auto s = q.get("status");
+  if (!s) return std::nullopt;
+  try {
+    return storage::run_status_from_string(*s);
+  } catch (const std::invalid_argument&) {
+    throw BadRequest(
+        fmt::format("status must be one of planned|running|paused|completed|stopped|aborted|halted|"
+                    "failed|interrupted (got '{}')",
+                    *s),
+        "status");
+  }
+}
+
+// The cursor across rigs: "<created_at>,<rig>,<id>" of the last run of the previous page.
+lab::LabRunFilter::Cursor cursor_param(const std::string& s) {
+  const auto a = s.find(','), b = s.rfind(',');
+  lab::LabRunFilter::Cursor c;
+  bool ok = a != std::string::npos && b != a;
+  if (ok) {
+    c.created_at = s.substr(0, a);
+    c.rig_id = s.substr(a + 1, b - a - 1);
+    try {
+      std::size_t used = 0;
+      c.id = std::stoll(s.substr(b + 1), &used);
+      ok = used == s.size() - b - 1 && c.id >= 1;
+      lab::check_rig_id(c.rig_id);
+    } catch (const std::exception&) {
+      ok = false;
+    }
+  }
+  if (!ok)
+    throw BadRequest(
+        "before must be the next_before of the previous page: '<created_at>,<rig>,<id>' (or a run id with rig=)",
+        "before");
+  return c;
+}
+
+}  // namespace
+
+web::AuthOptions load_token_file(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw std::invalid_argument(fmt::format("--token-file: cannot read {}", path));
+  std::stringstream ss;
+  ss << in.rdbuf();
+  json doc;
+  try {
+    doc = json::parse(ss.str());
+  } catch (const json::exception& e) {
+    throw std::invalid_argument(fmt::format("{}: not JSON: {}", path, e.what()));
+  }
+  const auto fail = [&](const std::string& field, const std::string& why) {
+    throw std::invalid_argument(fmt::format("{}: {} {}", path, field, why));
+  };
+  if (!doc.is_object() || !doc.contains("tokens") || !doc["tokens"].is_array())
+    fail("tokens", "must be an array of {\"name\", \"role\", \"sha256\"}");
+  web::AuthOptions o;
+  o.enabled = true;
+  for (std::size_t i = 0; i < doc["tokens"].size(); ++i) {
+    const auto& t = doc["tokens"][i];
+    const std::string at = fmt::format("tokens[{}]", i);
+    if (!t.is_object()) fail(at, "must be an object");
+    for (const auto& [k, v] : t.items())
+      if (k != "name" && k != "role" && k != "sha256") fail(at + "." + k, "is not a key of a token");
+    web::TokenEntry e;
+    if (t.contains("name")) {
+      if (!t["name"].is_string()) fail(at + ".name", "must be a string");
+      e.name = t["name"].get<std::string>();
+    }
+    if (!t.contains("role") || !t["role"].is_string()) fail(at + ".role", "is required (viewer|operator|admin)");
+    try {
+      e.role = web::role_from_string(t["role"].get<std::string>());
+    } catch (const std::invalid_argument& ex) {
+      fail(at + ".role", ex.what());
+    }
+    if (!t.contains("sha256") || !t["sha256"].is_string()) fail(at + ".sha256", "is required (sha256sum of the token)");
+    try {
+      e.sha256 = web::digest_from_hex(t["sha256"].get<std::string>());
+    } catch (const std::invalid_argument& ex) {
+      fail(at + ".sha256", ex.what());
+    }
+    if (e.name.empty()) e.name = "token " + std::to_string(i);
+    o.tokens.push_back(std::move(e));
+  }
+  if (o.tokens.empty()) fail("tokens", "needs at least one token");
+  return o;
+}
+
+struct LabApi::Impl {
+  explicit Impl(LabServeOptions o) : opt(std::move(o)), pool(opt.conninfo, opt.connections), auth(opt.auth) {
+    lab::LabReader first(opt.conninfo);  // connects (and checks the schema) now: a bad URL fails here
+    lab::PgConnection pg(opt.conninfo);
+    lab_uuid = lab::lab_id(pg);
+    if (opt.version.empty()) opt.version = FOGRIG_VERSION;
+    add_routes();
+  }
+  void add_routes();
+
+  LabServeOptions opt;
+  mutable ReaderPool pool;
+  mutable web::Authenticator auth;
+  web::Router router;
+  std::string lab_uuid;
+  std::chrono::steady_clock::time_point started = std::chrono::steady_clock::now();
+};
+
+void LabApi::Impl::add_routes() {
+  router.add("GET", "/api/v1/health", [this](const Request& req, const PathParams&) {
+    req.query.only_keys({});
+    const auto up = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
+    return Response::json({{"status", "ok"}, {"version", opt.version}, {"uptime_s", up}, {"lab_id", lab_uuid}});
+  });
+  router.add("GET", "/api/v1/rigs", [this](const Request& req, const PathParams&) {
+    req.query.only_keys({});
+    const auto rigs = pool.with([](const lab::LabReader& r) { return r.rigs(); });
+    json list = json::array();
+    for (const auto& g : rigs)
+      list.push_back({{"rig", g.rig_id},
+                      {"runs", g.runs},
+                      {"last_upload", g.last_upload.empty() ? json() : json(g.last_upload)}});
+    return Response::json({{"rigs", list}});
+  });
+  router.add("GET", "/api/v1/runs", [this](const Request& req, const PathParams&) {
+    const auto& q = req.query;
+    q.only_keys({"rig", "status", "procedure", "limit", "before"});
+    lab::LabRunFilter f;
+    if (auto rig = q.get("rig")) {
+      try {
+        lab::check_rig_id(*rig);
+      } catch (const std::invalid_argument&) {
+        throw BadRequest(fmt::format("rig '{}' is not a rig id (1..64 of A-Z a-z 0-9 . _ -)", rig->substr(0, 80)),
+                         "rig");
+      }
+      f.rig = std::move(*rig);
+      f.before_id = q.opt_integer("before", 1, kMaxId);
+    } else if (auto before = q.get("before")) {
+      f.before = cursor_param(*before);
+    }
+    f.status = status_param(q);
+    f.procedure = q.get("procedure");
+    f.limit = static_cast<int>(q.integer("limit", 1, 1000, 100));
+    return pool.with([&](const lab::LabReader& r) {
+      if (f.rig && !r.has_rig(*f.rig)) throw NotFound(fmt::format("rig '{}' is not in the lab store", *f.rig), "rig");
+      const auto runs = r.list_runs(f);
+      json list = json::array();
+      for (const auto& run : runs) {
+        json j = web::run_summary_json(run.run);
+        j["rig"] = run.rig_id;
+        list.push_back(std::move(j));
+      }
+      // As the rig's: next_before only when a run is behind this page (checked with one more row).
+      json next;
+      if (static_cast<int>(runs.size()) == f.limit) {
+        lab::LabRunFilter more = f;
+        more.limit = 1;
+        const auto& last = runs.back();
+        if (f.rig)
+          more.before_id = last.run.id;
+        else
+          more.before = lab::LabRunFilter::Cursor{last.run.created_at, last.rig_id, last.run.id};
+        if (!r.list_runs(more).empty())
+          next = f.rig ? json(last.run.id) : json(fmt::format("{},{},{}", last.run.created_at, last.rig_id, last.run.id));
+      }
+      return Response::json({{"runs", list}, {"next_before", next}});
+    });
+  });
+
+  const std::string base = "/api/v1/rigs/{rig}/runs/{id}";
+  router.add("GET", base, [this](const Request& req, const PathParams& p) {
+    req.query.only_keys({});
+    const auto rig = rig_param(p);
+    const auto id = p.id("id");
+    json j = web::run_json(pool.with([&](const lab::LabReader& r) { return require_run(r, rig, id); }));
+    j["rig"] = rig;
+    return Response::json(j);
+  });
+  router.add("GET", base + "/segments", [this](const Request& req, const PathParams& p) {
+    req.query.only_keys({});
+    const auto rig = rig_param(p);
+    const auto id = p.id("id");
+    const auto segs = pool.with([&](const lab::LabReader& r) {
+      require_run(r, rig, id);
+      return r.segments(rig, id);
+    });
+    json list = json::array();
+    for (const auto& s : segs) list.push_back(web::segment_json(s));
+    return Response::json({{"run", id}, {"segments", list}, {"rig", rig}});
+  });
+  router.add("GET", base + "/events", [this](const Request& req, const PathParams& p) {
+    req.query.only_keys({"after", "limit"});
+    const auto rig = rig_param(p);
+    const auto id = p.id("id");
+    const auto after = req.query.integer("after", 0, kMaxId, 0);
+    const auto limit = static_cast<int>(req.query.integer("limit", 1, 10000, 1000));
+    const auto events = pool.with([&](const lab::LabReader& r) {
+      require_run(r, rig, id);
+      return r.events(rig, id, after, limit);
+    });
+    json list = json::array();
+    for (const auto& e : events) list.push_back(web::event_json(e));
+    return Response::json(
+        {{"run", id}, {"events", list}, {"last_id", events.empty() ? after : events.back().id}, {"rig", rig}});
+  });
+  router.add("GET", base + "/results", [this](const Request& req, const PathParams& p) {
+    req.query.only_keys({"stream"});
+    const auto rig = rig_param(p);
+    const auto id = p.id("id");
+    const auto stream = req.query.opt_integer("stream", 0, 1000);
+    const auto results = pool.with([&](const lab::LabReader& r) {
+      require_run(r, rig, id);
+      return r.results(rig, id, stream ? std::optional<int>(static_cast<int>(*stream)) : std::nullopt);
+    });
+    json list = json::array();
+    for (const auto& res : results) list.push_back(web::result_json(res));
+    return Response::json({{"run", id}, {"results", list}, {"rig", rig}});
+  });
+  router.add("GET", base + "/streams", [this](const Request& req, const PathParams& p) {
+    req.query.only_keys({});
+    const auto rig = rig_param(p);
+    const auto id = p.id("id");
+    const auto streams = pool.with([&](const lab::LabReader& r) {
+      require_run(r, rig, id);
+      return r.streams(rig, id);
+    });
+    json list = json::array();
+    for (const auto& s : streams) list.push_back(web::stream_json(s));
+    return Response::json({{"run", id}, {"streams", list}, {"rig", rig}});
+  });
+  router.add("GET", base + "/samples", [this](const Request& req, const PathParams& p) {
+    const auto sq = web::parse_samples_query(req.query);
+    const auto rig = rig_param(p);
+    const auto id = p.id("id");
+    json j = pool.with([&](const lab::LabReader& r) {
+      require_run(r, rig, id);
+      const auto info = r.stream(rig, id, sq.stream);
+      if (!info) throw NotFound(fmt::format("run {} of rig '{}' has no stream {}", id, rig, sq.stream), "stream");
+      return web::samples_json(id, req.query, sq, *info,
+                               [&](const std::string& channel, std::int64_t from, std::int64_t to, int n) {
+                                 return r.decimate(rig, id, sq.stream, channel, from, to, n);
+                               });
+    });
+    j["rig"] = rig;
+    return Response::json(j);
+  });
+}
+
+LabApi::LabApi(LabServeOptions options) : impl_(std::make_unique<Impl>(std::move(options))) {}
+LabApi::~LabApi() = default;
+
+web::Response LabApi::handle(const web::Request& req) const {
+  if (impl_->auth.enabled() && req.path != "/api/v1/health") {
+    const bool read = req.method == "GET" || req.method == "HEAD";
+    const auto d = impl_->auth.check(req.header("Authorization"), req.remote_address, web::Role::viewer, read);
+    switch (d.kind) {
+      case web::AuthDecision::allowed:
+        break;
+      case web::AuthDecision::unauthorized: {
+        Response r = web::error_response(401, "unauthorized", d.message);
+        r.headers["WWW-Authenticate"] = req.header("Authorization").empty()
+                                            ? std::string(R"(Bearer realm="fogrig")")
+                                            : std::string(R"(Bearer realm="fogrig", error="invalid_token")");
+        return r;
+      }
+      case web::AuthDecision::forbidden: {
+        Response r = web::error_response(403, "forbidden", d.message);
+        r.headers["WWW-Authenticate"] = R"(Bearer realm="fogrig", error="insufficient_scope")";
+        return r;
+      }
+      case web::AuthDecision::rate_limited: {
+        Response r = web::error_response(429, "too_many_requests", d.message);
+        r.headers["Retry-After"] = std::to_string(d.retry_after.count());
+        return r;
+      }
+    }
+  }
+  return impl_->router.handle(req);
+}
+
+web::Handler LabApi::handler() const {
+  return [this](const web::Request& req) { return handle(req); };
+}
+std::vector<web::RouteInfo> LabApi::routes() const { return impl_->router.routes(); }
+const std::string& LabApi::lab_id() const { return impl_->lab_uuid; }
+
+}  // namespace fogrig::lab_api

@@ -1,0 +1,59 @@
+// The read API over the lab store (docs/lab.md "One API over the lab"): a web::Router over
+// lab::LabReader, served by web::Server (`fogrig lab serve`). A library of its own so that
+// fogrig::lab (the push and the daemon's uploader) does not link the HTTP stack.
+//
+// Routes (all GET): /api/v1/health, /api/v1/rigs, /api/v1/runs?rig=&status=&procedure=&limit=&before=,
+// /api/v1/rigs/{rig}/runs/{id}[/segments|/events|/results|/streams|/samples]. A run's JSON, its
+// segments, events, results, streams and decimated samples are the rig's own (web/run_json.hpp,
+// web/samples_json.hpp: the same serialisers, the same query checks) with "rig" added.
+// Bad queries are 400 naming the field; an unknown rig or run 404 naming "rig" or "id"; the lab
+// store unreachable 503 "lab_unavailable".
+//
+// Auth: with options.auth.enabled every route but health needs a viewer token (web/auth.hpp:
+// 401 / 403 / 429 as the daemon's). Thread-safe: requests lease one of a few LabReader
+// connections (opened on demand, at most options.connections; a broken one is dropped).
+#pragma once
+
+#include <cstddef>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "web/auth.hpp"
+#include "web/router.hpp"
+
+namespace fogrig::lab_api {
+
+struct LabServeOptions {
+  std::string conninfo;         // libpq connection string or URL of the lab store
+  web::AuthOptions auth;        // disabled: every route open (loopback only: the CLI enforces it)
+  std::size_t connections = 4;  // lab-store connections at most
+  std::string version;          // reported by /health; empty = the build's
+};
+
+// A token file: {"tokens": [{"name": "...", "role": "viewer|operator|admin", "sha256": "<64 hex>"}]}
+// (the daemon config's auth.tokens). Returns enabled options with those tokens. Throws
+// std::invalid_argument naming the file and the field (e.g. "tokens[1].sha256").
+web::AuthOptions load_token_file(const std::string& path);
+
+class LabApi {
+ public:
+  // Connects once (a bad URL or a newer lab schema fails here: lab::LabError).
+  explicit LabApi(LabServeOptions options);
+  ~LabApi();
+  LabApi(const LabApi&) = delete;
+  LabApi& operator=(const LabApi&) = delete;
+
+  // Never throws: errors are JSON error responses.
+  web::Response handle(const web::Request& req) const;
+  // For web::Server; the LabApi must outlive the server.
+  web::Handler handler() const;
+  std::vector<web::RouteInfo> routes() const;
+  const std::string& lab_id() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace fogrig::lab_api

@@ -1,0 +1,241 @@
+// The lab's read API against the rigs' own: two rig databases built with the storage API, pushed
+// into a throwaway PostgreSQL cluster; every run's JSON from the lab equals the rig's web::Api
+// answer on its SQLite file (minus the added "rig").
+#include "lab_api/serve_api.hpp"
+
+#include <gtest/gtest.h>
+
+#include <fstream>
+#include <map>
+#include <set>
+
+#include "core/sha256.hpp"
+#include "lab/push.hpp"
+#include "lab/testing/pg_server.hpp"
+#include "lab/testing/rig_tables.hpp"
+#include "web/api.hpp"
+#include "web/client.hpp"
+#include "web/server.hpp"
+
+namespace fogrig::lab_api {
+namespace {
+
+using nlohmann::json;
+
+web::Response get(const std::function<web::Response(const web::Request&)>& h, const std::string& target,
+                  const std::string& token = {}) {
+  auto req = web::Request::from_target("GET", target);
+  req.remote_address = "127.0.0.1";
+  if (!token.empty()) req.headers["Authorization"] = "Bearer " + token;
+  return h(req);
+}
+
+json body(const web::Response& r) { return json::parse(r.body); }
+
+json without_rig(json j) {
+  j.erase("rig");
+  return j;
+}
+
+// Two rigs pushed into one lab: rig-a with two completed runs and one still running, rig-b with
+// one completed run (its ids overlap rig-a's: the lab keys them by rig).
+class LabServe : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    if (!lab_testing::postgres_bin_dir()) return;
+    server_ = new lab_testing::PgServer();
+    tmp_ = new storage::testing::TempDir();
+    dbs_ = new std::map<std::string, std::string>{{"rig-a", tmp_->file("a.db")}, {"rig-b", tmp_->file("b.db")}};
+    {
+      lab_test::RigBuilder a(dbs_->at("rig-a"));
+      a.add_run(1300, false, 1);
+      a.add_acceptance(a.add_run(700, false, 2));
+      a.add_run(450, true, 3);
+      lab_test::RigBuilder b(dbs_->at("rig-b"));
+      b.add_run(900, false, 4);
+    }
+    for (const auto& [rig, db] : *dbs_) {
+      lab::PushOptions o;
+      o.rig_id = rig;
+      lab::LabPusher(db, server_->conninfo(), o).push_all();
+    }
+  }
+  static void TearDownTestSuite() {
+    delete dbs_;
+    delete tmp_;
+    delete server_;
+    dbs_ = nullptr, tmp_ = nullptr, server_ = nullptr;
+  }
+  void SetUp() override {
+    if (!server_) GTEST_SKIP() << "no PostgreSQL binaries under /usr/lib/postgresql (scripts/install-deps)";
+  }
+  static LabServeOptions options() {
+    LabServeOptions o;
+    o.conninfo = server_->conninfo();
+    o.connections = 2;
+    return o;
+  }
+
+  static lab_testing::PgServer* server_;
+  static storage::testing::TempDir* tmp_;
+  static std::map<std::string, std::string>* dbs_;
+};
+lab_testing::PgServer* LabServe::server_ = nullptr;
+storage::testing::TempDir* LabServe::tmp_ = nullptr;
+std::map<std::string, std::string>* LabServe::dbs_ = nullptr;
+
+TEST_F(LabServe, EveryRunsJsonEqualsTheRigsOwnAnswer) {
+  LabApi lab(options());
+  const auto lh = lab.handler();
+  int compared = 0;
+  for (const auto& [rig, db] : *dbs_) {
+    web::ApiContext ctx;
+    ctx.db_path = db;
+    web::Api rig_api(ctx);
+    const auto rh = rig_api.handler();
+    const auto runs = body(get(rh, "/api/v1/runs"))["runs"];
+    ASSERT_FALSE(runs.empty());
+    // The rig's run list is the lab's list of that rig, row for row.
+    const auto lab_runs = get(lh, "/api/v1/runs?rig=" + rig);
+    ASSERT_EQ(lab_runs.status, 200) << lab_runs.body;
+    json stripped = json::array();
+    const auto listed = body(lab_runs);
+    for (const auto& r : listed["runs"]) {
+      EXPECT_EQ(r["rig"], rig);
+      stripped.push_back(without_rig(r));
+    }
+    EXPECT_EQ(stripped.dump(), runs.dump());
+    for (const auto& run : runs) {
+      const auto id = std::to_string(run["id"].get<std::int64_t>());
+      std::vector<std::string> tails{"", "/segments", "/events", "/events?after=1&limit=1", "/results",
+                                     "/results?stream=0", "/streams"};
+      const auto streams = body(get(rh, "/api/v1/runs/" + id + "/streams"));
+      for (const auto& s : streams["streams"]) {
+        const auto st = std::to_string(s["stream"].get<int>());
+        for (const std::string q : {"", "&channel=g2&max_points=7", "&channel=t1&max_points=1",
+                                    "&max_points=10000&unit=dps", "&from=100&to=333&max_points=13"})
+          tails.push_back("/samples?stream=" + st + q);
+      }
+      for (const auto& tail : tails) {
+        const auto want = get(rh, "/api/v1/runs/" + id + tail);
+        const auto got = get(lh, "/api/v1/rigs/" + rig + "/runs/" + id + tail);
+        ASSERT_EQ(want.status, 200) << tail << want.body;
+        ASSERT_EQ(got.status, 200) << tail << got.body;
+        const auto g = body(got);
+        EXPECT_EQ(g["rig"], rig) << tail;
+        EXPECT_EQ(without_rig(g).dump(), body(want).dump()) << rig << " run " << id << tail;
+        ++compared;
+      }
+      // A decimated read really has buckets (the comparison is not of two empty answers).
+      const auto samples = body(get(lh, "/api/v1/rigs/" + rig + "/runs/" + id + "/samples?max_points=7"));
+      EXPECT_FALSE(samples["mean"].empty()) << rig << " run " << id;
+    }
+  }
+  EXPECT_GE(compared, 4 * 17);
+}
+
+TEST_F(LabServe, ListsRunsAcrossRigsPagesAndFiltersThem) {
+  LabApi lab(options());
+  const auto h = lab.handler();
+  const auto rigs = body(get(h, "/api/v1/rigs"))["rigs"];
+  ASSERT_EQ(rigs.size(), 2u) << rigs.dump();
+  EXPECT_EQ(rigs[0]["rig"], "rig-a");
+  EXPECT_EQ(rigs[0]["runs"], 3);
+  EXPECT_EQ(rigs[1]["rig"], "rig-b");
+  EXPECT_EQ(rigs[1]["runs"], 1);
+  EXPECT_TRUE(rigs[1]["last_upload"].is_string());
+
+  const auto all = body(get(h, "/api/v1/runs"));
+  ASSERT_EQ(all["runs"].size(), 4u);
+  EXPECT_TRUE(all["next_before"].is_null());
+  for (std::size_t i = 1; i < all["runs"].size(); ++i)  // newest first
+    EXPECT_GE(all["runs"][i - 1]["created_at"].get<std::string>(), all["runs"][i]["created_at"].get<std::string>());
+  // Pages of one: every run once, then no next page.
+  std::set<std::string> seen;
+  std::string before;
+  for (int page = 0; page < 10; ++page) {
+    const auto r = get(h, "/api/v1/runs?limit=1" + (before.empty() ? "" : "&before=" + before));
+    ASSERT_EQ(r.status, 200) << r.body;
+    const auto b = body(r);
+    ASSERT_EQ(b["runs"].size(), 1u) << b.dump();
+    seen.insert(b["runs"][0]["rig"].get<std::string>() + "/" + std::to_string(b["runs"][0]["id"].get<int>()));
+    if (b["next_before"].is_null()) break;
+    before = b["next_before"].get<std::string>();
+  }
+  EXPECT_EQ(seen, (std::set<std::string>{"rig-a/1", "rig-a/2", "rig-a/3", "rig-b/1"}));
+
+  const json running = body(get(h, "/api/v1/runs?status=running"))["runs"];
+  ASSERT_EQ(running.size(), 1u);
+  EXPECT_EQ(running[0]["rig"], "rig-a");
+  EXPECT_EQ(body(get(h, "/api/v1/runs?rig=rig-b&procedure=noise"))["runs"].size(), 1u);
+  EXPECT_EQ(body(get(h, "/api/v1/runs?procedure=thermal"))["runs"].size(), 0u);
+  const auto paged = body(get(h, "/api/v1/runs?rig=rig-a&limit=2"));
+  EXPECT_EQ(paged["next_before"], 2);
+  EXPECT_EQ(body(get(h, "/api/v1/runs?rig=rig-a&before=2"))["runs"].size(), 1u);
+}
+
+TEST_F(LabServe, BadQueriesNameTheFieldUnknownRigsAndRunsAre404) {
+  LabApi lab(options());
+  const auto h = lab.handler();
+  const auto field = [&](const std::string& target, int status) {
+    const auto r = get(h, target);
+    EXPECT_EQ(r.status, status) << target << " " << r.body;
+    const auto b = body(r);
+    return b.contains("error") ? b["error"].value("field", std::string("-")) : std::string("no error");
+  };
+  EXPECT_EQ(field("/api/v1/runs?limit=0", 400), "limit");
+  EXPECT_EQ(field("/api/v1/runs?status=sleeping", 400), "status");
+  EXPECT_EQ(field("/api/v1/runs?rig=bad%20rig", 400), "rig");
+  EXPECT_EQ(field("/api/v1/runs?before=17", 400), "before");
+  EXPECT_EQ(field("/api/v1/runs?colour=red", 400), "colour");
+  EXPECT_EQ(field("/api/v1/runs?rig=rig-z", 404), "rig");
+  EXPECT_EQ(field("/api/v1/rigs/rig-z/runs/1", 404), "rig");
+  EXPECT_EQ(field("/api/v1/rigs/rig-a/runs/99", 404), "id");
+  EXPECT_EQ(field("/api/v1/rigs/rig-b/runs/2/segments", 404), "id");
+  EXPECT_EQ(field("/api/v1/rigs/rig-a/runs/0", 400), "id");
+  EXPECT_EQ(field("/api/v1/rigs/rig-a/runs/1/samples?stream=7", 404), "stream");
+  EXPECT_EQ(field("/api/v1/rigs/rig-a/runs/1/samples?channel=zz", 400), "channel");
+  EXPECT_EQ(field("/api/v1/rigs/rig-a/runs/1/samples?max_points=0", 400), "max_points");
+  EXPECT_EQ(field("/api/v1/rigs/rig-a/runs/1/events?limit=x", 400), "limit");
+}
+
+TEST_F(LabServe, ATokenFileRequiresAViewerTokenOverRealHttp) {
+  const std::string viewer = web::random_token();
+  const auto file = tmp_->file("tokens.json");
+  {
+    std::ofstream f(file);
+    f << json{{"tokens", {{{"name", "lab viewer"}, {"role", "viewer"}, {"sha256", core::sha256_hex(viewer)}}}}}
+             .dump();
+  }
+  auto o = options();
+  o.auth = load_token_file(file);
+  LabApi lab(o);
+  web::Server server(lab.handler(), {});
+  auto c = web::HttpClient::from_url(server.url());
+  EXPECT_EQ(c.get("/api/v1/health").status, 200);
+  const auto refused = c.get("/api/v1/runs");
+  EXPECT_EQ(refused.status, 401);
+  EXPECT_NE(refused.header("WWW-Authenticate").find("Bearer"), std::string::npos);
+  c.set_bearer_token(web::random_token());
+  EXPECT_EQ(c.get("/api/v1/rigs").status, 401);
+  c.set_bearer_token(viewer);
+  const auto ok = c.get("/api/v1/rigs/rig-b/runs/1/samples?max_points=5");
+  ASSERT_EQ(ok.status, 200) << ok.body;
+  EXPECT_EQ(ok.json()["rig"], "rig-b");
+  EXPECT_EQ(c.get("/api/v1/runs").json()["runs"].size(), 4u);
+
+  // A bad token file names the field.
+  {
+    std::ofstream f(file);
+    f << R"({"tokens": [{"name": "x", "role": "viewer", "sha256": "abc"}]})";
+  }
+  try {
+    load_token_file(file);
+    FAIL();
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("tokens[0].sha256"), std::string::npos) << e.what();
+  }
+}
+
+}  // namespace
+}  // namespace fogrig::lab_api
