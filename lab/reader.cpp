@@ -16,8 +16,9 @@ nlohmann::json parse_json(const std::string& text, std::string_view column) {
   try {
     return nlohmann::json::parse(text);
   } catch (const nlohmann::json::exception& e) {
-    throw storage::StorageError(fmt::format("lab store: stored JSON of column '{}' is invalid: {}", column, e.what()),
-                                storage::StorageErrorKind::corrupt);
+    throw storage::StorageError(
+        fmt::format("lab store: stored JSON of column '{}' is invalid: {}", column, e.what()),
+        storage::StorageErrorKind::corrupt);
   }
 }
 
@@ -48,10 +49,12 @@ std::vector<std::uint8_t> bytea(const std::string& cell_text, std::string_view w
 
 // The columns of storage::RunStore's full and summary rows, in its order.
 constexpr const char* kRunColumns =
-    "id, procedure, params, plan, rig_config, sim_config, status, created_at, started_at, ended_at, operator, "
+    "id, procedure, params, plan, rig_config, sim_config, status, created_at, started_at, ended_at, "
+    "operator, "
     "reason, progress";
 constexpr const char* kSummaryColumns =
-    "id, procedure, 'null', 'null', 'null', CASE WHEN sim_config = 'null' OR sim_config = '' THEN 'null' ELSE "
+    "id, procedure, 'null', 'null', 'null', CASE WHEN sim_config = 'null' OR sim_config = '' THEN 'null' "
+    "ELSE "
     "'{}' END, status, created_at, started_at, ended_at, operator, reason, progress";
 
 storage::RunRecord read_run(const PgResult& r, int row, int at) {
@@ -83,9 +86,10 @@ struct LabReader::Impl {
   Impl(const std::string& conninfo, PgTimeouts t) : pg(conninfo, t) {
     const int v = lab_schema_version(pg);
     if (v > kLabSchemaVersion)
-      throw LabError(fmt::format("the lab store has schema version {}, newer than this build ({}): upgrade fogrig",
-                                 v, kLabSchemaVersion),
-                     LabErrorKind::schema);
+      throw LabError(
+          fmt::format("the lab store has schema version {}, newer than this build ({}): upgrade fogrig", v,
+                      kLabSchemaVersion),
+          LabErrorKind::schema);
     if (v < kLabSchemaVersion) migrate_lab(pg);  // an older (or new, empty) store: as a push would
     lab_id(pg);                                  // LabError(schema) when not a lab store
   }
@@ -146,14 +150,14 @@ std::vector<LabRunRecord> LabReader::list_runs(const LabRunFilter& f) const {
       params.push_back(f.before->rig_id);
       params.push_back(std::to_string(f.before->id));
       const auto n = params.size();
-      where += fmt::format("{}(created_at, rig_id, id) < (${}, ${}, ${}::bigint)", where.empty() ? " WHERE " : " AND ",
-                           n - 2, n - 1, n);
+      where += fmt::format("{}(created_at, rig_id, id) < (${}, ${}, ${}::bigint)",
+                           where.empty() ? " WHERE " : " AND ", n - 2, n - 1, n);
     }
     order = "created_at DESC, rig_id DESC, id DESC";
   }
   std::lock_guard lk(impl_->mu);
-  const auto r = impl_->q(fmt::format("SELECT rig_id, {} FROM runs{} ORDER BY {} LIMIT {}", kSummaryColumns, where,
-                                      order, f.limit),
+  const auto r = impl_->q(fmt::format("SELECT rig_id, {} FROM runs{} ORDER BY {} LIMIT {}", kSummaryColumns,
+                                      where, order, f.limit),
                           params, "listing runs");
   std::vector<LabRunRecord> out;
   for (int i = 0; i < rows(r); ++i) out.push_back({cell(r, i, 0), read_run(r, i, 1)});
@@ -190,8 +194,8 @@ std::vector<storage::SegmentRecord> LabReader::segments(const std::string& rig, 
   return out;
 }
 
-std::vector<storage::EventRecord> LabReader::events(const std::string& rig, std::int64_t run, std::int64_t after_id,
-                                                    int limit) const {
+std::vector<storage::EventRecord> LabReader::events(const std::string& rig, std::int64_t run,
+                                                    std::int64_t after_id, int limit) const {
   std::lock_guard lk(impl_->mu);
   const auto r = impl_->q(
       "SELECT id, run_id, time, sample, level, source, message, data FROM events "
@@ -218,7 +222,8 @@ std::vector<storage::ResultRecord> LabReader::results(const std::string& rig, st
   std::lock_guard lk(impl_->mu);
   // As the rig's: the latest of each (stream, pipeline); "C" collation is SQLite's BINARY order.
   const auto r = impl_->q(
-      "SELECT id, run_id, stream, pipeline, version, result, created_at FROM results WHERE rig_id = $1 AND id IN "
+      "SELECT id, run_id, stream, pipeline, version, result, created_at FROM results WHERE rig_id = $1 AND "
+      "id IN "
       "(SELECT max(id) FROM results WHERE rig_id = $1 AND run_id = $2 AND ($3 < 0 OR stream = $3) "
       "GROUP BY stream, pipeline) ORDER BY stream, pipeline COLLATE \"C\"",
       {rig, std::to_string(run), std::to_string(stream ? *stream : -1)}, "reading results");
@@ -237,7 +242,8 @@ std::vector<storage::ResultRecord> LabReader::results(const std::string& rig, st
   return out;
 }
 
-std::optional<storage::StreamInfo> LabReader::Impl::stream(const std::string& rig, std::int64_t run, int stream) {
+std::optional<storage::StreamInfo> LabReader::Impl::stream(const std::string& rig, std::int64_t run,
+                                                           int stream) {
   const auto l = q("SELECT layout FROM streams WHERE rig_id = $1 AND run_id = $2 AND stream = $3",
                    {rig, std::to_string(run), std::to_string(stream)}, "reading a stream");
   if (rows(l) == 0) return std::nullopt;
@@ -249,10 +255,10 @@ std::optional<storage::StreamInfo> LabReader::Impl::stream(const std::string& ri
     throw storage::StorageError(fmt::format("lab store: streams.layout: {}", e.what()),
                                 storage::StorageErrorKind::corrupt);
   }
-  const auto c = q(
-      "SELECT coalesce(sum(count), 0), min(first_index), max(last_index) FROM sample_chunks "
-      "WHERE rig_id = $1 AND run_id = $2 AND stream = $3",
-      {rig, std::to_string(run), std::to_string(stream)}, "reading a stream's chunks");
+  const auto c =
+      q("SELECT coalesce(sum(count), 0), min(first_index), max(last_index) FROM sample_chunks "
+        "WHERE rig_id = $1 AND run_id = $2 AND stream = $3",
+        {rig, std::to_string(run), std::to_string(stream)}, "reading a stream's chunks");
   info.samples = to_int(cell(c, 0, 0));
   if (!cell(c, 0, 1).empty()) {
     info.first_index = to_int(cell(c, 0, 1));
@@ -267,11 +273,13 @@ std::vector<storage::StreamInfo> LabReader::streams(const std::string& rig, std:
                           {rig, std::to_string(run)}, "listing streams");
   std::vector<storage::StreamInfo> out;
   for (int i = 0; i < rows(r); ++i)
-    if (auto s = impl_->stream(rig, run, static_cast<int>(to_int(cell(r, i, 0))))) out.push_back(std::move(*s));
+    if (auto s = impl_->stream(rig, run, static_cast<int>(to_int(cell(r, i, 0)))))
+      out.push_back(std::move(*s));
   return out;
 }
 
-std::optional<storage::StreamInfo> LabReader::stream(const std::string& rig, std::int64_t run, int stream) const {
+std::optional<storage::StreamInfo> LabReader::stream(const std::string& rig, std::int64_t run,
+                                                     int stream) const {
   std::lock_guard lk(impl_->mu);
   return impl_->stream(rig, run, stream);
 }

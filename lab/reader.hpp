@@ -77,8 +77,8 @@ class LabReader {
   std::optional<storage::StreamInfo> stream(const std::string& rig, std::int64_t run, int stream) const;
   // As storage::SampleReader::decimate over the lab's chunks.
   std::vector<storage::DecimatedPoint> decimate(const std::string& rig, std::int64_t run, int stream,
-                                                const std::string& channel, std::int64_t from, std::int64_t to,
-                                                int max_points) const;
+                                                const std::string& channel, std::int64_t from,
+                                                std::int64_t to, int max_points) const;
 
  private:
   struct Impl;

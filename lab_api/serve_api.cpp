@@ -149,7 +149,8 @@ lab::LabRunFilter::Cursor cursor_param(const std::string& s) {
   }
   if (!ok)
     throw BadRequest(
-        "before must be the next_before of the previous page: '<created_at>,<rig>,<id>' (or a run id with rig=)",
+        "before must be the next_before of the previous page: '<created_at>,<rig>,<id>' (or a run id with "
+        "rig=)",
         "before");
   return c;
 }
@@ -185,13 +186,15 @@ web::AuthOptions load_token_file(const std::string& path) {
       if (!t["name"].is_string()) fail(at + ".name", "must be a string");
       e.name = t["name"].get<std::string>();
     }
-    if (!t.contains("role") || !t["role"].is_string()) fail(at + ".role", "is required (viewer|operator|admin)");
+    if (!t.contains("role") || !t["role"].is_string())
+      fail(at + ".role", "is required (viewer|operator|admin)");
     try {
       e.role = web::role_from_string(t["role"].get<std::string>());
     } catch (const std::invalid_argument& ex) {
       fail(at + ".role", ex.what());
     }
-    if (!t.contains("sha256") || !t["sha256"].is_string()) fail(at + ".sha256", "is required (sha256sum of the token)");
+    if (!t.contains("sha256") || !t["sha256"].is_string())
+      fail(at + ".sha256", "is required (sha256sum of the token)");
     try {
       e.sha256 = web::digest_from_hex(t["sha256"].get<std::string>());
     } catch (const std::invalid_argument& ex) {
@@ -226,7 +229,8 @@ void LabApi::Impl::add_routes() {
   router.add("GET", "/api/v1/health", [this](const Request& req, const PathParams&) {
     req.query.only_keys({});
     const auto up = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
-    return Response::json({{"status", "ok"}, {"version", opt.version}, {"uptime_s", up}, {"lab_id", lab_uuid}});
+    return Response::json(
+        {{"status", "ok"}, {"version", opt.version}, {"uptime_s", up}, {"lab_id", lab_uuid}});
   });
   router.add("GET", "/api/v1/rigs", [this](const Request& req, const PathParams&) {
     req.query.only_keys({});
@@ -246,8 +250,8 @@ void LabApi::Impl::add_routes() {
       try {
         lab::check_rig_id(*rig);
       } catch (const std::invalid_argument&) {
-        throw BadRequest(fmt::format("rig '{}' is not a rig id (1..64 of A-Z a-z 0-9 . _ -)", rig->substr(0, 80)),
-                         "rig");
+        throw BadRequest(
+            fmt::format("rig '{}' is not a rig id (1..64 of A-Z a-z 0-9 . _ -)", rig->substr(0, 80)), "rig");
       }
       f.rig = std::move(*rig);
       f.before_id = q.opt_integer("before", 1, kMaxId);
@@ -258,7 +262,8 @@ void LabApi::Impl::add_routes() {
     f.procedure = q.get("procedure");
     f.limit = static_cast<int>(q.integer("limit", 1, 1000, 100));
     return pool.with([&](const lab::LabReader& r) {
-      if (f.rig && !r.has_rig(*f.rig)) throw NotFound(fmt::format("rig '{}' is not in the lab store", *f.rig), "rig");
+      if (f.rig && !r.has_rig(*f.rig))
+        throw NotFound(fmt::format("rig '{}' is not in the lab store", *f.rig), "rig");
       const auto runs = r.list_runs(f);
       json list = json::array();
       for (const auto& run : runs) {
@@ -277,7 +282,8 @@ void LabApi::Impl::add_routes() {
         else
           more.before = lab::LabRunFilter::Cursor{last.run.created_at, last.rig_id, last.run.id};
         if (!r.list_runs(more).empty())
-          next = f.rig ? json(last.run.id) : json(fmt::format("{},{},{}", last.run.created_at, last.rig_id, last.run.id));
+          next = f.rig ? json(last.run.id)
+                       : json(fmt::format("{},{},{}", last.run.created_at, last.rig_id, last.run.id));
       }
       return Response::json({{"runs", list}, {"next_before", next}});
     });
@@ -316,8 +322,10 @@ void LabApi::Impl::add_routes() {
     });
     json list = json::array();
     for (const auto& e : events) list.push_back(web::event_json(e));
-    return Response::json(
-        {{"run", id}, {"events", list}, {"last_id", events.empty() ? after : events.back().id}, {"rig", rig}});
+    return Response::json({{"run", id},
+                           {"events", list},
+                           {"last_id", events.empty() ? after : events.back().id},
+                           {"rig", rig}});
   });
   router.add("GET", base + "/results", [this](const Request& req, const PathParams& p) {
     req.query.only_keys({"stream"});
@@ -351,7 +359,8 @@ void LabApi::Impl::add_routes() {
     json j = pool.with([&](const lab::LabReader& r) {
       require_run(r, rig, id);
       const auto info = r.stream(rig, id, sq.stream);
-      if (!info) throw NotFound(fmt::format("run {} of rig '{}' has no stream {}", id, rig, sq.stream), "stream");
+      if (!info)
+        throw NotFound(fmt::format("run {} of rig '{}' has no stream {}", id, rig, sq.stream), "stream");
       return web::samples_json(id, req.query, sq, *info,
                                [&](const std::string& channel, std::int64_t from, std::int64_t to, int n) {
                                  return r.decimate(rig, id, sq.stream, channel, from, to, n);
@@ -368,7 +377,8 @@ LabApi::~LabApi() = default;
 web::Response LabApi::handle(const web::Request& req) const {
   if (impl_->auth.enabled() && req.path != "/api/v1/health") {
     const bool read = req.method == "GET" || req.method == "HEAD";
-    const auto d = impl_->auth.check(req.header("Authorization"), req.remote_address, web::Role::viewer, read);
+    const auto d =
+        impl_->auth.check(req.header("Authorization"), req.remote_address, web::Role::viewer, read);
     switch (d.kind) {
       case web::AuthDecision::allowed:
         break;

@@ -45,7 +45,8 @@ class LabServe : public ::testing::Test {
     if (!lab_testing::postgres_bin_dir()) return;
     server_ = new lab_testing::PgServer();
     tmp_ = new storage::testing::TempDir();
-    dbs_ = new std::map<std::string, std::string>{{"rig-a", tmp_->file("a.db")}, {"rig-b", tmp_->file("b.db")}};
+    dbs_ =
+        new std::map<std::string, std::string>{{"rig-a", tmp_->file("a.db")}, {"rig-b", tmp_->file("b.db")}};
     {
       lab_test::RigBuilder a(dbs_->at("rig-a"));
       a.add_run(1300, false, 1);
@@ -107,8 +108,8 @@ TEST_F(LabServe, EveryRunsJsonEqualsTheRigsOwnAnswer) {
     EXPECT_EQ(stripped.dump(), runs.dump());
     for (const auto& run : runs) {
       const auto id = std::to_string(run["id"].get<std::int64_t>());
-      std::vector<std::string> tails{"", "/segments", "/events", "/events?after=1&limit=1", "/results",
-                                     "/results?stream=0", "/streams"};
+      std::vector<std::string> tails{"",         "/segments",         "/events", "/events?after=1&limit=1",
+                                     "/results", "/results?stream=0", "/streams"};
       const auto streams = body(get(rh, "/api/v1/runs/" + id + "/streams"));
       for (const auto& s : streams["streams"]) {
         const auto st = std::to_string(s["stream"].get<int>());
@@ -149,7 +150,8 @@ TEST_F(LabServe, ListsRunsAcrossRigsPagesAndFiltersThem) {
   ASSERT_EQ(all["runs"].size(), 4u);
   EXPECT_TRUE(all["next_before"].is_null());
   for (std::size_t i = 1; i < all["runs"].size(); ++i)  // newest first
-    EXPECT_GE(all["runs"][i - 1]["created_at"].get<std::string>(), all["runs"][i]["created_at"].get<std::string>());
+    EXPECT_GE(all["runs"][i - 1]["created_at"].get<std::string>(),
+              all["runs"][i]["created_at"].get<std::string>());
   // Pages of one: every run once, then no next page.
   std::set<std::string> seen;
   std::string before;
@@ -204,7 +206,8 @@ TEST_F(LabServe, ATokenFileRequiresAViewerTokenOverRealHttp) {
   const auto file = tmp_->file("tokens.json");
   {
     std::ofstream f(file);
-    f << json{{"tokens", {{{"name", "lab viewer"}, {"role", "viewer"}, {"sha256", core::sha256_hex(viewer)}}}}}
+    f << json{{"tokens",
+               {{{"name", "lab viewer"}, {"role", "viewer"}, {"sha256", core::sha256_hex(viewer)}}}}}
              .dump();
   }
   auto o = options();

@@ -34,7 +34,8 @@ int lab_serve(const LabServeCliOptions& o) {
       throw CommandError(
           fmt::format("--token-file: required when --bind is not a loopback address (got {})", o.bind));
     if (o.tls_cert.empty())
-      throw CommandError(fmt::format("--tls-cert: required when --bind is not a loopback address (got {})", o.bind));
+      throw CommandError(
+          fmt::format("--tls-cert: required when --bind is not a loopback address (got {})", o.bind));
   }
   lab_api::LabServeOptions lo;
   lo.conninfo = o.postgres;
@@ -82,24 +83,24 @@ int lab_serve(const LabServeCliOptions& o) {
   }
 }
 
-FOGRIG_COMMAND("lab/serve", "Serve the read API over the lab store, across rigs",
-               [](CLI::App& sub) -> CommandAction {
-                 auto o = std::make_shared<LabServeCliOptions>();
-                 sub.add_option("--postgres", o->postgres,
-                                "the lab store: a libpq connection string or postgresql:// URL")
-                     ->required();
-                 sub.add_option("--bind", o->bind, "address to listen on")->capture_default_str();
-                 sub.add_option("--port", o->port, "port (0: any free one)")
-                     ->check(CLI::Range(0, 65535))
-                     ->capture_default_str();
-                 sub.add_option("--token-file", o->token_file,
-                                "JSON {\"tokens\": [{\"name\", \"role\", \"sha256\"}]}: every route but health "
-                                "then needs a viewer token");
-                 sub.add_option("--tls-cert", o->tls_cert, "PEM certificate (chain): serve HTTPS");
-                 sub.add_option("--tls-key", o->tls_key, "PEM private key of --tls-cert");
-                 sub.add_option("--threads", o->threads, "I/O threads")->check(CLI::Range(1, 64))->capture_default_str();
-                 return [o] { return lab_serve(*o); };
-               });
+FOGRIG_COMMAND(
+    "lab/serve", "Serve the read API over the lab store, across rigs", [](CLI::App& sub) -> CommandAction {
+      auto o = std::make_shared<LabServeCliOptions>();
+      sub.add_option("--postgres", o->postgres,
+                     "the lab store: a libpq connection string or postgresql:// URL")
+          ->required();
+      sub.add_option("--bind", o->bind, "address to listen on")->capture_default_str();
+      sub.add_option("--port", o->port, "port (0: any free one)")
+          ->check(CLI::Range(0, 65535))
+          ->capture_default_str();
+      sub.add_option("--token-file", o->token_file,
+                     "JSON {\"tokens\": [{\"name\", \"role\", \"sha256\"}]}: every route but health "
+                     "then needs a viewer token");
+      sub.add_option("--tls-cert", o->tls_cert, "PEM certificate (chain): serve HTTPS");
+      sub.add_option("--tls-key", o->tls_key, "PEM private key of --tls-cert");
+      sub.add_option("--threads", o->threads, "I/O threads")->check(CLI::Range(1, 64))->capture_default_str();
+      return [o] { return lab_serve(*o); };
+    });
 
 }  // namespace
 }  // namespace fogrig::app
