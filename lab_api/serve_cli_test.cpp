@@ -59,7 +59,8 @@ class Cli {
         buf_.erase(0, nl + 1);
         return l;
       }
-      const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(end - std::chrono::steady_clock::now());
+      const auto left =
+          std::chrono::duration_cast<std::chrono::milliseconds>(end - std::chrono::steady_clock::now());
       if (left.count() <= 0) return std::nullopt;
       pollfd p{fd_, POLLIN, 0};
       if (::poll(&p, 1, static_cast<int>(left.count())) <= 0) return std::nullopt;
@@ -101,7 +102,9 @@ TEST(LabServeCli, ServesTheLabOverHttpWithTokensAndStopsOnSigterm) {
   const auto tokens = tmp.file("tokens.json");
   {
     std::ofstream f(tokens);
-    f << nlohmann::json{{"tokens", {{{"name", "v"}, {"role", "viewer"}, {"sha256", core::sha256_hex(viewer)}}}}}.dump();
+    f << nlohmann::json{{"tokens",
+                         {{{"name", "v"}, {"role", "viewer"}, {"sha256", core::sha256_hex(viewer)}}}}}
+             .dump();
   }
   Cli cli({"lab", "serve", "--postgres", server.url(), "--port", "0", "--token-file", tokens});
   std::optional<std::string> first;  // the JSON line (log lines may come before it)
@@ -128,7 +131,8 @@ TEST(LabServeCli, RefusesAnOpenNonLoopbackBindAndAnUnreachableStore) {
   if (!lab_testing::postgres_bin_dir()) GTEST_SKIP() << "no PostgreSQL binaries under /usr/lib/postgresql";
   storage::testing::TempDir tmp;
   {
-    Cli cli({"lab", "serve", "--postgres", "host=" + tmp.file("none") + " user=postgres", "--bind", "0.0.0.0"});
+    Cli cli(
+        {"lab", "serve", "--postgres", "host=" + tmp.file("none") + " user=postgres", "--bind", "0.0.0.0"});
     const auto l = cli.line();
     ASSERT_TRUE(l);
     EXPECT_NE(l->find("--token-file"), std::string::npos) << *l;
