@@ -18,6 +18,7 @@
 #include "lab/testing/rig_tables.hpp"
 #include "web/auth.hpp"
 #include "web/client.hpp"
+#include "web/testing/tls_certs.hpp"
 
 namespace fogrig::lab_api {
 namespace {
@@ -124,6 +125,44 @@ TEST(LabServeCli, ServesTheLabOverHttpWithTokensAndStopsOnSigterm) {
   ASSERT_EQ(samples.status, 200) << samples.body;
   EXPECT_EQ(samples.json()["count"].size(), 3u);
   cli.signal(SIGTERM);
+  EXPECT_EQ(cli.wait_exit(), 0);
+}
+
+// The first JSON line of the server (log lines may come before it), or "".
+std::string url_line(Cli& cli) {
+  for (int i = 0; i < 20; ++i) {
+    const auto l = cli.line();
+    if (!l) return "";
+    if (l->rfind("{", 0) == 0) return nlohmann::json::parse(*l).value("url", std::string());
+  }
+  return "";
+}
+
+TEST(LabServeCli, ServesHttpsWithTheGivenCertificate) {
+  if (!lab_testing::postgres_bin_dir()) GTEST_SKIP() << "no PostgreSQL binaries under /usr/lib/postgresql";
+  lab_testing::PgServer server;
+  storage::testing::TempDir tmp;
+  const auto db = tmp.file("rig.db");
+  {
+    lab_test::RigBuilder b(db);
+    b.add_run(300, false, 1);
+  }
+  lab::PushOptions po;
+  po.rig_id = "rig-tls";
+  lab::LabPusher(db, server.conninfo(), po).push_all();
+  web::testing::TestCertificates certs;
+  Cli cli({"lab", "serve", "--postgres", server.url(), "--port", "0", "--tls-cert", certs.server, "--tls-key",
+           certs.server_key});
+  const auto url = url_line(cli);
+  ASSERT_EQ(url.rfind("https://127.0.0.1:", 0), 0u) << url;
+  auto c = web::HttpClient::from_url(url, std::chrono::seconds(10), web::ClientTlsOptions{certs.ca, "", ""});
+  const auto rigs = c.get("/api/v1/rigs");
+  ASSERT_EQ(rigs.status, 200) << rigs.body;
+  EXPECT_EQ(rigs.json()["rigs"][0]["rig"], "rig-tls");
+  // The same port over plain HTTP gets no answer.
+  auto plain = web::HttpClient::from_url("http://" + url.substr(8), std::chrono::seconds(5));
+  EXPECT_THROW(plain.get("/api/v1/health"), web::ClientError);
+  cli.signal(SIGINT);
   EXPECT_EQ(cli.wait_exit(), 0);
 }
 
