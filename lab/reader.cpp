@@ -242,6 +242,32 @@ std::vector<storage::ResultRecord> LabReader::results(const std::string& rig, st
   return out;
 }
 
+std::vector<LabUnitRecord> LabReader::units(const std::optional<std::string>& rig) const {
+  std::lock_guard lk(impl_->mu);
+  const auto r = impl_->q(
+      std::string(
+          "SELECT rig_id, serial, part_number, unit_type, hardware_revision, firmware, first_seen, "
+          "last_seen, (SELECT count(DISTINCT run_id) FROM run_units l WHERE l.rig_id = units.rig_id AND "
+          "l.serial = units.serial) FROM units") +
+          (rig ? " WHERE rig_id = $1" : "") + " ORDER BY serial COLLATE \"C\", rig_id COLLATE \"C\"",
+      rig ? std::vector<std::string>{*rig} : std::vector<std::string>{}, "listing units");
+  std::vector<LabUnitRecord> out;
+  for (int i = 0; i < rows(r); ++i) {
+    LabUnitRecord u;
+    u.rig_id = cell(r, i, 0);
+    u.unit.serial = cell(r, i, 1);
+    u.unit.part_number = cell(r, i, 2);
+    u.unit.unit_type = cell(r, i, 3);
+    u.unit.hardware_revision = cell(r, i, 4);
+    u.unit.firmware = cell(r, i, 5);
+    u.unit.first_seen = cell(r, i, 6);
+    u.unit.last_seen = cell(r, i, 7);
+    u.unit.runs = to_int(cell(r, i, 8));
+    out.push_back(std::move(u));
+  }
+  return out;
+}
+
 std::optional<storage::StreamInfo> LabReader::Impl::stream(const std::string& rig, std::int64_t run,
                                                            int stream) {
   const auto l = q("SELECT layout FROM streams WHERE rig_id = $1 AND run_id = $2 AND stream = $3",

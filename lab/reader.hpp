@@ -22,6 +22,7 @@
 #include "lab/pg.hpp"
 #include "storage/run_store.hpp"
 #include "storage/sample_store.hpp"
+#include "storage/unit_store.hpp"
 
 namespace fogrig::lab {
 
@@ -43,6 +44,11 @@ struct LabRunFilter {
     std::int64_t id = 0;
   };
   std::optional<Cursor> before;
+};
+
+struct LabUnitRecord {
+  std::string rig_id;
+  storage::UnitRecord unit;  // runs: the runs of that rig that recorded it
 };
 
 struct RigInfo {
@@ -75,6 +81,8 @@ class LabReader {
                                              std::optional<int> stream) const;
   std::vector<storage::StreamInfo> streams(const std::string& rig, std::int64_t run) const;
   std::optional<storage::StreamInfo> stream(const std::string& rig, std::int64_t run, int stream) const;
+  // The units of every rig (or of `rig`), by serial then rig, as storage::UnitStore::list_units.
+  std::vector<LabUnitRecord> units(const std::optional<std::string>& rig) const;
   // As storage::SampleReader::decimate over the lab's chunks.
   std::vector<storage::DecimatedPoint> decimate(const std::string& rig, std::int64_t run, int stream,
                                                 const std::string& channel, std::int64_t from,

@@ -289,6 +289,31 @@ void LabApi::Impl::add_routes() {
     });
   });
 
+  router.add("GET", "/api/v1/units", [this](const Request& req, const PathParams&) {
+    req.query.only_keys({"rig"});
+    std::optional<std::string> rig = req.query.get("rig");
+    if (rig) {
+      try {
+        lab::check_rig_id(*rig);
+      } catch (const std::invalid_argument&) {
+        throw BadRequest(
+            fmt::format("rig '{}' is not a rig id (1..64 of A-Z a-z 0-9 . _ -)", rig->substr(0, 80)), "rig");
+      }
+    }
+    const auto units = pool.with([&](const lab::LabReader& r) {
+      if (rig && !r.has_rig(*rig))
+        throw NotFound(fmt::format("rig '{}' is not in the lab store", *rig), "rig");
+      return r.units(rig);
+    });
+    json list = json::array();
+    for (const auto& u : units) {
+      json j = web::unit_json(u.unit);
+      j["rig"] = u.rig_id;
+      list.push_back(std::move(j));
+    }
+    return Response::json({{"units", list}});
+  });
+
   const std::string base = "/api/v1/rigs/{rig}/runs/{id}";
   router.add("GET", base, [this](const Request& req, const PathParams& p) {
     req.query.only_keys({});

@@ -3,8 +3,9 @@
 // fogrig::lab (the push and the daemon's uploader) does not link the HTTP stack.
 //
 // Routes (all GET): /api/v1/health, /api/v1/rigs, /api/v1/runs?rig=&status=&procedure=&limit=&before=,
-// /api/v1/rigs/{rig}/runs/{id}[/segments|/events|/results|/streams|/samples]. A run's JSON, its
-// segments, events, results, streams and decimated samples are the rig's own (web/run_json.hpp,
+// /api/v1/rigs/{rig}/runs/{id}[/segments|/events|/results|/streams|/samples], /api/v1/units?rig=.
+// A run's JSON, its segments, events, results, streams and decimated samples, and a unit's list
+// entry are the rig's own (web/run_json.hpp,
 // web/samples_json.hpp: the same serialisers, the same query checks) with "rig" added.
 // Bad queries are 400 naming the field; an unknown rig or run 404 naming "rig" or "id"; the lab
 // store unreachable 503 "lab_unavailable".

@@ -135,6 +135,34 @@ TEST_F(LabServe, EveryRunsJsonEqualsTheRigsOwnAnswer) {
   EXPECT_GE(compared, 4 * 17);
 }
 
+TEST_F(LabServe, UnitsAcrossRigsAreEachRigsOwnList) {
+  LabApi lab(options());
+  const auto lh = lab.handler();
+  std::size_t total = 0;
+  for (const auto& [rig, db] : *dbs_) {
+    web::ApiContext ctx;
+    ctx.db_path = db;
+    web::Api rig_api(ctx);
+    const auto want = body(get(rig_api.handler(), "/api/v1/units"));
+    ASSERT_FALSE(want["units"].empty());
+    const auto got = get(lh, "/api/v1/units?rig=" + rig);
+    ASSERT_EQ(got.status, 200) << got.body;
+    json stripped = json::array();
+    const auto listed = body(got);
+    for (const auto& u : listed["units"]) stripped.push_back(without_rig(u));
+    EXPECT_EQ(stripped.dump(), want["units"].dump()) << rig;
+    total += want["units"].size();
+  }
+  const auto all = body(get(lh, "/api/v1/units"));
+  ASSERT_EQ(all["units"].size(), total);
+  // By serial, then rig: SN-1 of rig-a before SN-1 of rig-b.
+  EXPECT_EQ(all["units"][0]["serial"], "SN-1");
+  EXPECT_EQ(all["units"][0]["rig"], "rig-a");
+  EXPECT_EQ(all["units"][1]["serial"], "SN-1");
+  EXPECT_EQ(all["units"][1]["rig"], "rig-b");
+  EXPECT_EQ(get(lh, "/api/v1/units?rig=rig-z").status, 404);
+}
+
 TEST_F(LabServe, ListsRunsAcrossRigsPagesAndFiltersThem) {
   LabApi lab(options());
   const auto h = lab.handler();

@@ -5,8 +5,7 @@
 #include "web/api_routes.hpp"
 #include "web/run_json.hpp"
 
-namespace fogrig::web::detail {
-namespace {
+namespace fogrig::web {
 
 nlohmann::json unit_json(const storage::UnitRecord& u) {
   return {{"serial", u.serial},       {"part_number", u.part_number},
@@ -15,7 +14,7 @@ nlohmann::json unit_json(const storage::UnitRecord& u) {
           {"last_seen", u.last_seen}, {"run_count", u.runs}};
 }
 
-}  // namespace
+namespace detail {
 
 void add_unit_routes(Router& r, const ApiEnv& env) {
   r.add("GET", "/api/v1/units", [env](const Request& req, const PathParams&) {
@@ -65,4 +64,5 @@ void add_unit_routes(Router& r, const ApiEnv& env) {
   });
 }
 
-}  // namespace fogrig::web::detail
+}  // namespace detail
+}  // namespace fogrig::web

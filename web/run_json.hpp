@@ -7,6 +7,7 @@
 
 #include "storage/run_store.hpp"
 #include "storage/sample_store.hpp"
+#include "storage/unit_store.hpp"
 
 namespace fogrig::web {
 
@@ -16,6 +17,8 @@ nlohmann::json segment_json(const storage::SegmentRecord& s);
 nlohmann::json event_json(const storage::EventRecord& e);
 nlohmann::json result_json(const storage::ResultRecord& r);
 nlohmann::json stream_json(const storage::StreamInfo& s);
+// A unit as GET /api/v1/units lists it (web/api_units.cpp).
+nlohmann::json unit_json(const storage::UnitRecord& u);
 // The calibration file a ground-calibration result carries (its diagnostics.calibration), or
 // nullptr for any other result.
 const nlohmann::json* calibration_file_of(const storage::ResultRecord& r);
