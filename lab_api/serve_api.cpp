@@ -114,20 +114,6 @@ storage::RunRecord require_run(const lab::LabReader& r, const std::string& rig, 
   throw NotFound(fmt::format("run {} of rig '{}' does not exist", id, rig), "id");
 }
 
-std::optional<storage::RunStatus> status_param(const web::Query& q) {
-  const auto s = q.get("status");
-  if (!s) return std::nullopt;
-  try {
-    return storage::run_status_from_string(*s);
-  } catch (const std::invalid_argument&) {
-    throw BadRequest(
-        fmt::format("status must be one of planned|running|paused|completed|stopped|aborted|halted|"
-                    "failed|interrupted (got '{}')",
-                    *s),
-        "status");
-  }
-}
-
 // The cursor across rigs: "<created_at>,<rig>,<id>" of the last run of the previous page.
 lab::LabRunFilter::Cursor cursor_param(const std::string& s) {
   const auto a = s.find(','), b = s.rfind(',');
@@ -206,7 +192,7 @@ void LabApi::Impl::add_routes() {
     } else if (auto before = q.get("before")) {
       f.before = cursor_param(*before);
     }
-    f.status = status_param(q);
+    f.status = web::run_status_param(q);
     f.procedure = q.get("procedure");
     f.limit = static_cast<int>(q.integer("limit", 1, 1000, 100));
     return pool.with([&](const lab::LabReader& r) {

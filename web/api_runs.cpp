@@ -15,27 +15,13 @@ namespace {
 
 constexpr auto kMaxId = std::numeric_limits<std::int64_t>::max();
 
-std::optional<storage::RunStatus> status_param(const Query& q) {
-  const auto s = q.get("status");
-  if (!s) return std::nullopt;
-  try {
-    return storage::run_status_from_string(*s);
-  } catch (const std::invalid_argument&) {
-    throw BadRequest(
-        fmt::format("status must be one of planned|running|paused|completed|stopped|aborted|halted|"
-                    "failed|interrupted (got '{}')",
-                    *s),
-        "status");
-  }
-}
-
 }  // namespace
 
 void add_run_routes(Router& r, const ApiEnv& env) {
   r.add("GET", "/api/v1/runs", [env](const Request& req, const PathParams&) {
     req.query.only_keys({"status", "procedure", "q", "limit", "before"});
     storage::RunFilter filter;
-    filter.status = status_param(req.query);
+    filter.status = run_status_param(req.query);
     filter.procedure = req.query.get("procedure");
     if (auto text = req.query.get("q")) {
       if (text->size() > 200)

@@ -1,6 +1,12 @@
 #include "web/run_json.hpp"
 
+#include <fmt/format.h>
+
+#include <optional>
+#include <stdexcept>
 #include <string>
+
+#include "web/errors.hpp"
 
 namespace fogrig::web {
 namespace {
@@ -68,6 +74,20 @@ nlohmann::json stream_json(const storage::StreamInfo& s) {
           {"samples", s.samples},
           {"first_index", s.first_index},
           {"last_index", s.last_index}};
+}
+
+std::optional<storage::RunStatus> run_status_param(const Query& q) {
+  const auto s = q.get("status");
+  if (!s) return std::nullopt;
+  try {
+    return storage::run_status_from_string(*s);
+  } catch (const std::invalid_argument&) {
+    throw BadRequest(
+        fmt::format("status must be one of planned|running|paused|completed|stopped|aborted|halted|"
+                    "failed|interrupted (got '{}')",
+                    *s),
+        "status");
+  }
 }
 
 }  // namespace fogrig::web

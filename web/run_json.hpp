@@ -4,10 +4,12 @@
 #pragma once
 
 #include <nlohmann/json.hpp>
+#include <optional>
 
 #include "storage/run_store.hpp"
 #include "storage/sample_store.hpp"
 #include "storage/unit_store.hpp"
+#include "web/query.hpp"
 
 namespace fogrig::web {
 
@@ -22,5 +24,9 @@ nlohmann::json unit_json(const storage::UnitRecord& u);
 // The calibration file a ground-calibration result carries (its diagnostics.calibration), or
 // nullptr for any other result.
 const nlohmann::json* calibration_file_of(const storage::ResultRecord& r);
+
+// The `status` query parameter of a run list (absent: nullopt); an unknown status is a
+// BadRequest naming "status" and the statuses there are.
+std::optional<storage::RunStatus> run_status_param(const Query& q);
 
 }  // namespace fogrig::web
