@@ -47,6 +47,12 @@ class EngineRigTest : public ::testing::Test {
     o.suspenders.settle_s = 1.0;
     return o;
   }
+  // The suspenders' periodic device checks off: a test that breaks the chamber's link just before
+  // a stop must not have its run fail on a check that happened to fall in between.
+  static EngineOptions no_device_checks(EngineOptions o) {
+    o.suspenders.check_interval_s = 1e9;
+    return o;
+  }
   static Plan plan(const json& steps) { return Plan::from_json({{"procedure", "custom"}, {"steps", steps}}); }
 
   std::vector<storage::EventRecord> events(std::int64_t run) {
@@ -195,7 +201,7 @@ TEST_F(EngineRigTest, DeviceErrorFailsTheStepThenSafeState) {
 // event of the run whose safe state it completes.
 TEST_F(EngineRigTest, AChamberSafeStateThatFailedIsRetriedOnceTheChamberAnswers) {
   Rig rig(20);
-  Engine engine(options(rig), rig.imu);
+  Engine engine(no_device_checks(options(rig)), rig.imu);
   const auto run1 = engine.start_plan(plan(json::array({
       {{"id", "c"}, {"type", "chamber"}, {"action", "set_point"}, {"set_point_c", 35}},
       {{"id", "a"}, {"type", "acquire"}, {"label", "x"}, {"samples", 10000000}},
@@ -239,7 +245,7 @@ TEST_F(EngineRigTest, AChamberSafeStateThatFailedIsRetriedOnceTheChamberAnswers)
 // not retried over it (nor after it: that run's own safe state covers the chamber).
 TEST_F(EngineRigTest, ARunThatCommandsTheChamberTakesOverAPendingSafeState) {
   Rig rig(20);
-  Engine engine(options(rig), rig.imu);
+  Engine engine(no_device_checks(options(rig)), rig.imu);
   const auto run1 = engine.start_plan(plan(json::array({
       {{"id", "c"}, {"type", "chamber"}, {"action", "set_point"}, {"set_point_c", 35}},
       {{"id", "a"}, {"type", "acquire"}, {"label", "x"}, {"samples", 10000000}},

@@ -2,13 +2,15 @@
 // one virtual fixture (sim config `units`): the sheet's procedures run once, every run records
 // all four serials, each unit gets its own acceptance from its stream of those runs — the unit with a gyro's
 // scale factor beyond the sheet's limit fails naming that requirement, the unit with one at the limit gets a
-// conditional verdict with a probability of conformance between 0 and 1, the others pass — certificates in
+// conditional verdict with a probability of conformance between 0 and 1 (when its estimate lies within U of
+// the limit, as in 95 % of runs; else a plain verdict by the same rule), the others pass — certificates in
 // three formats, and the API lists the four units. A small sheet (test/data/batch-acceptance-sheet.json) and
 // short procedures keep it to seconds.
 #include <gtest/gtest.h>
 #include <signal.h>
 #include <unistd.h>
 
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <regex>
@@ -147,20 +149,33 @@ TEST_F(DemoAcceptanceTest, ABatchOfFourUnitsGivesFourAcceptances) {
     }
     std::set<std::string> not_passed;
     for (const auto& m : a.record["measurements"]) {
-      if (m["verdict"] == "pass") continue;
-      not_passed.insert(m["requirement"].get<std::string>() + "/" + m["parameter"].get<std::string>());
-      if (serial != "SIM-0004") continue;
-      // At the limit: inside or outside it by less than U, so a conditional verdict, and the
-      // probability of conformance strictly between 0 and 1; the outcome follows it.
+      if (m["verdict"] != "pass")
+        not_passed.insert(m["requirement"].get<std::string>() + "/" + m["parameter"].get<std::string>());
+      if (serial != "SIM-0004" || m["parameter"] != "sf_g2") continue;
+      // At the limit (1000 ppm injected): the estimate lies within U of it in 95 % of runs with
+      // an honest standard error (k = 2), so the verdict is conditional and the probability of
+      // conformance strictly between 0 and 1; the outcome follows it. In the other runs the
+      // estimate is a plain pass or fail: the rule is checked on what was stated, and the truth
+      // must still lie within 4 standard errors.
       const std::string v = m["verdict"];
-      EXPECT_TRUE(v == "conditional_pass" || v == "conditional_fail") << m.dump();
-      const double p = m["probability_of_conformance"];
-      EXPECT_GT(p, 0.0) << m.dump();
-      EXPECT_LT(p, 1.0) << m.dump();
-      EXPECT_EQ(a.outcome, v == "conditional_pass" ? "pass" : "fail") << a.record.dump();
+      const double x = m["estimate"], se = m["std_error"], U = m["expanded_uncertainty"];
+      EXPECT_LT(std::abs(x - 1000.0), 4.0 * se) << "the truth beyond 4 SE: " << m.dump();
+      const bool near = std::abs(x - 1000.0) < U;
+      if (near) {
+        EXPECT_TRUE(v == "conditional_pass" || v == "conditional_fail") << m.dump();
+        const double p = m["probability_of_conformance"];
+        EXPECT_GT(p, 0.0) << m.dump();
+        EXPECT_LT(p, 1.0) << m.dump();
+      } else {
+        EXPECT_EQ(v, x < 1000.0 ? "pass" : "fail") << m.dump();
+      }
+      EXPECT_EQ(a.outcome, (v == "conditional_pass" || v == "pass") ? "pass" : "fail") << a.record.dump();
     }
-    if (serial == "SIM-0003" || serial == "SIM-0004")
+    if (serial == "SIM-0003")
       EXPECT_EQ(not_passed, (std::set<std::string>{"scale_factor/sf_g2"})) << a.record.dump();
+    else if (serial == "SIM-0004")
+      EXPECT_TRUE(not_passed.empty() || not_passed == std::set<std::string>{"scale_factor/sf_g2"})
+          << a.record.dump();
     else
       EXPECT_TRUE(not_passed.empty()) << a.record.dump();
     for (const char* ext : {"json", "html", "pdf"}) {
