@@ -123,6 +123,17 @@ TEST_F(EngineRigTest, TurnIsRecordedWholeWithMeasuredConditions) {
   EXPECT_LE(n, (12 + margin) * 200);
   EXPECT_NEAR(segs[1].conditions["azimuth_deg"].get<double>(), 300.0, 0.01);  // 30 − 90 → 300
   EXPECT_NEAR(segs[2].conditions["rate_dps"].get<double>(), -5.0, 0.01);
+  // The rate segment's encoder angle: two tagged readings on the run's sample clock that bracket
+  // its samples, and the angle between them the table's (-5 °/s × the interval, to the table's
+  // rate instability and the readings' noise: a few arcseconds).
+  const auto& rate = segs[2].conditions;
+  ASSERT_TRUE(rate.contains("table_angle_deg")) << rate.dump();
+  const double t0 = rate["table_angle_start_s"], t1 = rate["table_angle_end_s"];
+  EXPECT_NEAR(t0, static_cast<double>(segs[2].first_sample) / 200.0, 0.1) << rate.dump();
+  EXPECT_GE(t1, static_cast<double>(segs[2].last_sample) / 200.0) << rate.dump();
+  EXPECT_LT(t1, static_cast<double>(segs[2].last_sample + 1) / 200.0 + 0.5) << rate.dump();
+  EXPECT_NEAR(rate["table_angle_deg"].get<double>(), -5.0 * (t1 - t0), 10.0 / 3600) << rate.dump();
+  EXPECT_FALSE(segs[0].conditions.contains("table_angle_deg")) << "a turn is measured by its readings";
   EXPECT_EQ(rig.turntable->mode(1), rig::TableMode::position);
 }
 

@@ -15,6 +15,14 @@
 
 namespace fogrig::procedures {
 
+// A sample of the rig clock: the run's index of a received sample and the unit's time tag of it
+// (µs as on the wire, wrapping at 2³²: the rig's common clock, which a tagged table reading
+// counts too, rig::TaggedPosition).
+struct ClockPoint {
+  std::int64_t index = -1;
+  std::uint32_t time_us = 0;
+};
+
 class ImuRecorder {
  public:
   virtual ~ImuRecorder() = default;
@@ -31,6 +39,10 @@ class ImuRecorder {
   // sample at all — the stream is lost — or the recorder was stopped.
   virtual bool wait_for_index(std::int64_t index, std::chrono::milliseconds stall_timeout) = 0;
   virtual double rate_hz() const = 0;
+  // The last received sample of the current recording and its time tag (the two read together),
+  // or none before the first sample or for a stream without time tags: the engine maps a table
+  // reading's time onto the run's sample clock with it.
+  virtual std::optional<ClockPoint> last_clock_point() const { return std::nullopt; }
   // The link's counters (the engine's link-error suspender watches frames, crc_errors and
   // lost_samples), or none for a stream without a link (the suspender is off then).
   virtual std::optional<daq::LinkCounters> link_counters() const { return std::nullopt; }

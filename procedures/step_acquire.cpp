@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "procedures/table_encoder.hpp"
 #include "rig/rig_error.hpp"
 
 namespace fogrig::procedures::detail {
@@ -48,17 +49,76 @@ json measured_conditions(StepContext& ctx, const Step& s, std::optional<double> 
   return c;
 }
 
+// A tagged reading of the table's encoder on the run's sample clock.
+struct EncoderReading {
+  double deg = 0;
+  double run_s = 0;
+};
+
+// A rate segment on a rig with a turntable reads the encoder at both ends (the rate ladder's
+// reference: the measured angle over the readings' interval). A controller that refuses the
+// tagged reading leaves the segment on its commanded rate (a warning event); a timeout or a lost
+// link fails the step.
+bool reads_encoder(const StepContext& ctx, const Step& s, const json& conditions) {
+  return s.kind == "rate" && ctx.opt.turntable != nullptr && conditions.contains("rate_dps") &&
+         conditions["rate_dps"].is_number();
+}
+
+std::optional<EncoderReading> read_encoder(StepContext& ctx, const Step& s, const char* end) {
+  try {
+    const rig::TaggedPosition p = ctx.opt.turntable->position_tagged(1);
+    const std::optional<ClockPoint> at = ctx.imu.last_clock_point();
+    if (!at) {
+      ctx.event("warning",
+                "segment " + s.label + ": no IMU sample with a time tag at its " + end +
+                    ", so no encoder angle (the commanded rate is its reference)",
+                {{"step", s.id}});
+      return std::nullopt;
+    }
+    return EncoderReading{p.position_deg, run_clock_s(p.time_s, *at, ctx.imu.rate_hz())};
+  } catch (const rig::DeviceError& e) {
+    ctx.event("warning",
+              "segment " + s.label + ": the table refused the tagged position reading (" + e.what() +
+                  "), so no encoder angle (the commanded rate is its reference)",
+              {{"step", s.id}});
+    return std::nullopt;
+  } catch (const rig::RigError& e) {
+    throw StepFailed(e.what(), "turntable");
+  }
+}
+
+// A static or rate segment. With the encoder (reads_encoder) the segment starts at the first
+// sample after the start reading and ends at the last sample before the end reading, so the
+// readings bracket its samples however long a reading took on the rig clock (at maximum speed a
+// reading can take seconds of it); the end reading comes after the planned samples, and the
+// samples up to it, still at the same rate, are the segment's too.
 void acquire_static(StepContext& ctx, const Step& s, bool interruptible) {
   ImuRecorder& imu = ctx.imu;
-  const json conditions = measured_conditions(ctx, s, std::nullopt);
+  json conditions = measured_conditions(ctx, s, std::nullopt);
+  const std::optional<EncoderReading> enc0 =
+      reads_encoder(ctx, s, conditions) ? read_encoder(ctx, s, "start") : std::nullopt;
+  // The azimuth at the segment's first sample: the start reading's, less than a sample before it
+  // (a position read before it is up to a reading's time older: 20° at 10 °/s when a reading
+  // takes 2 s of rig time, and the Earth rate's horizontal part seen by a skew gyro with it).
+  if (enc0 && conditions.contains("azimuth_deg")) conditions["azimuth_deg"] = wrap360(ctx.psi0 - enc0->deg);
   std::int64_t first = imu.last_index() + 1;
+  if (enc0) first = std::max(first, static_cast<std::int64_t>(std::ceil(enc0->run_s * imu.rate_hz() - 1e-6)));
   if (s.from_crossing && ctx.state.cross_index >= 0 && ctx.state.cross_index < first)
     first = ctx.state.cross_index;
   ctx.state.cross_index = -1;
   ctx.set_step_clock(first, s.samples);
   const std::int64_t seg = ctx.store.begin_segment(ctx.run, 0, s.label, s.kind, first, conditions);
+  std::int64_t last = first + s.samples - 1;
+  std::optional<EncoderReading> enc1;
   try {
-    ctx.wait_samples(first + s.samples - 1, interruptible, interruptible, true);
+    ctx.wait_samples(last, interruptible, interruptible, true);
+    if (enc0) {
+      enc1 = read_encoder(ctx, s, "end");  // a StepFailed closes the segment whole below
+      if (enc1) {
+        last = std::max(last, static_cast<std::int64_t>(std::floor(enc1->run_s * imu.rate_hz() + 1e-6)) - 1);
+        ctx.wait_samples(last, interruptible, interruptible, true);
+      }
+    }
   } catch (const Suspended&) {
     // The step is redone (or the run aborted): this partial acquisition is not data.
     ctx.store.end_segment(seg, first - 1);
@@ -70,13 +130,23 @@ void acquire_static(StepContext& ctx, const Step& s, bool interruptible) {
     // database, a full disk): then it stays open (closed empty on resume) and the cause is
     // what the run records.
     try {
-      ctx.store.end_segment(seg, std::max(first - 1, std::min(imu.last_index(), first + s.samples - 1)));
+      ctx.store.end_segment(seg, std::max(first - 1, std::min(imu.last_index(), last)));
     } catch (const storage::StorageError& e) {
       spdlog::error("run {}: closing segment {} failed: {}", ctx.run, s.label, e.what());
     }
     throw;
   }
-  ctx.store.end_segment(seg, first + s.samples - 1);
+  if (!enc0.has_value() || !enc1.has_value()) {
+    ctx.store.end_segment(seg, last);
+    return;
+  }
+  const EncoderReading r0 = enc0.value(), r1 = enc1.value();
+  json measured = conditions;
+  measured["table_angle_deg"] =
+      turned_deg(r0.deg, r1.deg, conditions["rate_dps"].get<double>() * (r1.run_s - r0.run_s));
+  measured["table_angle_start_s"] = r0.run_s;
+  measured["table_angle_end_s"] = r1.run_s;
+  ctx.store.end_segment(seg, last, measured);
 }
 
 // A turn recorded whole: the segment starts with the move command and ends `samples` after the

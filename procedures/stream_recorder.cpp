@@ -49,7 +49,10 @@ void StreamRecorder::on_sample(const core::RawSample& sample) {
   }
   {
     std::lock_guard lk(mu_);
-    if (recording_ && run_ == run) last_ = s.index;
+    if (recording_ && run_ == run) {
+      last_ = s.index;
+      last_time_us_ = s.time_us;
+    }
   }
   cv_.notify_all();
 }
@@ -138,6 +141,12 @@ void StreamRecorder::stop_recording() {
 std::int64_t StreamRecorder::last_index() const {
   std::lock_guard lk(mu_);
   return last_;
+}
+
+std::optional<ClockPoint> StreamRecorder::last_clock_point() const {
+  std::lock_guard lk(mu_);
+  if (!recording_ || last_ < first_index_) return std::nullopt;
+  return ClockPoint{last_, last_time_us_};
 }
 
 bool StreamRecorder::wait_for_index(std::int64_t index, std::chrono::milliseconds stall_timeout) {
@@ -247,6 +256,11 @@ void MultiStreamRecorder::stop_recording() {
 std::int64_t MultiStreamRecorder::last_index() const {
   std::lock_guard lk(mu_);
   return units_[selected_].recorder->last_index();
+}
+
+std::optional<ClockPoint> MultiStreamRecorder::last_clock_point() const {
+  std::lock_guard lk(mu_);
+  return units_[selected_].recorder->last_clock_point();
 }
 
 bool MultiStreamRecorder::wait_for_index(std::int64_t index, std::chrono::milliseconds stall_timeout) {

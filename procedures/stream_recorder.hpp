@@ -59,6 +59,7 @@ class StreamRecorder : public ImuRecorder, public daq::SampleSink {
   std::int64_t last_index() const override;
   bool wait_for_index(std::int64_t index, std::chrono::milliseconds stall_timeout) override;
   double rate_hz() const override;
+  std::optional<ClockPoint> last_clock_point() const override;
   std::optional<daq::LinkCounters> link_counters() const override;
   std::optional<double> temperature_c() const override;
 
@@ -80,6 +81,7 @@ class StreamRecorder : public ImuRecorder, public daq::SampleSink {
   std::int64_t first_index_ = 0;
   std::optional<double> temp_c_;  // of the last sample seen
   std::int64_t last_ = -1;
+  std::uint32_t last_time_us_ = 0;  // time tag of sample last_
   std::uint64_t seen_ = 0;
   std::exception_ptr error_;
   std::function<void(const core::RawSample&)> tap_;
@@ -111,6 +113,7 @@ class MultiStreamRecorder : public ImuRecorder {
   bool wait_for_index(std::int64_t index, std::chrono::milliseconds stall_timeout) override;
   double rate_hz() const override;
   // The selected unit's.
+  std::optional<ClockPoint> last_clock_point() const override;
   std::optional<daq::LinkCounters> link_counters() const override;
   std::optional<double> temperature_c() const override;
 

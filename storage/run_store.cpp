@@ -228,6 +228,14 @@ void RunStore::end_segment(std::int64_t segment, std::int64_t last_sample) {
     throw StorageError(fmt::format("segment {} not found", segment), StorageErrorKind::not_found);
 }
 
+void RunStore::end_segment(std::int64_t segment, std::int64_t last_sample, const nlohmann::json& conditions) {
+  std::lock_guard lock(impl_->mu);
+  auto st = impl_->db.prepare("UPDATE segments SET last_sample = ?, conditions = ? WHERE id = ?");
+  st.bind(1, last_sample).bind(2, conditions.dump()).bind(3, segment).run();
+  if (impl_->db.changes() == 0)
+    throw StorageError(fmt::format("segment {} not found", segment), StorageErrorKind::not_found);
+}
+
 std::vector<SegmentRecord> RunStore::segments(std::int64_t run) const {
   std::lock_guard lock(impl_->mu);
   auto guard = impl_->db.cached(

@@ -120,6 +120,9 @@ class RunStore {
   std::int64_t begin_segment(std::int64_t run, int stream, const std::string& label, const std::string& kind,
                              std::int64_t first_sample, const nlohmann::json& conditions);
   void end_segment(std::int64_t segment, std::int64_t last_sample);
+  // The same, replacing the segment's conditions in the same statement (a condition measured
+  // over the segment, such as the table's encoder angle of a rate segment).
+  void end_segment(std::int64_t segment, std::int64_t last_sample, const nlohmann::json& conditions);
   std::vector<SegmentRecord> segments(std::int64_t run) const;
 
   std::int64_t add_event(std::int64_t run, const std::string& level, const std::string& source,

@@ -193,6 +193,13 @@ TEST_F(RunStoreTest, Segments) {
   EXPECT_EQ(segs[1].first_sample, 72000);
   EXPECT_EQ(segs[1].last_sample, -1);
   EXPECT_THROW(store.end_segment(s2 + 10, 5), StorageError);
+  // Closing with the conditions measured over the segment replaces them.
+  store.end_segment(s2, 72999, {{"turn_angle_deg", 90}, {"table_angle_deg", 90.001}});
+  segs = store.segments(id);
+  EXPECT_EQ(segs[1].last_sample, 72999);
+  EXPECT_DOUBLE_EQ(segs[1].conditions["table_angle_deg"].get<double>(), 90.001);
+  EXPECT_EQ(segs[1].conditions["turn_angle_deg"], 90);
+  EXPECT_THROW(store.end_segment(s2 + 10, 5, {}), StorageError);
   EXPECT_THROW(store.begin_segment(id + 10, 0, "x", "static", 0, {}), StorageError);  // foreign key
 }
 

@@ -77,6 +77,12 @@ class SimClockImu : public ImuRecorder {
     return cv_.wait_for(lk, timeout, [&] { return recording_ && world_ - base_ + first_ >= index; });
   }
   double rate_hz() const override { return 200.0; }
+  // The time tag of the last sample: the sim clock the emulators run on (t = world / 200 s).
+  std::optional<ClockPoint> last_clock_point() const override {
+    std::lock_guard lk(mu_);
+    if (!recording_ || world_ < base_) return std::nullopt;
+    return ClockPoint{world_ - base_ + first_, static_cast<std::uint32_t>((world_ * 5000) & 0xFFFFFFFF)};
+  }
   std::optional<daq::LinkCounters> link_counters() const override {
     std::lock_guard lk(mu_);
     daq::LinkCounters c;
