@@ -9,13 +9,11 @@
 
 #include "web/api_routes.hpp"
 #include "web/body_reader.hpp"
+#include "web/run_json.hpp"
 
-namespace fogrig::web::detail {
-namespace {
+namespace fogrig::web {
 
-using nlohmann::json;
-
-json summary_json(const storage::AcceptanceRecord& a) {
+nlohmann::json acceptance_summary_json(const storage::AcceptanceRecord& a) {
   return {{"id", a.id},
           {"created_at", a.created_at},
           {"unit_serial", a.unit_serial},
@@ -25,6 +23,13 @@ json summary_json(const storage::AcceptanceRecord& a) {
           {"runs", a.runs},
           {"authorised_by", a.authorised_by}};
 }
+
+}  // namespace fogrig::web
+
+namespace fogrig::web::detail {
+namespace {
+
+using nlohmann::json;
 
 storage::AcceptanceRecord require_acceptance(storage::AcceptanceStore& store, std::int64_t id) {
   auto a = store.get(id);
@@ -122,7 +127,7 @@ void add_acceptance_routes(Router& r, const ApiEnv& env) {
     f.limit = static_cast<int>(req.query.integer("limit", 1, 1000, 100));
     auto stores = env.stores->lease();
     json list = json::array();
-    for (const auto& a : stores.acceptances().list(f)) list.push_back(summary_json(a));
+    for (const auto& a : stores.acceptances().list(f)) list.push_back(acceptance_summary_json(a));
     return Response::json({{"acceptances", std::move(list)}});
   });
   r.add("GET", "/api/v1/acceptances/{id}", [env](const Request& req, const PathParams& p) {

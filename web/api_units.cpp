@@ -14,6 +14,11 @@ nlohmann::json unit_json(const storage::UnitRecord& u) {
           {"last_seen", u.last_seen}, {"run_count", u.runs}};
 }
 
+nlohmann::json unit_run_json(const storage::RunUnitRecord& l) {
+  return {{"run_id", l.run_id},       {"stream", l.stream}, {"unit_name", l.unit_name},  {"source", l.source},
+          {"procedure", l.procedure}, {"status", l.status}, {"created_at", l.created_at}};
+}
+
 namespace detail {
 
 void add_unit_routes(Router& r, const ApiEnv& env) {
@@ -34,14 +39,7 @@ void add_unit_routes(Router& r, const ApiEnv& env) {
                      "serial");
     nlohmann::json j = unit_json(*unit);
     nlohmann::json runs = nlohmann::json::array();
-    for (const auto& l : stores.units().runs_of_unit(serial))
-      runs.push_back({{"run_id", l.run_id},
-                      {"stream", l.stream},
-                      {"unit_name", l.unit_name},
-                      {"source", l.source},
-                      {"procedure", l.procedure},
-                      {"status", l.status},
-                      {"created_at", l.created_at}});
+    for (const auto& l : stores.units().runs_of_unit(serial)) runs.push_back(unit_run_json(l));
     j["runs"] = std::move(runs);
     // The calibration files its ground calibrations made (newest first), each from the result
     // of the unit's stream of that run.

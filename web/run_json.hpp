@@ -6,6 +6,7 @@
 #include <nlohmann/json.hpp>
 #include <optional>
 
+#include "storage/acceptance_store.hpp"
 #include "storage/run_store.hpp"
 #include "storage/sample_store.hpp"
 #include "storage/unit_store.hpp"
@@ -19,8 +20,12 @@ nlohmann::json segment_json(const storage::SegmentRecord& s);
 nlohmann::json event_json(const storage::EventRecord& e);
 nlohmann::json result_json(const storage::ResultRecord& r);
 nlohmann::json stream_json(const storage::StreamInfo& s);
-// A unit as GET /api/v1/units lists it (web/api_units.cpp).
+// A unit as GET /api/v1/units lists it, and one of its runs as GET /api/v1/units/{serial} lists
+// them (web/api_units.cpp).
 nlohmann::json unit_json(const storage::UnitRecord& u);
+nlohmann::json unit_run_json(const storage::RunUnitRecord& l);
+// An acceptance as GET /api/v1/acceptances lists it (web/api_acceptances.cpp).
+nlohmann::json acceptance_summary_json(const storage::AcceptanceRecord& a);
 // The calibration file a ground-calibration result carries (its diagnostics.calibration), or
 // nullptr for any other result.
 const nlohmann::json* calibration_file_of(const storage::ResultRecord& r);
