@@ -20,6 +20,7 @@
 #include <vector>
 
 #include "lab/pg.hpp"
+#include "storage/acceptance_store.hpp"
 #include "storage/run_store.hpp"
 #include "storage/sample_store.hpp"
 #include "storage/unit_store.hpp"
@@ -49,6 +50,23 @@ struct LabRunFilter {
 struct LabUnitRecord {
   std::string rig_id;
   storage::UnitRecord unit;  // runs: the runs of that rig that recorded it
+};
+
+struct LabRunUnitRecord {
+  std::string rig_id;
+  storage::RunUnitRecord link;  // with the run's procedure, status and created_at
+};
+
+struct LabAcceptanceRecord {
+  std::string rig_id;
+  storage::AcceptanceRecord acceptance;
+};
+
+struct LabAcceptanceFilter {
+  std::optional<std::string> rig;
+  std::optional<std::string> unit_serial;
+  std::optional<std::string> outcome;
+  int limit = 100;  // 1..1000
 };
 
 struct RigInfo {
@@ -83,6 +101,21 @@ class LabReader {
   std::optional<storage::StreamInfo> stream(const std::string& rig, std::int64_t run, int stream) const;
   // The units of every rig (or of `rig`), by serial then rig, as storage::UnitStore::list_units.
   std::vector<LabUnitRecord> units(const std::optional<std::string>& rig) const;
+  // The unit's row on each rig that saw it, by rig (empty: no rig knows the serial).
+  std::vector<LabUnitRecord> unit(const std::string& serial) const;
+  // The runs that recorded the unit on every rig: newest created_at first, then rig, then (as
+  // storage::UnitStore::runs_of_unit) run id descending and stream.
+  std::vector<LabRunUnitRecord> runs_of_unit(const std::string& serial) const;
+  // Acceptances newest first: with `rig`, by id descending (the rig's own order); across rigs by
+  // created_at descending, then rig, then id. A limit outside 1..1000 throws std::invalid_argument.
+  std::vector<LabAcceptanceRecord> acceptances(const LabAcceptanceFilter& filter) const;
+  std::optional<storage::AcceptanceRecord> get_acceptance(const std::string& rig, std::int64_t id) const;
+  // The serials whose unit row (on any rig, or on `rig`) has this part number, by serial.
+  std::vector<std::string> serials_of_part(const std::string& part,
+                                           const std::optional<std::string>& rig) const;
+  // Every acceptance of these units (on every rig, or on `rig`), in no particular order.
+  std::vector<LabAcceptanceRecord> acceptances_of_units(const std::vector<std::string>& serials,
+                                                        const std::optional<std::string>& rig) const;
   // As storage::SampleReader::decimate over the lab's chunks.
   std::vector<storage::DecimatedPoint> decimate(const std::string& rig, std::int64_t run, int stream,
                                                 const std::string& channel, std::int64_t from,
