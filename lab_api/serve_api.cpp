@@ -4,19 +4,19 @@
 #include <spdlog/spdlog.h>
 
 #include <chrono>
-#include <condition_variable>
-#include <limits>
-#include <mutex>
 #include <nlohmann/json.hpp>
-#include <stdexcept>
 
 #include "lab/lab_schema.hpp"
-#include "lab/push.hpp"
-#include "lab/reader.hpp"
+#include "lab_api/serve_routes.hpp"
+#include "web/http.hpp"
 #include "web/run_json.hpp"
 #include "web/samples_json.hpp"
 
 namespace fogrig::lab_api {
+namespace detail {
+extern const char* const
+    kLabOpenApiJson;  // generated from docs/api/lab-openapi.json (lab_api/CMakeLists.txt)
+}  // namespace detail
 namespace {
 
 using nlohmann::json;
@@ -26,85 +26,10 @@ using web::PathParams;
 using web::Request;
 using web::Response;
 
-constexpr auto kMaxId = std::numeric_limits<std::int64_t>::max();
-
-struct Unavailable : web::HttpError {  // 503: the lab store cannot be reached now
-  explicit Unavailable(const std::string& message) : web::HttpError(503, "lab_unavailable", message) {}
-};
-
-// A few reader connections, opened on demand; a lease returns its reader unless it broke.
-class ReaderPool {
- public:
-  ReaderPool(std::string conninfo, std::size_t max) : conninfo_(std::move(conninfo)), max_(max ? max : 1) {}
-
-  template <class F>
-  auto with(F&& f) {
-    std::unique_ptr<lab::LabReader> r = take();
-    try {
-      auto out = f(static_cast<const lab::LabReader&>(*r));
-      give(std::move(r));
-      return out;
-    } catch (const lab::LabError& e) {
-      if (e.kind() != lab::LabErrorKind::connection) give(std::move(r));  // else: dropped
-      throw Unavailable(fmt::format("lab store: {}", e.what()));
-    } catch (...) {
-      give(std::move(r));
-      throw;
-    }
-  }
-
- private:
-  std::unique_ptr<lab::LabReader> take() {
-    {
-      std::unique_lock lk(mu_);
-      cv_.wait(lk, [&] { return !idle_.empty() || open_ < max_; });
-      if (!idle_.empty()) {
-        auto r = std::move(idle_.back());
-        idle_.pop_back();
-        return r;
-      }
-      ++open_;
-    }
-    try {
-      return std::make_unique<lab::LabReader>(conninfo_);
-    } catch (const lab::LabError& e) {
-      {
-        std::lock_guard lk(mu_);
-        --open_;
-      }
-      cv_.notify_one();
-      throw Unavailable(fmt::format("lab store: {}", e.what()));
-    }
-  }
-  void give(std::unique_ptr<lab::LabReader> r) {
-    {
-      std::lock_guard lk(mu_);
-      if (r)
-        idle_.push_back(std::move(r));
-      else
-        --open_;
-    }
-    cv_.notify_one();
-  }
-
-  std::string conninfo_;
-  std::size_t max_;
-  std::mutex mu_;
-  std::condition_variable cv_;
-  std::vector<std::unique_ptr<lab::LabReader>> idle_;
-  std::size_t open_ = 0;
-};
-
-std::string rig_param(const PathParams& p) {
-  const auto& rig = p.str("rig");
-  try {
-    lab::check_rig_id(rig);
-  } catch (const std::invalid_argument&) {
-    throw BadRequest(fmt::format("rig '{}' is not a rig id (1..64 of A-Z a-z 0-9 . _ -)", rig.substr(0, 80)),
-                     "rig");
-  }
-  return rig;
-}
+using detail::kMaxId;
+using detail::ReaderPool;
+using detail::rig_param;
+using detail::rig_query;
 
 // The run of rig, or NotFound naming "rig" (no such rig) or "id" (the rig has no such run).
 storage::RunRecord require_run(const lab::LabReader& r, const std::string& rig, std::int64_t id) {
@@ -180,13 +105,7 @@ void LabApi::Impl::add_routes() {
     const auto& q = req.query;
     q.only_keys({"rig", "status", "procedure", "limit", "before"});
     lab::LabRunFilter f;
-    if (auto rig = q.get("rig")) {
-      try {
-        lab::check_rig_id(*rig);
-      } catch (const std::invalid_argument&) {
-        throw BadRequest(
-            fmt::format("rig '{}' is not a rig id (1..64 of A-Z a-z 0-9 . _ -)", rig->substr(0, 80)), "rig");
-      }
+    if (auto rig = rig_query(q)) {
       f.rig = std::move(*rig);
       f.before_id = q.opt_integer("before", 1, kMaxId);
     } else if (auto before = q.get("before")) {
@@ -196,8 +115,7 @@ void LabApi::Impl::add_routes() {
     f.procedure = q.get("procedure");
     f.limit = static_cast<int>(q.integer("limit", 1, 1000, 100));
     return pool.with([&](const lab::LabReader& r) {
-      if (f.rig && !r.has_rig(*f.rig))
-        throw NotFound(fmt::format("rig '{}' is not in the lab store", *f.rig), "rig");
+      if (f.rig) detail::require_rig(r, *f.rig);
       const auto runs = r.list_runs(f);
       json list = json::array();
       for (const auto& run : runs) {
@@ -225,18 +143,9 @@ void LabApi::Impl::add_routes() {
 
   router.add("GET", "/api/v1/units", [this](const Request& req, const PathParams&) {
     req.query.only_keys({"rig"});
-    std::optional<std::string> rig = req.query.get("rig");
-    if (rig) {
-      try {
-        lab::check_rig_id(*rig);
-      } catch (const std::invalid_argument&) {
-        throw BadRequest(
-            fmt::format("rig '{}' is not a rig id (1..64 of A-Z a-z 0-9 . _ -)", rig->substr(0, 80)), "rig");
-      }
-    }
+    const std::optional<std::string> rig = rig_query(req.query);
     const auto units = pool.with([&](const lab::LabReader& r) {
-      if (rig && !r.has_rig(*rig))
-        throw NotFound(fmt::format("rig '{}' is not in the lab store", *rig), "rig");
+      if (rig) detail::require_rig(r, *rig);
       return r.units(rig);
     });
     json list = json::array();
@@ -246,6 +155,11 @@ void LabApi::Impl::add_routes() {
       list.push_back(std::move(j));
     }
     return Response::json({{"units", list}});
+  });
+  detail::add_unit_routes(router, pool);
+  router.add("GET", "/api/v1/openapi.json", [](const Request& req, const PathParams&) {
+    req.query.only_keys({});
+    return Response::text(openapi_document(), std::string(web::kJsonContentType));
   });
 
   const std::string base = "/api/v1/rigs/{rig}/runs/{id}";
@@ -365,6 +279,10 @@ web::Response LabApi::handle(const web::Request& req) const {
 
 web::Handler LabApi::handler() const {
   return [this](const web::Request& req) { return handle(req); };
+}
+const std::string& LabApi::openapi_document() {
+  static const std::string doc(detail::kLabOpenApiJson);
+  return doc;
 }
 std::vector<web::RouteInfo> LabApi::routes() const { return impl_->router.routes(); }
 const std::string& LabApi::lab_id() const { return impl_->lab_uuid; }

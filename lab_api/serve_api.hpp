@@ -50,6 +50,8 @@ class LabApi {
   // For web::Server; the LabApi must outlive the server.
   web::Handler handler() const;
   std::vector<web::RouteInfo> routes() const;
+  // docs/api/lab-openapi.json as compiled in (served at /api/v1/openapi.json).
+  static const std::string& openapi_document();
   const std::string& lab_id() const;
 
  private:
