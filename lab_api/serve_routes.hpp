@@ -97,8 +97,8 @@ inline std::string rig_param(const web::PathParams& p) {
   try {
     lab::check_rig_id(rig);
   } catch (const std::invalid_argument&) {
-    throw web::BadRequest(fmt::format("rig '{}' is not a rig id (1..64 of A-Z a-z 0-9 . _ -)", rig.substr(0, 80)),
-                     "rig");
+    throw web::BadRequest(
+        fmt::format("rig '{}' is not a rig id (1..64 of A-Z a-z 0-9 . _ -)", rig.substr(0, 80)), "rig");
   }
   return rig;
 }

@@ -41,10 +41,11 @@ json fleet_json(const lab::LabReader& r, const std::string& part, const std::str
                                  rig ? fmt::format(" on rig '{}'", *rig) : std::string()),
                      "part");
   auto rows = r.acceptances_of_units(serials, rig);
-  std::sort(rows.begin(), rows.end(), [](const lab::LabAcceptanceRecord& a, const lab::LabAcceptanceRecord& b) {
-    return std::tie(a.acceptance.created_at, a.rig_id, a.acceptance.id) <
-           std::tie(b.acceptance.created_at, b.rig_id, b.acceptance.id);
-  });
+  std::sort(rows.begin(), rows.end(),
+            [](const lab::LabAcceptanceRecord& a, const lab::LabAcceptanceRecord& b) {
+              return std::tie(a.acceptance.created_at, a.rig_id, a.acceptance.id) <
+                     std::tie(b.acceptance.created_at, b.rig_id, b.acceptance.id);
+            });
   std::vector<acceptance::StoredAcceptance> ranked;
   for (std::size_t i = 0; i < rows.size(); ++i) {
     const auto& a = rows[i].acceptance;
@@ -72,7 +73,8 @@ json fleet_json(const lab::LabReader& r, const std::string& part, const std::str
                                  parameter.empty() ? "" : " / " + parameter),
                      "requirement");
   if (targets.empty() && !parameter.empty())
-    throw BadRequest(fmt::format("parameter: no acceptance of part {} judged {}", part, parameter), "parameter");
+    throw BadRequest(fmt::format("parameter: no acceptance of part {} judged {}", part, parameter),
+                     "parameter");
   return {{"part", part},
           {"units", serials},
           {"acceptances", rows.size()},
@@ -89,16 +91,18 @@ void add_unit_routes(web::Router& router, ReaderPool& pool) {
     return Response::json(pool.with([&](const lab::LabReader& r) {
       const auto rows = r.unit(serial);
       if (rows.empty())
-        throw NotFound(fmt::format("unit {} is not in the lab store (no rig's run or identity reply named it)",
-                                   serial.substr(0, 80)),
-                       "serial");
+        throw NotFound(
+            fmt::format("unit {} is not in the lab store (no rig's run or identity reply named it)",
+                        serial.substr(0, 80)),
+            "serial");
       json rigs = json::array(), runs = json::array(), acceptances = json::array();
       for (const auto& u : rows) rigs.push_back(with_rig(web::unit_json(u.unit), u));
       for (const auto& l : r.runs_of_unit(serial)) runs.push_back(with_rig(web::unit_run_json(l.link), l));
       lab::LabAcceptanceFilter f;
       f.unit_serial = serial;
       f.limit = 1000;
-      for (const auto& a : r.acceptances(f)) acceptances.push_back(with_rig(web::acceptance_summary_json(a.acceptance), a));
+      for (const auto& a : r.acceptances(f))
+        acceptances.push_back(with_rig(web::acceptance_summary_json(a.acceptance), a));
       return json{{"serial", serial}, {"rigs", rigs}, {"runs", runs}, {"acceptances", acceptances}};
     }));
   });

@@ -45,8 +45,8 @@ json of_rig(const json& list, const std::string& rig) {
   return out;
 }
 
-void add_acceptance(const std::string& db, const std::string& serial, std::int64_t run, const std::string& outcome,
-                    double estimate_dph) {
+void add_acceptance(const std::string& db, const std::string& serial, std::int64_t run,
+                    const std::string& outcome, double estimate_dph) {
   storage::AcceptanceStore store(db);
   storage::NewAcceptance n;
   n.unit_serial = serial;
@@ -178,7 +178,8 @@ TEST_F(LabUnits, AUnitsHistorySpansBothRigsAsEachRigHasIt) {
   EXPECT_EQ(run_rigs, (std::set<std::string>{"rig-a", "rig-b"}));
   EXPECT_EQ(acceptance_rigs, run_rigs);
   for (std::size_t i = 1; i < unit["runs"].size(); ++i)  // newest first across rigs
-    EXPECT_GE(unit["runs"][i - 1]["created_at"].get<std::string>(), unit["runs"][i]["created_at"].get<std::string>());
+    EXPECT_GE(unit["runs"][i - 1]["created_at"].get<std::string>(),
+              unit["runs"][i]["created_at"].get<std::string>());
   for (std::size_t i = 0; i < 2; ++i) {
     const std::string rig = unit["rigs"][i]["rig"];
     web::ApiContext ctx;
@@ -256,7 +257,8 @@ TEST_F(LabUnits, FleetTakesEachUnitsNewestAcceptanceAcrossRigs) {
   EXPECT_EQ(pa[1]["serial"], "SN-1");
   EXPECT_EQ(pa[1]["acceptance_id"], 4);
   EXPECT_NEAR(a["targets"][0]["mean"]["value"].get<double>(), (0.9 + 1.5) / 2, 1e-12);
-  EXPECT_EQ(body(get(h, "/api/v1/fleet?part=FOG-X&requirement=bias&parameter=bias_dph"))["targets"].size(), 1u);
+  EXPECT_EQ(body(get(h, "/api/v1/fleet?part=FOG-X&requirement=bias&parameter=bias_dph"))["targets"].size(),
+            1u);
 
   const auto field = [&](const std::string& target, int status) {
     const auto res = get(h, target);
@@ -322,8 +324,10 @@ TEST_F(LabUnits, OpenApiDocumentMatchesTheRoutes) {
     }
   std::set<std::string> implemented;
   for (const auto& route : lab.routes()) implemented.insert(route.method + " " + route.pattern);
-  for (const auto& d : documented) EXPECT_TRUE(implemented.count(d)) << "documented but not implemented: " << d;
-  for (const auto& i : implemented) EXPECT_TRUE(documented.count(i)) << "implemented but not documented: " << i;
+  for (const auto& d : documented)
+    EXPECT_TRUE(implemented.count(d)) << "documented but not implemented: " << d;
+  for (const auto& i : implemented)
+    EXPECT_TRUE(documented.count(i)) << "implemented but not documented: " << i;
   EXPECT_GE(implemented.size(), 15u);
   std::function<void(const json&)> check_refs = [&](const json& j) {
     if (j.is_object()) {
@@ -345,7 +349,8 @@ TEST_F(LabUnits, ATokenFileRequiresAViewerTokenForUnitsAndAcceptances) {
   const auto file = tmp_->file("tokens.json");
   {
     std::ofstream f(file);
-    f << json{{"tokens", {{{"name", "lab viewer"}, {"role", "viewer"}, {"sha256", core::sha256_hex(viewer)}}}}}
+    f << json{{"tokens",
+               {{{"name", "lab viewer"}, {"role", "viewer"}, {"sha256", core::sha256_hex(viewer)}}}}}
              .dump();
   }
   auto o = options();
