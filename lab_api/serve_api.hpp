@@ -2,13 +2,18 @@
 // lab::LabReader, served by web::Server (`fogrig lab serve`). A library of its own so that
 // fogrig::lab (the push and the daemon's uploader) does not link the HTTP stack.
 //
-// Routes (all GET): /api/v1/health, /api/v1/rigs, /api/v1/runs?rig=&status=&procedure=&limit=&before=,
-// /api/v1/rigs/{rig}/runs/{id}[/segments|/events|/results|/streams|/samples], /api/v1/units?rig=.
-// A run's JSON, its segments, events, results, streams and decimated samples, and a unit's list
-// entry are the rig's own (web/run_json.hpp,
-// web/samples_json.hpp: the same serialisers, the same query checks) with "rig" added.
-// Bad queries are 400 naming the field; an unknown rig or run 404 naming "rig" or "id"; the lab
-// store unreachable 503 "lab_unavailable".
+// Routes (all GET; docs/api/lab-openapi.json, served at /api/v1/openapi.json): /api/v1/health,
+// /api/v1/rigs, /api/v1/runs?rig=&status=&procedure=&limit=&before=,
+// /api/v1/rigs/{rig}/runs/{id}[/segments|/events|/results|/streams|/samples], /api/v1/units?rig=,
+// /api/v1/units/{serial}, /api/v1/acceptances?rig=&unit=&outcome=&limit=,
+// /api/v1/rigs/{rig}/acceptances/{id}, /api/v1/fleet?part=&requirement=&parameter=&rig=.
+// A run's JSON, its segments, events, results, streams and decimated samples, a unit's entries,
+// its runs, an acceptance's summary and its stored record are the rig's own (web/run_json.hpp,
+// web/samples_json.hpp: the same serialisers, the same query checks) with "rig" added; the fleet
+// is acceptance/fleet.hpp over the lab's acceptances (serve_units.cpp). No certificates: the rig
+// signs one when asked, and the lab store holds no signed certificate to serve.
+// Bad queries are 400 naming the field; an unknown rig, run, acceptance or unit 404 naming
+// "rig", "id" or "serial"; the lab store unreachable 503 "lab_unavailable".
 //
 // Auth: with options.auth.enabled every route but health needs a viewer token (web/auth.hpp:
 // 401 / 403 / 429 as the daemon's). Thread-safe: requests lease one of a few LabReader
