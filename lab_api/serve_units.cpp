@@ -82,6 +82,27 @@ json fleet_json(const lab::LabReader& r, const std::string& part, const std::str
           {"rig", rig ? json(*rig) : json()}};
 }
 
+// The rig's unit-page acceptances and requirement histories (web::unit_acceptances_json) over a
+// unit's acceptances on every rig, newest first: the rig's serialiser is given each acceptance's
+// rank as its id (ids of two rigs collide), then each entry gets its rig's id back and "rig".
+json unit_acceptances_json(const std::vector<lab::LabAcceptanceRecord>& newest_first) {
+  std::vector<storage::AcceptanceRecord> ranked;
+  for (std::size_t i = 0; i < newest_first.size(); ++i) {
+    ranked.push_back(newest_first[i].acceptance);
+    ranked.back().id = static_cast<std::int64_t>(i + 1);
+  }
+  json j = web::unit_acceptances_json(ranked);
+  const auto restore = [&](json& entry, const char* key) {
+    const auto& row = newest_first.at(static_cast<std::size_t>(entry.at(key).get<std::int64_t>() - 1));
+    entry[key] = row.acceptance.id;
+    entry["rig"] = row.rig_id;
+  };
+  for (auto& a : j["acceptances"]) restore(a, "id");
+  for (auto& req : j["requirements"])
+    for (auto& h : req["history"]) restore(h, "acceptance_id");
+  return j;
+}
+
 }  // namespace
 
 void add_unit_routes(web::Router& router, ReaderPool& pool) {
@@ -95,15 +116,18 @@ void add_unit_routes(web::Router& router, ReaderPool& pool) {
             fmt::format("unit {} is not in the lab store (no rig's run or identity reply named it)",
                         serial.substr(0, 80)),
             "serial");
-      json rigs = json::array(), runs = json::array(), acceptances = json::array();
+      json rigs = json::array(), runs = json::array();
       for (const auto& u : rows) rigs.push_back(with_rig(web::unit_json(u.unit), u));
       for (const auto& l : r.runs_of_unit(serial)) runs.push_back(with_rig(web::unit_run_json(l.link), l));
       lab::LabAcceptanceFilter f;
       f.unit_serial = serial;
       f.limit = 1000;
-      for (const auto& a : r.acceptances(f))
-        acceptances.push_back(with_rig(web::acceptance_summary_json(a.acceptance), a));
-      return json{{"serial", serial}, {"rigs", rigs}, {"runs", runs}, {"acceptances", acceptances}};
+      json acc = unit_acceptances_json(r.acceptances(f));
+      return json{{"serial", serial},
+                  {"rigs", rigs},
+                  {"runs", runs},
+                  {"acceptances", std::move(acc["acceptances"])},
+                  {"requirements", std::move(acc["requirements"])}};
     }));
   });
   router.add("GET", "/api/v1/acceptances", [&pool](const Request& req, const PathParams&) {

@@ -8,6 +8,7 @@
 #include <functional>
 #include <map>
 #include <set>
+#include <tuple>
 
 #include "core/sha256.hpp"
 #include "lab/push.hpp"
@@ -187,20 +188,39 @@ TEST_F(LabUnits, AUnitsHistorySpansBothRigsAsEachRigHasIt) {
     web::Api rig_api(ctx);
     auto want = body(get(rig_api.handler(), "/api/v1/units/SN-1"));
     EXPECT_EQ(of_rig(unit["runs"], rig).dump(), want["runs"].dump()) << rig;
-    const auto want_acc = body(get(rig_api.handler(), "/api/v1/acceptances?unit=SN-1"));
-    EXPECT_EQ(of_rig(unit["acceptances"], rig).dump(), want_acc["acceptances"].dump()) << rig;
+    EXPECT_EQ(of_rig(unit["acceptances"], rig).dump(), want["acceptances"].dump()) << rig;
     for (const char* k : {"runs", "calibration_files", "acceptances", "requirements"}) want.erase(k);
     EXPECT_EQ(without_rig(unit["rigs"][i]).dump(), want.dump()) << rig;
   }
   // Each rig's own identity of the unit (rig-b reported another revision).
   EXPECT_EQ(unit["rigs"][0]["hardware_revision"], "B");
   EXPECT_EQ(unit["rigs"][1]["hardware_revision"], "C");
-  // A unit of one rig only.
+  // The requirement's history across rigs, oldest first, each entry naming its rig's acceptance.
+  ASSERT_EQ(unit["requirements"].size(), 1u) << unit.dump();
+  const auto& history = unit["requirements"][0]["history"];
+  ASSERT_EQ(history.size(), 3u) << history.dump();
+  const std::vector<std::tuple<std::string, int, double>> want_history{
+      {"rig-a", 2, 0.4}, {"rig-a", 4, 1.5}, {"rig-b", 1, 0.6}};
+  for (std::size_t i = 0; i < 3; ++i) {
+    EXPECT_EQ(history[i]["rig"], std::get<0>(want_history[i])) << i;
+    EXPECT_EQ(history[i]["acceptance_id"], std::get<1>(want_history[i])) << i;
+    EXPECT_EQ(history[i]["estimate"], std::get<2>(want_history[i])) << i;
+  }
+  // A unit of one rig only: its whole page is that rig's, plus "rig".
   const auto sn7 = body(get(lab.handler(), "/api/v1/units/SN-7"));
   ASSERT_EQ(sn7["rigs"].size(), 1u);
   EXPECT_EQ(sn7["runs"].size(), 1u);
   EXPECT_EQ(sn7["runs"][0]["stream"], 1);
-  EXPECT_EQ(sn7["acceptances"].size(), 1u);
+  web::ApiContext ctx;
+  ctx.db_path = dbs_->at("rig-a");
+  web::Api rig_a(ctx);
+  const auto want7 = body(get(rig_a.handler(), "/api/v1/units/SN-7"));
+  EXPECT_EQ(of_rig(sn7["acceptances"], "rig-a").dump(), want7["acceptances"].dump());
+  json requirements = sn7["requirements"];
+  for (auto& req : requirements)
+    for (auto& h : req["history"]) h = without_rig(h);
+  ASSERT_FALSE(want7["requirements"].empty());
+  EXPECT_EQ(requirements.dump(), want7["requirements"].dump());
 }
 
 TEST_F(LabUnits, ListsAcceptancesAcrossRigsAndFiltersThem) {

@@ -12,6 +12,13 @@
 #include "web/run_json.hpp"
 
 namespace fogrig::web {
+namespace {
+
+using nlohmann::json;
+
+json num_or_null(const json& m, const char* key) { return m.contains(key) ? m[key] : json(nullptr); }
+
+}  // namespace
 
 nlohmann::json acceptance_summary_json(const storage::AcceptanceRecord& a) {
   return {{"id", a.id},
@@ -22,6 +29,45 @@ nlohmann::json acceptance_summary_json(const storage::AcceptanceRecord& a) {
           {"outcome", a.outcome},
           {"runs", a.runs},
           {"authorised_by", a.authorised_by}};
+}
+
+json unit_acceptances_json(const std::vector<storage::AcceptanceRecord>& rows) {
+  json list = json::array();
+  for (const auto& a : rows)
+    list.push_back({{"id", a.id},
+                    {"created_at", a.created_at},
+                    {"spec", {{"name", a.spec_name}, {"version", a.spec_version}}},
+                    {"outcome", a.outcome}});
+  // Each (requirement, parameter) over the acceptances, oldest first: the trend to plot.
+  json requirements = json::array();
+  std::map<std::pair<std::string, std::string>, std::size_t> index;
+  for (auto it = rows.rbegin(); it != rows.rend(); ++it) {
+    if (!it->record.contains("measurements") || !it->record["measurements"].is_array()) continue;
+    for (const auto& m : it->record["measurements"]) {
+      const auto key =
+          std::make_pair(m.value("requirement", std::string()), m.value("parameter", std::string()));
+      auto found = index.find(key);
+      if (found == index.end()) {
+        found = index.emplace(key, requirements.size()).first;
+        requirements.push_back({{"requirement", key.first},
+                                {"parameter", key.second},
+                                {"unit", m.value("unit", std::string())},
+                                {"history", json::array()}});
+      }
+      requirements[found->second]["history"].push_back(
+          {{"acceptance_id", it->id},
+           {"created_at", it->created_at},
+           {"spec", it->spec_name},
+           {"estimate", num_or_null(m, "estimate")},
+           {"std_error", num_or_null(m, "std_error")},
+           {"expanded_uncertainty", num_or_null(m, "expanded_uncertainty")},
+           {"unit", m.value("unit", std::string())},
+           {"lower_limit", num_or_null(m, "lower_limit")},
+           {"upper_limit", num_or_null(m, "upper_limit")},
+           {"verdict", m.value("verdict", std::string())}});
+    }
+  }
+  return {{"acceptances", std::move(list)}, {"requirements", std::move(requirements)}};
 }
 
 }  // namespace fogrig::web
@@ -71,51 +117,13 @@ AcceptanceSubmission submission(const json& body) {
   });
 }
 
-json num_or_null(const json& m, const char* key) { return m.contains(key) ? m[key] : json(nullptr); }
-
 }  // namespace
 
 json unit_acceptances_json(storage::AcceptanceStore& store, const std::string& serial) {
   storage::AcceptanceFilter f;
   f.unit_serial = serial;
   f.limit = 1000;
-  const auto rows = store.list(f);  // newest first
-  json list = json::array();
-  for (const auto& a : rows)
-    list.push_back({{"id", a.id},
-                    {"created_at", a.created_at},
-                    {"spec", {{"name", a.spec_name}, {"version", a.spec_version}}},
-                    {"outcome", a.outcome}});
-  // Each (requirement, parameter) over the acceptances, oldest first: the trend to plot.
-  json requirements = json::array();
-  std::map<std::pair<std::string, std::string>, std::size_t> index;
-  for (auto it = rows.rbegin(); it != rows.rend(); ++it) {
-    if (!it->record.contains("measurements") || !it->record["measurements"].is_array()) continue;
-    for (const auto& m : it->record["measurements"]) {
-      const auto key =
-          std::make_pair(m.value("requirement", std::string()), m.value("parameter", std::string()));
-      auto found = index.find(key);
-      if (found == index.end()) {
-        found = index.emplace(key, requirements.size()).first;
-        requirements.push_back({{"requirement", key.first},
-                                {"parameter", key.second},
-                                {"unit", m.value("unit", std::string())},
-                                {"history", json::array()}});
-      }
-      requirements[found->second]["history"].push_back(
-          {{"acceptance_id", it->id},
-           {"created_at", it->created_at},
-           {"spec", it->spec_name},
-           {"estimate", num_or_null(m, "estimate")},
-           {"std_error", num_or_null(m, "std_error")},
-           {"expanded_uncertainty", num_or_null(m, "expanded_uncertainty")},
-           {"unit", m.value("unit", std::string())},
-           {"lower_limit", num_or_null(m, "lower_limit")},
-           {"upper_limit", num_or_null(m, "upper_limit")},
-           {"verdict", m.value("verdict", std::string())}});
-    }
-  }
-  return {{"acceptances", std::move(list)}, {"requirements", std::move(requirements)}};
+  return web::unit_acceptances_json(store.list(f));  // newest first
 }
 
 void add_acceptance_routes(Router& r, const ApiEnv& env) {

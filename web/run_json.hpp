@@ -5,6 +5,7 @@
 
 #include <nlohmann/json.hpp>
 #include <optional>
+#include <vector>
 
 #include "storage/acceptance_store.hpp"
 #include "storage/run_store.hpp"
@@ -26,6 +27,10 @@ nlohmann::json unit_json(const storage::UnitRecord& u);
 nlohmann::json unit_run_json(const storage::RunUnitRecord& l);
 // An acceptance as GET /api/v1/acceptances lists it (web/api_acceptances.cpp).
 nlohmann::json acceptance_summary_json(const storage::AcceptanceRecord& a);
+// A unit's acceptances, given newest first, as GET /api/v1/units/{serial} shows them:
+// {"acceptances": [{id, created_at, spec {name, version}, outcome}], "requirements": [each
+// (requirement, parameter) with its history, oldest first]} (web/api_acceptances.cpp).
+nlohmann::json unit_acceptances_json(const std::vector<storage::AcceptanceRecord>& newest_first);
 // The calibration file a ground-calibration result carries (its diagnostics.calibration), or
 // nullptr for any other result.
 const nlohmann::json* calibration_file_of(const storage::ResultRecord& r);
