@@ -16,6 +16,7 @@
 #include "lab/push.hpp"
 #include "lab/testing/pg_server.hpp"
 #include "lab/testing/rig_tables.hpp"
+#include "lab_api/serve_api.hpp"
 #include "web/auth.hpp"
 #include "web/client.hpp"
 #include "web/testing/tls_certs.hpp"
@@ -124,6 +125,14 @@ TEST(LabServeCli, ServesTheLabOverHttpWithTokensAndStopsOnSigterm) {
   const auto samples = c.get("/api/v1/rigs/rig-cli/runs/1/samples?max_points=3");
   ASSERT_EQ(samples.status, 200) << samples.body;
   EXPECT_EQ(samples.json()["count"].size(), 3u);
+  // The built CLI's unit page, acceptance record and OpenAPI document.
+  const auto unit = c.get("/api/v1/units/SN-1");
+  ASSERT_EQ(unit.status, 200) << unit.body;
+  EXPECT_EQ(unit.json()["rigs"][0]["rig"], "rig-cli");
+  EXPECT_EQ(c.get("/api/v1/rigs/rig-cli/acceptances/1").status, 404);
+  const auto doc = c.get("/api/v1/openapi.json");
+  ASSERT_EQ(doc.status, 200);
+  EXPECT_EQ(doc.body, LabApi::openapi_document());
   cli.signal(SIGTERM);
   EXPECT_EQ(cli.wait_exit(), 0);
 }
