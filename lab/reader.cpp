@@ -6,11 +6,12 @@
 #include <stdexcept>
 
 #include "lab/lab_schema.hpp"
+#include "lab/reader_impl.hpp"
 #include "storage/decimation.hpp"
 #include "storage/storage_error.hpp"
 
 namespace fogrig::lab {
-namespace {
+namespace reader_detail {
 
 nlohmann::json parse_json(const std::string& text, std::string_view column) {
   try {
@@ -23,6 +24,12 @@ nlohmann::json parse_json(const std::string& text, std::string_view column) {
 }
 
 std::int64_t to_int(const std::string& s) { return s.empty() ? 0 : std::stoll(s); }
+
+}  // namespace reader_detail
+namespace {
+
+using reader_detail::parse_json;
+using reader_detail::to_int;
 
 int hex_digit(char c) {
   if (c >= '0' && c <= '9') return c - '0';
@@ -82,25 +89,16 @@ storage::RunRecord read_run(const PgResult& r, int row, int at) {
 
 }  // namespace
 
-struct LabReader::Impl {
-  Impl(const std::string& conninfo, PgTimeouts t) : pg(conninfo, t) {
-    const int v = lab_schema_version(pg);
-    if (v > kLabSchemaVersion)
-      throw LabError(
-          fmt::format("the lab store has schema version {}, newer than this build ({}): upgrade fogrig", v,
-                      kLabSchemaVersion),
-          LabErrorKind::schema);
-    if (v < kLabSchemaVersion) migrate_lab(pg);  // an older (or new, empty) store: as a push would
-    lab_id(pg);                                  // LabError(schema) when not a lab store
-  }
-  PgResult q(const std::string& sql, const std::vector<std::string>& params, std::string_view what) {
-    return pg.exec_params(sql, params, what);
-  }
-  std::optional<storage::StreamInfo> stream(const std::string& rig, std::int64_t run, int stream);
-
-  std::mutex mu;
-  PgConnection pg;
-};
+LabReader::Impl::Impl(const std::string& conninfo, PgTimeouts t) : pg(conninfo, t) {
+  const int v = lab_schema_version(pg);
+  if (v > kLabSchemaVersion)
+    throw LabError(
+        fmt::format("the lab store has schema version {}, newer than this build ({}): upgrade fogrig", v,
+                    kLabSchemaVersion),
+        LabErrorKind::schema);
+  if (v < kLabSchemaVersion) migrate_lab(pg);  // an older (or new, empty) store: as a push would
+  lab_id(pg);                                  // LabError(schema) when not a lab store
+}
 
 LabReader::LabReader(const std::string& conninfo, PgTimeouts timeouts)
     : impl_(std::make_unique<Impl>(conninfo, timeouts)) {}
@@ -238,32 +236,6 @@ std::vector<storage::ResultRecord> LabReader::results(const std::string& rig, st
     res.result = parse_json(cell(r, i, 5), "results.result");
     res.created_at = cell(r, i, 6);
     out.push_back(std::move(res));
-  }
-  return out;
-}
-
-std::vector<LabUnitRecord> LabReader::units(const std::optional<std::string>& rig) const {
-  std::lock_guard lk(impl_->mu);
-  const auto r = impl_->q(
-      std::string(
-          "SELECT rig_id, serial, part_number, unit_type, hardware_revision, firmware, first_seen, "
-          "last_seen, (SELECT count(DISTINCT run_id) FROM run_units l WHERE l.rig_id = units.rig_id AND "
-          "l.serial = units.serial) FROM units") +
-          (rig ? " WHERE rig_id = $1" : "") + " ORDER BY serial COLLATE \"C\", rig_id COLLATE \"C\"",
-      rig ? std::vector<std::string>{*rig} : std::vector<std::string>{}, "listing units");
-  std::vector<LabUnitRecord> out;
-  for (int i = 0; i < rows(r); ++i) {
-    LabUnitRecord u;
-    u.rig_id = cell(r, i, 0);
-    u.unit.serial = cell(r, i, 1);
-    u.unit.part_number = cell(r, i, 2);
-    u.unit.unit_type = cell(r, i, 3);
-    u.unit.hardware_revision = cell(r, i, 4);
-    u.unit.firmware = cell(r, i, 5);
-    u.unit.first_seen = cell(r, i, 6);
-    u.unit.last_seen = cell(r, i, 7);
-    u.unit.runs = to_int(cell(r, i, 8));
-    out.push_back(std::move(u));
   }
   return out;
 }
