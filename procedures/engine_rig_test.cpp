@@ -129,9 +129,11 @@ TEST_F(EngineRigTest, TurnIsRecordedWholeWithMeasuredConditions) {
   const auto& rate = segs[2].conditions;
   ASSERT_TRUE(rate.contains("table_angle_deg")) << rate.dump();
   const double t0 = rate["table_angle_start_s"], t1 = rate["table_angle_end_s"];
-  EXPECT_NEAR(t0, static_cast<double>(segs[2].first_sample) / 200.0, 0.1) << rate.dump();
-  EXPECT_GE(t1, static_cast<double>(segs[2].last_sample) / 200.0) << rate.dump();
-  EXPECT_LT(t1, static_cast<double>(segs[2].last_sample + 1) / 200.0 + 0.5) << rate.dump();
+  // The segment runs from the first sample after the start reading to the last before the end
+  // reading (sample k spans [k, k + 1)/200 s), at least the 400 samples planned.
+  EXPECT_NEAR(t0, static_cast<double>(segs[2].first_sample) / 200.0, 0.0051) << rate.dump();
+  EXPECT_NEAR(t1, static_cast<double>(segs[2].last_sample + 1) / 200.0, 0.0051) << rate.dump();
+  EXPECT_GE(segs[2].last_sample - segs[2].first_sample + 1, 400) << rate.dump();
   EXPECT_NEAR(rate["table_angle_deg"].get<double>(), -5.0 * (t1 - t0), 10.0 / 3600) << rate.dump();
   EXPECT_FALSE(segs[0].conditions.contains("table_angle_deg")) << "a turn is measured by its readings";
   EXPECT_EQ(rig.turntable->mode(1), rig::TableMode::position);

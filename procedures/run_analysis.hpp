@@ -38,11 +38,15 @@ struct StoredRun {
 // run of one unit) for which `want` is true (all when unset), and of them the rate channels always, the
 // temperatures and the sample indices when asked (a pipeline that needs neither holds only its rate columns).
 // The engine records a run's segments on stream 0, its rig clock; every stream of the run counts
-// its sample indices from the same start of recording, so stream 0's segment ranges index the
-// other streams too (on the virtual rig the units share one clock and stay within 128 samples of
-// each other, docs/sim-config.md "Several units"; a segment's settled ends and the trimming of
-// unsettled ones absorb that). The stream whose segment records stream `stream` uses: its own
-// when it has any, else stream 0's.
+// its sample indices from its own first sample after the recording started (on the virtual rig
+// the units stay within 128 samples of each other, docs/sim-config.md "Several units"). Another
+// stream read on stream 0's segments takes each segment's range at the same rig time: the offset
+// of its indices comes from the units' time tags, when they count one clock (the virtual rig's
+// do; a real batch's when its units are synchronised) — a tag a whole number of periods from
+// stream 0's at the segment's first sample, two samples agreeing, within 512 samples — and the
+// encoder readings' times (table_angle_start_s / _end_s) move with it; tags of another clock give
+// none and the range is taken by index. The stream whose segment records stream `stream` uses:
+// its own when it has any, else stream 0's.
 int segments_stream(const std::vector<storage::SegmentRecord>& segments, int stream);
 
 struct LoadOptions {

@@ -14,6 +14,44 @@ int segments_stream(const std::vector<storage::SegmentRecord>& segments, int str
   return 0;
 }
 
+namespace {
+
+// How far stream `to`'s sample indices lie from stream `from`'s at the sample `at` of `from`:
+// the units of a batch share the rig clock when their time tags count it (on the virtual rig
+// they do; on a real rig when the units are synchronised), and each stream counts its indices
+// from its own first sample. Found from the time tags: a sample of `to` whose tag lies a whole
+// number of periods from `from`'s sample `at` (the first stored at or after it) gives the
+// offset; two samples must agree, and the offset must be within kMaxStreamOffset samples —
+// free-running clocks (tags with another origin, or another phase) give none, and the streams
+// are then taken as aligned by index.
+constexpr std::int64_t kMaxStreamOffset = 512;
+
+std::optional<std::int64_t> stream_offset(const storage::SampleReader& reader, std::int64_t run, int from,
+                                          int to, std::int64_t at, double rate_hz) {
+  const auto ref = reader.read(run, from, at, at + 16);
+  if (ref.empty() || !(rate_hz > 0)) return std::nullopt;
+  const core::RawSample& r = ref.front();
+  const auto cand =
+      reader.read(run, to, std::max<std::int64_t>(0, r.index - kMaxStreamOffset), r.index + kMaxStreamOffset);
+  const double period_us = 1e6 / rate_hz;
+  std::optional<std::int64_t> found;
+  int agree = 0;
+  for (const auto& c : cand) {
+    auto d = static_cast<std::int64_t>(static_cast<std::int32_t>(c.time_us - r.time_us));  // mod 2³², signed
+    const double periods = static_cast<double>(d) / period_us;
+    const auto k = static_cast<std::int64_t>(std::llround(periods));
+    if (std::abs(periods - static_cast<double>(k)) * period_us > 1.0) return std::nullopt;  // another phase
+    const std::int64_t off = c.index - k - r.index;
+    if (std::abs(off) > kMaxStreamOffset) return std::nullopt;
+    if (found && *found != off) return std::nullopt;
+    found = off;
+    if (++agree == 2) break;
+  }
+  return agree == 2 ? found : std::nullopt;
+}
+
+}  // namespace
+
 StoredRun load_run_data(const std::string& db_path, std::int64_t run, const LoadOptions& options) {
   StoredRun d;
   storage::RunStore store(db_path);
@@ -32,13 +70,34 @@ StoredRun load_run_data(const std::string& db_path, std::int64_t run, const Load
   channels.index = options.indices;
   const auto segments = store.segments(run);
   const int seg_stream = segments_stream(segments, stream);
+  const std::optional<storage::StreamInfo> seg_info =
+      seg_stream == stream ? info : reader.stream(run, seg_stream);
+  const bool same_rate = seg_info && seg_info->layout.rate_hz == d.layout.rate_hz;
   for (const auto& seg : segments) {
     if (seg.stream != seg_stream || seg.last_sample < seg.first_sample) continue;
     if (options.want && !options.want(seg)) continue;
-    auto cols = reader.read_columns(run, stream, seg.first_sample, seg.last_sample, channels);
     StoredSegment sd;
     sd.segment = seg;
-    sd.missing = (seg.last_sample - seg.first_sample + 1) - static_cast<std::int64_t>(cols.size());
+    if (seg_stream != stream && same_rate) {
+      // Another unit's segment: its range on this stream's clock (the sample of the same time),
+      // and the encoder readings' times with it.
+      if (const auto off = stream_offset(reader, run, seg_stream, stream, seg.first_sample, d.layout.rate_hz);
+          off && *off != 0) {
+        sd.segment.first_sample += *off;
+        sd.segment.last_sample += *off;
+        const double shift_s = static_cast<double>(*off) / d.layout.rate_hz;
+        for (const char* key : {"table_angle_start_s", "table_angle_end_s"})
+          if (sd.segment.conditions.contains(key) && sd.segment.conditions[key].is_number())
+            sd.segment.conditions[key] = sd.segment.conditions[key].get<double>() + shift_s;
+        // Within this stream's samples: a range beyond them holds none of the segment's data.
+        sd.segment.first_sample = std::max(sd.segment.first_sample, info->first_index);
+        sd.segment.last_sample = std::min(sd.segment.last_sample, info->last_index);
+        if (sd.segment.last_sample < sd.segment.first_sample) continue;
+      }
+    }
+    auto cols = reader.read_columns(run, stream, sd.segment.first_sample, sd.segment.last_sample, channels);
+    sd.missing =
+        (sd.segment.last_sample - sd.segment.first_sample + 1) - static_cast<std::int64_t>(cols.size());
     sd.index = std::move(cols.index);
     sd.rate = std::move(cols.rate);
     sd.temp_c = std::move(cols.temp);

@@ -312,7 +312,14 @@ SegmentFilter kinds(std::set<std::string> k, bool with_thermal = false) {
 Result rate_ladder_on_run(std::int64_t run, int stream, const std::string& db) {
   Loaded l = load(run, stream, db, kinds({"rate"}));
   require(l, run, "rate-ladder", "rate", "constant-rate segments with setup, rate_dps and azimuth_deg");
-  Result r = pipelines::analyze_rate_ladder(l.data);
+  pipelines::RateLadderOptions opt;
+  // The table's specified wobble, from the rig's configuration stored with the run (never the
+  // simulator's truth): the skew gyro's budget.
+  const json& tt =
+      l.run.rig_config.is_object() ? l.run.rig_config.value("turntable", json::object()) : json();
+  if (tt.is_object() && tt.contains("wobble_arcsec") && tt["wobble_arcsec"].is_number())
+    opt.rotation_axis_error_arcsec = tt["wobble_arcsec"].get<double>();
+  Result r = pipelines::analyze_rate_ladder(l.data, opt);
   note_common(r, l);
   r.diagnostics["axes"] =
       "nominal priors; a gyro turned about three axes (the skew gyro) gets its sensitivity vector fitted";

@@ -95,13 +95,13 @@ std::optional<EncoderReading> read_encoder(StepContext& ctx, const Step& s, cons
 void acquire_static(StepContext& ctx, const Step& s, bool interruptible) {
   ImuRecorder& imu = ctx.imu;
   json conditions = measured_conditions(ctx, s, std::nullopt);
+  std::int64_t first = imu.last_index() + 1;  // before the start reading: it comes after
   const std::optional<EncoderReading> enc0 =
       reads_encoder(ctx, s, conditions) ? read_encoder(ctx, s, "start") : std::nullopt;
   // The azimuth at the segment's first sample: the start reading's, less than a sample before it
   // (a position read before it is up to a reading's time older: 20° at 10 °/s when a reading
   // takes 2 s of rig time, and the Earth rate's horizontal part seen by a skew gyro with it).
   if (enc0 && conditions.contains("azimuth_deg")) conditions["azimuth_deg"] = wrap360(ctx.psi0 - enc0->deg);
-  std::int64_t first = imu.last_index() + 1;
   if (enc0) first = std::max(first, static_cast<std::int64_t>(std::ceil(enc0->run_s * imu.rate_hz() - 1e-6)));
   if (s.from_crossing && ctx.state.cross_index >= 0 && ctx.state.cross_index < first)
     first = ctx.state.cross_index;

@@ -230,6 +230,8 @@ TEST_F(DaemonRigTest, BadConfigIsAClearErrorNamingTheKey) {
        "turntable.zero_azimuth_deg: is required with a turntable"},
       {{{"imu", imu}, {"turntable", {{"port", 9888}, {"zero_azimuth_deg", "north"}}}},
        "turntable.zero_azimuth_deg: must be a number"},
+      {{{"imu", imu}, {"turntable", {{"port", 9888}, {"zero_azimuth_deg", 0}, {"wobble_arcsec", -1}}}},
+       "turntable.wobble_arcsec: must be 0..3600"},
       {{{"imu", imu}, {"chamber", {{"host", "127.0.0.1"}, {"prot", 1502}}}}, "chamber.prot: unknown key"},
       {{{"imu", imu}, {"chamber", {{"port", "1502"}}}}, "chamber.port: must be an integer"},
       {{{"imu", imu}, {"ambient_c", "warm"}}, "ambient_c: must be a number"},

@@ -203,6 +203,7 @@ TEST_F(DemoTest, TheDaemonGetsTheSurveyedZeroAzimuthNotTheTruth) {
   ASSERT_TRUE(run);
   EXPECT_NEAR(run->rig_config["turntable"]["zero_azimuth_deg"].get<double>(), surveyed, 1e-6);
   EXPECT_EQ(run->rig_config["site"]["lat_deg"], 45.5) << "the site is the rig's config too";
+  EXPECT_EQ(run->rig_config["turntable"]["wobble_arcsec"], 1.0) << "the virtual table's specification";
   EXPECT_EQ(run->sim_config["turntable"]["zero_azimuth_deg"], 25.0) << "the truth stays the sim's";
   // The same seed gives the same survey.
   auto [code2, out2] = test::run_command(

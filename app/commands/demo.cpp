@@ -376,6 +376,7 @@ int run_demo(const DemoOptions& o) {
     d.turntable = t;
     d.turntable_axes = config.turntable.axes;
     d.zero_azimuth_deg = config.surveyed_zero_azimuth_deg();
+    d.turntable_wobble_arcsec = config.turntable.wobble_arcsec;  // the table's specification
   }
   if (endpoints.contains("chamber")) {
     rig::WatlowOptions c;

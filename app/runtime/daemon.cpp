@@ -640,6 +640,7 @@ void Daemon::start() {
     t["endpoint"] = d.opt.turntable->endpoint.describe();
     t["axes"] = d.opt.turntable_axes;
     t["zero_azimuth_deg"] = d.opt.zero_azimuth_deg;
+    t["wobble_arcsec"] = d.opt.turntable_wobble_arcsec;
   }
   if (d.chamber) {
     json& c = eo.rig_config["chamber"];

@@ -76,12 +76,16 @@ struct DaemonOptions {
   nlohmann::json sim_config;  // the truth of a simulated rig, stored with each run
   std::string static_dir;     // operator page files; empty = none
   // Optional devices: config "turntable" {"host","port"} (TCP) or {"device","baud"} (serial),
-  // "timeout_ms", "axes", "zero_azimuth_deg"; "chamber" {"host","port","unit_id","timeout_s"} (Modbus TCP).
+  // "timeout_ms", "axes", "zero_azimuth_deg", "wobble_arcsec"; "chamber"
+  // {"host","port","unit_id","timeout_s"} (Modbus TCP).
   std::optional<rig::AcutrolOptions> turntable;
   int turntable_axes = 2;  // axes 1..N whose state the poller reads
   // ψ0: the surveyed azimuth of X_P at θ1 = 0 (turntable.zero_azimuth_deg), required with a
   // turntable (NaN = not given: from_json and the daemon's start refuse it, naming the key).
   double zero_azimuth_deg = std::numeric_limits<double>::quiet_NaN();
+  // The table's wobble from its specification (turntable.wobble_arcsec, 1σ of the rotation axis's
+  // tilt from the plate's normal, ″; 0 = not given): the rate ladder's skew-gyro budget takes it.
+  double turntable_wobble_arcsec = 0.0;
   std::optional<rig::WatlowOptions> chamber;
   double ambient_c = 22.0;                        // the chamber's safe-state set point, °C
   std::chrono::milliseconds poll_interval{1000};  // device state refresh while idle

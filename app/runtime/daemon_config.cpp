@@ -66,7 +66,8 @@ bool valid_name(const std::string& n) {
   return true;
 }
 
-rig::AcutrolOptions turntable_options(const json& v, int& axes, double& zero_azimuth_deg) {
+rig::AcutrolOptions turntable_options(const json& v, int& axes, double& zero_azimuth_deg,
+                                      double& wobble_arcsec) {
   ObjectReader r(v, "turntable");
   rig::AcutrolOptions o;
   const bool tcp = r.has("host") || r.has("port");
@@ -78,6 +79,9 @@ rig::AcutrolOptions turntable_options(const json& v, int& axes, double& zero_azi
   if (const auto z = number_key(
           r, "zero_azimuth_deg", [](double x) { return !(x < -360 || x > 360); }, "must be −360..360"))
     zero_azimuth_deg = *z;
+  if (const auto w = number_key(
+          r, "wobble_arcsec", [](double x) { return x >= 0 && x <= 3600; }, "must be 0..3600 (arcseconds)"))
+    wobble_arcsec = *w;
   if (const auto ms = int_key(r, "timeout_ms", 1, 60000, "must be 1..60000"))
     o.request_timeout = std::chrono::milliseconds(*ms);
   r.finish();
@@ -254,7 +258,7 @@ DaemonOptions read_config(const json& j) {
     hr.finish();
   }
   if (const json* t = r.child("turntable"))
-    o.turntable = turntable_options(*t, o.turntable_axes, o.zero_azimuth_deg);
+    o.turntable = turntable_options(*t, o.turntable_axes, o.zero_azimuth_deg, o.turntable_wobble_arcsec);
   if (const json* c = r.child("chamber")) o.chamber = chamber_options(*c);
   if (const auto a = number_key(
           r, "ambient_c", [](double x) { return !(x < -40 || x > 60); },

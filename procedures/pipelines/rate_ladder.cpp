@@ -280,8 +280,20 @@ Result analyze_rate_ladder(const RunData& data, const RateLadderOptions& opt) {
     const LsqFit& f = gy.f;
     const double chi2_dof = f.dof > 0 ? f.rss / f.dof : kLadderNaN;
     const double scale = f.dof > 0 ? std::max(1.0, chi2_dof) : kLadderNaN;
-    const Eigen::MatrixXd cov = f.cov * scale;
+    Eigen::MatrixXd cov = f.cov * scale;
     const Eigen::VectorXd se = cov.diagonal().cwiseSqrt();
+    // The rotation axis's direction in the unit's frame, per setup (the table's wobble, the
+    // fixture's faces): an error δu ⊥ u of σ = ε/√2 per direction makes the fitted component of
+    // s along u off by s·δu, variance ε²|s⊥|²/2 (s⊥: s less its part along u). The skew gyro
+    // sees it to first order; a gyro along the axis only to second (not modelled).
+    if (gy.vector && opt.rotation_axis_error_arcsec > 0) {
+      const double eps = units::arcsec_to_rad(opt.rotation_axis_error_arcsec);
+      for (const Setup su : gy.setups) {
+        const core::Vec3 u = up_axis_P(su);
+        const core::Vec3 s_perp = gy.sens - gy.sens.dot(u) * u;
+        cov.topLeftCorner<3, 3>() += (0.5 * eps * eps * s_perp.squaredNorm()) * (u * u.transpose());
+      }
+    }
     double k = 0, k_se = 0, k2 = 0, k2_se = 0, bias = 0;
     if (gy.vector) {
       k = gy.sens.norm() - 1.0;

@@ -50,6 +50,11 @@ struct RateLadderOptions {
   // A measured table angle further from rate_dps × interval than this is a jumping reading.
   double encoder_tolerance_ppm = 50.0;
   double encoder_tolerance_arcsec = 10.0;
+  // The rotation axis's direction in the unit's frame (1σ of its tilt, ″): the table's wobble and
+  // the fixture faces' error, from the rig's specification (daemon config turntable.wobble_arcsec).
+  // It adds ε²|s⊥|²/2 per setup to the variance of the fitted sensitivity vector's component
+  // along that setup's axis: the skew gyro's SF and d42/d43 carry it; 0 = not in the budget.
+  double rotation_axis_error_arcsec = 0.0;
 };
 
 // Throws std::invalid_argument naming the gyro when it has fewer than 4 rates or not both signs,

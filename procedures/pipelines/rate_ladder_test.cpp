@@ -117,6 +117,27 @@ TEST(RateLadder, SkewGyroNeedsNoPriorAxes) {
   EXPECT_LT(worst_123, 0.5);  // δ² ≲ 10⁻⁷
 }
 
+// The table's wobble ε in the budget: the skew gyro's sensitivity vector has each setup's
+// component off by s·δu (δu ⊥ u, σ ε/√2 per direction), so var(k) grows by Σ_j (s_j/|s|)²·ε²|s⊥j|²/2
+// = 3·(1/3)·ε²·(2/3)/2 = ε²/3 for the skew axis; the estimates, and gyros 1–3, do not change.
+TEST(RateLadder, TheTablesWobbleIsInTheSkewGyrosBudget) {
+  const SyntheticConfig c = ladder_config(3, true, 20.0);
+  SyntheticRig rig(c);
+  const RunData d = ladder_run(rig);
+  RateLadderOptions with;
+  with.rotation_axis_error_arcsec = 5.0;
+  const Result r0 = analyze_rate_ladder(d), r1 = analyze_rate_ladder(d, with);
+  const double eps_ppm = units::to_ppm(units::arcsec_to_rad(5.0));
+  const double se0 = *r0.find("sf_g4")->std_error, se1 = *r1.find("sf_g4")->std_error;
+  EXPECT_NEAR(se1 * se1 - se0 * se0, eps_ppm * eps_ppm / 3.0, 0.02 * eps_ppm * eps_ppm / 3.0)
+      << se0 << " " << se1;
+  EXPECT_DOUBLE_EQ(r1.find("sf_g4")->estimate, r0.find("sf_g4")->estimate);
+  EXPECT_GT(*r1.find("d42")->std_error, *r0.find("d42")->std_error);
+  for (int g = 1; g <= 3; ++g)
+    EXPECT_DOUBLE_EQ(*r1.find("sf_g" + std::to_string(g))->std_error,
+                     *r0.find("sf_g" + std::to_string(g))->std_error);
+}
+
 TEST(RateLadder, SeesNonLinearity) {
   SyntheticConfig c = ladder_config(3, false, 20.0);
   RateLadderOptions opt;
