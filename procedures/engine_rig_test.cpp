@@ -15,6 +15,7 @@
 #include <thread>
 
 #include "procedures/engine.hpp"
+#include "rig/rig_error.hpp"
 
 namespace fogrig::procedures {
 namespace {
@@ -137,6 +138,62 @@ TEST_F(EngineRigTest, TurnIsRecordedWholeWithMeasuredConditions) {
   EXPECT_NEAR(rate["table_angle_deg"].get<double>(), -5.0 * (t1 - t0), 10.0 / 3600) << rate.dump();
   EXPECT_FALSE(segs[0].conditions.contains("table_angle_deg")) << "a turn is measured by its readings";
   EXPECT_EQ(rig.turntable->mode(1), rig::TableMode::position);
+}
+
+// A controller without tagged position readings (an older firmware: `ERR 1 unknown command`): the
+// real driver, with that one answer refused. The rate segment keeps its commanded rate as its
+// reference, with a warning event naming the refusal, and the run completes.
+class NoTaggedReadings : public rig::Turntable {
+ public:
+  explicit NoTaggedReadings(rig::Turntable& t) : t_(t) {}
+  std::string identify() override { return t_.identify(); }
+  void set_mode(int axis, rig::TableMode m) override { t_.set_mode(axis, m); }
+  rig::TableMode mode(int axis) override { return t_.mode(axis); }
+  void set_rate_limit(rig::TableMode m, int axis, double r) override { t_.set_rate_limit(m, axis, r); }
+  void set_acc_limit(rig::TableMode m, int axis, double a) override { t_.set_acc_limit(m, axis, a); }
+  void move_to(int axis, double p) override { t_.move_to(axis, p); }
+  void set_rate(int axis, double r) override { t_.set_rate(axis, r); }
+  double position_deg(int axis) override { return t_.position_deg(axis); }
+  rig::TaggedPosition position_tagged(int) override {
+    throw rig::DeviceError("turntable", 1, "unknown command", "ERR 1 unknown command ':read:pos:tag?'");
+  }
+  double rate_dps(int axis) override { return t_.rate_dps(axis); }
+  rig::TableAxisStatus status(int axis) override { return t_.status(axis); }
+  rig::TableInterlock interlock(int axis) override { return t_.interlock(axis); }
+  void open_interlock(int axis) override { t_.open_interlock(axis); }
+  void close_interlock(int axis) override { t_.close_interlock(axis); }
+  void reset_interlock(int axis) override { t_.reset_interlock(axis); }
+  int status_byte() override { return t_.status_byte(); }
+  nlohmann::json status_json() const override { return t_.status_json(); }
+
+ private:
+  rig::Turntable& t_;
+};
+
+TEST_F(EngineRigTest, AControllerWithoutTaggedReadingsLeavesTheCommandedRate) {
+  Rig rig(20);
+  NoTaggedReadings table(*rig.turntable);
+  EngineOptions o = options(rig);
+  o.turntable = &table;
+  Engine engine(o, rig.imu);
+  const auto run = engine.start_plan(plan(json::array({
+      {{"id", "r"}, {"type", "turntable"}, {"mode", "rate"}, {"rate_dps", 5}},
+      {{"id", "a"},
+       {"type", "acquire"},
+       {"label", "rate"},
+       {"kind", "rate"},
+       {"samples", 400},
+       {"measure", {"rate_dps"}},
+       {"conditions", {{"rate_cmd_dps", 5}}}},
+      {{"id", "x"}, {"type", "turntable"}, {"mode", "stop"}},
+  })));
+  ASSERT_EQ(engine.wait(run), RunStatus::completed) << storage::RunStore(db_).get_run(run)->reason;
+  const auto segs = storage::RunStore(db_).segments(run);
+  ASSERT_EQ(segs.size(), 1u);
+  EXPECT_FALSE(segs[0].conditions.contains("table_angle_deg")) << segs[0].conditions.dump();
+  EXPECT_DOUBLE_EQ(segs[0].conditions["rate_dps"].get<double>(), 5.0);
+  EXPECT_EQ(segs[0].last_sample - segs[0].first_sample + 1, 400);
+  EXPECT_TRUE(has_event(run, "segment rate: the table refused the tagged position reading"));
 }
 
 TEST_F(EngineRigTest, ChamberStepsWaitOnTheRigClock) {

@@ -193,7 +193,6 @@ class ImuEmulator {
   std::uint16_t bit_counter_ = 0;
   std::int64_t boot_samples_ = 0;  // world samples still to pass silently (booting)
   bool drop_when_full_ = false;    // a follower that does not hold the clock: drop, never wait
-  int bit_requests_ = 0;           // ?BIT received, reply not yet queued
   std::chrono::steady_clock::time_point last_record_flush_;
   LineQueue line_;  // the bytes queued for the host, through the line noise
 
