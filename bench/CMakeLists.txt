@@ -14,3 +14,6 @@ target_link_libraries(certificate_bench PRIVATE fogrig::certificate fogrig::cert
 
 add_executable(lab_push_bench lab_push_bench.cpp)
 target_link_libraries(lab_push_bench PRIVATE fogrig::lab fogrig::lab_testing fogrig::storage_testing)
+
+add_executable(lab_serve_bench_lab lab_serve_bench_lab.cpp)
+target_link_libraries(lab_serve_bench_lab PRIVATE fogrig::lab fogrig::lab_testing fogrig::storage_testing)

@@ -4,6 +4,7 @@
 
 #include <array>
 #include <cstdlib>
+#include <stdexcept>
 
 namespace fogrig::lab {
 namespace {
@@ -78,6 +79,14 @@ CREATE TABLE rigs (rig_id text PRIMARY KEY, last_upload timestamptz NOT NULL);
 INSERT INTO rigs(rig_id, last_upload) SELECT DISTINCT rig_id, now() FROM runs;
 CREATE INDEX runs_by_created_rig ON runs(created_at, rig_id, id);
 )sql",
+    // 2 -> 3: the indexes of lab serve's two reads that scanned: the acceptance list across rigs
+    // (lab/reader_units.cpp: newest created_at first, then rig in "C" order, then id descending:
+    // the index in exactly that order, read forwards) and the serials of a part (the fleet: an
+    // index-only scan in the serials' "C" order, rig_id in the index for the rig filter).
+    R"sql(
+CREATE INDEX acceptances_by_created_rig ON acceptances(created_at DESC, rig_id COLLATE "C", id DESC);
+CREATE INDEX units_by_part ON units(part_number, serial COLLATE "C", rig_id);
+)sql",
 };
 
 int version_in(PgConnection& pg) {
@@ -100,10 +109,15 @@ int version_in(PgConnection& pg) {
 
 int lab_schema_version(PgConnection& pg) { return version_in(pg); }
 
-void migrate_lab(PgConnection& pg) {
+void migrate_lab(PgConnection& pg) { migrate_lab_to(pg, kLabSchemaVersion); }
+
+void migrate_lab_to(PgConnection& pg, int target) {
+  if (target < 1 || target > kLabSchemaVersion)
+    throw std::invalid_argument(
+        fmt::format("lab schema version {} is out of range 1..{}", target, kLabSchemaVersion));
   const int seen = version_in(pg);
   if (seen > kLabSchemaVersion) newer(seen);
-  if (seen == kLabSchemaVersion) return;
+  if (seen >= target) return;
   for (;;) {
     pg.exec("BEGIN", "migrating the lab schema");
     try {
@@ -114,7 +128,7 @@ void migrate_lab(PgConnection& pg) {
           "creating lab_schema_version");
       const int v = version_in(pg);  // under the lock: another pusher may have migrated
       if (v > kLabSchemaVersion) newer(v);
-      if (v == kLabSchemaVersion) {
+      if (v >= target) {
         pg.exec("COMMIT", "migrating the lab schema");
         return;
       }
