@@ -87,6 +87,21 @@ bench_one rig "/api/v1/runs?rig=lab-rig-03"
 bench_one deep "/api/v1/runs?before=$(python3 -c 'import sys, urllib.parse; print(urllib.parse.quote(sys.argv[1]))' "$deep")"
 load=$(cut -d' ' -f1-3 /proc/loadavg)
 echo "load average after wrk: $load"
+# Each live rig's decoder counters, summed over its units, while its run still acquires.
+counters=""
+for n in $(seq "$live"); do
+  demo_url=$(grep -m1 -o 'API http://[0-9.:]*' "$tmp/demo$n.log" | cut -d' ' -f2)
+  c=$(curl -sf "$demo_url/api/v1/rig" | python3 -c '
+import json, sys
+r = json.load(sys.stdin)
+us = r.get("units") or [r.get("imu", {})]
+get = lambda u, k: u.get(k, u.get("link", {}).get(k, 0))
+print(len(us), sum(get(u, "frames") for u in us), sum(get(u, "lost_samples") for u in us),
+      sum(get(u, "crc_errors") for u in us), sum(get(u, "sync_losses") for u in us), sum(get(u, "index_gaps") for u in us))' 2>/dev/null || echo "? ? ? ? ? ?")
+  read -r nu frames lost crc sync gaps <<<"$c"
+  echo "live-rig-$n: $nu units, frames $frames, lost $lost, CRC errors $crc, sync losses $sync, index gaps $gaps"
+  counters+="$lost,$crc,$sync,$gaps "
+done
 
 echo "== waiting for the live rigs' runs to end and their uploads to drain"
 failed=0
@@ -99,29 +114,35 @@ for n in $(seq "$live"); do
   span=$(sqlite3 "$tmp/rig$n.db" "SELECT group_concat(s || ':' || c || '/' || span, ' ') FROM (SELECT stream s, \
 sum(count) c, max(last_index) - min(first_index) + 1 span FROM sample_chunks GROUP BY stream)")
   lab_line=$(grep -m1 '^lab:' "$tmp/demo$n.log" || echo "lab: (no line)")
-  counters=$(grep -m1 -i 'lost' "$tmp/demo$n.log" || true)
-  echo "live-rig-$n: streams (samples/index span) $span; $lab_line ${counters:+; $counters}"
+  echo "live-rig-$n: streams (samples/index span) $span; $lab_line"
   loss+="$span "
 done
 "$helper" compare "$conninfo" "${specs[@]}" | tee "$tmp/compare.txt" && same=1 || same=0
 
-python3 - "$seconds" "$conns" "$live" "$failed" "$same" "$load" "$loss" "${figures[first]}" "${figures[rig]}" \
-  "${figures[deep]}" <<'PY'
+python3 - "$seconds" "$conns" "$live" "$failed" "$same" "$load" "$loss" "$counters" "$acquire_s" "${figures[first]}" \
+  "${figures[rig]}" "${figures[deep]}" <<'PY'
 import sys
-seconds, conns, live, failed, same, load, loss = sys.argv[1:8]
+seconds, conns, live, failed, same, load, loss, counters, acquire_s = sys.argv[1:10]
 def ms(s):
     return float(s[:-2]) if s.endswith("ms") else float(s[:-2]) / 1000 if s.endswith("us") else float(s[:-1]) * 1000
 ok = int(failed) == 0 and same == "1"
 gaps = [x for x in loss.split() if x.split(":")[1].split("/")[0] != x.split("/")[1]]
-ok = ok and not gaps
+# Stream 0 (the unit the plan ran on) holds the planned samples; the other units' streams start and
+# end on their own frames (their own clocks): within 2 samples of it.
+def stored(x):
+    return int(x.split(":")[0]), int(x.split(":")[1].split("/")[0])
+short = [x for x in loss.split() if stored(x)[1] < int(acquire_s) * 200 - (0 if stored(x)[0] == 0 else 2)]
+bad_counters = [c for c in counters.split() if c != "0,0,0,0"]
+ok = ok and not gaps and not short and not bad_counters
 print(f"\nlab serve under wrk ({conns} connections, {seconds} s each) while {live} live rigs x 4 units "
       f"upload at real time; load average {load}:")
-for name, fig in zip(["first page", "?rig=", "deep before"], sys.argv[8:11]):
+for name, fig in zip(["first page", "?rig=", "deep before"], sys.argv[10:13]):
     rps, p50, p99, bad = fig.split()
     print(f"  GET /api/v1/runs {name}: {float(rps):.0f} req/s, p50 {ms(p50):.2f} ms, p99 {ms(p99):.2f} ms "
           f"(limit 50 ms: ratio {ms(p99) / 50:.2f}), non-2xx {bad}")
     ok = ok and int(bad) == 0
-print(f"  live rigs: {live}, failed demos {failed}, streams with index gaps {len(gaps)}; "
+print(f"  live rigs: {live}, failed demos {failed}; streams with index gaps {len(gaps)}, with fewer than "
+      f"{acquire_s} s x 200 Hz samples (2 fewer for streams other than 0) {len(short)}; rigs with decoder losses (lost, CRC, sync, index gaps) {len(bad_counters)}; "
       f"lab equals every rig byte for byte: {'yes' if same == '1' else 'NO'}")
 print("zero loss" if ok else "LOSS or FAILURE")
 sys.exit(0 if ok else 1)

@@ -16,11 +16,10 @@
 #include <pthread.h>
 #include <signal.h>
 
-#include <nlohmann/json.hpp>
-
 #include <chrono>
 #include <cstdlib>
 #include <iostream>
+#include <nlohmann/json.hpp>
 #include <string>
 
 #include "lab/lab_schema.hpp"
@@ -85,7 +84,8 @@ int serve(long runs, int rigs) {
   {
     lab::PgConnection pg(server.conninfo());
     lab::migrate_lab(pg);
-    pg.exec(fmt::format(fmt::runtime(kFill), fmt::arg("rigs", rigs), fmt::arg("per_rig", runs / rigs)), "filling the lab store");
+    pg.exec(fmt::format(fmt::runtime(kFill), fmt::arg("rigs", rigs), fmt::arg("per_rig", runs / rigs)),
+            "filling the lab store");
     // As autovacuum leaves a table after inserts: statistics, and the visibility map that lets a
     // part's serials be read from the index alone.
     pg.exec("VACUUM ANALYZE", "vacuuming the lab store");
@@ -135,8 +135,8 @@ int compare(const std::string& conninfo, int argc, char** argv) {
       }
       if (got != want) diff += fmt::format(" {} (rig {} rows, lab {})", m.table, want.size(), got.size());
     }
-    std::cout << fmt::format("{}: rig {} rows, {} chunk bytes; lab {} rows, {} chunk bytes: {}\n", rig, rig_rows,
-                             rig_bytes, lab_rows, lab_bytes,
+    std::cout << fmt::format("{}: rig {} rows, {} chunk bytes; lab {} rows, {} chunk bytes: {}\n", rig,
+                             rig_rows, rig_bytes, lab_rows, lab_bytes,
                              diff.empty() ? "identical" : "DIFFERENT in" + diff);
     same = same && diff.empty();
   }

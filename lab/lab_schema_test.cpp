@@ -77,12 +77,14 @@ TEST_F(LabSchema, AVersion2StoreIsMigratedInPlaceKeepingEveryRow) {
 
   migrate_lab(pg);
   EXPECT_EQ(lab_schema_version(pg), kLabSchemaVersion);
-  EXPECT_EQ(cell(pg.exec("SELECT string_agg(version::text, ',' ORDER BY version) FROM lab_schema_version", "v"),
-                 0, 0),
-            "1,2,3");
+  EXPECT_EQ(
+      cell(pg.exec("SELECT string_agg(version::text, ',' ORDER BY version) FROM lab_schema_version", "v"), 0,
+           0),
+      "1,2,3");
   EXPECT_TRUE(has_index("acceptances_by_created_rig"));
   EXPECT_TRUE(has_index("units_by_part"));
-  for (std::size_t i = 0; i < std::size(tables); ++i) EXPECT_EQ(table_digest(pg, tables[i]), before[i]) << tables[i];
+  for (std::size_t i = 0; i < std::size(tables); ++i)
+    EXPECT_EQ(table_digest(pg, tables[i]), before[i]) << tables[i];
   migrate_lab(pg);  // current: nothing to do
   EXPECT_EQ(cell(pg.exec("SELECT count(*) FROM lab_schema_version", "v"), 0, 0), "3");
   EXPECT_THROW(migrate_lab_to(pg, kLabSchemaVersion + 1), std::invalid_argument);
@@ -124,11 +126,12 @@ TEST_F(LabSchema, TheAcceptanceListAcrossRigsAndAPartsSerialsReadTheirIndexes) {
   // The reader's session has ended: its statistics reach the shared counters at its exit.
   std::string counts;
   for (int i = 0; i < 50; ++i) {
-    counts = cell(pg.exec("SELECT string_agg(indexrelname || '=' || idx_scan, ',' ORDER BY indexrelname) FROM "
-                          "pg_stat_user_indexes WHERE indexrelname IN ('acceptances_by_created_rig', "
-                          "'units_by_part') AND idx_scan > 0",
-                          "index scans"),
-                  0, 0);
+    counts =
+        cell(pg.exec("SELECT string_agg(indexrelname || '=' || idx_scan, ',' ORDER BY indexrelname) FROM "
+                     "pg_stat_user_indexes WHERE indexrelname IN ('acceptances_by_created_rig', "
+                     "'units_by_part') AND idx_scan > 0",
+                     "index scans"),
+             0, 0);
     if (counts.find("acceptances_by_created_rig=") != std::string::npos &&
         counts.find("units_by_part=2") != std::string::npos)
       break;

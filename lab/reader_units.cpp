@@ -123,7 +123,8 @@ std::vector<LabAcceptanceRecord> LabReader::acceptances(const LabAcceptanceFilte
   if (f.rig) add("rig_id", *f.rig);
   if (f.unit_serial) add("unit_serial", *f.unit_serial);
   if (f.outcome) add("outcome", *f.outcome);
-  // With a rig: its primary key (rig_id, id) backwards, the rig's own order.
+  // With a rig: its primary key (rig_id, id) backwards, the rig's own order. Without:
+  // acceptances_by_created_rig (lab schema 3), whose order is exactly this one, read forwards.
   const char* order = f.rig ? "id DESC" : "created_at DESC, rig_id COLLATE \"C\", id DESC";
   std::lock_guard lk(impl_->mu);
   const auto r = impl_->q(fmt::format("SELECT rig_id, {} FROM acceptances{} ORDER BY {} LIMIT {}",
@@ -149,6 +150,7 @@ std::vector<std::string> LabReader::serials_of_part(const std::string& part,
   std::lock_guard lk(impl_->mu);
   std::vector<std::string> params{part};
   if (rig) params.push_back(*rig);
+  // units_by_part (part_number, serial "C", rig_id; lab schema 3): an index-only scan in this order.
   const auto r =
       impl_->q(std::string("SELECT DISTINCT serial COLLATE \"C\" FROM units WHERE part_number = $1") +
                    (rig ? " AND rig_id = $2" : "") + " ORDER BY 1",
