@@ -11,7 +11,8 @@
 # Not part of scripts/test. Run it niced on a shared machine: nice -n 5 bench/lab_serve_bench.sh
 # Usage: bench/lab_serve_bench.sh [--short] [build dir, default build/release]
 #   full: 100 000 runs, 20 s per endpoint; --short: 10 000 runs, 5 s.
-#   FOGRIG_LAB_BENCH_RIGS=N live rigs (default 8), FOGRIG_LAB_BENCH_CONNECTIONS=N wrk connections (16).
+#   FOGRIG_LAB_BENCH_RIGS=N live rigs (default 8; 0: lab serve alone), FOGRIG_LAB_BENCH_CONNECTIONS=N wrk
+#   connections (default 16).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 runs=100000 seconds=20
@@ -117,7 +118,10 @@ sum(count) c, max(last_index) - min(first_index) + 1 span FROM sample_chunks GRO
   echo "live-rig-$n: streams (samples/index span) $span; $lab_line"
   loss+="$span "
 done
-"$helper" compare "$conninfo" "${specs[@]}" | tee "$tmp/compare.txt" && same=1 || same=0
+same=1
+if ((live > 0)); then
+  "$helper" compare "$conninfo" "${specs[@]}" | tee "$tmp/compare.txt" || same=0
+fi
 
 python3 - "$seconds" "$conns" "$live" "$failed" "$same" "$load" "$loss" "$counters" "$acquire_s" "${figures[first]}" \
   "${figures[rig]}" "${figures[deep]}" <<'PY'
