@@ -15,6 +15,7 @@
 // (a duplicate option), for which terminating is right.
 // NOLINTNEXTLINE(bugprone-exception-escape)
 int main(int argc, char** argv) {
+  spdlog::default_logger_raw();  // spdlog's registry made before any thread (see app/commands/registry.cpp)
   CLI::App app{"fogrigd — the fogrig daemon: procedures, acquisition, storage and the HTTP API", "fogrigd"};
   std::string config_path;
   app.add_option("--config", config_path, "daemon configuration (JSON)")

@@ -1,5 +1,7 @@
 #include "app/commands/registry.hpp"
 
+#include <spdlog/spdlog.h>
+
 #include <iostream>
 #include <map>
 #include <memory>
@@ -30,6 +32,10 @@ bool register_group(const std::string& path, const std::string& description) {
 }
 
 int run_cli(const std::string& program, const std::string& description, int argc, char** argv) {
+  // spdlog's registry is made on first use; made here, before any thread, every thread's first log
+  // call finds it made (made lazily by whichever thread logs first, it raced under TSan: the
+  // registry's construction is inside the uninstrumented shared library).
+  spdlog::default_logger_raw();
   CLI::App root{description, program};
   root.require_subcommand(1);
   root.set_version_flag("--version", "fogrig 0.1.0");
