@@ -48,10 +48,12 @@ class EngineRigTest : public ::testing::Test {
     o.suspenders.settle_s = 1.0;
     return o;
   }
-  // The suspenders' periodic device checks off: a test that breaks the chamber's link just before
+  // The suspenders' device checks off (the periodic ones and the chamber band, whose first check
+  // comes with the acquisition's first samples): a test that breaks the chamber's link just before
   // a stop must not have its run fail on a check that happened to fall in between.
   static EngineOptions no_device_checks(EngineOptions o) {
     o.suspenders.check_interval_s = 1e9;
+    o.suspenders.chamber_band_c = 0.0;
     return o;
   }
   static Plan plan(const json& steps) { return Plan::from_json({{"procedure", "custom"}, {"steps", steps}}); }
@@ -280,7 +282,7 @@ TEST_F(EngineRigTest, AChamberSafeStateThatFailedIsRetriedOnceTheChamberAnswers)
   EXPECT_FALSE(engine.retry_chamber_safe_state()) << "nothing pending";
   rig.chamber_emu->set_comm_fault(sim::ChamberCommFault::disconnect);
   engine.control(run1, Control::stop);
-  EXPECT_EQ(engine.wait(run1), RunStatus::stopped);
+  EXPECT_EQ(engine.wait(run1), RunStatus::stopped) << storage::RunStore(db_).get_run(run1)->reason;
   EXPECT_TRUE(has_event(run1, "safe state: chamber failed"));
   EXPECT_EQ(engine.chamber_safe_state_pending(), run1);
   EXPECT_FALSE(engine.retry_chamber_safe_state()) << "the chamber still does not answer";
@@ -323,7 +325,7 @@ TEST_F(EngineRigTest, ARunThatCommandsTheChamberTakesOverAPendingSafeState) {
   ASSERT_TRUE(wait_event(run1, "step a started"));
   rig.chamber_emu->set_comm_fault(sim::ChamberCommFault::disconnect);
   engine.control(run1, Control::stop);
-  EXPECT_EQ(engine.wait(run1), RunStatus::stopped);
+  EXPECT_EQ(engine.wait(run1), RunStatus::stopped) << storage::RunStore(db_).get_run(run1)->reason;
   ASSERT_EQ(engine.chamber_safe_state_pending(), run1);
   rig.chamber_emu->set_comm_fault(sim::ChamberCommFault::none);
   const auto run2 = engine.start_plan(plan(json::array({
