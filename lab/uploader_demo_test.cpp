@@ -140,7 +140,9 @@ TEST(LabUploaderDemo, AnOutageDuringARunLeavesAcquisitionAloneAndTheBacklogDrain
         const json x = lab();
         return x.is_object() && x["consecutive_failures"].get<int>() == 0 && x["backlog"]["rows"] == 0;
       },
-      30s))
+      // The next attempt may be a whole backoff away (doubling up to backoff_max, 60 s) after the
+      // restart, then the drain: 30 s was missed once under load with the uploader still backing off.
+      90s))
       << rig;
   const double drain_s = std::chrono::duration<double>(Clock::now() - t0).count();
   std::cout << "[ figures ] backlog at restart " << backlog_rows << " rows, " << backlog_bytes
