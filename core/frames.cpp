@@ -42,6 +42,11 @@ Quat integrate_body_rate(const Quat& q, const Vec3& omega_P, double dt_s) {
   return r;
 }
 
+Vec3 lab_direction(double azimuth_rad, double elevation_rad) {
+  const double ce = std::cos(elevation_rad);
+  return {ce * std::cos(azimuth_rad), -ce * std::sin(azimuth_rad), std::sin(elevation_rad)};
+}
+
 Mat3 R_L_P_level(double azimuth_rad) {
   const double c = std::cos(azimuth_rad);
   const double s = std::sin(azimuth_rad);

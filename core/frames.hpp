@@ -29,6 +29,10 @@ Quat integrate_body_rate(const Quat& q, const Vec3& omega_P, double dt_s);
 // docs/methods/conventions.md). Then Y_P points to azimuth ψ − 90°.
 Mat3 R_L_P_level(double azimuth_rad);
 
+// A direction in L (NWU, unit length) from its azimuth (clockwise from North towards East) and
+// its elevation above the horizontal (rad): (cos e cos ψ, −cos e sin ψ, sin e).
+Vec3 lab_direction(double azimuth_rad, double elevation_rad);
+
 // Elementary rotations about the coordinate axes by angle a (right hand, rad): R * v rotates v.
 Mat3 rot_x(double a);
 Mat3 rot_y(double a);

@@ -32,6 +32,8 @@ struct RigInfo {
   double imu_rate_hz = 200.0;
   double zero_azimuth_deg = 0.0;  // ψ0: azimuth of X_P at table angle θ1 = 0 (ψ = ψ0 − θ1)
   double ambient_c = 22.0;        // the chamber's safe set point (cleanup)
+  // The Helmholtz coil's source: its limit, A (0 = the rig has no coil).
+  double coil_max_current_a = 0.0;
 };
 
 struct ProcedureSpec {

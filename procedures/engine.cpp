@@ -69,6 +69,10 @@ void check_devices(const Plan& plan, const EngineOptions& o) {
     if (s.needs_chamber() && o.chamber == nullptr)
       throw PlanError(
           where, "step " + s.id + " (" + to_string(s.type) + ") needs a thermal chamber; this rig has none");
+    if (s.needs_coil() && o.coil == nullptr)
+      throw PlanError(
+          where, "step " + s.id + " (" + to_string(s.type) +
+                     ") needs the Helmholtz coil's current source; this rig has none (daemon config coil)");
   }
 }
 
@@ -381,7 +385,10 @@ void Engine::safe_state_after_interruption(std::int64_t run) {
   st.axes = detail::plan_axes(plan);
   st.chamber_commanded = std::any_of(plan.steps.begin(), plan.steps.end(),
                                      [](const Step& s) { return s.type == StepType::chamber; });
-  if ((m.opt.turntable == nullptr || st.axes.empty()) && (m.opt.chamber == nullptr || !st.chamber_commanded))
+  st.coil_commanded = std::any_of(plan.steps.begin(), plan.steps.end(),
+                                  [](const Step& s) { return s.type == StepType::coil; });
+  if ((m.opt.turntable == nullptr || st.axes.empty()) &&
+      (m.opt.chamber == nullptr || !st.chamber_commanded) && (m.opt.coil == nullptr || !st.coil_commanded))
     return;
   m.events.event(store, run, "warning",
                  "safe state after the interruption: the rig is brought to rest until the run is resumed",

@@ -7,7 +7,8 @@
 // On completion the plan's pipelines run on a worker pool and their results are stored.
 //
 // Devices: turntable and chamber steps drive the rig::Turntable / rig::Chamber of the options
-// (a plan that needs a missing one is refused at start, naming the step). Every wait is on the
+// (a plan that needs a missing one is refused at start, naming the step); coil steps the
+// rig::CoilSupply (the magnetic test's Helmholtz coil). Every wait is on the
 // rig clock (the IMU sample counter), so a plan runs the same in real time and at maximum sim
 // speed. A device error (rig::RigError) fails the step; stop, abort and failure end with the
 // cleanup steps and then the safe state (table stopped in position mode, chamber profile
@@ -35,6 +36,7 @@
 #include "procedures/imu_recorder.hpp"
 #include "procedures/plan.hpp"
 #include "rig/chamber.hpp"
+#include "rig/coil.hpp"
 #include "rig/turntable.hpp"
 #include "storage/run_store.hpp"
 
@@ -91,7 +93,8 @@ struct EngineOptions {
   // The rig's devices (not owned; they must outlive the engine). Null = not on this rig.
   rig::Turntable* turntable = nullptr;
   rig::Chamber* chamber = nullptr;
-  double ambient_c = 22.0;  // the chamber's safe set point
+  rig::CoilSupply* coil = nullptr;  // the Helmholtz coil's current source
+  double ambient_c = 22.0;          // the chamber's safe set point
   // ψ0: the surveyed azimuth of X_P at θ1 = 0 (measured azimuth_deg = ψ0 − θ1), the daemon's
   // turntable.zero_azimuth_deg. Required with a turntable (NaN: the constructor throws
   // std::invalid_argument naming the key); never taken from sim_config (the truth).

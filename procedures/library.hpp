@@ -29,6 +29,10 @@ class Builder {
   void mount(const std::string& setup);  // prompt (skipped when already in that setup, unless force)
   void mount_force(const std::string& setup);
   void shield(bool fitted);
+  // The Helmholtz coil's current (a coil step; skipped when it is already at current_a). From the
+  // first one on, static segments read the coil's current (measure coil_current_a), and the
+  // cleanup sets it to 0.
+  void coil(double current_a);
   void table_position(double position_deg, double rate_dps = 20.0, int axis = 1);
   void table_rate(double rate_dps, int axis = 1);
   void table_stop(int axis = 1);
@@ -64,6 +68,7 @@ class Builder {
 
  private:
   nlohmann::json conditions(nlohmann::json extra) const;
+  void add_coil_step(double current_a);
   std::string label(const std::string& l) const { return part_.empty() ? l : part_ + "/" + l; }
 
   RigInfo rig_;
@@ -76,6 +81,8 @@ class Builder {
   std::optional<double> rate_dps_;  // the rate the table was last commanded to (rate mode), °/s
   bool used_table_ = false;
   bool used_chamber_ = false;
+  bool used_coil_ = false;
+  double coil_a_ = 0.0;
   std::string part_;
 };
 
@@ -91,7 +98,10 @@ void append_rate_ladder(Builder& b, const std::vector<double>& rates_dps, double
                         const std::vector<std::string>& setups);
 void append_axes_m1(Builder& b, double static_s, double turn_deg, double rate_dps, bool both_directions);
 void append_axes_m2(Builder& b, double static_s, double rate_dps, bool back_turn);
-void append_magnetic(Builder& b, int positions, double step_deg, double start_azimuth_deg, double dwell_s);
+// With coil_current_a > 0 each open azimuth adds a segment at +I and one at −I of coil_dwell_s
+// (the order alternating), and the coil is at 0 A for the Earth-field segments.
+void append_magnetic(Builder& b, int positions, double step_deg, double start_azimuth_deg, double dwell_s,
+                     double coil_current_a = 0.0, double coil_dwell_s = 30.0);
 
 struct ThermalDesign {
   std::string setup = "Z";

@@ -64,6 +64,22 @@ void Builder::shield(bool fitted) {
   shield_ = fitted;
 }
 
+void Builder::coil(double current_a) {
+  if (used_coil_ && coil_a_ == current_a) return;
+  add_coil_step(current_a);
+}
+
+void Builder::add_coil_step(double current_a) {
+  Step s;
+  s.type = StepType::coil;
+  s.title = current_a == 0.0 ? "Coil off" : "Coil current " + json(current_a).dump() + " A";
+  s.coil.current_a = current_a;
+  s.expected_s = 1.0;
+  add(std::move(s));
+  used_coil_ = true;
+  coil_a_ = current_a;
+}
+
 void Builder::table_position(double position_deg, double rate_dps, int axis) {
   Step s;
   s.type = StepType::turntable;
@@ -117,6 +133,7 @@ Step& Builder::static_samples(const std::string& l, std::int64_t samples, json e
   s.samples = samples;
   s.conditions = conditions(std::move(extra));
   s.measure = {"azimuth_deg"};
+  if (used_coil_) s.measure.emplace_back(kMeasureCoilCurrent);
   used_table_ = true;
   return add(std::move(s));
 }
@@ -237,6 +254,7 @@ void Builder::cleanup() {
     table_stop();
     table_position(0.0);
   }
+  if (used_coil_) add_coil_step(0.0);  // whatever the sequence left it at when it was stopped
   if (used_chamber_) {
     Step t;
     t.type = StepType::chamber;

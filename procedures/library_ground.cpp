@@ -2,6 +2,7 @@
 // and the whole ground sequence (ground-calibration). Segment conditions as the pipelines read
 // them (procedures/pipelines/segment_data.hpp): setup, shield, azimuth_deg (ψ = ψ0 − θ1,
 // measured at the first sample), and for turns and rate segments turn_deg / rate_dps.
+#include <array>
 #include <cmath>
 
 #include "procedures/library.hpp"
@@ -75,7 +76,8 @@ void append_axes_m2(Builder& b, double static_s, double rate_dps, bool back_turn
   }
 }
 
-void append_magnetic(Builder& b, int positions, double step_deg, double start_azimuth_deg, double dwell_s) {
+void append_magnetic(Builder& b, int positions, double step_deg, double start_azimuth_deg, double dwell_s,
+                     double coil_current_a, double coil_dwell_s) {
   b.mount("Z");
   // θ1 of the first azimuth in [0, 360): the sequence then turns down to ≥ −360.
   double theta1 = std::fmod(b.rig().zero_azimuth_deg - start_azimuth_deg, 360.0);
@@ -84,8 +86,18 @@ void append_magnetic(Builder& b, int positions, double step_deg, double start_az
     b.shield(fitted);
     for (int i = 0; i < positions; ++i) {
       b.table_position(theta1 - step_deg * i);
-      b.static_segment(std::string(fitted ? "mag-shielded-" : "mag-open-") + std::to_string(i + 1), dwell_s);
+      const std::string n = std::to_string(i + 1);
+      if (coil_current_a > 0.0) b.coil(0.0);
+      b.static_segment(std::string(fitted ? "mag-shielded-" : "mag-open-") + n, dwell_s);
+      if (fitted || coil_current_a <= 0.0) continue;
+      // +I then −I, and −I then +I at the next azimuth: a slow drift of the bias cancels from
+      // the sequence's differences instead of adding the same sign at every azimuth.
+      for (const double sign : i % 2 == 0 ? std::array{1.0, -1.0} : std::array{-1.0, 1.0}) {
+        b.coil(sign * coil_current_a);
+        b.static_segment(std::string(sign > 0 ? "mag-coil+" : "mag-coil-") + n, coil_dwell_s);
+      }
     }
+    if (coil_current_a > 0.0) b.coil(0.0);
   }
 }
 
@@ -202,16 +214,31 @@ ProcedureSpec magnetic() {
   s.description =
       "Z up, level: static segments at 25 azimuths 15° apart (a full turn and the closing point), without "
       "and "
-      "then with the magnetic shield (docs/methods/ground.md §4).";
+      "then with the magnetic shield (docs/methods/ground.md §4). With coil_current_a the Helmholtz coil "
+      "applies +I and −I at each open azimuth: each gyro's sensitivity vector (magnitude, direction in its "
+      "coil plane, axial part).";
   s.params = {integer("positions", "azimuths per shield state", 25, 4, 145),
               number("step_deg", "deg", "azimuth step", 15.0, 1.0, 90.0),
               number("start_azimuth_deg", "deg", "first azimuth ψ_start", 0.0, -360.0, 360.0),
-              number("dwell_s", "s", "static acquisition per azimuth", 120.0, 1.0, 36000.0)};
+              number("dwell_s", "s", "static acquisition per azimuth", 120.0, 1.0, 36000.0),
+              number("coil_current_a", "A",
+                     "Helmholtz coil current applied as ±I at each open azimuth (0 = Earth field only)", 0.0,
+                     0.0, 1000.0),
+              number("coil_dwell_s", "s", "static acquisition per coil polarity", 30.0, 1.0, 36000.0)};
   s.expand = [](const json& p, const RigInfo& rig) {
     if (d(p, "step_deg") * (i(p, "positions") - 1) > 360.0 + 1e-9)
       throw PlanError("params.positions", "positions × step_deg must span at most 360° (the table range)");
+    const double coil = d(p, "coil_current_a");
+    if (coil > 0.0 && !(rig.coil_max_current_a > 0.0))
+      throw PlanError("params.coil_current_a", "this rig has no Helmholtz coil (daemon config coil)");
+    if (coil > rig.coil_max_current_a)
+      throw PlanError("params.coil_current_a",
+                      "exceeds the coil source's limit of " + num(rig.coil_max_current_a) + " A");
+    if (coil > 0.0 && i(p, "positions") < 5)
+      throw PlanError("params.positions", "the coil fit needs at least 5 azimuths");
     Builder b(rig);
-    append_magnetic(b, i(p, "positions"), d(p, "step_deg"), d(p, "start_azimuth_deg"), d(p, "dwell_s"));
+    append_magnetic(b, i(p, "positions"), d(p, "step_deg"), d(p, "start_azimuth_deg"), d(p, "dwell_s"), coil,
+                    d(p, "coil_dwell_s"));
     return b.finish({"magnetic"});
   };
   return s;

@@ -19,11 +19,9 @@ struct Name {
 
 constexpr Name<StepGroup> kGroups[] = {
     {StepGroup::setup, "setup"}, {StepGroup::main, "main"}, {StepGroup::cleanup, "cleanup"}};
-constexpr Name<StepType> kTypes[] = {{StepType::acquire, "acquire"},
-                                     {StepType::wait, "wait"},
-                                     {StepType::prompt, "prompt"},
-                                     {StepType::turntable, "turntable"},
-                                     {StepType::chamber, "chamber"}};
+constexpr Name<StepType> kTypes[] = {{StepType::acquire, "acquire"}, {StepType::wait, "wait"},
+                                     {StepType::prompt, "prompt"},   {StepType::turntable, "turntable"},
+                                     {StepType::chamber, "chamber"}, {StepType::coil, "coil"}};
 constexpr Name<MotionMode> kModes[] = {
     {MotionMode::position, "position"}, {MotionMode::rate, "rate"}, {MotionMode::stop, "stop"}};
 constexpr Name<ChamberAction> kActions[] = {{ChamberAction::set_point, "set_point"},
@@ -103,6 +101,21 @@ json ChamberCommand::to_json() const {
   return j;
 }
 
+json CoilCommand::to_json() const {
+  return {{"current_a", current_a}, {"tolerance_a", tolerance_a}, {"timeout_s", timeout_s}};
+}
+
+bool Step::needs_turntable() const {
+  if (type == StepType::turntable || motion.has_value()) return true;
+  return std::any_of(measure.begin(), measure.end(),
+                     [](const std::string& m) { return m != kMeasureCoilCurrent; });
+}
+
+bool Step::needs_coil() const {
+  return type == StepType::coil ||
+         std::find(measure.begin(), measure.end(), kMeasureCoilCurrent) != measure.end();
+}
+
 json Step::to_json() const {
   json j{{"id", id}, {"group", to_string(group)}, {"type", to_string(type)}, {"title", title}};
   switch (type) {
@@ -137,8 +150,13 @@ json Step::to_json() const {
       for (auto it = c.begin(); it != c.end(); ++it) j[it.key()] = it.value();
       break;
     }
+    case StepType::coil: {
+      const json c = coil.to_json();
+      for (auto it = c.begin(); it != c.end(); ++it) j[it.key()] = it.value();
+      break;
+    }
   }
-  if (expected_s > 0 && (type == StepType::turntable || type == StepType::chamber))
+  if (expected_s > 0 && (type == StepType::turntable || type == StepType::chamber || type == StepType::coil))
     j["expected_s"] = expected_s;
   return j;
 }
@@ -187,6 +205,12 @@ bool Plan::needs_turntable() const {
 bool Plan::needs_chamber() const {
   for (const auto& s : steps)
     if (s.needs_chamber()) return true;
+  return false;
+}
+
+bool Plan::needs_coil() const {
+  for (const auto& s : steps)
+    if (s.needs_coil()) return true;
   return false;
 }
 
@@ -282,13 +306,16 @@ void parse_acquire(const Reader& r, Step& s) {
   if (r.has("measure")) {
     const json& m = r.at("measure");
     if (!m.is_array())
-      throw PlanError(r.path("measure"), "must be an array of azimuth_deg, turn_deg, rate_dps");
+      throw PlanError(r.path("measure"),
+                      "must be an array of azimuth_deg, turn_deg, rate_dps, coil_current_a");
     for (const auto& x : m) {
       const std::string name = x.is_string() ? x.get<std::string>() : "";
-      if (name != "azimuth_deg" && name != "turn_deg" && name != "rate_dps")
-        throw PlanError(r.path("measure"),
-                        "unknown measured condition " + x.dump() + " (azimuth_deg, turn_deg, rate_dps)");
+      if (name != "azimuth_deg" && name != "turn_deg" && name != "rate_dps" && name != kMeasureCoilCurrent)
+        throw PlanError(r.path("measure"), "unknown measured condition " + x.dump() +
+                                               " (azimuth_deg, turn_deg, rate_dps, coil_current_a)");
       if (name == "turn_deg" && !s.motion) throw PlanError(r.path("measure"), "turn_deg needs a motion");
+      if (name == kMeasureCoilCurrent && s.motion)
+        throw PlanError(r.path("measure"), "coil_current_a is read on static segments only");
       s.measure.push_back(name);
     }
   }
@@ -430,6 +457,20 @@ void parse_chamber(const Reader& r, Step& s) {
   }
 }
 
+void parse_coil(const Reader& r, Step& s) {
+  r.only({"id", "group", "type", "title", "current_a", "tolerance_a", "timeout_s", "expected_s"});
+  s.type = StepType::coil;
+  const auto a = r.opt_num("current_a");
+  if (!a) throw PlanError(r.path("current_a"), "is required (A, signed; 0 = no applied field)");
+  if (std::abs(*a) > 1000.0) throw PlanError(r.path("current_a"), "must be within ±1000 A");
+  s.coil.current_a = *a;
+  s.coil.tolerance_a = r.num("tolerance_a", 0.005);
+  if (!(s.coil.tolerance_a > 0)) throw PlanError(r.path("tolerance_a"), "must be > 0 A");
+  s.coil.timeout_s = r.num("timeout_s", 10.0);
+  if (!(s.coil.timeout_s > 0)) throw PlanError(r.path("timeout_s"), "must be > 0 s");
+  s.expected_s = r.num("expected_s", 0.0);
+}
+
 Step parse_step(const json& j, const std::string& where) {
   Reader r(j, where);
   Step s;
@@ -443,7 +484,7 @@ Step parse_step(const json& j, const std::string& where) {
   const auto t = parse_step_type(type);
   if (!t)
     throw PlanError(r.path("type"),
-                    "unknown step type '" + type + "' (acquire, wait, prompt, turntable, chamber)");
+                    "unknown step type '" + type + "' (acquire, wait, prompt, turntable, chamber, coil)");
   s.type = *t;
   switch (s.type) {
     case StepType::acquire:
@@ -462,6 +503,9 @@ Step parse_step(const json& j, const std::string& where) {
       break;
     case StepType::chamber:
       parse_chamber(r, s);
+      break;
+    case StepType::coil:
+      parse_coil(r, s);
       break;
   }
   if (!(s.expected_s >= 0)) throw PlanError(r.path("expected_s"), "must be ≥ 0 s");

@@ -28,7 +28,7 @@ class PlanError : public std::invalid_argument {
 };
 
 enum class StepGroup { setup, main, cleanup };
-enum class StepType { acquire, wait, prompt, turntable, chamber };
+enum class StepType { acquire, wait, prompt, turntable, chamber, coil };
 // The plan's strings of these enums ("mode": "position", "action": "wait_temp", …) are a
 // contract (stored plans, the API): to_string() and the parse_*() functions map them through
 // one table per enum; a parse_*() gives nullopt for a string that is not one of them.
@@ -80,6 +80,22 @@ struct ChamberCommand {
   nlohmann::json to_json() const;
 };
 
+// A coil step (docs/procedures.md): the Helmholtz coil's current set (0 = no applied field: the
+// output is switched off once the current has decayed), then waited for on the rig clock until
+// the source's read-back is within tolerance_a of it for the first time (timeout_s of rig time,
+// else the step fails).
+struct CoilCommand {
+  double current_a = 0.0;
+  double tolerance_a = 0.005;
+  double timeout_s = 10.0;
+
+  nlohmann::json to_json() const;
+};
+
+// The measure name of an acquire step that reads the coil's current at both ends of its segment
+// and stores their mean as the condition coil_current_a (needs a coil, not a turntable).
+inline constexpr const char* kMeasureCoilCurrent = "coil_current_a";
+
 struct Step {
   std::string id;  // unique in the plan: "s1", "s2", …
   StepGroup group = StepGroup::main;
@@ -105,7 +121,8 @@ struct Step {
   // conditions the engine reads from the turntable and writes into the segment:
   // "azimuth_deg" (ψ0 − θ1 at the first sample), "turn_deg" (θ1 end − start, signed),
   // "rate_dps" (the table rate read at the first sample; with a motion, the move rate signed
-  // like the turn).
+  // like the turn); "coil_current_a" (kMeasureCoilCurrent: the coil's current, read at both
+  // ends, their mean).
   std::optional<TableMotion> motion;
   std::vector<std::string> measure;
   // acquire without a motion: true = the segment starts at the sample where the preceding
@@ -116,14 +133,15 @@ struct Step {
   TableMotion table;
   // chamber
   ChamberCommand chamber;
+  // coil
+  CoilCommand coil;
   // Optional planner estimate of the step's rig time (turntable and chamber steps), s; used
   // only for progress and the plan duration.
   double expected_s = 0.0;
 
-  bool needs_turntable() const {
-    return type == StepType::turntable || motion.has_value() || !measure.empty();
-  }
+  bool needs_turntable() const;
   bool needs_chamber() const { return type == StepType::chamber; }
+  bool needs_coil() const;
   // Rig-time duration of the step as planned, s: exact for acquire (samples) and wait, an
   // estimate for turns (|move_by| / rate + 1 s settling) and expected_s for the rest.
   double planned_duration_s(double rate_hz) const;
@@ -146,6 +164,7 @@ struct Plan {
   double duration_s() const;
   bool needs_turntable() const;
   bool needs_chamber() const;
+  bool needs_coil() const;
 };
 
 std::string to_string(StepGroup g);

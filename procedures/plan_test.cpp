@@ -164,7 +164,7 @@ TEST(PlanJson, BadEnumStringsNameTheField) {
   EXPECT_EQ(one(R"({"id":"a","type":"wait","duration_s":1,"group":"middle"})"),
             "steps[0].group: must be setup, main or cleanup (got 'middle')");
   EXPECT_EQ(one(R"({"id":"a","type":"sleep"})"),
-            "steps[0].type: unknown step type 'sleep' (acquire, wait, prompt, turntable, chamber)");
+            "steps[0].type: unknown step type 'sleep' (acquire, wait, prompt, turntable, chamber, coil)");
 }
 
 }  // namespace

@@ -26,7 +26,7 @@ ResumePoint ResumeScanner::plan(const Plan& plan) const {
   std::map<std::string, std::size_t> last_prompt;  // op → index
   std::map<int, std::size_t> last_table;           // axis → index
   constexpr std::size_t none = static_cast<std::size_t>(-1);
-  std::size_t last_chamber = none, last_wait = none;
+  std::size_t last_chamber = none, last_wait = none, last_coil = none;
   for (std::size_t i = 0; i < p.from && i < plan.steps.size(); ++i) {
     const Step& s = plan.steps[i];
     if (s.group != StepGroup::main && s.group != StepGroup::setup) continue;
@@ -35,6 +35,7 @@ ResumePoint ResumeScanner::plan(const Plan& plan) const {
       if (op == "mount" || op == "shield") last_prompt[op] = i;
     }
     if (s.type == StepType::turntable) last_table[s.table.axis] = i;
+    if (s.type == StepType::coil) last_coil = i;
     if (s.type == StepType::chamber) {
       if (s.chamber.action == ChamberAction::wait_temp) {
         last_wait = i;
@@ -49,6 +50,7 @@ ResumePoint ResumeScanner::plan(const Plan& plan) const {
   for (const auto& [axis, i] : last_table) replay.insert(i);
   if (last_chamber != none) replay.insert(last_chamber);
   if (last_wait != none) replay.insert(last_wait);
+  if (last_coil != none) replay.insert(last_coil);
   p.replays.assign(replay.begin(), replay.end());
   return p;
 }

@@ -5,7 +5,7 @@
 // caught mid-way (a step event with `turn_start_deg` and no completion after it) restarts from
 // its recorded start position; the state-setting steps before the restart point (the last
 // mount and shield prompts, the last turntable step per axis, the last chamber set point /
-// ramp / terminate and the wait_temp after it) are replayed first, in plan order.
+// ramp / terminate and the wait_temp after it, the last coil step) are replayed first, in plan order.
 #pragma once
 
 #include <cstddef>

@@ -72,6 +72,7 @@ struct RunState {
   std::set<int> axes;                  // table axes the plan uses
   std::map<int, double> table_target;  // last commanded absolute position per axis
   bool chamber_commanded = false;
+  bool coil_commanded = false;               // a coil step ran: the safe state switches the coil off
   std::int64_t cross_index = -1;             // sample of the last crossing wait's crossing (−1: none)
   std::map<std::string, double> turn_start;  // step id → table position at the start of its turn
 };

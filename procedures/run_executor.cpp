@@ -5,6 +5,7 @@
 #include "procedures/run_failure.hpp"
 #include "procedures/step_acquire.hpp"
 #include "procedures/step_chamber.hpp"
+#include "procedures/step_coil.hpp"
 #include "procedures/step_prompt.hpp"
 #include "procedures/step_turntable.hpp"
 #include "procedures/step_wait.hpp"
@@ -167,6 +168,9 @@ void RunExecutor::run_step(StepContext& ctx, const Step& s, bool interruptible) 
       break;
     case StepType::chamber:
       chamber_step(ctx, s, interruptible);
+      break;
+    case StepType::coil:
+      coil_step(ctx, s, interruptible);
       break;
   }
 }

@@ -191,6 +191,12 @@ void set_magnetic_truth(Result& r, const RunTruth& t) {
   r.set_truth("dOmega_y_mag", m.y.offset_dph);
   r.set_truth("S_y_mag", m.y.amplitude_dph);
   r.set_truth("dphi_y_mag", m.y.phase_deg);
+  for (const auto& c : pipelines::coil_sensitivity_truth(t.gyros, t.misalignment)) {
+    const std::string g = "_g" + std::to_string(c.gyro);
+    r.set_truth("mag_sens" + g, c.sens_dph_per_ut);
+    r.set_truth("mag_dir" + g, c.dir_deg);
+    r.set_truth("mag_axial" + g, c.axial_dph_per_ut);
+  }
   // Phases compare on the circle.
   for (auto& p : r.parameters)
     if (p.unit == "deg" && p.truth) {
@@ -359,12 +365,31 @@ Result axes_joint_on_run(std::int64_t run, int stream, const std::string& db) {
                      [](const pipelines::RunData& d) { return pipelines::analyze_axes_joint(d); });
 }
 
+// The rig's Helmholtz coil from its configuration stored with the run (daemon config coil:
+// ut_per_a, azimuth_deg, elevation_deg, ut_per_a_rel_uncertainty); nullopt without one.
+std::optional<pipelines::CoilGeometry> rig_coil(const storage::RunRecord& run) {
+  if (!run.rig_config.is_object() || !run.rig_config.contains("coil")) return std::nullopt;
+  const json& c = run.rig_config["coil"];
+  if (!c.is_object() || !c.contains("ut_per_a") || !c["ut_per_a"].is_number()) return std::nullopt;
+  auto num = [&](const char* k, double fallback) {
+    return c.contains(k) && c[k].is_number() ? c[k].get<double>() : fallback;
+  };
+  pipelines::CoilGeometry g;
+  g.ut_per_a = c["ut_per_a"].get<double>();
+  g.axis_L = core::lab_direction(units::deg_to_rad(num("azimuth_deg", 0.0)),
+                                 units::deg_to_rad(num("elevation_deg", 0.0)));
+  g.ut_per_a_rel_uncertainty = num("ut_per_a_rel_uncertainty", 0.0);
+  return g;
+}
+
 Result magnetic_on_run(std::int64_t run, int stream, const std::string& db) {
   Loaded l = load(run, stream, db, [](const storage::SegmentRecord& s) {
     return s.kind == "static" && has(s.conditions, "shield") && !is_thermal_segment(s);
   });
   require(l, run, "magnetic", "static", "static Z-up segments at azimuths with shield set");
-  Result r = pipelines::analyze_magnetic(l.data);
+  pipelines::MagneticOptions opt;
+  opt.coil = rig_coil(l.run);
+  Result r = pipelines::analyze_magnetic(l.data, opt);
   note_common(r, l);
   if (l.truth) set_magnetic_truth(r, *l.truth);
   return r;

@@ -11,7 +11,7 @@ std::set<int> plan_axes(const Plan& plan) {
   for (const auto& s : plan.steps) {
     if (s.type == StepType::turntable) axes.insert(s.table.axis);
     if (s.motion) axes.insert(s.motion->axis);
-    if (!s.measure.empty()) axes.insert(s.motion ? s.motion->axis : 1);
+    if (s.needs_turntable() && s.type == StepType::acquire && !s.motion) axes.insert(1);
   }
   return axes;
 }
@@ -51,6 +51,20 @@ bool SafeState::chamber_safe(std::int64_t run, std::string* error) const {
   }
 }
 
+bool SafeState::coil_off(storage::RunStore* store, std::int64_t run) const {
+  if (opt_.coil == nullptr) return true;
+  try {
+    opt_.coil->set_current_a(0.0);
+    opt_.coil->set_output(false);
+    return true;
+  } catch (const std::exception& e) {
+    const std::string m = std::string("safe state: switching the coil off failed: ") + e.what();
+    spdlog::error("run {}: {}", run, m);
+    if (store) events_.event(*store, run, "error", m, json::object(), "coil");
+    return false;
+  }
+}
+
 std::string SafeState::chamber_done() const {
   return "profile terminated, set point " + json(opt_.ambient_c).dump() + " °C";
 }
@@ -62,6 +76,8 @@ void SafeState::bring_to_rest(storage::RunStore& store, std::int64_t run, RunSta
     done["turntable"] =
         stop_table(&store, run, st) ? "stopped, position mode" : "not commanded: see the error event";
   }
+  if (opt_.coil != nullptr && st.coil_commanded)
+    done["coil"] = coil_off(&store, run) ? "current 0 A, output off" : "not commanded: see the error event";
   if (opt_.chamber != nullptr && st.chamber_commanded) {
     std::string error;
     if (chamber_safe(run, &error))

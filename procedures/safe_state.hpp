@@ -1,7 +1,8 @@
 // The safe state (docs/procedures.md): the table axes a plan uses stopped (rate 0, position
 // mode) and, when the run commanded the chamber, its profile terminated and its set point
-// ambient_c. Device errors are reported (events, log), never thrown. A chamber part that failed
-// is remembered (RunControl::chamber_safe_pending) for Engine::retry_chamber_safe_state().
+// ambient_c, and when it commanded the Helmholtz coil, its current 0 and output off. Device errors are
+// reported (events, log), never thrown. A chamber part that failed is remembered
+// (RunControl::chamber_safe_pending) for Engine::retry_chamber_safe_state().
 #pragma once
 
 #include <cstdint>
@@ -25,6 +26,9 @@ class SafeState {
   // Rate → 0 and position mode on every axis of `st`; false when an axis refused (recorded as
   // an error event in `store` when given). Forgets the axes' commanded positions.
   bool stop_table(storage::RunStore* store, std::int64_t run, RunState& st) const;
+  // The coil's part: current 0, output off; false when the source refused or did not answer
+  // (recorded as an error event in `store` when given).
+  bool coil_off(storage::RunStore* store, std::int64_t run) const;
   // The chamber's part; false (and `error` set) when it failed: then `run` is pending a retry.
   bool chamber_safe(std::int64_t run, std::string* error) const;
   // What the chamber's part does, for the events: "profile terminated, set point 22 °C".

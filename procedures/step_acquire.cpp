@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "procedures/step_coil.hpp"
 #include "procedures/table_encoder.hpp"
 #include "rig/rig_error.hpp"
 
@@ -29,7 +30,7 @@ namespace {
 
 json measured_conditions(StepContext& ctx, const Step& s, std::optional<double> theta0) {
   json c = s.conditions;
-  if (s.measure.empty()) return c;
+  if (!s.needs_turntable() || ctx.opt.turntable == nullptr) return c;  // coil_current_a: read apart
   rig::Turntable& t = *ctx.opt.turntable;
   const int axis = s.motion ? s.motion->axis : 1;
   for (const auto& m : s.measure) {
@@ -95,6 +96,13 @@ std::optional<EncoderReading> read_encoder(StepContext& ctx, const Step& s, cons
 void acquire_static(StepContext& ctx, const Step& s, bool interruptible) {
   ImuRecorder& imu = ctx.imu;
   json conditions = measured_conditions(ctx, s, std::nullopt);
+  // The coil's current at both ends (their mean is the segment's): read before the first sample
+  // and after the last, like the encoder.
+  // (Plain doubles and a flag: GCC 12 takes optionals here for maybe-uninitialized.)
+  const bool reads_coil = s.needs_coil();
+  const double coil0 = reads_coil ? read_coil_current(ctx) : 0.0;
+  double coil1 = 0.0;
+  if (reads_coil) conditions[kMeasureCoilCurrent] = coil0;
   std::int64_t first = imu.last_index() + 1;  // before the start reading: it comes after
   const std::optional<EncoderReading> enc0 =
       reads_encoder(ctx, s, conditions) ? read_encoder(ctx, s, "start") : std::nullopt;
@@ -112,6 +120,7 @@ void acquire_static(StepContext& ctx, const Step& s, bool interruptible) {
   std::optional<EncoderReading> enc1;
   try {
     ctx.wait_samples(last, interruptible, interruptible, true);
+    if (reads_coil) coil1 = read_coil_current(ctx);  // a StepFailed closes the segment whole below
     if (enc0) {
       enc1 = read_encoder(ctx, s, "end");  // a StepFailed closes the segment whole below
       if (enc1) {
@@ -136,12 +145,20 @@ void acquire_static(StepContext& ctx, const Step& s, bool interruptible) {
     }
     throw;
   }
+  json measured = conditions;
+  if (reads_coil) {
+    measured[kMeasureCoilCurrent] = 0.5 * (coil0 + coil1);
+    measured["coil_current_start_a"] = coil0;
+    measured["coil_current_end_a"] = coil1;
+  }
   if (!enc0.has_value() || !enc1.has_value()) {
-    ctx.store.end_segment(seg, last);
+    if (reads_coil)
+      ctx.store.end_segment(seg, last, measured);
+    else
+      ctx.store.end_segment(seg, last);
     return;
   }
   const EncoderReading r0 = enc0.value(), r1 = enc1.value();
-  json measured = conditions;
   measured["table_angle_deg"] =
       turned_deg(r0.deg, r1.deg, conditions["rate_dps"].get<double>() * (r1.run_s - r0.run_s));
   measured["table_angle_start_s"] = r0.run_s;

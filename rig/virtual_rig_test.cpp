@@ -16,6 +16,7 @@
 #include "core/earth.hpp"
 #include "core/units.hpp"
 #include "rig/chamber_watlow.hpp"
+#include "rig/coil_scpi.hpp"
 #include "rig/rig_error.hpp"
 #include "rig/turntable_acutrol.hpp"
 #include "sim/control_client.hpp"
@@ -72,6 +73,11 @@ struct Bench {
     WatlowOptions o;
     o.port = rig.endpoints()["chamber"]["port"].get<int>();
     o.response_timeout_s = timeout_s;
+    return o;
+  }
+  ScpiCoilOptions coil_options() const {
+    ScpiCoilOptions o;
+    o.endpoint.port = rig.endpoints()["coil"]["port"].get<unsigned short>();
     return o;
   }
   // Waits (polling, sim clock running) until the table's true axis 1 is exactly at rest.
@@ -260,6 +266,60 @@ TEST(VirtualRigPhysics, ShieldDividesTheMagneticTerm) {
   }
 }
 
+// The Helmholtz coil's field, set through the SCPI driver, adds to the Earth's along the coil's
+// axis in the lab and reaches every gyro through its sensitivity vector (s·u + s_ax·a); it turns
+// with the table; the control endpoint's state shows the current.
+TEST(VirtualRigPhysics, TheCoilsFieldReachesTheGyros) {
+  json j = ideal_json(50.0480, 0.0);
+  j["imu"]["errors"] = true;
+  for (int g = 0; g < 4; ++g)
+    j["imu"]["gyros"][g] = {{"bias_dph", 0},
+                            {"sf_ppm", 0},
+                            {"asym_ppm", 0},
+                            {"mag_dph_per_ut", 0.004 + 0.001 * g},
+                            {"mag_dir_deg", 40.0 * g},
+                            {"mag_axial_dph_per_ut", 0.0005},
+                            {"thermal", {{"preset", "none"}}}};
+  j["coil"] = {{"ut_per_a", 250.0}, {"azimuth_deg", 30.0}, {"elevation_deg", 35.0}, {"time_constant_s", 0.0}};
+  Bench b(j);
+  AcutrolTurntable table(b.table_options());
+  ScpiCoilSupply coil(b.coil_options());
+  coil.set_current_a(4.0);
+  coil.set_output(true);
+  const sim::SimConfig& cfg = b.rig.config();
+  const core::Vec3 earth_ut = sim::model_field_L(cfg) * 1e6;
+  const core::Vec3 coil_ut = 1000.0 * core::lab_direction(units::deg_to_rad(30.0), units::deg_to_rad(35.0));
+  double largest_dph = 0;  // the coil's part is large enough for the test to mean something
+  for (double theta1 : {0.0, 90.0}) {
+    table.move_and_settle(1, theta1, fast_wait());
+    b.wait_truth_at_rest();
+    std::this_thread::sleep_for(20ms);
+    const double psi = sim::fixture_azimuth_deg(theta1, 0.0);
+    const auto earth = earth_projection(FixtureSetup::z_up, 50.0480, psi);
+    const core::Mat3 R_P_L = sim::setup_attitude(FixtureSetup::z_up, units::deg_to_rad(psi)).transpose();
+    const auto frames = b.next_frames(10);
+    ASSERT_EQ(frames.size(), 10u);
+    for (int g = 1; g <= 4; ++g) {
+      const core::GyroErrorModel e = cfg.gyro_error_model(g);
+      auto mag = [&](const core::Vec3& b_ut) {
+        const core::Vec3 b_P = R_P_L * b_ut;
+        return e.mag_dph_per_ut * b.rig.world().coil(g).dot(b_P) +
+               e.mag_axial_dph_per_ut * b.rig.world().axis(g).dot(b_P);
+      };
+      largest_dph = std::max(largest_dph, std::abs(mag(coil_ut)));
+      const std::int32_t want =
+          daq::rate_rads_to_counts(earth[g - 1] + units::dph_to_rads(mag(earth_ut + coil_ut)));
+      for (const auto& f : frames)
+        EXPECT_LE(std::abs(f.frame.rate[g - 1] - want), 1) << "theta1 " << theta1 << " gyro " << g;
+    }
+  }
+  EXPECT_GT(largest_dph, 1.0);  // °/h: hundreds of LSBs
+  const json st = b.control.call({{"op", "state"}});
+  EXPECT_NEAR(st["coil"]["current_a"].get<double>(), 4.0, 1e-9);
+  EXPECT_TRUE(st["coil"]["output"].get<bool>());
+  EXPECT_TRUE(st["cables"]["coil"].get<bool>());
+}
+
 // A set point written through the Watlow driver heats the air; the IMU follows with its own lag;
 // the gyros report that temperature and drift by the thermal model with T and dT/dt.
 TEST(VirtualRigPhysics, ChamberSetPointMovesTheImuTemperatureWithTheLag) {
@@ -414,20 +474,44 @@ TEST_F(VirtualRigFaults, SlowRepliesAreDeviceTimeouts) {
 TEST_F(VirtualRigFaults, CablePullsAreDeviceLostUntilPluggedIn) {
   AcutrolTurntable table(b.table_options(300ms));
   WatlowChamber chamber(b.chamber_options(0.3));
+  ScpiCoilOptions co = b.coil_options();
+  co.request_timeout = 300ms;
+  ScpiCoilSupply coil(co);
   table.identify();
   chamber.set_point_c();
-  b.control.call({{"op", "cable"}, {"device", "turntable"}, {"connected", false}});
-  b.control.call({{"op", "cable"}, {"device", "chamber"}, {"connected", false}});
+  coil.identify();
+  for (const char* d : {"turntable", "chamber", "coil"})
+    b.control.call({{"op", "cable"}, {"device", d}, {"connected", false}});
   EXPECT_THROW(table.identify(), DeviceLost);
   EXPECT_THROW(table.identify(), DeviceLost);  // reconnecting goes nowhere either
   EXPECT_THROW(chamber.set_point_c(), DeviceLost);
   EXPECT_THROW(chamber.set_point_c(), DeviceLost);
+  EXPECT_THROW(coil.measured_current_a(), DeviceLost);
+  EXPECT_THROW(coil.measured_current_a(), DeviceLost);
   EXPECT_EQ(b.control.call({{"op", "state"}})["cables"],
-            (json{{"imu", true}, {"turntable", false}, {"chamber", false}}));
-  b.control.call({{"op", "cable"}, {"device", "turntable"}, {"connected", true}});
-  b.control.call({{"op", "cable"}, {"device", "chamber"}, {"connected", true}});
+            (json{{"imu", true}, {"turntable", false}, {"chamber", false}, {"coil", false}}));
+  for (const char* d : {"turntable", "chamber", "coil"})
+    b.control.call({{"op", "cable"}, {"device", d}, {"connected", true}});
   EXPECT_EQ(table.identify(), "fogrig,ACUTROL-emulator,2-axis,1.0");
   EXPECT_DOUBLE_EQ(chamber.set_point_c(), 22.0);
+  EXPECT_DOUBLE_EQ(coil.measured_current_a(), 0.0);
+}
+
+TEST_F(VirtualRigFaults, ACoilSourceThatHangsTimesOutAndItsPowerCycleSwitchesItOff) {
+  ScpiCoilOptions co = b.coil_options();
+  co.request_timeout = 200ms;
+  ScpiCoilSupply coil(co);
+  coil.set_current_a(2.0);
+  coil.set_output(true);
+  b.control.call({{"op", "fault"}, {"device", "coil"}, {"kind", "slow_replies"}, {"delay_s", 0.5}});
+  EXPECT_THROW(coil.measured_current_a(), DeviceTimeout);
+  b.control.call({{"op", "fault"}, {"device", "coil"}, {"kind", "clear"}});
+  std::this_thread::sleep_for(600ms);  // the late reply lands on the closed link
+  EXPECT_TRUE(coil.output());
+  b.control.call({{"op", "power_cycle"}, {"device", "coil"}});
+  EXPECT_THROW(coil.output(), DeviceLost);  // the power cycle dropped the connection
+  EXPECT_FALSE(coil.output());              // reconnected: the power-on state
+  EXPECT_DOUBLE_EQ(coil.set_point_a(), 0.0);
 }
 
 TEST_F(VirtualRigFaults, ChamberCommunicationLossAndNoReply) {

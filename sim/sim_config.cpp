@@ -207,6 +207,18 @@ void parse_chamber(const json& j, ChamberConfig& c) {
     json_fail("chamber.max_c", fmt::format("{} must be above chamber.min_c ({})", c.max_c, c.min_c));
 }
 
+void parse_coil(const json& j, CoilConfig& c) {
+  ObjectReader r(j, "coil");
+  r.get("ut_per_a", c.ut_per_a, Range{0.0, 1e5, true});
+  r.get("max_current_a", c.max_current_a, Range{0.0, 100.0, true});
+  r.get("azimuth_deg", c.azimuth_deg, Range{-360.0, 360.0});
+  r.get("elevation_deg", c.elevation_deg, Range{-90.0, 90.0});
+  r.get("time_constant_s", c.time_constant_s, Range{0.0, 60.0});
+  r.get("resolution_a", c.resolution_a, Range{0.0, 1.0});
+  r.get("port", c.port, IntRange{0, 65535});
+  r.finish();
+}
+
 // A unit's entry overrides the keys of the `imu` object as given: objects key by key, and the
 // arrays `gyros` and `accels` entry by entry when both have the same length.
 json merge_unit(const json& base, const json& over) {
@@ -340,6 +352,7 @@ SimConfig read_sim_config(const json& j) {
     parse_units(*u, given_imu != nullptr ? *given_imu : json::object(), c);
   if (const json* t = r.child("turntable")) parse_turntable(*t, c.turntable);
   if (const json* ch = r.child("chamber")) parse_chamber(*ch, c.chamber);
+  if (const json* co = r.child("coil")) parse_coil(*co, c.coil);
   if (const json* ct = r.child("control")) {
     ObjectReader cr(*ct, "control");
     cr.get("port", c.control.port, IntRange{0, 65535});

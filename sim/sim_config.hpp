@@ -150,6 +150,22 @@ struct ChamberConfig {
   int port = 1502;  // Modbus TCP port; 0 = pick a free one
 };
 
+// The Helmholtz coil around the turntable and its programmable bipolar current source (SCPI over
+// TCP, docs/protocols/coil.md). The coil is fixed in the lab: its field ut_per_a·I points along
+// its axis (azimuth from North toward East, elevation above the horizontal) and adds to the Earth
+// field at the unit (the shield divides both). The current follows a new set point with the
+// coil's time constant L/R; the source reads it back (MEAS:CURR?) to resolution_a.
+struct CoilConfig {
+  double ut_per_a = 200.0;        // coil constant, µT/A
+  double max_current_a = 5.0;     // the source's limit, both polarities
+  double azimuth_deg = 0.0;       // the coil's axis in L: azimuth …
+  double elevation_deg = 35.26;   // … and elevation (35.26°: the errors of the horizontal and
+                                  // vertical parts of a gyro's response balance, ground.md)
+  double time_constant_s = 0.05;  // L/R
+  double resolution_a = 1e-4;     // of the read-back
+  int port = 5025;                // SCPI raw socket; 0 = pick a free one
+};
+
 struct ControlConfig {
   int port = 9890;  // the sim's control endpoint; 0 = pick a free one
 };
@@ -161,6 +177,7 @@ struct SimConfig {
   ImuConfig imu;
   TurntableConfig turntable;
   ChamberConfig chamber;
+  CoilConfig coil;
   ControlConfig control;
   // The other units of a batch on the same fixture; the first unit is `imu` (with `seed`). Every
   // unit has imu.rate_hz (one clock) and a serial of its own.

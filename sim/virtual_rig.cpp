@@ -74,6 +74,7 @@ SimConfig with_free_ports(SimConfig c, bool free_ports) {
   if (free_ports) {
     c.turntable.port = 0;
     c.chamber.port = 0;
+    c.coil.port = 0;
     c.control.port = 0;
   }
   return c;
@@ -93,6 +94,8 @@ VirtualRig::VirtualRig(SimConfig config, VirtualRigOptions options)
   turntable_ = std::make_unique<TurntableEmulator>(*io_, c.turntable, c.seed, clock, options.turntable);
   turntable_->start(kHost);
   turntable_serial_ = turntable_->serve_pty();  // the same controller on its serial port
+  coil_ = std::make_unique<CoilEmulator>(*io_, c.coil, clock);
+  coil_->start(kHost);
   ChamberModelParams chamber = ChamberModelParams::from_config(c.chamber);
   chamber.imu_starts_warm = true;  // the unit has been powered in the closed chamber
   try {
@@ -154,6 +157,7 @@ void VirtualRig::stop() {
   for (auto& f : followers_) f->stop();
   if (control_) control_->stop();
   if (turntable_) turntable_->stop();
+  if (coil_) coil_->stop();
   io_->stop();
   if (io_thread_.joinable()) io_thread_.join();
   chamber_.reset();  // its server thread ends
@@ -162,6 +166,7 @@ void VirtualRig::stop() {
 void VirtualRig::pre_sample(double t_s, WorldState& s) {
   const TurntableTruth table = turntable_->advance_to(t_s);
   const ChamberThermalState thermal = chamber_->advance_to(t_s);
+  s.coil_field_L_tesla = coil_->advance_to(t_s).field_L_tesla;
   const core::Mat3& face = faces_[static_cast<std::size_t>(setup_.load(std::memory_order_relaxed))];
   s.R_L_P = table.R_L_T * face;
   s.omega_rel_P = face.transpose() * table.omega_T;
@@ -184,6 +189,7 @@ json VirtualRig::endpoints() const {
               {"turntable", {{"host", kHost}, {"port", turntable_->port()}}},
               {"turntable_serial", {{"device", turntable_serial_}, {"baud", kTurntableSerialBaud}}},
               {"chamber", {{"host", kHost}, {"port", chamber_->port()}}},
+              {"coil", {{"host", kHost}, {"port", coil_->port()}}},
               {"control", {{"host", kHost}, {"port", control_->port()}}}};
 }
 
@@ -244,10 +250,12 @@ json VirtualRig::state() const {
           {"units", units},
           {"turntable", {{"axes", axes}, {"reply_delay_s", turntable_->reply_delay()}}},
           {"chamber", chamber},
+          {"coil", coil_->state()},
           {"cables",
            {{"imu", imu_->cable_connected()},
             {"turntable", turntable_->cable_connected()},
-            {"chamber", chamber_cable}}}};
+            {"chamber", chamber_cable},
+            {"coil", coil_->cable_connected()}}}};
 }
 
 json VirtualRig::unit_state(std::size_t k) const {

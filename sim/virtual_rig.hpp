@@ -1,14 +1,16 @@
 // The virtual rig as one object: the config, the World, and around it the device emulators —
 // the IMU on a pty, the ACUTROL-style turntable controller (TCP), the Watlow chamber (Modbus
-// TCP) — and the sim's control endpoint (docs/protocols/control.md). `fogrig sim` and
-// `fogrig demo` use it; the daemon never does (it only sees the endpoints).
+// TCP), the Helmholtz coil's current source (SCPI, TCP) — and the sim's control endpoint
+// (docs/protocols/control.md). `fogrig sim` and `fogrig demo` use it; the daemon never does (it only sees the
+// endpoints).
 //
 // One sim clock: the IMU sample counter (World::samples(), t = n·T0). Before each IMU sample
 // the world's pre-sample hook advances the turntable and chamber models to t_n and sets
 //   R_L_P       = R_L_T(table angles, with the table's own errors) · R_T_P(fixture face)
 //   omega_rel_P = R_T_Pᵀ · ω_T                      (the table rate seen in P)
 //   T, dT/dt    = the chamber model's IMU temperature and its rate
-// and the shield state (control "shield") divides the dipole field. The emulators also advance
+// coil_field_L = the coil's field at its current, and the shield state (control "shield")
+// divides the dipole and coil fields. The emulators also advance
 // their models to the sim clock before each command, so the table and chamber run on sim time:
 // at --speed max a 10 h thermal test takes as long as the reader needs for its samples. (At max
 // speed with nobody reading the IMU the clock stands still — and so do table and chamber.)
@@ -38,6 +40,7 @@
 #include <vector>
 
 #include "sim/chamber_emulator.hpp"
+#include "sim/coil_emulator.hpp"
 #include "sim/control_server.hpp"
 #include "sim/fixture.hpp"
 #include "sim/imu_emulator.hpp"
@@ -74,6 +77,7 @@ class VirtualRig {
   //  "turntable": {"host": "127.0.0.1", "port": P},
   //  "turntable_serial": {"device": "/dev/pts/M", "baud": 115200},  (the same controller on a pty)
   //  "chamber": {"host": "127.0.0.1", "port": P},
+  //  "coil": {"host": "127.0.0.1", "port": P},
   //  "control": {"host": "127.0.0.1", "port": P},
   //  "units": [{"device", "baud", "serial", "type", "rate_hz"}, …]} (every unit, the first = "imu")
   //  — the first stdout line of `fogrig sim`.
@@ -103,6 +107,7 @@ class VirtualRig {
   const World& unit_world(std::size_t k) const { return k == 0 ? world_ : *follower_worlds_.at(k - 1); }
   TurntableEmulator& turntable() { return *turntable_; }
   ChamberEmulator& chamber() { return *chamber_; }
+  CoilEmulator& coil() { return *coil_; }
   ControlServer& control_server() { return *control_; }
 
   FixtureSetup setup() const { return static_cast<FixtureSetup>(setup_.load()); }
@@ -135,6 +140,7 @@ class VirtualRig {
   std::unique_ptr<TurntableEmulator> turntable_;
   std::string turntable_serial_;  // slave path of the turntable's serial pty
   std::unique_ptr<ChamberEmulator> chamber_;
+  std::unique_ptr<CoilEmulator> coil_;
   std::unique_ptr<ControlServer> control_;
   // Chamber link: the cable and the injected fault combine into the emulator's comm fault.
   mutable std::mutex chamber_link_mu_;

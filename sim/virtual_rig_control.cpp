@@ -81,15 +81,16 @@ double number_or(const json& r, const std::string& what, const char* key, double
   return reading(what, [&] { return core::read_number(*it, key, core::Range{lo, hi}); });
 }
 
-enum class Device { imu, turntable, chamber };
+enum class Device { imu, turntable, chamber, coil };
 
 Device need_device(const json& r, const std::string& what) {
   const std::string d = need_string(r, what, "device");
   if (d == "imu") return Device::imu;
   if (d == "turntable") return Device::turntable;
   if (d == "chamber") return Device::chamber;
+  if (d == "coil") return Device::coil;
   throw ControlError(
-      fmt::format("{}: device: \"{}\" is not one of \"imu\", \"turntable\", \"chamber\"", what, d));
+      fmt::format("{}: device: \"{}\" is not one of \"imu\", \"turntable\", \"chamber\", \"coil\"", what, d));
 }
 
 const char* name(Device d) {
@@ -100,6 +101,8 @@ const char* name(Device d) {
       return "turntable";
     case Device::chamber:
       return "chamber";
+    case Device::coil:
+      return "coil";
   }
   return "?";
 }
@@ -171,6 +174,9 @@ json VirtualRig::op_cable(const json& r) {
       apply_chamber_link();
       break;
     }
+    case Device::coil:
+      coil_->set_cable_connected(connected);
+      break;
   }
   return {{"device", name(d)}, {"connected", connected}};
 }
@@ -190,6 +196,9 @@ json VirtualRig::op_power_cycle(const json& r) {
     case Device::chamber:
       chamber_->with_model([](ChamberModel& m) { m.terminate(); });
       chamber_->drop_connections();
+      break;
+    case Device::coil:
+      coil_->power_cycle();
       break;
   }
   return {{"device", name(d)}};
@@ -257,6 +266,23 @@ json VirtualRig::op_fault(const json& r) {
       throw ControlError(fmt::format(
           "fault: kind: \"{}\" is not a turntable fault (axis_fault, slow_replies, drop_connections, clear)",
           kind));
+    }
+  } else if (d == Device::coil) {
+    if (kind == "slow_replies") {
+      only_keys(r, what, {"device", "kind", "delay_s"});
+      need(r, what, "delay_s");
+      const double delay = number_or(r, what, "delay_s", 0.0, 0.0, 60.0);
+      coil_->set_reply_delay(delay);
+      reply["delay_s"] = delay;
+    } else if (kind == "drop_connections") {
+      only_keys(r, what, {"device", "kind"});
+      coil_->drop_connections();
+    } else if (kind == "clear") {
+      only_keys(r, what, {"device", "kind"});
+      coil_->set_reply_delay(0.0);
+    } else {
+      throw ControlError(fmt::format(
+          "fault: kind: \"{}\" is not a coil fault (slow_replies, drop_connections, clear)", kind));
     }
   } else if (d == Device::chamber) {
     only_keys(r, what, {"device", "kind", "delay_s"});

@@ -87,7 +87,8 @@ TEST(VirtualRig, ControlOpsChangeTheWorldAndStateReportsThem) {
   EXPECT_EQ(s["ok"], true);
   EXPECT_EQ(s["setup"], "Z");
   EXPECT_EQ(s["shield"], false);
-  EXPECT_EQ(s["cables"], (json{{"imu", true}, {"turntable", true}, {"chamber", true}}));
+  EXPECT_EQ(s["cables"], (json{{"imu", true}, {"turntable", true}, {"chamber", true}, {"coil", true}}));
+  EXPECT_EQ(s["coil"]["output"], false);
   EXPECT_EQ(s["turntable"]["axes"].size(), 2u);
   EXPECT_EQ(s["chamber"]["profile"], "idle");
   EXPECT_DOUBLE_EQ(s["imu"]["temp_c"].get<double>(), 22.0 + 3.0);  // warm: ambient + self-heating
@@ -134,7 +135,7 @@ TEST(VirtualRig, BadRequestsAreRefusedNamingTheFieldAndChangeNothing) {
             "shield: fitted: must be true or false, got \"yes\"");
   EXPECT_EQ(error({{"op", "shield"}, {"fitted", true}, {"colour", 1}}), "shield: colour: unknown key");
   EXPECT_EQ(error({{"op", "cable"}, {"device", "printer"}, {"connected", false}}),
-            "cable: device: \"printer\" is not one of \"imu\", \"turntable\", \"chamber\"");
+            "cable: device: \"printer\" is not one of \"imu\", \"turntable\", \"chamber\", \"coil\"");
   EXPECT_EQ(error({{"op", "interlock"}, {"axis", 3}, {"open", true}}),
             "interlock: axis: 3 is not an axis of the table (1..2)");
   EXPECT_EQ(

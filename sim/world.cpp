@@ -34,7 +34,7 @@ double normal_gravity_mps2(const core::Site& site) {
 }
 
 core::Vec3 WorldState::field_P_tesla(double shield_attenuation) const {
-  const core::Vec3 b = R_L_P.transpose() * field_L_tesla;
+  const core::Vec3 b = R_L_P.transpose() * (field_L_tesla + coil_field_L_tesla);
   return shielded ? core::Vec3(b / shield_attenuation) : b;
 }
 
@@ -141,7 +141,7 @@ WorldSample World::step() {
         rotating ? core::Mat3(s.R_L_P * core::quat_exp(0.5 * dt_s_ * s.omega_rel_P).toRotationMatrix())
                  : s.R_L_P;
     const core::Vec3 omega_P = R_mid.transpose() * earth_rate_L_ + s.omega_rel_P;
-    const core::Vec3 b_P = R_mid.transpose() * s.field_L_tesla;
+    const core::Vec3 b_P = R_mid.transpose() * (s.field_L_tesla + s.coil_field_L_tesla);
     const core::Vec3 field_P = s.shielded ? core::Vec3(b_P / config_.magnetic.shield_attenuation) : b_P;
     const double grad_c_per_min = s.temp_rate_c_per_s * 60.0;
     const double range_rads = units::dps_to_rads(config_.imu.range_dps);

@@ -33,12 +33,13 @@
 namespace fogrig::sim {
 
 struct WorldState {
-  core::Mat3 R_L_P = core::Mat3::Identity();      // attitude of the IMU (P) in L (NWU)
-  core::Vec3 omega_rel_P = core::Vec3::Zero();    // rotation rate of P relative to L, P axes, rad/s
-  double temp_c = 22.0;                           // IMU temperature
-  double temp_rate_c_per_s = 0.0;                 // dT/dt, integrated by the world
-  bool shielded = false;                          // the magnetic shield divides the field
-  core::Vec3 field_L_tesla = core::Vec3::Zero();  // Earth field at the IMU (NWU), unshielded
+  core::Mat3 R_L_P = core::Mat3::Identity();           // attitude of the IMU (P) in L (NWU)
+  core::Vec3 omega_rel_P = core::Vec3::Zero();         // rotation rate of P relative to L, P axes, rad/s
+  double temp_c = 22.0;                                // IMU temperature
+  double temp_rate_c_per_s = 0.0;                      // dT/dt, integrated by the world
+  bool shielded = false;                               // the magnetic shield divides the field
+  core::Vec3 field_L_tesla = core::Vec3::Zero();       // Earth field at the IMU (NWU), unshielded
+  core::Vec3 coil_field_L_tesla = core::Vec3::Zero();  // the Helmholtz coil's field there (NWU)
 
   core::Vec3 field_P_tesla(double shield_attenuation) const;
 };

@@ -229,6 +229,7 @@ void free_ports_unless_given(sim::SimConfig& config, const json& given) {
   };
   if (!named("turntable")) config.turntable.port = 0;
   if (!named("chamber")) config.chamber.port = 0;
+  if (!named("coil")) config.coil.port = 0;
   if (!named("control")) config.control.port = 0;
 }
 
@@ -273,7 +274,7 @@ int run_demo(const DemoOptions& o) {
     try {
       params = catalog.params_from_strings(o.procedure, o.params);
       // Validates before starting anything; the duration is printed when the run starts.
-      planned_s = catalog.expand(o.procedure, params, procedures::RigInfo{config.imu.rate_hz}).duration_s();
+      planned_s = catalog.expand(o.procedure, params, demo_rig_info(config)).duration_s();
     } catch (const procedures::PlanError& e) {
       throw CommandError(e.what());
     }
@@ -383,6 +384,17 @@ int run_demo(const DemoOptions& o) {
     c.host = host_of(endpoints["chamber"]);
     c.port = port_of(endpoints["chamber"], "chamber");
     d.chamber = c;
+  }
+  if (endpoints.contains("coil")) {
+    // The coil's calibrated constant and the survey of its axis: the rig's, here the sim's
+    // values (the virtual rig models no calibration error of the coil).
+    rig::ScpiCoilOptions c;
+    c.endpoint.host = host_of(endpoints["coil"]);
+    c.endpoint.port = port_of(endpoints["coil"], "coil");
+    d.coil = c;
+    d.coil_constants.ut_per_a = config.coil.ut_per_a;
+    d.coil_constants.azimuth_deg = config.coil.azimuth_deg;
+    d.coil_constants.elevation_deg = config.coil.elevation_deg;
   }
   std::optional<Daemon> daemon_holder;
   try {

@@ -140,7 +140,7 @@ DemoAcceptance DemoAcceptance::prepare(const std::vector<std::string>& params, c
       const auto it = proc_params.find(p);
       s.params =
           catalog.params_from_strings(p, it == proc_params.end() ? std::vector<std::string>{} : it->second);
-      s.rig_s = catalog.expand(p, s.params, procedures::RigInfo{config.imu.rate_hz}).duration_s();
+      s.rig_s = catalog.expand(p, s.params, demo_rig_info(config)).duration_s();
     } catch (const procedures::PlanError& e) {
       throw CommandError(fmt::format("--param {}.…: {}", p, e.what()));
     }

@@ -26,9 +26,19 @@
 #include "acceptance/spec.hpp"
 #include "app/runtime/daemon.hpp"
 #include "app/runtime/signals.hpp"
+#include "procedures/catalog.hpp"
 #include "sim/sim_config.hpp"
 
 namespace fogrig::app {
+
+// The virtual rig as a plan sees it before the daemon starts (to validate parameters and give
+// the planned time): its IMU rate and its coil source's limit.
+inline procedures::RigInfo demo_rig_info(const sim::SimConfig& config) {
+  procedures::RigInfo r;
+  r.imu_rate_hz = config.imu.rate_hz;
+  r.coil_max_current_a = config.coil.max_current_a;
+  return r;
+}
 
 struct DemoAcceptance {
   acceptance::Spec spec;

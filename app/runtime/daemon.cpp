@@ -172,15 +172,17 @@ struct Daemon::Impl {
   std::unique_ptr<UnitIdentities> identities;                 // ?ID replies, the units table
   std::unique_ptr<rig::AcutrolTurntable> turntable;
   std::unique_ptr<rig::WatlowChamber> chamber;
+  std::unique_ptr<rig::ScpiCoilSupply> coil;
+  double coil_max_current_a = 0.0;  // the config's, else the source's (asked at start)
   std::thread poller;
   std::mutex poll_mu;
   std::condition_variable poll_cv;
   bool stopping = false;
-  std::atomic<std::int64_t> turntable_polled_ns{0}, chamber_polled_ns{0};  // steady clock; 0 = never
+  std::atomic<std::int64_t> turntable_polled_ns{0}, chamber_polled_ns{0}, coil_polled_ns{0};  // 0 = never
   // The drivers' status as of the last poll: rig_status() reads these, never the drivers (whose
   // status calls wait for a request in flight, up to its timeout on a dead device).
   mutable std::mutex snap_mu;
-  json turntable_snap, chamber_snap;
+  json turntable_snap, chamber_snap, coil_snap;
   std::unique_ptr<procedures::Engine> engine;
   // The engine as the io threads' callbacks (BIT replies, link events) see it: set once it is
   // made — the io threads run before — and cleared before it is destroyed (they still run then).
@@ -205,7 +207,22 @@ struct Daemon::Impl {
   void open_devices() {
     if (opt.turntable) turntable = std::make_unique<rig::AcutrolTurntable>(*opt.turntable);
     if (opt.chamber) chamber = std::make_unique<rig::WatlowChamber>(*opt.chamber);
+    if (opt.coil) coil = std::make_unique<rig::ScpiCoilSupply>(*opt.coil);
     poll_once();
+    if (coil) {
+      coil_max_current_a = opt.coil_constants.max_current_a;
+      const json st = coil->status_json();
+      try {
+        const double source_max = coil->max_current_a();
+        if (coil_max_current_a <= 0.0 || coil_max_current_a > source_max) coil_max_current_a = source_max;
+        spdlog::info("coil {}: {}, limit {} A, {} µT/A", st.value("endpoint", ""), st.value("id", ""),
+                     coil_max_current_a, opt.coil_constants.ut_per_a);
+      } catch (const std::exception& e) {
+        spdlog::warn(
+            "coil {} does not answer ({}); the daemon keeps trying{}", st.value("endpoint", ""), e.what(),
+            coil_max_current_a > 0 ? "" : " (no coil_current_a until coil.max_current_a is configured)");
+      }
+    }
     if (turntable) {
       const json st = turntable->status_json();
       if (turntable_polled_ns.load() != 0)
@@ -256,6 +273,19 @@ struct Daemon::Impl {
       json snap = chamber->status();
       std::lock_guard lk(snap_mu);
       chamber_snap = std::move(snap);
+    }
+    if (coil) {
+      try {
+        if (coil->status_json().value("id", "").empty()) coil->identify();
+        coil->measured_current_a();
+        coil->output();
+        coil_polled_ns = now_ns();
+      } catch (const std::exception& e) {
+        spdlog::debug("coil poll: {}", e.what());
+      }
+      json snap = coil->status_json();
+      std::lock_guard lk(snap_mu);
+      coil_snap = std::move(snap);
     }
   }
 
@@ -631,6 +661,8 @@ void Daemon::start() {
   eo.sim_config = d.opt.sim_config;
   eo.turntable = d.turntable.get();
   eo.chamber = d.chamber.get();
+  eo.coil = d.coil.get();
+  eo.rig.coil_max_current_a = d.coil ? d.coil_max_current_a : 0.0;
   eo.ambient_c = d.opt.ambient_c;
   eo.storage_reserve_path = d.opt.db_path + ".reserve";           // room to record a disk-full failure
   if (d.turntable) eo.zero_azimuth_deg = d.opt.zero_azimuth_deg;  // the surveyed ψ0
@@ -646,6 +678,15 @@ void Daemon::start() {
     json& c = eo.rig_config["chamber"];
     if (!c.is_object()) c = json::object();
     c["endpoint"] = d.opt.chamber->host + ":" + std::to_string(d.opt.chamber->port);
+  }
+  if (d.coil) {  // what the magnetic pipeline reads (procedures/run_pipelines.cpp rig_coil)
+    const auto& k = d.opt.coil_constants;
+    eo.rig_config["coil"] = {{"endpoint", d.opt.coil->endpoint.describe()},
+                             {"ut_per_a", k.ut_per_a},
+                             {"azimuth_deg", k.azimuth_deg},
+                             {"elevation_deg", k.elevation_deg},
+                             {"ut_per_a_rel_uncertainty", k.ut_per_a_rel_uncertainty},
+                             {"max_current_a", d.coil_max_current_a}};
   }
   eo.rig_config["ambient_c"] = d.opt.ambient_c;
   eo.on_event = [hub = d.live](const json& j) { hub->publish(j.value("type", std::string("event")), j); };
@@ -750,6 +791,7 @@ json Daemon::rig_status() const {
   const auto ws = d.writer->stats();
   json table = json{{"configured", false}};
   json chamber = json{{"configured", false}};
+  json coil = json{{"configured", false}};
   {
     std::lock_guard lk(d.snap_mu);
     if (d.turntable) {
@@ -767,11 +809,20 @@ json Daemon::rig_status() const {
       chamber["configured"] = true;
       chamber["state_age_s"] = Impl::age_s(d.chamber_polled_ns);
     }
+    if (d.coil) {
+      coil = d.coil_snap;
+      coil["configured"] = true;
+      coil["connected"] = coil.contains("link") && coil["link"].value("connected", false);
+      coil["max_current_a"] = d.coil_max_current_a;
+      coil["ut_per_a"] = d.opt.coil_constants.ut_per_a;
+      coil["state_age_s"] = Impl::age_s(d.coil_polled_ns);
+    }
   }
   return {{"imu", imu},
           {"units", units},
           {"turntable", table},
           {"chamber", chamber},
+          {"coil", coil},
           {"ambient_c", d.opt.ambient_c},
           {"storage",
            {{"samples_committed", ws.samples_committed},

@@ -27,6 +27,7 @@
 #include "lab/uploader.hpp"
 #include "procedures/engine.hpp"
 #include "rig/chamber_watlow.hpp"
+#include "rig/coil_scpi.hpp"
 #include "rig/turntable_acutrol.hpp"
 #include "web/auth.hpp"
 #include "web/tls.hpp"
@@ -87,6 +88,18 @@ struct DaemonOptions {
   // tilt from the plate's normal, ″; 0 = not given): the rate ladder's skew-gyro budget takes it.
   double turntable_wobble_arcsec = 0.0;
   std::optional<rig::WatlowOptions> chamber;
+  // The Helmholtz coil's current source (config "coil": {"host", "port", "timeout_ms",
+  // "ut_per_a", "azimuth_deg", "elevation_deg", "ut_per_a_rel_uncertainty", "max_current_a"},
+  // docs/daemon.md): the source's endpoint, and the coil's calibrated constant and the direction
+  // of its axis in the lab, which the magnetic pipeline reads from the run's rig configuration.
+  std::optional<rig::ScpiCoilOptions> coil;
+  struct CoilConstants {
+    double ut_per_a = 0.0;  // required
+    double azimuth_deg = 0.0;
+    double elevation_deg = 0.0;
+    double ut_per_a_rel_uncertainty = 0.0;
+    double max_current_a = 0.0;  // 0 = the source's own limit (CURR? MAX at start)
+  } coil_constants;
   double ambient_c = 22.0;                        // the chamber's safe-state set point, °C
   std::chrono::milliseconds poll_interval{1000};  // device state refresh while idle
   // Bearer tokens of the API (config "auth": {"tokens": [{"name","role","sha256"}],

@@ -108,6 +108,38 @@ rig::WatlowOptions chamber_options(const json& v) {
   return o;
 }
 
+rig::ScpiCoilOptions coil_options(const json& v, DaemonOptions::CoilConstants& k) {
+  ObjectReader r(v, "coil");
+  rig::ScpiCoilOptions o;
+  r.get_nonempty("host", o.endpoint.host);
+  const auto port = port_key(r, "port");
+  if (const auto ms = int_key(r, "timeout_ms", 1, 60000, "must be 1..60000"))
+    o.request_timeout = std::chrono::milliseconds(*ms);
+  const auto ut = number_key(
+      r, "ut_per_a", [](double x) { return x > 0 && x <= 1e5; }, "must be > 0 and ≤ 100000 (µT/A)");
+  if (const auto a = number_key(
+          r, "azimuth_deg", [](double x) { return !(x < -360 || x > 360); }, "must be −360..360"))
+    k.azimuth_deg = *a;
+  if (const auto e = number_key(
+          r, "elevation_deg", [](double x) { return !(x < -90 || x > 90); }, "must be −90..90"))
+    k.elevation_deg = *e;
+  if (const auto u = number_key(
+          r, "ut_per_a_rel_uncertainty", [](double x) { return x >= 0 && x < 1; },
+          "must be 0..1 (relative, 1σ: 0.005 for 0.5 %)"))
+    k.ut_per_a_rel_uncertainty = *u;
+  if (const auto m = number_key(
+          r, "max_current_a", [](double x) { return x > 0 && x <= 1000; }, "must be > 0 and ≤ 1000 (A)"))
+    k.max_current_a = *m;
+  r.finish();
+  if (!port) core::json_fail("coil.port", "is required");
+  if (!ut)
+    core::json_fail("coil.ut_per_a",
+                    "is required: the coil's calibrated constant (µT/A), which the magnetic pipeline uses");
+  o.endpoint.port = *port;
+  k.ut_per_a = *ut;
+  return o;
+}
+
 web::TokenEntry token_options(const json& v, const std::string& path, std::size_t i) {
   ObjectReader r(v, path);
   web::TokenEntry t;
@@ -260,6 +292,7 @@ DaemonOptions read_config(const json& j) {
   if (const json* t = r.child("turntable"))
     o.turntable = turntable_options(*t, o.turntable_axes, o.zero_azimuth_deg, o.turntable_wobble_arcsec);
   if (const json* c = r.child("chamber")) o.chamber = chamber_options(*c);
+  if (const json* c = r.child("coil")) o.coil = coil_options(*c, o.coil_constants);
   if (const auto a = number_key(
           r, "ambient_c", [](double x) { return !(x < -40 || x > 60); },
           "must be a room temperature −40..60 °C"))

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <optional>
 #include <stdexcept>
 #include <string>
 
@@ -125,10 +126,15 @@ Result analyze_magnetic(const RunData& data, const MagneticOptions& opt) {
   std::vector<double> psi[2], ex[2], ey[2], tm[2];  // [0] open, [1] shielded
   nlohmann::json segs = nlohmann::json::array();
   const std::vector<double> starts = segment_start_times(data);
+  int coil_segments = 0;
   for (std::size_t si = 0; si < data.segments.size(); ++si) {
     const auto& s = data.segments[si];
     const auto& c = s.conditions;
     if (!c.azimuth_deg || !c.shield || c.setup != Setup::z_up) continue;
+    if (c.coil_current_a && std::abs(*c.coil_current_a) >= 1e-3) {  // an applied field: the coil fit's
+      ++coil_segments;
+      continue;
+    }
     const double p = deg_to_rad(*c.azimuth_deg);
     const Vec3 w_P = core::R_L_P_level(p).transpose() * earth_L;
     const double e_x = units::rads_to_dph(mean_of(s.rate_rads[opt.gyro_x - 1], s.label) - w_P.x());
@@ -205,6 +211,16 @@ Result analyze_magnetic(const RunData& data, const MagneticOptions& opt) {
       {"extremes", extremes},
       {"bias_budget_dph", opt.bias_budget_dph},
       {"trend_degree", deg}};
+  std::optional<CoilFit> coil;
+  if (coil_segments > 0 && opt.coil) {
+    coil = fit_coil_sensitivity(data, *opt.coil);
+    add_coil_parameters(r, *coil);
+    r.diagnostics["coil"] = coil->diagnostics;
+  } else if (coil_segments > 0) {
+    r.diagnostics["coil"] = {
+        {"ignored_segments", coil_segments},
+        {"why", "the run's rig configuration has no coil (ut_per_a, axis): no applied-field fit"}};
+  }
   const double worst =
       std::max(mx.amplitude_dph + std::abs(mx.offset_dph), my.amplitude_dph + std::abs(my.offset_dph));
   const bool needed = worst > opt.bias_budget_dph;
@@ -217,6 +233,14 @@ Result analyze_magnetic(const RunData& data, const MagneticOptions& opt) {
       my.phase_deg, pred_deg, decl_deg, worst, needed ? "exceeds" : "is within", opt.bias_budget_dph,
       needed ? "shield the unit (or compensate the field) for the ground calibration"
              : "shielding is not needed for the ground calibration");
+  if (coil) {
+    std::string c = "; with the coil (" + std::to_string(coil->azimuths) + " azimuths):";
+    for (const auto& g : coil->gyros)
+      c += printf_string(" g%d %.5f ± %.5f °/h/µT at %.1f ± %.1f° (axial %.5f ± %.5f)", g.gyro,
+                         g.sens_dph_per_ut, g.sens_se, g.dir_deg, g.dir_se_deg, g.axial_dph_per_ut,
+                         g.axial_se);
+    r.verdict += c;
+  }
   return r;
 }
 

@@ -11,6 +11,7 @@
 
 #include "core/geomagnetic.hpp"
 #include "core/gyro_model.hpp"
+#include "procedures/pipelines/magnetic_coil.hpp"
 #include "procedures/pipelines/result.hpp"
 #include "procedures/pipelines/segment_data.hpp"
 
@@ -51,11 +52,16 @@ struct MagneticOptions {
   // leaks into the sin ψ term because ψ advances with time; the closing point ψ25 = ψ1 + 360°
   // makes it separable.
   int trend_degree = 1;
+  // The rig's Helmholtz coil: with it, the segments at a coil current give each gyro's
+  // sensitivity vector (magnetic_coil.hpp); without it they are left out (a diagnostic says so).
+  std::optional<CoilGeometry> coil;
 };
 
-// Uses every segment with azimuth_deg and shield set and setup Z (others are ignored). Throws
+// Uses every segment with azimuth_deg and shield set and setup Z and no coil current (others are
+// ignored) for the Earth-field terms; with options.coil the coil segments too. Throws
 // std::invalid_argument naming the problem when a shield state has too few segments.
-// Parameters: dOmega_{x,y}_{open,shielded,mag} (deg/h), S_… (deg/h), dphi_… (deg).
+// Parameters: dOmega_{x,y}_{open,shielded,mag} (deg/h), S_… (deg/h), dphi_… (deg); with the coil
+// also mag_sens_gN, mag_axial_gN (deg/h/uT) and mag_dir_gN (deg) for every gyro.
 Result analyze_magnetic(const RunData& data, const MagneticOptions& options = {});
 
 // The magnetic component (open − shielded) that the §2 model implies for gyros X and Y of a

@@ -92,6 +92,7 @@ SegmentConditions SegmentConditions::from_json(const nlohmann::json& j) {
   c.table_angle_deg = get_opt<double>(j, "table_angle_deg");
   c.table_angle_start_s = get_opt<double>(j, "table_angle_start_s");
   c.table_angle_end_s = get_opt<double>(j, "table_angle_end_s");
+  c.coil_current_a = get_opt<double>(j, "coil_current_a");
   return c;
 }
 
@@ -107,6 +108,7 @@ nlohmann::json SegmentConditions::to_json() const {
   if (table_angle_deg) j["table_angle_deg"] = *table_angle_deg;
   if (table_angle_start_s) j["table_angle_start_s"] = *table_angle_start_s;
   if (table_angle_end_s) j["table_angle_end_s"] = *table_angle_end_s;
+  if (coil_current_a) j["coil_current_a"] = *coil_current_a;
   return j;
 }
 

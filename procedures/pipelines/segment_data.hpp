@@ -50,6 +50,9 @@ struct SegmentConditions {
   std::optional<double> table_angle_deg;
   std::optional<double> table_angle_start_s;
   std::optional<double> table_angle_end_s;
+  // The Helmholtz coil's current during the segment (A, signed: the mean of the source's read-back
+  // at both ends); absent or 0 = no applied field.
+  std::optional<double> coil_current_a;
 
   // From the storage conditions JSON (keys as above, "setup": "Z"|"X"|"Y", "cycle": int; unknown keys are
   // ignored). Throws std::invalid_argument naming a key of the wrong type or a bad setup.

@@ -1,7 +1,7 @@
-// Test helper (procedures_tests only): the emulated turntable and chamber on one rig clock —
+// Test helper (procedures_tests only): the emulated turntable, chamber and coil source on one rig clock —
 // a clock-only IMU whose sample counter is the emulators' sim clock, advancing `per_ms` samples
 // per wall millisecond, with the chamber model's IMU temperature — and the real drivers
-// (rig::AcutrolTurntable, rig::WatlowChamber) talking to them over TCP.
+// (rig::AcutrolTurntable, rig::WatlowChamber, rig::ScpiCoilSupply) talking to them over TCP.
 #pragma once
 
 #include <atomic>
@@ -13,8 +13,10 @@
 
 #include "procedures/imu_recorder.hpp"
 #include "rig/chamber_watlow.hpp"
+#include "rig/coil_scpi.hpp"
 #include "rig/turntable_acutrol.hpp"
 #include "sim/chamber_emulator.hpp"
+#include "sim/coil_emulator.hpp"
 #include "sim/turntable_emulator.hpp"
 
 namespace fogrig::procedures::test {
@@ -154,9 +156,16 @@ struct Rig {
     table = std::make_unique<sim::TurntableEmulator>(
         io, tc, 7, [this] { return imu.sim_time_s(); }, mo);
     table->start();
-    // As the virtual rig does: the table's model follows the clock (a long idle stretch is not
-    // integrated at the next command).
-    imu.on_tick([t = table.get()](double s) { t->advance_to(s); });
+    sim::CoilConfig co;
+    co.port = 0;
+    coil_emu = std::make_unique<sim::CoilEmulator>(io, co, [this] { return imu.sim_time_s(); });
+    coil_emu->start();
+    // As the virtual rig does: the table's and coil's models follow the clock (a long idle
+    // stretch is not integrated at the next command).
+    imu.on_tick([t = table.get(), c = coil_emu.get()](double s) {
+      t->advance_to(s);
+      c->advance_to(s);
+    });
     io_thread = std::thread([this] { io.run(); });
     cc.port = 0;
     chamber_emu = std::make_unique<sim::ChamberEmulator>(cc, [this] { return imu.sim_time_s(); });
@@ -167,13 +176,19 @@ struct Rig {
     rig::WatlowOptions wo;
     wo.port = chamber_emu->port();
     chamber = std::make_unique<rig::WatlowChamber>(wo);
+    rig::ScpiCoilOptions so;
+    so.endpoint.port = coil_emu->port();
+    so.request_timeout = 500ms;
+    coil = std::make_unique<rig::ScpiCoilSupply>(so);
   }
   ~Rig() {
     imu.on_tick(nullptr);
     imu.attach(nullptr);
+    coil.reset();
     chamber.reset();
     turntable.reset();
     chamber_emu.reset();
+    coil_emu->stop();
     table->stop();
     work.reset();
     io.stop();
@@ -192,8 +207,10 @@ struct Rig {
   std::unique_ptr<sim::TurntableEmulator> table;
   std::thread io_thread;
   std::unique_ptr<sim::ChamberEmulator> chamber_emu;
+  std::unique_ptr<sim::CoilEmulator> coil_emu;
   std::unique_ptr<rig::AcutrolTurntable> turntable;
   std::unique_ptr<rig::WatlowChamber> chamber;
+  std::unique_ptr<rig::ScpiCoilSupply> coil;
 };
 
 }  // namespace fogrig::procedures::test

@@ -59,6 +59,9 @@ class SyntheticRig {
                               double grad_level_c_per_min);
 
   const SyntheticConfig& config() const { return config_; }
+  // The uniform field of the segments generated from now on (an applied coil field on top of
+  // the Earth's, say).
+  void set_field_L_tesla(const core::Vec3& b) { config_.field_L_tesla = b; }
   // The true sensitive axes and coil directions (P frame).
   const std::vector<core::Vec3>& axes() const { return axes_; }
 
