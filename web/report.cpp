@@ -14,10 +14,35 @@ namespace fogrig::web {
 
 using nlohmann::json;
 
+std::vector<storage::SegmentRecord> StoreReportSource::segments(std::int64_t run) const {
+  return store_.segments(run);
+}
+std::vector<storage::EventRecord> StoreReportSource::events(std::int64_t run, std::int64_t after_id,
+                                                            int limit) const {
+  return store_.events(run, after_id, limit);
+}
+std::vector<storage::ResultRecord> StoreReportSource::results(std::int64_t run,
+                                                              std::optional<int> stream) const {
+  return store_.results(run, stream);
+}
+std::vector<storage::StreamInfo> StoreReportSource::streams(std::int64_t run) const {
+  return reader_.streams(run);
+}
+std::vector<storage::DecimatedPoint> StoreReportSource::decimate(std::int64_t run, int stream,
+                                                                 const std::string& channel,
+                                                                 std::int64_t from, std::int64_t to,
+                                                                 int max_points) const {
+  return reader_.decimate(run, stream, channel, from, to, max_points);
+}
+
 json run_export_json(const storage::RunStore& store, const storage::SampleReader& reader,
                      const storage::RunRecord& run) {
+  return run_export_json(StoreReportSource(store, reader), run);
+}
+
+json run_export_json(const ReportSource& source, const storage::RunRecord& run) {
   json segments = json::array();
-  for (const auto& s : store.segments(run.id)) {
+  for (const auto& s : source.segments(run.id)) {
     segments.push_back({{"label", s.label},
                         {"kind", s.kind},
                         {"stream", s.stream},
@@ -26,16 +51,16 @@ json run_export_json(const storage::RunStore& store, const storage::SampleReader
                         {"conditions", s.conditions}});
   }
   json streams = json::array();
-  for (const auto& s : reader.streams(run.id)) streams.push_back(stream_json(s));
+  for (const auto& s : source.streams(run.id)) streams.push_back(stream_json(s));
   json events = json::array();
   for (std::int64_t after = 0;;) {
-    const auto page = store.events(run.id, after, 10000);
+    const auto page = source.events(run.id, after, 10000);
     for (const auto& e : page) events.push_back(event_json(e));
     if (page.size() < 10000) break;
     after = page.back().id;
   }
   json results = json::array();
-  for (const auto& r : store.results(run.id)) results.push_back(result_json(r));
+  for (const auto& r : source.results(run.id, std::nullopt)) results.push_back(result_json(r));
   json run_j = run_json(run);
   run_j.erase("plan");
   return {{"format", "fogrig-run-export"}, {"version", 1},       {"run", run_j},     {"plan", run.plan},
@@ -122,8 +147,8 @@ std::string verdict_html(const std::string& v) {
   return fmt::format("<span class=\"{}\">{}</span>", cls, html_escape(v.empty() ? "–" : v));
 }
 
-void stream_plots(std::string& out, const storage::SampleReader& reader, std::int64_t run) {
-  const auto streams = reader.streams(run);
+void stream_plots(std::string& out, const ReportSource& source, std::int64_t run) {
+  const auto streams = source.streams(run);
   for (const auto& info : streams) {
     if (info.stream != 0 || info.samples == 0) continue;
     const auto& l = info.layout;
@@ -131,7 +156,7 @@ void stream_plots(std::string& out, const storage::SampleReader& reader, std::in
       const std::string name =
           c < static_cast<int>(l.channel_names.size()) ? l.channel_names[c] : fmt::format("g{}", c + 1);
       PlotSeries s{name + " mean", {}, {}, {}, {}, false};
-      for (const auto& b : reader.decimate(run, 0, name, info.first_index, info.last_index, 600)) {
+      for (const auto& b : source.decimate(run, 0, name, info.first_index, info.last_index, 600)) {
         s.x.push_back(0.5 * static_cast<double>(b.from + b.to) / l.rate_hz);
         s.y.push_back(units::rads_to_dph(b.mean));
         s.lo.push_back(units::rads_to_dph(b.min));
@@ -143,7 +168,7 @@ void stream_plots(std::string& out, const storage::SampleReader& reader, std::in
     for (int c = 0; c < l.temp_channels; ++c) {
       const std::string name = fmt::format("t{}", c + 1);
       PlotSeries s{name, {}, {}, {}, {}, false};
-      for (const auto& b : reader.decimate(run, 0, name, info.first_index, info.last_index, 600)) {
+      for (const auto& b : source.decimate(run, 0, name, info.first_index, info.last_index, 600)) {
         s.x.push_back(0.5 * static_cast<double>(b.from + b.to) / l.rate_hz);
         s.y.push_back(b.mean);
       }
@@ -258,7 +283,11 @@ void results_tables(std::string& out, const std::vector<storage::ResultRecord>& 
 
 std::string run_report_html(const storage::RunStore& store, const storage::SampleReader& reader,
                             const storage::RunRecord& run) {
-  const auto results = store.results(run.id);
+  return run_report_html(StoreReportSource(store, reader), run);
+}
+
+std::string run_report_html(const ReportSource& source, const storage::RunRecord& run) {
+  const auto results = source.results(run.id, std::nullopt);
   std::string out = fmt::format(
       "<!doctype html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>fogrig run {} — {}</title>"
       "<style>{}</style></head><body>\n<h1>Run {}: {}</h1>\n",
@@ -277,7 +306,7 @@ std::string run_report_html(const storage::RunStore& store, const storage::Sampl
       run.sim_config.is_null() ? "real rig" : "virtual rig (simulated: estimates beside the injected truth)");
   row("parameters", run.params.dump());
   out += "</table>\n<h2>Conditions</h2>\n";
-  const auto segments = store.segments(run.id);
+  const auto segments = source.segments(run.id);
   if (segments.empty())
     out += "<p>No segments.</p>\n";
   else {
@@ -291,7 +320,7 @@ std::string run_report_html(const storage::RunStore& store, const storage::Sampl
     out += "</table>\n";
   }
   out += "<h2>Data</h2>\n";
-  stream_plots(out, reader, run.id);
+  stream_plots(out, source, run.id);
   // One section per unit when the pipelines judged several streams (a batch on one fixture).
   std::map<int, std::vector<storage::ResultRecord>> by_stream;
   for (const auto& r : results) by_stream[r.stream].push_back(r);
@@ -314,7 +343,7 @@ std::string run_report_html(const storage::RunStore& store, const storage::Sampl
   }
   std::string notes;
   for (std::int64_t after = 0;;) {
-    const auto page = store.events(run.id, after, 10000);
+    const auto page = source.events(run.id, after, 10000);
     for (const auto& e : page)
       if (e.level == "warning" || e.level == "error")
         notes += fmt::format("<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>\n", html_escape(e.time),

@@ -1,9 +1,12 @@
-// Run reports shared by the API (GET /api/v1/runs/{id}/report.json|csv) and `fogrig export`
-// (app/commands/export.cpp): one implementation, so the file a person exports offline and the
-// one the daemon serves are the same.
+// Run reports shared by the API (GET /api/v1/runs/{id}/report.json|csv), `fogrig export`
+// (app/commands/export.cpp) and the lab's read API (lab_api/serve_reports.cpp): one
+// implementation, so the file a person exports offline, the one the daemon serves and the one the
+// lab serves from its copy of the run are the same.
 #pragma once
 
+#include <cstdint>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -12,9 +15,46 @@
 
 namespace fogrig::web {
 
+// What the reports read of a run besides its record: the rig's SQLite stores (StoreReportSource)
+// or the lab's copy of the run in PostgreSQL (lab_api/), which returns the same record types.
+// Each method is the storage::RunStore / storage::SampleReader call of the same name.
+class ReportSource {
+ public:
+  virtual ~ReportSource() = default;
+  virtual std::vector<storage::SegmentRecord> segments(std::int64_t run) const = 0;
+  virtual std::vector<storage::EventRecord> events(std::int64_t run, std::int64_t after_id,
+                                                   int limit) const = 0;
+  // The latest result of each (stream, pipeline), by stream then pipeline.
+  virtual std::vector<storage::ResultRecord> results(std::int64_t run, std::optional<int> stream) const = 0;
+  virtual std::vector<storage::StreamInfo> streams(std::int64_t run) const = 0;
+  virtual std::vector<storage::DecimatedPoint> decimate(std::int64_t run, int stream,
+                                                        const std::string& channel, std::int64_t from,
+                                                        std::int64_t to, int max_points) const = 0;
+};
+
+// The rig's own stores (both must outlive the source).
+class StoreReportSource final : public ReportSource {
+ public:
+  StoreReportSource(const storage::RunStore& store, const storage::SampleReader& reader)
+      : store_(store), reader_(reader) {}
+  std::vector<storage::SegmentRecord> segments(std::int64_t run) const override;
+  std::vector<storage::EventRecord> events(std::int64_t run, std::int64_t after_id, int limit) const override;
+  std::vector<storage::ResultRecord> results(std::int64_t run, std::optional<int> stream) const override;
+  std::vector<storage::StreamInfo> streams(std::int64_t run) const override;
+  std::vector<storage::DecimatedPoint> decimate(std::int64_t run, int stream, const std::string& channel,
+                                                std::int64_t from, std::int64_t to,
+                                                int max_points) const override;
+
+ private:
+  const storage::RunStore& store_;
+  const storage::SampleReader& reader_;
+};
+
 // The whole run: {format: "fogrig-run-export", version: 1, run, plan, segments: [{label, kind,
 // stream, first_sample, last_sample (inclusive; null while open), conditions}], streams, events,
 // results} — the shapes of the HTTP API (web/run_json.hpp).
+nlohmann::json run_export_json(const ReportSource& source, const storage::RunRecord& run);
+// Over the rig's stores (StoreReportSource).
 nlohmann::json run_export_json(const storage::RunStore& store, const storage::SampleReader& reader,
                                const storage::RunRecord& run);
 
@@ -22,7 +62,8 @@ nlohmann::json run_export_json(const storage::RunStore& store, const storage::Sa
 //   pipeline,verdict,parameter,estimate,std_error,unit,truth,error
 // (truth/error empty unless the run was simulated and the pipeline knows the injected value;
 // error = estimate − truth). A result without parameters gives one row with its verdict.
-// Fields are quoted per RFC 4180 where needed; numbers with 10 significant digits.
+// Fields are quoted per RFC 4180 where needed; numbers with 10 significant digits. The API's
+// report.csv?stream=K is results_csv(source.results(run, K)).
 std::string results_csv(const std::vector<storage::ResultRecord>& results);
 
 // The Allan deviation (°/h) of the IEEE Std 952 model at τ (s) from the noise pipeline's fit
@@ -35,6 +76,8 @@ double allan_model_dph(const nlohmann::json& coefficients, double tau_s);
 // points) and temperatures of stream 0, the Allan deviation with its confidence intervals for
 // each noise result, the results table (estimate ± std error, truth and error when simulated,
 // tests, verdicts) and the run's warnings and errors.
+std::string run_report_html(const ReportSource& source, const storage::RunRecord& run);
+// Over the rig's stores (StoreReportSource).
 std::string run_report_html(const storage::RunStore& store, const storage::SampleReader& reader,
                             const storage::RunRecord& run);
 
