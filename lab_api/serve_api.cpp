@@ -28,16 +28,9 @@ using web::Response;
 
 using detail::kMaxId;
 using detail::ReaderPool;
+using detail::require_run;
 using detail::rig_param;
 using detail::rig_query;
-
-// The run of rig, or NotFound naming "rig" (no such rig) or "id" (the rig has no such run).
-storage::RunRecord require_run(const lab::LabReader& r, const std::string& rig, std::int64_t id) {
-  auto run = r.get_run(rig, id);
-  if (run) return std::move(*run);
-  if (!r.has_rig(rig)) throw NotFound(fmt::format("rig '{}' is not in the lab store", rig), "rig");
-  throw NotFound(fmt::format("run {} of rig '{}' does not exist", id, rig), "id");
-}
 
 // The cursor across rigs: "<created_at>,<rig>,<id>" of the last run of the previous page.
 lab::LabRunFilter::Cursor cursor_param(const std::string& s) {
@@ -157,6 +150,7 @@ void LabApi::Impl::add_routes() {
     return Response::json({{"units", list}});
   });
   detail::add_unit_routes(router, pool);
+  detail::add_report_routes(router, pool);
   router.add("GET", "/api/v1/openapi.json", [](const Request& req, const PathParams&) {
     req.query.only_keys({});
     return Response::text(openapi_document(), std::string(web::kJsonContentType));

@@ -4,14 +4,17 @@
 //
 // Routes (all GET; docs/api/lab-openapi.json, served at /api/v1/openapi.json): /api/v1/health,
 // /api/v1/rigs, /api/v1/runs?rig=&status=&procedure=&limit=&before=,
-// /api/v1/rigs/{rig}/runs/{id}[/segments|/events|/results|/streams|/samples], /api/v1/units?rig=,
+// /api/v1/rigs/{rig}/runs/{id}[/segments|/events|/results|/streams|/samples],
+// /api/v1/rigs/{rig}/runs/{id}/report.json|report.html|report.csv?stream=, /api/v1/units?rig=,
 // /api/v1/units/{serial}, /api/v1/acceptances?rig=&unit=&outcome=&limit=,
 // /api/v1/rigs/{rig}/acceptances/{id}, /api/v1/fleet?part=&requirement=&parameter=&rig=.
 // A run's JSON, its segments, events, results, streams and decimated samples, a unit's entries,
 // its runs, an acceptance's summary and its stored record are the rig's own (web/run_json.hpp,
 // web/samples_json.hpp: the same serialisers, the same query checks) with "rig" added; the fleet
-// is acceptance/fleet.hpp over the lab's acceptances (serve_units.cpp). No certificates: the rig
-// signs one when asked, and the lab store holds no signed certificate to serve.
+// is acceptance/fleet.hpp over the lab's acceptances (serve_units.cpp). A run's reports are
+// web/report.hpp over the lab's copy (serve_reports.cpp): the rig's bytes, the rig in the
+// filename (fogrig-<rig>-run-<id>.json, fogrig-<rig>-run-<id>-results.csv). No certificates:
+// the rig signs one when asked, and the lab store holds no signed certificate to serve.
 // Bad queries are 400 naming the field; an unknown rig, run, acceptance or unit 404 naming
 // "rig", "id" or "serial"; the lab store unreachable 503 "lab_unavailable".
 //

@@ -1,6 +1,7 @@
 // lab_api-internal: what the route files of `fogrig lab serve` share (serve_api.cpp, the runs;
-// serve_units.cpp, the units, acceptances and fleet): the pool of LabReader connections, the
-// 503 of an unreachable store, and the checks of a rig id in a path or a query.
+// serve_units.cpp, the units, acceptances and fleet; serve_reports.cpp, a run's reports): the pool
+// of LabReader connections, the 503 of an unreachable store, the checks of a rig id in a path or
+// a query and the lookup of a rig's run.
 #pragma once
 
 #include <fmt/format.h>
@@ -122,8 +123,18 @@ inline void require_rig(const lab::LabReader& r, const std::string& rig) {
   if (!r.has_rig(rig)) throw web::NotFound(fmt::format("rig '{}' is not in the lab store", rig), "rig");
 }
 
+// The run of rig, or NotFound naming "rig" (no such rig) or "id" (the rig has no such run).
+inline storage::RunRecord require_run(const lab::LabReader& r, const std::string& rig, std::int64_t id) {
+  auto run = r.get_run(rig, id);
+  if (run) return std::move(*run);
+  if (!r.has_rig(rig)) throw web::NotFound(fmt::format("rig '{}' is not in the lab store", rig), "rig");
+  throw web::NotFound(fmt::format("run {} of rig '{}' does not exist", id, rig), "id");
+}
+
 // The routes of serve_units.cpp: /api/v1/units/{serial}, /api/v1/acceptances,
 // /api/v1/rigs/{rig}/acceptances/{id}, /api/v1/fleet.
 void add_unit_routes(web::Router& router, ReaderPool& pool);
+// The routes of serve_reports.cpp: /api/v1/rigs/{rig}/runs/{id}/report.json|html|csv.
+void add_report_routes(web::Router& router, ReaderPool& pool);
 
 }  // namespace fogrig::lab_api::detail
