@@ -6,6 +6,7 @@
 #include <random>
 
 #include "core/units.hpp"
+#include "procedures/pipelines/testing/coverage.hpp"
 #include "procedures/pipelines/testing/synthetic.hpp"
 
 namespace fogrig::pipelines {
@@ -156,6 +157,24 @@ TEST(AxesM1, MeetsTheTargetWithRealisticNoise) {
   std::printf("axes-m1, 360° turns: worst error %.2f arcsec, worst |error|/SE %.1f\n", worst, worst_z);
   EXPECT_LT(worst, 10.0);
   EXPECT_LT(worst_z, 5.0);
+}
+
+// ErrorCoverage campaign (issue 18): the eight angles over seeds, each error against its SE.
+TEST(AxesM1, ErrorsAreWithinTheirStandardErrorsOverSeeds) {
+  ErrorCoverage cov;
+  const int seeds = campaign_seeds(12, 100);
+  for (int k = 0; k < seeds; ++k) {
+    const std::uint64_t seed = 5000 + static_cast<std::uint64_t>(k);
+    const SyntheticConfig c = axes_config(seed, true);
+    SyntheticRig rig(c);
+    const Result r = analyze_axes_m1(axes_run(rig, 360.0, false));
+    for (int a = 0; a < 8; ++a) {
+      const Parameter* p = r.find(kNames[a]);
+      cov.add(p->estimate - truth_arcsec(c.misalignment, a), *p->std_error);
+    }
+  }
+  std::printf("%s\n", cov.summary("axes-m1 angles").c_str());
+  EXPECT_TRUE(cov.within_goal()) << cov.summary("axes-m1 angles");
 }
 
 TEST(AxesM1, NeedsTurnsInAllThreeSetups) {

@@ -6,6 +6,7 @@
 #include <random>
 
 #include "core/units.hpp"
+#include "procedures/pipelines/testing/coverage.hpp"
 #include "procedures/pipelines/testing/synthetic.hpp"
 
 namespace fogrig::pipelines {
@@ -126,6 +127,20 @@ TEST(AxesM2, MeetsThreeArcsecondsWithRealisticNoise) {
   }
   EXPECT_LT(worst_z, 5.0);
   std::printf("axes-m2 worst error %.2f″, worst |error|/SE %.2f\n", worst, worst_z);
+}
+
+// ErrorCoverage campaign (issue 18): the six angles over seeds, each error against its SE.
+TEST(AxesM2, ErrorsAreWithinTheirStandardErrorsOverSeeds) {
+  ErrorCoverage cov;
+  const int seeds = campaign_seeds(12, 100);
+  for (int k = 0; k < seeds; ++k) {
+    SyntheticRig rig(m2_config(7000 + static_cast<std::uint64_t>(k), true));
+    const Result r = analyze_axes_m2(m2_run(rig, 60.0));
+    for (const auto& p : r.parameters)
+      cov.add(p.estimate - truth_arcsec_of(rig.config().misalignment, p.name), *p.std_error);
+  }
+  std::printf("%s\n", cov.summary("axes-m2 angles").c_str());
+  EXPECT_TRUE(cov.within_goal()) << cov.summary("axes-m2 angles");
 }
 
 TEST(AxesM2, OneSetupGivesItsTwoAngles) {

@@ -11,6 +11,7 @@
 #include "core/geomagnetic.hpp"
 #include "core/units.hpp"
 #include "procedures/pipelines/magnetic.hpp"
+#include "procedures/pipelines/testing/coverage.hpp"
 #include "procedures/pipelines/testing/synthetic.hpp"
 
 namespace fogrig::pipelines {
@@ -103,10 +104,9 @@ TEST(MagneticCoil, NoiseFreeRecoversEverySensitivityVector) {
 // (1 mT), 45 s per polarity, 60 s of Earth field — about 1.6 h with the shielded pass. Targets: ≤ 3 %
 // magnitude and ≤ 1° direction; every error within its SE (≤ 2 % of them beyond 3 SE, none beyond 5).
 TEST(MagneticCoil, TargetsAndCoverageOnRealisticNoise) {
-  const int seeds = std::getenv("FOGRIG_LONG") ? 200 : 40;
+  const int seeds = campaign_seeds(40, 200);
   double worst_sens = 0, worst_dir = 0;
-  int n = 0, beyond2 = 0, beyond3 = 0, beyond5 = 0;
-  double worst_z = 0;
+  ErrorCoverage cov;
   for (int seed = 1; seed <= seeds; ++seed) {
     const SyntheticConfig c = coil_config(static_cast<std::uint64_t>(seed) * 7919, true);
     SyntheticRig rig(c);
@@ -120,27 +120,17 @@ TEST(MagneticCoil, TargetsAndCoverageOnRealisticNoise) {
       const Parameter& a = *r.find("mag_axial" + g);
       worst_sens = std::max(worst_sens, std::abs(s.estimate / t.sens_dph_per_ut - 1));
       worst_dir = std::max(worst_dir, std::abs(coil_angle_diff(d.estimate, t.dir_deg)));
-      for (const double z : {(s.estimate - t.sens_dph_per_ut) / *s.std_error,
-                             coil_angle_diff(d.estimate, t.dir_deg) / *d.std_error,
-                             (a.estimate - t.axial_dph_per_ut) / *a.std_error}) {
-        ++n;
-        worst_z = std::max(worst_z, std::abs(z));
-        beyond2 += std::abs(z) > 2;
-        beyond3 += std::abs(z) > 3;
-        beyond5 += std::abs(z) > 5;
-      }
+      cov.add(s.estimate - t.sens_dph_per_ut, *s.std_error);
+      cov.add(coil_angle_diff(d.estimate, t.dir_deg), *d.std_error);
+      cov.add(a.estimate - t.axial_dph_per_ut, *a.std_error);
     }
   }
-  std::printf(
-      "coil fit, %d seeds: worst magnitude %.2f %%, direction %.2f°; beyond 2/3/5 SE: %.1f %% / %.1f %% / %d "
-      "of %d "
-      "(worst %.1f SE)\n",
-      seeds, 100 * worst_sens, worst_dir, 100.0 * beyond2 / n, 100.0 * beyond3 / n, beyond5, n, worst_z);
+  std::printf("coil fit, %d seeds: worst magnitude %.2f %%, direction %.2f°; %s\n", seeds, 100 * worst_sens,
+              worst_dir, cov.summary("magnitude, direction, axial").c_str());
   EXPECT_LT(worst_sens, 0.03);
   EXPECT_LT(worst_dir, 1.0);
-  EXPECT_LE(beyond3, std::max(1, n / 50));
-  EXPECT_EQ(beyond5, 0);
-  EXPECT_LT(beyond2, n / 10);
+  EXPECT_TRUE(cov.within_goal()) << cov.summary("coil");
+  EXPECT_LT(cov.pct2(), 10.0);
 }
 
 TEST(MagneticCoil, BadInputIsNamed) {

@@ -35,7 +35,8 @@ void estimate_misalignment(const Telemetry& tm, const OrbitalOptions& opt, Orbit
     Vec3 y;
   };
   std::vector<Obs> obs;
-  std::vector<double> st, sx, sy, sz;
+  std::vector<double> t_start, st, sx, sy, sz;
+  std::vector<Vec3> theta_g;
   std::size_t k = 0;
   for (std::size_t p = 0; p < valid.size(); ++p) {
     const std::size_t j = valid[p];
@@ -60,6 +61,8 @@ void estimate_misalignment(const Telemetry& tm, const OrbitalOptions& opt, Orbit
     info += H.transpose() * H;
     rhs += H.transpose() * y;
     obs.push_back({H, y});
+    t_start.push_back(tm.t_s[j]);
+    theta_g.push_back(th_g);
     st.push_back(tm.t_s[e]);
     sx.push_back(units::rad_to_arcsec(x.x()));
     sy.push_back(units::rad_to_arcsec(x.y()));
@@ -78,8 +81,39 @@ void estimate_misalignment(const Telemetry& tm, const OrbitalOptions& opt, Orbit
   for (const auto& o : obs) ss += (o.y - o.H * x).squaredNorm();
   const double s2 = ss / static_cast<double>(3 * obs.size() - 3);
   cal.rls_residual_rad = std::sqrt(s2);
-  // Formal standard error; ×√2 because every tracker sample sits in two pairs.
-  cal.psi_sigma = (info.inverse().diagonal() * s2 * 2.0).cwiseSqrt();
+  // The covariance: Newey–West (heteroscedasticity and autocorrelation consistent). The pairs
+  // overlap in time — every pair whose interval meets another shares the gyro's integration over
+  // the overlap, and a tracker sample ends one pair and starts the next — so their residuals are
+  // correlated over about a baseline, and the formal error (× √2 for the shared tracker samples,
+  // as before) was up to 8× too small: in the coverage campaign 44 % of the errors lay beyond
+  // 3 of its SEs. The scores g_j = H_jᵀ r_j are summed with their neighbours' within two
+  // baselines of start time, weighted 1 − |Δt|/(2·baseline) (Bartlett), between the inverse
+  // information matrices.
+  std::vector<Vec3> score(obs.size());
+  for (std::size_t i = 0; i < obs.size(); ++i) score[i] = obs[i].H.transpose() * (obs[i].y - obs[i].H * x);
+  const double band_s = 2.0 * std::max(opt.rls_baseline_s, 1e-9);
+  Mat3 meat = Mat3::Zero();
+  for (std::size_t i = 0; i < obs.size(); ++i) {
+    meat += score[i] * score[i].transpose();
+    for (std::size_t n = i + 1; n < obs.size() && t_start[n] - t_start[i] < band_s; ++n) {
+      const double w = 1.0 - (t_start[n] - t_start[i]) / band_s;
+      meat += w * (score[i] * score[n].transpose() + score[n] * score[i].transpose());
+    }
+  }
+  const Mat3 info_inv = info.inverse();
+  Mat3 cov = info_inv * meat * info_inv;
+  // The gyro's drift and scale-factor errors estimated before (steps 2 and 3) are the same in
+  // every pair: a drift error δd adds −δd·Δt to a pair's gyro angle, a scale error −δK∘θ_g. Their
+  // covariances reach ψ through x = I⁻¹ Σ H_jᵀ y_j: J_d = I⁻¹ Σ H_jᵀ Δt_j, J_K = I⁻¹ Σ H_jᵀ diag(θ_g,j).
+  Mat3 a_d = Mat3::Zero(), a_k = Mat3::Zero();
+  for (std::size_t i = 0; i < obs.size(); ++i) {
+    a_d += obs[i].H.transpose() * (st[i] - t_start[i]);
+    a_k += obs[i].H.transpose() * theta_g[i].asDiagonal();
+  }
+  const Mat3 j_d = info_inv * a_d, j_k = info_inv * a_k;
+  cov += j_d * cal.drift_sigma.cwiseAbs2().asDiagonal() * j_d.transpose() +
+         j_k * cal.dK_sigma.cwiseAbs2().asDiagonal() * j_k.transpose();
+  cal.psi_sigma = cov.diagonal().cwiseMax(0.0).cwiseSqrt();
   const auto idx = decimation_indices(st.size(), opt.series_points);
   std::vector<double> t2, x2, y2, z2;
   for (auto i : idx) {

@@ -3,11 +3,13 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <map>
 #include <random>
 #include <sstream>
 #include <tuple>
 
 #include "core/units.hpp"
+#include "procedures/pipelines/testing/coverage.hpp"
 #include "procedures/pipelines/testing/synthetic.hpp"
 #include "procedures/pipelines/thermal_model.hpp"
 
@@ -250,6 +252,40 @@ TEST(ThermalModel, ThreeGradientLevelsDropTheCubeOfGAndCorrelatedResidualsWidenT
   EXPECT_GT(m.residual_lag1_autocorrelation, 0.8);
   EXPECT_GT(m.std_error_inflation, 3.0);
   EXPECT_EQ(m.to_json()["dropped_terms"], nlohmann::json::array({"c_03"}));
+}
+
+// ErrorCoverage campaign (issue 18): the drift model's coefficients over seeds — random injected
+// polynomials on the cyclogram's design (G ∈ {−0.25, 0, +0.25}), slowly correlated noise like a
+// wandering bias (AR(1), φ = 0.9) — each error against its SE (with the residuals' correlation
+// inflation).
+TEST(ThermalModel, CoefficientErrorsAreWithinTheirStandardErrorsOverSeeds) {
+  ErrorCoverage cov;
+  const int seeds = campaign_seeds(60, 600);
+  for (int seed = 0; seed < seeds; ++seed) {
+    std::mt19937 rng(static_cast<unsigned>(1000 + seed));
+    std::uniform_real_distribution<double> u(-1.0, 1.0);
+    // c_pq in °/h per °C^p (°C/min)^q, a batch-like spread of sizes.
+    const std::map<std::pair<int, int>, double> truth = {
+        {{0, 0}, 0.7 * u(rng)},  {{1, 0}, 0.005 * u(rng)}, {{0, 1}, 0.4 * u(rng)},
+        {{2, 0}, 1e-4 * u(rng)}, {{1, 1}, 0.01 * u(rng)},  {{0, 2}, 0.2 * u(rng)},
+        {{3, 0}, 2e-6 * u(rng)}, {{2, 1}, 2e-4 * u(rng)},  {{1, 2}, 0.004 * u(rng)}};
+    std::normal_distribution<double> white(0.0, 0.01);
+    std::vector<ThermalPoint> pts;
+    double ar = 0.0;
+    for (double G : {-0.25, 0.0, 0.25})
+      for (int i = 0; i < 400; ++i) {
+        const double T = 7.5 + 35.0 * i / 399.0, t = T - 25;
+        ar = 0.9 * ar + white(rng);
+        double y = ar;
+        for (const auto& [pq, c] : truth) y += c * std::pow(t, pq.first) * std::pow(G, pq.second);
+        pts.push_back({T, G, y});
+      }
+    const DriftModel m = fit_drift_model(pts, 25.0, 3, 2);
+    for (std::size_t k = 0; k < m.terms.size(); ++k)
+      cov.add(m.coeffs[k] - truth.at(m.terms[k]), m.std_errors[k]);
+  }
+  std::printf("%s\n", cov.summary("thermal drift coefficients").c_str());
+  EXPECT_TRUE(cov.within_goal()) << cov.summary("thermal drift coefficients");
 }
 
 }  // namespace

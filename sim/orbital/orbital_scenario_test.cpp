@@ -9,6 +9,7 @@
 #include <sstream>
 
 #include "core/units.hpp"
+#include "procedures/pipelines/testing/coverage.hpp"
 
 namespace fogrig::sim::orbital {
 namespace {
@@ -74,6 +75,37 @@ TEST(OrbitalScenario, RandomTruthsMeetTargets) {
     const Result r = run_scenario(cfg);
     expect_targets(r, cfg);
     EXPECT_TRUE(r.diagnostics["targets"]["psi_met"].get<bool>());
+  }
+}
+
+// ErrorCoverage campaign (issue 18): drift, dK and the star-tracker misalignment of random truths,
+// each error against its standard error.
+TEST(OrbitalScenario, ErrorsAreWithinTheirStandardErrorsOverSeeds) {
+  pipelines::ErrorCoverage drift, dk, psi;
+  const int seeds = pipelines::campaign_seeds(6, 40);
+  for (int k = 0; k < seeds; ++k) {
+    const auto seed = static_cast<std::uint64_t>(300 + k);
+    std::mt19937_64 rng(seed);
+    std::uniform_real_distribution<double> u(-1.0, 1.0);
+    ScenarioConfig cfg = ScenarioConfig::paper_defaults();
+    cfg.seed = seed;
+    cfg.fog.drift_rads = Vec3(u(rng), u(rng), u(rng)) * 3e-4;
+    cfg.fog.dK = Vec3(u(rng), u(rng), u(rng)) * 6e-3;
+    cfg.fog.dPsi = -core::skew(Vec3(u(rng), u(rng), u(rng)) * 5e-5);
+    cfg.st_misalignment_arcsec = Vec3(u(rng), u(rng), u(rng)) * 90.0;
+    const Result r = run_scenario(cfg);
+    for (const char* a : {"x", "y", "z"}) {
+      for (auto [cov, name] : {std::pair{&drift, "drift_"}, std::pair{&dk, "dK_"}, std::pair{&psi, "psi_"}}) {
+        const auto* p = r.find(std::string(name) + a);
+        ASSERT_TRUE(p && p->error() && p->std_error) << name << a;
+        cov->add(*p->error(), *p->std_error);
+      }
+    }
+  }
+  for (const auto& [cov, family] : {std::pair{&drift, "orbital drift"}, std::pair{&dk, "orbital dK"},
+                                    std::pair{&psi, "orbital star-tracker misalignment"}}) {
+    std::printf("%s\n", cov->summary(family).c_str());
+    EXPECT_TRUE(cov->within_goal()) << cov->summary(family);
   }
 }
 
