@@ -124,10 +124,13 @@ bool LabReader::has_rig(const std::string& rig) const {
   return cell(r, 0, 0) == "t";
 }
 
-std::vector<LabRunRecord> LabReader::list_runs(const LabRunFilter& f) const {
+namespace {
+
+// The run list's query (list_runs, list_run_summaries): SELECT rig_id, kSummaryColumns … with its
+// parameters in `params`.
+std::string run_list_query(const LabRunFilter& f, std::vector<std::string>& params) {
   if (f.limit < 1 || f.limit > 1000)
     throw std::invalid_argument(fmt::format("limit {} is out of range 1..1000", f.limit));
-  std::vector<std::string> params;
   std::string where;
   auto add = [&](const std::string& cond, std::string value) {
     params.push_back(std::move(value));
@@ -153,12 +156,52 @@ std::vector<LabRunRecord> LabReader::list_runs(const LabRunFilter& f) const {
     }
     order = "created_at DESC, rig_id DESC, id DESC";
   }
+  return fmt::format("SELECT rig_id, {} FROM runs{} ORDER BY {} LIMIT {}", kSummaryColumns, where, order,
+                     f.limit);
+}
+
+}  // namespace
+
+std::vector<LabRunRecord> LabReader::list_runs(const LabRunFilter& f) const {
+  std::vector<std::string> params;
+  const std::string sql = run_list_query(f, params);
   std::lock_guard lk(impl_->mu);
-  const auto r = impl_->q(fmt::format("SELECT rig_id, {} FROM runs{} ORDER BY {} LIMIT {}", kSummaryColumns,
-                                      where, order, f.limit),
-                          params, "listing runs");
+  const auto r = impl_->q(sql, params, "listing runs");
   std::vector<LabRunRecord> out;
   for (int i = 0; i < rows(r); ++i) out.push_back({cell(r, i, 0), read_run(r, i, 1)});
+  return out;
+}
+
+std::vector<LabRunSummaryRow> LabReader::list_run_summaries(const LabRunFilter& f) const {
+  std::vector<std::string> params;
+  const std::string sql = run_list_query(f, params);
+  std::lock_guard lk(impl_->mu);
+  const auto r = impl_->q(sql, params, "listing runs");
+  std::vector<LabRunSummaryRow> out;
+  out.reserve(static_cast<std::size_t>(rows(r)));
+  for (int i = 0; i < rows(r); ++i) {
+    // kSummaryColumns after rig_id: id, procedure, params, plan, rig_config, sim_config ('null' or
+    // '{}'), status, created_at, started_at, ended_at, operator, reason, progress.
+    LabRunSummaryRow row;
+    row.rig_id = cell(r, i, 0);
+    row.id = to_int(cell(r, i, 1));
+    row.procedure = cell(r, i, 2);
+    row.simulated = cell(r, i, 6) != "null";
+    row.status = cell(r, i, 7);
+    try {
+      storage::run_status_from_string(row.status);
+    } catch (const std::invalid_argument& e) {
+      throw storage::StorageError(fmt::format("lab store: runs.status: {}", e.what()),
+                                  storage::StorageErrorKind::corrupt);
+    }
+    row.created_at = cell(r, i, 8);
+    row.started_at = cell(r, i, 9);
+    row.ended_at = cell(r, i, 10);
+    row.operator_name = cell(r, i, 11);
+    row.reason = cell(r, i, 12);
+    row.progress_json = cell(r, i, 13);
+    out.push_back(std::move(row));
+  }
   return out;
 }
 

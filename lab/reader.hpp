@@ -32,6 +32,16 @@ struct LabRunRecord {
   storage::RunRecord run;
 };
 
+// A run of the list as stored (LabReader::list_run_summaries): the summary's columns as text and
+// the progress JSON as the rig wrote it, not parsed (lab serve's run list splices it into its page).
+struct LabRunSummaryRow {
+  std::string rig_id;
+  std::int64_t id = 0;
+  std::string procedure, status, created_at, started_at, ended_at, operator_name, reason;
+  bool simulated = false;
+  std::string progress_json;
+};
+
 struct LabRunFilter {
   std::optional<std::string> rig;
   std::optional<storage::RunStatus> status;
@@ -90,6 +100,8 @@ class LabReader {
   // Summary rows (as storage::RunFilter::summary): params, plan, rig_config null, sim_config {}
   // for a simulated run. Throws std::invalid_argument for a limit outside 1..1000.
   std::vector<LabRunRecord> list_runs(const LabRunFilter& filter) const;
+  // The rows of list_runs unparsed: the status checked, the JSON text left as stored.
+  std::vector<LabRunSummaryRow> list_run_summaries(const LabRunFilter& filter) const;
   std::optional<storage::RunRecord> get_run(const std::string& rig, std::int64_t id) const;
   std::vector<storage::SegmentRecord> segments(const std::string& rig, std::int64_t run) const;
   std::vector<storage::EventRecord> events(const std::string& rig, std::int64_t run, std::int64_t after_id,

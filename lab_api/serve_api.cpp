@@ -57,6 +57,66 @@ lab::LabRunFilter::Cursor cursor_param(const std::string& s) {
   return c;
 }
 
+// A JSON string as nlohmann's dump() writes it: printable ASCII is copied, anything else (an
+// escape, a control or a non-ASCII character) is left to nlohmann itself.
+void append_string(std::string& out, const std::string& s) {
+  for (const char ch : s) {
+    const auto c = static_cast<unsigned char>(ch);
+    if (c < 0x20 || c >= 0x80 || c == '"' || c == '\\') {
+      out += json(s).dump(-1, ' ', false, json::error_handler_t::replace);  // as Response::json
+      return;
+    }
+  }
+  out += '"';
+  out += s;
+  out += '"';
+}
+
+// One page of the run list, written directly: the entries of web::run_summary_json plus "rig"
+// with their keys in nlohmann's order (sorted), and each run's progress spliced in as the rig
+// stored it (its dump(): a parse and dump give the same bytes; checked to be JSON). The same
+// bytes as building the page as a DOM and dumping it, at a fraction of the CPU (that was 1.8 ms
+// per 100-run page, the serve's main cost under load; docs/lab.md "Performance").
+std::string runs_page(const std::vector<lab::LabRunSummaryRow>& rows, const json& next_before) {
+  std::string out = "{\"next_before\":" + next_before.dump() + ",\"runs\":[";
+  out.reserve(out.size() + rows.size() * 320);
+  auto time_or_null = [&](const std::string& t) {
+    if (t.empty())
+      out += "null";
+    else
+      append_string(out, t);
+  };
+  for (std::size_t i = 0; i < rows.size(); ++i) {
+    const auto& r = rows[i];
+    if (!json::accept(r.progress_json))
+      throw storage::StorageError(
+          fmt::format("lab store: stored JSON of column 'runs.progress' is invalid (rig '{}', run {})",
+                      r.rig_id, r.id),
+          storage::StorageErrorKind::corrupt);
+    out += i ? ",{\"created_at\":" : "{\"created_at\":";
+    append_string(out, r.created_at);
+    out += ",\"ended_at\":";
+    time_or_null(r.ended_at);
+    out += ",\"id\":" + std::to_string(r.id) + ",\"operator_name\":";
+    append_string(out, r.operator_name);
+    out += ",\"procedure\":";
+    append_string(out, r.procedure);
+    out += ",\"progress\":";
+    out += r.progress_json;
+    out += ",\"reason\":";
+    append_string(out, r.reason);
+    out += ",\"rig\":";
+    append_string(out, r.rig_id);
+    out += r.simulated ? ",\"simulated\":true,\"started_at\":" : ",\"simulated\":false,\"started_at\":";
+    time_or_null(r.started_at);
+    out += ",\"status\":";
+    append_string(out, r.status);
+    out += '}';
+  }
+  out += "]}";
+  return out;
+}
+
 }  // namespace
 
 struct LabApi::Impl {
@@ -109,13 +169,7 @@ void LabApi::Impl::add_routes() {
     f.limit = static_cast<int>(q.integer("limit", 1, 1000, 100));
     return pool.with([&](const lab::LabReader& r) {
       if (f.rig) detail::require_rig(r, *f.rig);
-      const auto runs = r.list_runs(f);
-      json list = json::array();
-      for (const auto& run : runs) {
-        json j = web::run_summary_json(run.run);
-        j["rig"] = run.rig_id;
-        list.push_back(std::move(j));
-      }
+      const auto runs = r.list_run_summaries(f);
       // As the rig's: next_before only when a run is behind this page (checked with one more row).
       json next;
       if (static_cast<int>(runs.size()) == f.limit) {
@@ -123,14 +177,13 @@ void LabApi::Impl::add_routes() {
         more.limit = 1;
         const auto& last = runs.back();
         if (f.rig)
-          more.before_id = last.run.id;
+          more.before_id = last.id;
         else
-          more.before = lab::LabRunFilter::Cursor{last.run.created_at, last.rig_id, last.run.id};
-        if (!r.list_runs(more).empty())
-          next = f.rig ? json(last.run.id)
-                       : json(fmt::format("{},{},{}", last.run.created_at, last.rig_id, last.run.id));
+          more.before = lab::LabRunFilter::Cursor{last.created_at, last.rig_id, last.id};
+        if (!r.list_run_summaries(more).empty())
+          next = f.rig ? json(last.id) : json(fmt::format("{},{},{}", last.created_at, last.rig_id, last.id));
       }
-      return Response::json({{"runs", list}, {"next_before", next}});
+      return Response::text(runs_page(runs, next), std::string(web::kJsonContentType));
     });
   });
 

@@ -11,8 +11,8 @@
 
 #include "core/sha256.hpp"
 #include "lab/push.hpp"
-#include "lab/testing/pg_server.hpp"
 #include "lab/testing/rig_tables.hpp"
+#include "lab_api/testing/pushed_lab.hpp"
 #include "web/api.hpp"
 #include "web/client.hpp"
 #include "web/server.hpp"
@@ -21,75 +21,40 @@ namespace fogrig::lab_api {
 namespace {
 
 using nlohmann::json;
-
-web::Response get(const std::function<web::Response(const web::Request&)>& h, const std::string& target,
-                  const std::string& token = {}) {
-  auto req = web::Request::from_target("GET", target);
-  req.remote_address = "127.0.0.1";
-  if (!token.empty()) req.headers["Authorization"] = "Bearer " + token;
-  return h(req);
-}
-
-json body(const web::Response& r) { return json::parse(r.body); }
-
-json without_rig(json j) {
-  j.erase("rig");
-  return j;
-}
+using test_support::body;
+using test_support::get;
+using test_support::without_rig;
 
 // Two rigs pushed into one lab: rig-a with two completed runs and one still running, rig-b with
 // one completed run (its ids overlap rig-a's: the lab keys them by rig).
 class LabServe : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
-    if (!lab_testing::postgres_bin_dir()) return;
-    server_ = new lab_testing::PgServer();
-    tmp_ = new storage::testing::TempDir();
-    dbs_ =
-        new std::map<std::string, std::string>{{"rig-a", tmp_->file("a.db")}, {"rig-b", tmp_->file("b.db")}};
-    {
-      lab_test::RigBuilder a(dbs_->at("rig-a"));
+    lab_ = test_support::PushedLab::make({"rig-a", "rig-b"}, [](const test_support::PushedLab::Dbs& dbs) {
+      lab_test::RigBuilder a(dbs.at("rig-a"));
       a.add_run(1300, false, 1);
       a.add_acceptance(a.add_run(700, false, 2));
       a.add_run(450, true, 3);
-      lab_test::RigBuilder b(dbs_->at("rig-b"));
-      b.add_run(900, false, 4);
-    }
-    for (const auto& [rig, db] : *dbs_) {
-      lab::PushOptions o;
-      o.rig_id = rig;
-      lab::LabPusher(db, server_->conninfo(), o).push_all();
-    }
+      lab_test::RigBuilder b(dbs.at("rig-b"));
+      // Its reason is one the run list must escape: quotes, a backslash, controls, non-ASCII.
+      b.runs.set_status(b.add_run(900, false, 4), storage::RunStatus::completed,
+                        "operator note: \"s3\" redone \\ température 70 °C\n\x01 (ü)");
+    });
   }
-  static void TearDownTestSuite() {
-    delete dbs_;
-    delete tmp_;
-    delete server_;
-    dbs_ = nullptr, tmp_ = nullptr, server_ = nullptr;
-  }
+  static void TearDownTestSuite() { lab_.reset(); }
   void SetUp() override {
-    if (!server_) GTEST_SKIP() << "no PostgreSQL binaries under /usr/lib/postgresql (scripts/install-deps)";
-  }
-  static LabServeOptions options() {
-    LabServeOptions o;
-    o.conninfo = server_->conninfo();
-    o.connections = 2;
-    return o;
+    if (!lab_) GTEST_SKIP() << test_support::kNoPostgres;
   }
 
-  static lab_testing::PgServer* server_;
-  static storage::testing::TempDir* tmp_;
-  static std::map<std::string, std::string>* dbs_;
+  static std::unique_ptr<test_support::PushedLab> lab_;
 };
-lab_testing::PgServer* LabServe::server_ = nullptr;
-storage::testing::TempDir* LabServe::tmp_ = nullptr;
-std::map<std::string, std::string>* LabServe::dbs_ = nullptr;
+std::unique_ptr<test_support::PushedLab> LabServe::lab_;
 
 TEST_F(LabServe, EveryRunsJsonEqualsTheRigsOwnAnswer) {
-  LabApi lab(options());
+  LabApi lab(lab_->options());
   const auto lh = lab.handler();
   int compared = 0;
-  for (const auto& [rig, db] : *dbs_) {
+  for (const auto& [rig, db] : lab_->dbs()) {
     web::ApiContext ctx;
     ctx.db_path = db;
     web::Api rig_api(ctx);
@@ -106,6 +71,8 @@ TEST_F(LabServe, EveryRunsJsonEqualsTheRigsOwnAnswer) {
       stripped.push_back(without_rig(r));
     }
     EXPECT_EQ(stripped.dump(), runs.dump());
+    // The page is written without a DOM: its bytes are nlohmann's dump of the same JSON.
+    EXPECT_EQ(lab_runs.body, listed.dump()) << rig;
     for (const auto& run : runs) {
       const auto id = std::to_string(run["id"].get<std::int64_t>());
       std::vector<std::string> tails{"",         "/segments",         "/events", "/events?after=1&limit=1",
@@ -136,10 +103,10 @@ TEST_F(LabServe, EveryRunsJsonEqualsTheRigsOwnAnswer) {
 }
 
 TEST_F(LabServe, UnitsAcrossRigsAreEachRigsOwnList) {
-  LabApi lab(options());
+  LabApi lab(lab_->options());
   const auto lh = lab.handler();
   std::size_t total = 0;
-  for (const auto& [rig, db] : *dbs_) {
+  for (const auto& [rig, db] : lab_->dbs()) {
     web::ApiContext ctx;
     ctx.db_path = db;
     web::Api rig_api(ctx);
@@ -164,7 +131,7 @@ TEST_F(LabServe, UnitsAcrossRigsAreEachRigsOwnList) {
 }
 
 TEST_F(LabServe, ListsRunsAcrossRigsPagesAndFiltersThem) {
-  LabApi lab(options());
+  LabApi lab(lab_->options());
   const auto h = lab.handler();
   const auto rigs = body(get(h, "/api/v1/rigs"))["rigs"];
   ASSERT_EQ(rigs.size(), 2u) << rigs.dump();
@@ -205,7 +172,7 @@ TEST_F(LabServe, ListsRunsAcrossRigsPagesAndFiltersThem) {
 }
 
 TEST_F(LabServe, BadQueriesNameTheFieldUnknownRigsAndRunsAre404) {
-  LabApi lab(options());
+  LabApi lab(lab_->options());
   const auto h = lab.handler();
   const auto field = [&](const std::string& target, int status) {
     const auto r = get(h, target);
@@ -231,14 +198,14 @@ TEST_F(LabServe, BadQueriesNameTheFieldUnknownRigsAndRunsAre404) {
 
 TEST_F(LabServe, ATokenFileRequiresAViewerTokenOverRealHttp) {
   const std::string viewer = web::random_token();
-  const auto file = tmp_->file("tokens.json");
+  const auto file = lab_->file("tokens.json");
   {
     std::ofstream f(file);
     f << json{{"tokens",
                {{{"name", "lab viewer"}, {"role", "viewer"}, {"sha256", core::sha256_hex(viewer)}}}}}
              .dump();
   }
-  auto o = options();
+  auto o = lab_->options();
   o.auth = load_token_file(file);
   LabApi lab(o);
   web::Server server(lab.handler(), {});

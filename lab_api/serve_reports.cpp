@@ -1,7 +1,9 @@
 // The report routes of `fogrig lab serve` (docs/lab.md "One API over the lab"): a run's
 // report.json, report.html and report.csv?stream=K, made by web/report.hpp over the lab's copy of
 // the run, so the bodies are the rig's own GET /api/v1/runs/{id}/report.* byte for byte (no "rig"
-// member: the export is the rig's document); the filenames name the rig.
+// member: the export is the rig's document); the filenames name the rig. And a unit's calibration
+// file (calibration.json?stream=K), the one its ground-calibration result carries, as the rig
+// serves it.
 #include <fmt/format.h>
 
 #include <optional>
@@ -10,6 +12,7 @@
 
 #include "lab_api/serve_routes.hpp"
 #include "web/report.hpp"
+#include "web/run_json.hpp"
 
 namespace fogrig::lab_api::detail {
 namespace {
@@ -83,6 +86,26 @@ void add_report_routes(web::Router& router, ReaderPool& pool) {
     Response resp = Response::text(std::move(csv), "text/csv; charset=utf-8");
     resp.headers["Content-Disposition"] =
         fmt::format("inline; filename=\"fogrig-{}-run-{}-results.csv\"", rig, id);
+    return resp;
+  });
+  router.add("GET", base + "/calibration.json", [&pool](const Request& req, const PathParams& p) {
+    req.query.only_keys({"stream"});
+    const auto rig = rig_param(p);
+    const auto id = p.id("id");
+    const int stream = static_cast<int>(req.query.opt_integer("stream", 0, 1000).value_or(0));
+    auto file = pool.with([&](const lab::LabReader& r) -> nlohmann::json {
+      require_run(r, rig, id);
+      for (const auto& res : r.results(rig, id, stream))
+        if (const auto* f = web::calibration_file_of(res)) return *f;
+      throw web::NotFound(
+          fmt::format("run {} of rig '{}' has no ground-calibration result with a calibration "
+                      "file for stream {}",
+                      id, rig, stream),
+          "stream");
+    });
+    Response resp = Response::json(file);
+    resp.headers["Content-Disposition"] =
+        fmt::format("attachment; filename=\"fogrig-{}-run-{}-stream-{}-calibration.json\"", rig, id, stream);
     return resp;
   });
 }

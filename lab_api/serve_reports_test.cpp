@@ -10,21 +10,18 @@
 #include <vector>
 
 #include "lab/push.hpp"
-#include "lab/testing/pg_server.hpp"
 #include "lab/testing/rig_tables.hpp"
 #include "lab_api/serve_api.hpp"
+#include "lab_api/testing/pushed_lab.hpp"
 #include "web/api.hpp"
 
 namespace fogrig::lab_api::reports_test {  // a namespace of its own: the test sources build as one unity unit
 namespace {
 
 using nlohmann::json;
-
-web::Response get(const web::Handler& h, const std::string& target) {
-  auto req = web::Request::from_target("GET", target);
-  req.remote_address = "127.0.0.1";
-  return h(req);
-}
+using test_support::body;
+using test_support::get;
+using test_support::without_rig;
 
 std::string header(const web::Response& r, const std::string& name) {
   const auto it = r.headers.find(name);
@@ -81,12 +78,8 @@ const json kNoise = {
 class LabReports : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
-    if (!lab_testing::postgres_bin_dir()) return;
-    server_ = new lab_testing::PgServer();
-    tmp_ = new storage::testing::TempDir();
-    db_ = new std::string(tmp_->file("a.db"));
-    {
-      lab_test::RigBuilder a(*db_);
+    lab_ = test_support::PushedLab::make({"rig-a"}, [](const test_support::PushedLab::Dbs& dbs) {
+      lab_test::RigBuilder a(dbs.at("rig-a"));
       const auto two_units = a.add_run(1300, false, 1);
       for (int stream : {0, 1})
         a.runs.put_result(two_units, "noise", 1,
@@ -101,40 +94,22 @@ class LabReports : public ::testing::Test {
       a.runs.add_event(noise, "warning", "daq", "gap of 2 samples <at> & \"here\"", {{"lost", 2}}, 500);
       a.runs.add_event(noise, "error", "chamber", "band left", {}, 700);
       a.add_run(450, true, 3);
-    }
-    lab::PushOptions o;
-    o.rig_id = "rig-a";
-    lab::LabPusher(*db_, server_->conninfo(), o).push_all();
+    });
   }
-  static void TearDownTestSuite() {
-    delete db_;
-    delete tmp_;
-    delete server_;
-    db_ = nullptr, tmp_ = nullptr, server_ = nullptr;
-  }
+  static void TearDownTestSuite() { lab_.reset(); }
   void SetUp() override {
-    if (!server_) GTEST_SKIP() << "no PostgreSQL binaries under /usr/lib/postgresql (scripts/install-deps)";
-  }
-  static LabServeOptions options() {
-    LabServeOptions o;
-    o.conninfo = server_->conninfo();
-    o.connections = 2;
-    return o;
+    if (!lab_) GTEST_SKIP() << test_support::kNoPostgres;
   }
 
-  static lab_testing::PgServer* server_;
-  static storage::testing::TempDir* tmp_;
-  static std::string* db_;
+  static std::unique_ptr<test_support::PushedLab> lab_;
 };
-lab_testing::PgServer* LabReports::server_ = nullptr;
-storage::testing::TempDir* LabReports::tmp_ = nullptr;
-std::string* LabReports::db_ = nullptr;
+std::unique_ptr<test_support::PushedLab> LabReports::lab_;
 
 TEST_F(LabReports, EveryReportIsTheRigsBytesWithTheRigInTheFilename) {
-  LabApi lab(options());
+  LabApi lab(lab_->options());
   const auto lh = lab.handler();
   web::ApiContext ctx;
-  ctx.db_path = *db_;
+  ctx.db_path = lab_->db("rig-a");
   web::Api rig_api(ctx);
   const auto rh = rig_api.handler();
   int compared = 0;
@@ -178,7 +153,7 @@ TEST_F(LabReports, EveryReportIsTheRigsBytesWithTheRigInTheFilename) {
 }
 
 TEST_F(LabReports, AnUnknownRunIs404AndABadQuery400NamingTheField) {
-  LabApi lab(options());
+  LabApi lab(lab_->options());
   const auto h = lab.handler();
   const auto error = [&](const std::string& target, int status) {
     const auto r = get(h, target);

@@ -116,9 +116,23 @@ void add_unit_routes(web::Router& router, ReaderPool& pool) {
             fmt::format("unit {} is not in the lab store (no rig's run or identity reply named it)",
                         serial.substr(0, 80)),
             "serial");
-      json rigs = json::array(), runs = json::array();
+      json rigs = json::array(), runs = json::array(), files = json::array();
       for (const auto& u : rows) rigs.push_back(with_rig(web::unit_json(u.unit), u));
-      for (const auto& l : r.runs_of_unit(serial)) runs.push_back(with_rig(web::unit_run_json(l.link), l));
+      const auto links = r.runs_of_unit(serial);
+      for (const auto& l : links) runs.push_back(with_rig(web::unit_run_json(l.link), l));
+      // The calibration files its ground calibrations made (newest run first), from the pushed
+      // results of the unit's stream of each run: the rig's calibration_files with "rig", each
+      // served by the lab (GET /api/v1/rigs/{rig}/runs/{id}/calibration.json?stream=K).
+      for (const auto& l : links)
+        for (const auto& res : r.results(l.rig_id, l.link.run_id, l.link.stream))
+          if (web::calibration_file_of(res))
+            files.push_back({{"run_id", l.link.run_id},
+                             {"stream", l.link.stream},
+                             {"result_id", res.id},
+                             {"created_at", res.created_at},
+                             {"href", fmt::format("/api/v1/rigs/{}/runs/{}/calibration.json?stream={}",
+                                                  l.rig_id, l.link.run_id, l.link.stream)},
+                             {"rig", l.rig_id}});
       lab::LabAcceptanceFilter f;
       f.unit_serial = serial;
       f.limit = 1000;
@@ -126,6 +140,7 @@ void add_unit_routes(web::Router& router, ReaderPool& pool) {
       return json{{"serial", serial},
                   {"rigs", rigs},
                   {"runs", runs},
+                  {"calibration_files", std::move(files)},
                   {"acceptances", std::move(acc["acceptances"])},
                   {"requirements", std::move(acc["requirements"])}};
     }));

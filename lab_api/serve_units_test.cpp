@@ -12,9 +12,9 @@
 
 #include "core/sha256.hpp"
 #include "lab/push.hpp"
-#include "lab/testing/pg_server.hpp"
 #include "lab/testing/rig_tables.hpp"
 #include "lab_api/serve_api.hpp"
+#include "lab_api/testing/pushed_lab.hpp"
 #include "web/api.hpp"
 #include "web/client.hpp"
 #include "web/server.hpp"
@@ -23,20 +23,9 @@ namespace fogrig::lab_api::units_test {  // a namespace of its own: the test sou
 namespace {
 
 using nlohmann::json;
-
-web::Response get(const web::Handler& h, const std::string& target, const std::string& token = {}) {
-  auto req = web::Request::from_target("GET", target);
-  req.remote_address = "127.0.0.1";
-  if (!token.empty()) req.headers["Authorization"] = "Bearer " + token;
-  return h(req);
-}
-
-json body(const web::Response& r) { return json::parse(r.body); }
-
-json without_rig(json j) {
-  j.erase("rig");
-  return j;
-}
+using test_support::body;
+using test_support::get;
+using test_support::without_rig;
 
 // The entries of `list` of one rig, "rig" removed.
 json of_rig(const json& list, const std::string& rig) {
@@ -72,20 +61,28 @@ void add_acceptance(const std::string& db, const std::string& serial, std::int64
   store.add(n);
 }
 
-// rig-a: runs 1 (SN-1 on stream 0, SN-7 on stream 1) and 2 (SN-2); rig-b: run 1 (SN-1). Parts:
+// A ground-calibration result whose diagnostics carry a calibration file (web::calibration_file_of).
+json calibration_result(const std::string& serial, double bias_dph) {
+  return {{"pipeline", "ground-calibration"},
+          {"verdict", "calibrated"},
+          {"parameters", {{{"name", "bias_g1"}, {"estimate", bias_dph}, {"unit", "deg/h"}}}},
+          {"diagnostics",
+           {{"calibration",
+             {{"format", "fogrig-calibration"},
+              {"unit_serial", serial},
+              {"bias_dph", {bias_dph, 0.0, 0.0, 0.0}}}}}}};
+}
+
+// rig-a: runs 1 (SN-1 on stream 0, SN-7 on stream 1) and 2 (SN-2); rig-b: run 1 (SN-1). SN-1's
+// run on each rig has a ground-calibration result with a calibration file. Parts:
 // SN-1 and SN-7 FOG-X, SN-2 FOG-Y. Acceptances, in this order: rig-a 1 SN-2 (a record without
 // measurements), 2 SN-1 pass 0.4, 3 SN-7 pass 0.9, 4 SN-1 fail 1.5; rig-b 1 SN-1 pass 0.6.
 class LabUnits : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
-    if (!lab_testing::postgres_bin_dir()) return;
-    server_ = new lab_testing::PgServer();
-    tmp_ = new storage::testing::TempDir();
-    dbs_ =
-        new std::map<std::string, std::string>{{"rig-a", tmp_->file("a.db")}, {"rig-b", tmp_->file("b.db")}};
-    const auto& a = dbs_->at("rig-a");
-    const auto& b = dbs_->at("rig-b");
-    {
+    lab_ = test_support::PushedLab::make({"rig-a", "rig-b"}, [](const test_support::PushedLab::Dbs& dbs) {
+      const auto& a = dbs.at("rig-a");
+      const auto& b = dbs.at("rig-b");
       lab_test::RigBuilder ra(a);
       const auto run1 = ra.add_run(240, false, 1);
       ra.units.link_run_unit(run1, 1, "SN-7", "lv", "request");
@@ -93,49 +90,31 @@ class LabUnits : public ::testing::Test {
       ra.units.upsert_unit(storage::make_unit_record("SN-1", "FOG-X", "space4", "B", "1.2.0"));
       ra.units.upsert_unit(storage::make_unit_record("SN-7", "FOG-X", "lv6"));
       ra.units.upsert_unit(storage::make_unit_record("SN-2", "FOG-Y"));
+      ra.runs.put_result(run1, "ground-calibration", 1, calibration_result("SN-1", 0.11), 0);
       add_acceptance(a, "SN-1", run1, "pass", 0.4);
       add_acceptance(a, "SN-7", run1, "pass", 0.9);
       add_acceptance(a, "SN-1", run1, "fail", 1.5);
       lab_test::RigBuilder rb(b);
       const auto run = rb.add_run(240, false, 3);
       rb.units.upsert_unit(storage::make_unit_record("SN-1", "FOG-X", "space4", "C", "1.3.0"));
+      rb.runs.put_result(run, "ground-calibration", 1, calibration_result("SN-1", 0.22), 0);
       add_acceptance(b, "SN-1", run, "pass", 0.6);
-    }
-    for (const auto& [rig, db] : *dbs_) {
-      lab::PushOptions o;
-      o.rig_id = rig;
-      lab::LabPusher(db, server_->conninfo(), o).push_all();
-    }
+    });
   }
-  static void TearDownTestSuite() {
-    delete dbs_;
-    delete tmp_;
-    delete server_;
-    dbs_ = nullptr, tmp_ = nullptr, server_ = nullptr;
-  }
+  static void TearDownTestSuite() { lab_.reset(); }
   void SetUp() override {
-    if (!server_) GTEST_SKIP() << "no PostgreSQL binaries under /usr/lib/postgresql (scripts/install-deps)";
-  }
-  static LabServeOptions options() {
-    LabServeOptions o;
-    o.conninfo = server_->conninfo();
-    o.connections = 2;
-    return o;
+    if (!lab_) GTEST_SKIP() << test_support::kNoPostgres;
   }
 
-  static lab_testing::PgServer* server_;
-  static storage::testing::TempDir* tmp_;
-  static std::map<std::string, std::string>* dbs_;
+  static std::unique_ptr<test_support::PushedLab> lab_;
 };
-lab_testing::PgServer* LabUnits::server_ = nullptr;
-storage::testing::TempDir* LabUnits::tmp_ = nullptr;
-std::map<std::string, std::string>* LabUnits::dbs_ = nullptr;
+std::unique_ptr<test_support::PushedLab> LabUnits::lab_;
 
 TEST_F(LabUnits, EveryAcceptanceJsonEqualsTheRigsOwnAnswer) {
-  LabApi lab(options());
+  LabApi lab(lab_->options());
   const auto lh = lab.handler();
   int compared = 0;
-  for (const auto& [rig, db] : *dbs_) {
+  for (const auto& [rig, db] : lab_->dbs()) {
     web::ApiContext ctx;
     ctx.db_path = db;
     web::Api rig_api(ctx);
@@ -165,7 +144,7 @@ TEST_F(LabUnits, EveryAcceptanceJsonEqualsTheRigsOwnAnswer) {
 }
 
 TEST_F(LabUnits, AUnitsHistorySpansBothRigsAsEachRigHasIt) {
-  LabApi lab(options());
+  LabApi lab(lab_->options());
   const auto got = get(lab.handler(), "/api/v1/units/SN-1");
   ASSERT_EQ(got.status, 200) << got.body;
   const auto unit = body(got);
@@ -184,7 +163,7 @@ TEST_F(LabUnits, AUnitsHistorySpansBothRigsAsEachRigHasIt) {
   for (std::size_t i = 0; i < 2; ++i) {
     const std::string rig = unit["rigs"][i]["rig"];
     web::ApiContext ctx;
-    ctx.db_path = dbs_->at(rig);
+    ctx.db_path = lab_->db(rig);
     web::Api rig_api(ctx);
     auto want = body(get(rig_api.handler(), "/api/v1/units/SN-1"));
     EXPECT_EQ(of_rig(unit["runs"], rig).dump(), want["runs"].dump()) << rig;
@@ -212,7 +191,7 @@ TEST_F(LabUnits, AUnitsHistorySpansBothRigsAsEachRigHasIt) {
   EXPECT_EQ(sn7["runs"].size(), 1u);
   EXPECT_EQ(sn7["runs"][0]["stream"], 1);
   web::ApiContext ctx;
-  ctx.db_path = dbs_->at("rig-a");
+  ctx.db_path = lab_->db("rig-a");
   web::Api rig_a(ctx);
   const auto want7 = body(get(rig_a.handler(), "/api/v1/units/SN-7"));
   EXPECT_EQ(of_rig(sn7["acceptances"], "rig-a").dump(), want7["acceptances"].dump());
@@ -223,8 +202,49 @@ TEST_F(LabUnits, AUnitsHistorySpansBothRigsAsEachRigHasIt) {
   EXPECT_EQ(requirements.dump(), want7["requirements"].dump());
 }
 
+// A unit's calibration files on every rig: the rig's own list, each entry with "rig" and a link
+// the lab serves; the file is the rig's bytes; a stream without one is a 404 naming it.
+TEST_F(LabUnits, CalibrationFilesAcrossRigsAreTheRigsOwn) {
+  LabApi lab(lab_->options());
+  const auto h = lab.handler();
+  const auto unit = body(get(h, "/api/v1/units/SN-1"));
+  ASSERT_EQ(unit["calibration_files"].size(), 2u) << unit.dump();
+  int served = 0;
+  for (const auto& rig : {std::string("rig-a"), std::string("rig-b")}) {
+    web::ApiContext ctx;
+    ctx.db_path = lab_->db(rig);
+    web::Api rig_api(ctx);
+    const auto rh = rig_api.handler();
+    const auto want = body(get(rh, "/api/v1/units/SN-1"))["calibration_files"];
+    ASSERT_EQ(want.size(), 1u) << rig << want.dump();
+    json mine = json::array();
+    for (const auto& f : unit["calibration_files"])
+      if (f["rig"] == rig) mine.push_back(f);
+    ASSERT_EQ(mine.size(), 1u) << rig;
+    json expect = want[0];
+    expect["rig"] = rig;
+    const std::string run = std::to_string(want[0]["run_id"].get<std::int64_t>());
+    expect["href"] = "/api/v1/rigs/" + rig + "/runs/" + run + "/calibration.json?stream=0";
+    EXPECT_EQ(mine[0], expect) << rig;
+    const auto got = get(h, mine[0]["href"].get<std::string>());
+    const auto rig_file = get(rh, want[0]["href"].get<std::string>());
+    ASSERT_EQ(got.status, 200) << got.body;
+    ASSERT_EQ(rig_file.status, 200) << rig_file.body;
+    EXPECT_EQ(got.body, rig_file.body) << rig;
+    EXPECT_EQ(got.content_type, rig_file.content_type);
+    EXPECT_EQ(got.headers.at("Content-Disposition"),
+              "attachment; filename=\"fogrig-" + rig + "-run-" + run + "-stream-0-calibration.json\"");
+    ++served;
+  }
+  EXPECT_EQ(served, 2);
+  const auto none = get(h, "/api/v1/rigs/rig-a/runs/1/calibration.json?stream=1");  // SN-7's: no file
+  EXPECT_EQ(none.status, 404) << none.body;
+  EXPECT_EQ(body(none)["error"]["field"], "stream") << none.body;
+  EXPECT_EQ(get(h, "/api/v1/rigs/rig-a/runs/1/calibration.json?unit=1").status, 400);
+}
+
 TEST_F(LabUnits, ListsAcceptancesAcrossRigsAndFiltersThem) {
-  LabApi lab(options());
+  LabApi lab(lab_->options());
   const auto h = lab.handler();
   const auto all = body(get(h, "/api/v1/acceptances"))["acceptances"];
   ASSERT_EQ(all.size(), 5u) << all.dump();
@@ -245,7 +265,7 @@ TEST_F(LabUnits, ListsAcceptancesAcrossRigsAndFiltersThem) {
 }
 
 TEST_F(LabUnits, FleetTakesEachUnitsNewestAcceptanceAcrossRigs) {
-  LabApi lab(options());
+  LabApi lab(lab_->options());
   const auto h = lab.handler();
   const auto r = get(h, "/api/v1/fleet?part=FOG-X");
   ASSERT_EQ(r.status, 200) << r.body;
@@ -298,7 +318,7 @@ TEST_F(LabUnits, FleetTakesEachUnitsNewestAcceptanceAcrossRigs) {
 }
 
 TEST_F(LabUnits, UnknownUnitsAndAcceptancesAre404BadQueriesNameTheField) {
-  LabApi lab(options());
+  LabApi lab(lab_->options());
   const auto h = lab.handler();
   const auto error = [&](const std::string& target, int status) {
     const auto r = get(h, target);
@@ -325,7 +345,7 @@ TEST_F(LabUnits, UnknownUnitsAndAcceptancesAre404BadQueriesNameTheField) {
 // Every route of the lab router is in docs/api/lab-openapi.json and every documented operation
 // is a route; every $ref resolves; the served document is the compiled-in one.
 TEST_F(LabUnits, OpenApiDocumentMatchesTheRoutes) {
-  LabApi lab(options());
+  LabApi lab(lab_->options());
   const auto r = get(lab.handler(), "/api/v1/openapi.json");
   ASSERT_EQ(r.status, 200);
   EXPECT_EQ(r.content_type, "application/json; charset=utf-8");
@@ -366,14 +386,14 @@ TEST_F(LabUnits, OpenApiDocumentMatchesTheRoutes) {
 
 TEST_F(LabUnits, ATokenFileRequiresAViewerTokenForUnitsAndAcceptances) {
   const std::string viewer = web::random_token();
-  const auto file = tmp_->file("tokens.json");
+  const auto file = lab_->file("tokens.json");
   {
     std::ofstream f(file);
     f << json{{"tokens",
                {{{"name", "lab viewer"}, {"role", "viewer"}, {"sha256", core::sha256_hex(viewer)}}}}}
              .dump();
   }
-  auto o = options();
+  auto o = lab_->options();
   o.auth = load_token_file(file);
   LabApi lab(o);
   web::Server server(lab.handler(), {});
