@@ -13,6 +13,7 @@
 #include <thread>
 
 #include "lab/pg.hpp"
+#include "lab/push.hpp"
 #include "lab/testing/pg_server.hpp"
 #include "lab/testing/rig_tables.hpp"
 #include "storage/database.hpp"
@@ -69,6 +70,14 @@ struct LabRig {
     const auto r = c.get("/api/v1/rig");
     return r.status == 200 ? r.json() : json(nullptr);
   }
+  // What the stopped daemon wrote after its last upload (a unit's identity reply landing while
+  // the backlog drained: its last_seen) goes up with the daemon's next start: push it as that
+  // start would before comparing. An empty backlog is a moment, not a promise about the stop.
+  void push_the_rest() {
+    lab::PushOptions o;
+    o.rig_id = "rig-k";
+    lab::LabPusher(db, server.conninfo(), o).push_all();
+  }
 };
 
 bool skip_without_postgres() { return !lab_testing::postgres_bin_dir(); }
@@ -122,6 +131,7 @@ TEST(LabDaemon, KilledMidUploadItResumesOnRestartWithNothingDuplicatedOrLost) {
   rig.daemon->signal(SIGTERM);
   EXPECT_EQ(rig.daemon->wait(20s), std::optional<int>(0));
   EXPECT_EQ(in_batch_kills, kKills);
+  rig.push_the_rest();
   lab_test::expect_lab_equals_rig(watch, rig.db, "rig-k");
 }
 
@@ -194,6 +204,7 @@ TEST(LabDaemon, AFrozenLabStoreNeverHoldsAcquisitionOrTheDaemonsStop) {
       << rig.lab_state().dump();
   rig.daemon->signal(SIGTERM);
   EXPECT_EQ(rig.daemon->wait(20s), std::optional<int>(0));
+  rig.push_the_rest();
   lab::PgConnection pg(rig.server.conninfo());
   lab_test::expect_lab_equals_rig(pg, rig.db, "rig-k");
 }
