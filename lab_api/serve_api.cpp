@@ -75,8 +75,9 @@ void append_string(std::string& out, const std::string& s) {
 // One page of the run list, written directly: the entries of web::run_summary_json plus "rig"
 // with their keys in nlohmann's order (sorted), and each run's progress spliced in as the rig
 // stored it (its dump(): a parse and dump give the same bytes; checked to be JSON). The same
-// bytes as building the page as a DOM and dumping it, at a fraction of the CPU (that was 1.8 ms
-// per 100-run page, the serve's main cost under load; docs/lab.md "Performance").
+// bytes as building the page as a DOM and dumping it, without the DOM's allocations (the DOM
+// path took 1.8 ms of CPU per 100-run page, the serve's main cost under load; docs/lab.md
+// "Performance").
 std::string runs_page(const std::vector<lab::LabRunSummaryRow>& rows, const json& next_before) {
   std::string out = "{\"next_before\":" + next_before.dump() + ",\"runs\":[";
   out.reserve(out.size() + rows.size() * 320);
