@@ -103,7 +103,7 @@ TEST(LabUploaderDemo, AnOutageDuringARunLeavesAcquisitionAloneAndTheBacklogDrain
   const auto db = tmp.file("rig.db");
   // 300 s of rig time at 20× real time: ~15 s of wall time.
   Demo demo("--param duration_s=300 --speed 20 --port 0 --exit --quiet --db '" + db + "' --lab-postgres '" +
-            server.conninfo() + "' --rig-id rig-e2e");
+            server.conninfo() + "' --rig-id rig-e2e --lab-backoff-max 2");
   ASSERT_TRUE(eventually([&] { return demo.out().find("run 1: noise started") != std::string::npos; }, 60s))
       << demo.out();
   const std::string rig_url = demo.url() + "/api/v1/rig";
@@ -140,9 +140,9 @@ TEST(LabUploaderDemo, AnOutageDuringARunLeavesAcquisitionAloneAndTheBacklogDrain
         const json x = lab();
         return x.is_object() && x["consecutive_failures"].get<int>() == 0 && x["backlog"]["rows"] == 0;
       },
-      // The next attempt may be a whole backoff away (doubling up to backoff_max, 60 s) after the
-      // restart, then the drain: 30 s was missed once under load with the uploader still backing off.
-      90s))
+      // The next attempt is at most a backoff away (--lab-backoff-max 2: 2 s; with the default
+      // 60 s a 90 s wait was missed once under ASan), then the drain.
+      30s))
       << rig;
   const double drain_s = std::chrono::duration<double>(Clock::now() - t0).count();
   std::cout << "[ figures ] backlog at restart " << backlog_rows << " rows, " << backlog_bytes
@@ -186,6 +186,10 @@ TEST(LabUploaderDemo, ABadLabConfigIsAnErrorNamingTheKey) {
        "lab.connect_timeout_s: must be 1..600"},
       {{{"postgres", "host=x"}, {"rig_id", "rig-a"}, {"statement_timeout_s", -1}},
        "lab.statement_timeout_s: must be 0.1..86400"},
+      {{{"postgres", "host=x"}, {"rig_id", "rig-a"}, {"backoff_max_s", 0}},
+       "lab.backoff_max_s: must be 0.1..3600"},
+      {{{"postgres", "host=x"}, {"rig_id", "rig-a"}, {"backoff_min_s", 5}, {"backoff_max_s", 2}},
+       "lab.backoff_max_s: must be ≥ backoff_min_s (5 s; got 2 s)"},
   };
   for (const auto& [lab, message] : cases) {
     const auto config = tmp.file("fogrigd.json");

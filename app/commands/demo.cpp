@@ -44,14 +44,15 @@ struct DemoOptions {
   std::string sim_config;
   bool exit_after = false;
   bool quiet = false;
-  std::int64_t resume = 0;      // run id; 0 = start --procedure
-  std::string plan;             // a user plan (JSON file) instead of --procedure
-  std::string token_file;       // where the fresh viewer/operator tokens are written; empty = nowhere
-  std::string static_dir;       // the operator page's files; empty = the page this build made
-  bool manual_prompts = false;  // the virtual operator performs prompt actions, a person answers
-  std::string lab_postgres;     // the lab store (libpq conninfo or URL); empty = no uploader
-  std::string rig_id;           // this demo's rig id in the lab store
-  std::string tls_cert;         // TLS on the API (with tls_key); empty = plain HTTP on loopback
+  std::int64_t resume = 0;        // run id; 0 = start --procedure
+  std::string plan;               // a user plan (JSON file) instead of --procedure
+  std::string token_file;         // where the fresh viewer/operator tokens are written; empty = nowhere
+  std::string static_dir;         // the operator page's files; empty = the page this build made
+  bool manual_prompts = false;    // the virtual operator performs prompt actions, a person answers
+  std::string lab_postgres;       // the lab store (libpq conninfo or URL); empty = no uploader
+  std::string rig_id;             // this demo's rig id in the lab store
+  double lab_backoff_max_s = 60;  // the uploader's longest wait between failed attempts
+  std::string tls_cert;           // TLS on the API (with tls_key); empty = plain HTTP on loopback
   std::string tls_key;
   std::string tls_client_ca;  // mutual TLS: clients need a certificate of this CA
 };
@@ -350,6 +351,8 @@ int run_demo(const DemoOptions& o) {
     lab::UploaderOptions lo;
     lo.conninfo = o.lab_postgres;
     lo.push.rig_id = o.rig_id;
+    lo.backoff_max = std::chrono::milliseconds(static_cast<std::int64_t>(o.lab_backoff_max_s * 1000.0 + 0.5));
+    lo.backoff_min = std::min(lo.backoff_min, lo.backoff_max);
     d.lab = lo;
   }
   d.sim_config = rig.truth();
@@ -553,6 +556,10 @@ FOGRIG_COMMAND(
                      "upload the runs to this lab store (libpq connection string or postgresql:// URL; "
                      "docs/lab.md), with --rig-id");
       sub.add_option("--rig-id", o->rig_id, "this rig's id in the lab store (A-Z a-z 0-9 . _ -, ≤ 64)");
+      sub.add_option("--lab-backoff-max", o->lab_backoff_max_s,
+                     "after failures, wait at most this many seconds between attempts to reach the lab store "
+                     "(the wait starts at 1 s and doubles; default 60)")
+          ->check(CLI::Range(0.1, 3600.0));
       sub.add_option("--tls-cert", o->tls_cert, "serve the API over TLS with this certificate (PEM)")
           ->check(CLI::ExistingFile);
       sub.add_option("--tls-key", o->tls_key, "the certificate's private key (PEM)")

@@ -216,6 +216,14 @@ lab::UploaderOptions lab_options(const json& v) {
   if (const auto s = number_key(
           r, "io_timeout_s", [](double x) { return x >= 0.1 && x <= 86400; }, "must be 0.1..86400"))
     o.push.timeouts.io_timeout_ms = static_cast<int>(*s * 1000.0 + 0.5);
+  const auto in_range = [](double x) { return x >= 0.1 && x <= 3600; };
+  if (const auto s = number_key(r, "backoff_min_s", in_range, "must be 0.1..3600"))
+    o.backoff_min = std::chrono::milliseconds(static_cast<std::int64_t>(*s * 1000.0 + 0.5));
+  if (const auto s = number_key(r, "backoff_max_s", in_range, "must be 0.1..3600"))
+    o.backoff_max = std::chrono::milliseconds(static_cast<std::int64_t>(*s * 1000.0 + 0.5));
+  if (o.backoff_max < o.backoff_min)
+    r.fail("backoff_max_s", fmt::format("must be ≥ backoff_min_s ({} s; got {} s)",
+                                        o.backoff_min.count() / 1000.0, o.backoff_max.count() / 1000.0));
   r.finish();
   return o;
 }
