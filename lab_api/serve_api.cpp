@@ -11,6 +11,7 @@
 #include "web/http.hpp"
 #include "web/run_json.hpp"
 #include "web/samples_json.hpp"
+#include "web/static_files.hpp"
 
 namespace fogrig::lab_api {
 namespace detail {
@@ -127,6 +128,7 @@ struct LabApi::Impl {
     lab_uuid = lab::lab_id(pg);
     if (opt.version.empty()) opt.version = FOGRIG_VERSION;
     add_routes();
+    if (!opt.static_dir.empty()) router.set_fallback(web::static_files(opt.static_dir));
   }
   void add_routes();
 
@@ -142,8 +144,11 @@ void LabApi::Impl::add_routes() {
   router.add("GET", "/api/v1/health", [this](const Request& req, const PathParams&) {
     req.query.only_keys({});
     const auto up = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
-    return Response::json(
-        {{"status", "ok"}, {"version", opt.version}, {"uptime_s", up}, {"lab_id", lab_uuid}});
+    return Response::json({{"status", "ok"},
+                           {"version", opt.version},
+                           {"uptime_s", up},
+                           {"lab_id", lab_uuid},
+                           {"mode", "lab"}});
   });
   router.add("GET", "/api/v1/rigs", [this](const Request& req, const PathParams&) {
     req.query.only_keys({});
@@ -296,7 +301,9 @@ LabApi::LabApi(LabServeOptions options) : impl_(std::make_unique<Impl>(std::move
 LabApi::~LabApi() = default;
 
 web::Response LabApi::handle(const web::Request& req) const {
-  if (impl_->auth.enabled() && req.path != "/api/v1/health") {
+  // As the daemon's (web::Api::required_role): health and the page's files are open.
+  const bool api = req.path.rfind("/api/", 0) == 0;
+  if (impl_->auth.enabled() && api && req.path != "/api/v1/health") {
     const bool read = req.method == "GET" || req.method == "HEAD";
     const auto d =
         impl_->auth.check(req.header("Authorization"), req.remote_address, web::Role::viewer, read);

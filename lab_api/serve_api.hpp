@@ -18,8 +18,13 @@
 // Bad queries are 400 naming the field; an unknown rig, run, acceptance or unit 404 naming
 // "rig", "id" or "serial"; the lab store unreachable 503 "lab_unavailable".
 //
-// Auth: with options.auth.enabled every route but health needs a viewer token (web/auth.hpp:
-// 401 / 403 / 429 as the daemon's). Thread-safe: requests lease one of a few LabReader
+// With options.static_dir, every other path (not under /api/) is the operator page's files
+// (web/static_files.hpp), whose JS learns from health's "mode": "lab" to use these routes and to
+// show no control that changes anything.
+//
+// Auth: with options.auth.enabled every route under /api/ but health needs a viewer token
+// (web/auth.hpp: 401 / 403 / 429 as the daemon's); health and the page's files are open, as the
+// daemon's. Thread-safe: requests lease one of a few LabReader
 // connections (opened on demand, at most options.connections; a broken one is dropped).
 #pragma once
 
@@ -38,6 +43,9 @@ struct LabServeOptions {
   web::AuthOptions auth;        // disabled: every route open (loopback only: the CLI enforces it)
   std::size_t connections = 4;  // lab-store connections at most
   std::string version;          // reported by /health; empty = the build's
+  // The operator page's files, served at / in read-only lab mode (GET /api/v1/health says
+  // "mode": "lab"; docs/operator-page.md "Lab mode"); empty = no page.
+  std::string static_dir;
 };
 
 // A token file: {"tokens": [{"name": "...", "role": "viewer|operator|admin", "sha256": "<64 hex>"}]}

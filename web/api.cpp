@@ -8,6 +8,7 @@
 
 #include "storage/token_store.hpp"
 #include "web/api_routes.hpp"
+#include "web/static_files.hpp"
 #include "web/store_pool.hpp"
 
 #ifndef FOGRIG_VERSION
@@ -80,7 +81,7 @@ Api::Api(ApiContext ctx)
   detail::add_acceptance_routes(router_, env);
   detail::add_control_routes(router_, env);
   detail::add_token_routes(router_, env);
-  if (!ctx_.static_dir.empty()) router_.set_fallback(detail::static_files(ctx_.static_dir));
+  if (!ctx_.static_dir.empty()) router_.set_fallback(static_files(ctx_.static_dir));
   warmer_ = std::jthread([pool = stores_.get()](const std::stop_token& stop) {
     try {
       auto stores = pool->lease();

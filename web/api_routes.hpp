@@ -43,7 +43,5 @@ void record_suppressed(storage::AuditStore& audit, const AuditCap::Suppressed& s
 // True for a method that may change something (anything but GET, HEAD and OPTIONS).
 bool is_mutating(const std::string& method);
 void add_control_routes(Router& r, const ApiEnv& env);  // api_control.cpp (only hooks that are set)
-// GET of files under `dir` (index.html for "/"); non-GET -> 405; /api/... -> 404 JSON.
-Handler static_files(const std::string& dir);  // static_files.cpp
 
 }  // namespace fogrig::web::detail

@@ -1,22 +1,25 @@
 // Static files for the operator page, safe against path traversal: the URL path is split into
 // segments, "." / ".." / empty-name / backslash / NUL segments are refused, and the resolved
 // file (symlinks followed) must still lie inside the canonical root directory.
+#include "web/static_files.hpp"
+
 #include <fmt/format.h>
 
 #include <filesystem>
 #include <fstream>
 #include <sstream>
 
-#include "web/api_routes.hpp"
+#include "web/errors.hpp"
+#include "web/http.hpp"
 
-namespace fogrig::web::detail {
+namespace fogrig::web {
 namespace {
 
 namespace fs = std::filesystem;
 
-constexpr std::uintmax_t kMaxFileBytes = 16u << 20;
+constexpr std::uintmax_t kMaxStaticFileBytes = 16u << 20;
 
-std::string content_type_for(const fs::path& p) {
+std::string static_content_type(const fs::path& p) {
   const auto ext = p.extension().string();
   if (ext == ".html" || ext == ".htm") return "text/html; charset=utf-8";
   if (ext == ".js" || ext == ".mjs") return "text/javascript; charset=utf-8";
@@ -29,7 +32,7 @@ std::string content_type_for(const fs::path& p) {
   return "application/octet-stream";
 }
 
-bool inside(const fs::path& root, const fs::path& p) {
+bool static_inside(const fs::path& root, const fs::path& p) {
   auto r = root.begin();
   auto q = p.begin();
   for (; r != root.end(); ++r, ++q) {
@@ -69,14 +72,15 @@ Handler static_files(const std::string& dir) {
     if (rel.empty() || req.path.back() == '/') rel /= "index.html";
     std::error_code err;
     const fs::path file = fs::canonical(root / rel, err);
-    if (err || !inside(root, file) || !fs::is_regular_file(file, err)) throw not_found;
-    if (fs::file_size(file, err) > kMaxFileBytes) throw HttpError(500, "internal", "static file too large");
+    if (err || !static_inside(root, file) || !fs::is_regular_file(file, err)) throw not_found;
+    if (fs::file_size(file, err) > kMaxStaticFileBytes)
+      throw HttpError(500, "internal", "static file too large");
     std::ifstream in(file, std::ios::binary);
     std::ostringstream body;
     body << in.rdbuf();
     if (!in) throw HttpError(500, "internal", fmt::format("cannot read {}", req.path));
-    return Response::text(body.str(), content_type_for(file));
+    return Response::text(body.str(), static_content_type(file));
   };
 }
 
-}  // namespace fogrig::web::detail
+}  // namespace fogrig::web

@@ -1,10 +1,13 @@
 // fogrig lab serve --postgres URL [--bind ADDR] [--port N] [--token-file F] [--tls-cert F --tls-key F]
+//                  [--static-dir DIR]
 // Serves the read API over the lab store across rigs (lab_api/serve_api.hpp, docs/lab.md "One API
-// over the lab"); prints {"url": …} once listening and stops on SIGINT/SIGTERM.
+// over the lab") and the operator page at / in its read-only lab mode; prints {"url": …} once
+// listening and stops on SIGINT/SIGTERM.
 #include <fmt/format.h>
 #include <pthread.h>
 
 #include <csignal>
+#include <filesystem>
 #include <iostream>
 #include <nlohmann/json.hpp>
 
@@ -12,6 +15,7 @@
 #include "lab/pg.hpp"
 #include "lab_api/serve_api.hpp"
 #include "web/server.hpp"
+#include "web/ui/static_dir.hpp"
 
 namespace fogrig::app {
 namespace {
@@ -22,6 +26,7 @@ struct LabServeCliOptions {
   int port = 8090;
   std::string token_file;
   std::string tls_cert, tls_key;
+  std::string static_dir;  // the operator page; empty = the page this build made
   int threads = 2;
 };
 
@@ -39,6 +44,11 @@ int lab_serve(const LabServeCliOptions& o) {
   }
   lab_api::LabServeOptions lo;
   lo.conninfo = o.postgres;
+  // The operator page, as fogrig demo serves it (the page this build made unless told).
+  lo.static_dir = o.static_dir.empty() ? web::operator_page_dir() : o.static_dir;
+  if (!o.static_dir.empty() &&
+      !std::filesystem::is_regular_file(std::filesystem::path(o.static_dir) / "index.html"))
+    throw CommandError(fmt::format("--static-dir: no index.html in {}", o.static_dir));
   lo.connections = static_cast<std::size_t>(o.threads) + 1;
   if (!o.token_file.empty()) {
     try {
@@ -68,7 +78,12 @@ int lab_serve(const LabServeCliOptions& o) {
   try {
     lab_api::LabApi api(lo);
     web::Server server(api.handler(), so);
-    std::cout << nlohmann::json{{"url", server.url()}, {"lab_id", api.lab_id()}}.dump() << std::endl;
+    std::cout << nlohmann::json{{"url", server.url()},
+                                {"lab_id", api.lab_id()},
+                                {"static_dir",
+                                 lo.static_dir.empty() ? nlohmann::json() : nlohmann::json(lo.static_dir)}}
+                     .dump()
+              << std::endl;
     int sig = 0;
     sigwait(&signals, &sig);
     server.stop();
@@ -98,6 +113,9 @@ FOGRIG_COMMAND(
                      "then needs a viewer token");
       sub.add_option("--tls-cert", o->tls_cert, "PEM certificate (chain): serve HTTPS");
       sub.add_option("--tls-key", o->tls_key, "PEM private key of --tls-cert");
+      sub.add_option("--static-dir", o->static_dir,
+                     "serve the operator page (read-only lab mode) from this directory (default: the "
+                     "page this build made)");
       sub.add_option("--threads", o->threads, "I/O threads")->check(CLI::Range(1, 64))->capture_default_str();
       return [o] { return lab_serve(*o); };
     });
