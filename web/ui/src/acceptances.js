@@ -1,9 +1,11 @@
 // Acceptances: the list (filters unit and outcome), the form that runs one (POST
 // /api/v1/acceptances: a unit, a sheet of the station from GET /api/v1/specs, who authorises
 // it; a 400's message shown beside the field it names) with the verdict table of the result,
-// and one acceptance's page (its record and certificate links).
+// and one acceptance's page (its record and certificate links). In lab mode every rig's
+// acceptances with the rig a column, no form (the lab runs none) and no certificates.
 import { api } from './api.js';
 import { clear, h, num, time } from './dom.js';
+import { acceptanceApi, acceptanceHash, labMode, runHash, unitsBySerial } from './mode.js';
 import { certificateLinks, certificatesServed, outcomeBadge, verdictTable } from './verdicts.js';
 
 const AUTH_KEY = 'fogrig.authorised_by';
@@ -76,6 +78,8 @@ function acceptanceForm(units, specs, preset, onDone) {
 }
 
 export function acceptancesView(root, params, { go, showError }) {
+  const lab = labMode();
+  const columns = [lab ? 'rig' : null, 'id', 'created', 'unit', 'sheet', 'rule', 'outcome', 'authorised by', lab ? null : 'certificate'].filter(Boolean);
   const unit = params.get('unit') || '';
   const outcome = params.get('outcome') || '';
   const unitIn = h('input', { id: 'filter-unit', name: 'unit', list: 'filter-units', placeholder: 'any unit', value: unit, spellcheck: 'false' });
@@ -91,11 +95,11 @@ export function acceptancesView(root, params, { go, showError }) {
   } }, h('label', {}, 'Unit ', unitIn), unitList, h('label', {}, 'Outcome ', outSel), h('button', { type: 'submit' }, 'Filter'),
   unit || outcome ? h('a', { href: '#/acceptances', class: 'button link' }, 'clear') : null);
   outSel.addEventListener('change', () => filters.requestSubmit());
-  const body = h('tbody', {}, h('tr', {}, h('td', { colspan: 8, class: 'muted' }, 'loading…')));
-  const formBox = h('section', { class: 'card no-print', id: 'accept-card' }, h('h2', {}, 'Run an acceptance'), h('p', { class: 'muted' }, 'loading the units and sheets…'));
-  clear(root, h('h1', {}, 'Acceptances'), formBox, filters,
+  const body = h('tbody', {}, h('tr', {}, h('td', { colspan: columns.length, class: 'muted' }, 'loading…')));
+  const formBox = lab ? null : h('section', { class: 'card no-print', id: 'accept-card' }, h('h2', {}, 'Run an acceptance'), h('p', { class: 'muted' }, 'loading the units and sheets…'));
+  clear(root, h('h1', {}, lab ? 'Acceptances of every rig' : 'Acceptances'), formBox, filters,
     h('table', { class: 'runs', id: 'acceptances-table' },
-      h('thead', {}, h('tr', {}, ['id', 'created', 'unit', 'sheet', 'rule', 'outcome', 'authorised by', 'certificate'].map((c) => h('th', {}, c)))), body));
+      h('thead', {}, h('tr', {}, columns.map((c) => h('th', {}, c)))), body));
 
   let cancelled = false;
   async function load() {
@@ -106,20 +110,27 @@ export function acceptancesView(root, params, { go, showError }) {
       const d = await api(`/api/v1/acceptances?${q}`);
       const certs = d.acceptances.length ? await certificatesServed(d.acceptances[0].id) : false;
       if (cancelled) return;
-      clear(body, d.acceptances.length ? d.acceptances.map((a) => h('tr', { class: 'clickable', dataset: { acceptance: a.id }, onclick: (e) => { if (!e.target.closest('a')) go(`#/acceptances/${a.id}`); } },
-        h('td', { class: 'num' }, h('a', { href: `#/acceptances/${a.id}` }, `#${a.id}`)), h('td', {}, time(a.created_at)),
+      clear(body, d.acceptances.length ? d.acceptances.map((a) => h('tr', { class: 'clickable', dataset: { acceptance: a.id, rig: a.rig }, onclick: (e) => { if (!e.target.closest('a')) go(acceptanceHash(a.id, a.rig)); } },
+        lab ? h('td', {}, a.rig) : null,
+        h('td', { class: 'num' }, h('a', { href: acceptanceHash(a.id, a.rig) }, `#${a.id}`)), h('td', {}, time(a.created_at)),
         h('td', {}, h('a', { href: `#/units/${encodeURIComponent(a.unit_serial)}` }, a.unit_serial)), h('td', {}, `${a.spec.name} ${a.spec.version}`),
         h('td', {}, a.decision_rule), h('td', {}, outcomeBadge(a.outcome)), h('td', {}, a.authorised_by || '–'),
-        h('td', {}, certs ? certificateLinks(a.id, a.authorised_by) : h('span', { class: 'muted small' }, 'not issued here'))))
-        : h('tr', {}, h('td', { colspan: 8, class: 'muted' }, unit || outcome ? 'no acceptance matches' : 'no acceptances yet')));
+        lab ? null : h('td', {}, certs ? certificateLinks(a.id, a.authorised_by) : h('span', { class: 'muted small' }, 'not issued here'))))
+        : h('tr', {}, h('td', { colspan: columns.length, class: 'muted' }, unit || outcome ? 'no acceptance matches' : 'no acceptances yet')));
       showError(null);
     } catch (e) {
       if (cancelled) return;
       showError(e);
-      clear(body, h('tr', {}, h('td', { colspan: 8, class: 'error' }, errorText(e))));
+      clear(body, h('tr', {}, h('td', { colspan: columns.length, class: 'error' }, errorText(e))));
     }
   }
   load();
+  if (lab) {  // the units for the filter's list; no form
+    api('/api/v1/units').then((u) => {
+      if (!cancelled) clear(unitList, unitsBySerial(u.units).map((x) => h('option', { value: x.serial })));
+    }).catch(() => {});
+    return () => { cancelled = true; };
+  }
   (async () => {
     let units = [], specs = [], note = null;
     try {
@@ -142,30 +153,33 @@ export function acceptancesView(root, params, { go, showError }) {
   return () => { cancelled = true; };
 }
 
-export function acceptanceView(root, id, { showError }) {
+// rig: the acceptance's rig in lab mode (else unused).
+export function acceptanceView(root, id, { showError }, rig = null) {
   let cancelled = false;
+  const lab = labMode();
   clear(root, h('p', { class: 'muted' }, `loading acceptance ${id}…`));
   (async () => {
     try {
-      const rec = await api(`/api/v1/acceptances/${id}`);
+      const rec = await api(acceptanceApi(id, rig));
       const certs = await certificatesServed(id);
       if (cancelled) return;
       const f = (k, v) => [h('dt', {}, k), h('dd', {}, v ?? '–')];
       const serial = rec.unit && rec.unit.serial;
       clear(root,
         h('div', { class: 'run-head' },
-          h('h1', {}, `Acceptance #${rec.id} · `, h('a', { href: `#/units/${encodeURIComponent(serial)}` }, serial), ' ', outcomeBadge(rec.outcome)),
+          h('h1', {}, `Acceptance #${rec.id} · `, lab ? [h('span', { class: 'rig', id: 'acceptance-rig' }, `rig ${rig}`), ' · '] : null, h('a', { href: `#/units/${encodeURIComponent(serial)}` }, serial), ' ', outcomeBadge(rec.outcome)),
           h('dl', { class: 'facts', id: 'acceptance-facts' },
             f('created', time(rec.created_at)), f('sheet', `${rec.spec.name} ${rec.spec.version}`), f('decision rule', `${rec.decision_rule}, k = ${num(rec.coverage_factor, 3)}`),
             f('part number', rec.unit.part_number), f('firmware', rec.unit.firmware), f('authorised by', rec.authorised_by || '–'),
             f('policy', rec.policy), f('conditional pass counts', rec.conditional_pass_counts ? 'yes' : 'no'),
             f('sheet sha256', h('code', { class: 'small' }, (rec.spec.sha256 || '').slice(0, 16) + '…'))),
-          h('p', { class: 'docs no-print' }, certs ? ['Certificate: ', certificateLinks(rec.id, rec.authorised_by)] : h('span', { class: 'muted', id: 'no-certificates' }, 'this daemon issues no certificates (no station key)'))),
+          h('p', { class: 'docs no-print' }, certs ? ['Certificate: ', certificateLinks(rec.id, rec.authorised_by)] : h('span', { class: 'muted', id: 'no-certificates' },
+            lab ? `the lab serves no certificates: rig ${rig} signs them` : 'this daemon issues no certificates (no station key)'))),
         (rec.errors || []).length ? h('section', { class: 'card' }, h('h2', {}, 'Errors'), h('ul', { class: 'error' }, rec.errors.map((x) => h('li', {}, typeof x === 'string' ? x : JSON.stringify(x))))) : null,
         h('section', { class: 'card' }, h('h2', {}, 'Verdicts'), verdictTable(rec),
           (rec.not_assessed || []).length ? h('p', { class: 'muted' }, `not assessed (stopped on the first failure): ${rec.not_assessed.join(', ')}`) : null),
         h('div', { class: 'cols' },
-          h('section', { class: 'card' }, h('h2', {}, 'Runs'), h('p', {}, (rec.runs || []).map((r) => [h('a', { class: 'button', href: `#/runs/${r}` }, `run ${r}`)]))),
+          h('section', { class: 'card' }, h('h2', {}, 'Runs'), h('p', {}, (rec.runs || []).map((r) => [h('a', { class: 'button', href: runHash(r, rig) }, `run ${r}`)]))),
           h('section', { class: 'card' }, h('h2', {}, 'Equipment'), (rec.equipment || []).length
             ? h('table', {}, h('tbody', {}, rec.equipment.map((e) => h('tr', {}, h('td', {}, e.kind), h('td', {}, `${e.model} s/n ${e.serial}`), h('td', {}, `calibration due ${e.calibration_due}`)))))
             : h('p', { class: 'muted' }, 'none listed'))));
@@ -173,7 +187,7 @@ export function acceptanceView(root, id, { showError }) {
     } catch (e) {
       if (cancelled) return;
       showError(e);
-      clear(root, h('h1', {}, `Acceptance ${id}`), h('p', { class: 'error' }, errorText(e)));
+      clear(root, h('h1', {}, lab ? `Acceptance ${id} of rig ${rig}` : `Acceptance ${id}`), h('p', { class: 'error' }, errorText(e)));
     }
   })();
   return () => { cancelled = true; };

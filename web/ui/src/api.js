@@ -1,5 +1,7 @@
 // The daemon's API (docs/api.md): fetch with the bearer token, JSON in and out, errors as
-// ApiError carrying the status, code, message and the field the daemon named.
+// ApiError carrying the status, code, message and the field the daemon named. In lab mode
+// (mode.js) only GET goes out: the lab is read-only, and the page sends it nothing that changes.
+import { labMode } from './mode.js';
 
 const TOKEN_KEY = 'fogrig.token';
 
@@ -38,6 +40,7 @@ export class ApiError extends Error {
 
 // api('/api/v1/runs') -> parsed JSON; api(path, {method: 'POST', body: {...}}).
 export async function api(path, { method = 'GET', body, signal } = {}) {
+  if (labMode() && method !== 'GET') throw new ApiError(0, 'read_only', `the lab page is read-only: ${method} ${path} not sent`);
   const headers = { Accept: 'application/json', ...authHeaders() };
   if (body !== undefined) headers['Content-Type'] = 'application/json';
   let res;

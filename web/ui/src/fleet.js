@@ -4,6 +4,7 @@
 // chart (I-MR) with its control limits and the sheet's.
 import { api } from './api.js';
 import { clear, h, num } from './dom.js';
+import { unitsBySerial } from './mode.js';
 import { histogramPlot, individualsPlot, movingRangePlot } from './plots.js';
 
 const MAX_CHARTS = 12;  // beyond, pick a requirement or parameter to see its charts
@@ -46,7 +47,7 @@ export function fleetView(root, params, { go, showError }) {
   let cancelled = false;
   (async () => {
     try {
-      const units = (await api('/api/v1/units')).units;
+      const units = unitsBySerial((await api('/api/v1/units')).units);  // the lab's: once per serial
       if (cancelled) return;
       const parts = [...new Set(units.map((u) => u.part_number).filter(Boolean))].sort();
       for (const p of parts) partSel.append(h('option', { value: p, selected: p === part }, `${p} (${units.filter((u) => u.part_number === p).length} units)`));

@@ -2,6 +2,7 @@
 // Authorization header (EventSource cannot send one). One connection shared by every view,
 // opened while someone listens, reconnected with a back-off when it drops.
 import { authHeaders } from './api.js';
+import { labMode } from './mode.js';
 
 const listeners = new Set();
 const stateListeners = new Set();
@@ -46,6 +47,7 @@ function parseBlock(block) {
 }
 
 async function connect(delayMs = 1000) {
+  if (labMode()) return;  // the lab has no live stream
   const ctl = new AbortController();
   controller = ctl;
   setState('connecting');

@@ -1,8 +1,10 @@
 // A run: conditions, segments, events, plots (rates, temperatures, Allan deviation with CIs and
-// fits), results and the report links. An active run also shows its live panel.
+// fits), results and the report links. An active run also shows its live panel. In lab mode
+// the run of a rig (/api/v1/rigs/{rig}/runs/{id}), as far as the rig has pushed it: no live panel.
 import { api, openDocument } from './api.js';
 import { clear, duration, h, kv, num, statusBadge, time } from './dom.js';
 import { livePanel } from './live_view.js';
+import { labMode, runApi } from './mode.js';
 import { allanPlot, COLORS, timePlot } from './plots.js';
 
 const MAX_POINTS = 800;
@@ -12,14 +14,16 @@ function section(title, ...content) {
   return h('section', { class: 'card' }, h('h2', {}, title), ...content);
 }
 
-function header(run) {
+function header(run, base) {
+  const name = run.rig ? `${run.rig}-run-${run.id}` : `run-${run.id}`;
   const docs = [
     ['report.html', 'Report (HTML)', null],
-    ['report.json', 'report.json', `run-${run.id}.json`],
-    ['report.csv', 'results.csv', `run-${run.id}.csv`],
+    ['report.json', 'report.json', `${name}.json`],
+    ['report.csv', 'results.csv', `${name}.csv`],
   ];
   return h('div', { class: 'run-head' },
-    h('h1', {}, `Run ${run.id} · ${run.procedure} `, statusBadge(run.status), run.simulated ? h('span', { class: 'tag' }, 'virtual rig') : null),
+    h('h1', {}, `Run ${run.id} · `, run.rig ? [h('span', { class: 'rig', id: 'run-rig' }, `rig ${run.rig}`), ' · '] : null, `${run.procedure} `,
+      statusBadge(run.status), run.simulated ? h('span', { class: 'tag' }, 'virtual rig') : null),
     h('dl', { class: 'facts' },
       h('dt', {}, 'created'), h('dd', {}, time(run.created_at)),
       h('dt', {}, 'started'), h('dd', {}, time(run.started_at)),
@@ -28,7 +32,7 @@ function header(run) {
       h('dt', {}, 'operator'), h('dd', {}, run.operator_name || '–'),
       run.reason ? [h('dt', {}, 'reason'), h('dd', {}, run.reason)] : null),
     h('p', { class: 'docs no-print' }, docs.map(([file, label, download]) => {
-      const path = `/api/v1/runs/${run.id}/${file}`;
+      const path = `${base}/${file}`;
       return h('a', { class: 'button', href: path, target: '_blank', rel: 'noopener', onclick: (e) => {
         e.preventDefault();
         openDocument(path, download).catch((err) => alert(err.describe ? err.describe() : String(err)));
@@ -105,13 +109,13 @@ function resultsSection(results) {
 }
 
 // x (s) and the mean of each bucket of one channel.
-async function channel(id, stream, name) {
-  const d = await api(`/api/v1/runs/${id}/samples?stream=${stream}&channel=${encodeURIComponent(name)}&max_points=${MAX_POINTS}`);
+async function channel(base, stream, name) {
+  const d = await api(`${base}/samples?stream=${stream}&channel=${encodeURIComponent(name)}&max_points=${MAX_POINTS}`);
   const x = d.from.map((f, i) => (f + d.to[i]) / 2 / d.rate_hz);
   return { x, mean: d.mean, min: d.min, max: d.max, unit: d.unit };
 }
 
-async function streamPlots(el, run, streams, segments) {
+async function streamPlots(el, base, streams, segments) {
   for (const s of streams) {
     if (s.samples === 0) continue;
     const layout = s.layout || {};
@@ -123,7 +127,7 @@ async function streamPlots(el, run, streams, segments) {
       .map((g) => ({ from_s: g.first_sample / rate, to_s: g.last_sample / rate, label: g.label }));
     for (const [group, title] of [[rateNames, 'Angular rate'], [tempNames, 'Temperatures']]) {
       if (!group.length) continue;
-      const chans = await Promise.all(group.map((n) => channel(run.id, s.stream, n)));
+      const chans = await Promise.all(group.map((n) => channel(base, s.stream, n)));
       // One plot per unit: an lv6 unit's channels 4..6 are accelerations (m/s^2).
       const units = [...new Set(chans.map((c) => c.unit))];
       for (const unit of units) {
@@ -162,22 +166,29 @@ function allanPlots(el, results) {
   }
 }
 
-export function runView(root, id, { go, showError }) {
+// rig: the run's rig in lab mode (else unused).
+export function runView(root, id, { go, showError }, rig = null) {
   let stopLive = null;
   let cancelled = false;
-  clear(root, h('p', { class: 'muted' }, `loading run ${id}…`));
+  const base = runApi(id, rig);
+  const lab = labMode();
+  clear(root, h('p', { class: 'muted' }, `loading run ${id}${lab ? ` of rig ${rig}` : ''}…`));
   (async () => {
     try {
       const [run, seg, ev, res, str] = await Promise.all([
-        api(`/api/v1/runs/${id}`), api(`/api/v1/runs/${id}/segments`), api(`/api/v1/runs/${id}/events?limit=10000`),
-        api(`/api/v1/runs/${id}/results`), api(`/api/v1/runs/${id}/streams`)]);
+        api(base), api(`${base}/segments`), api(`${base}/events?limit=10000`),
+        api(`${base}/results`), api(`${base}/streams`)]);
       if (cancelled) return;
       const rate = (run.plan && run.plan.rate_hz) || (str.streams[0] && str.streams[0].layout.rate_hz);
       const plots = h('section', { class: 'card', id: 'plots' }, h('h2', {}, 'Plots'));
       const live = h('div', { id: 'run-live' });
-      clear(root, header(run), live, h('div', { class: 'cols' }, conditions(run), segmentsTable(seg.segments, rate)),
+      if (lab && ACTIVE.has(run.status)) {
+        live.append(h('p', { class: 'muted', id: 'run-lab-note' },
+          `${run.status} on rig ${rig}: the lab shows what the rig has pushed so far (reload for more); its live view and controls are on the rig's own page`));
+      }
+      clear(root, header(run, base), live, h('div', { class: 'cols' }, conditions(run), segmentsTable(seg.segments, rate)),
         plots, resultsSection(res.results), eventsTable(ev.events));
-      if (ACTIVE.has(run.status)) {
+      if (!lab && ACTIVE.has(run.status)) {
         // The run ended or a result was stored: show the final page once things settle (the
         // pipelines run after the final state).
         let timer = null;
@@ -190,7 +201,7 @@ export function runView(root, id, { go, showError }) {
         // the run ended while the stream was connecting).
         const poll = setInterval(async () => {
           try {
-            const now = await api(`/api/v1/runs/${id}`);
+            const now = await api(base);
             if (!ACTIVE.has(now.status)) settle();
           } catch (e) {
             // the next poll or the live stream tells
@@ -202,14 +213,14 @@ export function runView(root, id, { go, showError }) {
           stop();
         };
       }
-      await streamPlots(plots, run, str.streams, seg.segments);
+      await streamPlots(plots, base, str.streams, seg.segments);
       allanPlots(plots, res.results);
       if (!plots.querySelector('.plot')) plots.append(h('p', { class: 'muted' }, 'no samples stored'));
       showError(null);
     } catch (e) {
       if (!cancelled) {
         showError(e);
-        clear(root, h('h1', {}, `Run ${id}`), h('p', { class: 'error' }, e.describe ? e.describe() : String(e)));
+        clear(root, h('h1', {}, lab ? `Run ${id} of rig ${rig}` : `Run ${id}`), h('p', { class: 'error' }, e.describe ? e.describe() : String(e)));
       }
     }
   })();

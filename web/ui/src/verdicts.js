@@ -4,6 +4,7 @@
 // authorised it (else the daemon answers 409).
 import { api, ApiError, openDocument } from './api.js';
 import { h, num } from './dom.js';
+import { labMode } from './mode.js';
 
 export function outcomeBadge(outcome) {
   return h('span', { class: `status outcome-${outcome}` }, String(outcome).replace('_', ' '));
@@ -33,6 +34,7 @@ export function verdictTable(record, id = 'verdicts') {
 // exists (the API has no HEAD); a 404 for it means the route is absent: no station key.
 let certificates = null;  // Promise<boolean>, once per page load
 export function certificatesServed(anyId) {
+  if (labMode()) return Promise.resolve(false);  // the lab serves none (docs/lab.md)
   if (certificates) return certificates;
   certificates = (async () => {
     try {
