@@ -19,3 +19,7 @@ add_custom_command(OUTPUT ${fogrig_lab_openapi_cpp}
   DEPENDS ${fogrig_lab_openapi_json} ${PROJECT_SOURCE_DIR}/web/embed_text.cmake
   COMMENT "Embedding docs/api/lab-openapi.json")
 target_sources(fogrig_lab_api PRIVATE ${fogrig_lab_openapi_cpp})
+# serve_page_test serves the operator page this build made (and drives it in chromium).
+if(TARGET lab_api_tests AND TARGET fogrig_web_ui)
+  add_dependencies(lab_api_tests fogrig_web_ui)
+endif()
