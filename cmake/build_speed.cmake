@@ -9,9 +9,12 @@
 #   (the table below), per target, so the PCH is built with exactly the target's flags (the
 #   sanitizer presets included). ccache caches both the PCH and the units that use it when
 #   CCACHE_SLOPPINESS has pch_defines,time_macros (scripts/build sets it).
-# FOGRIG_UNITY is ON (every preset but debug, whose edit-compile loop wants one unit per file,
-# and fuzz); a name that two files of one target define in their anonymous namespaces is a
-# compile error in a unity unit, so such helpers carry file-specific names.
+# FOGRIG_UNITY is ON (every preset but debug, whose edit-compile loop wants one unit per file);
+# a name that two files of one target define in their anonymous namespaces is a compile error in
+# a unity unit, so such helpers carry file-specific names. The batch is 8 files in release (an
+# edit recompiles its batch) and 16 in the asan, tsan and fuzz trees, which nobody edits in:
+# there each template is instantiated and each header parsed over twice as many files (the
+# libraries under ASan+UBSan: 1161 s of CPU in batches of 8, 1017 s in batches of 16).
 # The units are ours, not CMake's (fogrig_unity_all below): CMake 3.25 writes a unit's includes
 # as absolute paths, so a unit's text differs between two clones and ccache's direct mode (which
 # hashes the text) missed in every new clone, leaving only its slower preprocessor mode. Ours

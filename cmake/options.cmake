@@ -16,8 +16,16 @@ target_compile_options(fogrig_options INTERFACE
   "$<$<AND:$<COMPILE_LANGUAGE:CXX>,$<NOT:$<BOOL:$<TARGET_PROPERTY:FOGRIG_HAS_PCH>>>>:SHELL:-include utility>")
 # Boost.Asio/Beast: no deprecated interfaces, separate-compilation not needed.
 target_compile_definitions(fogrig_options INTERFACE BOOST_ASIO_NO_DEPRECATED BOOST_BIND_GLOBAL_PLACEHOLDERS)
+# ASan+UBSan, but for two UBSan checks that ASan makes in its own way: `null` (a null pointer
+# dereferenced is ASan's SEGV report, with its stack) and `object-size` (ASan checks the bounds
+# of every access, not only those the compiler can size). Together they were a fifth of the
+# compile time of an Eigen-heavy unit under both sanitizers (86 s → 68 s of CPU) and a tenth of a
+# Beast/CLI11 one (71 s → 64 s), the ASan tree being the cold CI's longest build (README "Build
+# times"). What is given up: a member call through a null pointer or a null reference bound
+# without an access. The fuzz tree (clang) keeps every UBSan check on the parsers it fuzzes.
 if(FOGRIG_SANITIZE)
-  target_compile_options(fogrig_options INTERFACE -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  target_compile_options(fogrig_options INTERFACE -fsanitize=address,undefined -fno-sanitize=null,object-size
+                         -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   target_link_options(fogrig_options INTERFACE -fsanitize=address,undefined)
 endif()
 if(FOGRIG_TSAN)

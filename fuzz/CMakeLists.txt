@@ -35,6 +35,16 @@ target_compile_options(fuzz_csv_reader PRIVATE ${fogrig_fuzz_flags})
 target_link_options(fuzz_csv_reader PRIVATE -fsanitize=fuzzer,address,undefined)
 
 
+# core as an instrumented static library, for the fuzzers that parse through it (the strict JSON
+# reader, the gyro model's JSON): listing a few of its files in a fuzzer beside fogrig::core would
+# define them twice once core is a unity unit (its archive member holds every file of the unit).
+file(GLOB fuzz_core_sources CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/core/*.cpp)
+list(FILTER fuzz_core_sources EXCLUDE REGEX "_test\\.cpp$")
+add_library(fuzz_core_instrumented STATIC ${fuzz_core_sources})
+target_link_libraries(fuzz_core_instrumented PUBLIC fogrig::options Eigen3::Eigen nlohmann_json::nlohmann_json
+  OpenSSL::Crypto Threads::Threads fmt::fmt)
+target_compile_options(fuzz_core_instrumented PRIVATE ${fogrig_fuzz_lib_flags})
+
 # Plan and procedure JSON (procedures/plan.cpp, catalog.cpp and the templates of the library).
 add_executable(fuzz_plan_json fuzz_plan_json.cpp
   ${PROJECT_SOURCE_DIR}/procedures/plan.cpp
@@ -43,17 +53,15 @@ add_executable(fuzz_plan_json fuzz_plan_json.cpp
   ${PROJECT_SOURCE_DIR}/procedures/library_ground.cpp
   ${PROJECT_SOURCE_DIR}/procedures/library_thermal.cpp
   ${PROJECT_SOURCE_DIR}/procedures/thermal_transit.cpp)
-target_link_libraries(fuzz_plan_json PRIVATE fogrig::options fogrig::core nlohmann_json::nlohmann_json fmt::fmt)
+target_link_libraries(fuzz_plan_json PRIVATE fuzz_core_instrumented)
 target_compile_options(fuzz_plan_json PRIVATE ${fogrig_fuzz_flags})
 target_link_options(fuzz_plan_json PRIVATE -fsanitize=fuzzer,address,undefined)
 
-# The sim config (sim/sim_config.cpp, sim_config_json.cpp, and core/json_reader.cpp, gyro_model_json.cpp).
+# The sim config (sim/sim_config.cpp, sim_config_json.cpp, and core's JSON reader and gyro model JSON).
 add_executable(fuzz_sim_config fuzz_sim_config.cpp
   ${PROJECT_SOURCE_DIR}/sim/sim_config.cpp
-  ${PROJECT_SOURCE_DIR}/sim/sim_config_json.cpp
-  ${PROJECT_SOURCE_DIR}/core/json_reader.cpp
-  ${PROJECT_SOURCE_DIR}/core/gyro_model_json.cpp)
-target_link_libraries(fuzz_sim_config PRIVATE fogrig::options fogrig::core nlohmann_json::nlohmann_json fmt::fmt)
+  ${PROJECT_SOURCE_DIR}/sim/sim_config_json.cpp)
+target_link_libraries(fuzz_sim_config PRIVATE fuzz_core_instrumented)
 target_compile_options(fuzz_sim_config PRIVATE ${fogrig_fuzz_flags})
 target_link_options(fuzz_sim_config PRIVATE -fsanitize=fuzzer,address,undefined)
 
