@@ -2,8 +2,10 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <stdexcept>
 
+#include "procedures/pipelines/gls_ar1.hpp"
 #include "procedures/pipelines/lsq.hpp"
 
 namespace fogrig::pipelines {
@@ -56,12 +58,15 @@ std::string DriftModel::coeff_name(int p, int q) { return "c_" + std::to_string(
 
 nlohmann::json DriftModel::to_json() const {
   nlohmann::json c = nlohmann::json::array();
-  for (std::size_t k = 0; k < terms.size(); ++k)
+  for (std::size_t k = 0; k < terms.size(); ++k) {
+    const double dof = k < std_error_dof.size() ? std_error_dof[k] : std::numeric_limits<double>::infinity();
     c.push_back({{"name", coeff_name(terms[k].first, terms[k].second)},
                  {"p", terms[k].first},
                  {"q", terms[k].second},
                  {"estimate", coeffs[k]},
-                 {"std_error", std_errors[k]}});
+                 {"std_error", std_errors[k]},
+                 {"std_error_dof", std::isfinite(dof) ? nlohmann::json(dof) : nlohmann::json(nullptr)}});
+  }
   return {{"reference_temp_c", reference_temp_c},
           {"degree", degree},
           {"coefficients", c},
@@ -69,6 +74,10 @@ nlohmann::json DriftModel::to_json() const {
           {"residual_rms_dph", residual_rms_dph},
           {"residual_lag1_autocorrelation", residual_lag1_autocorrelation},
           {"std_error_inflation", std_error_inflation},
+          {"std_error_method", std_error_method},
+          {"noise_ar1_phi", noise_ar1_phi},
+          {"noise_white_fraction", noise_white_fraction},
+          {"noise_std_dph", noise_std_dph},
           {"points", points}};
 }
 
@@ -84,9 +93,10 @@ DriftModel fit_drift_model(const std::vector<ThermalPoint>& pts, double ref, int
       m.terms.push_back(t);
   }
   const auto cols = static_cast<Eigen::Index>(m.terms.size());
-  if (static_cast<Eigen::Index>(pts.size()) <= cols)
+  // Two more points than coefficients: the noise model's two parameters.
+  if (static_cast<Eigen::Index>(pts.size()) < cols + 3)
     throw std::invalid_argument("drift model: " + std::to_string(pts.size()) + " points for " +
-                                std::to_string(cols) + " coefficients");
+                                std::to_string(cols) + " coefficients and 2 noise parameters");
   // Scale T and G to O(1) for conditioning; coefficients are unscaled afterwards.
   double ts = 1e-12, gs = 1e-12;
   for (const auto& p : pts) {
@@ -109,21 +119,30 @@ DriftModel fit_drift_model(const std::vector<ThermalPoint>& pts, double ref, int
         "drift model: the temperatures and gradients of the fit cycle do not determine the " +
         std::to_string(cols) + " coefficients (too few distinct T/G values)");
   }
-  const Eigen::VectorXd se = f.std_errors();
+  // The plain least-squares residuals' lag-1 autocorrelation, a diagnostic of the correlation.
   double num = 0, den = 0;
   for (Eigen::Index i = 0; i < f.residuals.size(); ++i) {
     den += f.residuals(i) * f.residuals(i);
     if (i > 0) num += f.residuals(i) * f.residuals(i - 1);
   }
   m.residual_lag1_autocorrelation = den > 0 ? num / den : 0.0;
-  const double rho = std::clamp(m.residual_lag1_autocorrelation, 0.0, 0.99);
-  m.std_error_inflation = std::sqrt((1 + rho) / (1 - rho));
+  // The estimates and their errors: GLS with AR(1)-plus-white noise in point order, its parameters
+  // by REML (procedures/pipelines/gls_ar1.hpp).
+  const GlsAr1Fit g = gls_ar1_white(A, b);
+  const double ols_se00 = f.std_errors()(0);  // terms[0] is c_00
+  m.std_error_inflation = ols_se00 > 0.0 ? g.std_errors(0) / ols_se00 : 1.0;
+  m.noise_ar1_phi = g.phi;
+  m.noise_white_fraction = g.white_fraction();
+  m.noise_std_dph = std::sqrt(g.noise_variance());
   for (Eigen::Index k = 0; k < cols; ++k) {
     const double scale = std::pow(ts, m.terms[k].first) * std::pow(gs, m.terms[k].second);
-    m.coeffs.push_back(f.x(k) / scale);
-    m.std_errors.push_back(se(k) / scale * m.std_error_inflation);
+    m.coeffs.push_back(g.x(k) / scale);
+    m.std_errors.push_back(g.std_errors(k) / scale);
+    m.std_error_dof.push_back(g.dof(k));
   }
-  m.residual_rms_dph = f.rms;
+  double rss = 0;
+  for (Eigen::Index i = 0; i < g.residuals.size(); ++i) rss += g.residuals(i) * g.residuals(i);
+  m.residual_rms_dph = std::sqrt(rss / static_cast<double>(g.residuals.size()));
   m.points = static_cast<int>(pts.size());
   return m;
 }

@@ -1,9 +1,9 @@
 // The thermal drift model of docs/methods/ground.md §5: a polynomial with constant coefficients in the gyro
 // temperature T and its rate of change G = dT/dt,
 //   b_T(T, G) = Σ_{p+q≤degree} c_pq (T − T_ref)^p G^q        (°/h; T in °C, G in °C/min),
-// fitted by least squares on averaged samples (10 s means) of one thermal cycle, with
-// coefficient standard errors; validated on another cycle the fit did not see ("adequacy
-// check"): the bias variation before and after compensation. Pure; thread-safe; errors are
+// fitted by generalised least squares on averaged samples (10 s means) of one thermal cycle, with
+// coefficient standard errors that allow for the noise's correlation; validated on another cycle the fit did
+// not see ("adequacy check"): the bias variation before and after compensation. Pure; thread-safe; errors are
 // std::invalid_argument naming the problem.
 #pragma once
 
@@ -38,9 +38,17 @@ struct DriftModel {
   // Terms left out because the design cannot tell them apart (G^q with q ≥ the number of
   // distinct gradient levels: on G ∈ {−g, 0, g}, G³ = g²·G exactly), as "c_pq".
   std::vector<std::string> dropped_terms;
-  // Lag-1 autocorrelation of the residuals in point order, and the factor the standard errors
-  // were multiplied by for it, sqrt((1 + ρ)/(1 − ρ)) when ρ > 0 (10 s means of a gyro with bias
-  // instability are not independent; plain least-squares errors would be too small).
+  // The noise: 10 s means of a gyro are not independent (the bias wanders), so the coefficients
+  // are a GLS fit with AR(1)-plus-white noise in point order (procedures/pipelines/gls_ar1.hpp):
+  // φ per point, the white share of the noise variance and the noise's standard deviation, by
+  // REML. std_errors carry the Student-t variance of their Satterthwaite degrees of freedom.
+  std::string std_error_method = "gls-ar1-white-reml";
+  double noise_ar1_phi = 0.0;
+  double noise_white_fraction = 1.0;
+  double noise_std_dph = 0.0;
+  std::vector<double> std_error_dof;  // per coefficient (+inf: exact)
+  // Diagnostics: the lag-1 autocorrelation of the plain least-squares residuals, and the reported
+  // SE of c_00 over its plain least-squares SE (how much the correlation widened the errors).
   double residual_lag1_autocorrelation = 0.0;
   double std_error_inflation = 1.0;
 
@@ -49,9 +57,9 @@ struct DriftModel {
   nlohmann::json to_json() const;
 };
 
-// Throws when there are fewer points than terms + 1 or the points do not determine the terms.
-// max_grad_power (−1 = degree) drops the terms with a higher power of G: pass the number of
-// distinct gradient levels of the design minus one.
+// Throws when there are fewer points than terms + 3 (the noise model has 2 parameters) or the points do not
+// determine the terms. max_grad_power (−1 = degree) drops the terms with a higher power of G: pass the number
+// of distinct gradient levels of the design minus one.
 DriftModel fit_drift_model(const std::vector<ThermalPoint>& points, double reference_temp_c = 25.0,
                            int degree = 3, int max_grad_power = -1);
 

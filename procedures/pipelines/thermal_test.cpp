@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdlib>
 #include <map>
 #include <random>
 #include <sstream>
@@ -248,19 +249,36 @@ TEST(ThermalModel, ThreeGradientLevelsDropTheCubeOfGAndCorrelatedResidualsWidenT
     const auto [est, se] = coeff(p, q);
     EXPECT_LT(std::abs(est - truth), 4 * se) << DriftModel::coeff_name(p, q) << " " << est << " ± " << se;
   }
-  // AR(1) with φ = 0.9 in point order: the errors are widened by about sqrt(1.9/0.1) ≈ 4.4.
+  // AR(1) with φ = 0.9 in point order: the least-squares residuals show a lag-1 autocorrelation
+  // below it (the polynomial absorbs slow noise), REML finds φ itself, and the constant's error is
+  // about sqrt(1.9/0.1) ≈ 4.4 times the plain least-squares one.
   EXPECT_GT(m.residual_lag1_autocorrelation, 0.8);
+  EXPECT_NEAR(m.noise_ar1_phi, 0.9, 0.03);
+  EXPECT_LT(m.noise_white_fraction, 0.1);
+  EXPECT_NEAR(m.noise_std_dph, 0.01 / std::sqrt(1 - 0.81), 0.005);
   EXPECT_GT(m.std_error_inflation, 3.0);
+  EXPECT_LT(m.std_error_inflation, 6.0);
+  EXPECT_EQ(m.to_json()["std_error_method"], "gls-ar1-white-reml");
+  for (double nu : m.std_error_dof) EXPECT_GT(nu, 5.0);
   EXPECT_EQ(m.to_json()["dropped_terms"], nlohmann::json::array({"c_03"}));
 }
 
+// The correlated noise of a coverage campaign, per 10 s mean (°/h), in point order and continuing
+// across the three gradient blocks.
+enum class DriftNoise {
+  ar1_090,             // AR(1), φ = 0.9, innovations 0.01: slowly correlated, like a wandering bias
+  ar1_097,             // AR(1), φ = 0.97: a correlation time of 33 points, 12 per block
+  ar1_090_plus_white,  // the first plus white 0.02 (angle random walk): what a gyro's means look like
+  flicker,             // white 0.095 plus 8 Gauss–Markov terms of 0.012, τ 1…3162 points (2 per decade):
+                       // the demo unit's 10 s means (N 0.005 °/√h, flicker B 0.02 °/h up to 9 h)
+  random_walk_plus_white,  // a random walk of 0.001 per point plus white 0.02
+};
+
 // ErrorCoverage campaign (issue 18): the drift model's coefficients over seeds — random injected
-// polynomials on the cyclogram's design (G ∈ {−0.25, 0, +0.25}), slowly correlated noise like a
-// wandering bias (AR(1), φ = 0.9) — each error against its SE (with the residuals' correlation
-// inflation).
-TEST(ThermalModel, CoefficientErrorsAreWithinTheirStandardErrorsOverSeeds) {
+// polynomials on the cyclogram's design (G ∈ {−0.25, 0, +0.25}, 3 × 400 points, T running
+// 7.5…42.5 °C in each block), each error against its SE.
+ErrorCoverage drift_coverage(DriftNoise noise, int seeds) {
   ErrorCoverage cov;
-  const int seeds = campaign_seeds(60, 600);
   for (int seed = 0; seed < seeds; ++seed) {
     std::mt19937 rng(static_cast<unsigned>(1000 + seed));
     std::uniform_real_distribution<double> u(-1.0, 1.0);
@@ -269,14 +287,40 @@ TEST(ThermalModel, CoefficientErrorsAreWithinTheirStandardErrorsOverSeeds) {
         {{0, 0}, 0.7 * u(rng)},  {{1, 0}, 0.005 * u(rng)}, {{0, 1}, 0.4 * u(rng)},
         {{2, 0}, 1e-4 * u(rng)}, {{1, 1}, 0.01 * u(rng)},  {{0, 2}, 0.2 * u(rng)},
         {{3, 0}, 2e-6 * u(rng)}, {{2, 1}, 2e-4 * u(rng)},  {{1, 2}, 0.004 * u(rng)}};
-    std::normal_distribution<double> white(0.0, 0.01);
+    std::normal_distribution<double> white(0.0, 0.01), unit(0.0, 1.0);
+    std::vector<double> gm;  // the flicker's Gauss–Markov states, stationary start
+    if (noise == DriftNoise::flicker)
+      for (int j = 0; j < 8; ++j) gm.push_back(unit(rng));
     std::vector<ThermalPoint> pts;
     double ar = 0.0;
     for (double G : {-0.25, 0.0, 0.25})
       for (int i = 0; i < 400; ++i) {
         const double T = 7.5 + 35.0 * i / 399.0, t = T - 25;
-        ar = 0.9 * ar + white(rng);
-        double y = ar;
+        double y = 0.0;
+        switch (noise) {
+          case DriftNoise::ar1_090:
+            y = ar = 0.9 * ar + white(rng);
+            break;
+          case DriftNoise::ar1_097:
+            y = ar = 0.97 * ar + white(rng);
+            break;
+          case DriftNoise::ar1_090_plus_white:
+            ar = 0.9 * ar + white(rng);
+            y = ar + 0.02 * unit(rng);
+            break;
+          case DriftNoise::flicker:
+            for (std::size_t j = 0; j < gm.size(); ++j) {
+              const double phi = std::exp(-1.0 / std::pow(10.0, 0.5 * static_cast<double>(j)));
+              gm[j] = phi * gm[j] + std::sqrt(1.0 - phi * phi) * unit(rng);
+              y += 0.012 * gm[j];
+            }
+            y += 0.095 * unit(rng);
+            break;
+          case DriftNoise::random_walk_plus_white:
+            ar += 0.001 * unit(rng);
+            y = ar + 0.02 * unit(rng);
+            break;
+        }
         for (const auto& [pq, c] : truth) y += c * std::pow(t, pq.first) * std::pow(G, pq.second);
         pts.push_back({T, G, y});
       }
@@ -284,8 +328,42 @@ TEST(ThermalModel, CoefficientErrorsAreWithinTheirStandardErrorsOverSeeds) {
     for (std::size_t k = 0; k < m.terms.size(); ++k)
       cov.add(m.coeffs[k] - truth.at(m.terms[k]), m.std_errors[k]);
   }
-  std::printf("%s\n", cov.summary("thermal drift coefficients").c_str());
+  return cov;
+}
+
+// The issue's campaign: AR(1) noise with φ = 0.9. The standard errors were the least-squares
+// ones × sqrt((1 + ρ)/(1 − ρ)) from the residuals' lag-1 autocorrelation ρ, biased low by the
+// polynomial's absorbing slow noise: 8.1 % / 1.2 % / 2 beyond 2/3/5 SE in the long campaign.
+TEST(ThermalModel, CoefficientErrorsAreWithinTheirStandardErrorsOverSeeds) {
+  const ErrorCoverage cov = drift_coverage(DriftNoise::ar1_090, campaign_seeds(60, 600));
+  std::printf("%s\n", cov.summary("thermal drift coefficients, AR(1) 0.9").c_str());
   EXPECT_TRUE(cov.within_goal()) << cov.summary("thermal drift coefficients");
+  EXPECT_GT(cov.pct2(), 2.0) << "standard errors grossly inflated";
+}
+
+// The same with noise the method does not assume exactly: a longer correlation time (its SEs rest
+// on fewer independent stretches: the Satterthwaite degrees of freedom) and AR(1) plus white.
+TEST(ThermalModel, CoefficientErrorsHoldForOtherCorrelatedNoise) {
+  for (auto [noise, name] : {std::pair{DriftNoise::ar1_097, "AR(1) 0.97"},
+                             std::pair{DriftNoise::ar1_090_plus_white, "AR(1) 0.9 + white"}}) {
+    const ErrorCoverage cov = drift_coverage(noise, campaign_seeds(20, 600));
+    const std::string what = std::string("thermal drift coefficients, ") + name;
+    std::printf("%s\n", cov.summary(what).c_str());
+    EXPECT_TRUE(cov.within_goal()) << cov.summary(what);
+  }
+}
+
+// Not met, measured (long mode only): wander on the scale of the whole record — flicker's slow
+// terms, a random walk — looks like the polynomial in T (which runs with time in every block) and
+// the residuals cannot show it; the SEs of c_00, c_01 and c_02 above all are too small. See
+// docs/methods/coverage.md.
+TEST(ThermalModel, CoefficientErrorsUnderRecordLongWanderAreMeasured) {
+  if (!std::getenv("FOGRIG_LONG")) GTEST_SKIP() << "long mode only (FOGRIG_LONG=1)";
+  for (auto [noise, name] : {std::pair{DriftNoise::flicker, "flicker + white"},
+                             std::pair{DriftNoise::random_walk_plus_white, "random walk + white"}}) {
+    const ErrorCoverage cov = drift_coverage(noise, 200);
+    std::printf("%s\n", cov.summary(std::string("thermal drift coefficients, ") + name).c_str());
+  }
 }
 
 }  // namespace
