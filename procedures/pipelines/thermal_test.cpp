@@ -190,6 +190,8 @@ void drift_case(double bi_dph, double max_model_rms) {
     if (term.p + term.q > 2) continue;
     const Parameter* p = r.find(DriftModel::coeff_name(term.p, term.q) + "_g3");
     ASSERT_NE(p, nullptr);
+    std::printf("  %s %+.5f vs %+.5f, SE %.5f (%+.1f SE)\n", p->name.c_str(), p->estimate, term.coeff_dph,
+                *p->std_error, (p->estimate - term.coeff_dph) / *p->std_error);
     EXPECT_LT(std::abs(p->estimate - term.coeff_dph), 4.0 * *p->std_error + 1e-4)
         << p->name << " " << p->estimate << " vs " << term.coeff_dph << " ± " << *p->std_error;
   }
