@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <map>
 #include <numeric>
 #include <set>
@@ -96,7 +97,8 @@ Result analyze_thermal(const RunData& data, const ThermalOptions& opt) {
       std::vector<double> e;
       e.reserve(s.samples());
       for (double w : s.rate_rads[g - 1]) e.push_back(units::rads_to_dph(w - ref));
-      const auto pts = window_means(s.temp_c[g - 1], e, data.rate_hz, opt.window_s);
+      const auto pts = window_means(s.temp_c[g - 1], e, data.rate_hz, opt.window_s,
+                                    s.start_s.value_or(std::numeric_limits<double>::quiet_NaN()));
       // With cycles marked, only cycle 1 (fit) and cycle 2 (validation) take part.
       const int cyc = any_cycle ? s.conditions.cycle.value_or(0) : 1;
       if (cyc == 1) {

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <numeric>
 #include <stdexcept>
 
 #include "procedures/pipelines/gls_ar1.hpp"
@@ -11,7 +12,7 @@
 namespace fogrig::pipelines {
 
 std::vector<ThermalPoint> window_means(const std::vector<double>& temp, const std::vector<double>& err,
-                                       double rate_hz, double window_s) {
+                                       double rate_hz, double window_s, double start_s) {
   if (temp.size() != err.size())
     throw std::invalid_argument("window_means: temperature and error differ in length");
   if (!(rate_hz > 0.0) || !(window_s > 0.0))
@@ -28,6 +29,7 @@ std::vector<ThermalPoint> window_means(const std::vector<double>& temp, const st
     }
     pts[k].temp_c = static_cast<double>(st / w);
     pts[k].error_dph = static_cast<double>(se / w);
+    pts[k].time_s = start_s + (static_cast<double>(k) + 0.5) * static_cast<double>(w) / rate_hz;
   }
   const double dt_min = static_cast<double>(w) / rate_hz / 60.0;
   for (std::size_t k = 0; k < n; ++k) {
@@ -119,16 +121,45 @@ DriftModel fit_drift_model(const std::vector<ThermalPoint>& pts, double ref, int
         "drift model: the temperatures and gradients of the fit cycle do not determine the " +
         std::to_string(cols) + " coefficients (too few distinct T/G values)");
   }
-  // The plain least-squares residuals' lag-1 autocorrelation, a diagnostic of the correlation.
+  // The estimates and their errors: GLS with AR(1)-plus-white noise in time, its parameters by
+  // REML (procedures/pipelines/gls_ar1.hpp). With every point's time known, the rows go in time
+  // order, spaced by their time apart in units of the median spacing (a gap between segments
+  // weakens the link); otherwise consecutively in the order given.
+  std::vector<std::size_t> order(pts.size());
+  std::iota(order.begin(), order.end(), std::size_t{0});
+  std::vector<double> steps;
+  if (std::all_of(pts.begin(), pts.end(), [](const ThermalPoint& p) { return std::isfinite(p.time_s); })) {
+    std::stable_sort(order.begin(), order.end(),
+                     [&](std::size_t i, std::size_t j) { return pts[i].time_s < pts[j].time_s; });
+    std::vector<double> dt;
+    for (std::size_t i = 1; i < order.size(); ++i) {
+      const double d = pts[order[i]].time_s - pts[order[i - 1]].time_s;
+      if (d > 0.0) dt.push_back(d);
+    }
+    if (!dt.empty()) {
+      std::nth_element(dt.begin(), dt.begin() + static_cast<std::ptrdiff_t>(dt.size() / 2), dt.end());
+      const double base = dt[dt.size() / 2];
+      steps.assign(order.size(), 1.0);
+      for (std::size_t i = 1; i < order.size(); ++i)
+        steps[i] = (pts[order[i]].time_s - pts[order[i - 1]].time_s) / base;
+    }
+  }
+  // The plain least-squares residuals' lag-1 autocorrelation (in time order), a diagnostic of the
+  // correlation.
   double num = 0, den = 0;
-  for (Eigen::Index i = 0; i < f.residuals.size(); ++i) {
-    den += f.residuals(i) * f.residuals(i);
-    if (i > 0) num += f.residuals(i) * f.residuals(i - 1);
+  for (std::size_t i = 0; i < order.size(); ++i) {
+    const double r = f.residuals(static_cast<Eigen::Index>(order[i]));
+    den += r * r;
+    if (i > 0) num += r * f.residuals(static_cast<Eigen::Index>(order[i - 1]));
   }
   m.residual_lag1_autocorrelation = den > 0 ? num / den : 0.0;
-  // The estimates and their errors: GLS with AR(1)-plus-white noise in point order, its parameters
-  // by REML (procedures/pipelines/gls_ar1.hpp).
-  const GlsAr1Fit g = gls_ar1_white(A, b);
+  Eigen::MatrixXd As(A.rows(), A.cols());
+  Eigen::VectorXd bs(b.size());
+  for (std::size_t i = 0; i < order.size(); ++i) {
+    As.row(static_cast<Eigen::Index>(i)) = A.row(static_cast<Eigen::Index>(order[i]));
+    bs(static_cast<Eigen::Index>(i)) = b(static_cast<Eigen::Index>(order[i]));
+  }
+  const GlsAr1Fit g = gls_ar1_white(As, bs, steps);
   const double ols_se00 = f.std_errors()(0);  // terms[0] is c_00
   m.std_error_inflation = ols_se00 > 0.0 ? g.std_errors(0) / ols_se00 : 1.0;
   m.noise_ar1_phi = g.phi;

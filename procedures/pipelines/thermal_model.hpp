@@ -7,6 +7,7 @@
 // std::invalid_argument naming the problem.
 #pragma once
 
+#include <limits>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <utility>
@@ -18,14 +19,20 @@ struct ThermalPoint {
   double temp_c = 0.0;
   double grad_c_per_min = 0.0;
   double error_dph = 0.0;
+  // Mid-time of the window from the run start, s; NaN when unknown. With every point's time known,
+  // the noise model links points by their time apart (segments with gaps between them); otherwise
+  // it takes the points as consecutive windows in the order given.
+  double time_s = std::numeric_limits<double>::quiet_NaN();
 };
 
 // Window means (window_s, e.g. 10 s) of a temperature and an error series sampled at rate_hz;
 // G is the central difference of the window-mean temperatures (one-sided at the ends). A
-// trailing partial window is dropped. Series shorter than two windows give no points.
+// trailing partial window is dropped. Series shorter than two windows give no points. start_s,
+// the time of the first sample (NaN: unknown), gives the points their time_s.
 std::vector<ThermalPoint> window_means(const std::vector<double>& temp_c,
                                        const std::vector<double>& error_dph, double rate_hz,
-                                       double window_s = 10.0);
+                                       double window_s = 10.0,
+                                       double start_s = std::numeric_limits<double>::quiet_NaN());
 
 struct DriftModel {
   double reference_temp_c = 25.0;
@@ -39,9 +46,9 @@ struct DriftModel {
   // distinct gradient levels: on G ∈ {−g, 0, g}, G³ = g²·G exactly), as "c_pq".
   std::vector<std::string> dropped_terms;
   // The noise: 10 s means of a gyro are not independent (the bias wanders), so the coefficients
-  // are a GLS fit with AR(1)-plus-white noise in point order (procedures/pipelines/gls_ar1.hpp):
-  // φ per point, the white share of the noise variance and the noise's standard deviation, by
-  // REML. std_errors carry the Student-t variance of their Satterthwaite degrees of freedom.
+  // are a GLS fit with AR(1)-plus-white noise in time (procedures/pipelines/gls_ar1.hpp): φ per
+  // window (the points' usual spacing), the white share of the noise variance and the noise's standard
+  // deviation, by REML. std_errors carry the Student-t variance of their Satterthwaite degrees of freedom.
   std::string std_error_method = "gls-ar1-white-reml";
   double noise_ar1_phi = 0.0;
   double noise_white_fraction = 1.0;

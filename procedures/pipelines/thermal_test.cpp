@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <map>
@@ -263,6 +264,44 @@ TEST(ThermalModel, ThreeGradientLevelsDropTheCubeOfGAndCorrelatedResidualsWidenT
   EXPECT_EQ(m.to_json()["std_error_method"], "gls-ar1-white-reml");
   for (double nu : m.std_error_dof) EXPECT_GT(nu, 5.0);
   EXPECT_EQ(m.to_json()["dropped_terms"], nlohmann::json::array({"c_03"}));
+}
+
+TEST(ThermalModel, PointTimesOrderTheNoiseModelAndGapsLoosenIt) {
+  std::vector<double> temp(600), err(600, 0.0);
+  for (std::size_t i = 0; i < temp.size(); ++i) temp[i] = 20.0 + 0.01 * static_cast<double>(i);
+  const auto w = window_means(temp, err, 2.0, 10.0, 100.0);
+  ASSERT_EQ(w.size(), 30u);
+  EXPECT_DOUBLE_EQ(w[0].time_s, 105.0);
+  EXPECT_DOUBLE_EQ(w[29].time_s, 395.0);
+  EXPECT_TRUE(std::isnan(window_means(temp, err, 2.0, 10.0)[0].time_s));
+
+  // Two segments of 10 s means with AR(1) noise, the second an hour after the first.
+  std::mt19937 rng(11);
+  std::normal_distribution<double> white(0.0, 0.01);
+  std::vector<ThermalPoint> pts;
+  double ar = 0.0;
+  for (int seg = 0; seg < 2; ++seg)
+    for (int i = 0; i < 300; ++i) {
+      const double T = 10.0 + 30.0 * i / 299.0 + seg, G = seg == 0 ? 0.0 : 0.25;
+      ar = 0.9 * ar + white(rng);
+      pts.push_back({T, G, 0.1 + 0.002 * (T - 25) + ar, seg * 6600.0 + 10.0 * i});
+    }
+  const DriftModel in_order = fit_drift_model(pts, 25.0, 2, 1);
+  std::vector<ThermalPoint> shuffled = pts;
+  std::shuffle(shuffled.begin(), shuffled.end(), rng);
+  const DriftModel any_order = fit_drift_model(shuffled, 25.0, 2, 1);
+  for (std::size_t k = 0; k < in_order.coeffs.size(); ++k) {
+    EXPECT_NEAR(any_order.coeffs[k], in_order.coeffs[k], 1e-9 + 1e-6 * std::abs(in_order.coeffs[k]));
+    EXPECT_NEAR(any_order.std_errors[k], in_order.std_errors[k], 1e-6 * in_order.std_errors[k]);
+  }
+  EXPECT_NEAR(any_order.residual_lag1_autocorrelation, in_order.residual_lag1_autocorrelation, 1e-12);
+  // Without times the points are consecutive windows: the gap's hour is gone, and so is the
+  // independence of the two segments' noise it gave.
+  std::vector<ThermalPoint> untimed = pts;
+  for (auto& p : untimed) p.time_s = std::nan("");
+  const DriftModel consecutive = fit_drift_model(untimed, 25.0, 2, 1);
+  EXPECT_NE(consecutive.std_errors[0], in_order.std_errors[0]);
+  EXPECT_NEAR(consecutive.noise_ar1_phi, in_order.noise_ar1_phi, 0.05);
 }
 
 // The correlated noise of a coverage campaign, per 10 s mean (°/h), in point order and continuing
