@@ -206,7 +206,10 @@ GlsAr1Fit gls_ar1_white(const Eigen::MatrixXd& A, const Eigen::VectorXd& b,
   // likewise (in log σ² it is the variance itself).
   const double s2 = f.sigma2;
   const std::array<double, 3> th = {std::log(s2), f.phi, f.white_ratio};
-  const std::array<bool, 3> free = {true, f.phi > 1e-3 && f.phi < kGlsPhiMax - 1e-6, !lam_at_bound};
+  // With λ at its upper bound the noise is white and φ has no say.
+  const bool white_only = s[best](1) >= kGlsLogLambdaMax - 0.1;
+  const std::array<bool, 3> free = {true, !white_only && f.phi > 1e-3 && f.phi < kGlsPhiMax - 1e-6,
+                                    !lam_at_bound && !white_only};
   const std::array<double, 3> h = {1e-3, std::min({1e-4, 0.25 * f.phi, 0.25 * (kGlsPhiMax - f.phi)}),
                                    1e-3 * std::max(f.white_ratio, 1e-3)};
   auto ll_at = [&](const std::array<double, 3>& t) {

@@ -379,7 +379,10 @@ TEST(ThermalModel, CoefficientErrorsAreWithinTheirStandardErrorsOverSeeds) {
   const ErrorCoverage cov = drift_coverage(DriftNoise::ar1_090, campaign_seeds(60, 600));
   std::printf("%s\n", cov.summary("thermal drift coefficients, AR(1) 0.9").c_str());
   EXPECT_TRUE(cov.within_goal()) << cov.summary("thermal drift coefficients");
+  // Not bought by inflating them: about as many beyond 2 SE as for normal errors (4.6 %), and the
+  // median |error|/SE near a normal's 0.674.
   EXPECT_GT(cov.pct2(), 2.0) << "standard errors grossly inflated";
+  EXPECT_GT(cov.median(), 0.5) << "standard errors grossly inflated";
 }
 
 // The same with noise the method does not assume exactly: a longer correlation time (its SEs rest
