@@ -2,14 +2,17 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
+#include <numeric>
 #include <stdexcept>
 
+#include "procedures/pipelines/gls_ar1.hpp"
 #include "procedures/pipelines/lsq.hpp"
 
 namespace fogrig::pipelines {
 
 std::vector<ThermalPoint> window_means(const std::vector<double>& temp, const std::vector<double>& err,
-                                       double rate_hz, double window_s) {
+                                       double rate_hz, double window_s, double start_s) {
   if (temp.size() != err.size())
     throw std::invalid_argument("window_means: temperature and error differ in length");
   if (!(rate_hz > 0.0) || !(window_s > 0.0))
@@ -26,6 +29,7 @@ std::vector<ThermalPoint> window_means(const std::vector<double>& temp, const st
     }
     pts[k].temp_c = static_cast<double>(st / w);
     pts[k].error_dph = static_cast<double>(se / w);
+    pts[k].time_s = start_s + (static_cast<double>(k) + 0.5) * static_cast<double>(w) / rate_hz;
   }
   const double dt_min = static_cast<double>(w) / rate_hz / 60.0;
   for (std::size_t k = 0; k < n; ++k) {
@@ -56,12 +60,15 @@ std::string DriftModel::coeff_name(int p, int q) { return "c_" + std::to_string(
 
 nlohmann::json DriftModel::to_json() const {
   nlohmann::json c = nlohmann::json::array();
-  for (std::size_t k = 0; k < terms.size(); ++k)
+  for (std::size_t k = 0; k < terms.size(); ++k) {
+    const double dof = k < std_error_dof.size() ? std_error_dof[k] : std::numeric_limits<double>::infinity();
     c.push_back({{"name", coeff_name(terms[k].first, terms[k].second)},
                  {"p", terms[k].first},
                  {"q", terms[k].second},
                  {"estimate", coeffs[k]},
-                 {"std_error", std_errors[k]}});
+                 {"std_error", std_errors[k]},
+                 {"std_error_dof", std::isfinite(dof) ? nlohmann::json(dof) : nlohmann::json(nullptr)}});
+  }
   return {{"reference_temp_c", reference_temp_c},
           {"degree", degree},
           {"coefficients", c},
@@ -69,6 +76,10 @@ nlohmann::json DriftModel::to_json() const {
           {"residual_rms_dph", residual_rms_dph},
           {"residual_lag1_autocorrelation", residual_lag1_autocorrelation},
           {"std_error_inflation", std_error_inflation},
+          {"std_error_method", std_error_method},
+          {"noise_ar1_phi", noise_ar1_phi},
+          {"noise_white_fraction", noise_white_fraction},
+          {"noise_std_dph", noise_std_dph},
           {"points", points}};
 }
 
@@ -84,9 +95,10 @@ DriftModel fit_drift_model(const std::vector<ThermalPoint>& pts, double ref, int
       m.terms.push_back(t);
   }
   const auto cols = static_cast<Eigen::Index>(m.terms.size());
-  if (static_cast<Eigen::Index>(pts.size()) <= cols)
+  // Two more points than coefficients: the noise model's two parameters.
+  if (static_cast<Eigen::Index>(pts.size()) < cols + 3)
     throw std::invalid_argument("drift model: " + std::to_string(pts.size()) + " points for " +
-                                std::to_string(cols) + " coefficients");
+                                std::to_string(cols) + " coefficients and 2 noise parameters");
   // Scale T and G to O(1) for conditioning; coefficients are unscaled afterwards.
   double ts = 1e-12, gs = 1e-12;
   for (const auto& p : pts) {
@@ -109,21 +121,59 @@ DriftModel fit_drift_model(const std::vector<ThermalPoint>& pts, double ref, int
         "drift model: the temperatures and gradients of the fit cycle do not determine the " +
         std::to_string(cols) + " coefficients (too few distinct T/G values)");
   }
-  const Eigen::VectorXd se = f.std_errors();
+  // The estimates and their errors: GLS with AR(1)-plus-white noise in time, its parameters by
+  // REML (procedures/pipelines/gls_ar1.hpp). With every point's time known, the rows go in time
+  // order, spaced by their time apart in units of the median spacing (a gap between segments
+  // weakens the link); otherwise consecutively in the order given.
+  std::vector<std::size_t> order(pts.size());
+  std::iota(order.begin(), order.end(), std::size_t{0});
+  std::vector<double> steps;
+  if (std::all_of(pts.begin(), pts.end(), [](const ThermalPoint& p) { return std::isfinite(p.time_s); })) {
+    std::stable_sort(order.begin(), order.end(),
+                     [&](std::size_t i, std::size_t j) { return pts[i].time_s < pts[j].time_s; });
+    std::vector<double> dt;
+    for (std::size_t i = 1; i < order.size(); ++i) {
+      const double d = pts[order[i]].time_s - pts[order[i - 1]].time_s;
+      if (d > 0.0) dt.push_back(d);
+    }
+    if (!dt.empty()) {
+      std::nth_element(dt.begin(), dt.begin() + static_cast<std::ptrdiff_t>(dt.size() / 2), dt.end());
+      const double base = dt[dt.size() / 2];
+      steps.assign(order.size(), 1.0);
+      for (std::size_t i = 1; i < order.size(); ++i)
+        steps[i] = (pts[order[i]].time_s - pts[order[i - 1]].time_s) / base;
+    }
+  }
+  // The plain least-squares residuals' lag-1 autocorrelation (in time order), a diagnostic of the
+  // correlation.
   double num = 0, den = 0;
-  for (Eigen::Index i = 0; i < f.residuals.size(); ++i) {
-    den += f.residuals(i) * f.residuals(i);
-    if (i > 0) num += f.residuals(i) * f.residuals(i - 1);
+  for (std::size_t i = 0; i < order.size(); ++i) {
+    const double r = f.residuals(static_cast<Eigen::Index>(order[i]));
+    den += r * r;
+    if (i > 0) num += r * f.residuals(static_cast<Eigen::Index>(order[i - 1]));
   }
   m.residual_lag1_autocorrelation = den > 0 ? num / den : 0.0;
-  const double rho = std::clamp(m.residual_lag1_autocorrelation, 0.0, 0.99);
-  m.std_error_inflation = std::sqrt((1 + rho) / (1 - rho));
+  Eigen::MatrixXd As(A.rows(), A.cols());
+  Eigen::VectorXd bs(b.size());
+  for (std::size_t i = 0; i < order.size(); ++i) {
+    As.row(static_cast<Eigen::Index>(i)) = A.row(static_cast<Eigen::Index>(order[i]));
+    bs(static_cast<Eigen::Index>(i)) = b(static_cast<Eigen::Index>(order[i]));
+  }
+  const GlsAr1Fit g = gls_ar1_white(As, bs, steps);
+  const double ols_se00 = f.std_errors()(0);  // terms[0] is c_00
+  m.std_error_inflation = ols_se00 > 0.0 ? g.std_errors(0) / ols_se00 : 1.0;
+  m.noise_ar1_phi = g.phi;
+  m.noise_white_fraction = g.white_fraction();
+  m.noise_std_dph = std::sqrt(g.noise_variance());
   for (Eigen::Index k = 0; k < cols; ++k) {
     const double scale = std::pow(ts, m.terms[k].first) * std::pow(gs, m.terms[k].second);
-    m.coeffs.push_back(f.x(k) / scale);
-    m.std_errors.push_back(se(k) / scale * m.std_error_inflation);
+    m.coeffs.push_back(g.x(k) / scale);
+    m.std_errors.push_back(g.std_errors(k) / scale);
+    m.std_error_dof.push_back(g.dof(k));
   }
-  m.residual_rms_dph = f.rms;
+  double rss = 0;
+  for (Eigen::Index i = 0; i < g.residuals.size(); ++i) rss += g.residuals(i) * g.residuals(i);
+  m.residual_rms_dph = std::sqrt(rss / static_cast<double>(g.residuals.size()));
   m.points = static_cast<int>(pts.size());
   return m;
 }
