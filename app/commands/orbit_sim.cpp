@@ -19,7 +19,7 @@
 namespace fogrig::app {
 namespace {
 
-namespace orb = sim::orbital;  // the scenario, and through it the calibration's names
+namespace osim = sim::orbital;  // the scenario, and through it the calibration's names
 
 struct OrbitArgs {
   std::string config;
@@ -198,27 +198,27 @@ int run_orbit_sim(const OrbitArgs& a) {
       throw CommandError(a.config + ": not valid JSON: " + e.what());
     }
   }
-  orb::ScenarioConfig cfg;
+  osim::ScenarioConfig cfg;
   try {
-    cfg = orb::ScenarioConfig::from_json(cj);
+    cfg = osim::ScenarioConfig::from_json(cj);
   } catch (const std::invalid_argument& e) {
     throw CommandError(e.what());
   }
   const auto t0 = std::chrono::steady_clock::now();
-  const orb::Simulation sim = orb::simulate(cfg);
-  orb::OrbitalCalibration cal;
+  const osim::Simulation sim = osim::simulate(cfg);
+  osim::OrbitalCalibration cal;
   try {
-    cal = orb::calibrate_orbital(sim.telemetry, cfg.analysis);
+    cal = osim::calibrate_orbital(sim.telemetry, cfg.analysis);
   } catch (const std::invalid_argument& e) {
     throw CommandError(std::string("calibration failed: ") + e.what());
   }
-  pipelines::Result r = orb::evaluate(cfg, sim, cal);
+  pipelines::Result r = osim::evaluate(cfg, sim, cal);
   const double runtime = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   r.diagnostics["runtime_s"] = runtime;
   if (!a.telemetry_out.empty()) {
     std::ofstream out(a.telemetry_out);
     if (!out) throw CommandError("cannot write --telemetry-out '" + a.telemetry_out + "'");
-    orb::write_telemetry_csv(out, sim.telemetry);
+    osim::write_telemetry_csv(out, sim.telemetry);
   }
   if (!a.html.empty()) {
     std::ofstream out(a.html);
