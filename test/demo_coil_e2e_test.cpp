@@ -20,7 +20,7 @@ namespace {
 using nlohmann::json;
 using namespace std::chrono_literals;
 
-const json* param(const json& result, const std::string& name) {
+const json* coil_result_param(const json& result, const std::string& name) {
   for (const auto& p : result["parameters"])
     if (p["name"] == name) return &p;
   return nullptr;
@@ -71,9 +71,9 @@ TEST(DemoCoil, TheMagneticTestWithTheCoilReachesItsTargets) {
   const json& r = results[0].result;
   for (int g = 1; g <= 4; ++g) {
     const std::string n = "_g" + std::to_string(g);
-    const json* s = param(r, "mag_sens" + n);
-    const json* d = param(r, "mag_dir" + n);
-    const json* a = param(r, "mag_axial" + n);
+    const json* s = coil_result_param(r, "mag_sens" + n);
+    const json* d = coil_result_param(r, "mag_dir" + n);
+    const json* a = coil_result_param(r, "mag_axial" + n);
     ASSERT_TRUE(s && d && a) << r.dump();
     ASSERT_TRUE(s->contains("truth") && d->contains("truth") && a->contains("truth")) << *s;
     const double st = (*s)["truth"], se = (*s)["estimate"], sse = (*s)["std_error"];
