@@ -29,6 +29,7 @@ namespace {
 
 using nlohmann::json;
 using test_support::body;
+using test_support::calibration_result;
 using test_support::get;
 
 void add_page_acceptance(const std::string& db, const std::string& serial, std::int64_t run,
@@ -60,17 +61,6 @@ void add_page_acceptance(const std::string& db, const std::string& serial, std::
                  {"verdict", "pass"}}}}};
   n.authorised_by = "qa";
   store.add(n);
-}
-
-json page_calibration_result(const std::string& serial, double bias_dph) {
-  return {{"pipeline", "ground-calibration"},
-          {"verdict", "calibrated"},
-          {"parameters", {{{"name", "bias_g1"}, {"estimate", bias_dph}, {"unit", "deg/h"}}}},
-          {"diagnostics",
-           {{"calibration",
-             {{"format", "fogrig-calibration"},
-              {"unit_serial", serial},
-              {"bias_dph", {bias_dph, 0.0, 0.0, 0.0}}}}}}};
 }
 
 // As the page's URLSearchParams writes a query value.
@@ -112,13 +102,13 @@ class LabPage : public ::testing::Test {
       ra.units.upsert_unit(storage::make_unit_record("SN-1", "FOG-X", "space4", "B", "1.2.0"));
       ra.units.upsert_unit(storage::make_unit_record("SN-7", "FOG-X", "lv6"));
       ra.units.upsert_unit(storage::make_unit_record("SN-2", "FOG-Y"));
-      ra.runs.put_result(run1, "ground-calibration", 1, page_calibration_result("SN-1", 0.11), 0);
+      ra.runs.put_result(run1, "ground-calibration", 1, calibration_result("SN-1", 0.11), 0);
       add_page_acceptance(a, "SN-1", run1, 0.4);
       add_page_acceptance(a, "SN-7", run1, 0.9);
       lab_test::RigBuilder rb(b);
       const auto run = rb.add_run(2400, false, 3);
       rb.units.upsert_unit(storage::make_unit_record("SN-1", "FOG-X", "space4", "C", "1.3.0"));
-      rb.runs.put_result(run, "ground-calibration", 1, page_calibration_result("SN-1", 0.22), 0);
+      rb.runs.put_result(run, "ground-calibration", 1, calibration_result("SN-1", 0.22), 0);
       add_page_acceptance(b, "SN-1", run, 0.6);
     });
   }

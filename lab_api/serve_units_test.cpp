@@ -24,6 +24,7 @@ namespace {
 
 using nlohmann::json;
 using test_support::body;
+using test_support::calibration_result;
 using test_support::get;
 using test_support::without_rig;
 
@@ -59,18 +60,6 @@ void add_acceptance(const std::string& db, const std::string& serial, std::int64
                  {"verdict", outcome}}}}};
   n.authorised_by = "qa";
   store.add(n);
-}
-
-// A ground-calibration result whose diagnostics carry a calibration file (web::calibration_file_of).
-json calibration_result(const std::string& serial, double bias_dph) {
-  return {{"pipeline", "ground-calibration"},
-          {"verdict", "calibrated"},
-          {"parameters", {{{"name", "bias_g1"}, {"estimate", bias_dph}, {"unit", "deg/h"}}}},
-          {"diagnostics",
-           {{"calibration",
-             {{"format", "fogrig-calibration"},
-              {"unit_serial", serial},
-              {"bias_dph", {bias_dph, 0.0, 0.0, 0.0}}}}}}};
 }
 
 // rig-a: runs 1 (SN-1 on stream 0, SN-7 on stream 1) and 2 (SN-2); rig-b: run 1 (SN-1). SN-1's

@@ -81,4 +81,16 @@ inline nlohmann::json without_rig(nlohmann::json j) {
   return j;
 }
 
+// A ground-calibration result whose diagnostics carry a calibration file (web::calibration_file_of).
+inline nlohmann::json calibration_result(const std::string& serial, double bias_dph) {
+  return {{"pipeline", "ground-calibration"},
+          {"verdict", "calibrated"},
+          {"parameters", {{{"name", "bias_g1"}, {"estimate", bias_dph}, {"unit", "deg/h"}}}},
+          {"diagnostics",
+           {{"calibration",
+             {{"format", "fogrig-calibration"},
+              {"unit_serial", serial},
+              {"bias_dph", {bias_dph, 0.0, 0.0, 0.0}}}}}}};
+}
+
 }  // namespace fogrig::lab_api::test_support
