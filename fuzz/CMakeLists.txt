@@ -75,7 +75,7 @@ add_custom_command(OUTPUT ${fuzz_openapi_cpp}
           -DSYMBOL=fogrig::web::detail::kOpenApiJson -P ${PROJECT_SOURCE_DIR}/web/embed_text.cmake
   DEPENDS ${PROJECT_SOURCE_DIR}/docs/api/openapi.json ${PROJECT_SOURCE_DIR}/web/embed_text.cmake)
 add_library(fuzz_web_instrumented STATIC ${fuzz_web_sources} ${fuzz_openapi_cpp})
-target_link_libraries(fuzz_web_instrumented PUBLIC fogrig::options fogrig::storage fogrig::export OpenSSL::Crypto Boost::boost
+target_link_libraries(fuzz_web_instrumented PUBLIC fogrig::options fogrig::storage fogrig::export OpenSSL::SSL OpenSSL::Crypto Boost::boost
   Threads::Threads nlohmann_json::nlohmann_json fmt::fmt spdlog::spdlog)
 target_compile_definitions(fuzz_web_instrumented PRIVATE FOGRIG_VERSION="${PROJECT_VERSION}")
 target_compile_options(fuzz_web_instrumented PRIVATE ${fogrig_fuzz_lib_flags})
