@@ -55,6 +55,8 @@ struct Requirement {
   double upper_limit() const;  // +inf when none
 };
 
+// clang-tidy 14 flags the implicit members of an aggregate holding nlohmann::json; they do not throw.
+// NOLINTNEXTLINE(bugprone-exception-escape)
 struct Spec {
   std::string name;
   std::string version;

@@ -262,6 +262,10 @@ int render_pass(const json& c, std::string* out, int total) {
   cairo_pdf_surface_set_metadata(surface.get(), CAIRO_PDF_METADATA_TITLE, ("Certificate " + id).c_str());
   cairo_pdf_surface_set_metadata(surface.get(), CAIRO_PDF_METADATA_CREATOR,
                                  pdf_str(pdf_sub(c, "method"), "software_version").c_str());
+  // The creation date is the issue time, not the time of drawing: the same document draws the
+  // same bytes whenever and wherever it is drawn (a stored certificate served again, the lab).
+  if (const std::string issued = pdf_str(c, "issued_at"); !issued.empty())
+    cairo_pdf_surface_set_metadata(surface.get(), CAIRO_PDF_METADATA_CREATE_DATE, issued.c_str());
   std::unique_ptr<cairo_t, decltype(&cairo_destroy)> cr(cairo_create(surface.get()), &cairo_destroy);
   const double body_top = pdf_sub(c, "virtual_rig") == true ? 64 : 46;
   Canvas cv(

@@ -2,9 +2,11 @@
 
 #include <gtest/gtest.h>
 
+#include <chrono>
 #include <filesystem>
 #include <fstream>
 #include <regex>
+#include <thread>
 
 #include "certificate/document.hpp"
 #include "certificate/format.hpp"
@@ -86,6 +88,21 @@ TEST_F(PdfTest, ReadsBackEveryResultAndTheHeaderOnEachPage) {
   // Plots are vector: the file holds no raster image.
   const std::string images = info_of(pdf, "small.pdf", "pdfimages -list");
   EXPECT_EQ(std::count(images.begin(), images.end(), '\n'), 2) << images;  // the two header lines only
+}
+
+// The PDF's creation date is the certificate's issue time, so a stored certificate drawn again
+// later (by the rig or by the lab) is the same file, byte for byte.
+TEST_F(PdfTest, TheSameDocumentDrawsTheSameBytesAndItsCreationDateIsTheIssueTime) {
+  const json doc = sign_document(build_certificate(testing::context(), testing::acceptance_record(6)), key_);
+  const std::string first = render_pdf(doc);
+  const auto path = (dir_ / "dated.pdf").string();
+  std::ofstream(path, std::ios::binary) << first;
+  int rc = 0;
+  const std::string info = testing::run_command("pdfinfo -isodates " + path + " 2>&1", &rc);
+  ASSERT_EQ(rc, 0) << info;
+  EXPECT_NE(info.find("2026-12-20T15:30:00"), std::string::npos) << info;
+  std::this_thread::sleep_for(std::chrono::milliseconds(1100));  // a clock-dated PDF would differ now
+  EXPECT_TRUE(render_pdf(doc) == first);
 }
 
 TEST_F(PdfTest, ManyResultsSpanSeveralPagesEachWithTheHeader) {

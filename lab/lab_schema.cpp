@@ -87,6 +87,16 @@ CREATE INDEX runs_by_created_rig ON runs(created_at, rig_id, id);
 CREATE INDEX acceptances_by_created_rig ON acceptances(created_at DESC, rig_id COLLATE "C", id DESC);
 CREATE INDEX units_by_part ON units(part_number, serial COLLATE "C", rig_id);
 )sql",
+    // 3 -> 4: the certificates each rig issued (the signed JSON's exact text), served again by
+    // lab serve without a key: by id, and an acceptance's newest first.
+    R"sql(
+CREATE TABLE certificates (
+  rig_id text NOT NULL, id bigint NOT NULL, certificate_id text NOT NULL, acceptance_id bigint NOT NULL,
+  issued_at text NOT NULL, document text NOT NULL,
+  PRIMARY KEY (rig_id, id));
+CREATE UNIQUE INDEX certificates_by_cid ON certificates(rig_id, certificate_id);
+CREATE INDEX certificates_by_acceptance ON certificates(rig_id, acceptance_id, issued_at DESC, id DESC);
+)sql",
 };
 
 int version_in(PgConnection& pg) {
@@ -165,7 +175,7 @@ std::string ensure_chunk_partition(PgConnection& pg, const std::string& month) {
                      LabErrorKind::server);
   const int y = std::atoi(month.substr(0, 4).c_str());
   const int m = std::atoi(month.substr(5, 2).c_str());
-  const std::string name = fmt::format("sample_chunks_{:04}_{:02}", y, m);
+  std::string name = fmt::format("sample_chunks_{:04}_{:02}", y, m);
   const auto has =
       pg.exec_params("SELECT to_regclass($1) IS NOT NULL", {name}, "looking up a chunk partition");
   if (cell(has, 0, 0) == "t") return name;

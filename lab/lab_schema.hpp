@@ -16,7 +16,7 @@
 
 namespace fogrig::lab {
 
-inline constexpr int kLabSchemaVersion = 3;
+inline constexpr int kLabSchemaVersion = 4;
 
 // The applied version: 0 for an empty database.
 int lab_schema_version(PgConnection& pg);

@@ -112,6 +112,7 @@ std::vector<RigInfo> LabReader::rigs() const {
       "ORDER BY rig_id COLLATE \"C\"",
       {}, "listing the rigs");
   std::vector<RigInfo> out;
+  out.reserve(static_cast<std::size_t>(rows(r)));
   for (int i = 0; i < rows(r); ++i) out.push_back({cell(r, i, 0), to_int(cell(r, i, 1)), cell(r, i, 2)});
   return out;
 }
@@ -139,6 +140,16 @@ std::string run_list_query(const LabRunFilter& f, std::vector<std::string>& para
   if (f.rig) add("rig_id = ${}", *f.rig);
   if (f.status) add("status = ${}", std::string(storage::to_string(*f.status)));
   if (f.procedure) add("procedure = ${}", *f.procedure);
+  if (f.text) {
+    // The rig's search (storage/run_store.cpp): the text in "id procedure status operator
+    // reason", lowered in ASCII only (SQLite's lower(); PostgreSQL's lower() would fold more).
+    constexpr const char* kAsciiLower =
+        "translate({}, 'ABCDEFGHIJKLMNOPQRSTUVWXYZ', 'abcdefghijklmnopqrstuvwxyz')";
+    const std::string hay = fmt::format(fmt::runtime(kAsciiLower),
+                                        "id::text || ' ' || procedure || ' ' || status || ' ' || "
+                                        "coalesce(operator, '') || ' ' || coalesce(reason, '')");
+    add(fmt::format("strpos({}, {}) > 0", hay, fmt::format(fmt::runtime(kAsciiLower), "${}")), *f.text);
+  }
   std::string order;
   if (f.rig) {
     // The rig's own order and cursor: the primary key (rig_id, id) backwards.
@@ -168,6 +179,7 @@ std::vector<LabRunRecord> LabReader::list_runs(const LabRunFilter& f) const {
   std::lock_guard lk(impl_->mu);
   const auto r = impl_->q(sql, params, "listing runs");
   std::vector<LabRunRecord> out;
+  out.reserve(static_cast<std::size_t>(rows(r)));
   for (int i = 0; i < rows(r); ++i) out.push_back({cell(r, i, 0), read_run(r, i, 1)});
   return out;
 }

@@ -21,6 +21,7 @@
 
 #include "lab/pg.hpp"
 #include "storage/acceptance_store.hpp"
+#include "storage/certificate_store.hpp"
 #include "storage/run_store.hpp"
 #include "storage/sample_store.hpp"
 #include "storage/unit_store.hpp"
@@ -46,6 +47,9 @@ struct LabRunFilter {
   std::optional<std::string> rig;
   std::optional<storage::RunStatus> status;
   std::optional<std::string> procedure;
+  // Runs whose id, procedure, status, operator or reason contain this text, ASCII
+  // case-insensitive: the rig's storage::RunFilter::text, so a rig's page of matches is its own.
+  std::optional<std::string> text;
   int limit = 100;  // 1..1000
   // Paging, newest first. With `rig`: ids < before_id (the rig's own cursor). Across rigs the
   // order is (created_at, rig_id, id) descending and the cursor is the last row's triple.
@@ -122,6 +126,11 @@ class LabReader {
   // created_at descending, then rig, then id. A limit outside 1..1000 throws std::invalid_argument.
   std::vector<LabAcceptanceRecord> acceptances(const LabAcceptanceFilter& filter) const;
   std::optional<storage::AcceptanceRecord> get_acceptance(const std::string& rig, std::int64_t id) const;
+  // The certificates the rig issued of its acceptance, newest first (as
+  // storage::CertificateStore::for_acceptance), and one by its id.
+  std::vector<storage::IssuedCertificate> certificates(const std::string& rig, std::int64_t acceptance) const;
+  std::optional<storage::IssuedCertificate> certificate(const std::string& rig,
+                                                        const std::string& certificate_id) const;
   // The serials whose unit row (on any rig, or on `rig`) has this part number, by serial.
   std::vector<std::string> serials_of_part(const std::string& part,
                                            const std::optional<std::string>& rig) const;

@@ -71,6 +71,7 @@ std::vector<LabUnitRecord> LabReader::units(const std::optional<std::string>& ri
                            kUnitColumns, rig ? " WHERE rig_id = $1" : ""),
                rig ? std::vector<std::string>{*rig} : std::vector<std::string>{}, "listing units");
   std::vector<LabUnitRecord> out;
+  out.reserve(static_cast<std::size_t>(rows(r)));
   for (int i = 0; i < rows(r); ++i) out.push_back(read_unit(r, i));
   return out;
 }
@@ -81,6 +82,7 @@ std::vector<LabUnitRecord> LabReader::unit(const std::string& serial) const {
       fmt::format("SELECT {} FROM units WHERE serial = $1 ORDER BY rig_id COLLATE \"C\"", kUnitColumns),
       {serial}, "reading a unit");
   std::vector<LabUnitRecord> out;
+  out.reserve(static_cast<std::size_t>(rows(r)));
   for (int i = 0; i < rows(r); ++i) out.push_back(read_unit(r, i));
   return out;
 }
@@ -131,6 +133,7 @@ std::vector<LabAcceptanceRecord> LabReader::acceptances(const LabAcceptanceFilte
                                       kAcceptanceColumns, where, order, f.limit),
                           params, "listing acceptances");
   std::vector<LabAcceptanceRecord> out;
+  out.reserve(static_cast<std::size_t>(rows(r)));
   for (int i = 0; i < rows(r); ++i) out.push_back({cell(r, i, 0), read_acceptance(r, i, 1)});
   return out;
 }
@@ -145,6 +148,36 @@ std::optional<storage::AcceptanceRecord> LabReader::get_acceptance(const std::st
   return read_acceptance(r, 0, 0);
 }
 
+namespace {
+storage::IssuedCertificate read_certificate(const PgResult& r, int row) {
+  return {cell(r, row, 0), reader_detail::to_int(cell(r, row, 1)), cell(r, row, 2), cell(r, row, 3)};
+}
+}  // namespace
+
+std::vector<storage::IssuedCertificate> LabReader::certificates(const std::string& rig,
+                                                                std::int64_t acceptance) const {
+  std::lock_guard lk(impl_->mu);
+  const auto r = impl_->q(
+      "SELECT certificate_id, acceptance_id, issued_at, document FROM certificates WHERE rig_id = $1 AND "
+      "acceptance_id = $2 ORDER BY issued_at DESC, id DESC",
+      {rig, std::to_string(acceptance)}, "listing an acceptance's certificates");
+  std::vector<storage::IssuedCertificate> out;
+  out.reserve(static_cast<std::size_t>(rows(r)));
+  for (int i = 0; i < rows(r); ++i) out.push_back(read_certificate(r, i));
+  return out;
+}
+
+std::optional<storage::IssuedCertificate> LabReader::certificate(const std::string& rig,
+                                                                 const std::string& certificate_id) const {
+  std::lock_guard lk(impl_->mu);
+  const auto r = impl_->q(
+      "SELECT certificate_id, acceptance_id, issued_at, document FROM certificates WHERE rig_id = $1 AND "
+      "certificate_id = $2",
+      {rig, certificate_id}, "reading a certificate");
+  if (rows(r) == 0) return std::nullopt;
+  return read_certificate(r, 0);
+}
+
 std::vector<std::string> LabReader::serials_of_part(const std::string& part,
                                                     const std::optional<std::string>& rig) const {
   std::lock_guard lk(impl_->mu);
@@ -156,6 +189,7 @@ std::vector<std::string> LabReader::serials_of_part(const std::string& part,
                    (rig ? " AND rig_id = $2" : "") + " ORDER BY 1",
                params, "listing the units of a part");
   std::vector<std::string> out;
+  out.reserve(static_cast<std::size_t>(rows(r)));
   for (int i = 0; i < rows(r); ++i) out.push_back(cell(r, i, 0));
   return out;
 }
@@ -182,6 +216,7 @@ std::vector<LabAcceptanceRecord> LabReader::acceptances_of_units(
                            kAcceptanceColumns, rig ? " AND rig_id = $2" : ""),
                params, "reading the acceptances of units");
   std::vector<LabAcceptanceRecord> out;
+  out.reserve(static_cast<std::size_t>(rows(r)));
   for (int i = 0; i < rows(r); ++i) out.push_back({cell(r, i, 0), read_acceptance(r, i, 1)});
   return out;
 }

@@ -91,6 +91,14 @@ std::vector<TableSpec> table_specs(bool results_have_stream) {
                 {"authorised_by", K::text, nullptr}},
                {"id"},
                false});
+  t.push_back({"certificates",
+               {{"id", K::integer, nullptr},
+                {"certificate_id", K::text, nullptr},
+                {"acceptance_id", K::integer, nullptr},
+                {"issued_at", K::text, nullptr},
+                {"document", K::text, nullptr}},
+               {"id"},
+               false});
   t.push_back({"sample_chunks",
                {{"run_id", K::integer, "c.run_id"},
                 {"stream", K::integer, "c.stream"},

@@ -162,7 +162,7 @@ void LabApi::Impl::add_routes() {
   });
   router.add("GET", "/api/v1/runs", [this](const Request& req, const PathParams&) {
     const auto& q = req.query;
-    q.only_keys({"rig", "status", "procedure", "limit", "before"});
+    q.only_keys({"rig", "status", "procedure", "q", "limit", "before"});
     lab::LabRunFilter f;
     if (auto rig = rig_query(q)) {
       f.rig = std::move(*rig);
@@ -172,6 +172,11 @@ void LabApi::Impl::add_routes() {
     }
     f.status = web::run_status_param(q);
     f.procedure = q.get("procedure");
+    if (auto text = q.get("q")) {
+      if (text->size() > 200)
+        throw BadRequest(fmt::format("q must be at most 200 characters (got {})", text->size()), "q");
+      f.text = std::move(*text);
+    }
     f.limit = static_cast<int>(q.integer("limit", 1, 1000, 100));
     return pool.with([&](const lab::LabReader& r) {
       if (f.rig) detail::require_rig(r, *f.rig);
@@ -210,6 +215,7 @@ void LabApi::Impl::add_routes() {
   });
   detail::add_unit_routes(router, pool);
   detail::add_report_routes(router, pool);
+  detail::add_certificate_routes(router, pool);
   router.add("GET", "/api/v1/openapi.json", [](const Request& req, const PathParams&) {
     req.query.only_keys({});
     return Response::text(openapi_document(), std::string(web::kJsonContentType));

@@ -3,6 +3,7 @@
 // answer on its SQLite file (minus the added "rig").
 #include "lab_api/serve_api.hpp"
 
+#include <fmt/format.h>
 #include <gtest/gtest.h>
 
 #include <fstream>
@@ -36,14 +37,16 @@ class LabServe : public ::testing::Test {
       a.add_acceptance(a.add_run(700, false, 2));
       a.add_run(450, true, 3);
       lab_test::RigBuilder b(dbs.at("rig-b"));
-      // Its reason is one the run list must escape: quotes, a backslash, controls, non-ASCII.
-      b.runs.set_status(b.add_run(900, false, 4), storage::RunStatus::completed,
+      // Its reason is one the run list must escape: quotes, a backslash, controls, non-ASCII (set
+      // as it ends: a final status keeps its reason).
+      b.runs.set_status(b.add_run(900, true, 4), storage::RunStatus::completed,
                         "operator note: \"s3\" redone \\ température 70 °C\n\x01 (ü)");
     });
   }
   static void TearDownTestSuite() { lab_.reset(); }
   void SetUp() override {
-    if (!lab_) GTEST_SKIP() << test_support::kNoPostgres;
+    if (!lab_testing::postgres_bin_dir()) GTEST_SKIP() << test_support::kNoPostgres;
+    ASSERT_TRUE(lab_) << "the suite's set-up failed (above)";
   }
 
   static std::unique_ptr<test_support::PushedLab> lab_;
@@ -82,11 +85,11 @@ TEST_F(LabServe, EveryRunsJsonEqualsTheRigsOwnAnswer) {
         const auto st = std::to_string(s["stream"].get<int>());
         for (const std::string q : {"", "&channel=g2&max_points=7", "&channel=t1&max_points=1",
                                     "&max_points=10000&unit=dps", "&from=100&to=333&max_points=13"})
-          tails.push_back("/samples?stream=" + st + q);
+          tails.push_back(fmt::format("/samples?stream={}{}", st, q));
       }
       for (const auto& tail : tails) {
-        const auto want = get(rh, "/api/v1/runs/" + id + tail);
-        const auto got = get(lh, "/api/v1/rigs/" + rig + "/runs/" + id + tail);
+        const auto want = get(rh, fmt::format("/api/v1/runs/{}{}", id, tail));
+        const auto got = get(lh, fmt::format("/api/v1/rigs/{}/runs/{}{}", rig, id, tail));
         ASSERT_EQ(want.status, 200) << tail << want.body;
         ASSERT_EQ(got.status, 200) << tail << got.body;
         const auto g = body(got);
@@ -95,7 +98,8 @@ TEST_F(LabServe, EveryRunsJsonEqualsTheRigsOwnAnswer) {
         ++compared;
       }
       // A decimated read really has buckets (the comparison is not of two empty answers).
-      const auto samples = body(get(lh, "/api/v1/rigs/" + rig + "/runs/" + id + "/samples?max_points=7"));
+      const auto samples =
+          body(get(lh, fmt::format("/api/v1/rigs/{}/runs/{}/samples?max_points=7", rig, id)));
       EXPECT_FALSE(samples["mean"].empty()) << rig << " run " << id;
     }
   }
@@ -169,6 +173,58 @@ TEST_F(LabServe, ListsRunsAcrossRigsPagesAndFiltersThem) {
   const auto paged = body(get(h, "/api/v1/runs?rig=rig-a&limit=2"));
   EXPECT_EQ(paged["next_before"], 2);
   EXPECT_EQ(body(get(h, "/api/v1/runs?rig=rig-a&before=2"))["runs"].size(), 1u);
+}
+
+// The text search (q) is the rig's: for each rig, the lab's page of matches is the rig's own page
+// (case folded in ASCII only, a % or a backslash the text itself); across rigs the matches of
+// every rig, paged with the cursor.
+TEST_F(LabServe, TheTextSearchFindsWhatEachRigFinds) {
+  LabApi lab(lab_->options());
+  const auto lh = lab.handler();
+  const std::vector<std::string> texts{
+      "TESTER",           "running",          "noise", "2",  "%25", "%5C", "redone", "S3%22",
+      "TEMP%C3%89RATURE", "temp%C3%A9rature", "",      "zzz"};
+  std::map<std::string, std::size_t> across;  // q → matches over both rigs
+  for (const auto& [rig, db] : lab_->dbs()) {
+    web::ApiContext ctx;
+    ctx.db_path = db;
+    web::Api rig_api(ctx);
+    const auto rh = rig_api.handler();
+    for (const auto& q : texts) {
+      const auto want = get(rh, "/api/v1/runs?q=" + q);
+      const auto got = get(lh, fmt::format("/api/v1/runs?rig={}&q={}", rig, q));
+      ASSERT_EQ(want.status, 200) << want.body;
+      ASSERT_EQ(got.status, 200) << got.body;
+      json stripped = json::array();
+      const json listed = body(got);
+      for (const auto& r : listed["runs"]) stripped.push_back(without_rig(r));
+      EXPECT_EQ(stripped.dump(), body(want)["runs"].dump()) << rig << " q=" << q;
+      across[q] += stripped.size();
+    }
+  }
+  EXPECT_EQ(across["TESTER"], 4u) << "every run's operator";
+  EXPECT_EQ(across["running"], 1u);
+  EXPECT_EQ(across["redone"], 1u) << "rig-b's reason";
+  EXPECT_EQ(across["%25"], 0u) << "a % is the text, not a wildcard";
+  EXPECT_EQ(across["temp%C3%A9rature"], 1u);
+  EXPECT_EQ(across["TEMP%C3%89RATURE"], 0u) << "non-ASCII letters are not folded, as on the rig";
+  for (const auto& q : texts)
+    EXPECT_EQ(body(get(lh, "/api/v1/runs?q=" + q))["runs"].size(), across[q]) << "across rigs, q=" << q;
+  // Paging through the matches across rigs: each once.
+  std::set<std::string> seen;
+  std::string before;
+  for (int page = 0; page < 10; ++page) {
+    const auto b =
+        body(get(lh, "/api/v1/runs?q=tester&limit=1" + (before.empty() ? "" : "&before=" + before)));
+    ASSERT_EQ(b["runs"].size(), 1u) << b.dump();
+    seen.insert(b["runs"][0]["rig"].get<std::string>() + "/" + std::to_string(b["runs"][0]["id"].get<int>()));
+    if (b["next_before"].is_null()) break;
+    before = b["next_before"].get<std::string>();
+  }
+  EXPECT_EQ(seen.size(), 4u);
+  const auto too_long = get(lh, "/api/v1/runs?q=" + std::string(201, 'x'));
+  EXPECT_EQ(too_long.status, 400);
+  EXPECT_EQ(body(too_long)["error"]["field"], "q");
 }
 
 TEST_F(LabServe, BadQueriesNameTheFieldUnknownRigsAndRunsAre404) {

@@ -19,6 +19,7 @@
 #include "lab/testing/rig_tables.hpp"
 #include "lab_api/serve_api.hpp"
 #include "lab_api/testing/pushed_lab.hpp"
+#include "service/certificate_service.hpp"
 #include "web/auth.hpp"
 #include "web/client.hpp"
 #include "web/server.hpp"
@@ -50,6 +51,7 @@ void add_page_acceptance(const std::string& db, const std::string& serial, std::
               {"decision_rule", "guarded"},
               {"coverage_factor", 2.0},
               {"runs", {run}},
+              {"authorised_by", "qa"},
               {"measurements",
                {{{"requirement", "bias"},
                  {"parameter", "bias_dph"},
@@ -110,11 +112,17 @@ class LabPage : public ::testing::Test {
       rb.units.upsert_unit(storage::make_unit_record("SN-1", "FOG-X", "space4", "C", "1.3.0"));
       rb.runs.put_result(run, "ground-calibration", 1, calibration_result("SN-1", 0.22), 0);
       add_page_acceptance(b, "SN-1", run, 0.6);
+      // rig-b issued its acceptance's certificate: the lab's page lists it and opens it.
+      service::Station station;
+      station.id = "rig-b";
+      station.site.name = "Lab 2";
+      service::issue_certificate(b, 1, certificate::StationKey::generate(), station, "2026-12-20T15:30:00Z");
     });
   }
   static void TearDownTestSuite() { lab_.reset(); }
   void SetUp() override {
-    if (!lab_) GTEST_SKIP() << test_support::kNoPostgres;
+    if (!lab_testing::postgres_bin_dir()) GTEST_SKIP() << test_support::kNoPostgres;
+    ASSERT_TRUE(lab_) << "the suite's set-up failed (above)";
     page_ = built_page_dir();
     if (page_.empty()) GTEST_SKIP() << "the operator page is not built (FOGRIG_WEB_UI=OFF)";
   }
@@ -125,7 +133,7 @@ class LabPage : public ::testing::Test {
   }
   // A token file with one viewer token; returns the token.
   std::string viewer_token_file(const std::string& file) const {
-    const std::string viewer = web::random_token();
+    std::string viewer = web::random_token();
     std::ofstream f(file);
     f << json{{"tokens",
                {{{"name", "lab viewer"}, {"role", "viewer"}, {"sha256", core::sha256_hex(viewer)}}}}}
@@ -195,7 +203,12 @@ TEST_F(LabPage, EveryApiPathThePageUsesAnswers200OnAPushedLab) {
                                  "/api/v1/units/SN-7",
                                  "/api/v1/fleet?part=FOG-X",
                                  "/api/v1/fleet?part=FOG-X&requirement=bias",
-                                 "/api/v1/fleet?part=FOG-X&requirement=bias&parameter=bias_dph"};
+                                 "/api/v1/fleet?part=FOG-X&requirement=bias&parameter=bias_dph",
+                                 "/api/v1/rigs/rig-a/acceptances/1/certificates",
+                                 "/api/v1/rigs/rig-b/acceptances/1/certificates",
+                                 "/api/v1/rigs/rig-b/certificates/FRC-rig-b-1-20261220T153000Z.pdf",
+                                 "/api/v1/rigs/rig-b/certificates/FRC-rig-b-1-20261220T153000Z.html",
+                                 "/api/v1/rigs/rig-b/certificates/FRC-rig-b-1-20261220T153000Z.json"};
   for (const auto& [rig, id] :
        std::vector<std::pair<std::string, int>>{{"rig-a", 1}, {"rig-a", 2}, {"rig-b", 1}}) {
     const auto base = "/api/v1/rigs/" + rig + "/runs/" + std::to_string(id);
@@ -311,7 +324,7 @@ TEST_F(LabPage, InABrowserEveryViewReadsTheLabAndSendsOnlyGets) {
     const auto path = p.get<std::string>().substr(0, p.get<std::string>().find('?'));
     std::string matched;
     for (const auto& r : routes) {
-      const std::regex re("^" + std::regex_replace(r.pattern, std::regex(R"(\{[a-z]+\})"), "[^/]+") + "$");
+      const std::regex re("^" + std::regex_replace(r.pattern, std::regex(R"(\{[a-z_]+\})"), "[^/]+") + "$");
       if (r.method == "GET" && std::regex_match(path, re)) matched = r.pattern;
     }
     EXPECT_FALSE(matched.empty()) << "the page asked for " << p << ": not a route of the lab";
@@ -323,7 +336,9 @@ TEST_F(LabPage, InABrowserEveryViewReadsTheLabAndSendsOnlyGets) {
         "/api/v1/rigs/{rig}/runs/{id}/results", "/api/v1/rigs/{rig}/runs/{id}/streams",
         "/api/v1/rigs/{rig}/runs/{id}/samples", "/api/v1/rigs/{rig}/runs/{id}/report.html",
         "/api/v1/rigs/{rig}/runs/{id}/calibration.json", "/api/v1/units", "/api/v1/units/{serial}",
-        "/api/v1/acceptances", "/api/v1/rigs/{rig}/acceptances/{id}", "/api/v1/fleet"})
+        "/api/v1/acceptances", "/api/v1/rigs/{rig}/acceptances/{id}",
+        "/api/v1/rigs/{rig}/acceptances/{id}/certificates",
+        "/api/v1/rigs/{rig}/certificates/{certificate_id}.html", "/api/v1/fleet"})
     EXPECT_TRUE(used.count(want)) << "the page never asked for " << want << " (" << paths.dump() << ")";
 }
 

@@ -134,6 +134,9 @@ inline storage::RunRecord require_run(const lab::LabReader& r, const std::string
 // The routes of serve_units.cpp: /api/v1/units/{serial}, /api/v1/acceptances,
 // /api/v1/rigs/{rig}/acceptances/{id}, /api/v1/fleet.
 void add_unit_routes(web::Router& router, ReaderPool& pool);
+// The routes of serve_certificates.cpp: /api/v1/rigs/{rig}/acceptances/{id}/certificates and
+// /api/v1/rigs/{rig}/certificates/{certificate_id}.json|html|pdf.
+void add_certificate_routes(web::Router& router, ReaderPool& pool);
 // The routes of serve_reports.cpp: /api/v1/rigs/{rig}/runs/{id}/report.json|html|csv.
 void add_report_routes(web::Router& router, ReaderPool& pool);
 

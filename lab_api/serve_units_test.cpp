@@ -92,7 +92,8 @@ class LabUnits : public ::testing::Test {
   }
   static void TearDownTestSuite() { lab_.reset(); }
   void SetUp() override {
-    if (!lab_) GTEST_SKIP() << test_support::kNoPostgres;
+    if (!lab_testing::postgres_bin_dir()) GTEST_SKIP() << test_support::kNoPostgres;
+    ASSERT_TRUE(lab_) << "the suite's set-up failed (above)";
   }
 
   static std::unique_ptr<test_support::PushedLab> lab_;

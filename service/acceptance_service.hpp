@@ -48,6 +48,8 @@ class OverdueEquipmentError : public AcceptanceInputError {
   std::vector<certificate::Equipment> items_;
 };
 
+// clang-tidy 14 flags the implicit members of an aggregate holding nlohmann::json; they do not throw.
+// NOLINTNEXTLINE(bugprone-exception-escape)
 struct AcceptanceRequest {
   std::string db_path;
   std::string unit_serial;  // non-empty

@@ -10,6 +10,7 @@
 #include "certificate/run_info.hpp"
 #include "certificate/version.hpp"
 #include "storage/acceptance_store.hpp"
+#include "storage/certificate_store.hpp"
 #include "storage/run_store.hpp"
 #include "storage/sample_store.hpp"
 
@@ -117,7 +118,46 @@ json issue_certificate(const std::string& db_path, std::int64_t acceptance_id,
     ctx.runs.push_back(facts.info);
     ctx.virtual_rig = ctx.virtual_rig || facts.virtual_rig;
   }
-  return certificate::sign_document(certificate::build_certificate(ctx, stored->record), key);
+  json doc = certificate::sign_document(certificate::build_certificate(ctx, stored->record), key);
+  storage::IssuedCertificate issued;
+  issued.certificate_id = doc.value("certificate_id", std::string());
+  issued.acceptance_id = acceptance_id;
+  issued.issued_at = ctx.issued_at;
+  issued.document = render_certificate(doc, CertificateFormat::json);
+  const auto recorded = storage::CertificateStore(db_path).add(issued);
+  if (recorded.document == issued.document) return doc;
+  return json::parse(recorded.document);  // issued before in this second: the first one
+}
+
+std::string render_stored_certificate(const std::string& document, CertificateFormat f) {
+  if (f == CertificateFormat::json) return document;
+  json doc;
+  try {
+    doc = json::parse(document);
+  } catch (const json::parse_error& e) {
+    throw certificate::CertificateError(std::string("a stored certificate is not JSON: ") + e.what());
+  }
+  return render_certificate(doc, f);
+}
+
+std::vector<storage::IssuedCertificate> issued_certificates(const std::string& db_path,
+                                                            std::int64_t acceptance_id) {
+  if (!storage::AcceptanceStore(db_path).get(acceptance_id)) throw UnknownAcceptanceError(acceptance_id);
+  return storage::CertificateStore(db_path).for_acceptance(acceptance_id);
+}
+
+std::optional<storage::IssuedCertificate> stored_certificate(const std::string& db_path,
+                                                             const std::string& certificate_id) {
+  return storage::CertificateStore(db_path).get(certificate_id);
+}
+
+json certificate_list_json(const std::vector<storage::IssuedCertificate>& issued) {
+  json list = json::array();
+  for (const auto& c : issued)
+    list.push_back({{"certificate_id", c.certificate_id},
+                    {"acceptance_id", c.acceptance_id},
+                    {"issued_at", c.issued_at}});
+  return list;
 }
 
 std::string render_certificate(const json& doc, CertificateFormat f) {

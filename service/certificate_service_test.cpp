@@ -120,5 +120,41 @@ TEST_F(CertificateServiceTest, ARecordWithoutEquipmentGetsTheStationsAndAnUnknow
   EXPECT_EQ(content_type(CertificateFormat::html), "text/html; charset=utf-8");
 }
 
+// Every certificate issued is recorded: listed newest first, served again as the same bytes in
+// each format (the PDF's creation date is the issue time), one document per certificate id.
+TEST_F(CertificateServiceTest, EachIssuedCertificateIsRecordedAndServedAgainAsTheSameBytes) {
+  const auto id = accept({});
+  const auto key = certificate::StationKey::generate();
+  Station station;
+  station.id = "rigA";
+  EXPECT_TRUE(issued_certificates(db_, id).empty());
+  const json first = issue_certificate(db_, id, key, station, "2026-12-20T15:30:00Z");
+  const json second = issue_certificate(db_, id, key, station, "2026-12-21T09:00:00Z");
+  const auto issued = issued_certificates(db_, id);
+  ASSERT_EQ(issued.size(), 2u);
+  EXPECT_EQ(issued[0].certificate_id, second["certificate_id"]);
+  EXPECT_EQ(issued[1].certificate_id, first["certificate_id"]);
+  EXPECT_EQ(issued[1].issued_at, "2026-12-20T15:30:00Z");
+  EXPECT_EQ(certificate_list_json(issued)[1], json({{"certificate_id", first["certificate_id"]},
+                                                    {"acceptance_id", id},
+                                                    {"issued_at", "2026-12-20T15:30:00Z"}}));
+  const auto stored = stored_certificate(db_, first["certificate_id"].get<std::string>());
+  ASSERT_TRUE(stored);
+  for (const auto f : {CertificateFormat::json, CertificateFormat::html, CertificateFormat::pdf})
+    EXPECT_EQ(render_stored_certificate(stored->document, f), render_certificate(first, f)) << to_string(f);
+  // A stored certificate verifies as the one handed out did.
+  storage::SampleReader reader(db_);
+  EXPECT_TRUE(certificate::verify_certificate(json::parse(stored->document), &reader, key.public_key()).ok);
+  // Issued again in the same second (the same id): the document recorded first, not a second one.
+  Station renamed = station;
+  renamed.name = "another name";
+  const json again = issue_certificate(db_, id, key, renamed, "2026-12-20T15:30:00Z");
+  EXPECT_EQ(again, first);
+  EXPECT_EQ(issued_certificates(db_, id).size(), 2u);
+  EXPECT_FALSE(stored_certificate(db_, "FRC-rigA-999-20261220T153000Z"));
+  EXPECT_THROW(issued_certificates(db_, id + 100), UnknownAcceptanceError);
+  EXPECT_THROW(render_stored_certificate("not json", CertificateFormat::pdf), certificate::CertificateError);
+}
+
 }  // namespace
 }  // namespace fogrig::service

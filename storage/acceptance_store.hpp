@@ -17,6 +17,8 @@
 
 namespace fogrig::storage {
 
+// clang-tidy 14 flags the implicit members of an aggregate holding nlohmann::json; they do not throw.
+// NOLINTNEXTLINE(bugprone-exception-escape)
 struct NewAcceptance {
   std::string unit_serial;
   std::string spec_name;
@@ -30,6 +32,8 @@ struct NewAcceptance {
   std::string authorised_by;
 };
 
+// clang-tidy 14 flags the implicit members of an aggregate holding nlohmann::json; they do not throw.
+// NOLINTNEXTLINE(bugprone-exception-escape)
 struct AcceptanceRecord {
   std::int64_t id = 0;
   std::string created_at;  // ISO 8601 UTC

@@ -67,6 +67,8 @@ struct EventRecord {
   nlohmann::json data = nlohmann::json::object();
 };
 
+// clang-tidy 14 flags the implicit members of an aggregate holding nlohmann::json; they do not throw.
+// NOLINTNEXTLINE(bugprone-exception-escape)
 struct ResultRecord {
   std::int64_t id = 0;
   std::int64_t run_id = 0;

@@ -170,6 +170,19 @@ CREATE TABLE audit (
 );
 CREATE INDEX audit_by_token ON audit(token, id);
 )sql",
+    // 7 -> 8: the certificates the station issued, each signed document's exact bytes
+    // (storage/certificate_store.hpp), so the rig and the lab store can serve it again without
+    // the key. Self-contained: the acceptance is named by its id.
+    R"sql(
+CREATE TABLE certificates (
+  id INTEGER PRIMARY KEY AUTOINCREMENT,
+  certificate_id TEXT NOT NULL UNIQUE,
+  acceptance_id INTEGER NOT NULL,
+  issued_at TEXT NOT NULL,
+  document TEXT NOT NULL
+);
+CREATE INDEX certificates_by_acceptance ON certificates(acceptance_id, issued_at, id);
+)sql",
 };
 
 }  // namespace

@@ -65,8 +65,9 @@ TEST(Schema, FreshDatabaseGetsCurrentVersion) {
   EXPECT_EQ(schema_version(db), 0);
   migrate(db);
   EXPECT_EQ(schema_version(db), kSchemaVersion);
-  for (const char* t : {"schema_version", "runs", "segments", "events", "results", "streams", "sample_chunks",
-                        "units", "run_units", "acceptances", "lab_uploads", "tokens", "audit"}) {
+  for (const char* t :
+       {"schema_version", "runs", "segments", "events", "results", "streams", "sample_chunks", "units",
+        "run_units", "acceptances", "lab_uploads", "tokens", "audit", "certificates"}) {
     EXPECT_TRUE(has_table(db, t)) << t;
   }
   migrate(db);  // idempotent

@@ -10,6 +10,7 @@
 
 #include "procedures/pipelines/result.hpp"
 #include "storage/acceptance_store.hpp"
+#include "storage/certificate_store.hpp"
 #include "storage/run_store.hpp"
 #include "storage/sample_store.hpp"
 #include "storage/testing/support.hpp"
@@ -312,6 +313,14 @@ TEST_F(AcceptTest, TheUnitsRunsAreFoundByItsSerialAndItsCertificateVerifies) {
   auto [vc, vout] = fogrig({"verify", "--certificate", cert, "--db", db_});
   EXPECT_EQ(vc, 0) << vout;
   EXPECT_NE(vout.find("verified"), std::string::npos) << vout;
+  // Each certificate the command wrote is recorded in the database, the JSON as written.
+  {
+    const auto recorded = storage::CertificateStore(db_).get(doc["certificate_id"].get<std::string>());
+    ASSERT_TRUE(recorded) << "certificate " << doc["certificate_id"] << " not recorded";
+    std::ifstream in(cert, std::ios::binary);
+    EXPECT_TRUE(recorded->document == std::string(std::istreambuf_iterator<char>(in), {}));
+    EXPECT_GE(storage::CertificateStore(db_).for_acceptance(std::stoll(id)).size(), 1u);
+  }
   // One changed estimate in a copy: refused.
   json tampered = doc;
   auto& results = tampered["results"];

@@ -11,6 +11,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <map>
 
 #include "core/sha256.hpp"
 #include "storage/acceptance_store.hpp"
@@ -142,6 +143,7 @@ TEST_F(AcceptanceApiE2E, PostGetAndTheDaemonsSignedCertificateInThreeFormats) {
   EXPECT_EQ(unit["requirements"][0]["history"][0]["acceptance_id"], rec["id"]);
 
   std::string cert_id;
+  std::map<std::string, std::pair<std::string, std::string>> handed_out;  // format -> (id, bytes)
   for (const std::string f : {"json", "html", "pdf"}) {
     const auto cr = c.get(std::string("/api/v1/acceptances/").append(id).append("/certificate.").append(f));
     ASSERT_EQ(cr.status, 200) << f << ": " << cr.body.substr(0, 300);
@@ -153,6 +155,8 @@ TEST_F(AcceptanceApiE2E, PostGetAndTheDaemonsSignedCertificateInThreeFormats) {
     EXPECT_NE(cd.find("filename=\"FRC-rigA-" + id + "-"), std::string::npos) << cd;
     EXPECT_NE(cd.find("." + f + "\""), std::string::npos) << cd;
     std::ofstream((dir_ / ("cert." + f)).string(), std::ios::binary) << cr.body;
+    const auto from = cd.find("filename=\"") + 10;
+    handed_out[f] = {cd.substr(from, cd.rfind('.') - from), cr.body};
     if (f == "json") {
       cert_id = json::parse(cr.body)["certificate_id"];
       EXPECT_EQ(json::parse(cr.body)["authorised_token"], "qa-station");
@@ -174,6 +178,22 @@ TEST_F(AcceptanceApiE2E, PostGetAndTheDaemonsSignedCertificateInThreeFormats) {
   EXPECT_EQ(vc, 0) << vout;
   EXPECT_NE(vout.find("verified"), std::string::npos) << vout;
   EXPECT_EQ(c.get("/api/v1/acceptances/999/certificate.pdf").status, 404);
+  // Each certificate handed out was recorded: listed, and served again by its id as the same bytes.
+  const json listing = c.get("/api/v1/acceptances/" + id + "/certificates").json();
+  EXPECT_EQ(listing["issuing"], true) << "a station key";
+  const json& issued = listing["certificates"];
+  ASSERT_GE(issued.size(), 1u) << issued.dump();
+  EXPECT_LE(issued.size(), 3u) << "one per issue second";
+  EXPECT_EQ(issued[0]["acceptance_id"].get<std::int64_t>(), rec["id"].get<std::int64_t>());
+  for (const auto& [f, got] : handed_out) {
+    bool listed = false;
+    for (const auto& e : issued) listed = listed || e["certificate_id"] == got.first;
+    EXPECT_TRUE(listed) << got.first;
+    const auto again = c.get("/api/v1/certificates/" + got.first + "." + f);
+    ASSERT_EQ(again.status, 200) << f << ": " << again.body.substr(0, 300);
+    EXPECT_TRUE(again.body == got.second) << f << ": served again, not the bytes handed out";
+  }
+  EXPECT_EQ(c.get("/api/v1/certificates/FRC-rigA-999-20200101T000000Z.pdf").status, 404);
 
   // The same station with its reference unit overdue and no key: refused, nothing stored.
   stop_daemon();
@@ -187,6 +207,11 @@ TEST_F(AcceptanceApiE2E, PostGetAndTheDaemonsSignedCertificateInThreeFormats) {
   EXPECT_NE(r.body.find("FOG-R s/n R-9 (calibration due 2020-01-31)"), std::string::npos) << r.body;
   EXPECT_EQ(storage::AcceptanceStore(db_).count(), 1);
   EXPECT_EQ(c.get("/api/v1/acceptances/" + id + "/certificate.json").status, 404) << "no key, no certificate";
+  // … but the certificates issued before are served still: no key is needed to serve them again.
+  EXPECT_EQ(c.get("/api/v1/acceptances/" + id + "/certificates").json()["certificates"], issued);
+  EXPECT_EQ(c.get("/api/v1/acceptances/" + id + "/certificates").json()["issuing"], false);
+  EXPECT_TRUE(c.get("/api/v1/certificates/" + handed_out["pdf"].first + ".pdf").body ==
+              handed_out["pdf"].second);
   EXPECT_EQ(c.get("/api/v1/acceptances/" + id).status, 200);
 
   // A station key that is not one stops the start (exit 2).

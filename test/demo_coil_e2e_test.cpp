@@ -57,7 +57,9 @@ TEST(DemoCoil, TheMagneticTestWithTheCoilReachesItsTargets) {
   for (const auto& s : store.segments(1)) {
     if (s.label.rfind("mag-coil", 0) != 0) continue;
     ++coil_segments;
-    EXPECT_NEAR(std::abs(s.conditions["coil_current_a"].get<double>()), 5.0, 1e-3) << s.label;
+    // Within the coil step's settling tolerance (plan tolerance_a, 5 mA): the segment starts once
+    // the read-back is in it, so a loaded machine may read the tail of the slew.
+    EXPECT_NEAR(std::abs(s.conditions["coil_current_a"].get<double>()), 5.0, 5e-3) << s.label;
   }
   EXPECT_EQ(coil_segments, 50);
   double rig_s = 0;

@@ -37,6 +37,8 @@ class AuditStore;
 namespace fogrig::web {
 
 // The body of POST /api/v1/acceptances as the route checked it (docs/api.md "Acceptances").
+// clang-tidy 14 flags the implicit members of an aggregate holding nlohmann::json; they do not throw.
+// NOLINTNEXTLINE(bugprone-exception-escape)
 struct AcceptanceSubmission {
   std::string unit_serial;         // non-empty
   std::string spec;                // a sheet name of the station; empty when spec_sheet is given
@@ -52,6 +54,9 @@ struct CertificateFile {
   std::string content_type;
   std::string body;
 };
+// The response serving it: its bytes and media type, and Content-Disposition naming the file
+// `<certificate id>.<format>` (attachment for JSON, inline for HTML and PDF).
+Response certificate_response(CertificateFile file, const std::string& format);
 
 struct ApiHooks {
   // POST /api/v1/runs {"procedure": name, "params": {...}, "operator": name?} -> 201 {"id"}.
@@ -76,7 +81,16 @@ struct ApiHooks {
   std::function<nlohmann::json()> list_specs;
   // GET /api/v1/acceptances/{id}/certificate.json|.html|.pdf: the signed certificate issued now
   // in that format ("json", "html", "pdf"); NotFound naming "id" for an unknown acceptance.
+  // The certificate is recorded as issued, and served again by the two hooks below.
   std::function<CertificateFile(std::int64_t acceptance, const std::string& format)> certificate;
+  // GET /api/v1/acceptances/{id}/certificates -> {"certificates": returned array}: the
+  // certificates issued of the acceptance, newest first, each {certificate_id, acceptance_id,
+  // issued_at}; NotFound naming "id" for an unknown acceptance.
+  std::function<nlohmann::json(std::int64_t acceptance)> issued_certificates;
+  // GET /api/v1/certificates/{certificate_id}.json|.html|.pdf: an issued certificate again, the
+  // bytes it was issued as (no key needed); nullopt when none of that id was issued here.
+  std::function<std::optional<CertificateFile>(const std::string& certificate_id, const std::string& format)>
+      stored_certificate;
   // POST /api/v1/runs/{id}/pause|resume|stop|abort -> 202 {"id", "action"}.
   // GET /api/v1/fleet?part=&requirement=&parameter= -> the fleet report of a part number
   // (docs/acceptance.md "Fleet"); requirement and parameter are "" when not given. The route

@@ -70,6 +70,13 @@ json unit_acceptances_json(const std::vector<storage::AcceptanceRecord>& rows) {
   return {{"acceptances", std::move(list)}, {"requirements", std::move(requirements)}};
 }
 
+Response certificate_response(CertificateFile file, const std::string& format) {
+  Response resp = Response::text(std::move(file.body), file.content_type);
+  resp.headers["Content-Disposition"] = fmt::format(
+      "{}; filename=\"{}.{}\"", format == "json" ? "attachment" : "inline", file.certificate_id, format);
+  return resp;
+}
+
 }  // namespace fogrig::web
 
 namespace fogrig::web::detail {
@@ -181,11 +188,35 @@ void add_acceptance_routes(Router& r, const ApiEnv& env) {
                 auto stores = env.stores->lease();
                 require_acceptance(stores.acceptances(), id);
               }
-              CertificateFile file = env.ctx->hooks.certificate(id, f);
-              Response resp = Response::text(std::move(file.body), file.content_type);
-              resp.headers["Content-Disposition"] = fmt::format(
-                  "{}; filename=\"{}.{}\"", f == "json" ? "attachment" : "inline", file.certificate_id, f);
-              return resp;
+              return certificate_response(env.ctx->hooks.certificate(id, f), f);
+            });
+    }
+  }
+  if (env.ctx->hooks.issued_certificates) {
+    r.add("GET", "/api/v1/acceptances/{id}/certificates", [env](const Request& req, const PathParams& p) {
+      req.query.only_keys({});
+      const std::int64_t id = p.id("id");
+      {
+        auto stores = env.stores->lease();
+        require_acceptance(stores.acceptances(), id);
+      }
+      // issuing: whether GET …/certificate.* issues a new one here (a station key), so a page
+      // can tell without issuing one to find out.
+      return Response::json({{"certificates", env.ctx->hooks.issued_certificates(id)},
+                             {"issuing", static_cast<bool>(env.ctx->hooks.certificate)}});
+    });
+  }
+  if (env.ctx->hooks.stored_certificate) {
+    for (const char* format : {"json", "html", "pdf"}) {
+      r.add("GET", fmt::format("/api/v1/certificates/{{certificate_id}}.{}", format),
+            [env, f = std::string(format)](const Request& req, const PathParams& p) {
+              req.query.only_keys({});
+              const std::string& cid = p.str("certificate_id");
+              auto file = env.ctx->hooks.stored_certificate(cid, f);
+              if (!file)
+                throw NotFound(fmt::format("no certificate {} was issued here", cid.substr(0, 120)),
+                               "certificate_id");
+              return certificate_response(std::move(*file), f);
             });
     }
   }

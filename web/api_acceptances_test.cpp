@@ -1,6 +1,7 @@
 // GET /api/v1/acceptances[/{id}] from stored acceptances, the body checks of POST and the
 // headers of the certificate routes (their hooks: the daemon's services, tested in service/ and
 // end to end in test/acceptance_api_e2e_test.cpp), and a unit's acceptance history.
+#include <algorithm>
 #include <mutex>
 
 #include "storage/acceptance_store.hpp"
@@ -173,6 +174,51 @@ TEST_F(ApiAcceptancesTest, CertificatesHaveTheirTypeAndFileName) {
   EXPECT_EQ(error_of(missing)["field"], "id");
   EXPECT_EQ(issued.size(), before);
   EXPECT_EQ(get("/api/v1/acceptances/1/certificate.txt").status, 404);
+}
+
+// The certificates issued, listed and served again through their hooks: the list of a known
+// acceptance only, a stored one by its id with its type and file name, 404 naming the field.
+TEST_F(ApiAcceptancesTest, IssuedCertificatesAreListedAndServedAgain) {
+  std::mutex mu;
+  std::vector<std::string> asked;
+  ApiHooks h;
+  h.issued_certificates = [&](std::int64_t id) {
+    std::lock_guard lock(mu);
+    asked.push_back("list " + std::to_string(id));
+    return json::array({{{"certificate_id", "FRC-rigA-" + std::to_string(id) + "-20261220T150000Z"},
+                         {"acceptance_id", id},
+                         {"issued_at", "2026-12-20T15:00:00Z"}}});
+  };
+  h.stored_certificate = [&](const std::string& cid,
+                             const std::string& format) -> std::optional<CertificateFile> {
+    std::lock_guard lock(mu);
+    asked.push_back(cid + " " + format);
+    if (cid != "FRC-rig.A-2-20261220T150000Z") return std::nullopt;
+    return CertificateFile{cid, format == "pdf" ? "application/pdf" : "application/json", "stored " + format};
+  };
+  start(std::move(h));
+  const auto list = get("/api/v1/acceptances/" + std::to_string(a2) + "/certificates");
+  ASSERT_EQ(list.status, 200) << list.body;
+  EXPECT_EQ(json::parse(list.body)["certificates"][0]["acceptance_id"], a2);
+  EXPECT_EQ(json::parse(list.body)["issuing"], false) << "no certificate hook: this server issues none";
+  const auto unknown = get("/api/v1/acceptances/999/certificates");
+  EXPECT_EQ(unknown.status, 404);
+  EXPECT_EQ(error_of(unknown)["field"], "id");
+  const auto pdf = get("/api/v1/certificates/FRC-rig.A-2-20261220T150000Z.pdf");
+  ASSERT_EQ(pdf.status, 200) << pdf.body;
+  EXPECT_EQ(pdf.body, "stored pdf");
+  EXPECT_EQ(pdf.header("Content-Type"), "application/pdf");
+  EXPECT_EQ(pdf.header("Content-Disposition"), "inline; filename=\"FRC-rig.A-2-20261220T150000Z.pdf\"");
+  EXPECT_EQ(get("/api/v1/certificates/FRC-rig.A-2-20261220T150000Z.json").header("Content-Disposition"),
+            "attachment; filename=\"FRC-rig.A-2-20261220T150000Z.json\"");
+  const auto none = get("/api/v1/certificates/FRC-rigA-9-20261220T150000Z.html");
+  EXPECT_EQ(none.status, 404);
+  EXPECT_EQ(error_of(none)["field"], "certificate_id");
+  EXPECT_EQ(get("/api/v1/certificates/FRC-rigA-9-20261220T150000Z.txt").status, 404);
+  EXPECT_EQ(get("/api/v1/certificates/FRC-rig.A-2-20261220T150000Z.pdf?x=1").status, 400);
+  std::lock_guard lock(mu);
+  EXPECT_EQ(std::count(asked.begin(), asked.end(), "list 999"), 0)
+      << "an unknown acceptance never reaches the hook";
 }
 
 // With tokens on, the hook learns which token posted the acceptance, whatever authorised_by says:

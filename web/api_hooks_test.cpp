@@ -48,6 +48,10 @@ ApiHooks recording_hooks(Calls& calls) {
   h.certificate = [](std::int64_t id, const std::string& format) {
     return CertificateFile{"FRC-t-" + std::to_string(id), "application/" + format, "{}"};
   };
+  h.issued_certificates = [](std::int64_t) { return nlohmann::json::array(); };
+  h.stored_certificate = [](const std::string&, const std::string&) -> std::optional<CertificateFile> {
+    return std::nullopt;
+  };
   return h;
 }
 

@@ -7,6 +7,7 @@
 #include <charconv>
 #include <set>
 #include <stdexcept>
+#include <string_view>
 
 namespace fogrig::web {
 
@@ -51,8 +52,14 @@ void Router::add(const std::string& method, const std::string& pattern, RouteHan
   Route r{method, pattern, split_path(pattern), std::move(handler)};
   for (const auto& seg : r.segments) {
     const bool opens = seg.find('{') != std::string::npos;
-    const bool capture = seg.size() > 2 && seg.front() == '{' && seg.back() == '}';
-    if (opens && !capture) throw std::invalid_argument("a capture must be a whole segment: " + pattern);
+    const auto close = seg.find('}');
+    // "{name}" or "{name}.ext": a capture of a whole segment, or of a segment less its extension.
+    const bool capture = seg.size() > 2 && seg.front() == '{' && close != std::string::npos && close > 1 &&
+                         seg.find('{', 1) == std::string::npos &&
+                         (close + 1 == seg.size() || (seg[close + 1] == '.' && close + 2 < seg.size() &&
+                                                      seg.find('}', close + 1) == std::string::npos));
+    if (opens && !capture)
+      throw std::invalid_argument("a capture must be a whole segment or one with an extension: " + pattern);
   }
   routes_.push_back(std::move(r));
 }
@@ -63,8 +70,12 @@ bool Router::match(const Route& route, const std::vector<std::string>& path, Pat
   for (std::size_t i = 0; i < path.size(); ++i) {
     const std::string& seg = route.segments[i];
     if (!seg.empty() && seg.front() == '{') {
-      if (path[i].empty()) return false;
-      found.set(seg.substr(1, seg.size() - 2), path[i]);
+      const auto close = seg.find('}');
+      const std::string_view ext = std::string_view(seg).substr(close + 1);  // "" or ".pdf"
+      const std::string& got = path[i];
+      if (got.size() <= ext.size() || std::string_view(got).substr(got.size() - ext.size()) != ext)
+        return false;
+      found.set(seg.substr(1, close - 1), got.substr(0, got.size() - ext.size()));
     } else if (seg != path[i]) {
       return false;
     }

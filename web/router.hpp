@@ -4,7 +4,8 @@
 //   r.add("GET", "/api/v1/runs/{id}", [](const Request& req, const PathParams& p) { ... });
 //   Response resp = r.handle(req);
 //
-// Patterns are literal segments and {name} captures of one whole segment. handle():
+// Patterns are literal segments, {name} captures of one whole segment and {name}.ext captures of
+// a segment that ends in .ext, less the extension ("/certificates/{cid}.pdf"). handle():
 //   * a route matches path and method      -> its handler's response;
 //   * the path matches only other methods  -> 405 with `Allow: GET, POST`;
 //   * nothing matches                      -> the fallback (if set) or 404.

@@ -1,6 +1,7 @@
 // Handler layer without sockets: query parsing, typed accessors, routing, error JSON.
 #include "web/router.hpp"
 
+#include <fmt/format.h>
 #include <gtest/gtest.h>
 
 namespace fogrig::web {
@@ -151,6 +152,25 @@ TEST_F(RouterTest, RejectsBadPatternsAndDuplicates) {
   EXPECT_THROW(router.add("GET", "/api/v1/runs", h), std::invalid_argument);
   EXPECT_THROW(router.add("GET", "api", h), std::invalid_argument);
   EXPECT_THROW(router.add("GET", "/x/a{id}", h), std::invalid_argument);
+  for (const char* bad : {"/x/{id}pdf", "/x/{id}.", "/x/{}.pdf", "/x/{a}.{b}", "/x/{a}.p}", "/x/{a{b}"})
+    EXPECT_THROW(router.add("GET", bad, h), std::invalid_argument) << bad;
+}
+
+// "{name}.ext": the segment less its extension; another extension, or the extension alone, is
+// not that route.
+TEST_F(RouterTest, ACaptureWithAnExtensionTakesTheSegmentLessIt) {
+  for (const char* ext : {"json", "pdf"})
+    router.add("GET", fmt::format("/api/v1/certificates/{{cid}}.{}", ext),
+               [e = std::string(ext)](const Request&, const PathParams& p) {
+                 return Response::json({{"cid", p.str("cid")}, {"ext", e}});
+               });
+  EXPECT_EQ(body(get("/api/v1/certificates/FRC-rig.A-7-20261220T153000Z.pdf")),
+            nlohmann::json({{"cid", "FRC-rig.A-7-20261220T153000Z"}, {"ext", "pdf"}}));
+  EXPECT_EQ(body(get("/api/v1/certificates/x.json"))["ext"], "json");
+  EXPECT_EQ(get("/api/v1/certificates/x.txt").status, 404);
+  EXPECT_EQ(get("/api/v1/certificates/.pdf").status, 404);
+  EXPECT_EQ(get("/api/v1/certificates/x").status, 404);
+  EXPECT_EQ(get("/api/v1/certificates/x.pdf", "POST").status, 405);
 }
 
 TEST_F(RouterTest, FallbackServesUnmatchedPaths) {

@@ -6,7 +6,9 @@
 // plan hash, times, temperatures and raw-samples digest from the database, the station's
 // equipment and site from its daemon config (`equipment`, `rig.site`; without --config the site
 // the daemon recorded with the runs) — signed with the station
-// key (`fogrig keygen`) and written as the signed JSON, or drawn as HTML or PDF. Refuses, naming
+// key (`fogrig keygen`) and written as the signed JSON, or drawn as HTML or PDF; recorded in the
+// database as issued (storage/certificate_store.hpp: the daemon and the lab store serve it again;
+// one appended row, no database lock, so it works beside a running daemon). Refuses, naming
 // the cause: an unknown acceptance, a run of the record missing from the database, a key that is
 // not an Ed25519 private key, a malformed config. The work is service/certificate_service.hpp's
 // (the daemon's GET /api/v1/acceptances/{id}/certificate.* issues the same).
@@ -68,9 +70,10 @@ int issue(const CertificateOptions& o) {
     if (!out) throw CommandError("--out " + o.out + ": cannot write");
     out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
     if (!out) throw CommandError("--out " + o.out + ": write failed");
-    std::cout << fmt::format("certificate {} of acceptance {} ({}, {}) written to {}\n",
-                             doc.value("certificate_id", std::string("?")), o.acceptance,
-                             doc["acceptance"].value("outcome", std::string("?")), o.format, o.out);
+    std::cout << fmt::format(
+        "certificate {} of acceptance {} ({}, {}) written to {} and recorded in the database\n",
+        doc.value("certificate_id", std::string("?")), o.acceptance,
+        doc["acceptance"].value("outcome", std::string("?")), o.format, o.out);
     return 0;
   } catch (const service::UnknownAcceptanceError& e) {
     throw CommandError(fmt::format("--acceptance {}: no such acceptance in {}", o.acceptance, o.db));

@@ -1,6 +1,7 @@
 #include "app/runtime/acceptance_hooks.hpp"
 
 #include <memory>
+#include <optional>
 
 #include "app/runtime/fleet_report.hpp"
 #include "certificate/signature.hpp"
@@ -59,6 +60,28 @@ void add_acceptance_hooks(web::ApiHooks& hooks, const DaemonOptions& o) {
       }
     }
     return list;
+  };
+  // The certificates issued are served again with or without a key (one may have been removed).
+  hooks.issued_certificates = [db = o.db_path](std::int64_t id) {
+    try {
+      return service::certificate_list_json(service::issued_certificates(db, id));
+    } catch (const service::UnknownAcceptanceError& e) {
+      throw web::NotFound(e.what(), "id");
+    }
+  };
+  hooks.stored_certificate = [db = o.db_path](
+                                 const std::string& cid,
+                                 const std::string& format) -> std::optional<web::CertificateFile> {
+    const auto f = service::certificate_format(format);
+    if (!f) throw web::BadRequest("format must be json, html or pdf", "format");
+    const auto stored = service::stored_certificate(db, cid);
+    if (!stored) return std::nullopt;
+    try {
+      return web::CertificateFile{stored->certificate_id, service::content_type(*f),
+                                  service::render_stored_certificate(stored->document, *f)};
+    } catch (const certificate::CertificateError& e) {
+      throw web::Conflict(e.what());
+    }
   };
   if (o.station_key.empty()) return;
   std::shared_ptr<const certificate::StationKey> key;

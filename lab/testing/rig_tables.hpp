@@ -11,6 +11,7 @@
 
 #include "lab/pg.hpp"
 #include "storage/acceptance_store.hpp"
+#include "storage/certificate_store.hpp"
 #include "storage/database.hpp"
 #include "storage/run_store.hpp"
 #include "storage/sample_store.hpp"
@@ -55,6 +56,7 @@ inline std::vector<Mirror> mirrors() {
         "decision_rule", "outcome", "runs", "record", "authorised_by"},
        {},
        "id"},
+      {"certificates", {"id", "certificate_id", "acceptance_id", "issued_at", "document"}, {}, "id"},
   };
 }
 
@@ -174,7 +176,11 @@ struct RigBuilder {
     n.outcome = "pass";
     n.runs = {run};
     n.record = {{"verdict", "pass"}};
-    a.add(n);
+    const auto stored = a.add(n);
+    // Its certificate as issued (the document's bytes only matter to the mirror: any JSON text).
+    storage::CertificateStore c(path);
+    c.add({"FRC-test-" + std::to_string(stored.id) + "-20261220T153000Z", stored.id, "2026-12-20T15:30:00Z",
+           "{\n  \"acceptance\": {\"id\": " + std::to_string(stored.id) + "},\n  \"tab\": \"a\\tb\"\n}\n"});
   }
 };
 

@@ -5,7 +5,10 @@
 //   static void SetUpTestSuite() {
 //     lab_ = PushedLab::make({"rig-a", "rig-b"}, [](const PushedLab::Dbs& dbs) { … build them … });
 //   }
-//   void SetUp() override { if (!lab_) GTEST_SKIP() << kNoPostgres; }
+//   void SetUp() override {
+//     if (!lab_testing::postgres_bin_dir()) GTEST_SKIP() << kNoPostgres;
+//     ASSERT_TRUE(lab_) << "the suite's set-up failed (above)";  // a set-up that threw fails, never skips
+//   }
 #pragma once
 
 #include <functional>

@@ -227,7 +227,24 @@ async function main() {
   if (v !== 'fail') fail(`N_g2 of SIM-0003 is ${v}, not fail`);
   if (!/fail/.test(await text('.run-head h1'))) fail('the acceptance page does not show the outcome fail');
   await page.waitForSelector('.run-head a[data-cert="pdf"]');
+  // Nothing issued of it yet; issuing a PDF lists it under "Certificates issued".
+  await page.waitForSelector('#no-certificates-issued');
+  const [issuedTab] = await Promise.all([context.waitForEvent('page'), page.click('.run-head a[data-cert="pdf"]')]);
+  await issuedTab.close();
+  await page.waitForSelector('#issued-certificates tbody tr[data-certificate^="FRC-"]');
   await shot('a-05-acceptance.png');
+
+  // 5b. SIM-0001's acceptance lists the certificates its unit page issued (HTML, JSON), and one
+  // served again is the certificate that was handed out: its id, its signature.
+  await page.goto(`${url}/#/acceptances/1`);
+  await page.waitForSelector('#issued-certificates tbody tr');
+  const rows = await page.evaluate(() => [...document.querySelectorAll('#issued-certificates tbody tr')].map((r) => r.dataset.certificate));
+  if (!rows.includes(certJson.certificate_id)) fail(`the certificates issued of acceptance 1 (${rows}) do not list ${certJson.certificate_id}`);
+  const [again] = await Promise.all([page.waitForEvent('download'),
+    page.click(`#issued-certificates tr[data-certificate="${certJson.certificate_id}"] a[data-issued="json"]`)]);
+  const againJson = JSON.parse(await (await again.createReadStream()).toArray().then((b) => Buffer.concat(b).toString('utf8')));
+  if (JSON.stringify(againJson) !== JSON.stringify(certJson)) fail('the certificate served again is not the one handed out');
+  if (again.suggestedFilename() !== `${certJson.certificate_id}.json`) fail(`served again as ${again.suggestedFilename()}`);
 
   // 6. The unit's trends now have two points each.
   await page.goto(`${url}/#/units/${SERIALS[0]}`);

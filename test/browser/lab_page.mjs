@@ -113,6 +113,16 @@ async function main() {
     await shot('lab-02-runs.png');
     await page.click('a:text("clear")');
     await page.waitForSelector('#runs-table tr[data-rig="rig-a"]');
+    // The text search (the API's q) over every rig: the one run still running is rig-a's run 2.
+    await page.fill('#filter-text', 'RUNNING');
+    await page.press('#filter-text', 'Enter');
+    await page.waitForFunction(() => {
+      const rows = [...document.querySelectorAll('#runs-table tbody tr[data-rig]')];
+      return rows.length === 1 && rows[0].dataset.rig === 'rig-a' && rows[0].dataset.run === '2';
+    });
+    if (!/[?&]q=RUNNING/.test(page.url())) fail(`the search is not in the page's address: ${page.url()}`);
+    await page.click('a:text("clear")');
+    await page.waitForSelector('#runs-table tr[data-rig="rig-b"]');
 
     // 3. A run of each rig: its segments, events, results, plots from decimated samples, and
     // the report links under the lab's path of that run.
@@ -168,6 +178,13 @@ async function main() {
     await page.waitForSelector('#verdicts');
     if ((await page.textContent('#acceptance-rig')) !== 'rig rig-b') fail('the acceptance page does not name rig-b');
     await page.waitForSelector('#no-certificates');
+    // rig-b issued this acceptance's certificate: listed, and it opens from the lab (a new tab).
+    await page.waitForSelector('#issued-certificates tr[data-certificate="FRC-rig-b-1-20261220T153000Z"]');
+    const [certTab] = await Promise.all([page.context().waitForEvent('page'),
+      page.click('#issued-certificates a[data-issued="html"]')]);
+    await certTab.waitForLoadState();
+    if (!/FRC-rig-b-1-20261220T153000Z/.test((await certTab.textContent('body')) || '')) fail('the certificate opened from the lab is not rig-b\'s');
+    await certTab.close();
     await noControls(page, 'acceptance');
     await shot('lab-05-acceptance.png');
 

@@ -6,7 +6,7 @@
 import { api } from './api.js';
 import { clear, h, num, time } from './dom.js';
 import { acceptanceApi, acceptanceHash, labMode, runHash, unitsBySerial } from './mode.js';
-import { certificateLinks, certificatesServed, outcomeBadge, verdictTable } from './verdicts.js';
+import { certificateLinks, certificateListing, certificatesIssued, issuedCertificateLinks, outcomeBadge, verdictTable } from './verdicts.js';
 
 const AUTH_KEY = 'fogrig.authorised_by';
 
@@ -108,7 +108,7 @@ export function acceptancesView(root, params, { go, showError }) {
     if (outcome) q.set('outcome', outcome);
     try {
       const d = await api(`/api/v1/acceptances?${q}`);
-      const certs = d.acceptances.length ? await certificatesServed(d.acceptances[0].id) : false;
+      const certs = d.acceptances.length ? await certificatesIssued(d.acceptances[0].id) : false;
       if (cancelled) return;
       clear(body, d.acceptances.length ? d.acceptances.map((a) => h('tr', { class: 'clickable', dataset: { acceptance: a.id, rig: a.rig }, onclick: (e) => { if (!e.target.closest('a')) go(acceptanceHash(a.id, a.rig)); } },
         lab ? h('td', {}, a.rig) : null,
@@ -153,6 +153,18 @@ export function acceptancesView(root, params, { go, showError }) {
   return () => { cancelled = true; };
 }
 
+// The certificates issued of the acceptance, newest first, each as it was handed out.
+function issuedSection(listing, rig) {
+  const issued = (listing && listing.certificates) || [];
+  return h('section', { class: 'card' }, h('h2', {}, 'Certificates issued'), !listing
+    ? h('p', { class: 'muted' }, 'cannot list the certificates issued now')
+    : issued.length
+      ? h('table', { id: 'issued-certificates' }, h('thead', {}, h('tr', {}, h('th', {}, 'certificate'), h('th', {}, 'issued'), h('th', {}, ''))),
+        h('tbody', {}, issued.map((c) => h('tr', { dataset: { certificate: c.certificate_id } },
+          h('td', {}, h('code', {}, c.certificate_id)), h('td', {}, time(c.issued_at)), h('td', {}, issuedCertificateLinks(c.certificate_id, rig))))))
+      : h('p', { class: 'muted', id: 'no-certificates-issued' }, labMode() ? `rig ${rig} has issued no certificate of this acceptance` : 'none issued yet'));
+}
+
 // rig: the acceptance's rig in lab mode (else unused).
 export function acceptanceView(root, id, { showError }, rig = null) {
   let cancelled = false;
@@ -161,8 +173,14 @@ export function acceptanceView(root, id, { showError }, rig = null) {
   (async () => {
     try {
       const rec = await api(acceptanceApi(id, rig));
-      const certs = await certificatesServed(id);
+      const listing = await certificateListing(id, rig);
       if (cancelled) return;
+      const certs = Boolean(listing && listing.issuing);
+      const issuedBox = h('div', { id: 'issued-box' }, issuedSection(listing, rig));
+      const refreshIssued = async () => {
+        const again = await certificateListing(id, rig);
+        if (!cancelled) clear(issuedBox, issuedSection(again, rig));
+      };
       const f = (k, v) => [h('dt', {}, k), h('dd', {}, v ?? '–')];
       const serial = rec.unit && rec.unit.serial;
       clear(root,
@@ -173,8 +191,9 @@ export function acceptanceView(root, id, { showError }, rig = null) {
             f('part number', rec.unit.part_number), f('firmware', rec.unit.firmware), f('authorised by', rec.authorised_by || '–'),
             f('policy', rec.policy), f('conditional pass counts', rec.conditional_pass_counts ? 'yes' : 'no'),
             f('sheet sha256', h('code', { class: 'small' }, (rec.spec.sha256 || '').slice(0, 16) + '…'))),
-          h('p', { class: 'docs no-print' }, certs ? ['Certificate: ', certificateLinks(rec.id, rec.authorised_by)] : h('span', { class: 'muted', id: 'no-certificates' },
-            lab ? `the lab serves no certificates: rig ${rig} signs them` : 'this daemon issues no certificates (no station key)'))),
+          h('p', { class: 'docs no-print' }, certs ? ['Issue a certificate: ', certificateLinks(rec.id, rec.authorised_by, refreshIssued)] : h('span', { class: 'muted', id: 'no-certificates' },
+            lab ? `the lab issues no certificates: rig ${rig} signs them, and those it issued are below` : 'this daemon issues no new certificates (no station key)'))),
+        issuedBox,
         (rec.errors || []).length ? h('section', { class: 'card' }, h('h2', {}, 'Errors'), h('ul', { class: 'error' }, rec.errors.map((x) => h('li', {}, typeof x === 'string' ? x : JSON.stringify(x))))) : null,
         h('section', { class: 'card' }, h('h2', {}, 'Verdicts'), verdictTable(rec),
           (rec.not_assessed || []).length ? h('p', { class: 'muted' }, `not assessed (stopped on the first failure): ${rec.not_assessed.join(', ')}`) : null),

@@ -1,6 +1,6 @@
 // The runs list: filters (procedure, status, text), paging with the API's next_before. In lab
 // mode every rig's runs, the rig a column and a filter (GET /api/v1/rigs); the procedure a name
-// to type (the lab has no catalogue) and no text search (the lab's list has no q).
+// to type (the lab has no catalogue); the text search is the API's q on both.
 import { api } from './api.js';
 import { clear, duration, h, statusBadge, time } from './dom.js';
 import { labMode, runHash } from './mode.js';
@@ -20,7 +20,7 @@ export function runsView(root, params, { go, showError }) {
   const lab = labMode();
   const procedure = params.get('procedure') || '';
   const status = params.get('status') || '';
-  const q = lab ? '' : (params.get('q') || '').trim();
+  const q = (params.get('q') || '').trim();
   const rig = lab ? params.get('rig') || '' : '';
   const before = params.get('before') || '';
   // The befores of the newer pages; the lab's cursors ("<created_at>,<rig>,<id>") hold commas.
@@ -46,9 +46,9 @@ export function runsView(root, params, { go, showError }) {
   const text = h('input', { name: 'q', id: 'filter-text', type: 'search', placeholder: 'text: id, operator, reason…', value: params.get('q') || '' });
   const form = h('form', { class: 'filters', onsubmit: (e) => {
     e.preventDefault();
-    go(link({ procedure: procSelect.value.trim(), status: statusSelect.value, q: lab ? '' : text.value.trim(), rig: lab ? rigSelect.value : '', before: '', pages: '' }));
+    go(link({ procedure: procSelect.value.trim(), status: statusSelect.value, q: text.value.trim(), rig: lab ? rigSelect.value : '', before: '', pages: '' }));
   } }, lab ? h('label', {}, 'Rig ', rigSelect) : null, h('label', {}, 'Procedure ', procSelect), h('label', {}, 'Status ', statusSelect),
-  lab ? null : text, h('button', { type: 'submit' }, 'Filter'),
+  text, h('button', { type: 'submit' }, 'Filter'),
   (procedure || status || q || rig) ? h('a', { href: '#/runs', class: 'button link' }, 'clear') : null);
   procSelect.addEventListener('change', () => form.requestSubmit());
   statusSelect.addEventListener('change', () => form.requestSubmit());

@@ -7,7 +7,7 @@ import { api, openDocument } from './api.js';
 import { clear, h, statusBadge, time } from './dom.js';
 import { acceptanceHash, labMode, runHash } from './mode.js';
 import { trendPlot } from './plots.js';
-import { certificateLinks, certificatesServed, outcomeBadge } from './verdicts.js';
+import { certificateLinks, certificatesIssued, outcomeBadge } from './verdicts.js';
 
 function section(title, ...content) {
   return h('section', { class: 'card' }, h('h2', {}, title), ...content);
@@ -89,7 +89,7 @@ export function unitView(root, serial, { showError }) {
       // The lab's identity: the first rig's (each rig's in its table below).
       const who = lab ? { ...(u.rigs[0] || {}), ...u } : u;
       const summaries = new Map(acc.acceptances.map((a) => [a.id, a]));
-      const certs = u.acceptances.length ? await certificatesServed(u.acceptances[0].id) : false;
+      const certs = u.acceptances.length ? await certificatesIssued(u.acceptances[0].id) : false;
       if (cancelled) return;
       const plots = section('Trends: each requirement over the acceptances (estimate ± U, limits dashed)');
       plots.id = 'trends';
