@@ -174,6 +174,15 @@ async function main() {
     await page.click('nav a[data-nav=acceptances]');
     await page.waitForSelector('#acceptances-table tr[data-rig="rig-b"]');
     await noControls(page, 'acceptances');
+    // The rig filter: rig-a's acceptances only (the API's rig), then every rig's again.
+    await page.waitForSelector('#filter-rig option[value="rig-a"]', { state: 'attached' });
+    await page.selectOption('#filter-rig', 'rig-a');
+    await page.waitForFunction(() => {
+      const rows = [...document.querySelectorAll('#acceptances-table tbody tr[data-rig]')];
+      return rows.length === 2 && rows.every((r) => r.dataset.rig === 'rig-a');
+    });
+    await page.selectOption('#filter-rig', '');
+    await page.waitForSelector('#acceptances-table tr[data-rig="rig-b"]');
     await page.click('#acceptances-table tr[data-rig="rig-b"] a');
     await page.waitForSelector('#verdicts');
     if ((await page.textContent('#acceptance-rig')) !== 'rig rig-b') fail('the acceptance page does not name rig-b');
@@ -190,6 +199,15 @@ async function main() {
 
     // 6. The fleet of FOG-X (SN-1 and SN-7, judged on both rigs).
     await page.click('nav a[data-nav=fleet]');
+    await page.waitForSelector('#fleet-part option[value="FOG-X"]', { state: 'attached' });
+    await page.selectOption('#fleet-part', 'FOG-X');
+    await page.waitForSelector('#fleet-table tbody tr');
+    // One rig's fleet: its units' acceptances only (rig-b judged SN-1 alone), then back to every rig.
+    await page.selectOption('#filter-rig', 'rig-b');
+    await page.waitForSelector('#fleet-part option[value="FOG-X"]', { state: 'attached' });
+    await page.selectOption('#fleet-part', 'FOG-X');
+    await page.waitForFunction(() => /^FOG-X on rig rig-b: 1 units \(SN-1\)/.test(document.querySelector('#fleet-summary').textContent));
+    await page.selectOption('#filter-rig', '');
     await page.waitForSelector('#fleet-part option[value="FOG-X"]', { state: 'attached' });
     await page.selectOption('#fleet-part', 'FOG-X');
     await page.waitForSelector('#fleet-table tbody tr');

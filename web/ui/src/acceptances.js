@@ -6,6 +6,7 @@
 import { api } from './api.js';
 import { clear, h, num, time } from './dom.js';
 import { acceptanceApi, acceptanceHash, labMode, runHash, unitsBySerial } from './mode.js';
+import { rigFilter } from './rig_filter.js';
 import { certificateLinks, certificateListing, certificatesIssued, issuedCertificateLinks, outcomeBadge, verdictTable } from './verdicts.js';
 
 const AUTH_KEY = 'fogrig.authorised_by';
@@ -82,6 +83,8 @@ export function acceptancesView(root, params, { go, showError }) {
   const columns = [lab ? 'rig' : null, 'id', 'created', 'unit', 'sheet', 'rule', 'outcome', 'authorised by', lab ? null : 'certificate'].filter(Boolean);
   const unit = params.get('unit') || '';
   const outcome = params.get('outcome') || '';
+  const rig = lab ? params.get('rig') || '' : '';
+  const rigSel = lab ? rigFilter(rig) : null;
   const unitIn = h('input', { id: 'filter-unit', name: 'unit', list: 'filter-units', placeholder: 'any unit', value: unit, spellcheck: 'false' });
   const outSel = h('select', { id: 'filter-outcome', name: 'outcome' }, h('option', { value: '' }, 'any outcome'),
     ['pass', 'fail', 'error'].map((o) => h('option', { value: o, selected: o === outcome }, o)));
@@ -91,10 +94,12 @@ export function acceptancesView(root, params, { go, showError }) {
     const p = new URLSearchParams();
     if (unitIn.value.trim()) p.set('unit', unitIn.value.trim());
     if (outSel.value) p.set('outcome', outSel.value);
+    if (rigSel && rigSel.value) p.set('rig', rigSel.value);
     go(`#/acceptances${p.toString() ? `?${p}` : ''}`);
-  } }, h('label', {}, 'Unit ', unitIn), unitList, h('label', {}, 'Outcome ', outSel), h('button', { type: 'submit' }, 'Filter'),
-  unit || outcome ? h('a', { href: '#/acceptances', class: 'button link' }, 'clear') : null);
+  } }, lab ? h('label', {}, 'Rig ', rigSel) : null, h('label', {}, 'Unit ', unitIn), unitList, h('label', {}, 'Outcome ', outSel), h('button', { type: 'submit' }, 'Filter'),
+  unit || outcome || rig ? h('a', { href: '#/acceptances', class: 'button link' }, 'clear') : null);
   outSel.addEventListener('change', () => filters.requestSubmit());
+  if (rigSel) rigSel.addEventListener('change', () => filters.requestSubmit());
   const body = h('tbody', {}, h('tr', {}, h('td', { colspan: columns.length, class: 'muted' }, 'loading…')));
   const formBox = lab ? null : h('section', { class: 'card no-print', id: 'accept-card' }, h('h2', {}, 'Run an acceptance'), h('p', { class: 'muted' }, 'loading the units and sheets…'));
   clear(root, h('h1', {}, lab ? 'Acceptances of every rig' : 'Acceptances'), formBox, filters,
@@ -106,6 +111,7 @@ export function acceptancesView(root, params, { go, showError }) {
     const q = new URLSearchParams({ limit: '200' });
     if (unit) q.set('unit', unit);
     if (outcome) q.set('outcome', outcome);
+    if (rig) q.set('rig', rig);
     try {
       const d = await api(`/api/v1/acceptances?${q}`);
       const certs = d.acceptances.length ? await certificatesIssued(d.acceptances[0].id) : false;
@@ -116,7 +122,7 @@ export function acceptancesView(root, params, { go, showError }) {
         h('td', {}, h('a', { href: `#/units/${encodeURIComponent(a.unit_serial)}` }, a.unit_serial)), h('td', {}, `${a.spec.name} ${a.spec.version}`),
         h('td', {}, a.decision_rule), h('td', {}, outcomeBadge(a.outcome)), h('td', {}, a.authorised_by || '–'),
         lab ? null : h('td', {}, certs ? certificateLinks(a.id, a.authorised_by) : h('span', { class: 'muted small' }, 'not issued here'))))
-        : h('tr', {}, h('td', { colspan: columns.length, class: 'muted' }, unit || outcome ? 'no acceptance matches' : 'no acceptances yet')));
+        : h('tr', {}, h('td', { colspan: columns.length, class: 'muted' }, unit || outcome || rig ? 'no acceptance matches' : 'no acceptances yet')));
       showError(null);
     } catch (e) {
       if (cancelled) return;

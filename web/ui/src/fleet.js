@@ -4,7 +4,8 @@
 // chart (I-MR) with its control limits and the sheet's.
 import { api } from './api.js';
 import { clear, h, num } from './dom.js';
-import { unitsBySerial } from './mode.js';
+import { labMode, unitsBySerial } from './mode.js';
+import { rigFilter } from './rig_filter.js';
 import { histogramPlot, individualsPlot, movingRangePlot } from './plots.js';
 
 const MAX_CHARTS = 12;  // beyond, pick a requirement or parameter to see its charts
@@ -24,30 +25,34 @@ export function fleetView(root, params, { go, showError }) {
   const part = params.get('part') || '';
   const requirement = params.get('requirement') || '';
   const parameter = params.get('parameter') || '';
+  const lab = labMode();
+  const rig = lab ? params.get('rig') || '' : '';  // the lab: one rig's acceptances only
+  const rigSel = lab ? rigFilter(rig) : null;
   const partSel = h('select', { id: 'fleet-part', name: 'part' }, h('option', { value: '' }, 'pick a part number'));
   const reqSel = h('select', { id: 'fleet-requirement', name: 'requirement' }, h('option', { value: '' }, 'every requirement'));
   const parSel = h('select', { id: 'fleet-parameter', name: 'parameter' }, h('option', { value: '' }, 'every parameter'));
   const submit = (changes) => {
     const p = new URLSearchParams();
-    const v = { part: partSel.value, requirement: reqSel.value, parameter: parSel.value, ...changes };
+    const v = { part: partSel.value, requirement: reqSel.value, parameter: parSel.value, rig: rigSel ? rigSel.value : '', ...changes };
     for (const [k, x] of Object.entries(v)) if (x) p.set(k, x);
     go(`#/fleet${p.toString() ? `?${p}` : ''}`);
   };
   partSel.addEventListener('change', () => submit({ requirement: '', parameter: '' }));
   reqSel.addEventListener('change', () => submit({ parameter: '' }));
   parSel.addEventListener('change', () => submit({}));
+  if (rigSel) rigSel.addEventListener('change', () => submit({ part: '', requirement: '', parameter: '' }));
   const summary = h('p', { class: 'muted', id: 'fleet-summary' });
   const table = h('div', { id: 'fleet-stats' });
   const charts = h('section', { class: 'card', id: 'fleet-charts', hidden: true });
   clear(root, h('h1', {}, 'Fleet'),
     h('form', { class: 'filters', onsubmit: (e) => { e.preventDefault(); submit({}); } },
-      h('label', {}, 'Part ', partSel), h('label', {}, 'Requirement ', reqSel), h('label', {}, 'Parameter ', parSel)),
+      lab ? h('label', {}, 'Rig ', rigSel) : null, h('label', {}, 'Part ', partSel), h('label', {}, 'Requirement ', reqSel), h('label', {}, 'Parameter ', parSel)),
     summary, table, charts);
 
   let cancelled = false;
   (async () => {
     try {
-      const units = unitsBySerial((await api('/api/v1/units')).units);  // the lab's: once per serial
+      const units = unitsBySerial((await api(`/api/v1/units${rig ? `?rig=${encodeURIComponent(rig)}` : ''}`)).units);  // the lab's: once per serial
       if (cancelled) return;
       const parts = [...new Set(units.map((u) => u.part_number).filter(Boolean))].sort();
       for (const p of parts) partSel.append(h('option', { value: p, selected: p === part }, `${p} (${units.filter((u) => u.part_number === p).length} units)`));
@@ -57,18 +62,20 @@ export function fleetView(root, params, { go, showError }) {
         return showError(null);
       }
       // The targets of the part, for the selects (the whole part), then the chosen ones.
-      const all = await api(`/api/v1/fleet?part=${encodeURIComponent(part)}`);
+      const base = new URLSearchParams({ part });
+      if (rig) base.set('rig', rig);
+      const all = await api(`/api/v1/fleet?${base}`);
       if (cancelled) return;
       const reqs = [...new Set(all.targets.map((t) => t.requirement))];
       for (const r of reqs) reqSel.append(h('option', { value: r, selected: r === requirement }, r));
       for (const t of all.targets.filter((x) => !requirement || x.requirement === requirement))
         parSel.append(h('option', { value: t.parameter, selected: t.parameter === parameter }, t.parameter));
-      const q = new URLSearchParams({ part });
+      const q = new URLSearchParams(base);
       if (requirement) q.set('requirement', requirement);
       if (parameter) q.set('parameter', parameter);
       const d = requirement || parameter ? await api(`/api/v1/fleet?${q}`) : all;
       if (cancelled) return;
-      summary.textContent = `${part}: ${d.units.length} units (${d.units.join(', ')}), ${d.acceptances} acceptances; each unit counts with its newest acceptance of a requirement. Figures ± their standard errors; spread net = the units' own, the measurement uncertainty taken out.`;
+      summary.textContent = `${part}${rig ? ` on rig ${rig}` : ''}: ${d.units.length} units (${d.units.join(', ')}), ${d.acceptances} acceptances; each unit counts with its newest acceptance of a requirement. Figures ± their standard errors; spread net = the units' own, the measurement uncertainty taken out.`;
       clear(table, h('div', { class: 'wide card' }, h('table', { class: 'fleet', id: 'fleet-table' },
         h('thead', {}, h('tr', {}, ['requirement', 'parameter', 'unit', 'limits', 'n', 'mean', 'std dev', 'rms u', 'spread net of u', 'Cpk', 'notes'].map((c) => h('th', {}, c)))),
         h('tbody', {}, d.targets.map((t) => h('tr', { dataset: { requirement: t.requirement, parameter: t.parameter } },

@@ -4,6 +4,7 @@
 import { api } from './api.js';
 import { clear, duration, h, statusBadge, time } from './dom.js';
 import { labMode, runHash } from './mode.js';
+import { rigFilter } from './rig_filter.js';
 
 const STATUSES = ['planned', 'running', 'paused', 'completed', 'stopped', 'aborted', 'halted', 'failed', 'interrupted'];
 const PAGE = 25;
@@ -39,8 +40,7 @@ export function runsView(root, params, { go, showError }) {
   const procSelect = lab
     ? h('input', { name: 'procedure', id: 'filter-procedure', type: 'search', placeholder: 'any procedure', value: procedure, spellcheck: 'false' })
     : h('select', { name: 'procedure', id: 'filter-procedure' }, h('option', { value: '' }, 'any procedure'));
-  const rigSelect = h('select', { name: 'rig', id: 'filter-rig' }, h('option', { value: '' }, 'every rig'),
-    rig ? h('option', { value: rig, selected: true }, rig) : null);
+  const rigSelect = lab ? rigFilter(rig) : null;
   const statusSelect = h('select', { name: 'status', id: 'filter-status' }, h('option', { value: '' }, 'any status'),
     STATUSES.map((s) => h('option', { value: s, selected: s === status }, s)));
   const text = h('input', { name: 'q', id: 'filter-text', type: 'search', placeholder: 'text: id, operator, reason…', value: params.get('q') || '' });
@@ -52,7 +52,7 @@ export function runsView(root, params, { go, showError }) {
   (procedure || status || q || rig) ? h('a', { href: '#/runs', class: 'button link' }, 'clear') : null);
   procSelect.addEventListener('change', () => form.requestSubmit());
   statusSelect.addEventListener('change', () => form.requestSubmit());
-  rigSelect.addEventListener('change', () => form.requestSubmit());
+  if (rigSelect) rigSelect.addEventListener('change', () => form.requestSubmit());
   const columns = [lab ? 'rig' : null, 'id', 'procedure', 'status', 'created', 'rig time', 'progress', 'operator', 'reason'].filter(Boolean);
 
   const body = h('tbody', {}, h('tr', {}, h('td', { colspan: columns.length, class: 'muted' }, 'loading…')));
@@ -66,12 +66,7 @@ export function runsView(root, params, { go, showError }) {
       body),
     pager, note);
 
-  if (lab) {
-    api('/api/v1/rigs').then((d) => {
-      clear(rigSelect, h('option', { value: '' }, 'every rig'),
-        d.rigs.map((g) => h('option', { value: g.rig, selected: g.rig === rig }, `${g.rig} (${g.runs} runs)`)));
-    }).catch(() => {});  // the list below says why
-  } else {
+  if (!lab) {
     api('/api/v1/procedures').then((d) => {
       for (const p of d.procedures) procSelect.append(h('option', { value: p.name, selected: p.name === procedure }, p.name));
     }).catch(() => {
