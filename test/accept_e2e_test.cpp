@@ -321,6 +321,27 @@ TEST_F(AcceptTest, TheUnitsRunsAreFoundByItsSerialAndItsCertificateVerifies) {
     EXPECT_TRUE(recorded->document == std::string(std::istreambuf_iterator<char>(in), {}));
     EXPECT_GE(storage::CertificateStore(db_).for_acceptance(std::stoll(id)).size(), 1u);
   }
+  // Listed by the CLI, and written again by its id without the key: the same bytes.
+  {
+    const std::string cid = doc["certificate_id"].get<std::string>();
+    auto [lc, lout] = fogrig({"certificate", "--db", db_, "--acceptance", id, "--list"});
+    EXPECT_EQ(lc, 0) << lout;
+    EXPECT_NE(lout.find(cid + "  issued "), std::string::npos) << lout;
+    const std::string again = (dir_ / "again.json").string();
+    auto [ac, aout] = fogrig({"certificate", "--db", db_, "--id", cid, "--format", "json", "--out", again});
+    ASSERT_EQ(ac, 0) << aout;
+    std::ifstream a(again, std::ios::binary), b(cert, std::ios::binary);
+    EXPECT_TRUE(std::string(std::istreambuf_iterator<char>(a), {}) ==
+                std::string(std::istreambuf_iterator<char>(b), {}));
+    auto [uc, uout] = fogrig({"certificate", "--db", db_, "--id", "FRC-nope-1-20200101T000000Z", "--format",
+                              "pdf", "--out", (dir_ / "nope.pdf").string()});
+    EXPECT_EQ(uc, 2) << uout;
+    EXPECT_NE(uout.find("no certificate of that id was issued"), std::string::npos) << uout;
+    auto [nc, nout] = fogrig({"certificate", "--db", db_, "--acceptance", id, "--format", "pdf", "--out",
+                              (dir_ / "nokey.pdf").string()});
+    EXPECT_EQ(nc, 2) << nout;
+    EXPECT_NE(nout.find("--key: required to issue"), std::string::npos) << nout;
+  }
   // One changed estimate in a copy: refused.
   json tampered = doc;
   auto& results = tampered["results"];
