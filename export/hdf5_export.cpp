@@ -53,6 +53,7 @@ void write_segments(hid_t file, const std::vector<storage::SegmentRecord>& segs)
   h5::check(H5Tinsert(t.get(), "last_sample", HOFFSET(Row, last_sample), H5T_NATIVE_INT64), "segment type");
   h5::check(H5Tinsert(t.get(), "conditions", HOFFSET(Row, conditions), str.get()), "segment type");
   std::vector<std::string> conditions;
+  conditions.reserve(segs.size());
   for (const auto& s : segs) conditions.push_back(s.conditions.dump());
   std::vector<Row> rows;
   for (std::size_t i = 0; i < segs.size(); ++i)
@@ -85,6 +86,7 @@ void write_events(hid_t file, const std::vector<storage::EventRecord>& events) {
   h5::check(H5Tinsert(t.get(), "message", HOFFSET(Row, message), str.get()), "event type");
   h5::check(H5Tinsert(t.get(), "data", HOFFSET(Row, data), str.get()), "event type");
   std::vector<std::string> data;
+  data.reserve(events.size());
   for (const auto& e : events) data.push_back(e.data.dump());
   std::vector<Row> rows;
   for (std::size_t i = 0; i < events.size(); ++i)
@@ -100,7 +102,7 @@ void write_events(hid_t file, const std::vector<storage::EventRecord>& events) {
 }
 
 // One stream: /streams/<n>/{index, counter, time_us, <channel>…, t<k>…, status_<channel>…, unit_status}.
-std::int64_t write_stream(hid_t streams, const storage::SampleReader& reader, std::int64_t run,
+std::int64_t write_stream(hid_t streams, const Hdf5RunSource& reader, std::int64_t run,
                           const storage::StreamInfo& info, const Hdf5ExportOptions& o) {
   const storage::StreamLayout& L = info.layout;
   h5::Handle g = h5::create_group(streams, std::to_string(info.stream));
@@ -193,11 +195,42 @@ std::int64_t write_stream(hid_t streams, const storage::SampleReader& reader, st
   return info.samples;
 }
 
+// The rig's stores as a source.
+class StoreSource final : public Hdf5RunSource {
+ public:
+  StoreSource(const storage::RunStore& store, const storage::SampleReader& reader)
+      : store_(store), reader_(reader) {}
+  std::optional<storage::RunRecord> run(std::int64_t id) const override { return store_.get_run(id); }
+  std::vector<storage::StreamInfo> streams(std::int64_t run) const override { return reader_.streams(run); }
+  std::vector<storage::ResultRecord> results(std::int64_t run) const override { return store_.results(run); }
+  std::vector<storage::SegmentRecord> segments(std::int64_t run) const override {
+    return store_.segments(run);
+  }
+  std::vector<storage::EventRecord> events(std::int64_t run, std::int64_t after_id,
+                                           int limit) const override {
+    return store_.events(run, after_id, limit);
+  }
+  std::vector<core::RawSample> read(std::int64_t run, int stream, std::int64_t from,
+                                    std::int64_t to) const override {
+    return reader_.read(run, stream, from, to);
+  }
+
+ private:
+  const storage::RunStore& store_;
+  const storage::SampleReader& reader_;
+};
+
 }  // namespace
 
 Hdf5ExportStats write_run_hdf5(const storage::RunStore& store, const storage::SampleReader& reader,
                                std::int64_t run, const std::string& path, const Hdf5ExportOptions& options) {
-  const auto record = store.get_run(run);
+  return write_run_hdf5(StoreSource(store, reader), run, path, options);
+}
+
+Hdf5ExportStats write_run_hdf5(const Hdf5RunSource& store, std::int64_t run, const std::string& path,
+                               const Hdf5ExportOptions& options) {
+  const Hdf5RunSource& reader = store;
+  const auto record = store.run(run);
   if (!record) throw ExportError(fmt::format("run {}: no such run", run));
   const auto streams = reader.streams(run);
   std::int64_t total = 0;

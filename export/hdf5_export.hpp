@@ -14,8 +14,10 @@
 #pragma once
 
 #include <cstdint>
+#include <optional>
 #include <stdexcept>
 #include <string>
+#include <vector>
 
 #include "storage/run_store.hpp"
 #include "storage/sample_store.hpp"
@@ -41,6 +43,26 @@ struct Hdf5ExportStats {
 inline constexpr const char* kHdf5Format = "fogrig-run";
 inline constexpr int kHdf5FormatVersion = 1;
 
+// What the export reads of a run: the rig's SQLite stores (write_run_hdf5 below), or the lab's
+// reader of one rig (lab_api/serve_export.cpp), which give the same records and samples.
+class Hdf5RunSource {
+ public:
+  virtual ~Hdf5RunSource() = default;
+  virtual std::optional<storage::RunRecord> run(std::int64_t id) const = 0;
+  virtual std::vector<storage::StreamInfo> streams(std::int64_t run) const = 0;
+  // The latest result of each (stream, pipeline), as storage::RunStore::results.
+  virtual std::vector<storage::ResultRecord> results(std::int64_t run) const = 0;
+  virtual std::vector<storage::SegmentRecord> segments(std::int64_t run) const = 0;
+  virtual std::vector<storage::EventRecord> events(std::int64_t run, std::int64_t after_id,
+                                                   int limit) const = 0;
+  // The samples with index in [from, to], in index order.
+  virtual std::vector<core::RawSample> read(std::int64_t run, int stream, std::int64_t from,
+                                            std::int64_t to) const = 0;
+};
+
+Hdf5ExportStats write_run_hdf5(const Hdf5RunSource& source, std::int64_t run, const std::string& path,
+                               const Hdf5ExportOptions& options = {});
+// The same over the rig's stores.
 Hdf5ExportStats write_run_hdf5(const storage::RunStore& store, const storage::SampleReader& reader,
                                std::int64_t run, const std::string& path,
                                const Hdf5ExportOptions& options = {});

@@ -2,12 +2,14 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <mutex>
 #include <stdexcept>
 
 #include "lab/lab_schema.hpp"
 #include "lab/reader_impl.hpp"
 #include "storage/decimation.hpp"
+#include "storage/sample_codec.hpp"
 #include "storage/storage_error.hpp"
 
 namespace fogrig::lab {
@@ -376,6 +378,28 @@ std::vector<storage::DecimatedPoint> LabReader::decimate(const std::string& rig,
     for (int i = 0; i < rows(d); ++i) dec.add_data(bytea(cell(d, i, 0), "sample_chunks.data"));
   }
   return dec.finish();
+}
+
+std::vector<core::RawSample> LabReader::read(const std::string& rig, std::int64_t run, int stream,
+                                             std::int64_t from, std::int64_t to) const {
+  std::vector<core::RawSample> out;
+  if (from > to) return out;
+  std::lock_guard lk(impl_->mu);
+  const auto r = impl_->q(
+      "SELECT data FROM sample_chunks WHERE rig_id = $1 AND run_id = $2 AND stream = $3 AND first_index <= "
+      "$5 "
+      "AND last_index >= $4 ORDER BY first_index",
+      {rig, std::to_string(run), std::to_string(stream), std::to_string(from), std::to_string(to)},
+      "reading chunks");
+  for (int i = 0; i < rows(r); ++i) storage::decode_chunk(bytea(cell(r, i, 0), "sample_chunks.data"), out);
+  // Only the edge chunks can hold samples outside [from, to] (as SampleReader::read).
+  const auto first = std::lower_bound(out.begin(), out.end(), from,
+                                      [](const core::RawSample& s, std::int64_t i) { return s.index < i; });
+  out.erase(out.begin(), first);
+  const auto last = std::upper_bound(out.begin(), out.end(), to,
+                                     [](std::int64_t i, const core::RawSample& s) { return i < s.index; });
+  out.erase(last, out.end());
+  return out;
 }
 
 }  // namespace fogrig::lab

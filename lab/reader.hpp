@@ -137,6 +137,9 @@ class LabReader {
   // Every acceptance of these units (on every rig, or on `rig`), in no particular order.
   std::vector<LabAcceptanceRecord> acceptances_of_units(const std::vector<std::string>& serials,
                                                         const std::optional<std::string>& rig) const;
+  // As storage::SampleReader::read over the lab's chunks: the samples with index in [from, to].
+  std::vector<core::RawSample> read(const std::string& rig, std::int64_t run, int stream, std::int64_t from,
+                                    std::int64_t to) const;
   // As storage::SampleReader::decimate over the lab's chunks.
   std::vector<storage::DecimatedPoint> decimate(const std::string& rig, std::int64_t run, int stream,
                                                 const std::string& channel, std::int64_t from,

@@ -101,8 +101,9 @@ TEST(LabUploaderDemo, AnOutageDuringARunLeavesAcquisitionAloneAndTheBacklogDrain
   lab_testing::PgServer server;
   storage::testing::TempDir tmp;
   const auto db = tmp.file("rig.db");
-  // 300 s of rig time at 20× real time: ~15 s of wall time.
-  Demo demo("--param duration_s=300 --speed 20 --port 0 --exit --quiet --db '" + db + "' --lab-postgres '" +
+  // 450 s of rig time at 20× real time: ~23 s of wall time, so the run still writes while the
+  // store is down even on a loaded machine (the backlog must grow then).
+  Demo demo("--param duration_s=450 --speed 20 --port 0 --exit --quiet --db '" + db + "' --lab-postgres '" +
             server.conninfo() + "' --rig-id rig-e2e --lab-backoff-max 2");
   ASSERT_TRUE(eventually([&] { return demo.out().find("run 1: noise started") != std::string::npos; }, 60s))
       << demo.out();

@@ -1,6 +1,6 @@
 # The read API over the lab store (`fogrig lab serve`): lab's reader behind web's router and
 # server. Its own library so that fogrig::lab (push, uploader) stays free of the HTTP stack.
-fogrig_add_library(lab_api DEPS fogrig::lab fogrig::web fogrig::acceptance fogrig::service nlohmann_json::nlohmann_json fmt::fmt
+fogrig_add_library(lab_api DEPS fogrig::lab fogrig::web fogrig::acceptance fogrig::service fogrig::export nlohmann_json::nlohmann_json fmt::fmt
   spdlog::spdlog TEST_DEPS fogrig::lab_api_testing fogrig::certificate_testing fogrig::lab_testing fogrig::web_testing fogrig::storage_testing)
 # Test support (lab_api/testing/, linked only by tests): a pushed lab store per test suite.
 fogrig_add_library(lab_api_testing DIR ${CMAKE_CURRENT_SOURCE_DIR}/testing

@@ -216,6 +216,7 @@ void LabApi::Impl::add_routes() {
   detail::add_unit_routes(router, pool);
   detail::add_report_routes(router, pool);
   detail::add_certificate_routes(router, pool);
+  detail::add_export_routes(router, pool, opt.conninfo);
   router.add("GET", "/api/v1/openapi.json", [](const Request& req, const PathParams&) {
     req.query.only_keys({});
     return Response::text(openapi_document(), std::string(web::kJsonContentType));

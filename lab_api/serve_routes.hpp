@@ -134,6 +134,9 @@ inline storage::RunRecord require_run(const lab::LabReader& r, const std::string
 // The routes of serve_units.cpp: /api/v1/units/{serial}, /api/v1/acceptances,
 // /api/v1/rigs/{rig}/acceptances/{id}, /api/v1/fleet.
 void add_unit_routes(web::Router& router, ReaderPool& pool);
+// The route of serve_export.cpp: /api/v1/rigs/{rig}/runs/{id}/export.h5 (its worker connects
+// with `conninfo`).
+void add_export_routes(web::Router& router, ReaderPool& pool, const std::string& conninfo);
 // The routes of serve_certificates.cpp: /api/v1/rigs/{rig}/acceptances/{id}/certificates and
 // /api/v1/rigs/{rig}/certificates/{certificate_id}.json|html|pdf.
 void add_certificate_routes(web::Router& router, ReaderPool& pool);

@@ -1,6 +1,7 @@
 #include "web/hdf5_stream.hpp"
 
 #include <fcntl.h>
+#include <fmt/format.h>
 #include <spdlog/spdlog.h>
 #include <stdlib.h>
 #include <unistd.h>
@@ -14,12 +15,13 @@
 #include "storage/run_store.hpp"
 #include "storage/sample_store.hpp"
 
-namespace fogrig::web::detail {
+namespace fogrig::web {
 namespace {
 
 class Hdf5Stream : public StreamSource {
  public:
-  Hdf5Stream(std::string db_path, std::int64_t run) : db_path_(std::move(db_path)), run_(run) {}
+  Hdf5Stream(std::function<void(const std::string&)> write, std::string what)
+      : write_(std::move(write)), what_(std::move(what)) {}
   ~Hdf5Stream() override {
     if (worker_.joinable()) worker_.join();
     if (fd_ >= 0) ::close(fd_);
@@ -33,13 +35,11 @@ class Hdf5Stream : public StreamSource {
       const int fd = ::mkstemp(tmpl.data());
       try {
         if (fd < 0) throw std::runtime_error("cannot create a temporary file in " + tmpl);
-        storage::RunStore store(db_path_);
-        storage::SampleReader reader(db_path_);
-        exports::write_run_hdf5(store, reader, run_, tmpl);
+        write_(tmpl);
         // libhdf5 wrote the file by its name; the descriptor opened before sees the same inode.
         fd_ = fd;
       } catch (const std::exception& e) {
-        spdlog::error("web: export.h5 of run {}: {}", run_, e.what());
+        spdlog::error("web: {}: {}", what_, e.what());
         if (fd >= 0) ::close(fd);
       }
       if (fd >= 0) ::unlink(tmpl.c_str());
@@ -70,8 +70,8 @@ class Hdf5Stream : public StreamSource {
   std::chrono::milliseconds heartbeat_interval() const override { return std::chrono::milliseconds(1000); }
 
  private:
-  std::string db_path_;
-  std::int64_t run_;
+  std::function<void(const std::string&)> write_;
+  std::string what_;
   std::thread worker_;
   std::atomic<bool> ready_{false};
   int fd_ = -1;  // written by the worker before ready_, read on the strand after
@@ -81,8 +81,22 @@ class Hdf5Stream : public StreamSource {
 
 }  // namespace
 
-std::shared_ptr<StreamSource> hdf5_export_stream(std::string db_path, std::int64_t run) {
-  return std::make_shared<Hdf5Stream>(std::move(db_path), run);
+std::shared_ptr<StreamSource> file_export_stream(std::function<void(const std::string& path)> write,
+                                                 std::string what) {
+  return std::make_shared<Hdf5Stream>(std::move(write), std::move(what));
 }
 
-}  // namespace fogrig::web::detail
+namespace detail {
+
+std::shared_ptr<StreamSource> hdf5_export_stream(std::string db_path, std::int64_t run) {
+  return file_export_stream(
+      [db_path = std::move(db_path), run](const std::string& path) {
+        storage::RunStore store(db_path);
+        storage::SampleReader reader(db_path);
+        exports::write_run_hdf5(store, reader, run, path);
+      },
+      fmt::format("export.h5 of run {}", run));
+}
+
+}  // namespace detail
+}  // namespace fogrig::web
