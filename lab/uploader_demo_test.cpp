@@ -152,11 +152,14 @@ TEST(LabUploaderDemo, AnOutageDuringARunLeavesAcquisitionAloneAndTheBacklogDrain
       90s))
       << rig;
   const double drain_s = std::chrono::duration<double>(Clock::now() - t0).count();
+  // The demo may have flushed and exited already: then its last /rig answer is not an object.
+  const bool rig_seen = rig.is_object() && rig.contains("storage");
   std::cout << "[ figures ] backlog at restart " << backlog_rows << " rows, " << backlog_bytes
-            << " chunk bytes; drained in " << drain_s
-            << " s (after the uploader's backoff); writer lock waits " << lock_waits_during
-            << " during the outage, " << rig["storage"]["lock_waits"] << " after, max "
-            << rig["storage"]["lock_wait_max_ms"] << " ms\n";
+            << " chunk bytes; drained in " << drain_s << " s (after the uploader's backoff"
+            << (rig_seen ? "" : "; flushed by the demo at its exit") << "); writer lock waits "
+            << lock_waits_during << " during the outage, "
+            << (rig_seen ? rig["storage"]["lock_waits"] : json("n/a")) << " after, max "
+            << (rig_seen ? rig["storage"]["lock_wait_max_ms"] : json("n/a")) << " ms\n";
 
   EXPECT_EQ(demo.wait(), 0) << demo.out();
   EXPECT_NE(demo.out().find("lab: uploaded as rig rig-e2e"), std::string::npos) << demo.out();
