@@ -12,7 +12,8 @@
 # Usage: bench/lab_serve_bench.sh [--short] [build dir, default build/release]
 #   full: 100 000 runs, 20 s per endpoint; --short: 10 000 runs, 5 s.
 #   FOGRIG_LAB_BENCH_RIGS=N live rigs (default 8; 0: lab serve alone), FOGRIG_LAB_BENCH_CONNECTIONS=N wrk
-#   connections (default 16).
+#   connections (default 16), FOGRIG_LAB_BENCH_NO_CACHE=1: lab serve --no-cache (every page read from
+#   the store, as before the run-list cache).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 runs=100000 seconds=20
@@ -65,7 +66,9 @@ for n in $(seq "$live"); do
   demo_pids+=($!)
 done
 
-"$fogrig" lab serve --postgres "$conninfo" --port 0 >"$tmp/serve.log" 2>&1 &
+serve_flags=()
+[ "${FOGRIG_LAB_BENCH_NO_CACHE:-0}" = 1 ] && serve_flags=(--no-cache)
+"$fogrig" lab serve --postgres "$conninfo" --port 0 "${serve_flags[@]}" >"$tmp/serve.log" 2>&1 &
 pids+=($!)
 url=$(json 'd["url"]' <<<"$(wait_json "$tmp/serve.log" 60)")
 for _ in $(seq 300); do # until every live rig's running run is in the lab store
@@ -88,6 +91,12 @@ bench_one rig "/api/v1/runs?rig=lab-rig-03"
 bench_one deep "/api/v1/runs?before=$(python3 -c 'import sys, urllib.parse; print(urllib.parse.quote(sys.argv[1]))' "$deep")"
 load=$(cut -d' ' -f1-3 /proc/loadavg)
 echo "load average after wrk: $load"
+# The run list's pages from memory (kept between changes of the runs: lab_api/page_cache.hpp).
+cache=$(curl -sf "$url/metrics" | awk '/^fogrig_lab_serve_run_list_cache_hits_total/ {h=$2}
+  /^fogrig_lab_serve_run_list_cache_misses_total/ {m=$2} /^fogrig_lab_serve_change_notifications_total/ {n=$2}
+  END {if (h + m == 0) print "off (--no-cache: every page read from the store)";
+       else printf "%d hits, %d misses (%.2f %% read from the store), %d notifications of changed runs", h, m, 100 * m / (h + m), n}')
+echo "run-list cache: $cache"
 # Each live rig's decoder counters, summed over its units, while its run still acquires.
 counters=""
 for n in $(seq "$live"); do
@@ -123,10 +132,10 @@ if ((live > 0)); then
   "$helper" compare "$conninfo" "${specs[@]}" | tee "$tmp/compare.txt" || same=0
 fi
 
-python3 - "$seconds" "$conns" "$live" "$failed" "$same" "$load" "$loss" "$counters" "$acquire_s" "${figures[first]}" \
+python3 - "$seconds" "$conns" "$live" "$failed" "$same" "$load" "$loss" "$counters" "$acquire_s" "$cache" "${figures[first]}" \
   "${figures[rig]}" "${figures[deep]}" <<'PY'
 import sys
-seconds, conns, live, failed, same, load, loss, counters, acquire_s = sys.argv[1:10]
+seconds, conns, live, failed, same, load, loss, counters, acquire_s, cache = sys.argv[1:11]
 def ms(s):
     return float(s[:-2]) if s.endswith("ms") else float(s[:-2]) / 1000 if s.endswith("us") else float(s[:-1]) * 1000
 ok = int(failed) == 0 and same == "1"
@@ -140,11 +149,12 @@ bad_counters = [c for c in counters.split() if c != "0,0,0,0"]
 ok = ok and not gaps and not short and not bad_counters
 print(f"\nlab serve under wrk ({conns} connections, {seconds} s each) while {live} live rigs x 4 units "
       f"upload at real time; load average {load}:")
-for name, fig in zip(["first page", "?rig=", "deep before"], sys.argv[10:13]):
+for name, fig in zip(["first page", "?rig=", "deep before"], sys.argv[11:14]):
     rps, p50, p99, bad = fig.split()
     print(f"  GET /api/v1/runs {name}: {float(rps):.0f} req/s, p50 {ms(p50):.2f} ms, p99 {ms(p99):.2f} ms "
           f"(limit 50 ms: ratio {ms(p99) / 50:.2f}), non-2xx {bad}")
     ok = ok and int(bad) == 0
+print(f"  run-list cache: {cache}")  # all misses with FOGRIG_LAB_BENCH_NO_CACHE=1
 print(f"  live rigs: {live}, failed demos {failed}; streams with index gaps {len(gaps)}, with fewer than "
       f"{acquire_s} s x 200 Hz samples (2 fewer for streams other than 0) {len(short)}; rigs with decoder losses (lost, CRC, sync, index gaps) {len(bad_counters)}; "
       f"lab equals every rig byte for byte: {'yes' if same == '1' else 'NO'}")

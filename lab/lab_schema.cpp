@@ -97,6 +97,19 @@ CREATE TABLE certificates (
 CREATE UNIQUE INDEX certificates_by_cid ON certificates(rig_id, certificate_id);
 CREATE INDEX certificates_by_acceptance ON certificates(rig_id, acceptance_id, issued_at DESC, id DESC);
 )sql",
+    // 4 -> 5: every statement that writes runs, whoever runs it, notifies kRunsChangedChannel at
+    // its commit (one notification per transaction: PostgreSQL folds equal ones), so lab serve
+    // keeps its run-list pages until the list changes (lab/change_listener.hpp).
+    R"sql(
+CREATE FUNCTION fogrig_lab_runs_changed() RETURNS trigger LANGUAGE plpgsql AS $$
+BEGIN
+  PERFORM pg_notify('fogrig_lab_runs', '');
+  RETURN NULL;
+END
+$$;
+CREATE TRIGGER runs_changed AFTER INSERT OR UPDATE OR DELETE OR TRUNCATE ON runs
+  FOR EACH STATEMENT EXECUTE FUNCTION fogrig_lab_runs_changed();
+)sql",
 };
 
 int version_in(PgConnection& pg) {

@@ -4,10 +4,11 @@
 // sample_chunks (partitioned by the run's creation month), units, run_units, acceptances — each
 // keyed by (rig_id, the rig's own key). Version 2: rigs (each rig's last upload) and the index of the
 // run list across rigs. Version 3: the indexes of the acceptance list across rigs and of a part's
-// serials (lab serve's reads, lab/reader_units.cpp). Each migration runs in one transaction under an advisory
-// lock, so concurrent pushers serialise, and records a row in lab_schema_version. A lab store
-// newer than this build throws LabError(schema) naming both versions. Not thread-safe per
-// connection (a PgConnection is one thread's).
+// serials (lab serve's reads, lab/reader_units.cpp). Version 4: certificates. Version 5: a trigger
+// that notifies kRunsChangedChannel whenever runs change (lab/change_listener.hpp). Each migration runs in
+// one transaction under an advisory lock, so concurrent pushers serialise, and records a row in
+// lab_schema_version. A lab store newer than this build throws LabError(schema) naming both versions. Not
+// thread-safe per connection (a PgConnection is one thread's).
 #pragma once
 
 #include <string>
@@ -16,7 +17,10 @@
 
 namespace fogrig::lab {
 
-inline constexpr int kLabSchemaVersion = 4;
+inline constexpr int kLabSchemaVersion = 5;
+
+// The channel every write to the runs table notifies at its commit (schema 5; empty payload).
+inline constexpr const char* kRunsChangedChannel = "fogrig_lab_runs";
 
 // The applied version: 0 for an empty database.
 int lab_schema_version(PgConnection& pg);

@@ -80,14 +80,16 @@ TEST_F(LabSchema, AVersion2StoreIsMigratedInPlaceKeepingEveryRow) {
   EXPECT_EQ(
       cell(pg.exec("SELECT string_agg(version::text, ',' ORDER BY version) FROM lab_schema_version", "v"), 0,
            0),
-      "1,2,3,4");
+      "1,2,3,4,5");
+  EXPECT_EQ(cell(pg.exec("SELECT count(*) FROM pg_trigger WHERE tgname = 'runs_changed'", "trigger"), 0, 0),
+            "1");
   EXPECT_TRUE(has_index("acceptances_by_created_rig"));
   EXPECT_TRUE(has_index("certificates_by_cid"));
   EXPECT_TRUE(has_index("units_by_part"));
   for (std::size_t i = 0; i < std::size(tables); ++i)
     EXPECT_EQ(table_digest(pg, tables[i]), before[i]) << tables[i];
   migrate_lab(pg);  // current: nothing to do
-  EXPECT_EQ(cell(pg.exec("SELECT count(*) FROM lab_schema_version", "v"), 0, 0), "4");
+  EXPECT_EQ(cell(pg.exec("SELECT count(*) FROM lab_schema_version", "v"), 0, 0), "5");
   EXPECT_THROW(migrate_lab_to(pg, kLabSchemaVersion + 1), std::invalid_argument);
 }
 

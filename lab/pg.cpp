@@ -182,6 +182,21 @@ void PgConnection::wait_socket(bool write, std::string_view what) const {
   }
 }
 
+std::vector<std::string> PgConnection::notifications(int wait_ms, std::string_view what) {
+  if (wait_ms > 0) {
+    pollfd p{PQsocket(conn_), POLLIN, 0};
+    if (p.fd < 0) fail(what);
+    if (::poll(&p, 1, wait_ms) < 0 && errno != EINTR) fail(what);
+  }
+  if (!PQconsumeInput(conn_)) fail(what);
+  std::vector<std::string> out;
+  while (PGnotify* n = PQnotifies(conn_)) {
+    out.emplace_back(n->relname);
+    PQfreemem(n);
+  }
+  return out;
+}
+
 void PgConnection::flush(std::string_view what) {
   for (;;) {
     const int r = PQflush(conn_);

@@ -76,6 +76,11 @@ class PgConnection {
   void put_copy(std::string_view data, std::string_view what);
   void end_copy(std::string_view what);
 
+  // LISTEN's side: waits up to wait_ms (0: not at all) for the server to send something, reads
+  // what came, and returns the channels of the notifications received since the last call (exec
+  // collects them too, in order). Throws LabError(connection) when the connection failed.
+  std::vector<std::string> notifications(int wait_ms, std::string_view what);
+
   // The connection is non-blocking: use the calls above, not PQexec on the handle.
   pg_conn* handle() const { return conn_; }
 

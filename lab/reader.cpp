@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 
 #include <algorithm>
+#include <map>
 #include <mutex>
 #include <stdexcept>
 
@@ -131,7 +132,7 @@ namespace {
 
 // The run list's query (list_runs, list_run_summaries): SELECT rig_id, kSummaryColumns … with its
 // parameters in `params`.
-std::string run_list_query(const LabRunFilter& f, std::vector<std::string>& params) {
+std::string run_list_query(const LabRunFilter& f, std::vector<std::string>& params, int extra_rows = 0) {
   if (f.limit < 1 || f.limit > 1000)
     throw std::invalid_argument(fmt::format("limit {} is out of range 1..1000", f.limit));
   std::string where;
@@ -170,7 +171,7 @@ std::string run_list_query(const LabRunFilter& f, std::vector<std::string>& para
     order = "created_at DESC, rig_id DESC, id DESC";
   }
   return fmt::format("SELECT rig_id, {} FROM runs{} ORDER BY {} LIMIT {}", kSummaryColumns, where, order,
-                     f.limit);
+                     f.limit + extra_rows);
 }
 
 }  // namespace
@@ -186,14 +187,17 @@ std::vector<LabRunRecord> LabReader::list_runs(const LabRunFilter& f) const {
   return out;
 }
 
-std::vector<LabRunSummaryRow> LabReader::list_run_summaries(const LabRunFilter& f) const {
+LabRunSummaryPage LabReader::list_run_summaries(const LabRunFilter& f) const {
   std::vector<std::string> params;
-  const std::string sql = run_list_query(f, params);
+  const std::string sql = run_list_query(f, params, 1);
   std::lock_guard lk(impl_->mu);
   const auto r = impl_->q(sql, params, "listing runs");
-  std::vector<LabRunSummaryRow> out;
-  out.reserve(static_cast<std::size_t>(rows(r)));
-  for (int i = 0; i < rows(r); ++i) {
+  LabRunSummaryPage page;
+  page.more = rows(r) > f.limit;
+  const int n = std::min(rows(r), f.limit);
+  auto& out = page.rows;
+  out.reserve(static_cast<std::size_t>(n));
+  for (int i = 0; i < n; ++i) {
     // kSummaryColumns after rig_id: id, procedure, params, plan, rig_config, sim_config ('null' or
     // '{}'), status, created_at, started_at, ended_at, operator, reason, progress.
     LabRunSummaryRow row;
@@ -216,6 +220,39 @@ std::vector<LabRunSummaryRow> LabReader::list_run_summaries(const LabRunFilter& 
     row.progress_json = cell(r, i, 13);
     out.push_back(std::move(row));
   }
+  return page;
+}
+
+std::vector<RigMetrics> LabReader::rig_metrics() const {
+  std::lock_guard lk(impl_->mu);
+  const auto up = impl_->q(
+      "SELECT rig_id, floor(extract(epoch FROM last_upload))::bigint FROM rigs ORDER BY rig_id COLLATE \"C\"",
+      {}, "reading the rigs' last uploads");
+  const auto counts = impl_->q("SELECT rig_id, status, count(*) FROM runs GROUP BY rig_id, status", {},
+                               "counting the runs by rig and status");
+  std::map<std::string, RigMetrics> by_rig;
+  const auto entry = [&](const std::string& rig) -> RigMetrics& {
+    auto& m = by_rig[rig];
+    if (m.runs.empty()) {
+      m.rig_id = rig;
+      m.runs.assign(static_cast<std::size_t>(storage::RunStatus::interrupted) + 1, 0);
+    }
+    return m;
+  };
+  for (int i = 0; i < rows(up); ++i) entry(cell(up, i, 0)).last_upload_unix_s = to_int(cell(up, i, 1));
+  for (int i = 0; i < rows(counts); ++i) {
+    storage::RunStatus status{};
+    try {
+      status = storage::run_status_from_string(cell(counts, i, 1));
+    } catch (const std::invalid_argument& e) {
+      throw storage::StorageError(fmt::format("lab store: runs.status: {}", e.what()),
+                                  storage::StorageErrorKind::corrupt);
+    }
+    entry(cell(counts, i, 0)).runs[static_cast<std::size_t>(status)] = to_int(cell(counts, i, 2));
+  }
+  std::vector<RigMetrics> out;
+  out.reserve(by_rig.size());
+  for (auto& [rig, m] : by_rig) out.push_back(std::move(m));
   return out;
 }
 

@@ -43,6 +43,11 @@ struct LabRunSummaryRow {
   std::string progress_json;
 };
 
+struct LabRunSummaryPage {
+  std::vector<LabRunSummaryRow> rows;
+  bool more = false;  // a run matches behind the last row
+};
+
 struct LabRunFilter {
   std::optional<std::string> rig;
   std::optional<storage::RunStatus> status;
@@ -89,6 +94,12 @@ struct RigInfo {
   std::string last_upload;  // ISO 8601 UTC of the rig's last push batch ("" when unknown)
 };
 
+struct RigMetrics {
+  std::string rig_id;
+  std::vector<std::int64_t> runs;                  // by storage::RunStatus (its every value)
+  std::optional<std::int64_t> last_upload_unix_s;  // none: no upload recorded
+};
+
 class LabReader {
  public:
   // Connects; throws LabError (connection) or LabError (schema) for a store that is not a lab
@@ -104,8 +115,11 @@ class LabReader {
   // Summary rows (as storage::RunFilter::summary): params, plan, rig_config null, sim_config {}
   // for a simulated run. Throws std::invalid_argument for a limit outside 1..1000.
   std::vector<LabRunRecord> list_runs(const LabRunFilter& filter) const;
-  // The rows of list_runs unparsed: the status checked, the JSON text left as stored.
-  std::vector<LabRunSummaryRow> list_run_summaries(const LabRunFilter& filter) const;
+  // The rows of list_runs unparsed: the status checked, the JSON text left as stored; `more`
+  // when a run matches behind them (read in the same query: one row more than the limit).
+  LabRunSummaryPage list_run_summaries(const LabRunFilter& filter) const;
+  // Each rig's runs by status and its last upload (lab serve's /metrics), by rig id.
+  std::vector<RigMetrics> rig_metrics() const;
   std::optional<storage::RunRecord> get_run(const std::string& rig, std::int64_t id) const;
   std::vector<storage::SegmentRecord> segments(const std::string& rig, std::int64_t run) const;
   std::vector<storage::EventRecord> events(const std::string& rig, std::int64_t run, std::int64_t after_id,

@@ -6,9 +6,12 @@
 #include <chrono>
 #include <nlohmann/json.hpp>
 
+#include "lab/change_listener.hpp"
 #include "lab/lab_schema.hpp"
+#include "lab_api/page_cache.hpp"
 #include "lab_api/serve_routes.hpp"
 #include "web/http.hpp"
+#include "web/metrics.hpp"
 #include "web/run_json.hpp"
 #include "web/samples_json.hpp"
 #include "web/static_files.hpp"
@@ -127,16 +130,27 @@ struct LabApi::Impl {
     lab::PgConnection pg(opt.conninfo);
     lab_uuid = lab::lab_id(pg);
     if (opt.version.empty()) opt.version = FOGRIG_VERSION;
+    if (opt.cache) {
+      listener = std::make_unique<lab::LabChangeListener>(opt.conninfo);
+      run_pages = std::make_unique<PageCache>(listener.get(), PageCache::Options{});
+      // The cache from the first request when the store answers at once (else: when it does).
+      listener->wait_listening(std::chrono::seconds(2));
+    }
     add_routes();
     if (!opt.static_dir.empty()) router.set_fallback(web::static_files(opt.static_dir));
   }
   void add_routes();
+  web::Response answer(const web::Request& req) const;  // LabApi::handle less its metrics
+  std::string metrics_text() const;
 
   LabServeOptions opt;
   mutable ReaderPool pool;
   mutable web::Authenticator auth;
   web::Router router;
   std::string lab_uuid;
+  std::unique_ptr<lab::LabChangeListener> listener;  // with opt.cache
+  std::unique_ptr<PageCache> run_pages;              // with opt.cache: the run list's
+  mutable web::HttpMetrics http_metrics;
   std::chrono::steady_clock::time_point started = std::chrono::steady_clock::now();
 };
 
@@ -178,24 +192,34 @@ void LabApi::Impl::add_routes() {
       f.text = std::move(*text);
     }
     f.limit = static_cast<int>(q.integer("limit", 1, 1000, 100));
-    return pool.with([&](const lab::LabReader& r) {
-      if (f.rig) detail::require_rig(r, *f.rig);
-      const auto runs = r.list_run_summaries(f);
-      // As the rig's: next_before only when a run is behind this page (checked with one more row).
-      json next;
-      if (static_cast<int>(runs.size()) == f.limit) {
-        lab::LabRunFilter more = f;
-        more.limit = 1;
-        const auto& last = runs.back();
-        if (f.rig)
-          more.before_id = last.id;
-        else
-          more.before = lab::LabRunFilter::Cursor{last.created_at, last.rig_id, last.id};
-        if (!r.list_run_summaries(more).empty())
+    const auto page = [&] {
+      return pool.with([&](const lab::LabReader& r) {
+        if (f.rig) detail::require_rig(r, *f.rig);
+        const auto runs = r.list_run_summaries(f);
+        // As the rig's: next_before only when a run is behind this page.
+        json next;
+        if (runs.more) {
+          const auto& last = runs.rows.back();
           next = f.rig ? json(last.id) : json(fmt::format("{},{},{}", last.created_at, last.rig_id, last.id));
-      }
-      return Response::text(runs_page(runs, next), std::string(web::kJsonContentType));
-    });
+        }
+        return runs_page(runs.rows, next);
+      });
+    };
+    // The filter, each field length-prefixed: unambiguous whatever bytes the texts hold.
+    std::string key;
+    const auto field = [&](const std::optional<std::string>& v) {
+      key += v ? fmt::format("{}:{};", v->size(), *v) : std::string("~;");
+    };
+    field(f.rig);
+    field(f.status ? std::optional<std::string>(storage::to_string(*f.status)) : std::nullopt);
+    field(f.procedure);
+    field(f.text);
+    field(std::to_string(f.limit));
+    field(f.before ? std::optional<std::string>(f.before->created_at) : std::nullopt);
+    field(f.before ? std::optional<std::string>(f.before->rig_id) : std::nullopt);
+    field(f.before ? std::optional<std::string>(std::to_string(f.before->id)) : std::nullopt);
+    field(f.before_id ? std::optional<std::string>(std::to_string(*f.before_id)) : std::nullopt);
+    return Response::text(run_pages ? run_pages->get(key, page) : page(), std::string(web::kJsonContentType));
   });
 
   router.add("GET", "/api/v1/units", [this](const Request& req, const PathParams&) {
@@ -217,6 +241,10 @@ void LabApi::Impl::add_routes() {
   detail::add_report_routes(router, pool);
   detail::add_certificate_routes(router, pool);
   detail::add_export_routes(router, pool, opt.conninfo);
+  router.add("GET", "/metrics", [this](const Request& req, const PathParams&) {
+    req.query.only_keys({});
+    return Response::text(metrics_text(), "text/plain; version=0.0.4; charset=utf-8");
+  });
   router.add("GET", "/api/v1/openapi.json", [](const Request& req, const PathParams&) {
     req.query.only_keys({});
     return Response::text(openapi_document(), std::string(web::kJsonContentType));
@@ -307,13 +335,73 @@ void LabApi::Impl::add_routes() {
 LabApi::LabApi(LabServeOptions options) : impl_(std::make_unique<Impl>(std::move(options))) {}
 LabApi::~LabApi() = default;
 
+std::string LabApi::Impl::metrics_text() const {
+  using web::prometheus_family;
+  using web::PromLabels;
+  std::string out;
+  const auto one = [&](const char* name, const char* type, const char* help, double v) {
+    prometheus_family(out, name, type, help, {{{}, v}});
+  };
+  std::vector<lab::RigMetrics> rigs;
+  bool store_up = true;
+  try {
+    rigs = pool.with([](const lab::LabReader& r) { return r.rig_metrics(); });
+  } catch (const detail::Unavailable&) {
+    store_up = false;  // the serve's own families still tell what it saw
+  }
+  one("fogrig_lab_store_up", "gauge", "1 when the lab store answered this scrape", store_up ? 1 : 0);
+  std::vector<std::pair<PromLabels, double>> runs, uploads;
+  for (const auto& m : rigs) {
+    for (std::size_t i = 0; i < m.runs.size(); ++i)
+      runs.push_back({{{"rig", m.rig_id},
+                       {"status", std::string(storage::to_string(static_cast<storage::RunStatus>(i)))}},
+                      static_cast<double>(m.runs[i])});
+    if (m.last_upload_unix_s)
+      uploads.push_back({{{"rig", m.rig_id}}, static_cast<double>(*m.last_upload_unix_s)});
+  }
+  prometheus_family(out, "fogrig_lab_runs", "gauge", "Runs in the lab store by rig and status", runs);
+  prometheus_family(out, "fogrig_lab_rig_last_upload_timestamp_seconds", "gauge",
+                    "Unix time of the rig's last upload batch the lab store committed", uploads);
+  const auto [open, idle] = pool.counts();
+  one("fogrig_lab_serve_store_connections", "gauge", "Lab-store connections open (leased or idle)",
+      static_cast<double>(open));
+  one("fogrig_lab_serve_store_connections_idle", "gauge", "Lab-store connections idle",
+      static_cast<double>(idle));
+  const auto ls = listener ? listener->status() : lab::LabChangeListener::Status{};
+  const auto cs = run_pages ? run_pages->stats() : PageCache::Stats{};
+  one("fogrig_lab_serve_change_listener_up", "gauge",
+      "1 while lab serve listens for changes of the runs (the run-list cache works only then)",
+      ls.listening ? 1 : 0);
+  one("fogrig_lab_serve_change_notifications_total", "counter", "Notifications of changed runs received",
+      static_cast<double>(ls.notifications));
+  one("fogrig_lab_serve_change_listener_connections_total", "counter",
+      "Connections of the change listener put in place (the first and every reconnection)",
+      static_cast<double>(ls.connections));
+  one("fogrig_lab_serve_run_list_cache_hits_total", "counter", "Run-list pages served from memory",
+      static_cast<double>(cs.hits));
+  one("fogrig_lab_serve_run_list_cache_misses_total", "counter", "Run-list pages read from the lab store",
+      static_cast<double>(cs.misses));
+  one("fogrig_lab_serve_run_list_cache_pages", "gauge", "Run-list pages kept in memory",
+      static_cast<double>(cs.pages));
+  http_metrics.write(out);
+  return out;
+}
+
 web::Response LabApi::handle(const web::Request& req) const {
+  const auto t0 = std::chrono::steady_clock::now();
+  Response resp = impl_->answer(req);
+  const auto route = impl_->router.route_of(req);
+  impl_->http_metrics.observe(req.method, route.empty() ? "other" : route, resp.status,
+                              std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+  return resp;
+}
+
+web::Response LabApi::Impl::answer(const web::Request& req) const {
   // As the daemon's (web::Api::required_role): health and the page's files are open.
-  const bool api = req.path.rfind("/api/", 0) == 0;
-  if (impl_->auth.enabled() && api && req.path != "/api/v1/health") {
+  const bool api = req.path.rfind("/api/", 0) == 0 || req.path == "/metrics";
+  if (auth.enabled() && api && req.path != "/api/v1/health") {
     const bool read = req.method == "GET" || req.method == "HEAD";
-    const auto d =
-        impl_->auth.check(req.header("Authorization"), req.remote_address, web::Role::viewer, read);
+    const auto d = auth.check(req.header("Authorization"), req.remote_address, web::Role::viewer, read);
     switch (d.kind) {
       case web::AuthDecision::allowed:
         break;
@@ -336,7 +424,7 @@ web::Response LabApi::handle(const web::Request& req) const {
       }
     }
   }
-  return impl_->router.handle(req);
+  return router.handle(req);
 }
 
 web::Handler LabApi::handler() const {

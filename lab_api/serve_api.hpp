@@ -13,8 +13,11 @@
 // web/samples_json.hpp: the same serialisers, the same query checks) with "rig" added; the fleet
 // is acceptance/fleet.hpp over the lab's acceptances (serve_units.cpp). A run's reports are
 // web/report.hpp over the lab's copy (serve_reports.cpp): the rig's bytes, the rig in the
-// filename (fogrig-<rig>-run-<id>.json, fogrig-<rig>-run-<id>-results.csv). No certificates:
-// the rig signs one when asked, and the lab store holds no signed certificate to serve.
+// filename (fogrig-<rig>-run-<id>.json, fogrig-<rig>-run-<id>-results.csv). The certificates a
+// rig issued are its recorded bytes (serve_certificates.cpp: the lab never signs); a run's HDF5
+// export is the rig's writer over the lab's copy (serve_export.cpp). The run list's pages are
+// kept in memory until the store's runs change (options.cache: page_cache.hpp over
+// lab/change_listener.hpp).
 // Bad queries are 400 naming the field; an unknown rig, run, acceptance or unit 404 naming
 // "rig", "id" or "serial"; the lab store unreachable 503 "lab_unavailable".
 //
@@ -22,7 +25,11 @@
 // (web/static_files.hpp), whose JS learns from health's "mode": "lab" to use these routes and to
 // show no control that changes anything.
 //
-// Auth: with options.auth.enabled every route under /api/ but health needs a viewer token
+// GET /metrics: the HTTP requests by route and status and their latency (web/metrics.hpp, as
+// the daemon's), each rig's runs by status and its last upload, the run-list cache's hits and
+// misses, the change listener's state and the store connections (docs/lab.md "Metrics").
+//
+// Auth: with options.auth.enabled every route under /api/ but health, and /metrics, need a viewer token
 // (web/auth.hpp: 401 / 403 / 429 as the daemon's); health and the page's files are open, as the
 // daemon's. Thread-safe: requests lease one of a few LabReader
 // connections (opened on demand, at most options.connections; a broken one is dropped).
@@ -46,6 +53,9 @@ struct LabServeOptions {
   // The operator page's files, served at / in read-only lab mode (GET /api/v1/health says
   // "mode": "lab"; docs/operator-page.md "Lab mode"); empty = no page.
   std::string static_dir;
+  // The run list's pages kept in memory between changes of the store's runs (a LISTEN on the
+  // store: lab/change_listener.hpp, lab_api/page_cache.hpp); false: every request reads the store.
+  bool cache = true;
 };
 
 // A token file: {"tokens": [{"name": "...", "role": "viewer|operator|admin", "sha256": "<64 hex>"}]}

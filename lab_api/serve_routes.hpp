@@ -51,6 +51,12 @@ class ReaderPool {
     }
   }
 
+  // Connections open (leased or idle) and idle now, for /metrics.
+  std::pair<std::size_t, std::size_t> counts() {
+    std::lock_guard lk(mu_);
+    return {open_, idle_.size()};
+  }
+
  private:
   std::unique_ptr<lab::LabReader> take() {
     {

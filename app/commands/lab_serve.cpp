@@ -28,6 +28,7 @@ struct LabServeCliOptions {
   std::string tls_cert, tls_key;
   std::string static_dir;  // the operator page; empty = the page this build made
   int threads = 2;
+  bool no_cache = false;
 };
 
 int lab_serve(const LabServeCliOptions& o) {
@@ -50,6 +51,7 @@ int lab_serve(const LabServeCliOptions& o) {
       !std::filesystem::is_regular_file(std::filesystem::path(o.static_dir) / "index.html"))
     throw CommandError(fmt::format("--static-dir: no index.html in {}", o.static_dir));
   lo.connections = static_cast<std::size_t>(o.threads) + 1;
+  lo.cache = !o.no_cache;
   if (!o.token_file.empty()) {
     try {
       lo.auth = lab_api::load_token_file(o.token_file);
@@ -117,6 +119,9 @@ FOGRIG_COMMAND(
                      "serve the operator page (read-only lab mode) from this directory (default: the "
                      "page this build made)");
       sub.add_option("--threads", o->threads, "I/O threads")->check(CLI::Range(1, 64))->capture_default_str();
+      sub.add_flag("--no-cache", o->no_cache,
+                   "read every run-list page from the lab store (default: pages kept in memory until "
+                   "the runs change, told by a LISTEN on the store)");
       return [o] { return lab_serve(*o); };
     });
 
