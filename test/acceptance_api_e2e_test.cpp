@@ -194,6 +194,9 @@ TEST_F(AcceptanceApiE2E, PostGetAndTheDaemonsSignedCertificateInThreeFormats) {
     EXPECT_TRUE(again.body == got.second) << f << ": served again, not the bytes handed out";
   }
   EXPECT_EQ(c.get("/api/v1/certificates/FRC-rigA-999-20200101T000000Z.pdf").status, 404);
+  const auto unknown = c.get("/api/v1/acceptances/999/certificates");
+  EXPECT_EQ(unknown.status, 404);
+  EXPECT_EQ(unknown.json()["error"]["field"], "id");
 
   // The same station with its reference unit overdue and no key: refused, nothing stored.
   stop_daemon();

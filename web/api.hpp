@@ -85,7 +85,7 @@ struct ApiHooks {
   std::function<CertificateFile(std::int64_t acceptance, const std::string& format)> certificate;
   // GET /api/v1/acceptances/{id}/certificates -> {"certificates": returned array}: the
   // certificates issued of the acceptance, newest first, each {certificate_id, acceptance_id,
-  // issued_at}; NotFound naming "id" for an unknown acceptance.
+  // issued_at}. The route has checked that the acceptance exists (404 naming "id" otherwise).
   std::function<nlohmann::json(std::int64_t acceptance)> issued_certificates;
   // GET /api/v1/certificates/{certificate_id}.json|.html|.pdf: an issued certificate again, the
   // bytes it was issued as (no key needed); nullopt when none of that id was issued here.

@@ -7,6 +7,7 @@
 #include "certificate/signature.hpp"
 #include "service/acceptance_service.hpp"
 #include "service/certificate_service.hpp"
+#include "storage/certificate_store.hpp"
 #include "web/errors.hpp"
 
 namespace fogrig::app {
@@ -62,12 +63,9 @@ void add_acceptance_hooks(web::ApiHooks& hooks, const DaemonOptions& o) {
     return list;
   };
   // The certificates issued are served again with or without a key (one may have been removed).
+  // The route has checked the acceptance: one store opened, the certificates'.
   hooks.issued_certificates = [db = o.db_path](std::int64_t id) {
-    try {
-      return service::certificate_list_json(service::issued_certificates(db, id));
-    } catch (const service::UnknownAcceptanceError& e) {
-      throw web::NotFound(e.what(), "id");
-    }
+    return service::certificate_list_json(storage::CertificateStore(db).for_acceptance(id));
   };
   hooks.stored_certificate = [db = o.db_path](
                                  const std::string& cid,
