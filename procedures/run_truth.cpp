@@ -1,8 +1,9 @@
 #include "procedures/run_truth.hpp"
 
-#include <cctype>
 #include <stdexcept>
 
+#include "core/gyro_model_json.hpp"
+#include "core/json_reader.hpp"
 #include "core/units.hpp"
 
 namespace fogrig::procedures {
@@ -11,50 +12,21 @@ using nlohmann::json;
 
 namespace {
 
-// The value at `key` of object `j` (path for messages), or `fallback` when absent.
-double truth_number(const json& j, const char* key, const std::string& path, double fallback) {
-  if (!j.is_object() || !j.contains(key) || j.at(key).is_null()) return fallback;
-  if (!j.at(key).is_number()) throw std::invalid_argument("sim config: " + path + key + " is not a number");
-  return j.at(key).get<double>();
-}
-
-const json& child(const json& j, const char* key) {
+// The object at `key` (marked as read), or an empty one when absent: its keys take their defaults.
+const json& object_at(core::ObjectReader& r, const char* key) {
   static const json empty = json::object();
-  if (!j.is_object() || !j.contains(key)) return empty;
-  return j.at(key);
+  const json* v = r.child(key);
+  return v ? *v : empty;
 }
 
 core::Site site_from(const json& s, const std::string& path) {
   const core::Site k = core::kharkiv_site();
-  return core::Site{units::deg_to_rad(truth_number(s, "lat_deg", path, units::rad_to_deg(k.lat_rad))),
-                    units::deg_to_rad(truth_number(s, "lon_deg", path, units::rad_to_deg(k.lon_rad))),
-                    truth_number(s, "height_m", path, k.height_m)};
-}
-
-core::ThermalModel thermal_from(const json& t, const std::string& path, int index) {
-  core::ThermalModel m;
-  if (!t.is_object()) return m;
-  m.reference_temp_c = truth_number(t, "reference_temp_c", path, 25.0);
-  std::string preset =
-      t.contains("preset") && t["preset"].is_string() ? t["preset"].get<std::string>() : "none";
-  const json& c = child(t, "coefficients");
-  if (c.is_object() && !c.empty()) {
-    for (auto it = c.begin(); it != c.end(); ++it) {
-      const std::string& k = it.key();
-      if (k.size() != 3 || k[0] != 'c' || !std::isdigit(static_cast<unsigned char>(k[1])) ||
-          !std::isdigit(static_cast<unsigned char>(k[2])))
-        throw std::invalid_argument("sim config: " + path + "coefficients." + k + " is not a c<p><q> key");
-      if (!it->is_number())
-        throw std::invalid_argument("sim config: " + path + "coefficients." + k + " is not a number");
-      m.terms.push_back({k[1] - '0', k[2] - '0', it->get<double>()});
-    }
-    m.preset = preset;
-  } else if (preset != "none" && preset != "custom") {
-    const double ref = m.reference_temp_c;
-    m = core::ThermalModel::preset_model(preset, index);
-    m.reference_temp_c = ref;
-  }
-  return m;
+  core::ObjectReader r(s, path);
+  double lat = units::rad_to_deg(k.lat_rad), lon = units::rad_to_deg(k.lon_rad), height = k.height_m;
+  r.get("lat_deg", lat, core::Range{-90.0, 90.0});
+  r.get("lon_deg", lon, core::Range{-180.0, 360.0});
+  r.get("height_m", height, core::Range{-1000.0, 1e5});
+  return core::Site{units::deg_to_rad(lat), units::deg_to_rad(lon), height};
 }
 
 }  // namespace
@@ -95,53 +67,64 @@ double RunTruth::angle_arcsec(const std::string& n) const {
   return units::rad_to_arcsec(v);
 }
 
+// The stored sim config is the resolved one its run was made with (already checked by the sim's
+// reader): only the keys of the truth are read, each checked for its type as the sim reads it
+// (core/json_reader.hpp, the gyro model's keys by core/gyro_model_json.hpp), the rest ignored.
 RunTruth parse_run_truth(const json& sc) {
   if (!sc.is_object()) throw std::invalid_argument("sim config: not a JSON object");
   RunTruth t;
-  t.site = site_from(child(sc, "site"), "site.");
-  const json& mag = child(sc, "magnetic");
-  t.magnetic_field = !(mag.contains("model") && mag["model"] == "none");
-  t.dipole = core::paper_dipole();
-  t.dipole.pole_lat_rad = units::deg_to_rad(truth_number(mag, "pole_lat_deg", "magnetic.", 78.5));
-  t.dipole.pole_lon_rad = units::deg_to_rad(truth_number(mag, "pole_lon_deg", "magnetic.", -69.1));
-  t.dipole.b0_tesla = units::nt_to_tesla(truth_number(mag, "b0_nt", "magnetic.", 31000.0));
-  t.shield_attenuation = truth_number(mag, "shield_attenuation", "magnetic.", 30.0);
-  const json& imu = child(sc, "imu");
-  t.rate_hz = truth_number(imu, "rate_hz", "imu.", 200.0);
-  const double range = truth_number(imu, "range_dps", "imu.", 10.0);
-  const json& gyros = child(imu, "gyros");
-  if (!gyros.is_array() && !gyros.empty())
-    throw std::invalid_argument("sim config: imu.gyros is not an array");
-  for (std::size_t i = 0; gyros.is_array() && i < gyros.size(); ++i) {
-    const json& g = gyros[i];
-    const std::string p = "imu.gyros[" + std::to_string(i) + "].";
-    core::GyroErrorModel e;
-    e.bias_dph = truth_number(g, "bias_dph", p, 0.0);
-    e.sf_ppm = truth_number(g, "sf_ppm", p, 0.0);
-    e.asym_ppm = truth_number(g, "asym_ppm", p, 0.0);
-    e.nonlin_ppm = truth_number(g, "nonlin_ppm", p, 0.0);
-    e.full_scale_dps = range;
-    e.arw_deg_rth = truth_number(g, "arw_deg_rth", p, 0.0);
-    e.bias_instability_dph = truth_number(g, "bias_instability_dph", p, 0.0);
-    e.rrw_dph_rth = truth_number(g, "rrw_dph_rth", p, 0.0);
-    e.quant_arcsec = truth_number(g, "quant_arcsec", p, 0.0);
-    e.mag_dph_per_ut = truth_number(g, "mag_dph_per_ut", p, 0.0);
-    e.mag_dir_deg = truth_number(g, "mag_dir_deg", p, 0.0);
-    e.mag_axial_dph_per_ut = truth_number(g, "mag_axial_dph_per_ut", p, 0.0);
-    e.thermal = thermal_from(child(g, "thermal"), p + "thermal.", static_cast<int>(i));
-    t.gyros.push_back(e);
+  try {
+    core::ObjectReader root(sc, "");
+    t.site = site_from(object_at(root, "site"), "site");
+    core::ObjectReader mag(object_at(root, "magnetic"), "magnetic");
+    std::string model = "dipole";
+    mag.get("model", model);
+    t.magnetic_field = model != "none";
+    t.dipole = core::paper_dipole();
+    double pole_lat = 78.5, pole_lon = -69.1, b0_nt = 31000.0;
+    mag.get("pole_lat_deg", pole_lat, core::Range{-90.0, 90.0});
+    mag.get("pole_lon_deg", pole_lon, core::Range{-180.0, 360.0});
+    mag.get("b0_nt", b0_nt, core::Range{0.0, 1e6});
+    t.dipole.pole_lat_rad = units::deg_to_rad(pole_lat);
+    t.dipole.pole_lon_rad = units::deg_to_rad(pole_lon);
+    t.dipole.b0_tesla = units::nt_to_tesla(b0_nt);
+    mag.get("shield_attenuation", t.shield_attenuation, core::Range{1.0, 1e6});
+    core::ObjectReader imu(object_at(root, "imu"), "imu");
+    imu.get("rate_hz", t.rate_hz, core::Range{0.0, 1e4, true});
+    double range = 10.0;
+    imu.get("range_dps", range, core::Range{0.0, 1000.0, true});
+    if (const json* gyros = imu.array("gyros"))
+      for (std::size_t i = 0; i < gyros->size(); ++i) {
+        core::ObjectReader g((*gyros)[i], core::index_path(imu.path_of("gyros"), i));
+        core::GyroErrorModel e;
+        e.full_scale_dps = range;
+        core::read_gyro_error_model(g, e, static_cast<int>(i));
+        t.gyros.push_back(e);
+      }
+    core::ObjectReader m(object_at(imu, "misalignment_arcsec"), imu.path_of("misalignment_arcsec"));
+    auto a = [&](const char* k) {
+      double v = 0.0;
+      m.get(k, v);
+      return units::arcsec_to_rad(v);
+    };
+    t.misalignment =
+        core::Misalignment{a("d12"), a("d13"), a("d21"), a("d23"), a("d31"), a("d32"), a("d42"), a("d43")};
+    core::ObjectReader table(object_at(root, "turntable"), "turntable");
+    table.get("zero_azimuth_deg", t.zero_azimuth_deg, core::Range{-360.0, 360.0});
+  } catch (const core::JsonFieldError& e) {
+    throw std::invalid_argument(std::string("sim config: ") + e.what());
   }
-  const json& m = child(imu, "misalignment_arcsec");
-  auto a = [&](const char* k) {
-    return units::arcsec_to_rad(truth_number(m, k, "imu.misalignment_arcsec.", 0.0));
-  };
-  t.misalignment =
-      core::Misalignment{a("d12"), a("d13"), a("d21"), a("d23"), a("d31"), a("d32"), a("d42"), a("d43")};
-  t.zero_azimuth_deg = truth_number(child(sc, "turntable"), "zero_azimuth_deg", "turntable.", 0.0);
   return t;
 }
 
 namespace {
+// j's member `key`, or an empty object (j not an object, or no such key).
+const json& member(const json& j, const char* key) {
+  static const json empty = json::object();
+  if (!j.is_object() || !j.contains(key)) return empty;
+  return j.at(key);
+}
+
 // `base` with `over`'s keys: objects key by key, arrays of objects entry by entry.
 json overridden(json base, const json& over) {
   if (!base.is_object() || !over.is_object()) return over;
@@ -166,8 +149,8 @@ json overridden(json base, const json& over) {
 
 json unit_sim_config(const json& sc, int stream, const std::string& serial) {
   if (!sc.is_object()) throw std::invalid_argument("sim config: not a JSON object");
-  const json& imu = child(sc, "imu");
-  const json& units = child(sc, "units");
+  const json& imu = member(sc, "imu");
+  const json& units = member(sc, "units");
   const std::size_t extra = units.is_array() ? units.size() : 0;
   auto serial_of = [](const json& u) {
     return u.is_object() && u.contains("serial") && u["serial"].is_string() ? u["serial"].get<std::string>()
@@ -197,8 +180,11 @@ std::optional<RunTruth> run_truth(const storage::RunRecord& run, int stream, con
 }
 
 core::Site run_site(const storage::RunRecord& run) {
-  if (run.rig_config.is_object() && run.rig_config.contains("site"))
-    return site_from(run.rig_config["site"], "site.");
+  if (run.rig_config.is_object() && run.rig_config.contains("site")) try {
+      return site_from(run.rig_config["site"], "site");
+    } catch (const core::JsonFieldError& e) {
+      throw std::invalid_argument(std::string("rig config: ") + e.what());
+    }
   return core::kharkiv_site();  // never the sim config's: that is the truth, not the rig's survey
 }
 

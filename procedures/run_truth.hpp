@@ -1,8 +1,9 @@
 // The injected truth of a simulated run, read from the sim config stored with it (the fully
 // resolved `--sim-config` JSON of architecture.md "Simulation config"; the procedures library
-// must not depend on sim/, so this reads the JSON itself). Keys that are absent take the
-// documented defaults of docs/sim-config.md where the pipelines need them; a key of the wrong
-// type throws std::invalid_argument naming it.
+// must not depend on sim/, so this reads the JSON itself, with core's strict reader and the gyro
+// model's own keys, core/gyro_model_json.hpp). Keys that are absent take the documented defaults
+// of docs/sim-config.md where the pipelines need them; a key of the wrong type or out of the
+// sim's range throws std::invalid_argument naming its path ("sim config: imu.gyros[1].sf_ppm: …").
 //
 // Also the site of a run: `rig_config.site` (the rig's config: `fogrig demo` hands the daemon
 // the virtual rig's site there), else the paper's site (Kharkiv). The sim config fills the

@@ -1,8 +1,9 @@
 // ScenarioConfig: defaults, JSON parsing with named errors, validation.
 #include <cmath>
-#include <set>
 #include <stdexcept>
+#include <vector>
 
+#include "core/json_reader.hpp"
 #include "core/units.hpp"
 #include "sim/orbital/orbital_scenario.hpp"
 
@@ -13,29 +14,85 @@ using nlohmann::json;
 namespace {
 
 [[noreturn]] void bad(const std::string& key, const std::string& what) {
-  throw std::invalid_argument("orbit-sim config: '" + key + "' " + what);
+  throw std::invalid_argument("orbit-sim config: " + key + ": " + what);
 }
 
-void check_keys(const json& j, const std::string& where, const std::set<std::string>& allowed) {
-  if (!j.is_object()) bad(where.empty() ? "(top level)" : where, "must be an object");
-  for (const auto& [k, v] : j.items())
-    if (!allowed.count(k)) bad(where.empty() ? k : where + "." + k, "is not a known key");
+// An array of 3 numbers at key (out unchanged when absent).
+void get_vec3(core::ObjectReader& r, const std::string& key, Vec3& out) {
+  std::vector<double> v;
+  if (!r.get(key, v)) return;
+  if (v.size() != 3) r.fail(key, "must be an array of 3 numbers");
+  out = Vec3(v[0], v[1], v[2]);
 }
 
-double num(const json& j, const std::string& key) {
-  if (!j.is_number()) bad(key, "must be a number");
-  return j.get<double>();
-}
-
-Vec3 vec3(const json& j, const std::string& key) {
-  if (!j.is_array() || j.size() != 3) bad(key, "must be an array of 3 numbers");
-  Vec3 v;
-  for (int k = 0; k < 3; ++k) v(k) = num(j[static_cast<std::size_t>(k)], key);
-  return v;
-}
-
-void get(const json& j, const char* k, double& out, const std::string& prefix = "") {
-  if (j.contains(k)) out = num(j[k], prefix + k);
+// The keys of the document (core/json_reader.hpp: types checked, unknown keys named).
+void read_config(const json& j, ScenarioConfig& c) {
+  core::ObjectReader r(j, "");
+  r.get("seed", c.seed);
+  r.get("duration_s", c.duration_s);
+  get_vec3(r, "drift_rad_s", c.fog.drift_rads);
+  get_vec3(r, "dK", c.fog.dK);
+  if (const json* m = r.array("gyro_misalignment", "a 3x3 array")) {
+    const std::string path = r.path_of("gyro_misalignment");
+    if (m->size() != 3) r.fail("gyro_misalignment", "must be a 3x3 array");
+    for (std::size_t row = 0; row < 3; ++row) {
+      const json& v = (*m)[row];
+      if (!v.is_array() || v.size() != 3)
+        core::json_fail(core::index_path(path, row), "must be an array of 3 numbers");
+      for (std::size_t col = 0; col < 3; ++col)
+        c.fog.dPsi(static_cast<Eigen::Index>(row), static_cast<Eigen::Index>(col)) =
+            core::read_number(v[col], core::index_path(core::index_path(path, row), col));
+    }
+  }
+  r.get("gyro_arw_deg_rth", c.gyro_arw_deg_rth);
+  r.get("gyro_bias_instability_dph", c.gyro_bias_instability_dph);
+  r.get("gyro_rate_hz", c.gyro_rate_hz);
+  get_vec3(r, "st_misalignment_arcsec", c.st_misalignment_arcsec);
+  r.get("st_noise_arcsec", c.st_noise_arcsec);
+  r.get("st_roll_noise_factor", c.st_roll_noise_factor);
+  r.get("st_rate_hz", c.st_rate_hz);
+  r.get("st_max_rate_dps", c.st_max_rate_dps);
+  r.get("st_outages_per_h", c.st_outages_per_h);
+  r.get("st_outage_mean_s", c.st_outage_mean_s);
+  get_vec3(r, "st_boresight", c.st_boresight);
+  if (const json* s = r.child("reference_star")) {
+    core::ObjectReader star(*s, r.path_of("reference_star"));
+    star.get("ra_deg", c.star_ra_deg);
+    star.get("dec_deg", c.star_dec_deg);
+    star.finish();
+  }
+  r.get("hold_s", c.hold_s);
+  r.get("post_hold_s", c.post_hold_s);
+  r.get("manoeuvre_rate_dps", c.manoeuvre_rate_dps);
+  r.get("manoeuvre_acc_dps2", c.manoeuvre_acc_dps2);
+  if (const json* s = r.child("spacecraft")) {
+    core::ObjectReader sc(*s, r.path_of("spacecraft"));
+    Vec3 inertia = c.spacecraft.inertia_kgm2.diagonal();
+    if (sc.has("inertia_kgm2")) {
+      get_vec3(sc, "inertia_kgm2", inertia);
+      c.spacecraft.inertia_kgm2 = inertia.asDiagonal();
+    }
+    sc.get("torque_limit_nm", c.spacecraft.torque_limit_nm);
+    bool flex = true;
+    if (sc.get("flex", flex) && !flex) c.spacecraft.modes.clear();
+    sc.finish();
+  }
+  if (const json* s = r.child("observer")) {
+    core::ObjectReader o(*s, r.path_of("observer"));
+    o.get("settle_s", c.analysis.settle_s);
+    o.get("zeta", c.analysis.zeta);
+    o.finish();
+  }
+  if (const json* s = r.child("analysis")) {
+    core::ObjectReader a(*s, r.path_of("analysis"));
+    a.get("rls_baseline_s", c.analysis.rls_baseline_s);
+    a.get("sf_window_s", c.analysis.sf_window_s);
+    std::int64_t points = 0;
+    if (a.get("series_points", points, core::IntRange{2, 1'000'000'000}))
+      c.analysis.series_points = static_cast<std::size_t>(points);
+    a.finish();
+  }
+  r.finish();
 }
 
 }  // namespace
@@ -52,94 +109,10 @@ ScenarioConfig ScenarioConfig::paper_defaults() {
 
 ScenarioConfig ScenarioConfig::from_json(const json& j) {
   ScenarioConfig c = paper_defaults();
-  check_keys(j, "",
-             {"seed",
-              "duration_s",
-              "drift_rad_s",
-              "dK",
-              "gyro_misalignment",
-              "gyro_arw_deg_rth",
-              "gyro_bias_instability_dph",
-              "gyro_rate_hz",
-              "st_misalignment_arcsec",
-              "st_noise_arcsec",
-              "st_roll_noise_factor",
-              "st_rate_hz",
-              "st_max_rate_dps",
-              "st_outages_per_h",
-              "st_outage_mean_s",
-              "st_boresight",
-              "reference_star",
-              "hold_s",
-              "post_hold_s",
-              "manoeuvre_rate_dps",
-              "manoeuvre_acc_dps2",
-              "spacecraft",
-              "observer",
-              "analysis"});
-  if (j.contains("seed")) {
-    if (!j["seed"].is_number_integer() || j["seed"].get<long long>() < 0)
-      bad("seed", "must be a non-negative integer");
-    c.seed = j["seed"].get<std::uint64_t>();
-  }
-  get(j, "duration_s", c.duration_s);
-  if (j.contains("drift_rad_s")) c.fog.drift_rads = vec3(j["drift_rad_s"], "drift_rad_s");
-  if (j.contains("dK")) c.fog.dK = vec3(j["dK"], "dK");
-  if (j.contains("gyro_misalignment")) {
-    const auto& m = j["gyro_misalignment"];
-    if (!m.is_array() || m.size() != 3) bad("gyro_misalignment", "must be a 3x3 array");
-    for (int r = 0; r < 3; ++r)
-      c.fog.dPsi.row(r) = vec3(m[static_cast<std::size_t>(r)], "gyro_misalignment").transpose();
-  }
-  get(j, "gyro_arw_deg_rth", c.gyro_arw_deg_rth);
-  get(j, "gyro_bias_instability_dph", c.gyro_bias_instability_dph);
-  get(j, "gyro_rate_hz", c.gyro_rate_hz);
-  if (j.contains("st_misalignment_arcsec"))
-    c.st_misalignment_arcsec = vec3(j["st_misalignment_arcsec"], "st_misalignment_arcsec");
-  get(j, "st_noise_arcsec", c.st_noise_arcsec);
-  get(j, "st_roll_noise_factor", c.st_roll_noise_factor);
-  get(j, "st_rate_hz", c.st_rate_hz);
-  get(j, "st_max_rate_dps", c.st_max_rate_dps);
-  get(j, "st_outages_per_h", c.st_outages_per_h);
-  get(j, "st_outage_mean_s", c.st_outage_mean_s);
-  if (j.contains("st_boresight")) c.st_boresight = vec3(j["st_boresight"], "st_boresight");
-  if (j.contains("reference_star")) {
-    const auto& s = j["reference_star"];
-    check_keys(s, "reference_star", {"ra_deg", "dec_deg"});
-    get(s, "ra_deg", c.star_ra_deg, "reference_star.");
-    get(s, "dec_deg", c.star_dec_deg, "reference_star.");
-  }
-  get(j, "hold_s", c.hold_s);
-  get(j, "post_hold_s", c.post_hold_s);
-  get(j, "manoeuvre_rate_dps", c.manoeuvre_rate_dps);
-  get(j, "manoeuvre_acc_dps2", c.manoeuvre_acc_dps2);
-  if (j.contains("spacecraft")) {
-    const auto& s = j["spacecraft"];
-    check_keys(s, "spacecraft", {"inertia_kgm2", "torque_limit_nm", "flex"});
-    if (s.contains("inertia_kgm2"))
-      c.spacecraft.inertia_kgm2 = vec3(s["inertia_kgm2"], "spacecraft.inertia_kgm2").asDiagonal();
-    get(s, "torque_limit_nm", c.spacecraft.torque_limit_nm, "spacecraft.");
-    if (s.contains("flex")) {
-      if (!s["flex"].is_boolean()) bad("spacecraft.flex", "must be true or false");
-      if (!s["flex"].get<bool>()) c.spacecraft.modes.clear();
-    }
-  }
-  if (j.contains("observer")) {
-    const auto& s = j["observer"];
-    check_keys(s, "observer", {"settle_s", "zeta"});
-    get(s, "settle_s", c.analysis.settle_s, "observer.");
-    get(s, "zeta", c.analysis.zeta, "observer.");
-  }
-  if (j.contains("analysis")) {
-    const auto& s = j["analysis"];
-    check_keys(s, "analysis", {"rls_baseline_s", "sf_window_s", "series_points"});
-    get(s, "rls_baseline_s", c.analysis.rls_baseline_s, "analysis.");
-    get(s, "sf_window_s", c.analysis.sf_window_s, "analysis.");
-    if (s.contains("series_points")) {
-      if (!s["series_points"].is_number_integer() || s["series_points"].get<long long>() < 2)
-        bad("analysis.series_points", "must be an integer >= 2");
-      c.analysis.series_points = s["series_points"].get<std::size_t>();
-    }
+  try {
+    read_config(j, c);
+  } catch (const core::JsonFieldError& e) {
+    throw std::invalid_argument(std::string("orbit-sim config: ") + e.what());
   }
   c.validate();
   return c;

@@ -84,7 +84,7 @@ TEST(OrbitalScenario, ErrorsAreWithinTheirStandardErrorsOverSeeds) {
   pipelines::ErrorCoverage drift, dk, psi;
   const int seeds = pipelines::campaign_seeds(6, 40);
   for (int k = 0; k < seeds; ++k) {
-    const auto seed = static_cast<std::uint64_t>(300 + k);
+    const auto seed = std::uint64_t{300} + static_cast<std::uint64_t>(k);
     std::mt19937_64 rng(seed);
     std::uniform_real_distribution<double> u(-1.0, 1.0);
     ScenarioConfig cfg = ScenarioConfig::paper_defaults();
@@ -133,11 +133,27 @@ TEST(OrbitalConfig, UnknownAndBadKeysAreNamed) {
     }
     return std::string("no error");
   };
-  EXPECT_NE(msg(R"({"sede": 1})").find("'sede'"), std::string::npos);
-  EXPECT_NE(msg(R"({"observer": {"settle": 1}})").find("'observer.settle'"), std::string::npos);
-  EXPECT_NE(msg(R"({"dK": [1, 2]})").find("'dK'"), std::string::npos);
-  EXPECT_NE(msg(R"({"duration_s": 100})").find("'duration_s'"), std::string::npos);
-  EXPECT_NE(msg(R"({"st_boresight": [0, 0, 1]})").find("'st_boresight'"), std::string::npos);
+  EXPECT_EQ(msg(R"({"sede": 1})"), "orbit-sim config: sede: unknown key");
+  EXPECT_EQ(msg(R"({"observer": {"settle": 1}})"), "orbit-sim config: observer.settle: unknown key");
+  EXPECT_EQ(msg(R"({"dK": [1, 2]})"), "orbit-sim config: dK: must be an array of 3 numbers");
+  EXPECT_EQ(msg(R"({"seed": -1})").rfind("orbit-sim config: seed: ", 0), 0u) << msg(R"({"seed": -1})");
+  EXPECT_EQ(msg(R"({"gyro_misalignment": [[0, 0, 0], [0, "x", 0], [0, 0, 0]]})")
+                .rfind("orbit-sim config: gyro_misalignment[1][1]: ", 0),
+            0u);
+  EXPECT_EQ(
+      msg(R"({"analysis": {"series_points": 1}})").rfind("orbit-sim config: analysis.series_points: ", 0),
+      0u);
+  EXPECT_EQ(msg(R"({"spacecraft": {"flex": "no"}})").rfind("orbit-sim config: spacecraft.flex: ", 0), 0u);
+  EXPECT_EQ(msg(R"([1])").rfind("orbit-sim config: ", 0), 0u);
+  EXPECT_NE(msg(R"({"duration_s": 100})").find("orbit-sim config: duration_s: "), std::string::npos);
+  EXPECT_NE(msg(R"({"st_boresight": [0, 0, 1]})").find("orbit-sim config: st_boresight: "),
+            std::string::npos);
+  // The flexible modes off, a reference star and the inertia read.
+  const auto rigid = ScenarioConfig::from_json(nlohmann::json::parse(
+      R"({"spacecraft": {"flex": false, "inertia_kgm2": [10, 12, 14]}, "reference_star": {"ra_deg": 10, "dec_deg": -5}})"));
+  EXPECT_TRUE(rigid.spacecraft.modes.empty());
+  EXPECT_EQ(rigid.spacecraft.inertia_kgm2(1, 1), 12.0);
+  EXPECT_EQ(rigid.star_dec_deg, -5.0);
   const auto c = ScenarioConfig::from_json(nlohmann::json::parse(
       R"({"seed": 5, "drift_rad_s": [1e-5, 0, 0], "dK": [0.001, 0, 0], "st_misalignment_arcsec": [1, 2, 3],
           "st_noise_arcsec": 3, "duration_s": 3000})"));
