@@ -225,7 +225,8 @@ void ObjectReader::only_keys(std::initializer_list<const char*> keys) {
 
 void ObjectReader::finish() const {
   for (auto it = j_.begin(); it != j_.end(); ++it) {
-    if (!used_.contains(it.key())) throw JsonFieldError(Kind::unknown_key, path_of(it.key()), "unknown key");
+    if (!used_.contains(it.key()))  // an empty key is named "" (a path must name something)
+      throw JsonFieldError(Kind::unknown_key, path_of(it.key().empty() ? "\"\"" : it.key()), "unknown key");
   }
 }
 

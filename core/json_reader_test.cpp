@@ -151,6 +151,10 @@ TEST(JsonReader, OnlyKeysReportsAnUnknownKeyFirst) {
   ok.only_keys({"answer", "reply"});
   ok.finish();
   EXPECT_EQ(error_of([&] { ok.required("answer"); }).kind(), Kind::missing);
+  // An empty key is named "", at the top and inside an object.
+  const json empty = {{"", 1}};
+  EXPECT_EQ(error_of([&] { ObjectReader(empty, "").finish(); }).path(), "\"\"");
+  EXPECT_EQ(error_of([&] { ObjectReader(empty, "steps[0]").finish(); }).path(), "steps[0].\"\"");
 }
 
 TEST(JsonReader, NotAnObjectRequiredAndFail) {

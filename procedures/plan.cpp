@@ -2,7 +2,10 @@
 
 #include <algorithm>
 #include <cmath>
+#include <initializer_list>
 #include <set>
+
+#include "core/json_reader.hpp"
 
 namespace fogrig::procedures {
 
@@ -218,28 +221,22 @@ namespace {
 
 constexpr double kMaxSamples = 1e12;  // samples of one acquire step (≈ 3 years at 10 kHz)
 
+// The plan's reading of one object over core's strict reader (core/json_reader.hpp: types,
+// paths and unknown keys; its JsonFieldError becomes a PlanError in Plan::from_json), with the
+// defaults and the domain checks of a plan.
 class Reader {
  public:
-  Reader(const json& j, std::string where) : j_(j), where_(std::move(where)) {
-    if (!j_.is_object()) throw PlanError(where_.empty() ? "plan" : where_, "must be an object");
-  }
-  std::string path(const std::string& key) const { return where_.empty() ? key : where_ + "." + key; }
-  bool has(const std::string& key) const { return j_.contains(key); }
-  const json& at(const std::string& key) const {
-    if (!j_.contains(key)) throw PlanError(path(key), "is required");
-    return j_.at(key);
-  }
+  Reader(const json& j, const std::string& where) : r_(j, where) {}
+  std::string path(const std::string& key) const { return r_.path_of(key); }
+  bool has(const std::string& key) const { return r_.has(key); }
+  const json& at(const std::string& key) const { return r_.required(key); }
   std::string str(const std::string& key, std::optional<std::string> def = std::nullopt) const {
     if (!has(key) && def) return *def;
-    const json& v = at(key);
-    if (!v.is_string()) throw PlanError(path(key), "must be a string");
-    return v.get<std::string>();
+    return core::read_string(at(key), path(key));
   }
   double num(const std::string& key, std::optional<double> def = std::nullopt) const {
     if (!has(key) && def) return *def;
-    const json& v = at(key);
-    if (!v.is_number()) throw PlanError(path(key), "must be a number");
-    return v.get<double>();
+    return core::read_number(at(key), path(key));
   }
   std::optional<double> opt_num(const std::string& key) const {
     if (!has(key)) return std::nullopt;
@@ -248,27 +245,20 @@ class Reader {
     return x;
   }
   bool boolean(const std::string& key, bool def) const {
-    if (!has(key)) return def;
-    const json& v = at(key);
-    if (!v.is_boolean()) throw PlanError(path(key), "must be true or false");
-    return v.get<bool>();
+    bool v = def;
+    r_.get(key, v);
+    return v;
   }
   int axis(const std::string& key) const {
-    if (!has(key)) return 1;
-    const json& v = at(key);
-    // As int64: get<int>() would truncate 4294967297 to axis 1.
-    if (!v.is_number_integer() || v.get<std::int64_t>() < 1 || v.get<std::int64_t>() > 3)
-      throw PlanError(path(key), "must be an axis number 1..3");
-    return static_cast<int>(v.get<std::int64_t>());
+    int a = 1;
+    r_.get(key, a, core::IntRange{1, 3});
+    return a;
   }
-  void only(const std::set<std::string>& allowed) const {
-    for (const auto& [k, v] : j_.items())  // an empty key is named "" (a field must not be empty)
-      if (!allowed.count(k)) throw PlanError(path(k.empty() ? "\"\"" : k), "unknown key");
-  }
+  // The keys a step of this kind may have: any other is named ("unknown key") before a value is read.
+  void only(std::initializer_list<const char*> allowed) const { r_.only_keys(allowed); }
 
  private:
-  const json& j_;
-  std::string where_;
+  mutable core::ObjectReader r_;
 };
 
 void parse_acquire(const Reader& r, Step& s) {
@@ -514,7 +504,9 @@ Step parse_step(const json& j, const std::string& where) {
 
 }  // namespace
 
-Plan Plan::from_json(const json& j) {
+namespace {
+
+Plan plan_from_json(const json& j) {
   Reader r(j, "");
   r.only({"procedure", "version", "params", "rate_hz", "steps", "pipelines"});
   Plan p;
@@ -565,6 +557,16 @@ Plan Plan::from_json(const json& j) {
     }
   }
   return p;
+}
+
+}  // namespace
+
+Plan Plan::from_json(const json& j) {
+  try {
+    return plan_from_json(j);
+  } catch (const core::JsonFieldError& e) {
+    throw PlanError(e.path().empty() ? std::string("plan") : e.path(), e.problem());
+  }
 }
 
 }  // namespace fogrig::procedures

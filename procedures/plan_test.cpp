@@ -87,6 +87,30 @@ TEST(PlanJson, ThePlannedDurationMustBeFinite) {
   EXPECT_EQ(field_of(R"({"steps": [)" + steps + "]}"), "steps");
 }
 
+// The plan is read by core's reader: types, unknown keys and ranges in the words of every reader
+// (core/json_reader.hpp), the field the path of the value.
+TEST(PlanJson, TypesUnknownKeysAndRangesAreNamedAsEveryReaderNamesThem) {
+  auto what = [](const std::string& text) {
+    try {
+      Plan::from_json(json::parse(text));
+    } catch (const PlanError& e) {
+      return e.field() + " | " + e.what();
+    }
+    return std::string("no error");
+  };
+  EXPECT_EQ(what(R"({"steps":[{"id":"a","type":"acquire","label":3,"samples":10}]})"),
+            "steps[0].label | steps[0].label: must be a string, got a number");
+  EXPECT_EQ(what(R"({"steps":[{"id":"a","type":"wait","duration_s":1,"colour":"red"}]})"),
+            "steps[0].colour | steps[0].colour: unknown key");
+  EXPECT_EQ(what(R"({"steps":[{"id":"a","type":"wait"}]})"),
+            "steps[0].duration_s | steps[0].duration_s: is required");
+  EXPECT_EQ(what(R"({"steps":[{"id":"a","type":"wait","duration_s":true}]})"),
+            "steps[0].duration_s | steps[0].duration_s: must be a number, got a boolean");
+  EXPECT_EQ(what(R"({"steps":[{"id":"a","type":"turntable","mode":"stop","wait_settled":"yes"}]})"),
+            "steps[0].wait_settled | steps[0].wait_settled: must be true or false, got a string");
+  EXPECT_EQ(what(R"([1])").rfind("plan | ", 0), 0u) << what(R"([1])");
+}
+
 TEST(PlanJson, AnEmptyUnknownKeyIsNamed) {
   // {"": {}} was a PlanError with an empty field.
   EXPECT_EQ(field_of(R"({"procedurup":"main","id":"s12","kind":"static","": {}})"), "\"\"");
