@@ -199,7 +199,9 @@ Result run_noise(NoiseInput input) {
     }
     // PSD in (°/h)²/Hz: Welch's estimate is quadratic in the series, so it is taken of the rate
     // in rad/s and scaled, rather than of a converted copy of the series.
-    Spectrum psd = welch_psd(rate, input.rate_hz, opt.welch);
+    WelchOptions welch = opt.welch;
+    if (welch.executor == nullptr) welch.executor = opt.executor;
+    Spectrum psd = welch_psd(rate, input.rate_hz, welch);
     const double dph_per_rads = units::rads_to_dph(1.0);
     for (double& v : psd.psd) v *= dph_per_rads * dph_per_rads;
     double density = kNaN;

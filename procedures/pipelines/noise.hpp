@@ -34,7 +34,7 @@ NoiseCoefficients to_report_units(const NoiseCoefficients& si);
 struct NoiseOptions {
   TauSpec taus;  // octave by default
   EdfMethod edf = EdfMethod::greenhall;
-  WelchOptions welch;               // segment 0 = automatic
+  WelchOptions welch;               // segment 0 = automatic; its executor defaults to `executor`
   int psd_points_per_decade = 20;   // log-spaced decimation of the PSD for output
   double white_band_lo_hz = 1.0;    // band of the white-noise level (mean of the Welch bins);
   double white_band_hi_frac = 0.4;  // upper edge as a fraction of rate_hz

@@ -5,17 +5,23 @@
 //
 // White rate noise of one-sided PSD S (°/h)²/Hz has ADEV σ(τ) = √(S/(2τ)), so the noise density
 // N = √(S/2)/60 in °/√h. Pure functions, no I/O; bad arguments throw std::invalid_argument.
+// The segments' transforms run as fixed tasks (16 segments each) on the caller's executor when
+// one is given, their power sums added in task order: the result does not depend on it.
 #pragma once
 
 #include <cstddef>
+#include <cstdint>
 #include <span>
 #include <vector>
+
+#include "core/parallel.hpp"
 
 namespace fogrig::pipelines {
 
 struct WelchOptions {
-  std::size_t segment = 0;  // samples per segment; 0 = largest power of 2 ≤ N/8, in [16, 65536]
-  double overlap = 0.5;     // fraction of a segment shared with the next, in [0, 1)
+  std::size_t segment = 0;             // samples per segment; 0 = largest power of 2 ≤ N/8, in [16, 65536]
+  double overlap = 0.5;                // fraction of a segment shared with the next, in [0, 1)
+  core::Executor* executor = nullptr;  // not owned; nullptr: the calling thread
 };
 
 struct Spectrum {
@@ -25,6 +31,10 @@ struct Spectrum {
 };
 
 Spectrum welch_psd(std::span<const double> x, double rate_hz, const WelchOptions& options = {});
+// The same of a series held as raw counts: sample i is static_cast<double>(counts[i]) × scale,
+// the very double a column of the store in SI holds, so the spectrum is that of the SI series.
+Spectrum welch_psd(std::span<const std::int32_t> counts, double scale, double rate_hz,
+                   const WelchOptions& options = {});
 
 // Mean PSD in log-spaced frequency bands (per_decade bands per decade, empty bands dropped);
 // f is the band's mean bin frequency. DC is dropped.
