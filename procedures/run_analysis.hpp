@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "core/default_init.hpp"
 #include "core/parallel.hpp"
 #include "procedures/pipelines/result.hpp"
 #include "procedures/pipelines/segment_data.hpp"
@@ -22,8 +23,11 @@ namespace fogrig::procedures {
 // filled, unsettled ends trimmed).
 struct StoredSegment {
   storage::SegmentRecord segment;
-  std::vector<std::int64_t> index;          // sample index of each stored sample (if loaded)
-  std::vector<std::vector<double>> rate;    // [channel][sample], SI (rad/s)
+  std::vector<std::int64_t> index;        // sample index of each stored sample (if loaded)
+  std::vector<std::vector<double>> rate;  // [channel][sample], SI (rad/s)
+  // Instead of rate, with LoadOptions::rate_counts: [channel][sample] the stored counts (SI =
+  // count × the layout's rate_lsb(channel)).
+  std::vector<core::CountColumn> rate_counts;
   std::vector<std::vector<double>> temp_c;  // [channel][sample], °C
   std::int64_t missing = 0;                 // samples of the segment's range not stored (lost)
 };
@@ -54,6 +58,9 @@ struct LoadOptions {
   std::function<bool(const storage::SegmentRecord&)> want;
   bool temperatures = true;
   bool indices = true;  // needed to fill gaps in motion segments (to_pipeline_data)
+  // The rates as the stored counts (StoredSegment::rate_counts; half the memory of SI doubles),
+  // for a caller that applies the LSB itself — to_pipeline_data does not (its rates stay empty).
+  bool rate_counts = false;
 };
 
 // Loads the run and its segments' samples, decoded straight into columns

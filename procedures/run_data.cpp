@@ -68,6 +68,7 @@ StoredRun load_run_data(const std::string& db_path, std::int64_t run, const Load
   auto channels = storage::ChannelSelection::all(d.layout);
   if (!options.temperatures) channels.temp.clear();
   channels.index = options.indices;
+  channels.rate_counts = options.rate_counts;
   const auto segments = store.segments(run);
   const int seg_stream = segments_stream(segments, stream);
   const std::optional<storage::StreamInfo> seg_info =
@@ -100,6 +101,7 @@ StoredRun load_run_data(const std::string& db_path, std::int64_t run, const Load
         (sd.segment.last_sample - sd.segment.first_sample + 1) - static_cast<std::int64_t>(cols.size());
     sd.index = std::move(cols.index);
     sd.rate = std::move(cols.rate);
+    sd.rate_counts = std::move(cols.rate_counts);
     sd.temp_c = std::move(cols.temp);
     d.segments.push_back(std::move(sd));
   }

@@ -211,6 +211,7 @@ Result noise_on_run(std::int64_t run, int stream, const std::string& db, core::E
   LoadOptions only_rates;
   only_rates.want = [](const storage::SegmentRecord& s) { return s.kind == "static"; };
   only_rates.temperatures = only_rates.indices = false;
+  only_rates.rate_counts = true;  // 4 bytes a sample: the pipeline applies the LSB (bit-identical)
   only_rates.stream = stream;
   StoredRun d = load_run_data(db, run, only_rates);
   if (d.segments.empty())
@@ -223,23 +224,24 @@ Result noise_on_run(std::int64_t run, int stream, const std::string& db, core::E
   for (int c = 0; c < d.layout.rate_channels; ++c) {
     const std::string name = d.layout.rate_channel_name(c);
     // One segment's column is moved; several are joined, each freed once copied.
-    std::vector<double> series;
+    pipelines::CountSeries series;
+    series.scale = d.layout.rate_lsb(c);
     if (d.segments.size() == 1) {
-      series = std::move(d.segments.front().rate[c]);
+      series.counts = std::move(d.segments.front().rate_counts[c]);
     } else {
       std::size_t n = 0;
-      for (const auto& seg : d.segments) n += seg.rate[c].size();
-      series.reserve(n);
+      for (const auto& seg : d.segments) n += seg.rate_counts[c].size();
+      series.counts.reserve(n);
       for (auto& seg : d.segments) {
-        series.insert(series.end(), seg.rate[c].begin(), seg.rate[c].end());
-        std::vector<double>().swap(seg.rate[c]);
+        series.counts.insert(series.counts.end(), seg.rate_counts[c].begin(), seg.rate_counts[c].end());
+        core::CountColumn().swap(seg.rate_counts[c]);
       }
     }
     // The launch-vehicle unit's accelerometers (lv6 channels 4..6, m/s²) are not gyros: the
     // pipeline reports them in their own units (pipelines/noise.hpp).
     const bool accel = d.layout.unit_type == "lv6" && c >= 3;
     (accel ? in.accel_names : in.names).push_back(name);
-    (accel ? in.accels_mps2 : in.rates_rads).push_back(std::move(series));
+    (accel ? in.accel_counts : in.rate_counts).push_back(std::move(series));
   }
   for (const auto& seg : d.segments) missing += seg.missing;
   const std::vector<std::string> names = in.names, accel_names = in.accel_names;

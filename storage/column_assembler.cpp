@@ -41,6 +41,8 @@ ColumnAssembler::ColumnAssembler(const StreamLayout& layout, const ChannelSelect
       to_(to),
       threads_(threads == 0 ? std::max(1u, std::thread::hardware_concurrency()) : threads) {
   out_.rate.resize(static_cast<std::size_t>(layout.rate_channels));
+  counts_ = channels.rate_counts;
+  if (counts_) out_.rate_counts.resize(static_cast<std::size_t>(layout.rate_channels));
   out_.temp.resize(static_cast<std::size_t>(layout.temp_channels));
   capacity_ = capacity;
   keep_index_ = channels.index;
@@ -49,7 +51,10 @@ ColumnAssembler::ColumnAssembler(const StreamLayout& layout, const ChannelSelect
     if (c < 0 || c >= layout.rate_channels)
       throw std::invalid_argument(fmt::format("rate channel {}: the stream has {} (0..{})", c,
                                               layout.rate_channels, layout.rate_channels - 1));
-    out_.rate[static_cast<std::size_t>(c)].resize(capacity);
+    if (counts_)
+      out_.rate_counts[static_cast<std::size_t>(c)].resize(capacity);  // not zero-filled
+    else
+      out_.rate[static_cast<std::size_t>(c)].resize(capacity);
     rate_scale_[static_cast<std::size_t>(c)] = layout.rate_lsb(c);
   }
   for (const int c : channels.temp) {
@@ -75,6 +80,8 @@ ColumnTargets ColumnAssembler::targets_at(std::size_t offset, std::size_t count)
       t.rate[c] = out_.rate[c].data() + offset;
       t.rate_scale[c] = rate_scale_[c];
     }
+  for (std::size_t c = 0; c < out_.rate_counts.size(); ++c)
+    if (!out_.rate_counts[c].empty()) t.rate_counts[c] = out_.rate_counts[c].data() + offset;
   for (std::size_t c = 0; c < out_.temp.size(); ++c)
     if (!out_.temp[c].empty()) t.temp[c] = out_.temp[c].data() + offset;
   t.temp_scale = temp_scale_;
@@ -97,6 +104,8 @@ void ColumnAssembler::decode_edge(std::size_t count, std::span<const std::uint8_
   if (keep_index_) keep(t.index);
   for (std::size_t c = 0; c < t.rate.size(); ++c)
     if (t.rate[c] != nullptr) keep(t.rate[c]);
+  for (std::size_t c = 0; c < t.rate_counts.size(); ++c)
+    if (t.rate_counts[c] != nullptr) keep(t.rate_counts[c]);
   for (std::size_t c = 0; c < t.temp.size(); ++c)
     if (t.temp[c] != nullptr) keep(t.temp[c]);
   pos_ += hi - lo;
@@ -162,6 +171,8 @@ SampleColumns ColumnAssembler::finish() {
   out_.count = pos_;
   if (keep_index_) out_.index.resize(pos_);
   for (auto& c : out_.rate)
+    if (!c.empty()) c.resize(pos_);
+  for (auto& c : out_.rate_counts)
     if (!c.empty()) c.resize(pos_);
   for (auto& c : out_.temp)
     if (!c.empty()) c.resize(pos_);

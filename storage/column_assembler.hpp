@@ -49,6 +49,7 @@ class ColumnAssembler {
   double temp_scale_ = 1.0;
   std::size_t capacity_ = 0;
   bool keep_index_ = true;
+  bool counts_ = false;  // rates as counts (out_.rate_counts)
   std::size_t pos_ = 0;  // samples placed so far
   std::vector<Pending> batch_;
   std::vector<std::uint8_t> batch_bytes_;

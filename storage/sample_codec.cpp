@@ -399,7 +399,8 @@ std::size_t decode_chunk_columns(std::span<const std::uint8_t> blob, const Colum
   ChunkHeader h;
   const auto cols = open_chunk(blob, h);
   for (int ch = h.rate_channels; ch < core::kMaxRateChannels; ++ch)
-    if (out.rate[static_cast<std::size_t>(ch)] != nullptr)
+    if (out.rate[static_cast<std::size_t>(ch)] != nullptr ||
+        out.rate_counts[static_cast<std::size_t>(ch)] != nullptr)
       throw StorageError(fmt::format("sample chunk has no rate channel {}", ch));
   for (int ch = h.temp_channels; ch < core::kMaxTempChannels; ++ch)
     if (out.temp[static_cast<std::size_t>(ch)] != nullptr)
@@ -416,6 +417,10 @@ std::size_t decode_chunk_columns(std::span<const std::uint8_t> blob, const Colum
   skip_column(r, n);  // time
   for (std::size_t ch = 0; ch < static_cast<std::size_t>(h.rate_channels); ++ch) {
     double* dst = out.rate[ch];
+    if (std::int32_t* counts = out.rate_counts[ch]; counts != nullptr) {
+      get_rate(r, n, [&](std::size_t i, std::int64_t v) { counts[i] = static_cast<std::int32_t>(v); });
+      continue;
+    }
     if (dst == nullptr) {
       skip_rate(r, n);
       continue;

@@ -49,6 +49,8 @@ struct ColumnTargets {
   std::int64_t* index = nullptr;  // the sample indices (required)
   std::array<double*, core::kMaxRateChannels> rate{};
   std::array<double, core::kMaxRateChannels> rate_scale{};
+  // Rate channels wanted as their raw counts (exclusive with rate[c] for one channel).
+  std::array<std::int32_t*, core::kMaxRateChannels> rate_counts{};
   std::array<double*, core::kMaxTempChannels> temp{};
   double temp_scale = 1.0;
 };

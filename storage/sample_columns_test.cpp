@@ -50,13 +50,21 @@ class SampleColumnsTest : public ::testing::Test {
     for (int c = 0; c < 4; ++c) {
       const bool want_rate = std::find(sel.rate.begin(), sel.rate.end(), c) != sel.rate.end();
       const bool want_temp = std::find(sel.temp.begin(), sel.temp.end(), c) != sel.temp.end();
-      ASSERT_EQ(got.rate[c].size(), want_rate ? ref.size() : 0u);
+      ASSERT_EQ(got.rate[c].size(), want_rate && !sel.rate_counts ? ref.size() : 0u);
+      if (sel.rate_counts) {
+        ASSERT_EQ(got.rate_counts.at(c).size(), want_rate ? ref.size() : 0u);
+      }
       ASSERT_EQ(got.temp[c].size(), want_temp ? ref.size() : 0u);
     }
     for (std::size_t i = 0; i < ref.size(); ++i) {
       ASSERT_EQ(got.index[i], ref[i].index);
-      for (const int c : sel.rate)
-        ASSERT_EQ(got.rate[c][i], ref[i].rate[c] * layout.rate_lsb(c)) << "rate " << c << " at " << i;
+      for (const int c : sel.rate) {
+        if (sel.rate_counts) {
+          ASSERT_EQ(got.rate_counts[c][i], ref[i].rate[c]) << "rate counts " << c << " at " << i;
+        } else {
+          ASSERT_EQ(got.rate[c][i], ref[i].rate[c] * layout.rate_lsb(c)) << "rate " << c << " at " << i;
+        }
+      }
       for (const int c : sel.temp) ASSERT_EQ(got.temp[c][i], ref[i].temp[c] * layout.temp_lsb_c);
     }
   }
@@ -78,6 +86,12 @@ TEST_F(SampleColumnsTest, EveryRangeMatchesTheSampleReadOnAnyThreadCount) {
   };
   for (const unsigned threads : {1u, 2u, 4u})
     for (const auto& [from, to] : ranges) expect_same(r, from, to, everything, threads);
+  // The rates as counts (the noise pipeline's load): the same samples, no SI column.
+  auto counts = everything;
+  counts.rate_counts = true;
+  counts.rate = {0, 2, 3};
+  for (const unsigned threads : {1u, 2u})
+    for (const auto& [from, to] : ranges) expect_same(r, from, to, counts, threads);
   // A random sample of ranges.
   std::mt19937_64 rng(3);
   std::uniform_int_distribution<std::int64_t> pick(-10, last + 10);

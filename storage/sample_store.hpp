@@ -32,6 +32,7 @@
 #include <string>
 #include <vector>
 
+#include "core/default_init.hpp"
 #include "core/raw_sample.hpp"
 #include "storage/run_store.hpp"
 
@@ -167,16 +168,22 @@ struct ChannelSelection {
   std::vector<int> rate;
   std::vector<int> temp;
   bool index = true;  // keep the sample indices (without: SampleColumns::index stays empty)
+  // The rate channels as the stored counts (SampleColumns::rate_counts, 4 bytes a sample)
+  // instead of SI doubles (SampleColumns::rate stays empty).
+  bool rate_counts = false;
   static ChannelSelection all(const StreamLayout& layout);
 };
 
 // Stored samples as columns in SI: counts × the stream layout's LSB (rad/s, or m/s² for an
 // accelerometer, for rates; °C for temperatures). rate/temp have one entry per channel of the
-// layout; a channel not selected is empty.
+// layout; a channel not selected is empty. With ChannelSelection::rate_counts the rates are the
+// stored counts instead (rate_counts, one entry per rate channel; SI = count × rate_lsb(c)),
+// in columns that are not zero-filled before the decoder writes them.
 struct SampleColumns {
   std::size_t count = 0;            // samples read
   std::vector<std::int64_t> index;  // their indices (when selected)
   std::vector<std::vector<double>> rate;
+  std::vector<core::CountColumn> rate_counts;
   std::vector<std::vector<double>> temp;
   std::size_t size() const { return count; }
 };

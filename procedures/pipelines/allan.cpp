@@ -88,11 +88,12 @@ bool worth_splitting(std::size_t work) { return work >= (1u << 20); }
 // Blocked sums: a short double chain inside each block of 1024, everything across blocks in
 // long double — ~1e-16 relative over 7 M samples at a fraction of the cost of a long double loop.
 // Both passes run over fixed blocks, as tasks on the executor: the result does not depend on it.
-void build_phase(std::span<const double> rate, double rate_hz, double* out, core::Executor* executor) {
+// `rate(i)` is sample i (a double), i < n.
+template <class Rate>
+void build_phase(std::size_t n, const Rate& rate, double rate_hz, double* out, core::Executor* executor) {
   if (!(rate_hz > 0.0)) throw std::invalid_argument("allan: rate_hz must be > 0");
   constexpr std::size_t kBlock = 1024;
   constexpr std::size_t kBlocksPerTask = 128;
-  const std::size_t n = rate.size();
   const std::size_t blocks = (n + kBlock - 1) / kBlock;
   const std::size_t tasks = (blocks + kBlocksPerTask - 1) / kBlocksPerTask;
   const bool split = worth_splitting(n);
@@ -104,8 +105,8 @@ void build_phase(std::span<const double> rate, double rate_hz, double* out, core
       double acc[4] = {0, 0, 0, 0};
       std::size_t i = b;
       for (; i + 4 <= e; i += 4)
-        for (std::size_t k = 0; k < 4; ++k) acc[k] += rate[i + k];
-      for (; i < e; ++i) acc[0] += rate[i];
+        for (std::size_t k = 0; k < 4; ++k) acc[k] += rate(i + k);
+      for (; i < e; ++i) acc[0] += rate(i);
       block_sum[blk] = (acc[0] + acc[1]) + (acc[2] + acc[3]);
     }
   });
@@ -131,7 +132,7 @@ void build_phase(std::span<const double> rate, double rate_hz, double* out, core
       const double start = base[blk];
       double local = 0.0;
       for (std::size_t i = b; i < e; ++i) {
-        local += (rate[i] - mean) * tau0;
+        local += (rate(i) - mean) * tau0;
         out[i + 1] = start + local;
       }
     }
@@ -141,7 +142,8 @@ void build_phase(std::span<const double> rate, double rate_hz, double* out, core
 
 std::vector<double> phase_from_rate(std::span<const double> rate, double rate_hz) {
   std::vector<double> x(rate.size() + 1);
-  build_phase(rate, rate_hz, x.data(), nullptr);
+  build_phase(
+      rate.size(), [rate](std::size_t i) { return rate[i]; }, rate_hz, x.data(), nullptr);
   return x;
 }
 
@@ -672,24 +674,28 @@ Interval chi2_interval(double deviation, double edf, double confidence) {
 
 // ------------------------------------------------------------------------------- driver
 
-AllanCurve overlapping_adev(std::span<const double> rate, double rate_hz, const AllanOptions& options) {
+namespace {
+
+// The overlapping ADEV of the n samples rate(i).
+template <class Rate>
+AllanCurve adev_of(std::size_t n_rate, const Rate& rate, double rate_hz, const AllanOptions& options) {
   if (!(rate_hz > 0.0) || !std::isfinite(rate_hz))
     throw std::invalid_argument("allan: rate_hz must be a positive number");
-  if (rate.size() < 3)
-    throw std::invalid_argument("allan: need at least 3 rate samples, got " + std::to_string(rate.size()));
+  if (n_rate < 3)
+    throw std::invalid_argument("allan: need at least 3 rate samples, got " + std::to_string(n_rate));
   if (!options.identify_noise && (options.assume_alpha < -2 || options.assume_alpha > 2))
     throw std::invalid_argument("allan: assume_alpha must be in [-2, 2]");
   AllanCurve curve;
   curve.rate_hz = rate_hz;
-  curve.n_samples = rate.size();
-  core::HugeBuffer phase(rate.size() + 1);
-  build_phase(rate, rate_hz, phase.data(), options.executor);
+  curve.n_samples = n_rate;
+  core::HugeBuffer phase(n_rate + 1);
+  build_phase(n_rate, rate, rate_hz, phase.data(), options.executor);
   const std::span<const double> x = phase.span();
   const auto n_phase = static_cast<std::int64_t>(x.size());
   const double tau0 = 1.0 / rate_hz;
   int last_alpha = options.assume_alpha;
   bool have_alpha = !options.identify_noise;
-  std::vector<std::int64_t> ms = averaging_factors(options.taus, rate.size(), rate_hz);
+  std::vector<std::int64_t> ms = averaging_factors(options.taus, n_rate, rate_hz);
   curve.points.reserve(ms.size());
   const std::vector<long double> sums = second_difference_sums(x, ms, options.executor);
   // The lag-1 noise identification of every τ is independent of the others (the sequential pass
@@ -741,6 +747,20 @@ AllanCurve overlapping_adev(std::span<const double> rate, double rate_hz, const 
     curve.points.push_back(p);
   }
   return curve;
+}
+
+}  // namespace
+
+AllanCurve overlapping_adev(std::span<const double> rate, double rate_hz, const AllanOptions& options) {
+  return adev_of(
+      rate.size(), [rate](std::size_t i) { return rate[i]; }, rate_hz, options);
+}
+
+AllanCurve overlapping_adev(std::span<const std::int32_t> counts, double scale, double rate_hz,
+                            const AllanOptions& options) {
+  return adev_of(
+      counts.size(), [counts, scale](std::size_t i) { return static_cast<double>(counts[i]) * scale; },
+      rate_hz, options);
 }
 
 }  // namespace fogrig::pipelines

@@ -87,6 +87,11 @@ struct AllanCurve {
 
 // The overlapping ADEV of a rate series. Needs at least 3 samples.
 AllanCurve overlapping_adev(std::span<const double> rate, double rate_hz, const AllanOptions& options = {});
+// The same of a series held as raw counts: sample i is static_cast<double>(counts[i]) × scale (the
+// double a column of the store in SI holds), so the curve is bit-identical to that of the SI
+// series, at half its memory.
+AllanCurve overlapping_adev(std::span<const std::int32_t> counts, double scale, double rate_hz,
+                            const AllanOptions& options = {});
 
 // --- building blocks (exposed for tests and the benchmark) ----------------------------------
 

@@ -238,6 +238,35 @@ TEST(Allan, PhaseAndCurveDoNotDependOnTheThreadCount) {
   }
 }
 
+TEST(Allan, CountsGiveTheCurveOfTheirSiSeries) {
+  // A series as the store's counts (× 2^-21 °/s in rad/s) against the same series in SI: the
+  // same doubles enter the phase, so every figure is bit-identical, on any thread count.
+  std::mt19937_64 rng(5);
+  std::normal_distribution<double> g(8800.0, 400.0);
+  const double scale = 2.0 * 3.14159265358979323846 / 360.0 / 2097152.0;
+  std::vector<std::int32_t> counts(1200000);
+  std::vector<double> si(counts.size());
+  for (std::size_t i = 0; i < counts.size(); ++i) {
+    counts[i] = static_cast<std::int32_t>(std::lround(g(rng)));
+    si[i] = static_cast<double>(counts[i]) * scale;
+  }
+  const AllanCurve ref = overlapping_adev(si, 200.0);
+  for (int threads : {1, 2}) {
+    core::ThreadExecutor ex(threads);
+    AllanOptions opt;
+    opt.executor = &ex;
+    const AllanCurve got = overlapping_adev(counts, scale, 200.0, opt);
+    ASSERT_EQ(got.points.size(), ref.points.size());
+    EXPECT_EQ(got.n_samples, ref.n_samples);
+    for (std::size_t k = 0; k < ref.points.size(); ++k) {
+      EXPECT_EQ(got.points[k].adev, ref.points[k].adev) << "m " << ref.points[k].m;
+      EXPECT_EQ(got.points[k].edf, ref.points[k].edf);
+      EXPECT_EQ(got.points[k].ci_hi, ref.points[k].ci_hi);
+      EXPECT_EQ(got.points[k].alpha, ref.points[k].alpha);
+    }
+  }
+}
+
 TEST(Allan, NoiseIdentificationOfPureNoises) {
   std::mt19937_64 rng(11);
   std::normal_distribution<double> g(0.0, 1.0);

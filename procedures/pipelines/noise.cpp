@@ -136,10 +136,53 @@ nlohmann::json fit_json(const CoefficientFit& fit, const NoiseCoefficients& valu
           {"points", fit.points}};
 }
 
+// One series of the input: SI doubles, or counts × scale.
+struct Series {
+  std::span<const double> si;
+  std::span<const std::int32_t> counts;
+  double scale = 1.0;
+  bool is_counts = false;
+  std::size_t size() const { return is_counts ? counts.size() : si.size(); }
+  double operator[](std::size_t i) const {
+    return is_counts ? static_cast<double>(counts[i]) * scale : si[i];
+  }
+};
+
+// Series g of `si` or, when it is empty, of `counts`; throws when both are given or their count
+// differs from the names'.
+std::size_t series_count(const std::vector<std::vector<double>>& si, const std::vector<CountSeries>& counts,
+                         std::size_t names, const char* what) {
+  if (!si.empty() && !counts.empty())
+    throw std::invalid_argument(std::string("noise: ") + what + " given both in SI and as counts");
+  const std::size_t n = si.empty() ? counts.size() : si.size();
+  if (n != names)
+    throw std::invalid_argument("noise: " + std::to_string(names) + " " + what + " names for " +
+                                std::to_string(n) + " series");
+  return n;
+}
+Series series_at(const std::vector<std::vector<double>>& si, const std::vector<CountSeries>& counts,
+                 std::size_t g) {
+  Series s;
+  if (si.empty()) {
+    s.counts = counts[g].counts;
+    s.scale = counts[g].scale;
+    s.is_counts = true;
+  } else {
+    s.si = si[g];
+  }
+  return s;
+}
+void release(std::vector<std::vector<double>>& si, std::vector<CountSeries>& counts, std::size_t g) {
+  if (si.empty())
+    core::CountColumn().swap(counts[g].counts);
+  else
+    std::vector<double>().swap(si[g]);
+}
+
 // The overlapping ADEV of one series (≥ 64 samples) and its IEEE-952 fit, for gyros and
 // accelerometers alike.
-std::pair<AllanCurve, CoefficientFit> allan_fit(const std::string& name, const std::vector<double>& series,
-                                                double rate_hz, const NoiseOptions& opt) {
+std::pair<AllanCurve, CoefficientFit> allan_fit(const std::string& name, const Series& series, double rate_hz,
+                                                const NoiseOptions& opt) {
   if (series.size() < 64)
     throw std::invalid_argument("noise: series '" + name + "' has " + std::to_string(series.size()) +
                                 " samples (need ≥ 64)");
@@ -147,7 +190,8 @@ std::pair<AllanCurve, CoefficientFit> allan_fit(const std::string& name, const s
   aopt.taus = opt.taus;
   aopt.edf = opt.edf;
   aopt.executor = opt.executor;
-  AllanCurve curve = overlapping_adev(series, rate_hz, aopt);
+  AllanCurve curve = series.is_counts ? overlapping_adev(series.counts, series.scale, rate_hz, aopt)
+                                      : overlapping_adev(series.si, rate_hz, aopt);
   CoefficientFit fit = fit_allan_model(curve);
   return {std::move(curve), std::move(fit)};
 }
@@ -155,10 +199,8 @@ std::pair<AllanCurve, CoefficientFit> allan_fit(const std::string& name, const s
 }  // namespace
 
 Result run_noise(NoiseInput input) {
-  if (input.names.size() != input.rates_rads.size())
-    throw std::invalid_argument("noise: " + std::to_string(input.names.size()) + " names for " +
-                                std::to_string(input.rates_rads.size()) + " rate series");
   if (input.names.empty()) throw std::invalid_argument("noise: no gyro series");
+  series_count(input.rates_rads, input.rate_counts, input.names.size(), "gyro");
   if (!(input.rate_hz > 0.0)) throw std::invalid_argument("noise: rate_hz must be > 0");
   const NoiseOptions& opt = input.options;
   Result result;
@@ -171,7 +213,7 @@ Result run_noise(NoiseInput input) {
   double worst_n = 0.0;
   for (std::size_t g = 0; g < input.names.size(); ++g) {
     const std::string& name = input.names[g];
-    const std::vector<double>& rate = input.rates_rads[g];
+    const Series rate = series_at(input.rates_rads, input.rate_counts, g);
     const auto [curve, fit] = allan_fit(name, rate, input.rate_hz, opt);
     const NoiseCoefficients est = to_report_units(fit.value);
     const NoiseCoefficients se = to_report_units(fit.std_error);
@@ -201,7 +243,8 @@ Result run_noise(NoiseInput input) {
     // in rad/s and scaled, rather than of a converted copy of the series.
     WelchOptions welch = opt.welch;
     if (welch.executor == nullptr) welch.executor = opt.executor;
-    Spectrum psd = welch_psd(rate, input.rate_hz, welch);
+    Spectrum psd = rate.is_counts ? welch_psd(rate.counts, rate.scale, input.rate_hz, welch)
+                                  : welch_psd(rate.si, input.rate_hz, welch);
     const double dph_per_rads = units::rads_to_dph(1.0);
     for (double& v : psd.psd) v *= dph_per_rads * dph_per_rads;
     double density = kNaN;
@@ -251,7 +294,7 @@ Result run_noise(NoiseInput input) {
     term(3, est.k, "deg/h/rth");
     verdict << " [" << terms_label(fit.kept) << "]";
     if (std::isfinite(est.n)) worst_n = std::max(worst_n, est.n);
-    std::vector<double>().swap(input.rates_rads[g]);  // analysed: its memory goes back
+    release(input.rates_rads, input.rate_counts, g);  // analysed: its memory goes back
   }
   result.diagnostics = {
       {"rate_hz", input.rate_hz},
@@ -262,16 +305,13 @@ Result run_noise(NoiseInput input) {
       {"unresolved", std::move(unresolved)}};
   verdict << ". Worst N " << worst_n << " deg/rth vs the paper's 0.005 deg/rth.";
   if (!input.accel_names.empty()) {
-    if (input.accel_names.size() != input.accels_mps2.size())
-      throw std::invalid_argument("noise: " + std::to_string(input.accel_names.size()) +
-                                  " accelerometer names for " + std::to_string(input.accels_mps2.size()) +
-                                  " series");
+    series_count(input.accels_mps2, input.accel_counts, input.accel_names.size(), "accelerometer");
     constexpr double kUg = 9.80665e-6;  // m/s² per µg
     nlohmann::json accels = nlohmann::json::object();
     verdict << " Accelerometers:";
     for (std::size_t a = 0; a < input.accel_names.size(); ++a) {
       const std::string& name = input.accel_names[a];
-      const std::vector<double>& acc = input.accels_mps2[a];
+      const Series acc = series_at(input.accels_mps2, input.accel_counts, a);
       const auto [curve, fit] = allan_fit(name, acc, input.rate_hz, opt);  // N in m/s²·√s, B in m/s²
       const double n_ug = fit.value.n / kUg, b_ug = fit.value.b / kUg;
       const double n_se = fit.std_error.n / kUg, b_se = fit.std_error.b / kUg;
@@ -285,7 +325,7 @@ Result run_noise(NoiseInput input) {
         result.parameters.push_back(std::move(p));
       }
       double mean = 0.0;
-      for (const double v : acc) mean += v;
+      for (std::size_t i = 0; i < acc.size(); ++i) mean += acc[i];
       mean /= static_cast<double>(acc.size());
       nlohmann::json allan = {{"tau_s", nlohmann::json::array()},
                               {"adev_ug", nlohmann::json::array()},

@@ -19,6 +19,7 @@
 #include <string>
 #include <vector>
 
+#include "core/default_init.hpp"
 #include "procedures/pipelines/allan.hpp"
 #include "procedures/pipelines/noise_fit.hpp"
 #include "procedures/pipelines/psd.hpp"
@@ -43,16 +44,27 @@ struct NoiseOptions {
   core::Executor* executor = nullptr;
 };
 
+// A series as the store holds it: sample i is static_cast<double>(counts[i]) × scale, the very
+// double of the store's SI column (storage::SampleColumns::rate_counts), at half its memory.
+struct CountSeries {
+  core::CountColumn counts;
+  double scale = 1.0;  // SI per count
+};
+
 struct NoiseInput {
   double rate_hz = 200.0;
   std::vector<std::string> names;               // "g1".."g4": parameter suffixes
   std::vector<std::vector<double>> rates_rads;  // one rate series (rad/s) per name
+  // Or, when rates_rads is empty, one series of counts per name (count × scale in rad/s): the
+  // results are bit-identical to those of the SI series.
+  std::vector<CountSeries> rate_counts;
   // Accelerometers (the launch-vehicle unit's a1..a3), m/s²: not gyros, so no Q/N/B/K/R in
   // gyro units. Each gets, from the same ADEV model fit of its series in m/s², N_<a> — the
   // white-noise density, µg/√Hz (= velocity random walk; ×0.0005884 gives m/s/√h) — and B_<a>,
   // the bias instability in µg; its Allan curve (µg) is in diagnostics.accelerometers.<a>.
   std::vector<std::string> accel_names;
   std::vector<std::vector<double>> accels_mps2;
+  std::vector<CountSeries> accel_counts;  // or, when accels_mps2 is empty, as counts (m/s²)
   NoiseOptions options;
 };
 
@@ -60,9 +72,10 @@ struct NoiseInput {
 // "deg/rth", "deg/h", "deg/h/rth", "deg/h/h"; the fit, with std_error where the term is active);
 // diagnostics.gyros.<g> hold the ADEV curve (°/h), the slope-read values, the PSD ((°/h)²/Hz)
 // and the noise density (°/√h); accelerometers as NoiseInput says. Truth is set by the caller
-// (Result::set_truth). Throws std::invalid_argument when names and series disagree or a series
-// is too short. Taken by value: each series is released once analysed, so a caller that moves
-// its input in holds at most one series' working buffers beyond the series themselves.
+// (Result::set_truth). Throws std::invalid_argument when names and series disagree (or both
+// SI and count series are given for the gyros, or for the accelerometers) or a series is too short. Taken by
+// value: each series is released once analysed, so a caller that moves its input in holds at most one series'
+// working buffers beyond the series themselves.
 Result run_noise(NoiseInput input);
 
 }  // namespace fogrig::pipelines

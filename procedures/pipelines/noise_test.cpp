@@ -162,6 +162,49 @@ TEST(Noise, AccelerometersAreReportedInTheirOwnUnits) {
   EXPECT_THROW(run_noise(in), std::invalid_argument);
 }
 
+TEST(Noise, CountSeriesGiveTheResultOfTheirSiSeries) {
+  // The store's counts (the CLI's load) against the same series in SI, gyros and
+  // accelerometers, on 2 threads: the same result to the last bit.
+  NoiseInput si, counts;
+  si.rate_hz = counts.rate_hz = 200.0;
+  si.names = counts.names = {"g1", "g2"};
+  si.accel_names = counts.accel_names = {"a1"};
+  std::mt19937_64 rng(11);
+  auto make = [&](double mean, double sigma, double scale, std::vector<std::vector<double>>& out_si,
+                  std::vector<CountSeries>& out_counts) {
+    std::normal_distribution<double> g(mean, sigma);
+    CountSeries c;
+    c.scale = scale;
+    c.counts.resize(1100000);
+    std::vector<double> v(c.counts.size());
+    for (std::size_t i = 0; i < v.size(); ++i) {
+      c.counts[i] = static_cast<std::int32_t>(std::lround(g(rng)));
+      v[i] = static_cast<double>(c.counts[i]) * scale;
+    }
+    out_si.push_back(std::move(v));
+    out_counts.push_back(std::move(c));
+  };
+  const double lsb = deg_to_rad(1.0) / 2097152.0;
+  make(8800.0, 300.0, lsb, si.rates_rads, counts.rate_counts);
+  make(-120.0, 310.0, lsb, si.rates_rads, counts.rate_counts);
+  make(1.0e6, 2000.0, 1e-5, si.accels_mps2, counts.accel_counts);
+  core::ThreadExecutor ex(2);
+  counts.options.executor = &ex;
+  const Result a = run_noise(si);
+  NoiseInput both = counts;  // SI and counts at once is refused
+  both.rates_rads = si.rates_rads;
+  const Result b = run_noise(std::move(counts));
+  ASSERT_EQ(a.parameters.size(), b.parameters.size());
+  for (std::size_t k = 0; k < a.parameters.size(); ++k) {
+    EXPECT_EQ(a.parameters[k].name, b.parameters[k].name);
+    EXPECT_EQ(a.parameters[k].estimate, b.parameters[k].estimate) << a.parameters[k].name;
+    EXPECT_EQ(a.parameters[k].std_error, b.parameters[k].std_error) << a.parameters[k].name;
+  }
+  EXPECT_EQ(a.diagnostics, b.diagnostics);
+  EXPECT_EQ(a.verdict, b.verdict);
+  EXPECT_THROW(run_noise(std::move(both)), std::invalid_argument);
+}
+
 TEST(Noise, RejectsBadInput) {
   NoiseInput in;
   in.names = {"g1", "g2"};

@@ -6,6 +6,8 @@
 #include <numbers>
 #include <random>
 
+#include "core/parallel.hpp"
+
 namespace fogrig::pipelines {
 namespace {
 
@@ -27,6 +29,29 @@ TEST(Psd, WhiteNoiseLevelAndParseval) {
   EXPECT_NEAR(noise_density_deg_rth(2.0 * 0.3 * 0.3), 0.005, 1e-12);
   EXPECT_THROW(band_median(s, 150.0, 160.0), std::invalid_argument);
   EXPECT_THROW(welch_psd(std::vector<double>(10, 0.0), 200.0, {.segment = 16}), std::invalid_argument);
+}
+
+TEST(Psd, CountsAndThreadsGiveTheSpectrumOfTheSiSeries) {
+  // 2^21 samples (parallel from 2^20): the counts × scale and the SI series, on the calling
+  // thread and on 2 threads, give the same bins to the last bit (fixed tasks added in order).
+  std::mt19937_64 rng(9);
+  std::normal_distribution<double> g(-3000.0, 250.0);
+  const double scale = 1.5e-7;
+  std::vector<std::int32_t> counts(1u << 21);
+  std::vector<double> si(counts.size());
+  for (std::size_t i = 0; i < counts.size(); ++i) {
+    counts[i] = static_cast<std::int32_t>(std::lround(g(rng)));
+    si[i] = static_cast<double>(counts[i]) * scale;
+  }
+  const Spectrum ref = welch_psd(si, 200.0);
+  EXPECT_EQ(ref.segments, 63u);  // 65536-sample segments, 50 % overlap
+  core::ThreadExecutor ex(2);
+  for (const Spectrum& got : {welch_psd(si, 200.0, {.executor = &ex}), welch_psd(counts, scale, 200.0),
+                              welch_psd(counts, scale, 200.0, {.executor = &ex})}) {
+    ASSERT_EQ(got.psd.size(), ref.psd.size());
+    EXPECT_EQ(got.segments, ref.segments);
+    for (std::size_t k = 0; k < ref.psd.size(); ++k) ASSERT_EQ(got.psd[k], ref.psd[k]) << "bin " << k;
+  }
 }
 
 TEST(Psd, SineLandsInItsBinWithItsPower) {
