@@ -214,7 +214,11 @@ Result run_noise(NoiseInput input) {
   for (std::size_t g = 0; g < input.names.size(); ++g) {
     const std::string& name = input.names[g];
     const Series rate = series_at(input.rates_rads, input.rate_counts, g);
-    const auto [curve, fit] = allan_fit(name, rate, input.rate_hz, opt);
+    // Named references, not a structured binding: the verdict's lambda below uses `fit` (clang 14
+    // cannot capture a binding).
+    const auto curve_fit = allan_fit(name, rate, input.rate_hz, opt);
+    const AllanCurve& curve = curve_fit.first;
+    const CoefficientFit& fit = curve_fit.second;
     const NoiseCoefficients est = to_report_units(fit.value);
     const NoiseCoefficients se = to_report_units(fit.std_error);
     const NoiseCoefficients upper = to_report_units(fit.upper_95);
