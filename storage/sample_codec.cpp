@@ -66,7 +66,26 @@ int varint_size(std::uint64_t v) { return (std::bit_width(v | 1) + 6) / 7; }
 class Reader {
  public:
   Reader(std::span<const std::uint8_t> data, const char* what) : data_(data), what_(what) {}
-  std::uint64_t varint() {
+  [[gnu::always_inline]] std::uint64_t varint() {
+    // Fast path, at least 10 bytes (the longest varint) left: no bounds check per byte. The
+    // residuals of a gyro's noise are mostly 1–3 bytes.
+    if (data_.size() - pos_ >= 10) {
+      const std::uint8_t* p = data_.data() + pos_;
+      std::uint64_t v = 0;
+      for (int k = 0; k < 10; ++k) {
+        const std::uint8_t b = p[k];
+        v |= static_cast<std::uint64_t>(b & 0x7F) << (7 * k);
+        if (!(b & 0x80)) {
+          pos_ += static_cast<std::size_t>(k) + 1;
+          return v;
+        }
+      }
+      throw corrupt(fmt::format("corrupt {}: varint too long at byte {}", what_, pos_ + 10));
+    }
+    return varint_tail();
+  }
+  // The last bytes of a blob, each checked.
+  [[gnu::noinline]] std::uint64_t varint_tail() {
     std::uint64_t v = 0;
     for (int shift = 0; shift < 64; shift += 7) {
       if (pos_ >= data_.size()) throw corrupt(fmt::format("corrupt {}: truncated at byte {}", what_, pos_));
@@ -197,14 +216,19 @@ void get_rate(Reader& r, std::size_t n, Store store) {
   const std::int64_t first = r.signed_varint();
   const std::uint8_t mode = r.byte();
   if (mode > kConstant) throw corrupt(fmt::format("corrupt sample chunk: rate mode {}", mode));
-  std::int64_t prev = first;
   store(0, first);
-  for (std::size_t i = 1; i < n; ++i) {
-    const std::int64_t v = mode == kConstant      ? first
-                           : mode == kOffsetFirst ? first + r.signed_varint()
-                                                  : prev + r.signed_varint();
-    prev = static_cast<std::int32_t>(v);
-    store(i, prev);
+  // One loop per mode (the mode is the chunk's, not the sample's).
+  if (mode == kConstant) {
+    for (std::size_t i = 1; i < n; ++i) store(i, std::int64_t{static_cast<std::int32_t>(first)});
+  } else if (mode == kOffsetFirst) {
+    for (std::size_t i = 1; i < n; ++i)
+      store(i, std::int64_t{static_cast<std::int32_t>(first + r.signed_varint())});
+  } else {
+    std::int64_t prev = first;
+    for (std::size_t i = 1; i < n; ++i) {
+      prev = static_cast<std::int32_t>(prev + r.signed_varint());
+      store(i, prev);
+    }
   }
 }
 
@@ -428,7 +452,11 @@ std::size_t decode_chunk_columns(std::span<const std::uint8_t> blob, const Colum
     const double scale = out.rate_scale[ch];
     get_rate(r, n, [&](std::size_t i, std::int64_t v) { dst[i] = static_cast<double>(v) * scale; });
   }
-  for (std::size_t ch = 0; ch < static_cast<std::size_t>(h.temp_channels); ++ch) {
+  // The temperature columns come last: none is parsed beyond the last one wanted.
+  std::size_t temps = 0;
+  for (std::size_t ch = 0; ch < static_cast<std::size_t>(h.temp_channels); ++ch)
+    if (out.temp[ch] != nullptr) temps = ch + 1;
+  for (std::size_t ch = 0; ch < temps; ++ch) {
     double* dst = out.temp[ch];
     if (dst == nullptr) {
       skip_column(r, n);
