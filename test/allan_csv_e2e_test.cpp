@@ -79,6 +79,16 @@ TEST_F(AllanCsvTest, AdevOfTheExportedSegmentEqualsTheAdevFromTheDatabase) {
       EXPECT_NEAR(a, b, 1e-9 * b) << name << " tau " << ch["tau_s"][k];
     }
     EXPECT_FALSE(ch["coefficients"].is_null()) << name;
+    // K by the block-mean REML of the series, from the file (°/s, scaled) and from the database
+    // (rad/s) alike.
+    const json& fit = gyros.at(name)["fit"];
+    EXPECT_EQ(ch["model"]["k_method"], "block_reml") << name;
+    EXPECT_EQ(fit["method"]["K_dph_rth"], "block_reml") << name;
+    for (const char* key : {"coefficients", "std_error"}) {
+      const double k_file = ch[key == std::string("std_error") ? "coefficients_std_error" : key]["K_dph_rth"];
+      const double k_db = fit[key]["K_dph_rth"];
+      EXPECT_NEAR(k_file, k_db, 1e-6 * k_db + 1e-9) << name << " " << key;
+    }
   }
 
   // --columns picks two of them (the same curves); --unit dps gives the ADEV in °/s.

@@ -16,6 +16,7 @@
 #include <iostream>
 #include <nlohmann/json.hpp>
 #include <optional>
+#include <span>
 #include <string_view>
 #include <thread>
 #include <vector>
@@ -194,7 +195,9 @@ int run_allan(const AllanArgs& a) {
       p.ci_lo *= to_rads;
       p.ci_hi *= to_rads;
     }
-    if (si.points.size() >= 2 && !kinds[k].accel) r.fit = pipelines::fit_allan_model(si);
+    // K from the block-mean REML of the column itself (its unit times to_rads: rad/s).
+    if (si.points.size() >= 2 && !kinds[k].accel)
+      r.fit = pipelines::fit_noise_model(si, std::span<const double>(y.data(), y.size()), a.rate_hz, to_rads);
   };
   {
     std::atomic<std::size_t> next{0};
@@ -239,7 +242,8 @@ int run_allan(const AllanArgs& a) {
       model = {{"kept", pipelines::terms_label(f->kept)},
                {"aic", f->aic},
                {"chi2_per_dof", f->chi2_per_dof},
-               {"alternatives", std::move(alternatives)}};
+               {"alternatives", std::move(alternatives)},
+               {"k_method", f->k_method}};
     }
     nlohmann::json ch = {{"name", table.names[rate_columns[k]]}, {"unit", kinds[k].accel ? "mps2" : a.unit}};
     std::vector<double> tau, adev, lo, hi;

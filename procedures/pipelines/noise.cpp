@@ -110,6 +110,18 @@ nlohmann::json coefficients_json(const NoiseCoefficients& c) {
   return j;
 }
 
+// Where each coefficient came from: the ADEV GLS, or K from the block-mean REML.
+nlohmann::json method_json(const CoefficientFit& fit) {
+  nlohmann::json m = nlohmann::json::object();
+  for (int t = 0; t < kNoiseTerms; ++t) m[kCoefficientKeys[t]] = "adev_gls";
+  m[kCoefficientKeys[3]] = fit.k_method;
+  if (fit.k_method == "block_reml") {
+    m["K_blocks"] = fit.k_blocks;
+    m["K_block_s"] = fit.k_block_s;
+  }
+  return m;
+}
+
 nlohmann::json fit_json(const CoefficientFit& fit, const NoiseCoefficients& value,
                         const NoiseCoefficients& se, const NoiseCoefficients& upper) {
   nlohmann::json resolved = nlohmann::json::object();
@@ -132,6 +144,7 @@ nlohmann::json fit_json(const CoefficientFit& fit, const NoiseCoefficients& valu
             {"dof", dof},
             {"full_covariance", fit.full_covariance},
             {"alternatives", std::move(alternatives)}}},
+          {"method", method_json(fit)},
           {"chi2_per_dof", fit.chi2_per_dof},
           {"points", fit.points}};
 }
@@ -139,7 +152,7 @@ nlohmann::json fit_json(const CoefficientFit& fit, const NoiseCoefficients& valu
 // The overlapping ADEV of one series (≥ 64 samples) and its IEEE-952 fit, for gyros and
 // accelerometers alike.
 std::pair<AllanCurve, CoefficientFit> allan_fit(const std::string& name, const std::vector<double>& series,
-                                                double rate_hz, const NoiseOptions& opt) {
+                                                double rate_hz, const NoiseOptions& opt, bool gyro) {
   if (series.size() < 64)
     throw std::invalid_argument("noise: series '" + name + "' has " + std::to_string(series.size()) +
                                 " samples (need ≥ 64)");
@@ -148,7 +161,9 @@ std::pair<AllanCurve, CoefficientFit> allan_fit(const std::string& name, const s
   aopt.edf = opt.edf;
   aopt.executor = opt.executor;
   AllanCurve curve = overlapping_adev(series, rate_hz, aopt);
-  CoefficientFit fit = fit_allan_model(curve);
+  // K from the block-mean REML of the series (a gyro's rate random walk; an accelerometer's
+  // reported terms are N and B, so its K is left to the curve).
+  CoefficientFit fit = gyro ? fit_noise_model(curve, series, rate_hz) : fit_allan_model(curve);
   return {std::move(curve), std::move(fit)};
 }
 
@@ -172,7 +187,7 @@ Result run_noise(NoiseInput input) {
   for (std::size_t g = 0; g < input.names.size(); ++g) {
     const std::string& name = input.names[g];
     const std::vector<double>& rate = input.rates_rads[g];
-    const auto [curve, fit] = allan_fit(name, rate, input.rate_hz, opt);
+    const auto [curve, fit] = allan_fit(name, rate, input.rate_hz, opt, true);
     const NoiseCoefficients est = to_report_units(fit.value);
     const NoiseCoefficients se = to_report_units(fit.std_error);
     const NoiseCoefficients upper = to_report_units(fit.upper_95);
@@ -255,7 +270,7 @@ Result run_noise(NoiseInput input) {
       {"rate_hz", input.rate_hz},
       {"estimator",
        "overlapping ADEV on the integrated angle; coefficients by GLS on the AVAR estimates' full "
-       "covariance, terms chosen by AIC"},
+       "covariance, terms chosen by AIC; K by the exact Gaussian REML of the rate's block means"},
       {"gyros", std::move(gyros)},
       {"unresolved", std::move(unresolved)}};
   verdict << ". Worst N " << worst_n << " deg/rth vs the paper's 0.005 deg/rth.";
@@ -270,7 +285,7 @@ Result run_noise(NoiseInput input) {
     for (std::size_t a = 0; a < input.accel_names.size(); ++a) {
       const std::string& name = input.accel_names[a];
       const std::vector<double>& acc = input.accels_mps2[a];
-      const auto [curve, fit] = allan_fit(name, acc, input.rate_hz, opt);  // N in m/s²·√s, B in m/s²
+      const auto [curve, fit] = allan_fit(name, acc, input.rate_hz, opt, false);  // N in m/s²·√s, B in m/s²
       const double n_ug = fit.value.n / kUg, b_ug = fit.value.b / kUg;
       const double n_se = fit.std_error.n / kUg, b_se = fit.std_error.b / kUg;
       for (const auto& [prefix, unit, value, error] :

@@ -620,4 +620,269 @@ CoefficientFit fit_allan_model(const AllanCurve& curve) {
   return fit;
 }
 
+// ------------------------------------------------------------- K by REML on block means
+
+namespace {
+
+// The restricted log-likelihood of d (n) under Σ = Σ_t θ_t G_t, its score and expected
+// information in θ (REML: the mean of d projected out).
+struct RemlPoint {
+  bool ok = false;
+  double loglik = -std::numeric_limits<double>::infinity();
+  Eigen::Vector3d score = Eigen::Vector3d::Zero();
+  Eigen::Matrix3d info = Eigen::Matrix3d::Zero();
+};
+
+RemlPoint reml_at(const std::array<Eigen::MatrixXd, 3>& g, const Eigen::VectorXd& d,
+                  const Eigen::Vector3d& theta, bool derivatives) {
+  RemlPoint r;
+  const Eigen::Index n = d.size();
+  Eigen::MatrixXd s = theta(0) * g[0] + theta(1) * g[1] + theta(2) * g[2];
+  const Eigen::LLT<Eigen::MatrixXd> llt(s);
+  if (llt.info() != Eigen::Success) return r;
+  const Eigen::MatrixXd si = llt.solve(Eigen::MatrixXd::Identity(n, n));
+  const Eigen::VectorXd u = si.rowwise().sum();  // Σ⁻¹·1
+  const double q = u.sum();
+  if (!(q > 0.0)) return r;
+  const Eigen::MatrixXd p = si - u * u.transpose() / q;
+  const Eigen::VectorXd pd = p * d;
+  const double logdet = 2.0 * llt.matrixLLT().diagonal().array().log().sum();
+  r.loglik = -0.5 * (logdet + std::log(q) + d.dot(pd));
+  if (!std::isfinite(r.loglik)) return r;
+  r.ok = true;
+  if (!derivatives) return r;
+  std::array<Eigen::MatrixXd, 3> a;
+  for (int t = 0; t < 3; ++t) {
+    a[static_cast<std::size_t>(t)] = p * g[static_cast<std::size_t>(t)];
+    r.score(t) = 0.5 * (pd.dot(g[static_cast<std::size_t>(t)] * pd) - a[static_cast<std::size_t>(t)].trace());
+  }
+  for (int t = 0; t < 3; ++t)
+    for (int v = t; v < 3; ++v)
+      r.info(t, v) = r.info(v, t) =
+          0.5 * a[static_cast<std::size_t>(t)].cwiseProduct(a[static_cast<std::size_t>(v)].transpose()).sum();
+  return r;
+}
+
+// The diagonal of the inverse information over the terms of `set` (NaN elsewhere; a ridge
+// where a term is not identified).
+Eigen::Vector3d inverse_diagonal(const Eigen::Matrix3d& info, unsigned set) {
+  std::vector<int> idx;
+  for (int t = 0; t < 3; ++t)
+    if ((set >> t) & 1u) idx.push_back(t);
+  const auto k = static_cast<Eigen::Index>(idx.size());
+  Eigen::MatrixXd f(k, k);
+  for (Eigen::Index i = 0; i < k; ++i)
+    for (Eigen::Index j = 0; j < k; ++j)
+      f(i, j) = info(idx[static_cast<std::size_t>(i)], idx[static_cast<std::size_t>(j)]);
+  Eigen::Vector3d out = Eigen::Vector3d::Constant(kFitNaN);
+  for (double ridge = 0.0; ridge < 1.0; ridge = ridge == 0.0 ? 1e-12 : ridge * 100.0) {
+    Eigen::MatrixXd fr = f;
+    fr.diagonal().array() += ridge * std::max(f.trace(), 1e-300);
+    const Eigen::LDLT<Eigen::MatrixXd> ldlt(fr);
+    if (ldlt.info() != Eigen::Success || !ldlt.isPositive()) continue;
+    const Eigen::MatrixXd inv = ldlt.solve(Eigen::MatrixXd::Identity(k, k));
+    if (!inv.allFinite() || !(inv.diagonal().array() > 0.0).all()) continue;
+    for (Eigen::Index i = 0; i < k; ++i) out(idx[static_cast<std::size_t>(i)]) = inv(i, i);
+    return out;
+  }
+  return out;
+}
+
+}  // namespace
+
+BlockRemlFit fit_block_reml(std::span<const double> rate, double rate_hz, double scale,
+                            const NoiseCoefficients& start, std::size_t blocks) {
+  BlockRemlFit out;
+  if (!(rate_hz > 0.0) || blocks < 16 || rate.size() < 8 * blocks) return out;
+  const std::size_t m = rate.size() / blocks;
+  const double tau0 = 1.0 / rate_hz, tb = static_cast<double>(m) * tau0;
+  const auto n = static_cast<Eigen::Index>(blocks - 1);
+  std::vector<double> mean(blocks);
+  for (std::size_t b = 0; b < blocks; ++b) {
+    double sum = 0.0;
+    for (std::size_t i = b * m; i < (b + 1) * m; ++i) sum += rate[i];
+    mean[b] = scale * sum / static_cast<double>(m);
+  }
+  Eigen::VectorXd d(n);
+  for (Eigen::Index i = 0; i < n; ++i)
+    d(i) = mean[static_cast<std::size_t>(i) + 1] - mean[static_cast<std::size_t>(i)];
+  // Cov(d_i, d_{i+l}) per unit N², B², K²: the second differences of the phase at lag m, l·m
+  // apart, over the block length squared.
+  const double md = static_cast<double>(m);
+  Eigen::MatrixXd lag(n, 3);
+  for (Eigen::Index l = 0; l < n; ++l) {
+    double c3[3];
+    cross(static_cast<double>(l) * md, md, md, c3);
+    for (int t = 0; t < 3; ++t) lag(l, t) = c3[t] * std::pow(tau0, t + 1) / (tb * tb);
+  }
+  // Normalised: each term's G with unit diagonal, d with unit variance.
+  const double dm = d.mean();
+  const double var = (d.array() - dm).square().sum() / static_cast<double>(n - 1);
+  if (!(var > 0.0) || !(lag.row(0).array() > 0.0).all()) return out;
+  const Eigen::VectorXd dn = d / std::sqrt(var);
+  std::array<Eigen::MatrixXd, 3> g;
+  for (int t = 0; t < 3; ++t) {
+    Eigen::MatrixXd& x = g[static_cast<std::size_t>(t)];
+    x.resize(n, n);
+    for (Eigen::Index i = 0; i < n; ++i)
+      for (Eigen::Index j = 0; j < n; ++j) x(i, j) = lag(std::abs(i - j), t) / lag(0, t);
+  }
+  const Eigen::Vector3d to_theta(lag(0, 0) / var, lag(0, 1) / var, lag(0, 2) / var);
+  Eigen::Vector3d seed;
+  const double s0[3] = {start.n, start.b, start.k};
+  for (int t = 0; t < 3; ++t)
+    seed(t) = std::max(std::isfinite(s0[t]) ? s0[t] * s0[t] * to_theta(t) : 0.0, 0.01);
+  // N from the start (the ADEV fit, which has it to ~0.1 %: every short τ) is held fixed; the
+  // block means alone would know it to ~10 %, and its error would spill into B and K.
+  const bool fixed_n = std::isfinite(start.n) && start.n > 0.0;
+  if (fixed_n) seed(0) = start.n * start.n * to_theta(0);
+  const unsigned fitted = fixed_n ? 6u : 7u;  // the terms estimated here
+  // One candidate: the terms of `set` (bit 0 N, 1 B, 2 K) ≥ 0, the others 0. Fisher scoring on
+  // the terms that are positive or would grow; halved steps, clamped at 0.
+  struct Candidate {
+    unsigned set = 0;
+    bool ok = false;
+    Eigen::Vector3d theta = Eigen::Vector3d::Zero();
+    Eigen::Vector3d var = Eigen::Vector3d::Constant(kFitNaN);  // of θ (inverse information)
+    RemlPoint at;
+    double aic = 0.0, weight = 0.0;
+    int iterations = 0;
+  };
+  auto fit_set = [&](unsigned set) {
+    Candidate cd;
+    cd.set = set;
+    Eigen::Vector3d theta;
+    for (int t = 0; t < 3; ++t) theta(t) = ((set >> t) & 1u) ? seed(t) : 0.0;
+    RemlPoint at = reml_at(g, dn, theta, true);
+    for (int t = 0; t < 3 && !at.ok; ++t)
+      if ((set >> t) & 1u) {
+        theta(t) += 1.0;
+        at = reml_at(g, dn, theta, true);
+      }
+    if (!at.ok) return cd;
+    int it = 0;
+    for (; it < 100; ++it) {
+      std::vector<int> free;
+      for (int t = 0; t < 3; ++t)
+        if ((((set & fitted) >> t) & 1u) != 0u && (theta(t) > 0.0 || at.score(t) > 0.0)) free.push_back(t);
+      if (free.empty()) break;
+      const auto nf = static_cast<Eigen::Index>(free.size());
+      Eigen::MatrixXd f(nf, nf);
+      Eigen::VectorXd sc(nf);
+      for (Eigen::Index i = 0; i < nf; ++i) {
+        sc(i) = at.score(free[static_cast<std::size_t>(i)]);
+        for (Eigen::Index j = 0; j < nf; ++j)
+          f(i, j) = at.info(free[static_cast<std::size_t>(i)], free[static_cast<std::size_t>(j)]);
+      }
+      const Eigen::VectorXd step = f.ldlt().solve(sc);
+      if (!step.allFinite()) break;
+      bool moved = false;
+      for (double alpha = 1.0; alpha > 1e-6; alpha *= 0.5) {
+        Eigen::Vector3d next = theta;
+        for (Eigen::Index i = 0; i < nf; ++i) {
+          const int t = free[static_cast<std::size_t>(i)];
+          next(t) = std::max(theta(t) + alpha * step(i), 0.0);
+        }
+        const RemlPoint trial = reml_at(g, dn, next, true);
+        if (trial.ok && trial.loglik >= at.loglik - 1e-12) {
+          const double gain = trial.loglik - at.loglik;
+          const double change = (next - theta).cwiseAbs().maxCoeff() / std::max(next.maxCoeff(), 1e-300);
+          theta = next;
+          at = trial;
+          moved = gain > 1e-9 || change > 1e-7;
+          break;
+        }
+      }
+      if (!moved) break;
+    }
+    cd.var = inverse_diagonal(at.info, set & fitted);
+    cd.ok = true;
+    for (int t = 0; t < 3; ++t)
+      if ((((set & fitted) >> t) & 1u) && !std::isfinite(cd.var(t))) cd.ok = false;
+    cd.theta = theta;
+    cd.at = at;
+    cd.iterations = it;
+    cd.aic = -2.0 * at.loglik + 2.0 * static_cast<double>(std::popcount(set));
+    return cd;
+  };
+  // The candidates (N always), the least AIC kept, Akaike weights.
+  std::vector<Candidate> cands;
+  for (unsigned set : {1u, 3u, 5u, 7u}) {
+    Candidate cd = fit_set(set);
+    if (cd.ok) cands.push_back(std::move(cd));
+  }
+  if (cands.empty()) return out;
+  const Candidate* kept = &cands.front();
+  for (const Candidate& cd : cands)
+    if (cd.aic < kept->aic) kept = &cd;
+  double wsum = 0.0;
+  for (Candidate& cd : cands) {
+    cd.weight = std::exp(-0.5 * (cd.aic - kept->aic));
+    wsum += cd.weight;
+  }
+  for (Candidate& cd : cands) cd.weight /= wsum;
+  auto find = [&](unsigned set) -> const Candidate* {
+    for (const Candidate& cd : cands)
+      if (cd.set == set) return &cd;
+    return nullptr;
+  };
+  // K²'s error, unconditional over the candidates (as the ADEV fit's): Σ w_i √(s_i² + (c_i − ĉ)²),
+  // a candidate without K by its counterpart with K (s_i) and c_i = 0.
+  const double ck = kept->theta(2);
+  double se_k = 0.0;
+  for (const Candidate& cd : cands) {
+    const Candidate* with = (cd.set & 4u) ? &cd : find(cd.set | 4u);
+    if (with == nullptr) return out;
+    const double ci = (cd.set & 4u) ? cd.theta(2) : 0.0;
+    se_k += cd.weight * std::sqrt(with->var(2) + (ci - ck) * (ci - ck));
+  }
+  // The upper side: the information of the kept model (with K) at K² + 1.645·se.
+  const Candidate* base = (kept->set & 4u) ? kept : find(kept->set | 4u);
+  Eigen::Vector3d up = base->theta;
+  up(2) = ck + kZ95 * se_k;
+  const RemlPoint at_up = reml_at(g, dn, up, true);
+  const Eigen::Vector3d var_up = at_up.ok ? inverse_diagonal(at_up.info, base->set & fitted) : base->var;
+  const double ratio = std::isfinite(var_up(2)) ? std::sqrt(var_up(2) / base->var(2)) : 1.0;
+  out.ok = true;
+  out.blocks = blocks;
+  out.block_s = tb;
+  out.iterations = kept->iterations;
+  out.kept = kept->set;
+  for (int t = 0; t < 3; ++t) {
+    out.c[t] = kept->theta(t) / to_theta(t);
+    const Candidate* own = ((kept->set >> t) & 1u) ? kept : find(kept->set | (1u << t));
+    out.se[t] = (own ? std::sqrt(own->var(t)) : kFitNaN) / to_theta(t);
+    if (t == 0 && fixed_n) out.se[t] = 0.0;
+  }
+  out.se[2] = se_k / to_theta(2);
+  out.se_k_up = out.se[2] * std::max(1.0, ratio);
+  return out;
+}
+
+CoefficientFit fit_noise_model(const AllanCurve& curve, std::span<const double> rate, double rate_hz,
+                               double scale) {
+  CoefficientFit fit = fit_allan_model(curve);
+  const BlockRemlFit ml = fit_block_reml(rate, rate_hz, scale, fit.value);
+  if (!ml.ok) return fit;
+  constexpr int kK = 3;
+  const double ck = ml.c[2], se0 = ml.se[2], se_up = ml.se_k_up;
+  const double root = std::sqrt(std::max(ck, 0.0));
+  const double up = std::sqrt(root * root + kZ975 * se_up) - root;
+  const double down = root - std::sqrt(std::max(root * root - kZ975 * se0, 0.0));
+  const double se_k = std::max(up, down) / kZ975;
+  // Where the ADEV fit resolved K with the smaller error (K dominating many octaves: the τ
+  // below the block length carry it too), its K stays.
+  if (fit.is_resolved(kK) && fit.std_error.k <= se_k) return fit;
+  fit.value.k = root;
+  fit.std_error.k = se_k;
+  fit.upper_95.k = std::sqrt(root * root + kZ95 * se_up);
+  fit.kept = (ml.kept & 4u) != 0u ? fit.kept | (1u << kK) : fit.kept & ~(1u << kK);
+  fit.resolved =
+      (ml.kept & 4u) != 0u && ck > kZ95 * se0 ? fit.resolved | (1u << kK) : fit.resolved & ~(1u << kK);
+  fit.k_method = "block_reml";
+  fit.k_blocks = ml.blocks;
+  fit.k_block_s = ml.block_s;
+  return fit;
+}
+
 }  // namespace fogrig::pipelines

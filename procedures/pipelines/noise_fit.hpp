@@ -20,6 +20,7 @@
 
 #include <Eigen/Core>
 #include <cstdint>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -55,6 +56,11 @@ struct CoefficientFit {
   bool full_covariance = true;  // false: the points had no consistent m, n (EDF weights used)
   std::size_t points = 0;
   std::vector<ModelScore> models;  // every admissible (all-positive) model, best AIC first
+  // Where K came from: "adev_gls" (this fit) or "block_reml" (fit_noise_model: the exact
+  // Gaussian REML of the series' block means, k_blocks blocks of k_block_s seconds).
+  std::string k_method = "adev_gls";
+  std::size_t k_blocks = 0;
+  double k_block_s = 0.0;
 
   bool is_kept(int j) const { return (kept >> j) & 1u; }
   bool is_resolved(int j) const { return (resolved >> j) & 1u; }
@@ -64,6 +70,39 @@ struct CoefficientFit {
 std::string terms_label(unsigned terms);
 
 CoefficientFit fit_allan_model(const AllanCurve& curve);
+
+// K from the series itself (docs/methods/noise.md, "K by REML on block means"). The ADEV
+// curve's longest octaves hold a handful of EDF each, so the GLS above leaves a rate random walk
+// that dominates only the record's last octave or two mostly unresolved. The exact Gaussian
+// likelihood of the block means uses that information in full: the rate is averaged in `blocks`
+// equal blocks (T/blocks long), the first differences of the means (a stationary series: a
+// constant bias drops out, a ramp R becomes their mean, removed by REML) have a Toeplitz
+// covariance Σ = N²·G_N + B²·G_B + K²·G_K from the same phase covariances as AvarCovariance;
+// (N², B², K²) ≥ 0 maximise the restricted likelihood (Fisher scoring, projected at 0) in each
+// of the candidates N, N+B, N+K, N+B+K; the one of least AIC is kept. Errors: the inverse
+// expected information, K²'s unconditional over the candidates (Akaike weights, as the ADEV
+// fit's), its upper side with the information evaluated at K² + 1.645·se. `rate` in any unit, times `scale`
+// gives the curve's unit; `start` seeds the iteration (the ADEV fit). ok = false when the record has fewer
+// than 8·blocks samples.
+struct BlockRemlFit {
+  bool ok = false;
+  std::size_t blocks = 0;
+  double block_s = 0.0;
+  double c[3] = {0.0, 0.0, 0.0};   // N², B², K² in the curve's unit² (·s, 1, /s)
+  double se[3] = {0.0, 0.0, 0.0};  // of c
+  double se_k_up = 0.0;            // of K², the information at K² + 1.645·se
+  int iterations = 0;
+  unsigned kept = 0;  // bit 0 N, 1 B, 2 K: the candidate of least AIC among N, N+B, N+K, N+B+K
+};
+BlockRemlFit fit_block_reml(std::span<const double> rate, double rate_hz, double scale,
+                            const NoiseCoefficients& start, std::size_t blocks = 128);
+
+// fit_allan_model(curve), then K (value, std_error, upper_95, kept and resolved bits) from
+// fit_block_reml of the series the curve was computed from — unless the ADEV fit resolved K with
+// a standard error no larger (K dominating many octaves), or the series is too short for the
+// blocks: then the ADEV fit's K. The other terms are the ADEV fit's.
+CoefficientFit fit_noise_model(const AllanCurve& curve, std::span<const double> rate, double rate_hz,
+                               double scale = 1.0);
 
 // --- building blocks (exposed for tests) ---------------------------------------------------
 

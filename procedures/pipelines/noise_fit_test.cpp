@@ -4,6 +4,8 @@
 
 #include <cmath>
 #include <numbers>
+#include <random>
+#include <vector>
 
 namespace fogrig::pipelines {
 namespace {
@@ -100,6 +102,47 @@ TEST(NoiseFit, ExactCurveGivesItsTermsAndBoundsTheOthers) {
   }
   ASSERT_FALSE(fit.models.empty());
   EXPECT_EQ(fit.models.front().terms, fit.kept);
+}
+
+// White rate noise (N, unit·√s) plus a rate random walk (K, unit/√s) at 1 Hz.
+std::vector<double> white_plus_walk(std::size_t count, double n, double k, std::uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  std::normal_distribution<double> z(0.0, 1.0);
+  std::vector<double> y(count);
+  double walk = 0.0;
+  for (double& v : y) {
+    walk += k * z(rng);
+    v = n * z(rng) + walk;
+  }
+  return y;
+}
+
+TEST(NoiseFit, BlockRemlIgnoresBiasAndRampAndCoversK) {
+  // 65 536 s at 1 Hz, N = 1, K = 0.002 (K dominates from τ ≈ 870 s, T/τ ≈ 75): over 12 seeds
+  // the REML's K² and N² lie within 3 SE of the truth, and a constant bias plus a rate ramp
+  // leave every estimate unchanged (the first differences of the block means drop the bias;
+  // the ramp is their mean, which REML projects out).
+  const double n = 1.0, k = 0.002;
+  int within2 = 0;
+  for (std::uint64_t seed = 1; seed <= 12; ++seed) {
+    std::vector<double> y = white_plus_walk(65536, n, k, seed);
+    const BlockRemlFit fit = fit_block_reml(y, 1.0, 1.0, NoiseCoefficients{});
+    ASSERT_TRUE(fit.ok);
+    EXPECT_EQ(fit.blocks, 128u);
+    EXPECT_DOUBLE_EQ(fit.block_s, 512.0);
+    EXPECT_LE(std::abs(fit.c[2] - k * k), 3.0 * fit.se[2]) << "seed " << seed;
+    EXPECT_LE(std::abs(fit.c[0] - n * n), 3.0 * fit.se[0]) << "seed " << seed;
+    EXPECT_GE(fit.se_k_up, fit.se[2]);
+    within2 += std::abs(fit.c[2] - k * k) <= 2.0 * fit.se[2];
+    for (std::size_t i = 0; i < y.size(); ++i) y[i] += 3.0 + 1e-4 * static_cast<double>(i);
+    const BlockRemlFit shifted = fit_block_reml(y, 1.0, 1.0, NoiseCoefficients{});
+    ASSERT_TRUE(shifted.ok);
+    for (int t = 0; t < 3; ++t)
+      EXPECT_NEAR(shifted.c[t], fit.c[t], 1e-5 * (fit.c[t] + fit.se[t])) << "seed " << seed << " term " << t;
+  }
+  EXPECT_GE(within2, 10);
+  // Too short for 128 blocks of 8 samples: not fitted.
+  EXPECT_FALSE(fit_block_reml(white_plus_walk(1000, n, k, 1), 1.0, 1.0, NoiseCoefficients{}).ok);
 }
 
 TEST(NoiseFit, TermLabels) {
