@@ -85,7 +85,14 @@ std::vector<RateColumn> pick_columns(const std::string& input, const std::vector
       if (std::find(names.begin(), names.end(), want) == names.end()) {
         std::string have;
         for (const auto& n : names) have += (have.empty() ? "" : ", ") + n;
-        throw CommandError("--columns " + want + ": no such column in " + input + " (columns: " + have + ")");
+        std::string why = "--columns ";
+        why += want;
+        why += ": no such column in ";
+        why += input;
+        why += " (columns: ";
+        why += have;
+        why += ")";
+        throw CommandError(why);
       }
       take(want, true);
     }

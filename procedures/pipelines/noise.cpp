@@ -250,8 +250,9 @@ Result run_noise(NoiseInput input) {
                    {"noise_density_deg_rth", number_or_null(density)},
                    {"white_band_hz", {opt.white_band_lo_hz, opt.white_band_hi_frac * input.rate_hz}}};
     if (g > 0) verdict << "; ";
+    const CoefficientFit& kept_fit = fit;  // a structured binding is not captured (C++17 rules)
     auto term = [&](int t, double v, const char* unit) {
-      if (fit.is_resolved(t))
+      if (kept_fit.is_resolved(t))
         verdict << v << " " << unit;
       else
         verdict << "not resolved (< " << upper.get(t) << " " << unit << ")";
