@@ -634,7 +634,7 @@ struct RemlPoint {
 };
 
 RemlPoint reml_at(const std::array<Eigen::MatrixXd, 3>& g, const Eigen::VectorXd& d,
-                  const Eigen::Vector3d& theta, bool derivatives) {
+                  const Eigen::Vector3d& theta, unsigned derivatives) {
   RemlPoint r;
   const Eigen::Index n = d.size();
   Eigen::MatrixXd s = theta(0) * g[0] + theta(1) * g[1] + theta(2) * g[2];
@@ -650,16 +650,21 @@ RemlPoint reml_at(const std::array<Eigen::MatrixXd, 3>& g, const Eigen::VectorXd
   r.loglik = -0.5 * (logdet + std::log(q) + d.dot(pd));
   if (!std::isfinite(r.loglik)) return r;
   r.ok = true;
-  if (!derivatives) return r;
+  if (derivatives == 0u) return r;
+  // Score and information only for the terms in `derivatives` (bit t): the n³ products P·G_t
+  // are the cost.
   std::array<Eigen::MatrixXd, 3> a;
   for (int t = 0; t < 3; ++t) {
-    a[static_cast<std::size_t>(t)] = p * g[static_cast<std::size_t>(t)];
+    if (((derivatives >> t) & 1u) == 0u) continue;
+    a[static_cast<std::size_t>(t)].noalias() = p * g[static_cast<std::size_t>(t)];
     r.score(t) = 0.5 * (pd.dot(g[static_cast<std::size_t>(t)] * pd) - a[static_cast<std::size_t>(t)].trace());
   }
   for (int t = 0; t < 3; ++t)
     for (int v = t; v < 3; ++v)
-      r.info(t, v) = r.info(v, t) =
-          0.5 * a[static_cast<std::size_t>(t)].cwiseProduct(a[static_cast<std::size_t>(v)].transpose()).sum();
+      if ((((derivatives >> t) & (derivatives >> v)) & 1u) != 0u)
+        r.info(t, v) = r.info(v, t) =
+            0.5 *
+            a[static_cast<std::size_t>(t)].cwiseProduct(a[static_cast<std::size_t>(v)].transpose()).sum();
   return r;
 }
 
@@ -753,11 +758,11 @@ BlockRemlFit fit_block_reml(std::span<const double> rate, double rate_hz, double
     cd.set = set;
     Eigen::Vector3d theta;
     for (int t = 0; t < 3; ++t) theta(t) = ((set >> t) & 1u) ? seed(t) : 0.0;
-    RemlPoint at = reml_at(g, dn, theta, true);
+    RemlPoint at = reml_at(g, dn, theta, fitted);
     for (int t = 0; t < 3 && !at.ok; ++t)
       if ((set >> t) & 1u) {
         theta(t) += 1.0;
-        at = reml_at(g, dn, theta, true);
+        at = reml_at(g, dn, theta, fitted);
       }
     if (!at.ok) return cd;
     int it = 0;
@@ -783,7 +788,7 @@ BlockRemlFit fit_block_reml(std::span<const double> rate, double rate_hz, double
           const int t = free[static_cast<std::size_t>(i)];
           next(t) = std::max(theta(t) + alpha * step(i), 0.0);
         }
-        const RemlPoint trial = reml_at(g, dn, next, true);
+        const RemlPoint trial = reml_at(g, dn, next, fitted);
         if (trial.ok && trial.loglik >= at.loglik - 1e-12) {
           const double gain = trial.loglik - at.loglik;
           const double change = (next - theta).cwiseAbs().maxCoeff() / std::max(next.maxCoeff(), 1e-300);
@@ -840,7 +845,7 @@ BlockRemlFit fit_block_reml(std::span<const double> rate, double rate_hz, double
   const Candidate* base = (kept->set & 4u) ? kept : find(kept->set | 4u);
   Eigen::Vector3d up = base->theta;
   up(2) = ck + kZ95 * se_k;
-  const RemlPoint at_up = reml_at(g, dn, up, true);
+  const RemlPoint at_up = reml_at(g, dn, up, fitted);
   const Eigen::Vector3d var_up = at_up.ok ? inverse_diagonal(at_up.info, base->set & fitted) : base->var;
   const double ratio = std::isfinite(var_up(2)) ? std::sqrt(var_up(2) / base->var(2)) : 1.0;
   out.ok = true;
