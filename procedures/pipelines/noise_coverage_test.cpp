@@ -97,10 +97,10 @@ bool k_dominates_an_octave(const Truth& t, const AllanCurve& c) {
   return false;
 }
 
-// The long campaign's K-within-40 % floor, in percent of the K-dominated cases: measured 10 of
-// 29 (1 h) and 3 of 9 (10 h) in its first 321 cases (docs) — the "most cases" is not
-// met where B competes; this floor only guards what was measured.
-constexpr int kLongKWithin40Percent = 25;
+// The long campaign's K-within-40 % floor, in percent of the K-dominated cases: measured 33 of
+// 67 (49 %; docs) — the "most cases" is not met where B competes or the record is 1 h;
+// this floor guards what was measured.
+constexpr int kLongKWithin40Percent = 40;
 
 struct Tally {
   int cases = 0, within2 = 0, within3 = 0;
