@@ -110,6 +110,18 @@ nlohmann::json coefficients_json(const NoiseCoefficients& c) {
   return j;
 }
 
+// Where each coefficient came from: the ADEV GLS, or K from the block-mean REML.
+nlohmann::json method_json(const CoefficientFit& fit) {
+  nlohmann::json m = nlohmann::json::object();
+  for (int t = 0; t < kNoiseTerms; ++t) m[kCoefficientKeys[t]] = "adev_gls";
+  m[kCoefficientKeys[3]] = fit.k_method;
+  if (fit.k_method == "block_reml") {
+    m["K_blocks"] = fit.k_blocks;
+    m["K_block_s"] = fit.k_block_s;
+  }
+  return m;
+}
+
 nlohmann::json fit_json(const CoefficientFit& fit, const NoiseCoefficients& value,
                         const NoiseCoefficients& se, const NoiseCoefficients& upper) {
   nlohmann::json resolved = nlohmann::json::object();
@@ -132,6 +144,7 @@ nlohmann::json fit_json(const CoefficientFit& fit, const NoiseCoefficients& valu
             {"dof", dof},
             {"full_covariance", fit.full_covariance},
             {"alternatives", std::move(alternatives)}}},
+          {"method", method_json(fit)},
           {"chi2_per_dof", fit.chi2_per_dof},
           {"points", fit.points}};
 }
@@ -182,7 +195,7 @@ void release(std::vector<std::vector<double>>& si, std::vector<CountSeries>& cou
 // The overlapping ADEV of one series (≥ 64 samples) and its IEEE-952 fit, for gyros and
 // accelerometers alike.
 std::pair<AllanCurve, CoefficientFit> allan_fit(const std::string& name, const Series& series, double rate_hz,
-                                                const NoiseOptions& opt) {
+                                                const NoiseOptions& opt, bool gyro) {
   if (series.size() < 64)
     throw std::invalid_argument("noise: series '" + name + "' has " + std::to_string(series.size()) +
                                 " samples (need ≥ 64)");
@@ -192,7 +205,11 @@ std::pair<AllanCurve, CoefficientFit> allan_fit(const std::string& name, const S
   aopt.executor = opt.executor;
   AllanCurve curve = series.is_counts ? overlapping_adev(series.counts, series.scale, rate_hz, aopt)
                                       : overlapping_adev(series.si, rate_hz, aopt);
-  CoefficientFit fit = fit_allan_model(curve);
+  // K from the block-mean REML of the series (a gyro's rate random walk; an accelerometer's
+  // reported terms are N and B, so its K is left to the curve).
+  CoefficientFit fit = !gyro              ? fit_allan_model(curve)
+                       : series.is_counts ? fit_noise_model(curve, series.counts, series.scale, rate_hz)
+                                          : fit_noise_model(curve, series.si, rate_hz);
   return {std::move(curve), std::move(fit)};
 }
 
@@ -216,7 +233,7 @@ Result run_noise(NoiseInput input) {
     const Series rate = series_at(input.rates_rads, input.rate_counts, g);
     // Named references, not a structured binding: the verdict's lambda below uses `fit` (clang 14
     // cannot capture a binding).
-    const auto curve_fit = allan_fit(name, rate, input.rate_hz, opt);
+    const auto curve_fit = allan_fit(name, rate, input.rate_hz, opt, true);
     const AllanCurve& curve = curve_fit.first;
     const CoefficientFit& fit = curve_fit.second;
     const NoiseCoefficients est = to_report_units(fit.value);
@@ -284,8 +301,9 @@ Result run_noise(NoiseInput input) {
                    {"noise_density_deg_rth", number_or_null(density)},
                    {"white_band_hz", {opt.white_band_lo_hz, opt.white_band_hi_frac * input.rate_hz}}};
     if (g > 0) verdict << "; ";
+    const CoefficientFit& kept_fit = fit;  // a structured binding is not captured (C++17 rules)
     auto term = [&](int t, double v, const char* unit) {
-      if (fit.is_resolved(t))
+      if (kept_fit.is_resolved(t))
         verdict << v << " " << unit;
       else
         verdict << "not resolved (< " << upper.get(t) << " " << unit << ")";
@@ -304,7 +322,7 @@ Result run_noise(NoiseInput input) {
       {"rate_hz", input.rate_hz},
       {"estimator",
        "overlapping ADEV on the integrated angle; coefficients by GLS on the AVAR estimates' full "
-       "covariance, terms chosen by AIC"},
+       "covariance, terms chosen by AIC; K by the exact Gaussian REML of the rate's block means"},
       {"gyros", std::move(gyros)},
       {"unresolved", std::move(unresolved)}};
   verdict << ". Worst N " << worst_n << " deg/rth vs the paper's 0.005 deg/rth.";
@@ -316,7 +334,7 @@ Result run_noise(NoiseInput input) {
     for (std::size_t a = 0; a < input.accel_names.size(); ++a) {
       const std::string& name = input.accel_names[a];
       const Series acc = series_at(input.accels_mps2, input.accel_counts, a);
-      const auto [curve, fit] = allan_fit(name, acc, input.rate_hz, opt);  // N in m/s²·√s, B in m/s²
+      const auto [curve, fit] = allan_fit(name, acc, input.rate_hz, opt, false);  // N in m/s²·√s, B in m/s²
       const double n_ug = fit.value.n / kUg, b_ug = fit.value.b / kUg;
       const double n_se = fit.std_error.n / kUg, b_se = fit.std_error.b / kUg;
       for (const auto& [prefix, unit, value, error] :
