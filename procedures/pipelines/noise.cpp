@@ -192,10 +192,9 @@ void release(std::vector<std::vector<double>>& si, std::vector<CountSeries>& cou
     std::vector<double>().swap(si[g]);
 }
 
-// The overlapping ADEV of one series (≥ 64 samples) and its IEEE-952 fit, for gyros and
-// accelerometers alike.
-std::pair<AllanCurve, CoefficientFit> allan_fit(const std::string& name, const Series& series, double rate_hz,
-                                                const NoiseOptions& opt, bool gyro) {
+// The overlapping ADEV of one series (≥ 64 samples), for gyros and accelerometers alike.
+AllanCurve allan_curve(const std::string& name, const Series& series, double rate_hz,
+                       const NoiseOptions& opt) {
   if (series.size() < 64)
     throw std::invalid_argument("noise: series '" + name + "' has " + std::to_string(series.size()) +
                                 " samples (need ≥ 64)");
@@ -203,13 +202,22 @@ std::pair<AllanCurve, CoefficientFit> allan_fit(const std::string& name, const S
   aopt.taus = opt.taus;
   aopt.edf = opt.edf;
   aopt.executor = opt.executor;
-  AllanCurve curve = series.is_counts ? overlapping_adev(series.counts, series.scale, rate_hz, aopt)
-                                      : overlapping_adev(series.si, rate_hz, aopt);
-  // K from the block-mean REML of the series (a gyro's rate random walk; an accelerometer's
-  // reported terms are N and B, so its K is left to the curve).
-  CoefficientFit fit = !gyro              ? fit_allan_model(curve)
-                       : series.is_counts ? fit_noise_model(curve, series.counts, series.scale, rate_hz)
-                                          : fit_noise_model(curve, series.si, rate_hz);
+  return series.is_counts ? overlapping_adev(series.counts, series.scale, rate_hz, aopt)
+                          : overlapping_adev(series.si, rate_hz, aopt);
+}
+
+// A gyro's IEEE-952 fit of its curve, K from the block-mean REML of the series (its rate random
+// walk). Serial: the caller runs the gyros' fits side by side.
+CoefficientFit gyro_fit(const AllanCurve& curve, const Series& series, double rate_hz) {
+  return series.is_counts ? fit_noise_model(curve, series.counts, series.scale, rate_hz)
+                          : fit_noise_model(curve, series.si, rate_hz);
+}
+
+// An accelerometer's curve and fit: its reported terms are N and B, so its K is the curve's.
+std::pair<AllanCurve, CoefficientFit> accel_fit(const std::string& name, const Series& series, double rate_hz,
+                                                const NoiseOptions& opt) {
+  AllanCurve curve = allan_curve(name, series, rate_hz, opt);
+  CoefficientFit fit = fit_allan_model(curve);
   return {std::move(curve), std::move(fit)};
 }
 
@@ -228,14 +236,29 @@ Result run_noise(NoiseInput input) {
   std::ostringstream verdict;
   verdict.precision(3);
   double worst_n = 0.0;
-  for (std::size_t g = 0; g < input.names.size(); ++g) {
+  // Every gyro's curve (the ADEV splits over the executor itself), then their fits side by side,
+  // a gyro a task (each fit, its block REML most, is serial); every series is still loaded here.
+  const std::size_t gyro_count = input.names.size();
+  std::vector<AllanCurve> curves;
+  curves.reserve(gyro_count);
+  for (std::size_t g = 0; g < gyro_count; ++g)
+    curves.push_back(
+        allan_curve(input.names[g], series_at(input.rates_rads, input.rate_counts, g), input.rate_hz, opt));
+  std::vector<CoefficientFit> fits(gyro_count);
+  const auto fit_one = [&](std::size_t g) {
+    fits[g] = gyro_fit(curves[g], series_at(input.rates_rads, input.rate_counts, g), input.rate_hz);
+  };
+  if (opt.executor)
+    opt.executor->for_each(gyro_count, fit_one);
+  else
+    for (std::size_t g = 0; g < gyro_count; ++g) fit_one(g);
+  for (std::size_t g = 0; g < gyro_count; ++g) {
     const std::string& name = input.names[g];
     const Series rate = series_at(input.rates_rads, input.rate_counts, g);
-    // Named references, not a structured binding: the verdict's lambda below uses `fit` (clang 14
+    // References, not a structured binding: the verdict's lambda below uses `fit` (clang 14
     // cannot capture a binding).
-    const auto curve_fit = allan_fit(name, rate, input.rate_hz, opt, true);
-    const AllanCurve& curve = curve_fit.first;
-    const CoefficientFit& fit = curve_fit.second;
+    const AllanCurve& curve = curves[g];
+    const CoefficientFit& fit = fits[g];
     const NoiseCoefficients est = to_report_units(fit.value);
     const NoiseCoefficients se = to_report_units(fit.std_error);
     const NoiseCoefficients upper = to_report_units(fit.upper_95);
@@ -334,7 +357,7 @@ Result run_noise(NoiseInput input) {
     for (std::size_t a = 0; a < input.accel_names.size(); ++a) {
       const std::string& name = input.accel_names[a];
       const Series acc = series_at(input.accels_mps2, input.accel_counts, a);
-      const auto [curve, fit] = allan_fit(name, acc, input.rate_hz, opt, false);  // N in m/s²·√s, B in m/s²
+      const auto [curve, fit] = accel_fit(name, acc, input.rate_hz, opt);  // N in m/s²·√s, B in m/s²
       const double n_ug = fit.value.n / kUg, b_ug = fit.value.b / kUg;
       const double n_se = fit.std_error.n / kUg, b_se = fit.std_error.b / kUg;
       for (const auto& [prefix, unit, value, error] :
