@@ -4,6 +4,7 @@
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
+#include <exception>
 
 #include "lab/lab_schema.hpp"
 #include "lab/pg.hpp"
@@ -47,7 +48,7 @@ void LabChangeListener::run() {
   while (!stopping_) {
     try {
       listen_until_lost();
-    } catch (const LabError& e) {
+    } catch (const std::exception& e) {  // LabError mostly; anything else is retried alike
       std::lock_guard lk(mu_);
       if (!stopping_ && last_error_ != e.what()) spdlog::warn("lab serve: change listener: {}", e.what());
       last_error_ = e.what();
