@@ -14,6 +14,7 @@
 
 #include "lab/lab_schema.hpp"
 #include "lab/pg.hpp"
+#include "lab/testing/eventually.hpp"
 #include "lab/testing/pg_server.hpp"
 
 namespace fogrig::lab {
@@ -21,15 +22,7 @@ namespace {
 
 using namespace std::chrono_literals;
 
-// Polls `done` every 10 ms until it holds or `timeout` passes.
-bool eventually(const std::function<bool()>& done, std::chrono::milliseconds timeout = 5s) {
-  const auto until = std::chrono::steady_clock::now() + timeout;
-  while (!done()) {
-    if (std::chrono::steady_clock::now() > until) return false;
-    std::this_thread::sleep_for(10ms);
-  }
-  return true;
-}
+using lab_testing::eventually;
 
 class LabChangeListenerTest : public ::testing::Test {
  protected:

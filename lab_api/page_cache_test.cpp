@@ -15,6 +15,7 @@
 #include "lab/change_listener.hpp"
 #include "lab/lab_schema.hpp"
 #include "lab/pg.hpp"
+#include "lab/testing/eventually.hpp"
 #include "lab/testing/pg_server.hpp"
 
 namespace fogrig::lab_api {
@@ -22,14 +23,7 @@ namespace {
 
 using namespace std::chrono_literals;
 
-bool eventually(const std::function<bool()>& done, std::chrono::milliseconds timeout = 5s) {
-  const auto until = std::chrono::steady_clock::now() + timeout;
-  while (!done()) {
-    if (std::chrono::steady_clock::now() > until) return false;
-    std::this_thread::sleep_for(10ms);
-  }
-  return true;
-}
+using lab_testing::eventually;
 
 class PageCacheTest : public ::testing::Test {
  protected:
