@@ -28,8 +28,8 @@ struct StoredSegment {
   // Instead of rate, with LoadOptions::rate_counts: [channel][sample] the stored counts (SI =
   // count × the layout's rate_lsb(channel)).
   std::vector<core::CountColumn> rate_counts;
-  std::vector<std::vector<double>> temp_c;  // [channel][sample], °C
-  std::int64_t missing = 0;                 // samples of the segment's range not stored (lost)
+  std::vector<std::vector<float>> temp_c;  // [channel][sample], °C (as float: exact for the stored counts)
+  std::int64_t missing = 0;                // samples of the segment's range not stored (lost)
 };
 
 struct StoredRun {

@@ -177,8 +177,8 @@ pipelines::RunData to_pipeline_data(StoredRun d, LoadStats* stats) {
       // Rebuild the full index range, interpolating the gaps linearly.
       const std::int64_t first = sd.segment.first_sample, last = sd.segment.last_sample;
       const auto n = static_cast<std::size_t>(last - first + 1);
-      auto fill_channel = [&](const std::vector<double>& v) {
-        std::vector<double> full(n);
+      auto fill_channel = [&]<typename T>(const std::vector<T>& v) {
+        std::vector<T> full(n);
         std::size_t k = 0;  // next stored sample
         for (std::size_t i = 0; i < n; ++i) {
           const std::int64_t idx = first + static_cast<std::int64_t>(i);
@@ -192,7 +192,7 @@ pipelines::RunData to_pipeline_data(StoredRun d, LoadStats* stats) {
           } else {
             const double t = static_cast<double>(idx - sd.index[k - 1]) /
                              static_cast<double>(sd.index[k] - sd.index[k - 1]);
-            full[i] = v[k - 1] + t * (v[k] - v[k - 1]);
+            full[i] = static_cast<T>(v[k - 1] + t * (v[k] - v[k - 1]));
           }
         }
         return full;
@@ -203,15 +203,19 @@ pipelines::RunData to_pipeline_data(StoredRun d, LoadStats* stats) {
     }
     if (s.samples() == 0) continue;  // a segment with nothing stored carries no information
     if (s.kind == "static" || s.kind == "rate") {
-      const auto [lead, trail] = unsettled_ends(s, d.layout.rate_hz);
+      const auto ends = unsettled_ends(s, d.layout.rate_hz);
+      const std::size_t lead = ends.first, trail = ends.second;
       if (lead + trail > 0) {
         const std::size_t n0 = s.samples();
-        for (auto* chans : {&s.rate_rads, &s.temp_c})
-          for (auto& ch : *chans) {
+        auto trim = [&](auto& chans) {
+          for (auto& ch : chans) {
             if (ch.size() != n0) continue;
             ch.erase(ch.end() - static_cast<std::ptrdiff_t>(trail), ch.end());
             ch.erase(ch.begin(), ch.begin() + static_cast<std::ptrdiff_t>(lead));
           }
+        };
+        trim(s.rate_rads);
+        trim(s.temp_c);
         if (s.start_s) *s.start_s += static_cast<double>(lead) / d.layout.rate_hz;
         trimmed += static_cast<std::int64_t>(lead + trail);
         trimmed_segments[s.label] = lead + trail;

@@ -455,10 +455,16 @@ pipelines::RunData load_part(const std::string& db, std::int64_t run, int stream
   o.temperatures = part.temperatures;
   o.indices = part.indices;
   StoredRun raw = load_run_data(db, run, o);
+  // What to_pipeline_data reads of the record (its id and the rig's site), without a copy of the
+  // plan and configs for every segment.
+  storage::RunRecord record;
+  record.id = raw.run.id;
+  if (raw.run.rig_config.is_object() && raw.run.rig_config.contains("site"))
+    record.rig_config = {{"site", raw.run.rig_config["site"]}};
   pipelines::RunData out;
   for (auto& seg : raw.segments) {
     const std::int64_t id = seg.segment.id;
-    StoredRun one{raw.run, raw.layout, {}};
+    StoredRun one{record, raw.layout, {}};
     one.segments.push_back(std::move(seg));
     LoadStats st;
     pipelines::RunData d = to_pipeline_data(std::move(one), &st);

@@ -554,7 +554,7 @@ TEST_F(RunPipelines, ThermalAnovaOnAStoredRunMatchesThePureCellsAndFindsTheGradi
     for (auto& ch : s.rate_rads)
       for (double& v : ch) v = daq::rate_counts_to_rads(daq::rate_rads_to_counts(v));
     for (auto& ch : s.temp_c)
-      for (double& v : ch) v = daq::temp_counts_to_c(daq::temp_c_to_counts(v));
+      for (float& v : ch) v = static_cast<float>(daq::temp_counts_to_c(daq::temp_c_to_counts(v)));
   }
   ASSERT_EQ(r.tests.size(), 12u);  // F_T F_G F_TG per gyro
   for (const auto& t : r.tests) {

@@ -457,15 +457,17 @@ std::size_t decode_chunk_columns(std::span<const std::uint8_t> blob, const Colum
   for (std::size_t ch = 0; ch < static_cast<std::size_t>(h.temp_channels); ++ch)
     if (out.temp[ch] != nullptr) temps = ch + 1;
   for (std::size_t ch = 0; ch < temps; ++ch) {
-    double* dst = out.temp[ch];
+    float* dst = out.temp[ch];
     if (dst == nullptr) {
       skip_column(r, n);
       continue;
     }
+    const auto value = [&](std::int64_t c) {
+      return static_cast<float>(static_cast<double>(static_cast<std::int16_t>(c)) * out.temp_scale);
+    };
     std::int64_t v = get_column(r, n, res);
-    dst[0] = static_cast<double>(static_cast<std::int16_t>(v)) * out.temp_scale;
-    for (std::size_t i = 1; i < n; ++i)
-      dst[i] = static_cast<double>(static_cast<std::int16_t>(v += res[i])) * out.temp_scale;
+    dst[0] = value(v);
+    for (std::size_t i = 1; i < n; ++i) dst[i] = value(v += res[i]);
   }
   return n;
 }

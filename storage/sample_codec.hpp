@@ -44,14 +44,16 @@ void decode_chunk_channel(std::span<const std::uint8_t> blob, bool temp, int cha
 std::size_t chunk_sample_count(std::span<const std::uint8_t> blob);
 
 // Where decode_chunk_columns writes: for each channel a destination of at least
-// chunk_sample_count() doubles (nullptr = not wanted) and the factor applied to its counts.
+// chunk_sample_count() values (nullptr = not wanted) and the factor applied to its counts. The
+// temperatures are floats: count × temp_scale is computed in double and rounded once, which is
+// exact for int16 counts and a power-of-two LSB (the units' 1/256 °C).
 struct ColumnTargets {
   std::int64_t* index = nullptr;  // the sample indices (required)
   std::array<double*, core::kMaxRateChannels> rate{};
   std::array<double, core::kMaxRateChannels> rate_scale{};
   // Rate channels wanted as their raw counts (exclusive with rate[c] for one channel).
   std::array<std::int32_t*, core::kMaxRateChannels> rate_counts{};
-  std::array<double*, core::kMaxTempChannels> temp{};
+  std::array<float*, core::kMaxTempChannels> temp{};
   double temp_scale = 1.0;
 };
 

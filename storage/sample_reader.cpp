@@ -89,8 +89,10 @@ const std::string kOverlapping =
 struct SampleReader::Impl {
   Impl(const std::string& path, std::shared_ptr<SummaryCache> c) : db(path), cache(std::move(c)) {
     migrate(db);
-    // Reads map the file instead of copying pages through read(); 1 GiB of address space.
-    db.exec("PRAGMA mmap_size=1073741824; PRAGMA cache_size=-32768");
+    // Pages come through SQLite's page cache (32 MiB), not a memory map: a map keeps every page a
+    // long read touched resident until the reader closes (77 MB of the peak of an 18 h run's
+    // ground calibration), and decimation was no faster with one (bench/storage_bench).
+    db.exec("PRAGMA mmap_size=0; PRAGMA cache_size=-32768");
     layout_of = db.prepare("SELECT layout FROM streams WHERE run_id = ? AND stream = ?");
     overlapping_data =
         db.prepare("SELECT data FROM sample_chunks WHERE " + kOverlapping + " ORDER BY first_index");

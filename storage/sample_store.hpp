@@ -184,7 +184,9 @@ struct SampleColumns {
   std::vector<std::int64_t> index;  // their indices (when selected)
   std::vector<std::vector<double>> rate;
   std::vector<core::CountColumn> rate_counts;
-  std::vector<std::vector<double>> temp;
+  // °C as float (7 significant digits; exact for the units' int16 counts × 1/256 °C): half
+  // the memory of a long run's temperatures.
+  std::vector<std::vector<float>> temp;
   std::size_t size() const { return count; }
 };
 

@@ -1,9 +1,11 @@
 #include "procedures/pipelines/bias_instability.hpp"
 
 #include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <optional>
 #include <stdexcept>
 
 #include "core/noise.hpp"
@@ -36,40 +38,65 @@ Eigen::MatrixXd flicker_mean_covariance(const std::vector<TimeSpan>& intervals, 
 
 namespace {
 
+// The REML likelihood of θ = B² for V(θ) = D + θ·C, in the basis where V is diagonal for every θ:
+// with S = D^½·U, U Λ Uᵀ the eigendecomposition of D^-½ C D^-½, V = S (θΛ + I) Sᵀ. The one
+// O(n³) step is that decomposition; each evaluation of the likelihood is then O(n·k²), so the
+// search over θ costs no more than a few factorisations of V did once.
 struct Reml {
-  const Eigen::VectorXd& y;
-  const Eigen::VectorXd& d;
-  const Eigen::MatrixXd& C;
-  const Eigen::MatrixXd& X;
+  Eigen::VectorXd lambda;  // Λ
+  Eigen::MatrixXd X;       // S⁻¹ X
+  Eigen::VectorXd y;       // S⁻¹ y
+  double logdet_d = 0.0;   // log det D
 
-  // Restricted log-likelihood at θ = B² (scaled units), up to a constant.
-  double loglik(double theta) const {
-    Eigen::MatrixXd V = C * theta;
-    V.diagonal() += d;
-    Eigen::LLT<Eigen::MatrixXd> L(V);
-    if (L.info() != Eigen::Success) return -std::numeric_limits<double>::infinity();
-    const Eigen::MatrixXd ViX = L.solve(X);
-    const Eigen::VectorXd Viy = L.solve(y);
-    Eigen::LLT<Eigen::MatrixXd> A(X.transpose() * ViX);
-    if (A.info() != Eigen::Success) return -std::numeric_limits<double>::infinity();
-    const Eigen::VectorXd beta = A.solve(X.transpose() * Viy);
-    const Eigen::VectorXd r = y - X * beta;
-    double logdet = 0;
-    for (Eigen::Index i = 0; i < V.rows(); ++i) logdet += 2.0 * std::log(L.matrixL()(i, i));
-    for (Eigen::Index i = 0; i < A.rows(); ++i) logdet += 2.0 * std::log(A.matrixL()(i, i));
-    return -0.5 * (logdet + r.dot(L.solve(r)));
+  Reml(const Eigen::VectorXd& y_in, const Eigen::VectorXd& d, const Eigen::MatrixXd& C,
+       const Eigen::MatrixXd& X_in) {
+    const Eigen::VectorXd s = d.cwiseSqrt().cwiseInverse();
+    const Eigen::MatrixXd Ct = s.asDiagonal() * C * s.asDiagonal();
+    const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(Ct);
+    if (es.info() != Eigen::Success)
+      throw std::invalid_argument(
+          "estimate_bias_instability: the flicker covariance has no eigendecomposition");
+    lambda = es.eigenvalues();
+    X = es.eigenvectors().transpose() * (s.asDiagonal() * X_in);
+    y = es.eigenvectors().transpose() * s.cwiseProduct(y_in);
+    logdet_d = d.array().log().sum();
   }
 
-  // REML Fisher information of θ: ½ tr(P C P C), P = V⁻¹ − V⁻¹X (XᵀV⁻¹X)⁻¹ XᵀV⁻¹.
+  // The weights (θΛ + I)⁻¹, or nothing when V(θ) is not positive definite.
+  std::optional<Eigen::VectorXd> weights(double theta) const {
+    Eigen::VectorXd w = (theta * lambda).array() + 1.0;
+    if (!(w.minCoeff() > 0.0)) return std::nullopt;
+    return w.cwiseInverse();
+  }
+
+  // Restricted log-likelihood at θ (scaled units), up to a constant.
+  double loglik(double theta) const {
+    const auto w = weights(theta);
+    if (!w) return -std::numeric_limits<double>::infinity();
+    double logdet = logdet_d - w->array().log().sum();
+    Eigen::VectorXd r = y;
+    if (X.cols() > 0) {
+      const Eigen::MatrixXd WX = w->asDiagonal() * X;
+      const Eigen::LLT<Eigen::MatrixXd> A(X.transpose() * WX);
+      if (A.info() != Eigen::Success) return -std::numeric_limits<double>::infinity();
+      r -= X * A.solve(WX.transpose() * y);
+      for (Eigen::Index i = 0; i < A.rows(); ++i) logdet += 2.0 * std::log(A.matrixLLT()(i, i));
+    }
+    return -0.5 * (logdet + r.dot(w->cwiseProduct(r)));
+  }
+
+  // REML Fisher information of θ: ½ tr(P C P C), P = V⁻¹ − V⁻¹X (XᵀV⁻¹X)⁻¹ XᵀV⁻¹; in the diagonal
+  // basis ½ Σᵢⱼ λᵢ λⱼ P'ᵢⱼ² with P' = W − W X (Xᵀ W X)⁻¹ Xᵀ W, W = (θΛ + I)⁻¹.
   double information(double theta) const {
-    Eigen::MatrixXd V = C * theta;
-    V.diagonal() += d;
-    Eigen::LLT<Eigen::MatrixXd> L(V);
-    const Eigen::MatrixXd Vi = L.solve(Eigen::MatrixXd::Identity(V.rows(), V.cols()));
-    const Eigen::MatrixXd ViX = Vi * X;
-    const Eigen::MatrixXd P = Vi - ViX * (X.transpose() * ViX).ldlt().solve(ViX.transpose());
-    const Eigen::MatrixXd PC = P * C;
-    return 0.5 * PC.cwiseProduct(PC.transpose()).sum();
+    const auto w = weights(theta);
+    if (!w) return 0.0;
+    Eigen::MatrixXd P = w->asDiagonal();
+    if (X.cols() > 0) {
+      const Eigen::MatrixXd WX = w->asDiagonal() * X;
+      P -= WX * (X.transpose() * WX).ldlt().solve(WX.transpose());
+    }
+    const Eigen::MatrixXd PL = P * lambda.asDiagonal();
+    return 0.5 * PL.cwiseProduct(PL.transpose()).sum();
   }
 };
 
@@ -96,7 +123,7 @@ InstabilityEstimate estimate_bias_instability(const BlockMeans& data, const Flic
   const Eigen::VectorXd y = data.means / std::sqrt(s2);
   const Eigen::VectorXd d = (data.white_var / s2).cwiseMax(1e-12);
   const Eigen::MatrixXd C = flicker_mean_covariance(data.intervals, model) / s2;
-  const Reml f{y, d, C, X};
+  const Reml f(y, d, C, X);
   // θ_ref: the B² at which the flicker variance of a mean equals its white variance.
   const double ref = 1.0 / std::max(C.diagonal().mean(), 1e-300);
   double best_theta = 0.0, best = f.loglik(0.0);

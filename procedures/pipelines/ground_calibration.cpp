@@ -217,6 +217,7 @@ GroundCalibration run_ground_calibration(const GroundCalibrationInput& input, co
     mp = attempt("multiposition", statics, [&] {
       if (statics.segments.empty()) throw std::invalid_argument("no static segments");
       MultipositionOptions o;
+      o.executor = input.executor;
       for (const auto& s : others.segments) o.instability_segments.push_back(&s);
       return analyze_multiposition(statics, o);
     });
@@ -256,7 +257,11 @@ GroundCalibration run_ground_calibration(const GroundCalibrationInput& input, co
       return analyze_rate_ladder(rates, o);
     });
   }
-  const ThermalOptions topt;
+  const ThermalOptions topt = [&] {
+    ThermalOptions o;
+    o.executor = input.executor;
+    return o;
+  }();
   std::optional<Result> th;
   {
     const RunData thermal = fetch(GroundPart::thermal);

@@ -23,6 +23,7 @@
 
 #include <vector>
 
+#include "core/parallel.hpp"
 #include "procedures/pipelines/bias_instability.hpp"
 #include "procedures/pipelines/result.hpp"
 #include "procedures/pipelines/segment_data.hpp"
@@ -36,6 +37,8 @@ struct MultipositionOptions {
   // same clock) that inform the B estimate only, each with its own mean. Not owned; must
   // outlive the call.
   std::vector<const SegmentData*> instability_segments;
+  // Runs the gyros side by side when given (not owned); the result is the same either way.
+  core::Executor* executor = nullptr;
 };
 
 // Throws std::invalid_argument when there is no static segment or one lacks azimuth_deg.

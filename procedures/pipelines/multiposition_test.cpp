@@ -2,11 +2,13 @@
 
 #include <gtest/gtest.h>
 
+#include <Eigen/Cholesky>
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <random>
 
+#include "core/parallel.hpp"
 #include "core/units.hpp"
 #include "procedures/pipelines/testing/synthetic.hpp"
 
@@ -178,6 +180,90 @@ TEST(Multiposition, ExtraStaticSegmentsInformTheInstabilityEstimate) {
   EXPECT_LT(se_both, 0.7 * se_alone);
   EXPECT_NEAR(mean_both / n, 0.02, 0.005);
   EXPECT_LT(worst_z, 3.5);
+}
+
+TEST(Multiposition, GyrosSideBySideGiveTheSameResultAsOneAfterAnother) {
+  SyntheticRig rig(unit_config(5, 0.02, 10.0));
+  const RunData d = multiposition_run(rig, 8, 120.0);
+  const Result serial = analyze_multiposition(d);
+  core::ThreadExecutor two(2);
+  MultipositionOptions opt;
+  opt.executor = &two;
+  EXPECT_EQ(analyze_multiposition(d, opt).to_json().dump(), serial.to_json().dump());
+}
+
+// The restricted likelihood of V = D + θC and its Fisher information as written (dense Cholesky
+// factorisations of V), the oracle for the diagonalised form estimate_bias_instability uses.
+struct DenseReml {
+  Eigen::VectorXd y, d;
+  Eigen::MatrixXd C, X;
+  double loglik(double theta) const {
+    Eigen::MatrixXd V = C * theta;
+    V.diagonal() += d;
+    const Eigen::LLT<Eigen::MatrixXd> L(V);
+    const Eigen::MatrixXd ViX = L.solve(X);
+    const Eigen::LLT<Eigen::MatrixXd> A(X.transpose() * ViX);
+    const Eigen::VectorXd r = y - X * A.solve(X.transpose() * L.solve(y));
+    double logdet = 0;
+    for (Eigen::Index i = 0; i < V.rows(); ++i) logdet += 2.0 * std::log(L.matrixL()(i, i));
+    for (Eigen::Index i = 0; i < A.rows(); ++i) logdet += 2.0 * std::log(A.matrixL()(i, i));
+    return -0.5 * (logdet + r.dot(L.solve(r)));
+  }
+  double information(double theta) const {
+    Eigen::MatrixXd V = C * theta;
+    V.diagonal() += d;
+    const Eigen::MatrixXd Vi = V.llt().solve(Eigen::MatrixXd::Identity(V.rows(), V.cols()));
+    const Eigen::MatrixXd ViX = Vi * X;
+    const Eigen::MatrixXd P = Vi - ViX * (X.transpose() * ViX).ldlt().solve(ViX.transpose());
+    const Eigen::MatrixXd PC = P * C;
+    return 0.5 * PC.cwiseProduct(PC.transpose()).sum();
+  }
+};
+
+TEST(BiasInstability, DiagonalisedRemlAgreesWithTheDenseLikelihood) {
+  // 40 blocks of 60 s in 4 groups with gaps, unequal white variances, a flicker B of 0.7 (units of
+  // the means): B² from a fine search of the dense likelihood, and its standard error from the
+  // dense information, against the estimate.
+  std::mt19937_64 rng(17);
+  std::normal_distribution<double> gauss;
+  std::uniform_real_distribution<double> var(0.5, 2.0);
+  BlockMeans bm;
+  const int n = 40, groups = 4;
+  bm.means.resize(n);
+  bm.white_var.resize(n);
+  bm.fixed = Eigen::MatrixXd::Zero(n, groups);
+  double t = 0;
+  for (int i = 0; i < n; ++i) {
+    if (i % 10 == 0) t += 500.0;
+    bm.intervals.push_back({t, 60.0});
+    t += 60.0;
+    bm.white_var(i) = var(rng);
+    bm.fixed(i, i * groups / n) = 1.0;
+  }
+  const Eigen::MatrixXd C = flicker_mean_covariance(bm.intervals, FlickerModel{});
+  Eigen::MatrixXd V = 0.49 * C;
+  V.diagonal() += bm.white_var;
+  Eigen::VectorXd z(n);
+  for (int i = 0; i < n; ++i) z(i) = gauss(rng);
+  bm.means = V.llt().matrixL() * z;
+  const InstabilityEstimate est = estimate_bias_instability(bm, FlickerModel{});
+  ASSERT_GT(est.bias_instability, 0.0);
+
+  // The same scaling as the estimator: white variances averaging to 1, θ stays B².
+  const double s2 = bm.white_var.mean();
+  const DenseReml dense{bm.means / std::sqrt(s2), bm.white_var / s2, C / s2, bm.fixed};
+  double a = std::log(1e-4), b = std::log(1e2);
+  for (int it = 0; it < 200; ++it) {
+    const double m1 = a + (b - a) / 3, m2 = b - (b - a) / 3;
+    if (dense.loglik(std::exp(m1)) < dense.loglik(std::exp(m2)))
+      a = m1;
+    else
+      b = m2;
+  }
+  const double theta = std::exp(0.5 * (a + b));
+  EXPECT_NEAR(est.bias_instability * est.bias_instability, theta, 1e-6 * theta);
+  EXPECT_NEAR(est.variance_std_error, 1.0 / std::sqrt(dense.information(theta)),
+              1e-5 * est.variance_std_error);
 }
 
 }  // namespace

@@ -65,8 +65,9 @@ struct SegmentData {
   std::string kind;  // static | turn | rate | ramp | hold | ...
   SegmentConditions conditions;
   std::vector<std::vector<double>> rate_rads;  // [gyro 0..][sample], rad/s (one value per T0)
-  std::vector<std::vector<double>> temp_c;     // optional [gyro][sample] gyro temperature, °C
-  std::optional<double> start_s;               // time of the first sample from the run start, s
+  // optional [gyro][sample] gyro temperature, °C, as float (exact for the stored 1/256 °C counts)
+  std::vector<std::vector<float>> temp_c;
+  std::optional<double> start_s;  // time of the first sample from the run start, s
 
   std::size_t samples() const { return rate_rads.empty() ? 0 : rate_rads.front().size(); }
 };

@@ -9,6 +9,7 @@
 #include <string_view>
 #include <vector>
 
+#include "core/parallel.hpp"
 #include "procedures/pipelines/result.hpp"
 #include "procedures/pipelines/segment_data.hpp"
 #include "procedures/pipelines/thermal_anova.hpp"
@@ -20,10 +21,13 @@ struct ThermalOptions {
   double window_s = 10.0;          // averaging window of the drift-model points
   double reference_temp_c = 25.0;  // T_ref of the polynomial
   int degree = 3;                  // Σ_{p+q≤degree}
+  // Runs the gyros side by side when given (not owned); the result is the same either way.
+  core::Executor* executor = nullptr;
 };
 
 // The ANOVA part on cells (Y in °/h). Tests are named F_T, F_G, F_TG + suffix.
 Result analyze_thermal_cells(const std::vector<AnovaCell>& cells, const std::string& suffix = "");
+Result analyze_thermal_cells(const AnovaSummary& cells, const std::string& suffix = "");
 
 // On a run: cells from segments with temp_level_c and grad_level_c_per_min; Y = ω̃ − ω*, ω* the
 // Earth-rate projection on the nominal axis in the segment's setup and azimuth (0° if absent).

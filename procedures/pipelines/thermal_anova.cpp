@@ -17,19 +17,12 @@ constexpr double kAnovaNaN = std::numeric_limits<double>::quiet_NaN();
 // Levels are compared after rounding to 1e-9 so 0.25 from JSON and from CSV match.
 long long level_key(double v) { return std::llround(v * 1e9); }
 
-struct AnovaInput {
-  std::vector<double> t_levels, g_levels;
-  struct Cell {
-    int j = 0, g = 0, segments = 0;
-    std::vector<double> y;  // cell sample, N values
-    long double sum = 0, ssw = 0;
-  };
-  std::vector<Cell> cells;
-  long long N = 0;
-};
+double segment_value(const AnovaSegment& s, std::size_t i) { return (s.x[i] - s.offset) * s.scale; }
 
-AnovaInput prepare_anova(const std::vector<AnovaCell>& in) {
-  std::map<std::pair<long long, long long>, std::vector<const std::vector<double>*>> by_level;
+}  // namespace
+
+AnovaSummary summarize_anova(const std::vector<AnovaCellView>& in) {
+  std::map<std::pair<long long, long long>, std::vector<const AnovaSegment*>> by_level;
   std::map<long long, double> tl, gl;
   std::size_t N = std::numeric_limits<std::size_t>::max();
   for (const auto& c : in) {
@@ -39,12 +32,12 @@ AnovaInput prepare_anova(const std::vector<AnovaCell>& in) {
     gl[kg] = c.grad_level_c_per_min;
     for (const auto& s : c.segments) {
       by_level[{kt, kg}].push_back(&s);
-      N = std::min(N, s.size());
+      N = std::min(N, s.x.size());
     }
   }
   if (by_level.empty()) throw std::invalid_argument("thermal ANOVA: no cells with segments");
   if (N < 2) throw std::invalid_argument("thermal ANOVA: every segment needs at least 2 samples");
-  AnovaInput p;
+  AnovaSummary p;
   p.N = static_cast<long long>(N);
   std::map<long long, int> ti, gi;
   for (auto& [k, v] : tl) {
@@ -58,24 +51,42 @@ AnovaInput prepare_anova(const std::vector<AnovaCell>& in) {
   if (p.t_levels.size() < 2)
     throw std::invalid_argument("thermal ANOVA: needs at least 2 temperature levels");
   if (p.g_levels.size() < 2) throw std::invalid_argument("thermal ANOVA: needs at least 2 gradient levels");
-  for (const auto& [key, segs] : by_level) {
-    AnovaInput::Cell c;
+  for (const auto& [key, level_segs] : by_level) {
+    const std::vector<const AnovaSegment*>& segs = level_segs;  // a lambda below reads them
+    AnovaSummary::Cell c;
     c.j = ti[key.first];
     c.g = gi[key.second];
     c.segments = static_cast<int>(segs.size());
-    c.y.assign(N, 0.0);
-    for (std::size_t i = 0; i < N; ++i) {
-      long double s = 0;
-      for (const auto* seg : segs) s += (*seg)[i];
-      c.y[i] = static_cast<double>(s / static_cast<long double>(segs.size()));
-    }
-    for (double v : c.y) c.sum += v;
+    const double m_v = static_cast<double>(segs.size());
+    // The cell sample (the sample-wise mean of the segments), made again for the second pass.
+    auto cell_sample = [&](std::size_t i) {
+      double s = 0;
+      for (const auto* seg : segs) s += segment_value(*seg, i);
+      return s / m_v;
+    };
+    for (std::size_t i = 0; i < N; ++i) c.sum += cell_sample(i);
     const long double m = c.sum / static_cast<long double>(N);
-    for (double v : c.y) c.ssw += (v - m) * (v - m);
-    p.cells.push_back(std::move(c));
+    for (std::size_t i = 0; i < N; ++i) {
+      const long double d = cell_sample(i) - m;
+      c.ssw += d * d;
+    }
+    p.cells.push_back(c);
   }
   return p;
 }
+
+AnovaSummary summarize_anova(const std::vector<AnovaCell>& in) {
+  std::vector<AnovaCellView> views;
+  views.reserve(in.size());
+  for (const auto& c : in) {
+    AnovaCellView v{c.temp_level_c, c.grad_level_c_per_min, {}};
+    for (const auto& s : c.segments) v.segments.push_back({s, 0.0, 1.0});
+    views.push_back(std::move(v));
+  }
+  return summarize_anova(views);
+}
+
+namespace {
 
 FTest make_test(const std::string& name, double stat, double d1, double d2) {
   FTest t;
@@ -108,8 +119,9 @@ HypothesisTest FTest::to_test(const std::string& suffix) const {
   return {name + suffix, statistic, {dof1, dof2}, critical_5, critical_1, significant_5(), significant_1()};
 }
 
-PaperAnova paper_anova(const std::vector<AnovaCell>& in) {
-  const AnovaInput p = prepare_anova(in);
+PaperAnova paper_anova(const std::vector<AnovaCell>& in) { return paper_anova(summarize_anova(in)); }
+
+PaperAnova paper_anova(const AnovaSummary& p) {
   PaperAnova a;
   a.temp_levels = p.t_levels;
   a.grad_levels = p.g_levels;
@@ -140,7 +152,9 @@ PaperAnova paper_anova(const std::vector<AnovaCell>& in) {
 
   long double ss0 = 0, se_sum = 0, ssT = 0, ssG = 0, ssTG = 0;
   for (const auto& c : p.cells) {
-    for (double v : c.y) ss0 += (v - grand) * (v - grand);
+    // Σᵢ (yᵢ − ȳ)² over the cell's samples: its own scatter plus N times its mean's offset.
+    const long double off = c.sum / N - grand;
+    ss0 += c.ssw + N * off * off;
     se_sum += c.ssw / (N - 1);
     const long double r = static_cast<long double>(c.sum / N) - row_sum[c.j] / (row_cells[c.j] * N) -
                           col_sum[c.g] / (col_cells[c.g] * N) + grand;
@@ -178,7 +192,7 @@ struct ModelFit {
 
 // Cell-level least squares: every predictor is constant within a cell, so the sample-level
 // RSS is the within-cell SS plus N·Σ_c (ȳ_c − ŷ_c)².
-ModelFit fit_cells(const AnovaInput& p, bool t, bool g, bool tg, long double ssw) {
+ModelFit fit_cells(const AnovaSummary& p, bool t, bool g, bool tg, long double ssw) {
   const int u1 = static_cast<int>(p.t_levels.size()), u2 = static_cast<int>(p.g_levels.size());
   const int cols = 1 + (t ? u1 - 1 : 0) + (g ? u2 - 1 : 0) + (tg ? (u1 - 1) * (u2 - 1) : 0);
   const auto n = static_cast<Eigen::Index>(p.cells.size());
@@ -208,8 +222,9 @@ ModelFit fit_cells(const AnovaInput& p, bool t, bool g, bool tg, long double ssw
 
 }  // namespace
 
-Type2Anova type2_anova(const std::vector<AnovaCell>& in) {
-  const AnovaInput p = prepare_anova(in);
+Type2Anova type2_anova(const std::vector<AnovaCell>& in) { return type2_anova(summarize_anova(in)); }
+
+Type2Anova type2_anova(const AnovaSummary& p) {
   long double ssw = 0;
   for (const auto& c : p.cells) ssw += c.ssw;
   const ModelFit full = fit_cells(p, true, true, true, ssw);

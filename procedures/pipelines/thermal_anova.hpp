@@ -11,9 +11,13 @@
 // type2_anova(): the unbalanced two-way ANOVA with type-II sums of squares of the linear
 // model Y ~ T + G + T:G (dummy coding, SS by model comparison), as R's car::Anova(type = 2)
 // or statsmodels' anova_lm(typ=2) compute it on the same cell samples.
+// Both read the cells through summarize_anova(): per cell its sum and within-cell sum of squares,
+// so the samples are read once (twice per cell) and never copied; a cell's segments may be views
+// of longer series with an offset and a scale (the thermal pipeline's ω̃ − ω* in °/h).
 // Pure; long-double accumulation; thread-safe. Errors: std::invalid_argument naming the problem.
 #pragma once
 
+#include <span>
 #include <string>
 #include <vector>
 
@@ -26,6 +30,34 @@ struct AnovaCell {
   double grad_level_c_per_min = 0.0;
   std::vector<std::vector<double>> segments;  // [segment][sample]
 };
+
+// A segment of a cell as a view: Y_i = (x_i − offset) · scale.
+struct AnovaSegment {
+  std::span<const double> x;
+  double offset = 0.0;
+  double scale = 1.0;
+};
+
+struct AnovaCellView {
+  double temp_level_c = 0.0;
+  double grad_level_c_per_min = 0.0;
+  std::vector<AnovaSegment> segments;
+};
+
+// What both ANOVAs need of the cells: the levels, and per cell its place, segment count, the sum of
+// its cell sample and the sum of squares about its mean.
+struct AnovaSummary {
+  std::vector<double> t_levels, g_levels;  // sorted distinct levels
+  struct Cell {
+    int j = 0, g = 0, segments = 0;
+    long double sum = 0, ssw = 0;
+  };
+  std::vector<Cell> cells;  // in (T, G) level order
+  long long N = 0;          // samples per cell (the shortest segment)
+};
+
+AnovaSummary summarize_anova(const std::vector<AnovaCellView>& cells);
+AnovaSummary summarize_anova(const std::vector<AnovaCell>& cells);
 
 struct FTest {
   std::string name;
@@ -58,6 +90,7 @@ struct PaperAnova {
   FTest F_T, F_G, F_TG;
 };
 
+PaperAnova paper_anova(const AnovaSummary& cells);
 PaperAnova paper_anova(const std::vector<AnovaCell>& cells);
 
 struct Type2Anova {
@@ -70,6 +103,7 @@ struct Type2Anova {
   double ss_residual = 0.0, df_residual = 0.0;
 };
 
+Type2Anova type2_anova(const AnovaSummary& cells);
 Type2Anova type2_anova(const std::vector<AnovaCell>& cells);
 
 // The paper's decision rule: build a drift model when T, G or T×G is significant at 5 %.

@@ -11,8 +11,10 @@
 
 namespace fogrig::pipelines {
 
-std::vector<ThermalPoint> window_means(const std::vector<double>& temp, const std::vector<double>& err,
-                                       double rate_hz, double window_s, double start_s) {
+namespace {
+template <typename T>
+std::vector<ThermalPoint> window_means_of(std::span<const T> temp, std::span<const double> err,
+                                          double rate_hz, double window_s, double start_s) {
   if (temp.size() != err.size())
     throw std::invalid_argument("window_means: temperature and error differ in length");
   if (!(rate_hz > 0.0) || !(window_s > 0.0))
@@ -37,6 +39,17 @@ std::vector<ThermalPoint> window_means(const std::vector<double>& temp, const st
     pts[k].grad_c_per_min = (pts[b].temp_c - pts[a].temp_c) / (static_cast<double>(b - a) * dt_min);
   }
   return pts;
+}
+}  // namespace
+
+std::vector<ThermalPoint> window_means(std::span<const float> temp, std::span<const double> err,
+                                       double rate_hz, double window_s, double start_s) {
+  return window_means_of(temp, err, rate_hz, window_s, start_s);
+}
+
+std::vector<ThermalPoint> window_means(std::span<const double> temp, std::span<const double> err,
+                                       double rate_hz, double window_s, double start_s) {
+  return window_means_of(temp, err, rate_hz, window_s, start_s);
 }
 
 namespace {

@@ -9,6 +9,7 @@
 
 #include <limits>
 #include <nlohmann/json.hpp>
+#include <span>
 #include <string>
 #include <utility>
 #include <vector>
@@ -29,9 +30,12 @@ struct ThermalPoint {
 // G is the central difference of the window-mean temperatures (one-sided at the ends). A
 // trailing partial window is dropped. Series shorter than two windows give no points. start_s,
 // the time of the first sample (NaN: unknown), gives the points their time_s.
-std::vector<ThermalPoint> window_means(const std::vector<double>& temp_c,
-                                       const std::vector<double>& error_dph, double rate_hz,
-                                       double window_s = 10.0,
+// The temperatures as floats (a run's stored temperatures) or doubles.
+std::vector<ThermalPoint> window_means(std::span<const float> temp_c, std::span<const double> error_dph,
+                                       double rate_hz, double window_s = 10.0,
+                                       double start_s = std::numeric_limits<double>::quiet_NaN());
+std::vector<ThermalPoint> window_means(std::span<const double> temp_c, std::span<const double> error_dph,
+                                       double rate_hz, double window_s = 10.0,
                                        double start_s = std::numeric_limits<double>::quiet_NaN());
 
 struct DriftModel {

@@ -76,6 +76,7 @@ TEST(Thermal, TableFormMatchesTheCellAnova) {
       AnovaCell c{T, G, {}};
       for (int k = 0; k < 2; ++k, ++seg) {
         std::vector<double> y;
+        y.reserve(200);
         for (int i = 0; i < 200; ++i) y.push_back(0.01 * T + 0.2 * G + 0.1 * rnd());
         c.segments.push_back(y);
       }
@@ -146,6 +147,25 @@ TEST(Thermal, NoThermalEffectSkipsTheModel) {
     EXPECT_FALSE(t.significant_5) << t.name << " " << t.statistic << " " << r.verdict;
   EXPECT_NE(r.verdict.find("not effective"), std::string::npos) << r.verdict;
   EXPECT_TRUE(r.parameters.empty());
+}
+
+TEST(Thermal, GyrosSideBySideGiveTheSameResultAsOneAfterAnother) {
+  SyntheticRig rig(thermal_config("batch1", 0.0, 3));
+  RunData d = anova_run(rig, 120.0);
+  for (int cyc : {1, 2}) {
+    SegmentData s = rig.thermal_segment("cycle" + std::to_string(cyc), 6000.0, cycle_temp, 25.0, 0.0);
+    s.conditions.temp_level_c.reset();
+    s.conditions.grad_level_c_per_min.reset();
+    s.conditions.cycle = cyc;
+    d.segments.push_back(std::move(s));
+  }
+  const Result serial = analyze_thermal(d);
+  core::ThreadExecutor two(2);
+  ThermalOptions opt;
+  opt.executor = &two;
+  const Result parallel = analyze_thermal(d, opt);
+  ASSERT_EQ(serial.parameters.size(), 4u * 10u) << serial.verdict;  // the cubic model of every gyro
+  EXPECT_EQ(parallel.to_json().dump(), serial.to_json().dump());
 }
 
 void drift_case(double bi_dph, double max_model_rms) {

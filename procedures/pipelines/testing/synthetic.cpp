@@ -30,7 +30,7 @@ void SyntheticRig::sample(SegmentData& seg, const Vec3& omega_P, const Vec3& fie
     const double w =
         core::gyro_output_rads(config_.gyros[j], axes_[j], coils_[j], omega_P, field_P, temp_c, grad);
     seg.rate_rads[j].push_back(noise_[j].sample(w));
-    if (!seg.temp_c.empty()) seg.temp_c[j].push_back(temp_c);
+    if (!seg.temp_c.empty()) seg.temp_c[j].push_back(static_cast<float>(temp_c));
   }
 }
 
