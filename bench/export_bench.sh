@@ -2,8 +2,8 @@
 # Figures of issue 20 §2: a whole 10 h noise run exported as HDF5 (`fogrig export --format hdf5`;
 # target ≤ 3 s wall and ≤ 1/5 of the CSV's size) and its segment as CSV (`--format csv`; target
 # at least 3× faster than the 6.8 s measured before), and the CSV read back by
-# `fogrig analyze allan --input` (the round trip). Wall time and peak RSS of each (/usr/bin/time),
-# each printed with its ratio to the target. Usage:
+# `fogrig analyze allan --input` (the round trip). Wall time and peak RSS of each (/usr/bin/time,
+# the median of 3 runs by wall time), each printed with its ratio to the target. Usage:
 #   bench/export_bench.sh [build dir, default build/release] [duration_s, default 36000] [DB]
 # With DB (a database whose run 1 is such a noise run) the demo is not run again (≈ 50 s).
 set -euo pipefail
@@ -21,13 +21,27 @@ if [[ -z $db ]]; then
   python3 -c "print(f'demo noise $duration s of rig time: {$end - $start:.1f} s wall')"
 fi
 
-# Runs "$@" under /usr/bin/time; prints "<wall s> <peak RSS MB> <user+sys CPU s>".
+# Runs "$@" three times under /usr/bin/time; prints the median "<wall s> <peak RSS MB> <user+sys
+# CPU s>". With --fresh FILE first, FILE (the output) is removed and the disk synced before each
+# run: each writes a new file, as the first did, and the write-back of the one before does not
+# throttle it.
 measure() {
-  /usr/bin/time -f '%e %M %U %S' -o "$tmp/time" "$@" >/dev/null 2>"$tmp/err" || { cat "$tmp/err" >&2; exit 1; }
-  awk '{printf "%s %.0f %.2f\n", $1, $2 / 1024, $3 + $4}' "$tmp/time"
+  local fresh=""
+  if [[ $1 == --fresh ]]; then
+    fresh=$2
+    shift 2
+  fi
+  for i in 1 2 3; do
+    if [[ -n $fresh ]]; then
+      rm -f "$fresh"
+      sync
+    fi
+    /usr/bin/time -f '%e %M %U %S' -o "$tmp/time$i" "$@" >/dev/null 2>"$tmp/err" || { cat "$tmp/err" >&2; exit 1; }
+  done
+  cat "$tmp"/time[123] | sort -n | sed -n 2p | awk '{printf "%s %.0f %.2f\n", $1, $2 / 1024, $3 + $4}'
 }
-read -r h5_s h5_mb h5_cpu < <(measure "$F" export --run 1 --db "$db" --format hdf5 --out "$tmp/run.h5")
-read -r csv_s csv_mb csv_cpu < <(measure "$F" export --run 1 --db "$db" --format csv --segment-index 0 --out "$tmp/seg.csv")
+read -r h5_s h5_mb h5_cpu < <(measure --fresh "$tmp/run.h5" "$F" export --run 1 --db "$db" --format hdf5 --out "$tmp/run.h5")
+read -r csv_s csv_mb csv_cpu < <(measure --fresh "$tmp/seg.csv" "$F" export --run 1 --db "$db" --format csv --segment-index 0 --out "$tmp/seg.csv")
 read -r allan_s allan_mb allan_cpu < <(measure "$F" analyze allan --input "$tmp/seg.csv" --rate-hz 200 --json)
 h5_bytes=$(stat -c %s "$tmp/run.h5")
 csv_bytes=$(stat -c %s "$tmp/seg.csv")

@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 
 #include <charconv>
+#include <cstring>
 #include <limits>
 #include <stdexcept>
 #include <vector>
@@ -47,8 +48,9 @@ struct SampleCsvFormatter::Memo {
   struct Entry {
     std::int64_t key = std::numeric_limits<std::int64_t>::min();  // the count; min = empty
     std::uint8_t len = 0;
-    char text[31];
+    char text[31]{};
   };
+  static constexpr std::size_t kTextBytes = sizeof(Entry::text);
   static constexpr std::size_t kRateSlots = 1 << 16;
   struct Table {
     double lsb = 0.0;
@@ -65,6 +67,17 @@ struct SampleCsvFormatter::Memo {
       e.key = count;
     }
     out.append(e.text, e.len);
+  }
+  // The same into a raw buffer with kTextBytes of room: the whole slot is copied (a fixed-size
+  // copy, no branch on the length), the pointer moves by the text's length.
+  static char* put(char* at, Entry& e, std::int64_t count, double value) {
+    if (e.key != count) {
+      const auto r = std::to_chars(e.text, e.text + sizeof e.text, value);
+      e.len = static_cast<std::uint8_t>(r.ptr - e.text);
+      e.key = count;
+    }
+    std::memcpy(at, e.text, kTextBytes);
+    return at + e.len;
   }
 };
 
@@ -107,6 +120,35 @@ void SampleCsvFormatter::append_row(std::string& out, const core::RawSample& s) 
   put_int(s.unit_status);
   out += '\n';
 }
+
+char* SampleCsvFormatter::write_indexed_row(char* at, const core::RawSample& s) {
+  const UnitDriver& d = unit_driver(unit_);
+  auto put_int = [&](auto v) { at = std::to_chars(at, at + 24, v).ptr; };
+  put_int(s.index);
+  *at++ = ',';
+  put_int(s.counter);
+  *at++ = ',';
+  put_int(s.time_us);
+  for (std::size_t c = 0; c < d.channels.size(); ++c) {
+    *at++ = ',';
+    Memo::Table& t = memo_->rates[static_cast<std::size_t>(memo_->table_of[c])];
+    const std::int32_t k = s.rate[c];
+    at = Memo::put(at, t.slots[static_cast<std::uint32_t>(k) & (Memo::kRateSlots - 1)], k, k * t.lsb);
+  }
+  for (int i = 0; i < d.temps; ++i) {
+    *at++ = ',';
+    const std::int16_t k = s.temp[static_cast<std::size_t>(i)];
+    at = Memo::put(at, memo_->temps[static_cast<std::uint16_t>(k)], k, k * kTempLsbC);
+  }
+  *at++ = ',';
+  put_int(s.unit_status);
+  *at++ = '\n';
+  return at;
+}
+
+static_assert(SampleCsvFormatter::kMaxIndexedRowBytes >=
+                  4 * 24 + (core::kMaxRateChannels + core::kMaxTempChannels) * 32 + 16,
+              "a row: 4 integers (24 bytes of room each), its values (a 32-byte slot each), 13 separators");
 
 CsvSampleSink::CsvSampleSink(std::ostream& out, std::optional<UnitType> unit) : out_(out), unit_(unit) {
   if (unit_) write_header();

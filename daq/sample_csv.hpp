@@ -46,6 +46,11 @@ class SampleCsvFormatter {
   SampleCsvFormatter& operator=(const SampleCsvFormatter&) = delete;
   // Appends sample_csv_row(s, unit) and '\n'.
   void append_row(std::string& out, const core::RawSample& s);
+  // The same row with the sample's index in front ("index,…\n", fogrig export's rows), written
+  // at `at`, which must have kMaxIndexedRowBytes of room; returns the end of the row.
+  char* write_indexed_row(char* at, const core::RawSample& s);
+  // The most bytes write_indexed_row() writes (it copies each value's text as a whole slot).
+  static constexpr std::size_t kMaxIndexedRowBytes = 512;
 
  private:
   struct Memo;

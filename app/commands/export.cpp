@@ -15,13 +15,15 @@
 // file; --out - writes to stdout.
 #include <fmt/format.h>
 
-#include <charconv>
+#include <array>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <functional>
 #include <future>
 #include <iostream>
+#include <memory>
+#include <vector>
 
 #include "app/commands/registry.hpp"
 #include "daq/sample_csv.hpp"
@@ -86,37 +88,47 @@ void write_csv(std::ostream& out, const storage::SampleReader& reader, const sto
       for (const auto& d : daq::unit_drivers())
         if (st.layout.unit_type == d.storage_type) unit = d.type;
   out << "index," << daq::csv_header(unit) << '\n';
-  // Read in slices so a long segment (a 10 h thermal run) never sits in memory whole; each slice
-  // formatted into one buffer (no allocation per row) on a second thread while the previous
-  // one is written (two buffers, one slice in flight).
-  constexpr std::int64_t kSlice = 65536;
-  daq::SampleCsvFormatter format(unit);
-  auto format_slice = [&](std::int64_t from, std::string& buf) {
-    const auto samples = reader.read(run.id, seg.stream, from, std::min(seg.last_sample, from + kSlice - 1));
-    buf.clear();
-    for (const auto& s : samples) {
-      char idx[24];
-      const auto r = std::to_chars(idx, idx + sizeof idx, s.index);
-      buf.append(idx, r.ptr);
-      buf += ',';
-      format.append_row(buf, s);
-    }
+  // Read in slices so a long segment (a 10 h thermal run) never sits in memory whole. Slices are
+  // formatted on two threads (one formatter and one buffer each, the next two slices in flight)
+  // while this thread writes the oldest finished one: formatting and the kernel's copy into the
+  // page cache, the two halves of the work, run side by side.
+  constexpr std::int64_t kSlice = 16384;
+  constexpr std::size_t kWorkers = 2;
+  struct Worker {
+    std::unique_ptr<daq::SampleCsvFormatter> format;
+    std::vector<char> bytes;
+    std::size_t size = 0;
+    std::future<void> done;
   };
-  std::string ready, next;
-  ready.reserve(static_cast<std::size_t>(kSlice) * 128);
-  next.reserve(static_cast<std::size_t>(kSlice) * 128);
-  std::int64_t from = seg.first_sample;
-  format_slice(from, ready);
-  while (true) {
-    const std::int64_t after = from + kSlice;
-    std::future<void> pending;
-    if (after <= seg.last_sample)
-      pending = std::async(std::launch::async, format_slice, after, std::ref(next));
-    out.write(ready.data(), static_cast<std::streamsize>(ready.size()));
-    if (!pending.valid()) break;
-    pending.get();
-    std::swap(ready, next);
-    from = after;
+  std::array<Worker, kWorkers> workers;
+  for (auto& w : workers) {
+    w.format = std::make_unique<daq::SampleCsvFormatter>(unit);
+    w.bytes.resize(static_cast<std::size_t>(kSlice) * daq::SampleCsvFormatter::kMaxIndexedRowBytes);
+  }
+  auto start = [&](Worker& w, std::int64_t from) {
+    w.done = std::async(std::launch::async, [&w, &reader, &run, &seg, from] {
+      const auto samples =
+          reader.read(run.id, seg.stream, from, std::min(seg.last_sample, from + kSlice - 1));
+      char* at = w.bytes.data();
+      for (const auto& s : samples) at = w.format->write_indexed_row(at, s);
+      w.size = static_cast<std::size_t>(at - w.bytes.data());
+    });
+  };
+  std::int64_t next = seg.first_sample;
+  for (auto& w : workers)
+    if (next <= seg.last_sample) {
+      start(w, next);
+      next += kSlice;
+    }
+  for (std::size_t turn = 0;; turn = (turn + 1) % kWorkers) {
+    Worker& w = workers[turn];
+    if (!w.done.valid()) break;
+    w.done.get();
+    out.write(w.bytes.data(), static_cast<std::streamsize>(w.size));
+    if (next <= seg.last_sample) {
+      start(w, next);
+      next += kSlice;
+    }
   }
 }
 

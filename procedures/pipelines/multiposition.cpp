@@ -56,7 +56,8 @@ void add_blocks(std::vector<BlockRow>& out, const std::vector<double>& v, double
 }
 
 // One gyro's bias, its standard error and what they rest on.
-struct GyroBias {  // NOLINT(bugprone-exception-escape): tidy takes its implicit members for noexcept ones that throw
+struct GyroBias {  // NOLINT(bugprone-exception-escape): tidy takes its implicit members for noexcept ones
+                   // that throw
   Parameter bias;
   nlohmann::json detail;
   std::string verdict;
