@@ -65,13 +65,13 @@ void check_devices(const Plan& plan, const EngineOptions& o) {
     const std::string where = "steps[" + std::to_string(i) + "]";
     if (s.needs_turntable() && o.turntable == nullptr)
       throw PlanError(where,
-                      "step " + s.id + " (" + to_string(s.type) + ") needs a turntable; this rig has none");
+                      "step " + s.id + " (" + to_string(s.type()) + ") needs a turntable; this rig has none");
     if (s.needs_chamber() && o.chamber == nullptr)
-      throw PlanError(
-          where, "step " + s.id + " (" + to_string(s.type) + ") needs a thermal chamber; this rig has none");
+      throw PlanError(where, "step " + s.id + " (" + to_string(s.type()) +
+                                 ") needs a thermal chamber; this rig has none");
     if (s.needs_coil() && o.coil == nullptr)
       throw PlanError(
-          where, "step " + s.id + " (" + to_string(s.type) +
+          where, "step " + s.id + " (" + to_string(s.type()) +
                      ") needs the Helmholtz coil's current source; this rig has none (daemon config coil)");
   }
 }
@@ -383,10 +383,10 @@ void Engine::safe_state_after_interruption(std::int64_t run) {
   // The run-thread state the safe state reads; no run thread runs now.
   detail::RunState st;
   st.axes = detail::plan_axes(plan);
-  st.chamber_commanded = std::any_of(plan.steps.begin(), plan.steps.end(),
-                                     [](const Step& s) { return s.type == StepType::chamber; });
-  st.coil_commanded = std::any_of(plan.steps.begin(), plan.steps.end(),
-                                  [](const Step& s) { return s.type == StepType::coil; });
+  st.chamber_commanded =
+      std::any_of(plan.steps.begin(), plan.steps.end(), [](const Step& s) { return s.is<ChamberStep>(); });
+  st.coil_commanded =
+      std::any_of(plan.steps.begin(), plan.steps.end(), [](const Step& s) { return s.is<CoilStep>(); });
   if ((m.opt.turntable == nullptr || st.axes.empty()) &&
       (m.opt.chamber == nullptr || !st.chamber_commanded) && (m.opt.coil == nullptr || !st.coil_commanded))
     return;

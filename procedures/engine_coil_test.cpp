@@ -174,8 +174,8 @@ TEST(CoilPlan, TheStepRoundTripsAndBadFieldsAreNamed) {
       {{"steps",
         json::array({{{"id", "c"}, {"type", "coil"}, {"current_a", -1.5}, {"tolerance_a", 0.01}}})}});
   ASSERT_EQ(p.steps.size(), 1U);
-  EXPECT_EQ(p.steps[0].type, StepType::coil);
-  EXPECT_DOUBLE_EQ(p.steps[0].coil.current_a, -1.5);
+  EXPECT_EQ(p.steps[0].type(), StepType::coil);
+  EXPECT_DOUBLE_EQ(p.steps[0].as<CoilStep>().current_a, -1.5);
   EXPECT_TRUE(p.needs_coil());
   EXPECT_FALSE(p.needs_turntable());
   const Plan back = Plan::from_json(p.to_json());

@@ -290,11 +290,11 @@ TEST(Catalog, NoiseExpandsWithDefaultsAndRejectsBadParams) {
   const auto& cat = Catalog::builtin();
   const Plan p = cat.expand("noise", json::object(), RigInfo{});
   ASSERT_EQ(p.steps.size(), 1u);
-  EXPECT_EQ(p.steps[0].samples, 3600 * 200);
+  EXPECT_EQ(p.steps[0].as<AcquireStep>().samples, 3600 * 200);
   EXPECT_EQ(p.pipelines, std::vector<std::string>{"noise"});
   EXPECT_DOUBLE_EQ(p.duration_s(), 3600.0);
   const Plan q = cat.expand("noise", cat.params_from_strings("noise", {"duration_s=60"}), RigInfo{});
-  EXPECT_EQ(q.steps[0].samples, 12000);
+  EXPECT_EQ(q.steps[0].as<AcquireStep>().samples, 12000);
   auto field_of = [&](const json& params) {
     try {
       cat.expand("noise", params, RigInfo{});

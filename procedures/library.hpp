@@ -36,21 +36,23 @@ class Builder {
   void table_position(double position_deg, double rate_dps = 20.0, int axis = 1);
   void table_rate(double rate_dps, int axis = 1);
   void table_stop(int axis = 1);
+  // The acquisitions return the fields of the step they added (a caller may adjust them).
   // Static acquisition at the present table position (azimuth measured).
-  Step& static_segment(const std::string& label, double seconds,
-                       nlohmann::json extra = nlohmann::json::object(), const std::string& kind = "static");
-  Step& static_samples(const std::string& label, std::int64_t samples, nlohmann::json extra,
-                       const std::string& kind);
+  AcquireStep& static_segment(const std::string& label, double seconds,
+                              nlohmann::json extra = nlohmann::json::object(),
+                              const std::string& kind = "static");
+  AcquireStep& static_samples(const std::string& label, std::int64_t samples, nlohmann::json extra,
+                              const std::string& kind);
   // A turn recorded whole, to the absolute table position `to_deg` at rate_dps.
-  Step& turn(const std::string& label, double to_deg, double rate_dps,
-             nlohmann::json extra = nlohmann::json::object());
+  AcquireStep& turn(const std::string& label, double to_deg, double rate_dps,
+                    nlohmann::json extra = nlohmann::json::object());
   // A constant-rate segment (the table already at its rate: rate and azimuth measured).
-  Step& rate_segment(const std::string& label, double seconds,
-                     nlohmann::json extra = nlohmann::json::object());
+  AcquireStep& rate_segment(const std::string& label, double seconds,
+                            nlohmann::json extra = nlohmann::json::object());
   void wait(double seconds, const std::string& title = "");
   void chamber_set(double set_point_c, double expected_s = 0.0);
   void chamber_ramp(double target_c, double rate_c_per_min, double expected_s = 0.0);
-  // One step of back-to-back set-point phases timed on the IMU clock (ChamberCommand::phases).
+  // One step of back-to-back set-point phases timed on the IMU clock (ChamberStep::phases).
   void chamber_profile(std::vector<ChamberPhase> phases, const std::string& title);
   void wait_temp(double target_c, double band_c, double stable_s, double timeout_s, double expected_s = 0.0,
                  const std::string& title = "");

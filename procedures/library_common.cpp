@@ -41,11 +41,11 @@ void Builder::mount(const std::string& setup) {
 
 void Builder::mount_force(const std::string& setup) {
   Step s;
-  s.type = StepType::prompt;
   s.title = "Mount the IMU with " + setup + "_P up";
-  s.text = "Remount the IMU on the fixture face with " + setup + "_P pointing up, level, then confirm.";
-  s.choices = {"done"};
-  s.action = {{"op", "mount"}, {"setup", setup}};
+  s.body = PromptStep{
+      .text = "Remount the IMU on the fixture face with " + setup + "_P pointing up, level, then confirm.",
+      .choices = {"done"},
+      .action = {{"op", "mount"}, {"setup", setup}}};
   add(std::move(s));
   setup_ = setup;
 }
@@ -53,12 +53,11 @@ void Builder::mount_force(const std::string& setup) {
 void Builder::shield(bool fitted) {
   if (shield_known_ && shield_ == fitted) return;
   Step s;
-  s.type = StepType::prompt;
   s.title = fitted ? "Fit the magnetic shield" : "Remove the magnetic shield";
-  s.text = fitted ? "Fit the magnetic shield over the IMU, then confirm."
-                  : "Make sure the magnetic shield is removed, then confirm.";
-  s.choices = {"done"};
-  s.action = {{"op", "shield"}, {"fitted", fitted}};
+  s.body = PromptStep{.text = fitted ? "Fit the magnetic shield over the IMU, then confirm."
+                                     : "Make sure the magnetic shield is removed, then confirm.",
+                      .choices = {"done"},
+                      .action = {{"op", "shield"}, {"fitted", fitted}}};
   add(std::move(s));
   shield_known_ = true;
   shield_ = fitted;
@@ -71,9 +70,8 @@ void Builder::coil(double current_a) {
 
 void Builder::add_coil_step(double current_a) {
   Step s;
-  s.type = StepType::coil;
   s.title = current_a == 0.0 ? "Coil off" : "Coil current " + json(current_a).dump() + " A";
-  s.coil.current_a = current_a;
+  s.body = CoilStep{.current_a = current_a};
   s.expected_s = 1.0;
   add(std::move(s));
   used_coil_ = true;
@@ -82,13 +80,12 @@ void Builder::add_coil_step(double current_a) {
 
 void Builder::table_position(double position_deg, double rate_dps, int axis) {
   Step s;
-  s.type = StepType::turntable;
   s.title = "Table axis " + std::to_string(axis) + " to " + json(position_deg).dump() + "°";
-  s.table.axis = axis;
-  s.table.mode = MotionMode::position;
-  s.table.position_deg = position_deg;
-  s.table.rate_dps = rate_dps;
-  s.table.wait_settled = true;
+  s.body = TurntableStep{.axis = axis,
+                         .mode = MotionMode::position,
+                         .position_deg = position_deg,
+                         .rate_dps = rate_dps,
+                         .wait_settled = true};
   s.expected_s = std::abs(position_deg - position_) / rate_dps + 1.0;
   add(std::move(s));
   position_ = position_deg;
@@ -98,12 +95,8 @@ void Builder::table_position(double position_deg, double rate_dps, int axis) {
 
 void Builder::table_rate(double rate_dps, int axis) {
   Step s;
-  s.type = StepType::turntable;
   s.title = "Table axis " + std::to_string(axis) + " at " + json(rate_dps).dump() + " °/s";
-  s.table.axis = axis;
-  s.table.mode = MotionMode::rate;
-  s.table.rate_dps = rate_dps;
-  s.table.wait_settled = true;
+  s.body = TurntableStep{.axis = axis, .mode = MotionMode::rate, .rate_dps = rate_dps, .wait_settled = true};
   s.expected_s = 1.0;
   add(std::move(s));
   used_table_ = true;
@@ -112,82 +105,72 @@ void Builder::table_rate(double rate_dps, int axis) {
 
 void Builder::table_stop(int axis) {
   Step s;
-  s.type = StepType::turntable;
   s.title = "Stop table axis " + std::to_string(axis);
-  s.table.axis = axis;
-  s.table.mode = MotionMode::stop;
-  s.table.wait_settled = true;
+  s.body = TurntableStep{.axis = axis, .mode = MotionMode::stop, .wait_settled = true};
   s.expected_s = 1.0;
   add(std::move(s));
   used_table_ = true;
   rate_dps_.reset();
 }
 
-Step& Builder::static_samples(const std::string& l, std::int64_t samples, json extra,
-                              const std::string& kind) {
+AcquireStep& Builder::static_samples(const std::string& l, std::int64_t samples, json extra,
+                                     const std::string& kind) {
   Step s;
-  s.type = StepType::acquire;
   s.title = "Acquire " + label(l);
-  s.label = label(l);
-  s.kind = kind;
-  s.samples = samples;
-  s.conditions = conditions(std::move(extra));
-  s.measure = {"azimuth_deg"};
-  if (used_coil_) s.measure.emplace_back(kMeasureCoilCurrent);
+  AcquireStep a{.samples = samples,
+                .label = label(l),
+                .kind = kind,
+                .conditions = conditions(std::move(extra)),
+                .measure = {"azimuth_deg"}};
+  if (used_coil_) a.measure.emplace_back(kMeasureCoilCurrent);
+  s.body = std::move(a);
   used_table_ = true;
-  return add(std::move(s));
+  return add(std::move(s)).as<AcquireStep>();
 }
 
-Step& Builder::static_segment(const std::string& l, double seconds, json extra, const std::string& kind) {
+AcquireStep& Builder::static_segment(const std::string& l, double seconds, json extra,
+                                     const std::string& kind) {
   return static_samples(l, static_cast<std::int64_t>(std::llround(seconds * rig_.imu_rate_hz)),
                         std::move(extra), kind);
 }
 
-Step& Builder::turn(const std::string& l, double to_deg, double rate_dps, json extra) {
+AcquireStep& Builder::turn(const std::string& l, double to_deg, double rate_dps, json extra) {
   Step s;
-  s.type = StepType::acquire;
   s.title = "Turn " + label(l) + ": " + json(position_).dump() + "° → " + json(to_deg).dump() + "° at " +
             json(rate_dps).dump() + " °/s";
-  s.label = label(l);
-  s.kind = "turn";
-  s.samples = 0;
-  s.conditions = conditions(std::move(extra));
-  TableMotion m;
-  m.axis = 1;
-  m.position_deg = to_deg;
-  m.rate_dps = rate_dps;
-  s.motion = m;
-  s.measure = {"azimuth_deg", "turn_deg", "rate_dps"};
+  s.body = AcquireStep{.samples = 0,
+                       .label = label(l),
+                       .kind = "turn",
+                       .conditions = conditions(std::move(extra)),
+                       .motion = TableMotion{.axis = 1, .position_deg = to_deg, .rate_dps = rate_dps},
+                       .measure = {"azimuth_deg", "turn_deg", "rate_dps"}};
   s.expected_s = std::abs(to_deg - position_) / rate_dps + 1.0;
   position_ = to_deg;
   used_table_ = true;
-  return add(std::move(s));
+  return add(std::move(s)).as<AcquireStep>();
 }
 
-Step& Builder::rate_segment(const std::string& l, double seconds, json extra) {
+AcquireStep& Builder::rate_segment(const std::string& l, double seconds, json extra) {
   // The commanded rate is the segment's reference: the table's rate read once at the segment's
   // start is a single sample of its rate instability (≈ 5 ppm off on the virtual rig's table),
   // while the commanded rate is what the table holds on average (docs/methods/ground.md §7).
   if (rate_dps_) extra["rate_cmd_dps"] = *rate_dps_;
-  Step& s = static_segment(l, seconds, std::move(extra), "rate");
-  s.measure = {"azimuth_deg", "rate_dps"};
-  return s;
+  AcquireStep& a = static_segment(l, seconds, std::move(extra), "rate");
+  a.measure = {"azimuth_deg", "rate_dps"};
+  return a;
 }
 
 void Builder::wait(double seconds, const std::string& title) {
   Step s;
-  s.type = StepType::wait;
   s.title = title.empty() ? "Wait " + json(seconds).dump() + " s" : title;
-  s.duration_s = seconds;
+  s.body = WaitStep{.duration_s = seconds};
   add(std::move(s));
 }
 
 void Builder::chamber_set(double c, double expected_s) {
   Step s;
-  s.type = StepType::chamber;
   s.title = "Chamber set point " + json(c).dump() + " °C";
-  s.chamber.action = ChamberAction::set_point;
-  s.chamber.set_point_c = c;
+  s.body = ChamberStep{.action = ChamberAction::set_point, .set_point_c = c};
   s.expected_s = expected_s;
   add(std::move(s));
   used_chamber_ = true;
@@ -195,11 +178,8 @@ void Builder::chamber_set(double c, double expected_s) {
 
 void Builder::chamber_ramp(double target_c, double rate_c_per_min, double expected_s) {
   Step s;
-  s.type = StepType::chamber;
   s.title = "Chamber ramp to " + json(target_c).dump() + " °C at " + json(rate_c_per_min).dump() + " °C/min";
-  s.chamber.action = ChamberAction::ramp;
-  s.chamber.target_c = target_c;
-  s.chamber.rate_c_per_min = rate_c_per_min;
+  s.body = ChamberStep{.action = ChamberAction::ramp, .target_c = target_c, .rate_c_per_min = rate_c_per_min};
   s.expected_s = expected_s;
   add(std::move(s));
   used_chamber_ = true;
@@ -207,10 +187,8 @@ void Builder::chamber_ramp(double target_c, double rate_c_per_min, double expect
 
 void Builder::chamber_profile(std::vector<ChamberPhase> phases, const std::string& title) {
   Step s;
-  s.type = StepType::chamber;
   s.title = title;
-  s.chamber.action = ChamberAction::profile;
-  s.chamber.phases = std::move(phases);
+  s.body = ChamberStep{.action = ChamberAction::profile, .phases = std::move(phases)};
   add(std::move(s));
   used_chamber_ = true;
 }
@@ -218,16 +196,15 @@ void Builder::chamber_profile(std::vector<ChamberPhase> phases, const std::strin
 void Builder::wait_temp(double target_c, double band_c, double stable_s, double timeout_s, double expected_s,
                         const std::string& title) {
   Step s;
-  s.type = StepType::chamber;
   char buf[96];
   std::snprintf(buf, sizeof buf, "Wait for the IMU at %.2f ± %.2f °C", target_c, band_c);
   s.title = title.empty() ? std::string(buf) : title;
-  s.chamber.action = ChamberAction::wait_temp;
-  s.chamber.target_c = target_c;
-  s.chamber.band_c = band_c;
-  s.chamber.stable_s = stable_s;
-  s.chamber.timeout_s = timeout_s;
-  s.chamber.source = TempSource::imu;
+  s.body = ChamberStep{.action = ChamberAction::wait_temp,
+                       .target_c = target_c,
+                       .band_c = band_c,
+                       .stable_s = stable_s,
+                       .source = TempSource::imu,
+                       .timeout_s = timeout_s};
   s.expected_s = expected_s;
   add(std::move(s));
   used_chamber_ = true;
@@ -236,13 +213,12 @@ void Builder::wait_temp(double target_c, double band_c, double stable_s, double 
 void Builder::wait_cross(double target_c, bool up, double timeout_s, double expected_s,
                          const std::string& title) {
   Step s;
-  s.type = StepType::chamber;
   s.title = title;
-  s.chamber.action = ChamberAction::wait_temp;
-  s.chamber.target_c = target_c;
-  s.chamber.cross = up ? Crossing::up : Crossing::down;
-  s.chamber.timeout_s = timeout_s;
-  s.chamber.source = TempSource::imu;
+  s.body = ChamberStep{.action = ChamberAction::wait_temp,
+                       .target_c = target_c,
+                       .source = TempSource::imu,
+                       .cross = up ? Crossing::up : Crossing::down,
+                       .timeout_s = timeout_s};
   s.expected_s = expected_s;
   add(std::move(s));
   used_chamber_ = true;
@@ -257,9 +233,8 @@ void Builder::cleanup() {
   if (used_coil_) add_coil_step(0.0);  // whatever the sequence left it at when it was stopped
   if (used_chamber_) {
     Step t;
-    t.type = StepType::chamber;
     t.title = "Chamber profile off";
-    t.chamber.action = ChamberAction::terminate;
+    t.body = ChamberStep{.action = ChamberAction::terminate};
     add(std::move(t));
     chamber_set(rig_.ambient_c);
   }
@@ -339,12 +314,13 @@ ProcedureSpec noise() {
     Step acq;
     acq.id = "s1";
     acq.group = StepGroup::main;
-    acq.type = StepType::acquire;
     acq.title = "Static acquisition";
-    acq.label = "static";
-    acq.kind = "static";
-    acq.samples = static_cast<std::int64_t>(std::llround(p.at("duration_s").get<double>() * rig.imu_rate_hz));
-    acq.conditions = {{"setup", "Z"}, {"azimuth_deg", p.at("azimuth_deg")}, {"shield", false}};
+    acq.body = AcquireStep{
+        .samples =
+            static_cast<std::int64_t>(std::llround(p.at("duration_s").get<double>() * rig.imu_rate_hz)),
+        .label = "static",
+        .kind = "static",
+        .conditions = {{"setup", "Z"}, {"azimuth_deg", p.at("azimuth_deg")}, {"shield", false}}};
     plan.steps.push_back(acq);
     plan.pipelines = {"noise"};
     return plan;

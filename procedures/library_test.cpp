@@ -62,7 +62,7 @@ TEST(Library, EveryPlanRoundTripsByteIdentical) {
 std::vector<const Step*> acquisitions(const Plan& p) {
   std::vector<const Step*> v;
   for (const auto& s : p.steps)
-    if (s.type == StepType::acquire) v.push_back(&s);
+    if (s.is<AcquireStep>()) v.push_back(&s);
   return v;
 }
 
@@ -75,11 +75,12 @@ TEST(Library, EveryProcedureExpandsValidatesAndNamesItsPipeline) {
     const Plan again = Plan::from_json(p.to_json());
     EXPECT_EQ(again.to_json(), p.to_json()) << name;
     for (const Step* s : acquisitions(p)) {
-      EXPECT_TRUE(s->conditions.contains("setup")) << name << " " << s->id;
-      EXPECT_TRUE(s->conditions.contains("shield") || name == "noise") << name << " " << s->id;
-      if (s->kind == "turn") {
-        EXPECT_TRUE(s->motion.has_value()) << s->id;
-        EXPECT_EQ(s->measure, (std::vector<std::string>{"azimuth_deg", "turn_deg", "rate_dps"}));
+      const AcquireStep& a = s->as<AcquireStep>();
+      EXPECT_TRUE(a.conditions.contains("setup")) << name << " " << s->id;
+      EXPECT_TRUE(a.conditions.contains("shield") || name == "noise") << name << " " << s->id;
+      if (a.kind == "turn") {
+        EXPECT_TRUE(a.motion.has_value()) << s->id;
+        EXPECT_EQ(a.measure, (std::vector<std::string>{"azimuth_deg", "turn_deg", "rate_dps"}));
       }
     }
     std::printf("[ duration ] %-20s %3zu steps, planned rig time %.0f s (%.2f h)\n", name.c_str(),
@@ -93,9 +94,9 @@ TEST(Library, MagneticIs25AzimuthsWithoutAndWithTheShield) {
   std::vector<json> prompts;
   std::optional<double> at;
   for (const auto& s : p.steps) {
-    if (s.type == StepType::prompt) prompts.push_back(s.action);
-    if (s.type == StepType::turntable) at = s.table.position_deg;
-    if (s.type == StepType::acquire) table[s.conditions["shield"].get<bool>()].push_back(*at);
+    if (const auto* prompt = s.get_if<PromptStep>()) prompts.push_back(prompt->action);
+    if (const auto* t = s.get_if<TurntableStep>()) at = t->position_deg;
+    if (const auto* a = s.get_if<AcquireStep>()) table[a->conditions["shield"].get<bool>()].push_back(*at);
   }
   ASSERT_EQ(table[false].size(), 25u);
   ASSERT_EQ(table[true].size(), 25u);
@@ -113,11 +114,11 @@ TEST(Library, ThermalGivesTheTenCellsWithFourAndTwoSegments) {
   std::map<std::pair<double, double>, int> cells;
   std::set<int> cycles;
   for (const Step* s : acquisitions(p)) {
-    EXPECT_EQ(s->samples, 240000);
-    cells[{s->conditions["temp_level_c"].get<double>(),
-           s->conditions["grad_level_c_per_min"].get<double>()}]++;
-    cycles.insert(s->conditions["cycle"].get<int>());
-    EXPECT_EQ(s->kind, s->conditions["grad_level_c_per_min"].get<double>() == 0 ? "hold" : "ramp");
+    const AcquireStep& a = s->as<AcquireStep>();
+    EXPECT_EQ(a.samples, 240000);
+    cells[{a.conditions["temp_level_c"].get<double>(), a.conditions["grad_level_c_per_min"].get<double>()}]++;
+    cycles.insert(a.conditions["cycle"].get<int>());
+    EXPECT_EQ(a.kind, a.conditions["grad_level_c_per_min"].get<double>() == 0 ? "hold" : "ramp");
   }
   const std::map<std::pair<double, double>, int> expected = {
       {{10, 0}, 4},    {{20, 0}, 4},    {{30, 0}, 4},     {{40, 0}, 4},     {{10, 0.25}, 2},
@@ -132,9 +133,9 @@ TEST(Library, AxesProceduresTurnInTheThreeSetups) {
     std::map<std::string, int> turns;
     std::vector<std::string> mounts;
     for (const auto& s : p.steps) {
-      if (s.type == StepType::prompt && s.action.value("op", "") == "mount")
-        mounts.push_back(s.action["setup"]);
-      if (s.type == StepType::acquire && s.kind == "turn") turns[s.conditions["setup"]]++;
+      if (const auto* prompt = s.get_if<PromptStep>(); prompt && prompt->action.value("op", "") == "mount")
+        mounts.push_back(prompt->action["setup"]);
+      if (const auto* a = s.get_if<AcquireStep>(); a && a->kind == "turn") turns[a->conditions["setup"]]++;
     }
     EXPECT_EQ(mounts, (std::vector<std::string>{"Z", "X", "Y"})) << name;
     EXPECT_EQ(turns, (std::map<std::string, int>{{"X", 2}, {"Y", 2}, {"Z", 2}})) << name;

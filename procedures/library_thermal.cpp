@@ -152,7 +152,7 @@ struct Cyclogram {
       const double from = seg_start(T, sg).imu_c;
       b.wait_cross(from, sg > 0, 4 * 3600.0, kEntryMarginC / Gm * 60.0,
                    "IMU crossing " + fmt(from) + " °C on the ramp");
-      Step& seg = b.static_samples(
+      AcquireStep& seg = b.static_samples(
           std::string(sg > 0 ? "ramp+" : "ramp-") + fmt(T) + "-c" + std::to_string(cycle), d.segment_samples,
           {{"temp_level_c", T}, {"grad_level_c_per_min", sg * Gm}, {"cycle", cycle}}, "ramp");
       seg.from_crossing = true;

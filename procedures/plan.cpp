@@ -79,14 +79,44 @@ json TableMotion::to_json() const {
   return j;
 }
 
-json ChamberCommand::to_json() const {
-  json j{{"action", to_string(action)}};
-  put(j, "set_point_c", set_point_c);
-  put(j, "target_c", target_c);
-  put(j, "rate_c_per_min", rate_c_per_min);
-  if (action == ChamberAction::profile) {
+namespace {
+
+// Each kind's fields, written beside the step's common ones (one flat object per step).
+void put_fields(json& j, const AcquireStep& a) {
+  j["samples"] = a.samples;
+  j["label"] = a.label;
+  j["kind"] = a.kind;
+  j["conditions"] = a.conditions;
+  if (a.motion) j["motion"] = a.motion->to_json();
+  if (!a.measure.empty()) j["measure"] = a.measure;
+  if (a.from_crossing) j["from_crossing"] = true;
+}
+
+void put_fields(json& j, const WaitStep& w) { j["duration_s"] = w.duration_s; }
+
+void put_fields(json& j, const PromptStep& p) {
+  j["text"] = p.text;
+  j["choices"] = p.choices;
+  j["timeout_s"] = p.timeout_s;
+  if (!p.action.is_null()) j["action"] = p.action;
+}
+
+void put_fields(json& j, const TurntableStep& t) {
+  j["axis"] = t.axis;
+  j["mode"] = to_string(t.mode);
+  put(j, "position_deg", t.position_deg);
+  put(j, "rate_dps", t.rate_dps);
+  j["wait_settled"] = t.wait_settled;
+}
+
+void put_fields(json& j, const ChamberStep& c) {
+  j["action"] = to_string(c.action);
+  put(j, "set_point_c", c.set_point_c);
+  put(j, "target_c", c.target_c);
+  put(j, "rate_c_per_min", c.rate_c_per_min);
+  if (c.action == ChamberAction::profile) {
     json ph = json::array();
-    for (const auto& p : phases) {
+    for (const auto& p : c.phases) {
       json x{{"set_point_c", p.set_point_c}, {"duration_s", p.duration_s}};
       put(x, "ramp_to_c", p.ramp_to_c);
       put(x, "rate_c_per_min", p.rate_c_per_min);
@@ -94,96 +124,62 @@ json ChamberCommand::to_json() const {
     }
     j["phases"] = std::move(ph);
   }
-  if (action == ChamberAction::wait_temp) {
-    if (cross != Crossing::none) j["cross"] = to_string(cross);
-    j["band_c"] = band_c;
-    j["stable_s"] = stable_s;
-    j["source"] = to_string(source);
-    j["timeout_s"] = timeout_s;
+  if (c.action == ChamberAction::wait_temp) {
+    if (c.cross != Crossing::none) j["cross"] = to_string(c.cross);
+    j["band_c"] = c.band_c;
+    j["stable_s"] = c.stable_s;
+    j["source"] = to_string(c.source);
+    j["timeout_s"] = c.timeout_s;
   }
-  return j;
 }
 
-json CoilCommand::to_json() const {
-  return {{"current_a", current_a}, {"tolerance_a", tolerance_a}, {"timeout_s", timeout_s}};
+void put_fields(json& j, const CoilStep& c) {
+  j["current_a"] = c.current_a;
+  j["tolerance_a"] = c.tolerance_a;
+  j["timeout_s"] = c.timeout_s;
 }
+
+}  // namespace
 
 bool Step::needs_turntable() const {
-  if (type == StepType::turntable || motion.has_value()) return true;
-  return std::any_of(measure.begin(), measure.end(),
+  if (is<TurntableStep>()) return true;
+  const auto* a = get_if<AcquireStep>();
+  if (a == nullptr) return false;
+  if (a->motion.has_value()) return true;
+  return std::any_of(a->measure.begin(), a->measure.end(),
                      [](const std::string& m) { return m != kMeasureCoilCurrent; });
 }
 
 bool Step::needs_coil() const {
-  return type == StepType::coil ||
-         std::find(measure.begin(), measure.end(), kMeasureCoilCurrent) != measure.end();
+  if (is<CoilStep>()) return true;
+  const auto* a = get_if<AcquireStep>();
+  return a != nullptr &&
+         std::find(a->measure.begin(), a->measure.end(), kMeasureCoilCurrent) != a->measure.end();
 }
 
 json Step::to_json() const {
-  json j{{"id", id}, {"group", to_string(group)}, {"type", to_string(type)}, {"title", title}};
-  switch (type) {
-    case StepType::acquire:
-      j["samples"] = samples;
-      j["label"] = label;
-      j["kind"] = kind;
-      j["conditions"] = conditions;
-      if (motion) j["motion"] = motion->to_json();
-      if (!measure.empty()) j["measure"] = measure;
-      if (from_crossing) j["from_crossing"] = true;
-      break;
-    case StepType::wait:
-      j["duration_s"] = duration_s;
-      break;
-    case StepType::prompt:
-      j["text"] = text;
-      j["choices"] = choices;
-      j["timeout_s"] = timeout_s;
-      if (!action.is_null()) j["action"] = action;
-      break;
-    case StepType::turntable: {
-      j["axis"] = table.axis;
-      j["mode"] = to_string(table.mode);
-      put(j, "position_deg", table.position_deg);
-      put(j, "rate_dps", table.rate_dps);
-      j["wait_settled"] = table.wait_settled;
-      break;
-    }
-    case StepType::chamber: {
-      const json c = chamber.to_json();
-      for (auto it = c.begin(); it != c.end(); ++it) j[it.key()] = it.value();
-      break;
-    }
-    case StepType::coil: {
-      const json c = coil.to_json();
-      for (auto it = c.begin(); it != c.end(); ++it) j[it.key()] = it.value();
-      break;
-    }
-  }
-  if (expected_s > 0 && (type == StepType::turntable || type == StepType::chamber || type == StepType::coil))
+  json j{{"id", id}, {"group", to_string(group)}, {"type", to_string(type())}, {"title", title}};
+  std::visit([&j](const auto& b) { put_fields(j, b); }, body);
+  // The kinds whose duration is not their own fields' (docs/procedures.md: expected_s).
+  if (expected_s > 0 && (is<TurntableStep>() || is<ChamberStep>() || is<CoilStep>()))
     j["expected_s"] = expected_s;
   return j;
 }
 
 double Step::planned_duration_s(double rate_hz) const {
-  switch (type) {
-    case StepType::acquire: {
-      double t = static_cast<double>(samples) / rate_hz;
-      if (motion && motion->rate_dps && motion->move_by_deg)
-        t += std::abs(*motion->move_by_deg) / *motion->rate_dps + 1.0;
-      return t + expected_s;
-    }
-    case StepType::wait:
-      return duration_s;
-    case StepType::chamber:
-      if (chamber.action == ChamberAction::profile) {
-        double t = 0;
-        for (const auto& p : chamber.phases) t += p.duration_s;
-        return std::max(t, expected_s);
-      }
-      return expected_s;
-    default:
-      return expected_s;
+  if (const auto* a = get_if<AcquireStep>()) {
+    double t = static_cast<double>(a->samples) / rate_hz;
+    if (a->motion && a->motion->rate_dps && a->motion->move_by_deg)
+      t += std::abs(*a->motion->move_by_deg) / *a->motion->rate_dps + 1.0;
+    return t + expected_s;
   }
+  if (const auto* w = get_if<WaitStep>()) return w->duration_s;
+  if (const auto* c = get_if<ChamberStep>(); c != nullptr && c->action == ChamberAction::profile) {
+    double t = 0;
+    for (const auto& p : c->phases) t += p.duration_s;
+    return std::max(t, expected_s);
+  }
+  return expected_s;  // prompt, turntable, coil and the other chamber actions
 }
 
 json Plan::to_json() const {
@@ -261,14 +257,15 @@ class Reader {
   mutable core::ObjectReader r_;
 };
 
-void parse_acquire(const Reader& r, Step& s) {
+// An acquire step; a duration_s instead of samples becomes samples at the plan's rate.
+AcquireStep parse_acquire(const Reader& r, double rate_hz) {
   // No expected_s (docs/procedures.md: turntable and chamber steps only): an acquire step's
   // duration is its samples and motion, and to_json() never wrote an estimate back (a plan
   // that had one changed its duration in the round trip).
   r.only({"id", "group", "type", "title", "samples", "duration_s", "label", "kind", "conditions", "motion",
           "measure", "from_crossing"});
+  AcquireStep s;
   s.from_crossing = r.boolean("from_crossing", false);
-  s.type = StepType::acquire;
   s.label = r.str("label");
   s.kind = r.str("kind", "static");
   if (r.has("conditions")) {
@@ -316,16 +313,24 @@ void parse_acquire(const Reader& r, Step& s) {
       throw PlanError(r.path("samples"), s.motion ? "must be an integer ≥ 0" : "must be an integer ≥ 1");
     s.samples = v.get<std::int64_t>();
   } else if (r.has("duration_s")) {
-    s.duration_s = r.num("duration_s");
-    if (!(s.duration_s > 0)) throw PlanError(r.path("duration_s"), "must be > 0 s");
+    const double duration_s = r.num("duration_s");
+    if (!(duration_s > 0)) throw PlanError(r.path("duration_s"), "must be > 0 s");
+    // At least one sample, and few enough for an int64 (the cast of a larger double is undefined).
+    const double n = std::round(duration_s * rate_hz);
+    if (!(n >= 1) || n > kMaxSamples)
+      throw PlanError(r.path("duration_s"), "gives " + json(n).dump() + " samples at rate_hz " +
+                                                json(rate_hz).dump() + "; must be 1.." +
+                                                json(kMaxSamples).dump());
+    s.samples = static_cast<std::int64_t>(n);
   } else if (!s.motion) {
     throw PlanError(r.path("samples"), "an acquire step needs samples or duration_s");
   }
+  return s;
 }
 
-void parse_prompt(const Reader& r, Step& s) {
+PromptStep parse_prompt(const Reader& r) {
   r.only({"id", "group", "type", "title", "text", "choices", "timeout_s", "action"});
-  s.type = StepType::prompt;
+  PromptStep s;
   s.text = r.str("text");
   if (r.has("choices")) {
     const json& c = r.at("choices");
@@ -346,45 +351,45 @@ void parse_prompt(const Reader& r, Step& s) {
       throw PlanError(r.path("action"), "must be a control request object with a string \"op\"");
     s.action = a;
   }
+  return s;
 }
 
-void parse_turntable(const Reader& r, Step& s) {
+TurntableStep parse_turntable(const Reader& r, Step& step) {
   r.only({"id", "group", "type", "title", "axis", "mode", "position_deg", "rate_dps", "wait_settled",
           "expected_s"});
-  s.type = StepType::turntable;
-  s.table.axis = r.axis("axis");
+  TurntableStep t;
+  t.axis = r.axis("axis");
   const std::string mode = r.str("mode");
   const auto m = parse_motion_mode(mode);
-  s.table.position_deg = r.opt_num("position_deg");
-  s.table.rate_dps = r.opt_num("rate_dps");
-  s.table.wait_settled = r.boolean("wait_settled", true);
-  s.expected_s = r.num("expected_s", 0.0);
+  t.position_deg = r.opt_num("position_deg");
+  t.rate_dps = r.opt_num("rate_dps");
+  t.wait_settled = r.boolean("wait_settled", true);
+  step.expected_s = r.num("expected_s", 0.0);
   if (!m) throw PlanError(r.path("mode"), "must be position, rate or stop (got '" + mode + "')");
-  s.table.mode = *m;
-  switch (s.table.mode) {
+  t.mode = *m;
+  switch (t.mode) {
     case MotionMode::position:
-      if (!s.table.position_deg) throw PlanError(r.path("position_deg"), "is required in position mode");
-      if (std::abs(*s.table.position_deg) > 360)
-        throw PlanError(r.path("position_deg"), "must be within ±360°");
-      if (s.table.rate_dps && !(*s.table.rate_dps > 0))
+      if (!t.position_deg) throw PlanError(r.path("position_deg"), "is required in position mode");
+      if (std::abs(*t.position_deg) > 360) throw PlanError(r.path("position_deg"), "must be within ±360°");
+      if (t.rate_dps && !(*t.rate_dps > 0))
         throw PlanError(r.path("rate_dps"), "the move rate limit must be > 0 °/s");
       break;
     case MotionMode::rate:
-      if (!s.table.rate_dps) throw PlanError(r.path("rate_dps"), "is required in rate mode");
-      if (s.table.position_deg) throw PlanError(r.path("position_deg"), "does not apply in rate mode");
+      if (!t.rate_dps) throw PlanError(r.path("rate_dps"), "is required in rate mode");
+      if (t.position_deg) throw PlanError(r.path("position_deg"), "does not apply in rate mode");
       break;
     case MotionMode::stop:
-      if (s.table.position_deg || s.table.rate_dps)
-        throw PlanError(r.path(s.table.position_deg ? "position_deg" : "rate_dps"), "does not apply to stop");
+      if (t.position_deg || t.rate_dps)
+        throw PlanError(r.path(t.position_deg ? "position_deg" : "rate_dps"), "does not apply to stop");
       break;
   }
+  return t;
 }
 
-void parse_chamber(const Reader& r, Step& s) {
-  s.type = StepType::chamber;
-  ChamberCommand& c = s.chamber;
+ChamberStep parse_chamber(const Reader& r, Step& step) {
+  ChamberStep c;
   const std::string action = r.str("action");
-  s.expected_s = r.num("expected_s", 0.0);
+  step.expected_s = r.num("expected_s", 0.0);
   const auto a = parse_chamber_action(action);
   if (!a)
     throw PlanError(r.path("action"),
@@ -445,23 +450,25 @@ void parse_chamber(const Reader& r, Step& s) {
       c.phases.push_back(p);
     }
   }
+  return c;
 }
 
-void parse_coil(const Reader& r, Step& s) {
+CoilStep parse_coil(const Reader& r, Step& step) {
   r.only({"id", "group", "type", "title", "current_a", "tolerance_a", "timeout_s", "expected_s"});
-  s.type = StepType::coil;
+  CoilStep c;
   const auto a = r.opt_num("current_a");
   if (!a) throw PlanError(r.path("current_a"), "is required (A, signed; 0 = no applied field)");
   if (std::abs(*a) > 1000.0) throw PlanError(r.path("current_a"), "must be within ±1000 A");
-  s.coil.current_a = *a;
-  s.coil.tolerance_a = r.num("tolerance_a", 0.005);
-  if (!(s.coil.tolerance_a > 0)) throw PlanError(r.path("tolerance_a"), "must be > 0 A");
-  s.coil.timeout_s = r.num("timeout_s", 10.0);
-  if (!(s.coil.timeout_s > 0)) throw PlanError(r.path("timeout_s"), "must be > 0 s");
-  s.expected_s = r.num("expected_s", 0.0);
+  c.current_a = *a;
+  c.tolerance_a = r.num("tolerance_a", 0.005);
+  if (!(c.tolerance_a > 0)) throw PlanError(r.path("tolerance_a"), "must be > 0 A");
+  c.timeout_s = r.num("timeout_s", 10.0);
+  if (!(c.timeout_s > 0)) throw PlanError(r.path("timeout_s"), "must be > 0 s");
+  step.expected_s = r.num("expected_s", 0.0);
+  return c;
 }
 
-Step parse_step(const json& j, const std::string& where) {
+Step parse_step(const json& j, const std::string& where, double rate_hz) {
   Reader r(j, where);
   Step s;
   s.id = r.str("id");
@@ -475,27 +482,29 @@ Step parse_step(const json& j, const std::string& where) {
   if (!t)
     throw PlanError(r.path("type"),
                     "unknown step type '" + type + "' (acquire, wait, prompt, turntable, chamber, coil)");
-  s.type = *t;
-  switch (s.type) {
+  switch (*t) {
     case StepType::acquire:
-      parse_acquire(r, s);
+      s.body = parse_acquire(r, rate_hz);
       break;
-    case StepType::wait:
+    case StepType::wait: {
       r.only({"id", "group", "type", "title", "duration_s"});
-      s.duration_s = r.num("duration_s");
-      if (!(s.duration_s >= 0)) throw PlanError(r.path("duration_s"), "must be ≥ 0 s");
+      WaitStep w;
+      w.duration_s = r.num("duration_s");
+      if (!(w.duration_s >= 0)) throw PlanError(r.path("duration_s"), "must be ≥ 0 s");
+      s.body = w;
       break;
+    }
     case StepType::prompt:
-      parse_prompt(r, s);
+      s.body = parse_prompt(r);
       break;
     case StepType::turntable:
-      parse_turntable(r, s);
+      s.body = parse_turntable(r, s);
       break;
     case StepType::chamber:
-      parse_chamber(r, s);
+      s.body = parse_chamber(r, s);
       break;
     case StepType::coil:
-      parse_coil(r, s);
+      s.body = parse_coil(r, s);
       break;
   }
   if (!(s.expected_s >= 0)) throw PlanError(r.path("expected_s"), "must be ≥ 0 s");
@@ -526,18 +535,7 @@ Plan plan_from_json(const json& j) {
   std::set<std::string> ids;
   for (std::size_t i = 0; i < steps.size(); ++i) {
     const std::string where = "steps[" + std::to_string(i) + "]";
-    Step s = parse_step(steps[i], where);
-    if (s.type == StepType::acquire && s.samples == 0 && s.duration_s > 0) {
-      // duration_s becomes samples at the plan's rate: at least one, and few enough for an int64
-      // (the cast of a larger double is undefined).
-      const double n = std::round(s.duration_s * p.rate_hz);
-      if (!(n >= 1) || n > kMaxSamples)
-        throw PlanError(where + ".duration_s", "gives " + json(n).dump() + " samples at rate_hz " +
-                                                   json(p.rate_hz).dump() + "; must be 1.." +
-                                                   json(kMaxSamples).dump());
-      s.samples = static_cast<std::int64_t>(n);
-      s.duration_s = 0;
-    }
+    Step s = parse_step(steps[i], where, p.rate_hz);
     if (!ids.insert(s.id).second) throw PlanError(where + ".id", "duplicate step id '" + s.id + "'");
     p.steps.push_back(std::move(s));
   }

@@ -52,7 +52,7 @@ TEST(PlanJson, AcquireDurationGivesAtLeastOneAndBoundedSamples) {
       "rate_hz");
   const Plan p = Plan::from_json(
       json::parse(R"({"steps": [{"id":"a","type":"acquire","label":"x","duration_s":0.004}]})"));
-  EXPECT_EQ(p.steps[0].samples, 1);  // 0.8 samples rounds to one
+  EXPECT_EQ(p.steps[0].as<AcquireStep>().samples, 1);  // 0.8 samples rounds to one
   expect_round_trip(R"({"steps": [{"id":"a","type":"acquire","label":"x","duration_s":2.5}]})");
 }
 
@@ -75,7 +75,8 @@ TEST(PlanJson, AxisIsCheckedBeforeNarrowing) {
   EXPECT_EQ(
       Plan::from_json(json::parse(R"({"steps": [{"id":"a","type":"turntable","axis":3,"mode":"stop"}]})"))
           .steps[0]
-          .table.axis,
+          .as<TurntableStep>()
+          .axis,
       3);
 }
 
@@ -144,13 +145,13 @@ TEST(PlanJson, EveryModeActionSourceAndCrossingKeepsItsString) {
      {"id":"c7","group":"cleanup","type":"chamber","title":"","action":"terminate"}]})");
   const Plan p = Plan::from_json(full);
   EXPECT_EQ(p.to_json().dump(), full.dump());
-  EXPECT_EQ(p.steps[1].table.mode, MotionMode::rate);
-  EXPECT_EQ(p.steps[5].chamber.source, TempSource::air);
-  EXPECT_EQ(p.steps[5].chamber.cross, Crossing::none);
-  EXPECT_EQ(p.steps[6].chamber.cross, Crossing::up);
-  EXPECT_EQ(p.steps[7].chamber.cross, Crossing::down);
-  EXPECT_EQ(p.steps[8].chamber.action, ChamberAction::profile);
-  EXPECT_EQ(p.steps[9].chamber.action, ChamberAction::terminate);
+  EXPECT_EQ(p.steps[1].as<TurntableStep>().mode, MotionMode::rate);
+  EXPECT_EQ(p.steps[5].as<ChamberStep>().source, TempSource::air);
+  EXPECT_EQ(p.steps[5].as<ChamberStep>().cross, Crossing::none);
+  EXPECT_EQ(p.steps[6].as<ChamberStep>().cross, Crossing::up);
+  EXPECT_EQ(p.steps[7].as<ChamberStep>().cross, Crossing::down);
+  EXPECT_EQ(p.steps[8].as<ChamberStep>().action, ChamberAction::profile);
+  EXPECT_EQ(p.steps[9].as<ChamberStep>().action, ChamberAction::terminate);
 }
 
 TEST(PlanJson, EachEnumMapsThroughOneTable) {

@@ -30,14 +30,14 @@ ResumePoint ResumeScanner::plan(const Plan& plan) const {
   for (std::size_t i = 0; i < p.from && i < plan.steps.size(); ++i) {
     const Step& s = plan.steps[i];
     if (s.group != StepGroup::main && s.group != StepGroup::setup) continue;
-    if (s.type == StepType::prompt && s.action.is_object()) {
-      const std::string op = s.action.value("op", "");
+    if (const auto* prompt = s.get_if<PromptStep>(); prompt != nullptr && prompt->action.is_object()) {
+      const std::string op = prompt->action.value("op", "");
       if (op == "mount" || op == "shield") last_prompt[op] = i;
     }
-    if (s.type == StepType::turntable) last_table[s.table.axis] = i;
-    if (s.type == StepType::coil) last_coil = i;
-    if (s.type == StepType::chamber) {
-      if (s.chamber.action == ChamberAction::wait_temp) {
+    if (const auto* table = s.get_if<TurntableStep>()) last_table[table->axis] = i;
+    if (s.is<CoilStep>()) last_coil = i;
+    if (const auto* chamber = s.get_if<ChamberStep>()) {
+      if (chamber->action == ChamberAction::wait_temp) {
         last_wait = i;
       } else {  // set_point, ramp, terminate, profile
         last_chamber = i;

@@ -2,6 +2,7 @@
 
 #include <spdlog/spdlog.h>
 
+#include "core/overloaded.hpp"
 #include "procedures/run_failure.hpp"
 #include "procedures/step_acquire.hpp"
 #include "procedures/step_chamber.hpp"
@@ -153,26 +154,16 @@ void RunExecutor::cleanup(StepContext& ctx, const Plan& plan, Ending& ended, std
 }
 
 void RunExecutor::run_step(StepContext& ctx, const Step& s, bool interruptible) {
-  switch (s.type) {
-    case StepType::acquire:
-      acquire_step(ctx, s, interruptible);
-      break;
-    case StepType::wait:
-      wait_step(ctx, s, interruptible);
-      break;
-    case StepType::prompt:
-      prompt_step(ctx, s, interruptible);
-      break;
-    case StepType::turntable:
-      turntable_step(ctx, s, interruptible);
-      break;
-    case StepType::chamber:
-      chamber_step(ctx, s, interruptible);
-      break;
-    case StepType::coil:
-      coil_step(ctx, s, interruptible);
-      break;
-  }
+  // One executor per kind, given its own fields (a kind without one does not compile).
+  std::visit(core::Overloaded{
+                 [&](const AcquireStep& a) { acquire_step(ctx, s, a, interruptible); },
+                 [&](const WaitStep& w) { wait_step(ctx, s, w, interruptible); },
+                 [&](const PromptStep& p) { prompt_step(ctx, s, p, interruptible); },
+                 [&](const TurntableStep& t) { turntable_step(ctx, s, t, interruptible); },
+                 [&](const ChamberStep& c) { chamber_step(ctx, s, c, interruptible); },
+                 [&](const CoilStep& c) { coil_step(ctx, s, c, interruptible); },
+             },
+             s.body);
 }
 
 void RunExecutor::checkpoint(StepContext& ctx) {
@@ -205,11 +196,11 @@ void RunExecutor::begin_step(StepContext& ctx, const Step& s, std::size_t i, std
     progress["steps"] = n;
     progress["state"] = "running";
   }
-  json data{{"step", s.id}, {"type", to_string(s.type)}, {"group", to_string(s.group)}, {"index", i}};
+  json data{{"step", s.id}, {"type", to_string(s.type())}, {"group", to_string(s.group)}, {"index", i}};
   if (replay) data["replay"] = true;
   ctx.event("info",
             std::string(replay ? "replaying step " : "step ") + s.id +
-                " started: " + (s.title.empty() ? to_string(s.type) : s.title),
+                " started: " + (s.title.empty() ? to_string(s.type()) : s.title),
             data);
   ctx.emit({{"type", "progress"}, {"progress", p_.ctl.progress_snapshot()}});
 }

@@ -9,9 +9,11 @@ using nlohmann::json;
 std::set<int> plan_axes(const Plan& plan) {
   std::set<int> axes;
   for (const auto& s : plan.steps) {
-    if (s.type == StepType::turntable) axes.insert(s.table.axis);
-    if (s.motion) axes.insert(s.motion->axis);
-    if (s.needs_turntable() && s.type == StepType::acquire && !s.motion) axes.insert(1);
+    if (const auto* table = s.get_if<TurntableStep>()) axes.insert(table->axis);
+    if (const auto* a = s.get_if<AcquireStep>()) {
+      if (a->motion) axes.insert(a->motion->axis);
+      if (!a->motion && s.needs_turntable()) axes.insert(1);  // measured on axis 1
+    }
   }
   return axes;
 }

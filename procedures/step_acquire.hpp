@@ -15,10 +15,11 @@ namespace fogrig::procedures::detail {
 
 // Runs an acquire step. Throws StepFailed (device error, turn target out of range),
 // Suspended, Interrupted or storage::StorageError.
-void acquire_step(StepContext& ctx, const Step& s, bool interruptible);
+void acquire_step(StepContext& ctx, const Step& s, const AcquireStep& a, bool interruptible);
 
 // Before a turn is redone (suspension) or resumed, the table goes back to where it started:
-// `start_deg`, else its RunState::turn_start (none: nothing to do).
+// `start_deg`, else its RunState::turn_start (none, or `s` is not an acquire step with a
+// motion: nothing to do).
 void rewind_turn(StepContext& ctx, const Step& s, std::optional<double> start_deg);
 
 // Angles, deg: to (−180, 180] and to [0, 360).

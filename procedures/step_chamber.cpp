@@ -14,7 +14,7 @@ namespace {
 
 // Every phase starts at its planned sample from the step's start, so the time the commands take
 // does not add up (rig time, as everywhere).
-void run_profile(StepContext& ctx, const ChamberCommand& c, bool interruptible) {
+void run_profile(StepContext& ctx, const ChamberStep& c, bool interruptible) {
   rig::Chamber& ch = *ctx.opt.chamber;
   ImuRecorder& imu = ctx.imu;
   const std::int64_t start = imu.last_index();
@@ -32,10 +32,9 @@ void run_profile(StepContext& ctx, const ChamberCommand& c, bool interruptible) 
   }
 }
 
-void wait_temp(StepContext& ctx, const Step& s, bool interruptible) {
+void wait_temp(StepContext& ctx, const Step& s, const ChamberStep& c, bool interruptible) {
   rig::Chamber& ch = *ctx.opt.chamber;
   ImuRecorder& imu = ctx.imu;
-  const ChamberCommand& c = s.chamber;
   const std::int64_t start = imu.last_index();
   const std::int64_t stable_n = ctx.samples_of(c.stable_s);
   const std::int64_t timeout_n = c.timeout_s > 0 ? ctx.samples_of(c.timeout_s) : -1;
@@ -90,9 +89,8 @@ void wait_temp(StepContext& ctx, const Step& s, bool interruptible) {
 
 }  // namespace
 
-void chamber_step(StepContext& ctx, const Step& s, bool interruptible) {
+void chamber_step(StepContext& ctx, const Step& s, const ChamberStep& c, bool interruptible) {
   rig::Chamber& ch = *ctx.opt.chamber;
-  const ChamberCommand& c = s.chamber;
   try {
     switch (c.action) {
       case ChamberAction::set_point:
@@ -112,7 +110,7 @@ void chamber_step(StepContext& ctx, const Step& s, bool interruptible) {
         run_profile(ctx, c, interruptible);
         break;
       case ChamberAction::wait_temp:
-        wait_temp(ctx, s, interruptible);
+        wait_temp(ctx, s, c, interruptible);
         break;
     }
   } catch (const rig::RigError& e) {

@@ -12,6 +12,6 @@ namespace fogrig::procedures::detail {
 
 // Throws StepFailed (a device error or refusal, a wait_temp timeout: source "chamber"),
 // Suspended or Interrupted.
-void chamber_step(StepContext& ctx, const Step& s, bool interruptible);
+void chamber_step(StepContext& ctx, const Step& s, const ChamberStep& c, bool interruptible);
 
 }  // namespace fogrig::procedures::detail

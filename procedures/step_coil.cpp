@@ -12,10 +12,10 @@ using nlohmann::json;
 namespace {
 
 // Polls the read-back every 0.05 s of rig time until |I − target| ≤ tolerance; returns it.
-double wait_current(StepContext& ctx, const Step& s, double target, bool interruptible) {
+double wait_current(StepContext& ctx, const Step& s, const CoilStep& c, bool interruptible) {
+  const double target = c.current_a;
   rig::CoilSupply& coil = *ctx.opt.coil;
   ImuRecorder& imu = ctx.imu;
-  const CoilCommand& c = s.coil;
   const std::int64_t start = imu.last_index();
   const std::int64_t timeout_n = ctx.samples_of(c.timeout_s);
   ctx.set_step_clock(start + 1, ctx.samples_of(s.expected_s));
@@ -42,14 +42,13 @@ double wait_current(StepContext& ctx, const Step& s, double target, bool interru
 
 }  // namespace
 
-void coil_step(StepContext& ctx, const Step& s, bool interruptible) {
+void coil_step(StepContext& ctx, const Step& s, const CoilStep& c, bool interruptible) {
   rig::CoilSupply& coil = *ctx.opt.coil;
-  const CoilCommand& c = s.coil;
   try {
     ctx.state.coil_commanded = true;
     coil.set_current_a(c.current_a);
     if (c.current_a != 0.0) coil.set_output(true);
-    const double settled = wait_current(ctx, s, c.current_a, interruptible);
+    const double settled = wait_current(ctx, s, c, interruptible);
     if (c.current_a == 0.0) coil.set_output(false);
     ctx.event("info", "coil current set",
               {{"step", s.id}, {"current_a", c.current_a}, {"measured_a", settled}}, "coil");

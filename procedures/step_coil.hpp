@@ -11,9 +11,9 @@ namespace fogrig::procedures::detail {
 
 // Throws StepFailed (source "coil": a refused current, a timeout of the source, a current that
 // does not settle within timeout_s of rig time), Interrupted or Suspended.
-void coil_step(StepContext& ctx, const Step& s, bool interruptible);
+void coil_step(StepContext& ctx, const Step& s, const CoilStep& c, bool interruptible);
 
-// The coil's current read at both ends of an acquisition (Step::measure coil_current_a): one
+// The coil's current read at both ends of an acquisition (AcquireStep::measure coil_current_a): one
 // reading. Throws StepFailed (source "coil").
 double read_coil_current(StepContext& ctx);
 

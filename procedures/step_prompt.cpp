@@ -4,29 +4,29 @@ namespace fogrig::procedures::detail {
 
 using nlohmann::json;
 
-void prompt_step(StepContext& ctx, const Step& s, bool interruptible) {
+void prompt_step(StepContext& ctx, const Step& s, const PromptStep& p, bool interruptible) {
   RunControl& ctl = ctx.ctl;
   {
     std::lock_guard lk(ctl.mu);
-    ctl.prompt = {{"run", ctx.run},           {"step", s.id},      {"text", s.text}, {"choices", s.choices},
-                  {"timeout_s", s.timeout_s}, {"action", s.action}};
+    ctl.prompt = {{"run", ctx.run},           {"step", s.id},      {"text", p.text}, {"choices", p.choices},
+                  {"timeout_s", p.timeout_s}, {"action", p.action}};
     ctl.answer.reset();
   }
   ctx.set_step_clock(0, 0);
-  ctx.event("info", "operator prompt: " + s.text,
-            {{"step", s.id}, {"choices", s.choices}, {"action", s.action}});
+  ctx.event("info", "operator prompt: " + p.text,
+            {{"step", s.id}, {"choices", p.choices}, {"action", p.action}});
   ctx.emit({{"type", "prompt"},
             {"run", ctx.run},
             {"step", s.id},
-            {"text", s.text},
-            {"choices", s.choices},
-            {"action", s.action}});
+            {"text", p.text},
+            {"choices", p.choices},
+            {"action", p.action}});
   std::unique_lock lk(ctl.mu);
   auto done = [&] { return ctl.answer.has_value() || (interruptible && ctl.end_requested != Ending::none); };
-  if (s.timeout_s > 0) {
-    if (!ctl.cv.wait_for(lk, std::chrono::duration<double>(s.timeout_s), done)) {
+  if (p.timeout_s > 0) {
+    if (!ctl.cv.wait_for(lk, std::chrono::duration<double>(p.timeout_s), done)) {
       ctl.prompt = nullptr;
-      throw StepFailed("operator prompt timed out after " + json(s.timeout_s).dump() + " s");
+      throw StepFailed("operator prompt timed out after " + json(p.timeout_s).dump() + " s");
     }
   } else {
     ctl.cv.wait(lk, done);

@@ -9,6 +9,6 @@
 namespace fogrig::procedures::detail {
 
 // Throws StepFailed (timed out) or Interrupted.
-void prompt_step(StepContext& ctx, const Step& s, bool interruptible);
+void prompt_step(StepContext& ctx, const Step& s, const PromptStep& p, bool interruptible);
 
 }  // namespace fogrig::procedures::detail

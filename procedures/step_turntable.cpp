@@ -4,9 +4,8 @@
 
 namespace fogrig::procedures::detail {
 
-void turntable_step(StepContext& ctx, const Step& s, bool interruptible) {
+void turntable_step(StepContext& ctx, const Step& s, const TurntableStep& m, bool interruptible) {
   rig::Turntable& t = *ctx.opt.turntable;
-  const TableMotion& m = s.table;
   std::map<int, double>& table_target = ctx.state.table_target;
   try {
     switch (m.mode) {

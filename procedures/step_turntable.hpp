@@ -8,6 +8,6 @@
 namespace fogrig::procedures::detail {
 
 // Throws StepFailed (a device error: source "turntable"), Suspended or Interrupted.
-void turntable_step(StepContext& ctx, const Step& s, bool interruptible);
+void turntable_step(StepContext& ctx, const Step& s, const TurntableStep& m, bool interruptible);
 
 }  // namespace fogrig::procedures::detail

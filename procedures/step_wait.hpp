@@ -8,6 +8,6 @@
 namespace fogrig::procedures::detail {
 
 // Throws Suspended, Interrupted, or StepFailed (the stream lost in cleanup).
-void wait_step(StepContext& ctx, const Step& s, bool interruptible);
+void wait_step(StepContext& ctx, const Step& s, const WaitStep& w, bool interruptible);
 
 }  // namespace fogrig::procedures::detail

@@ -82,10 +82,10 @@ Executed execute(const Plan& plan, const sim::ChamberModelParams& mp, double rat
   };
   for (const Step& s : plan.steps) {
     if (s.group == StepGroup::cleanup) break;
-    if (s.type == StepType::wait) {
-      run_for(s.duration_s);
-    } else if (s.type == StepType::chamber) {
-      const ChamberCommand& c = s.chamber;
+    if (const auto* w = s.get_if<WaitStep>()) {
+      run_for(w->duration_s);
+    } else if (const auto* chamber = s.get_if<ChamberStep>()) {
+      const ChamberStep& c = *chamber;
       if (c.action == ChamberAction::set_point) {
         m.terminate();
         m.set_set_point(*c.set_point_c);
@@ -120,12 +120,12 @@ Executed execute(const Plan& plan, const sim::ChamberModelParams& mp, double rat
           run_for(1.0);
         }
       }
-    } else if (s.type == StepType::acquire) {
-      const double len = static_cast<double>(s.samples) / rate_hz;
+    } else if (const auto* a = s.get_if<AcquireStep>()) {
+      const double len = static_cast<double>(a->samples) / rate_hz;
       Executed::Seg g;
-      g.label = s.label;
-      g.level = s.conditions.value("temp_level_c", 0.0);
-      g.grad = s.conditions.value("grad_level_c_per_min", 0.0);
+      g.label = a->label;
+      g.level = a->conditions.value("temp_level_c", 0.0);
+      g.grad = a->conditions.value("grad_level_c_per_min", 0.0);
       g.t_start = m.imu_temp_c();
       g.g_start = m.imu_temp_rate_c_per_s() * 60;
       run_for(len / 2);
