@@ -25,10 +25,9 @@
 
 namespace fogrig::procedures {
 
+using detail::Ending;
 using nlohmann::json;
 using storage::RunStatus;
-using Clock = std::chrono::steady_clock;
-using detail::Ending;
 
 Control control_from_string(const std::string& s) {
   if (s == "pause") return Control::pause;
@@ -94,6 +93,11 @@ void select_plan_unit(ImuRecorder& imu, const Plan& plan) {
   }
 }
 
+EngineOptions with_clock(EngineOptions o) {
+  if (o.clock == nullptr) o.clock = &WallClock::steady();
+  return o;
+}
+
 std::string fmt_seconds(double s) {
   char buf[32];
   std::snprintf(buf, sizeof buf, "%.2f s", s);
@@ -119,7 +123,7 @@ struct Engine::Impl {
   std::thread runner;
 
   Impl(EngineOptions o, ImuRecorder& i)
-      : opt(std::move(o)),
+      : opt(with_clock(std::move(o))),
         imu(i),
         pool(static_cast<std::size_t>(std::max(1, opt.pipeline_threads))),
         psi0(zero_azimuth(opt)),
@@ -201,10 +205,10 @@ struct Engine::Impl {
                                  : std::string();
       for (const auto& name : pipelines) {
         try {
-          const auto t0 = Clock::now();
+          const auto t0 = opt.clock->now();
           pipelines::Result r = analyze_run(name, run, opt.db_path, nullptr, stream);
           store.put_result(run, name, r.version, r.to_json(), stream);
-          const double s = std::chrono::duration<double>(Clock::now() - t0).count();
+          const double s = std::chrono::duration<double>(opt.clock->now() - t0).count();
           store.add_event(run, "info", "pipeline", "pipeline " + name + of + " done in " + fmt_seconds(s),
                           {{"pipeline", name}, {"stream", stream}, {"verdict", r.verdict}});
           events.emit({{"type", "result"}, {"run", run}, {"pipeline", name}, {"stream", stream}});

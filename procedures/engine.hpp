@@ -35,6 +35,7 @@
 #include "procedures/catalog.hpp"
 #include "procedures/imu_recorder.hpp"
 #include "procedures/plan.hpp"
+#include "procedures/wall_clock.hpp"
 #include "rig/chamber.hpp"
 #include "rig/coil.hpp"
 #include "rig/turntable.hpp"
@@ -78,7 +79,8 @@ struct SuspenderOptions {
   double link_window_s = 10.0;
   double check_interval_s = 1.0;  // rig time between device / link checks
   double settle_s = 10.0;         // rig time the condition must stay clear before the step is redone
-  // Wall time a paused suspension may last before the run is aborted (0 = no limit).
+  // Wall time (EngineOptions::clock) a paused suspension may last before the run is aborted
+  // (0 = no limit).
   std::chrono::milliseconds max_suspension{0};
 };
 
@@ -89,6 +91,10 @@ struct EngineOptions {
   nlohmann::json sim_config;  // null on a real rig
   // Wall time without a single new IMU sample after which an acquisition fails (stream lost).
   std::chrono::milliseconds stream_timeout{5000};
+  // The wall clock of the wall-time timeouts (stream_timeout, a prompt's timeout_s,
+  // SuspenderOptions::max_suspension, the failure-recording retry) and of the progress speed;
+  // not owned, it must outlive the engine. Null = the steady clock. Rig time is the IMU's.
+  WallClock* clock = &WallClock::steady();
   int pipeline_threads = 1;
   // The rig's devices (not owned; they must outlive the engine). Null = not on this rig.
   rig::Turntable* turntable = nullptr;

@@ -15,7 +15,6 @@ namespace fogrig::procedures::detail {
 
 using nlohmann::json;
 using storage::RunStatus;
-using Clock = std::chrono::steady_clock;
 
 namespace {
 RunStatus status_of(Ending e) {
@@ -226,7 +225,8 @@ Ending RunExecutor::wait_suspension(StepContext& ctx, const Suspended& x) {
     std::lock_guard lk(ctl.mu);
     ctl.suspended = true;
   }
-  const auto wall0 = Clock::now();
+  WallClock& clock = *p_.opt.clock;
+  const auto wall0 = clock.now();
   const std::int64_t settle_n = ctx.samples_of(so.settle_s);
   std::optional<std::int64_t> clear_since;
   std::int64_t last = imu.last_index();
@@ -237,7 +237,7 @@ Ending RunExecutor::wait_suspension(StepContext& ctx, const Suspended& x) {
       result = e;
       break;
     }
-    if (so.max_suspension.count() > 0 && Clock::now() - wall0 > so.max_suspension) {
+    if (so.max_suspension.count() > 0 && clock.now() - wall0 > so.max_suspension) {
       result = Ending::abort;
       ctx.event(
           "error",
@@ -289,7 +289,7 @@ void RunExecutor::fail_hard(std::int64_t run, const std::string& reason) {
   }
   // A database still locked by another connection is waited for, so the run does not stay
   // `running` in the record.
-  record_run_failure(p_.opt.db_path, run, reason, p_.reserve);
+  record_run_failure(p_.opt.db_path, run, reason, p_.reserve, *p_.opt.clock);
   p_.events.emit(
       {{"type", "event"}, {"run", run}, {"level", "error"}, {"source", "engine"}, {"message", reason}});
 }

@@ -52,7 +52,9 @@ using RunOpening = std::function<std::int64_t(storage::RunStore&)>;
 class RunExecutor {
  public:
   explicit RunExecutor(const EngineParts& parts)
-      : p_(parts), progress_(parts.ctl, parts.imu.rate_hz()), suspenders_(parts.opt, parts.imu, state_) {}
+      : p_(parts),
+        progress_(parts.ctl, parts.imu.rate_hz(), *parts.opt.clock),
+        suspenders_(parts.opt, parts.imu, state_) {}
   RunExecutor(const RunExecutor&) = delete;
   RunExecutor& operator=(const RunExecutor&) = delete;
 

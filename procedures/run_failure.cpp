@@ -3,7 +3,6 @@
 #include <spdlog/spdlog.h>
 
 #include <chrono>
-#include <thread>
 
 #include "storage/run_store.hpp"
 
@@ -15,8 +14,8 @@ constexpr auto kRecordFailureFor = std::chrono::seconds(60);
 }  // namespace
 
 void record_run_failure(const std::string& db_path, std::int64_t run, const std::string& reason,
-                        const StorageReserve& reserve) {
-  const auto give_up = std::chrono::steady_clock::now() + kRecordFailureFor;
+                        const StorageReserve& reserve, WallClock& clock) {
+  const auto give_up = clock.now() + kRecordFailureFor;
   for (;;) {
     try {
       storage::RunStore store(db_path);
@@ -29,12 +28,12 @@ void record_run_failure(const std::string& db_path, std::int64_t run, const std:
                      reserve.path());
         continue;
       }
-      if (e.kind() != storage::StorageErrorKind::busy || std::chrono::steady_clock::now() > give_up) {
+      if (e.kind() != storage::StorageErrorKind::busy || clock.now() > give_up) {
         spdlog::error("run {}: could not record the failure: {}", run, e.what());
         return;
       }
       spdlog::warn("run {}: recording the failure: {}; retrying", run, e.what());
-      std::this_thread::sleep_for(std::chrono::milliseconds(200));
+      clock.sleep_for(std::chrono::milliseconds(200));
     } catch (const std::exception& e) {
       spdlog::error("run {}: could not record the failure: {}", run, e.what());
       return;

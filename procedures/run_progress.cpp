@@ -26,7 +26,7 @@ void put_progress(json& progress, const ProgressClock& c, std::int64_t now, doub
 }
 
 void RunProgress::start(double plan_duration_s, double done_before_s, std::int64_t first_index) {
-  wall_start_ = Clock::now();
+  wall_start_ = wall_.now();
   clock_.plan_duration_s = plan_duration_s;
   clock_.done_before_step_s = done_before_s;
   clock_.run_first_index = first_index;
@@ -35,7 +35,7 @@ void RunProgress::start(double plan_duration_s, double done_before_s, std::int64
 }
 
 void RunProgress::sample(std::int64_t now) {
-  const double wall = std::chrono::duration<double>(Clock::now() - wall_start_).count();
+  const double wall = std::chrono::duration<double>(wall_.now() - wall_start_).count();
   std::lock_guard lk(ctl_.mu);
   put_progress(ctl_.progress, clock_, now, wall);
 }

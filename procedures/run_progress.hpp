@@ -11,6 +11,7 @@
 #include <nlohmann/json.hpp>
 
 #include "procedures/run_control.hpp"
+#include "procedures/wall_clock.hpp"
 
 namespace fogrig::procedures::detail {
 
@@ -29,8 +30,10 @@ void put_progress(nlohmann::json& progress, const ProgressClock& c, std::int64_t
 
 class RunProgress {
  public:
-  using Clock = std::chrono::steady_clock;
-  RunProgress(RunControl& ctl, double rate_hz) : ctl_(ctl) { clock_.rate_hz = rate_hz; }
+  // `wall`: the engine's wall clock (EngineOptions::clock), for the speed.
+  RunProgress(RunControl& ctl, double rate_hz, WallClock& wall) : ctl_(ctl), wall_(wall) {
+    clock_.rate_hz = rate_hz;
+  }
   void start(double plan_duration_s, double done_before_s, std::int64_t first_index);
   void set_step_clock(std::int64_t first, std::int64_t n) {
     clock_.step_first = first;
@@ -43,7 +46,8 @@ class RunProgress {
  private:
   RunControl& ctl_;
   ProgressClock clock_;
-  Clock::time_point wall_start_ = Clock::now();
+  WallClock& wall_;
+  WallClock::time_point wall_start_ = wall_.now();
 };
 
 }  // namespace fogrig::procedures::detail

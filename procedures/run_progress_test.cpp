@@ -1,7 +1,10 @@
-// The progress maths (pure): fractions on the rig clock, speed and ETA from the wall time.
+// The progress maths (pure): fractions on the rig clock, speed and ETA from the wall time; and
+// RunProgress's wall time, read from the engine's clock.
 #include "procedures/run_progress.hpp"
 
 #include <gtest/gtest.h>
+
+#include "procedures/testing/manual_clock.hpp"
 
 namespace fogrig::procedures::detail {
 namespace {
@@ -51,6 +54,24 @@ TEST(RunProgress, NoSpeedInTheFirstHalfSecondAndAnUntimedStepCountsNothing) {
   put_progress(p, c, 1199, 3.0);
   EXPECT_DOUBLE_EQ(p["fraction"].get<double>(), 0.0);
   EXPECT_DOUBLE_EQ(p["rig_remaining_s"].get<double>(), 0.0);
+}
+
+// The speed is rig time over the engine's wall clock (EngineOptions::clock) since start().
+TEST(RunProgress, TheSpeedIsOnTheWallClock) {
+  using namespace std::chrono_literals;
+  RunControl ctl;
+  test::ManualClock clock;
+  RunProgress progress(ctl, 200.0, clock);
+  progress.start(100.0, 0.0, 0);
+  clock.advance(2s);
+  progress.sample(999);  // 5 s of rig time in 2 s
+  json p = ctl.progress_snapshot();
+  EXPECT_DOUBLE_EQ(p["speed"].get<double>(), 2.5);
+  EXPECT_DOUBLE_EQ(p["eta_s"].get<double>(), 100.0 / 2.5);  // no step timed: the plan's 100 s left
+  clock.advance(3s);
+  progress.sample(1999);  // 10 s in 5 s
+  p = ctl.progress_snapshot();
+  EXPECT_DOUBLE_EQ(p["speed"].get<double>(), 2.0);
 }
 
 }  // namespace

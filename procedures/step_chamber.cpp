@@ -40,7 +40,7 @@ void wait_temp(StepContext& ctx, const Step& s, const ChamberStep& c, bool inter
   const std::int64_t timeout_n = c.timeout_s > 0 ? ctx.samples_of(c.timeout_s) : -1;
   ctx.set_step_clock(start + 1, ctx.samples_of(s.expected_s));
   std::int64_t in_band_since = -1;  // sample index; -1 = out of band
-  auto last_progress = StepContext::Clock::now();
+  auto last_progress = ctx.wall_now();
   std::int64_t last = start;
   std::int64_t next_read = start;
   double temp = 0;

@@ -19,7 +19,7 @@ double wait_current(StepContext& ctx, const Step& s, const CoilStep& c, bool int
   const std::int64_t start = imu.last_index();
   const std::int64_t timeout_n = ctx.samples_of(c.timeout_s);
   ctx.set_step_clock(start + 1, ctx.samples_of(s.expected_s));
-  auto last_progress = StepContext::Clock::now();
+  auto last_progress = ctx.wall_now();
   std::int64_t last = start;
   std::int64_t next_read = start;
   double i = 0;

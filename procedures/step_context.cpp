@@ -11,7 +11,7 @@ void StepContext::chamber_taken_over() {
 }
 
 void StepContext::wait_samples(std::int64_t target, bool interruptible, bool watch, bool acquiring) {
-  auto last_progress = Clock::now();
+  auto last_progress = wall_now();
   std::int64_t last = imu.last_index();
   while (imu.last_index() < target) {
     if (interruptible) {
@@ -22,8 +22,8 @@ void StepContext::wait_samples(std::int64_t target, bool interruptible, bool wat
     const std::int64_t now = imu.last_index();
     if (now != last) {
       last = now;
-      last_progress = Clock::now();
-    } else if (Clock::now() - last_progress > opt.stream_timeout) {
+      last_progress = wall_now();
+    } else if (wall_now() - last_progress > opt.stream_timeout) {
       const std::string what = "IMU stream lost: no sample for " +
                                std::to_string(opt.stream_timeout.count()) + " ms (last index " +
                                std::to_string(now) + ")";
@@ -34,15 +34,15 @@ void StepContext::wait_samples(std::int64_t target, bool interruptible, bool wat
   }
 }
 
-void StepContext::tick(bool interruptible, Clock::time_point& last_progress, std::int64_t& last) {
+void StepContext::tick(bool interruptible, WallClock::time_point& last_progress, std::int64_t& last) {
   if (interruptible) ctl.throw_if_ending();
   imu.wait_for_index(last + 1, std::chrono::milliseconds(50));
   const std::int64_t now = imu.last_index();
   if (now != last) {
     last = now;
-    last_progress = Clock::now();
+    last_progress = wall_now();
     progress_.sample(now);
-  } else if (Clock::now() - last_progress > opt.stream_timeout) {
+  } else if (wall_now() - last_progress > opt.stream_timeout) {
     const std::string what =
         "IMU stream lost: no sample for " + std::to_string(opt.stream_timeout.count()) + " ms";
     if (interruptible) throw Suspended{SuspenderKind::stream, what, opt.suspenders.stream_lost};
@@ -54,7 +54,7 @@ void StepContext::wait_settled(int axis, bool interruptible) {
   rig::Turntable& t = *opt.turntable;
   const std::int64_t start = imu.last_index();
   const std::int64_t limit = start + samples_of(opt.settle_timeout_s);
-  auto last_progress = Clock::now();
+  auto last_progress = wall_now();
   std::int64_t last = start;
   for (;;) {
     const rig::TableAxisStatus st = t.status(axis);

@@ -2,7 +2,8 @@
 // its waits, the run's store and events, the run-thread state the steps share (RunState), and
 // the engine's shared state (for a prompt).
 //
-// Waits are on the rig clock (the IMU sample index). An `interruptible` wait ends on stop/abort
+// Waits are on the rig clock (the IMU sample index); the stream timeout on the wall clock
+// (EngineOptions::clock). An `interruptible` wait ends on stop/abort
 // (throws Interrupted) and fails a lost stream by the stream suspender's policy (throws
 // Suspended); a `watch`ed one also runs the suspenders' checks (throws Suspended). A wait that is
 // not interruptible (cleanup) fails a lost stream as a step failure (StepFailed).
@@ -23,7 +24,6 @@ namespace fogrig::procedures::detail {
 
 class StepContext {
  public:
-  using Clock = std::chrono::steady_clock;
   StepContext(const EngineOptions& o, double zero_azimuth_deg, ImuRecorder& i, RunControl& c,
               const RunEvents& ev, storage::RunStore& st, std::int64_t r, RunState& rs, RunProgress& p,
               Suspenders& su)
@@ -64,7 +64,9 @@ class StepContext {
   // Waits until sample `target`; `acquiring`: the chamber band is watched too.
   void wait_samples(std::int64_t target, bool interruptible, bool watch, bool acquiring = false);
   // Waits for one more sample (or a short wall time), watching endings and the stream.
-  void tick(bool interruptible, Clock::time_point& last_progress, std::int64_t& last);
+  // `last_progress`: when `last` (the last sample seen) arrived, on opt.clock (wall_now()).
+  void tick(bool interruptible, WallClock::time_point& last_progress, std::int64_t& last);
+  WallClock::time_point wall_now() const { return opt.clock->now(); }
   // Polls the axis until it is settled, then waits settle_margin_s. A fault is the table
   // suspender's (interruptible) or a step failure; so is a timeout (settle_timeout_s).
   void wait_settled(int axis, bool interruptible);

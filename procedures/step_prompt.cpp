@@ -24,7 +24,8 @@ void prompt_step(StepContext& ctx, const Step& s, const PromptStep& p, bool inte
   std::unique_lock lk(ctl.mu);
   auto done = [&] { return ctl.answer.has_value() || (interruptible && ctl.end_requested != Ending::none); };
   if (p.timeout_s > 0) {
-    if (!ctl.cv.wait_for(lk, std::chrono::duration<double>(p.timeout_s), done)) {
+    // On the engine's wall clock; an answer or an ending notifies ctl.cv and wakes it.
+    if (!ctx.opt.clock->wait_for(ctl.cv, lk, std::chrono::duration<double>(p.timeout_s), done)) {
       ctl.prompt = nullptr;
       throw StepFailed("operator prompt timed out after " + json(p.timeout_s).dump() + " s");
     }

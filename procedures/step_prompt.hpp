@@ -1,6 +1,6 @@
 // The prompt step (docs/procedures.md): an operator prompt opened in RunControl::prompt (with
 // the control request of a manual step, `action`) until Engine::answer_prompt answers it, an
-// ending is requested (interruptible) or timeout_s of wall time passes.
+// ending is requested (interruptible) or timeout_s of wall time (EngineOptions::clock) passes.
 #pragma once
 
 #include "procedures/plan.hpp"
