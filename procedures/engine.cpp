@@ -209,17 +209,18 @@ struct Engine::Impl {
           pipelines::Result r = analyze_run(name, run, opt.db_path, nullptr, stream);
           store.put_result(run, name, r.version, r.to_json(), stream);
           const double s = std::chrono::duration<double>(opt.clock->now() - t0).count();
-          store.add_event(run, "info", "pipeline", "pipeline " + name + of + " done in " + fmt_seconds(s),
+          store.add_event(run, "info", "pipeline",
+                          fmt::format("pipeline {}{} done in {}", name, of, fmt_seconds(s)),
                           {{"pipeline", name}, {"stream", stream}, {"verdict", r.verdict}});
           events.emit({{"type", "result"}, {"run", run}, {"pipeline", name}, {"stream", stream}});
         } catch (const std::exception& e) {
-          store.add_event(run, "error", "pipeline", "pipeline " + name + of + " failed: " + e.what(),
-                          {{"pipeline", name}, {"stream", stream}});
+          const std::string message = fmt::format("pipeline {}{} failed: {}", name, of, e.what());
+          store.add_event(run, "error", "pipeline", message, {{"pipeline", name}, {"stream", stream}});
           events.emit({{"type", "event"},
                        {"run", run},
                        {"level", "error"},
                        {"source", "pipeline"},
-                       {"message", "pipeline " + name + of + " failed: " + e.what()}});
+                       {"message", message}});
         }
       }
     } catch (const std::exception& e) {

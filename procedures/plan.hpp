@@ -91,6 +91,8 @@ struct WaitStep {
 };
 
 // prompt: an operator prompt.
+// clang-tidy 14 flags the implicit members of an aggregate holding nlohmann::json; they do not throw.
+// NOLINTNEXTLINE(bugprone-exception-escape)
 struct PromptStep {
   std::string text{};
   std::vector<std::string> choices{};
