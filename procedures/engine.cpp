@@ -25,10 +25,9 @@
 
 namespace fogrig::procedures {
 
+using detail::Ending;
 using nlohmann::json;
 using storage::RunStatus;
-using Clock = std::chrono::steady_clock;
-using detail::Ending;
 
 Control control_from_string(const std::string& s) {
   if (s == "pause") return Control::pause;
@@ -65,13 +64,13 @@ void check_devices(const Plan& plan, const EngineOptions& o) {
     const std::string where = "steps[" + std::to_string(i) + "]";
     if (s.needs_turntable() && o.turntable == nullptr)
       throw PlanError(where,
-                      "step " + s.id + " (" + to_string(s.type) + ") needs a turntable; this rig has none");
+                      "step " + s.id + " (" + to_string(s.type()) + ") needs a turntable; this rig has none");
     if (s.needs_chamber() && o.chamber == nullptr)
-      throw PlanError(
-          where, "step " + s.id + " (" + to_string(s.type) + ") needs a thermal chamber; this rig has none");
+      throw PlanError(where, "step " + s.id + " (" + to_string(s.type()) +
+                                 ") needs a thermal chamber; this rig has none");
     if (s.needs_coil() && o.coil == nullptr)
       throw PlanError(
-          where, "step " + s.id + " (" + to_string(s.type) +
+          where, "step " + s.id + " (" + to_string(s.type()) +
                      ") needs the Helmholtz coil's current source; this rig has none (daemon config coil)");
   }
 }
@@ -92,6 +91,11 @@ void select_plan_unit(ImuRecorder& imu, const Plan& plan) {
   } catch (const std::invalid_argument& e) {
     throw PlanError("params.unit", e.what());
   }
+}
+
+EngineOptions with_clock(EngineOptions o) {
+  if (o.clock == nullptr) o.clock = &WallClock::steady();
+  return o;
 }
 
 std::string fmt_seconds(double s) {
@@ -119,7 +123,7 @@ struct Engine::Impl {
   std::thread runner;
 
   Impl(EngineOptions o, ImuRecorder& i)
-      : opt(std::move(o)),
+      : opt(with_clock(std::move(o))),
         imu(i),
         pool(static_cast<std::size_t>(std::max(1, opt.pipeline_threads))),
         psi0(zero_azimuth(opt)),
@@ -201,21 +205,22 @@ struct Engine::Impl {
                                  : std::string();
       for (const auto& name : pipelines) {
         try {
-          const auto t0 = Clock::now();
+          const auto t0 = opt.clock->now();
           pipelines::Result r = analyze_run(name, run, opt.db_path, nullptr, stream);
           store.put_result(run, name, r.version, r.to_json(), stream);
-          const double s = std::chrono::duration<double>(Clock::now() - t0).count();
-          store.add_event(run, "info", "pipeline", "pipeline " + name + of + " done in " + fmt_seconds(s),
+          const double s = std::chrono::duration<double>(opt.clock->now() - t0).count();
+          store.add_event(run, "info", "pipeline",
+                          fmt::format("pipeline {}{} done in {}", name, of, fmt_seconds(s)),
                           {{"pipeline", name}, {"stream", stream}, {"verdict", r.verdict}});
           events.emit({{"type", "result"}, {"run", run}, {"pipeline", name}, {"stream", stream}});
         } catch (const std::exception& e) {
-          store.add_event(run, "error", "pipeline", "pipeline " + name + of + " failed: " + e.what(),
-                          {{"pipeline", name}, {"stream", stream}});
+          const std::string message = fmt::format("pipeline {}{} failed: {}", name, of, e.what());
+          store.add_event(run, "error", "pipeline", message, {{"pipeline", name}, {"stream", stream}});
           events.emit({{"type", "event"},
                        {"run", run},
                        {"level", "error"},
                        {"source", "pipeline"},
-                       {"message", "pipeline " + name + of + " failed: " + e.what()}});
+                       {"message", message}});
         }
       }
     } catch (const std::exception& e) {
@@ -383,10 +388,10 @@ void Engine::safe_state_after_interruption(std::int64_t run) {
   // The run-thread state the safe state reads; no run thread runs now.
   detail::RunState st;
   st.axes = detail::plan_axes(plan);
-  st.chamber_commanded = std::any_of(plan.steps.begin(), plan.steps.end(),
-                                     [](const Step& s) { return s.type == StepType::chamber; });
-  st.coil_commanded = std::any_of(plan.steps.begin(), plan.steps.end(),
-                                  [](const Step& s) { return s.type == StepType::coil; });
+  st.chamber_commanded =
+      std::any_of(plan.steps.begin(), plan.steps.end(), [](const Step& s) { return s.is<ChamberStep>(); });
+  st.coil_commanded =
+      std::any_of(plan.steps.begin(), plan.steps.end(), [](const Step& s) { return s.is<CoilStep>(); });
   if ((m.opt.turntable == nullptr || st.axes.empty()) &&
       (m.opt.chamber == nullptr || !st.chamber_commanded) && (m.opt.coil == nullptr || !st.coil_commanded))
     return;

@@ -2,6 +2,7 @@
 
 #include <spdlog/spdlog.h>
 
+#include "core/overloaded.hpp"
 #include "procedures/run_failure.hpp"
 #include "procedures/step_acquire.hpp"
 #include "procedures/step_chamber.hpp"
@@ -14,7 +15,6 @@ namespace fogrig::procedures::detail {
 
 using nlohmann::json;
 using storage::RunStatus;
-using Clock = std::chrono::steady_clock;
 
 namespace {
 RunStatus status_of(Ending e) {
@@ -153,26 +153,16 @@ void RunExecutor::cleanup(StepContext& ctx, const Plan& plan, Ending& ended, std
 }
 
 void RunExecutor::run_step(StepContext& ctx, const Step& s, bool interruptible) {
-  switch (s.type) {
-    case StepType::acquire:
-      acquire_step(ctx, s, interruptible);
-      break;
-    case StepType::wait:
-      wait_step(ctx, s, interruptible);
-      break;
-    case StepType::prompt:
-      prompt_step(ctx, s, interruptible);
-      break;
-    case StepType::turntable:
-      turntable_step(ctx, s, interruptible);
-      break;
-    case StepType::chamber:
-      chamber_step(ctx, s, interruptible);
-      break;
-    case StepType::coil:
-      coil_step(ctx, s, interruptible);
-      break;
-  }
+  // One executor per kind, given its own fields (a kind without one does not compile).
+  std::visit(core::Overloaded{
+                 [&](const AcquireStep& a) { acquire_step(ctx, s, a, interruptible); },
+                 [&](const WaitStep& w) { wait_step(ctx, s, w, interruptible); },
+                 [&](const PromptStep& p) { prompt_step(ctx, s, p, interruptible); },
+                 [&](const TurntableStep& t) { turntable_step(ctx, s, t, interruptible); },
+                 [&](const ChamberStep& c) { chamber_step(ctx, s, c, interruptible); },
+                 [&](const CoilStep& c) { coil_step(ctx, s, c, interruptible); },
+             },
+             s.body);
 }
 
 void RunExecutor::checkpoint(StepContext& ctx) {
@@ -205,11 +195,11 @@ void RunExecutor::begin_step(StepContext& ctx, const Step& s, std::size_t i, std
     progress["steps"] = n;
     progress["state"] = "running";
   }
-  json data{{"step", s.id}, {"type", to_string(s.type)}, {"group", to_string(s.group)}, {"index", i}};
+  json data{{"step", s.id}, {"type", to_string(s.type())}, {"group", to_string(s.group)}, {"index", i}};
   if (replay) data["replay"] = true;
   ctx.event("info",
             std::string(replay ? "replaying step " : "step ") + s.id +
-                " started: " + (s.title.empty() ? to_string(s.type) : s.title),
+                " started: " + (s.title.empty() ? to_string(s.type()) : s.title),
             data);
   ctx.emit({{"type", "progress"}, {"progress", p_.ctl.progress_snapshot()}});
 }
@@ -235,7 +225,8 @@ Ending RunExecutor::wait_suspension(StepContext& ctx, const Suspended& x) {
     std::lock_guard lk(ctl.mu);
     ctl.suspended = true;
   }
-  const auto wall0 = Clock::now();
+  WallClock& clock = *p_.opt.clock;
+  const auto wall0 = clock.now();
   const std::int64_t settle_n = ctx.samples_of(so.settle_s);
   std::optional<std::int64_t> clear_since;
   std::int64_t last = imu.last_index();
@@ -246,7 +237,7 @@ Ending RunExecutor::wait_suspension(StepContext& ctx, const Suspended& x) {
       result = e;
       break;
     }
-    if (so.max_suspension.count() > 0 && Clock::now() - wall0 > so.max_suspension) {
+    if (so.max_suspension.count() > 0 && clock.now() - wall0 > so.max_suspension) {
       result = Ending::abort;
       ctx.event(
           "error",
@@ -298,7 +289,7 @@ void RunExecutor::fail_hard(std::int64_t run, const std::string& reason) {
   }
   // A database still locked by another connection is waited for, so the run does not stay
   // `running` in the record.
-  record_run_failure(p_.opt.db_path, run, reason, p_.reserve);
+  record_run_failure(p_.opt.db_path, run, reason, p_.reserve, *p_.opt.clock);
   p_.events.emit(
       {{"type", "event"}, {"run", run}, {"level", "error"}, {"source", "engine"}, {"message", reason}});
 }

@@ -14,7 +14,7 @@ namespace {
 
 // Every phase starts at its planned sample from the step's start, so the time the commands take
 // does not add up (rig time, as everywhere).
-void run_profile(StepContext& ctx, const ChamberCommand& c, bool interruptible) {
+void run_profile(StepContext& ctx, const ChamberStep& c, bool interruptible) {
   rig::Chamber& ch = *ctx.opt.chamber;
   ImuRecorder& imu = ctx.imu;
   const std::int64_t start = imu.last_index();
@@ -32,16 +32,15 @@ void run_profile(StepContext& ctx, const ChamberCommand& c, bool interruptible) 
   }
 }
 
-void wait_temp(StepContext& ctx, const Step& s, bool interruptible) {
+void wait_temp(StepContext& ctx, const Step& s, const ChamberStep& c, bool interruptible) {
   rig::Chamber& ch = *ctx.opt.chamber;
   ImuRecorder& imu = ctx.imu;
-  const ChamberCommand& c = s.chamber;
   const std::int64_t start = imu.last_index();
   const std::int64_t stable_n = ctx.samples_of(c.stable_s);
   const std::int64_t timeout_n = c.timeout_s > 0 ? ctx.samples_of(c.timeout_s) : -1;
   ctx.set_step_clock(start + 1, ctx.samples_of(s.expected_s));
   std::int64_t in_band_since = -1;  // sample index; -1 = out of band
-  auto last_progress = StepContext::Clock::now();
+  auto last_progress = ctx.wall_now();
   std::int64_t last = start;
   std::int64_t next_read = start;
   double temp = 0;
@@ -90,9 +89,8 @@ void wait_temp(StepContext& ctx, const Step& s, bool interruptible) {
 
 }  // namespace
 
-void chamber_step(StepContext& ctx, const Step& s, bool interruptible) {
+void chamber_step(StepContext& ctx, const Step& s, const ChamberStep& c, bool interruptible) {
   rig::Chamber& ch = *ctx.opt.chamber;
-  const ChamberCommand& c = s.chamber;
   try {
     switch (c.action) {
       case ChamberAction::set_point:
@@ -112,7 +110,7 @@ void chamber_step(StepContext& ctx, const Step& s, bool interruptible) {
         run_profile(ctx, c, interruptible);
         break;
       case ChamberAction::wait_temp:
-        wait_temp(ctx, s, interruptible);
+        wait_temp(ctx, s, c, interruptible);
         break;
     }
   } catch (const rig::RigError& e) {
