@@ -43,16 +43,20 @@ measure() {
 read -r h5_s h5_mb h5_cpu < <(measure --fresh "$tmp/run.h5" "$F" export --run 1 --db "$db" --format hdf5 --out "$tmp/run.h5")
 read -r csv_s csv_mb csv_cpu < <(measure --fresh "$tmp/seg.csv" "$F" export --run 1 --db "$db" --format csv --segment-index 0 --out "$tmp/seg.csv")
 read -r allan_s allan_mb allan_cpu < <(measure "$F" analyze allan --input "$tmp/seg.csv" --rate-hz 200 --json)
+# The run's report (what GET /api/v1/runs/{id}/report.html serves): its plots come from the chunk
+# summaries (SampleReader::decimate), so a long run is never loaded whole.
+read -r html_s html_mb html_cpu < <(measure "$F" export --run 1 --db "$db" --format html --out "$tmp/report.html")
 h5_bytes=$(stat -c %s "$tmp/run.h5")
 csv_bytes=$(stat -c %s "$tmp/seg.csv")
 db_bytes=$(stat -c %s "$db")
 echo "load average: $(cut -d' ' -f1-3 /proc/loadavg) (wall times on a loaded machine: compare the CPU times)"
 python3 - "$h5_s" "$h5_mb" "$csv_s" "$csv_mb" "$allan_s" "$allan_mb" "$h5_bytes" "$csv_bytes" "$db_bytes" \
-  "$h5_cpu" "$csv_cpu" "$allan_cpu" <<'PY'
+  "$h5_cpu" "$csv_cpu" "$allan_cpu" "$html_s" "$html_mb" "$html_cpu" <<'PY'
 import sys
 h5_s, h5_mb, csv_s, csv_mb, allan_s, allan_mb = map(float, sys.argv[1:7])
 h5_b, csv_b, db_b = map(int, sys.argv[7:10])
 h5_cpu, csv_cpu, allan_cpu = map(float, sys.argv[10:13])
+html_s, html_mb, html_cpu = map(float, sys.argv[13:16])
 mb = 1e6
 print(f"hdf5 export, whole run: {h5_s:.2f} s wall ({h5_cpu:.2f} s CPU), peak RSS {h5_mb:.0f} MB, {h5_b / mb:.1f} MB "
       f"(target 3 s: ratio {h5_s / 3:.2f}; size / CSV {h5_b / csv_b:.3f}, target 0.2: ratio {h5_b / csv_b / 0.2:.2f}; "
@@ -60,4 +64,6 @@ print(f"hdf5 export, whole run: {h5_s:.2f} s wall ({h5_cpu:.2f} s CPU), peak RSS
 print(f"csv export, the segment: {csv_s:.2f} s wall ({csv_cpu:.2f} s CPU), peak RSS {csv_mb:.0f} MB, {csv_b / mb:.1f} MB "
       f"(before: 6.8 s; {6.8 / csv_s:.1f}x faster, target 3x: ratio {3 / (6.8 / csv_s):.2f})")
 print(f"analyze allan --input the CSV: {allan_s:.2f} s wall ({allan_cpu:.2f} s CPU), peak RSS {allan_mb:.0f} MB")
+print(f"html report of the whole run: {html_s:.2f} s wall ({html_cpu:.2f} s CPU), peak RSS {html_mb:.0f} MB "
+      f"(plots decimated from the chunk summaries: the run is not loaded)")
 PY

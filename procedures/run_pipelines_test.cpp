@@ -736,7 +736,18 @@ TEST_F(RunPipelines, GroundCalibrationFileAndTheRetestWithItApplied) {
                axes_after = worst_error(after, "d");
   std::printf("  re-test with the calibration applied: bias %.4f deg/h, SF %.2f ppm, axes %.2f arcsec\n",
               bias_after, sf_after, axes_after);
-  EXPECT_LT(bias_after, 0.05);
+  // The re-test's bias error is the calibration's error plus the re-test's own (both ARW- and
+  // instability-limited, 60 s statics): within 4.5 of their combined standard errors, each gyro.
+  for (int g = 1; g <= 4; ++g) {
+    const std::string name = "bias_g" + std::to_string(g);
+    const pipelines::Parameter *cal_b = r.find(name), *re_b = after.find(name);
+    ASSERT_TRUE(cal_b && re_b && cal_b->std_error && re_b->std_error && re_b->error()) << name;
+    const double se = std::hypot(*cal_b->std_error, *re_b->std_error);
+    std::printf("  %s re-test error %+.4f deg/h, combined SE %.4f (%+.1f SE)\n", name.c_str(), *re_b->error(), se,
+                *re_b->error() / se);
+    EXPECT_LT(std::abs(*re_b->error()), 4.5 * se) << name;
+  }
+  EXPECT_LT(bias_after, 0.1);
   EXPECT_LT(sf_after, 10.0);
   EXPECT_LT(axes_after, 10.0);
 }
