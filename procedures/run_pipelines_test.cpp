@@ -743,8 +743,8 @@ TEST_F(RunPipelines, GroundCalibrationFileAndTheRetestWithItApplied) {
     const pipelines::Parameter *cal_b = r.find(name), *re_b = after.find(name);
     ASSERT_TRUE(cal_b && re_b && cal_b->std_error && re_b->std_error && re_b->error()) << name;
     const double se = std::hypot(*cal_b->std_error, *re_b->std_error);
-    std::printf("  %s re-test error %+.4f deg/h, combined SE %.4f (%+.1f SE)\n", name.c_str(), *re_b->error(), se,
-                *re_b->error() / se);
+    std::printf("  %s re-test error %+.4f deg/h, combined SE %.4f (%+.1f SE)\n", name.c_str(), *re_b->error(),
+                se, *re_b->error() / se);
     EXPECT_LT(std::abs(*re_b->error()), 4.5 * se) << name;
   }
   EXPECT_LT(bias_after, 0.1);
