@@ -49,7 +49,12 @@ TEST(LiveE2E, StreamOfADemoRun) {
   const auto events = web::testing::parse_events(live.text);
   std::map<std::string, int> kinds;
   std::int64_t last_index = -1, last_id = 0;
-  int index_restarts = 0;  // the live index is the acquisition's until the run's stream begins
+  // The live index is the acquisition's until the run's stream begins (it goes back to 0), the
+  // run's while it records, and the acquisition's again once the run's 40 s × 200 Hz are in
+  // (forward by the samples the acquisition saw before the run): the samples that come before
+  // the run's final state (its pipelines run meanwhile, seconds under a sanitizer) cross it.
+  constexpr std::int64_t kRunSamples = 40 * 200;
+  int index_restarts = 0, index_returns = 0;
   for (const auto& e : events) {
     ++kinds[e.event];
     const auto id = std::stoll(e.id);
@@ -60,6 +65,8 @@ TEST(LiveE2E, StreamOfADemoRun) {
       EXPECT_EQ(d["n"], 20) << "200 Hz averaged to 10 points/s";
       if (last_index >= 0 && d["index"].get<std::int64_t>() < last_index) {
         ++index_restarts;
+      } else if (last_index >= kRunSamples - 20 && d["index"].get<std::int64_t>() - last_index != 20) {
+        ++index_returns;
       } else if (last_index >= 0) {
         EXPECT_EQ(d["index"].get<std::int64_t>() - last_index, 20) << e.data;
       }
@@ -80,6 +87,7 @@ TEST(LiveE2E, StreamOfADemoRun) {
   EXPECT_GT(kinds["event"], 0);
   EXPECT_EQ(kinds["dropped"], 0) << "a reading client loses nothing";
   EXPECT_LE(index_restarts, 1) << "only when the run's stream began";
+  EXPECT_LE(index_returns, 1) << "only when the run's stream ended";
 
   demo.signal(SIGINT);
   EXPECT_TRUE(live.contains("event: shutdown\n", 20s));
