@@ -149,16 +149,22 @@ TEST(Thermal, NoThermalEffectSkipsTheModel) {
   EXPECT_TRUE(r.parameters.empty());
 }
 
-TEST(Thermal, GyrosSideBySideGiveTheSameResultAsOneAfterAnother) {
-  SyntheticRig rig(thermal_config("batch1", 0.0, 3));
-  RunData d = anova_run(rig, 120.0);
+// Two temperature cycles of cycle_s each (cycle 1 to fit the drift model, cycle 2 to validate it),
+// appended to the ANOVA cells.
+void add_cycles(SyntheticRig& rig, RunData& d, double cycle_s) {
   for (int cyc : {1, 2}) {
-    SegmentData s = rig.thermal_segment("cycle" + std::to_string(cyc), 6000.0, cycle_temp, 25.0, 0.0);
+    SegmentData s = rig.thermal_segment("cycle" + std::to_string(cyc), cycle_s, cycle_temp, 25.0, 0.0);
     s.conditions.temp_level_c.reset();
     s.conditions.grad_level_c_per_min.reset();
     s.conditions.cycle = cyc;
     d.segments.push_back(std::move(s));
   }
+}
+
+TEST(Thermal, GyrosSideBySideGiveTheSameResultAsOneAfterAnother) {
+  SyntheticRig rig(thermal_config("batch1", 0.0, 3));
+  RunData d = anova_run(rig, 120.0);
+  add_cycles(rig, d, 6000.0);
   const Result serial = analyze_thermal(d);
   core::ThreadExecutor two(2);
   ThermalOptions opt;
@@ -172,13 +178,7 @@ void drift_case(double bi_dph, double max_model_rms) {
   SyntheticConfig c = thermal_config("batch1", bi_dph, 5, 2.0);  // 2 Hz: 20 samples per 10 s mean
   SyntheticRig rig(c);
   RunData d = anova_run(rig, 120.0);
-  for (int cyc : {1, 2}) {
-    SegmentData s = rig.thermal_segment("cycle" + std::to_string(cyc), 24000.0, cycle_temp, 25.0, 0.0);
-    s.conditions.temp_level_c.reset();
-    s.conditions.grad_level_c_per_min.reset();
-    s.conditions.cycle = cyc;
-    d.segments.push_back(std::move(s));
-  }
+  add_cycles(rig, d, 24000.0);
   const Result r = analyze_thermal(d, ThermalOptions{{3}, 10.0, 25.0, 3});
   ASSERT_TRUE(r.diagnostics.contains("drift_model_g3")) << r.verdict;
   const core::ThermalModel& truth = c.gyros[2].thermal;
